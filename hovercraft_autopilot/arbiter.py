@@ -1,0 +1,175 @@
+"""Priority arbitration of thrust commands (Fig. 2b's subsumption), as a plain core.
+
+Like ``twist_mux``: each input has a priority and a timeout and is live while its newest
+command is no older than the timeout; each lock has a priority and, while engaged, masks
+every input of lower priority.  Unlike twist_mux, arbitration is per axis (surge force,
+sway force, yaw torque), so the heading lock can own the yaw torque while the intersaccadic
+regulator owns the translation, and the output is zero on every axis that no live input
+commands.  An input marked ``required`` must be live for anything to be commanded at all:
+a hovercraft that cannot hold its heading must not keep thrusting.
+
+The paper's order: the heading lock (yaw, required) above the saccadic lock, which masks
+the intersaccadic regulator (surge and sway) while a saccade is in progress.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.thrusters import ZERO, Command
+from hovercraft_autopilot.timing import StampedBuffer
+
+AXES = ("fx", "fy", "tz")
+
+
+@dataclass(frozen=True)
+class InputSpec:
+    """One command source."""
+
+    name: str
+    priority: int                       #: 0..255, higher wins
+    timeout: float                      #: [s], > 0
+    axes: tuple[str, ...] = AXES        #: the axes this source commands
+    required: bool = False
+    #: use only commands stamped strictly before the arbitration time (for a source that
+    #: publishes at another rate than the control period: see hovercraft_autopilot.timing)
+    strict: bool = False
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.priority <= 255:
+            raise ParameterError(f"arbiter input {self.name!r}: priority {self.priority!r} "
+                                 "not in 0..255")
+        if not (self.timeout > 0.0 and math.isfinite(self.timeout)):
+            raise ParameterError(f"arbiter input {self.name!r}: timeout {self.timeout!r} must be "
+                                 "a positive number of seconds")
+        bad = [a for a in self.axes if a not in AXES]
+        if bad or not self.axes:
+            raise ParameterError(f"arbiter input {self.name!r}: axes {list(self.axes)!r} must be "
+                                 f"a non-empty subset of {list(AXES)}")
+
+
+@dataclass(frozen=True)
+class LockSpec:
+    """A lock: while engaged it masks inputs of lower priority.  timeout 0: never expires."""
+
+    name: str
+    priority: int
+    timeout: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.priority <= 255:
+            raise ParameterError(f"arbiter lock {self.name!r}: priority {self.priority!r} "
+                                 "not in 0..255")
+        if not (self.timeout >= 0.0 and math.isfinite(self.timeout)):
+            raise ParameterError(f"arbiter lock {self.name!r}: timeout {self.timeout!r} must be "
+                                 ">= 0 s")
+
+
+@dataclass
+class Arbitration:
+    """Result of one arbitration: the command and, per axis, the winning source or None."""
+
+    command: Command
+    sources: dict[str, str | None] = field(default_factory=dict)
+    reason: str = ""
+
+    def describe(self) -> str:
+        """A short text for the latched active-source topic, e.g. 'fx,fy:intersaccadic tz:...'."""
+        if self.reason:
+            return f"idle ({self.reason})"
+        by_source: dict[str, list[str]] = {}
+        for axis in AXES:
+            src = self.sources.get(axis)
+            if src is not None:
+                by_source.setdefault(src, []).append(axis)
+        if not by_source:
+            return "idle"
+        return " ".join(f"{','.join(axes)}:{src}" for src, axes in by_source.items())
+
+
+class ThrustArbiter:
+    """Holds the newest command of each input and the state of each lock."""
+
+    def __init__(self, inputs: list[InputSpec], locks: list[LockSpec] | None = None) -> None:
+        names = [i.name for i in inputs] + [lk.name for lk in (locks or [])]
+        if len(set(names)) != len(names):
+            raise ParameterError(f"arbiter: duplicate input or lock name in {names!r}")
+        self.inputs = {i.name: i for i in inputs}
+        self.locks = {lk.name: lk for lk in (locks or [])}
+        self._cmd: dict[str, StampedBuffer[Command]] = {n: StampedBuffer() for n in self.inputs}
+        self._lock: dict[str, tuple[float, bool]] = {}
+
+    def submit(self, name: str, stamp: float, command: Command) -> bool:
+        """Record ``command`` from input ``name`` stamped ``stamp`` [s]; False if refused
+        (unknown input, non-finite values, or older than the one held)."""
+        if name not in self.inputs or not command.is_finite() or not math.isfinite(stamp):
+            return False
+        return self._cmd[name].push(stamp, command)
+
+    def set_lock(self, name: str, stamp: float, engaged: bool) -> bool:
+        """Record lock ``name``'s state at ``stamp`` [s]; False if unknown."""
+        if name not in self.locks or not math.isfinite(stamp):
+            return False
+        self._lock[name] = (stamp, bool(engaged))
+        return True
+
+    def current(self, name: str, now: float) -> tuple[float, Command] | None:
+        """The (stamp, command) of input ``name`` usable at ``now`` [s], live or not."""
+        buf = self._cmd[name]
+        if self.inputs[name].strict:
+            return buf.before(now)
+        latest = buf.latest()
+        if latest is not None and latest[0] > now:
+            return buf.before(now)
+        return latest
+
+    def live(self, name: str, now: float) -> bool:
+        """Whether input ``name`` has a command no older than its timeout at ``now`` [s]."""
+        held = self.current(name, now)
+        return held is not None and now - held[0] <= self.inputs[name].timeout
+
+    def _mask_priority(self, now: float) -> int:
+        top = -1
+        for name, (stamp, engaged) in self._lock.items():
+            spec = self.locks[name]
+            if engaged and (spec.timeout == 0.0 or now - stamp <= spec.timeout):
+                top = max(top, spec.priority)
+        return top
+
+    def arbitrate(self, now: float) -> Arbitration:
+        """The command to apply at ``now`` [s]."""
+        for spec in self.inputs.values():
+            if spec.required and not self.live(spec.name, now):
+                return Arbitration(ZERO, dict.fromkeys(AXES), f"{spec.name} not live")
+        mask = self._mask_priority(now)
+        values = {a: 0.0 for a in AXES}
+        sources: dict[str, str | None] = dict.fromkeys(AXES)
+        best: dict[str, int] = {}
+        for spec in self.inputs.values():
+            held = self.current(spec.name, now)
+            if spec.priority < mask or held is None or now - held[0] > spec.timeout:
+                continue
+            cmd = held[1]
+            for axis in spec.axes:
+                if spec.priority > best.get(axis, -1):
+                    best[axis] = spec.priority
+                    values[axis] = getattr(cmd, axis)
+                    sources[axis] = spec.name
+        return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources)
+
+
+def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0) -> ThrustArbiter:
+    """The subsumption order of Fig. 2b with timeouts scaled to the input rates.
+
+    heading_lock: yaw torque, priority 200, required, timeout 1.5 control periods (zero
+    thrust from the second period without a yaw command);
+    saccade lock: priority 150; intersaccadic: surge and sway, priority 100, timeout
+    2.5 OF periods (it publishes at the 12 Hz OF rate).
+    """
+    return ThrustArbiter(
+        [InputSpec("heading_lock", 200, 1.5 * control_period, ("tz",), required=True),
+         InputSpec("intersaccadic", 100, 2.5 * of_period, ("fx", "fy"), strict=True)],
+        [LockSpec("saccade", 150, 0.0)],
+    )

@@ -1,0 +1,95 @@
+"""Discrete-time versions of the continuous controllers of Table I.
+
+Every continuous transfer function is discretised with the bilinear (Tustin) transform,
+s = (2 / dt) (z - 1) / (z + 1), recomputed at each update from the actual sample interval,
+so that a regulator fed at an irregular rate (the 12 Hz optic-flow sensors land on the
+100 Hz control grid) stays exact in its steady state and stable for any dt.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+class PIController:
+    """K (1 + tau s) / s  =  K tau + K / s, with trapezoidal integration.
+
+    Output saturation [lo, hi] with conditional-integration anti-windup: the integral is
+    not advanced when doing so would push a saturated output further into saturation.
+    """
+
+    def __init__(self, gain: float, tau: float, lo: float = -math.inf, hi: float = math.inf,
+                 integral: float = 0.0) -> None:
+        """``gain`` K [output/(input s)], ``tau`` [s], output limits ``lo``/``hi``."""
+        self.gain = gain
+        self.tau = tau
+        self.lo = lo
+        self.hi = hi
+        self.integral = integral
+        self._prev_error: float | None = None
+
+    def reset(self, integral: float = 0.0) -> None:
+        """Forget the past: integral set to ``integral``, no previous sample."""
+        self.integral = integral
+        self._prev_error = None
+
+    def update(self, error: float, dt: float) -> float:
+        """Advance by ``dt`` [s] with the new input sample ``error``; return the output."""
+        prev = error if self._prev_error is None else self._prev_error
+        self._prev_error = error
+        candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
+        proportional = self.gain * self.tau * error
+        u = proportional + candidate
+        winding_up = candidate > self.integral if u > self.hi else candidate < self.integral
+        if (u > self.hi or u < self.lo) and winding_up:
+            u = proportional + self.integral  # hold the integral: anti-windup
+        else:
+            self.integral = candidate
+        return min(self.hi, max(self.lo, u))
+
+    def output(self, error: float) -> float:
+        """Output for input ``error`` without advancing the state."""
+        return min(self.hi, max(self.lo, self.gain * self.tau * error + self.integral))
+
+
+class LeadFilter:
+    """K (1 + a T s) / (1 + T s), Tustin-discretised (a > 1: phase lead)."""
+
+    def __init__(self, gain: float, a: float, T: float) -> None:
+        """``gain`` K, lead ratio ``a`` [-], time constant ``T`` [s]."""
+        self.gain = gain
+        self.a = a
+        self.T = T
+        self._x = 0.0
+        self._y = 0.0
+        self._started = False
+
+    def reset(self) -> None:
+        """Back to rest: the next sample is taken as a steady input."""
+        self._started = False
+        self._x = 0.0
+        self._y = 0.0
+
+    def update(self, x: float, dt: float) -> float:
+        """Advance by ``dt`` [s] with input ``x``; return the output."""
+        if not self._started:
+            # Start at the steady state of the current input: no initial kick.
+            self._started = True
+            self._x = x
+            self._y = self.gain * x
+            return self._y
+        c = 2.0 / dt
+        aT = self.a * self.T
+        b_now = self.gain * (aT * c + 1.0)
+        b_prev = self.gain * (1.0 - aT * c)
+        a_now = self.T * c + 1.0
+        a_prev = 1.0 - self.T * c
+        y = (b_now * x + b_prev * self._x - a_prev * self._y) / a_now
+        self._x = x
+        self._y = y
+        return y
+
+
+def wrap_angle(angle: float) -> float:
+    """Wrap an angle [rad] into [-pi, pi)."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -1,0 +1,62 @@
+"""Heading lock (paper section 2.3, Table I, Fig. 4A of Roubieu et al. 2014).
+
+Reading of Table I's two rows named C_psi: a cascade.
+
+* Outer heading loop: the compass (gain K_c = 9.17e-3 V/deg) and a proportional controller
+  K_psi = 4 turn the heading error into a yaw-rate set-point, expressed in the gyro's volts.
+* Inner rate loop: the rate gyro (K_g = 5e-3 V/(deg/s)) closes a PI loop
+  K_1 (1 + tau_1 s) / s (K_1 = 30, tau_1 = 0.33 s) on the yaw-rate error, giving u_psi.
+
+In rad, the outer loop commands psi_dot_set = (K_psi K_c / K_g) (psi_set - psi), a bandwidth
+of 7.3 1/s.  Section 5.3 gives the robot's maximum rotational velocity, 50 deg/s: the
+rate set-point is limited to it, and the PI has conditional-integration anti-windup at the
+actuator limit |u_psi| <= 1.  Runs at the control rate (100 Hz), Tustin-discretised.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from hovercraft_autopilot.filters import PIController, wrap_angle
+from hovercraft_autopilot.params import param, validate
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class HeadingLockParams:
+    """Heading-lock gains; defaults from Table I and section 5.3."""
+
+    k_c: float = param(9.17e-3 / DEG, "compass gain K_c (9.17e-3 V/deg)", "V/rad", 0.0, 100.0)
+    k_g: float = param(5e-3 / DEG, "gyro gain K_g (5e-3 V/(deg/s))", "V/(rad/s)", 1e-6, 100.0)
+    k_psi: float = param(4.0, "outer heading loop gain K_psi", "", 0.0, 1000.0)
+    k1: float = param(30.0, "inner rate PI gain K_1", "1/(V s)", 0.0, 1e4)
+    tau1: float = param(0.33, "inner rate PI zero tau_1", "s", 0.0, 100.0)
+    max_yaw_rate: float = param(50.0 * DEG, "yaw-rate set-point limit (section 5.3)", "rad/s",
+                                0.0, 100.0)
+    u_psi_max: float = param(1.0, "yaw control saturation |u_psi|", "", 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+class HeadingLock:
+    """Cascade heading controller.  Call :meth:`update` at every control period."""
+
+    def __init__(self, params: HeadingLockParams | None = None) -> None:
+        self.params = params or HeadingLockParams()
+        p = self.params
+        self.rate_pi = PIController(p.k1, p.tau1, -p.u_psi_max, p.u_psi_max)
+        self.rate_setpoint = 0.0   #: last yaw-rate set-point [rad/s]
+
+    def update(self, setpoint: float, heading: float, yaw_rate: float, dt: float) -> float:
+        """Return u_psi [-] (+ counter-clockwise) from set-point and compass heading [rad],
+        gyro yaw rate [rad/s] and the control period ``dt`` [s]."""
+        p = self.params
+        error = wrap_angle(setpoint - heading)
+        rate_sp = p.k_psi * p.k_c * error / p.k_g               # [rad/s]
+        rate_sp = max(-p.max_yaw_rate, min(p.max_yaw_rate, rate_sp))
+        self.rate_setpoint = rate_sp
+        rate_error_volts = p.k_g * (rate_sp - yaw_rate)          # [V]
+        return self.rate_pi.update(rate_error_volts, dt)

@@ -1,0 +1,114 @@
+"""Intersaccadic system (paper section 3.1): the dual optic-flow regulator.
+
+Between saccades the hovercraft's surge and sway are driven by two intertwined OF loops:
+
+* the frontolateral criterion (Eqs. 4-5) turns the three facets of each side into one
+  feedback signal, omega_side = max(K_30 omega_30, K_45 omega_45, K_90 omega_90) with
+  K_phi = 1 / sin^2(phi);
+* the forward (bilateral) regulator drives u_f with C_Vf(s) = K_2 (1 + tau_2 s) / s so that
+  omega_L + omega_R follows omega_setFwd = 130 deg/s;
+* the side (unilateral) regulator drives u_s with C_Vs(s) = K_3 (1 + a T s) / (1 + T s) so
+  that the larger of omega_L, omega_R follows omega_setSide = 90 deg/s, pushing the craft
+  towards (positive error) or away from (negative error) the wall on that side; its input
+  is that error signed by the side (+ left), and it is zero while neither side sees flow.
+
+Reading of Table I's units (see docs/model.md): optic flow in rad/s, control signals
+u_f, u_s dimensionless (the fraction of full thrust of Eq. 1), gains as printed.  The
+regulators update at each new set of OF readings (12 Hz, the LMS refresh), discretised by
+Tustin with the actual interval.  While the saccadic system inhibits this layer (Fig. 2b),
+its states are frozen and its outputs are zero.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from hovercraft_autopilot.facets import L30, L45, L90, R30, R45, R90
+from hovercraft_autopilot.filters import LeadFilter, PIController
+from hovercraft_autopilot.params import param, validate
+
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class IntersaccadicParams:
+    """Parameters of the dual OF regulator; defaults are the paper's values."""
+
+    omega_set_fwd: float = param(130.0 * DEG, "forward OF set-point (sum of both sides)",
+                                 "rad/s", 0.0, 20.0)
+    omega_set_side: float = param(90.0 * DEG, "side OF set-point (larger side)", "rad/s",
+                                  0.0, 20.0)
+    k2: float = param(0.14, "forward PI gain K_2 (Table I)", "1/(rad)", 0.0, 100.0)
+    tau2: float = param(7.0, "forward PI zero tau_2 (Table I)", "s", 0.0, 100.0)
+    k3: float = param(0.15, "side lead gain K_3 (Table I)", "s/rad", 0.0, 100.0)
+    lead_a: float = param(6.0, "side lead ratio a (Table I)", "", 1.0, 100.0)
+    lead_t: float = param(0.2, "side lead time constant T (Table I)", "s", 1e-4, 100.0)
+    u_f_max: float = param(1.0, "forward control saturation |u_f|", "", 0.0, 1.0)
+    u_s_max: float = param(1.0, "side control saturation |u_s|", "", 0.0, 1.0)
+    max_dt: float = param(0.5, "longest OF interval integrated; longer gaps restart the "
+                          "regulators' sampling", "s", 0.01, 10.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def frontolateral(omega_30: float, omega_45: float, omega_90: float) -> float:
+    """Eq. 5: max(4 omega_30, 2 omega_45, omega_90) [rad/s], magnitudes of one side."""
+    return max(4.0 * omega_30, 2.0 * omega_45, omega_90)
+
+
+@dataclass(frozen=True)
+class IntersaccadicOutput:
+    """Commands of the intersaccadic layer and the signals behind them."""
+
+    u_f: float            #: forward control signal [-], + forward
+    u_s: float            #: side control signal [-], + to the left (REP 103)
+    omega_left: float     #: frontolateral feedback, left side [rad/s]
+    omega_right: float    #: frontolateral feedback, right side [rad/s]
+    inhibited: bool       #: True while the saccadic system holds this layer off
+
+
+class DualOFRegulator:
+    """The intersaccadic system.  Call :meth:`update` with each new set of 8 OF readings."""
+
+    def __init__(self, params: IntersaccadicParams | None = None) -> None:
+        self.params = params or IntersaccadicParams()
+        p = self.params
+        self.forward = PIController(p.k2, p.tau2, -p.u_f_max, p.u_f_max)
+        self.side = LeadFilter(p.k3, p.lead_a, p.lead_t)
+        self._last_t: float | None = None
+        self.last = IntersaccadicOutput(0.0, 0.0, 0.0, 0.0, True)
+
+    def update(self, t: float, of: Sequence[float], inhibited: bool = False) -> IntersaccadicOutput:
+        """New OF readings at time ``t`` [s].
+
+        ``of``: the 8 LMS magnitudes [rad/s] in :data:`~hovercraft_autopilot.facets.FACET_NAMES`
+        order.  ``inhibited``: the saccadic system's lock; while set, the states are frozen
+        and the outputs are zero.
+        """
+        p = self.params
+        w_left = frontolateral(of[L30], of[L45], of[L90])
+        w_right = frontolateral(of[R30], of[R45], of[R90])
+        dt = None if self._last_t is None else t - self._last_t
+        self._last_t = t
+        if inhibited:
+            # Turned off: states frozen; the lead restarts from rest when turned on again,
+            # so the error seen before the saccade does not kick the craft after it.
+            self.side.reset()
+            self.last = IntersaccadicOutput(0.0, 0.0, w_left, w_right, True)
+            return self.last
+        if dt is None or dt <= 0.0 or dt > p.max_dt:
+            dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
+        u_f = self.forward.update(p.omega_set_fwd - (w_left + w_right), dt)
+        larger = max(w_left, w_right)
+        # The wall followed: + left, - right; none while neither side sees any flow.
+        toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
+        # Signed error (+: move left).  The lead acts on the signed error, so that a change
+        # of the wall followed is a step of the filter's input in the new wall's direction.
+        e_side = toward * (p.omega_set_side - larger)
+        u_s = self.side.update(e_side, dt)
+        u_s = min(p.u_s_max, max(-p.u_s_max, u_s))
+        self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, False)
+        return self.last

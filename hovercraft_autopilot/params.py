@@ -1,0 +1,82 @@
+"""Declarative parameters: dataclass fields that carry a description, a unit and a range.
+
+Every parameter dataclass of the package is built with :func:`param`, so that the same
+table serves three purposes: validation at construction (:func:`validate`, which raises
+:class:`~hovercraft_autopilot.errors.ParameterError` naming the field and the bad value),
+ROS parameter declaration with a ParameterDescriptor in the nodes, and the parameter tables
+of the documentation.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+from hovercraft_autopilot.errors import ParameterError
+
+T = TypeVar("T")
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """Description of one parameter: text, unit and closed range [lo, hi] (None: open)."""
+
+    description: str
+    unit: str = ""
+    lo: float | None = None
+    hi: float | None = None
+
+
+def param(default: Any, description: str, unit: str = "", lo: float | None = None,
+          hi: float | None = None) -> Any:
+    """A dataclass field with a documented default and range."""
+    return field(default=default, metadata={"spec": ParamSpec(description, unit, lo, hi)})
+
+
+def spec_of(f: dataclasses.Field) -> ParamSpec:
+    """The :class:`ParamSpec` of a dataclass field (an empty one if it has none)."""
+    return f.metadata.get("spec", ParamSpec(f.name))
+
+
+def check_value(owner: str, name: str, value: Any, spec: ParamSpec) -> None:
+    """Raise ParameterError if ``value`` is not a finite number within ``spec``'s range."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if spec.lo is None and spec.hi is None:
+            return
+        raise ParameterError(f"{owner}.{name}: expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{owner}.{name}: value must be finite, got {value!r}")
+    if spec.lo is not None and value < spec.lo:
+        raise ParameterError(f"{owner}.{name}: {value!r} is below its minimum {spec.lo!r}"
+                             f"{' ' + spec.unit if spec.unit else ''}")
+    if spec.hi is not None and value > spec.hi:
+        raise ParameterError(f"{owner}.{name}: {value!r} is above its maximum {spec.hi!r}"
+                             f"{' ' + spec.unit if spec.unit else ''}")
+
+
+def validate(obj: Any) -> None:
+    """Check every field of a parameter dataclass against its declared range."""
+    owner = type(obj).__name__
+    for f in dataclasses.fields(obj):
+        check_value(owner, f.name, getattr(obj, f.name), spec_of(f))
+
+
+def from_mapping(cls: type[T], values: dict[str, Any], source: str = "") -> T:
+    """Build a parameter dataclass from a mapping, refusing unknown keys."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(values) - names)
+    if unknown:
+        where = f"{source}: " if source else ""
+        raise ParameterError(f"{where}{cls.__name__}: unknown parameter {unknown[0]!r}")
+    return cls(**values)
+
+
+def describe(cls: type) -> list[tuple[str, Any, ParamSpec]]:
+    """(name, default, spec) of every field, for documentation and ROS declaration."""
+    out = []
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else None
+        out.append((f.name, default, spec_of(f)))
+    return out

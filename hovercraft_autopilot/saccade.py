@@ -1,0 +1,124 @@
+"""Saccadic system (paper section 3.2): detection, incidence estimate, new heading.
+
+* Trigger (Eq. 10): a body saccade fires when omega_15 + omega_-15 exceeds 35 deg/s, i.e. a
+  time-to-contact of about 0.82 s, unless the previous saccade is less than the minimum
+  inter-saccadic interval (ISI = 2.25 s) old.
+* Incidence (Eq. 15): i_hat = -atan( sqrt(3) (omega_30 - omega_-30) / (omega_30 + omega_-30) ).
+* Side: the sign of omega_45 - omega_-45: the craft turns away from the side that sees more
+  flow (the nearer side): left (+1) when the right side sees more, right (-1) otherwise.
+* New set-point: psi_set <- psi_set + side * 90 deg - i_hat (section 4.1: the first saccade
+  of Fig. 3 adds 29 deg = 90 deg - 61 deg, 16 deg more incidence than the 45 deg bend).
+* Saccade in progress: while the heading error exceeds 2 deg (from the trigger until the
+  heading lock has turned the body); meanwhile the intersaccadic layer is inhibited.
+
+The start of a flight is treated like a saccade: the ISI timer starts at t = 0 and the craft
+first aligns with its initial set-point (the corridor axis), so the rotational flow of that
+alignment cannot fire a saccade (docs/model.md, "start-up").
+
+All OF values are LMS magnitudes (front-to-back positive) in rad/s; angles in rad.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.params import param, validate
+
+DEG = math.pi / 180.0
+SQRT3 = math.sqrt(3.0)
+
+
+@dataclass(frozen=True)
+class SaccadeParams:
+    """Parameters of the saccade generator; defaults are the paper's values."""
+
+    trigger_threshold: float = param(35.0 * DEG, "threshold on omega_15 + omega_-15 (Eq. 10)",
+                                     "rad/s", 0.0, 20.0)
+    min_isi: float = param(2.25, "minimum inter-saccadic interval", "s", 0.0, 60.0)
+    saccade_end_error: float = param(2.0 * DEG, "heading error below which a saccade ends "
+                                     "and the intersaccadic layer resumes", "rad", 0.0, 1.0)
+    turn_base: float = param(90.0 * DEG, "angle added to the incidence to update the set-point",
+                             "rad", 0.0, math.pi)
+    max_incidence: float = param(90.0 * DEG, "clamp of |i_hat|", "rad", 0.0, 90.0 * DEG)
+    startup_as_saccade: bool = param(True, "start the ISI timer at t = 0 (start-up treated "
+                                     "as a saccade)")
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+def incidence_estimate(omega_left: float, omega_right: float, azimuth: float = 30.0 * DEG) -> float:
+    """Eq. 14 (Eq. 15 at azimuth 30 deg): angle of incidence [rad] from two symmetric facets.
+
+    ``omega_left``/``omega_right``: magnitudes [rad/s] at +azimuth / -azimuth.  Positive when
+    the right part of the frontal wall is nearer.  Zero when both read zero.
+    """
+    total = omega_left + omega_right
+    if total <= 0.0:
+        return 0.0
+    return -math.atan((omega_left - omega_right) / (total * math.tan(azimuth)))
+
+
+def time_to_contact(omega_left: float, omega_right: float, azimuth: float = 15.0 * DEG) -> float:
+    """Eq. 9: TTC [s] from the two facets at +-azimuth (inf when the sum is not positive)."""
+    total = omega_left + omega_right
+    return math.inf if total <= 0.0 else math.sin(2.0 * azimuth) / total
+
+
+@dataclass(frozen=True)
+class SaccadeEvent:
+    """One body saccade."""
+
+    t: float              #: trigger time [s]
+    side: int             #: +1 left turn, -1 right turn
+    incidence: float      #: i_hat [rad]
+    amplitude: float      #: change of the heading set-point [rad]
+    setpoint_before: float  #: [rad]
+    setpoint_after: float   #: [rad]
+    trigger_sum: float    #: omega_15 + omega_-15 at the trigger [rad/s]
+
+
+class SaccadeGenerator:
+    """Owns the heading set-point; fires saccades from the OF, ends them from the compass."""
+
+    def __init__(self, initial_setpoint: float, params: SaccadeParams | None = None,
+                 t0: float = 0.0) -> None:
+        """``initial_setpoint`` [rad] (the corridor axis), flight start time ``t0`` [s]."""
+        self.params = params or SaccadeParams()
+        self.setpoint = float(initial_setpoint)
+        self.last_trigger: float | None = t0 if self.params.startup_as_saccade else None
+        self.in_saccade = False
+        self.events: list[SaccadeEvent] = []
+
+    def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
+        """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires."""
+        p = self.params
+        total = of[L15] + of[R15]
+        if total <= p.trigger_threshold:
+            return None
+        if self.last_trigger is not None and t - self.last_trigger < p.min_isi:
+            return None
+        i_hat = incidence_estimate(of[L30], of[R30])
+        i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
+        side = 1 if of[R45] > of[L45] else -1
+        amplitude = side * p.turn_base - i_hat
+        before = self.setpoint
+        self.setpoint = wrap_angle(before + amplitude)
+        self.last_trigger = t
+        self.in_saccade = True
+        event = SaccadeEvent(t, side, i_hat, amplitude, before, self.setpoint, total)
+        self.events.append(event)
+        return event
+
+    def on_heading(self, heading: float) -> bool:
+        """Compass heading [rad]; returns whether the saccadic system holds the lock.
+
+        Section 4.2: the speed and side control signals are clamped to zero while the
+        absolute heading error exceeds 2 deg, so the lock is simply |psi_set - psi| > 2 deg.
+        """
+        self.in_saccade = abs(wrap_angle(self.setpoint - heading)) > self.params.saccade_end_error
+        return self.in_saccade

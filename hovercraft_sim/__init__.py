@@ -1,0 +1,1 @@
+"""Simulated fully actuated hovercraft: worlds, dynamics, eye, batch runner and tools."""

@@ -1,0 +1,168 @@
+"""Dynamics of the simulated fully actuated hovercraft (paper section 2.2, Eq. 1).
+
+In the body frame (REP 103: x forward, y left, yaw counter-clockwise), with V_f the forward
+speed, V_s the side speed (+ left) and r = psi_dot:
+
+    m dV_f/dt - c m V_s r + zeta_f V_f = 2 K_T U_batt u_f        (1a)
+    m dV_s/dt + c m V_f r + zeta_s V_s =   K_T U_batt u_s        (1b)
+    J dr/dt   + mu r                   = 2 K_T U_batt r_arm u_psi (1c)
+
+with the Coriolis factor c = 2 as printed in the paper (the rigid-body value is 1; the
+``coriolis_factor`` parameter allows it), m = 0.857 kg, J = 0.0125 kg m^2, r_arm = 0.095 m,
+K_T = 0.094 N/V, U_batt = 8.2 V.
+
+Yaw friction mu follows the lift fan signal through Table II: mu = J / tau_psi, tau_psi
+interpolated linearly between the table's rows (lift fan 36 % ... 42 %), so the yaw step
+response has exactly the table's time constant; the static gain H_psi = 2 K_T U_batt r / mu
+then follows, within 14 % of the table's measured column (docs/model.md lists both).
+
+Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites Roubieu et
+al. 2014).  Default: zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s, i.e. the surge time
+constant m / zeta equals the zero tau_2 = 7 s of the forward PI C_Vf of Table I, the
+classic pole-cancelling design; with it the side controller C_Vs's lead (a = 6, T = 0.2 s)
+lands at the crossover (about 1 rad/s, 47 deg phase margin) of the lateral loop at the
+paper's operating point.  It is a parameter; docs/model.md shows how results depend on it.
+
+Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), exponential
+(Lawson-Euler) scheme: the linear friction and actuation terms are integrated exactly for
+the step, the Coriolis coupling is taken at the mid-step yaw rate, heading is integrated
+exactly and position with mid-step velocity and heading.  The local error is O(dt^3);
+against a tight-tolerance Runge-Kutta reference it stays below 1e-6 m over 60 s
+(test/test_dynamics.py).  Inputs are held constant over each control period (zero-order
+hold) and saturate as the thrusters do (see :func:`saturate`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from hovercraft_autopilot.params import param, validate
+from hovercraft_autopilot.thrusters import Command, ThrusterParams
+
+#: Table II: lift fan control signal [-] -> yaw time constant tau_psi [s], static gain H [rad/s]
+TABLE_II_LIFT = (0.36, 0.37, 0.38, 0.39, 0.40, 0.41, 0.42)
+TABLE_II_TAU = (0.07172, 0.09437, 0.1087, 0.1424, 0.1852, 0.1859, 0.1882)
+TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
+
+MASS = 0.857
+PAPER_TAU2 = 7.0
+
+
+@dataclass(frozen=True)
+class HovercraftParams:
+    """Physical parameters; defaults from section 2.2 (zeta: see the module docstring)."""
+
+    mass: float = param(MASS, "mass m", "kg", 1e-3, 1e3)
+    inertia: float = param(0.0125, "moment of inertia J about the yaw axis", "kg m^2", 1e-6, 1e3)
+    zeta: float = param(MASS / PAPER_TAU2, "surge and sway viscous friction zeta_f = zeta_s "
+                        "(assumed: m / tau_2)", "kg/s", 1e-4, 100.0)
+    coriolis_factor: float = param(2.0, "factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)",
+                                   "", 0.0, 2.0)
+    dt: float = param(0.0005, "integration step (2 kHz)", "s", 1e-6, 0.01)
+    length: float = param(0.36, "hull length (collision box)", "m", 0.01, 10.0)
+    width: float = param(0.21, "hull width (collision box)", "m", 0.01, 10.0)
+    thrusters: ThrusterParams = field(default_factory=ThrusterParams)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+@dataclass
+class State:
+    """Pose in the world frame and velocities in the body frame."""
+
+    x: float = 0.0      #: [m] east
+    y: float = 0.0      #: [m] north
+    psi: float = 0.0    #: heading [rad], counter-clockwise from east
+    v_f: float = 0.0    #: forward speed [m/s]
+    v_s: float = 0.0    #: side speed [m/s], + left
+    r: float = 0.0      #: yaw rate [rad/s]
+
+    def copy(self) -> State:
+        """An independent copy."""
+        return State(self.x, self.y, self.psi, self.v_f, self.v_s, self.r)
+
+
+def yaw_time_constant(lift_fan: float) -> float:
+    """Table II: tau_psi [s] at lift fan signal ``lift_fan`` [-] (clamped to 36-42 %)."""
+    lifts = TABLE_II_LIFT
+    u = min(lifts[-1], max(lifts[0], lift_fan))
+    for i in range(len(lifts) - 1):
+        if u <= lifts[i + 1]:
+            w = (u - lifts[i]) / (lifts[i + 1] - lifts[i])
+            return TABLE_II_TAU[i] + w * (TABLE_II_TAU[i + 1] - TABLE_II_TAU[i])
+    return TABLE_II_TAU[-1]
+
+
+def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]:
+    """Thruster limits.  The two rear thrusters give surge (common mode) and yaw
+    (differential): each runs between full reverse and full forward, u_f +- u_psi in
+    [-1, 1]; yaw has precedence (|u_psi| <= 1, then |u_f| <= 1 - |u_psi|), so the heading
+    lock keeps its authority.  The lateral thrusters: |u_s| <= 1."""
+    u_psi = min(1.0, max(-1.0, u_psi))
+    room = 1.0 - abs(u_psi)
+    u_f = min(room, max(-room, u_f))
+    u_s = min(1.0, max(-1.0, u_s))
+    return u_f, u_s, u_psi
+
+
+class Hovercraft:
+    """The rigid body and its thrusters.  :meth:`advance` integrates with held inputs."""
+
+    def __init__(self, params: HovercraftParams | None = None, state: State | None = None) -> None:
+        self.params = params or HovercraftParams()
+        self.state = state or State()
+        p = self.params
+        self._a_v = math.exp(-p.zeta * p.dt / p.mass)
+        self.u = (0.0, 0.0, 0.0)     #: last applied (saturated) control signals
+        self.lift_fan = p.thrusters.lift_fan_nominal
+
+    def signals(self, cmd: Command) -> tuple[float, float, float]:
+        """Control signals (u_f, u_s, u_psi) for a wrench command, after saturation."""
+        t = self.params.thrusters
+        return saturate(cmd.fx / t.surge_gain, cmd.fy / t.sway_gain, cmd.tz / t.yaw_gain)
+
+    def advance(self, cmd: Command, lift_fan: float, n_steps: int) -> State:
+        """Integrate ``n_steps`` steps of ``dt`` with the command held; return the state."""
+        p = self.params
+        th = p.thrusters
+        u_f, u_s, u_psi = self.signals(cmd)
+        self.u = (u_f, u_s, u_psi)
+        self.lift_fan = lift_fan
+        tau = yaw_time_constant(lift_fan)
+        mu = p.inertia / tau
+        r_inf = th.yaw_gain * u_psi / mu
+        dt = p.dt
+        a_r = math.exp(-dt / tau)
+        b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
+        a_v = self._a_v
+        m = p.mass
+        zeta = p.zeta
+        c = p.coriolis_factor
+        f_f = th.surge_gain * u_f
+        f_s = th.sway_gain * u_s
+        s = self.state
+        x, y, psi, v_f, v_s, r = s.x, s.y, s.psi, s.v_f, s.v_s, s.r
+        cos = math.cos
+        sin = math.sin
+        for _ in range(n_steps):
+            r_new = r_inf + (r - r_inf) * a_r
+            dpsi = r_inf * dt + (r - r_inf) * b_r
+            r_mid = dpsi / dt
+            vf_inf = (f_f + m * c * r_mid * v_s) / zeta
+            vs_inf = (f_s - m * c * r_mid * v_f) / zeta
+            vf_new = vf_inf + (v_f - vf_inf) * a_v
+            vs_new = vs_inf + (v_s - vs_inf) * a_v
+            psi_mid = psi + 0.5 * dpsi
+            vf_mid = 0.5 * (v_f + vf_new)
+            vs_mid = 0.5 * (v_s + vs_new)
+            cp = cos(psi_mid)
+            sp = sin(psi_mid)
+            x += dt * (vf_mid * cp - vs_mid * sp)
+            y += dt * (vf_mid * sp + vs_mid * cp)
+            psi += dpsi
+            v_f, v_s, r = vf_new, vs_new, r_new
+        psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
+        s.x, s.y, s.psi, s.v_f, s.v_s, s.r = x, y, psi, v_f, v_s, r
+        return s

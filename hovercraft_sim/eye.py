@@ -1,0 +1,137 @@
+"""The hovercraft's eye: 8 local motion sensors (paper sections 2.3-2.4, Eq. 2-3, Table III).
+
+Theoretical flow (Eq. 2), for a facet at azimuth phi (REP 103: + left) seeing a wall at
+distance D_phi:
+
+    omega_phi = -psi_dot + (V_f sin(phi) - V_s cos(phi)) / D_phi          [rad/s]
+
+Each local motion sensor (LMS) is a black box of the time-of-travel type: two
+photoreceptors Delta_phi apart, Delta_phi = Delta_phi_90 sin|phi| (Eq. 3), Delta_phi_90 =
+3.5 deg; a contrast crosses them after Delta_t = Delta_phi / omega, and the sensor reports
+Delta_phi / Delta_t_measured, where
+
+* Gaussian noise N(0, sigma = 0.55 ms) is added to Delta_t,
+* Delta_t is quantised to 0.5 ms (rounded to the nearest multiple),
+* readings refresh at 12 Hz.
+
+Measurable band (Table III): Delta_t in [10 ms, 140 ms], i.e. 25-350 deg/s at +-90 deg,
+18-250 at +-45, 12.5-175 at +-30 and 6.5-91 at +-15 (the table rounds these).  Outside it
+(documented choice, docs/model.md):
+
+* the reading is the magnitude in the sensor's preferred direction, front-to-back image
+  motion; flow in the null direction (back-to-front) or too slow (measured Delta_t over
+  140 ms, including no wall in sight) reads 0.0: "no flow detected";
+* too fast (measured Delta_t under 10 ms) saturates at the band's top, Delta_phi / 10 ms.
+
+Each eye owns its random generator (numpy PCG64, seeded), so a seed fixes every reading.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.params import param, validate
+
+DEG = math.pi / 180.0
+
+
+class Reading(IntEnum):
+    """Status of one LMS reading."""
+
+    OK = 0
+    NULL_DIRECTION = 1   #: flow back-to-front (or exactly zero): reads 0
+    TOO_SLOW = 2         #: measured Delta_t above the band: reads 0
+    TOO_FAST = 3         #: measured Delta_t below the band: reads the band's top
+
+
+@dataclass(frozen=True)
+class EyeParams:
+    """LMS black-box parameters; defaults from section 2.4 and Table III."""
+
+    delta_phi_90: float = param(3.5 * DEG, "inter-receptor angle at +-90 deg (Eq. 3)", "rad",
+                                1e-4, 0.5)
+    noise_sigma: float = param(0.55e-3, "std of the Gaussian noise on Delta_t", "s", 0.0, 0.1)
+    quantum: float = param(0.5e-3, "temporal resolution of Delta_t (0: none)", "s", 0.0, 0.1)
+    dt_min: float = param(10e-3, "shortest measurable Delta_t (top of the OF band)", "s",
+                          1e-5, 1.0)
+    dt_max: float = param(140e-3, "longest measurable Delta_t (bottom of the OF band)", "s",
+                          1e-4, 10.0)
+    refresh_rate: float = param(12.0, "LMS refresh rate", "Hz", 0.1, 1000.0)
+    max_range: float = param(20.0, "ray length beyond which no wall is seen", "m", 0.1, 1000.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        if self.dt_max <= self.dt_min:
+            from hovercraft_autopilot.errors import ParameterError
+            raise ParameterError(f"EyeParams.dt_max: {self.dt_max!r} must exceed dt_min "
+                                 f"{self.dt_min!r}")
+
+
+def delta_phi(azimuth: float, p: EyeParams) -> float:
+    """Eq. 3: inter-receptor angle [rad] of the facet at ``azimuth`` [rad]."""
+    return p.delta_phi_90 * abs(math.sin(azimuth))
+
+
+def of_band(azimuth: float, p: EyeParams) -> tuple[float, float]:
+    """(lowest, highest) measurable OF [rad/s] of the facet at ``azimuth``."""
+    dphi = delta_phi(azimuth, p)
+    return dphi / p.dt_max, dphi / p.dt_min
+
+
+def theoretical_of(distances: np.ndarray, v_f: float, v_s: float, yaw_rate: float,
+                   azimuths: np.ndarray) -> np.ndarray:
+    """Eq. 2: signed OF [rad/s] (+ counter-clockwise) for facets at ``azimuths`` [rad]
+    seeing walls at ``distances`` [m] (inf: nothing in sight, translational part 0)."""
+    with np.errstate(divide="ignore"):
+        inv = np.where(np.isfinite(distances), 1.0 / distances, 0.0)
+    return -yaw_rate + (v_f * np.sin(azimuths) - v_s * np.cos(azimuths)) * inv
+
+
+class Eye:
+    """8 LMSs with their own seeded random generator."""
+
+    def __init__(self, params: EyeParams | None = None, seed: int | None = 0,
+                 azimuths: tuple[float, ...] = FACET_AZIMUTHS) -> None:
+        self.params = params or EyeParams()
+        self.azimuths = np.asarray(azimuths, dtype=float)
+        self.preferred = np.where(self.azimuths >= 0.0, 1.0, -1.0)   # left +, right -
+        self.dphi = self.params.delta_phi_90 * np.abs(np.sin(self.azimuths))
+        self.rng = np.random.Generator(np.random.PCG64(seed))
+        self.top = self.dphi / self.params.dt_min       # [rad/s] saturation value
+
+    def measure(self, true_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """LMS readings [rad/s] (>= 0) and their :class:`Reading` status for the signed
+        theoretical flows ``true_of`` (Eq. 2).  Draws one noise sample per facet."""
+        p = self.params
+        magnitude = np.asarray(true_of, dtype=float) * self.preferred
+        noise = self.rng.standard_normal(len(magnitude)) * p.noise_sigma
+        status = np.full(len(magnitude), Reading.OK, dtype=np.int8)
+        out = np.zeros(len(magnitude))
+        moving = magnitude > 0.0
+        with np.errstate(divide="ignore"):
+            dt_true = np.where(moving, self.dphi / np.where(moving, magnitude, 1.0), np.inf)
+        dt_meas = dt_true + noise
+        if p.quantum > 0.0:
+            dt_meas = np.where(np.isfinite(dt_meas), np.round(dt_meas / p.quantum) * p.quantum,
+                               dt_meas)
+        slow = moving & (dt_meas > p.dt_max)
+        fast = moving & (dt_meas < p.dt_min)
+        ok = moving & ~slow & ~fast
+        out[ok] = self.dphi[ok] / dt_meas[ok]
+        out[fast] = self.top[fast]
+        status[~moving] = Reading.NULL_DIRECTION
+        status[slow] = Reading.TOO_SLOW
+        status[fast] = Reading.TOO_FAST
+        return out, status
+
+    def variance(self, reading: np.ndarray) -> np.ndarray:
+        """First-order variance [(rad/s)^2] of each reading from the Delta_t noise:
+        d omega / d Delta_t = -omega^2 / Delta_phi, plus the quantisation's q^2 / 12."""
+        p = self.params
+        sigma_t2 = p.noise_sigma ** 2 + p.quantum ** 2 / 12.0
+        return (np.asarray(reading) ** 2 / self.dphi) ** 2 * sigma_t2

@@ -1,0 +1,59 @@
+"""Build script of the ament_python package ``saccadic_hovercraft``.
+
+``pip install -e .`` puts every command on PATH; ``colcon build`` installs the same
+console scripts under ``lib/saccadic_hovercraft/`` (see setup.cfg) so that
+``ros2 run saccadic_hovercraft <exe>`` finds them, and the worlds and parameter files
+under ``share/saccadic_hovercraft/``.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "saccadic_hovercraft"
+
+# Executables: (console-script name, "module:function").  Node executables carry the
+# same names as the ROS nodes they start.
+CONSOLE_SCRIPTS = [
+    ("hovercraft", "hovercraft_sim.cli:main"),
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["hovercraft_sim", "hovercraft_sim.*",
+                                    "hovercraft_autopilot", "hovercraft_autopilot.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml", "msg_conventions.md"]),
+        (f"share/{PACKAGE}/worlds", sorted(glob("worlds/*.yaml") + glob("worlds/*.pgm")
+                                           + glob("worlds/*.png"))),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.24",
+        "pyyaml>=6",
+        "pillow>=9",
+        "matplotlib>=3.7",
+        "mcap>=1.1",
+        "tqdm>=4.60",
+        "ros-jazzy-rclpy",
+        "ros-jazzy-common-interfaces",
+        "ros-jazzy-rmw-fastrtps-cpp",
+    ],
+    extras_require={
+        "test": [
+            "pytest>=7",
+            "ruff>=0.5",
+            "scipy>=1.10",
+            "rosbags>=0.10",
+        ],
+    },
+    zip_safe=False,
+    maintainer="saccadic_hovercraft maintainers",
+    maintainer_email="maintainers@saccadic-hovercraft.org",
+    description="Insect-inspired saccadic autopilot for a simulated hovercraft (ROS 2 Jazzy)",
+    license="BSD-3-Clause",
+    entry_points={"console_scripts": [f"{name} = {target}" for name, target in CONSOLE_SCRIPTS]},
+)
