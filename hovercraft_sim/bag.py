@@ -1,0 +1,1333 @@
+"""rosbag2-compatible bag directories in MCAP: writer, reader and repair of cut files.
+
+A bag is a directory ``<name>/`` holding ``<name>_0.mcap`` and ``metadata.yaml`` (rosbag2
+metadata version 9, ROS 2 Jazzy).  The files open in ``ros2 bag info/play``
+(rosbag2_storage_mcap), in Foxglove and in the pure-Python ``rosbags`` reader:
+
+- header profile ``ros2``; one Schema per message type, encoding ``ros2msg``, whose text is the
+  installed ``share/<pkg>/msg/<Type>.msg`` followed by every dependency once, assembled the way
+  rosbag2_storage_mcap does it (see :func:`message_definition`);
+- one Channel per topic, message encoding ``cdr``, metadata ``offered_qos_profiles`` (YAML
+  string) and ``topic_type_hash`` (``RIHS01_...`` or empty);
+- chunk-level compression (zstd, else lz4, else none), message indexes, chunk indexes,
+  statistics and a summary, and a ``rosbag2`` Metadata record with key ``serialized_metadata``.
+
+All times are integer nanoseconds [ns].  ``log_time`` is the receive (recording) time and must
+be >= 1 and non-decreasing within a file; ``publish_time`` is the send time.
+
+Message objects are serialized with ``rclpy.serialization.serialize_message`` and read back with
+``deserialize_message``; rclpy is imported on first use only, so the bytes paths
+(:meth:`BagWriter.write` with CDR bytes, :meth:`BagReader.raw_messages`, :func:`repair`) work
+without it.  No ROS graph is started.
+"""
+
+from __future__ import annotations
+
+import functools
+import heapq
+import importlib
+import io
+import json
+import operator
+import os
+import re
+import shutil
+import struct
+import sys
+import warnings
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.summary import Summary
+from mcap.writer import CompressionType, Writer
+
+from hovercraft_sim.errors import BagError
+
+__all__ = [
+    "BagError",
+    "BagReader",
+    "BagWriter",
+    "QosSpec",
+    "TopicInfo",
+    "compute_metadata",
+    "message_definition",
+    "repair",
+    "type_hash",
+]
+
+METADATA_VERSION = 9
+ROS_DISTRO = "jazzy"
+STORAGE_IDENTIFIER = "mcap"
+METADATA_FILE = "metadata.yaml"
+PROFILE = "ros2"
+SCHEMA_ENCODING = "ros2msg"
+MESSAGE_ENCODING = "cdr"
+#: Compression names accepted by :class:`BagWriter`, in order of preference.
+COMPRESSIONS = ("zstd", "lz4", "none")
+
+_MAGIC = b"\x89MCAP0\r\n"
+_DELIMITER = "=" * 80
+# rmw's RMW_DURATION_INFINITE as rosbag2 writes it: {sec: INT64_MAX // 1e9, nsec: ...}.
+_INFINITE_SEC = 9223372036
+_INFINITE_NSEC = 854775807
+_MAX_DEPENDENCY_DEPTH = 50  # rosbag2_storage_mcap's MESSAGE_DEFINITION_SOURCE_MAX_RECURSION_DEPTH
+_MAX_TIME_NS = 2**64 - 1
+
+# Type names: "pkg/msg/Type" or "pkg/Type" (the second is how .msg fields name types).
+_TYPE_NAME_RE = re.compile(r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:msg/)?([a-zA-Z][a-zA-Z0-9_]*)$")
+# Field types of a .msg text, as rosbag2_storage_mcap matches them ("pkg/Type" in "pkg/Type[] x").
+_MSG_FIELD_TYPE_RE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+# rosbag2's primitive list plus "wstring": rosbag2 would look for a message named "wstring",
+# fail and fall back to an IDL schema; a ros2msg schema with a wstring field is still valid.
+_PRIMITIVE_TYPES = frozenset(
+    (
+        "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+        "int32", "uint32", "int64", "uint64", "string", "wstring",
+    )
+)
+
+# Metadata version <= 8 stored the QoS policies as rmw enum integers.
+_HISTORY_FROM_INT = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
+_RELIABILITY_FROM_INT = {
+    0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available",
+}
+_DURABILITY_FROM_INT = {
+    0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available",
+}
+_LIVELINESS_FROM_INT = {
+    0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available",
+}
+
+
+def _library_identifier() -> str:
+    try:
+        own = version("saccadic_hovercraft")
+    except PackageNotFoundError:
+        own = "dev"
+    try:
+        mcap_version = version("mcap")
+    except PackageNotFoundError:
+        mcap_version = "unknown"
+    return f"saccadic_hovercraft/{own} (mcap-python/{mcap_version})"
+
+
+_LIBRARY = _library_identifier()
+
+
+# --------------------------------------------------------------------------------------------
+# QoS
+
+
+def _infinite() -> dict[str, int]:
+    return {"sec": _INFINITE_SEC, "nsec": _INFINITE_NSEC}
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """The offered QoS of a recorded topic, as far as playback needs it.
+
+    Attributes:
+        reliability: ``"reliable"`` or ``"best_effort"``.
+        durability: ``"volatile"`` or ``"transient_local"`` (latched topics, e.g. map markers).
+        history: ``"keep_last"`` or ``"keep_all"``.
+        depth: queue depth [messages], >= 0 (0: unknown, as rosbag2 records graph offers).
+
+    Deadline, lifespan and liveliness lease are infinite and liveliness is automatic, which is
+    what rclpy publishers offer by default.
+    """
+
+    reliability: str = "reliable"
+    durability: str = "volatile"
+    history: str = "keep_last"
+    depth: int = 10
+
+    def __post_init__(self) -> None:
+        if self.reliability not in ("reliable", "best_effort"):
+            raise BagError(
+                f"QoS reliability must be 'reliable' or 'best_effort', got {self.reliability!r}"
+            )
+        if self.durability not in ("volatile", "transient_local"):
+            raise BagError(
+                f"QoS durability must be 'volatile' or 'transient_local', got {self.durability!r}"
+            )
+        if self.history not in ("keep_last", "keep_all"):
+            raise BagError(f"QoS history must be 'keep_last' or 'keep_all', got {self.history!r}")
+        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or self.depth < 0:
+            raise BagError(f"QoS depth must be an integer >= 0, got {self.depth!r}")
+
+    def to_profile(self) -> dict[str, Any]:
+        """One profile as rosbag2 Jazzy encodes it (metadata version 9, keys in its order)."""
+        return {
+            "history": self.history,
+            "depth": self.depth,
+            "reliability": self.reliability,
+            "durability": self.durability,
+            "deadline": _infinite(),
+            "lifespan": _infinite(),
+            "liveliness": "automatic",
+            "liveliness_lease_duration": _infinite(),
+            "avoid_ros_namespace_conventions": False,
+        }
+
+    def to_yaml(self) -> str:
+        """The ``offered_qos_profiles`` string: a YAML list holding this one profile."""
+        return _dump_yaml([self.to_profile()])
+
+    @classmethod
+    def from_yaml(cls, text: str) -> QosSpec:
+        """Parse an ``offered_qos_profiles`` string (first profile of the list).
+
+        Accepts metadata version 9 (policy names) and <= 8 (rmw enum integers).  An empty
+        string or list gives the default.  Policies this class cannot express are mapped to the
+        rmw defaults: ``system_default``/``unknown``/``best_available`` reliability to
+        ``reliable``, durability to ``volatile``, history to ``keep_last``.
+        """
+        if not isinstance(text, str):
+            raise BagError(f"offered_qos_profiles must be a YAML string, got {type(text).__name__}")
+        try:
+            data = yaml.safe_load(text) if text.strip() else []
+        except yaml.YAMLError as e:
+            raise BagError(f"offered_qos_profiles is not valid YAML: {text[:80]!r}") from e
+        if isinstance(data, dict):
+            data = [data]
+        if not isinstance(data, list):
+            raise BagError(f"offered_qos_profiles is not a YAML list: {text[:80]!r}")
+        if not data:
+            return cls()
+        profile = data[0]
+        if not isinstance(profile, dict):
+            raise BagError(f"offered_qos_profiles[0] is not a mapping: {text[:80]!r}")
+        history = _policy_name(profile.get("history", "keep_last"), _HISTORY_FROM_INT)
+        reliability = _policy_name(profile.get("reliability", "reliable"), _RELIABILITY_FROM_INT)
+        durability = _policy_name(profile.get("durability", "volatile"), _DURABILITY_FROM_INT)
+        depth = profile.get("depth", 10)
+        if isinstance(depth, bool) or not isinstance(depth, int) or depth < 0:
+            raise BagError(f"offered_qos_profiles depth must be an integer >= 0, got {depth!r}")
+        return cls(
+            reliability=reliability if reliability == "best_effort" else "reliable",
+            durability=durability if durability == "transient_local" else "volatile",
+            history=history if history == "keep_all" else "keep_last",
+            depth=depth,
+        )
+
+
+def _policy_name(value: Any, from_int: dict[int, str]) -> str:
+    if isinstance(value, bool):
+        raise BagError(f"QoS policy value must be a name or an rmw enum integer, got {value!r}")
+    if isinstance(value, int):
+        if value not in from_int:
+            raise BagError(f"unknown rmw QoS policy enum value {value}")
+        return from_int[value]
+    if isinstance(value, str):
+        return value.lower()
+    raise BagError(f"QoS policy value must be a name or an rmw enum integer, got {value!r}")
+
+
+def _qos_profiles_v9(text: str) -> list[dict[str, Any]]:
+    """The channel's ``offered_qos_profiles`` string as the YAML list metadata.yaml v9 holds."""
+    if not text.strip():
+        return []
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        raise BagError(f"offered_qos_profiles is not valid YAML: {text[:80]!r}") from e
+    if isinstance(data, dict):
+        data = [data]
+    if not isinstance(data, list):
+        raise BagError(f"offered_qos_profiles is not a YAML list: {text[:80]!r}")
+    tables = {
+        "history": _HISTORY_FROM_INT,
+        "reliability": _RELIABILITY_FROM_INT,
+        "durability": _DURABILITY_FROM_INT,
+        "liveliness": _LIVELINESS_FROM_INT,
+    }
+    profiles = []
+    for item in data:
+        if not isinstance(item, dict):
+            raise BagError(f"offered_qos_profiles entry is not a mapping: {item!r}")
+        profile = dict(item)
+        for key, table in tables.items():
+            if key in profile:
+                profile[key] = _policy_name(profile[key], table)
+        profiles.append(profile)
+    return profiles
+
+
+# --------------------------------------------------------------------------------------------
+# YAML in the layout rosbag2 (yaml-cpp) writes: block style, keys in insertion order, null as ~.
+
+
+class _Dumper(yaml.SafeDumper):
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+_Dumper.add_representer(
+    type(None), lambda dumper, _value: dumper.represent_scalar("tag:yaml.org,2002:null", "~")
+)
+
+
+def _dump_yaml(data: Any) -> str:
+    text = yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False, width=1000)
+    return text.rstrip("\n")
+
+
+# --------------------------------------------------------------------------------------------
+# Message definitions, type hashes, message classes
+
+
+def _split_type(msg_type: str) -> tuple[str, str]:
+    """``"pkg/msg/Type"`` or ``"pkg/Type"`` -> ``("pkg", "Type")``; BagError otherwise."""
+    match = _TYPE_NAME_RE.match(msg_type) if isinstance(msg_type, str) else None
+    if match is None:
+        raise BagError(f"message type must look like 'pkg/msg/Type', got {msg_type!r}")
+    return match.group(1), match.group(2)
+
+
+def _full_type(msg_type: str) -> str:
+    package, name = _split_type(msg_type)
+    return f"{package}/msg/{name}"
+
+
+def _share_dir(package: str) -> Path | None:
+    """``share/<package>`` from the ament index if AMENT_PREFIX_PATH is set, else sys.prefix."""
+    if os.environ.get("AMENT_PREFIX_PATH"):
+        try:
+            from ament_index_python.packages import (
+                PackageNotFoundError as AmentPackageNotFound,
+            )
+            from ament_index_python.packages import get_package_share_directory
+        except ImportError:
+            pass
+        else:
+            try:
+                return Path(get_package_share_directory(package))
+            except (AmentPackageNotFound, ValueError):
+                pass
+    candidate = Path(sys.prefix) / "share" / package
+    return candidate if candidate.is_dir() else None
+
+
+def _interface_file(msg_type: str, suffix: str) -> Path:
+    package, name = _split_type(msg_type)
+    share = _share_dir(package)
+    if share is None:
+        searched = os.environ.get("AMENT_PREFIX_PATH") or sys.prefix
+        raise BagError(
+            f"unknown message type '{package}/msg/{name}': package {package!r} not installed "
+            f"(searched {searched})"
+        )
+    return share / "msg" / f"{name}{suffix}"
+
+
+@functools.cache
+def _msg_file_text(package: str, name: str) -> str:
+    path = _interface_file(f"{package}/{name}", ".msg")
+    try:
+        return path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise BagError(f"unknown message type '{package}/msg/{name}': no {path}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise BagError(f"cannot read message definition {path}: {e}") from e
+
+
+def _msg_dependencies(text: str, package: str) -> list[str]:
+    """Field types of a .msg text that are messages, as rosbag2 names them, sorted."""
+    dependencies = set()
+    for match in _MSG_FIELD_TYPE_RE.finditer(text):
+        field_type = match.group(1)
+        if field_type in _PRIMITIVE_TYPES:
+            continue
+        dependencies.add(field_type if "/" in field_type else f"{package}/{field_type}")
+    return sorted(dependencies)
+
+
+@functools.cache
+def _definition_of(full_type: str) -> str:
+    seen: set[str] = set()
+
+    def append_recursive(type_name: str, depth: int) -> str:
+        if depth <= 0:
+            raise BagError(f"message definition of {full_type!r}: dependencies nested too deep")
+        package, name = _split_type(type_name)
+        text = _msg_file_text(package, name)
+        parts = [text]
+        for dependency in _msg_dependencies(text, package):
+            if dependency in seen:
+                continue
+            seen.add(dependency)
+            parts.append(f"\n{_DELIMITER}\nMSG: {dependency}\n")
+            try:
+                parts.append(append_recursive(dependency, depth - 1))
+            except BagError as e:
+                if type_name != full_type:
+                    raise
+                raise BagError(f"message definition of {full_type!r}: {e}") from e
+        return "".join(parts)
+
+    return append_recursive(full_type, _MAX_DEPENDENCY_DEPTH)
+
+
+def message_definition(msg_type: str) -> str:
+    """Full ``ros2msg`` schema text of ``msg_type`` (``"sensor_msgs/msg/Range"``).
+
+    The installed ``share/<pkg>/msg/<Type>.msg`` text comes first; then each message type it
+    depends on, once, depth first in sorted order, each preceded by a newline, a line of 80
+    ``=`` and a line ``MSG: <pkg>/<Type>`` naming the type as the field does.  This is the text
+    rosbag2_storage_mcap (Jazzy) stores.  Cached per type.
+
+    Raises:
+        BagError: malformed type name, or a definition (of the type or a dependency) that is
+            not installed.
+    """
+    return _definition_of(_full_type(msg_type))
+
+
+@functools.cache
+def _type_hash_of(full_type: str) -> str:
+    path = _interface_file(full_type, ".json")
+    try:
+        description = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return ""
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise BagError(f"cannot read type description {path}: {e}") from e
+    try:
+        for entry in description["type_hashes"]:
+            if entry["type_name"] == full_type:
+                return str(entry["hash_string"])
+    except (KeyError, TypeError) as e:
+        raise BagError(f"type description {path} has no type_hashes list: {e}") from e
+    return ""
+
+
+def type_hash(msg_type: str) -> str:
+    """``RIHS01_<sha256>`` type description hash of ``msg_type`` from the installed
+    ``share/<pkg>/msg/<Type>.json``; ``""`` when that file does not exist.  Cached per type.
+    """
+    return _type_hash_of(_full_type(msg_type))
+
+
+@functools.cache
+def _message_class(full_type: str) -> type:
+    """The rclpy message class of ``"pkg/msg/Type"`` (what rosidl_runtime_py's get_message
+    returns; that package is not published for Jazzy on PyPI, so it is looked up directly)."""
+    package, name = _split_type(full_type)
+    try:
+        module = importlib.import_module(f"{package}.msg")
+    except ImportError as e:
+        raise BagError(
+            f"unknown message type {full_type!r}: Python module {package}.msg not installed"
+        ) from e
+    cls = getattr(module, name, None)
+    if cls is None or not hasattr(cls, "get_fields_and_field_types"):
+        raise BagError(f"unknown message type {full_type!r}: {package}.msg has no message {name}")
+    return cls
+
+
+@functools.lru_cache(maxsize=1)
+def _rclpy_serialization() -> Any:
+    try:
+        from rclpy import serialization
+    except ImportError as e:
+        raise BagError(
+            f"rclpy is needed to (de)serialize message objects: {e} "
+            "(pip install ros-jazzy-rclpy ros-jazzy-rmw-fastrtps-cpp)"
+        ) from e
+    return serialization
+
+
+# --------------------------------------------------------------------------------------------
+# One MCAP file with rosbag2 bookkeeping, shared by the writer and repair
+
+
+@dataclass
+class _Topic:
+    name: str
+    msg_type: str
+    serialization_format: str
+    qos_yaml: str
+    type_hash: str
+    count: int = 0
+
+
+def _compression_type(requested: str) -> tuple[str, CompressionType]:
+    """The compression to use: ``requested`` if its module is installed, else the next
+    available of zstd, lz4, none (with a RuntimeWarning)."""
+    if requested not in COMPRESSIONS:
+        raise BagError(f"compression must be one of {COMPRESSIONS}, got {requested!r}")
+    available = {"none": True}
+    for name, module in (("zstd", "zstandard"), ("lz4", "lz4.frame")):
+        try:
+            importlib.import_module(module)
+        except ImportError:
+            available[name] = False
+        else:
+            available[name] = True
+    order = [requested, *[c for c in COMPRESSIONS if c != requested]]
+    chosen = next(c for c in order if available[c])
+    if chosen != requested:
+        warnings.warn(
+            f"MCAP compression {requested!r} unavailable (module missing); using {chosen!r}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    types = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+    return chosen, types[chosen]
+
+
+class _McapFile:
+    """An open MCAP file being written: schemas, channels, messages and the closing records."""
+
+    def __init__(self, stream: BinaryIO, file_name: str, chunk_size: int, compression: str):
+        self.file_name = file_name
+        self.compression, compression_type = _compression_type(compression)
+        self._stream = stream
+        self._writer = Writer(stream, chunk_size=chunk_size, compression=compression_type)
+        self._writer.start(profile=PROFILE, library=_LIBRARY)
+        self.channels: dict[int, _Topic] = {}
+        self.schema_names: dict[int, str] = {}
+        self.message_count = 0
+        self.start_ns: int | None = None
+        self.end_ns: int | None = None
+
+    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        schema_id = self._writer.register_schema(name=name, encoding=encoding, data=data)
+        self.schema_names[schema_id] = name
+        return schema_id
+
+    def add_channel(self, topic: _Topic, schema_id: int, metadata: dict[str, str]) -> int:
+        channel_id = self._writer.register_channel(
+            topic=topic.name,
+            message_encoding=topic.serialization_format,
+            schema_id=schema_id,
+            metadata=metadata,
+        )
+        self.channels[channel_id] = topic
+        return channel_id
+
+    def add_message(self, channel_id: int, log_time: int, publish_time: int, data: bytes) -> None:
+        self._writer.add_message(
+            channel_id=channel_id, log_time=log_time, data=data, publish_time=publish_time
+        )
+        self.channels[channel_id].count += 1
+        self.message_count += 1
+        if self.start_ns is None or log_time < self.start_ns:
+            self.start_ns = log_time
+        if self.end_ns is None or log_time > self.end_ns:
+            self.end_ns = log_time
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        self._writer.add_metadata(name, data)
+
+    def add_attachment(self, attachment: Attachment) -> None:
+        self._writer.add_attachment(
+            create_time=attachment.create_time,
+            log_time=attachment.log_time,
+            name=attachment.name,
+            media_type=attachment.media_type,
+            data=attachment.data,
+        )
+
+    def flush(self) -> None:
+        self._writer.flush()
+
+    def finish(self) -> dict[str, Any]:
+        """Write the rosbag2 Metadata record and the summary; return the metadata document."""
+        document = _metadata_document(
+            [(self.file_name, self.start_ns, self.end_ns, self.message_count)],
+            list(self.channels.values()),
+        )
+        self._writer.add_metadata(
+            "rosbag2",
+            {
+                "serialized_metadata": _dump_yaml(document["rosbag2_bagfile_information"]),
+                "ROS_DISTRO": ROS_DISTRO,
+            },
+        )
+        self._writer.finish()
+        self._stream.flush()
+        return document
+
+
+def _metadata_document(
+    files: list[tuple[str, int | None, int | None, int]], topics: list[_Topic]
+) -> dict[str, Any]:
+    """metadata.yaml content; ``files`` holds (name, first log time, last log time, count)."""
+    starts = [start for _, start, _, count in files if count and start is not None]
+    ends = [end for _, _, end, count in files if count and end is not None]
+    start = min(starts) if starts else 0
+    duration = max(ends) - start if ends else 0
+    info: dict[str, Any] = {
+        "version": METADATA_VERSION,
+        "storage_identifier": STORAGE_IDENTIFIER,
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(count for *_, count in files),
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": topic.name,
+                    "type": topic.msg_type,
+                    "serialization_format": topic.serialization_format,
+                    "offered_qos_profiles": _qos_profiles_v9(topic.qos_yaml),
+                    "type_description_hash": topic.type_hash,
+                },
+                "message_count": topic.count,
+            }
+            for topic in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [name for name, *_ in files],
+        "files": [
+            {
+                "path": name,
+                "starting_time": {"nanoseconds_since_epoch": first if count else 0},
+                "duration": {"nanoseconds": last - first if count else 0},
+                "message_count": count,
+            }
+            for name, first, last, count in files
+        ],
+        "custom_data": None,
+        "ros_distro": ROS_DISTRO,
+    }
+    return {"rosbag2_bagfile_information": info}
+
+
+def _write_metadata_yaml(directory: Path, document: dict[str, Any]) -> Path:
+    target = directory / METADATA_FILE
+    tmp = directory / f".{METADATA_FILE}.tmp"
+    try:
+        tmp.write_text(_dump_yaml(document) + "\n", encoding="utf-8")
+        os.replace(tmp, target)
+    except OSError as e:
+        raise BagError(f"cannot write {target}: {e}") from e
+    return target
+
+
+# --------------------------------------------------------------------------------------------
+# Writer
+
+
+_BAG_ENTRY_RE = re.compile(
+    r"^(metadata\.yaml|\.metadata\.yaml\.tmp|.*\.mcap(\.truncated(\.\d+)?)?|\..*\.mcap\.repair)$"
+)
+
+
+def _prepare_directory(directory: Path, overwrite: bool) -> None:
+    if directory.exists() and not directory.is_dir():
+        raise BagError(f"bag directory {directory} exists and is not a directory")
+    if directory.is_dir():
+        try:
+            entries = sorted(p.name for p in directory.iterdir())
+        except OSError as e:
+            raise BagError(f"bag directory {directory} is not readable: {e}") from e
+        if entries:
+            if not overwrite:
+                raise BagError(
+                    f"bag directory {directory} is not empty ({', '.join(entries[:3])}"
+                    f"{', ...' if len(entries) > 3 else ''}); pass overwrite=True to replace it"
+                )
+            foreign = [name for name in entries if not _BAG_ENTRY_RE.match(name)]
+            if foreign:
+                raise BagError(
+                    f"bag directory {directory} holds files that are not part of a bag "
+                    f"({', '.join(foreign[:3])}); not overwriting it"
+                )
+            try:
+                shutil.rmtree(directory)
+            except OSError as e:
+                raise BagError(f"cannot remove old bag directory {directory}: {e}") from e
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise BagError(f"cannot create bag directory {directory}: {e}") from e
+
+
+@dataclass
+class _WriterTopic:
+    channel_id: int
+    msg_type: str
+    cls: type | None = None
+
+
+class BagWriter:
+    """Writes one rosbag2 bag directory ``<directory>/<name>_0.mcap`` + ``metadata.yaml``.
+
+    Use as a context manager, or call :meth:`finish` (idempotent) yourself: until then the
+    .mcap has no summary (a cut file can be recovered with :func:`repair`) and there is no
+    metadata.yaml.
+
+    Args:
+        directory: bag directory; created (with parents).  Its last component names the file.
+        chunk_size: uncompressed chunk size [bytes] after which a chunk is compressed and
+            written; smaller chunks lose less on a kill, larger ones compress better.
+        compression: ``"zstd"`` (default), ``"lz4"`` or ``"none"``; chunk-level, which every
+            reader of MCAP decompresses.  Falls back to the next available one if the
+            compressor module is missing.
+        overwrite: replace an existing non-empty bag directory (only if it holds nothing but
+            bag files).
+
+    Raises:
+        BagError: the directory exists and is not empty (and not ``overwrite``), exists as a
+            file, or cannot be created or written; bad ``chunk_size`` or ``compression``.
+    """
+
+    def __init__(
+        self,
+        directory: str | Path,
+        *,
+        chunk_size: int = 256 * 1024,
+        compression: str = "zstd",
+        overwrite: bool = False,
+    ) -> None:
+        self._file: _McapFile | None = None
+        self._result: Path | None = None
+        if isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+            raise BagError(f"chunk_size must be a positive integer [bytes], got {chunk_size!r}")
+        self.directory = Path(directory)
+        name = self.directory.resolve().name
+        if not name:
+            raise BagError(f"bag directory {directory!s} has no name to call its file after")
+        self.path = self.directory / f"{name}_0.mcap"
+        _compression_type(compression)  # validate before touching the file system
+        _prepare_directory(self.directory, overwrite)
+        try:
+            stream = open(self.path, "xb")  # noqa: SIM115 (closed in finish())
+        except OSError as e:
+            raise BagError(f"cannot write bag file {self.path}: {e}") from e
+        try:
+            self._file = _McapFile(stream, self.path.name, chunk_size, compression)
+        except BaseException:
+            stream.close()
+            raise
+        self._stream = stream
+        self._topics: dict[str, _WriterTopic] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._last_log_time = 0
+
+    # -- properties ---------------------------------------------------------------------------
+
+    @property
+    def compression(self) -> str:
+        """The chunk compression in use: ``"zstd"``, ``"lz4"`` or ``"none"``."""
+        assert self._file is not None
+        return self._file.compression
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Messages written so far per topic."""
+        assert self._file is not None
+        return {topic.name: topic.count for topic in self._file.channels.values()}
+
+    @property
+    def finished(self) -> bool:
+        return self._result is not None
+
+    # -- writing ------------------------------------------------------------------------------
+
+    def add_topic(self, topic: str, msg_type: str, qos: QosSpec | None = None) -> None:
+        """Register ``topic`` (e.g. ``"/range/front"``) carrying ``msg_type``
+        (``"sensor_msgs/msg/Range"``) as offered with ``qos`` (default :class:`QosSpec`).
+
+        Registers the type's schema once per file.  Registering a topic again with the same
+        type and QoS does nothing.
+
+        Raises:
+            BagError: after finish(); a topic name not starting with ``/``; a topic already
+                registered with another type or QoS; an unknown message type.
+        """
+        self._check_open()
+        qos = QosSpec() if qos is None else qos
+        if not isinstance(qos, QosSpec):
+            raise BagError(f"topic {topic!r}: qos must be a QosSpec, got {type(qos).__name__}")
+        if not isinstance(topic, str) or not topic.startswith("/") or len(topic) < 2:
+            raise BagError(f"topic name must start with '/', got {topic!r}")
+        full_type = _full_type(msg_type)
+        assert self._file is not None
+        existing = self._topics.get(topic)
+        if existing is not None:
+            record = self._file.channels[existing.channel_id]
+            if record.msg_type == full_type and record.qos_yaml == qos.to_yaml():
+                return
+            raise BagError(
+                f"topic {topic!r} already added as {record.msg_type} with other QoS or type; "
+                f"cannot add it as {full_type}"
+            )
+        schema_id = self._schema_ids.get(full_type)
+        if schema_id is None:
+            definition = message_definition(full_type)
+            schema_id = self._file.add_schema(full_type, SCHEMA_ENCODING, definition.encode())
+            self._schema_ids[full_type] = schema_id
+        record = _Topic(
+            name=topic,
+            msg_type=full_type,
+            serialization_format=MESSAGE_ENCODING,
+            qos_yaml=qos.to_yaml(),
+            type_hash=type_hash(full_type),
+        )
+        channel_id = self._file.add_channel(
+            record,
+            schema_id,
+            {"offered_qos_profiles": record.qos_yaml, "topic_type_hash": record.type_hash},
+        )
+        self._topics[topic] = _WriterTopic(channel_id=channel_id, msg_type=full_type)
+
+    def write(
+        self,
+        topic: str,
+        msg_or_cdr: Any,
+        log_time_ns: int,
+        publish_time_ns: int | None = None,
+    ) -> None:
+        """Append one message.
+
+        Args:
+            topic: a topic registered with :meth:`add_topic`.
+            msg_or_cdr: an rclpy message object of the topic's type, or its CDR serialization
+                (``bytes``/``bytearray``/``memoryview``, e.g. from a ``raw=True`` subscription).
+            log_time_ns: receive/record time [ns], >= 1, not earlier than the previous write.
+            publish_time_ns: send time [ns], >= 0; defaults to ``log_time_ns``.
+
+        Raises:
+            BagError: after finish(); unknown topic; wrong message type; log time < 1 or going
+                backwards; bad publish time; CDR shorter than its 4-byte encapsulation header.
+        """
+        self._check_open()
+        state = self._topics.get(topic)
+        if state is None:
+            raise BagError(f"topic {topic!r} was not added to {self.path} (call add_topic first)")
+        if isinstance(msg_or_cdr, bytes):
+            data = msg_or_cdr
+        elif isinstance(msg_or_cdr, (bytearray, memoryview)):
+            data = bytes(msg_or_cdr)
+        else:
+            cls = state.cls
+            if cls is None:
+                cls = state.cls = _message_class(state.msg_type)
+            if type(msg_or_cdr) is not cls:
+                raise BagError(
+                    f"topic {topic!r} carries {state.msg_type}, got {type(msg_or_cdr).__name__}"
+                )
+            data = _rclpy_serialization().serialize_message(msg_or_cdr)
+        if len(data) < 4:
+            raise BagError(
+                f"topic {topic!r}: CDR data of {len(data)} bytes is shorter than its header"
+            )
+        try:
+            log_time = operator.index(log_time_ns)
+            publish_time = log_time if publish_time_ns is None else operator.index(publish_time_ns)
+        except TypeError:
+            raise BagError(
+                f"topic {topic!r}: times must be integer nanoseconds, got log_time_ns="
+                f"{log_time_ns!r}, publish_time_ns={publish_time_ns!r}"
+            ) from None
+        if not 1 <= log_time <= _MAX_TIME_NS:
+            raise BagError(f"topic {topic!r}: log_time_ns must be in [1, 2**64), got {log_time}")
+        if log_time < self._last_log_time:
+            raise BagError(
+                f"topic {topic!r}: log_time_ns {log_time} is before the previous message's "
+                f"{self._last_log_time} in {self.path}"
+            )
+        if not 0 <= publish_time <= _MAX_TIME_NS:
+            raise BagError(
+                f"topic {topic!r}: publish_time_ns must be in [0, 2**64), got {publish_time}"
+            )
+        assert self._file is not None
+        self._file.add_message(state.channel_id, log_time, publish_time, data)
+        self._last_log_time = log_time
+
+    def flush(self) -> None:
+        """Close the chunk being built and flush it to the file (no fsync), so that a killed
+        process loses at most what was written after this call."""
+        self._check_open()
+        assert self._file is not None
+        self._file.flush()
+
+    def finish(self) -> Path:
+        """Close the .mcap (summary, statistics, indexes, rosbag2 metadata record) and write
+        metadata.yaml.  Returns the bag directory.  Calling it again returns the same path."""
+        if self._result is not None:
+            return self._result
+        file = self._file
+        assert file is not None
+        try:
+            document = file.finish()
+        except OSError as e:
+            raise BagError(f"cannot finish bag file {self.path}: {e}") from e
+        finally:
+            self._result = self.directory
+            self._stream.close()
+        _write_metadata_yaml(self.directory, document)
+        return self.directory
+
+    def _check_open(self) -> None:
+        if self._result is not None:
+            raise BagError(f"bag {self.directory} is already finished")
+
+    def __enter__(self) -> BagWriter:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.finish()
+
+    def __del__(self) -> None:
+        if getattr(self, "_file", None) is not None and getattr(self, "_result", 1) is None:
+            warnings.warn(
+                f"BagWriter for {self.directory} was never finished; its .mcap has no summary "
+                "(use `with BagWriter(...)` or call finish())",
+                ResourceWarning,
+                stacklevel=2,
+            )
+
+    def __repr__(self) -> str:
+        state = "finished" if self._result is not None else "open"
+        return f"BagWriter({str(self.directory)!r}, {state})"
+
+
+# --------------------------------------------------------------------------------------------
+# Reading
+
+
+@dataclass
+class TopicInfo:
+    """A topic of a bag: name, ``pkg/msg/Type``, message count and offered QoS."""
+
+    name: str
+    msg_type: str
+    count: int
+    qos: QosSpec
+
+
+def _check_magic(path: Path, stream: BinaryIO) -> None:
+    stream.seek(0)
+    if stream.read(len(_MAGIC)) != _MAGIC:
+        raise BagError(f"{path}: not an MCAP file (bad magic)")
+
+
+def _truncated(path: Path) -> BagError:
+    return BagError(f"{path}: truncated: no summary (run `hovercraft bag repair`)")
+
+
+def _read_summary(path: Path, stream: BinaryIO) -> Summary:
+    """The summary of an MCAP file that was closed properly; BagError otherwise."""
+    _check_magic(path, stream)
+    stream.seek(0, io.SEEK_END)
+    size = stream.tell()
+    if size < 2 * len(_MAGIC):
+        raise _truncated(path)
+    stream.seek(size - len(_MAGIC))
+    if stream.read(len(_MAGIC)) != _MAGIC:
+        raise _truncated(path)
+    stream.seek(0)
+    try:
+        summary = SeekingReader(stream).get_summary()
+    except (McapError, struct.error, ValueError, KeyError) as e:
+        raise BagError(f"{path}: unreadable summary ({e}); run `hovercraft bag repair`") from e
+    if summary is None:
+        raise _truncated(path)
+    if summary.statistics is None:
+        raise BagError(f"{path}: summary has no Statistics record; run `hovercraft bag repair`")
+    return summary
+
+
+def _bag_files(path: Path) -> tuple[Path | None, list[Path], dict[str, Any] | None]:
+    """(bag directory or None, .mcap files in order, parsed metadata.yaml or None)."""
+    if not path.exists():
+        raise BagError(f"bag not found: {path}")
+    if path.is_file():
+        directory = path.parent if (path.parent / METADATA_FILE).is_file() else None
+        return directory, [path], None
+    metadata_path = path / METADATA_FILE
+    if metadata_path.is_file():
+        try:
+            document = yaml.safe_load(metadata_path.read_text(encoding="utf-8"))
+            info = document["rosbag2_bagfile_information"]
+            names = [str(name) for name in info["relative_file_paths"]]
+        except (OSError, UnicodeDecodeError, yaml.YAMLError, KeyError, TypeError) as e:
+            raise BagError(f"{metadata_path}: not rosbag2 metadata ({e})") from e
+        if info.get("storage_identifier") != STORAGE_IDENTIFIER:
+            raise BagError(
+                f"{metadata_path}: storage {info.get('storage_identifier')!r} is not mcap"
+            )
+        files = [path / Path(name).name for name in names]
+        missing = [str(f) for f in files if not f.is_file()]
+        if missing:
+            raise BagError(f"{metadata_path}: listed bag files missing: {', '.join(missing)}")
+        return path, files, document
+    files = sorted(path.glob("*.mcap"))
+    if not files:
+        raise BagError(f"{path}: not a bag directory (no {METADATA_FILE} and no .mcap file)")
+    return path, files, None
+
+
+class BagReader:
+    """Reads a bag directory (or a single .mcap file) written by rosbag2 or :class:`BagWriter`.
+
+    Everything comes from the MCAP summaries (metadata.yaml only locates the files), so a
+    directory whose metadata.yaml was never written still reads.  No file stays open between
+    calls.
+
+    Attributes:
+        path: what was opened.
+        files: the .mcap files, in order.
+        metadata: metadata.yaml parsed, or None when there is none.
+        topics: per topic name, its :class:`TopicInfo`.
+        start_ns, end_ns: first and last log time [ns] (0 for an empty bag).
+        duration_ns: ``end_ns - start_ns`` [ns].
+        message_count: number of messages.
+
+    Raises:
+        BagError: missing path; a directory with neither metadata.yaml nor a .mcap; a file that
+            is not MCAP; a truncated file (no summary).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        _, self.files, self.metadata = _bag_files(self.path)
+        self.topics: dict[str, TopicInfo] = {}
+        self._summaries: list[Summary] = []
+        starts, ends, total = [], [], 0
+        for file in self.files:
+            try:
+                with open(file, "rb") as stream:
+                    summary = _read_summary(file, stream)
+            except OSError as e:
+                raise BagError(f"cannot read {file}: {e}") from e
+            self._summaries.append(summary)
+            stats = summary.statistics
+            assert stats is not None
+            if stats.message_count:
+                starts.append(stats.message_start_time)
+                ends.append(stats.message_end_time)
+                total += stats.message_count
+            for channel_id, channel in sorted(summary.channels.items()):
+                schema = summary.schemas.get(channel.schema_id)
+                msg_type = schema.name if schema is not None else ""
+                count = stats.channel_message_counts.get(channel_id, 0)
+                info = self.topics.get(channel.topic)
+                if info is None:
+                    try:
+                        qos = QosSpec.from_yaml(channel.metadata.get("offered_qos_profiles", ""))
+                    except BagError as e:
+                        raise BagError(f"{file}: topic {channel.topic!r}: {e}") from e
+                    self.topics[channel.topic] = TopicInfo(channel.topic, msg_type, count, qos)
+                else:
+                    info.count += count
+        self.start_ns = min(starts) if starts else 0
+        self.end_ns = max(ends) if ends else 0
+        self.duration_ns = self.end_ns - self.start_ns
+        self.message_count = total
+        self._classes: dict[str, type] = {}
+
+    def raw_messages(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+    ) -> Iterator[tuple[str, int, int, bytes]]:
+        """Yield ``(topic, log_time_ns, publish_time_ns, cdr)`` in log-time order.
+
+        Args:
+            topics: only these topics (default: all).
+            start_ns, end_ns: only log times in ``[start_ns, end_ns]`` [ns], both inclusive.
+
+        Raises:
+            BagError: a requested topic that the bag does not have.
+        """
+        selected = None if topics is None else list(topics)
+        if selected is not None:
+            unknown = [t for t in selected if t not in self.topics]
+            if unknown:
+                raise BagError(f"{self.path}: no topic {unknown[0]!r} in bag")
+        streams = [self._file_messages(f, selected, start_ns, end_ns) for f in self.files]
+        if len(streams) == 1:
+            yield from streams[0]
+        else:
+            yield from heapq.merge(*streams, key=operator.itemgetter(1))
+
+    def messages(
+        self,
+        topics: Iterable[str] | None = None,
+        start_ns: int | None = None,
+        end_ns: int | None = None,
+    ) -> Iterator[tuple[str, int, Any]]:
+        """Yield ``(topic, log_time_ns, rclpy message)`` in log-time order (see
+        :meth:`raw_messages` for the arguments).
+
+        Raises:
+            BagError: a message type with no installed Python message class.
+        """
+        deserialize = None
+        for topic, log_time, _publish_time, data in self.raw_messages(topics, start_ns, end_ns):
+            cls = self._classes.get(topic)
+            if cls is None:
+                msg_type = self.topics[topic].msg_type
+                try:
+                    cls = self._classes[topic] = _message_class(_full_type(msg_type))
+                except BagError as e:
+                    raise BagError(f"{self.path}: topic {topic!r}: {e}") from e
+            if deserialize is None:
+                deserialize = _rclpy_serialization().deserialize_message
+            yield topic, log_time, deserialize(data, cls)
+
+    def _file_messages(
+        self, file: Path, topics: list[str] | None, start_ns: int | None, end_ns: int | None
+    ) -> Iterator[tuple[str, int, int, bytes]]:
+        try:
+            with open(file, "rb") as stream:
+                reader = SeekingReader(stream)
+                for _schema, channel, message in reader.iter_messages(
+                    topics=topics, starting_at=start_ns, ending_at=end_ns, log_time_order=True
+                ):
+                    yield channel.topic, message.log_time, message.publish_time, message.data
+        except OSError as e:
+            raise BagError(f"cannot read {file}: {e}") from e
+        except (McapError, struct.error, ValueError) as e:
+            raise BagError(f"{file}: corrupt data ({e})") from e
+
+    def __repr__(self) -> str:
+        return (
+            f"BagReader({str(self.path)!r}, {len(self.topics)} topics, "
+            f"{self.message_count} messages, {self.duration_ns / 1e9:.3f} s)"
+        )
+
+
+def compute_metadata(path: str | Path) -> dict[str, Any]:
+    """Recompute the metadata.yaml document (``{"rosbag2_bagfile_information": {...}}``) from
+    the summaries of a closed .mcap file or of the .mcap files of a bag directory.
+
+    Raises:
+        BagError: as :class:`BagReader` (missing, not MCAP, truncated).
+    """
+    _, files, _ = _bag_files(Path(path))
+    file_rows: list[tuple[str, int | None, int | None, int]] = []
+    topics: list[_Topic] = []
+    for file in files:
+        try:
+            with open(file, "rb") as stream:
+                summary = _read_summary(file, stream)
+        except OSError as e:
+            raise BagError(f"cannot read {file}: {e}") from e
+        stats = summary.statistics
+        assert stats is not None
+        file_rows.append(
+            (file.name, stats.message_start_time, stats.message_end_time, stats.message_count)
+        )
+        by_name = {t.name: t for t in topics}
+        for channel_id, channel in sorted(summary.channels.items()):
+            count = stats.channel_message_counts.get(channel_id, 0)
+            if channel.topic in by_name:
+                by_name[channel.topic].count += count
+                continue
+            schema = summary.schemas.get(channel.schema_id)
+            topic = _Topic(
+                name=channel.topic,
+                msg_type=schema.name if schema is not None else "",
+                serialization_format=channel.message_encoding,
+                qos_yaml=channel.metadata.get("offered_qos_profiles", ""),
+                type_hash=channel.metadata.get("topic_type_hash", ""),
+                count=count,
+            )
+            topics.append(topic)
+            by_name[topic.name] = topic
+    return _metadata_document(file_rows, topics)
+
+
+# --------------------------------------------------------------------------------------------
+# Repair
+
+
+class _Bounded:
+    """A read-only view of the first ``end`` bytes of a binary stream."""
+
+    def __init__(self, stream: BinaryIO, end: int) -> None:
+        self._stream = stream
+        self._end = end
+
+    def read(self, size: int = -1) -> bytes:
+        remaining = self._end - self._stream.tell()
+        if remaining <= 0:
+            return b""
+        if size is None or size < 0 or size > remaining:
+            size = remaining
+        return self._stream.read(size)
+
+
+def _complete_records_end(stream: BinaryIO, size: int) -> int:
+    """Offset just past the last complete record of the data section (from byte 8 on)."""
+    position = len(_MAGIC)
+    while position + 9 <= size:
+        stream.seek(position)
+        head = stream.read(9)
+        opcode, length = head[0], struct.unpack("<Q", head[1:])[0]
+        if opcode == 0 or position + 9 + length > size:
+            break
+        position += 9 + length
+        if opcode == 0x02:  # Footer: the file is complete
+            break
+    return position
+
+
+def _chunk_errors() -> tuple[type[BaseException], ...]:
+    errors: list[type[BaseException]] = [McapError, struct.error, ValueError, RuntimeError]
+    try:
+        import zstandard
+
+        errors.append(zstandard.ZstdError)
+    except ImportError:
+        pass
+    return tuple(errors)
+
+
+@dataclass
+class _Salvage:
+    messages: int = 0
+    chunks: int = 0
+    bad_chunks: int = 0
+
+
+def _salvage(source: Path, target: Path) -> _Salvage:
+    """Copy every message of every complete, intact chunk (and every record outside chunks)
+    of the cut file ``source`` into a new, closed file ``target``."""
+    result = _Salvage()
+    chunk_errors = _chunk_errors()
+    with open(source, "rb") as stream, open(target, "wb") as out_stream:
+        _check_magic(source, stream)
+        stream.seek(0, io.SEEK_END)
+        end = _complete_records_end(stream, stream.tell())
+        stream.seek(0)
+        bounded: Any = _Bounded(stream, end)
+        records = StreamReader(bounded, emit_chunks=True).records
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            out = _McapFile(out_stream, target.name, 256 * 1024, "zstd")
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+
+        def copy(record: Any) -> None:
+            if isinstance(record, Schema):
+                if record.id not in schema_ids:
+                    schema_ids[record.id] = out.add_schema(
+                        record.name, record.encoding, record.data
+                    )
+            elif isinstance(record, Channel):
+                if record.id not in channel_ids:
+                    schema_id = schema_ids.get(record.schema_id, 0)
+                    topic = _Topic(
+                        name=record.topic,
+                        msg_type=out.schema_names.get(schema_id, ""),
+                        serialization_format=record.message_encoding,
+                        qos_yaml=record.metadata.get("offered_qos_profiles", ""),
+                        type_hash=record.metadata.get("topic_type_hash", ""),
+                    )
+                    channel_ids[record.id] = out.add_channel(
+                        topic, schema_id, dict(record.metadata)
+                    )
+            elif isinstance(record, Message):
+                channel_id = channel_ids.get(record.channel_id)
+                if channel_id is not None:
+                    out.add_message(channel_id, record.log_time, record.publish_time, record.data)
+                    result.messages += 1
+            elif isinstance(record, Metadata) and record.name != "rosbag2":
+                out.add_metadata(record.name, dict(record.metadata))
+            elif isinstance(record, Attachment):
+                out.add_attachment(record)
+
+        while True:
+            try:
+                record = next(records)
+            except (StopIteration, McapError, struct.error, ValueError):
+                break  # end of the complete records (EndOfFile) or a malformed one
+            if isinstance(record, Chunk):
+                try:
+                    inner = breakup_chunk(record, validate_crc=True)
+                except chunk_errors:
+                    result.bad_chunks += 1
+                    continue
+                result.chunks += 1
+                for item in inner:
+                    copy(item)
+            elif not isinstance(record, (Header, Footer)):
+                copy(record)
+        if result.messages == 0:
+            raise BagError(
+                f"{source}: nothing recoverable (no complete chunk with messages in the "
+                f"first {end} bytes)"
+            )
+        out.finish()
+    return result
+
+
+def _is_intact(file: Path) -> bool:
+    """True for a closed file, False for one without a usable summary; BagError if not MCAP."""
+    try:
+        with open(file, "rb") as stream:
+            _check_magic(file, stream)
+            try:
+                _read_summary(file, stream)
+            except BagError:
+                return False
+    except OSError as e:
+        raise BagError(f"cannot read {file}: {e}") from e
+    return True
+
+
+def _free_name(path: Path) -> Path:
+    if not path.exists():
+        return path
+    n = 1
+    while path.with_name(f"{path.name}.{n}").exists():
+        n += 1
+    return path.with_name(f"{path.name}.{n}")
+
+
+def repair(path: str | Path) -> Path:
+    """Make a bag whose .mcap was cut (killed writer, full disk) readable again.
+
+    Every .mcap without a summary is rewritten from what survives: records are read in file
+    order up to the last complete one, every message of every intact chunk is kept, and a new
+    closed file (summary, statistics, indexes, rosbag2 metadata record) replaces the cut one,
+    which is kept beside it as ``<file>.truncated``.  metadata.yaml is then rewritten from the
+    files.  A bag that is already intact only gets a metadata.yaml if it has none.
+
+    Args:
+        path: a bag directory, or a .mcap file (its directory is rewritten too if it holds a
+            metadata.yaml).
+
+    Returns:
+        The path to open with :class:`BagReader`: the bag directory, or the .mcap file given
+        when it is not in a bag directory.
+
+    Raises:
+        BagError: missing path, not MCAP, or nothing recoverable (no complete chunk with
+            messages), each naming the file.
+    """
+    directory, files, _ = _bag_files(Path(path))
+    repaired = False
+    for file in files:
+        if _is_intact(file):
+            continue
+        tmp = file.with_name(f".{file.name}.repair")
+        try:
+            _salvage(file, tmp)
+            os.replace(file, _free_name(file.with_name(f"{file.name}.truncated")))
+            os.replace(tmp, file)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        repaired = True
+    if directory is None:
+        return files[0]
+    if repaired or not (directory / METADATA_FILE).is_file():
+        _write_metadata_yaml(directory, compute_metadata(directory))
+    return directory
