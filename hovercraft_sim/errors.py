@@ -6,19 +6,15 @@ e.g. ``worlds/x.yaml: walls[3].points[2]: x coordinate is NaN``.
 
 from __future__ import annotations
 
+# The root and the parameter error live with the autopilot, which must run on a real
+# hovercraft without the simulator; the simulator's errors derive from them.
+from hovercraft_autopilot.errors import HovercraftError, ParameterError
+
 __all__ = ["BagError", "HovercraftError", "ParameterError", "WorldError"]
-
-
-class HovercraftError(Exception):
-    """Root of every error raised on purpose by the hovercraft packages."""
 
 
 class WorldError(HovercraftError, ValueError):
     """A world file, occupancy map or world geometry is invalid or cannot be read."""
-
-
-class ParameterError(HovercraftError, ValueError):
-    """A parameter (of the craft, its eye, its autopilot or a run) is out of range."""
 
 
 class BagError(HovercraftError):
