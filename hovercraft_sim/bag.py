@@ -34,6 +34,7 @@ import re
 import shutil
 import struct
 import sys
+import threading
 import warnings
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -714,6 +715,7 @@ class BagWriter:
         self._topics: dict[str, _WriterTopic] = {}
         self._schema_ids: dict[str, int] = {}
         self._last_log_time = 0
+        self._lock = threading.Lock()
 
     # -- properties ---------------------------------------------------------------------------
 
@@ -731,7 +733,14 @@ class BagWriter:
 
     @property
     def finished(self) -> bool:
+        """True once :meth:`finish` has run."""
         return self._result is not None
+
+    @property
+    def last_log_time_ns(self) -> int:
+        """Log time of the last message written [ns] (0 before the first); the next write
+        must not be earlier."""
+        return self._last_log_time
 
     # -- writing ------------------------------------------------------------------------------
 
@@ -746,6 +755,10 @@ class BagWriter:
             BagError: after finish(); a topic name not starting with ``/``; a topic already
                 registered with another type or QoS; an unknown message type.
         """
+        with self._lock:
+            self._add_topic(topic, msg_type, qos)
+
+    def _add_topic(self, topic: str, msg_type: str, qos: QosSpec | None) -> None:
         self._check_open()
         qos = QosSpec() if qos is None else qos
         if not isinstance(qos, QosSpec):
@@ -775,11 +788,14 @@ class BagWriter:
             qos_yaml=qos.to_yaml(),
             type_hash=type_hash(full_type),
         )
-        channel_id = self._file.add_channel(
-            record,
-            schema_id,
-            {"offered_qos_profiles": record.qos_yaml, "topic_type_hash": record.type_hash},
-        )
+        try:
+            channel_id = self._file.add_channel(
+                record,
+                schema_id,
+                {"offered_qos_profiles": record.qos_yaml, "topic_type_hash": record.type_hash},
+            )
+        except OSError as e:
+            raise BagError(f"cannot write bag file {self.path}: {e}") from e
         self._topics[topic] = _WriterTopic(channel_id=channel_id, msg_type=full_type)
 
     def write(
@@ -800,8 +816,17 @@ class BagWriter:
 
         Raises:
             BagError: after finish(); unknown topic; wrong message type; log time < 1 or going
-                backwards; bad publish time; CDR shorter than its 4-byte encapsulation header.
+                backwards; bad publish time; CDR shorter than its 4-byte encapsulation header;
+                the file cannot be written (e.g. disk full).
+
+        Safe to call from several threads (calls are serialized).
         """
+        with self._lock:
+            self._write(topic, msg_or_cdr, log_time_ns, publish_time_ns)
+
+    def _write(
+        self, topic: str, msg_or_cdr: Any, log_time_ns: int, publish_time_ns: int | None
+    ) -> None:
         self._check_open()
         state = self._topics.get(topic)
         if state is None:
@@ -843,32 +868,40 @@ class BagWriter:
                 f"topic {topic!r}: publish_time_ns must be in [0, 2**64), got {publish_time}"
             )
         assert self._file is not None
-        self._file.add_message(state.channel_id, log_time, publish_time, data)
+        try:
+            self._file.add_message(state.channel_id, log_time, publish_time, data)
+        except OSError as e:
+            raise BagError(f"cannot write bag file {self.path}: {e}") from e
         self._last_log_time = log_time
 
     def flush(self) -> None:
         """Close the chunk being built and flush it to the file (no fsync), so that a killed
         process loses at most what was written after this call."""
-        self._check_open()
-        assert self._file is not None
-        self._file.flush()
+        with self._lock:
+            self._check_open()
+            assert self._file is not None
+            try:
+                self._file.flush()
+            except OSError as e:
+                raise BagError(f"cannot write bag file {self.path}: {e}") from e
 
     def finish(self) -> Path:
         """Close the .mcap (summary, statistics, indexes, rosbag2 metadata record) and write
         metadata.yaml.  Returns the bag directory.  Calling it again returns the same path."""
-        if self._result is not None:
-            return self._result
-        file = self._file
-        assert file is not None
-        try:
-            document = file.finish()
-        except OSError as e:
-            raise BagError(f"cannot finish bag file {self.path}: {e}") from e
-        finally:
-            self._result = self.directory
-            self._stream.close()
-        _write_metadata_yaml(self.directory, document)
-        return self.directory
+        with self._lock:
+            if self._result is not None:
+                return self._result
+            file = self._file
+            assert file is not None
+            try:
+                document = file.finish()
+            except OSError as e:
+                raise BagError(f"cannot finish bag file {self.path}: {e}") from e
+            finally:
+                self._result = self.directory
+                self._stream.close()
+            _write_metadata_yaml(self.directory, document)
+            return self.directory
 
     def _check_open(self) -> None:
         if self._result is not None:
@@ -1078,7 +1111,14 @@ class BagReader:
                     raise BagError(f"{self.path}: topic {topic!r}: {e}") from e
             if deserialize is None:
                 deserialize = _rclpy_serialization().deserialize_message
-            yield topic, log_time, deserialize(data, cls)
+            try:
+                msg = deserialize(data, cls)
+            except RuntimeError as e:  # rclpy's RMWError: CDR does not match the type
+                raise BagError(
+                    f"{self.path}: topic {topic!r} at log time {log_time} ns: {len(data)} bytes "
+                    f"do not deserialize as {self.topics[topic].msg_type} ({e})"
+                ) from e
+            yield topic, log_time, msg
 
     def _file_messages(
         self, file: Path, topics: list[str] | None, start_ns: int | None, end_ns: int | None

@@ -447,6 +447,34 @@ def test_marker_array_schema_lists_every_nested_type_once() -> None:
     assert msg_lines == depth_first_order("visualization_msgs/msg/MarkerArray")
 
 
+def test_definition_from_the_ament_index_in_rosbag2_layout(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A package found through AMENT_PREFIX_PATH; the expected text is spelled out by hand."""
+    prefix = tmp_path / "prefix"
+    (prefix / "share/ament_index/resource_index/packages").mkdir(parents=True)
+    (prefix / "share/ament_index/resource_index/packages/hc_test_msgs").write_text("")
+    msg_dir = prefix / "share/hc_test_msgs/msg"
+    msg_dir.mkdir(parents=True)
+    top = "# a comment naming a type: std_msgs/Bool is not a field\nstd_msgs/Header header\n" \
+          "Inner[] inners  # same-package type\nInner[<=3] bounded\nstring<=8 label\n" \
+          "uint8 KIND=1\n"
+    inner = "float64 x\n"
+    (msg_dir / "Top.msg").write_text(top)
+    (msg_dir / "Inner.msg").write_text(inner)
+    (msg_dir / "Broken.msg").write_text("hc_test_msgs/Missing missing\n")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", os.pathsep.join([str(prefix), sys.prefix]))
+    header = msg_file("std_msgs/msg/Header").read_text()
+    time_text = msg_file("builtin_interfaces/msg/Time").read_text()
+    expected = (top + DELIMITER + "MSG: hc_test_msgs/Inner\n" + inner
+                + DELIMITER + "MSG: std_msgs/Header\n" + header
+                + DELIMITER + "MSG: builtin_interfaces/Time\n" + time_text)
+    assert message_definition("hc_test_msgs/msg/Top") == expected
+    assert type_hash("hc_test_msgs/msg/Top") == ""  # no .json installed
+    with pytest.raises(BagError, match=r"'hc_test_msgs/msg/Broken'.*hc_test_msgs/msg/Missing"):
+        message_definition("hc_test_msgs/msg/Broken")
+
+
 def test_type_hash_is_rihs01_from_the_installed_description() -> None:
     value = type_hash("sensor_msgs/msg/Range")
     assert value.startswith("RIHS01_") and len(value) == len("RIHS01_") + 64
@@ -858,6 +886,15 @@ def test_writer_rejects_unknown_topics_and_types(tmp_path: Path) -> None:
         message_definition("not a type")
     with pytest.raises(BagError, match=r"compression.*'brotli'"):
         BagWriter(tmp_path / "c", compression="brotli")
+
+
+def test_reader_reports_cdr_that_does_not_match_its_type(tmp_path: Path) -> None:
+    with BagWriter(tmp_path / "b") as writer:
+        writer.add_topic("/imu", "sensor_msgs/msg/Imu")
+        writer.write("/imu", b"\x00\x01\x00\x00\x01\x02", 5)
+        assert writer.last_log_time_ns == 5
+    with pytest.raises(BagError, match=r"'/imu' at log time 5 ns: 6 bytes.*sensor_msgs/msg/Imu"):
+        list(BagReader(tmp_path / "b").messages())
 
 
 def test_reader_rejects_unknown_message_type_when_deserializing(tmp_path: Path) -> None:
