@@ -104,7 +104,8 @@ _DURABILITY_FROM_INT = {
     0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available",
 }
 _LIVELINESS_FROM_INT = {
-    0: "system_default", 1: "automatic", 3: "manual_by_topic", 4: "unknown", 5: "best_available",
+    0: "system_default", 1: "automatic", 2: "manual_by_node", 3: "manual_by_topic", 4: "unknown",
+    5: "best_available",
 }
 
 
@@ -943,7 +944,10 @@ class TopicInfo:
 
 def _check_magic(path: Path, stream: BinaryIO) -> None:
     stream.seek(0)
-    if stream.read(len(_MAGIC)) != _MAGIC:
+    head = stream.read(len(_MAGIC))
+    if not head:
+        raise BagError(f"{path}: empty file (nothing recoverable)")
+    if head != _MAGIC:
         raise BagError(f"{path}: not an MCAP file (bad magic)")
 
 
@@ -977,6 +981,8 @@ def _bag_files(path: Path) -> tuple[Path | None, list[Path], dict[str, Any] | No
     """(bag directory or None, .mcap files in order, parsed metadata.yaml or None)."""
     if not path.exists():
         raise BagError(f"bag not found: {path}")
+    if path.name == METADATA_FILE and path.is_file():
+        path = path.parent
     if path.is_file():
         directory = path.parent if (path.parent / METADATA_FILE).is_file() else None
         return directory, [path], None

@@ -359,6 +359,7 @@ def test_directory_without_metadata_yaml_reads(written: tuple[Path, list], tmp_p
     assert reader.message_count == len(items)
     single = BagReader(copy / "flight_0.mcap")
     assert single.message_count == len(items)
+    assert BagReader(directory / "metadata.yaml").message_count == len(items)
 
 
 # --------------------------------------------------------------------------------------------
@@ -821,6 +822,16 @@ def test_reader_rejects_a_file_that_is_not_mcap(tmp_path: Path) -> None:
         BagReader(tmp_path)
     with pytest.raises(BagError, match=f"{path}: not an MCAP file"):
         repair(path)
+
+
+def test_empty_mcap_file_is_reported(tmp_path: Path) -> None:
+    (tmp_path / "b").mkdir()
+    path = tmp_path / "b" / "b_0.mcap"
+    path.write_bytes(b"")
+    with pytest.raises(BagError, match=f"{path}: empty file"):
+        BagReader(tmp_path / "b")
+    with pytest.raises(BagError, match=f"{path}: empty file"):
+        repair(tmp_path / "b")
 
 
 def test_reader_rejects_a_directory_without_bag_files(tmp_path: Path) -> None:
