@@ -16,6 +16,8 @@ class PIController:
 
     Output saturation [lo, hi] with conditional-integration anti-windup: the integral is
     not advanced when doing so would push a saturated output further into saturation.
+    Starts at rest (previous input zero), so that without saturation it is exactly the
+    Tustin difference equation u_k = u_{k-1} + K (tau + dt/2) e_k + K (dt/2 - tau) e_{k-1}.
     """
 
     def __init__(self, gain: float, tau: float, lo: float = -math.inf, hi: float = math.inf,
@@ -26,16 +28,16 @@ class PIController:
         self.lo = lo
         self.hi = hi
         self.integral = integral
-        self._prev_error: float | None = None
+        self._prev_error = 0.0
 
     def reset(self, integral: float = 0.0) -> None:
-        """Forget the past: integral set to ``integral``, no previous sample."""
+        """Back to rest: integral set to ``integral``, previous input zero."""
         self.integral = integral
-        self._prev_error = None
+        self._prev_error = 0.0
 
     def update(self, error: float, dt: float) -> float:
         """Advance by ``dt`` [s] with the new input sample ``error``; return the output."""
-        prev = error if self._prev_error is None else self._prev_error
+        prev = self._prev_error
         self._prev_error = error
         candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
         proportional = self.gain * self.tau * error

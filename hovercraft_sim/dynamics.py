@@ -23,17 +23,20 @@ classic pole-cancelling design; with it the side controller C_Vs's lead (a = 6, 
 lands at the crossover (about 1 rad/s, 47 deg phase margin) of the lateral loop at the
 paper's operating point.  It is a parameter; docs/model.md shows how results depend on it.
 
-Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), exponential
-(Lawson-Euler) scheme: the linear friction and actuation terms are integrated exactly for
-the step, the Coriolis coupling is taken at the mid-step yaw rate, heading is integrated
-exactly and position with mid-step velocity and heading.  The local error is O(dt^3);
-against a tight-tolerance Runge-Kutta reference it stays below 1e-6 m over 60 s
-(test/test_dynamics.py).  Inputs are held constant over each control period (zero-order
-hold) and saturate as the thrusters do (see :func:`saturate`).
+Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), an exponential
+integrator: yaw rate and heading are integrated exactly over the step (Eq. 1c is linear
+with held input); the body velocity v = V_f + i V_s obeys dv/dt = -(zeta/m + i c r) v + F/m,
+integrated exactly with r frozen at its step mean; position uses the mid-step velocity and
+heading (midpoint rule).  Exact for the stiff linear parts whatever the step, second order
+in the coupling; against a tight-tolerance Runge-Kutta reference (DOP853, rtol 1e-11) it
+stays within 1e-7 m and 5e-8 m/s over 6 s of hard manoeuvres (test/test_dynamics.py).
+Inputs are held constant over each control period (zero-order hold) and saturate as the
+thrusters do (see :func:`saturate`).
 """
 
 from __future__ import annotations
 
+import cmath
 import math
 from dataclasses import dataclass, field
 
@@ -114,7 +117,6 @@ class Hovercraft:
         self.params = params or HovercraftParams()
         self.state = state or State()
         p = self.params
-        self._a_v = math.exp(-p.zeta * p.dt / p.mass)
         self.u = (0.0, 0.0, 0.0)     #: last applied (saturated) control signals
         self.lift_fan = p.thrusters.lift_fan_nominal
 
@@ -136,33 +138,29 @@ class Hovercraft:
         dt = p.dt
         a_r = math.exp(-dt / tau)
         b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
-        a_v = self._a_v
-        m = p.mass
-        zeta = p.zeta
+        a = p.zeta / p.mass
         c = p.coriolis_factor
-        f_f = th.surge_gain * u_f
-        f_s = th.sway_gain * u_s
+        # Body velocity as a complex number v = V_f + i V_s:  dv/dt = -(a + i c r) v + b.
+        b = complex(th.surge_gain * u_f, th.sway_gain * u_s) / p.mass
         s = self.state
-        x, y, psi, v_f, v_s, r = s.x, s.y, s.psi, s.v_f, s.v_s, s.r
-        cos = math.cos
-        sin = math.sin
+        x, y, psi, r = s.x, s.y, s.psi, s.r
+        v = complex(s.v_f, s.v_s)
+        exp = cmath.exp
+        rect = cmath.rect
         for _ in range(n_steps):
             r_new = r_inf + (r - r_inf) * a_r
             dpsi = r_inf * dt + (r - r_inf) * b_r
-            r_mid = dpsi / dt
-            vf_inf = (f_f + m * c * r_mid * v_s) / zeta
-            vs_inf = (f_s - m * c * r_mid * v_f) / zeta
-            vf_new = vf_inf + (v_f - vf_inf) * a_v
-            vs_new = vs_inf + (v_s - vs_inf) * a_v
-            psi_mid = psi + 0.5 * dpsi
-            vf_mid = 0.5 * (v_f + vf_new)
-            vs_mid = 0.5 * (v_s + vs_new)
-            cp = cos(psi_mid)
-            sp = sin(psi_mid)
-            x += dt * (vf_mid * cp - vs_mid * sp)
-            y += dt * (vf_mid * sp + vs_mid * cp)
+            k = complex(a, c * dpsi / dt)      # yaw rate frozen at its step mean
+            v_inf = b / k
+            v_new = v_inf + (v - v_inf) * exp(-k * dt)
+            # world displacement: mid-step body velocity rotated by the mid-step heading
+            d = 0.5 * dt * (v + v_new) * rect(1.0, psi + 0.5 * dpsi)
+            x += d.real
+            y += d.imag
             psi += dpsi
-            v_f, v_s, r = vf_new, vs_new, r_new
+            v = v_new
+            r = r_new
+        v_f, v_s = v.real, v.imag
         psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
         s.x, s.y, s.psi, s.v_f, s.v_s, s.r = x, y, psi, v_f, v_s, r
         return s

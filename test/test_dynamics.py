@@ -1,0 +1,109 @@
+"""Hovercraft dynamics (Eq. 1, Table II) against independent references."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.thrusters import Command, ThrusterParams
+from hovercraft_sim.dynamics import (
+    TABLE_II_LIFT,
+    TABLE_II_TAU,
+    Hovercraft,
+    HovercraftParams,
+    State,
+    saturate,
+    yaw_time_constant,
+)
+
+TH = ThrusterParams()
+
+
+def reference_rhs(p: HovercraftParams, u_f: float, u_s: float, u_psi: float, lift: float):
+    """Eq. 1 written out directly from the paper, for scipy's integrator."""
+    tau = yaw_time_constant(lift)
+    mu = p.inertia / tau
+    k = TH.k_t * TH.u_batt
+
+    def rhs(_t, z):
+        _x, _y, psi, vf, vs, r = z
+        dvf = (2 * k * u_f + p.coriolis_factor * p.mass * vs * r - p.zeta * vf) / p.mass
+        dvs = (k * u_s - p.coriolis_factor * p.mass * vf * r - p.zeta * vs) / p.mass
+        dr = (2 * k * TH.arm * u_psi - mu * r) / p.inertia
+        return [vf * math.cos(psi) - vs * math.sin(psi), vf * math.sin(psi) + vs * math.cos(psi),
+                r, dvf, dvs, dr]
+    return rhs
+
+
+@pytest.mark.parametrize("cf", [2.0, 1.0], ids=["coriolis2", "coriolis1"])
+def test_integrator_matches_tight_runge_kutta(cf: float) -> None:
+    p = HovercraftParams(coriolis_factor=cf)
+    signals = [(0.3, 0.2, 0.4, 0.42), (0.05, -0.5, -0.3, 0.39), (-0.06, 0.1, 0.8, 0.36)]
+    craft = Hovercraft(p, State(1.0, 2.0, 0.3, 0.2, -0.1, 0.0))
+    z = [1.0, 2.0, 0.3, 0.2, -0.1, 0.0]
+    for u_f, u_s, u_psi, lift in signals:
+        cmd = Command(u_f * TH.surge_gain, u_s * TH.sway_gain, u_psi * TH.yaw_gain)
+        craft.advance(cmd, lift, 4000)          # 2 s at 2 kHz
+        sol = solve_ivp(reference_rhs(p, u_f, u_s, u_psi, lift), (0.0, 2.0), z, method="DOP853",
+                        rtol=1e-11, atol=1e-12)
+        z = list(sol.y[:, -1])
+    s = craft.state
+    # Measured: 4.5e-8 m, 1.6e-8 m/s, 1.5e-12 rad/s; the bounds leave a factor 2-3.
+    assert abs(s.x - z[0]) < 1e-7 and abs(s.y - z[1]) < 1e-7
+    assert abs(math.remainder(s.psi - z[2], 2 * math.pi)) < 1e-6
+    assert abs(s.v_f - z[3]) < 5e-8 and abs(s.v_s - z[4]) < 5e-8 and abs(s.r - z[5]) < 1e-9
+
+
+@pytest.mark.parametrize("lift,tau", list(zip(TABLE_II_LIFT, TABLE_II_TAU, strict=True)),
+                         ids=[f"lift{round(v * 100)}" for v in TABLE_II_LIFT])
+def test_yaw_step_response_has_table_ii_time_constant(lift: float, tau: float) -> None:
+    craft = Hovercraft()
+    cmd = Command(0.0, 0.0, 0.2 * TH.yaw_gain)
+    rates = []
+    for _ in range(4000):
+        craft.advance(cmd, lift, 1)
+        rates.append(craft.state.r)
+    rates = np.asarray(rates)
+    final = rates[-1]
+    t = (np.arange(len(rates)) + 1) * 0.0005
+    t63 = float(np.interp(final * (1 - math.exp(-1)), rates, t))
+    assert t63 == pytest.approx(tau, abs=0.0005)
+    # Static gain follows mu = J / tau: H = 2 K_T U_batt r tau / J.
+    assert final / 0.2 == pytest.approx(TH.yaw_gain * tau / 0.0125, rel=1e-3)
+
+
+def test_surge_terminal_speed_and_time_constant() -> None:
+    p = HovercraftParams()
+    craft = Hovercraft(p)
+    u_f = 0.04
+    cmd = Command(u_f * TH.surge_gain, 0.0, 0.0)
+    craft.advance(cmd, 0.42, 2 * 7000)      # one time constant m / zeta = 7 s
+    v_inf = u_f * TH.surge_gain / p.zeta
+    assert craft.state.v_f == pytest.approx(v_inf * (1 - math.exp(-1)), rel=1e-6)
+    craft.advance(cmd, 0.42, 2 * 70000)
+    assert craft.state.v_f == pytest.approx(v_inf, rel=1e-4)
+    assert craft.state.v_s == 0.0 and craft.state.y == 0.0
+
+
+def test_saturation_keeps_yaw_authority() -> None:
+    assert saturate(2.0, -3.0, 0.5) == (0.5, -1.0, 0.5)
+    assert saturate(-0.9, 0.2, -1.5) == (0.0, 0.2, -1.0)
+    assert saturate(0.1, 0.0, 0.0) == (0.1, 0.0, 0.0)
+
+
+def test_yaw_time_constant_interpolates_and_clamps() -> None:
+    assert yaw_time_constant(0.42) == pytest.approx(0.1882)
+    assert yaw_time_constant(0.50) == pytest.approx(0.1882)
+    assert yaw_time_constant(0.30) == pytest.approx(0.07172)
+    assert yaw_time_constant(0.365) == pytest.approx(0.5 * (0.07172 + 0.09437))
+
+
+@pytest.mark.parametrize("field,value", [("mass", -1.0), ("zeta", float("nan")),
+                                         ("coriolis_factor", 3.0), ("dt", 0.0)])
+def test_bad_parameters_are_refused_with_their_name(field: str, value: float) -> None:
+    with pytest.raises(ParameterError, match=f"HovercraftParams.{field}"):
+        HovercraftParams(**{field: value})
