@@ -74,7 +74,7 @@ class SensorFrame:
     t: float                       #: ns_to_seconds(stamp_ns)
     yaw_rate: float                #: gyro [rad/s]
     heading: float                 #: compass [rad], REP 103
-    of: np.ndarray | None          #: 8 LMS readings [rad/s] when the eye refreshed
+    of: np.ndarray | None          #: 8 LMS readings [rad/s] when the eye refreshed (float32 values)
     of_status: np.ndarray | None
     true_of: np.ndarray | None     #: Eq. 2 signed flows [rad/s] (ground truth)
     distances: np.ndarray | None   #: D_phi [m] (ground truth)
@@ -132,6 +132,9 @@ class Simulator:
             dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
             true_of = theoretical_of(dist, s.v_f, s.v_s, s.r, AZIMUTHS)
             of, status = self.eye.measure(true_of)
+            # The readings travel as sensor_msgs/Range, whose fields are float32: round them
+            # here, so that the batch runner uses exactly what a node receives.
+            of = of.astype(np.float32).astype(np.float64)
         stamp = self.stamp_ns()
         return SensorFrame(self.k, stamp, ns_to_seconds(stamp), yaw_rate, heading, of, status,
                            true_of, dist, s.copy())
