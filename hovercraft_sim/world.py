@@ -424,24 +424,26 @@ class VectorWorld(World):
         n_seg = len(self._ax)
         chunk = max(1, 2_000_000 // max(n_seg, 1))
         half_diag = h / math.sqrt(2.0)
-        lower: list[float] = []
-        nearest: list[tuple] = []
-        near: list[tuple] = []
+        dmin = np.concatenate([self._distances(cx[k:k + chunk], cy[k:k + chunk]).min(axis=1)
+                               for k in range(0, ncell, chunk)])
+        self._dmin = dmin
+        self._lower = (dmin - half_diag).tolist()
+        # Candidate lists are filled on first use (a flight visits few cells).
+        self._nearest: list[tuple | None] = [None] * ncell
+        self._near: list[tuple | None] = [None] * ncell
+
+    def _fill(self, k: int) -> None:
+        """Compute the two candidate lists of bucket cell ``k``."""
+        h = self._h
+        half_diag = h / math.sqrt(2.0)
+        cx = self._gx0 + (k % self._nx + 0.5) * h
+        cy = self._gy0 + (k // self._nx + 0.5) * h
+        d = self._distances(np.array([[cx]]), np.array([[cy]]))[0]
         segs = self._seg_py
-        for start in range(0, ncell, chunk):
-            d = self._distances(cx[start:start + chunk], cy[start:start + chunk])
-            dmin = d.min(axis=1)
-            lower.extend((dmin - half_diag).tolist())
-            for mask, out in ((d <= dmin[:, None] + 2.0 * half_diag + 1e-12, nearest),
-                              (d <= _NEAR_RADIUS + half_diag + 1e-12, near)):
-                rows, cols = np.nonzero(mask)
-                cuts = np.searchsorted(rows, np.arange(mask.shape[0] + 1)).tolist()
-                cl = cols.tolist()
-                out.extend(tuple(segs[k] for k in cl[cuts[r]:cuts[r + 1]])
-                           for r in range(mask.shape[0]))
-        self._lower = lower
-        self._nearest = nearest
-        self._near = near
+        self._nearest[k] = tuple(segs[i] for i in np.flatnonzero(
+            d <= self._dmin[k] + 2.0 * half_diag + 1e-12))
+        self._near[k] = tuple(segs[i] for i in np.flatnonzero(
+            d <= _NEAR_RADIUS + half_diag + 1e-12))
 
     def _distances(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """Point-to-segment distances [m]: points (M, 1) against all N segments -> (M, N)."""
@@ -514,8 +516,12 @@ class VectorWorld(World):
         if k >= 0:
             if self._lower[k] > radius + CONTACT_TOLERANCE:
                 return False
-            near = radius <= _NEAR_RADIUS
-            candidates = self._near[k] if near else self._within(x, y, radius)
+            if radius <= _NEAR_RADIUS:
+                if self._near[k] is None:
+                    self._fill(k)
+                candidates = self._near[k]
+            else:
+                candidates = self._within(x, y, radius)
         else:
             candidates = self._within(x, y, radius)
         c = math.cos(psi)
@@ -537,6 +543,8 @@ class VectorWorld(World):
             if not (math.isfinite(x) and math.isfinite(y)):
                 return math.nan
             return float(self._distances(np.array([[x]]), np.array([[y]])).min())
+        if self._nearest[k] is None:
+            self._fill(k)
         best = math.inf
         for ax, ay, ex, ey, inv_ee in self._nearest[k]:
             wx = x - ax
