@@ -1181,9 +1181,10 @@ def _validate_with_label(world: World, src: str) -> None:
         raise WorldError(text) from None
 
 
-def _image_grey(path: Path, src: str) -> tuple[np.ndarray, np.ndarray | None]:
-    """Pixel values (H, W) float in [0, 255] (colour averaged, as nav2 does) and the alpha
-    channel (or None), row 0 at the top of the image."""
+def _image_grey(path: Path, src: str) -> tuple[np.ndarray, int, np.ndarray | None]:
+    """Pixel levels (H, W) integers, their divisor (the grey value in [0, 255] is level /
+    divisor: colour channels are averaged, as nav2 does) and the alpha channel (or None);
+    row 0 at the top of the image."""
     try:
         from PIL import Image
     except ImportError as e:  # pragma: no cover - Pillow is a dependency
@@ -1205,13 +1206,12 @@ def _image_grey(path: Path, src: str) -> tuple[np.ndarray, np.ndarray | None]:
     except OSError as e:
         raise WorldError(f"{src}: image: cannot read {path}: {_fmt(str(e))}") from e
     if mode == "L":
-        return arr.astype(float), None
+        return arr, 1, None
     if mode == "LA":
-        return arr[..., 0].astype(float), arr[..., 1]
-    if mode == "RGB":
-        return arr.astype(float).mean(axis=2), None
-    if mode == "RGBA":
-        return arr[..., :3].astype(float).mean(axis=2), arr[..., 3]
+        return arr[..., 0], 1, arr[..., 1]
+    if mode in ("RGB", "RGBA"):
+        levels = arr[..., :3].sum(axis=2, dtype=np.uint16)
+        return levels, 3, (arr[..., 3] if mode == "RGBA" else None)
     _fail(src, "image", f"unsupported image mode {mode!r} of {path} (use 8-bit grey or colour)")
 
 
@@ -1246,13 +1246,14 @@ def _map_from_dict(data: Mapping[str, Any], src: str, source: Path | None) -> Gr
     img_path = Path(image) if Path(image).is_absolute() else base / image
     if not img_path.is_file():
         _fail(src, "image", f"file {img_path} not found")
-    grey, alpha = _image_grey(img_path, src)
+    levels, divisor, alpha = _image_grey(img_path, src)
+    grey = np.arange(256 * divisor) / divisor  # every possible grey value
     if mode == "raw":
-        occupied = (grey <= 100.0) & (grey > 100.0 * occ_t)
+        table = (grey <= 100.0) & (grey > 100.0 * occ_t)
     else:
         shade = grey / 255.0
-        p = shade if negate else 1.0 - shade
-        occupied = p > occ_t
+        table = (shade if negate else 1.0 - shade) > occ_t
+    occupied = table[levels]
     if alpha is not None:
         occupied &= alpha != 0  # transparent pixels are unknown, i.e. not walls
     occupancy = np.ascontiguousarray(occupied[::-1])
@@ -1332,7 +1333,7 @@ def save_map(world: VectorWorld, yaml_path: str | Path, resolution: float = 0.00
                          f"{image_suffix!r}")
     yaml_path = Path(yaml_path)
     occ, (ox, oy) = rasterize(world, resolution, margin)
-    pixels = np.where(occ[::-1], 0, 254).astype(np.uint8)
+    pixels = np.where(occ[::-1], np.uint8(0), np.uint8(254))
     image_path = yaml_path.with_suffix(image_suffix)
     Image.fromarray(pixels, mode="L").save(image_path)
     doc: dict[str, Any] = {

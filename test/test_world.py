@@ -610,6 +610,19 @@ def test_map_trinary_threshold(tmp_path, negate, expected):
     assert grid.occupancy[0].tolist() == expected
 
 
+def test_map_colour_image_is_averaged_and_transparent_is_free(tmp_path):
+    """nav2 averages the colour channels; a fully transparent pixel is unknown (not a wall)."""
+    from PIL import Image
+
+    rgba = np.array([[[0, 0, 255, 255], [0, 255, 255, 255], [0, 0, 0, 0], [0, 0, 0, 255]]],
+                    dtype=np.uint8)  # means 85 (p = 0.667), 170 (p = 0.333), 0, 0
+    Image.fromarray(rgba, mode="RGBA").save(tmp_path / "c.png")
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(
+        {"image": "c.png", "resolution": 0.5, "origin": [0, 0, 0], "occupied_thresh": 0.65,
+         "free_thresh": 0.25, "negate": 0}))
+    assert load_world(tmp_path / "c.yaml").occupancy[0].tolist() == [True, False, False, True]
+
+
 def test_map_image_row_zero_is_the_top(tmp_path):
     pixels = np.full((3, 2), 254)
     pixels[0, 1] = 0  # top-right pixel
