@@ -372,11 +372,11 @@ class VectorWorld(World):
         lengths = np.hypot(seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1])
         keep = lengths > 0.0
         seg = seg[keep]
+        if len(seg) == 0:
+            _fail(self._label, "walls", "no wall segment has a non-zero length")
         if bounds is None:
-            lo = seg[:, :2].min(axis=0).tolist() + seg[:, 2:].min(axis=0).tolist()
-            hi = seg[:, :2].max(axis=0).tolist() + seg[:, 2:].max(axis=0).tolist()
-            bounds = (min(lo[0], lo[2]), min(lo[1], lo[3]), max(hi[0], hi[2]),
-                      max(hi[1], hi[3]))
+            corners = seg.reshape(-1, 2)
+            bounds = (*corners.min(axis=0).tolist(), *corners.max(axis=0).tolist())
         super().__init__(name=name, description=description, bounds=tuple(bounds),
                          exits=exits, start_sets=start_sets, corridor_axis=corridor_axis,
                          source=source, geometry=geometry)
