@@ -160,7 +160,8 @@ class ThrustArbiter:
         return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources)
 
 
-def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0) -> ThrustArbiter:
+def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0,
+                  saccade_lock_priority: int = 150) -> ThrustArbiter:
     """The subsumption order of Fig. 2b with timeouts scaled to the input rates.
 
     heading_lock: yaw torque, priority 200, required, timeout 1.5 control periods (zero
@@ -171,5 +172,5 @@ def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0) -
     return ThrustArbiter(
         [InputSpec("heading_lock", 200, 1.5 * control_period, ("tz",), required=True),
          InputSpec("intersaccadic", 100, 2.5 * of_period, ("fx", "fy"), strict=True)],
-        [LockSpec("saccade", 150, 0.0)],
+        [LockSpec("saccade", saccade_lock_priority, 0.0)],
     )

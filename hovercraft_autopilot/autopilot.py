@@ -58,6 +58,7 @@ class TickOutput:
     u_s: float
     u_psi: float
     arbitration: Arbitration
+    heading_lock_tz: float = 0.0   #: the heading lock's own command [N m]
     saccade: SaccadeEvent | None = None
     intersaccadic: IntersaccadicOutput | None = None
 
@@ -82,7 +83,12 @@ class Autopilot:
         self.saccades = SaccadeGenerator(initial_setpoint, p.saccade, t0)
         self.heading_lock = HeadingLock(p.heading_lock)
         self.intersaccadic = DualOFRegulator(p.intersaccadic)
-        self.arbiter = arbiter or paper_arbiter(control_period)
+        # With the 'outputs' reading the saccade lock masks the intersaccadic commands in the
+        # arbiter (priority 150 > 100); with a set-point reading the regulator itself reacts
+        # to the lock, and the arbiter's lock sits below it (priority 50).
+        lock_priority = 150 if p.intersaccadic.inhibit == "outputs" else 50
+        self.arbiter = arbiter or paper_arbiter(control_period,
+                                                saccade_lock_priority=lock_priority)
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
         self._of_used: float = -math.inf
         self._setpoints: StampedBuffer[float] = StampedBuffer()
@@ -103,7 +109,8 @@ class Autopilot:
         setpoint = self.saccades.setpoint
         # 2. heading lock
         u_psi_cmd = self.heading_lock.update(setpoint, heading, yaw_rate, self.control_period)
-        self.arbiter.submit("heading_lock", t, to_command(0.0, 0.0, u_psi_cmd, p.thrusters))
+        hl_cmd = to_command(0.0, 0.0, u_psi_cmd, p.thrusters)
+        self.arbiter.submit("heading_lock", t, hl_cmd)
         self.arbiter.set_lock("saccade", t, lock)
         # 3. arbiter
         result = self.arbiter.arbitrate(t)
@@ -125,4 +132,4 @@ class Autopilot:
         self._setpoints.push(t, setpoint)
         self._headings.push(t, heading)
         return TickOutput(cmd, lift, setpoint, lock, u_f, cmd.fy / p.thrusters.sway_gain,
-                          cmd.tz / p.thrusters.yaw_gain, result, event, isi_out)
+                          cmd.tz / p.thrusters.yaw_gain, result, hl_cmd.tz, event, isi_out)

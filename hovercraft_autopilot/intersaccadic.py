@@ -25,6 +25,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L30, L45, L90, R30, R45, R90
 from hovercraft_autopilot.filters import LeadFilter, PIController
 from hovercraft_autopilot.params import param, validate
@@ -45,13 +46,27 @@ class IntersaccadicParams:
     k3: float = param(0.15, "side lead gain K_3 (Table I)", "s/rad", 0.0, 100.0)
     lead_a: float = param(6.0, "side lead ratio a (Table I)", "", 1.0, 100.0)
     lead_t: float = param(0.2, "side lead time constant T (Table I)", "s", 1e-4, 100.0)
-    u_f_max: float = param(1.0, "forward control saturation |u_f|", "", 0.0, 1.0)
+    u_f_max: float = param(1.0, "forward control saturation, forward thrust", "", 0.0, 1.0)
+    u_f_min: float = param(-1.0, "forward control saturation, braking (reverse) thrust", "",
+                           -1.0, 0.0)
     u_s_max: float = param(1.0, "side control saturation |u_s|", "", 0.0, 1.0)
+    u_f_min_saccade: float = param(-1.0, "forward control saturation, braking, while the "
+                                   "saccadic lock holds (set-point modes)", "", -1.0, 0.0)
+    inhibit: str = param("outputs", "what the saccadic lock clamps to zero: 'setpoints' "
+                         "(the OF set-points: the regulators brake and back off during a "
+                         "saccade), 'forward_setpoint' (forward set-point only, side output "
+                         "zero) or 'outputs' (u_f = u_s = 0, states frozen)")
     max_dt: float = param(0.5, "longest OF interval integrated; longer gaps restart the "
                           "regulators' sampling", "s", 0.01, 10.0)
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.inhibit not in INHIBIT_MODES:
+            raise ParameterError(f"IntersaccadicParams.inhibit: {self.inhibit!r} is not one of "
+                                 f"{', '.join(INHIBIT_MODES)}")
+
+
+INHIBIT_MODES = ("setpoints", "forward_setpoint", "outputs")
 
 
 def frontolateral(omega_30: float, omega_45: float, omega_90: float) -> float:
@@ -76,7 +91,7 @@ class DualOFRegulator:
     def __init__(self, params: IntersaccadicParams | None = None) -> None:
         self.params = params or IntersaccadicParams()
         p = self.params
-        self.forward = PIController(p.k2, p.tau2, -p.u_f_max, p.u_f_max)
+        self.forward = PIController(p.k2, p.tau2, p.u_f_min, p.u_f_max)
         self.side = LeadFilter(p.k3, p.lead_a, p.lead_t)
         self._last_t: float | None = None
         self.last = IntersaccadicOutput(0.0, 0.0, 0.0, 0.0, True)
@@ -93,7 +108,7 @@ class DualOFRegulator:
         w_right = frontolateral(of[R30], of[R45], of[R90])
         dt = None if self._last_t is None else t - self._last_t
         self._last_t = t
-        if inhibited:
+        if inhibited and p.inhibit == "outputs":
             # Turned off: states frozen; the lead restarts from rest when turned on again,
             # so the error seen before the saccade does not kick the craft after it.
             self.side.reset()
@@ -101,14 +116,21 @@ class DualOFRegulator:
             return self.last
         if dt is None or dt <= 0.0 or dt > p.max_dt:
             dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
-        u_f = self.forward.update(p.omega_set_fwd - (w_left + w_right), dt)
+        set_fwd = 0.0 if inhibited else p.omega_set_fwd
+        self.forward.lo = p.u_f_min_saccade if inhibited else p.u_f_min
+        set_side = 0.0 if inhibited and p.inhibit == "setpoints" else p.omega_set_side
+        u_f = self.forward.update(set_fwd - (w_left + w_right), dt)
         larger = max(w_left, w_right)
         # The wall followed: + left, - right; none while neither side sees any flow.
         toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
         # Signed error (+: move left).  The lead acts on the signed error, so that a change
         # of the wall followed is a step of the filter's input in the new wall's direction.
-        e_side = toward * (p.omega_set_side - larger)
-        u_s = self.side.update(e_side, dt)
+        e_side = toward * (set_side - larger)
+        if inhibited and p.inhibit == "forward_setpoint":
+            self.side.reset()
+            u_s = 0.0
+        else:
+            u_s = self.side.update(e_side, dt)
         u_s = min(p.u_s_max, max(-p.u_s_max, u_s))
-        self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, False)
+        self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, inhibited)
         return self.last

@@ -80,3 +80,45 @@ def describe(cls: type) -> list[tuple[str, Any, ParamSpec]]:
         default = f.default if f.default is not dataclasses.MISSING else None
         out.append((f.name, default, spec_of(f)))
     return out
+
+
+def flatten(cls: type, prefix: str = "") -> list[tuple[str, Any, ParamSpec]]:
+    """(dotted name, default, spec) of every leaf field, nested dataclasses expanded:
+    ``SimParams`` gives ``control_rate``, ``hovercraft.zeta``, ``hovercraft.thrusters.k_t``...
+    These are the ROS parameter names of the nodes."""
+    out: list[tuple[str, Any, ParamSpec]] = []
+    for f in dataclasses.fields(cls):
+        name = f"{prefix}{f.name}"
+        if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            nested = f.default_factory()  # type: ignore[misc]
+            if dataclasses.is_dataclass(nested):
+                out.extend(flatten(type(nested), name + "."))
+                continue
+        default = f.default if f.default is not dataclasses.MISSING else None
+        out.append((name, default, spec_of(f)))
+    return out
+
+
+def build(cls: type[T], values: dict[str, Any], source: str = "") -> T:
+    """Build ``cls`` from dotted names (as :func:`flatten` gives), refusing unknown names;
+    missing ones keep their defaults."""
+    known = {name for name, _, _ in flatten(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        where = f"{source}: " if source else ""
+        raise ParameterError(f"{where}{cls.__name__}: unknown parameter {unknown[0]!r}")
+    return _build(cls, values, "")
+
+
+def _build(cls: type[T], values: dict[str, Any], prefix: str) -> T:
+    kwargs: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):  # type: ignore[arg-type]
+        name = f"{prefix}{f.name}"
+        if f.default_factory is not dataclasses.MISSING:  # type: ignore[misc]
+            nested = f.default_factory()  # type: ignore[misc]
+            if dataclasses.is_dataclass(nested):
+                kwargs[f.name] = _build(type(nested), values, name + ".")
+                continue
+        if name in values:
+            kwargs[f.name] = values[name]
+    return cls(**kwargs)

@@ -17,11 +17,12 @@ response has exactly the table's time constant; the static gain H_psi = 2 K_T U_
 then follows, within 14 % of the table's measured column (docs/model.md lists both).
 
 Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites Roubieu et
-al. 2014).  Default: zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s, i.e. the surge time
-constant m / zeta equals the zero tau_2 = 7 s of the forward PI C_Vf of Table I, the
-classic pole-cancelling design; with it the side controller C_Vs's lead (a = 6, T = 0.2 s)
-lands at the crossover (about 1 rad/s, 47 deg phase margin) of the lateral loop at the
-paper's operating point.  It is a parameter; docs/model.md shows how results depend on it.
+al. 2014).  The pole-cancelling reading zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s (the
+surge time constant equal to the zero tau_2 = 7 s of C_Vf) makes a craft that glides with
+its controls clamped and none of the paper's start sets got through in our sweep; the
+default 0.6 kg/s (m / zeta = 1.4 s) is the best of the sweep and lets the craft lose most
+of its speed within a saccade, as section 5.3 describes.  It is a parameter; docs/model.md
+shows how results depend on it.
 
 Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), an exponential
 integrator: yaw rate and heading are integrated exactly over the step (Eq. 1c is linear
@@ -50,6 +51,12 @@ TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
 
 MASS = 0.857
 PAPER_TAU2 = 7.0
+#: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s); the
+#: default is the value that let the most flights of the paper's start sets through in the
+#: sweep of docs/model.md (0.3-0.6 kg/s best; 0.1224 kg/s: none), i.e. a surge time
+#: constant m / zeta = 1.4 s, so that with the controls clamped during a saccade the craft
+#: loses most of its speed within the minimum ISI, as section 5.3 describes.
+ZETA_DEFAULT = 0.6
 
 
 @dataclass(frozen=True)
@@ -58,8 +65,8 @@ class HovercraftParams:
 
     mass: float = param(MASS, "mass m", "kg", 1e-3, 1e3)
     inertia: float = param(0.0125, "moment of inertia J about the yaw axis", "kg m^2", 1e-6, 1e3)
-    zeta: float = param(MASS / PAPER_TAU2, "surge and sway viscous friction zeta_f = zeta_s "
-                        "(assumed: m / tau_2)", "kg/s", 1e-4, 100.0)
+    zeta: float = param(ZETA_DEFAULT, "surge and sway viscous friction zeta_f = zeta_s "
+                        "(not in the paper: see docs/model.md)", "kg/s", 1e-4, 100.0)
     coriolis_factor: float = param(2.0, "factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)",
                                    "", 0.0, 2.0)
     dt: float = param(0.0005, "integration step (2 kHz)", "s", 1e-6, 0.01)
@@ -99,15 +106,11 @@ def yaw_time_constant(lift_fan: float) -> float:
 
 
 def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]:
-    """Thruster limits.  The two rear thrusters give surge (common mode) and yaw
-    (differential): each runs between full reverse and full forward, u_f +- u_psi in
-    [-1, 1]; yaw has precedence (|u_psi| <= 1, then |u_f| <= 1 - |u_psi|), so the heading
-    lock keeps its authority.  The lateral thrusters: |u_s| <= 1."""
-    u_psi = min(1.0, max(-1.0, u_psi))
-    room = 1.0 - abs(u_psi)
-    u_f = min(room, max(-room, u_f))
-    u_s = min(1.0, max(-1.0, u_s))
-    return u_f, u_s, u_psi
+    """Thruster limits: each control signal of Eq. 1 within [-1, 1] (full reverse to full
+    forward), independently, as Eq. 1 treats them.  A real pair of rear thrusters shares
+    its range between surge (common mode) and yaw (differential), |u_f| + |u_psi| <= 1;
+    the paper's model does not, and neither does this one (docs/model.md)."""
+    return (min(1.0, max(-1.0, u_f)), min(1.0, max(-1.0, u_s)), min(1.0, max(-1.0, u_psi)))
 
 
 class Hovercraft:

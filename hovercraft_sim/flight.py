@@ -44,6 +44,8 @@ class FlightLog:
     fy: np.ndarray
     tz: np.ndarray
     lift_fan: np.ndarray
+    hl_tz: np.ndarray          #: heading lock's own yaw torque command [N m]
+    active: list[str]          #: the arbiter's winning sources (thrust_arbiter/active)
     of_tick: np.ndarray        #: tick index of each OF refresh
     of: np.ndarray             #: (n_of, 8) LMS readings [rad/s]
     of_status: np.ndarray
@@ -102,7 +104,7 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     n_ticks = round(duration * sp.control_rate)
     cols: dict[str, list] = {k: [] for k in (
         "stamp_ns", "t", "x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint",
-        "lock", "u_f", "u_s", "u_psi", "fx", "fy", "tz", "lift_fan")}
+        "lock", "u_f", "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "active")}
     of_cols: dict[str, list] = {k: [] for k in (
         "of_tick", "of", "of_status", "true_of", "distances", "isi_u_f", "isi_u_s")}
     path = 0.0
@@ -118,7 +120,9 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
                              ("setpoint", out.setpoint), ("lock", out.saccade_lock),
                              ("u_f", out.u_f), ("u_s", out.u_s), ("u_psi", out.u_psi),
                              ("fx", out.command.fx), ("fy", out.command.fy),
-                             ("tz", out.command.tz), ("lift_fan", out.lift_fan)):
+                             ("tz", out.command.tz), ("lift_fan", out.lift_fan),
+                             ("hl_tz", out.heading_lock_tz),
+                             ("active", out.arbitration.describe())):
                 cols[key].append(val)
             if frame.of is not None:
                 isi = out.intersaccadic
@@ -138,7 +142,8 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     elapsed = sim.k / sp.control_rate
     log = None
     if keep_log:
-        arrays = {k: np.asarray(v) for k, v in cols.items()}
+        arrays: dict = {k: np.asarray(v) for k, v in cols.items() if k != "active"}
+        arrays["active"] = cols["active"]
         arrays.update({k: np.asarray(v) for k, v in of_cols.items()})
         if not of_cols["of"]:
             for k in ("of", "of_status", "true_of", "distances"):

@@ -93,7 +93,9 @@ def test_dual_regulator_directions() -> None:
     near_right = np.where(AZ > 0, 0.5, 3.0) * np.sin(AZ) ** 2
     out2 = reg2.update(0.0, near_right)
     assert out2.u_f < 0 and out2.u_s > 0      # too much flow: brake, move away from the right
-    assert reg2.update(0.1, near_right, inhibited=True).u_f == 0.0
+    assert reg2.update(0.1, near_right, inhibited=True).u_f == 0.0     # 'outputs' reading
+    braking = DualOFRegulator(IntersaccadicParams(inhibit="forward_setpoint"))
+    assert braking.update(0.0, slow, inhibited=True).u_f < 0.0         # set-point 0: brake
     blind = DualOFRegulator().update(0.0, np.zeros(8))
     assert blind.u_s == 0.0
 

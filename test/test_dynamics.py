@@ -77,7 +77,7 @@ def test_yaw_step_response_has_table_ii_time_constant(lift: float, tau: float) -
 
 
 def test_surge_terminal_speed_and_time_constant() -> None:
-    p = HovercraftParams()
+    p = HovercraftParams(zeta=0.857 / 7.0)
     craft = Hovercraft(p)
     u_f = 0.04
     cmd = Command(u_f * TH.surge_gain, 0.0, 0.0)
@@ -89,9 +89,9 @@ def test_surge_terminal_speed_and_time_constant() -> None:
     assert craft.state.v_s == 0.0 and craft.state.y == 0.0
 
 
-def test_saturation_keeps_yaw_authority() -> None:
-    assert saturate(2.0, -3.0, 0.5) == (0.5, -1.0, 0.5)
-    assert saturate(-0.9, 0.2, -1.5) == (0.0, 0.2, -1.0)
+def test_saturation_is_per_signal_as_in_eq1() -> None:
+    assert saturate(2.0, -3.0, 0.5) == (1.0, -1.0, 0.5)
+    assert saturate(-0.9, 0.2, -1.5) == (-0.9, 0.2, -1.0)
     assert saturate(0.1, 0.0, 0.0) == (0.1, 0.0, 0.0)
 
 
