@@ -1,0 +1,239 @@
+"""The ``hovercraft`` command: fly, reproduce, inspect.
+
+Subcommands::
+
+    hovercraft run --world s_turn --start 0.5,0.35,45 [--duration S] [--seed N] [--out DIR]
+    hovercraft run --world s_turn --scenario fig6a [--jobs N]
+    hovercraft graph --world s_turn --start 0.5,0.35,45 [--mode lockstep|realtime]
+    hovercraft worlds
+
+Degrees appear only here, at the user's edge (start headings); everything inside is SI.
+Exit status: 0 when every flight left its corridor through the exit, 1 when one collided,
+left the world or timed out, 2 on bad input (with a one-line message naming the flag, file
+or field and the bad value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from hovercraft_autopilot.errors import HovercraftError
+
+EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class UsageError(HovercraftError, ValueError):
+    """A command-line flag has a bad value."""
+
+
+def parse_start(text: str, flag: str = "--start"):
+    """'x,y,psi_deg[,psi_set_deg]' -> (x, y, psi, psi_set or None) in m and rad."""
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) not in (3, 4):
+        raise UsageError(f"{flag}: expected x,y,psi_deg[,setpoint_deg], got {text!r}")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError as e:
+        raise UsageError(f"{flag}: {text!r} is not a list of numbers") from e
+    if not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{flag}: {text!r} contains a non-finite number")
+    x, y, psi = values[0], values[1], math.radians(values[2])
+    psi_set = math.radians(values[3]) if len(values) == 4 else None
+    return x, y, psi, psi_set
+
+
+def make_start(world, x: float, y: float, psi: float, psi_set: float | None,
+               flag: str = "--start"):
+    """A StartPose checked against the world: inside its bounds, hull clear of the walls."""
+    from hovercraft_sim.dynamics import HovercraftParams
+    from hovercraft_sim.world import StartPose
+
+    if not world.in_bounds(x, y):
+        raise UsageError(f"{flag}: ({x:g}, {y:g}) m is outside world {world.name}'s bounds "
+                         f"{list(world.bounds)}")
+    hp = HovercraftParams()
+    if world.hull_collides(x, y, psi, hp.length, hp.width):
+        raise UsageError(f"{flag}: the hull at ({x:g}, {y:g}) m, {math.degrees(psi):g} deg "
+                         f"touches a wall of world {world.name}")
+    return StartPose(x, y, psi, world.corridor_axis if psi_set is None else psi_set)
+
+
+@dataclass(frozen=True)
+class FlightJob:
+    """One flight of a batch (picklable, for the process pool)."""
+
+    world: str
+    start: tuple[float, float, float, float]
+    seed: int
+    duration: float
+    bag_dir: str | None
+    params_file: str | None
+
+
+def run_job(job: FlightJob) -> dict:
+    """Fly one job (in a worker process); returns its JSON summary with the bag path."""
+    from hovercraft_sim.config import load_params
+    from hovercraft_sim.flight import fly
+    from hovercraft_sim.world import StartPose, load_world
+
+    world = load_world(job.world)
+    sim_params, ap_params = load_params(job.params_file)
+    result = fly(world, StartPose(*job.start), seed=job.seed, duration=job.duration,
+                 sim_params=sim_params, autopilot_params=ap_params,
+                 keep_log=job.bag_dir is not None)
+    out = result.as_dict()
+    out["summary"] = result.summary()
+    if job.bag_dir is not None:
+        from hovercraft_sim.recording import write_flight_bag
+
+        out["bag"] = str(write_flight_bag(result, world, job.bag_dir, sim_params))
+    return out
+
+
+def _check_out_dir(path: Path) -> None:
+    """Fail before flying if the output directory cannot be written."""
+    probe = path if path.exists() else next((p for p in path.parents if p.exists()), Path("."))
+    if probe.exists() and not probe.is_dir():
+        raise UsageError(f"--out: {path} is not a directory ({probe} is a file)")
+    if not os.access(probe, os.W_OK):
+        raise UsageError(f"--out: {path} is not writable")
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """``hovercraft run``."""
+    from hovercraft_sim.config import load_params
+    from hovercraft_sim.recording import default_bag_dir
+    from hovercraft_sim.world import load_world
+
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        raise UsageError(f"--duration: {args.duration!r} must be a positive number of seconds")
+    world = load_world(args.world)
+    load_params(args.params)                  # validate before any flight
+    out_root = Path(args.out) if args.out else Path("bags")
+    if not args.no_record:
+        _check_out_dir(out_root)
+    if args.scenario is not None:
+        if args.scenario not in world.start_sets:
+            raise UsageError(f"--scenario: world {world.name} has no start set "
+                             f"{args.scenario!r}; it has {sorted(world.start_sets)}")
+        poses = world.start_sets[args.scenario].poses
+        starts = [(p.x, p.y, p.psi, p.psi_set) for p in poses]
+    else:
+        if args.start is None:
+            raise UsageError("--start or --scenario is required")
+        x, y, psi, psi_set = parse_start(args.start)
+        p = make_start(world, x, y, psi, psi_set)
+        starts = [(p.x, p.y, p.psi, p.psi_set)]
+    stem = default_bag_dir(world.name, out_root)
+    jobs = []
+    for i, start in enumerate(starts):
+        bag = None
+        if not args.no_record:
+            bag = str(stem) if len(starts) == 1 else str(stem / f"{world.name}_{i:02d}")
+        jobs.append(FlightJob(str(args.world), start, args.seed, args.duration, bag,
+                              args.params))
+    results = _fly_all(jobs, args.jobs, progress=len(jobs) > 1 and not args.quiet)
+    failed = 0
+    for res in results:
+        failed += res["outcome"] != "exited"
+        if not args.json:
+            print(res["summary"])
+            if "bag" in res:
+                print(f"bag: {res['bag']}")
+            if len(results) > 1:
+                print()
+    if args.json:
+        print(json.dumps(results, indent=2))
+    if len(results) > 1 and not args.json:
+        print(f"{len(results) - failed} of {len(results)} flights exited the corridor")
+    if args.plot and results and "bag" in results[0]:
+        from hovercraft_sim.plots import plot_bag
+
+        target = Path(results[0]["bag"]) / "flight.png"
+        plot_bag(results[0]["bag"], target)
+        print(f"plot: {target}")
+    return EXIT_OK if failed == 0 else EXIT_FLIGHT_FAILED
+
+
+def _fly_all(jobs: list[FlightJob], n_jobs: int | None, progress: bool) -> list[dict]:
+    """Fly jobs in parallel on the available cores, in order, with a progress bar."""
+    workers = min(len(jobs), n_jobs or os.cpu_count() or 1)
+    if workers <= 1:
+        results = [run_job(j) for j in jobs]
+        return results
+    from tqdm import tqdm
+
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        it = pool.map(run_job, jobs)
+        return list(tqdm(it, total=len(jobs), desc="flights", unit="flight",
+                         disable=not progress, file=sys.stderr))
+
+
+def cmd_worlds(args: argparse.Namespace) -> int:
+    """``hovercraft worlds``: the shipped worlds and their start sets."""
+    from hovercraft_sim.world import load_world, shipped_worlds
+
+    for name in shipped_worlds():
+        w = load_world(name)
+        sets = ", ".join(f"{k} ({len(v.poses)})" for k, v in w.start_sets.items())
+        print(f"{name:10s} {w.description.splitlines()[0][:70]}  start sets: {sets}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hovercraft``."""
+    parser = argparse.ArgumentParser(prog="hovercraft", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="fly the closed loop in-process (batch runner)")
+    run.add_argument("--world", default="s_turn", help="shipped world name or world file")
+    group = run.add_mutually_exclusive_group()
+    group.add_argument("--start", help="x,y,psi_deg[,setpoint_deg] (m, m, deg, deg)")
+    group.add_argument("--scenario", help="fly the world's whole start set NAME")
+    run.add_argument("--duration", type=float, default=90.0, help="longest flight [s]")
+    run.add_argument("--seed", type=int, default=0, help="noise seed")
+    run.add_argument("--params", help="parameter file (config/*.yaml format)")
+    run.add_argument("--out", help="directory for the bags (default: bags/)")
+    run.add_argument("--no-record", action="store_true", help="do not write bags")
+    run.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
+    run.add_argument("--json", action="store_true", help="print the summaries as JSON")
+    run.add_argument("--plot", action="store_true", help="draw the (first) flight to PNG")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=cmd_run)
+
+    worlds = sub.add_parser("worlds", help="list the shipped worlds")
+    worlds.set_defaults(func=cmd_worlds)
+
+    try:
+        from hovercraft_sim import graph
+    except ImportError:  # pragma: no cover - the graph needs rclpy
+        graph = None
+    if graph is not None and hasattr(graph, "add_arguments"):
+        g = sub.add_parser("graph", help="fly the full ROS 2 node graph, one process per node")
+        graph.add_arguments(g)
+        g.set_defaults(func=graph.run_graph)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``hovercraft`` console script."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except HovercraftError as e:
+        print(f"hovercraft {args.command}: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""Write a batch flight as a rosbag2 bag with the topics and types of the ROS graph.
+
+The messages are those the nodes publish (msg_conventions.md), built by the same functions
+(:mod:`hovercraft_autopilot.messages`), stamped with the same simulated times, and logged at
+their stamps, as a recorder in a lockstep graph logs them; so a batch bag and a graph bag
+are read by the same tools.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+from pathlib import Path
+
+from hovercraft_autopilot import messages as msgs
+from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
+from hovercraft_autopilot.thrusters import Command
+from hovercraft_sim.bag import BagWriter, QosSpec
+from hovercraft_sim.eye import Eye, delta_phi, of_band
+from hovercraft_sim.flight import FlightResult
+from hovercraft_sim.markers import walls_marker_array
+from hovercraft_sim.simulator import SimParams
+
+NAMESPACE = "/hovercraft"
+LATCHED = QosSpec(durability="transient_local", depth=1)
+
+#: (relative topic, type, QoS) of every topic of the graph, in msg_conventions.md's order
+TOPICS: list[tuple[str, str, QosSpec]] = (
+    [("/clock", "rosgraph_msgs/msg/Clock", QosSpec())]
+    + [(msgs.facet_topic(n), "sensor_msgs/msg/Range", QosSpec()) for n in FACET_NAMES]
+    + [("imu", "sensor_msgs/msg/Imu", QosSpec()),
+       ("compass", "geometry_msgs/msg/Vector3Stamped", QosSpec()),
+       ("heading_setpoint", "geometry_msgs/msg/Vector3Stamped", QosSpec()),
+       ("saccade/active", "std_msgs/msg/Bool", QosSpec()),
+       ("intersaccadic/cmd", "geometry_msgs/msg/WrenchStamped", QosSpec()),
+       ("heading_lock/cmd", "geometry_msgs/msg/WrenchStamped", QosSpec()),
+       ("cmd_wrench", "geometry_msgs/msg/WrenchStamped", QosSpec()),
+       ("lift_fan", "std_msgs/msg/Float64", QosSpec()),
+       ("thrust_arbiter/active", "std_msgs/msg/String", LATCHED),
+       ("ground_truth/odom", "nav_msgs/msg/Odometry", QosSpec()),
+       ("walls", "visualization_msgs/msg/MarkerArray", LATCHED),
+       ("sim/outcome", "std_msgs/msg/String", LATCHED)])
+
+
+def full_name(topic: str, namespace: str = NAMESPACE) -> str:
+    """Fully qualified name of a relative topic (``/clock`` stays global)."""
+    return topic if topic.startswith("/") else f"{namespace}/{topic}"
+
+
+def default_bag_dir(world_name: str, root: str | Path = "bags") -> Path:
+    """``bags/<UTC time>_<world>``, the place every run is recorded by default."""
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%S_%fZ")
+    return Path(root) / f"{stamp}_{world_name}"
+
+
+def write_flight_bag(result: FlightResult, world, directory: str | Path,
+                     sim_params: SimParams | None = None, overwrite: bool = False) -> Path:
+    """Write ``result`` (which must carry its log) to a bag directory; returns its path."""
+    log = result.log
+    if log is None:
+        raise ValueError("write_flight_bag: the flight was flown without keep_log")
+    sp = sim_params or SimParams()
+    eye = Eye(sp.eye, seed=0)
+    bands = [of_band(a, sp.eye) for a in FACET_AZIMUTHS]
+    dphis = [delta_phi(a, sp.eye) for a in FACET_AZIMUTHS]
+    names = {t: full_name(t) for t, _, _ in TOPICS}
+    with BagWriter(directory, overwrite=overwrite) as bag:
+        for topic, msg_type, qos in TOPICS:
+            bag.add_topic(names[topic], msg_type, qos)
+        stamps = [int(s) for s in log.stamp_ns]
+        bag.write(names["walls"], walls_marker_array(world, stamps[0]), stamps[0])
+        of_rows = {int(k): j for j, k in enumerate(log.of_tick)}
+        gyro_var = sp.gyro_noise ** 2
+        active_prev = None
+        for k, ns in enumerate(stamps):
+            j = of_rows.get(k)
+            if j is not None:
+                var = eye.variance(log.of[j])
+                for f in range(len(FACET_NAMES)):
+                    lo, hi = bands[f]
+                    bag.write(names[msgs.facet_topic(FACET_NAMES[f])],
+                              msgs.range_msg(ns, f, log.of[j, f], dphis[f], lo, hi, var[f]), ns)
+            bag.write(names["imu"], msgs.imu_msg(ns, log.gyro[k], gyro_var), ns)
+            bag.write(names["compass"], msgs.yaw_msg(ns, log.compass[k]), ns)
+            bag.write(names["ground_truth/odom"],
+                      msgs.odom_msg(ns, log.x[k], log.y[k], log.psi[k], log.v_f[k], log.v_s[k],
+                                 log.r[k]), ns)
+            bag.write(names["/clock"], msgs.clock_msg(ns), ns)
+            bag.write(names["saccade/active"], msgs.bool_msg(bool(log.lock[k])), ns)
+            bag.write(names["heading_setpoint"], msgs.yaw_msg(ns, log.setpoint[k]), ns)
+            bag.write(names["heading_lock/cmd"],
+                      msgs.wrench_msg(ns, Command(0.0, 0.0, log.hl_tz[k])), ns)
+            if log.active[k] != active_prev:
+                active_prev = log.active[k]
+                bag.write(names["thrust_arbiter/active"], msgs.string_msg(active_prev), ns)
+            bag.write(names["lift_fan"], msgs.float_msg(log.lift_fan[k]), ns)
+            bag.write(names["cmd_wrench"],
+                      msgs.wrench_msg(ns, Command(log.fx[k], log.fy[k], log.tz[k])), ns)
+            if j is not None:
+                th = sp.hovercraft.thrusters
+                bag.write(names["intersaccadic/cmd"],
+                          msgs.wrench_msg(ns, Command(log.isi_u_f[j] * th.surge_gain,
+                                                   log.isi_u_s[j] * th.sway_gain, 0.0)), ns)
+        end_ns = stamps[-1] + sp.period_ns
+        bag.write(names["sim/outcome"], msgs.string_msg(result.outcome), end_ns)
+        return bag.finish()
