@@ -211,6 +211,18 @@ def build_parser() -> argparse.ArgumentParser:
     worlds = sub.add_parser("worlds", help="list the shipped worlds")
     worlds.set_defaults(func=cmd_worlds)
 
+    # Subcommands contributed by other modules: each has register(subparsers).
+    import importlib
+
+    for module in ("hovercraft_sim.bag_cli", "hovercraft_sim.reproduce"):
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as e:
+            if e.name != module:
+                raise
+            continue
+        mod.register(sub)
+
     try:
         from hovercraft_sim import graph
     except ImportError:  # pragma: no cover - the graph needs rclpy
