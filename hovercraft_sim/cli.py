@@ -176,6 +176,24 @@ def _fly_all(jobs: list[FlightJob], n_jobs: int | None, progress: bool) -> list[
                          disable=not progress, file=sys.stderr))
 
 
+DEMO_WORLD = "bend45"
+DEMO_START = "4.6,0.35,75"     # Fig. 3b's individual trajectory
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """``hovercraft demo``: the main job.  The full node graph flies Fig. 3b's start in the
+    45 deg bend in lockstep, recorded to bags/, then the bag is plotted and summarised."""
+    try:
+        from hovercraft_sim import graph
+    except ImportError as e:  # pragma: no cover - rclpy is a dependency
+        raise UsageError(f"demo: the ROS 2 graph cannot start ({e})") from e
+    parser = argparse.ArgumentParser(prog="hovercraft graph")
+    graph.add_arguments(parser)
+    gargs = parser.parse_args(["--world", DEMO_WORLD, "--start", DEMO_START,
+                               "--mode", "lockstep", "--plot"])
+    return int(graph.run_graph(gargs))
+
+
 def cmd_worlds(args: argparse.Namespace) -> int:
     """``hovercraft worlds``: the shipped worlds and their start sets."""
     from hovercraft_sim.world import load_world, shipped_worlds
@@ -207,6 +225,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--plot", action="store_true", help="draw the (first) flight to PNG")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
+
+    demo = sub.add_parser("demo", help="the main job: the node graph flies Fig. 3b, recorded")
+    demo.set_defaults(func=cmd_demo)
 
     worlds = sub.add_parser("worlds", help="list the shipped worlds")
     worlds.set_defaults(func=cmd_worlds)

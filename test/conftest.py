@@ -1,0 +1,36 @@
+"""Shared fixtures: small worlds built in code, independent of the shipped files."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from hovercraft_sim.world import StartPose, World, world_from_dict
+
+
+def straight_corridor(width: float = 1.0, length: float = 40.0) -> World:
+    """A closed straight corridor running north, x in [4, 4 + width], exit at the far end."""
+    x0, x1 = 4.0, 4.0 + width
+    return world_from_dict({
+        "name": f"straight_{width:g}",
+        "description": "straight corridor for tests",
+        "bounds": [0.0, -1.0, 10.0, length + 1.0],
+        "walls": [{"points": [[x0, length], [x0, 0.0], [x1, 0.0], [x1, length]]}],
+        "exits": [[[x0, length - 0.5], [x1, length - 0.5]]],
+        "corridor_axis_deg": 90.0,
+        "start_sets": {"default": {"description": "Fig. 3-like start",
+                                   "poses": [{"x": 4.6, "y": 0.35, "psi_deg": 75.0}]}},
+    }, "straight.yaml")
+
+
+@pytest.fixture(scope="session")
+def corridor_1m() -> World:
+    """A straight 1 m corridor, 40 m long."""
+    return straight_corridor(1.0)
+
+
+@pytest.fixture()
+def fig3_start() -> StartPose:
+    """Fig. 3b's start: (4.60 m, 0.35 m), psi0 = 75 deg, set-point 90 deg."""
+    return StartPose(4.6, 0.35, math.radians(75.0), math.radians(90.0))
