@@ -94,9 +94,10 @@ class FlightResult:
 
 def fly(world, start, *, seed: int = 0, duration: float = 60.0,
         sim_params: SimParams | None = None, autopilot_params: AutopilotParams | None = None,
-        keep_log: bool = True) -> FlightResult:
+        keep_log: bool = True, stop_at_outcome: bool = True) -> FlightResult:
     """Fly ``start`` (a StartPose) in ``world`` until it exits, collides, leaves the world or
-    ``duration`` [s] runs out."""
+    ``duration`` [s] runs out.  ``stop_at_outcome=False`` flies the whole duration whatever
+    happens (walls do not stop the craft): for benchmarks of the computing cost only."""
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
@@ -136,9 +137,11 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
         ended = sim.step(out.command, out.lift_fan)
         ns = sim.craft.state
         path += math.hypot(ns.x - x_prev, ns.y - y_prev)
-        if ended is not None:
+        if ended is not None and stop_at_outcome:
             outcome = ended
             break
+    if sim.outcome is not None:
+        outcome = sim.outcome
     elapsed = sim.k / sp.control_rate
     log = None
     if keep_log:
