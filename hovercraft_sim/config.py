@@ -44,7 +44,10 @@ ROS_ONLY = {
     "use_sim_time", "mode", "real_time_factor", "world", "start_x", "start_y", "start_psi",
     "start_setpoint", "seed", "duration", "lockstep_timeout", "command_timeout",
     "initial_setpoint", "control_period", "inputs", "locks", "namespace",
+    "start_timeout", "start_delay", "stall_timeout", "input_names", "lock_names",
 }
+#: parameters a node repeats from another node's section (the batch runner reads them there)
+REPEATED = {"intersaccadic": {"saccade_end_error"}}
 
 
 def read_node_sections(path: str | Path) -> dict[str, dict[str, Any]]:
@@ -93,7 +96,8 @@ def load_params(path: str | Path | None) -> tuple[SimParams, AutopilotParams]:
     sections = read_node_sections(path)
     built: dict[str, Any] = {}
     for node, cls in NODE_CLASSES.items():
-        values = {k: v for k, v in sections.get(node, {}).items() if k not in ROS_ONLY}
+        values = {k: v for k, v in sections.get(node, {}).items()
+                  if k not in ROS_ONLY and k not in REPEATED.get(node, ())}
         if node != "simulator":
             # Thruster constants are the simulator's; the autopilot nodes may repeat them.
             values = {k: v for k, v in values.items() if not k.startswith("thrusters.")}
