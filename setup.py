@@ -16,6 +16,11 @@ PACKAGE = "saccadic_hovercraft"
 # same names as the ROS nodes they start.
 CONSOLE_SCRIPTS = [
     ("hovercraft", "hovercraft_sim.cli:main"),
+    ("simulator", "hovercraft_sim.nodes.simulator_node:main"),
+    ("saccade_generator", "hovercraft_autopilot.nodes.saccade_generator_node:main"),
+    ("intersaccadic", "hovercraft_autopilot.nodes.intersaccadic_node:main"),
+    ("heading_lock", "hovercraft_autopilot.nodes.heading_lock_node:main"),
+    ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node:main"),
 ]
 
 setup(
@@ -49,6 +54,9 @@ setup(
             "ruff>=0.5",
             "scipy>=1.10",
             "rosbags>=0.10",
+            "colcon-common-extensions",
+            "catkin_pkg",
+            "ros-jazzy-ament-package",
         ],
     },
     zip_safe=False,

@@ -1,0 +1,127 @@
+# Every parameter of every node of the saccadic_hovercraft graph, at its default
+# (the paper's values; SI units, radians).  Load it into any node with
+#   ros2 run saccadic_hovercraft <node> --ros-args --params-file config/hovercraft.yaml
+# or give it to `hovercraft run --params` / `hovercraft graph --params`.
+/**:
+  ros__parameters:
+    use_sim_time: true
+/**/simulator:
+  ros__parameters:
+    clock_origin: 1.0  # simulated time of tick 0 [s]
+    command_timeout: 0.1  # realtime mode: zero thrust when the newest command is older (simulated time) [s]
+    compass_noise: 0.0  # std of white noise on the compass (not in the paper) [rad]
+    control_rate: 100.0  # control (and gyro/compass) rate [Hz]
+    duration: 0.0  # flight duration, then timed_out (0: no limit) [s]
+    gyro_noise: 0.0  # std of white noise on the gyro (not in the paper) [rad/s]
+    lockstep_timeout: 1.0  # lockstep mode: wall time to wait for a tick's command before applying zero thrust [s]
+    mode: "realtime"  # realtime (paced by the wall clock) or lockstep (waits for each tick's command)
+    real_time_factor: 1.0  # realtime mode: simulated seconds per wall second
+    seed: 0  # seed of the eye's and the sensors' noise
+    start_delay: 0.3  # lockstep mode: wall time between the autopilot being connected and tick 0 [s]
+    start_psi: 0.7853981633974483  # start heading (REP 103) [rad]
+    start_setpoint: 1.5707963267948966  # initial heading set-point (the corridor axis); the saccade_generator's initial_setpoint [rad]
+    start_timeout: 20.0  # lockstep mode: wall time to wait for the autopilot to connect before tick 0 [s]
+    start_x: 0.5  # start position, x (east) [m]
+    start_y: 0.35  # start position, y (north) [m]
+    world: "s_turn"  # world: a shipped world's name or a world YAML path
+    eye:
+      delta_phi_90: 0.061086523819801536  # inter-receptor angle at +-90 deg (Eq. 3) [rad]
+      dt_max: 0.14  # longest measurable Delta_t (bottom of the OF band) [s]
+      dt_min: 0.01  # shortest measurable Delta_t (top of the OF band) [s]
+      max_range: 20.0  # ray length beyond which no wall is seen [m]
+      noise_sigma: 0.00055  # std of the Gaussian noise on Delta_t [s]
+      quantum: 0.0005  # temporal resolution of Delta_t (0: none) [s]
+      refresh_rate: 12.0  # LMS refresh rate [Hz]
+    hovercraft:
+      coriolis_factor: 2.0  # factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)
+      dt: 0.0005  # integration step (2 kHz) [s]
+      inertia: 0.0125  # moment of inertia J about the yaw axis [kg m^2]
+      length: 0.36  # hull length (collision box) [m]
+      mass: 0.857  # mass m [kg]
+      width: 0.21  # hull width (collision box) [m]
+      zeta: 0.6  # surge and sway viscous friction zeta_f = zeta_s (not in the paper: see docs/model.md) [kg/s]
+      thrusters:
+        arm: 0.095  # moment arm r of the rear thrusters [m]
+        k_t: 0.094  # static gain thrust/voltage K_T [N/V]
+        lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
+        lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+        u_batt: 8.2  # battery voltage U_batt [V]
+/**/saccade_generator:
+  ros__parameters:
+    initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
+    max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
+    min_isi: 2.25  # minimum inter-saccadic interval [s]
+    saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
+    startup_as_saccade: true  # start the ISI timer at t = 0 (start-up treated as a saccade)
+    trigger_threshold: 0.6108652381980153  # threshold on omega_15 + omega_-15 (Eq. 10) [rad/s]
+    turn_base: 1.5707963267948966  # angle added to the incidence to update the set-point [rad]
+/**/intersaccadic:
+  ros__parameters:
+    inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
+    k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]
+    k3: 0.15  # side lead gain K_3 (Table I) [s/rad]
+    lead_a: 6.0  # side lead ratio a (Table I)
+    lead_t: 0.2  # side lead time constant T (Table I) [s]
+    max_dt: 0.5  # longest OF interval integrated; longer gaps restart the regulators' sampling [s]
+    omega_set_fwd: 2.2689280275926285  # forward OF set-point (sum of both sides) [rad/s]
+    omega_set_side: 1.5707963267948966  # side OF set-point (larger side) [rad/s]
+    saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
+    tau2: 7.0  # forward PI zero tau_2 (Table I) [s]
+    u_f_max: 1.0  # forward control saturation, forward thrust
+    u_f_min: -1.0  # forward control saturation, braking (reverse) thrust
+    u_f_min_saccade: -1.0  # forward control saturation, braking, while the saccadic lock holds (set-point modes)
+    u_s_max: 1.0  # side control saturation |u_s|
+    thrusters:
+      arm: 0.095  # moment arm r of the rear thrusters [m]
+      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
+      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
+      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      u_batt: 8.2  # battery voltage U_batt [V]
+/**/heading_lock:
+  ros__parameters:
+    control_period: 0.01  # control period: the heading lock's sample time [s]
+    k1: 30.0  # inner rate PI gain K_1 [1/(V s)]
+    k_c: 0.5254022981349649  # compass gain K_c (9.17e-3 V/deg) [V/rad]
+    k_g: 0.2864788975654116  # gyro gain K_g (5e-3 V/(deg/s)) [V/(rad/s)]
+    k_psi: 4.0  # outer heading loop gain K_psi
+    max_yaw_rate: 0.8726646259971648  # yaw-rate set-point limit (section 5.3) [rad/s]
+    tau1: 0.33  # inner rate PI zero tau_1 [s]
+    u_psi_max: 1.0  # yaw control saturation |u_psi|
+    thrusters:
+      arm: 0.095  # moment arm r of the rear thrusters [m]
+      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
+      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
+      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      u_batt: 8.2  # battery voltage U_batt [V]
+/**/thrust_arbiter:
+  ros__parameters:
+    control_period: 0.01  # control period: the watchdog's period; the default heading-lock timeout is 1.5 of it [s]
+    input_names: ["heading_lock", "intersaccadic"]  # names of the command inputs; each has topics.<name>.* parameters
+    lock_names: ["saccade"]  # names of the locks; each has locks.<name>.* parameters
+    stall_timeout: 2.0  # wall time without any command after which one zero command is published [s]
+    locks:
+      saccade:
+        priority: 150  # while engaged, masks every input of lower priority
+        timeout: 0.0  # the lock expires when not refreshed for longer (0: never) [s]
+        topic: "saccade/active"  # topic of this lock (Bool)
+    thrusters:
+      arm: 0.095  # moment arm r of the rear thrusters [m]
+      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
+      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
+      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      u_batt: 8.2  # battery voltage U_batt [V]
+    topics:
+      heading_lock:
+        axes: ["tz"]  # axes it commands, a subset of ['fx', 'fy', 'tz']
+        priority: 200  # priority, higher wins
+        required: true  # nothing is commanded while this input is not live
+        strict: false  # use only commands stamped strictly before the arbitration time
+        timeout: 0.015  # the input is live while its newest command is no older [s]
+        topic: "heading_lock/cmd"  # topic of this input (WrenchStamped)
+      intersaccadic:
+        axes: ["fx", "fy"]  # axes it commands, a subset of ['fx', 'fy', 'tz']
+        priority: 100  # priority, higher wins
+        required: false  # nothing is commanded while this input is not live
+        strict: true  # use only commands stamped strictly before the arbitration time
+        timeout: 0.20833333333333331  # the input is live while its newest command is no older [s]
+        topic: "intersaccadic/cmd"  # topic of this input (WrenchStamped)

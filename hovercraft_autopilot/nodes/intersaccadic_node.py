@@ -1,0 +1,128 @@
+"""``intersaccadic`` node: the dual optic-flow regulator (paper section 3.1) over ROS topics.
+
+On each complete optic-flow set (``eye/*``: the 8 facets with one stamp t):
+
+* the layer is inhibited while the saccadic system turns the craft: |psi_set - psi| > 2 deg,
+  from the ``heading_setpoint`` and ``compass`` readings stamped strictly before t (the
+  newest of each), or when either is still unknown;
+* :meth:`~hovercraft_autopilot.intersaccadic.DualOFRegulator.update` gives u_f and u_s;
+* publishes ``intersaccadic/cmd``: a WrenchStamped stamped t with ``force.x`` = 2 K_T U_batt
+  u_f and ``force.y`` = K_T U_batt u_s [N] (base_link).
+
+A set-point or compass reading that arrives after an optic-flow set stamped later than it
+has been handled is late: a warning says so (a lockstep run then differs from the batch
+runner).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.node import Node
+
+from hovercraft_autopilot.autopilot import inhibited
+from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
+from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
+from hovercraft_autopilot.nodes.common import (
+    QOS_DEFAULT,
+    InputGuard,
+    OpticFlowInput,
+    build_dataclass,
+    declare,
+    declare_dataclass,
+    retune,
+    run_node,
+    watch_parameters,
+)
+from hovercraft_autopilot.params import spec_of
+from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_autopilot.thrusters import ThrusterParams, to_command
+from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
+
+_END_ERROR = SaccadeParams.__dataclass_fields__["saccade_end_error"]
+
+
+@dataclass(frozen=True)
+class IntersaccadicConfig:
+    """Everything the node is configured with."""
+
+    intersaccadic: IntersaccadicParams
+    thrusters: ThrusterParams
+    inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
+
+
+def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
+    end_error = SaccadeParams(saccade_end_error=get("saccade_end_error"))
+    return IntersaccadicConfig(build_dataclass(IntersaccadicParams, get),
+                               build_dataclass(ThrusterParams, get, "thrusters."),
+                               end_error.saccade_end_error)
+
+
+class IntersaccadicNode(Node):
+    """Optic-flow set -> surge and sway forces, clamped to zero during saccades."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("intersaccadic", **kwargs)
+        declare_dataclass(self, IntersaccadicParams)
+        declare_dataclass(self, ThrusterParams, "thrusters.")
+        declare(self, "saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))
+        self.config = watch_parameters(self, _build, self._apply)
+        self.core = DualOFRegulator(self.config.intersaccadic)
+        self.guard = InputGuard(self)
+        self._setpoints: StampedBuffer[float] = StampedBuffer()
+        self._headings: StampedBuffer[float] = StampedBuffer()
+        self.pub = self.create_publisher(WrenchStamped, "intersaccadic/cmd", QOS_DEFAULT)
+        self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
+                                 QOS_DEFAULT)
+        self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
+        self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
+
+    def _apply(self, config: IntersaccadicConfig) -> None:
+        """New gains take effect at the next set; the regulators keep their states."""
+        fresh = DualOFRegulator(config.intersaccadic)
+        self.core.params = fresh.params
+        retune(self.core.forward, fresh.forward, ("gain", "tau", "lo", "hi"))
+        retune(self.core.side, fresh.side, ("gain", "a", "T"))
+        self.config = config
+
+    def _on_setpoint(self, m: Vector3Stamped) -> None:
+        self._store("heading_setpoint", self._setpoints, m)
+
+    def _on_compass(self, m: Vector3Stamped) -> None:
+        self._store("compass", self._headings, m)
+
+    def _store(self, topic: str, buffer: StampedBuffer[float], m: Vector3Stamped) -> None:
+        value, reason = read_yaw(m)
+        if value is None:
+            self.guard.drop(topic, reason)
+            return
+        ns = time_ns(m.header.stamp)
+        used = self.eye.last_ns
+        if used is not None and ns < used:
+            self.guard.warn(f"late_{topic}",
+                            f"{topic} stamped {ns_to_seconds(ns)!r} s arrived after the "
+                            f"optic-flow set stamped {ns_to_seconds(used)!r} s")
+        if not buffer.push(ns_to_seconds(ns), value):
+            self.guard.drop(topic, f"stamp {ns_to_seconds(ns)!r} s is older than the last one")
+
+    def _on_optic_flow(self, ns: int, of: tuple[float, ...]) -> None:
+        t = ns_to_seconds(ns)
+        sp = self._setpoints.before(t)
+        hd = self._headings.before(t)
+        clamp = inhibited(None if sp is None else sp[1], None if hd is None else hd[1],
+                          self.config.inhibit_error)
+        out = self.core.update(t, of, clamp)
+        self.pub.publish(wrench_msg(ns, to_command(out.u_f, out.u_s, 0.0,
+                                                   self.config.thrusters)))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``intersaccadic``."""
+    return run_node(IntersaccadicNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

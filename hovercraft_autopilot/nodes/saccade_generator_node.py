@@ -1,0 +1,135 @@
+"""``saccade_generator`` node: the saccadic system (paper section 3.2) over ROS topics.
+
+Owns the heading set-point.  On each ``compass`` reading stamped t:
+
+1. the newest complete optic-flow set (``eye/*``, 8 facets, one stamp) stamped strictly
+   before t that has not been used yet goes to
+   :meth:`~hovercraft_autopilot.saccade.SaccadeGenerator.on_optic_flow` (a saccade may fire);
+2. the heading error at t gives the saccade lock (|psi_set - psi| > 2 deg);
+3. publishes ``saccade/active`` (Bool) and then ``heading_setpoint`` (Vector3Stamped, stamped
+   t, ``vector.z`` [rad]).
+
+The generator's start time (the ISI timer of the start-up) is the stamp of the first
+compass reading.  An optic-flow set that arrives after a compass reading stamped later than
+the set has been handled is late: it is still used, at the next reading, with a warning
+(a lockstep run then differs from the batch runner).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from std_msgs.msg import Bool
+
+from hovercraft_autopilot.messages import (
+    bool_msg,
+    read_yaw,
+    stamp_seconds,
+    time_ns,
+    yaw_msg,
+)
+from hovercraft_autopilot.nodes.common import (
+    QOS_DEFAULT,
+    InputGuard,
+    OpticFlowInput,
+    build_dataclass,
+    check_range,
+    declare,
+    declare_dataclass,
+    run_node,
+    watch_parameters,
+)
+from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
+from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
+
+INITIAL_SETPOINT = ParamSpec("heading set-point before the first saccade (the corridor axis; "
+                             "REP 103, counter-clockwise from east)", "rad", -math.pi, math.pi)
+
+
+@dataclass(frozen=True)
+class SaccadeConfig:
+    """Everything the node is configured with."""
+
+    saccade: SaccadeParams
+    initial_setpoint: float
+
+
+def _build(get: Callable[[str], Any]) -> SaccadeConfig:
+    return SaccadeConfig(build_dataclass(SaccadeParams, get),
+                         check_range("initial_setpoint", get("initial_setpoint"),
+                                     -math.pi, math.pi, "rad"))
+
+
+class SaccadeGeneratorNode(Node):
+    """Optic flow + compass -> saccade lock and heading set-point, one per compass reading."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("saccade_generator", **kwargs)
+        declare_dataclass(self, SaccadeParams)
+        declare(self, "initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)
+        self.config = watch_parameters(self, _build, self._apply)
+        self.core: SaccadeGenerator | None = None
+        self.guard = InputGuard(self)
+        self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
+        self._of_used = -math.inf
+        self.last_ns: int | None = None
+        self.pub_active = self.create_publisher(Bool, "saccade/active", QOS_DEFAULT)
+        self.pub_setpoint = self.create_publisher(Vector3Stamped, "heading_setpoint",
+                                                  QOS_DEFAULT)
+        self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
+        self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
+
+    def _apply(self, config: SaccadeConfig) -> None:
+        """New thresholds take effect at the next reading."""
+        self.config = config
+        if self.core is not None:
+            self.core.params = config.saccade
+
+    def _on_optic_flow(self, ns: int, of: tuple[float, ...]) -> None:
+        if self.last_ns is not None and ns < self.last_ns:
+            self.guard.warn("late_optic_flow",
+                            f"optic-flow set stamped {ns_to_seconds(ns)!r} s arrived after the "
+                            f"compass reading stamped {ns_to_seconds(self.last_ns)!r} s")
+        self._of.push(ns_to_seconds(ns), of)
+
+    def _on_compass(self, m: Vector3Stamped) -> None:
+        heading, reason = read_yaw(m)
+        if heading is None:
+            self.guard.drop("compass", reason)
+            return
+        ns = time_ns(m.header.stamp)
+        if self.last_ns is not None and ns <= self.last_ns:
+            self.guard.drop("compass", f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
+                            "newer than the last reading")
+            return
+        self.last_ns = ns
+        t = stamp_seconds(m.header.stamp)
+        if self.core is None:
+            self.core = SaccadeGenerator(self.config.initial_setpoint, self.config.saccade, t)
+        newest = self._of.before(t)
+        if newest is not None and newest[0] > self._of_used:
+            self._of_used = newest[0]
+            event = self.core.on_optic_flow(newest[0], newest[1])
+            if event is not None:
+                self.get_logger().info(
+                    f"saccade at {event.t:.3f} s: {math.degrees(event.amplitude):+.1f} deg "
+                    f"(incidence {math.degrees(event.incidence):+.1f} deg), set-point "
+                    f"{math.degrees(event.setpoint_after):.1f} deg")
+        lock = self.core.on_heading(heading)
+        self.pub_active.publish(bool_msg(lock))
+        self.pub_setpoint.publish(yaw_msg(ns, self.core.setpoint))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``saccade_generator``."""
+    return run_node(SaccadeGeneratorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,315 @@
+"""``thrust_arbiter`` node: priority arbitration of the thrust commands (Fig. 2b).
+
+Like twist_mux: command inputs with a priority and a timeout, lock topics (std_msgs/Bool)
+that mask lower priorities while engaged, all configured by parameters::
+
+    input_names: [heading_lock, intersaccadic]
+    topics.heading_lock: {topic: heading_lock/cmd, priority: 200, timeout: 0.015,
+                          axes: [tz], required: true, strict: false}
+    topics.intersaccadic: {topic: intersaccadic/cmd, priority: 100, timeout: 0.2083,
+                           axes: [fx, fy], required: false, strict: true}
+    lock_names: [saccade]
+    locks.saccade: {topic: saccade/active, priority: 150, timeout: 0.0}
+
+(the defaults: :func:`~hovercraft_autopilot.arbiter.paper_arbiter`).  Unlike twist_mux, it
+arbitrates per axis and publishes zero thrust when no input is live (or a ``required`` one
+is not).  A message of a non-strict input stamped t triggers an arbitration at t: publishes
+``lift_fan`` (Float64, Table II) and then ``cmd_wrench`` stamped t.  A strict input (one at
+another rate, the 12 Hz intersaccadic command) is used from the next arbitration on.  The
+winning sources go to ``thrust_arbiter/active`` (latched, on change).
+
+Fail safe: a timer on the node's clock (simulated time with use_sim_time) arbitrates at
+every control period in which no triggering command has come for longer than the shortest
+trigger timeout, so a dead heading lock gives zero thrust within two control periods; when
+commands stop altogether (the clock stops with the simulator, or a real craft's inputs
+die), one zero command is published after ``stall_timeout`` of wall time, and another one
+when the node shuts down.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Bool, Float64, String
+
+from hovercraft_autopilot.arbiter import AXES, InputSpec, LockSpec, ThrustArbiter, paper_arbiter
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_autopilot.messages import (
+    float_msg,
+    read_wrench,
+    string_msg,
+    time_ns,
+    wrench_msg,
+)
+from hovercraft_autopilot.nodes.common import (
+    QOS_DEFAULT,
+    QOS_LATCHED,
+    InputGuard,
+    build_dataclass,
+    check_range,
+    declare,
+    declare_dataclass,
+    descriptor,
+    run_node,
+    watch_parameters,
+)
+from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_signal
+from hovercraft_autopilot.timing import ns_to_seconds
+
+#: Default topic of each input and lock of the paper's arbiter.
+DEFAULT_TOPICS = {"heading_lock": "heading_lock/cmd", "intersaccadic": "intersaccadic/cmd",
+                  "saccade": "saccade/active"}
+
+CONTROL_PERIOD = ParamSpec("control period: the watchdog's period; the default heading-lock "
+                           "timeout is 1.5 of it", "s", 1e-4, 1.0)
+STALL_TIMEOUT = ParamSpec("wall time without any command after which one zero command is "
+                          "published", "s", 0.01, 3600.0)
+_INPUT_SPECS = {
+    "topic": ParamSpec("topic of this input (WrenchStamped)"),
+    "priority": ParamSpec("priority, higher wins", "", 0, 255),
+    "timeout": ParamSpec("the input is live while its newest command is no older", "s",
+                         1e-6, 3600.0),
+    "axes": ParamSpec(f"axes it commands, a subset of {list(AXES)}"),
+    "required": ParamSpec("nothing is commanded while this input is not live"),
+    "strict": ParamSpec("use only commands stamped strictly before the arbitration time"),
+}
+_LOCK_SPECS = {
+    "topic": ParamSpec("topic of this lock (Bool)"),
+    "priority": ParamSpec("while engaged, masks every input of lower priority", "", 0, 255),
+    "timeout": ParamSpec("the lock expires when not refreshed for longer (0: never)", "s",
+                         0.0, 3600.0),
+}
+
+
+def saccade_lock_priority(params: IntersaccadicParams | None = None) -> int:
+    """Default priority of the saccade lock, as in :class:`~hovercraft_autopilot.autopilot.
+    Autopilot`: above the intersaccadic input (150) when the lock clamps the regulator's
+    outputs, below it (50) when the regulator reacts to the lock through its set-points."""
+    return 150 if (params or IntersaccadicParams()).inhibit == "outputs" else 50
+
+
+@dataclass(frozen=True)
+class ArbiterConfig:
+    """Everything the node is configured with."""
+
+    inputs: tuple[InputSpec, ...]
+    locks: tuple[LockSpec, ...]
+    topics: dict[str, str]
+    thrusters: ThrusterParams
+    control_period: float
+    stall_timeout: float
+
+    def arbiter(self) -> ThrustArbiter:
+        """A fresh core with these inputs and locks."""
+        return ThrustArbiter(list(self.inputs), list(self.locks))
+
+
+def _build(get: Callable[[str], Any]) -> ArbiterConfig:
+    inputs = []
+    topics: dict[str, str] = {}
+    for name in get("input_names"):
+        key = f"topics.{name}"
+        inputs.append(InputSpec(name, int(get(f"{key}.priority")), float(get(f"{key}.timeout")),
+                                tuple(get(f"{key}.axes")), bool(get(f"{key}.required")),
+                                bool(get(f"{key}.strict"))))
+        topics[name] = get(f"{key}.topic")
+    locks = []
+    for name in get("lock_names"):
+        key = f"locks.{name}"
+        locks.append(LockSpec(name, int(get(f"{key}.priority")), float(get(f"{key}.timeout"))))
+        topics[name] = get(f"{key}.topic")
+    if not inputs:
+        raise ParameterError("input_names: at least one input is needed")
+    config = ArbiterConfig(tuple(inputs), tuple(locks), topics,
+                           build_dataclass(ThrusterParams, get, "thrusters."),
+                           check_range("control_period", get("control_period"), 1e-4, 1.0, "s"),
+                           check_range("stall_timeout", get("stall_timeout"), 0.01, 3600.0, "s"))
+    config.arbiter()   # refuses duplicate names
+    return config
+
+
+class ThrustArbiterNode(Node):
+    """Heading-lock and intersaccadic commands, saccade lock -> one wrench per control tick."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("thrust_arbiter", **kwargs)
+        self._declare()
+        self.config = watch_parameters(self, _build, self._apply)
+        c = self.config
+        self.core = c.arbiter()
+        self.guard = InputGuard(self)
+        self.trigger_timeout = min(i.timeout for i in c.inputs if not i.strict) \
+            if any(not i.strict for i in c.inputs) else c.control_period * 1.5
+        self._locks: dict[str, bool] = {}
+        self._last_trigger: float | None = None    # newest stamp of a triggering command [s]
+        self._clock_ref: float | None = None       # first clock reading seen [s]
+        self.last_ns: int | None = None            # stamp of the last command published
+        self._last_cmd = ZERO
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_wall = self._steady.now()
+        self.active = ""
+        self.pub_lift = self.create_publisher(Float64, "lift_fan", QOS_DEFAULT)
+        self.pub_cmd = self.create_publisher(WrenchStamped, "cmd_wrench", QOS_DEFAULT)
+        self.pub_active = self.create_publisher(String, "thrust_arbiter/active", QOS_LATCHED)
+        # Locks first: the executor serves subscriptions in creation order, so a lock that
+        # arrived with a command is applied to it.
+        for lock in c.locks:
+            self.create_subscription(Bool, c.topics[lock.name], self._lock_callback(lock.name),
+                                     QOS_DEFAULT)
+        for spec in c.inputs:
+            self.create_subscription(WrenchStamped, c.topics[spec.name],
+                                     self._input_callback(spec), QOS_DEFAULT)
+        self.create_timer(c.control_period, self._on_period)
+        self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
+                          clock=self._steady)
+
+    def _declare(self) -> None:
+        period = declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
+        declare(self, "stall_timeout", 2.0, STALL_TIMEOUT)
+        declare_dataclass(self, ThrusterParams, "thrusters.")
+        paper = paper_arbiter(float(period), saccade_lock_priority=saccade_lock_priority())
+        names = ParamSpec("names of the command inputs; each has topics.<name>.* parameters")
+        inputs = declare(self, "input_names", list(paper.inputs), names, read_only=True)
+        lock_names = ParamSpec("names of the locks; each has locks.<name>.* parameters")
+        locks = declare(self, "lock_names", list(paper.locks), lock_names, read_only=True)
+        for name in inputs:
+            known = paper.inputs.get(name)
+            defaults = None if known is None else {
+                "topic": DEFAULT_TOPICS[name], "priority": known.priority,
+                "timeout": known.timeout, "axes": list(known.axes), "required": known.required,
+                "strict": known.strict}
+            self._declare_group(f"topics.{name}", _INPUT_SPECS, defaults,
+                                {"topic": Parameter.Type.STRING,
+                                 "priority": Parameter.Type.INTEGER,
+                                 "timeout": Parameter.Type.DOUBLE,
+                                 "axes": Parameter.Type.STRING_ARRAY,
+                                 "required": Parameter.Type.BOOL,
+                                 "strict": Parameter.Type.BOOL})
+        for name in locks:
+            known_lock = paper.locks.get(name)
+            lock_defaults = None if known_lock is None else {
+                "topic": DEFAULT_TOPICS[name], "priority": known_lock.priority,
+                "timeout": known_lock.timeout}
+            self._declare_group(f"locks.{name}", _LOCK_SPECS, lock_defaults,
+                                {"topic": Parameter.Type.STRING,
+                                 "priority": Parameter.Type.INTEGER,
+                                 "timeout": Parameter.Type.DOUBLE})
+
+    def _declare_group(self, prefix: str, specs: dict[str, ParamSpec],
+                       defaults: dict[str, Any] | None,
+                       types: dict[str, Parameter.Type]) -> None:
+        for key, spec in specs.items():
+            name = f"{prefix}.{key}"
+            if defaults is not None:
+                declare(self, name, defaults[key], spec, read_only=True)
+                continue
+            example = {Parameter.Type.STRING: "", Parameter.Type.INTEGER: 0,
+                       Parameter.Type.DOUBLE: 0.0, Parameter.Type.BOOL: False,
+                       Parameter.Type.STRING_ARRAY: [""]}[types[key]]
+            d = descriptor(spec, example, read_only=True)
+            value = self.declare_parameter(name, types[key], d).value
+            if value is None:
+                raise ParameterError(f"{name}: not set (no default for an input or lock "
+                                     "that is not the paper's)")
+
+    def _apply(self, config: ArbiterConfig) -> None:
+        """Only the thruster constants (lift fan) and the stall timeout change at run time."""
+        self.config = config
+
+    def _lock_callback(self, name: str) -> Callable[[Bool], None]:
+        def callback(m: Bool) -> None:
+            self._locks[name] = bool(m.data)
+        return callback
+
+    def _input_callback(self, spec: InputSpec) -> Callable[[WrenchStamped], None]:
+        topic = self.config.topics[spec.name]
+
+        def callback(m: WrenchStamped) -> None:
+            cmd, reason = read_wrench(m)
+            if cmd is None:
+                self.guard.drop(topic, reason)
+                return
+            ns = time_ns(m.header.stamp)
+            t = ns_to_seconds(ns)
+            if spec.strict and self.last_ns is not None and ns < self.last_ns:
+                self.guard.warn(f"late_{spec.name}",
+                                f"{topic} stamped {t!r} s arrived after the arbitration at "
+                                f"{ns_to_seconds(self.last_ns)!r} s")
+            if not self.core.submit(spec.name, t, cmd):
+                self.guard.drop(topic, f"stamp {t!r} s is older than the last command")
+                return
+            clock = self.get_clock().now().nanoseconds
+            if clock > 0 and abs(clock - ns) > 60 * 10**9:
+                self.guard.warn("clock", f"the clock ({ns_to_seconds(clock):.3f} s) and the "
+                                f"stamp of {topic} ({t:.3f} s) disagree: is use_sim_time set?")
+            if not spec.strict:
+                self._last_trigger = t if self._last_trigger is None else max(
+                    self._last_trigger, t)
+                self._arbitrate(ns)
+        return callback
+
+    def _arbitrate(self, ns: int) -> None:
+        """Arbitrate at ``ns`` [ns] and publish lift fan, command and active sources."""
+        if self.last_ns is not None and ns <= self.last_ns:
+            return
+        t = ns_to_seconds(ns)
+        for name, engaged in self._locks.items():
+            self.core.set_lock(name, t, engaged)
+        result = self.core.arbitrate(t)
+        self._publish(ns, result.command, result.describe())
+
+    def _publish(self, ns: int, cmd: Command, active: str) -> None:
+        th = self.config.thrusters
+        self.pub_lift.publish(float_msg(lift_fan_signal(cmd.fx / th.surge_gain, th)))
+        self.pub_cmd.publish(wrench_msg(ns, cmd))
+        self.last_ns = max(ns, self.last_ns or ns)
+        self._last_cmd = cmd
+        self._last_wall = self._steady.now()
+        if active != self.active:
+            self.active = active
+            self.pub_active.publish(string_msg(active))
+
+    def _on_period(self) -> None:
+        """Watchdog on the node's clock: zero thrust when the triggering inputs are late."""
+        now_ns = self.get_clock().now().nanoseconds
+        if now_ns <= 0:
+            return
+        now = ns_to_seconds(now_ns)
+        if self._clock_ref is None:
+            self._clock_ref = now
+        ref = self._last_trigger if self._last_trigger is not None else self._clock_ref
+        if now - ref > self.trigger_timeout:
+            self._arbitrate(now_ns)
+
+    def _on_stall_check(self) -> None:
+        """Wall-clock watchdog: one zero command once every command has stopped."""
+        idle = (self._steady.now() - self._last_wall).nanoseconds * 1e-9
+        if self._last_cmd == ZERO or idle < self.config.stall_timeout:
+            return
+        self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust")
+        self._publish_zero("idle (stalled)")
+
+    def _publish_zero(self, active: str) -> None:
+        ns = max(self.get_clock().now().nanoseconds, self.last_ns or 0)
+        self._publish(ns, ZERO, active)
+
+    def close(self) -> None:
+        """On shutdown: a last zero command."""
+        self._publish_zero("idle (shut down)")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``thrust_arbiter``."""
+    return run_node(ThrustArbiterNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,515 @@
+"""``hovercraft graph``: bring up the whole ROS 2 node graph, fly one flight, summarise it.
+
+``ros2 launch`` is not on PyPI, so this is the bring-up: every node runs as its own OS
+process (``python -m <module> --ros-args ...``), in the namespace ``/hovercraft``, on a
+ROS domain of its own (ROS_DOMAIN_ID: a free one near the process id, unless
+``--domain-id``), with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
+and Fast DDS.  The autopilot nodes start first; once the graph shows all their endpoints
+the simulator starts.  A small monitor node in this process follows ``ground_truth/odom``,
+``heading_setpoint`` and ``sim/outcome``; at the flight's end (exit, collision, leaving
+the world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), and the summary
+of ``hovercraft run`` is printed, computed from what the monitor received.
+
+Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
+section per node name, or ``/**``; :mod:`hovercraft_sim.config`).  Its values, the run's
+flags and the couplings the batch runner makes (the thruster constants and the control
+period are the simulator's; the intersaccadic node's inhibition threshold is the saccade
+generator's ``saccade_end_error``; the saccade lock's priority follows the intersaccadic
+``inhibit`` mode) are written into one generated file in the standard form, under
+``/**/<node>`` keys, which every node loads with ``--params-file``.
+
+Exit status: 0 when the craft exited the corridor, 1 when it collided, left the world,
+timed out or a node died, 2 on bad arguments (one line naming the flag and the value).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import fcntl
+import itertools
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import yaml
+
+from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
+from hovercraft_sim.flight import FlightResult
+
+NAMESPACE = "/hovercraft"
+#: (node name, module), in start order; the simulator starts last and stops first.
+AUTOPILOT_NODES = (
+    ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node"),
+    ("heading_lock", "hovercraft_autopilot.nodes.heading_lock_node"),
+    ("intersaccadic", "hovercraft_autopilot.nodes.intersaccadic_node"),
+    ("saccade_generator", "hovercraft_autopilot.nodes.saccade_generator_node"),
+)
+SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
+#: Endpoints the autopilot must show before the simulator starts: topic -> (pubs, subs).
+AUTOPILOT_ENDPOINTS = {
+    "heading_setpoint": (1, 2), "saccade/active": (1, 1), "heading_lock/cmd": (1, 1),
+    "intersaccadic/cmd": (1, 1), "cmd_wrench": (1, 0), "lift_fan": (1, 0),
+    "compass": (0, 3), "imu": (0, 1), "eye/left_15": (0, 2),
+}
+EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+_DOMAINS = range(1, 101)
+
+
+class GraphError(HovercraftError):
+    """The graph could not be brought up or died before the flight ended."""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of ``hovercraft graph``."""
+    parser.add_argument("--world", default="s_turn", help="shipped world name or world file")
+    parser.add_argument("--start", help="x,y,psi_deg[,setpoint_deg] (m, m, deg, deg)")
+    parser.add_argument("--start-set", help="take the start pose from the world's start set")
+    parser.add_argument("--index", type=int, default=0, help="pose index in --start-set")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed")
+    parser.add_argument("--duration", type=float, default=90.0, help="longest flight [s]")
+    parser.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                        help="lockstep: deterministic, as fast as the graph goes; realtime: "
+                        "paced by the wall clock")
+    parser.add_argument("--rtf", type=float, default=1.0,
+                        help="realtime mode: real-time factor (simulated s per wall s)")
+    parser.add_argument("--params", help="parameter file (config/*.yaml format)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID (default: a free one for this run)")
+    parser.add_argument("--no-record", action="store_true", help="do not record a bag")
+    parser.add_argument("--out", help="directory for the node logs, trajectory.csv and "
+                        "summary.json (default: none kept)")
+    parser.add_argument("--plot", action="store_true",
+                        help="draw the flight from its recording (needs the recorder)")
+    parser.add_argument("--wall-timeout", type=float, default=None,
+                        help="give up after this many wall seconds (default: from --duration)")
+
+
+# --- arguments -----------------------------------------------------------------------------
+
+@dataclass
+class RunPlan:
+    """What one run does, resolved from the arguments."""
+
+    world: Any
+    world_arg: str
+    start: Any                              #: StartPose
+    seed: int
+    duration: float
+    mode: str
+    rtf: float
+    domain_id: int | None
+    out: Path | None
+    wall_timeout: float
+    sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+def _usage(flag: str, message: str) -> HovercraftError:
+    from hovercraft_sim.cli import UsageError
+
+    return UsageError(f"{flag}: {message}")
+
+
+def plan_run(args: argparse.Namespace) -> RunPlan:
+    """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
+    from hovercraft_sim.cli import make_start, parse_start
+    from hovercraft_sim.config import read_node_sections
+    from hovercraft_sim.world import load_world
+
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise _usage("--duration", f"{args.duration!r} must be a positive number of seconds")
+    if not (math.isfinite(args.rtf) and 0.01 <= args.rtf <= 100.0):
+        raise _usage("--rtf", f"{args.rtf!r} is not in [0.01, 100]")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise _usage("--domain-id", f"{args.domain_id!r} is not in 0..232")
+    world = load_world(args.world)
+    if args.start is not None and args.start_set is not None:
+        raise _usage("--start", "give either --start or --start-set, not both")
+    if args.start_set is not None:
+        if args.start_set not in world.start_sets:
+            raise _usage("--start-set", f"world {world.name} has no start set "
+                         f"{args.start_set!r}; it has {sorted(world.start_sets)}")
+        poses = world.start_sets[args.start_set].poses
+        if not 0 <= args.index < len(poses):
+            raise _usage("--index", f"{args.index!r} is not in 0..{len(poses) - 1}")
+        start = poses[args.index]
+    else:
+        if args.start is None:
+            raise _usage("--start", "--start or --start-set is required")
+        start = make_start(world, *parse_start(args.start))
+    sections = read_node_sections(args.params) if args.params else {}
+    wall = args.wall_timeout if args.wall_timeout is not None else \
+        60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
+    if not (math.isfinite(wall) and wall > 0):
+        raise _usage("--wall-timeout", f"{args.wall_timeout!r} must be positive")
+    return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
+                   args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
+                   sections)
+
+
+def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
+    """Every node's parameters for this run: the params file's sections, the flags, and the
+    couplings of the batch runner (see the module docstring).  {node: {name: value}}."""
+    common = dict(plan.sections.get("**", {}))
+    out: dict[str, dict[str, Any]] = {}
+    for name, _module in (*AUTOPILOT_NODES, SIMULATOR_NODE):
+        out[name] = {**common, **plan.sections.get(name, {})}
+    sim = out["simulator"]
+    s = plan.start
+    sim.update(world=plan.world_arg, start_x=float(s.x), start_y=float(s.y),
+               start_psi=float(s.psi), start_setpoint=float(s.psi_set), seed=int(plan.seed),
+               mode=plan.mode, real_time_factor=float(plan.rtf),
+               duration=float(plan.duration))
+    out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
+    end_error = out["saccade_generator"].get("saccade_end_error",
+                                             SaccadeParams().saccade_end_error)
+    out["intersaccadic"]["saccade_end_error"] = float(end_error)
+    inhibit = out["intersaccadic"].get("inhibit", IntersaccadicParams().inhibit)
+    from hovercraft_autopilot.nodes.thrust_arbiter_node import saccade_lock_priority
+
+    out["thrust_arbiter"]["locks.saccade.priority"] = saccade_lock_priority(
+        IntersaccadicParams(inhibit=inhibit))
+    thrusters = {k[len("hovercraft."):]: v for k, v in sim.items()
+                 if k.startswith("hovercraft.thrusters.")}
+    for name in ("intersaccadic", "heading_lock", "thrust_arbiter"):
+        out[name].update(thrusters)
+    if "control_rate" in sim:
+        for name in ("heading_lock", "thrust_arbiter"):
+            out[name]["control_period"] = 1.0 / float(sim["control_rate"])
+    for params in out.values():
+        params["use_sim_time"] = True
+    return out
+
+
+def nest(values: dict[str, Any]) -> dict[str, Any]:
+    """Dotted parameter names as nested mappings (``a.b: 1`` -> ``a: {b: 1}``)."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        *groups, leaf = name.split(".")
+        node = out
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = value
+    return out
+
+
+def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> None:
+    """The standard ROS 2 parameter file: one ``/**/<node>`` section per node."""
+    doc = {f"/**/{node}": {"ros__parameters": nest(values)} for node, values in params.items()}
+    path.write_text(yaml.safe_dump(doc, sort_keys=True))
+
+
+# --- processes -----------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def reserve_domain(requested: int | None) -> Iterator[int]:
+    """A ROS domain id for this run: ``requested``, or the first one near the process id
+    that no other run on this host holds (a lock file in the temp directory)."""
+    if requested is not None:
+        yield requested
+        return
+    first = os.getpid() % len(_DOMAINS)
+    for i in range(len(_DOMAINS)):
+        domain = _DOMAINS[(first + i) % len(_DOMAINS)]
+        lock = Path(tempfile.gettempdir()) / f"hovercraft-ros-domain-{domain}.lock"
+        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+        return
+    raise GraphError(f"no free ROS domain id in {_DOMAINS.start}..{_DOMAINS.stop - 1}")
+
+
+def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
+    """The environment of every process of the graph."""
+    env = dict(os.environ)
+    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in prefixes:
+        prefixes.append(sys.prefix)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", AMENT_PREFIX_PATH=os.pathsep.join(prefixes),
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    return env
+
+
+@dataclass
+class Child:
+    """One node's process."""
+
+    name: str
+    process: subprocess.Popen
+    log: IO[bytes]
+    log_path: Path
+
+    def tail(self, lines: int = 5) -> str:
+        """The last lines of its output."""
+        self.log.flush()
+        text = self.log_path.read_text(errors="replace").strip().splitlines()
+        return "\n".join(text[-lines:])
+
+
+def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
+               log_dir: Path) -> Child:
+    """Start one node as ``python -m module`` in the graph's namespace."""
+    log_path = log_dir / f"{name}.log"
+    log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
+    cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
+           "--params-file", str(params_file)]
+    process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                               stdin=subprocess.DEVNULL)
+    return Child(name, process, log, log_path)
+
+
+def stop_node(child: Child, grace: float = 5.0) -> int | None:
+    """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+    p = child.process
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        if p.poll() is not None:
+            break
+        p.send_signal(sig)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.wait(wait)
+    child.log.close()
+    return p.poll()
+
+
+# --- monitor -------------------------------------------------------------------------------
+
+class FlightMonitor:
+    """Follows the flight from this process: ground truth, set-points and the outcome."""
+
+    def __init__(self, domain_id: int) -> None:
+        import rclpy
+        from geometry_msgs.msg import Vector3Stamped
+        from nav_msgs.msg import Odometry
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile
+        from std_msgs.msg import String
+
+        from hovercraft_autopilot.nodes.common import QOS_DEFAULT, QOS_LATCHED
+
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("graph_monitor", namespace=NAMESPACE,
+                                      context=self.context)
+        deep = QoSProfile(depth=100_000, reliability=QOS_DEFAULT.reliability,
+                          durability=QOS_DEFAULT.durability)
+        self.poses: list[tuple[int, float, float, float]] = []
+        self.setpoints: list[tuple[int, float]] = []
+        self.outcome: str | None = None
+        self.node.create_subscription(Odometry, "ground_truth/odom", self._on_odom, deep)
+        self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
+                                      deep)
+        self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_odom(self, m: Any) -> None:
+        from hovercraft_autopilot.messages import odom_yaw, time_ns
+
+        p = m.pose.pose.position
+        self.poses.append((time_ns(m.header.stamp), p.x, p.y, odom_yaw(m)))
+
+    def _on_setpoint(self, m: Any) -> None:
+        from hovercraft_autopilot.messages import time_ns
+
+        self.setpoints.append((time_ns(m.header.stamp), m.vector.z))
+
+    def _on_outcome(self, m: Any) -> None:
+        self.outcome = m.data
+
+    def spin(self, seconds: float) -> None:
+        """Handle what arrives for ``seconds`` of wall time."""
+        end = time.monotonic() + seconds
+        while True:
+            left = end - time.monotonic()
+            if left <= 0:
+                return
+            self.executor.spin_once(timeout_sec=min(left, 0.05))
+
+    def connected(self) -> bool:
+        """Whether the graph shows every autopilot endpoint."""
+        for topic, (pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+            full = f"{NAMESPACE}/{topic}"
+            if self.node.count_publishers(full) < pubs or \
+                    self.node.count_subscribers(full) < subs:
+                return False
+        return True
+
+    def close(self) -> None:
+        """Tear down in the order that Fast DDS tolerates."""
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def result(self, plan: RunPlan, outcome: str) -> FlightResult:
+        """The flight's summary, from the ground truth and set-points received."""
+        poses = sorted(set(self.poses))
+        if len(poses) < 1:
+            raise GraphError("no ground truth received from the simulator")
+        path = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(poses))
+        period_ns = poses[1][0] - poses[0][0] if len(poses) > 1 else 10_000_000
+        steps = (poses[-1][0] - poses[0][0]) // period_ns
+        elapsed = steps / (1e9 / period_ns)
+        world = plan.world
+        min_wall = min(world.wall_distance(x, y) for _, x, y, _ in poses)
+        s = plan.start
+        return FlightResult(
+            world=world.name, start=(s.x, s.y, s.psi, s.psi_set), seed=plan.seed,
+            outcome=outcome, duration=elapsed,
+            mean_speed=path / elapsed if elapsed > 0 else 0.0,
+            min_wall_distance=min_wall, saccades=saccades_from_setpoints(self.setpoints))
+
+
+def saccades_from_setpoints(setpoints: list[tuple[int, float]],
+                            turn_base: float = SaccadeParams().turn_base) -> list[SaccadeEvent]:
+    """The saccades seen as steps of the heading set-point (stamp [ns], set-point [rad]).
+
+    Amplitude: the wrapped step; side: its sign; incidence: side * turn_base - amplitude;
+    ``t``: the stamp of the first set-point after the step [s]."""
+    from hovercraft_autopilot.timing import ns_to_seconds
+
+    events = []
+    ordered = sorted(set(setpoints))
+    for (_, before), (ns, after) in itertools.pairwise(ordered):
+        amplitude = wrap_angle(after - before)
+        if abs(amplitude) > 1e-9:
+            side = 1 if amplitude > 0 else -1
+            events.append(SaccadeEvent(ns_to_seconds(ns), side, side * turn_base - amplitude,
+                                       amplitude, before, after, math.nan))
+    return events
+
+
+# --- the run -------------------------------------------------------------------------------
+
+def run_graph(args: argparse.Namespace) -> int:
+    """``hovercraft graph``: fly one flight through the multi-process node graph."""
+    try:
+        plan = plan_run(args)
+    except HovercraftError as e:
+        print(f"hovercraft graph: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    try:
+        return _run(plan)
+    except GraphError as e:
+        print(f"hovercraft graph: error: {e}", file=sys.stderr)
+        return EXIT_FLIGHT_FAILED
+
+
+def _run(plan: RunPlan) -> int:
+    with contextlib.ExitStack() as stack:
+        if plan.out is not None:
+            plan.out.mkdir(parents=True, exist_ok=True)
+            work = plan.out
+        else:
+            work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="hovercraft-")))
+        log_dir = work / "logs"
+        log_dir.mkdir(exist_ok=True)
+        domain = stack.enter_context(reserve_domain(plan.domain_id))
+        params_file = work / "graph_params.yaml"
+        write_params_file(node_parameters(plan), params_file)
+        env = ros_environment(domain, log_dir)
+        for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH"):
+            os.environ[key] = env[key]
+        monitor = FlightMonitor(domain)
+        stack.callback(monitor.close)
+        children: list[Child] = []
+        stack.callback(_stop_all, children)
+        for name, module in AUTOPILOT_NODES:
+            children.append(start_node(name, module, params_file, env, log_dir))
+        _wait_connected(monitor, children, deadline=time.monotonic() + 60.0)
+        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir))
+        _write_pids(work, children)
+        outcome = _wait_outcome(monitor, children, plan.wall_timeout)
+        monitor.spin(0.3)           # the final ground truth, published with the outcome
+        result = monitor.result(plan, outcome)
+        print(result.summary())
+        if plan.out is not None:
+            _write_outputs(plan.out, result, monitor.poses)
+        outcome = result.outcome
+    return EXIT_OK if outcome == "exited" else EXIT_FLIGHT_FAILED
+
+
+def _stop_all(children: list[Child]) -> None:
+    """Stop the simulator first (the flight is over), then the autopilot, last started
+    first."""
+    for child in reversed(children):
+        stop_node(child)
+
+
+def _check_alive(children: list[Child], during: str) -> None:
+    for child in children:
+        code = child.process.poll()
+        if code is not None:
+            raise GraphError(f"node {child.name} exited with code {code} {during}:\n"
+                             f"{child.tail()}")
+
+
+def _wait_connected(monitor: FlightMonitor, children: list[Child], deadline: float) -> None:
+    while not monitor.connected():
+        _check_alive(children, "while starting")
+        if time.monotonic() > deadline:
+            raise GraphError("the autopilot nodes did not connect within 60 s")
+        monitor.spin(0.05)
+
+
+def _wait_outcome(monitor: FlightMonitor, children: list[Child], wall_timeout: float) -> str:
+    deadline = time.monotonic() + wall_timeout
+    simulator = children[-1]
+    while monitor.outcome is None:
+        monitor.spin(0.05)
+        code = simulator.process.poll()
+        if code is not None and monitor.outcome is None:
+            monitor.spin(0.2)
+            if monitor.outcome is None:
+                raise GraphError(f"the simulator exited with code {code} before the flight "
+                                 f"ended:\n{simulator.tail()}")
+        if time.monotonic() > deadline:
+            raise GraphError(f"no outcome within {wall_timeout:g} s of wall time")
+    return monitor.outcome
+
+
+def _write_pids(out: Path, children: list[Child]) -> None:
+    (out / "pids.json").write_text(json.dumps({c.name: c.process.pid for c in children}))
+
+
+def _write_outputs(out: Path, result: FlightResult,
+                   poses: list[tuple[int, float, float, float]]) -> None:
+    """summary.json and trajectory.csv (ground truth per tick, exact decimal floats)."""
+    (out / "summary.json").write_text(json.dumps(result.as_dict(), indent=2))
+    lines = ["stamp_ns,x,y,psi"] + [f"{ns},{x!r},{y!r},{psi!r}"
+                                    for ns, x, y, psi in sorted(set(poses))]
+    (out / "trajectory.csv").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m hovercraft_sim.graph``: the same as ``hovercraft graph``."""
+    parser = argparse.ArgumentParser(prog="hovercraft graph", description=__doc__.split("\n")[0])
+    add_arguments(parser)
+    return run_graph(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

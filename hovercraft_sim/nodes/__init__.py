@@ -1,0 +1,1 @@
+"""ROS 2 nodes of the simulator (rclpy adapters over hovercraft_sim)."""

@@ -1,0 +1,328 @@
+"""``simulator`` node: the world, the hovercraft's dynamics (2 kHz) and its sensors.
+
+A thin adapter over :class:`hovercraft_sim.simulator.Simulator`, the batch runner's
+simulator.  At each control tick k (stamp t_k = clock_origin + k / control_rate) it
+publishes, in this order: the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
+``imu`` (gyro), ``compass``, ``ground_truth/odom`` and ``/clock``.  Then it integrates one
+control period with the thrust command (``cmd_wrench``, base_link, N and N m) and the lift
+fan signal (``lift_fan``):
+
+* ``mode: realtime``: paced by the wall clock, one tick every control period /
+  ``real_time_factor``, with the newest command; zero thrust when the newest one is older
+  than ``command_timeout`` (simulated time) or none has come;
+* ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
+  just before it), so a run is the batch runner's run whatever the machine's load; when
+  none comes within ``lockstep_timeout`` of wall time it applies zero thrust and goes on.
+  Before tick 0 it waits (at most ``start_timeout``) until the autopilot is connected.
+
+A flight ends when the craft exits, collides, leaves the world or after ``duration``
+(``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
+latches ``sim/outcome`` and stops: no more sensor readings, the clock holds.  The walls are
+latched on ``walls`` (MarkerArray) at start.  Run alone, it flies the S-turn in realtime
+with zero thrust: every sensor topic at its rate, like turtlesim.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, Range
+from std_msgs.msg import Float64, String
+from visualization_msgs.msg import MarkerArray
+
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
+from hovercraft_autopilot.messages import (
+    clock_msg,
+    facet_topic,
+    imu_msg,
+    odom_msg,
+    range_msg,
+    read_float,
+    read_wrench,
+    string_msg,
+    time_ns,
+    yaw_msg,
+)
+from hovercraft_autopilot.nodes.common import (
+    QOS_DEFAULT,
+    QOS_LATCHED,
+    InputGuard,
+    build_dataclass,
+    check_range,
+    declare,
+    declare_dataclass,
+    run_node,
+    watch_parameters,
+)
+from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.thrusters import ZERO, Command
+from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_sim.eye import of_band
+from hovercraft_sim.markers import walls_marker_array
+from hovercraft_sim.simulator import SimParams, Simulator
+from hovercraft_sim.world import StartPose, World, load_world
+
+MODES = ("realtime", "lockstep")
+
+#: Run parameters: (name, default, spec, can change at run time).
+RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
+    ("world", "s_turn", ParamSpec("world: a shipped world's name or a world YAML path"), False),
+    ("start_x", 0.5, ParamSpec("start position, x (east)", "m", -1e6, 1e6), False),
+    ("start_y", 0.35, ParamSpec("start position, y (north)", "m", -1e6, 1e6), False),
+    ("start_psi", math.pi / 4.0, ParamSpec("start heading (REP 103)", "rad", -math.pi, math.pi),
+     False),
+    ("start_setpoint", math.pi / 2.0, ParamSpec("initial heading set-point (the corridor axis); "
+                                               "the saccade_generator's initial_setpoint",
+                                               "rad", -math.pi, math.pi), False),
+    ("seed", 0, ParamSpec("seed of the eye's and the sensors' noise", "", 0, 2**31 - 1), False),
+    ("mode", "realtime", ParamSpec("realtime (paced by the wall clock) or lockstep (waits for "
+                                   "each tick's command)"), False),
+    ("real_time_factor", 1.0, ParamSpec("realtime mode: simulated seconds per wall second", "",
+                                        0.01, 100.0), True),
+    ("command_timeout", 0.1, ParamSpec("realtime mode: zero thrust when the newest command is "
+                                       "older (simulated time)", "s", 0.0, 3600.0), True),
+    ("lockstep_timeout", 1.0, ParamSpec("lockstep mode: wall time to wait for a tick's command "
+                                        "before applying zero thrust", "s", 0.001, 3600.0), True),
+    ("start_timeout", 20.0, ParamSpec("lockstep mode: wall time to wait for the autopilot to "
+                                      "connect before tick 0", "s", 0.0, 3600.0), False),
+    ("start_delay", 0.3, ParamSpec("lockstep mode: wall time between the autopilot being "
+                                   "connected and tick 0", "s", 0.0, 60.0), False),
+    ("duration", 0.0, ParamSpec("flight duration, then timed_out (0: no limit)", "s", 0.0, 1e6),
+     True),
+)
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    """Everything the node is configured with."""
+
+    sim: SimParams
+    world: str
+    start_x: float
+    start_y: float
+    start_psi: float
+    start_setpoint: float
+    seed: int
+    mode: str
+    real_time_factor: float
+    command_timeout: float
+    lockstep_timeout: float
+    start_timeout: float
+    start_delay: float
+    duration: float
+
+
+def _build(get: Callable[[str], Any]) -> SimulatorConfig:
+    mode = get("mode")
+    if mode not in MODES:
+        raise ParameterError(f"mode: {mode!r} is not one of {', '.join(MODES)}")
+    values = {name: get(name) for name, *_ in RUN_PARAMETERS}
+    for name, _, spec, _ in RUN_PARAMETERS:
+        if isinstance(values[name], float):
+            check_range(name, values[name], spec.lo, spec.hi, spec.unit)  # type: ignore[arg-type]
+    return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
+
+
+class SimulatorNode(Node):
+    """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
+
+    def __init__(self, world: World | None = None, **kwargs: Any) -> None:
+        """``world``: use this world instead of loading the ``world`` parameter."""
+        super().__init__("simulator", **kwargs)
+        for name, default, spec, live in RUN_PARAMETERS:
+            declare(self, name, default, spec, read_only=not live)
+        declare_dataclass(self, SimParams, read_only=True)
+        self.config = watch_parameters(self, _build, self._apply)
+        c = self.config
+        self.world = world if world is not None else load_world(c.world)
+        self.start = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
+        if self.world.hull_collides(c.start_x, c.start_y, c.start_psi,
+                                    c.sim.hovercraft.length, c.sim.hovercraft.width):
+            raise ParameterError(f"start_x, start_y, start_psi: the hull at ({c.start_x:g} m, "
+                                 f"{c.start_y:g} m, {math.degrees(c.start_psi):g} deg) touches "
+                                 f"a wall of world {self.world.name}")
+        self.sim = Simulator(self.world, self.start, c.sim, c.seed)
+        eye = c.sim.eye
+        self._bands = [of_band(az, eye) for az in FACET_AZIMUTHS]
+        self._imu_variance = c.sim.gyro_noise ** 2
+        self._n_ticks = round(c.duration * c.sim.control_rate) if c.duration > 0 else None
+        self.guard = InputGuard(self)
+        self.outcome: str | None = None
+        self._wrench: tuple[int, Command] | None = None
+        self._lift: float | None = None
+        self._n_wrench = 0
+        self._n_lift = 0
+        self._started = False
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._since = self._steady.now()     # wall time of the last tick or of readiness
+        self._ready_at: float | None = None
+        self.pub_eye = [self.create_publisher(Range, facet_topic(n), QOS_DEFAULT)
+                        for n in FACET_NAMES]
+        self.pub_imu = self.create_publisher(Imu, "imu", QOS_DEFAULT)
+        self.pub_compass = self.create_publisher(Vector3Stamped, "compass", QOS_DEFAULT)
+        self.pub_odom = self.create_publisher(Odometry, "ground_truth/odom", QOS_DEFAULT)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", QOS_DEFAULT)
+        self.pub_walls = self.create_publisher(MarkerArray, "walls", QOS_LATCHED)
+        self.pub_outcome = self.create_publisher(String, "sim/outcome", QOS_LATCHED)
+        self.sub_cmd = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd,
+                                                QOS_DEFAULT)
+        self.sub_lift = self.create_subscription(Float64, "lift_fan", self._on_lift, QOS_DEFAULT)
+        self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
+        self.get_logger().info(
+            f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
+            f"{math.degrees(self.start.psi):.1f} deg), set-point "
+            f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
+        self._timer = None
+        if c.mode == "realtime":
+            self._publish_tick()
+            self._timer = self._realtime_timer()
+        else:
+            self._timer = self.create_timer(0.02, self._on_lockstep_watch, clock=self._steady)
+
+    # --- configuration ---------------------------------------------------------------------
+
+    def _apply(self, config: SimulatorConfig) -> None:
+        old = self.config
+        self.config = config
+        self._n_ticks = round(config.duration * config.sim.control_rate) \
+            if config.duration > 0 else None
+        if config.mode == "realtime" and config.real_time_factor != old.real_time_factor \
+                and self.outcome is None and self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = self._realtime_timer()
+
+    def _realtime_timer(self) -> Any:
+        c = self.config
+        period = 1.0 / (c.sim.control_rate * c.real_time_factor)
+        return self.create_timer(period, self._on_realtime_tick, clock=self._steady)
+
+    # --- inputs ----------------------------------------------------------------------------
+
+    def _on_cmd(self, m: WrenchStamped) -> None:
+        self._n_wrench += 1
+        cmd, reason = read_wrench(m)
+        if cmd is None:
+            self.guard.drop("cmd_wrench", reason)
+            return
+        ns = time_ns(m.header.stamp)
+        now = self.sim.stamp_ns()
+        if ns > now:
+            self.guard.drop("cmd_wrench", f"stamp {ns_to_seconds(ns)!r} s is later than the "
+                            f"simulated time {ns_to_seconds(now)!r} s")
+            return
+        if self._wrench is None or ns >= self._wrench[0]:
+            self._wrench = (ns, cmd)
+        self._try_lockstep()
+
+    def _on_lift(self, m: Float64) -> None:
+        self._n_lift += 1
+        value, reason = read_float(m, 0.0, 1.0)
+        if value is None:
+            self.guard.drop("lift_fan", reason)
+        self._lift = value
+        self._try_lockstep()
+
+    # --- ticks -----------------------------------------------------------------------------
+
+    def _publish_tick(self) -> None:
+        """Publish the sensor readings (and ground truth, clock) of the current tick."""
+        frame = self.sim.sense()
+        ns = frame.stamp_ns
+        if frame.of is not None:
+            variance = self.sim.eye.variance(frame.of)
+            dphi = self.sim.eye.dphi
+            for i, pub in enumerate(self.pub_eye):
+                lo, hi = self._bands[i]
+                pub.publish(range_msg(ns, i, frame.of[i], dphi[i], lo, hi, variance[i]))
+        self.pub_imu.publish(imu_msg(ns, frame.yaw_rate, self._imu_variance))
+        self.pub_compass.publish(yaw_msg(ns, frame.heading))
+        self._publish_truth(ns)
+        self._since = self._steady.now()
+
+    def _publish_truth(self, ns: int) -> None:
+        s = self.sim.craft.state
+        self.pub_odom.publish(odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r))
+        self.pub_clock.publish(clock_msg(ns))
+
+    def _step(self, cmd: Command, lift: float | None) -> None:
+        """Integrate the current control period, then publish the next tick or the end."""
+        nominal = self.config.sim.hovercraft.thrusters.lift_fan_nominal
+        outcome = self.sim.step(cmd, nominal if lift is None else lift)
+        if outcome is None and self._n_ticks is not None and self.sim.k >= self._n_ticks:
+            outcome = "timed_out"
+        if outcome is None:
+            self._publish_tick()
+            return
+        self.outcome = outcome
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        self._publish_truth(self.sim.stamp_ns())
+        self.pub_outcome.publish(string_msg(outcome))
+        self.get_logger().info(f"flight ended: {outcome} after "
+                               f"{self.sim.k / self.config.sim.control_rate:.2f} s")
+
+    def _on_realtime_tick(self) -> None:
+        if self.outcome is not None:
+            return
+        cmd, lift = ZERO, None
+        now = self.sim.stamp_ns()
+        if self._wrench is not None and \
+                ns_to_seconds(now - self._wrench[0]) <= self.config.command_timeout:
+            cmd, lift = self._wrench[1], self._lift
+        self._step(cmd, lift)
+
+    def _connected(self) -> bool:
+        return (all(p.get_subscription_count() > 0
+                    for p in (*self.pub_eye, self.pub_imu, self.pub_compass))
+                and self.sub_cmd.get_publisher_count() > 0
+                and self.sub_lift.get_publisher_count() > 0)
+
+    def _on_lockstep_watch(self) -> None:
+        """Lockstep: start once the autopilot is connected; zero thrust on a late command."""
+        if self.outcome is not None:
+            return
+        c = self.config
+        waited = (self._steady.now() - self._since).nanoseconds * 1e-9
+        if not self._started:
+            if self._ready_at is None and (self._connected() or waited > c.start_timeout):
+                if waited > c.start_timeout:
+                    self.get_logger().warn(f"autopilot not connected after {waited:.1f} s: "
+                                           "starting anyway")
+                self._ready_at = waited
+            if self._ready_at is not None and waited - self._ready_at >= c.start_delay:
+                self._started = True
+                self._publish_tick()
+            return
+        if waited > c.lockstep_timeout:
+            self.guard.warn("lockstep_timeout",
+                            f"no command for t = {ns_to_seconds(self.sim.stamp_ns())!r} s "
+                            f"within {c.lockstep_timeout} s: zero thrust")
+            self._step(ZERO, None)
+
+    def _try_lockstep(self) -> None:
+        if self.config.mode != "lockstep" or not self._started or self.outcome is not None:
+            return
+        if self._wrench is None or self._wrench[0] != self.sim.stamp_ns():
+            return
+        if self._n_lift < self._n_wrench:
+            return
+        self._step(self._wrench[1], self._lift)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``simulator``."""
+    return run_node(SimulatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
