@@ -97,6 +97,28 @@ def read_series(bag_path: str | Path, namespace: str = "/hovercraft") -> FlightS
     return s
 
 
+def series_from_log(log, world=None, outcome: str = "") -> FlightSeries:
+    """The :class:`FlightSeries` of a batch flight, straight from its
+    :class:`~hovercraft_sim.flight.FlightLog` (no bag needed): the same fields a bag gives,
+    at the control rate (OF rows at the eye's refresh), time from the start [s]; walls and
+    exit gates from ``world`` when given."""
+    t = np.asarray(log.t, dtype=float)
+    of_tick = np.asarray(log.of_tick, dtype=int)
+    s = FlightSeries(
+        t=t, x=np.asarray(log.x, dtype=float), y=np.asarray(log.y, dtype=float),
+        psi=np.asarray(log.psi, dtype=float), v_f=np.asarray(log.v_f, dtype=float),
+        v_s=np.asarray(log.v_s, dtype=float), t_sp=t,
+        setpoint=np.asarray(log.setpoint, dtype=float),
+        t_of=t[of_tick] if len(of_tick) else np.zeros(0),
+        of=np.asarray(log.of, dtype=float).reshape(-1, 8), t_cmd=t,
+        fx=np.asarray(log.fx, dtype=float), fy=np.asarray(log.fy, dtype=float),
+        tz=np.asarray(log.tz, dtype=float), outcome=outcome)
+    if world is not None:
+        s.walls = [np.asarray(w, dtype=float) for w in world.wall_polylines()]
+        s.exits = [np.array([[x1, y1], [x2, y2]]) for x1, y1, x2, y2 in world.exits]
+    return s
+
+
 def _pyplot():
     try:
         import matplotlib
