@@ -35,10 +35,13 @@ class PIController:
         self.integral = integral
         self._prev_error = 0.0
 
-    def update(self, error: float, dt: float) -> float:
-        """Advance by ``dt`` [s] with the new input sample ``error``; return the output."""
+    def update(self, error: float, dt: float, hold: bool = False) -> float:
+        """Advance by ``dt`` [s] with the new input sample ``error``; return the output.
+        ``hold``: keep the integral as it is (proportional action only)."""
         prev = self._prev_error
         self._prev_error = error
+        if hold:
+            return min(self.hi, max(self.lo, self.gain * self.tau * error + self.integral))
         candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
         proportional = self.gain * self.tau * error
         u = proportional + candidate

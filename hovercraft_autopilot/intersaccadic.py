@@ -119,7 +119,10 @@ class DualOFRegulator:
         set_fwd = 0.0 if inhibited else p.omega_set_fwd
         self.forward.lo = p.u_f_min_saccade if inhibited else p.u_f_min
         set_side = 0.0 if inhibited and p.inhibit == "setpoints" else p.omega_set_side
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt)
+        # While the lock holds, the forward set-point is zero and the integral is held: the
+        # proportional action brakes in proportion to the flow, and stops at standstill
+        # (an integral would wind up on a flow that cannot go negative, and reverse).
+        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, hold=inhibited)
         larger = max(w_left, w_right)
         # The wall followed: + left, - right; none while neither side sees any flow.
         toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
