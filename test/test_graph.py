@@ -1,0 +1,231 @@
+"""Graph-level tests: every node in its own OS process, over real topics.
+
+* lockstep: the S-turn start (0.5 m, 0.35 m, 45 deg) flies the batch runner's trajectory,
+  tick by tick (positions bit for bit; the heading through the odometry's quaternion within
+  1e-15 rad), and prints the batch runner's summary;
+* faults: heading_lock killed mid-run (zero thrust within two control periods, the flight
+  goes on to a clear outcome); the simulator killed (the autopilot stops commanding and no
+  command stays latched);
+* the simulator alone publishes its sensors at their rates; bad flags exit with status 2.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from ros_harness import Harness
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, Range
+
+from hovercraft_autopilot.messages import time_ns
+from hovercraft_autopilot.nodes.common import QOS_DEFAULT
+from hovercraft_sim.flight import fly
+from hovercraft_sim.graph import (
+    AUTOPILOT_NODES,
+    SIMULATOR_NODE,
+    RunPlan,
+    node_parameters,
+    reserve_domain,
+    ros_environment,
+    start_node,
+    stop_node,
+    write_params_file,
+)
+from hovercraft_sim.world import StartPose, load_world
+
+pytestmark = pytest.mark.ros
+NS = "/hovercraft"
+DEEP = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
+                  durability=DurabilityPolicy.VOLATILE)
+TICK = 10_000_000
+
+
+def straight_world(path: Path) -> Path:
+    """A closed straight corridor 1 m wide, 40 m long, running north (a world file)."""
+    doc = {"name": "straight_1", "description": "straight corridor for tests",
+           "bounds": [0.0, -1.0, 10.0, 41.0],
+           "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
+           "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def graph_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hovercraft_sim.graph", *args]
+
+
+@contextlib.contextmanager
+def observer(domain: int) -> Iterator[Harness]:
+    """A probe node on the graph's domain (own context), torn down in order."""
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=domain)
+    h = Harness(context)
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+def stamps(messages: list) -> list[int]:
+    return [time_ns(m.header.stamp) for m in messages]
+
+
+def wrench(m: WrenchStamped) -> tuple[float, float, float]:
+    return (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+
+
+# --- lockstep equals the batch runner ------------------------------------------------------
+
+@pytest.mark.slow
+def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> None:
+    duration = 60.0
+    with reserve_domain(None) as domain:
+        proc = subprocess.run(
+            graph_command("--world", "s_turn", "--start", "0.5,0.35,45", "--mode", "lockstep",
+                          "--duration", str(duration), "--domain-id", str(domain),
+                          "--out", str(tmp_path)),
+            capture_output=True, text=True, timeout=240)
+    world = load_world("s_turn")
+    start = StartPose(0.5, 0.35, math.radians(45.0), world.corridor_axis)
+    batch = fly(world, start, seed=0, duration=duration)
+    assert proc.returncode == (0 if batch.outcome == "exited" else 1), proc.stderr
+    assert batch.summary() in proc.stdout
+    lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]
+    rows = [tuple(float(v) for v in line.split(",")) for line in lines]
+    log = batch.log
+    n = len(log.x)
+    assert len(rows) == n + 1, "one pose per tick, and the final one"
+    assert [int(r[0]) for r in rows[:n]] == [int(s) for s in log.stamp_ns]
+    assert [r[1] for r in rows[:n]] == list(log.x)           # bit for bit
+    assert [r[2] for r in rows[:n]] == list(log.y)
+    dpsi = max(abs(math.remainder(r[3] - p, 2 * math.pi))
+               for r, p in zip(rows[:n], log.psi, strict=True))
+    assert dpsi < 1e-15
+
+
+# --- faults --------------------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Path) -> None:
+    world = straight_world(tmp_path / "straight.yaml")
+    out = tmp_path / "run"
+    with reserve_domain(None) as domain, observer(domain) as h:
+        cmds = h.collect(WrenchStamped, f"{NS}/cmd_wrench", DEEP)
+        hl = h.collect(WrenchStamped, f"{NS}/heading_lock/cmd", DEEP)
+        clock = h.collect(Clock, "/clock", DEEP)
+        proc = subprocess.Popen(
+            graph_command("--world", str(world), "--start", "4.5,0.35,90", "--duration", "8",
+                          "--mode", "lockstep", "--domain-id", str(domain), "--out", str(out)),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert h.spin_until(lambda: clock and time_ns(clock[-1].clock) >= 3 * 10**9,
+                                timeout=60.0), "the flight did not start"
+            pids = json.loads((out / "pids.json").read_text())
+            os.kill(pids["heading_lock"], signal.SIGKILL)
+            h.spin_until(lambda: proc.poll() is not None, timeout=120.0)
+            stdout, stderr = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    last = max(stamps(hl))
+    after = [m for m in cmds if time_ns(m.header.stamp) > last]
+    assert after, "the arbiter must keep commanding (zero) after its input died"
+    assert time_ns(after[0].header.stamp) <= last + 2 * TICK
+    assert all(wrench(m) == (0.0, 0.0, 0.0) for m in after)
+    assert time_ns(clock[-1].clock) > last + 10**9, "the simulator keeps running"
+    assert proc.returncode == 1, stderr
+    assert "outcome: timed_out after 8.00 s" in stdout
+
+
+@pytest.mark.slow
+def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
+    world = straight_world(tmp_path / "straight.yaml")
+    w = load_world(world)
+    plan = RunPlan(w, str(world), StartPose(4.5, 0.35, math.pi / 2, math.pi / 2), 0, 30.0,
+                   "realtime", 1.0, None, None, 60.0)
+    params = tmp_path / "params.yaml"
+    write_params_file(node_parameters(plan), params)
+    with reserve_domain(None) as domain, observer(domain) as h:
+        env = ros_environment(domain, tmp_path)
+        children = [start_node(name, module, params, env, tmp_path)
+                    for name, module in (*AUTOPILOT_NODES, SIMULATOR_NODE)]
+        try:
+            topics = ("cmd_wrench", "heading_lock/cmd", "intersaccadic/cmd")
+            got: dict[str, list] = {t: [] for t in topics}
+            for t in topics:
+                h.probe.create_subscription(
+                    WrenchStamped, f"{NS}/{t}",
+                    lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
+            assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
+            assert wrench(got["cmd_wrench"][-1][1]) != (0.0, 0.0, 0.0)
+            children[-1].process.kill()
+            killed = time.monotonic()
+            h.spin_for(3.0)                       # past the arbiter's 2 s stall timeout
+            grace = killed + 0.3
+            for t in ("heading_lock/cmd", "intersaccadic/cmd"):
+                assert not [m for at, m in got[t] if at > grace], f"{t} still commanded"
+            late = [m for at, m in got["cmd_wrench"] if at > grace]
+            assert all(wrench(m) == (0.0, 0.0, 0.0) for m in late)
+            assert len(late) <= 1, "at most the one zero command of the stall watchdog"
+            latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
+            joiner = h.collect(WrenchStamped, f"{NS}/cmd_wrench", latched)
+            h.spin_for(1.0)
+            assert joiner == [], "no command may stay latched for a restarted simulator"
+            assert all(c.process.poll() is None for c in children[:-1]), "autopilot alive"
+        finally:
+            for child in reversed(children):
+                stop_node(child)
+
+
+# --- the simulator alone -------------------------------------------------------------------
+
+@pytest.mark.slow
+def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
+    with reserve_domain(None) as domain, observer(domain) as h:
+        env = ros_environment(domain, tmp_path)
+        arrivals: list[float] = []
+        h.probe.create_subscription(Range, "/eye/left_15",
+                                    lambda m: arrivals.append(time.monotonic()), QOS_DEFAULT)
+        imu = h.collect(Imu, "/imu", DEEP)
+        proc = subprocess.Popen([sys.executable, "-m", "hovercraft_sim.nodes.simulator_node"],
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            assert h.spin_until(lambda: len(arrivals) >= 30, timeout=30.0)
+        finally:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(10)
+    rate = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
+    assert rate == pytest.approx(12.0, rel=0.15)
+    assert len(imu) > 200
+    assert proc.returncode == 0
+
+
+# --- arguments -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("args", "flag"), [
+    (["--start", "1,2"], "--start"),
+    (["--start", "0.5,0.35,45", "--duration", "-1"], "--duration"),
+    (["--start-set", "nope"], "--start-set"),
+    (["--start", "0.5,0.35,45", "--world", "no_such_world"], "no_such_world"),
+    (["--start", "0.5,0.35,45", "--params", "/no/such/file.yaml"], "/no/such/file.yaml"),
+], ids=["start", "duration", "start-set", "world", "params"])
+def test_bad_arguments_exit_2_naming_the_flag(args: list[str], flag: str) -> None:
+    proc = subprocess.run(graph_command(*args), capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and flag in lines[0], proc.stderr
