@@ -1,0 +1,482 @@
+"""``recorder`` node: every topic of the graph (or a chosen set) into a rosbag2 MCAP bag.
+
+Writes the bag directory ``output`` with :class:`hovercraft_sim.bag.BagWriter` (metadata.yaml
+version 9, ros2msg schemas from the installed definitions, cdr messages, channel metadata
+``offered_qos_profiles`` and ``topic_type_hash``, statistics, indexes, zstd chunks), the way
+``ros2 bag record`` does:
+
+* messages are taken as CDR bytes (``raw=True`` subscriptions), never deserialized;
+* ``log_time`` is the receive time on the node's clock (simulated time with
+  ``use_sim_time:=true``, as in ``hovercraft graph``), kept non-decreasing
+  (``max(now, last)``); ``publish_time`` is the same time (rclpy's events executor, which
+  keeps up where the Python executors do not, does not hand over the sender's timestamp).
+  Messages that arrive while a simulated clock has not started
+  yet (reads 0) are held and written at the clock's first reading;
+* each subscription's QoS matches the publishers' offers (``get_publishers_info_by_topic``:
+  best effort if any publisher is best effort, transient local if all publishers are, as
+  rosbag2 does), keep last ``queue_depth``; the offer is written into the channel metadata
+  (depth 0: the graph does not tell publishers' depths, as rosbag2 records it);
+* topics are discovered every ``discovery_period`` (wall time); ``topics`` (names), ``regex``
+  and ``exclude`` choose which; with ``graph_topics:=true`` the topics of the hovercraft graph
+  (:data:`hovercraft_sim.recording.TOPICS` in the node's namespace, ``/clock`` global) are
+  subscribed at start, before their publishers exist, so that nothing they publish later is
+  missed;
+* a chunk is closed and written after ``chunk_size`` bytes or ``max_chunk_duration`` of log
+  time (1 s by default, about 170 kB of the graph's data), so a SIGKILL loses at most about
+  one second of data; ``hovercraft bag repair DIR`` recovers the rest.
+
+SIGINT and SIGTERM stop spinning between two callbacks (never in the middle of a write),
+deliver what is still queued (``drain`` seconds) and close the bag.  An output directory
+that cannot be created or written is reported at start (one line naming the path, exit
+code 1); a write error while recording (a full disk) stops the recording, closes what can
+be closed and exits with code 1.  A topic whose type is not installed is skipped with a
+warning.  The recorder only subscribes: it can never stall or take down a publisher.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from hovercraft_autopilot.errors import HovercraftError, ParameterError
+from hovercraft_sim.bag import BagError, BagWriter, QosSpec, _message_class, message_definition
+from hovercraft_sim.recording import TOPICS, default_bag_dir, full_name
+
+#: Chunk size [bytes, uncompressed]: about one second of the graph's data (~170 kB/s).
+CHUNK_SIZE = 160 * 1024
+#: Topics every ROS node has; not recorded unless named in ``topics``.
+DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
+
+
+# --- plain-value helpers (no ROS types) ----------------------------------------------------
+
+def matched_qos(offers: Sequence[tuple[str, str]], fallback: QosSpec | None = None) -> QosSpec:
+    """The QoS to subscribe with and to record, from the publishers' offers.
+
+    Args:
+        offers: one ``(reliability, durability)`` per publisher, policy names as in
+            :class:`~hovercraft_sim.bag.QosSpec` (``"reliable"``/``"best_effort"``,
+            ``"volatile"``/``"transient_local"``).
+        fallback: what to use when there is no publisher (default: reliable, volatile).
+
+    Returns:
+        Best effort if any publisher is best effort (a reliable reader would not match it),
+        transient local only if every publisher is (a transient-local reader does not match a
+        volatile writer); keep last, depth 0 (unknown: the graph does not tell publishers'
+        depths).
+    """
+    if not offers:
+        return fallback or QosSpec(depth=0)
+    reliability = "best_effort" if any(r == "best_effort" for r, _ in offers) else "reliable"
+    durability = ("transient_local" if all(d == "transient_local" for _, d in offers)
+                  else "volatile")
+    return QosSpec(reliability=reliability, durability=durability, depth=0)
+
+
+def compatible(subscribed: QosSpec, offers: Sequence[tuple[str, str]]) -> bool:
+    """Whether a reader with ``subscribed`` QoS matches every one of the ``offers``."""
+    for reliability, durability in offers:
+        if subscribed.reliability == "reliable" and reliability == "best_effort":
+            return False
+        if subscribed.durability == "transient_local" and durability == "volatile":
+            return False
+    return True
+
+
+def select_topics(available: Iterable[tuple[str, Sequence[str]]], names: Sequence[str],
+                  regex: str, exclude: str) -> tuple[dict[str, str], dict[str, str]]:
+    """Which of the ``available`` (topic, types) to record.
+
+    A topic named in ``names`` is always taken; with no names and no regex, every topic is;
+    ``regex`` (``re.search``) adds matching topics; ``exclude`` removes matching topics that
+    are not named explicitly.  Returns ``({topic: type}, {topic: reason skipped})``: a topic
+    with several types is skipped.
+    """
+    chosen: dict[str, str] = {}
+    skipped: dict[str, str] = {}
+    pattern = re.compile(regex) if regex else None
+    excluded = re.compile(exclude) if exclude else None
+    wanted = set(names)
+    for topic, types in available:
+        named = topic in wanted
+        if not named:
+            if wanted and pattern is None:
+                continue
+            if pattern is not None and not pattern.search(topic):
+                continue
+            if excluded is not None and excluded.search(topic):
+                continue
+        if len(types) != 1:
+            skipped[topic] = f"{len(types)} types ({', '.join(types)})"
+            continue
+        chosen[topic] = types[0]
+    return chosen, skipped
+
+
+def graph_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
+    """Every topic of the hovercraft graph in ``namespace``: {full name: (type, QoS)}."""
+    ns = namespace.rstrip("/")
+    return {full_name(t, ns) if ns else f"/{t.lstrip('/')}": (msg_type, qos)
+            for t, msg_type, qos in TOPICS}
+
+
+@dataclass
+class LogClock:
+    """Log times [ns] from a clock that may not have started (0) or may step back.
+
+    ``stamp(now)`` returns ``None`` while the clock reads 0 (a simulated clock before its
+    first /clock message), else ``max(now, last)`` and never less than 1.
+    """
+
+    last: int = 0
+
+    def stamp(self, now_ns: int) -> int | None:
+        """The log time for a message received at ``now_ns`` [ns], or None if not yet."""
+        if now_ns <= 0:
+            return None
+        self.last = max(now_ns, self.last, 1)
+        return self.last
+
+
+# --- the node ------------------------------------------------------------------------------
+
+_RELIABILITY = {ReliabilityPolicy.RELIABLE: "reliable",
+                ReliabilityPolicy.BEST_EFFORT: "best_effort"}
+_DURABILITY = {DurabilityPolicy.TRANSIENT_LOCAL: "transient_local",
+               DurabilityPolicy.VOLATILE: "volatile"}
+
+
+def _profile(qos: QosSpec, depth: int) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=(ReliabilityPolicy.BEST_EFFORT if qos.reliability == "best_effort"
+                     else ReliabilityPolicy.RELIABLE),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE))
+
+
+@dataclass
+class _Recorded:
+    """One recorded topic: its subscription and bookkeeping."""
+
+    msg_type: str
+    qos: QosSpec                      #: the subscription's QoS
+    subscription: Any = None
+    registered: bool = False          #: channel written to the bag
+    received: int = 0
+    lost: int = 0
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    """Everything the node is configured with."""
+
+    output: str
+    topics: tuple[str, ...]
+    regex: str
+    exclude: str
+    graph_topics: bool
+    queue_depth: int
+    chunk_size: int
+    max_chunk_duration: float
+    discovery_period: float
+    compression: str
+    drain: float
+
+
+_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
+    ("output", "", "bag directory to create (default: bags/<UTC time>_recording); must not "
+     "exist or be empty"),
+    ("regex", "", "also record discovered topics matching this regular expression"),
+    ("exclude", DEFAULT_EXCLUDE, "do not record discovered topics matching this regular "
+     "expression (unless named in topics)"),
+    ("graph_topics", False, "subscribe at start to every topic of the hovercraft graph in this "
+     "node's namespace, before their publishers exist"),
+    ("queue_depth", 1000, "subscription queue depth [messages] (keep last)"),
+    ("chunk_size", CHUNK_SIZE, "MCAP chunk size [bytes, uncompressed]"),
+    ("max_chunk_duration", 1.0, "close a chunk after this much log time [s] (bounds what a "
+     "SIGKILL loses)"),
+    ("discovery_period", 0.2, "wall time between two looks at the graph's topics [s]"),
+    ("compression", "zstd", "chunk compression: zstd, lz4 or none"),
+    ("drain", 0.2, "on SIGINT/SIGTERM, keep receiving for this long [s] before closing"),
+)
+
+
+def _config(node: Node) -> RecorderConfig:
+    get = {name: node.get_parameter(name).value for name, *_ in _PARAMETERS}
+    try:
+        topics = node.get_parameter("topics").value or []
+    except ParameterUninitializedException:    # declared by type: none given
+        topics = []
+    resolved = tuple(node.resolve_topic_name(t) for t in topics if t)
+    for name in ("regex", "exclude"):
+        try:
+            re.compile(get[name])
+        except re.error as e:
+            raise ParameterError(f"{name}: {get[name]!r} is not a regular expression ({e})") from e
+    for name, lo in (("queue_depth", 1), ("chunk_size", 1)):
+        if not isinstance(get[name], int) or get[name] < lo:
+            raise ParameterError(f"{name}: {get[name]!r} must be an integer >= {lo}")
+    for name, lo in (("max_chunk_duration", 0.0), ("discovery_period", 0.01), ("drain", 0.0)):
+        value = float(get[name])
+        if not value >= lo or value != value or value == float("inf"):
+            raise ParameterError(f"{name}: {get[name]!r} must be a finite number >= {lo}")
+    output = get["output"] or str(default_bag_dir("recording"))
+    return RecorderConfig(output=output, topics=resolved, regex=get["regex"],
+                          exclude=get["exclude"], graph_topics=bool(get["graph_topics"]),
+                          queue_depth=int(get["queue_depth"]), chunk_size=int(get["chunk_size"]),
+                          max_chunk_duration=float(get["max_chunk_duration"]),
+                          discovery_period=float(get["discovery_period"]),
+                          compression=str(get["compression"]), drain=float(get["drain"]))
+
+
+class RecorderNode(Node):
+    """Subscribes (raw) to the chosen topics and writes every message to one bag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("recorder", **kwargs)
+        for name, default, description in _PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(description=description,
+                                                                      read_only=True))
+        self.declare_parameter(
+            "topics", Parameter.Type.STRING_ARRAY,
+            ParameterDescriptor(description="topics to record (absolute, or relative to the "
+                                "node's namespace); none given: every topic",
+                                type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True))
+        self.config = _config(self)
+        c = self.config
+        self.writer = BagWriter(c.output, chunk_size=c.chunk_size, compression=c.compression)
+        self.error: BagError | None = None
+        self.recorded: dict[str, _Recorded] = {}
+        self.skipped: dict[str, str] = {}
+        self._log_clock = LogClock()
+        self._pending: list[tuple[str, bytes]] = []
+        self._last_flush = 0
+        self._flush_ns = round(c.max_chunk_duration * 1e9)
+        if c.graph_topics:
+            for topic, (msg_type, qos) in graph_topics(self.get_namespace()).items():
+                self._subscribe(topic, msg_type, qos)
+        self.discover()
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = self.create_timer(c.discovery_period, self.discover, clock=self._steady)
+        self.get_logger().info(f"recording to {self.writer.directory}")
+
+    # --- discovery -------------------------------------------------------------------------
+
+    def _offers(self, topic: str) -> list[tuple[str, str]]:
+        offers = []
+        for info in self.get_publishers_info_by_topic(topic):
+            q = info.qos_profile
+            offers.append((_RELIABILITY.get(q.reliability, "reliable"),
+                           _DURABILITY.get(q.durability, "volatile")))
+        return offers
+
+    def discover(self) -> None:
+        """Subscribe to new topics that are chosen; re-subscribe where a publisher's QoS no
+        longer matches the subscription."""
+        if self.error is not None:
+            return
+        c = self.config
+        chosen, skipped = select_topics(self.get_topic_names_and_types(), c.topics, c.regex,
+                                        c.exclude)
+        for topic, reason in skipped.items():
+            self._skip(topic, reason)
+        for topic, msg_type in chosen.items():
+            state = self.recorded.get(topic)
+            if state is None:
+                if topic not in self.skipped:
+                    self._subscribe(topic, msg_type, matched_qos(self._offers(topic)))
+                continue
+            if state.msg_type != msg_type:
+                self._skip(topic, f"type {msg_type} differs from the recorded {state.msg_type}")
+                continue
+            offers = self._offers(topic)
+            if not compatible(state.qos, offers):
+                qos = matched_qos(offers)
+                self.get_logger().warn(f"{topic}: publisher QoS changed; subscribing again as "
+                                       f"{qos.reliability}/{qos.durability}")
+                self.destroy_subscription(state.subscription)
+                state.qos = qos
+                state.subscription = self._create(topic, msg_type, qos)
+
+    def _skip(self, topic: str, reason: str) -> None:
+        if topic not in self.skipped and topic not in self.recorded:
+            self.skipped[topic] = reason
+            self.get_logger().warn(f"not recording {topic}: {reason}")
+
+    def _subscribe(self, topic: str, msg_type: str, qos: QosSpec) -> None:
+        try:
+            message_definition(msg_type)
+            _message_class(msg_type)
+        except BagError as e:
+            self._skip(topic, str(e))
+            return
+        state = _Recorded(msg_type, qos)
+        self.recorded[topic] = state
+        state.subscription = self._create(topic, msg_type, qos)
+
+    def _create(self, topic: str, msg_type: str, qos: QosSpec) -> Any:
+        from rclpy.event_handler import SubscriptionEventCallbacks
+
+        def on_message(data: bytes) -> None:
+            self._on_message(topic, data)
+
+        def on_lost(event: Any) -> None:
+            self._on_lost(topic, event)
+
+        return self.create_subscription(
+            _message_class(msg_type), topic, on_message, _profile(qos, self.config.queue_depth),
+            raw=True, event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
+
+    # --- recording -------------------------------------------------------------------------
+
+    def _on_lost(self, topic: str, event: Any) -> None:
+        state = self.recorded.get(topic)
+        if state is not None:
+            state.lost += int(event.total_count_change)
+        self.get_logger().warn(f"{topic}: {event.total_count_change} message(s) lost before "
+                               "reaching the recorder", throttle_duration_sec=1.0)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        if self.error is not None:
+            return
+        self.recorded[topic].received += 1
+        log_ns = self._log_clock.stamp(self.get_clock().now().nanoseconds)
+        if log_ns is None:
+            self._pending.append((topic, data))
+            return
+        try:
+            if self._pending:
+                pending, self._pending = self._pending, []
+                for p_topic, p_data in pending:
+                    self._write(p_topic, p_data, log_ns)
+            self._write(topic, data, log_ns)
+        except BagError as e:
+            self._fail(e)
+
+    def _write(self, topic: str, data: bytes, log_ns: int) -> None:
+        state = self.recorded[topic]
+        if not state.registered:
+            self.writer.add_topic(topic, state.msg_type,
+                                  matched_qos(self._offers(topic), fallback=state.qos))
+            state.registered = True
+        self.writer.write(topic, data, log_ns)
+        if self._flush_ns and log_ns - self._last_flush >= self._flush_ns:
+            if self._last_flush:
+                self.writer.flush()
+            self._last_flush = log_ns
+
+    def _fail(self, error: BagError) -> None:
+        self.error = error
+        self.get_logger().error(f"recording stopped: {error}")
+        for state in self.recorded.values():
+            if state.subscription is not None:
+                self.destroy_subscription(state.subscription)
+                state.subscription = None
+
+    def close(self) -> None:
+        """Write what is held (messages before the clock started) and close the bag.
+        Idempotent.  Raises BagError when the bag cannot be closed."""
+        if self.writer.finished:
+            return
+        try:
+            if self._pending and self.error is None:
+                pending, self._pending = self._pending, []
+                log_ns = max(self._log_clock.last, 1)
+                for topic, data in pending:
+                    self._write(topic, data, log_ns)
+        except BagError as e:
+            self._fail(e)
+        self.writer.finish()
+
+    def summary(self) -> str:
+        """One line: messages and topics recorded, and what was lost or skipped."""
+        counts = self.writer.counts
+        lost = sum(s.lost for s in self.recorded.values())
+        text = (f"recorded {sum(counts.values())} messages on {len(counts)} topics to "
+                f"{self.writer.directory}")
+        if lost:
+            text += f"; {lost} reported lost by the middleware"
+        if self.skipped:
+            text += f"; skipped {', '.join(sorted(self.skipped))}"
+        return text
+
+
+# --- main ----------------------------------------------------------------------------------
+
+def spin_until(executor: Any, stop: Callable[[], bool], seconds: float | None = None) -> None:
+    """Run callbacks until ``stop()`` or, if given, for ``seconds`` of wall time."""
+    end = None if seconds is None else time.monotonic() + seconds
+    while not stop():
+        timeout = 0.05 if end is None else min(0.05, end - time.monotonic())
+        if timeout <= 0:
+            return
+        executor.spin_once(timeout_sec=timeout)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``recorder``: record until SIGINT or SIGTERM.  Exit code 0, or 1 when
+    the output cannot be written (at start or while recording) or a parameter is refused."""
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = threading.Event()
+
+    def on_signal(_signum: int, _frame: Any) -> None:
+        stopping.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    # The C++ events executor keeps up with several 10,000 messages per second, where the
+    # Python executors fall behind at a few thousand.
+    executor = EventsExecutor()
+    node: RecorderNode | None = None
+    code = 0
+    try:
+        node = RecorderNode()
+        executor.add_node(node)
+        recorder = node
+        spin_until(executor, lambda: stopping.is_set() or not rclpy.ok()
+                   or recorder.error is not None)
+        if recorder.error is None and rclpy.ok():
+            spin_until(executor, lambda: recorder.error is not None, recorder.config.drain)
+    except ExternalShutdownException:
+        pass
+    except (HovercraftError, ParameterException) as e:
+        print(f"recorder: error: {e}", file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            try:
+                node.close()
+            except BagError as e:
+                if node.error is None:
+                    node.error = e
+            if node.error is not None:
+                print(f"recorder: error: {node.error}", file=sys.stderr)
+                code = 1
+            print(f"recorder: {node.summary()}", file=sys.stderr)
+            executor.shutdown()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
