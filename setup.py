@@ -21,6 +21,8 @@ CONSOLE_SCRIPTS = [
     ("intersaccadic", "hovercraft_autopilot.nodes.intersaccadic_node:main"),
     ("heading_lock", "hovercraft_autopilot.nodes.heading_lock_node:main"),
     ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node:main"),
+    ("recorder", "hovercraft_sim.nodes.recorder_node:main"),
+    ("player", "hovercraft_sim.nodes.player_node:main"),
 ]
 
 setup(
