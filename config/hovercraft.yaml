@@ -17,12 +17,13 @@
     mode: "realtime"  # realtime (paced by the wall clock) or lockstep (waits for each tick's command)
     real_time_factor: 1.0  # realtime mode: simulated seconds per wall second
     seed: 0  # seed of the eye's and the sensors' noise
-    start_delay: 0.3  # lockstep mode: wall time between the autopilot being connected and tick 0 [s]
+    start_delay: 0.3  # wall time between the graph being connected and tick 0 [s]
     start_psi: 0.7853981633974483  # start heading (REP 103) [rad]
     start_setpoint: 1.5707963267948966  # initial heading set-point (the corridor axis); the saccade_generator's initial_setpoint [rad]
-    start_timeout: 20.0  # lockstep mode: wall time to wait for the autopilot to connect before tick 0 [s]
+    start_timeout: 20.0  # wall time to wait for every sensor topic and the ground truth to have a subscriber and the commands a publisher before tick 0 (lockstep mode, wait_for_graph) [s]
     start_x: 0.5  # start position, x (east) [m]
     start_y: 0.35  # start position, y (north) [m]
+    wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0
     world: "s_turn"  # world: a shipped world's name or a world YAML path
     eye:
       delta_phi_90: 0.061086523819801536  # inter-receptor angle at +-90 deg (Eq. 3) [rad]

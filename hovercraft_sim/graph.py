@@ -170,7 +170,7 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     s = plan.start
     sim.update(world=plan.world_arg, start_x=float(s.x), start_y=float(s.y),
                start_psi=float(s.psi), start_setpoint=float(s.psi_set), seed=int(plan.seed),
-               mode=plan.mode, real_time_factor=float(plan.rtf),
+               mode=plan.mode, real_time_factor=float(plan.rtf), wait_for_graph=True,
                duration=float(plan.duration))
     out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
     end_error = out["saccade_generator"].get("saccade_end_error",
@@ -190,6 +190,11 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
             out[name]["control_period"] = 1.0 / float(sim["control_rate"])
     for params in out.values():
         params["use_sim_time"] = True
+        params["start_type_description_service"] = False
+    # The simulator is the clock: it paces itself by the wall clock and stamps everything
+    # with simulated time by construction; following its own /clock would only cost a
+    # wake-up per tick.
+    sim["use_sim_time"] = False
     return out
 
 
@@ -247,7 +252,8 @@ def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
         prefixes.append(sys.prefix)
     env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                RMW_IMPLEMENTATION="rmw_fastrtps_cpp", AMENT_PREFIX_PATH=os.pathsep.join(prefixes),
-               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1")
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1",
+               FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
     env.pop("ROS_LOCALHOST_ONLY", None)
     return env
 
@@ -316,6 +322,7 @@ class FlightMonitor:
                           durability=QOS_DEFAULT.durability)
         self.poses: list[tuple[int, float, float, float]] = []
         self.setpoints: list[tuple[int, float]] = []
+        self.arrivals: list[float] = []      #: wall time [s] each pose arrived
         self.outcome: str | None = None
         self.node.create_subscription(Odometry, "ground_truth/odom", self._on_odom, deep)
         self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
@@ -329,6 +336,7 @@ class FlightMonitor:
 
         p = m.pose.pose.position
         self.poses.append((time_ns(m.header.stamp), p.x, p.y, odom_yaw(m)))
+        self.arrivals.append(time.monotonic())
 
     def _on_setpoint(self, m: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
@@ -442,10 +450,17 @@ def _run(plan: RunPlan) -> int:
         _wait_connected(monitor, children, deadline=time.monotonic() + 60.0)
         children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir))
         _write_pids(work, children)
+        # The monitor is off the control loop's critical path: let the nodes go first.
+        os.setpriority(os.PRIO_PROCESS, 0, min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10))
         outcome = _wait_outcome(monitor, children, plan.wall_timeout)
         monitor.spin(0.3)           # the final ground truth, published with the outcome
         result = monitor.result(plan, outcome)
         print(result.summary())
+        wall = monitor.arrivals[-1] - monitor.arrivals[0] if len(monitor.arrivals) > 1 else 0.0
+        if wall > 0:
+            print(f"graph: {result.duration:.2f} s simulated in {wall:.2f} s of wall time "
+                  f"(real-time factor {result.duration / wall:.2f}, {plan.mode})",
+                  file=sys.stderr)
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)
         outcome = result.outcome

@@ -26,6 +26,7 @@ import pytest
 import rclpy
 import yaml
 from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_harness import Harness
 from rosgraph_msgs.msg import Clock
@@ -170,6 +171,7 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                 h.probe.create_subscription(
                     WrenchStamped, f"{NS}/{t}",
                     lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
+            h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
             assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
             assert wrench(got["cmd_wrench"][-1][1]) != (0.0, 0.0, 0.0)
             children[-1].process.kill()

@@ -27,6 +27,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -53,6 +54,27 @@ QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 
 _FLOAT_MAX = sys.float_info.max
 _INT_MAX = 2**62
+
+
+# --- nodes ---------------------------------------------------------------------------------
+
+class LeanNode(Node):
+    """A Node whose publishers and subscriptions carry no default QoS-event handlers.
+
+    rclpy adds two event handlers (incompatible QoS, incompatible type) to every endpoint,
+    and the executor rebuilds its wait set with all of them at every wake-up: for the
+    simulator's 16 endpoints that was most of a control tick's CPU time.  Without them a
+    QoS mismatch is not logged by the node (``ros2 topic info -v`` still shows it).
+    """
+
+    def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs.setdefault("event_callbacks",
+                          SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
 
 
 # --- parameters ----------------------------------------------------------------------------

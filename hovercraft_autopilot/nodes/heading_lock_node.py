@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
@@ -23,6 +22,7 @@ from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_ms
 from hovercraft_autopilot.nodes.common import (
     QOS_DEFAULT,
     InputGuard,
+    LeanNode,
     build_dataclass,
     declare,
     declare_dataclass,
@@ -51,7 +51,7 @@ def _build(get: Callable[[str], Any]) -> HeadingLockConfig:
                              float(get("control_period")))
 
 
-class HeadingLockNode(Node):
+class HeadingLockNode(LeanNode):
     """Gyro + compass + set-point of one tick -> one yaw-torque command."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.node import Node
 
 from hovercraft_autopilot.autopilot import inhibited
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
@@ -29,6 +28,7 @@ from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.common import (
     QOS_DEFAULT,
     InputGuard,
+    LeanNode,
     OpticFlowInput,
     build_dataclass,
     declare,
@@ -61,7 +61,7 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
                                end_error.saccade_end_error)
 
 
-class IntersaccadicNode(Node):
+class IntersaccadicNode(LeanNode):
     """Optic-flow set -> surge and sway forces, clamped to zero during saccades."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.node import Node
 from std_msgs.msg import Bool
 
 from hovercraft_autopilot.messages import (
@@ -36,6 +35,7 @@ from hovercraft_autopilot.messages import (
 from hovercraft_autopilot.nodes.common import (
     QOS_DEFAULT,
     InputGuard,
+    LeanNode,
     OpticFlowInput,
     build_dataclass,
     check_range,
@@ -66,7 +66,7 @@ def _build(get: Callable[[str], Any]) -> SaccadeConfig:
                                      -math.pi, math.pi, "rad"))
 
 
-class SaccadeGeneratorNode(Node):
+class SaccadeGeneratorNode(LeanNode):
     """Optic flow + compass -> saccade lock and heading set-point, one per compass reading."""
 
     def __init__(self, **kwargs: Any) -> None:

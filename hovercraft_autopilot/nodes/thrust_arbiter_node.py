@@ -34,7 +34,6 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64, String
 
@@ -52,6 +51,7 @@ from hovercraft_autopilot.nodes.common import (
     QOS_DEFAULT,
     QOS_LATCHED,
     InputGuard,
+    LeanNode,
     build_dataclass,
     check_range,
     declare,
@@ -136,7 +136,7 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
     return config
 
 
-class ThrustArbiterNode(Node):
+class ThrustArbiterNode(LeanNode):
     """Heading-lock and intersaccadic commands, saccade lock -> one wrench per control tick."""
 
     def __init__(self, **kwargs: Any) -> None:

@@ -32,7 +32,6 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64, String
@@ -56,6 +55,7 @@ from hovercraft_autopilot.nodes.common import (
     QOS_DEFAULT,
     QOS_LATCHED,
     InputGuard,
+    LeanNode,
     build_dataclass,
     check_range,
     declare,
@@ -92,10 +92,14 @@ RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                        "older (simulated time)", "s", 0.0, 3600.0), True),
     ("lockstep_timeout", 1.0, ParamSpec("lockstep mode: wall time to wait for a tick's command "
                                         "before applying zero thrust", "s", 0.001, 3600.0), True),
-    ("start_timeout", 20.0, ParamSpec("lockstep mode: wall time to wait for the autopilot to "
-                                      "connect before tick 0", "s", 0.0, 3600.0), False),
-    ("start_delay", 0.3, ParamSpec("lockstep mode: wall time between the autopilot being "
-                                   "connected and tick 0", "s", 0.0, 60.0), False),
+    ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
+                                        "the graph is connected before tick 0"), False),
+    ("start_timeout", 20.0, ParamSpec("wall time to wait for every sensor topic and the ground "
+                                      "truth to have a subscriber and the commands a publisher "
+                                      "before tick 0 (lockstep mode, wait_for_graph)", "s", 0.0,
+                                      3600.0), False),
+    ("start_delay", 0.3, ParamSpec("wall time between the graph being connected and tick 0",
+                                   "s", 0.0, 60.0), False),
     ("duration", 0.0, ParamSpec("flight duration, then timed_out (0: no limit)", "s", 0.0, 1e6),
      True),
 )
@@ -116,6 +120,7 @@ class SimulatorConfig:
     real_time_factor: float
     command_timeout: float
     lockstep_timeout: float
+    wait_for_graph: bool
     start_timeout: float
     start_delay: float
     duration: float
@@ -132,7 +137,7 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
-class SimulatorNode(Node):
+class SimulatorNode(LeanNode):
     """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
 
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
@@ -182,11 +187,10 @@ class SimulatorNode(Node):
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
             f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
         self._timer = None
-        if c.mode == "realtime":
-            self._publish_tick()
-            self._timer = self._realtime_timer()
+        if c.mode == "realtime" and not c.wait_for_graph:
+            self._start()
         else:
-            self._timer = self.create_timer(0.02, self._on_lockstep_watch, clock=self._steady)
+            self._timer = self.create_timer(0.02, self._on_watch, clock=self._steady)
 
     # --- configuration ---------------------------------------------------------------------
 
@@ -282,13 +286,25 @@ class SimulatorNode(Node):
         self._step(cmd, lift)
 
     def _connected(self) -> bool:
+        """Every sensor topic and the ground truth have a subscriber, the commands a
+        publisher."""
         return (all(p.get_subscription_count() > 0
-                    for p in (*self.pub_eye, self.pub_imu, self.pub_compass))
+                    for p in (*self.pub_eye, self.pub_imu, self.pub_compass, self.pub_odom))
                 and self.sub_cmd.get_publisher_count() > 0
                 and self.sub_lift.get_publisher_count() > 0)
 
-    def _on_lockstep_watch(self) -> None:
-        """Lockstep: start once the autopilot is connected; zero thrust on a late command."""
+    def _start(self) -> None:
+        """Tick 0; in realtime mode the wall-clock pacing starts with it."""
+        self._started = True
+        self._publish_tick()
+        if self.config.mode == "realtime":
+            if self._timer is not None:
+                self.destroy_timer(self._timer)
+            self._timer = self._realtime_timer()
+
+    def _on_watch(self) -> None:
+        """Before tick 0: start once the graph is connected.  Lockstep: zero thrust when a
+        tick's command is late."""
         if self.outcome is not None:
             return
         c = self.config
@@ -296,12 +312,11 @@ class SimulatorNode(Node):
         if not self._started:
             if self._ready_at is None and (self._connected() or waited > c.start_timeout):
                 if waited > c.start_timeout:
-                    self.get_logger().warn(f"autopilot not connected after {waited:.1f} s: "
+                    self.get_logger().warn(f"graph not connected after {waited:.1f} s: "
                                            "starting anyway")
                 self._ready_at = waited
             if self._ready_at is not None and waited - self._ready_at >= c.start_delay:
-                self._started = True
-                self._publish_tick()
+                self._start()
             return
         if waited > c.lockstep_timeout:
             self.guard.warn("lockstep_timeout",
