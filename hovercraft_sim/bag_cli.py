@@ -8,6 +8,7 @@ Subcommands::
     hovercraft bag repair DIR
     hovercraft bag play DIR [--rate R] [--start S] [--loop] [--topics T ...]
                             [--remap /a:=/b ...] [--clock [HZ]] [--delay S]
+                            [--wait-for-subscribers S]
     hovercraft bag replay-autopilot DIR [--params FILE] [--tolerance X] [--json]
 
 ``DIR`` is a bag directory (``metadata.yaml`` + ``.mcap``) or a single ``.mcap`` file, from
@@ -277,7 +278,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     options = PlayOptions(rate=args.rate, start=args.start, loop=args.loop,
                           topics=tuple(args.topics) if args.topics else None,
                           remap=parse_remaps(args.remap or []), clock_hz=args.clock,
-                          delay=args.delay)
+                          delay=args.delay, wait_for_subscribers=args.wait_for_subscribers)
     BagReader(args.bag)               # bad input is reported before rclpy starts
     from hovercraft_sim.nodes.player_node import play_bag
 
@@ -360,6 +361,8 @@ def register(subparsers: Any) -> None:
                       "(default 40 Hz when given without a rate)")
     play.add_argument("--delay", type=_non_negative, default=0.0,
                       help="wait this long before the first message [s]")
+    play.add_argument("--wait-for-subscribers", type=_non_negative, default=0.0, metavar="S",
+                      help="then wait up to S seconds until every played topic has a subscriber")
     play.set_defaults(func=cmd_play)
 
     replay = sub.add_parser("replay-autopilot",

@@ -69,6 +69,8 @@ class PlayOptions:
         remap: {recorded name: published name}.
         clock_hz: rate of the published /clock [Hz]; 0: none.
         delay: wall time to wait before the first message [s] (discovery).
+        wait_for_subscribers: then wait up to this long [s] until every played topic has a
+            subscriber (a message published before its subscriber is matched is lost).
     """
 
     rate: float = 1.0
@@ -78,10 +80,12 @@ class PlayOptions:
     remap: dict[str, str] = field(default_factory=dict)
     clock_hz: float = 0.0
     delay: float = 0.0
+    wait_for_subscribers: float = 0.0
 
     def __post_init__(self) -> None:
         for name, value, lo in (("rate", self.rate, 0.0), ("start", self.start, 0.0),
-                                ("clock_hz", self.clock_hz, 0.0), ("delay", self.delay, 0.0)):
+                                ("clock_hz", self.clock_hz, 0.0), ("delay", self.delay, 0.0),
+                                ("wait_for_subscribers", self.wait_for_subscribers, 0.0)):
             if not math.isfinite(value) or value < lo or (name == "rate" and value <= 0.0):
                 bound = "> 0" if name == "rate" else f">= {lo:g}"
                 raise BagError(f"{name}: {value!r} must be a finite number {bound}")
@@ -224,6 +228,7 @@ class Player:
         options: what and how to play.
         publish: ``publish(topic, cdr)``, called with the published topic name.
         publish_clock: ``publish_clock(time_ns)``, needed when ``options.clock_hz`` > 0.
+        ready: whether every played topic has a subscriber (``options.wait_for_subscribers``).
         now: a monotonic clock [s] (default ``time.monotonic``).
         sleep: sleeps a number of seconds (default ``time.sleep``).
     """
@@ -232,7 +237,8 @@ class Player:
                  publish: Callable[[str, bytes], None],
                  publish_clock: Callable[[int], None] | None = None,
                  now: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep) -> None:
+                 sleep: Callable[[float], None] = time.sleep,
+                 ready: Callable[[], bool] = lambda: True) -> None:
         if options.clock_hz > 0 and publish_clock is None:
             raise BagError("clock_hz > 0 needs a publish_clock callable")
         self.reader = reader
@@ -242,6 +248,7 @@ class Player:
         self._publish_clock = publish_clock
         self._now = now
         self._sleep = sleep
+        self._ready = ready
         self.origin_ns = reader.start_ns + round(options.start * NS_PER_S)
         self.stats = PlayStats()
 
@@ -284,6 +291,10 @@ class Player:
         self._pass_origin = self.origin_ns
         if not self._wait_until(self._now() + opts.delay, stop):
             return self.stats
+        give_up = self._now() + opts.wait_for_subscribers
+        while opts.wait_for_subscribers and not self._ready() and self._now() < give_up:
+            if not self._wait_until(self._now() + 0.01, stop):
+                return self.stats
         self._clock_period = 1.0 / opts.clock_hz if opts.clock_hz > 0 else 0.0
         for topic, _log_ns, data in self._latched_before_start():
             self._send(topic, data, 0.0)

@@ -9,7 +9,8 @@ nodes started with ``use_sim_time:=true`` follow the bag.
 
 Parameters (all read-only): ``bag`` (directory or .mcap), ``rate``, ``start_offset`` [s],
 ``loop``, ``topics`` (full names; none: all), ``remap`` (``/from:=/to`` items), ``clock``
-[Hz], ``delay`` [s].  SIGINT/SIGTERM stop the playback between two messages.
+[Hz], ``delay`` [s], ``wait_for_subscribers`` [s].  SIGINT/SIGTERM stop the playback
+between two messages.
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ _SCALARS: tuple[tuple[str, Any, str], ...] = (
     ("loop", False, "play again from start_offset at the end"),
     ("clock", 0.0, "publish the playback time on /clock at this rate [Hz]; 0: do not"),
     ("delay", 0.0, "wall time to wait before the first message [s]"),
+    ("wait_for_subscribers", 0.0, "then wait up to this long [s] until every played topic has "
+     "a subscriber"),
 )
 _ARRAYS: tuple[tuple[str, str], ...] = (
     ("topics", "topics to play (full names); none given: every topic"),
@@ -86,7 +89,8 @@ class PlayerNode(Node):
             raise BagError("parameter bag: give the bag directory to play (-p bag:=DIR)")
         self.options = options if options is not None else self._options()
         self.reader = BagReader(path)
-        self.player = Player(self.reader, self.options, self._publish, self._publish_clock)
+        self.player = Player(self.reader, self.options, self._publish, self._publish_clock,
+                             ready=self._subscribed)
         self.publishers_by_topic: dict[str, Any] = {}
         for recorded, published in self.player.topics.items():
             info = self.reader.topics[recorded]
@@ -116,7 +120,12 @@ class PlayerNode(Node):
                            topics=tuple(topics) if topics else None,
                            remap=parse_remaps(self._array("remap")),
                            clock_hz=float(self.get_parameter("clock").value),
-                           delay=float(self.get_parameter("delay").value))
+                           delay=float(self.get_parameter("delay").value),
+                           wait_for_subscribers=float(
+                               self.get_parameter("wait_for_subscribers").value))
+
+    def _subscribed(self) -> bool:
+        return all(p.get_subscription_count() > 0 for p in self.publishers_by_topic.values())
 
     def _publish(self, topic: str, data: bytes) -> None:
         self.publishers_by_topic[topic].publish(data)
