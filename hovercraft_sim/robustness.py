@@ -1,0 +1,817 @@
+"""Robustness maps: where, across a corridor's entrance and over start headings, the
+autopilot gets through, and why it fails elsewhere.
+
+A map flies a dense grid of start poses on the world's start line (the line through its
+first start set, e.g. y0 = 0.35 m across the first leg of the L-mazes) times start headings
+about the corridor axis, each with several noise seeds, and classifies every flight into one
+:data:`FAILURE_KINDS` entry from its own log (pose, heading set-point, saccade events), never
+from what the paper says should happen.
+
+Flights run in parallel on a :class:`concurrent.futures.ProcessPoolExecutor` over
+``os.cpu_count()`` workers, with a tqdm progress bar on stderr.  A flight is first flown
+without its log; a flight that does not exit is flown again with it, to be classified (the
+simulation is deterministic by construction, and the second flight is checked to end
+exactly as the first).
+
+Units are SI inside (m, rad, s); degrees only in the JSON's ``*_deg`` fields, the figure
+and the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from hovercraft_autopilot.errors import HovercraftError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+# ---------------------------------------------------------------------------------------------
+# Failure kinds
+
+#: Every kind a flight is classified into, in the order the rules are tried, with its meaning.
+FAILURE_KINDS: dict[str, str] = {
+    "exited": "exit reached, no collision (success)",
+    "salient_corner": "collision at a salient corner: a convex wall corner (the tip of an "
+                      "L-junction's inner corner, a baffle or a divider) within 2 cm of the hull",
+    "after_saccade": "collision after a saccade (misjudged incidence or turn): a saccade "
+                     "fired in the 3 s before contact",
+    "no_trigger": "collision without a saccade (no trigger): no saccade in the 3 s before "
+                  "contact",
+    "stuck": "stuck: timed out having moved less than 0.5 m in its last 10 s",
+    "timed_out": "timed out while still moving (slow or circling)",
+    "left_world": "left the world's bounds",
+}
+
+CORNER_TOLERANCE = 0.02
+"""[m] a salient corner this close to the hull at contact makes a 'salient_corner' collision:
+a collision is detected at the first control tick (10 ms) with the hull overlapping a wall,
+by then the hull has moved at most ~6 mm past first contact at 0.6 m/s; 2 cm also takes in a
+hull that brushed a wall next to the tip."""
+RECENT_SACCADE = 3.0
+"""[s] a saccade fired this long before a collision counts as its cause: longer than the
+minimum ISI (2.25 s) and than the heading lock's response time (Tr = 2.2 s, section 3.2.2),
+so the whole turn the saccade ordered, and the straight it launched, lie in the window."""
+STUCK_WINDOW = 10.0
+"""[s] window at the end of a timed-out flight over which 'stuck' is judged."""
+STUCK_PATH = 0.5
+"""[m] path shorter than this over :data:`STUCK_WINDOW` is 'stuck' (mean speed under
+0.05 m/s, a tenth of the steady 0.48 m/s of Eq. 6)."""
+SALIENT_EPS = 1e-6
+"""[rad] an angular sector must exceed pi by this much to make its corner salient."""
+
+
+class RobustnessError(HovercraftError, ValueError):
+    """Bad input to a robustness map or a reproduction (the message names the flag)."""
+
+
+@dataclass(frozen=True)
+class Corner:
+    """A wall vertex and the directions [rad] of the walls that leave it (sorted)."""
+
+    x: float
+    y: float
+    directions: tuple[float, ...]
+
+    def salient_from(self, px: float, py: float) -> bool:
+        """True if, seen from (px, py) [m], the walls around this vertex span less than 180
+        degrees, i.e. the corner points into the free space the point is in (a wall's free
+        end, an L-junction's inner corner seen from the corridor), not a concave corner."""
+        a = math.atan2(py - self.y, px - self.x)
+        dirs = self.directions
+        if len(dirs) == 0:
+            return False
+        if len(dirs) == 1:
+            return True
+        two_pi = 2.0 * math.pi
+        for k, lo in enumerate(dirs):
+            hi = dirs[(k + 1) % len(dirs)]
+            width = (hi - lo) % two_pi or two_pi
+            if (a - lo) % two_pi < width:
+                return width > math.pi + SALIENT_EPS
+        return False
+
+
+def wall_corners(world) -> list[Corner]:
+    """The vertices of a vector world's walls with the directions of every wall segment that
+    leaves them, including segments of other walls passing through them (so a baffle's root
+    on the tunnel wall is a T, not a free end).  A grid world has none (empty list)."""
+    segments = getattr(world, "segments", None)
+    walls = getattr(world, "walls", None)
+    if segments is None or walls is None:
+        return []
+    vertices: dict[tuple[float, float], None] = {}
+    for pts, _closed in walls:
+        for x, y in np.asarray(pts, dtype=float):
+            vertices[(round(float(x), 9), round(float(y), 9))] = None
+    seg = np.asarray(segments, dtype=float)
+    corners = []
+    for vx, vy in vertices:
+        dirs: list[float] = []
+        for x1, y1, x2, y2 in seg:
+            ex, ey = x2 - x1, y2 - y1
+            length2 = ex * ex + ey * ey
+            at1 = math.hypot(x1 - vx, y1 - vy) < 1e-9
+            at2 = math.hypot(x2 - vx, y2 - vy) < 1e-9
+            if at1:
+                dirs.append(math.atan2(ey, ex))
+            elif at2:
+                dirs.append(math.atan2(-ey, -ex))
+            else:
+                s = ((vx - x1) * ex + (vy - y1) * ey) / length2
+                if 0.0 < s < 1.0 and abs((vx - x1) * ey - (vy - y1) * ex) < 1e-9 * math.sqrt(
+                        length2):
+                    dirs.append(math.atan2(ey, ex))
+                    dirs.append(math.atan2(-ey, -ex))
+        uniq = sorted({round(d % (2.0 * math.pi), 12) for d in dirs})
+        corners.append(Corner(vx, vy, tuple(uniq)))
+    return corners
+
+
+def point_hull_distance(px: float, py: float, x: float, y: float, psi: float,
+                        length: float, width: float) -> float:
+    """Distance [m] from point (px, py) to the hull rectangle centred on (x, y), long axis
+    along ``psi`` [rad] (0 inside)."""
+    c, s = math.cos(psi), math.sin(psi)
+    dx, dy = px - x, py - y
+    u = c * dx + s * dy
+    v = -s * dx + c * dy
+    return math.hypot(max(abs(u) - 0.5 * length, 0.0), max(abs(v) - 0.5 * width, 0.0))
+
+
+def salient_corner_at(world, x: float, y: float, psi: float, length: float, width: float,
+                      corners: Sequence[Corner] | None = None) -> Corner | None:
+    """The salient corner (seen from the hull's centre) within :data:`CORNER_TOLERANCE` of
+    the hull at pose (x, y, psi), or None."""
+    for c in wall_corners(world) if corners is None else corners:
+        if point_hull_distance(c.x, c.y, x, y, psi, length, width) <= CORNER_TOLERANCE \
+                and c.salient_from(x, y):
+            return c
+    return None
+
+
+def classify(result, world, clock_origin: float = 1.0, hull: tuple[float, float] = (0.36, 0.21),
+             corners: Sequence[Corner] | None = None) -> str:
+    """The :data:`FAILURE_KINDS` key of a flight (a FlightResult; a flight that did not exit
+    needs its log).  Rules, in order: exited; left the world; timed out: 'stuck' if its
+    path over the last :data:`STUCK_WINDOW` is under :data:`STUCK_PATH`, else 'timed_out';
+    collided: 'salient_corner' if a salient corner is within :data:`CORNER_TOLERANCE` of the
+    final hull, else 'after_saccade' if a saccade fired within :data:`RECENT_SACCADE` of the
+    end, else 'no_trigger'.  ``clock_origin`` [s] is the simulated time of the first tick
+    (saccade times are stamped on that clock)."""
+    outcome = result.outcome
+    if outcome == "exited":
+        return "exited"
+    if outcome == "left_world":
+        return "left_world"
+    log = result.log
+    if log is None:
+        raise RobustnessError(f"classify: the {outcome} flight of {result.world} has no log")
+    if outcome == "timed_out":
+        t = np.asarray(log.t)
+        if len(t) < 2:
+            return "stuck"
+        m = t >= t[-1] - STUCK_WINDOW
+        path = float(np.sum(np.hypot(np.diff(np.asarray(log.x)[m]), np.diff(np.asarray(log.y)[m]))))
+        return "stuck" if path < STUCK_PATH else "timed_out"
+    if outcome != "collided":
+        raise RobustnessError(f"classify: unknown outcome {outcome!r}")
+    # the log's last row: the pose one control period (10 ms, a few mm) before contact
+    x, y, psi = float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])
+    if salient_corner_at(world, x, y, psi, hull[0], hull[1], corners) is not None:
+        return "salient_corner"
+    t_end = result.duration
+    if any(t_end - (e.t - clock_origin) <= RECENT_SACCADE for e in result.saccades):
+        return "after_saccade"
+    return "no_trigger"
+
+
+# ---------------------------------------------------------------------------------------------
+# Worlds in worker processes
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """A world a worker process can rebuild: a shipped world's name or a world file
+    (``source``), or the JSON text of a world dict (``data``, e.g. a geometry variant built by
+    ``make_worlds.build_world``)."""
+
+    source: str = ""
+    data: str = ""
+
+    @property
+    def label(self) -> str:
+        """A short name for messages."""
+        if self.data:
+            return json.loads(self.data).get("name", "world")
+        return self.source
+
+    def load(self):
+        """The world (cached per process)."""
+        return _load_world(self.source, self.data)
+
+
+@lru_cache(maxsize=64)
+def _load_world(source: str, data: str):
+    from hovercraft_sim.world import load_world, world_from_dict
+
+    if data:
+        return world_from_dict(json.loads(data))
+    return load_world(source)
+
+
+@lru_cache(maxsize=8)
+def _load_params(params_file: str | None, zeta_scale: float):
+    """(SimParams, AutopilotParams) of a parameter file (defaults if None), with the
+    surge/sway friction multiplied by ``zeta_scale``."""
+    from hovercraft_sim.config import load_params
+
+    sim, ap = load_params(params_file)
+    if zeta_scale != 1.0:
+        hp = sim.hovercraft
+        sim = replace(sim, hovercraft=replace(hp, zeta=hp.zeta * zeta_scale))
+    return sim, ap
+
+
+def run_parallel(fn: Callable[[T], R], items: Sequence[T], *, jobs: int | None = None,
+                 desc: str = "flights", progress: bool = True) -> list[R]:
+    """``[fn(item) for item in items]``, in order, on a process pool of ``jobs`` workers
+    (default ``os.cpu_count()``), with a tqdm bar on stderr."""
+    from tqdm import tqdm
+
+    items = list(items)
+    workers = max(1, min(len(items), jobs or os.cpu_count() or 1))
+    bar = dict(total=len(items), desc=desc, unit="flight", disable=not progress,
+               file=sys.stderr, leave=False)
+    if workers <= 1:
+        return [fn(i) for i in tqdm(items, **bar)]
+    from concurrent.futures import ProcessPoolExecutor
+
+    chunk = max(1, min(8, len(items) // (8 * workers)))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(tqdm(pool.map(fn, items, chunksize=chunk), **bar))
+
+
+# ---------------------------------------------------------------------------------------------
+# The grid
+
+
+@dataclass(frozen=True)
+class StartLine:
+    """The line across a corridor's entrance the map's start positions lie on."""
+
+    origin: tuple[float, float]     #: a point of the line [m]
+    direction: float                #: direction of the line [rad]
+    lo: float                       #: first wall along -direction from origin [m] (negative)
+    hi: float                       #: first wall along +direction [m]
+    axis: float                     #: corridor axis [rad] (headings are about it)
+
+    def point(self, s: float) -> tuple[float, float]:
+        """The point at abscissa ``s`` [m] along the line."""
+        return (self.origin[0] + s * math.cos(self.direction),
+                self.origin[1] + s * math.sin(self.direction))
+
+    @property
+    def coordinate(self) -> str:
+        """'x' or 'y' when the line runs along a world axis (abscissas are then that world
+        coordinate), else 's' (abscissa along the line from ``origin``)."""
+        c, s = abs(math.cos(self.direction)), abs(math.sin(self.direction))
+        if s < 1e-9:
+            return "x"
+        if c < 1e-9:
+            return "y"
+        return "s"
+
+    def label(self, s: float) -> float:
+        """The abscissa shown for ``s``: the world coordinate when axis-aligned."""
+        x, y = self.point(s)
+        return {"x": x, "y": y}.get(self.coordinate, s)
+
+
+def start_line(world) -> StartLine:
+    """The line through the world's first start set (its two most distant poses), or, for a
+    set of one position, the line through it across the corridor axis; its ends are the
+    first walls met along it."""
+    if not world.start_sets:
+        raise RobustnessError(f"--world: world {world.name} has no start set to place the "
+                              "entrance line on")
+    poses = next(iter(world.start_sets.values())).poses
+    pts = np.array([(p.x, p.y) for p in poses])
+    d = pts[:, None, :] - pts[None, :, :]
+    dist = np.hypot(d[..., 0], d[..., 1])
+    i, j = np.unravel_index(int(np.argmax(dist)), dist.shape)
+    if dist[i, j] > 1e-9:
+        a, b = pts[min(i, j)], pts[max(i, j)]
+        direction = math.atan2(b[1] - a[1], b[0] - a[0])
+        origin = 0.5 * (a + b)
+    else:
+        direction = world.corridor_axis + 0.5 * math.pi
+        origin = pts[0]
+    # a direction in [0, pi), so that abscissas grow with x (with y on a vertical line)
+    direction %= math.pi
+    if abs(direction - math.pi) < 1e-9:
+        direction = 0.0
+    ox, oy = float(origin[0]), float(origin[1])
+    hits = world.raycast(ox, oy, np.array([direction, direction + math.pi]))
+    hi, lo = float(hits[0]), -float(hits[1])
+    if not (math.isfinite(hi) and math.isfinite(lo)):
+        raise RobustnessError(f"--world: world {world.name}'s start line through "
+                              f"({ox:g}, {oy:g}) m does not end on walls")
+    return StartLine((ox, oy), direction, lo, hi, world.corridor_axis)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Start positions x headings of a map; ``valid[i, j]``: the hull at position i, heading
+    j clears every wall."""
+
+    line: StartLine
+    offsets: np.ndarray     #: (P,) abscissas along the line [m]
+    headings: np.ndarray    #: (H,) start headings psi0 [rad]
+    valid: np.ndarray       #: (P, H) bool
+    seeds: tuple[int, ...]
+
+    @property
+    def n_runs(self) -> int:
+        """Flights the grid flies."""
+        return int(self.valid.sum()) * len(self.seeds)
+
+
+def build_grid(world, n: int = 500, n_seeds: int = 3, heading_span: float = math.radians(60.0),
+               seed0: int = 0, hull: tuple[float, float] = (0.36, 0.21),
+               margin: float = 0.01) -> Grid:
+    """A square grid of start positions on :func:`start_line` (from ``margin`` [m] beyond the
+    hull's half width off each wall) and headings axis +- ``heading_span`` [rad], the
+    smallest with at least ``n`` flights over ``n_seeds`` seeds once poses whose hull would
+    touch a wall are left out."""
+    if n < 1:
+        raise RobustnessError(f"--n: {n!r} must be a positive number of flights")
+    if n_seeds < 1:
+        raise RobustnessError(f"--seeds: {n_seeds!r} must be a positive number of seeds")
+    if not (0.0 <= heading_span < 0.5 * math.pi):
+        raise RobustnessError(f"--heading-span: {math.degrees(heading_span):g} deg must lie in "
+                              "[0, 90) deg")
+    line = start_line(world)
+    half = 0.5 * hull[1] + margin
+    lo, hi = line.lo + half, line.hi - half
+    if hi < lo:
+        raise RobustnessError(f"--world: world {world.name}'s entrance ({line.hi - line.lo:.3f}"
+                              " m) is narrower than the hull")
+    k = max(1, math.ceil(math.sqrt(n / n_seeds)))
+    while True:
+        n_pos = k
+        # an odd number of headings, so that the corridor axis itself is one of them
+        n_head = (k if k % 2 else k + 1) if heading_span > 0.0 else 1
+        offsets = np.linspace(lo, hi, n_pos) if n_pos > 1 else np.array([0.5 * (lo + hi)])
+        rel = (np.linspace(-heading_span, heading_span, n_head) if n_head > 1
+               else np.zeros(1))
+        headings = line.axis + rel
+        valid = np.zeros((n_pos, n_head), dtype=bool)
+        for i, s in enumerate(offsets):
+            x, y = line.point(float(s))
+            for j, psi in enumerate(headings):
+                valid[i, j] = world.in_bounds(x, y) and not world.hull_collides(
+                    x, y, float(psi), hull[0], hull[1])
+        grid = Grid(line, offsets, headings, valid, tuple(range(seed0, seed0 + n_seeds)))
+        if grid.n_runs >= n:
+            return grid
+        if k > 10 * math.sqrt(n) + 10:
+            raise RobustnessError(f"--world: no start pose of world {world.name}'s entrance "
+                                  "clears the walls")
+        k += 1
+
+
+# ---------------------------------------------------------------------------------------------
+# Flights of a map
+
+
+@dataclass(frozen=True)
+class MapJob:
+    """One flight of a map (picklable)."""
+
+    world: WorldSpec
+    i: int                      #: position index
+    j: int                      #: heading index
+    start: tuple[float, float, float, float]   #: x, y, psi, psi_set [m, m, rad, rad]
+    seed: int
+    duration: float             #: [s]
+    params_file: str | None = None
+    zeta_scale: float = 1.0
+
+
+@dataclass
+class MapRun:
+    """What a map keeps of one flight."""
+
+    i: int
+    j: int
+    seed: int
+    kind: str
+    outcome: str
+    duration: float             #: [s]
+    end: tuple[float, float, float]   #: final x, y [m], psi [rad]
+    saccades: int
+    last_saccade_age: float     #: [s] from the last saccade to the end (inf if none)
+    trigger_max: float          #: [rad/s] max of omega_15 + omega_-15 over the last 3 s
+    speed_end: float            #: [m/s] ground speed at the end
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-friendly (degrees in *_deg fields; null where a value is unknown: an exited
+        flight is flown without its log)."""
+        def num(v: float, digits: int) -> float | None:
+            return round(v, digits) if math.isfinite(v) else None
+
+        return {"i": self.i, "j": self.j, "seed": self.seed, "kind": self.kind,
+                "outcome": self.outcome, "duration": round(self.duration, 3),
+                "end": ([num(self.end[0], 4), num(self.end[1], 4)]
+                        if math.isfinite(self.end[0]) else None),
+                "end_heading_deg": num(math.degrees(self.end[2]), 2),
+                "saccades": self.saccades,
+                "last_saccade_age": num(self.last_saccade_age, 3),
+                "trigger_max_deg_s": num(math.degrees(self.trigger_max), 2),
+                "speed_end": num(self.speed_end, 4)}
+
+
+def fly_classified(world, start, seed: int, duration: float, sim_params, ap_params,
+                   corners: Sequence[Corner] | None = None):
+    """Fly without a log; if the flight does not exit, fly it again with its log (checked to
+    end exactly as the first) and classify it.  Returns (FlightResult, kind)."""
+    from hovercraft_sim.flight import fly
+
+    result = fly(world, start, seed=seed, duration=duration, sim_params=sim_params,
+                 autopilot_params=ap_params, keep_log=False)
+    if result.outcome == "exited":
+        return result, "exited"
+    again = fly(world, start, seed=seed, duration=duration, sim_params=sim_params,
+                autopilot_params=ap_params, keep_log=True)
+    if (again.outcome, again.duration, len(again.saccades)) != (
+            result.outcome, result.duration, len(result.saccades)):
+        raise RobustnessError(f"{world.name}: flight from {start} with seed {seed} is not "
+                              f"deterministic ({result.outcome} after {result.duration} s, then "
+                              f"{again.outcome} after {again.duration} s)")
+    hp = sim_params.hovercraft
+    return again, classify(again, world, sim_params.clock_origin, (hp.length, hp.width), corners)
+
+
+@lru_cache(maxsize=64)
+def _corners_of(spec: WorldSpec) -> tuple[Corner, ...]:
+    return tuple(wall_corners(spec.load()))
+
+
+def _fly_map_job(job: MapJob) -> MapRun:
+    from hovercraft_sim.world import StartPose
+
+    world = job.world.load()
+    sim, ap = _load_params(job.params_file, job.zeta_scale)
+    result, kind = fly_classified(world, StartPose(*job.start), job.seed, job.duration, sim, ap,
+                                  _corners_of(job.world))
+    t_end = result.duration
+    ages = [t_end - (e.t - sim.clock_origin) for e in result.saccades]
+    log = result.log
+    if log is not None and len(log.t):
+        end = (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1]))
+        speed = float(math.hypot(log.v_f[-1], log.v_s[-1]))
+        t_of = np.asarray(log.t)[np.asarray(log.of_tick, dtype=int)] if len(log.of_tick) else []
+        m = np.asarray(t_of) >= t_end - RECENT_SACCADE
+        of = np.asarray(log.of).reshape(-1, 8)
+        trig = float(np.max(of[m, 0] + of[m, 1])) if np.any(m) else 0.0
+    else:
+        end = (math.nan, math.nan, math.nan)
+        speed, trig = math.nan, math.nan
+    return MapRun(job.i, job.j, job.seed, kind, result.outcome, t_end, end, len(result.saccades),
+                  min(ages) if ages else math.inf, trig, speed)
+
+
+@dataclass
+class RobustnessMap:
+    """A flown map: the grid, every run, and the counts per cell and in all."""
+
+    world: str
+    grid: Grid
+    duration: float
+    runs: list[MapRun] = field(default_factory=list)
+    n_requested: int = 0
+    params_file: str | None = None
+    zeta_scale: float = 1.0
+
+    def counts(self) -> np.ndarray:
+        """(P, H, K) flights per cell and kind (K = len(FAILURE_KINDS), in its order)."""
+        kinds = list(FAILURE_KINDS)
+        c = np.zeros((*self.grid.valid.shape, len(kinds)), dtype=int)
+        for r in self.runs:
+            c[r.i, r.j, kinds.index(r.kind)] += 1
+        return c
+
+    def totals(self) -> dict[str, int]:
+        """Flights of each kind over the whole map."""
+        out = dict.fromkeys(FAILURE_KINDS, 0)
+        for r in self.runs:
+            out[r.kind] += 1
+        return out
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of flights that exited."""
+        return self.totals()["exited"] / len(self.runs) if self.runs else math.nan
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON content (degrees in *_deg fields)."""
+        g = self.grid
+        line = g.line
+        c = self.counts()
+        kinds = list(FAILURE_KINDS)
+        cells = []
+        for i, s in enumerate(g.offsets):
+            x, y = line.point(float(s))
+            for j, psi in enumerate(g.headings):
+                runs = int(c[i, j].sum())
+                cells.append({
+                    "i": i, "j": j, "position": round(line.label(float(s)), 4),
+                    "x": round(x, 4), "y": round(y, 4),
+                    "heading_deg": round(math.degrees(float(psi)), 3),
+                    "valid": bool(g.valid[i, j]), "runs": runs,
+                    "counts": {k: int(c[i, j, n]) for n, k in enumerate(kinds) if c[i, j, n]},
+                    "success_rate": (round(float(c[i, j, 0]) / runs, 4) if runs else None)})
+        return {
+            "world": self.world,
+            "n_requested": self.n_requested,
+            "n_runs": len(self.runs),
+            "seeds": list(g.seeds),
+            "duration": self.duration,
+            "params_file": self.params_file,
+            "zeta_scale": self.zeta_scale,
+            "start_line": {"origin": [round(v, 6) for v in line.origin],
+                           "direction_deg": round(math.degrees(line.direction), 6),
+                           "coordinate": line.coordinate,
+                           "walls_at": [round(line.lo, 6), round(line.hi, 6)]},
+            "positions": [round(line.label(float(s)), 4) for s in g.offsets],
+            "headings_deg": [round(math.degrees(float(h)), 3) for h in g.headings],
+            "axis_deg": round(math.degrees(line.axis), 6),
+            "setpoint_deg": round(math.degrees(line.axis), 6),
+            "kinds": dict(FAILURE_KINDS),
+            "totals": self.totals(),
+            "success_rate": round(self.success_rate, 4) if self.runs else None,
+            "rules": {"corner_tolerance_m": CORNER_TOLERANCE,
+                      "recent_saccade_s": RECENT_SACCADE, "stuck_window_s": STUCK_WINDOW,
+                      "stuck_path_m": STUCK_PATH},
+            "cells": cells,
+            "runs": [r.as_dict() for r in self.runs],
+        }
+
+
+def plan_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
+             heading_span: float = math.radians(60.0), duration: float = 90.0,
+             params_file: str | None = None, zeta_scale: float = 1.0
+             ) -> tuple[RobustnessMap, list[MapJob]]:
+    """The empty map of ``world`` (at least ``n`` flights, ``n_seeds`` noise seeds per pose,
+    each at most ``duration`` [s]; initial set-point: the corridor axis) and its flights."""
+    if not (duration > 0.0 and math.isfinite(duration)):
+        raise RobustnessError(f"--duration: {duration!r} must be a positive number of seconds")
+    w = world.load()
+    grid = build_grid(w, n, n_seeds, heading_span)
+    jobs_list = []
+    for i, s in enumerate(grid.offsets):
+        x, y = grid.line.point(float(s))
+        for j, psi in enumerate(grid.headings):
+            if not grid.valid[i, j]:
+                continue
+            for seed in grid.seeds:
+                jobs_list.append(MapJob(world, i, j, (x, y, float(psi), grid.line.axis), seed,
+                                        duration, params_file, zeta_scale))
+    return RobustnessMap(w.name, grid, duration, [], n, params_file, zeta_scale), jobs_list
+
+
+def fly_maps(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], *, jobs: int | None = None,
+             progress: bool = True, desc: str = "robustness") -> list[RobustnessMap]:
+    """Fly several planned maps on one process pool (one progress bar); fills their runs."""
+    every = [j for _, js in plans for j in js]
+    runs = run_parallel(_fly_map_job, every, jobs=jobs, desc=desc, progress=progress)
+    k = 0
+    for m, js in plans:
+        m.runs = runs[k:k + len(js)]
+        k += len(js)
+    return [m for m, _ in plans]
+
+
+def fly_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
+            heading_span: float = math.radians(60.0), duration: float = 90.0,
+            params_file: str | None = None, zeta_scale: float = 1.0, jobs: int | None = None,
+            progress: bool = True) -> RobustnessMap:
+    """Plan and fly one map (see :func:`plan_map`)."""
+    plan = plan_map(world, n=n, n_seeds=n_seeds, heading_span=heading_span, duration=duration,
+                    params_file=params_file, zeta_scale=zeta_scale)
+    return fly_maps([plan], jobs=jobs, progress=progress, desc=f"robustness {plan[0].world}")[0]
+
+
+# ---------------------------------------------------------------------------------------------
+# Figure and files
+
+KIND_COLOURS = {"exited": "tab:green", "salient_corner": "tab:red", "after_saccade": "tab:orange",
+                "no_trigger": "tab:purple", "stuck": "tab:brown", "timed_out": "tab:olive",
+                "left_world": "tab:gray"}
+
+
+def draw_map(m: RobustnessMap, world, png: str | Path) -> Path:
+    """Two panels: the success rate over start position x heading (grey: the hull would touch
+    a wall; crosses: the paper's start poses), and the world with where each failed flight
+    ended, coloured by failure kind."""
+    from hovercraft_sim.plots import _pyplot, draw_walls
+
+    plt = _pyplot()
+    g = m.grid
+    line = g.line
+    c = m.counts()
+    runs = c.sum(axis=2)
+    rate = np.where(runs > 0, c[..., 0] / np.maximum(runs, 1), np.nan)
+    pos = np.array([line.label(float(s)) for s in g.offsets])
+    hdg = np.degrees(g.headings)
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(12.5, 5.4),
+                                   gridspec_kw={"width_ratios": [1.15, 1.0]})
+
+    def edges(v: np.ndarray) -> np.ndarray:
+        if len(v) == 1:
+            return np.array([v[0] - 0.5, v[0] + 0.5])
+        mid = 0.5 * (v[1:] + v[:-1])
+        return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+    ax0.set_facecolor("0.8")
+    mesh = ax0.pcolormesh(edges(pos), edges(hdg), np.ma.masked_invalid(rate.T), cmap="RdYlGn",
+                          vmin=0.0, vmax=1.0, shading="flat")
+    fig.colorbar(mesh, ax=ax0, label="success rate (exit reached, no collision)")
+    for ss in world.start_sets.values():
+        for p in ss.poses:
+            s = ((p.x - line.origin[0]) * math.cos(line.direction)
+                 + (p.y - line.origin[1]) * math.sin(line.direction))
+            ax0.plot(line.label(s), math.degrees(p.psi), "kx", ms=6, mew=1.2)
+    coord = {"x": "x0 [m]", "y": "y0 [m]"}.get(line.coordinate, "start abscissa s [m]")
+    ax0.set_xlabel(coord + " on the start line")
+    ax0.set_ylabel("start heading psi0 [deg]")
+    ax0.set_title(f"{m.world}: {m.totals()['exited']}/{len(m.runs)} flights exit "
+                  f"({100 * m.success_rate:.0f} %), {len(g.seeds)} seeds per pose\n"
+                  "grey: hull would touch a wall; x: the paper's start poses", fontsize=9)
+    draw_walls(ax1, [np.asarray(w) for w in world.wall_polylines()],
+               [np.array([[a, b], [cc, d]]) for a, b, cc, d in world.exits])
+    (x0, y0), (x1, y1) = line.point(float(g.offsets[0])), line.point(float(g.offsets[-1]))
+    ax1.plot([x0, x1], [y0, y1], "b-", lw=2.5, alpha=0.5, label="start line")
+    totals = m.totals()
+    for kind, colour in KIND_COLOURS.items():
+        if kind == "exited":
+            continue
+        pts = np.array([r.end[:2] for r in m.runs if r.kind == kind])
+        if len(pts):
+            ax1.plot(pts[:, 0], pts[:, 1], "o", color=colour, ms=3.5, alpha=0.6,
+                     label=f"{kind.replace('_', ' ')} ({totals[kind]})")
+    xmin, ymin, xmax, ymax = world.bounds
+    ax1.set_xlim(xmin, xmax)
+    ax1.set_ylim(ymin, ymax)
+    ax1.legend(fontsize=7, loc="best")
+    ax1.set_title("where the failed flights ended, by failure kind", fontsize=9)
+    fig.tight_layout()
+    out = Path(png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def write_map(m: RobustnessMap, world, out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``robustness_<world>.png`` and ``robustness_<world>.json`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    png = draw_map(m, world, out / f"robustness_{m.world}.png")
+    js = out / f"robustness_{m.world}.json"
+    js.write_text(json.dumps(m.as_dict(), indent=1) + "\n", encoding="utf-8")
+    return png, js
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+
+DURATION_SPEED = 0.15
+"""[m/s] the time limit of a flight is its corridor's centre-line length at this speed (half
+the slowest mean speed the paper reports, 0.29 m/s in the 0.8 m maze), at least 60 s."""
+
+
+@lru_cache(maxsize=1)
+def make_worlds_module():
+    """The world generator ``worlds/make_worlds.py`` (``build_world``, ``centre_line``,
+    ``DEFAULTS``), imported from the source tree or the installed worlds directory."""
+    import importlib.util
+
+    from hovercraft_sim.world import worlds_dir
+
+    for path in (Path(__file__).resolve().parents[1] / "worlds" / "make_worlds.py",
+                 worlds_dir() / "make_worlds.py"):
+        if path.is_file():
+            spec = importlib.util.spec_from_file_location("make_worlds", path)
+            module = importlib.util.module_from_spec(spec)
+            assert spec.loader is not None
+            spec.loader.exec_module(module)
+            return module
+    raise RobustnessError("worlds/make_worlds.py not found: geometry variants need the "
+                          "source tree's world generator")
+
+
+def default_duration(world_name: str) -> float:
+    """Time limit [s] of a flight in a shipped world (centre line / :data:`DURATION_SPEED`,
+    rounded up to 10 s, at least 60 s); 120 s for any other world."""
+    try:
+        length = float(np.sum(np.hypot(*np.diff(
+            make_worlds_module().centre_line(world_name), axis=0).T)))
+    except (KeyError, RobustnessError):
+        return 120.0
+    return max(60.0, 10.0 * math.ceil(length / DURATION_SPEED / 10.0))
+
+
+def check_out_dir(path: Path, flag: str = "--out") -> None:
+    """Fail before flying if ``path`` cannot be a writable directory."""
+    probe = path
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise RobustnessError(f"{flag}: {path} is not a directory ({probe} is a file)")
+    if not os.access(probe, os.W_OK):
+        raise RobustnessError(f"{flag}: {path} is not writable")
+
+
+def positive_int(flag: str, value: int) -> int:
+    """``value`` if it is a positive int, else a RobustnessError naming ``flag``."""
+    if value < 1:
+        raise RobustnessError(f"{flag}: {value!r} must be a positive integer")
+    return value
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """``hovercraft robustness``: fly one map and write its PNG and JSON."""
+    from hovercraft_sim.errors import WorldError
+    from hovercraft_sim.world import load_world
+
+    positive_int("--n", args.n)
+    positive_int("--seeds", args.seeds)
+    if args.jobs is not None:
+        positive_int("--jobs", args.jobs)
+    if not math.isfinite(args.heading_span) or not 0.0 <= args.heading_span < 90.0:
+        raise RobustnessError(f"--heading-span: {args.heading_span!r} deg must lie in [0, 90)")
+    if args.duration is not None and not (args.duration > 0 and math.isfinite(args.duration)):
+        raise RobustnessError(f"--duration: {args.duration!r} must be a positive number of "
+                              "seconds")
+    out = Path(args.out)
+    check_out_dir(out)
+    if args.params is not None:
+        _load_params(args.params, 1.0)        # validate before flying
+    try:
+        world = load_world(args.world)
+    except WorldError as e:
+        raise RobustnessError(f"--world: {e}") from e
+    spec = WorldSpec(source=str(args.world))
+    duration = args.duration if args.duration is not None else default_duration(world.name)
+    m = fly_map(spec, n=args.n, n_seeds=args.seeds, heading_span=math.radians(args.heading_span),
+                duration=duration, params_file=args.params, jobs=args.jobs,
+                progress=not args.quiet)
+    png, js = write_map(m, world, out)
+    totals = m.totals()
+    print(f"{m.world}: {totals['exited']} of {len(m.runs)} flights exit "
+          f"({100 * m.success_rate:.1f} %)")
+    for kind, count in totals.items():
+        if kind != "exited" and count:
+            print(f"  {count:5d}  {FAILURE_KINDS[kind]}")
+    print(f"map: {png}\ncounts: {js}")
+    return 0
+
+
+def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``robustness`` to the ``hovercraft`` subcommands."""
+    p = subparsers.add_parser(
+        "robustness", help="success map over start position x heading, with failure kinds")
+    p.add_argument("--world", required=True, help="shipped world name or world file")
+    p.add_argument("--n", type=int, default=500, help="least number of flights (default 500)")
+    p.add_argument("--seeds", type=int, default=3, help="noise seeds per start pose (default 3)")
+    p.add_argument("--heading-span", type=float, default=60.0,
+                   help="start headings: corridor axis +- this [deg] (default 60)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="longest flight [s] (default: the corridor's length at 0.15 m/s, "
+                        "at least 60 s)")
+    p.add_argument("--params", help="parameter file (config/*.yaml format)")
+    p.add_argument("--out", default="robustness", help="output directory (default robustness/)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_robustness)
+    return p
+
+
+def kinds_table(totals: dict[str, int], n: int) -> Iterable[str]:
+    """Markdown rows 'kind | count | share' of a map's totals."""
+    for kind, count in totals.items():
+        share = 100.0 * count / n if n else math.nan
+        yield f"| {kind} | {count} | {share:.1f} % |"
