@@ -200,6 +200,7 @@ class Flight:
     saccades: list[dict[str, float]]   #: t [s from start], side, incidence, amplitude [rad],
     #: setpoint_after [rad], reach_t [s] (set-point reached within 2 deg; None if never)
     metrics: dict[str, float | None]
+    end: tuple[float, float, float] = (math.nan, math.nan, math.nan)  #: last x, y [m], psi
     series: Any = None          #: plots.FlightSeries (nominal flights)
     extras: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -211,6 +212,8 @@ class Flight:
             "start": {"x": x, "y": y, "psi_deg": round(psi / DEG, 6),
                       "psi_set_deg": round(psi_set / DEG, 6)},
             "outcome": self.outcome, "kind": self.kind, "duration": round(self.duration, 3),
+            "end": {"x": round(self.end[0], 4), "y": round(self.end[1], 4),
+                    "psi_deg": round(self.end[2] / DEG, 2)},
             "mean_speed": round(self.mean_speed, 5),
             "min_wall_distance": round(self.min_wall_distance, 5),
             "saccades": [{"t": round(s["t"], 3), "side": s["side"],
@@ -295,10 +298,11 @@ def fly_job(job: FlightJob) -> Flight:
     saccades = [{"t": t, "side": e.side, "incidence": e.incidence, "amplitude": e.amplitude,
                  "setpoint_after": e.setpoint_after, "reach_t": rt}
                 for t, e, rt in zip(times, r.saccades, reach, strict=True)]
+    log = r.log
     flight = Flight(job.experiment, job.index, job.start, job.seed, r.outcome, kind,
-                    r.duration, r.mean_speed, r.min_wall_distance, saccades, metrics)
+                    r.duration, r.mean_speed, r.min_wall_distance, saccades, metrics,
+                    (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])))
     if job.keep_series:
-        log = r.log
         flight.series = series_from_log(log, world, r.outcome)
         t = np.asarray(log.t)
         dist = np.asarray(log.distances).reshape(-1, 8)
