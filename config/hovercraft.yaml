@@ -15,6 +15,7 @@
     gyro_noise: 0.0  # std of white noise on the gyro (not in the paper) [rad/s]
     lockstep_timeout: 1.0  # lockstep mode: wall time to wait for a tick's command before applying zero thrust [s]
     mode: "realtime"  # realtime (paced by the wall clock) or lockstep (waits for each tick's command)
+    paused: false  # hold the simulation (no tick 0, no step) while true
     real_time_factor: 1.0  # realtime mode: simulated seconds per wall second
     seed: 0  # seed of the eye's and the sensors' noise
     start_delay: 0.3  # wall time between the graph being connected and tick 0 [s]
@@ -58,6 +59,7 @@
     turn_base: 1.5707963267948966  # angle added to the incidence to update the set-point [rad]
 /**/intersaccadic:
   ros__parameters:
+    forward_scale: 0.5  # factor on C_Vf's gain: our reading of Table I's units for the forward loop, the one that reproduces Fig. 3's timeline (docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]
     k3: 0.15  # side lead gain K_3 (Table I) [s/rad]

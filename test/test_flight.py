@@ -88,3 +88,32 @@ def test_bend45_fig3a_start_set_exits() -> None:
                for i, p in enumerate(world.start_sets["fig3a"].poses)]
     assert [r.outcome for r in results] == ["exited"] * 7
     assert all(r.min_wall_distance > 0.105 for r in results)    # hull half-width
+
+
+def _fig3b():
+    world = load_world("bend45")
+    start = world.start_sets["fig3a"].poses[4]            # x0 = 4.60 m, Fig. 3b
+    assert start.x == pytest.approx(4.60)
+    return fly(world, start, seed=0, duration=60.0, keep_log=False)
+
+
+def test_fig3_first_saccade_time_and_amplitude() -> None:
+    """Section 4.1: the first saccade fires at t = 6.6 s and adds 29 deg to the set-point.
+    Tolerances: +-0.6 s (the bend's position is read from the caption to +-0.1 m, 0.2 s at
+    0.48 m/s, plus the start-up transient and the 83 ms eye period) and +-3 deg (the
+    incidence bias depends on which walls the +-30 deg facets see at the trigger)."""
+    first = _fig3b().saccades[0]
+    assert first.t - 1.0 == pytest.approx(6.6, abs=0.6)   # stamps start at 1 s
+    assert math.degrees(first.amplitude) == pytest.approx(29.0, abs=3.0)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: one saccade (+30 deg at 7.0 s), final set-point 120 deg; the paper's second "
+    "saccade (+30 deg at 10 s, final 149 deg) does not fire: after the first the craft "
+    "follows the outer wall out of the bend"))
+def test_fig3_second_saccade_and_final_setpoint() -> None:
+    result = _fig3b()
+    assert len(result.saccades) == 2
+    second = result.saccades[1]
+    assert second.t - 1.0 == pytest.approx(10.0, abs=0.6)
+    assert math.degrees(second.setpoint_after) == pytest.approx(149.0, abs=3.0)
