@@ -207,7 +207,9 @@ class _Recorded:
     compass: dict[int, float] = field(default_factory=dict)
     imu: dict[int, float] = field(default_factory=dict)
     of: dict[int, list[float | None]] = field(default_factory=dict)
-    stamped: dict[str, dict[int, tuple[float, ...]]] = field(default_factory=dict)
+    #: {topic: [(stamp, values)]} in log order; a stamp repeats when a node answered a
+    #: repeated input again.
+    stamped: dict[str, list[tuple[int, tuple[float, ...]]]] = field(default_factory=dict)
     ordered: dict[str, list[tuple[float, ...]]] = field(default_factory=dict)
 
 
@@ -253,7 +255,7 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
             if rel in ("saccade/active", "lift_fan"):
                 rec.ordered.setdefault(rel, []).append(values)
             else:
-                rec.stamped.setdefault(rel, {})[time_ns(msg.header.stamp)] = values
+                rec.stamped.setdefault(rel, []).append((time_ns(msg.header.stamp), values))
     return rec
 
 
@@ -293,7 +295,7 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         if not recorded:
             raise BagError(f"{reader.path}: no {full_name('heading_setpoint', namespace)} to take "
                            "the initial set-point from (give one)")
-        initial_setpoint = recorded[min(recorded)][0]
+        initial_setpoint = min(recorded)[1][0]
     report.initial_setpoint = initial_setpoint
     report.start_ns, report.end_ns, report.ticks = ticks[0], ticks[-1], len(ticks)
 
@@ -336,7 +338,7 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         report.topics.append(diff)
         if rel in partner:
             values = rec.ordered.get(rel, [])
-            stamps = sorted(rec.stamped.get(partner[rel], {}))
+            stamps = [stamp for stamp, _ in rec.stamped.get(partner[rel], [])]
             if not values:
                 diff.note = "not in the bag"
                 continue
@@ -344,31 +346,30 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
                 diff.note = (f"{len(values)} messages but {len(stamps)} on "
                              f"{full_name(partner[rel], namespace)}: cannot pair them")
                 continue
-            recorded = dict(zip(stamps, values, strict=True))
+            recorded = list(zip(stamps, values, strict=True))
         else:
             if full_name(rel, namespace) not in reader.topics:
                 diff.note = "not in the bag"
                 continue
-            recorded = rec.stamped.get(rel, {})
+            recorded = rec.stamped.get(rel, [])
         _compare(diff, recorded, replayed[rel], ticks[0], ticks[-1], tolerance)
     return report
 
 
-def _compare(diff: TopicDiff, recorded: dict[int, tuple[float, ...]],
+def _compare(diff: TopicDiff, recorded: list[tuple[int, tuple[float, ...]]],
              replayed: dict[int, tuple[float, ...]], first: int, last: int,
              tolerance: float) -> None:
-    for stamp in sorted(set(recorded) | set(replayed)):
+    """Every recorded message against the replayed value of its stamp (a repeated stamp is
+    compared each time)."""
+    for stamp, values in sorted(recorded, key=lambda item: item[0]):
         if stamp not in replayed:
             if first <= stamp <= last:
                 diff.recorded_only += 1
             else:
                 diff.outside += 1
             continue
-        if stamp not in recorded:
-            diff.replayed_only += 1
-            continue
         diff.compared += 1
-        for name, a, b in zip(diff.fields, recorded[stamp], replayed[stamp], strict=True):
+        for name, a, b in zip(diff.fields, values, replayed[stamp], strict=True):
             d = abs(a - b) if not (math.isnan(a) and math.isnan(b)) else 0.0
             if math.isnan(d):
                 d = math.inf
@@ -376,6 +377,7 @@ def _compare(diff: TopicDiff, recorded: dict[int, tuple[float, ...]],
                 diff.max_abs_diff, diff.max_field = d, name
             if d > tolerance and diff.first_divergence_ns is None:
                 diff.first_divergence_ns, diff.first_divergence_field = stamp, name
+    diff.replayed_only = len(set(replayed) - {stamp for stamp, _ in recorded})
 
 
 def replay_from_files(bag: str | Path, params_file: str | Path | None = None,
