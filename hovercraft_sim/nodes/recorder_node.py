@@ -403,7 +403,10 @@ class RecorderNode(Node):
                     self._write(topic, data, log_ns)
         except BagError as e:
             self._fail(e)
-        self.writer.finish()
+        try:
+            self.writer.finish()
+        except OSError as e:             # closing the file failed too (a full disk)
+            raise BagError(f"cannot close bag file {self.writer.path}: {e}") from e
 
     def summary(self) -> str:
         """One line: messages and topics recorded, and what was lost or skipped."""
