@@ -25,6 +25,7 @@
     start_x: 0.5  # start position, x (east) [m]
     start_y: 0.35  # start position, y (north) [m]
     wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0
+    wait_for_intersaccadic: true  # lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like it, so that the arbiter holds it at the next tick whatever the machine's load
     world: "s_turn"  # world: a shipped world's name or a world YAML path
     eye:
       delta_phi_90: 0.061086523819801536  # inter-receptor angle at +-90 deg (Eq. 3) [rad]

@@ -58,6 +58,7 @@ AUTOPILOT_NODES = (
     ("saccade_generator", "hovercraft_autopilot.nodes.saccade_generator_node"),
 )
 SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
+RECORDER_NODE = ("recorder", "hovercraft_sim.nodes.recorder_node")
 #: Endpoints the autopilot must show before the simulator starts: topic -> (pubs, subs).
 AUTOPILOT_ENDPOINTS = {
     "heading_setpoint": (1, 2), "saccade/active": (1, 1), "heading_lock/cmd": (1, 1),
@@ -89,10 +90,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
-    parser.add_argument("--out", help="directory for the node logs, trajectory.csv and "
-                        "summary.json (default: none kept)")
+    parser.add_argument("--out", help="directory for the bag (default: bags/), the node logs, "
+                        "trajectory.csv and summary.json (default: only the bag is kept)")
     parser.add_argument("--plot", action="store_true",
-                        help="draw the flight from its recording (needs the recorder)")
+                        help="draw the recorded flight to <bag>/flight.png")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up after this many wall seconds (default: from --duration)")
 
@@ -114,6 +115,8 @@ class RunPlan:
     out: Path | None
     wall_timeout: float
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
+    bag: Path | None = None                 #: where the recorder writes, None: no recording
+    plot: bool = False
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -154,9 +157,17 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
     if not (math.isfinite(wall) and wall > 0):
         raise _usage("--wall-timeout", f"{args.wall_timeout!r} must be positive")
+    bag = None
+    if not args.no_record:
+        from hovercraft_sim.recording import default_bag_dir
+
+        root = Path(args.out) if args.out else Path("bags")
+        bag = default_bag_dir(world.name, root).resolve()
+    elif args.plot:
+        raise _usage("--plot", "needs the recording (drop --no-record)")
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
-                   sections)
+                   sections, bag, bool(args.plot))
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -164,13 +175,18 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     couplings of the batch runner (see the module docstring).  {node: {name: value}}."""
     common = dict(plan.sections.get("**", {}))
     out: dict[str, dict[str, Any]] = {}
-    for name, _module in (*AUTOPILOT_NODES, SIMULATOR_NODE):
+    for name, _module in (*AUTOPILOT_NODES, SIMULATOR_NODE, RECORDER_NODE):
         out[name] = {**common, **plan.sections.get(name, {})}
+    if plan.bag is None:
+        del out["recorder"]
+    else:
+        out["recorder"].update(output=str(plan.bag), graph_topics=True)
     sim = out["simulator"]
     s = plan.start
     sim.update(world=plan.world_arg, start_x=float(s.x), start_y=float(s.y),
                start_psi=float(s.psi), start_setpoint=float(s.psi_set), seed=int(plan.seed),
                mode=plan.mode, real_time_factor=float(plan.rtf), wait_for_graph=True,
+               paused=True,
                duration=float(plan.duration))
     out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
     end_error = out["saccade_generator"].get("saccade_end_error",
@@ -323,8 +339,10 @@ class FlightMonitor:
         self.poses: list[tuple[int, float, float, float]] = []
         self.setpoints: list[tuple[int, float]] = []
         self.arrivals: list[float] = []      #: wall time [s] each pose arrived
+        self.first_arrival: dict[int, float] = {}   #: stamp [ns] -> first arrival [s]
         self.outcome: str | None = None
-        self.node.create_subscription(Odometry, "ground_truth/odom", self._on_odom, deep)
+        self.odom_sub = self.node.create_subscription(Odometry, "ground_truth/odom",
+                                                      self._on_odom, deep)
         self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
@@ -335,8 +353,11 @@ class FlightMonitor:
         from hovercraft_autopilot.messages import odom_yaw, time_ns
 
         p = m.pose.pose.position
-        self.poses.append((time_ns(m.header.stamp), p.x, p.y, odom_yaw(m)))
+        ns = time_ns(m.header.stamp)
+        self.poses.append((ns, p.x, p.y, odom_yaw(m)))
         self.arrivals.append(time.monotonic())
+        if ns not in self.first_arrival:
+            self.first_arrival[ns] = self.arrivals[-1]
 
     def _on_setpoint(self, m: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
@@ -355,14 +376,58 @@ class FlightMonitor:
                 return
             self.executor.spin_once(timeout_sec=min(left, 0.05))
 
-    def connected(self) -> bool:
-        """Whether the graph shows every autopilot endpoint."""
-        for topic, (pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+    def spin_until_quiet(self, quiet: float) -> None:
+        """Handle what arrives until nothing has for ``quiet`` seconds of wall time (the
+        simulator publishes nothing after the outcome; this drains the queue)."""
+        while True:
+            last = self.arrivals[-1] if self.arrivals else 0.0
+            self.spin(0.05)
+            if (self.arrivals[-1] if self.arrivals else 0.0) == last and \
+                    time.monotonic() - last > quiet:
+                return
+
+    def connected(self, recording: bool) -> bool:
+        """Whether the graph shows every autopilot endpoint (and the recorder's)."""
+        endpoints = dict(AUTOPILOT_ENDPOINTS)
+        if recording:
+            endpoints["ground_truth/odom"] = (0, 2)       # the recorder and this monitor
+        for topic, (pubs, subs) in endpoints.items():
             full = f"{NAMESPACE}/{topic}"
             if self.node.count_publishers(full) < pubs or \
                     self.node.count_subscribers(full) < subs:
                 return False
         return True
+
+    def release(self, children: list[Child], deadline: float) -> None:
+        """Once this monitor receives the simulator's ground truth (its own subscription has
+        matched, so it misses no tick), set the simulator's ``paused`` to false."""
+        from rcl_interfaces.msg import Parameter as ParameterMsg
+        from rcl_interfaces.msg import ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        client = self.node.create_client(SetParameters, f"{NAMESPACE}/simulator/set_parameters")
+        while self.odom_sub.get_publisher_count() < 1 or not client.service_is_ready():
+            _check_alive(children, "while starting")
+            if time.monotonic() > deadline:
+                raise GraphError("the simulator did not connect within 60 s")
+            self.spin(0.05)
+        value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
+        request = SetParameters.Request(parameters=[ParameterMsg(name="paused", value=value)])
+        future = client.call_async(request)
+        sent = time.monotonic()
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise GraphError("the simulator did not answer its set_parameters service")
+            if time.monotonic() - sent > 1.0:
+                # The answer is lost while the service's reply path is still being
+                # discovered: ask again (un-pausing twice is un-pausing).
+                future = client.call_async(request)
+                sent = time.monotonic()
+            self.spin(0.05)
+        result = future.result().results[0]
+        if not result.successful:
+            raise GraphError(f"the simulator refused to start: {result.reason}")
+        self.node.destroy_client(client)
 
     def close(self) -> None:
         """Tear down in the order that Fast DDS tolerates."""
@@ -445,25 +510,31 @@ def _run(plan: RunPlan) -> int:
         stack.callback(monitor.close)
         children: list[Child] = []
         stack.callback(_stop_all, children)
-        for name, module in AUTOPILOT_NODES:
+        first = (RECORDER_NODE,) if plan.bag is not None else ()
+        for name, module in (*first, *AUTOPILOT_NODES):
             children.append(start_node(name, module, params_file, env, log_dir))
-        _wait_connected(monitor, children, deadline=time.monotonic() + 60.0)
+        _wait_connected(monitor, children, plan.bag is not None,
+                        deadline=time.monotonic() + 60.0)
         children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir))
         _write_pids(work, children)
+        monitor.release(children, deadline=time.monotonic() + 60.0)
         # The monitor is off the control loop's critical path: let the nodes go first.
         os.setpriority(os.PRIO_PROCESS, 0, min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10))
         outcome = _wait_outcome(monitor, children, plan.wall_timeout)
-        monitor.spin(0.3)           # the final ground truth, published with the outcome
+        monitor.spin_until_quiet(0.3)   # the backlog, and the final ground truth
         result = monitor.result(plan, outcome)
         print(result.summary())
-        wall = monitor.arrivals[-1] - monitor.arrivals[0] if len(monitor.arrivals) > 1 else 0.0
-        if wall > 0:
-            print(f"graph: {result.duration:.2f} s simulated in {wall:.2f} s of wall time "
-                  f"(real-time factor {result.duration / wall:.2f}, {plan.mode})",
-                  file=sys.stderr)
+        _report_speed(monitor, plan.mode)
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)
         outcome = result.outcome
+        if plan.bag is not None:
+            _stop_all(children)             # the recorder, last, closes the bag
+            print(f"bag: {plan.bag}")
+            if plan.plot:
+                from hovercraft_sim.plots import plot_bag
+
+                print(f"plot: {plot_bag(plan.bag, plan.bag / 'flight.png')}")
     return EXIT_OK if outcome == "exited" else EXIT_FLIGHT_FAILED
 
 
@@ -482,8 +553,9 @@ def _check_alive(children: list[Child], during: str) -> None:
                              f"{child.tail()}")
 
 
-def _wait_connected(monitor: FlightMonitor, children: list[Child], deadline: float) -> None:
-    while not monitor.connected():
+def _wait_connected(monitor: FlightMonitor, children: list[Child], recording: bool,
+                    deadline: float) -> None:
+    while not monitor.connected(recording):
         _check_alive(children, "while starting")
         if time.monotonic() > deadline:
             raise GraphError("the autopilot nodes did not connect within 60 s")
@@ -504,6 +576,19 @@ def _wait_outcome(monitor: FlightMonitor, children: list[Child], wall_timeout: f
         if time.monotonic() > deadline:
             raise GraphError(f"no outcome within {wall_timeout:g} s of wall time")
     return monitor.outcome
+
+
+def _report_speed(monitor: FlightMonitor, mode: str) -> None:
+    """The real-time factor seen by the monitor, from tick 1 (tick 0 is published twice in
+    lockstep, a quarter of a second apart) to the final state."""
+    stamps = sorted(monitor.first_arrival)
+    if len(stamps) < 3:
+        return
+    sim = (stamps[-1] - stamps[1]) * 1e-9
+    wall = monitor.first_arrival[stamps[-1]] - monitor.first_arrival[stamps[1]]
+    if wall > 0:
+        print(f"graph: {sim:.2f} s simulated in {wall:.2f} s of wall time "
+              f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
 
 
 def _write_pids(out: Path, children: list[Child]) -> None:

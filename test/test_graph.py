@@ -159,7 +159,9 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
     plan = RunPlan(w, str(world), StartPose(4.5, 0.35, math.pi / 2, math.pi / 2), 0, 30.0,
                    "realtime", 1.0, None, None, 60.0)
     params = tmp_path / "params.yaml"
-    write_params_file(node_parameters(plan), params)
+    values = node_parameters(plan)
+    values["simulator"]["paused"] = False        # no monitor here to release it
+    write_params_file(values, params)
     with reserve_domain(None) as domain, observer(domain) as h:
         env = ros_environment(domain, tmp_path)
         children = [start_node(name, module, params, env, tmp_path)

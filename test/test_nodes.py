@@ -24,6 +24,7 @@ from std_msgs.msg import Bool, Float64, String
 from visualization_msgs.msg import MarkerArray
 
 from hovercraft_autopilot.facets import FACET_NAMES
+from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import (
     clock_msg,
     imu_msg,
@@ -188,6 +189,10 @@ def test_intersaccadic_full_forward_thrust_when_no_flow() -> None:
         compass.publish(yaw_msg(T0, 1.0))
         h.spin_for(0.1)
         of_set(eye, T0 + TICK, [0.0] * 8)
+        h.spin_for(0.2)
+        assert out == [], "held until the set-point and compass of its tick have come"
+        sp.publish(yaw_msg(T0 + TICK, 0.0))         # of the set's own tick: not used (the
+        compass.publish(yaw_msg(T0 + TICK, 2.0))    # 2 rad error would inhibit the layer)
         assert h.spin_until(lambda: len(out) == 1)
         m = out[0]
         assert time_ns(m.header.stamp) == T0 + TICK
@@ -199,11 +204,16 @@ def test_intersaccadic_full_forward_thrust_when_no_flow() -> None:
 def test_intersaccadic_inhibited_during_a_saccade_and_before_any_setpoint() -> None:
     with ros_harness() as h:
         _, sp, compass, eye, out = _intersaccadic(h)
-        of_set(eye, T0, [0.0] * 8)                         # no set-point known yet
+        of_set(eye, T0, [0.0] * 8)                         # no set-point known before it
+        sp.publish(yaw_msg(T0, 1.0))
+        compass.publish(yaw_msg(T0, 1.0))
+        assert h.spin_until(lambda: len(out) == 1)
         sp.publish(yaw_msg(T0 + TICK, 1.0))
         compass.publish(yaw_msg(T0 + TICK, 1.0 + 10.0 * DEG))   # 10 deg off: saccade
         h.spin_for(0.1)
         of_set(eye, T0 + 2 * TICK, [0.0] * 8)
+        sp.publish(yaw_msg(T0 + 2 * TICK, 1.0))
+        compass.publish(yaw_msg(T0 + 2 * TICK, 1.0))
         assert h.spin_until(lambda: len(out) == 2)
         assert [(m.wrench.force.x, m.wrench.force.y) for m in out] == [(0.0, 0.0)] * 2
 
@@ -221,9 +231,13 @@ def test_intersaccadic_drops_bad_range_and_the_incomplete_set(bad: float) -> Non
         of_set(eye, T0 + TICK, values)
         assert h.spin_until(lambda: node.guard.dropped.get("eye/right_30") == 1)
         of_set(eye, T0 + 2 * TICK, [0.1] * 8, skip=5)      # incomplete: never handed over
+        sp.publish(yaw_msg(T0 + 2 * TICK, 1.0))
+        compass.publish(yaw_msg(T0 + 2 * TICK, 1.0))
         h.spin_for(0.2)
         assert out == []
         of_set(eye, T0 + 3 * TICK, [0.1] * 8)
+        sp.publish(yaw_msg(T0 + 3 * TICK, 1.0))
+        compass.publish(yaw_msg(T0 + 3 * TICK, 1.0))
         assert h.spin_until(lambda: len(out) == 1)
         assert time_ns(out[0].header.stamp) == T0 + 3 * TICK
 
@@ -362,27 +376,31 @@ def test_simulator_lockstep_waits_for_the_command_of_the_tick(corridor_1m) -> No
             Parameter("mode", value="lockstep"), Parameter("start_x", value=4.5),
             Parameter("start_y", value=2.0), Parameter("start_psi", value=90.0 * DEG),
             Parameter("start_timeout", value=0.0), Parameter("start_delay", value=0.0),
-            Parameter("lockstep_timeout", value=0.3)]))
+            Parameter("lockstep_timeout", value=0.3),
+            Parameter("wait_for_intersaccadic", value=False)]))
         cmd = h.publisher(WrenchStamped, "cmd_wrench")
         lift = h.publisher(Float64, "lift_fan")
         odom = h.collect(Odometry, "ground_truth/odom")
         h.connect(cmd, lift)
-        assert h.spin_until(lambda: len(odom) == 1)
-        h.spin_for(0.1)
-        assert len(odom) == 1, "lockstep: no second tick before the command"
+
+        def ticks() -> list[int]:
+            return sorted({time_ns(m.header.stamp) for m in odom})
+
+        assert h.spin_until(lambda: len(odom) == 2)               # tick 0, then once more
+        assert odom[0] == odom[1], "tick 0 is published again as it was built"
+        assert ticks() == [T0], "lockstep: no second tick before the command"
         lift.publish(Float64(data=0.42))
         cmd.publish(wrench_msg(T0, Command(SURGE_GAIN, 0.0, 0.0)))
-        assert h.spin_until(lambda: len(odom) == 2)
-        assert time_ns(odom[1].header.stamp) == T0 + TICK
-        assert odom[1].twist.twist.linear.x > 0.0                 # full forward thrust
+        assert h.spin_until(lambda: ticks() == [T0, T0 + TICK])
+        assert odom[-1].twist.twist.linear.x > 0.0                # full forward thrust
         bad = wrench_msg(T0 + TICK, Command(0.0, 0.0, 0.0))
         bad.wrench.force.x = math.inf
         lift.publish(Float64(data=0.42))
         cmd.publish(bad)
         assert h.spin_until(lambda: sim.guard.dropped.get("cmd_wrench") == 1)
         h.spin_for(0.1)
-        assert len(odom) == 2, "a bad command never reaches the dynamics"
-        assert h.spin_until(lambda: len(odom) == 3, timeout=2.0)   # watchdog: zero thrust
+        assert len(ticks()) == 2, "a bad command never reaches the dynamics"
+        assert h.spin_until(lambda: len(ticks()) == 3, timeout=2.0)   # watchdog: zero thrust
         assert sim.sim.command == Command()
 
 
@@ -396,9 +414,12 @@ def test_invalid_parameter_is_refused_with_a_reason() -> None:
         result = node.set_parameters([Parameter("inhibit", value="sometimes")])[0]
         assert not result.successful and "'sometimes'" in result.reason
         assert node.get_parameter("inhibit").value != "sometimes"
+        before = node.core.forward.gain
         result = node.set_parameters([Parameter("k2", value=0.2)])[0]
         assert result.successful
-        assert node.core.forward.gain == 0.2                   # applied to the running core
+        # applied to the running core: its forward PI has the gain a core built with it has
+        expected = DualOFRegulator(IntersaccadicParams(k2=0.2)).forward.gain
+        assert node.core.forward.gain == expected != before
 
 
 def test_invalid_parameter_is_refused_over_the_parameter_service() -> None:

@@ -208,12 +208,16 @@ class OpticFlowInput:
     then passed to ``on_set(stamp_ns, of)`` (``of``: 8 values [rad/s] in FACET_NAMES order),
     in stamp order.  A set that never completes (a facet's reading was invalid and dropped,
     or lost) never reaches the core; a set older than the last one handed over is dropped.
+    The last set received again (a tick published again) calls ``on_replay(stamp_ns)`` once,
+    at its last facet.
     """
 
     def __init__(self, node: Node, guard: InputGuard,
-                 on_set: Callable[[int, tuple[float, ...]], None], pending: int = 4) -> None:
+                 on_set: Callable[[int, tuple[float, ...]], None],
+                 on_replay: Callable[[int], None] | None = None, pending: int = 4) -> None:
         self._guard = guard
         self._on_set = on_set
+        self._on_replay = on_replay
         self._pending: dict[int, list[float | None]] = {}
         self._max_pending = pending
         self.last_ns: int | None = None
@@ -233,7 +237,11 @@ class OpticFlowInput:
             self._guard.drop(topic, reason)
             return
         ns = time_ns(m.header.stamp)
-        if self.last_ns is not None and ns <= self.last_ns:
+        if ns == self.last_ns:
+            if index == N_FACETS - 1 and self._on_replay is not None:
+                self._on_replay(ns)
+            return
+        if self.last_ns is not None and ns < self.last_ns:
             self._guard.drop(topic, f"stamp {stamp_seconds(m.header.stamp)!r} s is not newer "
                              "than the last complete optic-flow set")
             return

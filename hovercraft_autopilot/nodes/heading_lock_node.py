@@ -5,7 +5,8 @@ of one control tick (the same stamp t) are in hand, runs
 :meth:`~hovercraft_autopilot.heading_lock.HeadingLock.update` once and publishes
 ``heading_lock/cmd``: a WrenchStamped stamped t with only ``torque.z`` = 2 K_T U_batt r u_psi
 [N m] (base_link).  Each tick is computed once; readings older than the last computed tick
-are ignored.
+are ignored, and a set-point stamped like it (a tick published again) is answered with the
+same command.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class HeadingLockNode(LeanNode):
         self.guard = InputGuard(self)
         self._inputs: dict[int, dict[str, float]] = {}
         self.last_ns: int | None = None
+        self._last_msg: WrenchStamped | None = None
         self.pub = self.create_publisher(WrenchStamped, "heading_lock/cmd", QOS_DEFAULT)
         self.create_subscription(Imu, "imu", self._on_imu, QOS_DEFAULT)
         self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
@@ -100,6 +102,8 @@ class HeadingLockNode(LeanNode):
 
     def _store(self, ns: int, key: str, value: float) -> None:
         if self.last_ns is not None and ns <= self.last_ns:
+            if ns == self.last_ns and key == "setpoint" and self._last_msg is not None:
+                self.pub.publish(self._last_msg)     # the tick again: the same answer
             return
         row = self._inputs.setdefault(ns, {})
         row[key] = value
@@ -113,7 +117,8 @@ class HeadingLockNode(LeanNode):
         c = self.config
         u_psi = self.core.update(row["setpoint"], row["heading"], row["yaw_rate"],
                                  c.control_period)
-        self.pub.publish(wrench_msg(ns, to_command(0.0, 0.0, u_psi, c.thrusters)))
+        self._last_msg = wrench_msg(ns, to_command(0.0, 0.0, u_psi, c.thrusters))
+        self.pub.publish(self._last_msg)
 
 
 def main(args: list[str] | None = None) -> int:

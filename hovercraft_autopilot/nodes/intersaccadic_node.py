@@ -1,6 +1,8 @@
 """``intersaccadic`` node: the dual optic-flow regulator (paper section 3.1) over ROS topics.
 
-On each complete optic-flow set (``eye/*``: the 8 facets with one stamp t):
+On each complete optic-flow set (``eye/*``: the 8 facets with one stamp t), once the
+``heading_setpoint`` and ``compass`` topics have delivered a reading stamped t or later (so
+that the newest reading before t is known for sure):
 
 * the layer is inhibited while the saccadic system turns the craft: |psi_set - psi| > 2 deg,
   from the ``heading_setpoint`` and ``compass`` readings stamped strictly before t (the
@@ -72,13 +74,17 @@ class IntersaccadicNode(LeanNode):
         self.config = watch_parameters(self, _build, self._apply)
         self.core = DualOFRegulator(self.config.intersaccadic)
         self.guard = InputGuard(self)
-        self._setpoints: StampedBuffer[float] = StampedBuffer()
-        self._headings: StampedBuffer[float] = StampedBuffer()
+        # deep enough for the readings that come while a set is completed and held
+        self._setpoints: StampedBuffer[float] = StampedBuffer(64)
+        self._headings: StampedBuffer[float] = StampedBuffer(64)
+        self._pending: tuple[int, tuple[float, ...]] | None = None
+        self._processed_ns: int | None = None
         self.pub = self.create_publisher(WrenchStamped, "intersaccadic/cmd", QOS_DEFAULT)
         self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                  QOS_DEFAULT)
         self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
-        self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
+        self._last_msg: WrenchStamped | None = None
+        self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
 
     def _apply(self, config: IntersaccadicConfig) -> None:
         """New gains take effect at the next set; the regulators keep their states."""
@@ -100,23 +106,48 @@ class IntersaccadicNode(LeanNode):
             self.guard.drop(topic, reason)
             return
         ns = time_ns(m.header.stamp)
-        used = self.eye.last_ns
+        used = self._processed_ns
         if used is not None and ns < used:
             self.guard.warn(f"late_{topic}",
                             f"{topic} stamped {ns_to_seconds(ns)!r} s arrived after the "
                             f"optic-flow set stamped {ns_to_seconds(used)!r} s")
         if not buffer.push(ns_to_seconds(ns), value):
             self.guard.drop(topic, f"stamp {ns_to_seconds(ns)!r} s is older than the last one")
+        self._try_pending()
 
     def _on_optic_flow(self, ns: int, of: tuple[float, ...]) -> None:
+        """A complete set: held until both the set-point and the compass have delivered a
+        reading stamped at or after it, so that "the newest before" is final (each topic
+        arrives in order).  A newer set arriving first releases the held one as it is."""
+        if self._pending is not None:
+            self._process(*self._pending)
+        self._pending = (ns, of)
+        self._try_pending()
+
+    def _try_pending(self) -> None:
+        if self._pending is None:
+            return
+        t = ns_to_seconds(self._pending[0])
+        newest = (self._setpoints.latest(), self._headings.latest())
+        if all(n is not None and n[0] >= t for n in newest):
+            self._process(*self._pending)
+
+    def _process(self, ns: int, of: tuple[float, ...]) -> None:
+        self._pending = None
+        self._processed_ns = ns
         t = ns_to_seconds(ns)
         sp = self._setpoints.before(t)
         hd = self._headings.before(t)
         clamp = inhibited(None if sp is None else sp[1], None if hd is None else hd[1],
                           self.config.inhibit_error)
         out = self.core.update(t, of, clamp)
-        self.pub.publish(wrench_msg(ns, to_command(out.u_f, out.u_s, 0.0,
-                                                   self.config.thrusters)))
+        self._last_msg = wrench_msg(ns, to_command(out.u_f, out.u_s, 0.0, self.config.thrusters))
+        self.pub.publish(self._last_msg)
+
+    def _on_replay(self, ns: int) -> None:
+        """The last set again (a tick published again): the same command."""
+        if self._last_msg is not None and time_ns(self._last_msg.header.stamp) == ns:
+            self.pub.publish(self._last_msg)
 
 
 def main(args: list[str] | None = None) -> int:

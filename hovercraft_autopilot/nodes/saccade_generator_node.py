@@ -12,7 +12,8 @@ Owns the heading set-point.  On each ``compass`` reading stamped t:
 The generator's start time (the ISI timer of the start-up) is the stamp of the first
 compass reading.  An optic-flow set that arrives after a compass reading stamped later than
 the set has been handled is late: it is still used, at the next reading, with a warning
-(a lockstep run then differs from the batch runner).
+(a lockstep run then differs from the batch runner).  A compass reading stamped like the
+last one (a simulator publishing a tick again) is answered with the same two messages.
 """
 
 from __future__ import annotations
@@ -79,6 +80,7 @@ class SaccadeGeneratorNode(LeanNode):
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
         self._of_used = -math.inf
         self.last_ns: int | None = None
+        self._last_out: tuple[tuple[Any, Any], ...] = ()
         self.pub_active = self.create_publisher(Bool, "saccade/active", QOS_DEFAULT)
         self.pub_setpoint = self.create_publisher(Vector3Stamped, "heading_setpoint",
                                                   QOS_DEFAULT)
@@ -104,7 +106,11 @@ class SaccadeGeneratorNode(LeanNode):
             self.guard.drop("compass", reason)
             return
         ns = time_ns(m.header.stamp)
-        if self.last_ns is not None and ns <= self.last_ns:
+        if ns == self.last_ns:          # the same reading again: answer as before
+            for pub, msg in self._last_out:
+                pub.publish(msg)
+            return
+        if self.last_ns is not None and ns < self.last_ns:
             self.guard.drop("compass", f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
                             "newer than the last reading")
             return
@@ -122,8 +128,10 @@ class SaccadeGeneratorNode(LeanNode):
                     f"(incidence {math.degrees(event.incidence):+.1f} deg), set-point "
                     f"{math.degrees(event.setpoint_after):.1f} deg")
         lock = self.core.on_heading(heading)
-        self.pub_active.publish(bool_msg(lock))
-        self.pub_setpoint.publish(yaw_msg(ns, self.core.setpoint))
+        self._last_out = ((self.pub_active, bool_msg(lock)),
+                          (self.pub_setpoint, yaw_msg(ns, self.core.setpoint)))
+        for pub, msg in self._last_out:
+            pub.publish(msg)
 
 
 def main(args: list[str] | None = None) -> int:

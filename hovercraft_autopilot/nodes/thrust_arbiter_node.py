@@ -152,6 +152,7 @@ class ThrustArbiterNode(LeanNode):
         self._last_trigger: float | None = None    # newest stamp of a triggering command [s]
         self._clock_ref: float | None = None       # first clock reading seen [s]
         self.last_ns: int | None = None            # stamp of the last command published
+        self._last_out: tuple[tuple[Any, Any], ...] = ()
         self._last_cmd = ZERO
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_wall = self._steady.now()
@@ -159,12 +160,13 @@ class ThrustArbiterNode(LeanNode):
         self.pub_lift = self.create_publisher(Float64, "lift_fan", QOS_DEFAULT)
         self.pub_cmd = self.create_publisher(WrenchStamped, "cmd_wrench", QOS_DEFAULT)
         self.pub_active = self.create_publisher(String, "thrust_arbiter/active", QOS_LATCHED)
-        # Locks first: the executor serves subscriptions in creation order, so a lock that
-        # arrived with a command is applied to it.
+        # Locks first, then the strict inputs: the executor serves subscriptions in creation
+        # order, so a lock or an earlier strict command that arrived with a triggering
+        # command is applied before it.
         for lock in c.locks:
             self.create_subscription(Bool, c.topics[lock.name], self._lock_callback(lock.name),
                                      QOS_DEFAULT)
-        for spec in c.inputs:
+        for spec in sorted(c.inputs, key=lambda i: not i.strict):
             self.create_subscription(WrenchStamped, c.topics[spec.name],
                                      self._input_callback(spec), QOS_DEFAULT)
         self.create_timer(c.control_period, self._on_period)
@@ -250,6 +252,10 @@ class ThrustArbiterNode(LeanNode):
             if clock > 0 and abs(clock - ns) > 60 * 10**9:
                 self.guard.warn("clock", f"the clock ({ns_to_seconds(clock):.3f} s) and the "
                                 f"stamp of {topic} ({t:.3f} s) disagree: is use_sim_time set?")
+            if not spec.strict and ns == self.last_ns:
+                for pub, msg in self._last_out:       # the tick again: the same answer
+                    pub.publish(msg)
+                return
             if not spec.strict:
                 self._last_trigger = t if self._last_trigger is None else max(
                     self._last_trigger, t)
@@ -268,8 +274,10 @@ class ThrustArbiterNode(LeanNode):
 
     def _publish(self, ns: int, cmd: Command, active: str) -> None:
         th = self.config.thrusters
-        self.pub_lift.publish(float_msg(lift_fan_signal(cmd.fx / th.surge_gain, th)))
-        self.pub_cmd.publish(wrench_msg(ns, cmd))
+        self._last_out = ((self.pub_lift, float_msg(lift_fan_signal(cmd.fx / th.surge_gain, th))),
+                          (self.pub_cmd, wrench_msg(ns, cmd)))
+        for pub, msg in self._last_out:
+            pub.publish(msg)
         self.last_ns = max(ns, self.last_ns or ns)
         self._last_cmd = cmd
         self._last_wall = self._steady.now()

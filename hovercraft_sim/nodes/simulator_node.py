@@ -72,6 +72,8 @@ from hovercraft_sim.simulator import SimParams, Simulator
 from hovercraft_sim.world import StartPose, World, load_world
 
 MODES = ("realtime", "lockstep")
+#: lockstep: wall time [s] after which tick 0 is published again while its command is missing
+START_RETRY = 0.25
 
 #: Run parameters: (name, default, spec, can change at run time).
 RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
@@ -94,6 +96,9 @@ RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                         "before applying zero thrust", "s", 0.001, 3600.0), True),
     ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
                                         "the graph is connected before tick 0"), False),
+    ("wait_for_intersaccadic", True, ParamSpec(
+        "lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like "
+        "it, so that the arbiter holds it at the next tick whatever the machine's load"), False),
     ("start_timeout", 20.0, ParamSpec("wall time to wait for every sensor topic and the ground "
                                       "truth to have a subscriber and the commands a publisher "
                                       "before tick 0 (lockstep mode, wait_for_graph)", "s", 0.0,
@@ -102,6 +107,7 @@ RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                    "s", 0.0, 60.0), False),
     ("duration", 0.0, ParamSpec("flight duration, then timed_out (0: no limit)", "s", 0.0, 1e6),
      True),
+    ("paused", False, ParamSpec("hold the simulation (no tick 0, no step) while true"), True),
 )
 
 
@@ -121,9 +127,11 @@ class SimulatorConfig:
     command_timeout: float
     lockstep_timeout: float
     wait_for_graph: bool
+    wait_for_intersaccadic: bool
     start_timeout: float
     start_delay: float
     duration: float
+    paused: bool
 
 
 def _build(get: Callable[[str], Any]) -> SimulatorConfig:
@@ -167,7 +175,10 @@ class SimulatorNode(LeanNode):
         self._n_wrench = 0
         self._n_lift = 0
         self._started = False
+        self._tick_msgs: list[tuple[Any, Any]] = []
+        self._replayed = False      # lockstep: tick 0 has been published a second time
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._started_at = self._steady.now()
         self._since = self._steady.now()     # wall time of the last tick or of readiness
         self._ready_at: float | None = None
         self.pub_eye = [self.create_publisher(Range, facet_topic(n), QOS_DEFAULT)
@@ -181,13 +192,18 @@ class SimulatorNode(LeanNode):
         self.sub_cmd = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd,
                                                 QOS_DEFAULT)
         self.sub_lift = self.create_subscription(Float64, "lift_fan", self._on_lift, QOS_DEFAULT)
+        self._isi_ns: int | None = None
+        self._eye_tick = False
+        if c.mode == "lockstep" and c.wait_for_intersaccadic:
+            self.create_subscription(WrenchStamped, "intersaccadic/cmd", self._on_intersaccadic,
+                                     QOS_DEFAULT)
         self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
         self.get_logger().info(
             f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
             f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
         self._timer = None
-        if c.mode == "realtime" and not c.wait_for_graph:
+        if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
             self._start()
         else:
             self._timer = self.create_timer(0.02, self._on_watch, clock=self._steady)
@@ -203,6 +219,9 @@ class SimulatorNode(LeanNode):
                 and self.outcome is None and self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = self._realtime_timer()
+        if old.paused and not config.paused:
+            self._since = self._steady.now()      # no lockstep timeout for the pause
+            self._try_lockstep()
 
     def _realtime_timer(self) -> Any:
         c = self.config
@@ -241,21 +260,30 @@ class SimulatorNode(LeanNode):
         """Publish the sensor readings (and ground truth, clock) of the current tick."""
         frame = self.sim.sense()
         ns = frame.stamp_ns
+        out: list[tuple[Any, Any]] = []
         if frame.of is not None:
             variance = self.sim.eye.variance(frame.of)
             dphi = self.sim.eye.dphi
             for i, pub in enumerate(self.pub_eye):
                 lo, hi = self._bands[i]
-                pub.publish(range_msg(ns, i, frame.of[i], dphi[i], lo, hi, variance[i]))
-        self.pub_imu.publish(imu_msg(ns, frame.yaw_rate, self._imu_variance))
-        self.pub_compass.publish(yaw_msg(ns, frame.heading))
-        self._publish_truth(ns)
+                out.append((pub, range_msg(ns, i, frame.of[i], dphi[i], lo, hi, variance[i])))
+        self._eye_tick = frame.of is not None
+        out.append((self.pub_imu, imu_msg(ns, frame.yaw_rate, self._imu_variance)))
+        out.append((self.pub_compass, yaw_msg(ns, frame.heading)))
+        out += self._truth(ns)
+        self._tick_msgs = out
+        self._republish()
+
+    def _republish(self) -> None:
+        """(Re)publish the messages of the current tick, as they were built."""
+        for pub, msg in self._tick_msgs:
+            pub.publish(msg)
         self._since = self._steady.now()
 
-    def _publish_truth(self, ns: int) -> None:
+    def _truth(self, ns: int) -> list[tuple[Any, Any]]:
         s = self.sim.craft.state
-        self.pub_odom.publish(odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r))
-        self.pub_clock.publish(clock_msg(ns))
+        return [(self.pub_odom, odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r)),
+                (self.pub_clock, clock_msg(ns))]
 
     def _step(self, cmd: Command, lift: float | None) -> None:
         """Integrate the current control period, then publish the next tick or the end."""
@@ -270,13 +298,14 @@ class SimulatorNode(LeanNode):
         if self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = None
-        self._publish_truth(self.sim.stamp_ns())
+        for pub, msg in self._truth(self.sim.stamp_ns()):
+            pub.publish(msg)
         self.pub_outcome.publish(string_msg(outcome))
         self.get_logger().info(f"flight ended: {outcome} after "
                                f"{self.sim.k / self.config.sim.control_rate:.2f} s")
 
     def _on_realtime_tick(self) -> None:
-        if self.outcome is not None:
+        if self.outcome is not None or self.config.paused:
             return
         cmd, lift = ZERO, None
         now = self.sim.stamp_ns()
@@ -296,6 +325,7 @@ class SimulatorNode(LeanNode):
     def _start(self) -> None:
         """Tick 0; in realtime mode the wall-clock pacing starts with it."""
         self._started = True
+        self._started_at = self._steady.now()
         self._publish_tick()
         if self.config.mode == "realtime":
             if self._timer is not None:
@@ -305,33 +335,67 @@ class SimulatorNode(LeanNode):
     def _on_watch(self) -> None:
         """Before tick 0: start once the graph is connected.  Lockstep: zero thrust when a
         tick's command is late."""
-        if self.outcome is not None:
-            return
         c = self.config
+        if self.outcome is not None or c.paused:
+            return
         waited = (self._steady.now() - self._since).nanoseconds * 1e-9
         if not self._started:
-            if self._ready_at is None and (self._connected() or waited > c.start_timeout):
+            at_once = c.mode == "realtime" and not c.wait_for_graph
+            if self._ready_at is None and (at_once or self._connected() or
+                                           waited > c.start_timeout):
                 if waited > c.start_timeout:
                     self.get_logger().warn(f"graph not connected after {waited:.1f} s: "
                                            "starting anyway")
                 self._ready_at = waited
-            if self._ready_at is not None and waited - self._ready_at >= c.start_delay:
+            if self._ready_at is not None and (at_once or waited - self._ready_at >= c.start_delay):
                 self._start()
             return
+        if self.sim.k == 0 and waited > START_RETRY and (not self._replayed or (
+                self._wrench is None and
+                (self._steady.now() - self._started_at).nanoseconds * 1e-9 < c.start_timeout)):
+            # Tick 0 once more, as it was built, for a node that matched late; and again
+            # while its command is missing.  Every node answers a repeated stamp with what
+            # it published for it, so this changes nothing for the others.
+            self._replayed = True
+            self._republish()
+            self._try_lockstep()
+            return
         if waited > c.lockstep_timeout:
-            self.guard.warn("lockstep_timeout",
-                            f"no command for t = {ns_to_seconds(self.sim.stamp_ns())!r} s "
-                            f"within {c.lockstep_timeout} s: zero thrust")
+            t = ns_to_seconds(self.sim.stamp_ns())
+            if self._command_ready():
+                self.guard.warn("lockstep_timeout", f"no intersaccadic/cmd for t = {t!r} s "
+                                f"within {c.lockstep_timeout} s: going on")
+                self._step(self._wrench[1], self._lift)  # type: ignore[index]
+                return
+            self.guard.warn("lockstep_timeout", f"no command for t = {t!r} s within "
+                            f"{c.lockstep_timeout} s: zero thrust")
             self._step(ZERO, None)
 
+    def _command_ready(self) -> bool:
+        """The command of the current tick and its lift fan signal are in hand."""
+        return (self._wrench is not None and self._wrench[0] == self.sim.stamp_ns()
+                and self._n_lift >= self._n_wrench)
+
     def _try_lockstep(self) -> None:
-        if self.config.mode != "lockstep" or not self._started or self.outcome is not None:
+        c = self.config
+        if c.mode != "lockstep" or not self._started or self.outcome is not None or c.paused:
             return
-        if self._wrench is None or self._wrench[0] != self.sim.stamp_ns():
+        if not self._command_ready() or (self.sim.k == 0 and not self._replayed):
             return
-        if self._n_lift < self._n_wrench:
+        now = self.sim.stamp_ns()
+        if c.wait_for_intersaccadic and self._eye_tick and (self._isi_ns is None or
+                                                            self._isi_ns < now):
             return
-        self._step(self._wrench[1], self._lift)
+        self._step(self._wrench[1], self._lift)  # type: ignore[index]
+
+    def _on_intersaccadic(self, m: WrenchStamped) -> None:
+        cmd, reason = read_wrench(m)
+        if cmd is None:
+            self.guard.drop("intersaccadic/cmd", reason)
+            return
+        ns = time_ns(m.header.stamp)
+        self._isi_ns = ns if self._isi_ns is None else max(self._isi_ns, ns)
+        self._try_lockstep()
 
 
 def main(args: list[str] | None = None) -> int:
