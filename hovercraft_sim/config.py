@@ -44,7 +44,8 @@ ROS_ONLY = {
     "use_sim_time", "mode", "real_time_factor", "world", "start_x", "start_y", "start_psi",
     "start_setpoint", "seed", "duration", "lockstep_timeout", "command_timeout",
     "initial_setpoint", "control_period", "inputs", "locks", "namespace",
-    "start_timeout", "start_delay", "wait_for_graph", "stall_timeout", "input_names", "lock_names",
+    "start_timeout", "start_delay", "wait_for_graph", "wait_for_intersaccadic", "paused",
+    "stall_timeout", "input_names", "lock_names",
 }
 #: parameters a node repeats from another node's section (the batch runner reads them there)
 REPEATED = {"intersaccadic": {"saccade_end_error"}}
