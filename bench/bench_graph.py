@@ -146,24 +146,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--realtime", type=float, default=30.0, help="realtime flight [s]")
     args = parser.parse_args(argv)
     s_turn = ["--world", "s_turn", "--start", "0.5,0.35,45"]
-    rtfs = []
-    for i in range(args.runs):
-        rtf, flight = lockstep_rtf(s_turn)
-        rtfs.append(rtf)
-        print(f"S-turn lockstep run {i + 1}: RTF {rtf:.2f} ({flight})", flush=True)
-    print(f"S-turn lockstep real-time factor, median of {args.runs}: {statistics.median(rtfs):.2f}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, extra in (("recorded", ["--out", tmp]), ("not recorded", ["--no-record"])):
+            rtfs = []
+            for i in range(args.runs):
+                rtf, flight = lockstep_rtf([*s_turn, *extra])
+                rtfs.append(rtf)
+                print(f"S-turn lockstep ({label}) run {i + 1}: RTF {rtf:.2f} ({flight})",
+                      flush=True)
+            print(f"S-turn lockstep ({label}) real-time factor, median of {args.runs}: "
+                  f"{statistics.median(rtfs):.2f}")
     with tempfile.TemporaryDirectory() as tmp:
         world = straight_world(Path(tmp) / "straight.yaml")
         straight = ["--world", str(world), "--start", "4.5,0.35,90"]
         long_rtfs = []
         for i in range(args.runs):
-            rtf, flight = lockstep_rtf([*straight, "--duration", str(args.long)])
+            rtf, flight = lockstep_rtf([*straight, "--duration", str(args.long), "--no-record"])
             long_rtfs.append(rtf)
             print(f"straight corridor lockstep run {i + 1}: RTF {rtf:.2f} ({flight})",
                   flush=True)
         print(f"straight corridor lockstep real-time factor, median of {args.runs}: "
               f"{statistics.median(long_rtfs):.2f}")
-        with graph_run([*straight, "--mode", "realtime", "--duration", str(args.realtime)]) as p:
+        with graph_run([*straight, "--mode", "realtime", "--duration", str(args.realtime),
+                        "--no-record"]) as p:
             rates = p.eye_rates()
             missed, ticks = p.missed_share()
             print(f"realtime {args.realtime:g} s: RTF {p.real_time_factor():.3f}; eye rates [Hz]: "
