@@ -4,11 +4,17 @@
 process (``python -m <module> --ros-args ...``), in the namespace ``/hovercraft``, on a
 ROS domain of its own (ROS_DOMAIN_ID: a free one near the process id, unless
 ``--domain-id``), with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
-and Fast DDS.  The autopilot nodes start first; once the graph shows all their endpoints
-the simulator starts.  A small monitor node in this process follows ``ground_truth/odom``,
-``heading_setpoint`` and ``sim/outcome``; at the flight's end (exit, collision, leaving
-the world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), and the summary
-of ``hovercraft run`` is printed, computed from what the monitor received.
+and Fast DDS over UDP (no shared memory).  The recorder (unless ``--no-record``) and the
+autopilot nodes start first; once the graph shows all their endpoints the simulator starts,
+paused, and a small monitor node in this process un-pauses it once it receives the ground
+truth itself.  The monitor follows ``ground_truth/odom``, ``heading_setpoint`` and
+``sim/outcome`` (at a lower CPU priority: it is off the control loop's critical path); at
+the flight's end (exit, collision, leaving the world, ``--duration``) every node gets SIGINT
+(then SIGTERM, SIGKILL), the simulator first and the recorder last, and the summary of
+``hovercraft run`` is printed, computed from what the monitor received, with the real-time
+factor it measured (on stderr).  With ``--out DIR`` the node logs, ``trajectory.csv`` (the
+ground truth of every tick, exact decimal floats), ``summary.json`` and ``pids.json`` are
+kept there, and the bag goes there instead of ``bags/``.
 
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
 section per node name, or ``/**``; :mod:`hovercraft_sim.config`).  Its values, the run's
@@ -504,7 +510,8 @@ def _run(plan: RunPlan) -> int:
         params_file = work / "graph_params.yaml"
         write_params_file(node_parameters(plan), params_file)
         env = ros_environment(domain, log_dir)
-        for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH"):
+        for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
+                    "FASTDDS_BUILTIN_TRANSPORTS"):
             os.environ[key] = env[key]
         monitor = FlightMonitor(domain)
         stack.callback(monitor.close)
@@ -519,7 +526,9 @@ def _run(plan: RunPlan) -> int:
         _write_pids(work, children)
         monitor.release(children, deadline=time.monotonic() + 60.0)
         # The monitor is off the control loop's critical path: let the nodes go first.
-        os.setpriority(os.PRIO_PROCESS, 0, min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10))
+        niceness = os.getpriority(os.PRIO_PROCESS, 0)
+        os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))
+        stack.callback(_restore_priority, niceness)
         outcome = _wait_outcome(monitor, children, plan.wall_timeout)
         monitor.spin_until_quiet(0.3)   # the backlog, and the final ground truth
         result = monitor.result(plan, outcome)
@@ -589,6 +598,12 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
     if wall > 0:
         print(f"graph: {sim:.2f} s simulated in {wall:.2f} s of wall time "
               f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
+
+
+def _restore_priority(niceness: int) -> None:
+    """Back to the process's priority (only a privileged process may raise it again)."""
+    with contextlib.suppress(PermissionError):
+        os.setpriority(os.PRIO_PROCESS, 0, niceness)
 
 
 def _write_pids(out: Path, children: list[Child]) -> None:

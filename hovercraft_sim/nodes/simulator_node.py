@@ -11,9 +11,15 @@ fan signal (``lift_fan``):
   ``real_time_factor``, with the newest command; zero thrust when the newest one is older
   than ``command_timeout`` (simulated time) or none has come;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
-  just before it), so a run is the batch runner's run whatever the machine's load; when
-  none comes within ``lockstep_timeout`` of wall time it applies zero thrust and goes on.
-  Before tick 0 it waits (at most ``start_timeout``) until the autopilot is connected.
+  just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
+  a run is the batch runner's run whatever the machine's load; when none comes within
+  ``lockstep_timeout`` of wall time it applies zero thrust and goes on.  Before tick 0 it
+  waits (at most ``start_timeout``) until the graph is connected; tick 0 is published a
+  second time 0.25 s later (and again while its command is missing), exactly as built, for
+  a node that matched late: every node answers a repeated stamp as it did the first time.
+
+``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
+it once its monitor hears the ground truth).
 
 A flight ends when the craft exits, collides, leaves the world or after ``duration``
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
