@@ -14,7 +14,6 @@
 
 from __future__ import annotations
 
-import math
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -162,14 +161,6 @@ def retune(target: object, fresh: object, attributes: Sequence[str]) -> None:
     its state (integral, last sample): how a run-time parameter change reaches a core."""
     for name in attributes:
         setattr(target, name, getattr(fresh, name))
-
-
-def check_range(name: str, value: float, lo: float, hi: float, unit: str = "") -> float:
-    """``value`` if finite and within [lo, hi], else ParameterError naming ``name``."""
-    if not (math.isfinite(value) and lo <= value <= hi):
-        raise ParameterError(f"{name}: {value!r} is not in [{lo!r}, {hi!r}]"
-                             f"{' ' + unit if unit else ''}")
-    return float(value)
 
 
 # --- inputs --------------------------------------------------------------------------------

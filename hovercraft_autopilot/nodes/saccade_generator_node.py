@@ -39,13 +39,12 @@ from hovercraft_autopilot.nodes.common import (
     LeanNode,
     OpticFlowInput,
     build_dataclass,
-    check_range,
     declare,
     declare_dataclass,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
 
@@ -62,9 +61,9 @@ class SaccadeConfig:
 
 
 def _build(get: Callable[[str], Any]) -> SaccadeConfig:
-    return SaccadeConfig(build_dataclass(SaccadeParams, get),
-                         check_range("initial_setpoint", get("initial_setpoint"),
-                                     -math.pi, math.pi, "rad"))
+    setpoint = get("initial_setpoint")
+    check_value("saccade_generator", "initial_setpoint", setpoint, INITIAL_SETPOINT)
+    return SaccadeConfig(build_dataclass(SaccadeParams, get), float(setpoint))
 
 
 class SaccadeGeneratorNode(LeanNode):

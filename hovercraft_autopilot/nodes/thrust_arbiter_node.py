@@ -53,14 +53,13 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    check_range,
     declare,
     declare_dataclass,
     descriptor,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_signal
 from hovercraft_autopilot.timing import ns_to_seconds
 
@@ -128,10 +127,11 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
         topics[name] = get(f"{key}.topic")
     if not inputs:
         raise ParameterError("input_names: at least one input is needed")
+    for name, spec in (("control_period", CONTROL_PERIOD), ("stall_timeout", STALL_TIMEOUT)):
+        check_value("thrust_arbiter", name, get(name), spec)
     config = ArbiterConfig(tuple(inputs), tuple(locks), topics,
                            build_dataclass(ThrusterParams, get, "thrusters."),
-                           check_range("control_period", get("control_period"), 1e-4, 1.0, "s"),
-                           check_range("stall_timeout", get("stall_timeout"), 0.01, 3600.0, "s"))
+                           float(get("control_period")), float(get("stall_timeout")))
     config.arbiter()   # refuses duplicate names
     return config
 

@@ -63,13 +63,12 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    check_range,
     declare,
     declare_dataclass,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import of_band
@@ -146,8 +145,7 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
         raise ParameterError(f"mode: {mode!r} is not one of {', '.join(MODES)}")
     values = {name: get(name) for name, *_ in RUN_PARAMETERS}
     for name, _, spec, _ in RUN_PARAMETERS:
-        if isinstance(values[name], float):
-            check_range(name, values[name], spec.lo, spec.hi, spec.unit)  # type: ignore[arg-type]
+        check_value("simulator", name, values[name], spec)
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
