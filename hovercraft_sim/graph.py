@@ -134,7 +134,7 @@ def _usage(flag: str, message: str) -> HovercraftError:
 def plan_run(args: argparse.Namespace) -> RunPlan:
     """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
     from hovercraft_sim.cli import make_start, parse_start
-    from hovercraft_sim.config import read_node_sections
+    from hovercraft_sim.config import load_params, read_node_sections
     from hovercraft_sim.world import load_world
 
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -159,6 +159,11 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
             raise _usage("--start", "--start or --start-set is required")
         start = make_start(world, *parse_start(args.start))
     sections = read_node_sections(args.params) if args.params else {}
+    if args.params:
+        try:
+            load_params(args.params)    # refuses a bad value before any node starts
+        except HovercraftError as e:
+            raise _usage("--params", f"{args.params}: {e}") from e
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
     if not (math.isfinite(wall) and wall > 0):

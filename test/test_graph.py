@@ -227,8 +227,12 @@ def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
     (["--start-set", "nope"], "--start-set"),
     (["--start", "0.5,0.35,45", "--world", "no_such_world"], "no_such_world"),
     (["--start", "0.5,0.35,45", "--params", "/no/such/file.yaml"], "/no/such/file.yaml"),
-], ids=["start", "duration", "start-set", "world", "params"])
-def test_bad_arguments_exit_2_naming_the_flag(args: list[str], flag: str) -> None:
+    (["--start", "0.5,0.35,45", "--params", "{bad}"], "k1: -5.0"),
+], ids=["start", "duration", "start-set", "world", "params", "params-value"])
+def test_bad_arguments_exit_2_naming_the_flag(args: list[str], flag: str, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**/heading_lock:\n  ros__parameters:\n    k1: -5.0\n")
+    args = [a.replace("{bad}", str(bad)) for a in args]
     proc = subprocess.run(graph_command(*args), capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
