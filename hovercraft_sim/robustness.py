@@ -8,10 +8,9 @@ about the corridor axis, each with several noise seeds, and classifies every fli
 from what the paper says should happen.
 
 Flights run in parallel on a :class:`concurrent.futures.ProcessPoolExecutor` over
-``os.cpu_count()`` workers, with a tqdm progress bar on stderr.  A flight is first flown
-without its log; a flight that does not exit is flown again with it, to be classified (the
-simulation is deterministic by construction, and the second flight is checked to end
-exactly as the first).
+``os.cpu_count()`` workers, with a tqdm progress bar on stderr.  They are flown without their
+log, through a :class:`TrackedWorld` that keeps the hull poses of the last 10 s, which is
+all the classification needs.
 
 Units are SI inside (m, rad, s); degrees only in the JSON's ``*_deg`` fields, the figure
 and the command line.
@@ -161,40 +160,111 @@ def salient_corner_at(world, x: float, y: float, psi: float, length: float, widt
     return None
 
 
-def classify(result, world, clock_origin: float = 1.0, hull: tuple[float, float] = (0.36, 0.21),
-             corners: Sequence[Corner] | None = None) -> str:
-    """The :data:`FAILURE_KINDS` key of a flight (a FlightResult; a flight that did not exit
-    needs its log).  Rules, in order: exited; left the world; timed out: 'stuck' if its
-    path over the last :data:`STUCK_WINDOW` is under :data:`STUCK_PATH`, else 'timed_out';
-    collided: 'salient_corner' if a salient corner is within :data:`CORNER_TOLERANCE` of the
-    final hull, else 'after_saccade' if a saccade fired within :data:`RECENT_SACCADE` of the
-    end, else 'no_trigger'.  ``clock_origin`` [s] is the simulated time of the first tick
-    (saccade times are stamped on that clock)."""
-    outcome = result.outcome
-    if outcome == "exited":
-        return "exited"
-    if outcome == "left_world":
-        return "left_world"
-    log = result.log
-    if log is None:
-        raise RobustnessError(f"classify: the {outcome} flight of {result.world} has no log")
+def classify_end(outcome: str, world, end_pose: tuple[float, float, float] | None,
+                 saccade_ages: Sequence[float], recent_path: float | None,
+                 hull: tuple[float, float] = (0.36, 0.21),
+                 corners: Sequence[Corner] | None = None) -> str:
+    """The :data:`FAILURE_KINDS` key of a flight from how it ended: its ``outcome``, its final
+    pose (x, y, psi) [m, m, rad], the time [s] from each of its saccades to its end, and the
+    path length [m] it covered over its last :data:`STUCK_WINDOW` (None if unknown).
+
+    Rules, in order: exited; left the world; timed out: 'stuck' if that path is under
+    :data:`STUCK_PATH`, else 'timed_out'; collided: 'salient_corner' if a salient corner is
+    within :data:`CORNER_TOLERANCE` of the final hull, else 'after_saccade' if a saccade fired
+    within :data:`RECENT_SACCADE` of the end, else 'no_trigger'."""
+    if outcome in ("exited", "left_world"):
+        return outcome
     if outcome == "timed_out":
-        t = np.asarray(log.t)
-        if len(t) < 2:
-            return "stuck"
-        m = t >= t[-1] - STUCK_WINDOW
-        path = float(np.sum(np.hypot(np.diff(np.asarray(log.x)[m]), np.diff(np.asarray(log.y)[m]))))
-        return "stuck" if path < STUCK_PATH else "timed_out"
+        if recent_path is None:
+            raise RobustnessError("classify: a timed-out flight needs its recent path")
+        return "stuck" if recent_path < STUCK_PATH else "timed_out"
     if outcome != "collided":
         raise RobustnessError(f"classify: unknown outcome {outcome!r}")
-    # the log's last row: the pose one control period (10 ms, a few mm) before contact
-    x, y, psi = float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])
+    if end_pose is None:
+        raise RobustnessError("classify: a collided flight needs its final pose")
+    x, y, psi = end_pose
     if salient_corner_at(world, x, y, psi, hull[0], hull[1], corners) is not None:
         return "salient_corner"
-    t_end = result.duration
-    if any(t_end - (e.t - clock_origin) <= RECENT_SACCADE for e in result.saccades):
+    if any(age <= RECENT_SACCADE for age in saccade_ages):
         return "after_saccade"
     return "no_trigger"
+
+
+def classify(result, world, clock_origin: float = 1.0, hull: tuple[float, float] = (0.36, 0.21),
+             corners: Sequence[Corner] | None = None) -> str:
+    """:func:`classify_end` of a FlightResult from its log (a flight that did not exit needs
+    one): the final pose is the log's last row, one control period (a few mm) before the
+    end; ``clock_origin`` [s] is the simulated time of the first tick, on whose clock saccade
+    times are stamped."""
+    if result.outcome in ("exited", "left_world"):
+        return result.outcome
+    log = result.log
+    if log is None:
+        raise RobustnessError(f"classify: the {result.outcome} flight of {result.world} has no "
+                              "log")
+    t = np.asarray(log.t)
+    m = t >= t[-1] - STUCK_WINDOW if len(t) else np.zeros(0, bool)
+    path = float(np.sum(np.hypot(np.diff(np.asarray(log.x)[m]), np.diff(np.asarray(log.y)[m]))))
+    end = (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])) if len(t) else None
+    ages = [result.duration - (e.t - clock_origin) for e in result.saccades]
+    return classify_end(result.outcome, world, end, ages, path, hull, corners)
+
+
+class TrackedWorld:
+    """A world that remembers the hull poses the simulator checks for contact (one per
+    control tick, after each step), the last ``keep`` of them: a flight flown without its
+    log can then still be classified from where it ended and how far it went at the end.
+    Everything else is the wrapped world's."""
+
+    def __init__(self, world, keep: int) -> None:
+        from collections import deque
+
+        self._world = world
+        self.poses: deque[tuple[float, float, float]] = deque(maxlen=max(2, keep))
+
+    def hull_collides(self, x: float, y: float, psi: float, *args, **kwargs) -> bool:
+        """The wrapped world's answer; (x, y, psi) [m, m, rad] is remembered."""
+        self.poses.append((x, y, psi))
+        return self._world.hull_collides(x, y, psi, *args, **kwargs)
+
+    def __getattr__(self, name: str):
+        return getattr(self._world, name)
+
+    @property
+    def end_pose(self) -> tuple[float, float, float] | None:
+        """The last pose checked: the craft's pose at the end of the flight."""
+        return self.poses[-1] if self.poses else None
+
+    def recent_path(self) -> float:
+        """Path length [m] over the remembered poses."""
+        if len(self.poses) < 2:
+            return 0.0
+        xy = np.asarray(self.poses)[:, :2]
+        return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+
+    def end_speed(self, period: float) -> float:
+        """Ground speed [m/s] over the last control ``period`` [s]."""
+        if len(self.poses) < 2:
+            return math.nan
+        (x0, y0, _), (x1, y1, _) = self.poses[-2], self.poses[-1]
+        return math.hypot(x1 - x0, y1 - y0) / period
+
+
+def fly_classified(world, start, seed: int, duration: float, sim_params, ap_params,
+                   corners: Sequence[Corner] | None = None, keep_log: bool = False):
+    """Fly ``start`` in ``world`` through a :class:`TrackedWorld` and classify the flight.
+    Returns (FlightResult, kind, TrackedWorld)."""
+    from hovercraft_sim.flight import fly
+
+    keep = math.ceil(STUCK_WINDOW * sim_params.control_rate) + 1
+    tracked = TrackedWorld(world, keep)
+    result = fly(tracked, start, seed=seed, duration=duration, sim_params=sim_params,
+                 autopilot_params=ap_params, keep_log=keep_log)
+    ages = [result.duration - (e.t - sim_params.clock_origin) for e in result.saccades]
+    hp = sim_params.hovercraft
+    kind = classify_end(result.outcome, world, tracked.end_pose, ages, tracked.recent_path(),
+                        (hp.length, hp.width), corners)
+    return result, kind, tracked
 
 
 # ---------------------------------------------------------------------------------------------
@@ -423,12 +493,10 @@ class MapRun:
     end: tuple[float, float, float]   #: final x, y [m], psi [rad]
     saccades: int
     last_saccade_age: float     #: [s] from the last saccade to the end (inf if none)
-    trigger_max: float          #: [rad/s] max of omega_15 + omega_-15 over the last 3 s
-    speed_end: float            #: [m/s] ground speed at the end
+    speed_end: float            #: [m/s] ground speed over the last control period
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-friendly (degrees in *_deg fields; null where a value is unknown: an exited
-        flight is flown without its log)."""
+        """JSON-friendly (degrees in *_deg fields; null where a value is unknown)."""
         def num(v: float, digits: int) -> float | None:
             return round(v, digits) if math.isfinite(v) else None
 
@@ -439,33 +507,12 @@ class MapRun:
                 "end_heading_deg": num(math.degrees(self.end[2]), 2),
                 "saccades": self.saccades,
                 "last_saccade_age": num(self.last_saccade_age, 3),
-                "trigger_max_deg_s": num(math.degrees(self.trigger_max), 2),
                 "speed_end": num(self.speed_end, 4)}
 
 
-def fly_classified(world, start, seed: int, duration: float, sim_params, ap_params,
-                   corners: Sequence[Corner] | None = None):
-    """Fly without a log; if the flight does not exit, fly it again with its log (checked to
-    end exactly as the first) and classify it.  Returns (FlightResult, kind)."""
-    from hovercraft_sim.flight import fly
-
-    result = fly(world, start, seed=seed, duration=duration, sim_params=sim_params,
-                 autopilot_params=ap_params, keep_log=False)
-    if result.outcome == "exited":
-        return result, "exited"
-    again = fly(world, start, seed=seed, duration=duration, sim_params=sim_params,
-                autopilot_params=ap_params, keep_log=True)
-    if (again.outcome, again.duration, len(again.saccades)) != (
-            result.outcome, result.duration, len(result.saccades)):
-        raise RobustnessError(f"{world.name}: flight from {start} with seed {seed} is not "
-                              f"deterministic ({result.outcome} after {result.duration} s, then "
-                              f"{again.outcome} after {again.duration} s)")
-    hp = sim_params.hovercraft
-    return again, classify(again, world, sim_params.clock_origin, (hp.length, hp.width), corners)
-
-
 @lru_cache(maxsize=64)
-def _corners_of(spec: WorldSpec) -> tuple[Corner, ...]:
+def corners_of(spec: WorldSpec) -> tuple[Corner, ...]:
+    """:func:`wall_corners` of a world spec (cached per process)."""
     return tuple(wall_corners(spec.load()))
 
 
@@ -474,23 +521,13 @@ def _fly_map_job(job: MapJob) -> MapRun:
 
     world = job.world.load()
     sim, ap = _load_params(job.params_file, job.zeta_scale)
-    result, kind = fly_classified(world, StartPose(*job.start), job.seed, job.duration, sim, ap,
-                                  _corners_of(job.world))
+    result, kind, tracked = fly_classified(world, StartPose(*job.start), job.seed,
+                                           job.duration, sim, ap, corners_of(job.world))
     t_end = result.duration
     ages = [t_end - (e.t - sim.clock_origin) for e in result.saccades]
-    log = result.log
-    if log is not None and len(log.t):
-        end = (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1]))
-        speed = float(math.hypot(log.v_f[-1], log.v_s[-1]))
-        t_of = np.asarray(log.t)[np.asarray(log.of_tick, dtype=int)] if len(log.of_tick) else []
-        m = np.asarray(t_of) >= t_end - RECENT_SACCADE
-        of = np.asarray(log.of).reshape(-1, 8)
-        trig = float(np.max(of[m, 0] + of[m, 1])) if np.any(m) else 0.0
-    else:
-        end = (math.nan, math.nan, math.nan)
-        speed, trig = math.nan, math.nan
+    end = tracked.end_pose or (math.nan, math.nan, math.nan)
     return MapRun(job.i, job.j, job.seed, kind, result.outcome, t_end, end, len(result.saccades),
-                  min(ages) if ages else math.inf, trig, speed)
+                  min(ages) if ages else math.inf, tracked.end_speed(1.0 / sim.control_rate))
 
 
 @dataclass
