@@ -40,14 +40,14 @@ from hovercraft_sim.robustness import (
     WorldSpec,
     _load_params,
     check_out_dir,
-    classify,
+    corners_of,
     default_duration,
+    fly_classified,
     fly_maps,
     make_worlds_module,
     plan_map,
     positive_int,
     run_parallel,
-    wall_corners,
     write_map,
 )
 
@@ -244,7 +244,8 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
     the flight and over 2.2-10 s (Fig. 4d), V_f and the nearest lateral wall's distance
     min(D_90, D_-90) over 2.2-6.6 s (Fig. 3's first section) and over the last 10 s (steady
     state), D_90, D_-90 and their minimum over the flight (Fig. 4d), the end of the start-up
-    alignment (Fig. 3e), and the time each saccade's set-point is reached."""
+    alignment (Fig. 3e), the largest omega_15 + omega_-15 read over the last 3 s (how close
+    the trigger came before the end), and the time each saccade's set-point is reached."""
     t = np.asarray(log.t, dtype=float)
     speed = np.hypot(log.v_f, log.v_s)
     v_f = np.asarray(log.v_f, dtype=float)
@@ -271,6 +272,11 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
     err = np.abs(_wrap(np.asarray(log.setpoint) - np.asarray(log.psi)))
     settled = np.nonzero(err < SETTLED)[0]
     m["align_t"] = float(t[settled[0]]) if len(settled) else None
+    of = np.asarray(log.of, dtype=float).reshape(-1, 8)
+    last3 = t_of >= end - 3.0
+    m["trigger_max_last3"] = float(np.max(of[last3, L15] + of[last3, R15])) \
+        if np.any(last3) else None
+    m["speed_end"] = float(speed[-1]) if len(speed) else None
     reach: list[float | None] = []
     for ts in saccade_times:
         after = np.nonzero((t > ts) & (err < SETTLED))[0]
@@ -282,17 +288,13 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
 
 def fly_job(job: FlightJob) -> Flight:
     """Fly one job (in a worker process) with its log, and reduce it to a :class:`Flight`."""
-    from hovercraft_sim.flight import fly
     from hovercraft_sim.plots import series_from_log
     from hovercraft_sim.world import StartPose
 
     world = job.world.load()
     sim, ap = _load_params(job.params_file, job.zeta_scale)
-    r = fly(world, StartPose(*job.start), seed=job.seed, duration=job.duration,
-            sim_params=sim, autopilot_params=ap, keep_log=True)
-    hp = sim.hovercraft
-    kind = classify(r, world, sim.clock_origin, (hp.length, hp.width),
-                    _corners(job.world))
+    r, kind, tracked = fly_classified(world, StartPose(*job.start), job.seed, job.duration,
+                                      sim, ap, corners_of(job.world), keep_log=True)
     times = [e.t - sim.clock_origin for e in r.saccades]
     metrics, reach = flight_metrics(r.log, times)
     saccades = [{"t": t, "side": e.side, "incidence": e.incidence, "amplitude": e.amplitude,
@@ -301,7 +303,7 @@ def fly_job(job: FlightJob) -> Flight:
     log = r.log
     flight = Flight(job.experiment, job.index, job.start, job.seed, r.outcome, kind,
                     r.duration, r.mean_speed, r.min_wall_distance, saccades, metrics,
-                    (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])))
+                    tracked.end_pose)
     if job.keep_series:
         flight.series = series_from_log(log, world, r.outcome)
         t = np.asarray(log.t)
@@ -312,15 +314,6 @@ def fly_job(job: FlightJob) -> Flight:
                          else np.zeros(0),
                          "d_left": dist[:, L90], "d_right": dist[:, R90]}
     return flight
-
-
-_CORNERS: dict[WorldSpec, tuple] = {}
-
-
-def _corners(spec: WorldSpec) -> tuple:
-    if spec not in _CORNERS:
-        _CORNERS[spec] = tuple(wall_corners(spec.load()))
-    return _CORNERS[spec]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -657,6 +650,11 @@ def measure(groups: dict[str, list[Flight]]) -> dict[str, Measured]:
                                               note=missing)
             out[f"fig3_{tag}_reach_t"] = Measured(None if e is None else e["reach_t"], n=1,
                                                   note=missing)
+        firsts = [g.saccades[0]["t"] for g in groups.get("fig3", []) if g.saccades]
+        if firsts:
+            out["fig3_s1_t"].note = (f"over Fig. 3a's {len(groups['fig3'])} flights: "
+                                     f"{len(firsts)} fire one, at {min(firsts):.2f}-"
+                                     f"{max(firsts):.2f} s")
         e = _saccade(s, 0)
         out["fig3_s1_incidence"] = Measured(None if e is None else e["incidence"] / DEG, n=1)
         out["fig3_setpoint1"] = Measured(None if e is None else e["setpoint_after"] / DEG % 360,
