@@ -223,13 +223,19 @@ def recorded_graph_run(tmp_path: Path, mode: str, duration: float
     """The recorder and a probe, then ``hovercraft graph`` (its own recording off); returns
     (bag, what the probe received, the recorder's output)."""
     bag, log = tmp_path / "bag", tmp_path / "recorder.log"
+    # The simulator starts once each of its topics has one subscriber; the recorder and the
+    # probe, discovered by its new process at the same time as the autopilot, can be matched
+    # a second or more later on a loaded machine.  Give discovery 3 s before tick 0.
+    params = tmp_path / "start_delay.yaml"
+    params.write_text("simulator:\n  ros__parameters:\n    start_delay: 3.0\n")
     with reserve_domain(None) as domain, probe(domain) as (got, spin), \
             recorder(domain, bag, log, "use_sim_time:=true", "graph_topics:=true") as proc:
         wait_started(proc, log)
         run = subprocess.Popen(
             [sys.executable, "-m", "hovercraft_sim.graph", "--world", "s_turn", "--start", START,
              "--mode", mode, "--duration", str(duration), "--domain-id", str(domain),
-             "--no-record"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             "--no-record", "--params", str(params)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 240
         while run.poll() is None and time.monotonic() < deadline:
             spin(0.1)
@@ -240,19 +246,33 @@ def recorded_graph_run(tmp_path: Path, mode: str, duration: float
     return bag, got, log.read_text()
 
 
+def is_subsequence(part: list[bytes], whole: list[bytes]) -> bool:
+    it = iter(whole)
+    return all(any(item == other for other in it) for item in part)
+
+
 def check_both_sides(bag: Path, got: dict[str, list[bytes]]) -> dict[str, list]:
-    """The bag holds exactly what the probe received, topic by topic, byte for byte; and the
-    simulator's per-tick topics hold every tick from the first on (none lost)."""
+    """The bag holds every message the probe received, in order, byte for byte (the probe
+    may miss the first ticks when the simulator starts before it is matched); and the
+    simulator's topics hold every tick from tick 0 on (the eye at each refresh tick)."""
     recorded = read_back(bag)
     raw: dict[str, list[bytes]] = {}
     for topic, _log, _pub, data in BagReader(bag).raw_messages():
         raw.setdefault(topic, []).append(data)
-    assert {t: len(v) for t, v in raw.items()} == {t: len(v) for t, v in got.items() if v}
+    assert set(raw) == {t for t, v in got.items() if v}
     for topic, data in raw.items():
-        assert data == got[topic], topic
-    for topic in ("imu", "compass", "ground_truth/odom"):
+        assert len(got[topic]) <= len(data) and is_subsequence(got[topic], data), topic
+    ticks = sorted({time_ns(m.header.stamp) for m in recorded[f"{NS}/imu"]})
+    assert ticks[0] == S and contiguous(ticks)
+    for topic in ("compass", "ground_truth/odom"):
         stamps = sorted({time_ns(m.header.stamp) for m in recorded[f"{NS}/{topic}"]})
-        assert stamps[0] == S and contiguous(stamps), topic
+        assert stamps[:len(ticks)] == ticks, topic
+    refresh = [s for s in ticks
+               if s == S or ((s - S) // TICK * 12) // 100 != ((s - S) // TICK * 12 - 12) // 100]
+    for name in ("left_15", "right_15", "left_30", "right_30", "left_45", "right_45",
+                 "left_90", "right_90"):
+        stamps = sorted({time_ns(m.header.stamp) for m in recorded[f"{NS}/eye/{name}"]})
+        assert stamps == refresh, name
     return recorded
 
 
