@@ -23,6 +23,7 @@ without it.  No ROS graph is started.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import heapq
 import importlib
@@ -894,13 +895,15 @@ class BagWriter:
                 return self._result
             file = self._file
             assert file is not None
+            self._result = self.directory
             try:
                 document = file.finish()
+                self._stream.close()     # flushes the last bytes: a full disk shows here
             except OSError as e:
+                if not self._stream.closed:
+                    with contextlib.suppress(OSError):
+                        self._stream.close()
                 raise BagError(f"cannot finish bag file {self.path}: {e}") from e
-            finally:
-                self._result = self.directory
-                self._stream.close()
             _write_metadata_yaml(self.directory, document)
             return self.directory
 
