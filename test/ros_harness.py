@@ -75,9 +75,9 @@ class Harness:
 
 
 @contextlib.contextmanager
-def ros_harness() -> Iterator[Harness]:
-    """A harness on a domain id of its own."""
-    with reserve_domain(None) as domain:
+def ros_harness(domain_id: int | None = None) -> Iterator[Harness]:
+    """A harness on ``domain_id``, or on a domain id of its own."""
+    with reserve_domain(domain_id) as domain:
         context = rclpy.Context()
         rclpy.init(args=[], context=context, domain_id=domain)
         harness = Harness(context)

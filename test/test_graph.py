@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -19,16 +18,14 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-import rclpy
 import yaml
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ros_harness import Harness
+from ros_harness import ros_harness
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 
@@ -67,18 +64,6 @@ def straight_world(path: Path) -> Path:
 
 def graph_command(*args: str) -> list[str]:
     return [sys.executable, "-m", "hovercraft_sim.graph", *args]
-
-
-@contextlib.contextmanager
-def observer(domain: int) -> Iterator[Harness]:
-    """A probe node on the graph's domain (own context), torn down in order."""
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=domain)
-    h = Harness(context)
-    try:
-        yield h
-    finally:
-        h.close()
 
 
 def stamps(messages: list) -> list[int]:
@@ -124,7 +109,7 @@ def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> No
 def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Path) -> None:
     world = straight_world(tmp_path / "straight.yaml")
     out = tmp_path / "run"
-    with reserve_domain(None) as domain, observer(domain) as h:
+    with reserve_domain(None) as domain, ros_harness(domain) as h:
         cmds = h.collect(WrenchStamped, f"{NS}/cmd_wrench", DEEP)
         hl = h.collect(WrenchStamped, f"{NS}/heading_lock/cmd", DEEP)
         clock = h.collect(Clock, "/clock", DEEP)
@@ -162,7 +147,7 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
     values = node_parameters(plan)
     values["simulator"]["paused"] = False        # no monitor here to release it
     write_params_file(values, params)
-    with reserve_domain(None) as domain, observer(domain) as h:
+    with reserve_domain(None) as domain, ros_harness(domain) as h:
         env = ros_environment(domain, tmp_path)
         children = [start_node(name, module, params, env, tmp_path)
                     for name, module in (*AUTOPILOT_NODES, SIMULATOR_NODE)]
@@ -200,7 +185,7 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
-    with reserve_domain(None) as domain, observer(domain) as h:
+    with reserve_domain(None) as domain, ros_harness(domain) as h:
         env = ros_environment(domain, tmp_path)
         arrivals: list[float] = []
         h.probe.create_subscription(Range, "/eye/left_15",
