@@ -195,14 +195,7 @@ class QosSpec:
         """
         if not isinstance(text, str):
             raise BagError(f"offered_qos_profiles must be a YAML string, got {type(text).__name__}")
-        try:
-            data = yaml.safe_load(text) if text.strip() else []
-        except yaml.YAMLError as e:
-            raise BagError(f"offered_qos_profiles is not valid YAML: {text[:80]!r}") from e
-        if isinstance(data, dict):
-            data = [data]
-        if not isinstance(data, list):
-            raise BagError(f"offered_qos_profiles is not a YAML list: {text[:80]!r}")
+        data = _qos_yaml_list(text)
         if not data:
             return cls()
         profile = data[0]
@@ -234,8 +227,9 @@ def _policy_name(value: Any, from_int: dict[int, str]) -> str:
     raise BagError(f"QoS policy value must be a name or an rmw enum integer, got {value!r}")
 
 
-def _qos_profiles_v9(text: str) -> list[dict[str, Any]]:
-    """The channel's ``offered_qos_profiles`` string as the YAML list metadata.yaml v9 holds."""
+def _qos_yaml_list(text: str) -> list[Any]:
+    """An ``offered_qos_profiles`` string parsed as a YAML list (a lone mapping is a list of
+    one; an empty string, the empty list)."""
     if not text.strip():
         return []
     try:
@@ -246,6 +240,12 @@ def _qos_profiles_v9(text: str) -> list[dict[str, Any]]:
         data = [data]
     if not isinstance(data, list):
         raise BagError(f"offered_qos_profiles is not a YAML list: {text[:80]!r}")
+    return data
+
+
+def _qos_profiles_v9(text: str) -> list[dict[str, Any]]:
+    """The channel's ``offered_qos_profiles`` string as the YAML list metadata.yaml v9 holds."""
+    data = _qos_yaml_list(text)
     tables = {
         "history": _HISTORY_FROM_INT,
         "reliability": _RELIABILITY_FROM_INT,
