@@ -129,6 +129,16 @@ def _pyplot():
     return plt
 
 
+def save_figure(fig, png: str | Path) -> Path:
+    """Lay out, write (creating the directory) and close a figure; returns the PNG's path."""
+    fig.tight_layout()
+    out = Path(png)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    _pyplot().close(fig)
+    return out
+
+
 def draw_walls(ax, walls: list[np.ndarray], exits: list[np.ndarray] | None = None) -> None:
     """Walls in black, exit gates in green, metres, equal axes."""
     for w in walls:
@@ -183,12 +193,7 @@ def plot_series(s: FlightSeries, png: str | Path, title: str = "") -> Path:
     for a in ax:
         a.grid(alpha=0.3)
         a.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    out = Path(png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return save_figure(fig, png)
 
 
 def plot_bag(bag_path: str | Path, png: str | Path) -> Path:

@@ -804,13 +804,9 @@ def row_dict(claim: Claim, m: Measured | None) -> dict[str, Any]:
 
 
 def _save(fig, path: Path) -> Path:
-    from hovercraft_sim.plots import _pyplot
+    from hovercraft_sim.plots import save_figure
 
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    _pyplot().close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _arena(ax, world) -> None:

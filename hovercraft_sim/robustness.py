@@ -663,7 +663,7 @@ def draw_map(m: RobustnessMap, world, png: str | Path) -> Path:
     """Two panels: the success rate over start position x heading (grey: the hull would touch
     a wall; crosses: the paper's start poses), and the world with where each failed flight
     ended, coloured by failure kind."""
-    from hovercraft_sim.plots import _pyplot, draw_walls
+    from hovercraft_sim.plots import _pyplot, draw_walls, save_figure
 
     plt = _pyplot()
     g = m.grid
@@ -714,12 +714,7 @@ def draw_map(m: RobustnessMap, world, png: str | Path) -> Path:
     ax1.set_ylim(ymin, ymax)
     ax1.legend(fontsize=7, loc="best")
     ax1.set_title("where the failed flights ended, by failure kind", fontsize=9)
-    fig.tight_layout()
-    out = Path(png)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    return save_figure(fig, png)
 
 
 def write_map(m: RobustnessMap, world, out_dir: str | Path) -> tuple[Path, Path]:
