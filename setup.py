@@ -34,7 +34,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml", "msg_conventions.md"]),
         (f"share/{PACKAGE}/worlds", sorted(glob("worlds/*.yaml") + glob("worlds/*.pgm")
-                                           + glob("worlds/*.png"))),
+                                           + glob("worlds/*.png") + ["worlds/make_worlds.py"])),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
     ],
     python_requires=">=3.10",
@@ -59,7 +59,10 @@ setup(
             "colcon-common-extensions",
             "catkin_pkg",
             "ros-jazzy-ament-package",
+            "optuna>=3",
         ],
+        # hovercraft calibrate: the search over the values the paper leaves open
+        "calibrate": ["optuna>=3"],
     },
     zip_safe=False,
     maintainer="saccadic_hovercraft maintainers",

@@ -42,25 +42,30 @@
       length: 0.36  # hull length (collision box) [m]
       mass: 0.857  # mass m [kg]
       width: 0.21  # hull width (collision box) [m]
-      zeta: 0.6  # surge and sway viscous friction zeta_f = zeta_s (not in the paper: see docs/model.md) [kg/s]
+      zeta: 1.11  # surge and sway viscous friction zeta_f = zeta_s at the nominal lift fan, 42 % (not in the paper: calibrated, see docs/model.md) [kg/s]
+      zeta_lift_exponent: 1.15  # zeta follows the lift fan as (mu / mu_42)^p (2.2; the law is an assumption, p calibrated); 0: constant
       thrusters:
         arm: 0.095  # moment arm r of the rear thrusters [m]
         k_t: 0.094  # static gain thrust/voltage K_T [N/V]
         lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
         lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+        lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
         u_batt: 8.2  # battery voltage U_batt [V]
 /**/saccade_generator:
   ros__parameters:
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
+    max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
     min_isi: 2.25  # minimum inter-saccadic interval [s]
     saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
     startup_as_saccade: true  # start the ISI timer at t = 0 (start-up treated as a saccade)
-    trigger_threshold: 0.6108652381980153  # threshold on omega_15 + omega_-15 (Eq. 10) [rad/s]
+    trigger_quantity: "inverse_ttc"  # 'inverse_ttc': Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin 30 deg (3.2.1's example); 'sum': Eq. 10's raw sum
+    trigger_threshold: 0.6108652381980153  # threshold of the saccade trigger (3.2.1: 35 deg/s) [rad/s]
+    trigger_while_turning: false  # allow a new trigger while the previous saccade still turns the body (3.2.2: ISI >= Tr)
     turn_base: 1.5707963267948966  # angle added to the incidence to update the set-point [rad]
 /**/intersaccadic:
   ros__parameters:
-    forward_scale: 0.5  # factor on C_Vf's gain: our reading of Table I's units for the forward loop, the one that reproduces Fig. 3's timeline (docs/model.md); 1: K_2 in 1/rad as printed
+    forward_scale: 0.378  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]
     k3: 0.15  # side lead gain K_3 (Table I) [s/rad]
@@ -80,6 +85,7 @@
       k_t: 0.094  # static gain thrust/voltage K_T [N/V]
       lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
       lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
       u_batt: 8.2  # battery voltage U_batt [V]
 /**/heading_lock:
   ros__parameters:
@@ -87,7 +93,7 @@
     k1: 30.0  # inner rate PI gain K_1 [1/(V s)]
     k_c: 0.5254022981349649  # compass gain K_c (9.17e-3 V/deg) [V/rad]
     k_g: 0.2864788975654116  # gyro gain K_g (5e-3 V/(deg/s)) [V/(rad/s)]
-    k_psi: 4.0  # outer heading loop gain K_psi
+    k_psi: 0.578  # outer heading loop gain K_psi (Table I prints 4; 4.1's timeline needs ~0.55; calibrated)
     max_yaw_rate: 0.8726646259971648  # yaw-rate set-point limit (section 5.3) [rad/s]
     tau1: 0.33  # inner rate PI zero tau_1 [s]
     u_psi_max: 1.0  # yaw control saturation |u_psi|
@@ -96,6 +102,7 @@
       k_t: 0.094  # static gain thrust/voltage K_T [N/V]
       lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
       lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
       u_batt: 8.2  # battery voltage U_batt [V]
 /**/thrust_arbiter:
   ros__parameters:
@@ -113,6 +120,7 @@
       k_t: 0.094  # static gain thrust/voltage K_T [N/V]
       lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
       lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
+      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
       u_batt: 8.2  # battery voltage U_batt [V]
     topics:
       heading_lock:

@@ -74,6 +74,8 @@ class Arbitration:
     command: Command
     sources: dict[str, str | None] = field(default_factory=dict)
     reason: str = ""
+    #: the locks engaged (and not expired) at the arbitration time
+    engaged: tuple[str, ...] = ()
 
     def describe(self) -> str:
         """A short text for the latched active-source topic, e.g. 'fx,fy:intersaccadic tz:...'."""
@@ -130,20 +132,19 @@ class ThrustArbiter:
         held = self.current(name, now)
         return held is not None and now - held[0] <= self.inputs[name].timeout
 
-    def _mask_priority(self, now: float) -> int:
-        top = -1
-        for name, (stamp, engaged) in self._lock.items():
-            spec = self.locks[name]
-            if engaged and (spec.timeout == 0.0 or now - stamp <= spec.timeout):
-                top = max(top, spec.priority)
-        return top
+    def engaged(self, now: float) -> tuple[str, ...]:
+        """The names of the locks engaged and not expired at ``now`` [s]."""
+        return tuple(name for name, (stamp, on) in self._lock.items()
+                     if on and (self.locks[name].timeout == 0.0
+                                or now - stamp <= self.locks[name].timeout))
 
     def arbitrate(self, now: float) -> Arbitration:
         """The command to apply at ``now`` [s]."""
+        engaged = self.engaged(now)
         for spec in self.inputs.values():
             if spec.required and not self.live(spec.name, now):
-                return Arbitration(ZERO, dict.fromkeys(AXES), f"{spec.name} not live")
-        mask = self._mask_priority(now)
+                return Arbitration(ZERO, dict.fromkeys(AXES), f"{spec.name} not live", engaged)
+        mask = max((self.locks[name].priority for name in engaged), default=-1)
         values = {a: 0.0 for a in AXES}
         sources: dict[str, str | None] = dict.fromkeys(AXES)
         best: dict[str, int] = {}
@@ -157,7 +158,8 @@ class ThrustArbiter:
                     best[axis] = spec.priority
                     values[axis] = getattr(cmd, axis)
                     sources[axis] = spec.name
-        return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources)
+        return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources, "",
+                           engaged)
 
 
 def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0,

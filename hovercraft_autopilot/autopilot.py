@@ -32,7 +32,7 @@ from hovercraft_autopilot.intersaccadic import (
     IntersaccadicParams,
 )
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeGenerator, SaccadeParams
-from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan_signal, to_command
+from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan_command, to_command
 from hovercraft_autopilot.timing import StampedBuffer
 
 
@@ -116,7 +116,7 @@ class Autopilot:
         result = self.arbiter.arbitrate(t)
         cmd = result.command
         u_f = cmd.fx / p.thrusters.surge_gain
-        lift = lift_fan_signal(u_f, p.thrusters)
+        lift = lift_fan_command(u_f, "saccade" in result.engaged, p.thrusters)
         # 4. intersaccadic, on a new OF set
         isi_out = None
         if of is not None:

@@ -24,31 +24,61 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 
 DEG = math.pi / 180.0
 SQRT3 = math.sqrt(3.0)
+SIN30 = 0.5
 
 
 @dataclass(frozen=True)
 class SaccadeParams:
     """Parameters of the saccade generator; defaults are the paper's values."""
 
-    trigger_threshold: float = param(35.0 * DEG, "threshold on omega_15 + omega_-15 (Eq. 10)",
+    trigger_threshold: float = param(35.0 * DEG, "threshold of the saccade trigger (3.2.1: "
+                                     "'the threshold value was fixed at 35 deg/s')",
                                      "rad/s", 0.0, 20.0)
+    trigger_quantity: str = param(
+        "inverse_ttc", "what is compared with the threshold: 'inverse_ttc', Eq. 9's 1/TTC = "
+        "(omega_15 + omega_-15) / sin 30 deg (3.2.1's example: 35 deg/s 'e.g., a robot moving "
+        "at V_f = 0.61 m/s towards an obstacle 1 m ahead'), or 'sum', the raw sum of Eq. 10 "
+        "(3.2.1's 'TTC = 0.82 s'); the text supports both (docs/model.md)")
+    trigger_while_turning: bool = param(
+        False, "allow a new trigger while the previous saccade is still turning the body "
+        "(3.2.2: 'ISI >= Tr': a saccade is not interrupted before the heading lock has reached "
+        "its set-point); False: no trigger while the saccade lock holds")
     min_isi: float = param(2.25, "minimum inter-saccadic interval", "s", 0.0, 60.0)
     saccade_end_error: float = param(2.0 * DEG, "heading error below which a saccade ends "
                                      "and the intersaccadic layer resumes", "rad", 0.0, 1.0)
     turn_base: float = param(90.0 * DEG, "angle added to the incidence to update the set-point",
                              "rad", 0.0, math.pi)
     max_incidence: float = param(90.0 * DEG, "clamp of |i_hat|", "rad", 0.0, 90.0 * DEG)
+    max_amplitude: float = param(
+        90.0 * DEG, "clamp of |amplitude| of a saccade (1: 'adjusted continuously (from -90 "
+        "deg to +90 deg)'; Fig. 6f's classes end at exactly -90 and 90 deg); pi: no clamp",
+        "rad", 0.0, math.pi)
     startup_as_saccade: bool = param(True, "start the ISI timer at t = 0 (start-up treated "
                                      "as a saccade)")
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.trigger_quantity not in TRIGGER_QUANTITIES:
+            raise ParameterError(f"SaccadeParams.trigger_quantity: {self.trigger_quantity!r} is "
+                                 f"not one of {', '.join(TRIGGER_QUANTITIES)}")
+
+
+TRIGGER_QUANTITIES = ("inverse_ttc", "sum")
+
+
+def trigger_signal(omega_left: float, omega_right: float, quantity: str = "inverse_ttc") -> float:
+    """What the trigger compares with its threshold [rad/s], from the +-15 deg magnitudes:
+    Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin(30 deg) (``inverse_ttc``) or the raw sum of
+    Eq. 10 (``sum``)."""
+    total = omega_left + omega_right
+    return total / SIN30 if quantity == "inverse_ttc" else total
 
 
 def incidence_estimate(omega_left: float, omega_right: float, azimuth: float = 30.0 * DEG) -> float:
@@ -79,7 +109,7 @@ class SaccadeEvent:
     amplitude: float      #: change of the heading set-point [rad]
     setpoint_before: float  #: [rad]
     setpoint_after: float   #: [rad]
-    trigger_sum: float    #: omega_15 + omega_-15 at the trigger [rad/s]
+    trigger_sum: float    #: the trigger's signal (1/TTC or omega_15 + omega_-15) [rad/s]
 
 
 class SaccadeGenerator:
@@ -97,15 +127,18 @@ class SaccadeGenerator:
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires."""
         p = self.params
-        total = of[L15] + of[R15]
+        total = trigger_signal(of[L15], of[R15], p.trigger_quantity)
         if total <= p.trigger_threshold:
             return None
         if self.last_trigger is not None and t - self.last_trigger < p.min_isi:
+            return None
+        if self.in_saccade and not p.trigger_while_turning:
             return None
         i_hat = incidence_estimate(of[L30], of[R30])
         i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
         side = 1 if of[R45] > of[L45] else -1
         amplitude = side * p.turn_base - i_hat
+        amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
         before = self.setpoint
         self.setpoint = wrap_angle(before + amplitude)
         self.last_trigger = t

@@ -9,7 +9,10 @@ own thrusters:
     F_x = 2 K_T U_batt u_f   [N],   F_y = K_T U_batt u_s   [N],   T_z = 2 K_T U_batt r u_psi [N m]
 
 The lift fan follows the forward control signal as in Table II: 42 % for u_f >= 0, one
-percentage point less per percent of negative u_f, down to 36 % at u_f = -6 %.
+percentage point less per percent of negative u_f, down to 36 % at u_f = -6 %.  While a body
+saccade is in progress it is held at ``lift_fan_saccade`` (36 %): section 3.2.1 reasons on
+the saccade's yaw dynamics "under u_LiftFan = 36 %", and section 4.2 says the craft is forced
+to slow down during the turn (see :func:`lift_fan_command`).
 """
 
 from __future__ import annotations
@@ -28,6 +31,10 @@ class ThrusterParams:
     arm: float = param(0.095, "moment arm r of the rear thrusters", "m", 1e-4, 10.0)
     lift_fan_nominal: float = param(0.42, "lift fan signal for u_f >= 0 (Table II)", "", 0.0, 1.0)
     lift_fan_min: float = param(0.36, "lift fan signal at u_f <= -6 % (Table II)", "", 0.0, 1.0)
+    lift_fan_saccade: float = param(
+        0.36, "lift fan signal while the saccade lock holds (3.2.1: 'Assuming tau_psi ~ 72 ms "
+        "(under u_LiftFan = 36 %, see table II)'; 4.2: the signals 'are clamped to zero ... "
+        "forcing the speed to decrease'); 0: follow u_f as between saccades", "", 0.0, 1.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -77,3 +84,11 @@ def to_signals(cmd: Command, p: ThrusterParams) -> tuple[float, float, float]:
 def lift_fan_signal(u_f: float, p: ThrusterParams) -> float:
     """Table II: lift fan control signal [-] for a forward control signal ``u_f`` [-]."""
     return max(p.lift_fan_min, min(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
+
+
+def lift_fan_command(u_f: float, saccade: bool, p: ThrusterParams) -> float:
+    """The lift fan signal [-] the arbiter sends with a command: ``lift_fan_saccade`` while
+    the saccade lock ``saccade`` holds (unless it is 0), Table II's law of ``u_f`` otherwise."""
+    if saccade and p.lift_fan_saccade > 0.0:
+        return p.lift_fan_saccade
+    return lift_fan_signal(u_f, p)

@@ -176,13 +176,14 @@ def _fly_all(jobs: list[FlightJob], n_jobs: int | None, progress: bool) -> list[
                          disable=not progress, file=sys.stderr))
 
 
-DEMO_WORLD = "bend45"
-DEMO_START = "4.6,0.35,75"     # Fig. 3b's individual trajectory
+DEMO_WORLD = "lmaze_1.0"
+DEMO_START = "4.8,0.35,75"     # Fig. 4d: the 1 m maze with four square L-junctions
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """``hovercraft demo``: the main job.  The full node graph flies Fig. 3b's start in the
-    45 deg bend in lockstep, recorded to bags/, then the bag is plotted and summarised."""
+    """``hovercraft demo``: the main job.  The full node graph flies Fig. 4d's start through
+    the 1 m maze of four square L-junctions in lockstep, recorded to bags/, then the bag is
+    plotted and summarised."""
     try:
         from hovercraft_sim import graph
     except ImportError as e:  # pragma: no cover - rclpy is a dependency
@@ -235,7 +236,8 @@ def build_parser() -> argparse.ArgumentParser:
     # Subcommands contributed by other modules: each has register(subparsers).
     import importlib
 
-    for module in ("hovercraft_sim.bag_cli", "hovercraft_sim.reproduce"):
+    for module in ("hovercraft_sim.bag_cli", "hovercraft_sim.reproduce",
+                   "hovercraft_sim.calibration"):
         try:
             mod = importlib.import_module(module)
         except ModuleNotFoundError as e:

@@ -51,6 +51,18 @@ ROS_ONLY = {
 REPEATED = {"intersaccadic": {"saccade_end_error"}}
 
 
+def config_file(name: str) -> Path:
+    """A shipped parameter file (``config/<name>``): the installed share directory's copy if
+    there is one, else the source tree's.  ParameterError if neither exists."""
+    import sys
+
+    for directory in (Path(sys.prefix) / "share" / "saccadic_hovercraft" / "config",
+                      Path(__file__).resolve().parents[1] / "config"):
+        if (directory / name).is_file():
+            return directory / name
+    raise ParameterError(f"config/{name}: no such shipped parameter file")
+
+
 def read_node_sections(path: str | Path) -> dict[str, dict[str, Any]]:
     """{node name: {param: value}} from a ROS 2 parameter file (``/**`` merged first)."""
     p = Path(path)

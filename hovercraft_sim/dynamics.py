@@ -56,7 +56,11 @@ PAPER_TAU2 = 7.0
 #: sweep of docs/model.md (0.3-0.6 kg/s best; 0.1224 kg/s: none), i.e. a surge time
 #: constant m / zeta = 1.4 s, so that with the controls clamped during a saccade the craft
 #: loses most of its speed within the minimum ISI, as section 5.3 describes.
-ZETA_DEFAULT = 0.6
+ZETA_DEFAULT = 1.11
+#: zeta_f = zeta_s grows as the lift fan slows and the skirt settles: zeta = zeta_42 (mu /
+#: mu_42)^p.  Section 2.2 says only that the friction coefficients depend on the lift fan
+#: signal; the power law on Table II's mu is our assumption (docs/model.md).
+ZETA_LIFT_EXPONENT = 1.15
 
 
 @dataclass(frozen=True)
@@ -65,8 +69,13 @@ class HovercraftParams:
 
     mass: float = param(MASS, "mass m", "kg", 1e-3, 1e3)
     inertia: float = param(0.0125, "moment of inertia J about the yaw axis", "kg m^2", 1e-6, 1e3)
-    zeta: float = param(ZETA_DEFAULT, "surge and sway viscous friction zeta_f = zeta_s "
-                        "(not in the paper: see docs/model.md)", "kg/s", 1e-4, 100.0)
+    zeta: float = param(ZETA_DEFAULT, "surge and sway viscous friction zeta_f = zeta_s at the "
+                        "nominal lift fan signal, 42 % (not in the paper: see docs/model.md)",
+                        "kg/s", 1e-4, 100.0)
+    zeta_lift_exponent: float = param(
+        ZETA_LIFT_EXPONENT, "zeta follows the lift fan as (mu / mu_42)^p, mu = J / tau_psi of "
+        "Table II (2.2: friction coefficients 'whose values depend on the lift fan control "
+        "signal'; the law is an assumption); 0: zeta constant", "", 0.0, 10.0)
     coriolis_factor: float = param(2.0, "factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)",
                                    "", 0.0, 2.0)
     dt: float = param(0.0005, "integration step (2 kHz)", "s", 1e-6, 0.01)
@@ -105,6 +114,15 @@ def yaw_time_constant(lift_fan: float) -> float:
     return TABLE_II_TAU[-1]
 
 
+def friction_at(params: HovercraftParams, lift_fan: float) -> float:
+    """zeta_f = zeta_s [kg/s] at lift fan signal ``lift_fan`` [-]: ``params.zeta`` at 42 %,
+    times (tau_psi(42 %) / tau_psi(lift_fan))^p with p = ``zeta_lift_exponent``."""
+    if params.zeta_lift_exponent == 0.0:
+        return params.zeta
+    ratio = TABLE_II_TAU[-1] / yaw_time_constant(lift_fan)
+    return params.zeta * ratio ** params.zeta_lift_exponent
+
+
 def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]:
     """Thruster limits: each control signal of Eq. 1 within [-1, 1] (full reverse to full
     forward), independently, as Eq. 1 treats them.  A real pair of rear thrusters shares
@@ -141,7 +159,7 @@ class Hovercraft:
         dt = p.dt
         a_r = math.exp(-dt / tau)
         b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
-        a = p.zeta / p.mass
+        a = friction_at(p, lift_fan) / p.mass
         c = p.coriolis_factor
         # Body velocity as a complex number v = V_f + i V_s:  dv/dt = -(a + i c r) v + b.
         b = complex(th.surge_gain * u_f, th.sway_gain * u_s) / p.mass

@@ -330,6 +330,16 @@ class Variant:
     zeta_scale: float = 1.0
     world: str | None = None
     overrides: tuple[tuple[str, float], ...] = ()
+    #: a shipped parameter file (``config/<params>``) flown instead of the run's parameters
+    params: str | None = None
+
+    def params_file(self, default: str | None) -> str | None:
+        """The parameter file this variant flies (``default``: the run's)."""
+        if self.params is None:
+            return default
+        from hovercraft_sim.config import config_file
+
+        return str(config_file(self.params))
 
     def experiments(self) -> list[Experiment]:
         """The experiments this variant re-flies."""
@@ -339,6 +349,9 @@ class Variant:
 
 
 VARIANTS: tuple[Variant, ...] = (
+    Variant("paper_literal", "the letter of the paper (config/paper_literal.yaml): Eq. 10's raw "
+            "sum against 35 deg/s, Table I's K_psi = 4 and K_2, the lift fan and zeta as between "
+            "saccades, only the minimum ISI between saccades", params="paper_literal.yaml"),
     Variant("zeta_half", "surge/sway friction zeta halved", zeta_scale=0.5),
     Variant("zeta_double", "surge/sway friction zeta doubled", zeta_scale=2.0),
     Variant("bend45_axis_4.45", "bend45: corridor axis x = 4.45 m (the starts 4.2-4.8 m at "
@@ -410,7 +423,9 @@ def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant |
         for i in flight_indices(exp, len(poses), quick):
             p = poses[i % len(poses)]
             jobs.append(FlightJob(exp.key, i, spec, (p.x, p.y, p.psi, p.psi_set), i,
-                                  exp.time_limit(), params_file,
+                                  exp.time_limit(),
+                                  variant.params_file(params_file) if variant is not None
+                                  else params_file,
                                   variant.zeta_scale if variant is not None else 1.0,
                                   keep_series))
     return jobs
@@ -1121,6 +1136,24 @@ def write_report(out: Path, report: dict[str, Any]) -> tuple[Path, Path]:
                      + f" | {stext} |")
     lines += ["", "The steady-state flight (`steady`) ends at its 50 s time limit by design "
               "(`timed_out`): its corridor is longer than what it covers."]
+    literal = report["sensitivity"].get("paper_literal")
+    if literal:
+        nominal = {r["key"]: r for r in report["rows"]}
+        judged = [k for k, r in nominal.items() if r["rule"] != "info"]
+        n_def = sum(bool(nominal[k]["within"]) for k in judged)
+        n_lit = sum(bool(literal["rows"][k]["within"]) for k in judged)
+        lines += ["", "## The letter of the paper beside our readings", "",
+                  f"The same flights with `config/paper_literal.yaml` ({literal['description']}): "
+                  f"{n_lit} of {len(judged)} judged numbers within tolerance, against {n_def} "
+                  "with the defaults. docs/model.md (\"Readings\") says which sentence each "
+                  "default reads and what removing it costs.", "",
+                  "| claim | paper | defaults | within | paper_literal | within |",
+                  "|---|---|---|---|---|---|"]
+        for k in judged:
+            n = nominal[k]
+            r = {**n, **literal["rows"][k]}
+            lines.append(f"| {n['quantity']} | {_paper_text(n)} | {_ours_text(n)} | "
+                         f"{_verdict(n['within'])} | {_ours_text(r)} | {_verdict(r['within'])} |")
     if report["sensitivity"]:
         lines += ["", "## Sensitivity to what the paper does not give", "",
                   "Each variant re-flies the experiments it touches (the friction: all of them; "

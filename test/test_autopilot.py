@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -19,10 +20,16 @@ from hovercraft_autopilot.saccade import (
     SaccadeParams,
     incidence_estimate,
     time_to_contact,
+    trigger_signal,
 )
-from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan_signal
+from hovercraft_autopilot.thrusters import (
+    Command,
+    ThrusterParams,
+    lift_fan_command,
+    lift_fan_signal,
+)
 from hovercraft_autopilot.timing import StampedBuffer
-from hovercraft_sim.dynamics import Hovercraft, yaw_time_constant
+from hovercraft_sim.dynamics import Hovercraft, HovercraftParams, friction_at, yaw_time_constant
 
 DEG = math.pi / 180.0
 AZ = np.asarray(FACET_AZIMUTHS)
@@ -47,12 +54,25 @@ def test_eq14_recovers_the_incidence_and_eq9_the_time_to_contact(incidence_deg: 
 
 
 def test_eq10_threshold_is_a_time_to_contact_of_0_82_s() -> None:
-    # omega_15 + omega_-15 = sin(30 deg) / TTC; 35 deg/s <-> TTC = 0.82 s (section 3.2.1).
+    # omega_15 + omega_-15 = sin(30 deg) / TTC; 35 deg/s on the raw sum <-> TTC = 0.82 s.
     assert math.sin(30 * DEG) / (35 * DEG) == pytest.approx(0.82, abs=0.005)
-    # TTC = 0.82 s is V / D0 = 1.22 1/s: 1.22 m/s towards a wall 1 m ahead.  (The paper's
-    # example, 0.61 m/s towards 1 m, is a TTC of 1.64 s: it reads Eq. 10 without the 1/2.)
     of = wall_flow(1.0 / 0.8197, 1.0, 0.0)
     assert math.degrees(of[0] + of[1]) == pytest.approx(35.0, abs=0.1)
+
+
+@pytest.mark.parametrize(("quantity", "v_over_d0"), [("inverse_ttc", 0.61), ("sum", 1.22)])
+def test_trigger_readings_fire_where_section_3_2_1_says(quantity: str, v_over_d0: float) -> None:
+    """'inverse_ttc' (Eq. 9's 1/TTC against 35 deg/s) fires at the example's 0.61 m/s towards a
+    wall 1 m ahead; 'sum' (Eq. 10's raw sum) at 1.22 1/s (TTC 0.82 s).  Square on, 2 % either
+    side of that V / D_0."""
+    p = SaccadeParams(trigger_quantity=quantity, startup_as_saccade=False)
+    assert trigger_signal(0.1, 0.2, quantity) == pytest.approx(
+        0.3 / 0.5 if quantity == "inverse_ttc" else 0.3, rel=1e-12)
+    below = SaccadeGenerator(90 * DEG, p).on_optic_flow(0.0, wall_flow(0.98 * v_over_d0, 1.0, 0.0))
+    above = SaccadeGenerator(90 * DEG, p).on_optic_flow(0.0, wall_flow(1.02 * v_over_d0, 1.0, 0.0))
+    assert below is None and above is not None
+    with pytest.raises(ParameterError, match="trigger_quantity: 'ttc'"):
+        SaccadeParams(trigger_quantity="ttc")
 
 
 def test_saccade_turns_parallel_to_the_wall() -> None:
@@ -66,9 +86,22 @@ def test_saccade_turns_parallel_to_the_wall() -> None:
     assert gen.setpoint == pytest.approx(135 * DEG, abs=1e-12)
     assert gen.on_optic_flow(2.3 + 2.2, of) is None        # ISI 2.25 s
     mirrored = wall_flow(0.5, 0.35, -30 * DEG)              # left part nearer: turn right
-    ev2 = gen.on_optic_flow(2.3 + 2.25, mirrored)
+    assert gen.on_optic_flow(2.3 + 2.25, mirrored) is None  # still turning: no new trigger
+    assert gen.on_heading(134 * DEG) is False               # the turn is done (within 2 deg)
+    ev2 = gen.on_optic_flow(2.3 + 2.26, mirrored)
     assert ev2 is not None and ev2.side == -1
     assert ev2.amplitude == pytest.approx(-60 * DEG, abs=1e-12)
+
+
+def test_a_trigger_while_turning_needs_trigger_while_turning() -> None:
+    """3.2.2's 'ISI >= Tr': by default a saccade is not interrupted by a new trigger while
+    the heading error exceeds 2 deg; trigger_while_turning=True restores the ISI alone."""
+    of = wall_flow(0.5, 0.35, 45 * DEG)
+    for allowed in (False, True):
+        gen = SaccadeGenerator(90 * DEG, SaccadeParams(trigger_while_turning=allowed), t0=0.0)
+        assert gen.on_optic_flow(2.3, of) is not None
+        assert gen.on_heading(100 * DEG) is True            # 35 deg still to turn
+        assert (gen.on_optic_flow(4.6, of) is not None) is allowed
 
 
 def test_no_trigger_below_threshold_and_lock_follows_heading_error() -> None:
@@ -122,14 +155,15 @@ def test_lead_filter_dc_and_high_frequency_gain() -> None:
     assert jump == pytest.approx(0.15 * 6.0, rel=1e-3)
 
 
-def heading_step(step: float, seconds: float = 4.0) -> tuple[np.ndarray, np.ndarray]:
+def heading_step(step: float, seconds: float = 4.0, lift: float = 0.42,
+                 params: HeadingLockParams | None = None) -> tuple[np.ndarray, np.ndarray]:
     craft = Hovercraft()
-    lock = HeadingLock()
+    lock = HeadingLock(params)
     psi, rate = [], []
     for _ in range(int(seconds * 100)):
         s = craft.state
         u = lock.update(step, s.psi, s.r, 0.01)
-        craft.advance(Command(0.0, 0.0, u * ThrusterParams().yaw_gain), 0.42, 20)
+        craft.advance(Command(0.0, 0.0, u * ThrusterParams().yaw_gain), lift, 20)
         psi.append(craft.state.psi)
         rate.append(craft.state.r)
     return np.asarray(psi), np.asarray(rate)
@@ -176,12 +210,36 @@ def test_heading_lock_small_step_matches_the_sampled_cascade() -> None:
 
 
 def test_heading_lock_large_step_is_rate_limited_and_settles() -> None:
-    psi, rate = heading_step(90 * DEG)
+    """90 deg (a saccade, lift fan at 36 %): never faster than 50 deg/s, so no sooner than
+    88 deg / 50 deg/s; no later than the rate-limited first-order outer loop (rate
+    K = K_psi K_c / K_g) would take, (90 deg - 50 deg/s / K) / 50 deg/s +
+    ln(50 deg/s / K / 2 deg) / K = 4.0 s, plus 0.3 s of inner-loop lag.  Measured: 3.6 s (at
+    36 % the thrusters saturate at 48 deg/s, and the rate PI's integral shortens the tail)."""
+    p = HeadingLockParams()
+    k = p.k_psi * p.k_c / p.k_g
+    knee = p.max_yaw_rate / k                             # error where the limit ends [rad]
+    expected = (90 * DEG - knee) / p.max_yaw_rate + math.log(knee / (2 * DEG)) / k
+    psi, rate = heading_step(90 * DEG, 8.0, lift=0.36)
     assert rate.max() <= 50 * DEG * 1.05
     settle = np.argmax(np.abs(psi - 90 * DEG) < 2 * DEG) * 0.01
-    assert 1.8 <= settle <= 2.5                   # 90 deg at 50 deg/s, then the linear tail
+    assert 88 * DEG / p.max_yaw_rate < settle < expected + 0.3
     assert abs(psi[-1] - 90 * DEG) < 0.2 * DEG
     assert np.max(psi) < 92 * DEG
+
+
+@pytest.mark.parametrize(("step_deg", "paper_s"), [(15.0, 2.2), (29.0, 2.6)],
+                         ids=["alignment", "first_saccade"])
+def test_heading_lock_follows_section_4_1s_timeline(step_deg: float, paper_s: float) -> None:
+    """Section 4.1: the 15 deg start-up alignment is done within 2.2 s, and the first saccade's
+    +29 deg set-point is reached 2.6 s after its trigger (6.6 s -> 9.2 s); with Table I's
+    K_psi = 4 both take a fraction of that.  Tolerance: the 0.5 s of `hovercraft reproduce`'s
+    timeline claims.  Measured: 1.89 s and 2.42 s."""
+    def settle(params: HeadingLockParams) -> float:
+        psi, _ = heading_step(step_deg * DEG, 6.0, lift=0.36, params=params)
+        return float(np.argmax(np.abs(psi - step_deg * DEG) < 2 * DEG) * 0.01)
+
+    assert abs(settle(HeadingLockParams()) - paper_s) < 0.5
+    assert settle(HeadingLockParams(k_psi=4.0)) < 0.5 * paper_s
 
 
 def test_lift_fan_follows_table_ii() -> None:
@@ -189,6 +247,26 @@ def test_lift_fan_follows_table_ii() -> None:
     assert lift_fan_signal(0.3, p) == pytest.approx(0.42)
     assert lift_fan_signal(-0.03, p) == pytest.approx(0.39)
     assert lift_fan_signal(-0.5, p) == pytest.approx(0.36)
+
+
+def test_lift_fan_is_held_at_36_percent_during_a_saccade() -> None:
+    p = ThrusterParams()
+    assert lift_fan_command(0.3, True, p) == 0.36
+    assert lift_fan_command(0.3, False, p) == pytest.approx(0.42)
+    off = ThrusterParams(lift_fan_saccade=0.0)            # follow u_f as between saccades
+    assert lift_fan_command(-0.03, True, off) == pytest.approx(0.39)
+
+
+def test_friction_follows_the_lift_fan() -> None:
+    """zeta = zeta_42 (mu / mu_42)^p with mu = J / tau_psi (Table II): x (188.2 / 71.72)^p at
+    36 %, zeta_42 at 42 %, constant for p = 0."""
+    p = HovercraftParams(zeta=0.5, zeta_lift_exponent=1.5)
+    assert friction_at(p, 0.42) == 0.5
+    assert friction_at(p, 0.36) == pytest.approx(0.5 * (188.2 / 71.72) ** 1.5, rel=1e-12)
+    lifts = np.linspace(0.36, 0.42, 13)
+    values = [friction_at(p, u) for u in lifts]
+    assert all(a >= b for a, b in itertools.pairwise(values))
+    assert friction_at(HovercraftParams(zeta=0.5, zeta_lift_exponent=0.0), 0.36) == 0.5
 
 
 def test_arbiter_priorities_locks_timeouts_and_required() -> None:

@@ -28,11 +28,12 @@ def reference_rhs(p: HovercraftParams, u_f: float, u_s: float, u_psi: float, lif
     tau = yaw_time_constant(lift)
     mu = p.inertia / tau
     k = TH.k_t * TH.u_batt
+    zeta = p.zeta * (0.1882 / tau) ** p.zeta_lift_exponent   # Table II's tau_psi at 42 %
 
     def rhs(_t, z):
         _x, _y, psi, vf, vs, r = z
-        dvf = (2 * k * u_f + p.coriolis_factor * p.mass * vs * r - p.zeta * vf) / p.mass
-        dvs = (k * u_s - p.coriolis_factor * p.mass * vf * r - p.zeta * vs) / p.mass
+        dvf = (2 * k * u_f + p.coriolis_factor * p.mass * vs * r - zeta * vf) / p.mass
+        dvs = (k * u_s - p.coriolis_factor * p.mass * vf * r - zeta * vs) / p.mass
         dr = (2 * k * TH.arm * u_psi - mu * r) / p.inertia
         return [vf * math.cos(psi) - vs * math.sin(psi), vf * math.sin(psi) + vs * math.cos(psi),
                 r, dvf, dvs, dr]

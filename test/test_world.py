@@ -10,7 +10,6 @@ from __future__ import annotations
 import importlib.util
 import math
 import re
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +47,9 @@ def _load_generator():
 
 make_worlds = _load_generator()
 
-SHIPPED = ["bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "s_turn", "tapered", "u_turn"]
+PAPER = ["bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "s_turn", "tapered", "u_turn"]
+NEW = ["bend120_1.2", "lmaze_right_0.9", "narrow_0.7", "tjunction", "wide_1.5", "zigzag60"]
+SHIPPED = PAPER + NEW
 EXPECTED_SETS = {  # world: (start set, number of poses) from the figure captions
     "bend45": ("fig3a", 7),
     "lmaze_0.8": ("fig4", 7),
@@ -57,6 +58,7 @@ EXPECTED_SETS = {  # world: (start set, number of poses) from the figure caption
     "tapered": ("fig5a", 8),
     "s_turn": ("fig6a", 8),
     "u_turn": ("default", 9),
+    **{name: ("entrance", 15) for name in NEW},
 }
 
 
@@ -303,7 +305,7 @@ def test_shipped_world_loads_with_its_start_set(name):
     for pose in poses:
         assert world.in_bounds(pose.x, pose.y)
         assert not world.hull_collides(pose.x, pose.y, pose.psi)
-    assert world.exits.shape == (1, 4)
+    assert world.exits.shape == (2 if name == "tjunction" else 1, 4)
     assert load_world(worlds_dir() / f"{name}.yaml").segments.tolist() == world.segments.tolist()
 
 
@@ -634,7 +636,7 @@ def test_map_image_row_zero_is_the_top(tmp_path):
 
 def test_paper_matrix_6000_by_6000_at_1mm(tmp_path):
     """The paper's environment: 6 m x 6 m at 1 mm.  It loads from a PGM, its start set is
-    valid, and ray casting is exact within the resolution and fast enough."""
+    valid, and ray casting is exact within the resolution (its speed: bench/bench_world.py)."""
     world = load_world("lmaze_1.0")
     path = save_map(world, tmp_path / "paper.yaml", resolution=0.001)
     grid = load_world(path)
@@ -647,8 +649,6 @@ def test_paper_matrix_6000_by_6000_at_1mm(tmp_path):
     dg = grid.raycast(x, y, psi + phis)
     assert np.all(dg <= dv + 1e-9) and np.all(dg >= dv - 0.0015 / np.abs(np.cos(psi + phis)))
     assert grid.wall_distance(x, y) == pytest.approx(world.wall_distance(x, y), abs=0.0015)
-    best = min(timeit.repeat(lambda: grid.raycast(x, y, psi + phis), number=20, repeat=5)) / 20
-    assert best < 0.005  # [s] measured about 0.25 ms
 
 
 # ---------------------------------------------------------------------------------------------
@@ -795,24 +795,3 @@ def test_bad_map_file(tmp_path, case):
     with pytest.raises(WorldError, match=re.escape(str(path)) + ": " + pattern) as info:
         load_world(path)
     assert "\n" not in str(info.value)
-
-
-# ---------------------------------------------------------------------------------------------
-# Speed (the simulator: raycast at 12 Hz, hull and wall distance at 100 Hz, pure Python)
-
-
-def _best_us(fn, number: int = 2000) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=5)) / number * 1e6
-
-
-@pytest.mark.parametrize("name", ["lmaze_1.0", "tapered", "s_turn"])
-def test_vector_world_queries_are_fast(name):
-    """Targets: raycast(8) < 40 us, hull and wall distance < 15 us; asserted with a 3x margin
-    for loaded machines."""
-    world = load_world(name)
-    pose = world.start_sets[next(iter(world.start_sets))].poses[0]
-    x, y, psi = pose.x, pose.y + 0.3, pose.psi_set
-    phis = psi + np.radians([15, -15, 30, -30, 45, -45, 90, -90])
-    assert _best_us(lambda: world.raycast(x, y, phis)) < 120
-    assert _best_us(lambda: world.hull_collides(x, y, psi)) < 45
-    assert _best_us(lambda: world.wall_distance(x, y)) < 45

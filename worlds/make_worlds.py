@@ -120,8 +120,86 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "psi0_deg": [75.0, 90.0, 105.0],
         "psi_set_deg": 90.0,
     },
+    # Corridors the paper did not fly, to check that the autopilot generalises: other widths,
+    # turn angles, turn orders and a junction.  A polyline corridor is given by its width,
+    # the start of its centre line and (heading [deg], length [m]) legs.
+    "zigzag60": {
+        "width": 1.0,
+        "origin": [1.5, 0.0],  # [m] start of the centre line (on the start wall)
+        "legs": [[90.0, 1.8], [30.0, 1.6], [90.0, 1.0], [150.0, 1.6], [90.0, 1.2]],
+        "start_offsets": [-0.3, -0.15, 0.0, 0.15, 0.3],  # [m] across the entrance
+        "start_y": 0.35,  # [m] along the first leg
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "lmaze_right_0.9": {
+        "width": 0.9,
+        "origin": [1.5, 0.0],
+        "legs": [[90.0, 4.8], [0.0, 1.9], [-90.0, 4.0], [0.0, 1.8], [90.0, 4.5]],
+        "start_offsets": [-0.25, -0.12, 0.0, 0.12, 0.25],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "bend120_1.2": {
+        "width": 1.2,
+        "origin": [4.5, 0.0],
+        "legs": [[90.0, 3.4], [210.0, 3.4]],
+        "start_offsets": [-0.35, -0.18, 0.0, 0.18, 0.35],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "narrow_0.7": {
+        "width": 0.7,
+        "origin": [1.0, 0.0],
+        "legs": [[90.0, 2.5], [0.0, 2.5], [90.0, 2.5], [180.0, 1.5]],
+        "start_offsets": [-0.15, -0.07, 0.0, 0.07, 0.15],
+        "start_y": 0.35,
+        "psi0_deg": [80.0, 90.0, 100.0],
+        "psi_set_deg": 90.0,
+    },
+    "wide_1.5": {
+        "width": 1.5,
+        "origin": [1.0, 0.0],
+        "legs": [[90.0, 2.4], [0.0, 3.0], [90.0, 2.6]],
+        "start_offsets": [-0.5, -0.25, 0.0, 0.25, 0.5],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    # A T-junction: a stem north into a cross corridor open at both ends.
+    "tjunction": {
+        "width": 1.0,
+        "stem_x": 3.0,  # [m] centre line of the stem
+        "stem_length": 3.5,  # [m] from the start wall to the cross corridor
+        "arm_length": 2.5,  # [m] from the stem's centre line to each exit gate
+        "start_offsets": [-0.3, -0.15, 0.0, 0.15, 0.3],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
 }
 """Default parameters of each shipped world (metres, degrees)."""
+
+PAPER_WORLDS = ("bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "tapered", "s_turn", "u_turn")
+"""The corridors of the paper's section 4 (and its title's U-turn)."""
+
+POLYLINE_WORLDS = ("zigzag60", "lmaze_right_0.9", "wide_1.5", "bend120_1.2", "narrow_0.7")
+"""Corridors given by a centre line of legs."""
+
+GENERALITY_WORLDS = ("zigzag60", "lmaze_right_0.9", "wide_1.5", "tjunction")
+"""Corridors the paper did not fly (other widths, turn angles, turn orders, a junction),
+held out of the calibration to test how it generalises."""
+
+LIMIT_WORLDS = ("bend120_1.2", "narrow_0.7")
+"""Corridors past what the autopilot can be expected to fly, kept to show where it stops: a
+120 deg hairpin (its far wall slopes towards the open side, so Eq. 15 and the side rule turn
+the craft into the closed corner) and a 0.7 m corridor (Eq. 7 puts the craft 0.22 m from the
+wall, within the 0.21 m half-diagonal of the 0.36 x 0.21 m hull that a turn in place sweeps)."""
+
+NEW_WORLDS = (*GENERALITY_WORLDS, *LIMIT_WORLDS)
+"""Every corridor the paper did not fly."""
 
 
 def _unit(deg: float) -> np.ndarray:
@@ -181,7 +259,7 @@ def centre_line(name: str, **overrides: Any) -> np.ndarray:
         bend = np.array([p["axis_x"], p["start_y"] + p["bend_distance"]])
         end = bend + p["leg2_length"] * _unit(90.0 + p["bend_deg"])
         return np.array([[p["axis_x"], 0.0], bend, end])
-    if name.startswith("lmaze"):
+    if name.startswith("lmaze") and name not in POLYLINE_WORLDS:
         return np.array([[p["first_x"], 0.0], [p["first_x"], p["top_y"]],
                          [p["mid_x"], p["top_y"]], [p["mid_x"], p["bottom_y"]],
                          [p["last_x"], p["bottom_y"]], [p["last_x"], p["exit_y"]]])
@@ -197,6 +275,15 @@ def centre_line(name: str, **overrides: Any) -> np.ndarray:
         b1 = p["first_baffle_y"]
         return np.array([[t - 0.5 * g, 0.0], [t - 0.5 * g, b1 + 0.5 * g],
                          [0.5 * g, b1 + 0.5 * g], [0.5 * g, p["tunnel_length"]]])
+    if name in POLYLINE_WORLDS:
+        points = [np.asarray(p["origin"], dtype=float)]
+        for heading, length in p["legs"]:
+            points.append(points[-1] + length * _unit(heading))
+        return np.array(points)
+    if name == "tjunction":
+        top = p["stem_length"] + 0.5 * p["width"]
+        return np.array([[p["stem_x"], 0.0], [p["stem_x"], top],
+                         [p["stem_x"] + p["arm_length"], top]])
     if name == "tapered":
         geo = _tapered_geometry(p)
         return np.array([[0.0, p["entrance_y"] + 0.5 * p["entrance_width"]],
@@ -283,7 +370,7 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
                        f"{p['bend_deg']:g} deg bend to the left {p['bend_distance']:g} m from "
                        "the starting points, then north-west to the exit (Serres & Ruffier "
                        "2015, section 4.1, Fig. 3).")
-    elif name.startswith("lmaze"):
+    elif name.startswith("lmaze") and name not in POLYLINE_WORLDS:
         walls, gate = _corridor(name, p)
         poses = [_pose(x, p["start_y"], p["psi0_deg"], p["psi_set_deg"]) for x in p["start_x"]]
         panel = {"lmaze_0.8": "4a", "lmaze_1.2": "4b", "lmaze_1.0": "4c"}.get(name, "4")
@@ -349,6 +436,47 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
                        f"{p['straight_width']:g} m wide straight section at "
                        f"{p['straight_heading_deg']:g} deg, then diverging northwards to "
                        f"{exit_width:.2f} m at the exit (section 4.3, Fig. 5).")
+    elif name in POLYLINE_WORLDS or name == "tjunction":
+        if name == "tjunction":
+            w, sx, arm = p["width"], p["stem_x"], p["arm_length"]
+            low, high = p["stem_length"], p["stem_length"] + w
+            walls = [np.array([[sx - arm, low], [sx - 0.5 * w, low], [sx - 0.5 * w, 0.0],
+                               [sx + 0.5 * w, 0.0], [sx + 0.5 * w, low], [sx + arm, low]]),
+                     np.array([[sx - arm, high], [sx + arm, high]])]
+            gates = [np.array([[sx - arm, low], [sx - arm, high]]),
+                     np.array([[sx + arm, low], [sx + arm, high]])]
+            x_axis = sx
+            description = (f"T-junction: a {w:g} m wide stem north for {p['stem_length']:g} m "
+                           f"into a cross corridor open at both ends, {arm:g} m each way (not in "
+                           "the paper).")
+        else:
+            walls, gate = _corridor(name, p)
+            gates = [gate]
+            x_axis = p["origin"][0]
+            turns = np.diff([h for h, _ in p["legs"]])
+            turns = (turns + 180.0) % 360.0 - 180.0
+            description = (f"{p['width']:g} m wide corridor with turns of "
+                           f"{', '.join(f'{t:+g}' for t in turns)} deg (+: left), not in the "
+                           "paper.")
+        poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
+                 for dx in p["start_offsets"] for psi in p["psi0_deg"]]
+        sets = {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
+                                            f"{p['start_y']:g} m, psi0 = "
+                                            f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
+                                            f"set-point {p['psi_set_deg']:g} deg",
+                             "poses": poses}}
+        axis = 90.0
+        check_walls(walls)
+        return {
+            "name": name,
+            "description": description,
+            "bounds": list(ARENA),
+            "corridor_axis_deg": _r(axis),
+            "geometry": {k: (_r(v) if isinstance(v, float) else v) for k, v in geometry.items()},
+            "walls": [{"points": _pts(w), "closed": False} for w in walls],
+            "exits": [_pts(g) for g in gates],
+            "start_sets": sets,
+        }
     else:  # pragma: no cover - _params rejects unknown names
         raise KeyError(name)
     check_walls(walls)

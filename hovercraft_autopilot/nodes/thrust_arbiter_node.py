@@ -60,7 +60,7 @@ from hovercraft_autopilot.nodes.common import (
     watch_parameters,
 )
 from hovercraft_autopilot.params import ParamSpec, check_value
-from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_signal
+from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_command
 from hovercraft_autopilot.timing import ns_to_seconds
 
 #: Default topic of each input and lock of the paper's arbiter.
@@ -270,11 +270,12 @@ class ThrustArbiterNode(LeanNode):
         for name, engaged in self._locks.items():
             self.core.set_lock(name, t, engaged)
         result = self.core.arbitrate(t)
-        self._publish(ns, result.command, result.describe())
+        self._publish(ns, result.command, result.describe(), "saccade" in result.engaged)
 
-    def _publish(self, ns: int, cmd: Command, active: str) -> None:
+    def _publish(self, ns: int, cmd: Command, active: str, saccade: bool = False) -> None:
         th = self.config.thrusters
-        self._last_out = ((self.pub_lift, float_msg(lift_fan_signal(cmd.fx / th.surge_gain, th))),
+        lift = lift_fan_command(cmd.fx / th.surge_gain, saccade, th)
+        self._last_out = ((self.pub_lift, float_msg(lift)),
                           (self.pub_cmd, wrench_msg(ns, cmd)))
         for pub, msg in self._last_out:
             pub.publish(msg)

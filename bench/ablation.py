@@ -1,0 +1,102 @@
+#!/usr/bin/env python3
+"""What each reading of the paper is worth: the paper's start sets flown with the defaults,
+then with one reading at a time put back to the letter of the paper (or to the previous
+value), counting the flights that exit.  The table of docs/model.md ("Readings") comes from
+this script.
+
+    python bench/ablation.py --seeds 0,1 [--jobs 2] [--worlds bend45,s_turn]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+
+from hovercraft_sim.config import load_params
+from hovercraft_sim.flight import fly
+from hovercraft_sim.robustness import default_duration
+from hovercraft_sim.world import load_world
+
+PAPER_WORLDS = ("bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "tapered", "s_turn", "u_turn")
+
+#: (key, what is put back, {dotted parameter: value}); "sim." prefixes the simulator's
+ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
+    ("defaults", "every reading as shipped", {}),
+    ("raw_sum_trigger", "Eq. 10's raw sum against 35 deg/s", {"saccade.trigger_quantity": "sum"}),
+    ("trigger_while_turning", "a new saccade may interrupt a turn (ISI only)",
+     {"saccade.trigger_while_turning": True}),
+    ("no_amplitude_clamp", "amplitudes beyond +-90 deg", {"saccade.max_amplitude": math.pi}),
+    ("lift_fan_follows_u_f", "lift fan by Table II's u_f law during saccades",
+     {"sim.hovercraft.thrusters.lift_fan_saccade": 0.0}),
+    ("zeta_constant", "zeta independent of the lift fan",
+     {"sim.hovercraft.zeta_lift_exponent": 0.0}),
+    ("k_psi_4", "Table I's K_psi = 4", {"heading_lock.k_psi": 4.0}),
+    ("forward_scale_1", "K_2 as printed (forward_scale 1)", {"intersaccadic.forward_scale": 1.0}),
+    ("coriolis_1", "rigid-body Coriolis factor 1", {"sim.hovercraft.coriolis_factor": 1.0}),
+)
+
+
+def _set(obj, path: str, value):
+    head, _, rest = path.partition(".")
+    if rest:
+        return replace(obj, **{head: _set(getattr(obj, head), rest, value)})
+    return replace(obj, **{head: value})
+
+
+def params_with(changes: dict[str, object]):
+    """(SimParams, AutopilotParams): the defaults with ``changes`` applied."""
+    sim, ap = load_params(None)
+    for key, value in changes.items():
+        if key.startswith("sim."):
+            sim = _set(sim, key[4:], value)
+        else:
+            ap = _set(ap, key, value)
+    if "sim.hovercraft.thrusters.lift_fan_saccade" in changes:
+        ap = replace(ap, thrusters=sim.hovercraft.thrusters)
+    return sim, ap
+
+
+def _fly(job) -> tuple[str, str, str]:
+    key, world_name, index, seed = job
+    changes = next(c for k, _, c in ABLATIONS if k == key)
+    sim, ap = params_with(changes)
+    world = load_world(world_name)
+    pose = [p for s in world.start_sets.values() for p in s.poses][index]
+    r = fly(world, pose, seed=seed, duration=default_duration(world_name), sim_params=sim,
+            autopilot_params=ap, keep_log=False)
+    return key, world_name, r.outcome
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0,1")
+    ap.add_argument("--jobs", type=int, default=None)
+    ap.add_argument("--worlds", default=",".join(PAPER_WORLDS))
+    ap.add_argument("--only", default="", help="comma-separated ablation keys (default: all)")
+    args = ap.parse_args()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    worlds = args.worlds.split(",")
+    keys = [k for k, _, _ in ABLATIONS if not args.only or k in args.only.split(",")]
+    jobs = [(k, w, i, s) for k in keys for w in worlds
+            for i in range(sum(len(ss.poses) for ss in load_world(w).start_sets.values()))
+            for s in seeds]
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        results = list(pool.map(_fly, jobs, chunksize=4))
+    print(f"| removed reading | {' | '.join(worlds)} | total |")
+    print("|---|" + "---|" * (len(worlds) + 1))
+    for key in keys:
+        desc = next(d for k, d, _ in ABLATIONS if k == key)
+        cells, tot, n = [], 0, 0
+        for w in worlds:
+            c = Counter(o for k, ww, o in results if k == key and ww == w)
+            cells.append(f"{c['exited']}/{sum(c.values())}")
+            tot += c["exited"]
+            n += sum(c.values())
+        print(f"| {key} ({desc}) | {' | '.join(cells)} | {tot}/{n} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,77 @@
+"""Every corridor, flown with the shipped defaults: the paper's start sets under five noise
+seeds, and corridors the paper did not fly (held out of the calibration)."""
+
+from __future__ import annotations
+
+import importlib.util
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from functools import cache
+from pathlib import Path
+
+import pytest
+
+from hovercraft_sim.flight import fly
+from hovercraft_sim.robustness import default_duration
+from hovercraft_sim.world import load_world
+
+REPO = Path(__file__).resolve().parents[1]
+SEEDS = (0, 1, 2, 3, 4)
+
+
+@cache
+def generator():
+    spec = importlib.util.spec_from_file_location("make_worlds", REPO / "worlds" / "make_worlds.py")
+    module = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    spec.loader.exec_module(module)
+    return module
+
+
+def _fly(job: tuple[str, int, int]) -> tuple[str, int, int, str]:
+    name, index, seed = job
+    world = load_world(name)
+    poses = [p for s in world.start_sets.values() for p in s.poses]
+    r = fly(world, poses[index], seed=seed, duration=default_duration(name), keep_log=False)
+    return name, index, seed, r.outcome
+
+
+def fly_all(names: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, int, int, str]]:
+    jobs = [(n, i, s) for n in names
+            for i in range(sum(len(ss.poses) for ss in load_world(n).start_sets.values()))
+            for s in seeds]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(_fly, jobs, chunksize=4))
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured with the calibrated defaults: 271 of 275 exit; 4 collide (lmaze_1.0 start 1 seed "
+    "0, s_turn start 1 seeds 0 and 2, u_turn start 1 seed 0): the hull's turn in place clips "
+    "a wall the craft rides within 0.21 m of (docs/model.md, 'What is still wrong')"))
+def test_every_paper_start_exits_under_five_seeds() -> None:
+    """Section 4 reports no collision: all 55 starts of its figures (and the U-turn's) exit,
+    none collides or times out, for each of 5 noise seeds (275 flights)."""
+    names = generator().PAPER_WORLDS
+    results = fly_all(names, SEEDS)
+    assert len(results) == 55 * len(SEEDS)
+    failed = [r for r in results if r[3] != "exited"]
+    assert not failed, f"{len(failed)} of {len(results)} flights did not exit: {failed}"
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason=(
+    "measured with the calibrated defaults, seed 0: zigzag60 15/15, tjunction 15/15, "
+    "lmaze_right_0.9 13/15 and wide_1.5 13/15 exit (87 %, under 95 %); the calibration's "
+    "starting point did better there (docs/model.md, 'Calibration')"))
+def test_corridors_the_paper_did_not_fly_are_flown_too() -> None:
+    """Other widths (0.9, 1.5 m), turn angles (60 deg bends), turn orders (right first) and a
+    T-junction, never seen by the calibration: at least 95 % of their starts exit in each."""
+    names = generator().GENERALITY_WORLDS
+    results = fly_all(names, (0,))
+    shares = {}
+    for name in names:
+        outcomes = Counter(r[3] for r in results if r[0] == name)
+        assert sum(outcomes.values()) == 15
+        shares[name] = outcomes["exited"] / 15
+    assert all(v >= 0.95 for v in shares.values()), shares
