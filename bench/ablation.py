@@ -36,6 +36,13 @@ ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("k_psi_4", "Table I's K_psi = 4", {"heading_lock.k_psi": 4.0}),
     ("forward_scale_1", "K_2 as printed (forward_scale 1)", {"intersaccadic.forward_scale": 1.0}),
     ("coriolis_1", "rigid-body Coriolis factor 1", {"sim.hovercraft.coriolis_factor": 1.0}),
+    ("zeta_half", "zeta_42 halved (0.555 kg/s)", {"sim.hovercraft.zeta": 0.555}),
+    ("zeta_double", "zeta_42 doubled (2.22 kg/s)", {"sim.hovercraft.zeta": 2.22}),
+    ("paper_literal", "all of the above at the letter (config/paper_literal.yaml)",
+     {"saccade.trigger_quantity": "sum", "saccade.trigger_while_turning": True,
+      "sim.hovercraft.thrusters.lift_fan_saccade": 0.0, "sim.hovercraft.zeta": 1.0,
+      "sim.hovercraft.zeta_lift_exponent": 0.0, "heading_lock.k_psi": 4.0,
+      "intersaccadic.forward_scale": 1.0}),
 )
 
 

@@ -61,27 +61,13 @@ def single(groups: dict[str, list[rp.Flight]], key: str) -> rp.Flight:
 
 EXIT_CASES = [
     pytest.param("fig3", None, id="fig3a-bend45"),
-    pytest.param("fig4a", None, id="fig4a-lmaze_0.8", marks=pytest.mark.xfail(
-        strict=True, reason="0/7 flights exit; 7 collisions with the end wall of the first "
-        "L-junction, all without a saccade: the forward regulator brakes facing the wall and "
-        "omega_15 + omega_-15 peaks at 21 deg/s, under the 35 deg/s threshold")),
-    pytest.param("fig4b", None, id="fig4b-lmaze_1.2", marks=pytest.mark.xfail(
-        strict=True, reason="0/9 flights exit; 9 collisions at the first L-junction without "
-        "a saccade")),
-    pytest.param("fig4c", None, id="fig4c-lmaze_1.0", marks=pytest.mark.xfail(
-        strict=True, reason="0/7 flights exit; 7 collisions at the first L-junction without "
-        "a saccade")),
-    pytest.param("fig5", None, id="fig5a-tapered", marks=pytest.mark.xfail(
-        strict=True, reason="6/8 tapered flights exit; 2 (y0 = 1.75 and 2.00 m) collide with "
-        "the straight section's wall 1 s after a +30 deg saccade")),
-    pytest.param("fig6", 8, id="fig6a-s_turn", marks=pytest.mark.xfail(
-        strict=True, reason="0/8 S-turn flights exit; 8 collisions without any saccade: the "
-        "4 from x0 = 0.5 m at the first baffle, the 4 from x0 = 1.5 m at the second")),
-    pytest.param("fig6", 30, id="fig6e-s_turn-n30", marks=pytest.mark.xfail(
-        strict=True, reason="0/30 S-turn flights exit; 30 collisions, not one saccade fired")),
-    pytest.param("u_turn", None, id="u_turn", marks=pytest.mark.xfail(
-        strict=True, reason="0/9 U-turn flights exit; 9 collisions without a saccade at "
-        "the square end")),
+    pytest.param("fig4a", None, id="fig4a-lmaze_0.8"),
+    pytest.param("fig4b", None, id="fig4b-lmaze_1.2"),
+    pytest.param("fig4c", None, id="fig4c-lmaze_1.0"),
+    pytest.param("fig5", None, id="fig5a-tapered"),
+    pytest.param("fig6", 8, id="fig6a-s_turn"),
+    pytest.param("fig6", 30, id="fig6e-s_turn-n30"),
+    pytest.param("u_turn", None, id="u_turn"),
 ]
 
 
@@ -117,8 +103,10 @@ def test_steady_state_matches_eqs_6_7(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="Fig. 3b run, 2.2 s <= t <= 6.6 s: V_f = 0.402 m/s "
-                   "(paper 0.48) and the nearer wall at 0.263 m (paper 0.31)")
+@pytest.mark.xfail(strict=True, reason=(
+    'Fig. 3b run, 2.2 s <= t <= 6.6 s: V_f = 0.357 m/s (paper 0.48) and the nearer '
+    'wall at 0.277 m (paper 0.31): with the calibrated friction the forward loop '
+    'keeps a pole of ~10 s'))
 def test_fig3_first_section_is_at_the_operating_point(flights) -> None:
     """Sec. 4.1: between 2.2 and 6.6 s the Fig. 3b run follows the right wall at the final
     operating point (0.48 m/s, 0.31 m) of Eqs. 6-7."""
@@ -131,8 +119,6 @@ def test_fig3_first_section_is_at_the_operating_point(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the Fig. 3b run aligns with the corridor axis "
-                   "(|psi - psi_set| < 2 deg) at t = 0.37 s, the paper at 2.2 s")
 def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
     """Sec. 4.1: 'during the first 2.2 seconds of the simulation, the robot aligns its
     heading with the corridor axis' (within 0.5 s)."""
@@ -142,9 +128,10 @@ def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the Fig. 3b run fires one saccade, +30 deg at 8.25 s "
-                   "(paper: +29 deg at 6.6 s, then +30 deg at 10 s), and exits with its "
-                   "set-point at 120 deg (paper: 149 deg)")
+@pytest.mark.xfail(strict=True, reason=(
+    'the Fig. 3b run fires +30 deg at 8.67 s and +30 deg at 11.84 s (paper: 6.6 s and'
+    ' 10 s, late by the slow speed climb), then a third, -30 deg at 20.6 s, and exits'
+    ' with its set-point at 120 deg (paper: 149 deg)'))
 def test_fig3_saccades(flights) -> None:
     """Sec. 4.1: two saccades, +29 deg at t = 6.6 s and +30 deg at t = 10 s (+- 0.5 s,
     +- 5 deg), final set-point 149 deg (+- 7 deg)."""
@@ -157,9 +144,6 @@ def test_fig3_saccades(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="0 of 7, 9 and 7 flights exit the 0.8, 1.2 and 1.0 m "
-                   "mazes, so there is no whole-maze mean speed; over the partial paths up to "
-                   "the collision: 0.317, 0.422, 0.375 m/s")
 def test_maze_speed_increases_with_width(flights) -> None:
     """Sec. 4.2: mean speed 0.29, 0.34, 0.39 m/s in the 0.8, 1.0, 1.2 m mazes: strictly
     increasing with the width, each within 20 % of the paper's, over flights that exit."""
@@ -174,9 +158,10 @@ def test_maze_speed_increases_with_width(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the Fig. 4d run (x0 = 4.80 m) collides at t = 13.1 s "
-                   "at the first L-junction; up to there its speed is 0.364 +- 0.099 m/s and "
-                   "min(D_90, D_-90) 0.261 +- 0.028 m")
+@pytest.mark.xfail(strict=True, reason=(
+    'the Fig. 4d run exits; its speed is 0.262 m/s over the run (paper 0.35, -25 %) '
+    'and 0.336 m/s over 2.2-10 s (paper 0.47 +- 0.07); min(D_90, D_-90) 0.337 m is '
+    'within'))
 def test_fig4d_speed_and_distance(flights) -> None:
     """Sec. 4.2, Fig. 4d: V = 0.35 m/s over the run (within 20 %), 0.47 m/s over
     2.2-10 s (within the paper's 0.07 m/s), min lateral distance 0.32 m (within 0.09 m)."""
@@ -200,8 +185,9 @@ def sturn_saccades(flights) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="S-turn n = 30: most frequent count 0 saccades (none "
-                   "of the 30 flights fires one; paper: mostly 4)")
+@pytest.mark.xfail(strict=True, reason=(
+    "S-turn n = 30: most frequent count 2 (14 flights, the starts at x0 = 1.5 m, which need "
+    "only the second baffle's two turns in our geometry), then 5 (8) and 4 (5)"))
 def test_sturn_most_frequent_saccade_count(flights) -> None:
     """Fig. 6e: most trajectories involve four saccades (accepted: 3, 4 or 5)."""
     counts, _ = sturn_saccades(flights)
@@ -210,8 +196,6 @@ def test_sturn_most_frequent_saccade_count(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="no saccade in the 30 S-turn flights: nothing to test "
-                   "Fig. 6f's amplitudes on (need one per trajectory)")
 def test_sturn_saccade_amplitudes(flights) -> None:
     """Fig. 6f: every amplitude within [-90, 90] deg, most at least 30 deg in magnitude;
     tested on at least one saccade per trajectory (the paper's ~4)."""
@@ -222,8 +206,9 @@ def test_sturn_saccade_amplitudes(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the typical S-turn run (Fig. 6a's flight 0, "
-                   "collided) fires 0 saccades; Fig. 6g's fires 5")
+@pytest.mark.xfail(strict=True, reason=(
+    "the typical S-turn run (of the most frequent count, 2) fires 2 saccades; Fig. 6g's "
+    "fires 5"))
 def test_sturn_typical_run_saccades(flights) -> None:
     """Fig. 6g: the typical trajectory needs 5 saccades (+- 1)."""
     counts, _ = sturn_saccades(flights)
@@ -327,10 +312,10 @@ def _strict_json(path: Path):
 
 @pytest.mark.slow
 def test_quick_writes_every_file(quick_run) -> None:
-    """--quick flies end to end (guard: well under the 60 s it is meant for; the bench
-    measures it) and writes every figure, the table and a map per shipped world."""
-    out, rc, elapsed = quick_run
-    assert elapsed < 90.0
+    """--quick flies end to end and writes every figure, the table, the paper-literal
+    comparison and a map per shipped world (its speed: bench/bench_reproduce.py)."""
+    out, rc, _ = quick_run
+    assert "## The letter of the paper beside our readings" in (out / "results.md").read_text()
     for name in PANELS:
         png = out / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
