@@ -26,6 +26,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -74,6 +75,40 @@ class LeanNode(Node):
         kwargs.setdefault("event_callbacks",
                           SubscriptionEventCallbacks(use_default_callbacks=False))
         return super().create_subscription(*args, **kwargs)
+
+
+# --- time ----------------------------------------------------------------------------------
+
+def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
+                 period: float = 0.1) -> bool:
+    """Follow simulated time whenever a simulator publishes ``/clock``.
+
+    When ``use_sim_time`` was given (a parameter file, ``-p``, a launch file), the node
+    keeps it and this does nothing.  Otherwise the node starts on the wall clock (a real
+    craft's drivers stamp with it) and checks the graph every ``period`` [s] of wall time;
+    as soon as ``/clock`` has a publisher it sets ``use_sim_time`` to true, logs it and calls
+    ``on_switch`` (a node that keeps stamps of the wall clock forgets them there).  Returns
+    whether the node watches."""
+    # rclpy keeps the overrides of the command line and parameter files here; it has no
+    # public accessor for "was this parameter given".
+    overrides = getattr(node, "_parameter_overrides", {})
+    if "use_sim_time" in overrides:
+        return False
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    timer: Any = None
+
+    def check() -> None:
+        if node.count_publishers("/clock") < 1:
+            return
+        timer.cancel()
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        node.get_logger().info("/clock has a publisher: following simulated time "
+                               "(use_sim_time: true)")
+        if on_switch is not None:
+            on_switch()
+
+    timer = node.create_timer(period, check, clock=steady)
+    return True
 
 
 # --- parameters ----------------------------------------------------------------------------

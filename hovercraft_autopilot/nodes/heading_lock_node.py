@@ -27,6 +27,7 @@ from hovercraft_autopilot.nodes.common import (
     build_dataclass,
     declare,
     declare_dataclass,
+    follow_clock,
     retune,
     run_node,
     watch_parameters,
@@ -61,6 +62,7 @@ class HeadingLockNode(LeanNode):
         declare_dataclass(self, ThrusterParams, "thrusters.")
         declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
         self.config = watch_parameters(self, _build, self._apply)
+        follow_clock(self)
         self.core = HeadingLock(self.config.heading_lock)
         self.guard = InputGuard(self)
         self._inputs: dict[int, dict[str, float]] = {}

@@ -35,6 +35,7 @@ from hovercraft_autopilot.nodes.common import (
     build_dataclass,
     declare,
     declare_dataclass,
+    follow_clock,
     retune,
     run_node,
     watch_parameters,
@@ -72,6 +73,7 @@ class IntersaccadicNode(LeanNode):
         declare_dataclass(self, ThrusterParams, "thrusters.")
         declare(self, "saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))
         self.config = watch_parameters(self, _build, self._apply)
+        follow_clock(self)
         self.core = DualOFRegulator(self.config.intersaccadic)
         self.guard = InputGuard(self)
         # deep enough for the readings that come while a set is completed and held

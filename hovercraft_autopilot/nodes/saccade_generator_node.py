@@ -41,6 +41,7 @@ from hovercraft_autopilot.nodes.common import (
     build_dataclass,
     declare,
     declare_dataclass,
+    follow_clock,
     run_node,
     watch_parameters,
 )
@@ -74,6 +75,7 @@ class SaccadeGeneratorNode(LeanNode):
         declare_dataclass(self, SaccadeParams)
         declare(self, "initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)
         self.config = watch_parameters(self, _build, self._apply)
+        follow_clock(self)
         self.core: SaccadeGenerator | None = None
         self.guard = InputGuard(self)
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()

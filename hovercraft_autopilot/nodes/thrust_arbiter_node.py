@@ -56,6 +56,7 @@ from hovercraft_autopilot.nodes.common import (
     declare,
     declare_dataclass,
     descriptor,
+    follow_clock,
     run_node,
     watch_parameters,
 )
@@ -172,6 +173,16 @@ class ThrustArbiterNode(LeanNode):
         self.create_timer(c.control_period, self._on_period)
         self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
                           clock=self._steady)
+        follow_clock(self, self._on_clock_switch)
+
+    def _on_clock_switch(self) -> None:
+        """Wall clock -> simulated time: forget what was stamped with the wall clock (the
+        watchdog's zero commands), or every simulated stamp would look old."""
+        self.core = self.config.arbiter()
+        self._last_trigger = None
+        self._clock_ref = None
+        self.last_ns = None
+        self._last_out = ()
 
     def _declare(self) -> None:
         period = declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
