@@ -90,6 +90,7 @@
     k_psi: 4.0  # outer heading loop gain K_psi
     max_yaw_rate: 0.8726646259971648  # yaw-rate set-point limit (section 5.3) [rad/s]
     tau1: 0.33  # inner rate PI zero tau_1 [s]
+    sensor_tolerance: 0.005  # largest stamp difference between a compass reading and the gyro reading paired with it [s]
     u_psi_max: 1.0  # yaw control saturation |u_psi|
     thrusters:
       arm: 0.095  # moment arm r of the rear thrusters [m]

@@ -45,7 +45,7 @@ ROS_ONLY = {
     "start_setpoint", "seed", "duration", "lockstep_timeout", "command_timeout",
     "initial_setpoint", "control_period", "inputs", "locks", "namespace",
     "start_timeout", "start_delay", "wait_for_graph", "wait_for_intersaccadic", "paused",
-    "stall_timeout", "input_names", "lock_names",
+    "stall_timeout", "input_names", "lock_names", "sensor_tolerance",
 }
 #: parameters a node repeats from another node's section (the batch runner reads them there)
 REPEATED = {"intersaccadic": {"saccade_end_error"}}

@@ -59,22 +59,119 @@ _INT_MAX = 2**62
 # --- nodes ---------------------------------------------------------------------------------
 
 class LeanNode(Node):
-    """A Node whose publishers and subscriptions carry no default QoS-event handlers.
+    """A Node whose publishers and subscriptions carry no default QoS-event handlers, and
+    that checks its endpoints' QoS against the graph instead.
 
     rclpy adds two event handlers (incompatible QoS, incompatible type) to every endpoint,
     and the executor rebuilds its wait set with all of them at every wake-up: for the
-    simulator's 16 endpoints that was most of a control tick's CPU time.  Without them a
-    QoS mismatch is not logged by the node (``ros2 topic info -v`` still shows it).
+    simulator's 16 endpoints that was most of a control tick's CPU time.  Instead, every
+    ``qos_check_period`` [s] of wall time the node compares the QoS of each of its endpoints
+    with the endpoints the graph shows on the same topic and logs each incompatibility once
+    (a warning naming the topic, the other node and the policies; also kept in
+    :attr:`qos_warnings`).  A sensor subscription (:meth:`create_sensor_subscription`) that
+    finds a best-effort publisher (a driver using ``SensorDataQoS``) is made best effort,
+    so that it receives from both kinds of publisher.
     """
+
+    def __init__(self, *args: Any, qos_check_period: float = 0.5, **kwargs: Any) -> None:
+        self._endpoints: list[list[Any]] = []     # [kind, endpoint, sensor callback or None]
+        self.qos_warnings: list[str] = []
+        self._qos_seen: set[tuple[str, str, str]] = set()
+        super().__init__(*args, **kwargs)
+        self.create_timer(qos_check_period, self._check_qos,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
-        return super().create_publisher(*args, **kwargs)
+        pub = super().create_publisher(*args, **kwargs)
+        self._endpoints.append(["publisher", pub, None])
+        return pub
 
     def create_subscription(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("event_callbacks",
                           SubscriptionEventCallbacks(use_default_callbacks=False))
-        return super().create_subscription(*args, **kwargs)
+        sub = super().create_subscription(*args, **kwargs)
+        self._endpoints.append(["subscription", sub, None])
+        return sub
+
+    def create_sensor_subscription(self, msg_type: type, topic: str,
+                                   callback: Callable[[Any], None]) -> Any:
+        """A sensor input: reliable (QOS_DEFAULT) while its publishers are, best effort
+        (keep last 10) once a best-effort publisher shows up.  Returns the subscription
+        (another object after such a change)."""
+        sub = self.create_subscription(msg_type, topic, callback, QOS_DEFAULT)
+        self._endpoints[-1][2] = (msg_type, topic, callback)
+        return sub
+
+    def _check_qos(self) -> None:
+        """Compare each endpoint's QoS with the other side's on the graph (see the class)."""
+        for entry in list(self._endpoints):
+            kind, endpoint, sensor = entry
+            topic = endpoint.topic_name
+            mine = endpoint.qos_profile
+            if kind == "publisher":
+                others = self.get_subscriptions_info_by_topic(topic)
+                pairs = [(mine, o.qos_profile, o) for o in others]
+            else:
+                others = self.get_publishers_info_by_topic(topic)
+                pairs = [(o.qos_profile, mine, o) for o in others]
+            for offered, requested, other in pairs:
+                if other.node_name == self.get_name() and \
+                        other.node_namespace == self.get_namespace():
+                    continue
+                problem = _incompatible(offered, requested)
+                if problem is None:
+                    continue
+                if sensor is not None and problem == "reliability":
+                    self._make_best_effort(entry, other)
+                    break
+                key = (topic, f"{other.node_namespace}/{other.node_name}", problem)
+                if key in self._qos_seen:
+                    continue
+                self._qos_seen.add(key)
+                side = "subscription" if kind == "publisher" else "publisher"
+                self._qos_warn(
+                    f"QoS incompatible on {topic}: the {side} of {key[1]} "
+                    f"{_policy(offered if kind == 'subscription' else requested, problem)}, "
+                    f"this {kind} "
+                    f"{_policy(requested if kind == 'subscription' else offered, problem)}: "
+                    "no message passes between them")
+
+    def _make_best_effort(self, entry: list[Any], other: Any) -> None:
+        msg_type, topic, callback = entry[2]
+        old = entry[1]
+        self._qos_warn(f"QoS: {other.node_namespace.rstrip('/')}/{other.node_name} publishes "
+                       f"{old.topic_name} best effort: subscribing best effort")
+        best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT,
+                                 durability=DurabilityPolicy.VOLATILE)
+        sub = Node.create_subscription(
+            self, msg_type, topic, callback, best_effort,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        self.destroy_subscription(old)
+        entry[1] = sub
+        entry[2] = None
+
+    def _qos_warn(self, text: str) -> None:
+        self.qos_warnings.append(text)
+        self.get_logger().warn(text)
+
+
+def _incompatible(offered: QoSProfile, requested: QoSProfile) -> str | None:
+    """The policy that keeps a publisher offering ``offered`` from a subscription requesting
+    ``requested`` (DDS request-versus-offered rules for reliability and durability)."""
+    if requested.reliability == ReliabilityPolicy.RELIABLE and \
+            offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+        return "reliability"
+    if requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and \
+            offered.durability == DurabilityPolicy.VOLATILE:
+        return "durability"
+    return None
+
+
+def _policy(qos: QoSProfile, policy: str) -> str:
+    value = qos.reliability if policy == "reliability" else qos.durability
+    return f"is {value.name.lower()}"
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -208,6 +305,7 @@ class InputGuard:
         self._throttle = throttle
         self._loggers: dict[str, Any] = {}
         self.dropped: dict[str, int] = {}
+        self.warned: dict[str, int] = {}       #: warnings (throttled or not) per key
 
     def drop(self, topic: str, reason: str) -> None:
         """Record and report one dropped message on ``topic``."""
@@ -221,6 +319,7 @@ class InputGuard:
 
     def warn(self, key: str, text: str) -> None:
         """A throttled warning that is not about a dropped message (``key`` throttles)."""
+        self.warned[key] = self.warned.get(key, 0) + 1
         logger = self._loggers.get(key)
         if logger is None:
             logger = self._loggers[key] = self._node.get_logger().get_child(key)
@@ -247,10 +346,10 @@ class OpticFlowInput:
         self._pending: dict[int, list[float | None]] = {}
         self._max_pending = pending
         self.last_ns: int | None = None
-        self.subscriptions = [
-            node.create_subscription(Range, facet_topic(name),
-                                     self._callback(i, facet_topic(name)), QOS_DEFAULT)
-            for i, name in enumerate(FACET_NAMES)]
+        create = node.create_sensor_subscription if isinstance(node, LeanNode) else \
+            (lambda t, topic, cb: node.create_subscription(t, topic, cb, QOS_DEFAULT))
+        self.subscriptions = [create(Range, facet_topic(name), self._callback(i, facet_topic(name)))
+                              for i, name in enumerate(FACET_NAMES)]
 
     def _callback(self, index: int, topic: str) -> Callable[[Range], None]:
         def callback(m: Range) -> None:

@@ -1,7 +1,13 @@
 """``heading_lock`` node: the cascade heading controller (paper section 2.3) over ROS topics.
 
-Subscribes to ``imu`` (gyro), ``compass`` and ``heading_setpoint``; once the three readings
-of one control tick (the same stamp t) are in hand, runs
+Subscribes to ``imu`` (gyro), ``compass`` and ``heading_setpoint``.  A control tick is the
+stamp t of a compass reading; the saccade generator stamps its set-point like the compass
+reading it answers.  Once the compass reading and the set-point of t are in hand, the gyro
+reading nearest to t is paired with them: the one stamped t exactly (the simulator stamps
+its sensors alike), or else the nearest of the newest one stamped before t and the first
+one stamped after t (so the node waits for that one), provided it lies within
+``sensor_tolerance`` of t; otherwise the tick is skipped with a throttled warning naming
+both stamps (no command: the arbiter's watchdog then commands zero thrust).  It runs
 :meth:`~hovercraft_autopilot.heading_lock.HeadingLock.update` once and publishes
 ``heading_lock/cmd``: a WrenchStamped stamped t with only ``torque.z`` = 2 K_T U_batt r u_psi
 [N m] (base_link).  Each tick is computed once; readings older than the last computed tick
@@ -11,7 +17,8 @@ same command.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,10 +39,15 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec
+from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
+from hovercraft_autopilot.timing import ns_to_seconds
 
 CONTROL_PERIOD = ParamSpec("control period: the heading lock's sample time", "s", 1e-4, 1.0)
+SENSOR_TOLERANCE = ParamSpec("largest stamp difference between a compass reading and the gyro "
+                             "reading paired with it", "s", 0.0, 1.0)
+#: gyro readings kept for pairing (0.16 s at 200 Hz)
+GYRO_DEPTH = 32
 
 
 @dataclass(frozen=True)
@@ -45,12 +57,32 @@ class HeadingLockConfig:
     heading_lock: HeadingLockParams
     thrusters: ThrusterParams
     control_period: float
+    sensor_tolerance: float
 
 
 def _build(get: Callable[[str], Any]) -> HeadingLockConfig:
+    check_value("heading_lock", "sensor_tolerance", get("sensor_tolerance"), SENSOR_TOLERANCE)
     return HeadingLockConfig(build_dataclass(HeadingLockParams, get),
                              build_dataclass(ThrusterParams, get, "thrusters."),
-                             float(get("control_period")))
+                             float(get("control_period")), float(get("sensor_tolerance")))
+
+
+def nearest(gyro: Sequence[tuple[int, float]],
+            t_ns: int) -> tuple[tuple[int, float] | None, bool]:
+    """The gyro reading (stamp [ns], yaw rate) nearest to ``t_ns`` among readings in stamp
+    order: the one stamped ``t_ns``, else the nearer of the newest before and the first
+    after it (the earlier one on a tie); and whether that is final (a reading at or after
+    ``t_ns`` has come).  Not final: the newest before (or None)."""
+    before = None
+    for reading in gyro:
+        if reading[0] == t_ns:
+            return reading, True
+        if reading[0] > t_ns:
+            if before is None or reading[0] - t_ns < t_ns - before[0]:
+                return reading, True
+            return before, True
+        before = reading
+    return before, False
 
 
 class HeadingLockNode(LeanNode):
@@ -61,16 +93,19 @@ class HeadingLockNode(LeanNode):
         declare_dataclass(self, HeadingLockParams)
         declare_dataclass(self, ThrusterParams, "thrusters.")
         declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
+        declare(self, "sensor_tolerance", 0.005, SENSOR_TOLERANCE)
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
         self.core = HeadingLock(self.config.heading_lock)
         self.guard = InputGuard(self)
-        self._inputs: dict[int, dict[str, float]] = {}
+        self._inputs: dict[int, dict[str, float]] = {}     # tick -> compass, set-point
+        self._gyro: deque[tuple[int, float]] = deque(maxlen=GYRO_DEPTH)
         self.last_ns: int | None = None
         self._last_msg: WrenchStamped | None = None
+        self.unpaired = 0          #: ticks skipped for want of a gyro reading near enough
         self.pub = self.create_publisher(WrenchStamped, "heading_lock/cmd", QOS_DEFAULT)
-        self.create_subscription(Imu, "imu", self._on_imu, QOS_DEFAULT)
-        self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
+        self.create_sensor_subscription(Imu, "imu", self._on_imu)
+        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
         self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                  QOS_DEFAULT)
 
@@ -86,7 +121,13 @@ class HeadingLockNode(LeanNode):
         if value is None:
             self.guard.drop("imu", reason)
             return
-        self._store(time_ns(m.header.stamp), "yaw_rate", value)
+        ns = time_ns(m.header.stamp)
+        if self._gyro and ns <= self._gyro[-1][0]:
+            self.guard.drop("imu", f"stamp {ns_to_seconds(ns)!r} s is not newer than the last "
+                            "reading")
+            return
+        self._gyro.append((ns, value))
+        self._run_ready()
 
     def _on_compass(self, m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)
@@ -107,18 +148,38 @@ class HeadingLockNode(LeanNode):
             if ns == self.last_ns and key == "setpoint" and self._last_msg is not None:
                 self.pub.publish(self._last_msg)     # the tick again: the same answer
             return
-        row = self._inputs.setdefault(ns, {})
-        row[key] = value
-        if len(row) < 3:
-            if len(self._inputs) > 8:
-                del self._inputs[min(self._inputs)]
-            return
+        self._inputs.setdefault(ns, {})[key] = value
+        if len(self._inputs) > 8:
+            del self._inputs[min(self._inputs)]
+        self._run_ready()
+
+    def _run_ready(self) -> None:
+        """Compute the ticks whose compass reading, set-point and gyro pairing are known, in
+        stamp order."""
+        tolerance_ns = round(self.config.sensor_tolerance * 1e9)
+        complete = [ns for ns, row in self._inputs.items() if len(row) == 2]
+        for ns in sorted(complete):
+            gyro, final = nearest(self._gyro, ns)
+            if not final and max(complete) - ns <= tolerance_ns:
+                return                      # the first reading after the tick is still due
+            # Not final but a compass reading stamped more than the tolerance later is in:
+            # a gyro reading that has not come by now is lost or silent.
+            row = self._inputs.pop(ns)
+            if gyro is None or abs(gyro[0] - ns) > tolerance_ns:
+                self.unpaired += 1
+                near = "none" if gyro is None else f"{ns_to_seconds(gyro[0])!r} s"
+                self.guard.warn("unpaired", f"no imu reading within {self.config.sensor_tolerance}"
+                                f" s of the compass reading stamped {ns_to_seconds(ns)!r} s "
+                                f"(nearest: {near}): no command for this tick")
+                continue
+            self._compute(ns, row["setpoint"], row["heading"], gyro[1])
+
+    def _compute(self, ns: int, setpoint: float, heading: float, yaw_rate: float) -> None:
         for old in [s for s in self._inputs if s <= ns]:
             del self._inputs[old]
         self.last_ns = ns
         c = self.config
-        u_psi = self.core.update(row["setpoint"], row["heading"], row["yaw_rate"],
-                                 c.control_period)
+        u_psi = self.core.update(setpoint, heading, yaw_rate, c.control_period)
         self._last_msg = wrench_msg(ns, to_command(0.0, 0.0, u_psi, c.thrusters))
         self.pub.publish(self._last_msg)
 

@@ -84,7 +84,7 @@ class IntersaccadicNode(LeanNode):
         self.pub = self.create_publisher(WrenchStamped, "intersaccadic/cmd", QOS_DEFAULT)
         self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                  QOS_DEFAULT)
-        self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
+        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
         self._last_msg: WrenchStamped | None = None
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
 

@@ -86,7 +86,7 @@ class SaccadeGeneratorNode(LeanNode):
         self.pub_setpoint = self.create_publisher(Vector3Stamped, "heading_setpoint",
                                                   QOS_DEFAULT)
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
-        self.create_subscription(Vector3Stamped, "compass", self._on_compass, QOS_DEFAULT)
+        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
 
     def _apply(self, config: SaccadeConfig) -> None:
         """New thresholds take effect at the next reading."""

@@ -1,0 +1,167 @@
+"""The driver contract of a real hovercraft (msg_conventions.md, "Driver contract").
+
+A fake driver publishes what real sensors would: a gyro and a compass stamped by their own
+clocks (other rates, offsets), an eye driver that publishes best effort (SensorDataQoS), a
+sensor that goes silent.  The autopilot nodes must pair the readings by nearest stamp
+within the stated tolerance, warn when they do not pair, receive best-effort sensors, log a
+QoS incompatibility and fail safe to zero thrust.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from ros_harness import ros_harness
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, Range
+from std_msgs.msg import Bool, String
+
+from hovercraft_autopilot.facets import FACET_NAMES
+from hovercraft_autopilot.messages import clock_msg, imu_msg, range_msg, time_ns, yaw_msg
+from hovercraft_autopilot.nodes.common import QOS_LATCHED
+from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode, nearest
+from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
+
+pytestmark = pytest.mark.ros
+
+T0 = 1_000_000_000
+MS = 1_000_000
+DEG = math.pi / 180.0
+#: Section 2.2: 2 K_T U_batt r [N m per unit u_psi]; the first PI sample from rest (see
+#: test_nodes.py): u = K_1 (tau_1 + dt / 2) K_psi K_c e, plus -K_1 (tau_1 + dt/2) K_g r
+YAW_GAIN = 2 * 0.094 * 8.2 * 0.095
+K_C, K_G = 9.17e-3 / DEG, 5e-3 / DEG
+
+
+def test_nearest_reading_rules() -> None:
+    gyro = [(10, 0.1), (20, 0.2), (30, 0.3)]
+    assert nearest(gyro, 20) == ((20, 0.2), True)
+    assert nearest(gyro, 24) == ((20, 0.2), True)
+    assert nearest(gyro, 26) == ((30, 0.3), True)
+    assert nearest(gyro, 25) == ((20, 0.2), True), "a tie goes to the earlier reading"
+    assert nearest(gyro, 31) == ((30, 0.3), False), "the next reading may be nearer"
+    assert nearest(gyro, 5) == ((10, 0.1), True)
+    assert nearest([], 5) == (None, False)
+
+
+@pytest.mark.parametrize(("gyro_period_ms", "gyro_offset_ms"), [(5, 1), (10, 3), (10, -4)],
+                         ids=["200Hz+1ms", "100Hz+3ms", "100Hz-4ms"])
+def test_heading_lock_pairs_a_gyro_of_another_rate_and_offset(gyro_period_ms: int,
+                                                              gyro_offset_ms: int) -> None:
+    with ros_harness() as h:
+        node = h.add(HeadingLockNode(context=h.context))
+        imu = h.publisher(Imu, "imu", qos_profile_sensor_data)
+        compass = h.publisher(Vector3Stamped, "compass")
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        out = h.collect(WrenchStamped, "heading_lock/cmd")
+        h.connect(compass, setpoint)
+        h.connect(imu)                                 # once the node went best effort
+        ticks = [T0 + k * 10 * MS for k in range(10)]
+        g = T0 + gyro_offset_ms * MS
+        for t in ticks:
+            # The gyro reads r = 0.02 rad/s, except the one reading nearest to tick 5
+            # (0.5 rad/s): the command of tick 5 shows which reading was paired.
+            while g <= t + 10 * MS:
+                near5 = abs(g - ticks[5]) <= gyro_period_ms * MS / 2 and g - ticks[5] != \
+                    gyro_period_ms * MS / 2
+                imu.publish(imu_msg(g, 0.5 if near5 else 0.02))
+                g += gyro_period_ms * MS
+            h.spin_for(0.005)
+            compass.publish(yaw_msg(t, 0.30))
+            setpoint.publish(yaw_msg(t, 0.30))
+            h.spin_for(0.01)
+        assert h.spin_until(lambda: len(out) == len(ticks)), \
+            f"{len(out)} commands for {len(ticks)} ticks; warnings {node.guard.warned}"
+        assert [time_ns(m.header.stamp) for m in out] == ticks
+        assert node.unpaired == 0
+        torques = [m.wrench.torque.z for m in out]
+        # zero heading error, a positive yaw rate: a negative torque, larger at tick 5
+        assert all(tz < 0 for tz in torques)
+        assert torques[5] < 5 * torques[4] < 0
+        assert any("best effort" in w for w in node.qos_warnings)
+
+
+def test_heading_lock_warns_when_the_gyro_is_beyond_the_tolerance() -> None:
+    with ros_harness() as h:
+        node = h.add(HeadingLockNode(context=h.context))
+        imu, compass = h.publisher(Imu, "imu"), h.publisher(Vector3Stamped, "compass")
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        out = h.collect(WrenchStamped, "heading_lock/cmd")
+        h.connect(imu, compass, setpoint)
+        for k in range(3):
+            t = T0 + k * 30 * MS                        # a 33 Hz compass, a gyro 6 ms after
+            imu.publish(imu_msg(t + 6 * MS, 0.0))       # it: beyond the 5 ms tolerance
+            compass.publish(yaw_msg(t, 0.30))
+            setpoint.publish(yaw_msg(t, 0.30))
+            h.spin_for(0.02)
+        assert h.spin_until(lambda: node.unpaired >= 2)
+        assert out == []
+        assert node.guard.warned.get("unpaired", 0) >= 2
+
+
+def test_best_effort_eye_driver_reaches_the_intersaccadic_node() -> None:
+    with ros_harness() as h:
+        node = h.add(IntersaccadicNode(context=h.context))
+        eye = [h.publisher(Range, f"eye/{n}", qos_profile_sensor_data) for n in FACET_NAMES]
+        compass = h.publisher(Vector3Stamped, "compass", qos_profile_sensor_data)
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        out = h.collect(WrenchStamped, "intersaccadic/cmd")
+        h.connect(*eye, compass, setpoint)
+        for k in range(3):
+            t = T0 + k * 83 * MS
+            for i, pub in enumerate(eye):
+                pub.publish(range_msg(t, i, 0.0, 0.01, 0.0, 10.0, 0.0))
+            for pub in (compass, setpoint):
+                pub.publish(yaw_msg(t + MS, 90 * DEG))
+            h.spin_for(0.02)
+        assert h.spin_until(lambda: len(out) >= 2), "best-effort sensors delivered nothing"
+        warned = " ".join(node.qos_warnings)
+        assert "eye/left_15" in warned and "compass" in warned
+
+
+def test_a_qos_incompatibility_is_logged_naming_the_topic() -> None:
+    with ros_harness() as h:
+        node = h.add(ThrustArbiterNode(context=h.context))
+        # A latched subscriber cannot hear a volatile publisher: cmd_wrench is volatile.
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        h.collect(WrenchStamped, "cmd_wrench", latched)
+        assert h.spin_until(lambda: any("cmd_wrench" in w for w in node.qos_warnings))
+        text = next(w for w in node.qos_warnings if "cmd_wrench" in w)
+        assert "/probe" in text and "transient_local" in text and "volatile" in text
+
+
+def test_a_silent_gyro_gives_zero_thrust() -> None:
+    sim_time = [Parameter("use_sim_time", value=True)]
+    with ros_harness() as h:
+        h.add(HeadingLockNode(context=h.context, parameter_overrides=sim_time))
+        h.add(ThrustArbiterNode(context=h.context, parameter_overrides=sim_time))
+        clock = h.publisher(Clock, "/clock")
+        imu, compass = h.publisher(Imu, "imu"), h.publisher(Vector3Stamped, "compass")
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        lock = h.publisher(Bool, "saccade/active")
+        cmds = h.collect(WrenchStamped, "cmd_wrench")
+        active = h.collect(String, "thrust_arbiter/active", QOS_LATCHED)
+        h.connect(clock, imu, compass, setpoint, lock)
+        lock.publish(Bool(data=False))
+        silent_from = T0 + 5 * 10 * MS
+        for k in range(12):
+            t = T0 + k * 10 * MS
+            clock.publish(clock_msg(t))
+            if t < silent_from:
+                imu.publish(imu_msg(t + MS, 0.0))
+            compass.publish(yaw_msg(t, 0.30))
+            setpoint.publish(yaw_msg(t, 0.40))
+            h.spin_for(0.03)
+        h.spin_for(0.1)
+        live = [m for m in cmds if m.wrench.torque.z != 0.0]
+        assert live, "the paired ticks command a torque"
+        late = [m for m in cmds if time_ns(m.header.stamp) > silent_from]
+        assert late and all(m.wrench.torque.z == 0.0 and m.wrench.force.x == 0.0
+                            for m in late)
+        assert active[-1].data == "idle (heading_lock not live)"
