@@ -331,8 +331,26 @@ def _interface_file(msg_type: str, suffix: str) -> Path:
     return share / "msg" / f"{name}{suffix}"
 
 
+#: Definitions (.msg text, RIHS01 type hash) of message types that bags carry but the ROS
+#: wheels on PyPI lack: used only when the package is not installed (a full ROS 2 install
+#: has its own).  tf2_msgs/msg/TFMessage is Jazzy's tf2_msgs/msg/TFMessage.msg; its hash is
+#: that of Jazzy's type description (checked in test/test_tf.py against rosbags').
+FALLBACK_DEFINITIONS: dict[str, tuple[str, str]] = {
+    "tf2_msgs/msg/TFMessage": (
+        "geometry_msgs/TransformStamped[] transforms\n",
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"),
+}
+
+
+#: BagReader.messages: the topic's type is TFMessage, decoded by hovercraft_sim.tf
+_TF_MESSAGE: type = type("TFMessageDecodedInPython", (), {})
+
+
 @functools.cache
 def _msg_file_text(package: str, name: str) -> str:
+    fallback = FALLBACK_DEFINITIONS.get(f"{package}/msg/{name}")
+    if fallback is not None and _share_dir(package) is None:
+        return fallback[0]
     path = _interface_file(f"{package}/{name}", ".msg")
     try:
         return path.read_bytes().decode("utf-8")
@@ -396,6 +414,9 @@ def message_definition(msg_type: str) -> str:
 
 @functools.cache
 def _type_hash_of(full_type: str) -> str:
+    fallback = FALLBACK_DEFINITIONS.get(full_type)
+    if fallback is not None and _share_dir(_split_type(full_type)[0]) is None:
+        return fallback[1]
     path = _interface_file(full_type, ".json")
     try:
         description = json.loads(path.read_text(encoding="utf-8"))
@@ -1117,7 +1138,18 @@ class BagReader:
                 try:
                     cls = self._classes[topic] = _message_class(_full_type(msg_type))
                 except BagError as e:
-                    raise BagError(f"{self.path}: topic {topic!r}: {e}") from e
+                    if _full_type(msg_type) != "tf2_msgs/msg/TFMessage":
+                        raise BagError(f"{self.path}: topic {topic!r}: {e}") from e
+                    cls = self._classes[topic] = _TF_MESSAGE
+            if cls is _TF_MESSAGE:      # tf2_msgs is not among the ROS wheels: decode here
+                from hovercraft_sim.tf import tf_message_from_cdr
+
+                try:
+                    yield topic, log_time, tf_message_from_cdr(data)
+                except ValueError as e:
+                    raise BagError(f"{self.path}: topic {topic!r} at log time {log_time} ns: "
+                                   f"not a tf2_msgs/msg/TFMessage ({e})") from e
+                continue
             if deserialize is None:
                 deserialize = _rclpy_serialization().deserialize_message
             try:

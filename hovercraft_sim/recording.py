@@ -19,9 +19,18 @@ from hovercraft_sim.eye import Eye, delta_phi, of_band
 from hovercraft_sim.flight import FlightResult
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.tf import (
+    TF_TYPE,
+    TRANSFORM_TYPE,
+    StaticTransforms,
+    base_link_msg,
+    facet_msgs,
+    tf_message_cdr,
+)
 
 NAMESPACE = "/hovercraft"
 LATCHED = QosSpec(durability="transient_local", depth=1)
+FACETS_QOS = QosSpec(durability="transient_local", depth=8)
 
 #: (relative topic, type, QoS) of every topic of the graph, in msg_conventions.md's order
 TOPICS: list[tuple[str, str, QosSpec]] = (
@@ -37,8 +46,14 @@ TOPICS: list[tuple[str, str, QosSpec]] = (
        ("lift_fan", "std_msgs/msg/Float64", QosSpec()),
        ("thrust_arbiter/active", "std_msgs/msg/String", LATCHED),
        ("ground_truth/odom", "nav_msgs/msg/Odometry", QosSpec()),
+       ("ground_truth/transform", TRANSFORM_TYPE, QosSpec()),
+       ("facet_transforms", TRANSFORM_TYPE, FACETS_QOS),
        ("walls", "visualization_msgs/msg/MarkerArray", LATCHED),
        ("sim/outcome", "std_msgs/msg/String", LATCHED)])
+#: (global topic, type, QoS) of what a bag holds beside the graph's topics: the transforms
+#: of ``ground_truth/transform`` and ``facet_transforms`` as tf2 has them (hovercraft_sim.tf)
+TF_BAG_TOPICS: list[tuple[str, str, QosSpec]] = [("/tf", TF_TYPE, QosSpec()),
+                                                 ("/tf_static", TF_TYPE, LATCHED)]
 
 
 def full_name(topic: str, namespace: str = NAMESPACE) -> str:
@@ -64,10 +79,14 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
     dphis = [delta_phi(a, sp.eye) for a in FACET_AZIMUTHS]
     names = {t: full_name(t) for t, _, _ in TOPICS}
     with BagWriter(directory, overwrite=overwrite) as bag:
-        for topic, msg_type, qos in TOPICS:
-            bag.add_topic(names[topic], msg_type, qos)
+        for topic, msg_type, qos in (*TOPICS, *TF_BAG_TOPICS):
+            bag.add_topic(names.get(topic, topic), msg_type, qos)
         stamps = [int(s) for s in log.stamp_ns]
         bag.write(names["walls"], walls_marker_array(world, stamps[0]), stamps[0])
+        facets = facet_msgs(stamps[0])
+        for m in facets:
+            bag.write(names["facet_transforms"], m, stamps[0])
+        bag.write("/tf_static", StaticTransforms().add(facets), stamps[0])
         of_rows = {int(k): j for j, k in enumerate(log.of_tick)}
         gyro_var = sp.gyro_noise ** 2
         active_prev = None
@@ -84,6 +103,9 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
             bag.write(names["ground_truth/odom"],
                       msgs.odom_msg(ns, log.x[k], log.y[k], log.psi[k], log.v_f[k], log.v_s[k],
                                  log.r[k]), ns)
+            transform = base_link_msg(ns, log.x[k], log.y[k], log.psi[k])
+            bag.write(names["ground_truth/transform"], transform, ns)
+            bag.write("/tf", tf_message_cdr([transform]), ns)
             bag.write(names["/clock"], msgs.clock_msg(ns), ns)
             bag.write(names["saccade/active"], msgs.bool_msg(bool(log.lock[k])), ns)
             bag.write(names["heading_setpoint"], msgs.yaw_msg(ns, log.setpoint[k]), ns)

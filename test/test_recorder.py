@@ -42,7 +42,7 @@ from hovercraft_sim.nodes.recorder_node import (
     matched_qos,
     select_topics,
 )
-from hovercraft_sim.recording import TOPICS, write_flight_bag
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
 from hovercraft_sim.replay import replay_from_files
 from hovercraft_sim.world import StartPose, load_world
 
@@ -89,7 +89,7 @@ def test_log_clock_waits_for_the_clock_and_never_goes_back() -> None:
 
 def test_graph_topics_cover_the_whole_graph() -> None:
     topics = graph_topics(NS)
-    assert len(topics) == len(TOPICS) == 21
+    assert len(topics) == len(TOPICS) == 23
     assert topics["/clock"][0] == "rosgraph_msgs/msg/Clock"
     assert topics[f"{NS}/walls"][1].durability == "transient_local"
     assert f"{NS}/eye/left_15" in topics
@@ -259,9 +259,16 @@ def check_both_sides(bag: Path, got: dict[str, list[bytes]]) -> dict[str, list]:
     raw: dict[str, list[bytes]] = {}
     for topic, _log, _pub, data in BagReader(bag).raw_messages():
         raw.setdefault(topic, []).append(data)
-    assert set(raw) == {t for t, v in got.items() if v}
+    # /tf and /tf_static: the transforms as tf2 has them, written by the recorder itself
+    assert set(raw) == {t for t, v in got.items() if v} | {"/tf", "/tf_static"}
     for topic, data in raw.items():
-        assert len(got[topic]) <= len(data) and is_subsequence(got[topic], data), topic
+        if topic not in ("/tf", "/tf_static"):
+            assert len(got[topic]) <= len(data) and is_subsequence(got[topic], data), topic
+    poses = [(m.transform.translation.x, m.transform.rotation.z)
+             for m in recorded[f"{NS}/ground_truth/transform"]]
+    assert [(m.transforms[0].transform.translation.x, m.transforms[0].transform.rotation.z)
+             for m in recorded["/tf"]] == poses
+    assert len(recorded["/tf_static"][-1].transforms) == 8
     ticks = sorted({time_ns(m.header.stamp) for m in recorded[f"{NS}/imu"]})
     assert ticks[0] == S and contiguous(ticks)
     for topic in ("compass", "ground_truth/odom"):
@@ -282,7 +289,7 @@ def test_lockstep_graph_run_is_recorded_completely(tmp_path: Path) -> None:
     """At the graph's fastest (lockstep) rate, every message published is in the bag."""
     bag, got, log = recorded_graph_run(tmp_path, "lockstep", 5.0)
     recorded = check_both_sides(bag, got)
-    assert len(recorded) == 21
+    assert len(recorded) == len(TOPICS) + len(TF_BAG_TOPICS) == 25
     assert "recorder: recorded" in log and "lost" not in log
     # The bag replays through the autopilot: every recorded command has its tick.  (Equal
     # values need the graph to have kept the visibility rules, which a node that falls

@@ -92,11 +92,17 @@ class PlayerNode(Node):
         self.player = Player(self.reader, self.options, self._publish, self._publish_clock,
                              ready=self._subscribed)
         self.publishers_by_topic: dict[str, Any] = {}
-        for recorded, published in self.player.topics.items():
+        for recorded, published in list(self.player.topics.items()):
             info = self.reader.topics[recorded]
             try:
                 cls = _message_class(info.msg_type)
             except BagError as e:
+                if info.msg_type.endswith("TFMessage"):
+                    # tf2_msgs is not among the ROS wheels on PyPI: where it is missing,
+                    # nothing here could subscribe to /tf either.
+                    self.get_logger().warn(f"not playing {recorded}: {e}")
+                    del self.player.topics[recorded]
+                    continue
                 raise BagError(f"{self.reader.path}: topic {recorded!r}: {e}") from e
             self.publishers_by_topic[published] = self.create_publisher(
                 cls, published, qos_profile(info.qos))
@@ -128,7 +134,9 @@ class PlayerNode(Node):
         return all(p.get_subscription_count() > 0 for p in self.publishers_by_topic.values())
 
     def _publish(self, topic: str, data: bytes) -> None:
-        self.publishers_by_topic[topic].publish(data)
+        pub = self.publishers_by_topic.get(topic)
+        if pub is not None:
+            pub.publish(data)
 
     def _publish_clock(self, ns: int) -> None:
         assert self._clock_pub is not None

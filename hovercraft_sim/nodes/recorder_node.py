@@ -45,6 +45,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import rclpy
+from geometry_msgs.msg import TransformStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
@@ -56,7 +57,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_sim.bag import BagError, BagWriter, QosSpec, _message_class, message_definition
-from hovercraft_sim.recording import TOPICS, default_bag_dir, full_name
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir, full_name
+from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
 
 #: Chunk size [bytes, uncompressed]: about one second of the graph's data (~170 kB/s).
 CHUNK_SIZE = 160 * 1024
@@ -269,6 +271,9 @@ class RecorderNode(Node):
         self._pending: list[tuple[str, bytes]] = []
         self._last_flush = 0
         self._flush_ns = round(c.max_chunk_duration * 1e9)
+        self._tf_topics = {full_name(t, self.get_namespace().rstrip("/")): tf
+                           for t, tf in TF_TOPICS.items()}
+        self._static = StaticTransforms()
         if c.graph_topics:
             for topic, (msg_type, qos) in graph_topics(self.get_namespace()).items():
                 self._subscribe(topic, msg_type, qos)
@@ -377,10 +382,26 @@ class RecorderNode(Node):
                                   matched_qos(self._offers(topic), fallback=state.qos))
             state.registered = True
         self.writer.write(topic, data, log_ns)
+        tf_topic = self._tf_topics.get(topic)
+        if tf_topic is not None and state.msg_type == TRANSFORM_TYPE:
+            self._write_tf(tf_topic, data, log_ns)
         if self._flush_ns and log_ns - self._last_flush >= self._flush_ns:
             if self._last_flush:
                 self.writer.flush()
             self._last_flush = log_ns
+
+    def _write_tf(self, tf_topic: str, data: bytes, log_ns: int) -> None:
+        """The transform as tf2 has it: one TFMessage on ``/tf`` per transform, and on
+        ``/tf_static`` one with every static transform so far (hovercraft_sim.tf)."""
+        from rclpy.serialization import deserialize_message
+
+        transform = deserialize_message(data, TransformStamped)
+        if tf_topic not in self.writer.counts:
+            qos = next(q for t, _, q in TF_BAG_TOPICS if t == tf_topic)
+            self.writer.add_topic(tf_topic, TF_TYPE, qos)
+        cdr = self._static.add([transform]) if tf_topic == "/tf_static" else \
+            tf_message_cdr([transform])
+        self.writer.write(tf_topic, cdr, log_ns)
 
     def _fail(self, error: BagError) -> None:
         self.error = error

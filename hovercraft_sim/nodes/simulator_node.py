@@ -3,7 +3,8 @@
 A thin adapter over :class:`hovercraft_sim.simulator.Simulator`, the batch runner's
 simulator.  At each control tick k (stamp t_k = clock_origin + k / control_rate) it
 publishes, in this order: the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
-``imu`` (gyro), ``compass``, ``ground_truth/odom`` and ``/clock``.  Then it integrates one
+``imu`` (gyro), ``compass``, ``ground_truth/odom``, ``ground_truth/transform`` (world ->
+base_link) and ``/clock``.  Then it integrates one
 control period with the thrust command (``cmd_wrench``, base_link, N and N m) and the lift
 fan signal (``lift_fan``):
 
@@ -24,8 +25,9 @@ it once its monitor hears the ground truth).
 A flight ends when the craft exits, collides, leaves the world or after ``duration``
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
 latches ``sim/outcome`` and stops: no more sensor readings, the clock holds.  The walls are
-latched on ``walls`` (MarkerArray) at start.  Run alone, it flies the S-turn in realtime
-with zero thrust: every sensor topic at its rate, like turtlesim.
+latched on ``walls`` (MarkerArray) at start, and the 8 static base_link -> facet_*
+transforms on ``facet_transforms`` (:mod:`hovercraft_sim.tf`).  Run alone, it flies the
+S-turn in realtime with zero thrust: every sensor topic at its rate, like turtlesim.
 """
 
 from __future__ import annotations
@@ -35,9 +37,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TransformStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64, String
@@ -74,9 +77,14 @@ from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator
+from hovercraft_sim.tf import base_link_msg, facet_msgs
 from hovercraft_sim.world import StartPose, World, load_world
 
 MODES = ("realtime", "lockstep")
+#: facet_transforms: latched, the 8 static transforms kept for late subscribers
+QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: lockstep: wall time [s] after which tick 0 is published again while its command is missing
 START_RETRY = 0.25
 
@@ -192,6 +200,10 @@ class SimulatorNode(LeanNode):
         self.pub_odom = self.create_publisher(Odometry, "ground_truth/odom", QOS_DEFAULT)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", QOS_DEFAULT)
         self.pub_walls = self.create_publisher(MarkerArray, "walls", QOS_LATCHED)
+        self.pub_tf = self.create_publisher(TransformStamped, "ground_truth/transform",
+                                            QOS_DEFAULT)
+        self.pub_tf_static = self.create_publisher(TransformStamped, "facet_transforms",
+                                                   QOS_FACETS)
         self.pub_outcome = self.create_publisher(String, "sim/outcome", QOS_LATCHED)
         self.sub_cmd = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd,
                                                 QOS_DEFAULT)
@@ -202,6 +214,8 @@ class SimulatorNode(LeanNode):
             self.create_subscription(WrenchStamped, "intersaccadic/cmd", self._on_intersaccadic,
                                      QOS_DEFAULT)
         self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
+        for m in facet_msgs(self.sim.stamp_ns(0)):
+            self.pub_tf_static.publish(m)
         self.get_logger().info(
             f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
@@ -287,6 +301,7 @@ class SimulatorNode(LeanNode):
     def _truth(self, ns: int) -> list[tuple[Any, Any]]:
         s = self.sim.craft.state
         return [(self.pub_odom, odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r)),
+                (self.pub_tf, base_link_msg(ns, s.x, s.y, s.psi)),
                 (self.pub_clock, clock_msg(ns))]
 
     def _step(self, cmd: Command, lift: float | None) -> None:
