@@ -357,6 +357,9 @@ class FlightMonitor:
         self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
+        from hovercraft_autopilot.nodes.diagnostics import DiagnosticsCollector
+
+        self.diagnostics = DiagnosticsCollector(self.node)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -537,7 +540,11 @@ def _run(plan: RunPlan) -> int:
         outcome = _wait_outcome(monitor, children, plan.wall_timeout)
         monitor.spin_until_quiet(0.3)   # the backlog, and the final ground truth
         result = monitor.result(plan, outcome)
+        # the arbiter's counts come once a second: wait for those after the flight
+        monitor.diagnostics.wait_for_update(monitor.spin, ("simulator: control deadlines",
+                                                           "thrust_arbiter: watchdog"), 2.0)
         print(result.summary())
+        print(monitor.diagnostics.summary())
         _report_speed(monitor, plan.mode)
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)

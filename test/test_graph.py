@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -90,6 +91,10 @@ def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> No
     batch = fly(world, start, seed=0, duration=duration)
     assert proc.returncode == (0 if batch.outcome == "exited" else 1), proc.stderr
     assert batch.summary() in proc.stdout
+    # /diagnostics: a run equal to the batch runner's had no trip and missed no deadline
+    assert "watchdog trips: 0 (stalls: 0)" in proc.stdout
+    assert re.search(r"missed control deadlines: 0 of \d+ ticks \(0 at zero thrust\)",
+                     proc.stdout), proc.stdout
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]
     rows = [tuple(float(v) for v in line.split(",")) for line in lines]
     log = batch.log
@@ -135,6 +140,9 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
     assert time_ns(clock[-1].clock) > last + 10**9, "the simulator keeps running"
     assert proc.returncode == 1, stderr
     assert "outcome: timed_out after 8.00 s" in stdout
+    # one watchdog trip per tick without heading_lock: its summary line says so
+    trips = int(re.search(r"watchdog trips: (\d+)", stdout).group(1))
+    assert trips >= (8.0 - 3.5) * 100 * 0.9, stdout
 
 
 @pytest.mark.slow

@@ -18,6 +18,10 @@ is not).  A message of a non-strict input stamped t triggers an arbitration at t
 another rate, the 12 Hz intersaccadic command) is used from the next arbitration on.  The
 winning sources go to ``thrust_arbiter/active`` (latched, on change).
 
+Diagnostics (``/diagnostics``, 1 Hz): ``thrust_arbiter: watchdog`` counts the watchdog's
+trips (zero commands because the triggering input was late) and stalls; WARN after a trip
+in the last second, ERROR while a required input is not live.
+
 Fail safe: a timer on the node's clock (simulated time with use_sim_time) arbitrates at
 every control period in which no triggering command has come for longer than the shortest
 trigger timeout, so a dead heading lock gives zero thrust within two control periods; when
@@ -60,6 +64,7 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_signal
 from hovercraft_autopilot.timing import ns_to_seconds
@@ -174,6 +179,14 @@ class ThrustArbiterNode(LeanNode):
         self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
                           clock=self._steady)
         follow_clock(self, self._on_clock_switch)
+        self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0}, level=self._level)
+        self.diagnostics = DiagnosticsPublisher(self, [self.watchdog])
+
+    def _level(self, window: dict[str, int]) -> int:
+        """ERROR while a required input is not live, WARN after a trip in the period."""
+        if self.active.startswith("idle (") and self.active != "idle (shut down)":
+            return ERROR
+        return WARN if any(window.values()) else OK
 
     def _on_clock_switch(self) -> None:
         """Wall clock -> simulated time: forget what was stamped with the wall clock (the
@@ -273,15 +286,17 @@ class ThrustArbiterNode(LeanNode):
                 self._arbitrate(ns)
         return callback
 
-    def _arbitrate(self, ns: int) -> None:
-        """Arbitrate at ``ns`` [ns] and publish lift fan, command and active sources."""
+    def _arbitrate(self, ns: int) -> bool:
+        """Arbitrate at ``ns`` [ns] and publish lift fan, command and active sources;
+        False when ``ns`` is not newer than the last arbitration."""
         if self.last_ns is not None and ns <= self.last_ns:
-            return
+            return False
         t = ns_to_seconds(ns)
         for name, engaged in self._locks.items():
             self.core.set_lock(name, t, engaged)
         result = self.core.arbitrate(t)
         self._publish(ns, result.command, result.describe())
+        return True
 
     def _publish(self, ns: int, cmd: Command, active: str) -> None:
         th = self.config.thrusters
@@ -305,8 +320,8 @@ class ThrustArbiterNode(LeanNode):
         if self._clock_ref is None:
             self._clock_ref = now
         ref = self._last_trigger if self._last_trigger is not None else self._clock_ref
-        if now - ref > self.trigger_timeout:
-            self._arbitrate(now_ns)
+        if now - ref > self.trigger_timeout and self._arbitrate(now_ns):
+            self.watchdog.add("trips")
 
     def _on_stall_check(self) -> None:
         """Wall-clock watchdog: one zero command once every command has stopped."""
@@ -314,6 +329,7 @@ class ThrustArbiterNode(LeanNode):
         if self._last_cmd == ZERO or idle < self.config.stall_timeout:
             return
         self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust")
+        self.watchdog.add("stalls")
         self._publish_zero("idle (stalled)")
 
     def _publish_zero(self, active: str) -> None:

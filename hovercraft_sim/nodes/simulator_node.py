@@ -19,6 +19,12 @@ fan signal (``lift_fan``):
   second time 0.25 s later (and again while its command is missing), exactly as built, for
   a node that matched late: every node answers a repeated stamp as it did the first time.
 
+Diagnostics (``/diagnostics``, 1 Hz and at the end): ``simulator: control deadlines``
+counts the ticks stepped without their own command (realtime: an older command, or zero
+thrust past ``command_timeout``; lockstep: a ``lockstep_timeout``), from the first command
+on; ``simulator: optic flow range`` counts per facet the readings below the facet's band
+(reads 0) and saturated (reads ``max_range``); WARN on a saturation.
+
 ``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
 it once its monitor hears the ground truth).
 
@@ -71,10 +77,11 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.params import ParamSpec, check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
-from hovercraft_sim.eye import of_band
+from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator
 from hovercraft_sim.tf import base_link_msg, facet_msgs
@@ -145,6 +152,30 @@ class SimulatorConfig:
     start_delay: float
     duration: float
     paused: bool
+
+
+def _deadline_level(window: dict[str, int]) -> int:
+    return ERROR if window.get("zero_thrust") else WARN if window.get("missed") else OK
+
+
+def _deadline_message(window: dict[str, int]) -> str:
+    return (f"{window.get('missed', 0)} of {window.get('ticks', 0)} ticks without their own "
+            f"command ({window.get('zero_thrust', 0)} at zero thrust)")
+
+
+def _of_level(window: dict[str, int]) -> int:
+    """WARN when a facet saturated (the flow, hence the nearness, is underestimated); a
+    reading below the band ("no flow detected": no wall in sight, or too slow) is normal."""
+    return WARN if any(v for k, v in window.items() if k.endswith("_saturated")) else OK
+
+
+def _of_message(window: dict[str, int]) -> str:
+    out = []
+    for kind, text in (("saturated", "saturated"), ("below", "below the band")):
+        facets = [k[:-len(kind) - 1] for k, v in window.items() if k.endswith(kind) and v]
+        if facets:
+            out.append(f"{text}: {', '.join(facets)}")
+    return "; ".join(out) or "every facet within its band"
 
 
 def _build(get: Callable[[str], Any]) -> SimulatorConfig:
@@ -220,6 +251,12 @@ class SimulatorNode(LeanNode):
             f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
             f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
+        self.deadlines = Counter("control deadlines", {"ticks": 0, "missed": 0, "zero_thrust": 0},
+                                 level=_deadline_level, message=_deadline_message)
+        self.of_range = Counter("optic flow range", {f"{n}_{k}": 0 for n in FACET_NAMES
+                                                     for k in ("below", "saturated")},
+                                level=_of_level, message=_of_message)
+        self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range])
         self._timer = None
         if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
             self._start()
@@ -284,6 +321,11 @@ class SimulatorNode(LeanNode):
             dphi = self.sim.eye.dphi
             for i, pub in enumerate(self.pub_eye):
                 lo, hi = self._bands[i]
+                status = frame.of_status[i] if frame.of_status is not None else Reading.OK
+                if status == Reading.TOO_FAST:
+                    self.of_range.add(f"{FACET_NAMES[i]}_saturated")
+                elif status != Reading.OK:
+                    self.of_range.add(f"{FACET_NAMES[i]}_below")
                 out.append((pub, range_msg(ns, i, frame.of[i], dphi[i], lo, hi, variance[i])))
         self._eye_tick = frame.of is not None
         out.append((self.pub_imu, imu_msg(ns, frame.yaw_rate, self._imu_variance)))
@@ -308,6 +350,7 @@ class SimulatorNode(LeanNode):
         """Integrate the current control period, then publish the next tick or the end."""
         nominal = self.config.sim.hovercraft.thrusters.lift_fan_nominal
         outcome = self.sim.step(cmd, nominal if lift is None else lift)
+        self.deadlines.add("ticks")
         if outcome is None and self._n_ticks is not None and self.sim.k >= self._n_ticks:
             outcome = "timed_out"
         if outcome is None:
@@ -320,6 +363,7 @@ class SimulatorNode(LeanNode):
         for pub, msg in self._truth(self.sim.stamp_ns()):
             pub.publish(msg)
         self.pub_outcome.publish(string_msg(outcome))
+        self.diagnostics.publish()
         self.get_logger().info(f"flight ended: {outcome} after "
                                f"{self.sim.k / self.config.sim.control_rate:.2f} s")
 
@@ -331,6 +375,11 @@ class SimulatorNode(LeanNode):
         if self._wrench is not None and \
                 ns_to_seconds(now - self._wrench[0]) <= self.config.command_timeout:
             cmd, lift = self._wrench[1], self._lift
+            if self._wrench[0] < now:
+                self.deadlines.add("missed")     # the tick's own command came too late
+        elif self._wrench is not None:
+            self.deadlines.add("missed")
+            self.deadlines.add("zero_thrust")
         self._step(cmd, lift)
 
     def _connected(self) -> bool:
@@ -384,10 +433,13 @@ class SimulatorNode(LeanNode):
             if self._command_ready():
                 self.guard.warn("lockstep_timeout", f"no intersaccadic/cmd for t = {t!r} s "
                                 f"within {c.lockstep_timeout} s: going on")
+                self.deadlines.add("missed")
                 self._step(self._wrench[1], self._lift)  # type: ignore[index]
                 return
             self.guard.warn("lockstep_timeout", f"no command for t = {t!r} s within "
                             f"{c.lockstep_timeout} s: zero thrust")
+            self.deadlines.add("missed")
+            self.deadlines.add("zero_thrust")
             self._step(ZERO, None)
 
     def _command_ready(self) -> bool:
