@@ -23,7 +23,10 @@ CONSOLE_SCRIPTS = [
     ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node:main"),
     ("recorder", "hovercraft_sim.nodes.recorder_node:main"),
     ("player", "hovercraft_sim.nodes.player_node:main"),
+    ("live_view", "hovercraft_sim.live:main"),
 ]
+#: the live view (hovercraft graph --live): a Foxglove WebSocket server
+LIVE = ["foxglove-sdk>=0.30"]
 
 setup(
     name=PACKAGE,
@@ -35,7 +38,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml", "msg_conventions.md"]),
         (f"share/{PACKAGE}/worlds", sorted(glob("worlds/*.yaml") + glob("worlds/*.pgm")
                                            + glob("worlds/*.png"))),
-        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.json"))),
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     python_requires=">=3.10",
     install_requires=[
@@ -51,7 +55,10 @@ setup(
         "ros-jazzy-rmw-fastrtps-cpp",
     ],
     extras_require={
+        "live": LIVE,
         "test": [
+            *LIVE,
+            "websockets>=12",
             "pytest>=7",
             "ruff>=0.5",
             "scipy>=1.10",

@@ -65,6 +65,7 @@ AUTOPILOT_NODES = (
 )
 SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
 RECORDER_NODE = ("recorder", "hovercraft_sim.nodes.recorder_node")
+LIVE_NODE = ("live_view", "hovercraft_sim.live")
 #: Endpoints the autopilot must show before the simulator starts: topic -> (pubs, subs).
 AUTOPILOT_ENDPOINTS = {
     "heading_setpoint": (1, 2), "saccade/active": (1, 1), "heading_lock/cmd": (1, 1),
@@ -100,6 +101,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "trajectory.csv and summary.json (default: only the bag is kept)")
     parser.add_argument("--plot", action="store_true",
                         help="draw the recorded flight to <bag>/flight.png")
+    parser.add_argument("--live", action="store_true",
+                        help="stream the flight to Foxglove (WebSocket server on --live-port; "
+                        "needs foxglove-sdk: pip install 'saccadic_hovercraft[live]')")
+    parser.add_argument("--live-port", type=int, default=8765,
+                        help="TCP port of the live view (default 8765)")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up after this many wall seconds (default: from --duration)")
 
@@ -123,6 +129,7 @@ class RunPlan:
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
     bag: Path | None = None                 #: where the recorder writes, None: no recording
     plot: bool = False
+    live_port: int | None = None            #: the live view's port, None: no live view
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -176,9 +183,18 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         bag = default_bag_dir(world.name, root).resolve()
     elif args.plot:
         raise _usage("--plot", "needs the recording (drop --no-record)")
+    live_port = None
+    if getattr(args, "live", False):
+        from hovercraft_sim.live import INSTALL_HINT, foxglove_available
+
+        if not foxglove_available():
+            raise _usage("--live", INSTALL_HINT)
+        if not 0 <= args.live_port <= 65535:
+            raise _usage("--live-port", f"{args.live_port!r} is not in 0..65535")
+        live_port = args.live_port
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
-                   sections, bag, bool(args.plot))
+                   sections, bag, bool(args.plot), live_port)
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -215,6 +231,8 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     if "control_rate" in sim:
         for name in ("heading_lock", "thrust_arbiter"):
             out[name]["control_period"] = 1.0 / float(sim["control_rate"])
+    if plan.live_port is not None:
+        out[LIVE_NODE[0]] = {"port": plan.live_port}
     for params in out.values():
         params["use_sim_time"] = True
         params["start_type_description_service"] = False
@@ -525,7 +543,11 @@ def _run(plan: RunPlan) -> int:
         stack.callback(monitor.close)
         children: list[Child] = []
         stack.callback(_stop_all, children)
-        first = (RECORDER_NODE,) if plan.bag is not None else ()
+        first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
+            ((LIVE_NODE,) if plan.live_port is not None else ())
+        if plan.live_port is not None:
+            print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
+                  "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
         for name, module in (*first, *AUTOPILOT_NODES):
             children.append(start_node(name, module, params_file, env, log_dir))
         _wait_connected(monitor, children, plan.bag is not None,

@@ -1,0 +1,159 @@
+"""``live_view`` node: a Foxglove WebSocket server that streams the flight as it happens.
+
+``hovercraft graph --live`` starts it beside the other nodes (``python -m
+hovercraft_sim.live``; alone: the ``live_view`` console script).  It subscribes (raw CDR,
+never deserialized but for the transforms) to the topics a viewer needs (:data:`TOPICS`:
+walls, ground-truth pose, optic flow, commands, set-points, diagnostics) and logs each
+message on a Foxglove channel of the same name, with encoding ``cdr`` and the ``ros2msg``
+schema a bag carries (:func:`hovercraft_sim.bag.message_definition`), stamped with the
+receive time on the node's clock (simulated time in the graph), as the recorder logs it.
+The transforms are streamed as tf has them, on ``/tf`` and ``/tf_static``
+(tf2_msgs/msg/TFMessage, :mod:`hovercraft_sim.tf`).  So the live stream and a recorded bag
+have the same topics, types and schemas, and open in the same Foxglove layout
+(``config/foxglove_layout.json``).
+
+Latched topics (walls, the static transforms, the arbiter's active source, the outcome)
+are sent again every ``latched_period`` [s] of wall time, so that a viewer that connects
+late still draws the walls and the facets.
+
+Needs the ``foxglove-sdk`` package (``pip install 'saccadic_hovercraft[live]'``).
+Parameters: ``host`` (default 127.0.0.1), ``port`` (8765; 0: any free one, logged).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import TransformStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+
+from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_autopilot.facets import FACET_NAMES
+from hovercraft_autopilot.messages import facet_topic
+from hovercraft_autopilot.nodes.common import LeanNode, run_node
+from hovercraft_sim.bag import QosSpec, _message_class, message_definition
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, full_name
+from hovercraft_sim.tf import TF_TOPICS, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
+
+#: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
+#: global /diagnostics.
+STREAMED = ("walls", "ground_truth/odom", "ground_truth/transform", "facet_transforms",
+            *(facet_topic(n) for n in FACET_NAMES), "compass", "heading_setpoint",
+            "saccade/active", "intersaccadic/cmd", "heading_lock/cmd", "cmd_wrench", "lift_fan",
+            "thrust_arbiter/active", "sim/outcome")
+DIAGNOSTICS = ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSpec())
+INSTALL_HINT = "the live view needs foxglove-sdk: pip install 'saccadic_hovercraft[live]'"
+
+
+def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
+    """{full topic name: (type, QoS)} the live view subscribes to in ``namespace``."""
+    ns = namespace.rstrip("/")
+    by_name = {t: (msg_type, qos) for t, msg_type, qos in TOPICS}
+    out = {full_name(t, ns) if ns else f"/{t}": by_name[t] for t in STREAMED}
+    out[DIAGNOSTICS[0]] = DIAGNOSTICS[1:]
+    return out
+
+
+def foxglove_available() -> bool:
+    """Whether the foxglove-sdk package can be imported."""
+    import importlib.util
+
+    return importlib.util.find_spec("foxglove") is not None
+
+
+class LiveViewNode(LeanNode):
+    """Graph topics -> Foxglove channels (see the module docstring)."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        try:
+            import foxglove
+        except ImportError as e:
+            raise HovercraftError(INSTALL_HINT) from e
+        self._foxglove = foxglove
+        super().__init__("live_view", **kwargs)
+        host = self.declare_parameter("host", "127.0.0.1", ParameterDescriptor(
+            description="address the WebSocket server listens on", read_only=True)).value
+        port = self.declare_parameter("port", 8765, ParameterDescriptor(
+            description="TCP port of the WebSocket server (0: any free one)",
+            read_only=True)).value
+        period = self.declare_parameter("latched_period", 1.0, ParameterDescriptor(
+            description="wall time between two sends of the latched topics [s]",
+            read_only=True)).value
+        try:
+            self.server = foxglove.start_server(name="hovercraft", host=host, port=int(port))
+        except (RuntimeError, OSError, ValueError) as e:
+            raise HovercraftError(f"live_view: cannot serve on {host}:{port}: {e}") from e
+        self.channels: dict[str, Any] = {}
+        self._latched: dict[str, bytes] = {}
+        self._static = StaticTransforms()
+        tf_topics = {full_name(t, self.get_namespace().rstrip("/")): tf
+                     for t, tf in TF_TOPICS.items()}
+        for topic, msg_type, _qos in TF_BAG_TOPICS:
+            self._channel(topic, msg_type)
+        for topic, (msg_type, qos) in streamed_topics(self.get_namespace()).items():
+            self._channel(topic, msg_type)
+            latched = qos.durability == "transient_local"
+            profile = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=max(qos.depth, 10),
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                else DurabilityPolicy.VOLATILE)
+            self.create_subscription(
+                _message_class(msg_type), topic,
+                self._callback(topic, latched, tf_topics.get(topic)
+                               if msg_type == TRANSFORM_TYPE else None),
+                profile, raw=True)
+        self.create_timer(period, self._resend_latched,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"live view: ws://{host}:{self.server.port} "
+                               "(Foxglove: open connection, Foxglove WebSocket)")
+
+    def _channel(self, topic: str, msg_type: str) -> None:
+        foxglove = self._foxglove
+        schema = foxglove.Schema(name=msg_type, encoding="ros2msg",
+                                 data=message_definition(msg_type).encode())
+        self.channels[topic] = foxglove.Channel(topic, message_encoding="cdr",
+                                                schema=schema)
+
+    def _now(self) -> int:
+        now = self.get_clock().now().nanoseconds
+        return now if now > 0 else Clock(clock_type=ClockType.SYSTEM_TIME).now().nanoseconds
+
+    def _callback(self, topic: str, latched: bool, tf_topic: str | None) -> Any:
+        def on_message(data: bytes) -> None:
+            now = self._now()
+            self.channels[topic].log(bytes(data), log_time=now)
+            if latched:
+                self._latched[topic] = bytes(data)
+            if tf_topic is None:
+                return
+            transform = deserialize_message(data, TransformStamped)
+            if tf_topic == "/tf_static":
+                cdr = self._static.add([transform])
+                self._latched[tf_topic] = cdr
+            else:
+                cdr = tf_message_cdr([transform])
+            self.channels[tf_topic].log(cdr, log_time=now)
+        return on_message
+
+    def _resend_latched(self) -> None:
+        now = self._now()
+        for topic, data in self._latched.items():
+            self.channels[topic].log(data, log_time=now)
+
+    def close(self) -> None:
+        """Stop the server."""
+        self.server.stop()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script ``live_view``: serve until SIGINT or SIGTERM (exit code 1, one line,
+    when foxglove-sdk is missing or the port is taken)."""
+    return run_node(LiveViewNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,152 @@
+"""The live view (``hovercraft graph --live``) and the shipped Foxglove layout.
+
+A WebSocket client speaking Foxglove's protocol (as the Foxglove app does) subscribes to
+the live stream of a flight and decodes what it receives with the schemas the server
+advertises (rosbags builds the decoders from the schema text, as Foxglove does).  The
+layout's topics and message paths must exist, with the same types, in a recorded bag.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from hovercraft_sim.bag import BagReader
+from hovercraft_sim.flight import fly
+from hovercraft_sim.foxglove_layout import SHIPPED, build_layout, series_paths
+from hovercraft_sim.recording import write_flight_bag
+
+pytest.importorskip("foxglove")
+websockets_sync = pytest.importorskip("websockets.sync.client")
+
+NS = "/hovercraft"
+WANTED = [f"{NS}/walls", f"{NS}/ground_truth/odom", "/tf", "/tf_static", f"{NS}/eye/left_15",
+          f"{NS}/cmd_wrench", "/diagnostics"]
+
+
+def layout_topics(node: object) -> set[str]:
+    """Every topic a layout names: 3D panel topics and plotted message paths."""
+    found: set[str] = set()
+    if isinstance(node, dict):
+        for key, value in node.items():
+            if key == "topics" and isinstance(value, dict):
+                found |= set(value)
+            elif key == "value" and isinstance(value, str) and value.startswith("/"):
+                found.add(value)
+            else:
+                found |= layout_topics(value)
+    elif isinstance(node, list):
+        for item in node:
+            found |= layout_topics(item)
+    return found
+
+
+def test_the_shipped_layout_is_the_one_built() -> None:
+    assert SHIPPED.read_text() == build_layout()
+
+
+def test_a_recorded_bag_has_every_topic_and_field_of_the_layout(corridor_1m, fig3_start,
+                                                                 tmp_path: Path) -> None:
+    bag = write_flight_bag(fly(corridor_1m, fig3_start, duration=1.0), corridor_1m,
+                           tmp_path / "bag")
+    reader = BagReader(bag)
+    named = layout_topics(json.loads(SHIPPED.read_text()))
+    assert set(series_paths()) <= named
+    for name in named:
+        topic, _, path = name.partition(".")       # topic names have no dots
+        assert topic in reader.topics, name
+        if path:
+            _, _, msg = next(iter(reader.messages([topic])))
+            for part in path.split("."):
+                msg = getattr(msg, part)
+            assert isinstance(msg, float), name
+    assert {"/tf", "/tf_static"} <= set(reader.topics), "the 3D panel's frames"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def connect(port: int, deadline: float):
+    while True:
+        try:
+            return websockets_sync.connect(f"ws://127.0.0.1:{port}",
+                                           subprotocols=["foxglove.sdk.v1"], open_timeout=2)
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
+    world = tmp_path / "straight.yaml"
+    world.write_text(yaml.safe_dump({
+        "name": "straight_1", "description": "straight corridor for tests",
+        "bounds": [0.0, -1.0, 10.0, 41.0],
+        "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
+        "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+         "4.5,0.35,90", "--mode", "realtime", "--duration", "8", "--no-record", "--live",
+         "--live-port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    received: dict[str, list[bytes]] = {}
+    try:
+        deadline = time.monotonic() + 90
+        with connect(port, deadline) as ws:
+            channels: dict[int, dict] = {}
+            info = json.loads(ws.recv(timeout=10))
+            assert info["op"] == "serverInfo"
+            while not set(WANTED) <= {c["topic"] for c in channels.values()}:
+                msg = json.loads(ws.recv(timeout=10))
+                if msg["op"] == "advertise":
+                    channels.update({c["id"]: c for c in msg["channels"]})
+            by_topic = {c["topic"]: c for c in channels.values()}
+            subs = [{"id": i, "channelId": by_topic[t]["id"]} for i, t in enumerate(WANTED)]
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            while time.monotonic() < deadline and not (
+                    all(received.get(t) for t in WANTED) and
+                    len(received.get(f"{NS}/ground_truth/odom", [])) >= 100):
+                frame = ws.recv(timeout=10)
+                if isinstance(frame, bytes) and frame[0] == 1:
+                    sub_id, _log_time = struct.unpack_from("<IQ", frame, 1)
+                    received.setdefault(WANTED[sub_id], []).append(frame[13:])
+        output = proc.communicate(timeout=120)[0]     # the flight ends by itself
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
+    assert proc.returncode in (0, 1), output
+    assert all(received.get(t) for t in WANTED), (sorted(received), output)
+    store = get_typestore(Stores.EMPTY)
+    for topic in WANTED:
+        c = by_topic[topic]
+        assert (c["encoding"], c["schemaEncoding"]) == ("cdr", "ros2msg")
+        store.register(get_types_from_msg(c["schema"], c["schemaName"]))
+    decoded = {t: [store.deserialize_cdr(d, by_topic[t]["schemaName"]) for d in received[t]]
+               for t in WANTED}
+    odom = decoded[f"{NS}/ground_truth/odom"]
+    assert odom[-1].pose.pose.position.y > odom[0].pose.pose.position.y, "the craft flies"
+    assert by_topic["/tf"]["schemaName"] == "tf2_msgs/msg/TFMessage"
+    assert decoded["/tf"][-1].transforms[0].child_frame_id == "base_link"
+    assert {t.child_frame_id for t in decoded["/tf_static"][-1].transforms} == {
+        f"facet_{n}" for n in ("left_15", "right_15", "left_30", "right_30", "left_45",
+                               "right_45", "left_90", "right_90")}
+    assert len(decoded[f"{NS}/walls"][-1].markers) >= 1
+    assert decoded[f"{NS}/eye/left_15"][-1].header.frame_id == "facet_left_15"
+    assert any(s.name.endswith("control deadlines")
+               for a in decoded["/diagnostics"] for s in a.status)
