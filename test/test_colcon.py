@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = "saccadic_hovercraft"
 EXECUTABLES = ("hovercraft", "simulator", "saccade_generator", "intersaccadic", "heading_lock",
-               "thrust_arbiter")
+               "thrust_arbiter", "live_view")
 
 
 def _colcon() -> list[str]:
@@ -51,3 +51,5 @@ def test_colcon_build_installs_the_executables_worlds_and_configs(tmp_path: Path
     assert {"s_turn.yaml", "bend45.yaml"} <= worlds
     configs = {p.name for p in (share / "config").glob("*.yaml")}
     assert {f.name for f in (ROOT / "config").glob("*.yaml")} == configs
+    assert (share / "config" / "foxglove_layout.json").is_file()
+    assert (share / "launch" / "hovercraft.launch.py").is_file()

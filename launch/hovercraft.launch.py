@@ -1,0 +1,54 @@
+"""Bring up the hovercraft graph with a full ROS 2 install: ``ros2 launch saccadic_hovercraft
+hovercraft.launch.py`` (after ``colcon build`` and sourcing ``install/setup.bash``).
+
+Starts the simulator and the four autopilot nodes, each as its own process, in the
+namespace ``namespace`` (default ``hovercraft``, as ``hovercraft graph`` does), every one
+with the shipped parameter file ``config/hovercraft.yaml`` (or ``params_file``).  The
+simulator runs in realtime, waits until the graph is connected before tick 0, and is the
+clock (it publishes ``/clock`` and does not follow it); the autopilot nodes use simulated
+time.  Add ``live:=true`` to start the Foxglove live view (``live_view``, port 8765; needs
+foxglove-sdk).  ``hovercraft graph`` is the same bring-up without ``launch`` (which is not
+on PyPI), with lockstep runs and a summary.
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+PACKAGE = "saccadic_hovercraft"
+#: the autopilot's executables (setup.py's console scripts), each with its node's name
+AUTOPILOT = ("saccade_generator", "intersaccadic", "heading_lock", "thrust_arbiter")
+SIMULATOR = "simulator"
+LIVE_VIEW = "live_view"
+#: the shipped parameter file, relative to the package's share directory
+PARAMS_FILE = "config/hovercraft.yaml"
+
+
+def generate_launch_description() -> LaunchDescription:
+    """The simulator, the four autopilot nodes and (optionally) the live view."""
+    default_params = os.path.join(get_package_share_directory(PACKAGE), PARAMS_FILE)
+    namespace = LaunchConfiguration("namespace")
+    params = LaunchConfiguration("params_file")
+    arguments = [
+        DeclareLaunchArgument("namespace", default_value="hovercraft",
+                              description="namespace of every node and topic"),
+        DeclareLaunchArgument("params_file", default_value=default_params,
+                              description="parameter file (ROS 2 --params-file format)"),
+        DeclareLaunchArgument("live", default_value="false",
+                              description="start the Foxglove live view (port 8765)"),
+    ]
+    simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
+                     namespace=namespace, output="screen",
+                     parameters=[params, {"use_sim_time": False, "wait_for_graph": True}])
+    autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
+                      output="screen", parameters=[params, {"use_sim_time": True}])
+                 for exe in AUTOPILOT]
+    live = Node(package=PACKAGE, executable=LIVE_VIEW, name=LIVE_VIEW, namespace=namespace,
+                output="screen", parameters=[{"use_sim_time": True}],
+                condition=IfCondition(LaunchConfiguration("live")))
+    return LaunchDescription([*arguments, *autopilot, live, simulator])
