@@ -122,3 +122,60 @@ def _build(cls: type[T], values: dict[str, Any], prefix: str) -> T:
         if name in values:
             kwargs[f.name] = values[name]
     return cls(**kwargs)
+
+
+# --- declared parameters: one validator for files, command lines and nodes ------------------
+
+@dataclass(frozen=True)
+class Declared:
+    """One parameter as a node declares it: name (dotted), default (its type is the
+    parameter's: float, int, bool, str, or a list of str), spec, and whether it can change
+    at run time.  ``default`` None: no default (``kind`` gives the type)."""
+
+    name: str
+    default: Any
+    spec: ParamSpec
+    read_only: bool = False
+    kind: type | None = None
+
+    @property
+    def type(self) -> type:
+        """float, int, bool, str or list."""
+        if self.kind is not None:
+            return self.kind
+        return type(self.default) if self.default is not None else object
+
+
+def declared(cls: type, prefix: str = "", read_only: bool = False) -> list[Declared]:
+    """The parameters of a parameter dataclass (its fields, nested groups as
+    ``group.field``): what a node wrapping ``cls`` declares, new fields included."""
+    return [Declared(name, default, spec, read_only) for name, default, spec in
+            flatten(cls, prefix)]
+
+
+_TYPE_NAMES = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
+               list: "a list of strings"}
+
+
+def coerce(owner: str, d: Declared, value: Any) -> Any:
+    """``value`` checked against ``d`` and in the declared type: an integer where a number
+    (double) is declared becomes a float.  Raises ParameterError ``<owner>.<name>: ...``
+    naming the value: the one message for a bad value, whether it comes from a parameter
+    file read by ``hovercraft run``/``graph``, a node's ``--params-file`` or a run-time
+    ``ros2 param set``."""
+    kind = d.type
+    ok = {float: isinstance(value, (int, float)) and not isinstance(value, bool),
+          int: isinstance(value, int) and not isinstance(value, bool),
+          bool: isinstance(value, bool),
+          str: isinstance(value, str),
+          list: isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value),
+          }.get(kind, True)
+    if not ok:
+        raise ParameterError(f"{owner}.{d.name}: expected {_TYPE_NAMES[kind]}, got {value!r}")
+    if kind is float:
+        value = float(value)
+    if kind in (float, int):
+        check_value(owner, d.name, value, d.spec)
+    if kind is list:
+        value = list(value)
+    return value

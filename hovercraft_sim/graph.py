@@ -165,12 +165,13 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         if args.start is None:
             raise _usage("--start", "--start or --start-set is required")
         start = make_start(world, *parse_start(args.start))
-    sections = read_node_sections(args.params) if args.params else {}
+    sections: dict[str, dict[str, Any]] = {}
     if args.params:
-        try:
-            load_params(args.params)    # refuses a bad value before any node starts
+        try:    # the nodes' own validator, then the dataclasses: before any node starts
+            sections = read_node_sections(args.params)
+            load_params(args.params)
         except HovercraftError as e:
-            raise _usage("--params", f"{args.params}: {e}") from e
+            raise _usage("--params", str(e)) from e
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
     if not (math.isfinite(wall) and wall > 0):

@@ -34,6 +34,7 @@ from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import facet_topic
 from hovercraft_autopilot.nodes.common import LeanNode, run_node
+from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import QosSpec, _message_class, message_definition
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, full_name
 from hovercraft_sim.tf import TF_TOPICS, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
@@ -57,6 +58,20 @@ def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
     return out
 
 
+#: (name, default, description) of the node's parameters
+_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
+    ("host", "127.0.0.1", "address the WebSocket server listens on"),
+    ("port", 8765, "TCP port of the WebSocket server (0: any free one)"),
+    ("latched_period", 1.0, "wall time between two sends of the latched topics [s]"),
+)
+
+
+def declarations(_values: Any = None) -> list[Declared]:
+    """Every parameter of the node (what it declares)."""
+    return [Declared(name, default, ParamSpec(description), read_only=True)
+            for name, default, description in _PARAMETERS]
+
+
 def foxglove_available() -> bool:
     """Whether the foxglove-sdk package can be imported."""
     import importlib.util
@@ -74,14 +89,10 @@ class LiveViewNode(LeanNode):
             raise HovercraftError(INSTALL_HINT) from e
         self._foxglove = foxglove
         super().__init__("live_view", **kwargs)
-        host = self.declare_parameter("host", "127.0.0.1", ParameterDescriptor(
-            description="address the WebSocket server listens on", read_only=True)).value
-        port = self.declare_parameter("port", 8765, ParameterDescriptor(
-            description="TCP port of the WebSocket server (0: any free one)",
-            read_only=True)).value
-        period = self.declare_parameter("latched_period", 1.0, ParameterDescriptor(
-            description="wall time between two sends of the latched topics [s]",
-            read_only=True)).value
+        for name, default, description in _PARAMETERS:
+            self.declare_parameter(name, default, ParameterDescriptor(
+                description=description, read_only=True))
+        host, port, period = (self.get_parameter(n).value for n, _, _ in _PARAMETERS)
         try:
             self.server = foxglove.start_server(name="hovercraft", host=host, port=int(port))
         except (RuntimeError, OSError, ValueError) as e:

@@ -15,7 +15,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from rclpy.exceptions import InvalidParameterValueException
 from rclpy.parameter import Parameter
 from ros_harness import ros_harness
 from rosgraph_msgs.msg import Clock
@@ -23,6 +22,7 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Bool, Float64, String
 from visualization_msgs.msg import MarkerArray
 
+from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import (
@@ -436,7 +436,8 @@ def test_invalid_parameter_is_refused_over_the_parameter_service() -> None:
 
 
 def test_invalid_parameter_at_start_is_refused() -> None:
-    with ros_harness() as h, pytest.raises(InvalidParameterValueException):
+    with ros_harness() as h, pytest.raises(ParameterError,
+                                           match=r"^heading_lock\.k1: -3\.0 is below"):
         HeadingLockNode(context=h.context, parameter_overrides=[Parameter("k1", value=-3.0)])
 
 

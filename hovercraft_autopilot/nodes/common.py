@@ -21,8 +21,6 @@ from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
     ParameterDescriptor,
     SetParametersResult,
 )
@@ -39,7 +37,7 @@ from sensor_msgs.msg import Range
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.facets import FACET_NAMES, N_FACETS
 from hovercraft_autopilot.messages import facet_topic, read_range, stamp_seconds, time_ns
-from hovercraft_autopilot.params import ParamSpec, build, flatten
+from hovercraft_autopilot.params import Declared, ParamSpec, build, coerce, declared, flatten
 
 T = TypeVar("T")
 
@@ -210,36 +208,62 @@ def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
 
 # --- parameters ----------------------------------------------------------------------------
 
-def descriptor(spec: ParamSpec, value: Any, read_only: bool = False) -> ParameterDescriptor:
-    """A ParameterDescriptor for a parameter of default ``value`` described by ``spec``."""
+def descriptor(spec: ParamSpec, value: Any, read_only: bool = False,
+               dynamic: bool = True) -> ParameterDescriptor:
+    """A ParameterDescriptor for a parameter of default ``value`` described by ``spec``.
+
+    The range is stated in ``additional_constraints`` and checked by the node's own
+    validator (:func:`~hovercraft_autopilot.params.coerce`), not by rclpy's
+    ``floating_point_range``: rclpy would refuse an out-of-range value (and an integer where
+    a double is declared) with messages of its own, before the node could.  So a value gets
+    the same verdict and the same message in a node, in ``hovercraft run`` and in
+    ``hovercraft graph``.  ``dynamic``: the type is checked by that validator too."""
     unit = f" [{spec.unit}]" if spec.unit else ""
-    d = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only)
+    d = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only,
+                            dynamic_typing=dynamic)
     if (spec.lo is None and spec.hi is None) or isinstance(value, bool):
         return d
-    if isinstance(value, int):
-        lo = -_INT_MAX if spec.lo is None else int(spec.lo)
-        hi = _INT_MAX if spec.hi is None else int(spec.hi)
-        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
-    elif isinstance(value, float):
-        lo = -_FLOAT_MAX if spec.lo is None else float(spec.lo)
-        hi = _FLOAT_MAX if spec.hi is None else float(spec.hi)
-        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
     d.additional_constraints = (f"{'-inf' if spec.lo is None else spec.lo!r} <= value <= "
                                 f"{'inf' if spec.hi is None else spec.hi!r}{unit}")
     return d
 
 
+_ROS_TYPES = {str: Parameter.Type.STRING, int: Parameter.Type.INTEGER,
+              float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL,
+              list: Parameter.Type.STRING_ARRAY}
+
+
+def declare_all(node: Node, declarations: Sequence[Declared]) -> None:
+    """Declare every parameter of ``declarations`` (see :class:`~hovercraft_autopilot.params.
+    Declared`) and remember them for :func:`watch_parameters`'s validation.  One without a
+    default is declared by its type and must be given (ParameterError otherwise)."""
+    table = node.__dict__.setdefault("_declared", {})
+    overrides = getattr(node, "_parameter_overrides", {})
+    for d in declarations:
+        table[d.name] = d
+        given = overrides.get(d.name)
+        if d.type is float and given is not None and given.type_ == Parameter.Type.INTEGER:
+            # ``k2: 1`` in a parameter file: the double 1.0, as hovercraft run reads it
+            overrides[d.name] = Parameter(d.name, Parameter.Type.DOUBLE, float(given.value))
+        if d.default is not None:
+            node.declare_parameter(d.name, d.default, descriptor(d.spec, d.default, d.read_only))
+            continue
+        desc = descriptor(d.spec, None, d.read_only, dynamic=False)
+        if node.declare_parameter(d.name, _ROS_TYPES[d.type], desc).value is None:
+            raise ParameterError(f"{node.get_name()}.{d.name}: not set (it has no default)")
+
+
 def declare(node: Node, name: str, default: Any, spec: ParamSpec,
             read_only: bool = False) -> Any:
     """Declare one parameter (its type is the default's) and return its value."""
-    return node.declare_parameter(name, default, descriptor(spec, default, read_only)).value
+    declare_all(node, [Declared(name, default, spec, read_only)])
+    return node.get_parameter(name).value
 
 
 def declare_dataclass(node: Node, cls: type, prefix: str = "", read_only: bool = False) -> None:
     """Declare a ROS parameter for every field of the parameter dataclass ``cls`` (nested
     groups as ``group.field``, names as :func:`~hovercraft_autopilot.params.flatten`)."""
-    for name, default, spec in flatten(cls, prefix):
-        declare(node, name, default, spec, read_only)
+    declare_all(node, declared(cls, prefix, read_only))
 
 
 def build_dataclass(cls: type[T], get: Callable[[str], Any], prefix: str = "") -> T:
@@ -247,33 +271,75 @@ def build_dataclass(cls: type[T], get: Callable[[str], Any], prefix: str = "") -
     return build(cls, {name: get(prefix + name) for name, _, _ in flatten(cls)})
 
 
+#: parameters every rclpy node has, and the prefix of rclpy's QoS overrides
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+QOS_OVERRIDES = "qos_overrides."
+
+
+def unknown_overrides(node: Node) -> list[str]:
+    """Names given to the node (``--params-file``, ``-p``, overrides) that it does not
+    declare: misspelt or meant for another node."""
+    # rclpy keeps the overrides here; it has no public accessor for them
+    overrides = getattr(node, "_parameter_overrides", {})
+    return sorted(n for n in overrides
+                  if not node.has_parameter(n) and not n.startswith(QOS_OVERRIDES))
+
+
 def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
                      apply: Callable[[T], None] | None = None) -> T:
     """Validate the node's parameters now and at every change.
 
-    ``build(get)`` turns parameter values into the node's configuration and raises
-    :class:`ParameterError` (or ValueError) on a bad combination.  A change is refused with
-    that error as the reason; an accepted one is passed to ``apply``.  Returns the initial
-    configuration (raises ParameterError naming the node if the declared values are bad).
+    Each value of a parameter declared with :func:`declare_all` is first checked with
+    :func:`~hovercraft_autopilot.params.coerce` (type, finite, range; an integer where a
+    double is declared is taken as that double), the validator of ``hovercraft run`` and
+    ``hovercraft graph`` too.  ``build(get)`` then turns the values into the node's
+    configuration and raises :class:`ParameterError` (or ValueError) on a bad combination.
+    A change is refused with that error as the reason; an accepted one is passed to
+    ``apply``.  A parameter given to the node that it does not declare is refused at start.
+    Returns the initial configuration (raises ParameterError if the values are bad).
     """
+    owner = node.get_name()
+    table: dict[str, Declared] = node.__dict__.setdefault("_declared", {})
+
+    def checked(name: str, value: Any) -> Any:
+        d = table.get(name)
+        return value if d is None or value is None else coerce(owner, d, value)
+
     def current(name: str) -> Any:
         try:
-            return node.get_parameter(name).value
+            return checked(name, node.get_parameter(name).value)
         except ParameterUninitializedException:    # declared by type, with no default
             return None
 
+    unknown = unknown_overrides(node)
+    if unknown:
+        raise ParameterError(f"{owner}: unknown parameter {unknown[0]!r} (not one of the "
+                             "node's; see config/hovercraft.yaml)")
     try:
         config = build(current)
     except (ParameterError, ValueError) as e:
-        raise ParameterError(f"{node.get_fully_qualified_name()}: {e}") from e
+        text = str(e)
+        raise ParameterError(text if text.startswith(f"{owner}.") else
+                             f"{node.get_fully_qualified_name()}: {text}") from e
+
+    def as_declared(params: list[Parameter]) -> list[Parameter]:
+        """An integer set where a double is declared becomes that double (so that the
+        parameter keeps its type); the rest is checked in on_set."""
+        out = []
+        for p in params:
+            d = table.get(p.name)
+            if d is not None and d.type is float and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
-        proposed = {p.name: p.value for p in params}
-
-        def get(name: str) -> Any:
-            return proposed[name] if name in proposed else current(name)
-
         try:
+            proposed = {p.name: checked(p.name, p.value) for p in params}
+
+            def get(name: str) -> Any:
+                return proposed[name] if name in proposed else current(name)
+
             build(get)
         except (ParameterError, ValueError) as e:
             return SetParametersResult(successful=False, reason=str(e))
@@ -283,6 +349,7 @@ def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
         if apply is not None:
             apply(build(current))
 
+    node.add_pre_set_parameters_callback(as_declared)
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(on_applied)
     return config
@@ -387,6 +454,19 @@ def _interrupt(_signum: int, _frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def _check_params_files(args: Sequence[str]) -> None:
+    """A section of a ``--params-file`` for a node this package does not have (a misspelt
+    name) is refused, as ``hovercraft run`` and ``hovercraft graph`` refuse it."""
+    from hovercraft_autopilot.nodes.param_files import (
+        check_node_names,
+        params_files,
+        read_sections,
+    )
+
+    for path in params_files(list(args)):
+        check_node_names(read_sections(path), path)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM or an external
     shutdown, then shut down cleanly.  The node's ``close()`` (if any) runs while the
@@ -399,6 +479,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     executor = SingleThreadedExecutor()
     code = 0
     try:
+        _check_params_files(sys.argv if args is None else args)
         node = factory()
         executor.add_node(node)
         while rclpy.ok():

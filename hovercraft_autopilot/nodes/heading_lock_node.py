@@ -18,7 +18,7 @@ same command.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,14 +32,13 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    declare,
-    declare_dataclass,
+    declare_all,
     follow_clock,
     retune,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec, check_value
+from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
 from hovercraft_autopilot.timing import ns_to_seconds
 
@@ -58,6 +57,13 @@ class HeadingLockConfig:
     thrusters: ThrusterParams
     control_period: float
     sensor_tolerance: float
+
+
+def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node, from the cores' dataclasses (new fields included)."""
+    return [*declared(HeadingLockParams), *declared(ThrusterParams, "thrusters."),
+            Declared("control_period", 0.01, CONTROL_PERIOD, read_only=True),
+            Declared("sensor_tolerance", 0.005, SENSOR_TOLERANCE)]
 
 
 def _build(get: Callable[[str], Any]) -> HeadingLockConfig:
@@ -90,10 +96,7 @@ class HeadingLockNode(LeanNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("heading_lock", **kwargs)
-        declare_dataclass(self, HeadingLockParams)
-        declare_dataclass(self, ThrusterParams, "thrusters.")
-        declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
-        declare(self, "sensor_tolerance", 0.005, SENSOR_TOLERANCE)
+        declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
         self.core = HeadingLock(self.config.heading_lock)

@@ -18,7 +18,7 @@ runner).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,14 +33,13 @@ from hovercraft_autopilot.nodes.common import (
     LeanNode,
     OpticFlowInput,
     build_dataclass,
-    declare,
-    declare_dataclass,
+    declare_all,
     follow_clock,
     retune,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import spec_of
+from hovercraft_autopilot.params import Declared, declared, spec_of
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
@@ -57,6 +56,12 @@ class IntersaccadicConfig:
     inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
 
 
+def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node, from the cores' dataclasses (new fields included)."""
+    return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
+            Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))]
+
+
 def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
     end_error = SaccadeParams(saccade_end_error=get("saccade_end_error"))
     return IntersaccadicConfig(build_dataclass(IntersaccadicParams, get),
@@ -69,9 +74,7 @@ class IntersaccadicNode(LeanNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("intersaccadic", **kwargs)
-        declare_dataclass(self, IntersaccadicParams)
-        declare_dataclass(self, ThrusterParams, "thrusters.")
-        declare(self, "saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))
+        declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
         self.core = DualOFRegulator(self.config.intersaccadic)

@@ -19,7 +19,7 @@ last one (a simulator publishing a tick again) is answered with the same two mes
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,13 +39,12 @@ from hovercraft_autopilot.nodes.common import (
     LeanNode,
     OpticFlowInput,
     build_dataclass,
-    declare,
-    declare_dataclass,
+    declare_all,
     follow_clock,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec, check_value
+from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
 
@@ -61,6 +60,12 @@ class SaccadeConfig:
     initial_setpoint: float
 
 
+def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node, from the core's dataclass (new fields included)."""
+    return [*declared(SaccadeParams),
+            Declared("initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)]
+
+
 def _build(get: Callable[[str], Any]) -> SaccadeConfig:
     setpoint = get("initial_setpoint")
     check_value("saccade_generator", "initial_setpoint", setpoint, INITIAL_SETPOINT)
@@ -72,8 +77,7 @@ class SaccadeGeneratorNode(LeanNode):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("saccade_generator", **kwargs)
-        declare_dataclass(self, SaccadeParams)
-        declare(self, "initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)
+        declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
         self.core: SaccadeGenerator | None = None

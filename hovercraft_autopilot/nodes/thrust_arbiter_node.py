@@ -32,13 +32,12 @@ when the node shuts down.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
-from rclpy.parameter import Parameter
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.arbiter import AXES, InputSpec, LockSpec, ThrustArbiter, paper_arbiter
@@ -57,15 +56,13 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    declare,
-    declare_dataclass,
-    descriptor,
+    declare_all,
     follow_clock,
     run_node,
     watch_parameters,
 )
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
-from hovercraft_autopilot.params import ParamSpec, check_value
+from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_signal
 from hovercraft_autopilot.timing import ns_to_seconds
 
@@ -115,6 +112,42 @@ class ArbiterConfig:
     def arbiter(self) -> ThrustArbiter:
         """A fresh core with these inputs and locks."""
         return ThrustArbiter(list(self.inputs), list(self.locks))
+
+
+_GROUP_TYPES = {"topic": str, "priority": int, "timeout": float, "axes": list,
+                "required": bool, "strict": bool}
+
+
+def declarations(values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node for the inputs and locks named by ``values``'
+    ``input_names`` and ``lock_names`` (default: the paper's arbiter).  The paper's inputs
+    and locks have defaults; any other needs all its ``topics.<name>.*`` or
+    ``locks.<name>.*`` parameters given."""
+    values = values or {}
+    paper = paper_arbiter(float(values.get("control_period", 0.01)),
+                          saccade_lock_priority=saccade_lock_priority())
+    names = ParamSpec("names of the command inputs; each has topics.<name>.* parameters")
+    lock_names = ParamSpec("names of the locks; each has locks.<name>.* parameters")
+    out = [Declared("control_period", 0.01, CONTROL_PERIOD, read_only=True),
+           Declared("stall_timeout", 2.0, STALL_TIMEOUT),
+           *declared(ThrusterParams, "thrusters."),
+           Declared("input_names", list(paper.inputs), names, read_only=True),
+           Declared("lock_names", list(paper.locks), lock_names, read_only=True)]
+    for name in values.get("input_names", list(paper.inputs)):
+        known = paper.inputs.get(name)
+        defaults = {} if known is None else {
+            "topic": DEFAULT_TOPICS[name], "priority": known.priority, "timeout": known.timeout,
+            "axes": list(known.axes), "required": known.required, "strict": known.strict}
+        out += [Declared(f"topics.{name}.{key}", defaults.get(key), spec, read_only=True,
+                         kind=_GROUP_TYPES[key]) for key, spec in _INPUT_SPECS.items()]
+    for name in values.get("lock_names", list(paper.locks)):
+        known_lock = paper.locks.get(name)
+        defaults = {} if known_lock is None else {
+            "topic": DEFAULT_TOPICS[name], "priority": known_lock.priority,
+            "timeout": known_lock.timeout}
+        out += [Declared(f"locks.{name}.{key}", defaults.get(key), spec, read_only=True,
+                         kind=_GROUP_TYPES[key]) for key, spec in _LOCK_SPECS.items()]
+    return out
 
 
 def _build(get: Callable[[str], Any]) -> ArbiterConfig:
@@ -198,53 +231,13 @@ class ThrustArbiterNode(LeanNode):
         self._last_out = ()
 
     def _declare(self) -> None:
-        period = declare(self, "control_period", 0.01, CONTROL_PERIOD, read_only=True)
-        declare(self, "stall_timeout", 2.0, STALL_TIMEOUT)
-        declare_dataclass(self, ThrusterParams, "thrusters.")
-        paper = paper_arbiter(float(period), saccade_lock_priority=saccade_lock_priority())
-        names = ParamSpec("names of the command inputs; each has topics.<name>.* parameters")
-        inputs = declare(self, "input_names", list(paper.inputs), names, read_only=True)
-        lock_names = ParamSpec("names of the locks; each has locks.<name>.* parameters")
-        locks = declare(self, "lock_names", list(paper.locks), lock_names, read_only=True)
-        for name in inputs:
-            known = paper.inputs.get(name)
-            defaults = None if known is None else {
-                "topic": DEFAULT_TOPICS[name], "priority": known.priority,
-                "timeout": known.timeout, "axes": list(known.axes), "required": known.required,
-                "strict": known.strict}
-            self._declare_group(f"topics.{name}", _INPUT_SPECS, defaults,
-                                {"topic": Parameter.Type.STRING,
-                                 "priority": Parameter.Type.INTEGER,
-                                 "timeout": Parameter.Type.DOUBLE,
-                                 "axes": Parameter.Type.STRING_ARRAY,
-                                 "required": Parameter.Type.BOOL,
-                                 "strict": Parameter.Type.BOOL})
-        for name in locks:
-            known_lock = paper.locks.get(name)
-            lock_defaults = None if known_lock is None else {
-                "topic": DEFAULT_TOPICS[name], "priority": known_lock.priority,
-                "timeout": known_lock.timeout}
-            self._declare_group(f"locks.{name}", _LOCK_SPECS, lock_defaults,
-                                {"topic": Parameter.Type.STRING,
-                                 "priority": Parameter.Type.INTEGER,
-                                 "timeout": Parameter.Type.DOUBLE})
-
-    def _declare_group(self, prefix: str, specs: dict[str, ParamSpec],
-                       defaults: dict[str, Any] | None,
-                       types: dict[str, Parameter.Type]) -> None:
-        for key, spec in specs.items():
-            name = f"{prefix}.{key}"
-            if defaults is not None:
-                declare(self, name, defaults[key], spec, read_only=True)
-                continue
-            example = {Parameter.Type.STRING: "", Parameter.Type.INTEGER: 0,
-                       Parameter.Type.DOUBLE: 0.0, Parameter.Type.BOOL: False,
-                       Parameter.Type.STRING_ARRAY: [""]}[types[key]]
-            d = descriptor(spec, example, read_only=True)
-            value = self.declare_parameter(name, types[key], d).value
-            if value is None:
-                raise ParameterError(f"{name}: not set (no default for an input or lock "
-                                     "that is not the paper's)")
+        # first what the others depend on: the period (the heading lock's default timeout)
+        # and the names of the inputs and locks
+        names = [d for d in declarations()
+                 if d.name in ("control_period", "input_names", "lock_names")]
+        declare_all(self, names)
+        values = {d.name: self.get_parameter(d.name).value for d in names}
+        declare_all(self, [d for d in declarations(values) if not self.has_parameter(d.name)])
 
     def _apply(self, config: ArbiterConfig) -> None:
         """Only the thruster constants (lift fan) and the stall timeout change at run time."""

@@ -31,6 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.messages import clock_msg
+from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import BagError, BagReader, QosSpec, _message_class
 from hovercraft_sim.player import (
     CLOCK_TOPIC,
@@ -68,6 +69,14 @@ _ARRAYS: tuple[tuple[str, str], ...] = (
     ("topics", "topics to play (full names); none given: every topic"),
     ("remap", "topic remappings, each /from:=/to"),
 )
+
+
+def declarations(_values: Any = None) -> list[Declared]:
+    """Every parameter of the node (what it declares)."""
+    return [*(Declared(name, default, ParamSpec(description), read_only=True)
+              for name, default, description in _SCALARS),
+            *(Declared(name, None, ParamSpec(description), read_only=True, kind=list)
+              for name, description in _ARRAYS)]
 
 
 class PlayerNode(Node):

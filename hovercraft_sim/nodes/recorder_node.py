@@ -56,6 +56,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
+from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import BagError, BagWriter, QosSpec, _message_class, message_definition
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir, full_name
 from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
@@ -218,6 +219,13 @@ _PARAMETERS: tuple[tuple[str, Any, str], ...] = (
     ("compression", "zstd", "chunk compression: zstd, lz4 or none"),
     ("drain", 0.2, "on SIGINT/SIGTERM, keep receiving for this long [s] before closing"),
 )
+
+
+def declarations(_values: Any = None) -> list[Declared]:
+    """Every parameter of the node (what it declares)."""
+    return [*(Declared(name, default, ParamSpec(description), read_only=True)
+              for name, default, description in _PARAMETERS),
+            Declared("topics", None, ParamSpec("topics to record"), read_only=True, kind=list)]
 
 
 def _config(node: Node) -> RecorderConfig:

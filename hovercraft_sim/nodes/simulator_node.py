@@ -39,7 +39,7 @@ S-turn in realtime with zero thrust: every sensor topic at its rate, like turtle
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -72,13 +72,12 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    declare,
-    declare_dataclass,
+    declare_all,
     run_node,
     watch_parameters,
 )
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
-from hovercraft_autopilot.params import ParamSpec, check_value
+from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import Reading, of_band
@@ -154,6 +153,14 @@ class SimulatorConfig:
     paused: bool
 
 
+def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node: the run's settings and SimParams' fields (nested as
+    ``hovercraft.zeta``...), new fields included."""
+    return [*(Declared(name, default, spec, read_only=not live)
+              for name, default, spec, live in RUN_PARAMETERS),
+            *declared(SimParams, read_only=True)]
+
+
 def _deadline_level(window: dict[str, int]) -> int:
     return ERROR if window.get("zero_thrust") else WARN if window.get("missed") else OK
 
@@ -194,9 +201,7 @@ class SimulatorNode(LeanNode):
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
         """``world``: use this world instead of loading the ``world`` parameter."""
         super().__init__("simulator", **kwargs)
-        for name, default, spec, live in RUN_PARAMETERS:
-            declare(self, name, default, spec, read_only=not live)
-        declare_dataclass(self, SimParams, read_only=True)
+        declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         c = self.config
         self.world = world if world is not None else load_world(c.world)
