@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from hovercraft_sim.flight import fly
-from hovercraft_sim.recording import TOPICS, full_name, write_flight_bag
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, full_name, write_flight_bag
 from hovercraft_sim.world import load_world
 
 DEG = math.pi / 180.0
@@ -54,7 +54,7 @@ def test_bag_reads_back_with_rosbags(tmp_path: Path, corridor_1m, fig3_start) ->
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     expected = {t["topic_metadata"]["name"]: t["message_count"]
                 for t in meta["topics_with_message_count"]}
-    assert set(expected) == {full_name(t) for t, _, _ in TOPICS}
+    assert set(expected) == {full_name(t) for t, _, _ in (*TOPICS, *TF_BAG_TOPICS)}
     counted: dict[str, int] = {}
     last = 0
     with AnyReader([bag]) as reader:

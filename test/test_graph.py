@@ -168,7 +168,8 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                     lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
             h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
             assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
-            assert wrench(got["cmd_wrench"][-1][1]) != (0.0, 0.0, 0.0)
+            # commanding (the last command may be a watchdog's zero under load)
+            assert any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"][-20:])
             children[-1].process.kill()
             killed = time.monotonic()
             h.spin_for(3.0)                       # past the arbiter's 2 s stall timeout

@@ -259,10 +259,12 @@ def check_both_sides(bag: Path, got: dict[str, list[bytes]]) -> dict[str, list]:
     raw: dict[str, list[bytes]] = {}
     for topic, _log, _pub, data in BagReader(bag).raw_messages():
         raw.setdefault(topic, []).append(data)
-    # /tf and /tf_static: the transforms as tf2 has them, written by the recorder itself
-    assert set(raw) == {t for t, v in got.items() if v} | {"/tf", "/tf_static"}
+    # /tf and /tf_static: the transforms as tf2 has them, written by the recorder itself;
+    # /diagnostics: discovered (not a topic of the graph's own)
+    assert set(raw) - {"/diagnostics"} == {t for t, v in got.items() if v} | {"/tf",
+                                                                               "/tf_static"}
     for topic, data in raw.items():
-        if topic not in ("/tf", "/tf_static"):
+        if topic not in ("/tf", "/tf_static", "/diagnostics"):
             assert len(got[topic]) <= len(data) and is_subsequence(got[topic], data), topic
     poses = [(m.transform.translation.x, m.transform.rotation.z)
              for m in recorded[f"{NS}/ground_truth/transform"]]
@@ -289,7 +291,7 @@ def test_lockstep_graph_run_is_recorded_completely(tmp_path: Path) -> None:
     """At the graph's fastest (lockstep) rate, every message published is in the bag."""
     bag, got, log = recorded_graph_run(tmp_path, "lockstep", 5.0)
     recorded = check_both_sides(bag, got)
-    assert len(recorded) == len(TOPICS) + len(TF_BAG_TOPICS) == 25
+    assert len(recorded) - ("/diagnostics" in recorded) == len(TOPICS) + len(TF_BAG_TOPICS)
     assert "recorder: recorded" in log and "lost" not in log
     # The bag replays through the autopilot: every recorded command has its tick.  (Equal
     # values need the graph to have kept the visibility rules, which a node that falls

@@ -123,7 +123,7 @@ class LeanNode(Node):
                 if sensor is not None and problem == "reliability":
                     self._make_best_effort(entry, other)
                     break
-                key = (topic, f"{other.node_namespace}/{other.node_name}", problem)
+                key = (topic, f"{other.node_namespace.rstrip('/')}/{other.node_name}", problem)
                 if key in self._qos_seen:
                     continue
                 self._qos_seen.add(key)
