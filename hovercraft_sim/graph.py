@@ -12,7 +12,9 @@ truth itself.  The monitor follows ``ground_truth/odom``, ``heading_setpoint`` a
 the flight's end (exit, collision, leaving the world, ``--duration``) every node gets SIGINT
 (then SIGTERM, SIGKILL), the simulator first and the recorder last, and the summary of
 ``hovercraft run`` is printed, computed from what the monitor received, with the real-time
-factor it measured (on stderr).  With ``--out DIR`` the node logs, ``trajectory.csv`` (the
+factor it measured (on stderr), then the run's watchdog trips and missed control deadlines
+from ``/diagnostics``.  ``--live`` adds the Foxglove live view (:mod:`hovercraft_sim.live`).
+With ``--out DIR`` the node logs, ``trajectory.csv`` (the
 ground truth of every tick, exact decimal floats), ``summary.json`` and ``pids.json`` are
 kept there, and the bag goes there instead of ``bags/``.
 
