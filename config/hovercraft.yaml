@@ -96,6 +96,7 @@
     k_psi: 0.578  # outer heading loop gain K_psi (Table I prints 4; 4.1's timeline needs ~0.55; calibrated)
     max_yaw_rate: 0.8726646259971648  # yaw-rate set-point limit (section 5.3) [rad/s]
     tau1: 0.33  # inner rate PI zero tau_1 [s]
+    sensor_tolerance: 0.005  # largest stamp difference between a compass reading and the gyro reading paired with it [s]
     u_psi_max: 1.0  # yaw control saturation |u_psi|
     thrusters:
       arm: 0.095  # moment arm r of the rear thrusters [m]

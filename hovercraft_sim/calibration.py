@@ -274,7 +274,8 @@ def defaults_of(unknowns: Sequence[Unknown], base: dict[str, dict[str, Any]]) ->
 
 def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unknown] = UNKNOWNS,
               base_file: str | None = None, seeds: Sequence[int] = (1, 2),
-              held_out: Sequence[str] | None = None, quick: bool = False,
+              held_out: Sequence[str] | None = None,
+              held_out_seeds: Sequence[int] = (0, 1, 2), quick: bool = False,
               jobs: int | None = None, progress: bool = True,
               log: Callable[[str], None] = print) -> dict[str, Any]:
     """Search ``unknowns`` for ``trials`` trials (the current values first), write
@@ -321,10 +322,10 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
     log(f"best: trial {study.best_trial.number}, score {best_ev.score:.2f}; flying the "
         f"held-out corridors ({', '.join(held)})")
     generalisation = {
-        "start": held_out_exits(first_ev.values, work, base=base, worlds=held, jobs=jobs,
-                                tag="held_out_start"),
-        "best": held_out_exits(best_ev.values, work, base=base, worlds=held, jobs=jobs,
-                               tag="held_out_best"),
+        "start": held_out_exits(first_ev.values, work, base=base, worlds=held,
+                                seeds=held_out_seeds, jobs=jobs, tag="held_out_start"),
+        "best": held_out_exits(best_ev.values, work, base=base, worlds=held,
+                               seeds=held_out_seeds, jobs=jobs, tag="held_out_best"),
     }
     write_params(out / "calibrated.yaml", base, best_ev.values)
     report = {
@@ -333,7 +334,8 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         "trials": [ev.as_dict() for ev in evaluations],
         "start": first_ev.as_dict(), "best": best_ev.as_dict(),
         "best_trial": study.best_trial.number, "seed": seed, "extra_seeds": list(seeds),
-        "quick": quick, "held_out_worlds": held, "generalisation": generalisation,
+        "quick": quick, "held_out_worlds": held, "held_out_seeds": list(held_out_seeds),
+        "generalisation": generalisation,
         "wall_time_s": round(time.perf_counter() - t0, 1),
     }
     (out / "calibration.json").write_text(json.dumps(report, indent=1, sort_keys=True))
@@ -362,7 +364,8 @@ def markdown(report: dict[str, Any]) -> str:
         ev = report[name]
         lines.append(f"| {name} | {ev['score']:.2f} | {ev['n_failed']}/{ev['n_flights']} | "
                      f"{ev['n_within']}/{ev['n_judged']} |")
-    lines += ["", "Held out of the search (every start, seeds 0-2): flights that exit.", "",
+    seeds = ", ".join(str(s) for s in report["held_out_seeds"])
+    lines += ["", f"Held out of the search (every start, seeds {seeds}): flights that exit.", "",
               "| world | start | best |", "|---|---|---|"]
     gen = report["generalisation"]
     for w in report["held_out_worlds"]:

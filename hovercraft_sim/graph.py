@@ -12,7 +12,9 @@ truth itself.  The monitor follows ``ground_truth/odom``, ``heading_setpoint`` a
 the flight's end (exit, collision, leaving the world, ``--duration``) every node gets SIGINT
 (then SIGTERM, SIGKILL), the simulator first and the recorder last, and the summary of
 ``hovercraft run`` is printed, computed from what the monitor received, with the real-time
-factor it measured (on stderr).  With ``--out DIR`` the node logs, ``trajectory.csv`` (the
+factor it measured (on stderr), then the run's watchdog trips and missed control deadlines
+from ``/diagnostics``.  ``--live`` adds the Foxglove live view (:mod:`hovercraft_sim.live`).
+With ``--out DIR`` the node logs, ``trajectory.csv`` (the
 ground truth of every tick, exact decimal floats), ``summary.json`` and ``pids.json`` are
 kept there, and the bag goes there instead of ``bags/``.
 
@@ -65,6 +67,7 @@ AUTOPILOT_NODES = (
 )
 SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
 RECORDER_NODE = ("recorder", "hovercraft_sim.nodes.recorder_node")
+LIVE_NODE = ("live_view", "hovercraft_sim.live")
 #: Endpoints the autopilot must show before the simulator starts: topic -> (pubs, subs).
 AUTOPILOT_ENDPOINTS = {
     "heading_setpoint": (1, 2), "saccade/active": (1, 1), "heading_lock/cmd": (1, 1),
@@ -100,6 +103,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "trajectory.csv and summary.json (default: only the bag is kept)")
     parser.add_argument("--plot", action="store_true",
                         help="draw the recorded flight to <bag>/flight.png")
+    parser.add_argument("--live", action="store_true",
+                        help="stream the flight to Foxglove (WebSocket server on --live-port; "
+                        "needs foxglove-sdk: pip install 'saccadic_hovercraft[live]')")
+    parser.add_argument("--live-port", type=int, default=8765,
+                        help="TCP port of the live view (default 8765)")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up after this many wall seconds (default: from --duration)")
 
@@ -123,6 +131,7 @@ class RunPlan:
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
     bag: Path | None = None                 #: where the recorder writes, None: no recording
     plot: bool = False
+    live_port: int | None = None            #: the live view's port, None: no live view
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -158,12 +167,13 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         if args.start is None:
             raise _usage("--start", "--start or --start-set is required")
         start = make_start(world, *parse_start(args.start))
-    sections = read_node_sections(args.params) if args.params else {}
+    sections: dict[str, dict[str, Any]] = {}
     if args.params:
-        try:
-            load_params(args.params)    # refuses a bad value before any node starts
+        try:    # the nodes' own validator, then the dataclasses: before any node starts
+            sections = read_node_sections(args.params)
+            load_params(args.params)
         except HovercraftError as e:
-            raise _usage("--params", f"{args.params}: {e}") from e
+            raise _usage("--params", str(e)) from e
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
     if not (math.isfinite(wall) and wall > 0):
@@ -176,9 +186,18 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         bag = default_bag_dir(world.name, root).resolve()
     elif args.plot:
         raise _usage("--plot", "needs the recording (drop --no-record)")
+    live_port = None
+    if getattr(args, "live", False):
+        from hovercraft_sim.live import INSTALL_HINT, foxglove_available
+
+        if not foxglove_available():
+            raise _usage("--live", INSTALL_HINT)
+        if not 0 <= args.live_port <= 65535:
+            raise _usage("--live-port", f"{args.live_port!r} is not in 0..65535")
+        live_port = args.live_port
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
-                   sections, bag, bool(args.plot))
+                   sections, bag, bool(args.plot), live_port)
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -215,6 +234,8 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     if "control_rate" in sim:
         for name in ("heading_lock", "thrust_arbiter"):
             out[name]["control_period"] = 1.0 / float(sim["control_rate"])
+    if plan.live_port is not None:
+        out[LIVE_NODE[0]] = {"port": plan.live_port}
     for params in out.values():
         params["use_sim_time"] = True
         params["start_type_description_service"] = False
@@ -357,6 +378,9 @@ class FlightMonitor:
         self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
+        from hovercraft_autopilot.nodes.diagnostics import DiagnosticsCollector
+
+        self.diagnostics = DiagnosticsCollector(self.node)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
@@ -522,7 +546,11 @@ def _run(plan: RunPlan) -> int:
         stack.callback(monitor.close)
         children: list[Child] = []
         stack.callback(_stop_all, children)
-        first = (RECORDER_NODE,) if plan.bag is not None else ()
+        first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
+            ((LIVE_NODE,) if plan.live_port is not None else ())
+        if plan.live_port is not None:
+            print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
+                  "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
         for name, module in (*first, *AUTOPILOT_NODES):
             children.append(start_node(name, module, params_file, env, log_dir))
         _wait_connected(monitor, children, plan.bag is not None,
@@ -537,7 +565,11 @@ def _run(plan: RunPlan) -> int:
         outcome = _wait_outcome(monitor, children, plan.wall_timeout)
         monitor.spin_until_quiet(0.3)   # the backlog, and the final ground truth
         result = monitor.result(plan, outcome)
+        # the arbiter's counts come once a second: wait for those after the flight
+        monitor.diagnostics.wait_for_update(monitor.spin, ("simulator: control deadlines",
+                                                           "thrust_arbiter: watchdog"), 2.0)
         print(result.summary())
+        print(monitor.diagnostics.summary())
         _report_speed(monitor, plan.mode)
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -90,6 +91,12 @@ def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> No
     batch = fly(world, start, seed=0, duration=duration)
     assert proc.returncode == (0 if batch.outcome == "exited" else 1), proc.stderr
     assert batch.summary() in proc.stdout
+    # /diagnostics: no watchdog trip in lockstep; every tick stepped is counted, none at zero
+    # thrust (a lockstep timeout of a late intersaccadic command under load is a miss)
+    assert "watchdog trips: 0 (stalls: 0)" in proc.stdout
+    ticks = re.search(r"missed control deadlines: \d+ of (\d+) ticks \(0 at zero thrust\)",
+                      proc.stdout)
+    assert ticks and int(ticks.group(1)) == len(batch.log.x), proc.stdout
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]
     rows = [tuple(float(v) for v in line.split(",")) for line in lines]
     log = batch.log
@@ -135,6 +142,9 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
     assert time_ns(clock[-1].clock) > last + 10**9, "the simulator keeps running"
     assert proc.returncode == 1, stderr
     assert "outcome: timed_out after 8.00 s" in stdout
+    # one watchdog trip per tick without heading_lock: its summary line says so
+    trips = int(re.search(r"watchdog trips: (\d+)", stdout).group(1))
+    assert trips >= (8.0 - 3.5) * 100 * 0.9, stdout
 
 
 @pytest.mark.slow
@@ -160,7 +170,8 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                     lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
             h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
             assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
-            assert wrench(got["cmd_wrench"][-1][1]) != (0.0, 0.0, 0.0)
+            # commanding (the last command may be a watchdog's zero under load)
+            assert any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"][-20:])
             children[-1].process.kill()
             killed = time.monotonic()
             h.spin_for(3.0)                       # past the arbiter's 2 s stall timeout

@@ -21,11 +21,10 @@ from typing import Any, TypeVar
 
 import rclpy
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
     ParameterDescriptor,
     SetParametersResult,
 )
+from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -38,7 +37,7 @@ from sensor_msgs.msg import Range
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.facets import FACET_NAMES, N_FACETS
 from hovercraft_autopilot.messages import facet_topic, read_range, stamp_seconds, time_ns
-from hovercraft_autopilot.params import ParamSpec, build, flatten
+from hovercraft_autopilot.params import Declared, ParamSpec, build, coerce, declared, flatten
 
 T = TypeVar("T")
 
@@ -58,56 +57,213 @@ _INT_MAX = 2**62
 # --- nodes ---------------------------------------------------------------------------------
 
 class LeanNode(Node):
-    """A Node whose publishers and subscriptions carry no default QoS-event handlers.
+    """A Node whose publishers and subscriptions carry no default QoS-event handlers, and
+    that checks its endpoints' QoS against the graph instead.
 
     rclpy adds two event handlers (incompatible QoS, incompatible type) to every endpoint,
     and the executor rebuilds its wait set with all of them at every wake-up: for the
-    simulator's 16 endpoints that was most of a control tick's CPU time.  Without them a
-    QoS mismatch is not logged by the node (``ros2 topic info -v`` still shows it).
+    simulator's 16 endpoints that was most of a control tick's CPU time.  Instead, every
+    ``qos_check_period`` [s] of wall time the node compares the QoS of each of its endpoints
+    with the endpoints the graph shows on the same topic and logs each incompatibility once
+    (a warning naming the topic, the other node and the policies; also kept in
+    :attr:`qos_warnings`).  A sensor subscription (:meth:`create_sensor_subscription`) that
+    finds a best-effort publisher (a driver using ``SensorDataQoS``) is made best effort,
+    so that it receives from both kinds of publisher.
     """
+
+    def __init__(self, *args: Any, qos_check_period: float = 0.5, **kwargs: Any) -> None:
+        self._endpoints: list[list[Any]] = []     # [kind, endpoint, sensor callback or None]
+        self.qos_warnings: list[str] = []
+        self._qos_seen: set[tuple[str, str, str]] = set()
+        super().__init__(*args, **kwargs)
+        self.create_timer(qos_check_period, self._check_qos,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def create_publisher(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
-        return super().create_publisher(*args, **kwargs)
+        pub = super().create_publisher(*args, **kwargs)
+        self._endpoints.append(["publisher", pub, None])
+        return pub
 
     def create_subscription(self, *args: Any, **kwargs: Any) -> Any:
         kwargs.setdefault("event_callbacks",
                           SubscriptionEventCallbacks(use_default_callbacks=False))
-        return super().create_subscription(*args, **kwargs)
+        sub = super().create_subscription(*args, **kwargs)
+        self._endpoints.append(["subscription", sub, None])
+        return sub
+
+    def create_sensor_subscription(self, msg_type: type, topic: str,
+                                   callback: Callable[[Any], None]) -> Any:
+        """A sensor input: reliable (QOS_DEFAULT) while its publishers are, best effort
+        (keep last 10) once a best-effort publisher shows up.  Returns the subscription
+        (another object after such a change)."""
+        sub = self.create_subscription(msg_type, topic, callback, QOS_DEFAULT)
+        self._endpoints[-1][2] = (msg_type, topic, callback)
+        return sub
+
+    def _check_qos(self) -> None:
+        """Compare each endpoint's QoS with the other side's on the graph (see the class)."""
+        for entry in list(self._endpoints):
+            kind, endpoint, sensor = entry
+            topic = endpoint.topic_name
+            mine = endpoint.qos_profile
+            if kind == "publisher":
+                others = self.get_subscriptions_info_by_topic(topic)
+                pairs = [(mine, o.qos_profile, o) for o in others]
+            else:
+                others = self.get_publishers_info_by_topic(topic)
+                pairs = [(o.qos_profile, mine, o) for o in others]
+            for offered, requested, other in pairs:
+                if other.node_name == self.get_name() and \
+                        other.node_namespace == self.get_namespace():
+                    continue
+                problem = _incompatible(offered, requested)
+                if problem is None:
+                    continue
+                if sensor is not None and problem == "reliability":
+                    self._make_best_effort(entry, other)
+                    break
+                key = (topic, f"{other.node_namespace.rstrip('/')}/{other.node_name}", problem)
+                if key in self._qos_seen:
+                    continue
+                self._qos_seen.add(key)
+                side = "subscription" if kind == "publisher" else "publisher"
+                self._qos_warn(
+                    f"QoS incompatible on {topic}: the {side} of {key[1]} "
+                    f"{_policy(offered if kind == 'subscription' else requested, problem)}, "
+                    f"this {kind} "
+                    f"{_policy(requested if kind == 'subscription' else offered, problem)}: "
+                    "no message passes between them")
+
+    def _make_best_effort(self, entry: list[Any], other: Any) -> None:
+        msg_type, topic, callback = entry[2]
+        old = entry[1]
+        self._qos_warn(f"QoS: {other.node_namespace.rstrip('/')}/{other.node_name} publishes "
+                       f"{old.topic_name} best effort: subscribing best effort")
+        best_effort = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                                 reliability=ReliabilityPolicy.BEST_EFFORT,
+                                 durability=DurabilityPolicy.VOLATILE)
+        sub = Node.create_subscription(
+            self, msg_type, topic, callback, best_effort,
+            event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
+        self.destroy_subscription(old)
+        entry[1] = sub
+        entry[2] = None
+
+    def _qos_warn(self, text: str) -> None:
+        self.qos_warnings.append(text)
+        self.get_logger().warn(text)
+
+
+def _incompatible(offered: QoSProfile, requested: QoSProfile) -> str | None:
+    """The policy that keeps a publisher offering ``offered`` from a subscription requesting
+    ``requested`` (DDS request-versus-offered rules for reliability and durability)."""
+    if requested.reliability == ReliabilityPolicy.RELIABLE and \
+            offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+        return "reliability"
+    if requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and \
+            offered.durability == DurabilityPolicy.VOLATILE:
+        return "durability"
+    return None
+
+
+def _policy(qos: QoSProfile, policy: str) -> str:
+    value = qos.reliability if policy == "reliability" else qos.durability
+    return f"is {value.name.lower()}"
+
+
+# --- time ----------------------------------------------------------------------------------
+
+def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
+                 period: float = 0.1) -> bool:
+    """Follow simulated time whenever a simulator publishes ``/clock``.
+
+    When ``use_sim_time`` was given (a parameter file, ``-p``, a launch file), the node
+    keeps it and this does nothing.  Otherwise the node starts on the wall clock (a real
+    craft's drivers stamp with it) and checks the graph every ``period`` [s] of wall time;
+    as soon as ``/clock`` has a publisher it sets ``use_sim_time`` to true, logs it and calls
+    ``on_switch`` (a node that keeps stamps of the wall clock forgets them there).  Returns
+    whether the node watches."""
+    # rclpy keeps the overrides of the command line and parameter files here; it has no
+    # public accessor for "was this parameter given".
+    overrides = getattr(node, "_parameter_overrides", {})
+    if "use_sim_time" in overrides:
+        return False
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    timer: Any = None
+
+    def check() -> None:
+        if node.count_publishers("/clock") < 1:
+            return
+        timer.cancel()
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        node.get_logger().info("/clock has a publisher: following simulated time "
+                               "(use_sim_time: true)")
+        if on_switch is not None:
+            on_switch()
+
+    timer = node.create_timer(period, check, clock=steady)
+    return True
 
 
 # --- parameters ----------------------------------------------------------------------------
 
-def descriptor(spec: ParamSpec, value: Any, read_only: bool = False) -> ParameterDescriptor:
-    """A ParameterDescriptor for a parameter of default ``value`` described by ``spec``."""
+def descriptor(spec: ParamSpec, value: Any, read_only: bool = False,
+               dynamic: bool = True) -> ParameterDescriptor:
+    """A ParameterDescriptor for a parameter of default ``value`` described by ``spec``.
+
+    The range is stated in ``additional_constraints`` and checked by the node's own
+    validator (:func:`~hovercraft_autopilot.params.coerce`), not by rclpy's
+    ``floating_point_range``: rclpy would refuse an out-of-range value (and an integer where
+    a double is declared) with messages of its own, before the node could.  So a value gets
+    the same verdict and the same message in a node, in ``hovercraft run`` and in
+    ``hovercraft graph``.  ``dynamic``: the type is checked by that validator too."""
     unit = f" [{spec.unit}]" if spec.unit else ""
-    d = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only)
+    d = ParameterDescriptor(description=f"{spec.description}{unit}", read_only=read_only,
+                            dynamic_typing=dynamic)
     if (spec.lo is None and spec.hi is None) or isinstance(value, bool):
         return d
-    if isinstance(value, int):
-        lo = -_INT_MAX if spec.lo is None else int(spec.lo)
-        hi = _INT_MAX if spec.hi is None else int(spec.hi)
-        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
-    elif isinstance(value, float):
-        lo = -_FLOAT_MAX if spec.lo is None else float(spec.lo)
-        hi = _FLOAT_MAX if spec.hi is None else float(spec.hi)
-        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
     d.additional_constraints = (f"{'-inf' if spec.lo is None else spec.lo!r} <= value <= "
                                 f"{'inf' if spec.hi is None else spec.hi!r}{unit}")
     return d
 
 
+_ROS_TYPES = {str: Parameter.Type.STRING, int: Parameter.Type.INTEGER,
+              float: Parameter.Type.DOUBLE, bool: Parameter.Type.BOOL,
+              list: Parameter.Type.STRING_ARRAY}
+
+
+def declare_all(node: Node, declarations: Sequence[Declared]) -> None:
+    """Declare every parameter of ``declarations`` (see :class:`~hovercraft_autopilot.params.
+    Declared`) and remember them for :func:`watch_parameters`'s validation.  One without a
+    default is declared by its type and must be given (ParameterError otherwise)."""
+    table = node.__dict__.setdefault("_declared", {})
+    overrides = getattr(node, "_parameter_overrides", {})
+    for d in declarations:
+        table[d.name] = d
+        given = overrides.get(d.name)
+        if d.type is float and given is not None and given.type_ == Parameter.Type.INTEGER:
+            # ``k2: 1`` in a parameter file: the double 1.0, as hovercraft run reads it
+            overrides[d.name] = Parameter(d.name, Parameter.Type.DOUBLE, float(given.value))
+        if d.default is not None:
+            node.declare_parameter(d.name, d.default, descriptor(d.spec, d.default, d.read_only))
+            continue
+        desc = descriptor(d.spec, None, d.read_only, dynamic=False)
+        if node.declare_parameter(d.name, _ROS_TYPES[d.type], desc).value is None:
+            raise ParameterError(f"{node.get_name()}.{d.name}: not set (it has no default)")
+
+
 def declare(node: Node, name: str, default: Any, spec: ParamSpec,
             read_only: bool = False) -> Any:
     """Declare one parameter (its type is the default's) and return its value."""
-    return node.declare_parameter(name, default, descriptor(spec, default, read_only)).value
+    declare_all(node, [Declared(name, default, spec, read_only)])
+    return node.get_parameter(name).value
 
 
 def declare_dataclass(node: Node, cls: type, prefix: str = "", read_only: bool = False) -> None:
     """Declare a ROS parameter for every field of the parameter dataclass ``cls`` (nested
     groups as ``group.field``, names as :func:`~hovercraft_autopilot.params.flatten`)."""
-    for name, default, spec in flatten(cls, prefix):
-        declare(node, name, default, spec, read_only)
+    declare_all(node, declared(cls, prefix, read_only))
 
 
 def build_dataclass(cls: type[T], get: Callable[[str], Any], prefix: str = "") -> T:
@@ -115,33 +271,75 @@ def build_dataclass(cls: type[T], get: Callable[[str], Any], prefix: str = "") -
     return build(cls, {name: get(prefix + name) for name, _, _ in flatten(cls)})
 
 
+#: parameters every rclpy node has, and the prefix of rclpy's QoS overrides
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+QOS_OVERRIDES = "qos_overrides."
+
+
+def unknown_overrides(node: Node) -> list[str]:
+    """Names given to the node (``--params-file``, ``-p``, overrides) that it does not
+    declare: misspelt or meant for another node."""
+    # rclpy keeps the overrides here; it has no public accessor for them
+    overrides = getattr(node, "_parameter_overrides", {})
+    return sorted(n for n in overrides
+                  if not node.has_parameter(n) and not n.startswith(QOS_OVERRIDES))
+
+
 def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
                      apply: Callable[[T], None] | None = None) -> T:
     """Validate the node's parameters now and at every change.
 
-    ``build(get)`` turns parameter values into the node's configuration and raises
-    :class:`ParameterError` (or ValueError) on a bad combination.  A change is refused with
-    that error as the reason; an accepted one is passed to ``apply``.  Returns the initial
-    configuration (raises ParameterError naming the node if the declared values are bad).
+    Each value of a parameter declared with :func:`declare_all` is first checked with
+    :func:`~hovercraft_autopilot.params.coerce` (type, finite, range; an integer where a
+    double is declared is taken as that double), the validator of ``hovercraft run`` and
+    ``hovercraft graph`` too.  ``build(get)`` then turns the values into the node's
+    configuration and raises :class:`ParameterError` (or ValueError) on a bad combination.
+    A change is refused with that error as the reason; an accepted one is passed to
+    ``apply``.  A parameter given to the node that it does not declare is refused at start.
+    Returns the initial configuration (raises ParameterError if the values are bad).
     """
+    owner = node.get_name()
+    table: dict[str, Declared] = node.__dict__.setdefault("_declared", {})
+
+    def checked(name: str, value: Any) -> Any:
+        d = table.get(name)
+        return value if d is None or value is None else coerce(owner, d, value)
+
     def current(name: str) -> Any:
         try:
-            return node.get_parameter(name).value
+            return checked(name, node.get_parameter(name).value)
         except ParameterUninitializedException:    # declared by type, with no default
             return None
 
+    unknown = unknown_overrides(node)
+    if unknown:
+        raise ParameterError(f"{owner}: unknown parameter {unknown[0]!r} (not one of the "
+                             "node's; see config/hovercraft.yaml)")
     try:
         config = build(current)
     except (ParameterError, ValueError) as e:
-        raise ParameterError(f"{node.get_fully_qualified_name()}: {e}") from e
+        text = str(e)
+        raise ParameterError(text if text.startswith(f"{owner}.") else
+                             f"{node.get_fully_qualified_name()}: {text}") from e
+
+    def as_declared(params: list[Parameter]) -> list[Parameter]:
+        """An integer set where a double is declared becomes that double (so that the
+        parameter keeps its type); the rest is checked in on_set."""
+        out = []
+        for p in params:
+            d = table.get(p.name)
+            if d is not None and d.type is float and p.type_ == Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
-        proposed = {p.name: p.value for p in params}
-
-        def get(name: str) -> Any:
-            return proposed[name] if name in proposed else current(name)
-
         try:
+            proposed = {p.name: checked(p.name, p.value) for p in params}
+
+            def get(name: str) -> Any:
+                return proposed[name] if name in proposed else current(name)
+
             build(get)
         except (ParameterError, ValueError) as e:
             return SetParametersResult(successful=False, reason=str(e))
@@ -151,6 +349,7 @@ def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
         if apply is not None:
             apply(build(current))
 
+    node.add_pre_set_parameters_callback(as_declared)
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(on_applied)
     return config
@@ -173,6 +372,7 @@ class InputGuard:
         self._throttle = throttle
         self._loggers: dict[str, Any] = {}
         self.dropped: dict[str, int] = {}
+        self.warned: dict[str, int] = {}       #: warnings (throttled or not) per key
 
     def drop(self, topic: str, reason: str) -> None:
         """Record and report one dropped message on ``topic``."""
@@ -186,6 +386,7 @@ class InputGuard:
 
     def warn(self, key: str, text: str) -> None:
         """A throttled warning that is not about a dropped message (``key`` throttles)."""
+        self.warned[key] = self.warned.get(key, 0) + 1
         logger = self._loggers.get(key)
         if logger is None:
             logger = self._loggers[key] = self._node.get_logger().get_child(key)
@@ -212,10 +413,10 @@ class OpticFlowInput:
         self._pending: dict[int, list[float | None]] = {}
         self._max_pending = pending
         self.last_ns: int | None = None
-        self.subscriptions = [
-            node.create_subscription(Range, facet_topic(name),
-                                     self._callback(i, facet_topic(name)), QOS_DEFAULT)
-            for i, name in enumerate(FACET_NAMES)]
+        create = node.create_sensor_subscription if isinstance(node, LeanNode) else \
+            (lambda t, topic, cb: node.create_subscription(t, topic, cb, QOS_DEFAULT))
+        self.subscriptions = [create(Range, facet_topic(name), self._callback(i, facet_topic(name)))
+                              for i, name in enumerate(FACET_NAMES)]
 
     def _callback(self, index: int, topic: str) -> Callable[[Range], None]:
         def callback(m: Range) -> None:
@@ -253,6 +454,19 @@ def _interrupt(_signum: int, _frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def _check_params_files(args: Sequence[str]) -> None:
+    """A section of a ``--params-file`` for a node this package does not have (a misspelt
+    name) is refused, as ``hovercraft run`` and ``hovercraft graph`` refuse it."""
+    from hovercraft_autopilot.nodes.param_files import (
+        check_node_names,
+        params_files,
+        read_sections,
+    )
+
+    for path in params_files(list(args)):
+        check_node_names(read_sections(path), path)
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM or an external
     shutdown, then shut down cleanly.  The node's ``close()`` (if any) runs while the
@@ -265,6 +479,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     executor = SingleThreadedExecutor()
     code = 0
     try:
+        _check_params_files(sys.argv if args is None else args)
         node = factory()
         executor.add_node(node)
         while rclpy.ok():

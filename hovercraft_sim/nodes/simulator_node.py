@@ -3,7 +3,8 @@
 A thin adapter over :class:`hovercraft_sim.simulator.Simulator`, the batch runner's
 simulator.  At each control tick k (stamp t_k = clock_origin + k / control_rate) it
 publishes, in this order: the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
-``imu`` (gyro), ``compass``, ``ground_truth/odom`` and ``/clock``.  Then it integrates one
+``imu`` (gyro), ``compass``, ``ground_truth/odom``, ``ground_truth/transform`` (world ->
+base_link) and ``/clock``.  Then it integrates one
 control period with the thrust command (``cmd_wrench``, base_link, N and N m) and the lift
 fan signal (``lift_fan``):
 
@@ -18,26 +19,34 @@ fan signal (``lift_fan``):
   second time 0.25 s later (and again while its command is missing), exactly as built, for
   a node that matched late: every node answers a repeated stamp as it did the first time.
 
+Diagnostics (``/diagnostics``, 1 Hz and at the end): ``simulator: control deadlines``
+counts the ticks stepped without their own command (realtime: an older command, or zero
+thrust past ``command_timeout``; lockstep: a ``lockstep_timeout``), from the first command
+on; ``simulator: optic flow range`` counts per facet the readings below the facet's band
+(reads 0) and saturated (reads ``max_range``); WARN on a saturation.
+
 ``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
 it once its monitor hears the ground truth).
 
 A flight ends when the craft exits, collides, leaves the world or after ``duration``
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
 latches ``sim/outcome`` and stops: no more sensor readings, the clock holds.  The walls are
-latched on ``walls`` (MarkerArray) at start.  Run alone, it flies the S-turn in realtime
-with zero thrust: every sensor topic at its rate, like turtlesim.
+latched on ``walls`` (MarkerArray) at start, and the 8 static base_link -> facet_*
+transforms on ``facet_transforms`` (:mod:`hovercraft_sim.tf`).  Run alone, it flies the
+S-turn in realtime with zero thrust: every sensor topic at its rate, like turtlesim.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from geometry_msgs.msg import TransformStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64, String
@@ -63,20 +72,25 @@ from hovercraft_autopilot.nodes.common import (
     InputGuard,
     LeanNode,
     build_dataclass,
-    declare,
-    declare_dataclass,
+    declare_all,
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import ParamSpec, check_value
+from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
+from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
-from hovercraft_sim.eye import of_band
+from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator
+from hovercraft_sim.tf import base_link_msg, facet_msgs
 from hovercraft_sim.world import StartPose, World, load_world
 
 MODES = ("realtime", "lockstep")
+#: facet_transforms: latched, the 8 static transforms kept for late subscribers
+QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: lockstep: wall time [s] after which tick 0 is published again while its command is missing
 START_RETRY = 0.25
 
@@ -139,6 +153,38 @@ class SimulatorConfig:
     paused: bool
 
 
+def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """Every parameter of the node: the run's settings and SimParams' fields (nested as
+    ``hovercraft.zeta``...), new fields included."""
+    return [*(Declared(name, default, spec, read_only=not live)
+              for name, default, spec, live in RUN_PARAMETERS),
+            *declared(SimParams, read_only=True)]
+
+
+def _deadline_level(window: dict[str, int]) -> int:
+    return ERROR if window.get("zero_thrust") else WARN if window.get("missed") else OK
+
+
+def _deadline_message(window: dict[str, int]) -> str:
+    return (f"{window.get('missed', 0)} of {window.get('ticks', 0)} ticks without their own "
+            f"command ({window.get('zero_thrust', 0)} at zero thrust)")
+
+
+def _of_level(window: dict[str, int]) -> int:
+    """WARN when a facet saturated (the flow, hence the nearness, is underestimated); a
+    reading below the band ("no flow detected": no wall in sight, or too slow) is normal."""
+    return WARN if any(v for k, v in window.items() if k.endswith("_saturated")) else OK
+
+
+def _of_message(window: dict[str, int]) -> str:
+    out = []
+    for kind, text in (("saturated", "saturated"), ("below", "below the band")):
+        facets = [k[:-len(kind) - 1] for k, v in window.items() if k.endswith(kind) and v]
+        if facets:
+            out.append(f"{text}: {', '.join(facets)}")
+    return "; ".join(out) or "every facet within its band"
+
+
 def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     mode = get("mode")
     if mode not in MODES:
@@ -155,9 +201,7 @@ class SimulatorNode(LeanNode):
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
         """``world``: use this world instead of loading the ``world`` parameter."""
         super().__init__("simulator", **kwargs)
-        for name, default, spec, live in RUN_PARAMETERS:
-            declare(self, name, default, spec, read_only=not live)
-        declare_dataclass(self, SimParams, read_only=True)
+        declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         c = self.config
         self.world = world if world is not None else load_world(c.world)
@@ -192,6 +236,10 @@ class SimulatorNode(LeanNode):
         self.pub_odom = self.create_publisher(Odometry, "ground_truth/odom", QOS_DEFAULT)
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", QOS_DEFAULT)
         self.pub_walls = self.create_publisher(MarkerArray, "walls", QOS_LATCHED)
+        self.pub_tf = self.create_publisher(TransformStamped, "ground_truth/transform",
+                                            QOS_DEFAULT)
+        self.pub_tf_static = self.create_publisher(TransformStamped, "facet_transforms",
+                                                   QOS_FACETS)
         self.pub_outcome = self.create_publisher(String, "sim/outcome", QOS_LATCHED)
         self.sub_cmd = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd,
                                                 QOS_DEFAULT)
@@ -202,10 +250,18 @@ class SimulatorNode(LeanNode):
             self.create_subscription(WrenchStamped, "intersaccadic/cmd", self._on_intersaccadic,
                                      QOS_DEFAULT)
         self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
+        for m in facet_msgs(self.sim.stamp_ns(0)):
+            self.pub_tf_static.publish(m)
         self.get_logger().info(
             f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
             f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
+        self.deadlines = Counter("control deadlines", {"ticks": 0, "missed": 0, "zero_thrust": 0},
+                                 level=_deadline_level, message=_deadline_message)
+        self.of_range = Counter("optic flow range", {f"{n}_{k}": 0 for n in FACET_NAMES
+                                                     for k in ("below", "saturated")},
+                                level=_of_level, message=_of_message)
+        self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range])
         self._timer = None
         if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
             self._start()
@@ -270,6 +326,11 @@ class SimulatorNode(LeanNode):
             dphi = self.sim.eye.dphi
             for i, pub in enumerate(self.pub_eye):
                 lo, hi = self._bands[i]
+                status = frame.of_status[i] if frame.of_status is not None else Reading.OK
+                if status == Reading.TOO_FAST:
+                    self.of_range.add(f"{FACET_NAMES[i]}_saturated")
+                elif status != Reading.OK:
+                    self.of_range.add(f"{FACET_NAMES[i]}_below")
                 out.append((pub, range_msg(ns, i, frame.of[i], dphi[i], lo, hi, variance[i])))
         self._eye_tick = frame.of is not None
         out.append((self.pub_imu, imu_msg(ns, frame.yaw_rate, self._imu_variance)))
@@ -287,12 +348,14 @@ class SimulatorNode(LeanNode):
     def _truth(self, ns: int) -> list[tuple[Any, Any]]:
         s = self.sim.craft.state
         return [(self.pub_odom, odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r)),
+                (self.pub_tf, base_link_msg(ns, s.x, s.y, s.psi)),
                 (self.pub_clock, clock_msg(ns))]
 
     def _step(self, cmd: Command, lift: float | None) -> None:
         """Integrate the current control period, then publish the next tick or the end."""
         nominal = self.config.sim.hovercraft.thrusters.lift_fan_nominal
         outcome = self.sim.step(cmd, nominal if lift is None else lift)
+        self.deadlines.add("ticks")
         if outcome is None and self._n_ticks is not None and self.sim.k >= self._n_ticks:
             outcome = "timed_out"
         if outcome is None:
@@ -305,6 +368,7 @@ class SimulatorNode(LeanNode):
         for pub, msg in self._truth(self.sim.stamp_ns()):
             pub.publish(msg)
         self.pub_outcome.publish(string_msg(outcome))
+        self.diagnostics.publish()
         self.get_logger().info(f"flight ended: {outcome} after "
                                f"{self.sim.k / self.config.sim.control_rate:.2f} s")
 
@@ -316,6 +380,11 @@ class SimulatorNode(LeanNode):
         if self._wrench is not None and \
                 ns_to_seconds(now - self._wrench[0]) <= self.config.command_timeout:
             cmd, lift = self._wrench[1], self._lift
+            if self._wrench[0] < now:
+                self.deadlines.add("missed")     # the tick's own command came too late
+        elif self._wrench is not None:
+            self.deadlines.add("missed")
+            self.deadlines.add("zero_thrust")
         self._step(cmd, lift)
 
     def _connected(self) -> bool:
@@ -369,10 +438,13 @@ class SimulatorNode(LeanNode):
             if self._command_ready():
                 self.guard.warn("lockstep_timeout", f"no intersaccadic/cmd for t = {t!r} s "
                                 f"within {c.lockstep_timeout} s: going on")
+                self.deadlines.add("missed")
                 self._step(self._wrench[1], self._lift)  # type: ignore[index]
                 return
             self.guard.warn("lockstep_timeout", f"no command for t = {t!r} s within "
                             f"{c.lockstep_timeout} s: zero thrust")
+            self.deadlines.add("missed")
+            self.deadlines.add("zero_thrust")
             self._step(ZERO, None)
 
     def _command_ready(self) -> bool:
