@@ -56,6 +56,7 @@ setup(
             "ruff>=0.5",
             "scipy>=1.10",
             "rosbags>=0.10",
+            "hypothesis>=6.100",
             "colcon-common-extensions",
             "catkin_pkg",
             "ros-jazzy-ament-package",

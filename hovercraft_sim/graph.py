@@ -25,13 +25,22 @@ generator's ``saccade_end_error``; the saccade lock's priority follows the inter
 ``/**/<node>`` keys, which every node loads with ``--params-file``.
 
 Exit status: 0 when the craft exited the corridor, 1 when it collided, left the world,
-timed out or a node died, 2 on bad arguments (one line naming the flag and the value).
+timed out or a node died, 2 on bad arguments (one line naming the flag and the value),
+128 + N when stopped by signal N (SIGINT, SIGTERM, SIGHUP).
+
+Owning the nodes: every node runs in one process group of its own (not the terminal's, so a
+Ctrl-C or a closed terminal reaches this process, which then stops the nodes in order and
+closes the bag), and on Linux with a parent-death signal (SIGTERM), so that the nodes stop
+and the recorder closes the bag even when this process is killed with SIGKILL.  SIGINT,
+SIGTERM and SIGHUP stop the flight: the nodes are stopped as at a flight's end (the
+recorder last, which closes the bag) and the process exits with 128 + the signal number.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import fcntl
 import itertools
 import json
@@ -42,7 +51,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -77,6 +86,25 @@ _DOMAINS = range(1, 101)
 
 class GraphError(HovercraftError):
     """The graph could not be brought up or died before the flight ended."""
+
+
+class Stopped(BaseException):
+    """SIGINT, SIGTERM or SIGHUP arrived: stop the nodes, close the bag, exit 128 + signum.
+
+    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def name(self) -> str:
+        """The signal's name (``SIGTERM``)."""
+        return signal.Signals(self.signum).name
+
+
+#: The signals that stop a run (SIGINT: Ctrl-C; SIGHUP: the terminal closed).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -293,6 +321,7 @@ class Child:
     process: subprocess.Popen
     log: IO[bytes]
     log_path: Path
+    group: int = 0          #: the process group it was started in (its pid if it leads it)
 
     def tail(self, lines: int = 5) -> str:
         """The last lines of its output."""
@@ -301,16 +330,42 @@ class Child:
         return "\n".join(text[-lines:])
 
 
+_PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
+
+
+def _child_setup(group: int) -> Callable[[], None]:
+    """What a node's process does between fork and exec: join the process group ``group``
+    (0: lead a new one), and on Linux ask for SIGTERM when this process dies (exiting at
+    once if it died already, before the request)."""
+    parent = os.getpid()
+    prctl = None
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            prctl = ctypes.CDLL(None, use_errno=True).prctl
+
+    def setup() -> None:
+        try:
+            os.setpgid(0, group)
+        except OSError:              # the group's leader is gone: lead a group of our own
+            os.setpgid(0, 0)
+        if prctl is not None:
+            prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+            if os.getppid() != parent:
+                os.kill(os.getpid(), signal.SIGTERM)
+    return setup
+
+
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
-               log_dir: Path) -> Child:
-    """Start one node as ``python -m module`` in the graph's namespace."""
+               log_dir: Path, group: int = 0) -> Child:
+    """Start one node as ``python -m module`` in the graph's namespace, in the process group
+    ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies."""
     log_path = log_dir / f"{name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
            "--params-file", str(params_file)]
     process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL)
-    return Child(name, process, log, log_path)
+                               stdin=subprocess.DEVNULL, preexec_fn=_child_setup(group))
+    return Child(name, process, log, log_path, group or process.pid)
 
 
 def stop_node(child: Child, grace: float = 5.0) -> int | None:
@@ -324,6 +379,13 @@ def stop_node(child: Child, grace: float = 5.0) -> int | None:
             p.wait(wait)
     child.log.close()
     return p.poll()
+
+
+def _kill_group(children: list[Child]) -> None:
+    """SIGKILL whatever is left of the nodes' process groups (after :func:`stop_node`)."""
+    for group in {c.group for c in children}:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(group, signal.SIGKILL)
 
 
 # --- monitor -------------------------------------------------------------------------------
@@ -495,11 +557,29 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    previous = {sig: signal.signal(sig, _on_stop_signal) for sig in STOP_SIGNALS}
     try:
         return _run(plan)
     except GraphError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_FLIGHT_FAILED
+    except Stopped as e:
+        bag = f"; bag closed: {plan.bag}" if plan.bag is not None else ""
+        with contextlib.suppress(OSError):     # the terminal may be gone (SIGHUP)
+            print(f"hovercraft graph: stopped by {e.name}: every node stopped{bag}",
+                  file=sys.stderr)
+        return 128 + e.signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _on_stop_signal(signum: int, _frame: Any) -> None:
+    """Stop the run once: later signals are ignored while the nodes are being stopped
+    (:func:`stop_node` escalates to SIGKILL by itself)."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    raise Stopped(signum)
 
 
 def _run(plan: RunPlan) -> int:
@@ -524,10 +604,12 @@ def _run(plan: RunPlan) -> int:
         stack.callback(_stop_all, children)
         first = (RECORDER_NODE,) if plan.bag is not None else ()
         for name, module in (*first, *AUTOPILOT_NODES):
-            children.append(start_node(name, module, params_file, env, log_dir))
+            group = children[0].group if children else 0
+            children.append(start_node(name, module, params_file, env, log_dir, group))
         _wait_connected(monitor, children, plan.bag is not None,
                         deadline=time.monotonic() + 60.0)
-        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir))
+        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
+                                   children[0].group))
         _write_pids(work, children)
         monitor.release(children, deadline=time.monotonic() + 60.0)
         # The monitor is off the control loop's critical path: let the nodes go first.
@@ -554,9 +636,12 @@ def _run(plan: RunPlan) -> int:
 
 def _stop_all(children: list[Child]) -> None:
     """Stop the simulator first (the flight is over), then the autopilot, last started
-    first."""
+    first, the recorder last (it closes the bag); then SIGKILL anything left in the nodes'
+    process group."""
     for child in reversed(children):
         stop_node(child)
+    _kill_group(children)
+    children.clear()                # stopped once: the exit path does not stop them again
 
 
 def _check_alive(children: list[Child], during: str) -> None:

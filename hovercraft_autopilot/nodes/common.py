@@ -254,13 +254,14 @@ def _interrupt(_signum: int, _frame: Any) -> None:
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM or an external
+    """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM/SIGHUP or an external
     shutdown, then shut down cleanly.  The node's ``close()`` (if any) runs while the
     context is still valid, so that it can publish a last message (a zero command).
     Returns the process exit code: 0, or 1 when the configuration is refused."""
     # rclpy's own handlers shut the context down before a `finally` could publish.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGHUP, _interrupt)       # a closed terminal
     node: Node | None = None
     executor = SingleThreadedExecutor()
     code = 0

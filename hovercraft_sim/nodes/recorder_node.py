@@ -25,7 +25,7 @@ version 9, ros2msg schemas from the installed definitions, cdr messages, channel
   time (1 s by default, about 170 kB of the graph's data), so a SIGKILL loses at most about
   one second of data; ``hovercraft bag repair DIR`` recovers the rest.
 
-SIGINT and SIGTERM stop spinning between two callbacks (never in the middle of a write),
+SIGINT, SIGTERM and SIGHUP stop spinning between two callbacks (never in the middle of a write),
 deliver what is still queued (``drain`` seconds) and close the bag.  An output directory
 that cannot be created or written is reported at start (one line naming the path, exit
 code 1); a write error while recording (a full disk) stops the recording, closes what can
@@ -444,8 +444,8 @@ def main(args: list[str] | None = None) -> int:
     def on_signal(_signum: int, _frame: Any) -> None:
         stopping.set()
 
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, on_signal)
     # The C++ events executor keeps up with several 10,000 messages per second, where the
     # Python executors fall behind at a few thousand.
     executor = EventsExecutor()
