@@ -15,6 +15,7 @@ Usage: ``python bench/bench_realtime.py [--runs 5] [--duration 60] [-- extra gra
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import statistics
 import sys
@@ -22,9 +23,34 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import itertools
-
+import bench_graph
 from bench_graph import graph_run, straight_world
+
+
+class ReceiveTimeProbe(bench_graph.Probe):
+    """The bench's probe, timing each message by when this process's middleware received
+    it (``received_timestamp``), not by when its callback ran: the probe runs at normal
+    priority beside the graph's realtime nodes, and its callbacks can be late by tens of
+    milliseconds under load, which would count as misses of the graph."""
+
+    def __init__(self, domain: int) -> None:
+        from geometry_msgs.msg import WrenchStamped
+        from rosgraph_msgs.msg import Clock
+
+        from hovercraft_autopilot.messages import time_ns
+
+        super().__init__(domain)
+        for sub in list(self.node.subscriptions):
+            if sub.topic_name in ("/clock", f"{bench_graph.NS}/cmd_wrench"):
+                self.node.destroy_subscription(sub)
+        self.node.create_subscription(Clock, "/clock", lambda m, i: self.clock.append(
+            (i["received_timestamp"] * 1e-9, time_ns(m.clock))), bench_graph.DEEP)
+        self.node.create_subscription(
+            WrenchStamped, f"{bench_graph.NS}/cmd_wrench", lambda m, i: self.cmd.append(
+                (i["received_timestamp"] * 1e-9, time_ns(m.header.stamp))), bench_graph.DEEP)
+
+
+bench_graph.Probe = ReceiveTimeProbe    # graph_run builds this probe
 
 
 def longest_burst(probe: object) -> int:

@@ -33,7 +33,6 @@ import operator
 import os
 import re
 import shutil
-import struct
 import sys
 import threading
 import warnings
@@ -44,13 +43,19 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import Attachment, Message, Metadata
 from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
+from hovercraft_sim.bag_integrity import (
+    PARSE_ERRORS,
+    DamagedChunk,
+    check_summary_crc,
+    damaged_chunks,
+    iter_messages,
+    scan,
+)
 from hovercraft_sim.errors import BagError
 
 __all__ = [
@@ -968,15 +973,21 @@ def _read_summary(path: Path, stream: BinaryIO) -> Summary:
     stream.seek(size - len(_MAGIC))
     if stream.read(len(_MAGIC)) != _MAGIC:
         raise _truncated(path)
+    check_summary_crc(path, stream, size)
     stream.seek(0)
     try:
         summary = SeekingReader(stream).get_summary()
-    except (McapError, struct.error, ValueError, KeyError) as e:
-        raise BagError(f"{path}: unreadable summary ({e}); run `hovercraft bag repair`") from e
+    except PARSE_ERRORS as e:
+        raise BagError(f"{path}: unreadable summary ({type(e).__name__}: {e}); run "
+                       "`hovercraft bag repair`") from e
     if summary is None:
         raise _truncated(path)
     if summary.statistics is None:
         raise BagError(f"{path}: summary has no Statistics record; run `hovercraft bag repair`")
+    for channel in summary.channels.values():
+        if channel.schema_id and channel.schema_id not in summary.schemas:
+            raise BagError(f"{path}: channel {channel.topic!r} refers to schema "
+                           f"{channel.schema_id}, which the summary lacks")
     return summary
 
 
@@ -1129,11 +1140,27 @@ class BagReader:
                 ) from e
             yield topic, log_time, msg
 
+    def damaged_chunks(self) -> list[DamagedChunk]:
+        """Every chunk of every file that fails its checks (CRC, decompression, header)."""
+        out: list[DamagedChunk] = []
+        for file, summary in zip(self.files, self._summaries, strict=True):
+            try:
+                with open(file, "rb") as stream:
+                    out += damaged_chunks(file, stream, summary)
+            except OSError as e:
+                raise BagError(f"cannot read {file}: {e}") from e
+        return out
+
     def _file_messages(
         self, file: Path, topics: list[str] | None, start_ns: int | None, end_ns: int | None
     ) -> Iterator[tuple[str, int, int, bytes]]:
+        summary = self._summaries[self.files.index(file)]
         try:
             with open(file, "rb") as stream:
+                if summary.chunk_indexes or not summary.statistics.message_count:
+                    yield from iter_messages(file, stream, summary, topics, start_ns, end_ns)
+                    return
+                # A file without chunks: its messages are plain records.
                 reader = SeekingReader(stream)
                 for _schema, channel, message in reader.iter_messages(
                     topics=topics, starting_at=start_ns, ending_at=end_ns, log_time_order=True
@@ -1141,8 +1168,8 @@ class BagReader:
                     yield channel.topic, message.log_time, message.publish_time, message.data
         except OSError as e:
             raise BagError(f"cannot read {file}: {e}") from e
-        except (McapError, struct.error, ValueError) as e:
-            raise BagError(f"{file}: corrupt data ({e})") from e
+        except PARSE_ERRORS as e:
+            raise BagError(f"{file}: corrupt data ({type(e).__name__}: {e})") from e
 
     def __repr__(self) -> str:
         return (
@@ -1196,139 +1223,124 @@ def compute_metadata(path: str | Path) -> dict[str, Any]:
 # Repair
 
 
-class _Bounded:
-    """A read-only view of the first ``end`` bytes of a binary stream."""
+@dataclass
+class FileRepair:
+    """What :func:`repair_bag` did to one .mcap file."""
 
-    def __init__(self, stream: BinaryIO, end: int) -> None:
-        self._stream = stream
-        self._end = end
+    file: Path
+    state: str                      #: "intact", "cut" (no summary) or "damaged"
+    kept: int = 0                   #: messages in the file afterwards
+    dropped: int | None = None      #: messages lost (None: unknown, the summary is gone)
+    damaged_chunks: int = 0
+    kept_as: Path | None = None     #: where the original file was kept
 
-    def read(self, size: int = -1) -> bytes:
-        remaining = self._end - self._stream.tell()
-        if remaining <= 0:
-            return b""
-        if size is None or size < 0 or size > remaining:
-            size = remaining
-        return self._stream.read(size)
-
-
-def _complete_records_end(stream: BinaryIO, size: int) -> int:
-    """Offset just past the last complete record of the data section (from byte 8 on)."""
-    position = len(_MAGIC)
-    while position + 9 <= size:
-        stream.seek(position)
-        head = stream.read(9)
-        opcode, length = head[0], struct.unpack("<Q", head[1:])[0]
-        if opcode == 0 or position + 9 + length > size:
-            break
-        position += 9 + length
-        if opcode == 0x02:  # Footer: the file is complete
-            break
-    return position
-
-
-def _chunk_errors() -> tuple[type[BaseException], ...]:
-    errors: list[type[BaseException]] = [McapError, struct.error, ValueError, RuntimeError]
-    try:
-        import zstandard
-
-        errors.append(zstandard.ZstdError)
-    except ImportError:
-        pass
-    return tuple(errors)
+    def describe(self) -> str:
+        """One line for ``hovercraft bag repair``."""
+        if self.state == "intact":
+            return f"{self.file.name}: intact ({self.kept} messages)"
+        dropped = "an unknown number of" if self.dropped is None else str(self.dropped)
+        what = "cut (no summary)" if self.state == "cut" else "damaged"
+        chunks = f", {self.damaged_chunks} damaged chunk(s) left out" \
+            if self.damaged_chunks else ""
+        return (f"{self.file.name}: {what}: recovered {self.kept} messages, dropped {dropped}"
+                f"{chunks} (original kept as {self.kept_as.name if self.kept_as else '-'})")
 
 
 @dataclass
-class _Salvage:
-    messages: int = 0
-    chunks: int = 0
-    bad_chunks: int = 0
+class RepairResult:
+    """What :func:`repair_bag` did: the path to open, and one entry per file."""
+
+    path: Path
+    files: list[FileRepair]
+    wrote_metadata: bool = False
+
+    @property
+    def changed(self) -> bool:
+        """Whether any file was rewritten."""
+        return any(f.state != "intact" for f in self.files)
 
 
-def _salvage(source: Path, target: Path) -> _Salvage:
-    """Copy every message of every complete, intact chunk (and every record outside chunks)
-    of the cut file ``source`` into a new, closed file ``target``."""
-    result = _Salvage()
-    chunk_errors = _chunk_errors()
-    with open(source, "rb") as stream, open(target, "wb") as out_stream:
+def _salvage(source: Path, target: Path, report: FileRepair) -> None:
+    """Write every message of every intact chunk (and every intact record outside chunks)
+    of the cut or damaged file ``source`` into a new, closed file ``target``.
+
+    Schemas and channels come from the summary when it survived (its CRC holds) and from
+    every intact chunk.  The intact chunks' records are held in memory meanwhile."""
+    summary = None
+    with open(source, "rb") as stream:
         _check_magic(source, stream)
-        stream.seek(0, io.SEEK_END)
-        end = _complete_records_end(stream, stream.tell())
-        stream.seek(0)
-        bounded: Any = _Bounded(stream, end)
-        records = StreamReader(bounded, emit_chunks=True).records
+        with contextlib.suppress(BagError):
+            summary = _read_summary(source, stream)
+    found = scan(source)
+    schemas = dict(found.schemas)
+    channels = dict(found.channels)
+    if summary is not None:
+        for sid, schema in summary.schemas.items():
+            schemas.setdefault(sid, schema)
+        for cid, channel in summary.channels.items():
+            channels.setdefault(cid, channel)
+    with open(target, "wb") as out_stream:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             out = _McapFile(out_stream, target.name, 256 * 1024, "zstd")
-        schema_ids: dict[int, int] = {}
+        schema_ids = {sid: out.add_schema(sc.name, sc.encoding, sc.data)
+                      for sid, sc in sorted(schemas.items())}
         channel_ids: dict[int, int] = {}
+        for cid, ch in sorted(channels.items()):
+            schema_id = schema_ids.get(ch.schema_id, 0)
+            topic = _Topic(name=ch.topic, msg_type=out.schema_names.get(schema_id, ""),
+                           serialization_format=ch.message_encoding,
+                           qos_yaml=ch.metadata.get("offered_qos_profiles", ""),
+                           type_hash=ch.metadata.get("topic_type_hash", ""))
+            channel_ids[cid] = out.add_channel(topic, schema_id, dict(ch.metadata))
+        orphans = 0
 
         def copy(record: Any) -> None:
-            if isinstance(record, Schema):
-                if record.id not in schema_ids:
-                    schema_ids[record.id] = out.add_schema(
-                        record.name, record.encoding, record.data
-                    )
-            elif isinstance(record, Channel):
-                if record.id not in channel_ids:
-                    schema_id = schema_ids.get(record.schema_id, 0)
-                    topic = _Topic(
-                        name=record.topic,
-                        msg_type=out.schema_names.get(schema_id, ""),
-                        serialization_format=record.message_encoding,
-                        qos_yaml=record.metadata.get("offered_qos_profiles", ""),
-                        type_hash=record.metadata.get("topic_type_hash", ""),
-                    )
-                    channel_ids[record.id] = out.add_channel(
-                        topic, schema_id, dict(record.metadata)
-                    )
-            elif isinstance(record, Message):
+            nonlocal orphans
+            if isinstance(record, Message):
                 channel_id = channel_ids.get(record.channel_id)
-                if channel_id is not None:
-                    out.add_message(channel_id, record.log_time, record.publish_time, record.data)
-                    result.messages += 1
+                if channel_id is None:
+                    orphans += 1
+                    return
+                out.add_message(channel_id, record.log_time, record.publish_time, record.data)
+                report.kept += 1
             elif isinstance(record, Metadata) and record.name != "rosbag2":
                 out.add_metadata(record.name, dict(record.metadata))
             elif isinstance(record, Attachment):
                 out.add_attachment(record)
 
-        while True:
-            try:
-                record = next(records)
-            except (StopIteration, McapError, struct.error, ValueError):
-                break  # end of the complete records (EndOfFile) or a malformed one
-            if isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except chunk_errors:
-                    result.bad_chunks += 1
-                    continue
-                result.chunks += 1
-                for item in inner:
-                    copy(item)
-            elif not isinstance(record, (Header, Footer)):
+        for _offset, records in found.chunks:
+            for record in records:
                 copy(record)
-        if result.messages == 0:
-            raise BagError(
-                f"{source}: nothing recoverable (no complete chunk with messages in the "
-                f"first {end} bytes)"
-            )
+        for record in found.loose:
+            copy(record)
+        report.damaged_chunks = len(found.damaged)
+        if summary is not None and summary.statistics is not None:
+            report.dropped = max(summary.statistics.message_count - report.kept, 0)
+        elif not found.damaged and not found.lost_at:
+            report.dropped = orphans if orphans else None
+        if report.kept == 0:
+            where = f"; damage at offset {found.damaged[0].offset}" if found.damaged else ""
+            raise BagError(f"{source}: nothing recoverable (no intact chunk with messages"
+                           f"{where})")
         out.finish()
-    return result
 
 
-def _is_intact(file: Path) -> bool:
-    """True for a closed file, False for one without a usable summary; BagError if not MCAP."""
+def _file_state(file: Path) -> tuple[str, int]:
+    """("intact" | "cut" | "damaged", message count if intact); BagError if not MCAP."""
     try:
         with open(file, "rb") as stream:
             _check_magic(file, stream)
             try:
-                _read_summary(file, stream)
-            except BagError:
-                return False
+                summary = _read_summary(file, stream)
+            except BagError as e:
+                return ("cut" if "truncated" in str(e) else "damaged"), 0
+            if damaged_chunks(file, stream, summary):
+                return "damaged", 0
+            assert summary.statistics is not None
+            return "intact", summary.statistics.message_count
     except OSError as e:
         raise BagError(f"cannot read {file}: {e}") from e
-    return True
 
 
 def _free_name(path: Path) -> Path:
@@ -1341,42 +1353,55 @@ def _free_name(path: Path) -> Path:
 
 
 def repair(path: str | Path) -> Path:
-    """Make a bag whose .mcap was cut (killed writer, full disk) readable again.
+    """:func:`repair_bag`, returning only the path to open."""
+    return repair_bag(path).path
 
-    Every .mcap without a summary is rewritten from what survives: records are read in file
-    order up to the last complete one, every message of every intact chunk is kept, and a new
-    closed file (summary, statistics, indexes, rosbag2 metadata record) replaces the cut one,
-    which is kept beside it as ``<file>.truncated``.  metadata.yaml is then rewritten from the
-    files.  A bag that is already intact only gets a metadata.yaml if it has none.
+
+def repair_bag(path: str | Path) -> RepairResult:
+    """Make a bag whose .mcap was cut (killed writer, full disk) or damaged readable again.
+
+    Every .mcap without a usable summary, or with a chunk that fails its checks, is
+    rewritten from what survives: records are read in file order, every message of every
+    intact chunk is kept wherever the damage lies (the scan finds the next intact chunk
+    after damage), and a new closed file (summary, statistics, indexes, rosbag2 metadata
+    record) replaces it; the original is kept beside it as ``<file>.truncated`` (cut) or
+    ``<file>.damaged``.  metadata.yaml is then rewritten from the files.  A bag that is
+    already intact only gets a metadata.yaml if it has none.
 
     Args:
         path: a bag directory, or a .mcap file (its directory is rewritten too if it holds a
             metadata.yaml).
 
     Returns:
-        The path to open with :class:`BagReader`: the bag directory, or the .mcap file given
-        when it is not in a bag directory.
+        The path to open with :class:`BagReader` (the bag directory, or the .mcap file given
+        when it is not in a bag directory) and what was done to each file.
 
     Raises:
-        BagError: missing path, not MCAP, or nothing recoverable (no complete chunk with
+        BagError: missing path, not MCAP, or nothing recoverable (no intact chunk with
             messages), each naming the file.
     """
     directory, files, _ = _bag_files(Path(path))
-    repaired = False
+    reports = []
     for file in files:
-        if _is_intact(file):
+        state, count = _file_state(file)
+        report = FileRepair(file, state, kept=count)
+        reports.append(report)
+        if state == "intact":
             continue
         tmp = file.with_name(f".{file.name}.repair")
         try:
-            _salvage(file, tmp)
-            os.replace(file, _free_name(file.with_name(f"{file.name}.truncated")))
+            _salvage(file, tmp, report)
+            suffix = "truncated" if state == "cut" else "damaged"
+            report.kept_as = _free_name(file.with_name(f"{file.name}.{suffix}"))
+            os.replace(file, report.kept_as)
             os.replace(tmp, file)
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-        repaired = True
     if directory is None:
-        return files[0]
-    if repaired or not (directory / METADATA_FILE).is_file():
+        return RepairResult(files[0], reports)
+    result = RepairResult(directory, reports)
+    if result.changed or not (directory / METADATA_FILE).is_file():
         _write_metadata_yaml(directory, compute_metadata(directory))
-    return directory
+        result.wrote_metadata = True
+    return result

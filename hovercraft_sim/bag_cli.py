@@ -14,8 +14,9 @@ Subcommands::
 ``DIR`` is a bag directory (``metadata.yaml`` + ``.mcap``) or a single ``.mcap`` file, from
 ``hovercraft run``, ``hovercraft graph``, the ``recorder`` node, ``ros2 bag record`` or a
 real hovercraft.  Errors are one line naming the path, topic or flag and the bad value
-(exit status 2); ``replay-autopilot`` exits with 1 when the commands diverge beyond the
-tolerance.
+(exit status 2), a damaged chunk by its file and byte offset; ``replay-autopilot`` exits
+with 1 when the commands diverge beyond the tolerance, ``info`` with 1 when it lists
+damaged chunks.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from typing import Any
 from hovercraft_sim.bag import BagError, BagReader
 
 EXIT_OK, EXIT_DIVERGED = 0, 1
+EXIT_DAMAGED = 1            #: ``bag info``: the bag has damaged chunks (they are listed)
 
 
 # --- info ----------------------------------------------------------------------------------
@@ -55,11 +57,13 @@ def bag_info(path: str | Path) -> dict[str, Any]:
     """What ``hovercraft bag info`` prints, as a dict (sizes [bytes], times [ns], rates
     [Hz]: (count - 1) / (last - first log time) per topic)."""
     reader = BagReader(path)
+    damaged = reader.damaged_chunks()
     first: dict[str, int] = {}
     last: dict[str, int] = {}
-    for topic, log_ns, _pub, _data in reader.raw_messages():
-        first.setdefault(topic, log_ns)
-        last[topic] = log_ns
+    if not damaged:          # rates need every message; a damaged bag shows none
+        for topic, log_ns, _pub, _data in reader.raw_messages():
+            first.setdefault(topic, log_ns)
+            last[topic] = log_ns
     topics = []
     for name, info in reader.topics.items():
         span = last.get(name, 0) - first.get(name, 0)
@@ -77,6 +81,8 @@ def bag_info(path: str | Path) -> dict[str, Any]:
         "start_ns": reader.start_ns, "end_ns": reader.end_ns, "duration_ns": reader.duration_ns,
         "message_count": reader.message_count,
         "topics": topics,
+        "damaged_chunks": [{"file": str(d.file), "offset": d.offset, "reason": d.reason}
+                           for d in damaged],
     }
 
 
@@ -102,6 +108,12 @@ def format_info(info: dict[str, Any]) -> str:
                      f"{t['durability']} | Serialization Format: cdr")
     if not info["topics"]:
         lines.append("Topic information:")
+    damaged = info.get("damaged_chunks", [])
+    if damaged:
+        lines.append(f"Damaged chunks:    {len(damaged)} (their messages are counted above but "
+                     "cannot be read; `hovercraft bag repair` salvages the intact chunks)")
+        lines += [f"                   {Path(d['file']).name} at offset {d['offset']}: "
+                  f"{d['reason']}" for d in damaged]
     if not info["has_metadata_yaml"]:
         lines.append(f"note: {info['path']} has no metadata.yaml; ros2 bag needs one "
                      "(hovercraft bag repair writes it)")
@@ -109,10 +121,10 @@ def format_info(info: dict[str, Any]) -> str:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    """``hovercraft bag info``."""
+    """``hovercraft bag info``; exit status 1 when a chunk is damaged (listed)."""
     info = bag_info(args.bag)
     print(json.dumps(info, indent=2) if args.json else format_info(info))
-    return EXIT_OK
+    return EXIT_DAMAGED if info["damaged_chunks"] else EXIT_OK
 
 
 # --- plot ----------------------------------------------------------------------------------
@@ -248,24 +260,20 @@ def cmd_export(args: argparse.Namespace) -> int:
 # --- repair --------------------------------------------------------------------------------
 
 def cmd_repair(args: argparse.Namespace) -> int:
-    """``hovercraft bag repair``: close a cut bag from what survived."""
-    from hovercraft_sim.bag import repair
+    """``hovercraft bag repair``: rewrite a cut or damaged bag from every intact chunk."""
+    from hovercraft_sim.bag import repair_bag
 
-    path = Path(args.bag)
-    try:
-        before = BagReader(path)
-    except BagError:
-        before = None
-    result = repair(path)
-    after = BagReader(result)
-    if before is not None and before.metadata is not None:
-        print(f"{result}: intact, nothing to repair ({after.message_count} messages)")
-    elif before is not None:
-        print(f"{result}: intact; wrote metadata.yaml ({after.message_count} messages)")
-    else:
-        kept = sorted(p.name for p in Path(after.files[0]).parent.glob("*.truncated*"))
-        print(f"{result}: recovered {after.message_count} messages on {len(after.topics)} topics,"
-              f" {after.duration_ns / 1e9:.3f} s (cut file kept as {', '.join(kept)})")
+    result = repair_bag(Path(args.bag))
+    after = BagReader(result.path)
+    if not result.changed:
+        note = "; wrote metadata.yaml" if result.wrote_metadata else ", nothing to repair"
+        print(f"{result.path}: intact{note} ({after.message_count} messages)")
+        return EXIT_OK
+    for report in result.files:
+        if report.state != "intact":
+            print(f"{result.path}: {report.describe()}")
+    print(f"{result.path}: now {after.message_count} messages on {len(after.topics)} topics, "
+          f"{after.duration_ns / 1e9:.3f} s")
     return EXIT_OK
 
 
@@ -344,7 +352,8 @@ def register(subparsers: Any) -> None:
     export.add_argument("--topics", nargs="+", help="only these topics (full names)")
     export.set_defaults(func=cmd_export)
 
-    rep = sub.add_parser("repair", help="close a bag cut by a kill or a full disk")
+    rep = sub.add_parser("repair", help="close a bag cut by a kill or a full disk, or salvage "
+                         "the intact chunks of a damaged one")
     rep.add_argument("bag", help="bag directory or .mcap file")
     rep.set_defaults(func=cmd_repair)
 

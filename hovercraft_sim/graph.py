@@ -81,6 +81,8 @@ AUTOPILOT_ENDPOINTS = {
     "compass": (0, 3), "imu": (0, 1), "eye/left_15": (0, 2),
 }
 EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Realtime mode: SCHED_FIFO priority of the control loop's nodes (see docs/benchmarks.md).
+RT_PRIORITY = 10
 _DOMAINS = range(1, 101)
 
 
@@ -120,6 +122,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "paced by the wall clock")
     parser.add_argument("--rtf", type=float, default=1.0,
                         help="realtime mode: real-time factor (simulated s per wall s)")
+    parser.add_argument("--rt-priority", type=int, default=RT_PRIORITY,
+                        help="realtime mode: run the simulator and the autopilot nodes under "
+                        "SCHED_FIFO at this priority (1-99; 0: normal scheduling); refused "
+                        "without the privilege, then they run at normal priority")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
@@ -151,6 +157,7 @@ class RunPlan:
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
     bag: Path | None = None                 #: where the recorder writes, None: no recording
     plot: bool = False
+    rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -169,6 +176,8 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         raise _usage("--duration", f"{args.duration!r} must be a positive number of seconds")
     if not (math.isfinite(args.rtf) and 0.01 <= args.rtf <= 100.0):
         raise _usage("--rtf", f"{args.rtf!r} is not in [0.01, 100]")
+    if not 0 <= args.rt_priority <= 99:
+        raise _usage("--rt-priority", f"{args.rt_priority!r} is not in 0..99")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise _usage("--domain-id", f"{args.domain_id!r} is not in 0..232")
     world = load_world(args.world)
@@ -206,7 +215,8 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         raise _usage("--plot", "needs the recording (drop --no-record)")
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
-                   sections, bag, bool(args.plot))
+                   sections, bag, bool(args.plot),
+                   args.rt_priority if args.mode == "realtime" else 0)
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -322,6 +332,7 @@ class Child:
     log: IO[bytes]
     log_path: Path
     group: int = 0          #: the process group it was started in (its pid if it leads it)
+    policy: str = ""        #: its scheduling policy once started (``SCHED_FIFO 10``)
 
     def tail(self, lines: int = 5) -> str:
         """The last lines of its output."""
@@ -333,10 +344,11 @@ class Child:
 _PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
 
 
-def _child_setup(group: int) -> Callable[[], None]:
+def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
     """What a node's process does between fork and exec: join the process group ``group``
-    (0: lead a new one), and on Linux ask for SIGTERM when this process dies (exiting at
-    once if it died already, before the request)."""
+    (0: lead a new one), on Linux ask for SIGTERM when this process dies (exiting at once
+    if it died already, before the request), and with ``rt_priority`` > 0 try SCHED_FIFO at
+    that priority (every thread it starts inherits it; refused: normal scheduling)."""
     parent = os.getpid()
     prctl = None
     if sys.platform.startswith("linux"):
@@ -352,20 +364,37 @@ def _child_setup(group: int) -> Callable[[], None]:
             prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
             if os.getppid() != parent:
                 os.kill(os.getpid(), signal.SIGTERM)
+        if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
     return setup
 
 
+def _policy(pid: int) -> str:
+    """The scheduling policy of a process, e.g. ``SCHED_FIFO 10`` or ``SCHED_OTHER``."""
+    try:
+        policy = os.sched_getscheduler(pid)
+        priority = os.sched_getparam(pid).sched_priority
+    except (OSError, AttributeError):
+        return "unknown scheduling"
+    name = {getattr(os, n, None): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR",
+                                              "SCHED_BATCH", "SCHED_IDLE")}.get(policy, "?")
+    return f"{name} {priority}" if priority else name
+
+
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
-               log_dir: Path, group: int = 0) -> Child:
+               log_dir: Path, group: int = 0, rt_priority: int = 0) -> Child:
     """Start one node as ``python -m module`` in the graph's namespace, in the process group
-    ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies."""
+    ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
+    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted."""
     log_path = log_dir / f"{name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
            "--params-file", str(params_file)]
     process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL, preexec_fn=_child_setup(group))
-    return Child(name, process, log, log_path, group or process.pid)
+                               stdin=subprocess.DEVNULL,
+                               preexec_fn=_child_setup(group, rt_priority))
+    return Child(name, process, log, log_path, group or process.pid, _policy(process.pid))
 
 
 def stop_node(child: Child, grace: float = 5.0) -> int | None:
@@ -393,9 +422,12 @@ def _kill_group(children: list[Child]) -> None:
 class FlightMonitor:
     """Follows the flight from this process: ground truth, set-points and the outcome."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, deadlines: bool = False) -> None:
+        """``deadlines``: also follow ``cmd_wrench`` and ``thrust_arbiter/active`` to count
+        missed control deadlines and watchdog trips (realtime mode; see
+        :meth:`deadline_report`)."""
         import rclpy
-        from geometry_msgs.msg import Vector3Stamped
+        from geometry_msgs.msg import Vector3Stamped, WrenchStamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile
@@ -419,18 +451,53 @@ class FlightMonitor:
         self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
+        #: stamp [ns] -> when the middleware of this process received it [ns, system clock]
+        self.odom_received: dict[int, int] = {}
+        self.cmd_received: dict[int, int] = {}
+        self.active: list[str] = []          #: thrust_arbiter/active, every change
+        if deadlines:
+            self.node.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd, deep)
+            self.node.create_subscription(String, "thrust_arbiter/active",
+                                          lambda m: self.active.append(m.data), QOS_LATCHED)
+        self._deadlines = deadlines
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def _on_odom(self, m: Any) -> None:
+    def _on_odom(self, m: Any, info: Any) -> None:
         from hovercraft_autopilot.messages import odom_yaw, time_ns
 
         p = m.pose.pose.position
         ns = time_ns(m.header.stamp)
+        if self._deadlines:
+            self.odom_received.setdefault(ns, int(info["received_timestamp"]))
         self.poses.append((ns, p.x, p.y, odom_yaw(m)))
         self.arrivals.append(time.monotonic())
         if ns not in self.first_arrival:
             self.first_arrival[ns] = self.arrivals[-1]
+
+    def _on_cmd(self, m: Any, info: Any) -> None:
+        from hovercraft_autopilot.messages import time_ns
+
+        self.cmd_received.setdefault(time_ns(m.header.stamp), int(info["received_timestamp"]))
+
+    def deadline_report(self) -> tuple[int, int, int]:
+        """(missed, periods, watchdog trips) of a realtime flight.
+
+        Period k missed its deadline when the ``cmd_wrench`` stamped t_k had not reached
+        this process before the ground truth of tick k+1 (the simulator then stepped with an
+        older command); both times are the middleware's receive times, so this process's
+        own (lowered) priority does not count.  A watchdog trip is a change of
+        ``thrust_arbiter/active`` to idle after it had been commanding."""
+        ticks = sorted(self.odom_received)
+        missed = 0
+        for stamp, following in itertools.pairwise(ticks):
+            at = self.cmd_received.get(stamp)
+            if at is None or at > self.odom_received[following]:
+                missed += 1
+        trips = sum(1 for before, after in itertools.pairwise(self.active)
+                    if after.startswith("idle") and not before.startswith("idle")
+                    and after != "idle (shut down)")
+        return missed, max(len(ticks) - 1, 0), trips
 
     def _on_setpoint(self, m: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
@@ -598,18 +665,20 @@ def _run(plan: RunPlan) -> int:
         for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
                     "FASTDDS_BUILTIN_TRANSPORTS"):
             os.environ[key] = env[key]
-        monitor = FlightMonitor(domain)
+        monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
         stack.callback(monitor.close)
         children: list[Child] = []
         stack.callback(_stop_all, children)
         first = (RECORDER_NODE,) if plan.bag is not None else ()
         for name, module in (*first, *AUTOPILOT_NODES):
             group = children[0].group if children else 0
-            children.append(start_node(name, module, params_file, env, log_dir, group))
+            priority = 0 if name == RECORDER_NODE[0] else plan.rt_priority
+            children.append(start_node(name, module, params_file, env, log_dir, group,
+                                       priority))
         _wait_connected(monitor, children, plan.bag is not None,
                         deadline=time.monotonic() + 60.0)
         children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
-                                   children[0].group))
+                                   children[0].group, plan.rt_priority))
         _write_pids(work, children)
         monitor.release(children, deadline=time.monotonic() + 60.0)
         # The monitor is off the control loop's critical path: let the nodes go first.
@@ -621,6 +690,8 @@ def _run(plan: RunPlan) -> int:
         result = monitor.result(plan, outcome)
         print(result.summary())
         _report_speed(monitor, plan.mode)
+        if plan.mode == "realtime":
+            print(_deadline_line(monitor, children))
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)
         outcome = result.outcome
@@ -688,6 +759,19 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
     if wall > 0:
         print(f"graph: {sim:.2f} s simulated in {wall:.2f} s of wall time "
               f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
+
+
+def _deadline_line(monitor: FlightMonitor, children: list[Child]) -> str:
+    """The realtime summary line: missed deadlines, watchdog trips, scheduling."""
+    missed, periods, trips = monitor.deadline_report()
+    share = 100.0 * missed / periods if periods else 0.0
+    policies = {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]}
+    if all(p.startswith("SCHED_FIFO") for p in policies.values()):
+        scheduling = next(iter(policies.values()), "")
+    else:
+        scheduling = ", ".join(f"{n} {p}" for n, p in policies.items())
+    return (f"realtime: {missed} of {periods} control periods missed their deadline "
+            f"({share:.2f} %); watchdog fell to idle {trips} times; nodes under {scheduling}")
 
 
 def _restore_priority(niceness: int) -> None:
