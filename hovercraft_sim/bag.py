@@ -16,7 +16,9 @@ All times are integer nanoseconds [ns].  ``log_time`` is the receive (recording)
 be >= 1 and non-decreasing within a file; ``publish_time`` is the send time.
 
 Message objects are serialized with ``rclpy.serialization.serialize_message`` and read back with
-``deserialize_message``; rclpy is imported on first use only, so the bytes paths
+``deserialize_message``; the padding of every CDR stream written is zeroed
+(:mod:`hovercraft_sim.cdr`), so that the same flight always writes the same bytes.  rclpy
+is imported on first use only, so the bytes paths
 (:meth:`BagWriter.write` with CDR bytes, :meth:`BagReader.raw_messages`, :func:`repair`) work
 without it.  No ROS graph is started.
 """
@@ -56,6 +58,7 @@ from hovercraft_sim.bag_integrity import (
     iter_messages,
     scan,
 )
+from hovercraft_sim.cdr import canonical as canonical_cdr
 from hovercraft_sim.errors import BagError
 
 __all__ = [
@@ -838,10 +841,21 @@ class BagWriter:
         state = self._topics.get(topic)
         if state is None:
             raise BagError(f"topic {topic!r} was not added to {self.path} (call add_topic first)")
-        if isinstance(msg_or_cdr, bytes):
-            data = msg_or_cdr
-        elif isinstance(msg_or_cdr, (bytearray, memoryview)):
+        if isinstance(msg_or_cdr, (bytes, bytearray, memoryview)):
             data = bytes(msg_or_cdr)
+            if len(data) < 4:
+                raise BagError(
+                    f"topic {topic!r}: CDR data of {len(data)} bytes is shorter than its header"
+                )
+            cls = state.cls
+            if cls is None:
+                with contextlib.suppress(BagError):
+                    cls = state.cls = _message_class(state.msg_type)
+            if cls is not None:
+                # Zero the padding; bytes that do not follow the type's layout are kept
+                # as they came (a recorder writes what it received).
+                with contextlib.suppress(BagError):
+                    data = canonical_cdr(data, cls)
         else:
             cls = state.cls
             if cls is None:
@@ -850,11 +864,7 @@ class BagWriter:
                 raise BagError(
                     f"topic {topic!r} carries {state.msg_type}, got {type(msg_or_cdr).__name__}"
                 )
-            data = _rclpy_serialization().serialize_message(msg_or_cdr)
-        if len(data) < 4:
-            raise BagError(
-                f"topic {topic!r}: CDR data of {len(data)} bytes is shorter than its header"
-            )
+            data = canonical_cdr(_rclpy_serialization().serialize_message(msg_or_cdr), cls)
         try:
             log_time = operator.index(log_time_ns)
             publish_time = log_time if publish_time_ns is None else operator.index(publish_time_ns)

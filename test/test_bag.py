@@ -27,7 +27,7 @@ from mcap.reader import make_reader
 from mcap.records import MessageIndex
 from mcap.writer import Writer
 from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock
@@ -45,6 +45,7 @@ from hovercraft_sim.bag import (
     repair,
     type_hash,
 )
+from hovercraft_sim.cdr import canonical
 
 T0 = 1_700_000_000_000_000_000  # a log time [ns] in 2023
 MS = 1_000_000  # [ns]
@@ -346,7 +347,10 @@ def test_bytes_path_equals_message_path(tmp_path: Path) -> None:
     a = list(BagReader(tmp_path / "objects").raw_messages())
     b = list(BagReader(tmp_path / "bytes").raw_messages())
     assert a == b
-    assert [cdr for *_, cdr in a] == [serialize_message(m) for m in messages]
+    # what rclpy serialises, with its uninitialised padding zeroed (hovercraft_sim.cdr)
+    assert [cdr for *_, cdr in a] == [canonical(serialize_message(m), type(m)) for m in messages]
+    assert [deserialize_message(cdr, type(m)) for (*_, cdr), m in zip(a, messages, strict=True)] \
+        == messages
 
 
 def test_directory_without_metadata_yaml_reads(written: tuple[Path, list], tmp_path: Path) -> None:
