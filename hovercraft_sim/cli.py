@@ -27,6 +27,11 @@ from pathlib import Path
 from hovercraft_autopilot.errors import HovercraftError
 
 EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Largest |heading| accepted in --start [deg]; headings are wrapped to [-180, 180].
+MAX_HEADING_DEG = 360.0
+MAX_SEED = 2**31 - 1
+#: Longest flight [s]: one hour (360,000 control ticks; a flight log of about 1 GB).
+MAX_DURATION = 3600.0
 
 
 class UsageError(HovercraftError, ValueError):
@@ -44,9 +49,33 @@ def parse_start(text: str, flag: str = "--start"):
         raise UsageError(f"{flag}: {text!r} is not a list of numbers") from e
     if not all(math.isfinite(v) for v in values):
         raise UsageError(f"{flag}: {text!r} contains a non-finite number")
-    x, y, psi = values[0], values[1], math.radians(values[2])
-    psi_set = math.radians(values[3]) if len(values) == 4 else None
+    for name, value in zip(("psi_deg", "setpoint_deg"), values[2:], strict=False):
+        if not -MAX_HEADING_DEG <= value <= MAX_HEADING_DEG:
+            raise UsageError(f"{flag}: {name} {value:g} is not in [-{MAX_HEADING_DEG:g}, "
+                             f"{MAX_HEADING_DEG:g}] deg")
+    x, y, psi = values[0], values[1], _wrap(math.radians(values[2]))
+    psi_set = _wrap(math.radians(values[3])) if len(values) == 4 else None
     return x, y, psi, psi_set
+
+
+def _wrap(angle: float) -> float:
+    """An angle [rad] in [-pi, pi] (the nodes' parameter range)."""
+    return math.remainder(angle, 2.0 * math.pi)
+
+
+def check_seed(seed: int, flag: str = "--seed") -> int:
+    """A noise seed in 0..2**31-1 (the simulator node's parameter range)."""
+    if not 0 <= seed <= MAX_SEED:
+        raise UsageError(f"{flag}: {seed!r} is not in 0..{MAX_SEED}")
+    return seed
+
+
+def check_duration(duration: float, flag: str = "--duration") -> float:
+    """A flight duration in (0, MAX_DURATION] s."""
+    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
+        raise UsageError(f"{flag}: {duration!r} must be a number of seconds in "
+                         f"(0, {MAX_DURATION:g}]")
+    return duration
 
 
 def make_start(world, x: float, y: float, psi: float, psi_set: float | None,
@@ -97,13 +126,13 @@ def run_job(job: FlightJob) -> dict:
     return out
 
 
-def _check_out_dir(path: Path) -> None:
+def check_out_dir(path: Path, flag: str = "--out") -> None:
     """Fail before flying if the output directory cannot be written."""
     probe = path if path.exists() else next((p for p in path.parents if p.exists()), Path("."))
     if probe.exists() and not probe.is_dir():
-        raise UsageError(f"--out: {path} is not a directory ({probe} is a file)")
-    if not os.access(probe, os.W_OK):
-        raise UsageError(f"--out: {path} is not writable")
+        raise UsageError(f"{flag}: {path} is not a directory ({probe} is a file)")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise UsageError(f"{flag}: {path} is not writable")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -112,13 +141,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     from hovercraft_sim.recording import default_bag_dir
     from hovercraft_sim.world import load_world
 
-    if not (args.duration > 0 and math.isfinite(args.duration)):
-        raise UsageError(f"--duration: {args.duration!r} must be a positive number of seconds")
+    check_duration(args.duration)
+    check_seed(args.seed)
+    if args.jobs is not None and args.jobs < 1:
+        raise UsageError(f"--jobs: {args.jobs!r} must be at least 1")
+    if args.plot and args.no_record:
+        raise UsageError("--plot: needs the recording (drop --no-record)")
     world = load_world(args.world)
     load_params(args.params)                  # validate before any flight
     out_root = Path(args.out) if args.out else Path("bags")
     if not args.no_record:
-        _check_out_dir(out_root)
+        check_out_dir(out_root)
     if args.scenario is not None:
         if args.scenario not in world.start_sets:
             raise UsageError(f"--scenario: world {world.name} has no start set "

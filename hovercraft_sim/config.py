@@ -102,7 +102,12 @@ def load_params(path: str | Path | None) -> tuple[SimParams, AutopilotParams]:
         if node != "simulator":
             # Thruster constants are the simulator's; the autopilot nodes may repeat them.
             values = {k: v for k, v in values.items() if not k.startswith("thrusters.")}
-        built[node] = build(cls, values, f"{path}: {node}")
+        try:
+            built[node] = build(cls, values, f"{path}: {node}")
+        except ParameterError as e:
+            if str(path) in str(e):
+                raise
+            raise ParameterError(f"{path}: {node}: {e}") from e    # name the file
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
                          heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters)

@@ -168,12 +168,20 @@ def _usage(flag: str, message: str) -> HovercraftError:
 
 def plan_run(args: argparse.Namespace) -> RunPlan:
     """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
-    from hovercraft_sim.cli import make_start, parse_start
+    from hovercraft_sim.cli import (
+        check_duration,
+        check_out_dir,
+        check_seed,
+        make_start,
+        parse_start,
+    )
     from hovercraft_sim.config import load_params, read_node_sections
     from hovercraft_sim.world import load_world
 
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise _usage("--duration", f"{args.duration!r} must be a positive number of seconds")
+    check_duration(args.duration)
+    check_seed(args.seed)
+    if args.out:
+        check_out_dir(Path(args.out))
     if not (math.isfinite(args.rtf) and 0.01 <= args.rtf <= 100.0):
         raise _usage("--rtf", f"{args.rtf!r} is not in [0.01, 100]")
     if not 0 <= args.rt_priority <= 99:
@@ -210,6 +218,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         from hovercraft_sim.recording import default_bag_dir
 
         root = Path(args.out) if args.out else Path("bags")
+        check_out_dir(root, "--out" if args.out else "--out (default bags/)")
         bag = default_bag_dir(world.name, root).resolve()
     elif args.plot:
         raise _usage("--plot", "needs the recording (drop --no-record)")
@@ -630,6 +639,10 @@ def run_graph(args: argparse.Namespace) -> int:
     except GraphError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_FLIGHT_FAILED
+    except OSError as e:             # the work directory or a log could not be written
+        print(f"hovercraft graph: error: {e.filename or ''}: {e.strerror or e}",
+              file=sys.stderr)
+        return EXIT_FLIGHT_FAILED
     except Stopped as e:
         bag = f"; bag closed: {plan.bag}" if plan.bag is not None else ""
         with contextlib.suppress(OSError):     # the terminal may be gone (SIGHUP)
@@ -762,8 +775,14 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
 
 
 def _deadline_line(monitor: FlightMonitor, children: list[Child]) -> str:
-    """The realtime summary line: missed deadlines, watchdog trips, scheduling."""
-    missed, periods, trips = monitor.deadline_report()
+    """The realtime summary line: missed deadlines (as the simulator counted them: periods
+    it stepped without their own command), watchdog trips, scheduling."""
+    from hovercraft_sim.nodes.simulator_node import DEADLINE_PATTERN
+
+    _seen, _periods, trips = monitor.deadline_report()
+    simulator = next(c for c in children if c.name == SIMULATOR_NODE[0])
+    found = DEADLINE_PATTERN.findall(simulator.log_path.read_text(errors="replace"))
+    missed, periods = (int(v) for v in found[-1]) if found else (0, 0)
     share = 100.0 * missed / periods if periods else 0.0
     policies = {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]}
     if all(p.startswith("SCHED_FIFO") for p in policies.values()):

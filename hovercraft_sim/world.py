@@ -281,7 +281,9 @@ class World(ABC):
 
     def validate_start_sets(self) -> None:
         """Raise WorldError unless every start pose lies in the bounds with its hull clear of
-        the walls (the error names the start set and the pose index)."""
+        the walls, enclosed by walls that only an exit lets the craft out of
+        (:func:`hovercraft_sim.world_check.check_enclosed`); the error names the start set and
+        the pose index."""
         for set_name, start_set in self.start_sets.items():
             for i, pose in enumerate(start_set.poses):
                 where = f"start_sets.{set_name}.poses[{i}]"
@@ -294,6 +296,9 @@ class World(ABC):
                           f"hull at (x, y, psi) = ({pose.x:g} m, {pose.y:g} m, "
                           f"{math.degrees(pose.psi):g} deg) intersects a wall (wall "
                           f"{self.wall_distance(pose.x, pose.y):.4f} m from its centre)")
+        from hovercraft_sim.world_check import check_enclosed
+
+        check_enclosed(self)
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(name={self.name!r}, bounds={self.bounds}, "

@@ -160,7 +160,9 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                     lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
             h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
             assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
-            assert wrench(got["cmd_wrench"][-1][1]) != (0.0, 0.0, 0.0)
+            # The autopilot was commanding thrust (under load the newest command may be a
+            # watchdog zero, which the watchdog documents: it is not asserted non-zero).
+            assert any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"])
             children[-1].process.kill()
             killed = time.monotonic()
             h.spin_for(3.0)                       # past the arbiter's 2 s stall timeout
@@ -170,6 +172,9 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
             late = [m for at, m in got["cmd_wrench"] if at > grace]
             assert all(wrench(m) == (0.0, 0.0, 0.0) for m in late)
             assert len(late) <= 1, "at most the one zero command of the stall watchdog"
+            # What the watchdog guarantees whatever the load: the last command is zero
+            # thrust (the stall watchdog's, or the periodic watchdog's before the kill).
+            assert wrench(got["cmd_wrench"][-1][1]) == (0.0, 0.0, 0.0)
             latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             joiner = h.collect(WrenchStamped, f"{NS}/cmd_wrench", latched)

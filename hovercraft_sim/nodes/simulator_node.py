@@ -31,6 +31,7 @@ with zero thrust: every sensor topic at its rate, like turtlesim.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -149,6 +150,16 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
+DEADLINE_PATTERN = re.compile(r"realtime: (\d+) of (\d+) control periods missed")
+
+
+def deadline_text(missed: int, periods: int) -> str:
+    """The realtime deadline line of the simulator's log (parsed by ``hovercraft graph``)."""
+    share = 100.0 * missed / periods if periods else 0.0
+    return (f"realtime: {missed} of {periods} control periods missed their deadline "
+            f"({share:.2f} %: stepped without their own command)")
+
+
 class SimulatorNode(LeanNode):
     """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
 
@@ -178,6 +189,9 @@ class SimulatorNode(LeanNode):
         self._lift: float | None = None
         self._n_wrench = 0
         self._n_lift = 0
+        #: realtime mode: periods stepped, and those stepped without their own command
+        self.realtime_periods = 0
+        self.missed_deadlines = 0
         self._started = False
         self._tick_msgs: list[tuple[Any, Any]] = []
         self._replayed = False      # lockstep: tick 0 has been published a second time
@@ -307,12 +321,17 @@ class SimulatorNode(LeanNode):
         self.pub_outcome.publish(string_msg(outcome))
         self.get_logger().info(f"flight ended: {outcome} after "
                                f"{self.sim.k / self.config.sim.control_rate:.2f} s")
+        if self.config.mode == "realtime":
+            self.get_logger().info(deadline_text(self.missed_deadlines, self.realtime_periods))
 
     def _on_realtime_tick(self) -> None:
         if self.outcome is not None or self.config.paused:
             return
         cmd, lift = ZERO, None
         now = self.sim.stamp_ns()
+        self.realtime_periods += 1
+        if self._wrench is None or self._wrench[0] < now:
+            self.missed_deadlines += 1        # stepping without this tick's own command
         if self._wrench is not None and \
                 ns_to_seconds(now - self._wrench[0]) <= self.config.command_timeout:
             cmd, lift = self._wrench[1], self._lift

@@ -1,0 +1,177 @@
+"""Is every start enclosed?  A flood fill from each start pose that only an exit lets out.
+
+A world is refused when, from one of its start poses, the hovercraft could reach the edge
+of the world's bounds without crossing an exit gate: the walls leave a gap between the
+start set and the exit, or the start lies outside every corridor.  The check runs on a
+grid of :data:`CELL` [m] over the bounds: a cell is blocked when a wall passes within the
+hull's half width of it (so a slit the hull cannot pass through is not a gap), exit gates
+block as thin lines, and the free cells reached from the start's cell (4-connected) must
+not touch the bounds' border.  The error names the start pose and the place of the gap.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+from hovercraft_sim.errors import WorldError
+
+#: Grid cell of the check [m].
+CELL = 0.05
+#: Half the hull's width [m] (world.HULL_WIDTH / 2): walls closer to a cell's centre block it.
+HALF_WIDTH = 0.105
+#: Largest grid of the check [cells]; coarser cells above it.
+MAX_CELLS = 400_000
+
+
+def _segments_cells(segments: np.ndarray, ox: float, oy: float, cell: float, shape:
+                    tuple[int, int]) -> np.ndarray:
+    """Cells (4-connected supercover) crossed by the segments (N, 4) [m]."""
+    H, W = shape
+    out = np.zeros(shape, dtype=bool)
+    for x1, y1, x2, y2 in segments.tolist():
+        n = max(2, math.ceil(2.0 * math.hypot(x2 - x1, y2 - y1) / cell) + 2)
+        t = np.linspace(0.0, 1.0, n)
+        cx = (x1 + t * (x2 - x1) - ox) / cell
+        cy = (y1 + t * (y2 - y1) - oy) / cell
+        ci, cj = np.floor(cy).astype(int), np.floor(cx).astype(int)
+        # join consecutive samples with a 4-connected step (no diagonal leak)
+        ci2 = np.concatenate([ci, ci[1:]])
+        cj2 = np.concatenate([cj, cj[:-1]])
+        # a wall on the bounds' upper or right edge (one cell outside) is on the border
+        ok = (ci2 >= -1) & (ci2 <= H) & (cj2 >= -1) & (cj2 <= W)
+        out[np.clip(ci2[ok], 0, H - 1), np.clip(cj2[ok], 0, W - 1)] = True
+    return out
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    """Cells within ``radius`` cells (a disk) of a set cell."""
+    out = mask.copy()
+    H, W = mask.shape
+    for di in range(-radius, radius + 1):
+        for dj in range(-radius, radius + 1):
+            if di * di + dj * dj > radius * radius or (di == 0 and dj == 0):
+                continue
+            src = mask[max(0, -di):H - max(0, di), max(0, -dj):W - max(0, dj)]
+            out[max(0, di):H - max(0, -di), max(0, dj):W - max(0, -dj)] |= src
+    return out
+
+
+def _wall_mask(world: Any, ox: float, oy: float, cell: float,
+               shape: tuple[int, int]) -> tuple[np.ndarray, list[tuple[float, float, int]]]:
+    """Cells holding a wall, and the open ends of the walls (x, y, wall index)."""
+    from hovercraft_sim.world import GridWorld, VectorWorld
+
+    ends: list[tuple[float, float, int]] = []
+    if isinstance(world, VectorWorld):
+        for i, (pts, closed) in enumerate(world.walls):
+            if not closed:
+                ends += [(float(pts[0][0]), float(pts[0][1]), i),
+                         (float(pts[-1][0]), float(pts[-1][1]), i)]
+        return _segments_cells(world.segments, ox, oy, cell, shape), ends
+    if isinstance(world, GridWorld):
+        H, W = shape
+        occ = world.occupancy
+        r = world.resolution
+        rows, cols = np.nonzero(occ)
+        x = world.origin[0] + (cols + 0.5) * r
+        y = world.origin[1] + (rows + 0.5) * r
+        ci = np.floor((y - oy) / cell).astype(int)
+        cj = np.floor((x - ox) / cell).astype(int)
+        ok = (ci >= 0) & (ci < H) & (cj >= 0) & (cj < W)
+        mask = np.zeros(shape, dtype=bool)
+        mask[ci[ok], cj[ok]] = True
+        return mask, ends
+    raise WorldError(f"{world._label}: cannot check a {type(world).__name__}")
+
+
+def check_enclosed(world: Any) -> None:
+    """WorldError unless every start pose of ``world`` is enclosed by walls and exits."""
+    poses = [(name, i, p) for name, s in world.start_sets.items()
+             for i, p in enumerate(s.poses)]
+    if not poses:
+        return
+    xmin, ymin, xmax, ymax = world.bounds
+    cell = CELL
+    while math.ceil((xmax - xmin) / cell) * math.ceil((ymax - ymin) / cell) > MAX_CELLS:
+        cell *= 1.25
+    shape = (max(1, math.ceil((ymax - ymin) / cell)), max(1, math.ceil((xmax - xmin) / cell)))
+    walls, ends = _wall_mask(world, xmin, ymin, cell, shape)
+    blocked = _dilate(walls, max(1, math.floor(HALF_WIDTH / cell)))
+    gates = np.array(world._gates, dtype=float).reshape(-1, 4)
+    blocked |= _segments_cells(gates, xmin, ymin, cell, shape)
+    checked: dict[int, tuple[int, int] | None] = {}
+    for set_name, index, pose in poses:
+        start = _free_cell_near(blocked, (pose.y - ymin) / cell, (pose.x - xmin) / cell)
+        if start is None:
+            continue                      # hugging a wall: validate_start_sets decides
+        key = start[0] * shape[1] + start[1]
+        if key not in checked:
+            checked[key] = _escape(blocked, start)
+        path_end = checked[key]
+        if path_end is None:
+            continue
+        edge, path = path_end
+        ex, ey = xmin + (edge[1] + 0.5) * cell, ymin + (edge[0] + 0.5) * cell
+        gap = _gap_place(world, path, xmin, ymin, cell, ends)
+        raise WorldError(
+            f"{world._label}: start_sets.{set_name}.poses[{index}]: from (x, y) = "
+            f"({pose.x:g}, {pose.y:g}) m the craft can leave the world at its edge near "
+            f"({ex:.2f}, {ey:.2f}) m without crossing an exit: {gap}")
+
+
+def _free_cell_near(blocked: np.ndarray, fi: float, fj: float) -> tuple[int, int] | None:
+    H, W = blocked.shape
+    i0, j0 = math.floor(fi), math.floor(fj)
+    for r in range(0, 3):
+        for di in range(-r, r + 1):
+            for dj in range(-r, r + 1):
+                i, j = i0 + di, j0 + dj
+                if 0 <= i < H and 0 <= j < W and not blocked[i, j]:
+                    return i, j
+    return None
+
+
+def _escape(blocked: np.ndarray, start: tuple[int, int]) -> Any:
+    """None if the free region of ``start`` does not touch the border; else (border cell,
+    path of cells from the start to it)."""
+    H, W = blocked.shape
+    free = ~blocked
+    parent = np.full(H * W, -1, dtype=np.int64)
+    s = start[0] * W + start[1]
+    parent[s] = s
+    queue = deque([s])
+    flat = free.ravel()
+    while queue:
+        k = queue.popleft()
+        i, j = divmod(k, W)
+        if i == 0 or j == 0 or i == H - 1 or j == W - 1:
+            path = [k]
+            while parent[path[-1]] != path[-1]:
+                path.append(int(parent[path[-1]]))
+            return (i, j), [divmod(p, W) for p in reversed(path)]
+        for n in (k - W if i > 0 else -1, k + W if i < H - 1 else -1,
+                  k - 1 if j > 0 else -1, k + 1 if j < W - 1 else -1):
+            if n >= 0 and flat[n] and parent[n] < 0:
+                parent[n] = k
+                queue.append(n)
+    return None
+
+
+def _gap_place(world: Any, path: list[tuple[int, int]], ox: float, oy: float, cell: float,
+               ends: list[tuple[float, float, int]]) -> str:
+    """Where the escape path leaves the walls: the open wall end it passes closest to
+    (vector worlds), else the last point of the path near a wall."""
+    pts = np.array([(ox + (j + 0.5) * cell, oy + (i + 0.5) * cell) for i, j in path])
+    if ends:
+        best = min(ends, key=lambda e: float(np.min(np.hypot(pts[:, 0] - e[0],
+                                                             pts[:, 1] - e[1]))))
+        return (f"a gap in the walls near ({best[0]:g}, {best[1]:g}) m (an open end of "
+                f"walls[{best[2]}]), or the start is outside every corridor")
+    near = [p for p in pts if world.wall_distance(float(p[0]), float(p[1])) < 4 * cell]
+    x, y = (near[-1] if near else pts[0])
+    return (f"a gap in the walls near ({x:.2f}, {y:.2f}) m, or the start is outside every "
+            "corridor")
