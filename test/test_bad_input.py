@@ -318,3 +318,58 @@ def test_message_readers_return_a_value_in_band_or_a_reason(values: list[float],
     cmd, reason = m.read_wrench(w)
     assert (cmd is None) == bool(reason)
     assert cmd is None or all(math.isfinite(v) and abs(v) <= 1e3 for v in (cmd.fx, cmd.fy, cmd.tz))
+
+
+# --- fuzz: messages into a node ------------------------------------------------------------
+
+SEQUENCE = st.lists(st.tuples(
+    st.sampled_from(["imu", "compass", "heading_setpoint"]),
+    st.integers(-3, 40),                                   # tick: out of order, repeated, negative
+    st.one_of(ANY_FLOAT, st.floats(-4.0, 4.0)),
+    st.sampled_from(["base_link", "world", "", "map", "\u00e9"])), max_size=40)
+
+
+@pytest.fixture(scope="module")
+def heading_lock_node() -> Any:
+    from ros_harness import ros_harness
+
+    from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
+
+    with ros_harness() as h:
+        yield h.add(HeadingLockNode(context=h.context))
+
+
+@fuzz_settings(150)
+@given(sequence=SEQUENCE)
+def test_fuzzed_message_sequences_never_crash_the_heading_lock(heading_lock_node: Any,
+                                                               sequence: list) -> None:
+    """NaN, inf, huge values, any frame, stamps out of order: the node's callbacks never
+    raise, and every command it publishes is finite, with non-decreasing stamps."""
+    from geometry_msgs.msg import Vector3Stamped
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_autopilot.messages import time_ns, to_time
+
+    node = heading_lock_node
+    node.last_ns, node._inputs, node._last_msg = None, {}, None
+    published: list = []
+    publish = node.pub.publish
+    node.pub.publish = published.append
+    try:
+        for topic, tick, value, frame in sequence:
+            ns = 10**9 + tick * 10_000_000
+            if topic == "imu":
+                m = Imu()
+                m.angular_velocity.z = value
+                m.header.stamp, m.header.frame_id = to_time(max(ns, 0)), frame
+                node._on_imu(m)
+            else:
+                m = Vector3Stamped()
+                m.vector.z = value
+                m.header.stamp, m.header.frame_id = to_time(max(ns, 0)), frame
+                (node._on_compass if topic == "compass" else node._on_setpoint)(m)
+    finally:
+        node.pub.publish = publish
+    stamps = [time_ns(m.header.stamp) for m in published]
+    assert stamps == sorted(stamps)
+    assert all(math.isfinite(m.wrench.torque.z) for m in published)
