@@ -124,8 +124,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="realtime mode: real-time factor (simulated s per wall s)")
     parser.add_argument("--rt-priority", type=int, default=RT_PRIORITY,
                         help="realtime mode: run the simulator and the autopilot nodes under "
-                        "SCHED_FIFO at this priority (1-99; 0: normal scheduling); refused "
-                        "without the privilege, then they run at normal priority")
+                        "SCHED_FIFO at this priority (1-99; 0: normal scheduling), the "
+                        "recorder one below; refused without the privilege, then they run "
+                        "at normal priority")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
@@ -520,6 +521,7 @@ class FlightMonitor:
         """Handle what arrives for ``seconds`` of wall time."""
         end = time.monotonic() + seconds
         while True:
+            check_stop()
             left = end - time.monotonic()
             if left <= 0:
                 return
@@ -633,6 +635,7 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    _STOP_REQUESTED.clear()
     previous = {sig: signal.signal(sig, _on_stop_signal) for sig in STOP_SIGNALS}
     try:
         return _run(plan)
@@ -654,12 +657,25 @@ def run_graph(args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
 
 
+#: The stop signal received, if any (set by the handler, acted on by the monitor's spin).
+_STOP_REQUESTED: list[int] = []
+
+
 def _on_stop_signal(signum: int, _frame: Any) -> None:
-    """Stop the run once: later signals are ignored while the nodes are being stopped
-    (:func:`stop_node` escalates to SIGKILL by itself)."""
+    """Ask the run to stop, once: later signals are ignored while the nodes are being
+    stopped (:func:`stop_node` escalates to SIGKILL by itself).  The handler does not raise:
+    an exception raised inside rclpy's C++ code (where a handler may run) would surface as
+    an unrelated RuntimeError; :meth:`FlightMonitor.spin`, which every wait of the run
+    calls, raises :class:`Stopped` instead."""
     for sig in STOP_SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
-    raise Stopped(signum)
+    _STOP_REQUESTED.append(signum)
+
+
+def check_stop() -> None:
+    """Raise :class:`Stopped` if a stop signal has arrived."""
+    if _STOP_REQUESTED:
+        raise Stopped(_STOP_REQUESTED[0])
 
 
 def _run(plan: RunPlan) -> int:
@@ -685,7 +701,11 @@ def _run(plan: RunPlan) -> int:
         first = (RECORDER_NODE,) if plan.bag is not None else ()
         for name, module in (*first, *AUTOPILOT_NODES):
             group = children[0].group if children else 0
-            priority = 0 if name == RECORDER_NODE[0] else plan.rt_priority
+            # The recorder just below the control loop: above every normally scheduled
+            # process, so that it acknowledges what it receives before the publishers'
+            # keep-last histories drop it.
+            priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
+                and plan.rt_priority else plan.rt_priority
             children.append(start_node(name, module, params_file, env, log_dir, group,
                                        priority))
         _wait_connected(monitor, children, plan.bag is not None,
@@ -715,6 +735,7 @@ def _run(plan: RunPlan) -> int:
                 from hovercraft_sim.plots import plot_bag
 
                 print(f"plot: {plot_bag(plan.bag, plan.bag / 'flight.png')}")
+    check_stop()                        # a signal while the nodes were being stopped
     return EXIT_OK if outcome == "exited" else EXIT_FLIGHT_FAILED
 
 

@@ -234,7 +234,11 @@ def recorded_graph_run(tmp_path: Path, mode: str, duration: float
         run = subprocess.Popen(
             [sys.executable, "-m", "hovercraft_sim.graph", "--world", "s_turn", "--start", START,
              "--mode", mode, "--duration", str(duration), "--domain-id", str(domain),
-             "--no-record", "--params", str(params)],
+             "--no-record", "--params", str(params),
+             # This recorder is an outside process at normal priority: with the graph's
+             # nodes under SCHED_FIFO it would compete with the whole loaded machine (an
+             # outside recorder beside a realtime graph belongs under `chrt -f 9`).
+             "--rt-priority", "0"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 240
         while run.poll() is None and time.monotonic() < deadline:
