@@ -46,7 +46,7 @@ from typing import Any, BinaryIO
 
 import yaml
 from mcap.reader import SeekingReader
-from mcap.records import Attachment, Message, Metadata
+from mcap.records import Attachment, Message, Metadata, Schema
 from mcap.summary import Summary
 from mcap.writer import CompressionType, Writer
 
@@ -1196,6 +1196,15 @@ def compute_metadata(path: str | Path) -> dict[str, Any]:
         BagError: as :class:`BagReader` (missing, not MCAP, truncated).
     """
     _, files, _ = _bag_files(Path(path))
+    try:
+        return _compute_metadata(files)
+    except BagError as e:
+        if any(str(f) in str(e) for f in files):
+            raise
+        raise BagError(f"{files[0]}: {e}") from e
+
+
+def _compute_metadata(files: list[Path]) -> dict[str, Any]:
     file_rows: list[tuple[str, int | None, int | None, int]] = []
     topics: list[_Topic] = []
     for file in files:
@@ -1289,6 +1298,16 @@ def _salvage(source: Path, target: Path, report: FileRepair) -> None:
             schemas.setdefault(sid, schema)
         for cid, channel in summary.channels.items():
             channels.setdefault(cid, channel)
+    for record in found.loose_definitions:      # outside chunks: no CRC, so last
+        if isinstance(record, Schema):
+            schemas.setdefault(record.id, record)
+        else:
+            channels.setdefault(record.id, record)
+    for cid, channel in list(channels.items()):
+        try:
+            QosSpec.from_yaml(channel.metadata.get("offered_qos_profiles", ""))
+        except BagError:
+            del channels[cid]                    # its messages are dropped and counted
     with open(target, "wb") as out_stream:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)

@@ -267,6 +267,8 @@ class Scan:
     #: records outside chunks (messages, metadata, attachments), in file order
     loose: list[McapRecord] = field(default_factory=list)
     damaged: list[DamagedChunk] = field(default_factory=list)
+    #: schemas and channels outside chunks (no CRC covers them)
+    loose_definitions: list[McapRecord] = field(default_factory=list)
     #: offsets where the record structure was lost (and the scan searched for a chunk)
     lost_at: list[int] = field(default_factory=list)
 
@@ -327,8 +329,8 @@ def _scan(path: Path, view: memoryview, size: int, result: Scan) -> None:
                 return
             position, in_sync = found, True
             continue
-        if opcode == Opcode.FOOTER:
-            return
+        if opcode in (Opcode.FOOTER, Opcode.DATA_END):
+            return              # the summary section is trusted only through its CRC
         body = view[position + _RECORD_HEAD:end]
         if opcode == Opcode.CHUNK:
             try:
@@ -351,8 +353,9 @@ def _scan(path: Path, view: memoryview, size: int, result: Scan) -> None:
                 result.lost_at.append(position)
                 in_sync = False
                 continue
-            _note(record, result)
-            if not isinstance(record, (Schema, Channel)):
+            if isinstance(record, (Schema, Channel)):
+                result.loose_definitions.append(record)   # unchecked: used last
+            else:
                 result.loose.append(record)
         position = end
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 from fuzzing import fuzz_settings
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from hovercraft_sim import cli
@@ -197,6 +197,7 @@ MUTATIONS = st.tuples(st.sampled_from(["overwrite", "truncate", "swap", "flip"])
 
 
 @fuzz_settings(40)
+@example(mutation=("swap", 11069, 198611, b"\x00\x00\x00\x00"))   # a damaged summary channel
 @given(mutation=MUTATIONS)
 def test_fuzzed_bags_read_correctly_or_fail_with_one_line(
         original: Path, original_messages: list, tmp_path: Path,
