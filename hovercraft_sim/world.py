@@ -986,7 +986,8 @@ def _resolve(name_or_path: str | Path) -> Path:
     path = worlds_dir() / f"{text}.yaml"
     if not path.is_file():
         known = ", ".join(shipped_worlds()) or "none"
-        raise WorldError(f"{text}: no shipped world of that name in {worlds_dir()} "
+        shown = text if text and text.isprintable() and text.strip() == text else repr(text)
+        raise WorldError(f"{shown}: no shipped world of that name in {worlds_dir()} "
                          f"(shipped: {known})")
     return path
 

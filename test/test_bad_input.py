@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 import yaml
 from fuzzing import fuzz_settings
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from hovercraft_autopilot.errors import HovercraftError
@@ -255,6 +255,7 @@ FLAG_TEXT = st.one_of(st.text(string.printable, max_size=12),
 
 
 @fuzz_settings(300)
+@example(flags={"--start": "", "--world": "\n"})     # a world name that breaks the line
 @given(flags=st.dictionaries(st.sampled_from(
     ["--start", "--seed", "--duration", "--rtf", "--domain-id", "--index", "--wall-timeout",
      "--rt-priority", "--mode", "--start-set", "--world"]), FLAG_TEXT, max_size=4))
