@@ -32,7 +32,12 @@ def _segments_cells(segments: np.ndarray, ox: float, oy: float, cell: float, sha
     """Cells (4-connected supercover) crossed by the segments (N, 4) [m]."""
     H, W = shape
     out = np.zeros(shape, dtype=bool)
-    for x1, y1, x2, y2 in segments.tolist():
+    box = (ox - cell, oy - cell, ox + (W + 1) * cell, oy + (H + 1) * cell)
+    for segment in segments.tolist():
+        clipped = _clip(segment, box)
+        if clipped is None:
+            continue
+        x1, y1, x2, y2 = clipped          # at most the grid's diagonal: bounded samples
         n = max(2, math.ceil(2.0 * math.hypot(x2 - x1, y2 - y1) / cell) + 2)
         t = np.linspace(0.0, 1.0, n)
         cx = (x1 + t * (x2 - x1) - ox) / cell
@@ -45,6 +50,29 @@ def _segments_cells(segments: np.ndarray, ox: float, oy: float, cell: float, sha
         ok = (ci2 >= -1) & (ci2 <= H) & (cj2 >= -1) & (cj2 <= W)
         out[np.clip(ci2[ok], 0, H - 1), np.clip(cj2[ok], 0, W - 1)] = True
     return out
+
+
+def _clip(segment: list[float], box: tuple[float, float, float, float]
+          ) -> tuple[float, float, float, float] | None:
+    """The part of a segment inside ``box`` (xmin, ymin, xmax, ymax), Liang-Barsky; None
+    when it misses the box."""
+    x1, y1, x2, y2 = segment
+    dx, dy = x2 - x1, y2 - y1
+    t0, t1 = 0.0, 1.0
+    for p, q in ((-dx, x1 - box[0]), (dx, box[2] - x1), (-dy, y1 - box[1]),
+                 (dy, box[3] - y1)):
+        if p == 0.0:
+            if q < 0.0:
+                return None
+            continue
+        t = q / p
+        if p < 0.0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+        if t0 > t1:
+            return None
+    return x1 + t0 * dx, y1 + t0 * dy, x1 + t1 * dx, y1 + t1 * dy
 
 
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:

@@ -374,3 +374,11 @@ def test_fuzzed_message_sequences_never_crash_the_heading_lock(heading_lock_node
     stamps = [time_ns(m.header.stamp) for m in published]
     assert stamps == sorted(stamps)
     assert all(math.isfinite(m.wrench.torque.z) for m in published)
+
+
+def test_a_wall_reaching_far_outside_the_bounds_is_checked_on_the_grid_only() -> None:
+    """The enclosure check samples each wall within the grid only (a wall 10^9 m long once
+    made it allocate tens of GB)."""
+    walls = [{"points": [[4.0, 1e9], [4.0, 0.0], [5.0, 0.0], [5.0, 1e9]]}]
+    world = world_from_dict(corridor(walls=walls), "long.yaml")
+    assert world.name == "straight"
