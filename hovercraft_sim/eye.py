@@ -92,6 +92,35 @@ def theoretical_of(distances: np.ndarray, v_f: float, v_s: float, yaw_rate: floa
     return -yaw_rate + (v_f * np.sin(azimuths) - v_s * np.cos(azimuths)) * inv
 
 
+def lms_readings(true_of: np.ndarray, noise: np.ndarray, dphi: np.ndarray,
+                 preferred: np.ndarray, p: EyeParams) -> tuple[np.ndarray, np.ndarray]:
+    """The LMS black box as a pure function: readings [rad/s] (>= 0) and their
+    :class:`Reading` status for signed theoretical flows ``true_of`` [rad/s] (Eq. 2), given
+    standard normal draws ``noise`` (scaled here by ``p.noise_sigma``), the facets'
+    inter-receptor angles ``dphi`` [rad] and preferred directions ``preferred`` (+1 left,
+    -1 right).  Any leading shape: the last axis is the facets' (one eye, or a fleet's)."""
+    magnitude = np.asarray(true_of, dtype=float) * preferred
+    noise = noise * p.noise_sigma
+    moving = magnitude > 0.0
+    with np.errstate(divide="ignore"):
+        dt_true = np.where(moving, dphi / np.where(moving, magnitude, 1.0), np.inf)
+    dt_meas = dt_true + noise
+    if p.quantum > 0.0:
+        dt_meas = np.where(np.isfinite(dt_meas), np.round(dt_meas / p.quantum) * p.quantum,
+                           dt_meas)
+    slow = moving & (dt_meas > p.dt_max)
+    fast = moving & (dt_meas < p.dt_min)
+    ok = moving & ~slow & ~fast
+    top = np.broadcast_to(dphi / p.dt_min, magnitude.shape)   # [rad/s] saturation value
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(ok, dphi / dt_meas, np.where(fast, top, 0.0))
+    status = np.full(magnitude.shape, Reading.OK, dtype=np.int8)
+    status[~moving] = Reading.NULL_DIRECTION
+    status[slow] = Reading.TOO_SLOW
+    status[fast] = Reading.TOO_FAST
+    return out, status
+
+
 class Eye:
     """8 LMSs with their own seeded random generator."""
 
@@ -107,27 +136,9 @@ class Eye:
     def measure(self, true_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """LMS readings [rad/s] (>= 0) and their :class:`Reading` status for the signed
         theoretical flows ``true_of`` (Eq. 2).  Draws one noise sample per facet."""
-        p = self.params
-        magnitude = np.asarray(true_of, dtype=float) * self.preferred
-        noise = self.rng.standard_normal(len(magnitude)) * p.noise_sigma
-        status = np.full(len(magnitude), Reading.OK, dtype=np.int8)
-        out = np.zeros(len(magnitude))
-        moving = magnitude > 0.0
-        with np.errstate(divide="ignore"):
-            dt_true = np.where(moving, self.dphi / np.where(moving, magnitude, 1.0), np.inf)
-        dt_meas = dt_true + noise
-        if p.quantum > 0.0:
-            dt_meas = np.where(np.isfinite(dt_meas), np.round(dt_meas / p.quantum) * p.quantum,
-                               dt_meas)
-        slow = moving & (dt_meas > p.dt_max)
-        fast = moving & (dt_meas < p.dt_min)
-        ok = moving & ~slow & ~fast
-        out[ok] = self.dphi[ok] / dt_meas[ok]
-        out[fast] = self.top[fast]
-        status[~moving] = Reading.NULL_DIRECTION
-        status[slow] = Reading.TOO_SLOW
-        status[fast] = Reading.TOO_FAST
-        return out, status
+        true_of = np.asarray(true_of, dtype=float)
+        noise = self.rng.standard_normal(len(true_of))
+        return lms_readings(true_of, noise, self.dphi, self.preferred, self.params)
 
     def variance(self, reading: np.ndarray) -> np.ndarray:
         """First-order variance [(rad/s)^2] of each reading from the Delta_t noise:

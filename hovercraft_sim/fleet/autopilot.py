@@ -1,0 +1,351 @@
+"""The autopilot of Fig. 2b for N crafts at once: :mod:`hovercraft_autopilot` on arrays.
+
+One class per scalar core, each mirroring it operation for operation with per-craft state
+in arrays of shape (N,):
+
+* :class:`FleetPI`, :class:`FleetLead` -- :mod:`hovercraft_autopilot.filters`;
+* :class:`FleetHeadingLock` -- :mod:`hovercraft_autopilot.heading_lock`;
+* :class:`FleetIntersaccadic` -- :mod:`hovercraft_autopilot.intersaccadic`;
+* :class:`FleetSaccades` -- :mod:`hovercraft_autopilot.saccade` (the trigger on arrays,
+  each saccade's event from the scalar core's own functions);
+* :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`, with the
+  paper arbiter's rules (:func:`hovercraft_autopilot.arbiter.paper_arbiter`) read from the
+  arbiter it builds.
+
+Every craft of a fleet shares the tick grid, so the stamps, the optic-flow schedule and the
+visibility rules of :mod:`hovercraft_autopilot.timing` are scalars here.  A change of the
+model in a scalar core is made in its mirror too; test/test_fleet.py flies both.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hovercraft_autopilot.arbiter import paper_arbiter
+from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
+from hovercraft_autopilot.heading_lock import HeadingLockParams
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, incidence_estimate
+from hovercraft_autopilot.thrusters import ThrusterParams
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """:func:`hovercraft_autopilot.filters.wrap_angle` of each angle [rad]."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def clip(lo, hi, u: np.ndarray) -> np.ndarray:
+    """``min(hi, max(lo, u))`` of each element, as the scalar cores write it."""
+    return np.minimum(hi, np.maximum(lo, u))
+
+
+class _State:
+    """Per-craft arrays that follow the fleet when crafts drop out (:meth:`take`)."""
+
+    _arrays: tuple[str, ...] = ()
+
+    def take(self, keep: np.ndarray) -> None:
+        """Keep only the crafts selected by ``keep``."""
+        for name in self._arrays:
+            setattr(self, name, getattr(self, name)[keep])
+
+
+# -- filters ---------------------------------------------------------------------------------
+
+
+class FleetPI(_State):
+    """:class:`hovercraft_autopilot.filters.PIController` of each craft."""
+
+    _arrays = ("integral", "prev_error")
+
+    def __init__(self, n: int, gain: float, tau: float, lo: float, hi: float) -> None:
+        self.gain = gain
+        self.tau = tau
+        self.hi = hi
+        self.lo = lo
+        self.integral = np.zeros(n)
+        self.prev_error = np.zeros(n)
+
+    def update(self, error: np.ndarray, dt: float, lo=None, hold=None,
+               active: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`PIController.update` of each craft with input ``error``; ``lo``: the lower
+        limit (scalar or per craft, default the constructor's), ``hold`` (bool per craft);
+        crafts where ``active`` is False keep their state (their output is meaningless)."""
+        lo = self.lo if lo is None else lo
+        hi = self.hi
+        prev = self.prev_error
+        candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
+        proportional = self.gain * self.tau * error
+        u = proportional + candidate
+        winding_up = np.where(u > hi, candidate > self.integral, candidate < self.integral)
+        anti = ((u > hi) | (u < lo)) & winding_up
+        u = np.where(anti, proportional + self.integral, u)
+        keep_integral = anti if hold is None else anti | hold
+        if hold is not None:
+            u = np.where(hold, proportional + self.integral, u)
+        new_integral = np.where(keep_integral, self.integral, candidate)
+        if active is None:
+            self.integral = new_integral
+            self.prev_error = error
+        else:
+            self.integral = np.where(active, new_integral, self.integral)
+            self.prev_error = np.where(active, error, prev)
+        return clip(lo, hi, u)
+
+
+class FleetLead(_State):
+    """:class:`hovercraft_autopilot.filters.LeadFilter` of each craft."""
+
+    _arrays = ("x", "y", "started")
+
+    def __init__(self, n: int, gain: float, a: float, T: float) -> None:
+        self.gain = gain
+        self.a = a
+        self.T = T
+        self.x = np.zeros(n)
+        self.y = np.zeros(n)
+        self.started = np.zeros(n, dtype=bool)
+
+    def reset(self, where: np.ndarray) -> None:
+        """:meth:`LeadFilter.reset` of the crafts where ``where`` is True."""
+        self.started = self.started & ~where
+        self.x = np.where(where, 0.0, self.x)
+        self.y = np.where(where, 0.0, self.y)
+
+    def update(self, x: np.ndarray, dt: float, active: np.ndarray) -> np.ndarray:
+        """:meth:`LeadFilter.update` of the crafts where ``active`` is True."""
+        c = 2.0 / dt
+        aT = self.a * self.T
+        b_now = self.gain * (aT * c + 1.0)
+        b_prev = self.gain * (1.0 - aT * c)
+        a_now = self.T * c + 1.0
+        a_prev = 1.0 - self.T * c
+        y = np.where(self.started, (b_now * x + b_prev * self.x - a_prev * self.y) / a_now,
+                     self.gain * x)
+        self.x = np.where(active, x, self.x)
+        self.y = np.where(active, y, self.y)
+        self.started = self.started | active
+        return y
+
+
+# -- heading lock ----------------------------------------------------------------------------
+
+
+class FleetHeadingLock(_State):
+    """:class:`hovercraft_autopilot.heading_lock.HeadingLock` of each craft."""
+
+    def __init__(self, n: int, p: HeadingLockParams) -> None:
+        self.params = p
+        self.rate_pi = FleetPI(n, p.k1, p.tau1, -p.u_psi_max, p.u_psi_max)
+
+    def take(self, keep: np.ndarray) -> None:
+        self.rate_pi.take(keep)
+
+    def update(self, setpoint: np.ndarray, heading: np.ndarray, yaw_rate: np.ndarray,
+               dt: float) -> np.ndarray:
+        """u_psi [-] of each craft (see :meth:`HeadingLock.update`)."""
+        p = self.params
+        error = wrap_angle(setpoint - heading)
+        rate_sp = p.k_psi * p.k_c * error / p.k_g
+        rate_sp = clip(-p.max_yaw_rate, p.max_yaw_rate, rate_sp)
+        rate_error_volts = p.k_g * (rate_sp - yaw_rate)
+        return self.rate_pi.update(rate_error_volts, dt)
+
+
+# -- intersaccadic ---------------------------------------------------------------------------
+
+
+def frontolateral(omega_30: np.ndarray, omega_45: np.ndarray,
+                  omega_90: np.ndarray) -> np.ndarray:
+    """:func:`hovercraft_autopilot.intersaccadic.frontolateral` of each craft [rad/s]."""
+    return np.maximum(np.maximum(4.0 * omega_30, 2.0 * omega_45), omega_90)
+
+
+class FleetIntersaccadic(_State):
+    """:class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` of each craft.  The
+    time of the last update is shared: every craft gets its optic flow at the same ticks."""
+
+    def __init__(self, n: int, p: IntersaccadicParams) -> None:
+        self.params = p
+        self.forward = FleetPI(n, p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
+        self.side = FleetLead(n, p.k3, p.lead_a, p.lead_t)
+        self._last_t: float | None = None
+
+    def take(self, keep: np.ndarray) -> None:
+        self.forward.take(keep)
+        self.side.take(keep)
+
+    def update(self, t: float, of: np.ndarray, inhibited: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """(u_f, u_s) [-] of each craft for its 8 OF magnitudes ``of`` (N, 8) [rad/s] at
+        ``t`` [s] and its saccadic lock ``inhibited`` (see :meth:`DualOFRegulator.update`)."""
+        p = self.params
+        w_left = frontolateral(of[:, L30], of[:, L45], of[:, L90])
+        w_right = frontolateral(of[:, R30], of[:, R45], of[:, R90])
+        dt = None if self._last_t is None else t - self._last_t
+        self._last_t = t
+        off = inhibited & (p.inhibit == "outputs")
+        if dt is None or dt <= 0.0 or dt > p.max_dt:
+            dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
+        on = ~off
+        set_fwd = np.where(inhibited, 0.0, p.omega_set_fwd)
+        lo = np.where(inhibited, p.u_f_min_saccade, p.u_f_min)
+        set_side = np.where(inhibited & (p.inhibit == "setpoints"), 0.0, p.omega_set_side)
+        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, lo=lo, hold=inhibited,
+                                  active=on)
+        larger = np.maximum(w_left, w_right)
+        toward = np.where(larger <= 0.0, 0.0, np.where(w_left >= w_right, 1.0, -1.0))
+        e_side = toward * (set_side - larger)
+        side_off = inhibited & (p.inhibit == "forward_setpoint")
+        self.side.reset(off | side_off)
+        side_on = on & ~side_off
+        u_s = np.where(side_on, self.side.update(e_side, dt, side_on), 0.0)
+        u_s = clip(-p.u_s_max, p.u_s_max, u_s)
+        return np.where(off, 0.0, u_f), np.where(off, 0.0, u_s)
+
+
+# -- saccade generator -----------------------------------------------------------------------
+
+
+class FleetSaccades(_State):
+    """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: the trigger
+    test on arrays, each saccade's incidence, side and set-point by the scalar core's rules.
+    ``events[i]``: the saccades of craft ``ids[i]``."""
+
+    _arrays = ("setpoint", "last_trigger", "in_saccade", "ids")
+
+    def __init__(self, setpoints: np.ndarray, p: SaccadeParams, t0: float) -> None:
+        n = len(setpoints)
+        self.params = p
+        self.setpoint = np.asarray(setpoints, dtype=float).copy()
+        self.last_trigger = np.full(n, t0 if p.startup_as_saccade else math.nan)
+        self.in_saccade = np.zeros(n, dtype=bool)
+        self.ids = np.arange(n)
+        self.events: list[list[SaccadeEvent]] = [[] for _ in range(n)]
+
+    def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
+        """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades; returns the
+        indices of the crafts that fired."""
+        p = self.params
+        total = of[:, L15] + of[:, R15]
+        fire = total > p.trigger_threshold
+        fire &= ~(~np.isnan(self.last_trigger) & (t - self.last_trigger < p.min_isi))
+        fired = np.flatnonzero(fire)
+        for i in fired:
+            o = of[i]
+            i_hat = incidence_estimate(float(o[L30]), float(o[R30]))
+            i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
+            side = 1 if o[R45] > o[L45] else -1
+            amplitude = side * p.turn_base - i_hat
+            before = float(self.setpoint[i])
+            after = (before + amplitude + math.pi) % (2.0 * math.pi) - math.pi
+            self.setpoint[i] = after
+            self.last_trigger[i] = t
+            self.in_saccade[i] = True
+            self.events[self.ids[i]].append(
+                SaccadeEvent(t, side, i_hat, amplitude, before, after, float(total[i])))
+        return fired
+
+    def on_heading(self, heading: np.ndarray) -> np.ndarray:
+        """Compass headings [rad]: the saccadic lock of each craft."""
+        self.in_saccade = np.abs(wrap_angle(self.setpoint - heading)) > \
+            self.params.saccade_end_error
+        return self.in_saccade
+
+
+# -- thrusters and the whole autopilot -------------------------------------------------------
+
+
+def lift_fan_signal(u_f: np.ndarray, p: ThrusterParams) -> np.ndarray:
+    """:func:`hovercraft_autopilot.thrusters.lift_fan_signal` of each craft [-]."""
+    return np.maximum(p.lift_fan_min, np.minimum(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
+
+
+class FleetAutopilot:
+    """:class:`hovercraft_autopilot.autopilot.Autopilot` of each craft, tick by tick."""
+
+    def __init__(self, setpoints: np.ndarray, params: AutopilotParams | None,
+                 control_period: float, t0: float) -> None:
+        self.params = params or AutopilotParams()
+        p = self.params
+        n = len(setpoints)
+        self.control_period = control_period
+        self.saccades = FleetSaccades(setpoints, p.saccade, t0)
+        self.heading_lock = FleetHeadingLock(n, p.heading_lock)
+        self.intersaccadic = FleetIntersaccadic(n, p.intersaccadic)
+        lock_priority = 150 if p.intersaccadic.inhibit == "outputs" else 50
+        arbiter = paper_arbiter(control_period, saccade_lock_priority=lock_priority)
+        isi = arbiter.inputs["intersaccadic"]
+        self._isi_timeout = isi.timeout
+        self._isi_masked = isi.priority < arbiter.locks["saccade"].priority
+        # newest optic flow (stamp shared by the fleet) and the one the saccades used
+        self._of_t: float | None = None
+        self._of = np.zeros((n, 8))
+        self._of_used = -math.inf
+        # newest intersaccadic command, as forces [N]
+        self._isi_t: float | None = None
+        self._isi_fx = np.zeros(n)
+        self._isi_fy = np.zeros(n)
+        # set-point and compass of the previous tick
+        self._prev_t: float | None = None
+        self._prev_setpoint = np.zeros(n)
+        self._prev_heading = np.zeros(n)
+        self.lock = np.zeros(n, dtype=bool)
+
+    def take(self, keep: np.ndarray) -> None:
+        """Keep only the crafts selected by ``keep`` (crafts whose flight ended drop out)."""
+        self.saccades.take(keep)
+        self.heading_lock.take(keep)
+        self.intersaccadic.take(keep)
+        for name in ("_of", "_isi_fx", "_isi_fy", "_prev_setpoint", "_prev_heading", "lock"):
+            setattr(self, name, getattr(self, name)[keep])
+
+    def tick(self, t: float, yaw_rate: np.ndarray, heading: np.ndarray,
+             of: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One control period at ``t`` [s] (see :meth:`Autopilot.tick`): the wrench
+        (fx, fy, tz) [N, N, N m] and the lift fan signal [-] of each craft."""
+        p = self.params
+        th = p.thrusters
+        # 1. saccade generator
+        if self._of_t is not None and self._of_t < t and self._of_t > self._of_used:
+            self._of_used = self._of_t
+            self.saccades.on_optic_flow(self._of_t, self._of)
+        lock = self.saccades.on_heading(heading)
+        self.lock = lock
+        setpoint = self.saccades.setpoint
+        # 2. heading lock
+        u_psi_cmd = self.heading_lock.update(setpoint, heading, yaw_rate, self.control_period)
+        tz = u_psi_cmd * th.yaw_gain
+        # 3. arbiter: the heading lock is live (stamped t); the intersaccadic command,
+        # stamped before t, while it is live and not masked by the saccade lock
+        isi_live = self._isi_t is not None and self._isi_t < t and \
+            t - self._isi_t <= self._isi_timeout
+        if isi_live:
+            use = ~lock if self._isi_masked else np.ones(len(lock), dtype=bool)
+            fx = np.where(use, self._isi_fx, 0.0)
+            fy = np.where(use, self._isi_fy, 0.0)
+        else:
+            fx = np.zeros(len(lock))
+            fy = np.zeros(len(lock))
+        u_f = fx / th.surge_gain
+        lift = lift_fan_signal(u_f, th)
+        # 4. intersaccadic, on a new OF set
+        if of is not None:
+            self._of_t = t
+            self._of = of
+            if self._prev_t is None:
+                clamp = np.ones(len(lock), dtype=bool)
+            else:
+                clamp = np.abs(wrap_angle(self._prev_setpoint - self._prev_heading)) > \
+                    p.saccade.saccade_end_error
+            isi_u_f, isi_u_s = self.intersaccadic.update(t, of, clamp)
+            self._isi_t = t
+            self._isi_fx = isi_u_f * th.surge_gain
+            self._isi_fy = isi_u_s * th.sway_gain
+        self._prev_t = t
+        self._prev_setpoint = setpoint.copy()
+        self._prev_heading = heading
+        return fx, fy, tz, lift

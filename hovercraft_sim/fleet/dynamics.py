@@ -1,0 +1,150 @@
+"""Eq. 1 for N hovercraft at once: :mod:`hovercraft_sim.dynamics` on arrays.
+
+Each function mirrors the scalar function of the same name, operation for operation, so
+that a flight of the fleet is the flight of :func:`hovercraft_sim.flight.fly`: the complex
+arithmetic of :meth:`Hovercraft.advance` is written out in real and imaginary parts in the
+order CPython evaluates it (products ``(a + ib)(c + id) = (ac - bd) + i(ad + bc)``, quotients
+by Smith's method as ``complex.__truediv__``), and every exponential, sine and cosine is the
+C library's, through NumPy's complex exponential (``exp(x + iy) = e^x (cos y + i sin y)``),
+as ``math`` and ``cmath`` compute them.  A change of the model in
+:mod:`hovercraft_sim.dynamics` is made here too; the equivalence tests
+(test/test_fleet.py) catch any drift.
+
+Arrays have one entry per flight (shape (N,)); SI units as in the scalar module.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hovercraft_autopilot.thrusters import ThrusterParams
+from hovercraft_sim.dynamics import TABLE_II_LIFT, TABLE_II_TAU, HovercraftParams
+
+_LIFTS = np.asarray(TABLE_II_LIFT)
+_TAUS = np.asarray(TABLE_II_TAU)
+
+
+@dataclass
+class FleetState:
+    """Poses in the world frame and body-frame velocities of N crafts (arrays of shape (N,))."""
+
+    x: np.ndarray       #: [m] east
+    y: np.ndarray       #: [m] north
+    psi: np.ndarray     #: heading [rad], counter-clockwise from east
+    v_f: np.ndarray     #: forward speed [m/s]
+    v_s: np.ndarray     #: side speed [m/s], + left
+    r: np.ndarray       #: yaw rate [rad/s]
+
+    def take(self, keep: np.ndarray) -> FleetState:
+        """The crafts selected by ``keep`` (boolean mask or indices)."""
+        return FleetState(self.x[keep], self.y[keep], self.psi[keep], self.v_f[keep],
+                          self.v_s[keep], self.r[keep])
+
+
+def libm_exp(x: np.ndarray) -> np.ndarray:
+    """``math.exp`` of each element (the C library's, through the complex exponential;
+    NumPy's real ``exp`` may differ from it in the last bit)."""
+    return np.exp(np.asarray(x, dtype=complex)).real
+
+
+def libm_cis(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos phi, sin phi) of each element [rad], as ``cmath.rect(1.0, phi)`` gives them."""
+    z = np.empty(np.shape(phi), dtype=complex)
+    z.real = 0.0
+    z.imag = phi
+    e = np.exp(z)
+    return e.real, e.imag
+
+
+def yaw_time_constant(lift_fan: np.ndarray) -> np.ndarray:
+    """:func:`hovercraft_sim.dynamics.yaw_time_constant` of each lift fan signal [-] -> [s]."""
+    lifts = _LIFTS
+    u = np.minimum(lifts[-1], np.maximum(lifts[0], lift_fan))
+    # first segment i with u <= lifts[i + 1], as the scalar loop finds it
+    i = np.minimum(np.searchsorted(lifts[1:], u, side="left"), len(lifts) - 2)
+    lo = lifts[i]
+    w = (u - lo) / (lifts[i + 1] - lo)
+    return _TAUS[i] + w * (_TAUS[i + 1] - _TAUS[i])
+
+
+def saturate(u: np.ndarray) -> np.ndarray:
+    """:func:`hovercraft_sim.dynamics.saturate` of one control signal [-]."""
+    return np.minimum(1.0, np.maximum(-1.0, u))
+
+
+def signals(fx: np.ndarray, fy: np.ndarray, tz: np.ndarray, t: ThrusterParams
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`Hovercraft.signals`: (u_f, u_s, u_psi) [-] of wrench commands [N, N, N m]."""
+    return saturate(fx / t.surge_gain), saturate(fy / t.sway_gain), saturate(tz / t.yaw_gain)
+
+
+def _quotient(ar: np.ndarray, ai: np.ndarray, br: np.ndarray, bi: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(ar + i ai) / (br + i bi) as CPython divides complex numbers (Smith's method)."""
+    big = np.abs(br) >= np.abs(bi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(big, bi / br, br / bi)
+        den = np.where(big, br + bi * ratio, br * ratio + bi)
+        re = np.where(big, (ar + ai * ratio) / den, (ar * ratio + ai) / den)
+        im = np.where(big, (ai - ar * ratio) / den, (ai * ratio - ar) / den)
+    return re, im
+
+
+def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
+            lift_fan: np.ndarray, p: HovercraftParams, n_steps: int) -> FleetState:
+    """:meth:`Hovercraft.advance` of every craft: ``n_steps`` steps of ``p.dt`` with the
+    wrench (fx, fy, tz) [N, N, N m] and the lift fan signal [-] held.  Returns the new
+    state (the step's sequence is computed for all steps at once where it does not depend
+    on the velocity, then the velocity recurrence step by step)."""
+    th = p.thrusters
+    u_f, u_s, u_psi = signals(fx, fy, tz, th)
+    tau = yaw_time_constant(lift_fan)
+    mu = p.inertia / tau
+    r_inf = th.yaw_gain * u_psi / mu
+    dt = p.dt
+    a_r = libm_exp(-dt / tau)
+    b_r = tau * (1.0 - a_r)
+    a = p.zeta / p.mass
+    c = p.coriolis_factor
+    b_re = th.surge_gain * u_f / p.mass
+    b_im = th.sway_gain * u_s / p.mass
+    n = len(s.x)
+    # yaw rate and heading increments of every step (independent of the velocity)
+    r_seq = np.empty((n_steps + 1, n))
+    r_seq[0] = s.r
+    for j in range(n_steps):
+        r_seq[j + 1] = r_inf + (r_seq[j] - r_inf) * a_r
+    dpsi = r_inf * dt + (r_seq[:-1] - r_inf) * b_r            # (n_steps, n)
+    k_im = c * dpsi / dt
+    a_arr = np.full_like(k_im, a)
+    vinf_re, vinf_im = _quotient(b_re, b_im, a_arr, k_im)
+    # exp(-k dt), k = a + i k_im
+    z = np.empty(k_im.shape, dtype=complex)
+    z.real = -a * dt
+    z.imag = -k_im * dt
+    e = np.exp(z)
+    e_re, e_im = e.real, e.imag
+    v_re = np.empty((n_steps + 1, n))
+    v_im = np.empty((n_steps + 1, n))
+    v_re[0] = s.v_f
+    v_im[0] = s.v_s
+    for j in range(n_steps):
+        pr = v_re[j] - vinf_re[j]
+        pi = v_im[j] - vinf_im[j]
+        v_re[j + 1] = vinf_re[j] + (pr * e_re[j] - pi * e_im[j])
+        v_im[j + 1] = vinf_im[j] + (pr * e_im[j] + pi * e_re[j])
+    # headings before each step: psi, psi + dpsi_0, ... (summed in order, as the loop does)
+    psi_seq = np.cumsum(np.concatenate([s.psi[None, :], dpsi]), axis=0)
+    cs, sn = libm_cis(psi_seq[:-1] + 0.5 * dpsi)
+    half = 0.5 * dt
+    hp = half * (v_re[:-1] + v_re[1:])
+    hq = half * (v_im[:-1] + v_im[1:])
+    dx = hp * cs - hq * sn
+    dy = hp * sn + hq * cs
+    x = np.cumsum(np.concatenate([s.x[None, :], dx]), axis=0)[-1]
+    y = np.cumsum(np.concatenate([s.y[None, :], dy]), axis=0)[-1]
+    psi = (psi_seq[-1] + math.pi) % (2.0 * math.pi) - math.pi
+    return FleetState(x, y, psi, v_re[-1], v_im[-1], r_seq[-1])
