@@ -4,9 +4,12 @@ Each function mirrors the scalar function of the same name, operation for operat
 that a flight of the fleet is the flight of :func:`hovercraft_sim.flight.fly`: the complex
 arithmetic of :meth:`Hovercraft.advance` is written out in real and imaginary parts in the
 order CPython evaluates it (products ``(a + ib)(c + id) = (ac - bd) + i(ad + bc)``, quotients
-by Smith's method as ``complex.__truediv__``), and every exponential, sine and cosine is the
-C library's, through NumPy's complex exponential (``exp(x + iy) = e^x (cos y + i sin y)``),
-as ``math`` and ``cmath`` compute them.  A change of the model in
+by Smith's method as ``complex.__truediv__``, ``exp(x + iy) = e^x (cos y + i sin y)`` and
+``rect(1, phi) = cos phi + i sin phi`` as ``cmath`` computes them).  The real exponential is
+the C library's (:func:`libm_exp`: NumPy's own may differ in the last bit); the sines and
+cosines are NumPy's, which on x86-64 are the C library's too, so that a flight is the
+scalar runner's bit for bit there (on a platform where they differ by an ulp, within
+1e-9 m: the equivalence tests check that bound).  A change of the model in
 :mod:`hovercraft_sim.dynamics` is made here too; the equivalence tests
 (test/test_fleet.py) catch any drift.
 
@@ -50,13 +53,6 @@ def libm_exp(x: np.ndarray) -> np.ndarray:
     return np.exp(np.asarray(x, dtype=complex)).real
 
 
-def libm_cis(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(cos phi, sin phi) of each element [rad], as ``cmath.rect(1.0, phi)`` gives them."""
-    z = np.empty(np.shape(phi), dtype=complex)
-    z.real = 0.0
-    z.imag = phi
-    e = np.exp(z)
-    return e.real, e.imag
 
 
 def yaw_time_constant(lift_fan: np.ndarray) -> np.ndarray:
@@ -121,12 +117,11 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     k_im = c * dpsi / dt
     a_arr = np.full_like(k_im, a)
     vinf_re, vinf_im = _quotient(b_re, b_im, a_arr, k_im)
-    # exp(-k dt), k = a + i k_im
-    z = np.empty(k_im.shape, dtype=complex)
-    z.real = -a * dt
-    z.imag = -k_im * dt
-    e = np.exp(z)
-    e_re, e_im = e.real, e.imag
+    # exp(-k dt), k = a + i k_im: e^(-a dt) (cos + i sin)(-k_im dt), as cmath.exp
+    e_a = math.exp(-a * dt)
+    theta = -k_im * dt
+    e_re = e_a * np.cos(theta)
+    e_im = e_a * np.sin(theta)
     v_re = np.empty((n_steps + 1, n))
     v_im = np.empty((n_steps + 1, n))
     v_re[0] = s.v_f
@@ -138,7 +133,9 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
         v_im[j + 1] = vinf_im[j] + (pr * e_im[j] + pi * e_re[j])
     # headings before each step: psi, psi + dpsi_0, ... (summed in order, as the loop does)
     psi_seq = np.cumsum(np.concatenate([s.psi[None, :], dpsi]), axis=0)
-    cs, sn = libm_cis(psi_seq[:-1] + 0.5 * dpsi)
+    phi = psi_seq[:-1] + 0.5 * dpsi
+    cs = np.cos(phi)
+    sn = np.sin(phi)
     half = 0.5 * dt
     hp = half * (v_re[:-1] + v_re[1:])
     hq = half * (v_im[:-1] + v_im[1:])

@@ -46,6 +46,9 @@ class FleetFlight:
     end_pose: tuple[float, float, float] | None   #: last pose checked for contact [m, m, rad]
     recent_path: float       #: [m] path over the last ``keep_tail`` poses checked (0 if none)
     end_speed: float         #: [m/s] ground speed over the last control period (nan if none)
+    #: with ``trace``: (ticks flown, 6) state sensed at each tick, x, y, psi, v_f, v_s, r
+    #: [m, m, rad, m/s, m/s, rad/s] (the columns of the scalar runner's log)
+    trace: np.ndarray | None = None
 
 
 class _Noise:
@@ -76,24 +79,26 @@ def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float 
               sim_params: SimParams | None = None,
               autopilot_params: AutopilotParams | None = None,
               stop_at_outcome: bool = True, keep_tail: int = 0, batch: int = DEFAULT_BATCH,
-              progress: str | None = None) -> list[FleetFlight]:
+              progress: str | None = None, trace: bool = False) -> list[FleetFlight]:
     """Fly ``starts[i]`` (StartPose) with noise seed ``seeds[i]`` in ``world``, every flight
     as :func:`hovercraft_sim.flight.fly` would (``duration`` [s], ``stop_at_outcome``:
     see there), in batches of ``batch`` crafts.  ``keep_tail``: how many of the last poses
     checked for contact to remember for :attr:`FleetFlight.recent_path`.  ``progress``: a
-    description for a tqdm bar per batch on stderr (None: no bar).  Results in input order."""
+    description for a tqdm bar per batch on stderr (None: no bar).  ``trace``: keep each
+    flight's state at every tick (:attr:`FleetFlight.trace`; 48 bytes per tick and flight,
+    for tests and small fleets).  Results in input order."""
     if len(starts) != len(seeds):
         raise ValueError(f"fly_fleet: {len(starts)} starts but {len(seeds)} seeds")
     out: list[FleetFlight] = []
     for k in range(0, len(starts), max(1, batch)):
         out += _fly_batch(world, starts[k:k + batch], seeds[k:k + batch], duration,
                           sim_params or SimParams(), autopilot_params or AutopilotParams(),
-                          stop_at_outcome, keep_tail, progress)
+                          stop_at_outcome, keep_tail, progress, trace)
     return out
 
 
 def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: AutopilotParams,
-               stop_at_outcome: bool, keep_tail: int, progress: str | None
+               stop_at_outcome: bool, keep_tail: int, progress: str | None, trace: bool
                ) -> list[FleetFlight]:
     n = len(starts)
     if n == 0:
@@ -126,6 +131,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
     last_xy = np.full((n, 3), math.nan)           # last pose checked
     done: dict[int, tuple] = {}
     n_ticks = round(duration * sp.control_rate)
+    traces = np.full((n, n_ticks, 6), math.nan) if trace else None
     eye = ref.eye
     bar = None
     if progress is not None:
@@ -143,11 +149,12 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
                                              last_xy[i, 1] - prev_xy[i, 1]) / period
                                   if checked[i] >= 2 else math.nan))
 
-    k = 0
     for k in range(n_ticks):
         if len(ids) == 0:
             break
         s = state
+        if traces is not None:
+            traces[ids, k] = np.column_stack([s.x, s.y, s.psi, s.v_f, s.v_s, s.r])
         # sensors
         yaw_rate = s.r
         heading = s.psi
@@ -213,8 +220,6 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
         if bar is not None and (k + 1) % round(sp.control_rate) == 0:
             bar.update(1.0)
             bar.set_postfix(flying=len(ids), refresh=False)
-    else:
-        k = n_ticks
     if len(ids) and n_ticks:
         finish(np.arange(len(ids)), n_ticks)
     if bar is not None:
@@ -231,7 +236,8 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
                               seed=seed, outcome=oc, duration=elapsed,
                               mean_speed=p / elapsed if elapsed > 0 else 0.0,
                               min_wall_distance=float(mw), saccades=list(events[i]), log=None)
-        flights.append(FleetFlight(result, end, recent, speed))
+        flights.append(FleetFlight(result, end, recent, speed,
+                                   traces[i, :steps] if traces is not None else None))
     return flights
 
 

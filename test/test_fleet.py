@@ -1,0 +1,158 @@
+"""The fleet engine against the scalar runner: the same flights, flown as arrays.
+
+Every test flies the same starts and seeds through :func:`hovercraft_sim.flight.fly` (the
+reference) and :func:`hovercraft_sim.fleet.fly_fleet`, and compares outcomes, saccade
+times and amplitudes exactly and the trajectories within 1e-9 m (they agree bit for bit on
+x86-64; the bound leaves room for a platform whose sine differs by an ulp).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_sim.fleet import fly_fleet
+from hovercraft_sim.flight import fly
+from hovercraft_sim.robustness import STUCK_WINDOW, fly_classified
+from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.world import GridWorld, StartPose, load_world, rasterize, shipped_worlds
+
+TRAJECTORY_TOL = 1e-9   #: [m, rad, m/s, rad/s] largest difference of any state variable
+STATE = ("x", "y", "psi", "v_f", "v_s", "r")
+
+
+def assert_same_flight(scalar, fleet_flight) -> None:
+    """Outcome, duration, saccades exactly; summary numbers and trajectory within bounds."""
+    a, b = scalar, fleet_flight.result
+    where = f"start {a.start} seed {a.seed}"
+    assert b.outcome == a.outcome, where
+    assert b.duration == a.duration, where
+    assert [(e.t, e.side) for e in b.saccades] == [(e.t, e.side) for e in a.saccades], where
+    for eb, ea in zip(b.saccades, a.saccades, strict=True):
+        assert (eb.incidence, eb.amplitude, eb.setpoint_after) == pytest.approx(
+            (ea.incidence, ea.amplitude, ea.setpoint_after), abs=1e-12), where
+    assert b.min_wall_distance == pytest.approx(a.min_wall_distance, abs=TRAJECTORY_TOL), where
+    assert b.mean_speed == pytest.approx(a.mean_speed, rel=1e-12), where
+    if a.log is not None:
+        ref = np.column_stack([getattr(a.log, f) for f in STATE])
+        tr = fleet_flight.trace
+        assert tr.shape == ref.shape, where
+        diff = np.abs(tr - ref)
+        diff[:, 2] = np.abs((tr[:, 2] - ref[:, 2] + math.pi) % (2 * math.pi) - math.pi)
+        assert diff.max() <= TRAJECTORY_TOL, f"{where}: {diff.max():.3g}"
+
+
+def fly_both(world, starts, seeds, duration, **kw):
+    fleet = fly_fleet(world, starts, seeds, duration=duration, trace=True,
+                      sim_params=kw.get("sim_params"),
+                      autopilot_params=kw.get("autopilot_params"),
+                      stop_at_outcome=kw.get("stop_at_outcome", True))
+    for s, seed, f in zip(starts, seeds, fleet, strict=True):
+        assert_same_flight(fly(world, s, seed=seed, duration=duration, **kw), f)
+    return fleet
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", shipped_worlds())
+def test_paper_start_sets_fly_as_the_scalar_runner(name: str) -> None:
+    """Every start of the paper's start sets, seed = its index (the reproduction's rule),
+    30 s each: whatever the outcome, the fleet's flight is the scalar one."""
+    world = load_world(name)
+    starts = [p for s in world.start_sets.values() for p in s.poses]
+    fly_both(world, starts, list(range(len(starts))), 30.0)
+
+
+def random_starts(world, n: int, rng: np.random.Generator) -> list[StartPose]:
+    """``n`` starts near the world's first start set: +-0.2 m, +-35 deg, hull clear."""
+    base = next(iter(world.start_sets.values())).poses
+    out: list[StartPose] = []
+    while len(out) < n:
+        p = base[rng.integers(len(base))]
+        x, y = p.x + rng.uniform(-0.2, 0.2), p.y + rng.uniform(-0.2, 0.2)
+        psi = p.psi + math.radians(rng.uniform(-35.0, 35.0))
+        if world.in_bounds(x, y) and not world.hull_collides(x, y, psi):
+            out.append(StartPose(x, y, psi, p.psi_set))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bend45", "lmaze_1.0", "s_turn", "u_turn"])
+def test_random_starts_and_seeds_fly_as_the_scalar_runner(name: str) -> None:
+    """60 random starts and seeds per world (240 in all), 8 s each, with gyro and compass
+    noise on half of them: outcomes that end at different ticks drop out of the fleet at
+    different times, and the others go on unchanged."""
+    world = load_world(name)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    starts = random_starts(world, 60, rng)
+    seeds = [int(s) for s in rng.integers(0, 2**31, len(starts))]
+    fly_both(world, starts[:30], seeds[:30], 8.0)
+    noisy = SimParams(gyro_noise=0.02, compass_noise=0.01)
+    fly_both(world, starts[30:], seeds[30:], 8.0, sim_params=noisy)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("inhibit", ["setpoints", "forward_setpoint"])
+def test_other_inhibition_modes_fly_as_the_scalar_runner(inhibit: str) -> None:
+    """The set-point readings of the saccadic lock (the arbiter's lock below the
+    regulator; braking limits while inhibited)."""
+    world = load_world("bend45")
+    ap = AutopilotParams(intersaccadic=IntersaccadicParams(inhibit=inhibit,
+                                                           u_f_min_saccade=-0.3))
+    starts = list(world.start_sets["fig3a"].poses)[:4]
+    fly_both(world, starts, [11, 12, 13, 14], 15.0, autopilot_params=ap)
+
+
+def test_flights_that_go_on_after_their_outcome() -> None:
+    """``stop_at_outcome=False`` (the benchmarks' mode) flies the whole duration: the
+    Fig. 4c starts collide after about 12 s and fly on through the wall."""
+    world = load_world("lmaze_1.0")
+    starts = list(world.start_sets["fig4"].poses)[:2]
+    scalar = [fly(world, s, seed=i, duration=15.0, keep_log=False) for i, s in enumerate(starts)]
+    fleet = fly_both(world, starts, [0, 1], 15.0, stop_at_outcome=False)
+    for a, b in zip(scalar, fleet, strict=True):
+        assert b.result.outcome == a.outcome == "collided"
+        assert a.duration < b.result.duration == 15.0
+
+
+def test_a_grid_world_is_flown_through_its_scalar_queries() -> None:
+    """A map world has no vectorised queries: the fleet asks it craft by craft, exactly."""
+    vector = load_world("bend45")
+    occupancy, origin = rasterize(vector, 0.01)
+    grid = GridWorld(occupancy, 0.01, origin, name="bend45_map", exits=vector.exits,
+                     start_sets=vector.start_sets)
+    starts = list(grid.start_sets["fig3a"].poses)[:2]
+    fly_both(grid, starts, [0, 1], 4.0)
+
+
+def test_the_end_of_the_track_is_what_the_classification_reads() -> None:
+    """End pose, recent path and end speed as robustness.TrackedWorld records them."""
+    world = load_world("lmaze_1.0")
+    sim, ap = SimParams(), AutopilotParams()
+    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
+    starts = list(world.start_sets["fig4"].poses)[:3]
+    fleet = fly_fleet(world, starts, [0, 1, 2], duration=20.0, keep_tail=keep)
+    for s, seed, f in zip(starts, [0, 1, 2], fleet, strict=True):
+        result, _, tracked = fly_classified(world, s, seed, 20.0, sim, ap)
+        assert f.result.outcome == result.outcome
+        assert f.end_pose == tracked.end_pose
+        assert f.recent_path == pytest.approx(tracked.recent_path(), rel=1e-12)
+        assert f.end_speed == pytest.approx(tracked.end_speed(1.0 / sim.control_rate),
+                                            rel=1e-12)
+
+
+def test_batches_do_not_change_the_flights(corridor_1m, fig3_start) -> None:
+    starts = [replace(fig3_start, x=4.5 + 0.05 * i) for i in range(5)]
+    one = fly_fleet(corridor_1m, starts, list(range(5)), duration=3.0, trace=True)
+    split = fly_fleet(corridor_1m, starts, list(range(5)), duration=3.0, trace=True, batch=2)
+    for a, b in zip(one, split, strict=True):
+        np.testing.assert_array_equal(a.trace, b.trace)
+
+
+def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
+    with pytest.raises(ValueError, match="2 starts but 1 seeds"):
+        fly_fleet(corridor_1m, [fig3_start, fig3_start], [0], duration=1.0)
