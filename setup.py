@@ -25,6 +25,8 @@ CONSOLE_SCRIPTS = [
     ("player", "hovercraft_sim.nodes.player_node:main"),
 ]
 
+CLUSTER = ["dask>=2024.1", "distributed>=2024.1"]
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -51,7 +53,10 @@ setup(
         "ros-jazzy-rmw-fastrtps-cpp",
     ],
     extras_require={
+        # sweeps on a Dask cluster (hovercraft robustness/reproduce --cluster)
+        "cluster": CLUSTER,
         "test": [
+            *CLUSTER,
             "pytest>=7",
             "ruff>=0.5",
             "scipy>=1.10",

@@ -1239,7 +1239,8 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
 def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
               jobs: int | None = None, progress: bool = True, maps: bool = True,
               sensitivity: bool = True, map_n: int | None = None,
-              log: Callable[[str], None] | None = None) -> dict[str, Any]:
+              log: Callable[[str], None] | None = None,
+              cluster: str | None = None) -> dict[str, Any]:
     """Fly everything, draw every figure, write the report; returns the report (JSON dict)."""
     import datetime
     import os
@@ -1267,7 +1268,8 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
                  for name in names]
         say(f"robustness maps: {sum(len(j) for _, j in plans)} flights over {len(names)} "
             "worlds")
-        for name, m in zip(names, fly_maps(plans, jobs=jobs, progress=progress), strict=True):
+        for name, m in zip(names, fly_maps(plans, jobs=jobs, progress=progress,
+                                                       cluster=cluster), strict=True):
             png, js = write_map(m, load_world(name), out)
             rep.n_flights += len(m.runs)
             figures.append(png)
@@ -1319,6 +1321,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         positive_int("--map-n", args.map_n)
     if args.params is not None:
         _load_params(args.params, 1.0)
+    from hovercraft_sim.fleet.cluster import check_cluster
+
+    check_cluster(args.cluster)
     progress = not args.quiet
 
     def say(msg: str) -> None:
@@ -1327,7 +1332,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     report = reproduce(out, quick=args.quick, params_file=args.params, jobs=args.jobs,
                        progress=progress, maps=not args.no_maps,
-                       sensitivity=not args.no_sensitivity, map_n=args.map_n, log=say)
+                       sensitivity=not args.no_sensitivity, map_n=args.map_n, log=say,
+                       cluster=args.cluster)
     s = report["summary"]
     print(f"{s['within']} of {s['judged']} numbers of section 4 within tolerance "
           f"({report['n_flights']} flights, {report['elapsed_s']:.0f} s)")
@@ -1339,7 +1345,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add ``reproduce`` and ``robustness`` to the ``hovercraft`` command."""
-    from hovercraft_sim.robustness import add_robustness_parser
+    from hovercraft_sim.robustness import add_cluster_argument, add_robustness_parser
 
     p = subparsers.add_parser("reproduce", help="fly section 4 of the paper; figures, table, "
                               "sensitivity and robustness maps")
@@ -1353,5 +1359,6 @@ def register(subparsers) -> None:
     p.add_argument("--no-maps", action="store_true", help="skip the robustness maps")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity runs")
     p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_cluster_argument(p)
     p.set_defaults(func=cmd_reproduce)
     add_robustness_parser(subparsers)

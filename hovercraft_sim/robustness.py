@@ -7,10 +7,11 @@ about the corridor axis, each with several noise seeds, and classifies every fli
 :data:`FAILURE_KINDS` entry from its own log (pose, heading set-point, saccade events), never
 from what the paper says should happen.
 
-Flights run in parallel on a :class:`concurrent.futures.ProcessPoolExecutor` over
-``os.cpu_count()`` workers, with a tqdm progress bar on stderr.  They are flown without their
-log, through a :class:`TrackedWorld` that keeps the hull poses of the last 10 s, which is
-all the classification needs.
+Flights are flown by the fleet engine (:mod:`hovercraft_sim.fleet`) in chunks of one world,
+over ``os.cpu_count()`` processes or a Dask cluster (``--cluster``), with a tqdm progress bar
+per chunk on stderr.  They are flown without their log; the engine keeps the hull poses of
+the last 10 s, as a :class:`TrackedWorld` does for the scalar runner, which is all the
+classification needs.
 
 Units are SI inside (m, rad, s); degrees only in the JSON's ``*_deg`` fields, the figure
 and the command line.
@@ -629,11 +630,88 @@ def plan_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
     return RobustnessMap(w.name, grid, duration, [], n, params_file, zeta_scale), jobs_list
 
 
+@dataclass(frozen=True)
+class MapChunk:
+    """Flights of one map that share its world, parameters and duration: one task of the
+    fleet engine (picklable)."""
+
+    world: WorldSpec
+    params_file: str | None
+    zeta_scale: float
+    duration: float             #: [s]
+    jobs: tuple[MapJob, ...]
+    desc: str | None = None     #: progress bar text (None: no bar)
+    position: int = 0           #: progress bar line
+
+
+#: most flights of one chunk (the fleet engine's memory is about 10 kB per flight of a map)
+CHUNK_MAX = 1000
+
+
+def _fly_map_chunk(chunk: MapChunk) -> list[MapRun]:
+    """Fly a chunk with the fleet engine and classify each flight as :func:`_fly_map_job`
+    does (the same end pose, recent path and end speed as a TrackedWorld records)."""
+    from hovercraft_sim.fleet import fly_fleet
+    from hovercraft_sim.world import StartPose
+
+    world = chunk.world.load()
+    sim, ap = _load_params(chunk.params_file, chunk.zeta_scale)
+    hp = sim.hovercraft
+    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
+    flights = fly_fleet(world, [StartPose(*j.start) for j in chunk.jobs],
+                        [j.seed for j in chunk.jobs], duration=chunk.duration, sim_params=sim,
+                        autopilot_params=ap, keep_tail=keep, progress=chunk.desc,
+                        position=chunk.position)
+    corners = corners_of(chunk.world)
+    runs = []
+    for job, f in zip(chunk.jobs, flights, strict=True):
+        r = f.result
+        ages = [r.duration - (e.t - sim.clock_origin) for e in r.saccades]
+        kind = classify_end(r.outcome, world, f.end_pose, ages, f.recent_path,
+                            (hp.length, hp.width), corners)
+        runs.append(MapRun(job.i, job.j, job.seed, kind, r.outcome, r.duration,
+                           f.end_pose or (math.nan, math.nan, math.nan), len(r.saccades),
+                           min(ages) if ages else math.inf, f.end_speed))
+    return runs
+
+
+def map_chunks(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], workers: int,
+               progress: bool = True) -> list[MapChunk]:
+    """The maps' flights cut into chunks of one world and parameter set each, at most
+    :data:`CHUNK_MAX` flights and about ``workers`` chunks per map, in flight order."""
+    chunks: list[MapChunk] = []
+    for m, js in plans:
+        size = max(1, min(CHUNK_MAX, math.ceil(len(js) / max(1, workers))))
+        parts = [js[k:k + size] for k in range(0, len(js), size)]
+        for n, part in enumerate(parts):
+            j0 = part[0]
+            desc = (f"{m.world} {n + 1}/{len(parts)}" if len(parts) > 1 else m.world) \
+                if progress else None
+            chunks.append(MapChunk(j0.world, j0.params_file, j0.zeta_scale, j0.duration,
+                                   tuple(part), desc, len(chunks) % max(1, workers)))
+    return chunks
+
+
 def fly_maps(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], *, jobs: int | None = None,
-             progress: bool = True, desc: str = "robustness") -> list[RobustnessMap]:
-    """Fly several planned maps on one process pool (one progress bar); fills their runs."""
-    every = [j for _, js in plans for j in js]
-    runs = run_parallel(_fly_map_job, every, jobs=jobs, desc=desc, progress=progress)
+             progress: bool = True, desc: str = "robustness", cluster: str | None = None,
+             engine: str = "fleet") -> list[RobustnessMap]:
+    """Fly several planned maps and fill their runs: with the fleet engine (chunks of
+    flights on ``jobs`` local processes, or on the Dask ``cluster``: see
+    :mod:`hovercraft_sim.fleet.cluster`), or flight by flight with the scalar runner
+    (``engine="scalar"``, the reference) on one process pool with one progress bar."""
+    if engine == "scalar":
+        every = [j for _, js in plans for j in js]
+        runs = run_parallel(_fly_map_job, every, jobs=jobs, desc=desc, progress=progress)
+    elif engine == "fleet":
+        from hovercraft_sim.fleet.cluster import run_chunks
+
+        workers = max(1, jobs or os.cpu_count() or 1)
+        chunks = map_chunks(plans, workers, progress and cluster is None)
+        parts = run_chunks(_fly_map_chunk, chunks, [len(c.jobs) for c in chunks], jobs=jobs,
+                           cluster=cluster, desc=desc, progress=progress)
+        runs = [r for part in parts for r in part]
+    else:
+        raise RobustnessError(f"fly_maps: engine {engine!r} is neither 'fleet' nor 'scalar'")
     k = 0
     for m, js in plans:
         m.runs = runs[k:k + len(js)]
@@ -644,11 +722,13 @@ def fly_maps(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], *, jobs: int |
 def fly_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
             heading_span: float = math.radians(60.0), duration: float = 90.0,
             params_file: str | None = None, zeta_scale: float = 1.0, jobs: int | None = None,
-            progress: bool = True) -> RobustnessMap:
-    """Plan and fly one map (see :func:`plan_map`)."""
+            progress: bool = True, cluster: str | None = None,
+            engine: str = "fleet") -> RobustnessMap:
+    """Plan and fly one map (see :func:`plan_map` and :func:`fly_maps`)."""
     plan = plan_map(world, n=n, n_seeds=n_seeds, heading_span=heading_span, duration=duration,
                     params_file=params_file, zeta_scale=zeta_scale)
-    return fly_maps([plan], jobs=jobs, progress=progress, desc=f"robustness {plan[0].world}")[0]
+    return fly_maps([plan], jobs=jobs, progress=progress, desc=f"robustness {plan[0].world}",
+                    cluster=cluster, engine=engine)[0]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -787,6 +867,7 @@ def positive_int(flag: str, value: int) -> int:
 def cmd_robustness(args: argparse.Namespace) -> int:
     """``hovercraft robustness``: fly one map and write its PNG and JSON."""
     from hovercraft_sim.errors import WorldError
+    from hovercraft_sim.fleet.cluster import check_cluster
     from hovercraft_sim.world import load_world
 
     positive_int("--n", args.n)
@@ -802,6 +883,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     check_out_dir(out)
     if args.params is not None:
         _load_params(args.params, 1.0)        # validate before flying
+    check_cluster(args.cluster)
     try:
         world = load_world(args.world)
     except WorldError as e:
@@ -810,7 +892,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     duration = args.duration if args.duration is not None else default_duration(world.name)
     m = fly_map(spec, n=args.n, n_seeds=args.seeds, heading_span=math.radians(args.heading_span),
                 duration=duration, params_file=args.params, jobs=args.jobs,
-                progress=not args.quiet)
+                progress=not args.quiet, cluster=args.cluster)
     png, js = write_map(m, world, out)
     totals = m.totals()
     print(f"{m.world}: {totals['exited']} of {len(m.runs)} flights exit "
@@ -820,6 +902,14 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             print(f"  {count:5d}  {FAILURE_KINDS[kind]}")
     print(f"map: {png}\ncounts: {js}")
     return 0
+
+
+def add_cluster_argument(p: argparse.ArgumentParser) -> None:
+    """The ``--cluster`` option of the commands that fly sweeps."""
+    p.add_argument("--cluster", default=None,
+                   help="fly the chunks of flights on a Dask cluster: 'local' (a LocalCluster "
+                        "of --jobs workers) or a scheduler address tcp://host:8786 "
+                        "(default: this machine's processes)")
 
 
 def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
@@ -836,7 +926,9 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
                         "at least 60 s)")
     p.add_argument("--params", help="parameter file (config/*.yaml format)")
     p.add_argument("--out", default="robustness", help="output directory (default robustness/)")
-    p.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="worker processes (default: cores; with --cluster local: its workers)")
+    add_cluster_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_robustness)
     return p

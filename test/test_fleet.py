@@ -156,3 +156,77 @@ def test_batches_do_not_change_the_flights(corridor_1m, fig3_start) -> None:
 def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
     with pytest.raises(ValueError, match="2 starts but 1 seeds"):
         fly_fleet(corridor_1m, [fig3_start, fig3_start], [0], duration=1.0)
+
+
+# -- sweeps: robustness maps, locally and on a Dask cluster -----------------------------------
+
+
+def small_map(name: str, n: int = 12, duration: float = 20.0):
+    from hovercraft_sim.robustness import WorldSpec, plan_map
+
+    return plan_map(WorldSpec(source=name), n=n, n_seeds=1, duration=duration)
+
+
+def runs_of(maps) -> list[list[dict]]:
+    return [[r.as_dict() for r in m.runs] for m in maps]
+
+
+@pytest.mark.slow
+def test_a_map_flown_by_the_fleet_is_the_scalar_runners_map() -> None:
+    """Two small maps (a corridor flown through, one that fails) on two processes: the
+    same kinds, outcomes, end poses and saccades as flight by flight."""
+    from hovercraft_sim.robustness import fly_maps
+
+    fleet = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False)
+    scalar = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False,
+                      engine="scalar")
+    assert runs_of(fleet) == runs_of(scalar)
+    assert {r.kind for m in fleet for r in m.runs} >= {"exited", "no_trigger"}
+
+
+@pytest.mark.slow
+def test_a_map_on_a_local_dask_cluster_of_two_workers_is_the_local_map() -> None:
+    """A LocalCluster of two worker processes, reached by its scheduler's address as a
+    remote cluster would be: the map's chunks run there, and the map is the local one."""
+    distributed = pytest.importorskip("dask.distributed")
+    from hovercraft_sim.robustness import fly_maps, map_chunks
+
+    local = fly_maps([small_map("s_turn", n=16, duration=8.0)], jobs=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert len(cluster.workers) == 2
+        plan = small_map("s_turn", n=16, duration=8.0)
+        assert len(map_chunks([plan], 2)) == 2         # one task per worker
+        remote = fly_maps([plan], jobs=2, progress=False, cluster=cluster.scheduler_address)
+    assert runs_of(remote) == runs_of(local)
+    assert len(remote[0].runs) >= 16
+
+
+def test_robustness_cli_on_a_local_cluster(tmp_path, capsys) -> None:
+    """``hovercraft robustness --cluster local --jobs 2``: the map of the local run."""
+    pytest.importorskip("dask.distributed")
+    import json
+
+    from hovercraft_sim.cli import main
+
+    args = ["robustness", "--world", "s_turn", "--n", "4", "--seeds", "1", "--duration", "4",
+            "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--out", str(tmp_path / "b"), "--cluster", "local", "--jobs", "2"]) == 0
+    a = json.loads((tmp_path / "a" / "robustness_s_turn.json").read_text())
+    b = json.loads((tmp_path / "b" / "robustness_s_turn.json").read_text())
+    assert a["runs"] == b["runs"] and len(a["runs"]) >= 4
+
+
+@pytest.mark.parametrize("value", ["remote", "tcp://", "http://host:8786"])
+def test_a_bad_cluster_is_refused_before_flying(tmp_path, capsys, value: str) -> None:
+    from hovercraft_sim.cli import main
+
+    out = tmp_path / "out"
+    assert main(["robustness", "--world", "s_turn", "--cluster", value, "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--cluster" in err and repr(value) in err, err
+    assert not out.exists()
+    assert main(["reproduce", "--cluster", value, "--out", str(out)]) == 2
+    assert "--cluster" in capsys.readouterr().err

@@ -79,12 +79,14 @@ def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float 
               sim_params: SimParams | None = None,
               autopilot_params: AutopilotParams | None = None,
               stop_at_outcome: bool = True, keep_tail: int = 0, batch: int = DEFAULT_BATCH,
-              progress: str | None = None, trace: bool = False) -> list[FleetFlight]:
+              progress: str | None = None, trace: bool = False,
+              position: int = 0) -> list[FleetFlight]:
     """Fly ``starts[i]`` (StartPose) with noise seed ``seeds[i]`` in ``world``, every flight
     as :func:`hovercraft_sim.flight.fly` would (``duration`` [s], ``stop_at_outcome``:
     see there), in batches of ``batch`` crafts.  ``keep_tail``: how many of the last poses
     checked for contact to remember for :attr:`FleetFlight.recent_path`.  ``progress``: a
-    description for a tqdm bar per batch on stderr (None: no bar).  ``trace``: keep each
+    description for a tqdm bar per batch on stderr (None: no bar), on line ``position``.
+    ``trace``: keep each
     flight's state at every tick (:attr:`FleetFlight.trace`; 48 bytes per tick and flight,
     for tests and small fleets).  Results in input order."""
     if len(starts) != len(seeds):
@@ -93,13 +95,13 @@ def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float 
     for k in range(0, len(starts), max(1, batch)):
         out += _fly_batch(world, starts[k:k + batch], seeds[k:k + batch], duration,
                           sim_params or SimParams(), autopilot_params or AutopilotParams(),
-                          stop_at_outcome, keep_tail, progress, trace)
+                          stop_at_outcome, keep_tail, progress, trace, position)
     return out
 
 
 def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: AutopilotParams,
-               stop_at_outcome: bool, keep_tail: int, progress: str | None, trace: bool
-               ) -> list[FleetFlight]:
+               stop_at_outcome: bool, keep_tail: int, progress: str | None, trace: bool,
+               position: int) -> list[FleetFlight]:
     n = len(starts)
     if n == 0:
         return []
@@ -137,7 +139,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
     if progress is not None:
         from tqdm import tqdm
         bar = tqdm(total=round(n_ticks * period, 2), desc=f"{progress} ({n} flights)",
-                   unit="s", file=sys.stderr, leave=False,
+                   unit="s", file=sys.stderr, leave=False, position=position,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}]")
 
     def finish(i_local: np.ndarray, k_steps: int) -> None:
