@@ -230,3 +230,30 @@ def test_a_bad_cluster_is_refused_before_flying(tmp_path, capsys, value: str) ->
     assert not out.exists()
     assert main(["reproduce", "--cluster", value, "--out", str(out)]) == 2
     assert "--cluster" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name,start_set,duration", [("lmaze_1.0", "fig4", 14.0),
+                                                     ("bend45", "fig3a", 12.0)])
+def test_the_fleets_log_is_the_scalar_runners_log(name, start_set, duration) -> None:
+    """keep_log: every column of FlightLog, per tick and per optic-flow refresh, with
+    flights that end at different ticks (the L-maze) or fire a saccade (the bend); the
+    reproduction reduces these logs."""
+    from dataclasses import fields
+
+    world = load_world(name)
+    starts = list(world.start_sets[start_set].poses)[:3]
+    fleet = fly_fleet(world, starts, [0, 1, 2], duration=duration, keep_log=True)
+    for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
+        a = fly(world, s, seed=i, duration=duration).log
+        b = f.result.log
+        for fl in fields(a):
+            va, vb = getattr(a, fl.name), getattr(b, fl.name)
+            if fl.name == "active":
+                assert vb == va
+                continue
+            assert vb.dtype == va.dtype and vb.shape == va.shape, fl.name
+            np.testing.assert_allclose(vb, va, rtol=0, atol=TRAJECTORY_TOL, err_msg=fl.name)
+    if name == "lmaze_1.0":
+        assert len({f.result.duration for f in fleet}) == 3
+    else:
+        assert all(len(f.result.saccades) == 1 for f in fleet)

@@ -294,6 +294,10 @@ class FleetAutopilot:
         self._prev_setpoint = np.zeros(n)
         self._prev_heading = np.zeros(n)
         self.lock = np.zeros(n, dtype=bool)
+        #: after each tick: whether the intersaccadic command was applied (else the arbiter
+        #: gave fx = fy = 0), and the intersaccadic outputs (u_f, u_s) [-] of an OF tick
+        self.isi_applied = np.zeros(n, dtype=bool)
+        self.isi_out: tuple[np.ndarray, np.ndarray] | None = None
 
     def take(self, keep: np.ndarray) -> None:
         """Keep only the crafts selected by ``keep`` (crafts whose flight ended drop out)."""
@@ -328,8 +332,11 @@ class FleetAutopilot:
             fx = np.where(use, self._isi_fx, 0.0)
             fy = np.where(use, self._isi_fy, 0.0)
         else:
+            use = np.zeros(len(lock), dtype=bool)
             fx = np.zeros(len(lock))
             fy = np.zeros(len(lock))
+        self.isi_applied = use
+        self.isi_out = None
         u_f = fx / th.surge_gain
         lift = lift_fan_signal(u_f, th)
         # 4. intersaccadic, on a new OF set
@@ -342,6 +349,7 @@ class FleetAutopilot:
                 clamp = np.abs(wrap_angle(self._prev_setpoint - self._prev_heading)) > \
                     p.saccade.saccade_end_error
             isi_u_f, isi_u_s = self.intersaccadic.update(t, of, clamp)
+            self.isi_out = (isi_u_f, isi_u_s)
             self._isi_t = t
             self._isi_fx = isi_u_f * th.surge_gain
             self._isi_fy = isi_u_s * th.sway_gain

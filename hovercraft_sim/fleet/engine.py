@@ -29,7 +29,7 @@ from hovercraft_sim.eye import lms_readings, theoretical_of
 from hovercraft_sim.fleet.autopilot import FleetAutopilot, wrap_angle
 from hovercraft_sim.fleet.dynamics import FleetState, advance
 from hovercraft_sim.fleet.world import fleet_world
-from hovercraft_sim.flight import FlightResult
+from hovercraft_sim.flight import FlightLog, FlightResult
 from hovercraft_sim.simulator import SimParams, Simulator
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
@@ -39,8 +39,8 @@ DEFAULT_BATCH = 2000    #: crafts flown at once by default
 
 @dataclass
 class FleetFlight:
-    """One flight of a fleet: the scalar runner's result (without log) and the end of its
-    track, as :class:`hovercraft_sim.robustness.TrackedWorld` remembers it."""
+    """One flight of a fleet: the scalar runner's result (with its log if asked for) and
+    the end of its track, as :class:`hovercraft_sim.robustness.TrackedWorld` remembers it."""
 
     result: FlightResult
     end_pose: tuple[float, float, float] | None   #: last pose checked for contact [m, m, rad]
@@ -80,7 +80,7 @@ def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float 
               autopilot_params: AutopilotParams | None = None,
               stop_at_outcome: bool = True, keep_tail: int = 0, batch: int = DEFAULT_BATCH,
               progress: str | None = None, trace: bool = False,
-              position: int = 0) -> list[FleetFlight]:
+              position: int = 0, keep_log: bool = False) -> list[FleetFlight]:
     """Fly ``starts[i]`` (StartPose) with noise seed ``seeds[i]`` in ``world``, every flight
     as :func:`hovercraft_sim.flight.fly` would (``duration`` [s], ``stop_at_outcome``:
     see there), in batches of ``batch`` crafts.  ``keep_tail``: how many of the last poses
@@ -88,20 +88,22 @@ def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float 
     description for a tqdm bar per batch on stderr (None: no bar), on line ``position``.
     ``trace``: keep each
     flight's state at every tick (:attr:`FleetFlight.trace`; 48 bytes per tick and flight,
-    for tests and small fleets).  Results in input order."""
+    for tests and small fleets).  ``keep_log``: each result gets the scalar runner's
+    :class:`~hovercraft_sim.flight.FlightLog` (about 160 bytes per tick and flight: fly a
+    few hundred flights per batch).  Results in input order."""
     if len(starts) != len(seeds):
         raise ValueError(f"fly_fleet: {len(starts)} starts but {len(seeds)} seeds")
     out: list[FleetFlight] = []
     for k in range(0, len(starts), max(1, batch)):
         out += _fly_batch(world, starts[k:k + batch], seeds[k:k + batch], duration,
                           sim_params or SimParams(), autopilot_params or AutopilotParams(),
-                          stop_at_outcome, keep_tail, progress, trace, position)
+                          stop_at_outcome, keep_tail, progress, trace, position, keep_log)
     return out
 
 
 def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: AutopilotParams,
                stop_at_outcome: bool, keep_tail: int, progress: str | None, trace: bool,
-               position: int) -> list[FleetFlight]:
+               position: int, keep_log: bool) -> list[FleetFlight]:
     n = len(starts)
     if n == 0:
         return []
@@ -134,6 +136,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
     done: dict[int, tuple] = {}
     n_ticks = round(duration * sp.control_rate)
     traces = np.full((n, n_ticks, 6), math.nan) if trace else None
+    log = _Log(n, n_ticks, [ref.eye_refreshes(k) for k in range(n_ticks)]) if keep_log else None
     eye = ref.eye
     bar = None
     if progress is not None:
@@ -174,10 +177,15 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
             dist = fw.raycast(s.x, s.y, s.psi[:, None] + AZIMUTHS, sp.eye.max_range)
             true_of = theoretical_of(dist, s.v_f[:, None], s.v_s[:, None], s.r[:, None],
                                      AZIMUTHS)
-            of, _ = lms_readings(true_of, eye_noise.next(), eye.dphi, eye.preferred, sp.eye)
+            of, status = lms_readings(true_of, eye_noise.next(), eye.dphi, eye.preferred,
+                                      sp.eye)
             of = of.astype(np.float32).astype(np.float64)
         t = ns_to_seconds(ref.stamp_ns(k))
         fx, fy, tz, lift = pilot.tick(t, yaw_rate, heading, of)
+        if log is not None:
+            log.record(k, ids, s, yaw_rate, heading, pilot, fx, fy, tz, lift, th)
+            if of is not None:
+                log.record_of(k, ids, of, status, true_of, dist, pilot.isi_out)
         # the simulator's step
         finite = np.isfinite(fx) & np.isfinite(fy) & np.isfinite(tz)
         if not finite.all():
@@ -237,10 +245,62 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
                                                        start.psi_set),
                               seed=seed, outcome=oc, duration=elapsed,
                               mean_speed=p / elapsed if elapsed > 0 else 0.0,
-                              min_wall_distance=float(mw), saccades=list(events[i]), log=None)
+                              min_wall_distance=float(mw), saccades=list(events[i]),
+                              log=log.flight(i, steps, ref, t0) if log is not None else None)
         flights.append(FleetFlight(result, end, recent, speed,
                                    traces[i, :steps] if traces is not None else None))
     return flights
+
+
+class _Log:
+    """The scalar runner's log columns of every craft, filled tick by tick."""
+
+    TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock", "u_f",
+            "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "isi_applied")
+    OF = ("of", "of_status", "true_of", "distances")
+
+    def __init__(self, n: int, n_ticks: int, refreshes: list[bool]) -> None:
+        self.cols = {c: np.zeros((n, n_ticks)) for c in self.TICK}
+        self.of_ticks = np.flatnonzero(refreshes)
+        self.of_row = np.cumsum(refreshes) - 1
+        m = len(self.of_ticks)
+        self.of_cols = {c: np.zeros((n, m, 8)) for c in self.OF}
+        self.isi = {c: np.zeros((n, m)) for c in ("isi_u_f", "isi_u_s")}
+
+    def record(self, k: int, ids: np.ndarray, s: FleetState, gyro, compass, pilot, fx, fy,
+               tz, lift, th) -> None:
+        c = self.cols
+        for name, v in (("x", s.x), ("y", s.y), ("psi", s.psi), ("v_f", s.v_f),
+                        ("v_s", s.v_s), ("r", s.r), ("gyro", gyro), ("compass", compass),
+                        ("setpoint", pilot.saccades.setpoint), ("lock", pilot.lock),
+                        ("u_f", fx / th.surge_gain), ("u_s", fy / th.sway_gain),
+                        ("u_psi", tz / th.yaw_gain), ("fx", fx), ("fy", fy), ("tz", tz),
+                        ("lift_fan", lift), ("hl_tz", tz), ("isi_applied", pilot.isi_applied)):
+            c[name][ids, k] = v
+
+    def record_of(self, k: int, ids: np.ndarray, of, status, true_of, dist, isi) -> None:
+        j = self.of_row[k]
+        for name, v in (("of", of), ("of_status", status), ("true_of", true_of),
+                        ("distances", dist)):
+            self.of_cols[name][ids, j] = v
+        self.isi["isi_u_f"][ids, j] = isi[0]
+        self.isi["isi_u_s"][ids, j] = isi[1]
+
+    def flight(self, i: int, steps: int, ref: Simulator, t0: float) -> FlightLog:
+        """The FlightLog of craft ``i`` over its ``steps`` ticks, as fly() builds it."""
+        stamps = [ref.stamp_ns(k) for k in range(steps)]
+        arrays = {name: self.cols[name][i, :steps].copy() for name in self.TICK[:-1]}
+        arrays["lock"] = arrays["lock"].astype(bool)
+        m = int(np.searchsorted(self.of_ticks, steps))
+        arrays.update({name: self.of_cols[name][i, :m].copy() for name in self.OF})
+        arrays["of_status"] = arrays["of_status"].astype(np.int8)
+        both = "fx,fy:intersaccadic tz:heading_lock"
+        active = [both if a else "tz:heading_lock" for a in self.cols["isi_applied"][i, :steps]]
+        return FlightLog(stamp_ns=np.asarray(stamps),
+                         t=np.asarray([ns_to_seconds(st) - t0 for st in stamps]),
+                         active=active, of_tick=self.of_ticks[:m].copy(),
+                         isi_u_f=self.isi["isi_u_f"][i, :m].copy(),
+                         isi_u_s=self.isi["isi_u_s"][i, :m].copy(), **arrays)
 
 
 def _recent(ring: np.ndarray, checked: int, size: int) -> float:
