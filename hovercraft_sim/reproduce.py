@@ -47,7 +47,6 @@ from hovercraft_sim.robustness import (
     make_worlds_module,
     plan_map,
     positive_int,
-    run_parallel,
     write_map,
 )
 
@@ -287,14 +286,22 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
 
 
 def fly_job(job: FlightJob) -> Flight:
-    """Fly one job (in a worker process) with its log, and reduce it to a :class:`Flight`."""
-    from hovercraft_sim.plots import series_from_log
+    """Fly one job with the scalar runner, with its log, and reduce it to a :class:`Flight`
+    (the reference of :func:`fly_jobs`)."""
     from hovercraft_sim.world import StartPose
 
     world = job.world.load()
     sim, ap = _load_params(job.params_file, job.zeta_scale)
     r, kind, tracked = fly_classified(world, StartPose(*job.start), job.seed, job.duration,
                                       sim, ap, corners_of(job.world), keep_log=True)
+    return reduce_flight(job, world, sim, r, kind, tracked.end_pose)
+
+
+def reduce_flight(job: FlightJob, world, sim, r, kind: str, end_pose) -> Flight:
+    """A :class:`Flight` from the logged FlightResult ``r`` of ``job``, its failure kind and
+    its final pose [m, m, rad]."""
+    from hovercraft_sim.plots import series_from_log
+
     times = [e.t - sim.clock_origin for e in r.saccades]
     metrics, reach = flight_metrics(r.log, times)
     saccades = [{"t": t, "side": e.side, "incidence": e.incidence, "amplitude": e.amplitude,
@@ -303,7 +310,7 @@ def fly_job(job: FlightJob) -> Flight:
     log = r.log
     flight = Flight(job.experiment, job.index, job.start, job.seed, r.outcome, kind,
                     r.duration, r.mean_speed, r.min_wall_distance, saccades, metrics,
-                    tracked.end_pose)
+                    end_pose)
     if job.keep_series:
         flight.series = series_from_log(log, world, r.outcome)
         t = np.asarray(log.t)
@@ -314,6 +321,62 @@ def fly_job(job: FlightJob) -> Flight:
                          else np.zeros(0),
                          "d_left": dist[:, L90], "d_right": dist[:, R90]}
     return flight
+
+
+#: most logged flights of one fleet chunk (a 90 s flight's log is about 1.5 MB)
+LOG_CHUNK = 100
+
+
+def fly_job_chunk(chunk: tuple[FlightJob, ...]) -> list[Flight]:
+    """Fly jobs of one world, parameter set and duration with the fleet engine, with their
+    logs, and reduce each as :func:`fly_job` does."""
+    from hovercraft_sim.fleet import fly_fleet
+    from hovercraft_sim.robustness import STUCK_WINDOW, classify_end
+    from hovercraft_sim.world import StartPose
+
+    j0 = chunk[0]
+    world = j0.world.load()
+    sim, ap = _load_params(j0.params_file, j0.zeta_scale)
+    hp = sim.hovercraft
+    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
+    flights = fly_fleet(world, [StartPose(*j.start) for j in chunk], [j.seed for j in chunk],
+                        duration=j0.duration, sim_params=sim, autopilot_params=ap,
+                        keep_tail=keep, keep_log=True)
+    out = []
+    for job, f in zip(chunk, flights, strict=True):
+        r = f.result
+        ages = [r.duration - (e.t - sim.clock_origin) for e in r.saccades]
+        kind = classify_end(r.outcome, world, f.end_pose, ages, f.recent_path,
+                            (hp.length, hp.width), corners_of(j0.world))
+        out.append(reduce_flight(job, world, sim, r, kind, f.end_pose))
+    return out
+
+
+def fly_jobs(jobs_list: Sequence[FlightJob], *, jobs: int | None = None,
+             cluster: str | None = None, desc: str = "flights",
+             progress: bool = True) -> list[Flight]:
+    """:func:`fly_job` of every job, in order, flown by the fleet engine in chunks of one
+    world, parameter set and duration (on ``jobs`` processes or the Dask ``cluster``)."""
+    import os
+
+    from hovercraft_sim.fleet.cluster import run_chunks
+
+    groups: dict[tuple, list[int]] = {}
+    for k, j in enumerate(jobs_list):
+        groups.setdefault((j.world, j.params_file, j.zeta_scale, j.duration), []).append(k)
+    workers = max(1, jobs or os.cpu_count() or 1)
+    chunks: list[list[int]] = []
+    for idx in groups.values():
+        size = max(1, min(LOG_CHUNK, math.ceil(len(idx) / workers)))
+        chunks += [idx[k:k + size] for k in range(0, len(idx), size)]
+    tasks = [tuple(jobs_list[k] for k in c) for c in chunks]
+    flown = run_chunks(fly_job_chunk, tasks, [len(c) for c in chunks], jobs=jobs,
+                       cluster=cluster, desc=desc, progress=progress)
+    out: list[Flight | None] = [None] * len(jobs_list)
+    for c, flights in zip(chunks, flown, strict=True):
+        for k, f in zip(c, flights, strict=True):
+            out[k] = f
+    return out  # type: ignore[return-value]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1193,7 +1256,8 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
                     experiments: Sequence[Experiment] = EXPERIMENTS,
                     variants: Sequence[Variant] = VARIANTS,
                     log: Callable[[str], None] | None = None,
-                    timing: dict[str, float] | None = None) -> Reproduction:
+                    timing: dict[str, float] | None = None,
+                    cluster: str | None = None) -> Reproduction:
     """Fly the nominal experiments (with series, for the figures) and, if ``sensitivity``,
     every variant; compute the table.  Wall times [s] of the phases go into ``timing``."""
     say = log or (lambda _m: None)
@@ -1201,8 +1265,8 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
     t0 = time.perf_counter()
     jobs_nominal = make_jobs(experiments, quick, None, params_file, keep_series=True)
     say(f"section 4: {len(jobs_nominal)} flights")
-    nominal = run_parallel(fly_job, jobs_nominal, jobs=jobs, desc="section 4",
-                           progress=progress)
+    nominal = fly_jobs(jobs_nominal, jobs=jobs, cluster=cluster, desc="section 4",
+                       progress=progress)
     groups = group(nominal)
     rep = Reproduction(groups, table_rows(groups, quick), n_flights=len(nominal))
     timing["section4_s"] = round(time.perf_counter() - t0, 1)
@@ -1215,8 +1279,8 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
             exps = [e for e in v.experiments() if e in experiments]
             vjobs += [(v.key, j) for j in make_jobs(exps, quick, v, params_file, False)]
         say(f"sensitivity: {len(vjobs)} flights over {len(variants)} variants")
-        flown = run_parallel(fly_job, [j for _, j in vjobs], jobs=jobs, desc="sensitivity",
-                             progress=progress)
+        flown = fly_jobs([j for _, j in vjobs], jobs=jobs, cluster=cluster,
+                         desc="sensitivity", progress=progress)
         rep.n_flights += len(flown)
         by_variant: dict[str, list[Flight]] = {}
         for (vkey, _), f in zip(vjobs, flown, strict=True):
@@ -1252,7 +1316,7 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
     timing: dict[str, float] = {}
     out.mkdir(parents=True, exist_ok=True)
     rep = run_experiments(quick=quick, params_file=params_file, jobs=jobs, progress=progress,
-                          sensitivity=sensitivity, log=say, timing=timing)
+                          sensitivity=sensitivity, log=say, timing=timing, cluster=cluster)
     say("figures")
     t1 = time.perf_counter()
     figures = draw_figures(out, rep.groups, quick)

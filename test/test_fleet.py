@@ -257,3 +257,22 @@ def test_the_fleets_log_is_the_scalar_runners_log(name, start_set, duration) -> 
         assert len({f.result.duration for f in fleet}) == 3
     else:
         assert all(len(f.result.saccades) == 1 for f in fleet)
+
+
+@pytest.mark.slow
+def test_the_reproductions_flights_are_the_scalar_runners() -> None:
+    """The quick reproduction's section-4 flights (one per experiment, with their series),
+    flown in fleet chunks on two processes: the same Flight summaries, metrics and series
+    as flight by flight."""
+    from hovercraft_sim.reproduce import EXPERIMENTS, fly_job, fly_jobs, make_jobs
+
+    jobs = make_jobs(EXPERIMENTS, True, None, None, keep_series=True)
+    jobs = [replace(j, duration=min(j.duration, 25.0)) for j in jobs]
+    fleet = fly_jobs(jobs, jobs=2, progress=False)
+    for job, f in zip(jobs, fleet, strict=True):
+        ref = fly_job(job)
+        assert f.as_dict() == ref.as_dict(), job.experiment
+        assert (f.kind, f.end) == (ref.kind, ref.end)
+        for key, v in ref.extras.items():
+            np.testing.assert_allclose(f.extras[key], v, rtol=0, atol=TRAJECTORY_TOL)
+        np.testing.assert_allclose(f.series.x, ref.series.x, rtol=0, atol=TRAJECTORY_TOL)
