@@ -329,11 +329,15 @@ LOG_CHUNK = 100
 
 def fly_job_chunk(chunk: tuple[FlightJob, ...]) -> list[Flight]:
     """Fly jobs of one world, parameter set and duration with the fleet engine, with their
-    logs, and reduce each as :func:`fly_job` does."""
+    logs, and reduce each as :func:`fly_job` does (fewer than the engine's MIN_FLEET:
+    flight by flight, which is faster)."""
     from hovercraft_sim.fleet import fly_fleet
+    from hovercraft_sim.fleet.engine import MIN_FLEET
     from hovercraft_sim.robustness import STUCK_WINDOW, classify_end
     from hovercraft_sim.world import StartPose
 
+    if len(chunk) < MIN_FLEET:
+        return [fly_job(j) for j in chunk]
     j0 = chunk[0]
     world = j0.world.load()
     sim, ap = _load_params(j0.params_file, j0.zeta_scale)
@@ -360,6 +364,7 @@ def fly_jobs(jobs_list: Sequence[FlightJob], *, jobs: int | None = None,
     import os
 
     from hovercraft_sim.fleet.cluster import run_chunks
+    from hovercraft_sim.fleet.engine import MIN_FLEET
 
     groups: dict[tuple, list[int]] = {}
     for k, j in enumerate(jobs_list):
@@ -367,7 +372,10 @@ def fly_jobs(jobs_list: Sequence[FlightJob], *, jobs: int | None = None,
     workers = max(1, jobs or os.cpu_count() or 1)
     chunks: list[list[int]] = []
     for idx in groups.values():
-        size = max(1, min(LOG_CHUNK, math.ceil(len(idx) / workers)))
+        if len(idx) < MIN_FLEET:        # flight by flight: one task per flight
+            chunks += [[k] for k in idx]
+            continue
+        size = max(MIN_FLEET, min(LOG_CHUNK, math.ceil(len(idx) / workers)))
         chunks += [idx[k:k + size] for k in range(0, len(idx), size)]
     tasks = [tuple(jobs_list[k] for k in c) for c in chunks]
     flown = run_chunks(fly_job_chunk, tasks, [len(c) for c in chunks], jobs=jobs,

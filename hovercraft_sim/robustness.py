@@ -650,10 +650,14 @@ CHUNK_MAX = 1000
 
 def _fly_map_chunk(chunk: MapChunk) -> list[MapRun]:
     """Fly a chunk with the fleet engine and classify each flight as :func:`_fly_map_job`
-    does (the same end pose, recent path and end speed as a TrackedWorld records)."""
+    does (the same end pose, recent path and end speed as a TrackedWorld records); a chunk
+    of fewer than :data:`~hovercraft_sim.fleet.engine.MIN_FLEET` flights flight by flight."""
     from hovercraft_sim.fleet import fly_fleet
+    from hovercraft_sim.fleet.engine import MIN_FLEET
     from hovercraft_sim.world import StartPose
 
+    if len(chunk.jobs) < MIN_FLEET:
+        return [_fly_map_job(j) for j in chunk.jobs]
     world = chunk.world.load()
     sim, ap = _load_params(chunk.params_file, chunk.zeta_scale)
     hp = sim.hovercraft
@@ -678,10 +682,13 @@ def _fly_map_chunk(chunk: MapChunk) -> list[MapRun]:
 def map_chunks(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], workers: int,
                progress: bool = True) -> list[MapChunk]:
     """The maps' flights cut into chunks of one world and parameter set each, at most
-    :data:`CHUNK_MAX` flights and about ``workers`` chunks per map, in flight order."""
+    :data:`CHUNK_MAX` flights and about ``workers`` chunks per map (none smaller than the
+    fleet engine's MIN_FLEET but the last), in flight order."""
+    from hovercraft_sim.fleet.engine import MIN_FLEET
+
     chunks: list[MapChunk] = []
     for m, js in plans:
-        size = max(1, min(CHUNK_MAX, math.ceil(len(js) / max(1, workers))))
+        size = max(MIN_FLEET, min(CHUNK_MAX, math.ceil(len(js) / max(1, workers))))
         parts = [js[k:k + size] for k in range(0, len(js), size)]
         for n, part in enumerate(parts):
             j0 = part[0]

@@ -161,7 +161,7 @@ def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
 # -- sweeps: robustness maps, locally and on a Dask cluster -----------------------------------
 
 
-def small_map(name: str, n: int = 12, duration: float = 20.0):
+def small_map(name: str, n: int = 48, duration: float = 20.0):
     from hovercraft_sim.robustness import WorldSpec, plan_map
 
     return plan_map(WorldSpec(source=name), n=n, n_seeds=1, duration=duration)
@@ -173,15 +173,19 @@ def runs_of(maps) -> list[list[dict]]:
 
 @pytest.mark.slow
 def test_a_map_flown_by_the_fleet_is_the_scalar_runners_map() -> None:
-    """Two small maps (a corridor flown through, one that fails) on two processes: the
-    same kinds, outcomes, end poses and saccades as flight by flight."""
-    from hovercraft_sim.robustness import fly_maps
+    """Two small maps (a corridor flown through, one that fails) on two processes, each in
+    two fleet chunks: the same kinds, outcomes, end poses and saccades as flight by
+    flight."""
+    from hovercraft_sim.fleet.engine import MIN_FLEET
+    from hovercraft_sim.robustness import fly_maps, map_chunks
 
     fleet = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False)
     scalar = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False,
                       engine="scalar")
     assert runs_of(fleet) == runs_of(scalar)
     assert {r.kind for m in fleet for r in m.runs} >= {"exited", "no_trigger"}
+    assert [len(c.jobs) >= MIN_FLEET for c in map_chunks([small_map("bend45")], 2)] \
+        == [True, True]
 
 
 @pytest.mark.slow
@@ -191,15 +195,15 @@ def test_a_map_on_a_local_dask_cluster_of_two_workers_is_the_local_map() -> None
     distributed = pytest.importorskip("dask.distributed")
     from hovercraft_sim.robustness import fly_maps, map_chunks
 
-    local = fly_maps([small_map("s_turn", n=16, duration=8.0)], jobs=2, progress=False)
+    local = fly_maps([small_map("s_turn", duration=8.0)], jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         assert len(cluster.workers) == 2
-        plan = small_map("s_turn", n=16, duration=8.0)
-        assert len(map_chunks([plan], 2)) == 2         # one task per worker
+        plan = small_map("s_turn", duration=8.0)
+        assert len(map_chunks([plan], 2)) == 2         # one fleet task per worker
         remote = fly_maps([plan], jobs=2, progress=False, cluster=cluster.scheduler_address)
     assert runs_of(remote) == runs_of(local)
-    assert len(remote[0].runs) >= 16
+    assert len(remote[0].runs) >= 48
 
 
 def test_robustness_cli_on_a_local_cluster(tmp_path, capsys) -> None:
@@ -261,18 +265,22 @@ def test_the_fleets_log_is_the_scalar_runners_log(name, start_set, duration) -> 
 
 @pytest.mark.slow
 def test_the_reproductions_flights_are_the_scalar_runners() -> None:
-    """The quick reproduction's section-4 flights (one per experiment, with their series),
-    flown in fleet chunks on two processes: the same Flight summaries, metrics and series
-    as flight by flight."""
-    from hovercraft_sim.reproduce import EXPERIMENTS, fly_job, fly_jobs, make_jobs
+    """The reproduction's 30 S-turn flights of Fig. 6 (with their series, 20 s each) as one
+    fleet chunk, and a small group flown flight by flight: the same Flight summaries,
+    metrics and series as the scalar fly_job."""
+    from hovercraft_sim.fleet.engine import MIN_FLEET
+    from hovercraft_sim.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
 
-    jobs = make_jobs(EXPERIMENTS, True, None, None, keep_series=True)
-    jobs = [replace(j, duration=min(j.duration, 25.0)) for j in jobs]
-    fleet = fly_jobs(jobs, jobs=2, progress=False)
+    jobs = make_jobs([EXP["fig6"]], False, None, None, keep_series=True)
+    jobs = [replace(j, duration=20.0) for j in jobs]
+    assert len(jobs) >= MIN_FLEET
+    fleet = fly_job_chunk(tuple(jobs))
     for job, f in zip(jobs, fleet, strict=True):
         ref = fly_job(job)
-        assert f.as_dict() == ref.as_dict(), job.experiment
+        assert f.as_dict() == ref.as_dict(), job.index
         assert (f.kind, f.end) == (ref.kind, ref.end)
         for key, v in ref.extras.items():
             np.testing.assert_allclose(f.extras[key], v, rtol=0, atol=TRAJECTORY_TOL)
         np.testing.assert_allclose(f.series.x, ref.series.x, rtol=0, atol=TRAJECTORY_TOL)
+    few = fly_jobs(jobs[:3], jobs=2, progress=False)
+    assert [f.as_dict() for f in few] == [f.as_dict() for f in fleet[:3]]

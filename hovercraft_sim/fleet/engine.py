@@ -35,6 +35,10 @@ from hovercraft_sim.simulator import SimParams, Simulator
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
 NOISE_BLOCK = 64        #: eye refreshes (and control ticks) of noise drawn at once per craft
 DEFAULT_BATCH = 2000    #: crafts flown at once by default
+#: a sweep's chunk of fewer flights is flown flight by flight by the scalar runner, which is
+#: then faster: a fleet tick costs a few hundred NumPy calls whatever the number of crafts
+#: (about as much as 20 scalar flights' ticks; bench/bench_fleet.py, part 3)
+MIN_FLEET = 24
 
 
 @dataclass
