@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_sim.fleet import fly_fleet
 from hovercraft_sim.flight import fly
@@ -284,3 +285,65 @@ def test_the_reproductions_flights_are_the_scalar_runners() -> None:
         np.testing.assert_allclose(f.series.x, ref.series.x, rtol=0, atol=TRAJECTORY_TOL)
     few = fly_jobs(jobs[:3], jobs=2, progress=False)
     assert [f.as_dict() for f in few] == [f.as_dict() for f in fleet[:3]]
+
+
+# -- the mirrored world queries, one by one ----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["bend45", "lmaze_0.8", "tapered"])
+def test_world_queries_of_many_poses_are_the_scalar_ones(name: str) -> None:
+    """Ray casts, wall distances (inside and far outside the bounds, and of non-finite
+    points), hull contacts near the walls and exit crossings of 4,000 random poses."""
+    from hovercraft_sim.fleet.world import fleet_world
+
+    world = load_world(name)
+    fw = fleet_world(world)
+    rng = np.random.default_rng(7)
+    n = 4000
+    x = rng.uniform(-3.0, 9.0, n)
+    y = rng.uniform(-3.0, 9.0, n)
+    psi = rng.uniform(-math.pi, math.pi, n)
+    x[:3], y[:3] = [math.nan, math.inf, 1.0], [1.0, 1.0, math.nan]
+    d = fw.wall_distance(x, y)
+    ref = np.array([world.wall_distance(a, b) for a, b in zip(x, y, strict=True)])
+    np.testing.assert_array_equal(d, ref)
+    ok = slice(3, None)
+    ang = psi[ok, None] + np.asarray(FACET_AZIMUTHS)
+    rays = fw.raycast(x[ok], y[ok], ang, 20.0)
+    np.testing.assert_array_equal(rays, [world.raycast(a, b, g, 20.0)
+                                         for a, b, g in zip(x[ok], y[ok], ang, strict=True)])
+    near = d[ok] < 0.4                      # where contacts are decided
+    assert near.sum() > 200
+    hits = fw.hull_collides(x[ok], y[ok], psi[ok], 0.36, 0.21, near=d[ok])
+    ref_hits = [world.hull_collides(a, b, c) for a, b, c in zip(x[ok], y[ok], psi[ok],
+                                                                strict=True)]
+    np.testing.assert_array_equal(hits, ref_hits)
+    assert 0 < hits.sum() < near.sum()
+    x1, y1 = x[ok] + rng.normal(0, 0.5, n - 3), y[ok] + rng.normal(0, 0.5, n - 3)
+    crossed = fw.crossed_exit(x[ok], y[ok], x1, y1)
+    np.testing.assert_array_equal(crossed, [world.crossed_exit(*v) for v in
+                                            zip(x[ok], y[ok], x1, y1, strict=True)])
+
+
+def test_dynamics_of_many_crafts_are_the_scalar_integrators() -> None:
+    """One control period of 500 random crafts (states, saturating commands, lift fans
+    across Table II's rows) against Hovercraft.advance, within 1e-12."""
+    from hovercraft_autopilot.thrusters import Command
+    from hovercraft_sim.dynamics import Hovercraft, HovercraftParams, State
+    from hovercraft_sim.fleet.dynamics import FleetState, advance
+
+    p = HovercraftParams()
+    rng = np.random.default_rng(3)
+    n = 500
+    cols = [rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n),
+            rng.uniform(-0.2, 0.8, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-1.5, 1.5, n)]
+    fx, fy, tz = (rng.uniform(-2, 2, n) * g for g in (p.thrusters.surge_gain,
+                                                       p.thrusters.sway_gain,
+                                                       p.thrusters.yaw_gain))
+    lift = rng.uniform(0.34, 0.44, n)
+    out = advance(FleetState(*cols), fx, fy, tz, lift, p, 20)
+    for i in range(n):
+        craft = Hovercraft(p, State(*(float(c[i]) for c in cols)))
+        s = craft.advance(Command(fx[i], fy[i], tz[i]), float(lift[i]), 20)
+        got = [getattr(out, f)[i] for f in STATE]
+        assert got == pytest.approx([getattr(s, f) for f in STATE], abs=1e-12), i

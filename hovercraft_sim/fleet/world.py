@@ -126,13 +126,17 @@ class FleetVectorWorld(FleetWorld):
         """:meth:`VectorWorld.wall_distance` of every craft: (N,) [m]."""
         wx = x[:, None] - self._ax
         wy = y[:, None] - self._ay
-        t = np.clip((wx * self._ex + wy * self._ey) * self._inv_ee, 0.0, 1.0)
-        dx = wx - t * self._ex
-        dy = wy - t * self._ey
-        d = np.sqrt((dx * dx + dy * dy).min(axis=1))
+        with np.errstate(invalid="ignore"):
+            t = np.clip((wx * self._ex + wy * self._ey) * self._inv_ee, 0.0, 1.0)
+            dx = wx - t * self._ex
+            dy = wy - t * self._ey
+            d = np.sqrt((dx * dx + dy * dy).min(axis=1))
         outside = ~self._inside_grid(x, y)
-        for i in np.flatnonzero(outside):
-            d[i] = self.world.wall_distance(float(x[i]), float(y[i]))
+        if outside.any():
+            # outside the bucket grid the scalar method takes the hypot of every segment
+            far = np.hypot(dx[outside], dy[outside]).min(axis=1)
+            finite = np.isfinite(x[outside]) & np.isfinite(y[outside])
+            d[outside] = np.where(finite, far, np.nan)
         return d
 
     def hull_collides(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: float,
