@@ -17,7 +17,9 @@ factor, how the cost grows with the fleet, memory per flight.
 4. Memory: tracemalloc's peak during a fleet of each size (flown for 2 s, with the
    10 s track a map keeps), divided by the flights.
 
-The machine is shared: the load average is printed before and after.
+The machine is shared: the load average is printed before and after, and parts 1 and 2
+report the CPU time of the worker processes beside the wall time (their ratio is what
+other jobs on the machine disturb least).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import resource
 import time
 import tracemalloc
 from concurrent.futures import ProcessPoolExecutor
@@ -43,6 +46,12 @@ def starts_of(n: int) -> list[StartPose]:
     return [StartPose(*jobs[k % len(jobs)].start) for k in range(n)]
 
 
+def children_cpu() -> float:
+    """CPU seconds [s] used so far by this process's finished children."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _scalar(args: tuple[StartPose, int, float]) -> str:
     start, seed, duration = args
     return fly(load_world(WORLD), start, seed=seed, duration=duration, keep_log=False,
@@ -59,22 +68,30 @@ def fixed_work(n: int, duration: float, jobs: int, skip_scalar: bool) -> None:
     starts = starts_of(n)
     seeds = [0] * n
     print(f"\n1. {n} flights of {duration:g} s (whole duration), {jobs} processes")
-    print(f"{'engine':8s} {'wall s':>9s} {'flights/s':>10s} {'RTF':>9s}")
+    print(f"{'engine':8s} {'wall s':>9s} {'flights/s':>10s} {'RTF':>9s} {'CPU s':>9s} "
+          f"{'flights/CPU s':>14s}")
+    c0 = children_cpu()
     t0 = time.perf_counter()
     per = math.ceil(n / jobs)
     chunks = [(starts[k:k + per], seeds[k:k + per], duration) for k in range(0, n, per)]
     with ProcessPoolExecutor(jobs) as pool:
         fleet = [o for part in pool.map(_fleet, chunks) for o in part]
     tf = time.perf_counter() - t0
-    print(f"{'fleet':8s} {tf:9.1f} {n / tf:10.1f} {n * duration / tf:9.0f}")
+    cf = children_cpu() - c0
+    print(f"{'fleet':8s} {tf:9.1f} {n / tf:10.1f} {n * duration / tf:9.0f} {cf:9.1f} "
+          f"{n / cf:14.2f}")
     if skip_scalar:
         return
+    c0 = children_cpu()
     t0 = time.perf_counter()
     with ProcessPoolExecutor(jobs) as pool:
         scalar = list(pool.map(_scalar, [(s, 0, duration) for s in starts], chunksize=8))
     ts = time.perf_counter() - t0
-    print(f"{'scalar':8s} {ts:9.1f} {n / ts:10.1f} {n * duration / ts:9.0f}")
-    print(f"fleet / scalar speed: {ts / tf:.1f} x; same outcomes: {fleet == scalar}")
+    cs = children_cpu() - c0
+    print(f"{'scalar':8s} {ts:9.1f} {n / ts:10.1f} {n * duration / ts:9.0f} {cs:9.1f} "
+          f"{n / cs:14.2f}")
+    print(f"fleet / scalar speed: {ts / tf:.1f} x in wall time, {cs / cf:.1f} x in CPU time; "
+          f"same outcomes: {fleet == scalar}; load average now {os.getloadavg()[0]:.1f}")
 
 
 def real_map(n: int, jobs: int, skip_scalar: bool) -> None:
@@ -82,18 +99,21 @@ def real_map(n: int, jobs: int, skip_scalar: bool) -> None:
     times = {}
     for engine in ("fleet", "scalar") if not skip_scalar else ("fleet",):
         plan = plan_map(WorldSpec(source=WORLD), n=n, n_seeds=1, duration=60.0)
+        c0 = children_cpu()
         t0 = time.perf_counter()
         (m,) = fly_maps([plan], jobs=jobs, progress=False, engine=engine)
-        times[engine] = (time.perf_counter() - t0, m)
+        times[engine] = (time.perf_counter() - t0, m, children_cpu() - c0)
+        wall, _, cpu = times[engine]
         sim_s = sum(r.duration for r in m.runs)
         print(f"{engine:8s} {len(m.runs)} flights, {sim_s:.0f} s simulated: "
-              f"{times[engine][0]:.1f} s wall, {len(m.runs) / times[engine][0]:.1f} flights/s, "
-              f"RTF {sim_s / times[engine][0]:.0f}, {m.totals()['exited']} exit")
+              f"{wall:.1f} s wall, {len(m.runs) / wall:.1f} flights/s, "
+              f"RTF {sim_s / wall:.0f}, CPU {cpu:.1f} s, {m.totals()['exited']} exit")
     if "scalar" in times:
         same = [r.as_dict() for r in times["fleet"][1].runs] == \
             [r.as_dict() for r in times["scalar"][1].runs]
-        print(f"fleet / scalar speed: {times['scalar'][0] / times['fleet'][0]:.1f} x; "
-              f"same runs: {same}")
+        print(f"fleet / scalar speed: {times['scalar'][0] / times['fleet'][0]:.1f} x in wall "
+              f"time, {times['scalar'][2] / times['fleet'][2]:.1f} x in CPU time; "
+              f"same runs: {same}; load average now {os.getloadavg()[0]:.1f}")
 
 
 def scaling(sizes: list[int], duration: float) -> None:
