@@ -9,6 +9,7 @@ x86-64; the bound leaves room for a platform whose sine differs by an ulp).
 from __future__ import annotations
 
 import math
+import platform
 from dataclasses import replace
 
 import numpy as np
@@ -347,3 +348,17 @@ def test_dynamics_of_many_crafts_are_the_scalar_integrators() -> None:
         s = craft.advance(Command(fx[i], fy[i], tz[i]), float(lift[i]), 20)
         got = [getattr(out, f)[i] for f in STATE]
         assert got == pytest.approx([getattr(s, f) for f in STATE], abs=1e-12), i
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"),
+                    reason="bit-for-bit needs NumPy's sine and cosine to be the C library's")
+def test_bit_for_bit_on_x86_64() -> None:
+    """Where NumPy's sine and cosine are the C library's (x86-64), the fleet's flights are
+    the scalar runner's exactly: Fig. 3a's starts, every state variable at every tick."""
+    world = load_world("bend45")
+    starts = list(world.start_sets["fig3a"].poses)
+    fleet = fly_fleet(world, starts, list(range(len(starts))), duration=20.0, trace=True)
+    for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
+        log = fly(world, s, seed=i, duration=20.0).log
+        np.testing.assert_array_equal(f.trace, np.column_stack([getattr(log, c)
+                                                                for c in STATE]))

@@ -77,15 +77,24 @@ def signals(fx: np.ndarray, fy: np.ndarray, tz: np.ndarray, t: ThrusterParams
     return saturate(fx / t.surge_gain), saturate(fy / t.sway_gain), saturate(tz / t.yaw_gain)
 
 
-def _quotient(ar: np.ndarray, ai: np.ndarray, br: np.ndarray, bi: np.ndarray
+def _quotient(ar: np.ndarray, ai: np.ndarray, br: float, bi: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
-    """(ar + i ai) / (br + i bi) as CPython divides complex numbers (Smith's method)."""
-    big = np.abs(br) >= np.abs(bi)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(big, bi / br, br / bi)
-        den = np.where(big, br + bi * ratio, br * ratio + bi)
-        re = np.where(big, (ar + ai * ratio) / den, (ar * ratio + ai) / den)
-        im = np.where(big, (ai - ar * ratio) / den, (ai * ratio - ar) / den)
+    """(ar + i ai) / (br + i bi) for a real part ``br`` > 0 shared by all, as CPython
+    divides complex numbers (Smith's method: the branch on |br| >= |bi|)."""
+    big = np.abs(bi) <= br
+    ratio = bi / br
+    den = br + bi * ratio
+    re = (ar + ai * ratio) / den
+    im = (ai - ar * ratio) / den
+    if not big.all():
+        small = ~big
+        ars = np.broadcast_to(ar, bi.shape)[small]
+        ais = np.broadcast_to(ai, bi.shape)[small]
+        bis = bi[small]
+        ratio = br / bis
+        den = br * ratio + bis
+        re[small] = (ars * ratio + ais) / den
+        im[small] = (ais * ratio - ars) / den
     return re, im
 
 
@@ -111,12 +120,14 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     # yaw rate and heading increments of every step (independent of the velocity)
     r_seq = np.empty((n_steps + 1, n))
     r_seq[0] = s.r
+    tmp = np.empty(n)
     for j in range(n_steps):
-        r_seq[j + 1] = r_inf + (r_seq[j] - r_inf) * a_r
+        np.subtract(r_seq[j], r_inf, out=tmp)
+        np.multiply(tmp, a_r, out=tmp)
+        np.add(r_inf, tmp, out=r_seq[j + 1])
     dpsi = r_inf * dt + (r_seq[:-1] - r_inf) * b_r            # (n_steps, n)
     k_im = c * dpsi / dt
-    a_arr = np.full_like(k_im, a)
-    vinf_re, vinf_im = _quotient(b_re, b_im, a_arr, k_im)
+    vinf_re, vinf_im = _quotient(b_re, b_im, a, k_im)
     # exp(-k dt), k = a + i k_im: e^(-a dt) (cos + i sin)(-k_im dt), as cmath.exp
     e_a = math.exp(-a * dt)
     theta = -k_im * dt
@@ -126,11 +137,22 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     v_im = np.empty((n_steps + 1, n))
     v_re[0] = s.v_f
     v_im[0] = s.v_s
+    pr = np.empty(n)
+    pi = np.empty(n)
+    t1 = np.empty(n)
+    t2 = np.empty(n)
     for j in range(n_steps):
-        pr = v_re[j] - vinf_re[j]
-        pi = v_im[j] - vinf_im[j]
-        v_re[j + 1] = vinf_re[j] + (pr * e_re[j] - pi * e_im[j])
-        v_im[j + 1] = vinf_im[j] + (pr * e_im[j] + pi * e_re[j])
+        # v_new = v_inf + (v - v_inf) exp(-k dt), in place
+        np.subtract(v_re[j], vinf_re[j], out=pr)
+        np.subtract(v_im[j], vinf_im[j], out=pi)
+        np.multiply(pr, e_re[j], out=t1)
+        np.multiply(pi, e_im[j], out=t2)
+        np.subtract(t1, t2, out=t1)
+        np.add(vinf_re[j], t1, out=v_re[j + 1])
+        np.multiply(pr, e_im[j], out=t1)
+        np.multiply(pi, e_re[j], out=t2)
+        np.add(t1, t2, out=t1)
+        np.add(vinf_im[j], t1, out=v_im[j + 1])
     # headings before each step: psi, psi + dpsi_0, ... (summed in order, as the loop does)
     psi_seq = np.cumsum(np.concatenate([s.psi[None, :], dpsi]), axis=0)
     phi = psi_seq[:-1] + 0.5 * dpsi
@@ -141,7 +163,11 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     hq = half * (v_im[:-1] + v_im[1:])
     dx = hp * cs - hq * sn
     dy = hp * sn + hq * cs
-    x = np.cumsum(np.concatenate([s.x[None, :], dx]), axis=0)[-1]
-    y = np.cumsum(np.concatenate([s.y[None, :], dy]), axis=0)[-1]
+    pos = np.empty((n_steps + 1, 2, n))
+    pos[0, 0] = s.x
+    pos[0, 1] = s.y
+    pos[1:, 0] = dx
+    pos[1:, 1] = dy
+    x, y = np.cumsum(pos, axis=0)[-1]
     psi = (psi_seq[-1] + math.pi) % (2.0 * math.pi) - math.pi
     return FleetState(x, y, psi, v_re[-1], v_im[-1], r_seq[-1])
