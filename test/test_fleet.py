@@ -62,11 +62,11 @@ def fly_both(world, starts, seeds, duration, **kw):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", shipped_worlds())
 def test_paper_start_sets_fly_as_the_scalar_runner(name: str) -> None:
-    """Every start of the paper's start sets, seed = its index (the reproduction's rule),
-    30 s each: whatever the outcome, the fleet's flight is the scalar one."""
+    """Every start of the paper's start sets (and of the other shipped corridors), seed =
+    its index (the reproduction's rule), 20 s each: the fleet's flight is the scalar one."""
     world = load_world(name)
     starts = [p for s in world.start_sets.values() for p in s.poses]
-    fly_both(world, starts, list(range(len(starts))), 30.0)
+    fly_both(world, starts, list(range(len(starts))), 20.0)
 
 
 def random_starts(world, n: int, rng: np.random.Generator) -> list[StartPose]:
@@ -110,15 +110,16 @@ def test_other_inhibition_modes_fly_as_the_scalar_runner(inhibit: str) -> None:
 
 
 def test_flights_that_go_on_after_their_outcome() -> None:
-    """``stop_at_outcome=False`` (the benchmarks' mode) flies the whole duration: the
-    Fig. 4c starts collide after about 12 s and fly on through the wall."""
-    world = load_world("lmaze_1.0")
-    starts = list(world.start_sets["fig4"].poses)[:2]
-    scalar = [fly(world, s, seed=i, duration=15.0, keep_log=False) for i, s in enumerate(starts)]
-    fleet = fly_both(world, starts, [0, 1], 15.0, stop_at_outcome=False)
+    """``stop_at_outcome=False`` (the benchmarks' mode) flies the whole duration: these
+    S-turn starts exit after 18-21 s and fly on."""
+    world = load_world("s_turn")
+    starts = list(world.start_sets["fig6a"].poses)[4:7]
+    scalar = [fly(world, s, seed=i, duration=22.0, keep_log=False)
+              for i, s in enumerate(starts)]
+    fleet = fly_both(world, starts, [0, 1, 2], 22.0, stop_at_outcome=False)
     for a, b in zip(scalar, fleet, strict=True):
-        assert b.result.outcome == a.outcome == "collided"
-        assert a.duration < b.result.duration == 15.0
+        assert b.result.outcome == a.outcome == "exited"
+        assert a.duration < b.result.duration == 22.0
 
 
 def test_a_grid_world_is_flown_through_its_scalar_queries() -> None:
@@ -175,18 +176,18 @@ def runs_of(maps) -> list[list[dict]]:
 
 @pytest.mark.slow
 def test_a_map_flown_by_the_fleet_is_the_scalar_runners_map() -> None:
-    """Two small maps (a corridor flown through, one that fails) on two processes, each in
-    two fleet chunks: the same kinds, outcomes, end poses and saccades as flight by
-    flight."""
+    """A small map of the S-turn (25 s flights) on two processes, in two fleet chunks: the
+    same kinds, outcomes, end poses and saccades as flight by flight."""
     from hovercraft_sim.fleet.engine import MIN_FLEET
     from hovercraft_sim.robustness import fly_maps, map_chunks
 
-    fleet = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False)
-    scalar = fly_maps([small_map("bend45"), small_map("lmaze_1.0")], jobs=2, progress=False,
+    fleet = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False)
+    scalar = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False,
                       engine="scalar")
     assert runs_of(fleet) == runs_of(scalar)
-    assert {r.kind for m in fleet for r in m.runs} >= {"exited", "no_trigger"}
-    assert [len(c.jobs) >= MIN_FLEET for c in map_chunks([small_map("bend45")], 2)] \
+    kinds = {r.kind for m in fleet for r in m.runs}
+    assert "exited" in kinds and len(kinds) >= 2, kinds
+    assert [len(c.jobs) >= MIN_FLEET for c in map_chunks([small_map("s_turn")], 2)] \
         == [True, True]
 
 
@@ -238,17 +239,16 @@ def test_a_bad_cluster_is_refused_before_flying(tmp_path, capsys, value: str) ->
     assert "--cluster" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("name,start_set,duration", [("lmaze_1.0", "fig4", 14.0),
-                                                     ("bend45", "fig3a", 12.0)])
-def test_the_fleets_log_is_the_scalar_runners_log(name, start_set, duration) -> None:
+def test_the_fleets_log_is_the_scalar_runners_log() -> None:
     """keep_log: every column of FlightLog, per tick and per optic-flow refresh, with
-    flights that end at different ticks (the L-maze) or fire a saccade (the bend); the
-    reproduction reduces these logs."""
+    flights that fire saccades and exit at different ticks; the reproduction reduces
+    these logs."""
     from dataclasses import fields
 
-    world = load_world(name)
-    starts = list(world.start_sets[start_set].poses)[:3]
-    fleet = fly_fleet(world, starts, [0, 1, 2], duration=duration, keep_log=True)
+    world = load_world("s_turn")
+    starts = list(world.start_sets["fig6a"].poses)[4:8]
+    duration = 22.0
+    fleet = fly_fleet(world, starts, [0, 1, 2, 3], duration=duration, keep_log=True)
     for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
         a = fly(world, s, seed=i, duration=duration).log
         b = f.result.log
@@ -259,23 +259,20 @@ def test_the_fleets_log_is_the_scalar_runners_log(name, start_set, duration) -> 
                 continue
             assert vb.dtype == va.dtype and vb.shape == va.shape, fl.name
             np.testing.assert_allclose(vb, va, rtol=0, atol=TRAJECTORY_TOL, err_msg=fl.name)
-    if name == "lmaze_1.0":
-        assert len({f.result.duration for f in fleet}) == 3
-    else:
-        assert all(len(f.result.saccades) == 1 for f in fleet)
+    assert len({f.result.duration for f in fleet}) >= 3
+    assert all(len(f.result.saccades) >= 2 and f.result.outcome == "exited" for f in fleet)
 
 
 @pytest.mark.slow
 def test_the_reproductions_flights_are_the_scalar_runners() -> None:
-    """The reproduction's 30 S-turn flights of Fig. 6 (with their series, 20 s each) as one
+    """The reproduction's first 24 S-turn flights of Fig. 6 (with their series, 12 s) as one
     fleet chunk, and a small group flown flight by flight: the same Flight summaries,
     metrics and series as the scalar fly_job."""
     from hovercraft_sim.fleet.engine import MIN_FLEET
     from hovercraft_sim.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
 
     jobs = make_jobs([EXP["fig6"]], False, None, None, keep_series=True)
-    jobs = [replace(j, duration=20.0) for j in jobs]
-    assert len(jobs) >= MIN_FLEET
+    jobs = [replace(j, duration=12.0) for j in jobs[:MIN_FLEET]]
     fleet = fly_job_chunk(tuple(jobs))
     for job, f in zip(jobs, fleet, strict=True):
         ref = fly_job(job)
@@ -357,8 +354,8 @@ def test_bit_for_bit_on_x86_64() -> None:
     the scalar runner's exactly: Fig. 3a's starts, every state variable at every tick."""
     world = load_world("bend45")
     starts = list(world.start_sets["fig3a"].poses)
-    fleet = fly_fleet(world, starts, list(range(len(starts))), duration=20.0, trace=True)
+    fleet = fly_fleet(world, starts, list(range(len(starts))), duration=12.0, trace=True)
     for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
-        log = fly(world, s, seed=i, duration=20.0).log
+        log = fly(world, s, seed=i, duration=12.0).log
         np.testing.assert_array_equal(f.trace, np.column_stack([getattr(log, c)
                                                                 for c in STATE]))

@@ -28,7 +28,12 @@ from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, incidence_estimate
+from hovercraft_autopilot.saccade import (
+    SIN30,
+    SaccadeEvent,
+    SaccadeParams,
+    incidence_estimate,
+)
 from hovercraft_autopilot.thrusters import ThrusterParams
 
 
@@ -210,6 +215,13 @@ class FleetIntersaccadic(_State):
 # -- saccade generator -----------------------------------------------------------------------
 
 
+def trigger_signal(omega_left: np.ndarray, omega_right: np.ndarray,
+                   quantity: str) -> np.ndarray:
+    """:func:`hovercraft_autopilot.saccade.trigger_signal` of each craft [rad/s]."""
+    total = omega_left + omega_right
+    return total / SIN30 if quantity == "inverse_ttc" else total
+
+
 class FleetSaccades(_State):
     """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: the trigger
     test on arrays, each saccade's incidence, side and set-point by the scalar core's rules.
@@ -230,9 +242,11 @@ class FleetSaccades(_State):
         """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades; returns the
         indices of the crafts that fired."""
         p = self.params
-        total = of[:, L15] + of[:, R15]
+        total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity)
         fire = total > p.trigger_threshold
         fire &= ~(~np.isnan(self.last_trigger) & (t - self.last_trigger < p.min_isi))
+        if not p.trigger_while_turning:
+            fire &= ~self.in_saccade
         fired = np.flatnonzero(fire)
         for i in fired:
             o = of[i]
@@ -240,6 +254,7 @@ class FleetSaccades(_State):
             i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
             side = 1 if o[R45] > o[L45] else -1
             amplitude = side * p.turn_base - i_hat
+            amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
             before = float(self.setpoint[i])
             after = (before + amplitude + math.pi) % (2.0 * math.pi) - math.pi
             self.setpoint[i] = after
@@ -262,6 +277,14 @@ class FleetSaccades(_State):
 def lift_fan_signal(u_f: np.ndarray, p: ThrusterParams) -> np.ndarray:
     """:func:`hovercraft_autopilot.thrusters.lift_fan_signal` of each craft [-]."""
     return np.maximum(p.lift_fan_min, np.minimum(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
+
+
+def lift_fan_command(u_f: np.ndarray, saccade: np.ndarray, p: ThrusterParams) -> np.ndarray:
+    """:func:`hovercraft_autopilot.thrusters.lift_fan_command` of each craft [-]."""
+    law = lift_fan_signal(u_f, p)
+    if p.lift_fan_saccade > 0.0:
+        return np.where(saccade, p.lift_fan_saccade, law)
+    return law
 
 
 class FleetAutopilot:
@@ -338,7 +361,7 @@ class FleetAutopilot:
         self.isi_applied = use
         self.isi_out = None
         u_f = fx / th.surge_gain
-        lift = lift_fan_signal(u_f, th)
+        lift = lift_fan_command(u_f, lock, th)   # the saccade lock never expires (timeout 0)
         # 4. intersaccadic, on a new OF set
         if of is not None:
             self._of_t = t

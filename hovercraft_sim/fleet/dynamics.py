@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hovercraft_autopilot.thrusters import ThrusterParams
+from hovercraft_sim import dynamics as scalar
 from hovercraft_sim.dynamics import TABLE_II_LIFT, TABLE_II_TAU, HovercraftParams
 
 _LIFTS = np.asarray(TABLE_II_LIFT)
@@ -66,6 +67,17 @@ def yaw_time_constant(lift_fan: np.ndarray) -> np.ndarray:
     return _TAUS[i] + w * (_TAUS[i + 1] - _TAUS[i])
 
 
+def friction_at(p: HovercraftParams, lift_fan: np.ndarray) -> np.ndarray:
+    """:func:`hovercraft_sim.dynamics.friction_at` of each lift fan signal [-] -> [kg/s]:
+    the scalar function itself, once per distinct signal (a fleet holds few: the nominal
+    42 %, the saccade's 36 %, and the crafts braking), since NumPy's power may differ from
+    the C library's in the last bit."""
+    if p.zeta_lift_exponent == 0.0:
+        return np.full(np.shape(lift_fan), p.zeta)
+    values, index = np.unique(lift_fan, return_inverse=True)
+    return np.array([scalar.friction_at(p, float(v)) for v in values])[index]
+
+
 def saturate(u: np.ndarray) -> np.ndarray:
     """:func:`hovercraft_sim.dynamics.saturate` of one control signal [-]."""
     return np.minimum(1.0, np.maximum(-1.0, u))
@@ -77,10 +89,11 @@ def signals(fx: np.ndarray, fy: np.ndarray, tz: np.ndarray, t: ThrusterParams
     return saturate(fx / t.surge_gain), saturate(fy / t.sway_gain), saturate(tz / t.yaw_gain)
 
 
-def _quotient(ar: np.ndarray, ai: np.ndarray, br: float, bi: np.ndarray
+def _quotient(ar: np.ndarray, ai: np.ndarray, br: np.ndarray, bi: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray]:
-    """(ar + i ai) / (br + i bi) for a real part ``br`` > 0 shared by all, as CPython
-    divides complex numbers (Smith's method: the branch on |br| >= |bi|)."""
+    """(ar + i ai) / (br + i bi) for a real part ``br`` > 0 (one per craft, shape (N,);
+    the others (steps, N)), as CPython divides complex numbers (Smith's method: the branch
+    on |br| >= |bi|)."""
     big = np.abs(bi) <= br
     ratio = bi / br
     den = br + bi * ratio
@@ -88,11 +101,12 @@ def _quotient(ar: np.ndarray, ai: np.ndarray, br: float, bi: np.ndarray
     im = (ai - ar * ratio) / den
     if not big.all():
         small = ~big
+        brs = np.broadcast_to(br, bi.shape)[small]
         ars = np.broadcast_to(ar, bi.shape)[small]
         ais = np.broadcast_to(ai, bi.shape)[small]
         bis = bi[small]
-        ratio = br / bis
-        den = br * ratio + bis
+        ratio = brs / bis
+        den = brs * ratio + bis
         re[small] = (ars * ratio + ais) / den
         im[small] = (ais * ratio - ars) / den
     return re, im
@@ -112,7 +126,7 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     dt = p.dt
     a_r = libm_exp(-dt / tau)
     b_r = tau * (1.0 - a_r)
-    a = p.zeta / p.mass
+    a = friction_at(p, lift_fan) / p.mass
     c = p.coriolis_factor
     b_re = th.surge_gain * u_f / p.mass
     b_im = th.sway_gain * u_s / p.mass
@@ -129,7 +143,7 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     k_im = c * dpsi / dt
     vinf_re, vinf_im = _quotient(b_re, b_im, a, k_im)
     # exp(-k dt), k = a + i k_im: e^(-a dt) (cos + i sin)(-k_im dt), as cmath.exp
-    e_a = math.exp(-a * dt)
+    e_a = libm_exp(-a * dt)
     theta = -k_im * dt
     e_re = e_a * np.cos(theta)
     e_im = e_a * np.sin(theta)
