@@ -198,15 +198,14 @@ def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[st
              progress: bool = False, tag: str = "trial") -> Evaluation:
     """Fly section 4 with ``values`` (the reproduction's flights, then ``seeds`` more noise
     seeds of every paper start) and score it."""
-    from hovercraft_sim.reproduce import fly_job, run_experiments
-    from hovercraft_sim.robustness import run_parallel
+    from hovercraft_sim.reproduce import fly_jobs, run_experiments
 
     params = write_params(workdir / f"{tag}.yaml", base, values)
     rep = run_experiments(quick=quick, params_file=str(params), jobs=jobs, progress=progress,
                           sensitivity=False)
     flights = [f for fl in rep.groups.values() for f in fl if f.experiment != "steady"]
-    extra = run_parallel(fly_job, extra_seed_jobs(str(params), seeds), jobs=jobs,
-                         desc="extra seeds", progress=progress) if seeds else []
+    extra = fly_jobs(extra_seed_jobs(str(params), seeds), jobs=jobs, desc="extra seeds",
+                     progress=progress) if seeds else []
     failed: dict[str, int] = {}
     for f in [*flights, *extra]:
         if f.outcome != "exited":
@@ -235,8 +234,8 @@ def held_out_exits(values: dict[str, float], workdir: Path, *,
                    progress: bool = False, tag: str = "held_out") -> dict[str, dict[str, int]]:
     """{world: {outcome: count}} of every start of every start set of ``worlds`` (corridors
     kept out of the search), once per seed."""
-    from hovercraft_sim.reproduce import FlightJob, fly_job
-    from hovercraft_sim.robustness import WorldSpec, default_duration, run_parallel
+    from hovercraft_sim.reproduce import FlightJob, fly_jobs
+    from hovercraft_sim.robustness import WorldSpec, default_duration
 
     params = str(write_params(workdir / f"{tag}.yaml", base, values))
     jobs_: list = []
@@ -248,7 +247,7 @@ def held_out_exits(values: dict[str, float], workdir: Path, *,
                     jobs_.append(FlightJob(w, i, spec, (p.x, p.y, p.psi, p.psi_set), s,
                                            default_duration(w), params))
     out: dict[str, dict[str, int]] = {w: {} for w in worlds}
-    for f in run_parallel(fly_job, jobs_, jobs=jobs, desc="held out", progress=progress):
+    for f in fly_jobs(jobs_, jobs=jobs, desc="held out", progress=progress):
         out[f.experiment][f.outcome] = out[f.experiment].get(f.outcome, 0) + 1
     return out
 
