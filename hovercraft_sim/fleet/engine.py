@@ -147,7 +147,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
         from tqdm import tqdm
         bar = tqdm(total=round(n_ticks * period, 2), desc=f"{progress} ({n} flights)",
                    unit="s", file=sys.stderr, leave=False, position=position,
-                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}]")
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}{postfix}]")
 
     def finish(i_local: np.ndarray, k_steps: int) -> None:
         for i in i_local:
