@@ -23,7 +23,10 @@ CONSOLE_SCRIPTS = [
     ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node:main"),
     ("recorder", "hovercraft_sim.nodes.recorder_node:main"),
     ("player", "hovercraft_sim.nodes.player_node:main"),
+    ("live_view", "hovercraft_sim.live:main"),
 ]
+#: the live view (hovercraft graph --live): a Foxglove WebSocket server
+LIVE = ["foxglove-sdk>=0.30"]
 
 CLUSTER = ["dask>=2024.1", "distributed>=2024.1"]
 
@@ -37,7 +40,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml", "msg_conventions.md"]),
         (f"share/{PACKAGE}/worlds", sorted(glob("worlds/*.yaml") + glob("worlds/*.pgm")
                                            + glob("worlds/*.png") + ["worlds/make_worlds.py"])),
-        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.json"))),
+        (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     python_requires=">=3.10",
     install_requires=[
@@ -55,8 +59,11 @@ setup(
     extras_require={
         # sweeps on a Dask cluster (hovercraft robustness/reproduce --cluster)
         "cluster": CLUSTER,
+        "live": LIVE,
         "test": [
             *CLUSTER,
+            *LIVE,
+            "websockets>=12",
             "pytest>=7",
             "ruff>=0.5",
             "scipy>=1.10",
