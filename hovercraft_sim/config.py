@@ -68,7 +68,12 @@ def load_params(path: str | Path | None) -> tuple[SimParams, AutopilotParams]:
     for node, cls in NODE_CLASSES.items():
         fields = {name for name, _, _ in flatten(cls)}
         values = {k: v for k, v in sections.get(node, {}).items() if k in fields}
-        built[node] = build(cls, values, f"{path}: {node}")
+        try:
+            built[node] = build(cls, values, f"{path}: {node}")
+        except ParameterError as e:
+            if str(path) in str(e):
+                raise
+            raise ParameterError(f"{path}: {node}: {e}") from e    # name the file
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
                          heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters)

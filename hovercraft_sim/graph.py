@@ -27,13 +27,22 @@ generator's ``saccade_end_error``; the saccade lock's priority follows the inter
 ``/**/<node>`` keys, which every node loads with ``--params-file``.
 
 Exit status: 0 when the craft exited the corridor, 1 when it collided, left the world,
-timed out or a node died, 2 on bad arguments (one line naming the flag and the value).
+timed out or a node died, 2 on bad arguments (one line naming the flag and the value),
+128 + N when stopped by signal N (SIGINT, SIGTERM, SIGHUP).
+
+Owning the nodes: every node runs in one process group of its own (not the terminal's, so a
+Ctrl-C or a closed terminal reaches this process, which then stops the nodes in order and
+closes the bag), and on Linux with a parent-death signal (SIGTERM), so that the nodes stop
+and the recorder closes the bag even when this process is killed with SIGKILL.  SIGINT,
+SIGTERM and SIGHUP stop the flight: the nodes are stopped as at a flight's end (the
+recorder last, which closes the bag) and the process exits with 128 + the signal number.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import ctypes
 import fcntl
 import itertools
 import json
@@ -44,7 +53,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -75,11 +84,32 @@ AUTOPILOT_ENDPOINTS = {
     "compass": (0, 3), "imu": (0, 1), "eye/left_15": (0, 2),
 }
 EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Realtime mode: SCHED_FIFO priority of the control loop's nodes (see docs/benchmarks.md).
+RT_PRIORITY = 10
 _DOMAINS = range(1, 101)
 
 
 class GraphError(HovercraftError):
     """The graph could not be brought up or died before the flight ended."""
+
+
+class Stopped(BaseException):
+    """SIGINT, SIGTERM or SIGHUP arrived: stop the nodes, close the bag, exit 128 + signum.
+
+    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def name(self) -> str:
+        """The signal's name (``SIGTERM``)."""
+        return signal.Signals(self.signum).name
+
+
+#: The signals that stop a run (SIGINT: Ctrl-C; SIGHUP: the terminal closed).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -95,6 +125,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "paced by the wall clock")
     parser.add_argument("--rtf", type=float, default=1.0,
                         help="realtime mode: real-time factor (simulated s per wall s)")
+    parser.add_argument("--rt-priority", type=int, default=RT_PRIORITY,
+                        help="realtime mode: run the simulator and the autopilot nodes under "
+                        "SCHED_FIFO at this priority (1-99; 0: normal scheduling), the "
+                        "recorder one below; refused without the privilege, then they run "
+                        "at normal priority")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
@@ -132,6 +167,7 @@ class RunPlan:
     bag: Path | None = None                 #: where the recorder writes, None: no recording
     plot: bool = False
     live_port: int | None = None            #: the live view's port, None: no live view
+    rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -142,14 +178,24 @@ def _usage(flag: str, message: str) -> HovercraftError:
 
 def plan_run(args: argparse.Namespace) -> RunPlan:
     """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
-    from hovercraft_sim.cli import make_start, parse_start
+    from hovercraft_sim.cli import (
+        check_duration,
+        check_out_dir,
+        check_seed,
+        make_start,
+        parse_start,
+    )
     from hovercraft_sim.config import load_params, read_node_sections
     from hovercraft_sim.world import load_world
 
-    if not (math.isfinite(args.duration) and args.duration > 0):
-        raise _usage("--duration", f"{args.duration!r} must be a positive number of seconds")
+    check_duration(args.duration)
+    check_seed(args.seed)
+    if args.out:
+        check_out_dir(Path(args.out))
     if not (math.isfinite(args.rtf) and 0.01 <= args.rtf <= 100.0):
         raise _usage("--rtf", f"{args.rtf!r} is not in [0.01, 100]")
+    if not 0 <= args.rt_priority <= 99:
+        raise _usage("--rt-priority", f"{args.rt_priority!r} is not in 0..99")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise _usage("--domain-id", f"{args.domain_id!r} is not in 0..232")
     world = load_world(args.world)
@@ -183,6 +229,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         from hovercraft_sim.recording import default_bag_dir
 
         root = Path(args.out) if args.out else Path("bags")
+        check_out_dir(root, "--out" if args.out else "--out (default bags/)")
         bag = default_bag_dir(world.name, root).resolve()
     elif args.plot:
         raise _usage("--plot", "needs the recording (drop --no-record)")
@@ -197,7 +244,8 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         live_port = args.live_port
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
-                   sections, bag, bool(args.plot), live_port)
+                   sections, bag, bool(args.plot), live_port,
+                   args.rt_priority if args.mode == "realtime" else 0)
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -314,6 +362,8 @@ class Child:
     process: subprocess.Popen
     log: IO[bytes]
     log_path: Path
+    group: int = 0          #: the process group it was started in (its pid if it leads it)
+    policy: str = ""        #: its scheduling policy once started (``SCHED_FIFO 10``)
 
     def tail(self, lines: int = 5) -> str:
         """The last lines of its output."""
@@ -322,16 +372,60 @@ class Child:
         return "\n".join(text[-lines:])
 
 
+_PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
+
+
+def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
+    """What a node's process does between fork and exec: join the process group ``group``
+    (0: lead a new one), on Linux ask for SIGTERM when this process dies (exiting at once
+    if it died already, before the request), and with ``rt_priority`` > 0 try SCHED_FIFO at
+    that priority (every thread it starts inherits it; refused: normal scheduling)."""
+    parent = os.getpid()
+    prctl = None
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            prctl = ctypes.CDLL(None, use_errno=True).prctl
+
+    def setup() -> None:
+        try:
+            os.setpgid(0, group)
+        except OSError:              # the group's leader is gone: lead a group of our own
+            os.setpgid(0, 0)
+        if prctl is not None:
+            prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+            if os.getppid() != parent:
+                os.kill(os.getpid(), signal.SIGTERM)
+        if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+    return setup
+
+
+def _policy(pid: int) -> str:
+    """The scheduling policy of a process, e.g. ``SCHED_FIFO 10`` or ``SCHED_OTHER``."""
+    try:
+        policy = os.sched_getscheduler(pid)
+        priority = os.sched_getparam(pid).sched_priority
+    except (OSError, AttributeError):
+        return "unknown scheduling"
+    name = {getattr(os, n, None): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR",
+                                              "SCHED_BATCH", "SCHED_IDLE")}.get(policy, "?")
+    return f"{name} {priority}" if priority else name
+
+
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
-               log_dir: Path) -> Child:
-    """Start one node as ``python -m module`` in the graph's namespace."""
+               log_dir: Path, group: int = 0, rt_priority: int = 0) -> Child:
+    """Start one node as ``python -m module`` in the graph's namespace, in the process group
+    ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
+    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted."""
     log_path = log_dir / f"{name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
            "--params-file", str(params_file)]
     process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL)
-    return Child(name, process, log, log_path)
+                               stdin=subprocess.DEVNULL,
+                               preexec_fn=_child_setup(group, rt_priority))
+    return Child(name, process, log, log_path, group or process.pid, _policy(process.pid))
 
 
 def stop_node(child: Child, grace: float = 5.0) -> int | None:
@@ -347,14 +441,24 @@ def stop_node(child: Child, grace: float = 5.0) -> int | None:
     return p.poll()
 
 
+def _kill_group(children: list[Child]) -> None:
+    """SIGKILL whatever is left of the nodes' process groups (after :func:`stop_node`)."""
+    for group in {c.group for c in children}:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(group, signal.SIGKILL)
+
+
 # --- monitor -------------------------------------------------------------------------------
 
 class FlightMonitor:
     """Follows the flight from this process: ground truth, set-points and the outcome."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(self, domain_id: int, deadlines: bool = False) -> None:
+        """``deadlines``: also follow ``cmd_wrench`` and ``thrust_arbiter/active`` to count
+        missed control deadlines and watchdog trips (realtime mode; see
+        :meth:`deadline_report`)."""
         import rclpy
-        from geometry_msgs.msg import Vector3Stamped
+        from geometry_msgs.msg import Vector3Stamped, WrenchStamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile
@@ -381,18 +485,53 @@ class FlightMonitor:
         from hovercraft_autopilot.nodes.diagnostics import DiagnosticsCollector
 
         self.diagnostics = DiagnosticsCollector(self.node)
+        #: stamp [ns] -> when the middleware of this process received it [ns, system clock]
+        self.odom_received: dict[int, int] = {}
+        self.cmd_received: dict[int, int] = {}
+        self.active: list[str] = []          #: thrust_arbiter/active, every change
+        if deadlines:
+            self.node.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd, deep)
+            self.node.create_subscription(String, "thrust_arbiter/active",
+                                          lambda m: self.active.append(m.data), QOS_LATCHED)
+        self._deadlines = deadlines
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    def _on_odom(self, m: Any) -> None:
+    def _on_odom(self, m: Any, info: Any) -> None:
         from hovercraft_autopilot.messages import odom_yaw, time_ns
 
         p = m.pose.pose.position
         ns = time_ns(m.header.stamp)
+        if self._deadlines:
+            self.odom_received.setdefault(ns, int(info["received_timestamp"]))
         self.poses.append((ns, p.x, p.y, odom_yaw(m)))
         self.arrivals.append(time.monotonic())
         if ns not in self.first_arrival:
             self.first_arrival[ns] = self.arrivals[-1]
+
+    def _on_cmd(self, m: Any, info: Any) -> None:
+        from hovercraft_autopilot.messages import time_ns
+
+        self.cmd_received.setdefault(time_ns(m.header.stamp), int(info["received_timestamp"]))
+
+    def deadline_report(self) -> tuple[int, int, int]:
+        """(missed, periods, watchdog trips) of a realtime flight.
+
+        Period k missed its deadline when the ``cmd_wrench`` stamped t_k had not reached
+        this process before the ground truth of tick k+1 (the simulator then stepped with an
+        older command); both times are the middleware's receive times, so this process's
+        own (lowered) priority does not count.  A watchdog trip is a change of
+        ``thrust_arbiter/active`` to idle after it had been commanding."""
+        ticks = sorted(self.odom_received)
+        missed = 0
+        for stamp, following in itertools.pairwise(ticks):
+            at = self.cmd_received.get(stamp)
+            if at is None or at > self.odom_received[following]:
+                missed += 1
+        trips = sum(1 for before, after in itertools.pairwise(self.active)
+                    if after.startswith("idle") and not before.startswith("idle")
+                    and after != "idle (shut down)")
+        return missed, max(len(ticks) - 1, 0), trips
 
     def _on_setpoint(self, m: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
@@ -406,6 +545,7 @@ class FlightMonitor:
         """Handle what arrives for ``seconds`` of wall time."""
         end = time.monotonic() + seconds
         while True:
+            check_stop()
             left = end - time.monotonic()
             if left <= 0:
                 return
@@ -519,11 +659,47 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    _STOP_REQUESTED.clear()
+    previous = {sig: signal.signal(sig, _on_stop_signal) for sig in STOP_SIGNALS}
     try:
         return _run(plan)
     except GraphError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_FLIGHT_FAILED
+    except OSError as e:             # the work directory or a log could not be written
+        print(f"hovercraft graph: error: {e.filename or ''}: {e.strerror or e}",
+              file=sys.stderr)
+        return EXIT_FLIGHT_FAILED
+    except Stopped as e:
+        bag = f"; bag closed: {plan.bag}" if plan.bag is not None else ""
+        with contextlib.suppress(OSError):     # the terminal may be gone (SIGHUP)
+            print(f"hovercraft graph: stopped by {e.name}: every node stopped{bag}",
+                  file=sys.stderr)
+        return 128 + e.signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+#: The stop signal received, if any (set by the handler, acted on by the monitor's spin).
+_STOP_REQUESTED: list[int] = []
+
+
+def _on_stop_signal(signum: int, _frame: Any) -> None:
+    """Ask the run to stop, once: later signals are ignored while the nodes are being
+    stopped (:func:`stop_node` escalates to SIGKILL by itself).  The handler does not raise:
+    an exception raised inside rclpy's C++ code (where a handler may run) would surface as
+    an unrelated RuntimeError; :meth:`FlightMonitor.spin`, which every wait of the run
+    calls, raises :class:`Stopped` instead."""
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+    _STOP_REQUESTED.append(signum)
+
+
+def check_stop() -> None:
+    """Raise :class:`Stopped` if a stop signal has arrived."""
+    if _STOP_REQUESTED:
+        raise Stopped(_STOP_REQUESTED[0])
 
 
 def _run(plan: RunPlan) -> int:
@@ -542,7 +718,7 @@ def _run(plan: RunPlan) -> int:
         for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
                     "FASTDDS_BUILTIN_TRANSPORTS"):
             os.environ[key] = env[key]
-        monitor = FlightMonitor(domain)
+        monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
         stack.callback(monitor.close)
         children: list[Child] = []
         stack.callback(_stop_all, children)
@@ -552,10 +728,18 @@ def _run(plan: RunPlan) -> int:
             print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
                   "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
         for name, module in (*first, *AUTOPILOT_NODES):
-            children.append(start_node(name, module, params_file, env, log_dir))
+            group = children[0].group if children else 0
+            # The recorder just below the control loop: above every normally scheduled
+            # process, so that it acknowledges what it receives before the publishers'
+            # keep-last histories drop it.
+            priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
+                and plan.rt_priority else plan.rt_priority
+            children.append(start_node(name, module, params_file, env, log_dir, group,
+                                       priority))
         _wait_connected(monitor, children, plan.bag is not None,
                         deadline=time.monotonic() + 60.0)
-        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir))
+        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
+                                   children[0].group, plan.rt_priority))
         _write_pids(work, children)
         monitor.release(children, deadline=time.monotonic() + 60.0)
         # The monitor is off the control loop's critical path: let the nodes go first.
@@ -571,6 +755,8 @@ def _run(plan: RunPlan) -> int:
         print(result.summary())
         print(monitor.diagnostics.summary())
         _report_speed(monitor, plan.mode)
+        if plan.mode == "realtime":
+            print(_deadline_line(monitor, children))
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)
         outcome = result.outcome
@@ -581,14 +767,18 @@ def _run(plan: RunPlan) -> int:
                 from hovercraft_sim.plots import plot_bag
 
                 print(f"plot: {plot_bag(plan.bag, plan.bag / 'flight.png')}")
+    check_stop()                        # a signal while the nodes were being stopped
     return EXIT_OK if outcome == "exited" else EXIT_FLIGHT_FAILED
 
 
 def _stop_all(children: list[Child]) -> None:
     """Stop the simulator first (the flight is over), then the autopilot, last started
-    first."""
+    first, the recorder last (it closes the bag); then SIGKILL anything left in the nodes'
+    process group."""
     for child in reversed(children):
         stop_node(child)
+    _kill_group(children)
+    children.clear()                # stopped once: the exit path does not stop them again
 
 
 def _check_alive(children: list[Child], during: str) -> None:
@@ -635,6 +825,25 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
     if wall > 0:
         print(f"graph: {sim:.2f} s simulated in {wall:.2f} s of wall time "
               f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
+
+
+def _deadline_line(monitor: FlightMonitor, children: list[Child]) -> str:
+    """The realtime summary line: missed deadlines (as the simulator counted them: periods
+    it stepped without their own command), watchdog trips, scheduling."""
+    from hovercraft_sim.nodes.simulator_node import DEADLINE_PATTERN
+
+    _seen, _periods, trips = monitor.deadline_report()
+    simulator = next(c for c in children if c.name == SIMULATOR_NODE[0])
+    found = DEADLINE_PATTERN.findall(simulator.log_path.read_text(errors="replace"))
+    missed, periods = (int(v) for v in found[-1]) if found else (0, 0)
+    share = 100.0 * missed / periods if periods else 0.0
+    policies = {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]}
+    if all(p.startswith("SCHED_FIFO") for p in policies.values()):
+        scheduling = next(iter(policies.values()), "")
+    else:
+        scheduling = ", ".join(f"{n} {p}" for n, p in policies.items())
+    return (f"realtime: {missed} of {periods} control periods missed their deadline "
+            f"({share:.2f} %); watchdog fell to idle {trips} times; nodes under {scheduling}")
 
 
 def _restore_priority(niceness: int) -> None:
