@@ -28,6 +28,8 @@ CONSOLE_SCRIPTS = [
 #: the live view (hovercraft graph --live): a Foxglove WebSocket server
 LIVE = ["foxglove-sdk>=0.30"]
 
+CLUSTER = ["dask>=2024.1", "distributed>=2024.1"]
+
 setup(
     name=PACKAGE,
     version="0.1.0",
@@ -55,8 +57,11 @@ setup(
         "ros-jazzy-rmw-fastrtps-cpp",
     ],
     extras_require={
+        # sweeps on a Dask cluster (hovercraft robustness/reproduce --cluster)
+        "cluster": CLUSTER,
         "live": LIVE,
         "test": [
+            *CLUSTER,
             *LIVE,
             "websockets>=12",
             "pytest>=7",

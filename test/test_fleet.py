@@ -1,0 +1,361 @@
+"""The fleet engine against the scalar runner: the same flights, flown as arrays.
+
+Every test flies the same starts and seeds through :func:`hovercraft_sim.flight.fly` (the
+reference) and :func:`hovercraft_sim.fleet.fly_fleet`, and compares outcomes, saccade
+times and amplitudes exactly and the trajectories within 1e-9 m (they agree bit for bit on
+x86-64; the bound leaves room for a platform whose sine differs by an ulp).
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_sim.fleet import fly_fleet
+from hovercraft_sim.flight import fly
+from hovercraft_sim.robustness import STUCK_WINDOW, fly_classified
+from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.world import GridWorld, StartPose, load_world, rasterize, shipped_worlds
+
+TRAJECTORY_TOL = 1e-9   #: [m, rad, m/s, rad/s] largest difference of any state variable
+STATE = ("x", "y", "psi", "v_f", "v_s", "r")
+
+
+def assert_same_flight(scalar, fleet_flight) -> None:
+    """Outcome, duration, saccades exactly; summary numbers and trajectory within bounds."""
+    a, b = scalar, fleet_flight.result
+    where = f"start {a.start} seed {a.seed}"
+    assert b.outcome == a.outcome, where
+    assert b.duration == a.duration, where
+    assert [(e.t, e.side) for e in b.saccades] == [(e.t, e.side) for e in a.saccades], where
+    for eb, ea in zip(b.saccades, a.saccades, strict=True):
+        assert (eb.incidence, eb.amplitude, eb.setpoint_after) == pytest.approx(
+            (ea.incidence, ea.amplitude, ea.setpoint_after), abs=1e-12), where
+    assert b.min_wall_distance == pytest.approx(a.min_wall_distance, abs=TRAJECTORY_TOL), where
+    assert b.mean_speed == pytest.approx(a.mean_speed, rel=1e-12), where
+    if a.log is not None:
+        ref = np.column_stack([getattr(a.log, f) for f in STATE])
+        tr = fleet_flight.trace
+        assert tr.shape == ref.shape, where
+        diff = np.abs(tr - ref)
+        diff[:, 2] = np.abs((tr[:, 2] - ref[:, 2] + math.pi) % (2 * math.pi) - math.pi)
+        assert diff.max() <= TRAJECTORY_TOL, f"{where}: {diff.max():.3g}"
+
+
+def fly_both(world, starts, seeds, duration, **kw):
+    fleet = fly_fleet(world, starts, seeds, duration=duration, trace=True,
+                      sim_params=kw.get("sim_params"),
+                      autopilot_params=kw.get("autopilot_params"),
+                      stop_at_outcome=kw.get("stop_at_outcome", True))
+    for s, seed, f in zip(starts, seeds, fleet, strict=True):
+        assert_same_flight(fly(world, s, seed=seed, duration=duration, **kw), f)
+    return fleet
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", shipped_worlds())
+def test_paper_start_sets_fly_as_the_scalar_runner(name: str) -> None:
+    """Every start of the paper's start sets (and of the other shipped corridors), seed =
+    its index (the reproduction's rule), 20 s each: the fleet's flight is the scalar one."""
+    world = load_world(name)
+    starts = [p for s in world.start_sets.values() for p in s.poses]
+    fly_both(world, starts, list(range(len(starts))), 20.0)
+
+
+def random_starts(world, n: int, rng: np.random.Generator) -> list[StartPose]:
+    """``n`` starts near the world's first start set: +-0.2 m, +-35 deg, hull clear."""
+    base = next(iter(world.start_sets.values())).poses
+    out: list[StartPose] = []
+    while len(out) < n:
+        p = base[rng.integers(len(base))]
+        x, y = p.x + rng.uniform(-0.2, 0.2), p.y + rng.uniform(-0.2, 0.2)
+        psi = p.psi + math.radians(rng.uniform(-35.0, 35.0))
+        if world.in_bounds(x, y) and not world.hull_collides(x, y, psi):
+            out.append(StartPose(x, y, psi, p.psi_set))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["bend45", "lmaze_1.0", "s_turn", "u_turn"])
+def test_random_starts_and_seeds_fly_as_the_scalar_runner(name: str) -> None:
+    """60 random starts and seeds per world (240 in all), 8 s each, with gyro and compass
+    noise on half of them: outcomes that end at different ticks drop out of the fleet at
+    different times, and the others go on unchanged."""
+    world = load_world(name)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    starts = random_starts(world, 60, rng)
+    seeds = [int(s) for s in rng.integers(0, 2**31, len(starts))]
+    fly_both(world, starts[:30], seeds[:30], 8.0)
+    noisy = SimParams(gyro_noise=0.02, compass_noise=0.01)
+    fly_both(world, starts[30:], seeds[30:], 8.0, sim_params=noisy)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("inhibit", ["setpoints", "forward_setpoint"])
+def test_other_inhibition_modes_fly_as_the_scalar_runner(inhibit: str) -> None:
+    """The set-point readings of the saccadic lock (the arbiter's lock below the
+    regulator; braking limits while inhibited)."""
+    world = load_world("bend45")
+    ap = AutopilotParams(intersaccadic=IntersaccadicParams(inhibit=inhibit,
+                                                           u_f_min_saccade=-0.3))
+    starts = list(world.start_sets["fig3a"].poses)[:4]
+    fly_both(world, starts, [11, 12, 13, 14], 15.0, autopilot_params=ap)
+
+
+def test_flights_that_go_on_after_their_outcome() -> None:
+    """``stop_at_outcome=False`` (the benchmarks' mode) flies the whole duration: these
+    S-turn starts exit after 18-21 s and fly on."""
+    world = load_world("s_turn")
+    starts = list(world.start_sets["fig6a"].poses)[4:7]
+    scalar = [fly(world, s, seed=i, duration=22.0, keep_log=False)
+              for i, s in enumerate(starts)]
+    fleet = fly_both(world, starts, [0, 1, 2], 22.0, stop_at_outcome=False)
+    for a, b in zip(scalar, fleet, strict=True):
+        assert b.result.outcome == a.outcome == "exited"
+        assert a.duration < b.result.duration == 22.0
+
+
+def test_a_grid_world_is_flown_through_its_scalar_queries() -> None:
+    """A map world has no vectorised queries: the fleet asks it craft by craft, exactly."""
+    vector = load_world("bend45")
+    occupancy, origin = rasterize(vector, 0.01)
+    grid = GridWorld(occupancy, 0.01, origin, name="bend45_map", exits=vector.exits,
+                     start_sets=vector.start_sets)
+    starts = list(grid.start_sets["fig3a"].poses)[:2]
+    fly_both(grid, starts, [0, 1], 4.0)
+
+
+def test_the_end_of_the_track_is_what_the_classification_reads() -> None:
+    """End pose, recent path and end speed as robustness.TrackedWorld records them."""
+    world = load_world("lmaze_1.0")
+    sim, ap = SimParams(), AutopilotParams()
+    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
+    starts = list(world.start_sets["fig4"].poses)[:3]
+    fleet = fly_fleet(world, starts, [0, 1, 2], duration=20.0, keep_tail=keep)
+    for s, seed, f in zip(starts, [0, 1, 2], fleet, strict=True):
+        result, _, tracked = fly_classified(world, s, seed, 20.0, sim, ap)
+        assert f.result.outcome == result.outcome
+        assert f.end_pose == tracked.end_pose
+        assert f.recent_path == pytest.approx(tracked.recent_path(), rel=1e-12)
+        assert f.end_speed == pytest.approx(tracked.end_speed(1.0 / sim.control_rate),
+                                            rel=1e-12)
+
+
+def test_batches_do_not_change_the_flights(corridor_1m, fig3_start) -> None:
+    starts = [replace(fig3_start, x=4.5 + 0.05 * i) for i in range(5)]
+    one = fly_fleet(corridor_1m, starts, list(range(5)), duration=3.0, trace=True)
+    split = fly_fleet(corridor_1m, starts, list(range(5)), duration=3.0, trace=True, batch=2)
+    for a, b in zip(one, split, strict=True):
+        np.testing.assert_array_equal(a.trace, b.trace)
+
+
+def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
+    with pytest.raises(ValueError, match="2 starts but 1 seeds"):
+        fly_fleet(corridor_1m, [fig3_start, fig3_start], [0], duration=1.0)
+
+
+# -- sweeps: robustness maps, locally and on a Dask cluster -----------------------------------
+
+
+def small_map(name: str, n: int = 48, duration: float = 20.0):
+    from hovercraft_sim.robustness import WorldSpec, plan_map
+
+    return plan_map(WorldSpec(source=name), n=n, n_seeds=1, duration=duration)
+
+
+def runs_of(maps) -> list[list[dict]]:
+    return [[r.as_dict() for r in m.runs] for m in maps]
+
+
+@pytest.mark.slow
+def test_a_map_flown_by_the_fleet_is_the_scalar_runners_map() -> None:
+    """A small map of the S-turn (25 s flights) on two processes, in two fleet chunks: the
+    same kinds, outcomes, end poses and saccades as flight by flight."""
+    from hovercraft_sim.fleet.engine import MIN_FLEET
+    from hovercraft_sim.robustness import fly_maps, map_chunks
+
+    fleet = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False)
+    scalar = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False,
+                      engine="scalar")
+    assert runs_of(fleet) == runs_of(scalar)
+    kinds = {r.kind for m in fleet for r in m.runs}
+    assert "exited" in kinds and len(kinds) >= 2, kinds
+    assert [len(c.jobs) >= MIN_FLEET for c in map_chunks([small_map("s_turn")], 2)] \
+        == [True, True]
+
+
+@pytest.mark.slow
+def test_a_map_on_a_local_dask_cluster_of_two_workers_is_the_local_map() -> None:
+    """A LocalCluster of two worker processes, reached by its scheduler's address as a
+    remote cluster would be: the map's chunks run there, and the map is the local one."""
+    distributed = pytest.importorskip("dask.distributed")
+    from hovercraft_sim.robustness import fly_maps, map_chunks
+
+    local = fly_maps([small_map("s_turn", duration=8.0)], jobs=2, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert len(cluster.workers) == 2
+        plan = small_map("s_turn", duration=8.0)
+        assert len(map_chunks([plan], 2)) == 2         # one fleet task per worker
+        remote = fly_maps([plan], jobs=2, progress=False, cluster=cluster.scheduler_address)
+    assert runs_of(remote) == runs_of(local)
+    assert len(remote[0].runs) >= 48
+
+
+def test_robustness_cli_on_a_local_cluster(tmp_path, capsys) -> None:
+    """``hovercraft robustness --cluster local --jobs 2``: the map of the local run."""
+    pytest.importorskip("dask.distributed")
+    import json
+
+    from hovercraft_sim.cli import main
+
+    args = ["robustness", "--world", "s_turn", "--n", "4", "--seeds", "1", "--duration", "4",
+            "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "a")]) == 0
+    assert main([*args, "--out", str(tmp_path / "b"), "--cluster", "local", "--jobs", "2"]) == 0
+    a = json.loads((tmp_path / "a" / "robustness_s_turn.json").read_text())
+    b = json.loads((tmp_path / "b" / "robustness_s_turn.json").read_text())
+    assert a["runs"] == b["runs"] and len(a["runs"]) >= 4
+
+
+@pytest.mark.parametrize("value", ["remote", "tcp://", "http://host:8786"])
+def test_a_bad_cluster_is_refused_before_flying(tmp_path, capsys, value: str) -> None:
+    from hovercraft_sim.cli import main
+
+    out = tmp_path / "out"
+    assert main(["robustness", "--world", "s_turn", "--cluster", value, "--out",
+                 str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--cluster" in err and repr(value) in err, err
+    assert not out.exists()
+    assert main(["reproduce", "--cluster", value, "--out", str(out)]) == 2
+    assert "--cluster" in capsys.readouterr().err
+
+
+def test_the_fleets_log_is_the_scalar_runners_log() -> None:
+    """keep_log: every column of FlightLog, per tick and per optic-flow refresh, with
+    flights that fire saccades and exit at different ticks; the reproduction reduces
+    these logs."""
+    from dataclasses import fields
+
+    world = load_world("s_turn")
+    starts = list(world.start_sets["fig6a"].poses)[4:8]
+    duration = 22.0
+    fleet = fly_fleet(world, starts, [0, 1, 2, 3], duration=duration, keep_log=True)
+    for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
+        a = fly(world, s, seed=i, duration=duration).log
+        b = f.result.log
+        for fl in fields(a):
+            va, vb = getattr(a, fl.name), getattr(b, fl.name)
+            if fl.name == "active":
+                assert vb == va
+                continue
+            assert vb.dtype == va.dtype and vb.shape == va.shape, fl.name
+            np.testing.assert_allclose(vb, va, rtol=0, atol=TRAJECTORY_TOL, err_msg=fl.name)
+    assert len({f.result.duration for f in fleet}) >= 3
+    assert all(len(f.result.saccades) >= 2 and f.result.outcome == "exited" for f in fleet)
+
+
+@pytest.mark.slow
+def test_the_reproductions_flights_are_the_scalar_runners() -> None:
+    """The reproduction's first 24 S-turn flights of Fig. 6 (with their series, 12 s) as one
+    fleet chunk, and a small group flown flight by flight: the same Flight summaries,
+    metrics and series as the scalar fly_job."""
+    from hovercraft_sim.fleet.engine import MIN_FLEET
+    from hovercraft_sim.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
+
+    jobs = make_jobs([EXP["fig6"]], False, None, None, keep_series=True)
+    jobs = [replace(j, duration=12.0) for j in jobs[:MIN_FLEET]]
+    fleet = fly_job_chunk(tuple(jobs))
+    for job, f in zip(jobs, fleet, strict=True):
+        ref = fly_job(job)
+        assert f.as_dict() == ref.as_dict(), job.index
+        assert (f.kind, f.end) == (ref.kind, ref.end)
+        for key, v in ref.extras.items():
+            np.testing.assert_allclose(f.extras[key], v, rtol=0, atol=TRAJECTORY_TOL)
+        np.testing.assert_allclose(f.series.x, ref.series.x, rtol=0, atol=TRAJECTORY_TOL)
+    few = fly_jobs(jobs[:3], jobs=2, progress=False)
+    assert [f.as_dict() for f in few] == [f.as_dict() for f in fleet[:3]]
+
+
+# -- the mirrored world queries, one by one ----------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["bend45", "lmaze_0.8", "tapered"])
+def test_world_queries_of_many_poses_are_the_scalar_ones(name: str) -> None:
+    """Ray casts, wall distances (inside and far outside the bounds, and of non-finite
+    points), hull contacts near the walls and exit crossings of 4,000 random poses."""
+    from hovercraft_sim.fleet.world import fleet_world
+
+    world = load_world(name)
+    fw = fleet_world(world)
+    rng = np.random.default_rng(7)
+    n = 4000
+    x = rng.uniform(-3.0, 9.0, n)
+    y = rng.uniform(-3.0, 9.0, n)
+    psi = rng.uniform(-math.pi, math.pi, n)
+    x[:3], y[:3] = [math.nan, math.inf, 1.0], [1.0, 1.0, math.nan]
+    d = fw.wall_distance(x, y)
+    ref = np.array([world.wall_distance(a, b) for a, b in zip(x, y, strict=True)])
+    np.testing.assert_array_equal(d, ref)
+    ok = slice(3, None)
+    ang = psi[ok, None] + np.asarray(FACET_AZIMUTHS)
+    rays = fw.raycast(x[ok], y[ok], ang, 20.0)
+    np.testing.assert_array_equal(rays, [world.raycast(a, b, g, 20.0)
+                                         for a, b, g in zip(x[ok], y[ok], ang, strict=True)])
+    near = d[ok] < 0.4                      # where contacts are decided
+    assert near.sum() > 200
+    hits = fw.hull_collides(x[ok], y[ok], psi[ok], 0.36, 0.21, near=d[ok])
+    ref_hits = [world.hull_collides(a, b, c) for a, b, c in zip(x[ok], y[ok], psi[ok],
+                                                                strict=True)]
+    np.testing.assert_array_equal(hits, ref_hits)
+    assert 0 < hits.sum() < near.sum()
+    x1, y1 = x[ok] + rng.normal(0, 0.5, n - 3), y[ok] + rng.normal(0, 0.5, n - 3)
+    crossed = fw.crossed_exit(x[ok], y[ok], x1, y1)
+    np.testing.assert_array_equal(crossed, [world.crossed_exit(*v) for v in
+                                            zip(x[ok], y[ok], x1, y1, strict=True)])
+
+
+def test_dynamics_of_many_crafts_are_the_scalar_integrators() -> None:
+    """One control period of 500 random crafts (states, saturating commands, lift fans
+    across Table II's rows) against Hovercraft.advance, within 1e-12."""
+    from hovercraft_autopilot.thrusters import Command
+    from hovercraft_sim.dynamics import Hovercraft, HovercraftParams, State
+    from hovercraft_sim.fleet.dynamics import FleetState, advance
+
+    p = HovercraftParams()
+    rng = np.random.default_rng(3)
+    n = 500
+    cols = [rng.uniform(0, 6, n), rng.uniform(0, 6, n), rng.uniform(-math.pi, math.pi, n),
+            rng.uniform(-0.2, 0.8, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-1.5, 1.5, n)]
+    fx, fy, tz = (rng.uniform(-2, 2, n) * g for g in (p.thrusters.surge_gain,
+                                                       p.thrusters.sway_gain,
+                                                       p.thrusters.yaw_gain))
+    lift = rng.uniform(0.34, 0.44, n)
+    out = advance(FleetState(*cols), fx, fy, tz, lift, p, 20)
+    for i in range(n):
+        craft = Hovercraft(p, State(*(float(c[i]) for c in cols)))
+        s = craft.advance(Command(fx[i], fy[i], tz[i]), float(lift[i]), 20)
+        got = [getattr(out, f)[i] for f in STATE]
+        assert got == pytest.approx([getattr(s, f) for f in STATE], abs=1e-12), i
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"),
+                    reason="bit-for-bit needs NumPy's sine and cosine to be the C library's")
+def test_bit_for_bit_on_x86_64() -> None:
+    """Where NumPy's sine and cosine are the C library's (x86-64), the fleet's flights are
+    the scalar runner's exactly: Fig. 3a's starts, every state variable at every tick."""
+    world = load_world("bend45")
+    starts = list(world.start_sets["fig3a"].poses)
+    fleet = fly_fleet(world, starts, list(range(len(starts))), duration=12.0, trace=True)
+    for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
+        log = fly(world, s, seed=i, duration=12.0).log
+        np.testing.assert_array_equal(f.trace, np.column_stack([getattr(log, c)
+                                                                for c in STATE]))
