@@ -165,8 +165,8 @@ def draw_trajectory(ax, s: FlightSeries, pose_every: float = 2.8, color: str = "
 
 def plot_series(s: FlightSeries, png: str | Path, title: str = "") -> Path:
     """Fig. 3-style figure: trajectory over the walls, then the time series of
-    V_f and V_s, psi and psi_set-point, omega_15 + omega_-15 with the 35 deg/s threshold,
-    and the three commands."""
+    V_f and V_s, psi and psi_set-point, omega_15 + omega_-15 with the trigger's threshold
+    (1/TTC = 35 deg/s, i.e. 17.5 deg/s on the sum), and the three commands."""
     plt = _pyplot()
     fig = plt.figure(figsize=(13, 8))
     gs = fig.add_gridspec(4, 2, width_ratios=[1.0, 1.3])
@@ -183,7 +183,10 @@ def plot_series(s: FlightSeries, png: str | Path, title: str = "") -> Path:
     ax[1].set_ylabel("heading [deg]")
     if len(s.t_of):
         ax[2].plot(s.t_of, np.degrees(s.of[:, L15] + s.of[:, R15]), label="omega_15 + omega_-15")
-    ax[2].axhline(35.0, color="r", lw=0.8, ls="--", label="threshold 35 deg/s")
+    # The default trigger compares Eq. 9's 1/TTC = sum / sin 30 deg with 35 deg/s, i.e. the sum
+    # with 17.5 deg/s; 35 deg/s on the sum is Eq. 10's reading (config/paper_literal.yaml).
+    ax[2].axhline(17.5, color="r", lw=0.8, ls="--", label="trigger: 1/TTC = 35 deg/s")
+    ax[2].axhline(35.0, color="0.5", lw=0.6, ls=":", label="Eq. 10 raw sum 35 deg/s")
     ax[2].set_ylabel("OF [deg/s]")
     ax[3].plot(s.t_cmd, s.fx, label="F_x (u_f)")
     ax[3].plot(s.t_cmd, s.fy, label="F_y (u_s)")

@@ -991,7 +991,8 @@ def draw_figures(out: Path, groups: dict[str, list[Flight]], quick: bool) -> lis
     paths.append(_time_panel(
         out, "fig3f.png", "Fig. 3f: omega_15 + omega_-15 (LMS readings)",
         [(s.t_of, np.degrees(s.of[:, L15] + s.of[:, R15]), "omega_15 + omega_-15", "C0-")],
-        "OF [deg/s]", [(35.0, "threshold 35 deg/s")], times,
+        "OF [deg/s]", [(17.5, "trigger: 1/TTC = 35 deg/s"), (35.0, "Eq. 10 raw sum 35 deg/s")],
+        times,
         paper_points=[(6.6, 35.0), (10.0, 35.0)]))
     paths.append(_time_panel(
         out, "fig3g.png", "Fig. 3g: control signals",
