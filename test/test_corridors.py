@@ -3,29 +3,16 @@ seeds, and corridors the paper did not fly (held out of the calibration)."""
 
 from __future__ import annotations
 
-import importlib.util
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
-from functools import cache
-from pathlib import Path
 
 import pytest
 
 from hovercraft_sim.flight import fly
-from hovercraft_sim.robustness import default_duration
+from hovercraft_sim.robustness import default_duration, make_worlds_module
 from hovercraft_sim.world import load_world
 
-REPO = Path(__file__).resolve().parents[1]
 SEEDS = (0, 1, 2, 3, 4)
-
-
-@cache
-def generator():
-    spec = importlib.util.spec_from_file_location("make_worlds", REPO / "worlds" / "make_worlds.py")
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
 
 
 def _fly(job: tuple[str, int, int]) -> tuple[str, int, int, str]:
@@ -52,7 +39,7 @@ def fly_all(names: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, i
 def test_every_paper_start_exits_under_five_seeds() -> None:
     """Section 4 reports no collision: all 55 starts of its figures (and the U-turn's) exit,
     none collides or times out, for each of 5 noise seeds (275 flights)."""
-    names = generator().PAPER_WORLDS
+    names = make_worlds_module().PAPER_WORLDS
     results = fly_all(names, SEEDS)
     assert len(results) == 55 * len(SEEDS)
     failed = [r for r in results if r[3] != "exited"]
@@ -67,7 +54,7 @@ def test_every_paper_start_exits_under_five_seeds() -> None:
 def test_corridors_the_paper_did_not_fly_are_flown_too() -> None:
     """Other widths (0.9, 1.5 m), turn angles (60 deg bends), turn orders (right first) and a
     T-junction, never seen by the calibration: at least 95 % of their starts exit in each."""
-    names = generator().GENERALITY_WORLDS
+    names = make_worlds_module().GENERALITY_WORLDS
     results = fly_all(names, (0,))
     shares = {}
     for name in names:
