@@ -61,9 +61,8 @@ def params_with(changes: dict[str, object]):
             sim = _set(sim, key[4:], value)
         else:
             ap = _set(ap, key, value)
-    if "sim.hovercraft.thrusters.lift_fan_saccade" in changes:
-        ap = replace(ap, thrusters=sim.hovercraft.thrusters)
-    return sim, ap
+    # As load_params: the autopilot's thruster constants are the simulator's.
+    return sim, replace(ap, thrusters=sim.hovercraft.thrusters)
 
 
 def _fly(job) -> tuple[str, str, str]:

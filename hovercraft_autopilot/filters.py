@@ -57,6 +57,15 @@ class PIController:
         return min(self.hi, max(self.lo, self.gain * self.tau * error + self.integral))
 
 
+def lead_coefficients(gain: float, a: float, T: float, dt: float
+                      ) -> tuple[float, float, float, float]:
+    """Tustin coefficients (b_now, b_prev, a_now, a_prev) of K (1 + a T s) / (1 + T s) over a
+    step ``dt`` [s]: a_now y_k = b_now x_k + b_prev x_{k-1} - a_prev y_{k-1}."""
+    c = 2.0 / dt
+    aT = a * T
+    return gain * (aT * c + 1.0), gain * (1.0 - aT * c), T * c + 1.0, 1.0 - T * c
+
+
 class LeadFilter:
     """K (1 + a T s) / (1 + T s), Tustin-discretised (a > 1: phase lead)."""
 
@@ -83,12 +92,7 @@ class LeadFilter:
             self._x = x
             self._y = self.gain * x
             return self._y
-        c = 2.0 / dt
-        aT = self.a * self.T
-        b_now = self.gain * (aT * c + 1.0)
-        b_prev = self.gain * (1.0 - aT * c)
-        a_now = self.T * c + 1.0
-        a_prev = 1.0 - self.T * c
+        b_now, b_prev, a_now, a_prev = lead_coefficients(self.gain, self.a, self.T, dt)
         y = (b_now * x + b_prev * self._x - a_prev * self._y) / a_now
         self._x = x
         self._y = y

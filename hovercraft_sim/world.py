@@ -338,6 +338,25 @@ def _hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: floa
     return True
 
 
+def ray_segment_hits(wx: np.ndarray, wy: np.ndarray, c: np.ndarray, s: np.ndarray,
+                     ex: np.ndarray, ey: np.ndarray, length: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """Distances [m] along rays of direction (c, s) to wall segments starting at (wx, wy)
+    from the ray's origin with edge vector (ex, ey) and ``length``, broadcast over any leading
+    axes: inf where a ray misses a segment (a corner within ``_RAY_EPS`` is hit), and
+    cross(w, e), |e| times the origin's distance to each wall's line (for collinear rays)."""
+    cross_we = wx * ey - wy * ex  # |e| x distance of (x, y) to the wall's line
+    den = c * ey - s * ex  # cross(d, e)
+    snum = wx * s - wy * c  # cross(w, d)
+    sign = np.sign(den)
+    den = den * sign
+    tnum = cross_we * sign
+    snum = snum * sign
+    tol = den * _RAY_EPS
+    hit = (den > 1e-12 * length) & (tnum >= -tol) & (snum >= -tol) & (snum <= den + tol)
+    return np.divide(tnum, den, out=np.full(den.shape, np.inf), where=hit), cross_we
+
+
 class VectorWorld(World):
     """A world whose walls are zero-thickness polylines and polygons.
 
@@ -476,18 +495,7 @@ class VectorWorld(World):
         s = np.sin(ang).reshape(-1, 1)
         wx = self._ax - x
         wy = self._ay - y
-        ex = self._ex
-        ey = self._ey
-        cross_we = wx * ey - wy * ex  # |e| x distance of (x, y) to the wall's line
-        den = c * ey - s * ex  # cross(d, e)
-        snum = wx * s - wy * c  # cross(w, d)
-        sign = np.sign(den)
-        den = den * sign
-        tnum = cross_we * sign
-        snum = snum * sign
-        tol = den * _RAY_EPS
-        hit = (den > 1e-12 * self._len) & (tnum >= -tol) & (snum >= -tol) & (snum <= den + tol)
-        t = np.divide(tnum, den, out=np.full(den.shape, np.inf), where=hit)
+        t, cross_we = ray_segment_hits(wx, wy, c, s, self._ex, self._ey, self._len)
         dist = t.min(axis=1)
         collinear = np.abs(cross_we) <= 1e-9 * self._len
         if collinear.any():

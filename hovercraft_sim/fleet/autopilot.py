@@ -26,6 +26,7 @@ import numpy as np
 from hovercraft_autopilot.arbiter import paper_arbiter
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
+from hovercraft_autopilot.filters import lead_coefficients
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import (
@@ -122,12 +123,7 @@ class FleetLead(_State):
 
     def update(self, x: np.ndarray, dt: float, active: np.ndarray) -> np.ndarray:
         """:meth:`LeadFilter.update` of the crafts where ``active`` is True."""
-        c = 2.0 / dt
-        aT = self.a * self.T
-        b_now = self.gain * (aT * c + 1.0)
-        b_prev = self.gain * (1.0 - aT * c)
-        a_now = self.T * c + 1.0
-        a_prev = 1.0 - self.T * c
+        b_now, b_prev, a_now, a_prev = lead_coefficients(self.gain, self.a, self.T, dt)
         y = np.where(self.started, (b_now * x + b_prev * self.x - a_prev * self.y) / a_now,
                      self.gain * x)
         self.x = np.where(active, x, self.x)

@@ -15,9 +15,7 @@ import math
 
 import numpy as np
 
-from hovercraft_sim.world import CONTACT_TOLERANCE, VectorWorld
-
-_RAY_EPS = 1e-9   # as hovercraft_sim.world._RAY_EPS
+from hovercraft_sim.world import _RAY_EPS, CONTACT_TOLERANCE, VectorWorld, ray_segment_hits
 
 
 class FleetWorld:
@@ -96,18 +94,7 @@ class FleetVectorWorld(FleetWorld):
         s = np.sin(angles)[:, :, None]
         wx = (self._ax - x[:, None])[:, None, :]       # (N, 1, S)
         wy = (self._ay - y[:, None])[:, None, :]
-        ex = self._ex
-        ey = self._ey
-        cross_we = wx * ey - wy * ex
-        den = c * ey - s * ex
-        snum = wx * s - wy * c
-        sign = np.sign(den)
-        den = den * sign
-        tnum = cross_we * sign
-        snum = snum * sign
-        tol = den * _RAY_EPS
-        hit = (den > 1e-12 * self._len) & (tnum >= -tol) & (snum >= -tol) & (snum <= den + tol)
-        t = np.divide(tnum, den, out=np.full(den.shape, np.inf), where=hit)
+        t, cross_we = ray_segment_hits(wx, wy, c, s, self._ex, self._ey, self._len)
         dist = t.min(axis=2)
         collinear = (np.abs(cross_we) <= 1e-9 * self._len).any(axis=(1, 2))
         dist = np.maximum(dist, 0.0)
