@@ -65,6 +65,7 @@ from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
 from hovercraft_sim.flight import FlightResult
+from hovercraft_sim.recording import TOPICS, full_name
 
 NAMESPACE = "/hovercraft"
 #: (node name, module), in start order; the simulator starts last and stops first.
@@ -563,14 +564,19 @@ class FlightMonitor:
 
     def connected(self, recording: bool) -> bool:
         """Whether the graph shows every autopilot endpoint (and the recorder's)."""
-        endpoints = dict(AUTOPILOT_ENDPOINTS)
-        if recording:
-            endpoints["ground_truth/odom"] = (0, 2)       # the recorder and this monitor
-        for topic, (pubs, subs) in endpoints.items():
+        for topic, (pubs, subs) in AUTOPILOT_ENDPOINTS.items():
             full = f"{NAMESPACE}/{topic}"
             if self.node.count_publishers(full) < pubs or \
                     self.node.count_subscribers(full) < subs:
                 return False
+        if recording:
+            # The recorder by name: a count could be met by any other subscriber on the
+            # domain (a user's viewer, a test's probe) before the recorder has subscribed,
+            # and the bag would then miss the flight's first ticks.
+            for topic, _type, _qos in TOPICS:
+                subs = self.node.get_subscriptions_info_by_topic(full_name(topic, NAMESPACE))
+                if not any(info.node_name == RECORDER_NODE[0] for info in subs):
+                    return False
         return True
 
     def release(self, children: list[Child], deadline: float) -> None:

@@ -13,7 +13,6 @@ import json
 import math
 import os
 import shutil
-import statistics
 import subprocess
 import sys
 import time
@@ -29,7 +28,7 @@ from std_msgs.msg import String
 from hovercraft_sim import cli
 from hovercraft_sim.bag import BagError, BagReader, BagWriter, QosSpec, repair
 from hovercraft_sim.bag_cli import csv_name, export_csv
-from hovercraft_sim.player import Player, PlayOptions, parse_remaps, spacing_errors
+from hovercraft_sim.player import Player, PlayOptions, parse_remaps
 from hovercraft_sim.replay import replay_autopilot, replay_from_files
 
 NS = "/hovercraft"
@@ -511,9 +510,11 @@ def same_cdr(received: bytes, recorded: bytes) -> bool:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_play_into_subscribers_message_by_message(batch_bag: Path) -> None:
-    """Every message arrives, bytes equal, in order, spaced as recorded.  (At real speed:
-    at twice the speed a subscriber on a loaded machine falls more than the writer's
-    history of 10 messages behind on some topic, and reliable keep-last drops them.)"""
+    """Every message arrives, bytes equal, in order.  (At real speed: at twice the speed a
+    subscriber on a loaded machine falls more than the writer's history of 10 messages
+    behind on some topic, and reliable keep-last drops them.)  The pacing itself is tested
+    on a fake clock above (test_player_paces_by_log_time); its wall-clock spacing on a real
+    graph is a measurement, made by bench/bench_bags.py, not an assertion here."""
     from hovercraft_sim.graph import reserve_domain
 
     reader = BagReader(batch_bag)
@@ -538,19 +539,12 @@ def test_play_into_subscribers_message_by_message(batch_bag: Path) -> None:
     got = sub["got"]
     recorded = list(reader.raw_messages(list(topics)))
     assert len(got) == len(recorded), output
-    errors: list[float] = []
     for topic in topics:
-        mine = [(t, data) for name, t, data in got if name == topic]
-        theirs = [(log_ns, data) for name, log_ns, _p, data in recorded if name == topic]
+        mine = [data for name, _t, data in got if name == topic]
+        theirs = [data for name, _log_ns, _p, data in recorded if name == topic]
         assert len(mine) == len(theirs), topic
-        for (_, received), (_, sent) in zip(mine, theirs, strict=True):    # content, in order
+        for received, sent in zip(mine, theirs, strict=True):             # content, in order
             assert same_cdr(received, sent), topic
-        errors += spacing_errors([t for t, _ in theirs], [t for t, _ in mine], rate=1.0)
-    errors = sorted(abs(e) for e in errors)
-    median = statistics.median(errors)
-    p95 = errors[int(0.95 * len(errors))]
-    assert median < 0.002, (median, p95, errors[-1])
-    assert p95 < 0.05, (median, p95, errors[-1])
 
 
 @pytest.mark.ros
