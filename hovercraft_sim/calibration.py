@@ -29,16 +29,12 @@ from typing import Any
 
 import yaml
 
-from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_sim.errors import CalibrationError
 
 FAIL_WEIGHT = 20.0
 """Score of one flight that does not exit (more than all claims together can add)."""
 CLAIM_CAP = 3.0
 """Largest contribution of one claim (in tolerances)."""
-
-
-class CalibrationError(HovercraftError, ValueError):
-    """Bad calibration input (flags, base parameter file, missing optional dependency)."""
 
 
 @dataclass(frozen=True)
@@ -178,7 +174,7 @@ class Evaluation:
 def extra_seed_jobs(params_file: str, seeds: Sequence[int]) -> list:
     """The paper's start sets once per seed of ``seeds`` (each pose its own seed, so that no
     two flights share their noise with the reproduction's nominal flights)."""
-    from hovercraft_sim.reproduce import EXPERIMENTS, FlightJob
+    from hovercraft_sim.reproduce import EXPERIMENTS, ExperimentJob
 
     jobs = []
     for s in seeds:
@@ -188,8 +184,9 @@ def extra_seed_jobs(params_file: str, seeds: Sequence[int]) -> list:
             spec = exp.spec()
             poses = spec.load().start_sets[exp.start_set].poses
             for i, p in enumerate(poses):
-                jobs.append(FlightJob(exp.key, i, spec, (p.x, p.y, p.psi, p.psi_set),
-                                      10_000 * (s + 1) + i, exp.time_limit(), params_file))
+                jobs.append(ExperimentJob(spec, (p.x, p.y, p.psi, p.psi_set),
+                                          10_000 * (s + 1) + i, exp.time_limit(), params_file,
+                                          experiment=exp.key, index=i))
     return jobs
 
 
@@ -234,8 +231,9 @@ def held_out_exits(values: dict[str, float], workdir: Path, *,
                    progress: bool = False, tag: str = "held_out") -> dict[str, dict[str, int]]:
     """{world: {outcome: count}} of every start of every start set of ``worlds`` (corridors
     kept out of the search), once per seed."""
-    from hovercraft_sim.reproduce import FlightJob, fly_jobs
-    from hovercraft_sim.robustness import WorldSpec, default_duration
+    from hovercraft_sim.batch import WorldSpec
+    from hovercraft_sim.reproduce import ExperimentJob, fly_jobs
+    from hovercraft_sim.robustness import default_duration
 
     params = str(write_params(workdir / f"{tag}.yaml", base, values))
     jobs_: list = []
@@ -244,8 +242,9 @@ def held_out_exits(values: dict[str, float], workdir: Path, *,
         for ss in spec.load().start_sets.values():
             for i, p in enumerate(ss.poses):
                 for s in seeds:
-                    jobs_.append(FlightJob(w, i, spec, (p.x, p.y, p.psi, p.psi_set), s,
-                                           default_duration(w), params))
+                    jobs_.append(ExperimentJob(spec, (p.x, p.y, p.psi, p.psi_set), s,
+                                               default_duration(w), params, experiment=w,
+                                               index=i))
     out: dict[str, dict[str, int]] = {w: {} for w in worlds}
     for f in fly_jobs(jobs_, jobs=jobs, desc="held out", progress=progress):
         out[f.experiment][f.outcome] = out[f.experiment].get(f.outcome, 0) + 1
@@ -378,7 +377,7 @@ def markdown(report: dict[str, Any]) -> str:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """``hovercraft calibrate``."""
-    from hovercraft_sim.robustness import check_out_dir
+    from hovercraft_sim.args import check_out_dir
 
     out = Path(args.out)
     check_out_dir(out)

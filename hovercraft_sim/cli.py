@@ -1,11 +1,16 @@
 """The ``hovercraft`` command: fly, reproduce, inspect.
 
-Subcommands::
+Subcommands (``hovercraft SUBCOMMAND --help`` for each one's flags)::
 
+    hovercraft demo          the main job: the node graph flies Fig. 4d's start, recorded
     hovercraft run --world s_turn --start 0.5,0.35,45 [--duration S] [--seed N] [--out DIR]
     hovercraft run --world s_turn --scenario fig6a [--jobs N]
     hovercraft graph --world s_turn --start 0.5,0.35,45 [--mode lockstep|realtime]
-    hovercraft worlds
+    hovercraft worlds        the shipped worlds and their start sets
+    hovercraft bag info|plot|export|repair|play|replay-autopilot BAG
+    hovercraft reproduce [--out DIR] [--quick]          section 4, figure by figure
+    hovercraft robustness --world NAME [--n N]          a success map of start poses
+    hovercraft calibrate [--trials N]                   search the unknown parameters
 
 Degrees appear only here, at the user's edge (start headings); everything inside is SI.
 Exit status: 0 when every flight left its corridor through the exit, 1 when one collided,
@@ -17,122 +22,45 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_sim.args import (  # noqa: F401  (MAX_*: the limits users read here)
+    MAX_DURATION,
+    MAX_SEED,
+    check_duration,
+    check_out_dir,
+    check_seed,
+    make_start,
+    parse_start,
+)
+from hovercraft_sim.batch import FlightJob, Flown, WorldSpec, fly_many
+from hovercraft_sim.errors import UsageError
 
 EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-#: Largest |heading| accepted in --start [deg]; headings are wrapped to [-180, 180].
-MAX_HEADING_DEG = 360.0
-MAX_SEED = 2**31 - 1
-#: Longest flight [s]: one hour (360,000 control ticks; a flight log of about 1 GB).
-MAX_DURATION = 3600.0
 
 
-class UsageError(HovercraftError, ValueError):
-    """A command-line flag has a bad value."""
+@dataclass(frozen=True, kw_only=True)
+class RunJob(FlightJob):
+    """One flight of ``hovercraft run``: a batch job with the bag directory it is recorded
+    to (None: not recorded)."""
+
+    bag_dir: str | None = None
 
 
-def parse_start(text: str, flag: str = "--start"):
-    """'x,y,psi_deg[,psi_set_deg]' -> (x, y, psi, psi_set or None) in m and rad."""
-    parts = [p.strip() for p in text.split(",")]
-    if len(parts) not in (3, 4):
-        raise UsageError(f"{flag}: expected x,y,psi_deg[,setpoint_deg], got {text!r}")
-    try:
-        values = [float(p) for p in parts]
-    except ValueError as e:
-        raise UsageError(f"{flag}: {text!r} is not a list of numbers") from e
-    if not all(math.isfinite(v) for v in values):
-        raise UsageError(f"{flag}: {text!r} contains a non-finite number")
-    for name, value in zip(("psi_deg", "setpoint_deg"), values[2:], strict=False):
-        if not -MAX_HEADING_DEG <= value <= MAX_HEADING_DEG:
-            raise UsageError(f"{flag}: {name} {value:g} is not in [-{MAX_HEADING_DEG:g}, "
-                             f"{MAX_HEADING_DEG:g}] deg")
-    x, y, psi = values[0], values[1], _wrap(math.radians(values[2]))
-    psi_set = _wrap(math.radians(values[3])) if len(values) == 4 else None
-    return x, y, psi, psi_set
-
-
-def _wrap(angle: float) -> float:
-    """An angle [rad] in [-pi, pi] (the nodes' parameter range)."""
-    return math.remainder(angle, 2.0 * math.pi)
-
-
-def check_seed(seed: int, flag: str = "--seed") -> int:
-    """A noise seed in 0..2**31-1 (the simulator node's parameter range)."""
-    if not 0 <= seed <= MAX_SEED:
-        raise UsageError(f"{flag}: {seed!r} is not in 0..{MAX_SEED}")
-    return seed
-
-
-def check_duration(duration: float, flag: str = "--duration") -> float:
-    """A flight duration in (0, MAX_DURATION] s."""
-    if not (math.isfinite(duration) and 0 < duration <= MAX_DURATION):
-        raise UsageError(f"{flag}: {duration!r} must be a number of seconds in "
-                         f"(0, {MAX_DURATION:g}]")
-    return duration
-
-
-def make_start(world, x: float, y: float, psi: float, psi_set: float | None,
-               flag: str = "--start"):
-    """A StartPose checked against the world: inside its bounds, hull clear of the walls."""
-    from hovercraft_sim.dynamics import HovercraftParams
-    from hovercraft_sim.world import StartPose
-
-    if not world.in_bounds(x, y):
-        raise UsageError(f"{flag}: ({x:g}, {y:g}) m is outside world {world.name}'s bounds "
-                         f"{list(world.bounds)}")
-    hp = HovercraftParams()
-    if world.hull_collides(x, y, psi, hp.length, hp.width):
-        raise UsageError(f"{flag}: the hull at ({x:g}, {y:g}) m, {math.degrees(psi):g} deg "
-                         f"touches a wall of world {world.name}")
-    return StartPose(x, y, psi, world.corridor_axis if psi_set is None else psi_set)
-
-
-@dataclass(frozen=True)
-class FlightJob:
-    """One flight of a batch (picklable, for the process pool)."""
-
-    world: str
-    start: tuple[float, float, float, float]
-    seed: int
-    duration: float
-    bag_dir: str | None
-    params_file: str | None
-
-
-def run_job(job: FlightJob) -> dict:
-    """Fly one job (in a worker process); returns its JSON summary with the bag path."""
-    from hovercraft_sim.config import load_params
-    from hovercraft_sim.flight import fly
-    from hovercraft_sim.world import StartPose, load_world
-
-    world = load_world(job.world)
-    sim_params, ap_params = load_params(job.params_file)
-    result = fly(world, StartPose(*job.start), seed=job.seed, duration=job.duration,
-                 sim_params=sim_params, autopilot_params=ap_params,
-                 keep_log=job.bag_dir is not None)
+def run_summary(flown: Flown) -> dict:
+    """What ``hovercraft run`` keeps of a flown :class:`RunJob` (the batch engine's reducer,
+    in the worker): its JSON summary, its text summary and the bag it wrote."""
+    result, job = flown.result, flown.job
     out = result.as_dict()
     out["summary"] = result.summary()
     if job.bag_dir is not None:
         from hovercraft_sim.recording import write_flight_bag
 
-        out["bag"] = str(write_flight_bag(result, world, job.bag_dir, sim_params))
+        out["bag"] = str(write_flight_bag(result, flown.world, job.bag_dir, flown.sim_params))
     return out
-
-
-def check_out_dir(path: Path, flag: str = "--out") -> None:
-    """Fail before flying if the output directory cannot be written."""
-    probe = path if path.exists() else next((p for p in path.parents if p.exists()), Path("."))
-    if probe.exists() and not probe.is_dir():
-        raise UsageError(f"{flag}: {path} is not a directory ({probe} is a file)")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise UsageError(f"{flag}: {path} is not writable")
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -170,9 +98,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         bag = None
         if not args.no_record:
             bag = str(stem) if len(starts) == 1 else str(stem / f"{world.name}_{i:02d}")
-        jobs.append(FlightJob(str(args.world), start, args.seed, args.duration, bag,
-                              args.params))
-    results = _fly_all(jobs, args.jobs, progress=len(jobs) > 1 and not args.quiet)
+        jobs.append(RunJob(WorldSpec(source=str(args.world)), start, args.seed, args.duration,
+                           args.params, keep_log=bag is not None, bag_dir=bag))
+    # flight by flight (the reference runner), each flight on its own worker
+    results = fly_many(jobs, run_summary, workers=args.jobs, engine="scalar",
+                       progress=len(jobs) > 1 and not args.quiet)
     failed = 0
     for res in results:
         failed += res["outcome"] != "exited"
@@ -193,20 +123,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         plot_bag(results[0]["bag"], target)
         print(f"plot: {target}")
     return EXIT_OK if failed == 0 else EXIT_FLIGHT_FAILED
-
-
-def _fly_all(jobs: list[FlightJob], n_jobs: int | None, progress: bool) -> list[dict]:
-    """Fly jobs in parallel on the available cores, in order, with a progress bar."""
-    workers = min(len(jobs), n_jobs or os.cpu_count() or 1)
-    if workers <= 1:
-        results = [run_job(j) for j in jobs]
-        return results
-    from tqdm import tqdm
-
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        it = pool.map(run_job, jobs)
-        return list(tqdm(it, total=len(jobs), desc="flights", unit="flight",
-                         disable=not progress, file=sys.stderr))
 
 
 DEMO_WORLD = "lmaze_1.0"
@@ -260,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=cmd_run)
 
-    demo = sub.add_parser("demo", help="the main job: the node graph flies Fig. 3b, recorded")
+    demo = sub.add_parser("demo", help="the main job: the node graph flies Fig. 4d, recorded")
     demo.set_defaults(func=cmd_demo)
 
     worlds = sub.add_parser("worlds", help="list the shipped worlds")

@@ -10,7 +10,8 @@ from __future__ import annotations
 # hovercraft without the simulator; the simulator's errors derive from them.
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 
-__all__ = ["BagError", "HovercraftError", "ParameterError", "WorldError"]
+__all__ = ["BagError", "CalibrationError", "ClusterError", "GraphError", "HovercraftError",
+           "ParameterError", "RobustnessError", "UsageError", "WorldError"]
 
 
 class WorldError(HovercraftError, ValueError):
@@ -19,3 +20,23 @@ class WorldError(HovercraftError, ValueError):
 
 class BagError(HovercraftError):
     """A flight recording cannot be written or read."""
+
+
+class UsageError(HovercraftError, ValueError):
+    """A command-line flag has a bad value."""
+
+
+class RobustnessError(HovercraftError, ValueError):
+    """Bad input to a robustness map or a reproduction (the message names the flag)."""
+
+
+class CalibrationError(HovercraftError, ValueError):
+    """Bad calibration input (flags, base parameter file, missing optional dependency)."""
+
+
+class ClusterError(HovercraftError, ValueError):
+    """A bad ``--cluster`` value, or a cluster that cannot be reached."""
+
+
+class GraphError(HovercraftError):
+    """The graph could not be brought up or died before the flight ended."""

@@ -9,16 +9,17 @@ node graph, and the simulator is :class:`hovercraft_sim.simulator.Simulator`, th
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
-from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
+from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams, TickOutput
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import ns_to_seconds
-from hovercraft_sim.simulator import SimParams, Simulator
-
-OUTCOMES = ("exited", "collided", "left_world", "timed_out")
+from hovercraft_sim.dynamics import State
+from hovercraft_sim.simulator import SensorFrame, SimParams, Simulator
 
 
 @dataclass
@@ -92,66 +93,123 @@ class FlightResult:
         }
 
 
+class FlightObserver(Protocol):
+    """What a caller of :func:`fly` keeps of a flight, tick by tick.
+
+    ``after_step`` is called once per control tick, after the simulator has integrated it:
+    ``frame`` is what was sensed at the tick (its ``state`` the pose before the step),
+    ``out`` what the autopilot commanded, ``state`` the ground truth after the step (the
+    pose the contact check was made on).  An observer must not change any of them."""
+
+    def after_step(self, frame: SensorFrame, out: TickOutput, state: State) -> None:
+        """Keep what this observer wants of one tick."""
+
+
+#: The log's per-tick columns: name -> value of (frame, autopilot output), in this order.
+TICK_COLUMNS: dict[str, Callable[[SensorFrame, TickOutput], Any]] = {
+    "stamp_ns": lambda f, o: f.stamp_ns,
+    "t": lambda f, o: f.t,                      # minus the clock origin, by FlightLogger
+    "x": lambda f, o: f.state.x,
+    "y": lambda f, o: f.state.y,
+    "psi": lambda f, o: f.state.psi,
+    "v_f": lambda f, o: f.state.v_f,
+    "v_s": lambda f, o: f.state.v_s,
+    "r": lambda f, o: f.state.r,
+    "gyro": lambda f, o: f.yaw_rate,
+    "compass": lambda f, o: f.heading,
+    "setpoint": lambda f, o: o.setpoint,
+    "lock": lambda f, o: o.saccade_lock,
+    "u_f": lambda f, o: o.u_f,
+    "u_s": lambda f, o: o.u_s,
+    "u_psi": lambda f, o: o.u_psi,
+    "fx": lambda f, o: o.command.fx,
+    "fy": lambda f, o: o.command.fy,
+    "tz": lambda f, o: o.command.tz,
+    "lift_fan": lambda f, o: o.lift_fan,
+    "hl_tz": lambda f, o: o.heading_lock_tz,
+    "active": lambda f, o: o.arbitration.describe(),
+}
+#: The log's columns of each eye refresh: name -> value of (frame, autopilot output).
+OF_COLUMNS: dict[str, Callable[[SensorFrame, TickOutput], Any]] = {
+    "of_tick": lambda f, o: f.k,
+    "of": lambda f, o: f.of,
+    "of_status": lambda f, o: f.of_status,
+    "true_of": lambda f, o: f.true_of,
+    "distances": lambda f, o: f.distances,
+    "isi_u_f": lambda f, o: o.intersaccadic.u_f if o.intersaccadic else 0.0,
+    "isi_u_s": lambda f, o: o.intersaccadic.u_s if o.intersaccadic else 0.0,
+}
+
+
+class FlightLogger:
+    """The observer behind :class:`FlightLog`: every column of :data:`TICK_COLUMNS` at each
+    tick and of :data:`OF_COLUMNS` at each eye refresh; ``t`` counted from ``t0`` [s]."""
+
+    def __init__(self, t0: float) -> None:
+        self.t0 = t0
+        self._ticks: list[tuple] = []
+        self._refreshes: list[tuple] = []
+
+    def after_step(self, frame: SensorFrame, out: TickOutput, state: State) -> None:
+        """Append the tick's row (and the refresh's, if the eye refreshed)."""
+        self._ticks.append(tuple(get(frame, out) for get in TICK_COLUMNS.values()))
+        if frame.of is not None:
+            self._refreshes.append(tuple(get(frame, out) for get in OF_COLUMNS.values()))
+
+    def log(self) -> FlightLog:
+        """The columns as arrays (``active`` as a list of strings)."""
+        ticks = dict(zip(TICK_COLUMNS, zip(*self._ticks, strict=True), strict=False)) \
+            if self._ticks else {}
+        arrays: dict[str, Any] = {}
+        for name in TICK_COLUMNS:
+            column = list(ticks.get(name, ()))
+            arrays[name] = column if name == "active" else np.asarray(column)
+        if self._ticks:
+            arrays["t"] = np.asarray([t - self.t0 for t in ticks["t"]])
+        refreshes = dict(zip(OF_COLUMNS, zip(*self._refreshes, strict=True), strict=False)) \
+            if self._refreshes else {}
+        for name in OF_COLUMNS:
+            arrays[name] = np.asarray(list(refreshes.get(name, ())))
+        if not self._refreshes:
+            for name in ("of", "of_status", "true_of", "distances"):
+                arrays[name] = np.zeros((0, 8))
+        return FlightLog(**arrays)
+
+
 def fly(world, start, *, seed: int = 0, duration: float = 60.0,
         sim_params: SimParams | None = None, autopilot_params: AutopilotParams | None = None,
-        keep_log: bool = True, stop_at_outcome: bool = True) -> FlightResult:
+        keep_log: bool = True, stop_at_outcome: bool = True,
+        observers: Sequence[FlightObserver] = ()) -> FlightResult:
     """Fly ``start`` (a StartPose) in ``world`` until it exits, collides, leaves the world or
-    ``duration`` [s] runs out.  ``stop_at_outcome=False`` flies the whole duration whatever
+    ``duration`` [s] runs out.  ``keep_log`` keeps the :class:`FlightLog` (a
+    :class:`FlightLogger` among the observers); each of ``observers`` sees every tick (see
+    :class:`FlightObserver`).  ``stop_at_outcome=False`` flies the whole duration whatever
     happens (walls do not stop the craft): for benchmarks of the computing cost only."""
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
     pilot = Autopilot(start.psi_set, autopilot_params, 1.0 / sp.control_rate, t0=t0)
     n_ticks = round(duration * sp.control_rate)
-    cols: dict[str, list] = {k: [] for k in (
-        "stamp_ns", "t", "x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint",
-        "lock", "u_f", "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "active")}
-    of_cols: dict[str, list] = {k: [] for k in (
-        "of_tick", "of", "of_status", "true_of", "distances", "isi_u_f", "isi_u_s")}
+    logger = FlightLogger(t0) if keep_log else None
+    watching = ([logger] if logger is not None else []) + list(observers)
     path = 0.0
     outcome = "timed_out"
     for _ in range(n_ticks):
         frame = sim.sense()
         out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, frame.of)
         s = frame.state
-        if keep_log:
-            for key, val in (("stamp_ns", frame.stamp_ns), ("t", frame.t - t0), ("x", s.x),
-                             ("y", s.y), ("psi", s.psi), ("v_f", s.v_f), ("v_s", s.v_s),
-                             ("r", s.r), ("gyro", frame.yaw_rate), ("compass", frame.heading),
-                             ("setpoint", out.setpoint), ("lock", out.saccade_lock),
-                             ("u_f", out.u_f), ("u_s", out.u_s), ("u_psi", out.u_psi),
-                             ("fx", out.command.fx), ("fy", out.command.fy),
-                             ("tz", out.command.tz), ("lift_fan", out.lift_fan),
-                             ("hl_tz", out.heading_lock_tz),
-                             ("active", out.arbitration.describe())):
-                cols[key].append(val)
-            if frame.of is not None:
-                isi = out.intersaccadic
-                for key, val in (("of_tick", frame.k), ("of", frame.of),
-                                 ("of_status", frame.of_status), ("true_of", frame.true_of),
-                                 ("distances", frame.distances),
-                                 ("isi_u_f", isi.u_f if isi else 0.0),
-                                 ("isi_u_s", isi.u_s if isi else 0.0)):
-                    of_cols[key].append(val)
         x_prev, y_prev = s.x, s.y
         ended = sim.step(out.command, out.lift_fan)
         ns = sim.craft.state
         path += math.hypot(ns.x - x_prev, ns.y - y_prev)
+        for observer in watching:
+            observer.after_step(frame, out, ns)
         if ended is not None and stop_at_outcome:
             outcome = ended
             break
     if sim.outcome is not None:
         outcome = sim.outcome
     elapsed = sim.k / sp.control_rate
-    log = None
-    if keep_log:
-        arrays: dict = {k: np.asarray(v) for k, v in cols.items() if k != "active"}
-        arrays["active"] = cols["active"]
-        arrays.update({k: np.asarray(v) for k, v in of_cols.items()})
-        if not of_cols["of"]:
-            for k in ("of", "of_status", "true_of", "distances"):
-                arrays[k] = np.zeros((0, 8))
-        log = FlightLog(**arrays)
     return FlightResult(
         world=world.name,
         start=(start.x, start.y, start.psi, start.psi_set),
@@ -161,5 +219,5 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
         mean_speed=path / elapsed if elapsed > 0 else 0.0,
         min_wall_distance=sim.min_wall_distance,
         saccades=list(pilot.saccades.events),
-        log=log,
+        log=logger.log() if logger is not None else None,
     )

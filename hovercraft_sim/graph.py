@@ -60,10 +60,10 @@ from typing import IO, Any
 
 import yaml
 
-from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
+from hovercraft_sim.errors import GraphError, HovercraftError, UsageError
 from hovercraft_sim.flight import FlightResult
 from hovercraft_sim.recording import TOPICS, full_name
 
@@ -88,10 +88,6 @@ EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 #: Realtime mode: SCHED_FIFO priority of the control loop's nodes (see docs/benchmarks.md).
 RT_PRIORITY = 10
 _DOMAINS = range(1, 101)
-
-
-class GraphError(HovercraftError):
-    """The graph could not be brought up or died before the flight ended."""
 
 
 class Stopped(BaseException):
@@ -172,14 +168,12 @@ class RunPlan:
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
-    from hovercraft_sim.cli import UsageError
-
     return UsageError(f"{flag}: {message}")
 
 
 def plan_run(args: argparse.Namespace) -> RunPlan:
     """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
-    from hovercraft_sim.cli import (
+    from hovercraft_sim.args import (
         check_duration,
         check_out_dir,
         check_seed,

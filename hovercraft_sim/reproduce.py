@@ -34,19 +34,24 @@ from typing import Any
 import numpy as np
 
 from hovercraft_autopilot.facets import L15, L90, R15, R90
-from hovercraft_sim.robustness import (
-    FAILURE_KINDS,
-    RobustnessError,
+from hovercraft_sim.args import check_out_dir, positive_int
+from hovercraft_sim.batch import (
+    Chunk,
+    FlightJob,
+    Flown,
     WorldSpec,
-    _load_params,
-    check_out_dir,
-    corners_of,
+    check_cluster,
+    fly_chunk,
+    fly_many,
+    load_job_params,
+)
+from hovercraft_sim.classify import FAILURE_KINDS
+from hovercraft_sim.errors import RobustnessError
+from hovercraft_sim.robustness import (
     default_duration,
-    fly_classified,
     fly_maps,
     make_worlds_module,
     plan_map,
-    positive_int,
     write_map,
 )
 
@@ -168,19 +173,15 @@ def single_index(exp: Experiment, world, n_poses: int | None = None) -> int:
 # Flights
 
 
-@dataclass(frozen=True)
-class FlightJob:
-    """One flight of an experiment (picklable, for the process pool)."""
+@dataclass(frozen=True, kw_only=True)
+class ExperimentJob(FlightJob):
+    """One flight of an experiment: a batch job (flown with its log) with its experiment's
+    key and index (picklable)."""
 
     experiment: str
     index: int
-    world: WorldSpec
-    start: tuple[float, float, float, float]   #: x, y, psi, psi_set [m, m, rad, rad]
-    seed: int
-    duration: float
-    params_file: str | None = None
-    zeta_scale: float = 1.0
     keep_series: bool = False
+    keep_log: bool = True
 
 
 @dataclass
@@ -285,16 +286,17 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
     return m, reach
 
 
-def fly_job(job: FlightJob) -> Flight:
-    """Fly one job with the scalar runner, with its log, and reduce it to a :class:`Flight`
-    (the reference of :func:`fly_jobs`)."""
-    from hovercraft_sim.world import StartPose
+def fly_job(job: ExperimentJob) -> Flight:
+    """Fly one job with the scalar runner and reduce it to a :class:`Flight` (the
+    reference of :func:`fly_jobs`)."""
+    return flight_of(fly_chunk(Chunk((job,), engine="scalar"))[0])
 
-    world = job.world.load()
-    sim, ap = _load_params(job.params_file, job.zeta_scale)
-    r, kind, tracked = fly_classified(world, StartPose(*job.start), job.seed, job.duration,
-                                      sim, ap, corners_of(job.world), keep_log=True)
-    return reduce_flight(job, world, sim, r, kind, tracked.end_pose)
+
+def flight_of(flown: Flown) -> Flight:
+    """What the reproduction keeps of a flown :class:`ExperimentJob` (the batch engine's
+    reducer)."""
+    return reduce_flight(flown.job, flown.world, flown.sim_params, flown.result, flown.kind,
+                         flown.end_pose)
 
 
 def reduce_flight(job: FlightJob, world, sim, r, kind: str, end_pose) -> Flight:
@@ -323,68 +325,20 @@ def reduce_flight(job: FlightJob, world, sim, r, kind: str, end_pose) -> Flight:
     return flight
 
 
-#: most logged flights of one fleet chunk (a 90 s flight's log is about 1.5 MB)
-LOG_CHUNK = 100
+def fly_job_chunk(chunk: tuple[ExperimentJob, ...]) -> list[Flight]:
+    """Jobs of one world, parameter set and duration as one fleet chunk, each reduced as
+    :func:`fly_job` does (fewer than the engine's MIN_FLEET: flight by flight)."""
+    return fly_chunk(Chunk(tuple(chunk), flight_of))
 
 
-def fly_job_chunk(chunk: tuple[FlightJob, ...]) -> list[Flight]:
-    """Fly jobs of one world, parameter set and duration with the fleet engine, with their
-    logs, and reduce each as :func:`fly_job` does (fewer than the engine's MIN_FLEET:
-    flight by flight, which is faster)."""
-    from hovercraft_sim.fleet import fly_fleet
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-    from hovercraft_sim.robustness import STUCK_WINDOW, classify_end
-    from hovercraft_sim.world import StartPose
-
-    if len(chunk) < MIN_FLEET:
-        return [fly_job(j) for j in chunk]
-    j0 = chunk[0]
-    world = j0.world.load()
-    sim, ap = _load_params(j0.params_file, j0.zeta_scale)
-    hp = sim.hovercraft
-    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
-    flights = fly_fleet(world, [StartPose(*j.start) for j in chunk], [j.seed for j in chunk],
-                        duration=j0.duration, sim_params=sim, autopilot_params=ap,
-                        keep_tail=keep, keep_log=True)
-    out = []
-    for job, f in zip(chunk, flights, strict=True):
-        r = f.result
-        ages = [r.duration - (e.t - sim.clock_origin) for e in r.saccades]
-        kind = classify_end(r.outcome, world, f.end_pose, ages, f.recent_path,
-                            (hp.length, hp.width), corners_of(j0.world))
-        out.append(reduce_flight(job, world, sim, r, kind, f.end_pose))
-    return out
-
-
-def fly_jobs(jobs_list: Sequence[FlightJob], *, jobs: int | None = None,
+def fly_jobs(jobs_list: Sequence[ExperimentJob], *, jobs: int | None = None,
              cluster: str | None = None, desc: str = "flights",
              progress: bool = True) -> list[Flight]:
-    """:func:`fly_job` of every job, in order, flown by the fleet engine in chunks of one
-    world, parameter set and duration (on ``jobs`` processes or the Dask ``cluster``)."""
-    import os
-
-    from hovercraft_sim.fleet.cluster import run_chunks
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-
-    groups: dict[tuple, list[int]] = {}
-    for k, j in enumerate(jobs_list):
-        groups.setdefault((j.world, j.params_file, j.zeta_scale, j.duration), []).append(k)
-    workers = max(1, jobs or os.cpu_count() or 1)
-    chunks: list[list[int]] = []
-    for idx in groups.values():
-        if len(idx) < MIN_FLEET:        # flight by flight: one task per flight
-            chunks += [[k] for k in idx]
-            continue
-        size = max(MIN_FLEET, min(LOG_CHUNK, math.ceil(len(idx) / workers)))
-        chunks += [idx[k:k + size] for k in range(0, len(idx), size)]
-    tasks = [tuple(jobs_list[k] for k in c) for c in chunks]
-    flown = run_chunks(fly_job_chunk, tasks, [len(c) for c in chunks], jobs=jobs,
-                       cluster=cluster, desc=desc, progress=progress)
-    out: list[Flight | None] = [None] * len(jobs_list)
-    for c, flights in zip(chunks, flown, strict=True):
-        for k, f in zip(c, flights, strict=True):
-            out[k] = f
-    return out  # type: ignore[return-value]
+    """:func:`fly_job` of every job, in order, by the batch engine
+    (:func:`hovercraft_sim.batch.fly_many`: fleet chunks on ``jobs`` processes or the Dask
+    ``cluster``)."""
+    return fly_many(jobs_list, flight_of, workers=jobs, cluster=cluster, desc=desc,
+                    progress=progress)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -482,7 +436,7 @@ def quick_variants(variants: Sequence[Variant]) -> list[Variant]:
 
 
 def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant | None,
-              params_file: str | None, keep_series: bool) -> list[FlightJob]:
+              params_file: str | None, keep_series: bool) -> list[ExperimentJob]:
     """The flights of ``experiments`` (nominal, or under ``variant``)."""
     jobs = []
     for exp in experiments:
@@ -493,12 +447,12 @@ def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant |
         poses = world.start_sets[exp.start_set].poses
         for i in flight_indices(exp, len(poses), quick):
             p = poses[i % len(poses)]
-            jobs.append(FlightJob(exp.key, i, spec, (p.x, p.y, p.psi, p.psi_set), i,
-                                  exp.time_limit(),
-                                  variant.params_file(params_file) if variant is not None
-                                  else params_file,
-                                  variant.zeta_scale if variant is not None else 1.0,
-                                  keep_series))
+            jobs.append(ExperimentJob(spec, (p.x, p.y, p.psi, p.psi_set), i,
+                                      exp.time_limit(),
+                                      variant.params_file(params_file) if variant is not None
+                                      else params_file,
+                                      variant.zeta_scale if variant is not None else 1.0,
+                                      experiment=exp.key, index=i, keep_series=keep_series))
     return jobs
 
 
@@ -1316,7 +1270,7 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
     if sensitivity:
         if quick:
             variants = quick_variants(variants)
-        vjobs: list[tuple[str, FlightJob]] = []
+        vjobs: list[tuple[str, ExperimentJob]] = []
         for v in variants:
             exps = [e for e in v.experiments() if e in experiments]
             vjobs += [(v.key, j) for j in make_jobs(exps, quick, v, params_file, False)]
@@ -1382,7 +1336,7 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
             robustness[name] = {"n_runs": len(m.runs), "success_rate": m.success_rate,
                                 "totals": m.totals(), "json": js.name, "png": png.name}
         timing["robustness_s"] = round(time.perf_counter() - t1, 1)
-    sim, _ = _load_params(params_file, 1.0)
+    sim, _ = load_job_params(params_file)
     judged = [r for r in rep.rows if r["within"] is not None]
     report = {
         "paper": "Serres J R, Ruffier F (2015) J. Bionic Eng. 12(1):47-60, section 4",
@@ -1426,8 +1380,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.map_n is not None:
         positive_int("--map-n", args.map_n)
     if args.params is not None:
-        _load_params(args.params, 1.0)
-    from hovercraft_sim.fleet.cluster import check_cluster
+        load_job_params(args.params)
 
     check_cluster(args.cluster)
     progress = not args.quiet
@@ -1461,7 +1414,8 @@ def register(subparsers) -> None:
     p.add_argument("--params", help="parameter file (config/*.yaml format)")
     p.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
     p.add_argument("--map-n", type=int, default=None,
-                   help="least flights per robustness map (default 500; --quick: 12)")
+                   help="least flights per robustness map "
+                        f"(default 500; --quick: {QUICK_MAP_N})")
     p.add_argument("--no-maps", action="store_true", help="skip the robustness maps")
     p.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity runs")
     p.add_argument("--quiet", action="store_true", help="no progress output")

@@ -7,11 +7,11 @@ about the corridor axis, each with several noise seeds, and classifies every fli
 :data:`FAILURE_KINDS` entry from its own log (pose, heading set-point, saccade events), never
 from what the paper says should happen.
 
-Flights are flown by the fleet engine (:mod:`hovercraft_sim.fleet`) in chunks of one world,
-over ``os.cpu_count()`` processes or a Dask cluster (``--cluster``), with a tqdm progress bar
-per chunk on stderr.  They are flown without their log; the engine keeps the hull poses of
-the last 10 s, as a :class:`TrackedWorld` does for the scalar runner, which is all the
-classification needs.
+A map is a reducer over the batch engine (:mod:`hovercraft_sim.batch`): its flights are
+flown by the fleet engine in chunks of one world, over ``os.cpu_count()`` processes or a
+Dask cluster (``--cluster``), without their log; the engine keeps the hull poses of the last
+10 s (:class:`hovercraft_sim.classify.FlightTail`), which is all the classification
+(:mod:`hovercraft_sim.classify`) needs.
 
 Units are SI inside (m, rad, s); degrees only in the JSON's ``*_deg`` fields, the figure
 and the command line.
@@ -22,317 +22,37 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import sys
-from collections.abc import Callable, Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-from hovercraft_autopilot.errors import HovercraftError
-
-T = TypeVar("T")
-R = TypeVar("R")
-
-# ---------------------------------------------------------------------------------------------
-# Failure kinds
-
-#: Every kind a flight is classified into, in the order the rules are tried, with its meaning.
-FAILURE_KINDS: dict[str, str] = {
-    "exited": "exit reached, no collision (success)",
-    "salient_corner": "collision at a salient corner: a convex wall corner (the tip of an "
-                      "L-junction's inner corner, a baffle or a divider) within 2 cm of the hull",
-    "after_saccade": "collision after a saccade (misjudged incidence or turn): a saccade "
-                     "fired in the 3 s before contact",
-    "no_trigger": "collision without a saccade (no trigger): no saccade in the 3 s before "
-                  "contact",
-    "stuck": "stuck: timed out having moved less than 0.5 m in its last 10 s",
-    "timed_out": "timed out while still moving (slow or circling)",
-    "left_world": "left the world's bounds",
-}
-
-CORNER_TOLERANCE = 0.02
-"""[m] a salient corner this close to the hull at contact makes a 'salient_corner' collision:
-a collision is detected at the first control tick (10 ms) with the hull overlapping a wall,
-by then the hull has moved at most ~6 mm past first contact at 0.6 m/s; 2 cm also takes in a
-hull that brushed a wall next to the tip."""
-RECENT_SACCADE = 3.0
-"""[s] a saccade fired this long before a collision counts as its cause: longer than the
-minimum ISI (2.25 s) and than the heading lock's response time (Tr = 2.2 s, section 3.2.2),
-so the whole turn the saccade ordered, and the straight it launched, lie in the window."""
-STUCK_WINDOW = 10.0
-"""[s] window at the end of a timed-out flight over which 'stuck' is judged."""
-STUCK_PATH = 0.5
-"""[m] path shorter than this over :data:`STUCK_WINDOW` is 'stuck' (mean speed under
-0.05 m/s, a tenth of the steady 0.48 m/s of Eq. 6)."""
-SALIENT_EPS = 1e-6
-"""[rad] an angular sector must exceed pi by this much to make its corner salient."""
-
-
-class RobustnessError(HovercraftError, ValueError):
-    """Bad input to a robustness map or a reproduction (the message names the flag)."""
-
-
-@dataclass(frozen=True)
-class Corner:
-    """A wall vertex and the directions [rad] of the walls that leave it (sorted)."""
-
-    x: float
-    y: float
-    directions: tuple[float, ...]
-
-    def salient_from(self, px: float, py: float) -> bool:
-        """True if, seen from (px, py) [m], the walls around this vertex span less than 180
-        degrees, i.e. the corner points into the free space the point is in (a wall's free
-        end, an L-junction's inner corner seen from the corridor), not a concave corner."""
-        a = math.atan2(py - self.y, px - self.x)
-        dirs = self.directions
-        if len(dirs) == 0:
-            return False
-        if len(dirs) == 1:
-            return True
-        two_pi = 2.0 * math.pi
-        for k, lo in enumerate(dirs):
-            hi = dirs[(k + 1) % len(dirs)]
-            width = (hi - lo) % two_pi or two_pi
-            if (a - lo) % two_pi < width:
-                return width > math.pi + SALIENT_EPS
-        return False
-
-
-def wall_corners(world) -> list[Corner]:
-    """The vertices of a vector world's walls with the directions of every wall segment that
-    leaves them, including segments of other walls passing through them (so a baffle's root
-    on the tunnel wall is a T, not a free end).  A grid world has none (empty list)."""
-    segments = getattr(world, "segments", None)
-    walls = getattr(world, "walls", None)
-    if segments is None or walls is None:
-        return []
-    vertices: dict[tuple[float, float], None] = {}
-    for pts, _closed in walls:
-        for x, y in np.asarray(pts, dtype=float):
-            vertices[(round(float(x), 9), round(float(y), 9))] = None
-    seg = np.asarray(segments, dtype=float)
-    corners = []
-    for vx, vy in vertices:
-        dirs: list[float] = []
-        for x1, y1, x2, y2 in seg:
-            ex, ey = x2 - x1, y2 - y1
-            length2 = ex * ex + ey * ey
-            at1 = math.hypot(x1 - vx, y1 - vy) < 1e-9
-            at2 = math.hypot(x2 - vx, y2 - vy) < 1e-9
-            if at1:
-                dirs.append(math.atan2(ey, ex))
-            elif at2:
-                dirs.append(math.atan2(-ey, -ex))
-            else:
-                s = ((vx - x1) * ex + (vy - y1) * ey) / length2
-                if 0.0 < s < 1.0 and abs((vx - x1) * ey - (vy - y1) * ex) < 1e-9 * math.sqrt(
-                        length2):
-                    dirs.append(math.atan2(ey, ex))
-                    dirs.append(math.atan2(-ey, -ex))
-        uniq = sorted({round(d % (2.0 * math.pi), 12) for d in dirs})
-        corners.append(Corner(vx, vy, tuple(uniq)))
-    return corners
-
-
-def point_hull_distance(px: float, py: float, x: float, y: float, psi: float,
-                        length: float, width: float) -> float:
-    """Distance [m] from point (px, py) to the hull rectangle centred on (x, y), long axis
-    along ``psi`` [rad] (0 inside)."""
-    c, s = math.cos(psi), math.sin(psi)
-    dx, dy = px - x, py - y
-    u = c * dx + s * dy
-    v = -s * dx + c * dy
-    return math.hypot(max(abs(u) - 0.5 * length, 0.0), max(abs(v) - 0.5 * width, 0.0))
-
-
-def salient_corner_at(world, x: float, y: float, psi: float, length: float, width: float,
-                      corners: Sequence[Corner] | None = None) -> Corner | None:
-    """The salient corner (seen from the hull's centre) within :data:`CORNER_TOLERANCE` of
-    the hull at pose (x, y, psi), or None."""
-    for c in wall_corners(world) if corners is None else corners:
-        if point_hull_distance(c.x, c.y, x, y, psi, length, width) <= CORNER_TOLERANCE \
-                and c.salient_from(x, y):
-            return c
-    return None
-
-
-def classify_end(outcome: str, world, end_pose: tuple[float, float, float] | None,
-                 saccade_ages: Sequence[float], recent_path: float | None,
-                 hull: tuple[float, float] = (0.36, 0.21),
-                 corners: Sequence[Corner] | None = None) -> str:
-    """The :data:`FAILURE_KINDS` key of a flight from how it ended: its ``outcome``, its final
-    pose (x, y, psi) [m, m, rad], the time [s] from each of its saccades to its end, and the
-    path length [m] it covered over its last :data:`STUCK_WINDOW` (None if unknown).
-
-    Rules, in order: exited; left the world; timed out: 'stuck' if that path is under
-    :data:`STUCK_PATH`, else 'timed_out'; collided: 'salient_corner' if a salient corner is
-    within :data:`CORNER_TOLERANCE` of the final hull, else 'after_saccade' if a saccade fired
-    within :data:`RECENT_SACCADE` of the end, else 'no_trigger'."""
-    if outcome in ("exited", "left_world"):
-        return outcome
-    if outcome == "timed_out":
-        if recent_path is None:
-            raise RobustnessError("classify: a timed-out flight needs its recent path")
-        return "stuck" if recent_path < STUCK_PATH else "timed_out"
-    if outcome != "collided":
-        raise RobustnessError(f"classify: unknown outcome {outcome!r}")
-    if end_pose is None:
-        raise RobustnessError("classify: a collided flight needs its final pose")
-    x, y, psi = end_pose
-    if salient_corner_at(world, x, y, psi, hull[0], hull[1], corners) is not None:
-        return "salient_corner"
-    if any(age <= RECENT_SACCADE for age in saccade_ages):
-        return "after_saccade"
-    return "no_trigger"
-
-
-def classify(result, world, clock_origin: float = 1.0, hull: tuple[float, float] = (0.36, 0.21),
-             corners: Sequence[Corner] | None = None) -> str:
-    """:func:`classify_end` of a FlightResult from its log (a flight that did not exit needs
-    one): the final pose is the log's last row, one control period (a few mm) before the
-    end; ``clock_origin`` [s] is the simulated time of the first tick, on whose clock saccade
-    times are stamped."""
-    if result.outcome in ("exited", "left_world"):
-        return result.outcome
-    log = result.log
-    if log is None:
-        raise RobustnessError(f"classify: the {result.outcome} flight of {result.world} has no "
-                              "log")
-    t = np.asarray(log.t)
-    m = t >= t[-1] - STUCK_WINDOW if len(t) else np.zeros(0, bool)
-    path = float(np.sum(np.hypot(np.diff(np.asarray(log.x)[m]), np.diff(np.asarray(log.y)[m]))))
-    end = (float(log.x[-1]), float(log.y[-1]), float(log.psi[-1])) if len(t) else None
-    ages = [result.duration - (e.t - clock_origin) for e in result.saccades]
-    return classify_end(result.outcome, world, end, ages, path, hull, corners)
-
-
-class TrackedWorld:
-    """A world that remembers the hull poses the simulator checks for contact (one per
-    control tick, after each step), the last ``keep`` of them: a flight flown without its
-    log can then still be classified from where it ended and how far it went at the end.
-    Everything else is the wrapped world's."""
-
-    def __init__(self, world, keep: int) -> None:
-        from collections import deque
-
-        self._world = world
-        self.poses: deque[tuple[float, float, float]] = deque(maxlen=max(2, keep))
-
-    def hull_collides(self, x: float, y: float, psi: float, *args, **kwargs) -> bool:
-        """The wrapped world's answer; (x, y, psi) [m, m, rad] is remembered."""
-        self.poses.append((x, y, psi))
-        return self._world.hull_collides(x, y, psi, *args, **kwargs)
-
-    def __getattr__(self, name: str):
-        return getattr(self._world, name)
-
-    @property
-    def end_pose(self) -> tuple[float, float, float] | None:
-        """The last pose checked: the craft's pose at the end of the flight."""
-        return self.poses[-1] if self.poses else None
-
-    def recent_path(self) -> float:
-        """Path length [m] over the remembered poses."""
-        if len(self.poses) < 2:
-            return 0.0
-        xy = np.asarray(self.poses)[:, :2]
-        return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
-
-    def end_speed(self, period: float) -> float:
-        """Ground speed [m/s] over the last control ``period`` [s]."""
-        if len(self.poses) < 2:
-            return math.nan
-        (x0, y0, _), (x1, y1, _) = self.poses[-2], self.poses[-1]
-        return math.hypot(x1 - x0, y1 - y0) / period
-
-
-def fly_classified(world, start, seed: int, duration: float, sim_params, ap_params,
-                   corners: Sequence[Corner] | None = None, keep_log: bool = False):
-    """Fly ``start`` in ``world`` through a :class:`TrackedWorld` and classify the flight.
-    Returns (FlightResult, kind, TrackedWorld)."""
-    from hovercraft_sim.flight import fly
-
-    keep = math.ceil(STUCK_WINDOW * sim_params.control_rate) + 1
-    tracked = TrackedWorld(world, keep)
-    result = fly(tracked, start, seed=seed, duration=duration, sim_params=sim_params,
-                 autopilot_params=ap_params, keep_log=keep_log)
-    ages = [result.duration - (e.t - sim_params.clock_origin) for e in result.saccades]
-    hp = sim_params.hovercraft
-    kind = classify_end(result.outcome, world, tracked.end_pose, ages, tracked.recent_path(),
-                        (hp.length, hp.width), corners)
-    return result, kind, tracked
-
-
-# ---------------------------------------------------------------------------------------------
-# Worlds in worker processes
-
-
-@dataclass(frozen=True)
-class WorldSpec:
-    """A world a worker process can rebuild: a shipped world's name or a world file
-    (``source``), or the JSON text of a world dict (``data``, e.g. a geometry variant built by
-    ``make_worlds.build_world``)."""
-
-    source: str = ""
-    data: str = ""
-
-    @property
-    def label(self) -> str:
-        """A short name for messages."""
-        if self.data:
-            return json.loads(self.data).get("name", "world")
-        return self.source
-
-    def load(self):
-        """The world (cached per process)."""
-        return _load_world(self.source, self.data)
-
-
-@lru_cache(maxsize=64)
-def _load_world(source: str, data: str):
-    from hovercraft_sim.world import load_world, world_from_dict
-
-    if data:
-        return world_from_dict(json.loads(data))
-    return load_world(source)
-
-
-@lru_cache(maxsize=8)
-def _load_params(params_file: str | None, zeta_scale: float):
-    """(SimParams, AutopilotParams) of a parameter file (defaults if None), with the
-    surge/sway friction multiplied by ``zeta_scale``."""
-    from hovercraft_sim.config import load_params
-
-    sim, ap = load_params(params_file)
-    if zeta_scale != 1.0:
-        hp = sim.hovercraft
-        sim = replace(sim, hovercraft=replace(hp, zeta=hp.zeta * zeta_scale))
-    return sim, ap
-
-
-def run_parallel(fn: Callable[[T], R], items: Sequence[T], *, jobs: int | None = None,
-                 desc: str = "flights", progress: bool = True) -> list[R]:
-    """``[fn(item) for item in items]``, in order, on a process pool of ``jobs`` workers
-    (default ``os.cpu_count()``), with a tqdm bar on stderr."""
-    from tqdm import tqdm
-
-    items = list(items)
-    workers = max(1, min(len(items), jobs or os.cpu_count() or 1))
-    bar = dict(total=len(items), desc=desc, unit="flight", disable=not progress,
-               file=sys.stderr, leave=False)
-    if workers <= 1:
-        return [fn(i) for i in tqdm(items, **bar)]
-    from concurrent.futures import ProcessPoolExecutor
-
-    chunk = max(1, min(8, len(items) // (8 * workers)))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(tqdm(pool.map(fn, items, chunksize=chunk), **bar))
-
+from hovercraft_sim.args import check_out_dir, positive_int
+from hovercraft_sim.batch import (
+    Chunk,
+    FlightJob,
+    Flown,
+    WorldSpec,
+    check_cluster,
+    fly_many,
+    load_job_params,
+    plan_chunks,
+)
+from hovercraft_sim.classify import (  # noqa: F401  (re-exported: a map's kinds and rules)
+    CORNER_TOLERANCE,
+    FAILURE_KINDS,
+    RECENT_SACCADE,
+    STUCK_PATH,
+    STUCK_WINDOW,
+    Corner,
+    classify,
+    classify_end,
+    wall_corners,
+)
+from hovercraft_sim.errors import RobustnessError
 
 # ---------------------------------------------------------------------------------------------
 # The grid
@@ -467,18 +187,12 @@ def build_grid(world, n: int = 500, n_seeds: int = 3, heading_span: float = math
 # Flights of a map
 
 
-@dataclass(frozen=True)
-class MapJob:
-    """One flight of a map (picklable)."""
+@dataclass(frozen=True, kw_only=True)
+class MapJob(FlightJob):
+    """One flight of a map: a batch job with its cell (picklable)."""
 
-    world: WorldSpec
     i: int                      #: position index
     j: int                      #: heading index
-    start: tuple[float, float, float, float]   #: x, y, psi, psi_set [m, m, rad, rad]
-    seed: int
-    duration: float             #: [s]
-    params_file: str | None = None
-    zeta_scale: float = 1.0
 
 
 @dataclass
@@ -511,24 +225,13 @@ class MapRun:
                 "speed_end": num(self.speed_end, 4)}
 
 
-@lru_cache(maxsize=64)
-def corners_of(spec: WorldSpec) -> tuple[Corner, ...]:
-    """:func:`wall_corners` of a world spec (cached per process)."""
-    return tuple(wall_corners(spec.load()))
-
-
-def _fly_map_job(job: MapJob) -> MapRun:
-    from hovercraft_sim.world import StartPose
-
-    world = job.world.load()
-    sim, ap = _load_params(job.params_file, job.zeta_scale)
-    result, kind, tracked = fly_classified(world, StartPose(*job.start), job.seed,
-                                           job.duration, sim, ap, corners_of(job.world))
-    t_end = result.duration
-    ages = [t_end - (e.t - sim.clock_origin) for e in result.saccades]
-    end = tracked.end_pose or (math.nan, math.nan, math.nan)
-    return MapRun(job.i, job.j, job.seed, kind, result.outcome, t_end, end, len(result.saccades),
-                  min(ages) if ages else math.inf, tracked.end_speed(1.0 / sim.control_rate))
+def map_run(flown: Flown) -> MapRun:
+    """What a map keeps of a flown :class:`MapJob` (the batch engine's reducer)."""
+    r, job = flown.result, flown.job
+    ages = flown.saccade_ages
+    return MapRun(job.i, job.j, job.seed, flown.kind, r.outcome, r.duration,
+                  flown.end_pose or (math.nan, math.nan, math.nan), len(r.saccades),
+                  min(ages) if ages else math.inf, flown.end_speed)
 
 
 @dataclass
@@ -625,100 +328,29 @@ def plan_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
             if not grid.valid[i, j]:
                 continue
             for seed in grid.seeds:
-                jobs_list.append(MapJob(world, i, j, (x, y, float(psi), grid.line.axis), seed,
-                                        duration, params_file, zeta_scale))
+                jobs_list.append(MapJob(world, (x, y, float(psi), grid.line.axis), seed,
+                                        duration, params_file, zeta_scale, i=i, j=j))
     return RobustnessMap(w.name, grid, duration, [], n, params_file, zeta_scale), jobs_list
 
 
-@dataclass(frozen=True)
-class MapChunk:
-    """Flights of one map that share its world, parameters and duration: one task of the
-    fleet engine (picklable)."""
-
-    world: WorldSpec
-    params_file: str | None
-    zeta_scale: float
-    duration: float             #: [s]
-    jobs: tuple[MapJob, ...]
-    desc: str | None = None     #: progress bar text (None: no bar)
-    position: int = 0           #: progress bar line
-
-
-#: most flights of one chunk (the fleet engine's memory is about 10 kB per flight of a map)
-CHUNK_MAX = 1000
-
-
-def _fly_map_chunk(chunk: MapChunk) -> list[MapRun]:
-    """Fly a chunk with the fleet engine and classify each flight as :func:`_fly_map_job`
-    does (the same end pose, recent path and end speed as a TrackedWorld records); a chunk
-    of fewer than :data:`~hovercraft_sim.fleet.engine.MIN_FLEET` flights flight by flight."""
-    from hovercraft_sim.fleet import fly_fleet
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-    from hovercraft_sim.world import StartPose
-
-    if len(chunk.jobs) < MIN_FLEET:
-        return [_fly_map_job(j) for j in chunk.jobs]
-    world = chunk.world.load()
-    sim, ap = _load_params(chunk.params_file, chunk.zeta_scale)
-    hp = sim.hovercraft
-    keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
-    flights = fly_fleet(world, [StartPose(*j.start) for j in chunk.jobs],
-                        [j.seed for j in chunk.jobs], duration=chunk.duration, sim_params=sim,
-                        autopilot_params=ap, keep_tail=keep, progress=chunk.desc,
-                        position=chunk.position)
-    corners = corners_of(chunk.world)
-    runs = []
-    for job, f in zip(chunk.jobs, flights, strict=True):
-        r = f.result
-        ages = [r.duration - (e.t - sim.clock_origin) for e in r.saccades]
-        kind = classify_end(r.outcome, world, f.end_pose, ages, f.recent_path,
-                            (hp.length, hp.width), corners)
-        runs.append(MapRun(job.i, job.j, job.seed, kind, r.outcome, r.duration,
-                           f.end_pose or (math.nan, math.nan, math.nan), len(r.saccades),
-                           min(ages) if ages else math.inf, f.end_speed))
-    return runs
-
-
 def map_chunks(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], workers: int,
-               progress: bool = True) -> list[MapChunk]:
-    """The maps' flights cut into chunks of one world and parameter set each, at most
-    :data:`CHUNK_MAX` flights and about ``workers`` chunks per map (none smaller than the
-    fleet engine's MIN_FLEET but the last), in flight order."""
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-
-    chunks: list[MapChunk] = []
-    for m, js in plans:
-        size = max(MIN_FLEET, min(CHUNK_MAX, math.ceil(len(js) / max(1, workers))))
-        parts = [js[k:k + size] for k in range(0, len(js), size)]
-        for n, part in enumerate(parts):
-            j0 = part[0]
-            desc = (f"{m.world} {n + 1}/{len(parts)}" if len(parts) > 1 else m.world) \
-                if progress else None
-            chunks.append(MapChunk(j0.world, j0.params_file, j0.zeta_scale, j0.duration,
-                                   tuple(part), desc, len(chunks) % max(1, workers)))
-    return chunks
+               progress: bool = True) -> list[Chunk]:
+    """The maps' flights as the batch engine cuts them into fleet chunks (see
+    :func:`hovercraft_sim.batch.plan_chunks`)."""
+    return plan_chunks([j for _, js in plans for j in js], workers, reduce=map_run,
+                       progress=progress)
 
 
 def fly_maps(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], *, jobs: int | None = None,
              progress: bool = True, desc: str = "robustness", cluster: str | None = None,
              engine: str = "fleet") -> list[RobustnessMap]:
-    """Fly several planned maps and fill their runs: with the fleet engine (chunks of
-    flights on ``jobs`` local processes, or on the Dask ``cluster``: see
-    :mod:`hovercraft_sim.fleet.cluster`), or flight by flight with the scalar runner
-    (``engine="scalar"``, the reference) on one process pool with one progress bar."""
-    if engine == "scalar":
-        every = [j for _, js in plans for j in js]
-        runs = run_parallel(_fly_map_job, every, jobs=jobs, desc=desc, progress=progress)
-    elif engine == "fleet":
-        from hovercraft_sim.fleet.cluster import run_chunks
-
-        workers = max(1, jobs or os.cpu_count() or 1)
-        chunks = map_chunks(plans, workers, progress and cluster is None)
-        parts = run_chunks(_fly_map_chunk, chunks, [len(c.jobs) for c in chunks], jobs=jobs,
-                           cluster=cluster, desc=desc, progress=progress)
-        runs = [r for part in parts for r in part]
-    else:
-        raise RobustnessError(f"fly_maps: engine {engine!r} is neither 'fleet' nor 'scalar'")
+    """Fly several planned maps and fill their runs, with the batch engine
+    (:func:`hovercraft_sim.batch.fly_many`): the fleet engine on ``jobs`` local processes
+    or on the Dask ``cluster``, or flight by flight with the scalar runner
+    (``engine="scalar"``, the reference)."""
+    every = [j for _, js in plans for j in js]
+    runs = fly_many(every, map_run, workers=jobs, cluster=cluster, engine=engine, desc=desc,
+                    progress=progress)
     k = 0
     for m, js in plans:
         m.runs = runs[k:k + len(js)]
@@ -853,28 +485,9 @@ def default_duration(world_name: str) -> float:
     return max(60.0, 10.0 * math.ceil(length / DURATION_SPEED / 10.0))
 
 
-def check_out_dir(path: Path, flag: str = "--out") -> None:
-    """Fail before flying if ``path`` cannot be a writable directory."""
-    probe = path
-    while not probe.exists():
-        probe = probe.parent
-    if not probe.is_dir():
-        raise RobustnessError(f"{flag}: {path} is not a directory ({probe} is a file)")
-    if not os.access(probe, os.W_OK):
-        raise RobustnessError(f"{flag}: {path} is not writable")
-
-
-def positive_int(flag: str, value: int) -> int:
-    """``value`` if it is a positive int, else a RobustnessError naming ``flag``."""
-    if value < 1:
-        raise RobustnessError(f"{flag}: {value!r} must be a positive integer")
-    return value
-
-
 def cmd_robustness(args: argparse.Namespace) -> int:
     """``hovercraft robustness``: fly one map and write its PNG and JSON."""
     from hovercraft_sim.errors import WorldError
-    from hovercraft_sim.fleet.cluster import check_cluster
     from hovercraft_sim.world import load_world
 
     positive_int("--n", args.n)
@@ -889,7 +502,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     out = Path(args.out)
     check_out_dir(out)
     if args.params is not None:
-        _load_params(args.params, 1.0)        # validate before flying
+        load_job_params(args.params)          # validate before flying
     check_cluster(args.cluster)
     try:
         world = load_world(args.world)
@@ -939,10 +552,3 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_robustness)
     return p
-
-
-def kinds_table(totals: dict[str, int], n: int) -> Iterable[str]:
-    """Markdown rows 'kind | count | share' of a map's totals."""
-    for kind, count in totals.items():
-        share = 100.0 * count / n if n else math.nan
-        yield f"| {kind} | {count} | {share:.1f} % |"

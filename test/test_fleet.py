@@ -18,9 +18,10 @@ import pytest
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_sim.batch import fly_classified
+from hovercraft_sim.classify import STUCK_WINDOW
 from hovercraft_sim.fleet import fly_fleet
 from hovercraft_sim.flight import fly
-from hovercraft_sim.robustness import STUCK_WINDOW, fly_classified
 from hovercraft_sim.simulator import SimParams
 from hovercraft_sim.world import GridWorld, StartPose, load_world, rasterize, shipped_worlds
 
@@ -133,7 +134,7 @@ def test_a_grid_world_is_flown_through_its_scalar_queries() -> None:
 
 
 def test_the_end_of_the_track_is_what_the_classification_reads() -> None:
-    """End pose, recent path and end speed as robustness.TrackedWorld records them."""
+    """End pose, recent path and end speed as classify.FlightTail records them."""
     world = load_world("lmaze_1.0")
     sim, ap = SimParams(), AutopilotParams()
     keep = math.ceil(STUCK_WINDOW * sim.control_rate) + 1
@@ -165,7 +166,8 @@ def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
 
 
 def small_map(name: str, n: int = 48, duration: float = 20.0):
-    from hovercraft_sim.robustness import WorldSpec, plan_map
+    from hovercraft_sim.batch import WorldSpec
+    from hovercraft_sim.robustness import plan_map
 
     return plan_map(WorldSpec(source=name), n=n, n_seeds=1, duration=duration)
 

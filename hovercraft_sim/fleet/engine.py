@@ -44,7 +44,7 @@ MIN_FLEET = 24
 @dataclass
 class FleetFlight:
     """One flight of a fleet: the scalar runner's result (with its log if asked for) and
-    the end of its track, as :class:`hovercraft_sim.robustness.TrackedWorld` remembers it."""
+    the end of its track, as :class:`hovercraft_sim.classify.FlightTail` remembers it."""
 
     result: FlightResult
     end_pose: tuple[float, float, float] | None   #: last pose checked for contact [m, m, rad]
