@@ -21,6 +21,16 @@ from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import facet_topic
 from hovercraft_sim.recording import NAMESPACE, full_name
 
+INSTALL_HINT = "the live view needs foxglove-sdk: pip install 'saccadic_hovercraft[live]'"
+
+
+def foxglove_available() -> bool:
+    """Whether the foxglove-sdk package can be imported (the live view's optional extra)."""
+    import importlib.util
+
+    return importlib.util.find_spec("foxglove") is not None
+
+
 SHIPPED = Path(__file__).resolve().parents[1] / "config" / "foxglove_layout.json"
 
 

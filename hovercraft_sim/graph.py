@@ -230,7 +230,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         raise _usage("--plot", "needs the recording (drop --no-record)")
     live_port = None
     if getattr(args, "live", False):
-        from hovercraft_sim.live import INSTALL_HINT, foxglove_available
+        from hovercraft_sim.foxglove_layout import INSTALL_HINT, foxglove_available
 
         if not foxglove_available():
             raise _usage("--live", INSTALL_HINT)

@@ -36,6 +36,7 @@ from hovercraft_autopilot.messages import facet_topic
 from hovercraft_autopilot.nodes.common import LeanNode, run_node
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import QosSpec, _message_class, message_definition
+from hovercraft_sim.foxglove_layout import INSTALL_HINT
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, full_name
 from hovercraft_sim.tf import TF_TOPICS, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
 
@@ -46,7 +47,6 @@ STREAMED = ("walls", "ground_truth/odom", "ground_truth/transform", "facet_trans
             "saccade/active", "intersaccadic/cmd", "heading_lock/cmd", "cmd_wrench", "lift_fan",
             "thrust_arbiter/active", "sim/outcome")
 DIAGNOSTICS = ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSpec())
-INSTALL_HINT = "the live view needs foxglove-sdk: pip install 'saccadic_hovercraft[live]'"
 
 
 def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
@@ -70,13 +70,6 @@ def declarations(_values: Any = None) -> list[Declared]:
     """Every parameter of the node (what it declares)."""
     return [Declared(name, default, ParamSpec(description), read_only=True)
             for name, default, description in _PARAMETERS]
-
-
-def foxglove_available() -> bool:
-    """Whether the foxglove-sdk package can be imported."""
-    import importlib.util
-
-    return importlib.util.find_spec("foxglove") is not None
 
 
 class LiveViewNode(LeanNode):

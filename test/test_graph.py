@@ -202,9 +202,10 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
 def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
     with reserve_domain(None) as domain, ros_harness(domain) as h:
         env = ros_environment(domain, tmp_path)
-        arrivals: list[float] = []
+        arrivals: list[float] = []           # the readings' stamps [s], simulated time
         h.probe.create_subscription(Range, "/eye/left_15",
-                                    lambda m: arrivals.append(time.monotonic()), QOS_DEFAULT)
+                                    lambda m: arrivals.append(time_ns(m.header.stamp) / 1e9),
+                                    QOS_DEFAULT)
         imu = h.collect(Imu, "/imu", DEEP)
         proc = subprocess.Popen([sys.executable, "-m", "hovercraft_sim.nodes.simulator_node"],
                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
