@@ -131,8 +131,8 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """``hovercraft bag plot``: the figure code of the reproduction (Fig. 3 layout)."""
+    from hovercraft_autopilot.conventions import full_name
     from hovercraft_sim.plots import plot_series, read_series
-    from hovercraft_sim.recording import full_name
 
     path = Path(args.bag)
     reader = BagReader(path)
@@ -328,7 +328,7 @@ def _non_negative(text: str) -> float:
 
 def register(subparsers: Any) -> None:
     """Add ``bag`` and its subcommands to the ``hovercraft`` parser."""
-    from hovercraft_sim.recording import NAMESPACE
+    from hovercraft_autopilot.conventions import NAMESPACE
     from hovercraft_sim.replay import DEFAULT_TOLERANCE
 
     bag = subparsers.add_parser("bag", help="inspect, plot, export, repair, play and replay bags",

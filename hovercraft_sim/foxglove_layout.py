@@ -17,9 +17,18 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from hovercraft_autopilot.conventions import (
+    CMD_WRENCH,
+    COMPASS,
+    DIAGNOSTICS,
+    HEADING_SETPOINT,
+    NAMESPACE,
+    ODOM,
+    WALLS,
+    facet_topic,
+    full_name,
+)
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.messages import facet_topic
-from hovercraft_sim.recording import NAMESPACE, full_name
 
 INSTALL_HINT = "the live view needs foxglove-sdk: pip install 'saccadic_hovercraft[live]'"
 
@@ -41,8 +50,8 @@ def _t(topic: str) -> str:
 def series_paths() -> list[str]:
     """Every message path the layout plots (``/topic.field``)."""
     return ([f"{_t(facet_topic(n))}.range" for n in FACET_NAMES]
-            + [f"{_t('compass')}.vector.z", f"{_t('heading_setpoint')}.vector.z"]
-            + [f"{_t('cmd_wrench')}.wrench.{f}" for f in ("force.x", "force.y", "torque.z")])
+            + [f"{_t(COMPASS)}.vector.z", f"{_t(HEADING_SETPOINT)}.vector.z"]
+            + [f"{_t(CMD_WRENCH)}.wrench.{f}" for f in ("force.x", "force.y", "torque.z")])
 
 
 def build_layout() -> str:
@@ -58,8 +67,8 @@ def build_layout() -> str:
     scene = fl.ThreeDeePanel(title="world: walls, hull, facets", config=fl.ThreeDeeConfig(
         fixed_frame="world", follow_tf="world", follow_mode="follow-none",
         topics={
-            _t("walls"): fl.BaseRendererRosMarkerTopicSettings(visible=True),
-            _t("ground_truth/odom"): fl.BaseRendererPoseTopicSettings(visible=True),
+            _t(WALLS): fl.BaseRendererRosMarkerTopicSettings(visible=True),
+            _t(ODOM): fl.BaseRendererPoseTopicSettings(visible=True),
         },
         scene=fl.BaseRendererSceneSettings(transforms=fl.BaseRendererTransforms(
             show_label=True, axis_size=0.1))))
@@ -71,7 +80,7 @@ def build_layout() -> str:
                                             (paths[12], "tz")], "N, N m")
     diagnostics = fl.DiagnosticsSummaryPanel(title="diagnostics",
                                              config=fl.DiagnosticsSummaryConfig(
-                                                 topic_to_render="/diagnostics"))
+                                                 topic_to_render=DIAGNOSTICS))
     layout = fl.Layout(content=fl.SplitContainer(direction="row", items=[
         fl.SplitItem(proportion=3, content=scene),
         fl.SplitItem(proportion=2, content=fl.SplitContainer(direction="column", items=[

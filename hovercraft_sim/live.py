@@ -30,23 +30,41 @@ from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 
+from hovercraft_autopilot.conventions import (
+    ARBITER_ACTIVE,
+    CMD_WRENCH,
+    COMPASS,
+    DIAGNOSTICS,
+    FACET_TRANSFORMS,
+    HEADING_LOCK_CMD,
+    HEADING_SETPOINT,
+    INTERSACCADIC_CMD,
+    LIFT_FAN,
+    ODOM,
+    OUTCOME,
+    SACCADE_ACTIVE,
+    TRANSFORM,
+    TRANSFORM_TYPE,
+    WALLS,
+    facet_topic,
+    full_name,
+)
 from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.messages import facet_topic
 from hovercraft_autopilot.nodes.common import LeanNode, run_node
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import QosSpec, _message_class, message_definition
 from hovercraft_sim.foxglove_layout import INSTALL_HINT
-from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, full_name
-from hovercraft_sim.tf import TF_TOPICS, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS
+from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr
 
 #: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
 #: global /diagnostics.
-STREAMED = ("walls", "ground_truth/odom", "ground_truth/transform", "facet_transforms",
-            *(facet_topic(n) for n in FACET_NAMES), "compass", "heading_setpoint",
-            "saccade/active", "intersaccadic/cmd", "heading_lock/cmd", "cmd_wrench", "lift_fan",
-            "thrust_arbiter/active", "sim/outcome")
-DIAGNOSTICS = ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", QosSpec())
+STREAMED = (WALLS, ODOM, TRANSFORM, FACET_TRANSFORMS,
+            *(facet_topic(n) for n in FACET_NAMES), COMPASS, HEADING_SETPOINT,
+            SACCADE_ACTIVE, INTERSACCADIC_CMD, HEADING_LOCK_CMD, CMD_WRENCH, LIFT_FAN,
+            ARBITER_ACTIVE, OUTCOME)
+DIAGNOSTICS_TOPIC = (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", QosSpec())
 
 
 def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
@@ -54,7 +72,7 @@ def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
     ns = namespace.rstrip("/")
     by_name = {t: (msg_type, qos) for t, msg_type, qos in TOPICS}
     out = {full_name(t, ns) if ns else f"/{t}": by_name[t] for t in STREAMED}
-    out[DIAGNOSTICS[0]] = DIAGNOSTICS[1:]
+    out[DIAGNOSTICS_TOPIC[0]] = DIAGNOSTICS_TOPIC[1:]
     return out
 
 

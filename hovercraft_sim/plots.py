@@ -13,8 +13,17 @@ from pathlib import Path
 
 import numpy as np
 
+from hovercraft_autopilot.conventions import (
+    CMD_WRENCH,
+    HEADING_SETPOINT,
+    NAMESPACE,
+    ODOM,
+    OUTCOME,
+    WALLS,
+    facet_topic,
+    full_name,
+)
 from hovercraft_autopilot.facets import FACET_NAMES, L15, R15
-from hovercraft_sim.recording import full_name
 
 
 @dataclass
@@ -47,37 +56,37 @@ class FlightSeries:
         return self.t_sp[1:][steps > min_step]
 
 
-def read_series(bag_path: str | Path, namespace: str = "/hovercraft") -> FlightSeries:
+def read_series(bag_path: str | Path, namespace: str = NAMESPACE) -> FlightSeries:
     """Read the topics a plot needs from a bag directory or .mcap file."""
     from hovercraft_autopilot.messages import odom_yaw, stamp_seconds
     from hovercraft_sim.bag import BagReader
 
     reader = BagReader(bag_path)
     name = {t: full_name(t, namespace) for t in (
-        "ground_truth/odom", "heading_setpoint", "cmd_wrench", "walls", "sim/outcome")}
-    of_topics = {full_name(f"eye/{n}", namespace): i for i, n in enumerate(FACET_NAMES)}
+        ODOM, HEADING_SETPOINT, CMD_WRENCH, WALLS, OUTCOME)}
+    of_topics = {full_name(facet_topic(n), namespace): i for i, n in enumerate(FACET_NAMES)}
     wanted = [t for t in [*name.values(), *of_topics] if t in reader.topics]
     odom, sp, cmd = [], [], []
     of_rows: dict[float, list[float]] = {}
     s = FlightSeries()
     for topic, _log_ns, msg in reader.messages(wanted):
-        if topic == name["ground_truth/odom"]:
+        if topic == name[ODOM]:
             t = stamp_seconds(msg.header.stamp)
             p, tw = msg.pose.pose.position, msg.twist.twist.linear
             odom.append((t, p.x, p.y, odom_yaw(msg), tw.x, tw.y))
-        elif topic == name["heading_setpoint"]:
+        elif topic == name[HEADING_SETPOINT]:
             sp.append((stamp_seconds(msg.header.stamp), msg.vector.z))
-        elif topic == name["cmd_wrench"]:
+        elif topic == name[CMD_WRENCH]:
             w = msg.wrench
             cmd.append((stamp_seconds(msg.header.stamp), w.force.x, w.force.y, w.torque.z))
         elif topic in of_topics:
             row = of_rows.setdefault(stamp_seconds(msg.header.stamp), [math.nan] * 8)
             row[of_topics[topic]] = msg.range
-        elif topic == name["walls"]:
+        elif topic == name[WALLS]:
             for m in msg.markers:
                 pts = np.array([(q.x, q.y) for q in m.points])
                 (s.exits if m.ns == "exits" else s.walls).append(pts)
-        elif topic == name["sim/outcome"]:
+        elif topic == name[OUTCOME]:
             s.outcome = msg.data
     t0 = odom[0][0] if odom else 0.0
     if odom:

@@ -12,6 +12,27 @@ import datetime as _dt
 from pathlib import Path
 
 from hovercraft_autopilot import messages as msgs
+from hovercraft_autopilot.conventions import (
+    ARBITER_ACTIVE,
+    CLOCK,
+    CMD_WRENCH,
+    COMPASS,
+    FACET_TRANSFORMS,
+    GRAPH_TOPICS,
+    HEADING_LOCK_CMD,
+    HEADING_SETPOINT,
+    IMU,
+    INTERSACCADIC_CMD,
+    LIFT_FAN,
+    ODOM,
+    OUTCOME,
+    SACCADE_ACTIVE,
+    TRANSFORM,
+    WALLS,
+    Topic,
+    facet_topic,
+    full_name,
+)
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_sim.bag import BagWriter, QosSpec
@@ -21,44 +42,28 @@ from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams
 from hovercraft_sim.tf import (
     TF_TYPE,
-    TRANSFORM_TYPE,
     StaticTransforms,
     base_link_msg,
     facet_msgs,
     tf_message_cdr,
 )
 
-NAMESPACE = "/hovercraft"
 LATCHED = QosSpec(durability="transient_local", depth=1)
-FACETS_QOS = QosSpec(durability="transient_local", depth=8)
+
+
+def bag_qos(topic: Topic) -> QosSpec:
+    """The QoS a bag records for ``topic``: what its publisher offers."""
+    return QosSpec(durability="transient_local" if topic.latched else "volatile",
+                   depth=topic.depth)
+
 
 #: (relative topic, type, QoS) of every topic of the graph, in msg_conventions.md's order
-TOPICS: list[tuple[str, str, QosSpec]] = (
-    [("/clock", "rosgraph_msgs/msg/Clock", QosSpec())]
-    + [(msgs.facet_topic(n), "sensor_msgs/msg/Range", QosSpec()) for n in FACET_NAMES]
-    + [("imu", "sensor_msgs/msg/Imu", QosSpec()),
-       ("compass", "geometry_msgs/msg/Vector3Stamped", QosSpec()),
-       ("heading_setpoint", "geometry_msgs/msg/Vector3Stamped", QosSpec()),
-       ("saccade/active", "std_msgs/msg/Bool", QosSpec()),
-       ("intersaccadic/cmd", "geometry_msgs/msg/WrenchStamped", QosSpec()),
-       ("heading_lock/cmd", "geometry_msgs/msg/WrenchStamped", QosSpec()),
-       ("cmd_wrench", "geometry_msgs/msg/WrenchStamped", QosSpec()),
-       ("lift_fan", "std_msgs/msg/Float64", QosSpec()),
-       ("thrust_arbiter/active", "std_msgs/msg/String", LATCHED),
-       ("ground_truth/odom", "nav_msgs/msg/Odometry", QosSpec()),
-       ("ground_truth/transform", TRANSFORM_TYPE, QosSpec()),
-       ("facet_transforms", TRANSFORM_TYPE, FACETS_QOS),
-       ("walls", "visualization_msgs/msg/MarkerArray", LATCHED),
-       ("sim/outcome", "std_msgs/msg/String", LATCHED)])
+#: (:data:`hovercraft_autopilot.conventions.GRAPH_TOPICS` with the QoS of a bag)
+TOPICS: list[tuple[str, str, QosSpec]] = [(t.name, t.type, bag_qos(t)) for t in GRAPH_TOPICS]
 #: (global topic, type, QoS) of what a bag holds beside the graph's topics: the transforms
 #: of ``ground_truth/transform`` and ``facet_transforms`` as tf2 has them (hovercraft_sim.tf)
 TF_BAG_TOPICS: list[tuple[str, str, QosSpec]] = [("/tf", TF_TYPE, QosSpec()),
                                                  ("/tf_static", TF_TYPE, LATCHED)]
-
-
-def full_name(topic: str, namespace: str = NAMESPACE) -> str:
-    """Fully qualified name of a relative topic (``/clock`` stays global)."""
-    return topic if topic.startswith("/") else f"{namespace}/{topic}"
 
 
 def default_bag_dir(world_name: str, root: str | Path = "bags") -> Path:
@@ -82,10 +87,10 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
         for topic, msg_type, qos in (*TOPICS, *TF_BAG_TOPICS):
             bag.add_topic(names.get(topic, topic), msg_type, qos)
         stamps = [int(s) for s in log.stamp_ns]
-        bag.write(names["walls"], walls_marker_array(world, stamps[0]), stamps[0])
+        bag.write(names[WALLS], walls_marker_array(world, stamps[0]), stamps[0])
         facets = facet_msgs(stamps[0])
         for m in facets:
-            bag.write(names["facet_transforms"], m, stamps[0])
+            bag.write(names[FACET_TRANSFORMS], m, stamps[0])
         bag.write("/tf_static", StaticTransforms().add(facets), stamps[0])
         of_rows = {int(k): j for j, k in enumerate(log.of_tick)}
         gyro_var = sp.gyro_noise ** 2
@@ -96,32 +101,32 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
                 var = eye.variance(log.of[j])
                 for f in range(len(FACET_NAMES)):
                     lo, hi = bands[f]
-                    bag.write(names[msgs.facet_topic(FACET_NAMES[f])],
+                    bag.write(names[facet_topic(FACET_NAMES[f])],
                               msgs.range_msg(ns, f, log.of[j, f], dphis[f], lo, hi, var[f]), ns)
-            bag.write(names["imu"], msgs.imu_msg(ns, log.gyro[k], gyro_var), ns)
-            bag.write(names["compass"], msgs.yaw_msg(ns, log.compass[k]), ns)
-            bag.write(names["ground_truth/odom"],
+            bag.write(names[IMU], msgs.imu_msg(ns, log.gyro[k], gyro_var), ns)
+            bag.write(names[COMPASS], msgs.yaw_msg(ns, log.compass[k]), ns)
+            bag.write(names[ODOM],
                       msgs.odom_msg(ns, log.x[k], log.y[k], log.psi[k], log.v_f[k], log.v_s[k],
                                  log.r[k]), ns)
             transform = base_link_msg(ns, log.x[k], log.y[k], log.psi[k])
-            bag.write(names["ground_truth/transform"], transform, ns)
+            bag.write(names[TRANSFORM], transform, ns)
             bag.write("/tf", tf_message_cdr([transform]), ns)
-            bag.write(names["/clock"], msgs.clock_msg(ns), ns)
-            bag.write(names["saccade/active"], msgs.bool_msg(bool(log.lock[k])), ns)
-            bag.write(names["heading_setpoint"], msgs.yaw_msg(ns, log.setpoint[k]), ns)
-            bag.write(names["heading_lock/cmd"],
+            bag.write(names[CLOCK], msgs.clock_msg(ns), ns)
+            bag.write(names[SACCADE_ACTIVE], msgs.bool_msg(bool(log.lock[k])), ns)
+            bag.write(names[HEADING_SETPOINT], msgs.yaw_msg(ns, log.setpoint[k]), ns)
+            bag.write(names[HEADING_LOCK_CMD],
                       msgs.wrench_msg(ns, Command(0.0, 0.0, log.hl_tz[k])), ns)
             if log.active[k] != active_prev:
                 active_prev = log.active[k]
-                bag.write(names["thrust_arbiter/active"], msgs.string_msg(active_prev), ns)
-            bag.write(names["lift_fan"], msgs.float_msg(log.lift_fan[k]), ns)
-            bag.write(names["cmd_wrench"],
+                bag.write(names[ARBITER_ACTIVE], msgs.string_msg(active_prev), ns)
+            bag.write(names[LIFT_FAN], msgs.float_msg(log.lift_fan[k]), ns)
+            bag.write(names[CMD_WRENCH],
                       msgs.wrench_msg(ns, Command(log.fx[k], log.fy[k], log.tz[k])), ns)
             if j is not None:
                 th = sp.hovercraft.thrusters
-                bag.write(names["intersaccadic/cmd"],
+                bag.write(names[INTERSACCADIC_CMD],
                           msgs.wrench_msg(ns, Command(log.isi_u_f[j] * th.surge_gain,
                                                    log.isi_u_s[j] * th.sway_gain, 0.0)), ns)
         end_ns = stamps[-1] + sp.period_ns
-        bag.write(names["sim/outcome"], msgs.string_msg(result.outcome), end_ns)
+        bag.write(names[OUTCOME], msgs.string_msg(result.outcome), end_ns)
         return bag.finish()

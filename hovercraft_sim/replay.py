@@ -47,24 +47,36 @@ from pathlib import Path
 from typing import Any
 
 from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
+from hovercraft_autopilot.conventions import (
+    CMD_WRENCH,
+    COMPASS,
+    HEADING_LOCK_CMD,
+    HEADING_SETPOINT,
+    IMU,
+    INTERSACCADIC_CMD,
+    LIFT_FAN,
+    NAMESPACE,
+    SACCADE_ACTIVE,
+    facet_topic,
+    full_name,
+)
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.messages import facet_topic, read_imu, read_range, read_yaw, time_ns
+from hovercraft_autopilot.messages import read_imu, read_range, read_yaw, time_ns
 from hovercraft_autopilot.thrusters import to_command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
 from hovercraft_sim.bag import BagError, BagReader
-from hovercraft_sim.recording import NAMESPACE, full_name
 
 #: Default tolerance on every compared field [N, N m, rad, -].
 DEFAULT_TOLERANCE = 1e-9
 
 #: Outputs compared, in report order: (relative topic, field names).
 OUTPUTS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("heading_setpoint", ("vector.z",)),
-    ("saccade/active", ("data",)),
-    ("heading_lock/cmd", ("wrench.torque.z",)),
-    ("intersaccadic/cmd", ("wrench.force.x", "wrench.force.y")),
-    ("cmd_wrench", ("wrench.force.x", "wrench.force.y", "wrench.torque.z")),
-    ("lift_fan", ("data",)),
+    (HEADING_SETPOINT, ("vector.z",)),
+    (SACCADE_ACTIVE, ("data",)),
+    (HEADING_LOCK_CMD, ("wrench.torque.z",)),
+    (INTERSACCADIC_CMD, ("wrench.force.x", "wrench.force.y")),
+    (CMD_WRENCH, ("wrench.force.x", "wrench.force.y", "wrench.torque.z")),
+    (LIFT_FAN, ("data",)),
 )
 
 
@@ -214,13 +226,13 @@ class _Recorded:
 
 
 def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
-    name = {t: full_name(t, namespace) for t in ("compass", "imu")}
+    name = {t: full_name(t, namespace) for t in (COMPASS, IMU)}
     facets = {full_name(facet_topic(n), namespace): i for i, n in enumerate(FACET_NAMES)}
     outputs = {full_name(t, namespace): (t, fields) for t, fields in OUTPUTS}
     missing = [t for t in (*name.values(), *facets) if t not in reader.topics]
     if missing:
         raise BagError(f"{reader.path}: no {missing[0]!r} in bag: the autopilot's sensor "
-                       f"topics are {name['compass']}, {name['imu']} and "
+                       f"topics are {name[COMPASS]}, {name[IMU]} and "
                        f"{full_name('eye', namespace)}/* (see --namespace)")
     wanted = [*name.values(), *facets, *(t for t in outputs if t in reader.topics)]
     rec = _Recorded()
@@ -237,13 +249,13 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
                 continue
             row = rec.of.setdefault(time_ns(msg.header.stamp), [None] * len(FACET_NAMES))
             row[facets[topic]] = float(msg.range)
-        elif topic == name["compass"]:
+        elif topic == name[COMPASS]:
             value, _ = read_yaw(msg)
             if value is None:
                 drop(topic, "invalid reading")
                 continue
             rec.compass[time_ns(msg.header.stamp)] = float(msg.vector.z)
-        elif topic == name["imu"]:
+        elif topic == name[IMU]:
             value, _ = read_imu(msg)
             if value is None:
                 drop(topic, "invalid reading")
@@ -252,7 +264,7 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
         else:
             rel, fields = outputs[topic]
             values = tuple(_field(msg, f) for f in fields)
-            if rel in ("saccade/active", "lift_fan"):
+            if rel in (SACCADE_ACTIVE, LIFT_FAN):
                 rec.ordered.setdefault(rel, []).append(values)
             else:
                 rec.stamped.setdefault(rel, []).append((time_ns(msg.header.stamp), values))
@@ -284,16 +296,16 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
     rec = _read(reader, namespace, report)
     ticks = sorted(set(rec.compass) & set(rec.imu))
     for stamp in set(rec.compass) ^ set(rec.imu):
-        which = "imu" if stamp in rec.compass else "compass"
+        which = IMU if stamp in rec.compass else COMPASS
         key = f"tick at {ns_to_seconds(stamp):.3f} s: no {which} reading with its stamp"
         report.dropped[key] = report.dropped.get(key, 0) + 1
     if not ticks:
         raise BagError(f"{reader.path}: no compass and imu readings with the same stamp: "
                        "nothing to replay")
     if initial_setpoint is None:
-        recorded = rec.stamped.get("heading_setpoint")
+        recorded = rec.stamped.get(HEADING_SETPOINT)
         if not recorded:
-            raise BagError(f"{reader.path}: no {full_name('heading_setpoint', namespace)} to take "
+            raise BagError(f"{reader.path}: no {full_name(HEADING_SETPOINT, namespace)} to take "
                            "the initial set-point from (give one)")
         initial_setpoint = min(recorded)[1][0]
     report.initial_setpoint = initial_setpoint
@@ -322,17 +334,17 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         of = of_at.get(stamp)
         out = pilot.tick(ns_to_seconds(stamp), rec.imu[stamp], rec.compass[stamp],
                          None if of is None else of[1])
-        replayed["heading_setpoint"][stamp] = (out.setpoint,)
-        replayed["saccade/active"][stamp] = (float(out.saccade_lock),)
-        replayed["heading_lock/cmd"][stamp] = (out.heading_lock_tz,)
-        replayed["cmd_wrench"][stamp] = (out.command.fx, out.command.fy, out.command.tz)
-        replayed["lift_fan"][stamp] = (out.lift_fan,)
+        replayed[HEADING_SETPOINT][stamp] = (out.setpoint,)
+        replayed[SACCADE_ACTIVE][stamp] = (float(out.saccade_lock),)
+        replayed[HEADING_LOCK_CMD][stamp] = (out.heading_lock_tz,)
+        replayed[CMD_WRENCH][stamp] = (out.command.fx, out.command.fy, out.command.tz)
+        replayed[LIFT_FAN][stamp] = (out.lift_fan,)
         if of is not None and out.intersaccadic is not None:
             isi = to_command(out.intersaccadic.u_f, out.intersaccadic.u_s, 0.0, thrusters)
-            replayed["intersaccadic/cmd"][of[0]] = (isi.fx, isi.fy)
+            replayed[INTERSACCADIC_CMD][of[0]] = (isi.fx, isi.fy)
 
     # Unstamped outputs take the stamps of the stamped topic published with them.
-    partner = {"saccade/active": "heading_setpoint", "lift_fan": "cmd_wrench"}
+    partner = {SACCADE_ACTIVE: HEADING_SETPOINT, LIFT_FAN: CMD_WRENCH}
     for rel, fields in OUTPUTS:
         diff = TopicDiff(full_name(rel, namespace), fields)
         report.topics.append(diff)

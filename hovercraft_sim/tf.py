@@ -27,13 +27,13 @@ from dataclasses import dataclass, field
 
 from geometry_msgs.msg import TransformStamped
 
+from hovercraft_autopilot.conventions import FACET_TRANSFORMS, TRANSFORM
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_autopilot.messages import BASE_FRAME, WORLD_FRAME, to_time
 
 TF_TYPE = "tf2_msgs/msg/TFMessage"
-TRANSFORM_TYPE = "geometry_msgs/msg/TransformStamped"
 #: live topic (relative, TransformStamped) -> bag / live-view topic (global, TFMessage)
-TF_TOPICS = {"ground_truth/transform": "/tf", "facet_transforms": "/tf_static"}
+TF_TOPICS = {TRANSFORM: "/tf", FACET_TRANSFORMS: "/tf_static"}
 #: CDR encapsulation header: little-endian plain CDR
 _CDR_LE = b"\x00\x01\x00\x00"
 

@@ -10,8 +10,9 @@ from ros_harness import ros_harness
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Bool
 
+from hovercraft_autopilot.conventions import DIAGNOSTICS as TOPIC
 from hovercraft_autopilot.messages import clock_msg, wrench_msg
-from hovercraft_autopilot.nodes.diagnostics import QOS, TOPIC, Counter
+from hovercraft_autopilot.nodes.diagnostics import QOS, Counter
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_autopilot.thrusters import Command
 

@@ -34,9 +34,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Range
 
+from hovercraft_autopilot.conventions import CLOCK, facet_topic
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.facets import FACET_NAMES, N_FACETS
-from hovercraft_autopilot.messages import facet_topic, read_range, stamp_seconds, time_ns
+from hovercraft_autopilot.messages import read_range, stamp_seconds, time_ns
 from hovercraft_autopilot.params import Declared, ParamSpec, build, coerce, declared, flatten
 
 T = TypeVar("T")
@@ -193,7 +194,7 @@ def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
     timer: Any = None
 
     def check() -> None:
-        if node.count_publishers("/clock") < 1:
+        if node.count_publishers(CLOCK) < 1:
             return
         timer.cancel()
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])

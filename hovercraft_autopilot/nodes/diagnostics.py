@@ -21,9 +21,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hovercraft_autopilot.conventions import DIAGNOSTICS
 from hovercraft_autopilot.messages import to_time
 
-TOPIC = "/diagnostics"
 HARDWARE_ID = "hovercraft"
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -65,7 +65,7 @@ class DiagnosticsPublisher:
     def __init__(self, node: Node, counters: Sequence[Counter], period: float = 1.0) -> None:
         self._node = node
         self.counters = list(counters)
-        self._pub = node.create_publisher(DiagnosticArray, TOPIC, QOS)
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, QOS)
         self._name = node.get_fully_qualified_name().lstrip("/")
         node.create_timer(period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
@@ -88,7 +88,7 @@ class DiagnosticsCollector:
     def __init__(self, node: Node) -> None:
         self.latest: dict[str, DiagnosticStatus] = {}
         self.arrivals: dict[str, int] = {}     #: name -> number of statuses received
-        node.create_subscription(DiagnosticArray, TOPIC, self._on_array, QOS)
+        node.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_array, QOS)
 
     def _on_array(self, msg: Any) -> None:
         for status in msg.status:

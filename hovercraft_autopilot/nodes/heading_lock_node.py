@@ -25,6 +25,7 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import Imu
 
+from hovercraft_autopilot.conventions import COMPASS, HEADING_LOCK_CMD, HEADING_SETPOINT, IMU
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
 from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.common import (
@@ -106,10 +107,10 @@ class HeadingLockNode(LeanNode):
         self.last_ns: int | None = None
         self._last_msg: WrenchStamped | None = None
         self.unpaired = 0          #: ticks skipped for want of a gyro reading near enough
-        self.pub = self.create_publisher(WrenchStamped, "heading_lock/cmd", QOS_DEFAULT)
-        self.create_sensor_subscription(Imu, "imu", self._on_imu)
-        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
-        self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
+        self.pub = self.create_publisher(WrenchStamped, HEADING_LOCK_CMD, QOS_DEFAULT)
+        self.create_sensor_subscription(Imu, IMU, self._on_imu)
+        self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
+        self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
                                  QOS_DEFAULT)
 
     def _apply(self, config: HeadingLockConfig) -> None:
@@ -122,11 +123,11 @@ class HeadingLockNode(LeanNode):
     def _on_imu(self, m: Imu) -> None:
         value, reason = read_imu(m)
         if value is None:
-            self.guard.drop("imu", reason)
+            self.guard.drop(IMU, reason)
             return
         ns = time_ns(m.header.stamp)
         if self._gyro and ns <= self._gyro[-1][0]:
-            self.guard.drop("imu", f"stamp {ns_to_seconds(ns)!r} s is not newer than the last "
+            self.guard.drop(IMU, f"stamp {ns_to_seconds(ns)!r} s is not newer than the last "
                             "reading")
             return
         self._gyro.append((ns, value))
@@ -135,14 +136,14 @@ class HeadingLockNode(LeanNode):
     def _on_compass(self, m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)
         if value is None:
-            self.guard.drop("compass", reason)
+            self.guard.drop(COMPASS, reason)
             return
         self._store(time_ns(m.header.stamp), "heading", value)
 
     def _on_setpoint(self, m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)
         if value is None:
-            self.guard.drop("heading_setpoint", reason)
+            self.guard.drop(HEADING_SETPOINT, reason)
             return
         self._store(time_ns(m.header.stamp), "setpoint", value)
 

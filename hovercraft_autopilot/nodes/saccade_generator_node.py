@@ -26,6 +26,7 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Bool
 
+from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, SACCADE_ACTIVE
 from hovercraft_autopilot.messages import (
     bool_msg,
     read_yaw,
@@ -86,11 +87,11 @@ class SaccadeGeneratorNode(LeanNode):
         self._of_used = -math.inf
         self.last_ns: int | None = None
         self._last_out: tuple[tuple[Any, Any], ...] = ()
-        self.pub_active = self.create_publisher(Bool, "saccade/active", QOS_DEFAULT)
-        self.pub_setpoint = self.create_publisher(Vector3Stamped, "heading_setpoint",
+        self.pub_active = self.create_publisher(Bool, SACCADE_ACTIVE, QOS_DEFAULT)
+        self.pub_setpoint = self.create_publisher(Vector3Stamped, HEADING_SETPOINT,
                                                   QOS_DEFAULT)
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
-        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
+        self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
 
     def _apply(self, config: SaccadeConfig) -> None:
         """New thresholds take effect at the next reading."""
@@ -108,7 +109,7 @@ class SaccadeGeneratorNode(LeanNode):
     def _on_compass(self, m: Vector3Stamped) -> None:
         heading, reason = read_yaw(m)
         if heading is None:
-            self.guard.drop("compass", reason)
+            self.guard.drop(COMPASS, reason)
             return
         ns = time_ns(m.header.stamp)
         if ns == self.last_ns:          # the same reading again: answer as before
@@ -116,7 +117,7 @@ class SaccadeGeneratorNode(LeanNode):
                 pub.publish(msg)
             return
         if self.last_ns is not None and ns < self.last_ns:
-            self.guard.drop("compass", f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
+            self.guard.drop(COMPASS, f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
                             "newer than the last reading")
             return
         self.last_ns = ns

@@ -55,11 +55,12 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag import BagError, BagWriter, QosSpec, _message_class, message_definition
-from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir, full_name
-from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, TRANSFORM_TYPE, StaticTransforms, tf_message_cdr
+from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
+from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, StaticTransforms, tf_message_cdr
 
 #: Chunk size [bytes, uncompressed]: about one second of the graph's data (~170 kB/s).
 CHUNK_SIZE = 160 * 1024
