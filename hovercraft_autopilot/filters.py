@@ -9,6 +9,13 @@ so that a regulator fed at an irregular rate (the 12 Hz optic-flow sensors land 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, TypeVar
+
+if TYPE_CHECKING:
+    import numpy as np
+
+#: an angle [rad], or a NumPy array of them (the fleet engine's, one per craft)
+Angle = TypeVar("Angle", float, "np.ndarray")
 
 
 class PIController:
@@ -51,10 +58,6 @@ class PIController:
         else:
             self.integral = candidate
         return min(self.hi, max(self.lo, u))
-
-    def output(self, error: float) -> float:
-        """Output for input ``error`` without advancing the state."""
-        return min(self.hi, max(self.lo, self.gain * self.tau * error + self.integral))
 
 
 def lead_coefficients(gain: float, a: float, T: float, dt: float
@@ -99,6 +102,7 @@ class LeadFilter:
         return y
 
 
-def wrap_angle(angle: float) -> float:
-    """Wrap an angle [rad] into [-pi, pi)."""
+def wrap_angle(angle: Angle) -> Angle:
+    """Wrap an angle [rad] into [-pi, pi): (angle + pi) mod 2 pi - pi, the one wrap of the
+    package.  Elementwise on a NumPy array, with the same floats as on each element."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -41,6 +41,7 @@ import cmath
 import math
 from dataclasses import dataclass, field
 
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
 
@@ -50,7 +51,6 @@ TABLE_II_TAU = (0.07172, 0.09437, 0.1087, 0.1424, 0.1852, 0.1859, 0.1882)
 TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
 
 MASS = 0.857
-PAPER_TAU2 = 7.0
 #: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s); the
 #: default is the value that let the most flights of the paper's start sets through in the
 #: sweep of docs/model.md (0.3-0.6 kg/s best; 0.1224 kg/s: none), i.e. a surge time
@@ -182,6 +182,6 @@ class Hovercraft:
             v = v_new
             r = r_new
         v_f, v_s = v.real, v.imag
-        psi = (psi + math.pi) % (2.0 * math.pi) - math.pi
+        psi = wrap_angle(psi)
         s.x, s.y, s.psi, s.v_f, s.v_s, s.r = x, y, psi, v_f, v_s, r
         return s

@@ -18,11 +18,11 @@ Arrays have one entry per flight (shape (N,)); SI units as in the scalar module.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.thrusters import ThrusterParams
 from hovercraft_sim import dynamics as scalar
 from hovercraft_sim.dynamics import TABLE_II_LIFT, TABLE_II_TAU, HovercraftParams
@@ -183,5 +183,5 @@ def advance(s: FleetState, fx: np.ndarray, fy: np.ndarray, tz: np.ndarray,
     pos[1:, 0] = dx
     pos[1:, 1] = dy
     x, y = np.cumsum(pos, axis=0)[-1]
-    psi = (psi_seq[-1] + math.pi) % (2.0 * math.pi) - math.pi
+    psi = wrap_angle(psi_seq[-1])
     return FleetState(x, y, psi, v_re[-1], v_im[-1], r_seq[-1])

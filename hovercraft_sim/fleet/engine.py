@@ -24,9 +24,10 @@ import numpy as np
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import lms_readings, theoretical_of
-from hovercraft_sim.fleet.autopilot import FleetAutopilot, wrap_angle
+from hovercraft_sim.fleet.autopilot import FleetAutopilot
 from hovercraft_sim.fleet.dynamics import FleetState, advance
 from hovercraft_sim.fleet.world import fleet_world
 from hovercraft_sim.flight import FlightLog, FlightResult
@@ -174,8 +175,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
                 yaw_rate = yaw_rate + sp.gyro_noise * z[:, j]
                 j += 1
             if sp.compass_noise > 0.0:
-                heading = (heading + sp.compass_noise * z[:, j] + math.pi) \
-                    % (2.0 * math.pi) - math.pi
+                heading = wrap_angle(heading + sp.compass_noise * z[:, j])
         of = None
         if ref.eye_refreshes(k):
             dist = fw.raycast(s.x, s.y, s.psi[:, None] + AZIMUTHS, sp.eye.max_range)
@@ -318,4 +318,4 @@ def _recent(ring: np.ndarray, checked: int, size: int) -> float:
     return float(np.sum(ring[order]))
 
 
-__all__ = ["FleetFlight", "fly_fleet", "wrap_angle"]
+__all__ = ["FleetFlight", "fly_fleet"]
