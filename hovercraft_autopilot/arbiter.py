@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 
 from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.intersaccadic import INHIBIT_MODES
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import StampedBuffer
 
@@ -160,6 +161,18 @@ class ThrustArbiter:
                     sources[axis] = spec.name
         return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources, "",
                            engaged)
+
+
+def saccade_lock_priority(inhibit: str = "outputs") -> int:
+    """Priority of the saccade lock for the intersaccadic layer's ``inhibit`` mode
+    (:class:`~hovercraft_autopilot.intersaccadic.IntersaccadicParams`): above the
+    intersaccadic input (150 > 100) with ``outputs``, where the lock masks the regulator's
+    commands in the arbiter; below it (50) with a set-point mode, where the regulator itself
+    reacts to the lock through its set-points and its commands must pass."""
+    if inhibit not in INHIBIT_MODES:
+        raise ParameterError(f"intersaccadic inhibit: {inhibit!r} is not one of "
+                             f"{', '.join(INHIBIT_MODES)}")
+    return 150 if inhibit == "outputs" else 50
 
 
 def paper_arbiter(control_period: float = 0.01, of_period: float = 1.0 / 12.0,

@@ -23,15 +23,14 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from hovercraft_autopilot.arbiter import Arbitration, ThrustArbiter, paper_arbiter
-from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.arbiter import Arbitration, paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
 from hovercraft_autopilot.intersaccadic import (
     DualOFRegulator,
     IntersaccadicOutput,
     IntersaccadicParams,
 )
-from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeGenerator, SaccadeParams
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeGenerator, SaccadeParams, inhibited
 from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan_command, to_command
 from hovercraft_autopilot.timing import StampedBuffer
 
@@ -63,19 +62,11 @@ class TickOutput:
     intersaccadic: IntersaccadicOutput | None = None
 
 
-def inhibited(setpoint: float | None, heading: float | None, threshold: float) -> bool:
-    """The intersaccadic layer's clamp: |psi_set - psi| > threshold (True if unknown)."""
-    if setpoint is None or heading is None:
-        return True
-    return abs(wrap_angle(setpoint - heading)) > threshold
-
-
 class Autopilot:
     """Saccade generator, heading lock, intersaccadic regulator and arbiter, composed."""
 
     def __init__(self, initial_setpoint: float, params: AutopilotParams | None = None,
-                 control_period: float = 0.01, t0: float = 0.0,
-                 arbiter: ThrustArbiter | None = None) -> None:
+                 control_period: float = 0.01, t0: float = 0.0) -> None:
         """``initial_setpoint`` [rad]; ``control_period`` [s]; flight start ``t0`` [s]."""
         self.params = params or AutopilotParams()
         p = self.params
@@ -83,12 +74,8 @@ class Autopilot:
         self.saccades = SaccadeGenerator(initial_setpoint, p.saccade, t0)
         self.heading_lock = HeadingLock(p.heading_lock)
         self.intersaccadic = DualOFRegulator(p.intersaccadic)
-        # With the 'outputs' reading the saccade lock masks the intersaccadic commands in the
-        # arbiter (priority 150 > 100); with a set-point reading the regulator itself reacts
-        # to the lock, and the arbiter's lock sits below it (priority 50).
-        lock_priority = 150 if p.intersaccadic.inhibit == "outputs" else 50
-        self.arbiter = arbiter or paper_arbiter(control_period,
-                                                saccade_lock_priority=lock_priority)
+        self.arbiter = paper_arbiter(
+            control_period, saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
         self._of_used: float = -math.inf
         self._setpoints: StampedBuffer[float] = StampedBuffer()

@@ -9,7 +9,6 @@ a bad value, so that nothing invalid reaches a core.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -19,6 +18,7 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.facets import FACET_NAMES
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_autopilot.timing import NS_PER_S, stamp_to_seconds
 
@@ -29,11 +29,6 @@ WORLD_FRAME = "world"
 def facet_frame(name: str) -> str:
     """Frame id of a facet, e.g. ``facet_left_30``."""
     return f"facet_{name}"
-
-
-def facet_topic(name: str) -> str:
-    """Relative topic of a facet, e.g. ``eye/left_30``."""
-    return f"eye/{name}"
 
 
 def to_time(ns: int) -> Time:
@@ -178,7 +173,7 @@ def read_yaw(m: Vector3Stamped) -> tuple[float | None, str]:
         return None, f"vector.z {v!r} is not finite"
     if abs(v) > 4.0 * math.pi:
         return None, f"vector.z {v!r} rad is out of band (|yaw| > 4 pi)"
-    return (v + math.pi) % (2.0 * math.pi) - math.pi, ""
+    return wrap_angle(v), ""
 
 
 def read_wrench(m: WrenchStamped, limit: float = 1e3) -> tuple[Command | None, str]:
@@ -199,9 +194,3 @@ def read_float(m: Float64, lo: float, hi: float) -> tuple[float | None, str]:
         return None, f"data {v!r} not a finite value in [{lo}, {hi}]"
     return float(v), ""
 
-
-def of_vector(values: Sequence[float | None]) -> tuple[float, ...] | None:
-    """8 facet values in FACET_NAMES order, or None if any is missing."""
-    if len(values) != len(FACET_NAMES) or any(v is None for v in values):
-        return None
-    return tuple(float(v) for v in values)  # type: ignore[arg-type]

@@ -60,14 +60,15 @@ from typing import IO, Any
 
 import yaml
 
+from hovercraft_autopilot.arbiter import saccade_lock_priority
+from hovercraft_autopilot.conventions import AUTOPILOT_ENDPOINTS, GRAPH_TOPICS, NAMESPACE, full_name
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
 from hovercraft_sim.errors import GraphError, HovercraftError, UsageError
 from hovercraft_sim.flight import FlightResult
-from hovercraft_sim.recording import TOPICS, full_name
+from hovercraft_sim.simulator import DEADLINE_PATTERN
 
-NAMESPACE = "/hovercraft"
 #: (node name, module), in start order; the simulator starts last and stops first.
 AUTOPILOT_NODES = (
     ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node"),
@@ -78,12 +79,6 @@ AUTOPILOT_NODES = (
 SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
 RECORDER_NODE = ("recorder", "hovercraft_sim.nodes.recorder_node")
 LIVE_NODE = ("live_view", "hovercraft_sim.live")
-#: Endpoints the autopilot must show before the simulator starts: topic -> (pubs, subs).
-AUTOPILOT_ENDPOINTS = {
-    "heading_setpoint": (1, 2), "saccade/active": (1, 1), "heading_lock/cmd": (1, 1),
-    "intersaccadic/cmd": (1, 1), "cmd_wrench": (1, 0), "lift_fan": (1, 0),
-    "compass": (0, 3), "imu": (0, 1), "eye/left_15": (0, 2),
-}
 EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 #: Realtime mode: SCHED_FIFO priority of the control loop's nodes (see docs/benchmarks.md).
 RT_PRIORITY = 10
@@ -266,10 +261,7 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
                                              SaccadeParams().saccade_end_error)
     out["intersaccadic"]["saccade_end_error"] = float(end_error)
     inhibit = out["intersaccadic"].get("inhibit", IntersaccadicParams().inhibit)
-    from hovercraft_autopilot.nodes.thrust_arbiter_node import saccade_lock_priority
-
-    out["thrust_arbiter"]["locks.saccade.priority"] = saccade_lock_priority(
-        IntersaccadicParams(inhibit=inhibit))
+    out["thrust_arbiter"]["locks.saccade.priority"] = saccade_lock_priority(inhibit)
     thrusters = {k[len("hovercraft."):]: v for k, v in sim.items()
                  if k.startswith("hovercraft.thrusters.")}
     for name in ("intersaccadic", "heading_lock", "thrust_arbiter"):
@@ -567,7 +559,7 @@ class FlightMonitor:
             # The recorder by name: a count could be met by any other subscriber on the
             # domain (a user's viewer, a test's probe) before the recorder has subscribed,
             # and the bag would then miss the flight's first ticks.
-            for topic, _type, _qos in TOPICS:
+            for topic, *_ in GRAPH_TOPICS:
                 subs = self.node.get_subscriptions_info_by_topic(full_name(topic, NAMESPACE))
                 if not any(info.node_name == RECORDER_NODE[0] for info in subs):
                     return False
@@ -830,8 +822,6 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
 def _deadline_line(monitor: FlightMonitor, children: list[Child]) -> str:
     """The realtime summary line: missed deadlines (as the simulator counted them: periods
     it stepped without their own command), watchdog trips, scheduling."""
-    from hovercraft_sim.nodes.simulator_node import DEADLINE_PATTERN
-
     _seen, _periods, trips = monitor.deadline_report()
     simulator = next(c for c in children if c.name == SIMULATOR_NODE[0])
     found = DEADLINE_PATTERN.findall(simulator.log_path.read_text(errors="replace"))

@@ -15,13 +15,15 @@ This class is shared by the batch runner and the ``simulator`` ROS node.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
 
 from hovercraft_autopilot.errors import ParameterError
-from hovercraft_autopilot.facets import FACET_AZIMUTHS, L90, R90
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
@@ -125,8 +127,7 @@ class Simulator:
         if p.gyro_noise > 0.0:
             yaw_rate += p.gyro_noise * self._rng.standard_normal()
         if p.compass_noise > 0.0:
-            heading = (heading + p.compass_noise * self._rng.standard_normal() + math.pi) \
-                % (2.0 * math.pi) - math.pi
+            heading = wrap_angle(heading + p.compass_noise * self._rng.standard_normal())
         of = status = true_of = dist = None
         if self.eye_refreshes(self.k):
             dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
@@ -168,8 +169,14 @@ class Simulator:
         return self.outcome
 
 
-def lateral_distances(frame: SensorFrame) -> tuple[float, float]:
-    """(D_90, D_-90) [m]: ground-truth distance seen by the left and right lateral facets."""
-    if frame.distances is None:
-        return math.nan, math.nan
-    return float(frame.distances[L90]), float(frame.distances[R90])
+#: The realtime deadline line of the simulator node's log, as :func:`deadline_text` writes it
+#: and ``hovercraft graph`` reads it back: (missed periods, periods).
+DEADLINE_PATTERN = re.compile(r"realtime: (\d+) of (\d+) control periods missed")
+
+
+def deadline_text(missed: int, periods: int) -> str:
+    """The realtime deadline line of the simulator's log: ``missed`` of ``periods`` control
+    periods stepped without their own command."""
+    share = 100.0 * missed / periods if periods else 0.0
+    return (f"realtime: {missed} of {periods} control periods missed their deadline "
+            f"({share:.2f} %: stepped without their own command)")

@@ -24,7 +24,7 @@ from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
-from hovercraft_autopilot.autopilot import inhibited
+from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, INTERSACCADIC_CMD
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.common import (
@@ -40,7 +40,7 @@ from hovercraft_autopilot.nodes.common import (
     watch_parameters,
 )
 from hovercraft_autopilot.params import Declared, declared, spec_of
-from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_autopilot.saccade import SaccadeParams, inhibited
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
 
@@ -84,10 +84,10 @@ class IntersaccadicNode(LeanNode):
         self._headings: StampedBuffer[float] = StampedBuffer(64)
         self._pending: tuple[int, tuple[float, ...]] | None = None
         self._processed_ns: int | None = None
-        self.pub = self.create_publisher(WrenchStamped, "intersaccadic/cmd", QOS_DEFAULT)
-        self.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
+        self.pub = self.create_publisher(WrenchStamped, INTERSACCADIC_CMD, QOS_DEFAULT)
+        self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
                                  QOS_DEFAULT)
-        self.create_sensor_subscription(Vector3Stamped, "compass", self._on_compass)
+        self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self._last_msg: WrenchStamped | None = None
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
 
@@ -100,10 +100,10 @@ class IntersaccadicNode(LeanNode):
         self.config = config
 
     def _on_setpoint(self, m: Vector3Stamped) -> None:
-        self._store("heading_setpoint", self._setpoints, m)
+        self._store(HEADING_SETPOINT, self._setpoints, m)
 
     def _on_compass(self, m: Vector3Stamped) -> None:
-        self._store("compass", self._headings, m)
+        self._store(COMPASS, self._headings, m)
 
     def _store(self, topic: str, buffer: StampedBuffer[float], m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)

@@ -40,9 +40,23 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from std_msgs.msg import Bool, Float64, String
 
-from hovercraft_autopilot.arbiter import AXES, InputSpec, LockSpec, ThrustArbiter, paper_arbiter
+from hovercraft_autopilot.arbiter import (
+    AXES,
+    InputSpec,
+    LockSpec,
+    ThrustArbiter,
+    paper_arbiter,
+    saccade_lock_priority,
+)
+from hovercraft_autopilot.conventions import (
+    ARBITER_ACTIVE,
+    CMD_WRENCH,
+    HEADING_LOCK_CMD,
+    INTERSACCADIC_CMD,
+    LIFT_FAN,
+    SACCADE_ACTIVE,
+)
 from hovercraft_autopilot.errors import ParameterError
-from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.messages import (
     float_msg,
     read_wrench,
@@ -67,8 +81,8 @@ from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_f
 from hovercraft_autopilot.timing import ns_to_seconds
 
 #: Default topic of each input and lock of the paper's arbiter.
-DEFAULT_TOPICS = {"heading_lock": "heading_lock/cmd", "intersaccadic": "intersaccadic/cmd",
-                  "saccade": "saccade/active"}
+DEFAULT_TOPICS = {"heading_lock": HEADING_LOCK_CMD, "intersaccadic": INTERSACCADIC_CMD,
+                  "saccade": SACCADE_ACTIVE}
 
 CONTROL_PERIOD = ParamSpec("control period: the watchdog's period; the default heading-lock "
                            "timeout is 1.5 of it", "s", 1e-4, 1.0)
@@ -89,13 +103,6 @@ _LOCK_SPECS = {
     "timeout": ParamSpec("the lock expires when not refreshed for longer (0: never)", "s",
                          0.0, 3600.0),
 }
-
-
-def saccade_lock_priority(params: IntersaccadicParams | None = None) -> int:
-    """Default priority of the saccade lock, as in :class:`~hovercraft_autopilot.autopilot.
-    Autopilot`: above the intersaccadic input (150) when the lock clamps the regulator's
-    outputs, below it (50) when the regulator reacts to the lock through its set-points."""
-    return 150 if (params or IntersaccadicParams()).inhibit == "outputs" else 50
 
 
 @dataclass(frozen=True)
@@ -196,9 +203,9 @@ class ThrustArbiterNode(LeanNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_wall = self._steady.now()
         self.active = ""
-        self.pub_lift = self.create_publisher(Float64, "lift_fan", QOS_DEFAULT)
-        self.pub_cmd = self.create_publisher(WrenchStamped, "cmd_wrench", QOS_DEFAULT)
-        self.pub_active = self.create_publisher(String, "thrust_arbiter/active", QOS_LATCHED)
+        self.pub_lift = self.create_publisher(Float64, LIFT_FAN, QOS_DEFAULT)
+        self.pub_cmd = self.create_publisher(WrenchStamped, CMD_WRENCH, QOS_DEFAULT)
+        self.pub_active = self.create_publisher(String, ARBITER_ACTIVE, QOS_LATCHED)
         # Locks first, then the strict inputs: the executor serves subscriptions in creation
         # order, so a lock or an earlier strict command that arrived with a triggering
         # command is applied before it.

@@ -23,10 +23,10 @@ import math
 
 import numpy as np
 
-from hovercraft_autopilot.arbiter import paper_arbiter
+from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
-from hovercraft_autopilot.filters import lead_coefficients
+from hovercraft_autopilot.filters import lead_coefficients, wrap_angle
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import (
@@ -34,13 +34,9 @@ from hovercraft_autopilot.saccade import (
     SaccadeEvent,
     SaccadeParams,
     incidence_estimate,
+    saccade_lock,
 )
 from hovercraft_autopilot.thrusters import ThrusterParams
-
-
-def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """:func:`hovercraft_autopilot.filters.wrap_angle` of each angle [rad]."""
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def clip(lo, hi, u: np.ndarray) -> np.ndarray:
@@ -252,7 +248,7 @@ class FleetSaccades(_State):
             amplitude = side * p.turn_base - i_hat
             amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
             before = float(self.setpoint[i])
-            after = (before + amplitude + math.pi) % (2.0 * math.pi) - math.pi
+            after = wrap_angle(before + amplitude)
             self.setpoint[i] = after
             self.last_trigger[i] = t
             self.in_saccade[i] = True
@@ -262,8 +258,7 @@ class FleetSaccades(_State):
 
     def on_heading(self, heading: np.ndarray) -> np.ndarray:
         """Compass headings [rad]: the saccadic lock of each craft."""
-        self.in_saccade = np.abs(wrap_angle(self.setpoint - heading)) > \
-            self.params.saccade_end_error
+        self.in_saccade = saccade_lock(self.setpoint, heading, self.params.saccade_end_error)
         return self.in_saccade
 
 
@@ -295,8 +290,8 @@ class FleetAutopilot:
         self.saccades = FleetSaccades(setpoints, p.saccade, t0)
         self.heading_lock = FleetHeadingLock(n, p.heading_lock)
         self.intersaccadic = FleetIntersaccadic(n, p.intersaccadic)
-        lock_priority = 150 if p.intersaccadic.inhibit == "outputs" else 50
-        arbiter = paper_arbiter(control_period, saccade_lock_priority=lock_priority)
+        arbiter = paper_arbiter(
+            control_period, saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
         isi = arbiter.inputs["intersaccadic"]
         self._isi_timeout = isi.timeout
         self._isi_masked = isi.priority < arbiter.locks["saccade"].priority
@@ -365,8 +360,8 @@ class FleetAutopilot:
             if self._prev_t is None:
                 clamp = np.ones(len(lock), dtype=bool)
             else:
-                clamp = np.abs(wrap_angle(self._prev_setpoint - self._prev_heading)) > \
-                    p.saccade.saccade_end_error
+                clamp = saccade_lock(self._prev_setpoint, self._prev_heading,
+                                     p.saccade.saccade_end_error)
             isi_u_f, isi_u_s = self.intersaccadic.update(t, of, clamp)
             self.isi_out = (isi_u_f, isi_u_s)
             self._isi_t = t

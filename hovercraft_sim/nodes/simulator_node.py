@@ -39,7 +39,6 @@ S-turn in realtime with zero thrust: every sensor topic at its rate, like turtle
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -53,11 +52,24 @@ from sensor_msgs.msg import Imu, Range
 from std_msgs.msg import Float64, String
 from visualization_msgs.msg import MarkerArray
 
+from hovercraft_autopilot.conventions import (
+    CLOCK,
+    CMD_WRENCH,
+    COMPASS,
+    FACET_TRANSFORMS,
+    IMU,
+    INTERSACCADIC_CMD,
+    LIFT_FAN,
+    ODOM,
+    OUTCOME,
+    TRANSFORM,
+    WALLS,
+    facet_topic,
+)
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_autopilot.messages import (
     clock_msg,
-    facet_topic,
     imu_msg,
     odom_msg,
     range_msg,
@@ -83,7 +95,7 @@ from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
-from hovercraft_sim.simulator import SimParams, Simulator
+from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
 from hovercraft_sim.tf import base_link_msg, facet_msgs
 from hovercraft_sim.world import StartPose, World, load_world
 
@@ -196,16 +208,6 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
-DEADLINE_PATTERN = re.compile(r"realtime: (\d+) of (\d+) control periods missed")
-
-
-def deadline_text(missed: int, periods: int) -> str:
-    """The realtime deadline line of the simulator's log (parsed by ``hovercraft graph``)."""
-    share = 100.0 * missed / periods if periods else 0.0
-    return (f"realtime: {missed} of {periods} control periods missed their deadline "
-            f"({share:.2f} %: stepped without their own command)")
-
-
 class SimulatorNode(LeanNode):
     """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
 
@@ -245,23 +247,23 @@ class SimulatorNode(LeanNode):
         self._ready_at: float | None = None
         self.pub_eye = [self.create_publisher(Range, facet_topic(n), QOS_DEFAULT)
                         for n in FACET_NAMES]
-        self.pub_imu = self.create_publisher(Imu, "imu", QOS_DEFAULT)
-        self.pub_compass = self.create_publisher(Vector3Stamped, "compass", QOS_DEFAULT)
-        self.pub_odom = self.create_publisher(Odometry, "ground_truth/odom", QOS_DEFAULT)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", QOS_DEFAULT)
-        self.pub_walls = self.create_publisher(MarkerArray, "walls", QOS_LATCHED)
-        self.pub_tf = self.create_publisher(TransformStamped, "ground_truth/transform",
+        self.pub_imu = self.create_publisher(Imu, IMU, QOS_DEFAULT)
+        self.pub_compass = self.create_publisher(Vector3Stamped, COMPASS, QOS_DEFAULT)
+        self.pub_odom = self.create_publisher(Odometry, ODOM, QOS_DEFAULT)
+        self.pub_clock = self.create_publisher(ClockMsg, CLOCK, QOS_DEFAULT)
+        self.pub_walls = self.create_publisher(MarkerArray, WALLS, QOS_LATCHED)
+        self.pub_tf = self.create_publisher(TransformStamped, TRANSFORM,
                                             QOS_DEFAULT)
-        self.pub_tf_static = self.create_publisher(TransformStamped, "facet_transforms",
+        self.pub_tf_static = self.create_publisher(TransformStamped, FACET_TRANSFORMS,
                                                    QOS_FACETS)
-        self.pub_outcome = self.create_publisher(String, "sim/outcome", QOS_LATCHED)
-        self.sub_cmd = self.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd,
+        self.pub_outcome = self.create_publisher(String, OUTCOME, QOS_LATCHED)
+        self.sub_cmd = self.create_subscription(WrenchStamped, CMD_WRENCH, self._on_cmd,
                                                 QOS_DEFAULT)
-        self.sub_lift = self.create_subscription(Float64, "lift_fan", self._on_lift, QOS_DEFAULT)
+        self.sub_lift = self.create_subscription(Float64, LIFT_FAN, self._on_lift, QOS_DEFAULT)
         self._isi_ns: int | None = None
         self._eye_tick = False
         if c.mode == "lockstep" and c.wait_for_intersaccadic:
-            self.create_subscription(WrenchStamped, "intersaccadic/cmd", self._on_intersaccadic,
+            self.create_subscription(WrenchStamped, INTERSACCADIC_CMD, self._on_intersaccadic,
                                      QOS_DEFAULT)
         self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
         for m in facet_msgs(self.sim.stamp_ns(0)):
@@ -308,12 +310,12 @@ class SimulatorNode(LeanNode):
         self._n_wrench += 1
         cmd, reason = read_wrench(m)
         if cmd is None:
-            self.guard.drop("cmd_wrench", reason)
+            self.guard.drop(CMD_WRENCH, reason)
             return
         ns = time_ns(m.header.stamp)
         now = self.sim.stamp_ns()
         if ns > now:
-            self.guard.drop("cmd_wrench", f"stamp {ns_to_seconds(ns)!r} s is later than the "
+            self.guard.drop(CMD_WRENCH, f"stamp {ns_to_seconds(ns)!r} s is later than the "
                             f"simulated time {ns_to_seconds(now)!r} s")
             return
         if self._wrench is None or ns >= self._wrench[0]:
@@ -324,7 +326,7 @@ class SimulatorNode(LeanNode):
         self._n_lift += 1
         value, reason = read_float(m, 0.0, 1.0)
         if value is None:
-            self.guard.drop("lift_fan", reason)
+            self.guard.drop(LIFT_FAN, reason)
         self._lift = value
         self._try_lockstep()
 
@@ -486,7 +488,7 @@ class SimulatorNode(LeanNode):
     def _on_intersaccadic(self, m: WrenchStamped) -> None:
         cmd, reason = read_wrench(m)
         if cmd is None:
-            self.guard.drop("intersaccadic/cmd", reason)
+            self.guard.drop(INTERSACCADIC_CMD, reason)
             return
         ns = time_ns(m.header.stamp)
         self._isi_ns = ns if self._isi_ns is None else max(self._isi_ns, ns)
