@@ -25,10 +25,3 @@ N_FACETS = len(FACET_NAMES)
 # Indices, for readability in the cores.
 L15, R15, L30, R30, L45, R45, L90, R90 = range(N_FACETS)
 
-
-def facet_index(name: str) -> int:
-    """Index of a facet given its name (e.g. ``"right_30"``)."""
-    try:
-        return FACET_NAMES.index(name)
-    except ValueError as e:
-        raise KeyError(f"unknown facet {name!r}; expected one of {', '.join(FACET_NAMES)}") from e

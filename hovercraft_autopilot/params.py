@@ -63,25 +63,6 @@ def validate(obj: Any) -> None:
         check_value(owner, f.name, getattr(obj, f.name), spec_of(f))
 
 
-def from_mapping(cls: type[T], values: dict[str, Any], source: str = "") -> T:
-    """Build a parameter dataclass from a mapping, refusing unknown keys."""
-    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(values) - names)
-    if unknown:
-        where = f"{source}: " if source else ""
-        raise ParameterError(f"{where}{cls.__name__}: unknown parameter {unknown[0]!r}")
-    return cls(**values)
-
-
-def describe(cls: type) -> list[tuple[str, Any, ParamSpec]]:
-    """(name, default, spec) of every field, for documentation and ROS declaration."""
-    out = []
-    for f in dataclasses.fields(cls):
-        default = f.default if f.default is not dataclasses.MISSING else None
-        out.append((f.name, default, spec_of(f)))
-    return out
-
-
 def flatten(cls: type, prefix: str = "") -> list[tuple[str, Any, ParamSpec]]:
     """(dotted name, default, spec) of every leaf field, nested dataclasses expanded:
     ``SimParams`` gives ``control_rate``, ``hovercraft.zeta``, ``hovercraft.thrusters.k_t``...

@@ -76,11 +76,6 @@ def to_command(u_f: float, u_s: float, u_psi: float, p: ThrusterParams) -> Comma
     return Command(u_f * p.surge_gain, u_s * p.sway_gain, u_psi * p.yaw_gain)
 
 
-def to_signals(cmd: Command, p: ThrusterParams) -> tuple[float, float, float]:
-    """Forces and torque back to (u_f, u_s, u_psi) [-], before any saturation."""
-    return cmd.fx / p.surge_gain, cmd.fy / p.sway_gain, cmd.tz / p.yaw_gain
-
-
 def lift_fan_signal(u_f: float, p: ThrusterParams) -> float:
     """Table II: lift fan control signal [-] for a forward control signal ``u_f`` [-]."""
     return max(p.lift_fan_min, min(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
