@@ -1,0 +1,260 @@
+"""One home for each convention: the topic table, the angle wrap, the saccade lock and its
+priority, and the import graph (no cycle, no upward import, no tool importing a node)."""
+
+from __future__ import annotations
+
+import ast
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hovercraft_autopilot.arbiter import saccade_lock_priority
+from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
+from hovercraft_autopilot.conventions import GRAPH_TOPICS, NAMESPACE, full_name
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.intersaccadic import INHIBIT_MODES, IntersaccadicParams
+from hovercraft_autopilot.saccade import inhibited, saccade_lock
+from hovercraft_sim.fleet.autopilot import FleetAutopilot
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("hovercraft_autopilot", "hovercraft_sim")
+
+
+# --- the topic table ----------------------------------------------------------------------
+
+def documented_topics() -> dict[str, tuple[str, str]]:
+    """{topic: (type, rate column)} of msg_conventions.md's topic table, the 8 facets of
+    its eye row expanded."""
+    text = (ROOT / "msg_conventions.md").read_text()
+    table = text.split("## Topics", 1)[1].split("\n## ", 1)[0]
+    out: dict[str, tuple[str, str]] = {}
+    for line in table.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) < 6 or not cells[0].startswith("`"):
+            continue
+        names = re.findall(r"`([^`]+)`", cells[0])
+        if names[0].startswith("eye/"):
+            names = [f"eye/{n}" for n in re.findall(r"`(\w+_\d+)`", cells[0])]
+        for name in names:
+            out[name] = (cells[1], cells[4])
+    return out
+
+
+def test_the_topic_table_is_msg_conventions_table() -> None:
+    documented = documented_topics()
+    documented.pop("/diagnostics")        # published by diagnostics, not recorded
+    assert [t.name for t in GRAPH_TOPICS] == list(documented)
+    for topic in GRAPH_TOPICS:
+        msg_type, rate = documented[topic.name]
+        assert topic.type == msg_type, topic.name
+        assert topic.latched == ("latched" in rate), topic.name
+        depth = re.search(r"keep last (\d+)", rate)
+        assert topic.depth == (int(depth.group(1)) if depth else 1 if topic.latched else 10)
+
+
+def test_full_names_put_relative_topics_in_the_namespace() -> None:
+    assert NAMESPACE == "/hovercraft"
+    assert full_name("eye/left_15") == "/hovercraft/eye/left_15"
+    assert full_name("/clock") == "/clock"
+    assert full_name("imu", "/craft_2") == "/craft_2/imu"
+
+
+CREATE = {"create_publisher", "create_subscription", "create_sensor_subscription"}
+#: hovercraft graph's monitor still names its five topics itself (graph.py is being split).
+KNOWN_LITERAL_TOPICS = {"hovercraft_sim/graph.py"}
+
+
+def test_nodes_name_their_topics_from_the_table() -> None:
+    """No publisher or subscription of the package is created on a topic written as a
+    string: each takes its name from hovercraft_autopilot.conventions (or a table built
+    from it), so a renamed topic is renamed everywhere."""
+    found = set()
+    for path in modules():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                    and node.func.attr in CREATE and len(node.args) >= 2 \
+                    and isinstance(node.args[1], (ast.Constant, ast.JoinedStr)):
+                found.add(str(path.relative_to(ROOT)))
+    assert found <= KNOWN_LITERAL_TOPICS
+
+
+# --- one angle wrap -----------------------------------------------------------------------
+
+ANGLES = [0.0, math.pi, -math.pi, 3.0 * math.pi, -3.0 * math.pi, 1e-300, -1e-300,
+          math.pi - 1e-15, -math.pi + 1e-15, 7.5, -7.5, 123.456, -1e6, 2.0 * math.pi]
+
+
+def test_wrap_angle_of_an_array_is_the_wrap_of_each_element_bit_for_bit() -> None:
+    rng = np.random.default_rng(0)
+    angles = np.concatenate([ANGLES, rng.uniform(-50.0, 50.0, 1000)])
+    wrapped = wrap_angle(angles)
+    assert [float(w) for w in wrapped] == [wrap_angle(float(a)) for a in angles]
+    assert np.all((wrapped >= -math.pi) & (wrapped < math.pi))
+
+
+#: ``% 2 pi`` outside filters.wrap_angle that is not the flight's wrap: robustness's set of
+#: directions modulo 2 pi; reproduce's error on logged arrays, left to the reproduction's
+#: restructuring.
+KNOWN_WRAPS = {"hovercraft_sim/robustness.py", "hovercraft_sim/reproduce.py"}
+
+
+def test_no_other_angle_wrap_in_the_package() -> None:
+    """``% (2 pi)`` written anywhere but filters.wrap_angle is a second wrap."""
+    pattern = re.compile(r"%\s*\(?\s*2(\.0)?\s*\*\s*(math|np)\.pi|%\s*math\.tau")
+    found = [str(p.relative_to(ROOT)) for p in modules()
+             for line in p.read_text().splitlines()
+             if pattern.search(line) and not line.lstrip().startswith("#")]
+    assert [f for f in found if f not in KNOWN_WRAPS] == ["hovercraft_autopilot/filters.py"]
+
+
+# --- the saccade lock and its priority ------------------------------------------------------
+
+def test_saccade_lock_priority_per_inhibition_mode() -> None:
+    assert saccade_lock_priority("outputs") == 150        # masks intersaccadic (100)
+    assert saccade_lock_priority("setpoints") == 50
+    assert saccade_lock_priority("forward_setpoint") == 50
+    with pytest.raises(ParameterError, match="'sometimes' is not one of"):
+        saccade_lock_priority("sometimes")
+
+
+@pytest.mark.parametrize("mode", INHIBIT_MODES)
+def test_every_autopilot_takes_the_one_lock_priority(mode: str) -> None:
+    from hovercraft_autopilot.nodes.thrust_arbiter_node import declarations
+
+    params = AutopilotParams(intersaccadic=IntersaccadicParams(inhibit=mode))
+    scalar = Autopilot(0.0, params).arbiter
+    assert scalar.locks["saccade"].priority == saccade_lock_priority(mode)
+    fleet = FleetAutopilot(np.zeros(2), params, 0.01, 0.0)
+    assert fleet._isi_masked == (scalar.inputs["intersaccadic"].priority
+                                 < scalar.locks["saccade"].priority)
+    default = {d.name: d.default for d in declarations()}["locks.saccade.priority"]
+    assert default == saccade_lock_priority()
+
+
+def test_inhibition_is_the_saccade_lock_held_while_unknown() -> None:
+    end = math.radians(2.0)
+    assert inhibited(None, 0.0, end) and inhibited(0.0, None, end)
+    assert not inhibited(0.0, 0.9 * end, end)
+    assert inhibited(0.0, 1.1 * end, end)
+    assert not inhibited(math.pi - 0.1 * end, -math.pi + 0.1 * end, end)   # across +-pi
+    setpoints = np.array([0.0, 0.0, math.pi - 0.1 * end, 1.0])
+    headings = np.array([0.9 * end, 1.1 * end, -math.pi + 0.1 * end, 1.0 + 3.0 * end])
+    assert saccade_lock(setpoints, headings, end).tolist() == [
+        inhibited(float(s), float(h), end) for s, h in zip(setpoints, headings, strict=True)]
+
+
+# --- the import graph ---------------------------------------------------------------------
+
+def modules() -> list[Path]:
+    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imported(path: Path, top_level_only: bool = False) -> set[str]:
+    """Every module ``path`` imports (anywhere in it, or at its top level only)."""
+    tree = ast.parse(path.read_text())
+    out: set[str] = set()
+    for node in (tree.body if top_level_only else ast.walk(tree)):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
+    return out
+
+
+def import_graph(top_level_only: bool = False) -> dict[str, set[str]]:
+    paths = {module_name(p): p for p in modules()}
+    return {name: {m for m in imported(p, top_level_only) if m in paths and m != name}
+            for name, p in paths.items()}
+
+
+def cycles(graph: dict[str, set[str]]) -> set[frozenset[str]]:
+    """The strongly connected components of more than one module."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    out: set[frozenset[str]] = set()
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.add(frozenset(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_cycle_finder_finds_a_cycle() -> None:
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == {frozenset("abc")}
+    assert cycles({"a": {"b"}, "b": set()}) == set()
+
+
+def test_no_import_cycle_at_module_level() -> None:
+    assert cycles(import_graph(top_level_only=True)) == set()
+
+
+#: Cycles through imports inside functions that the restructurings of the batch engine
+#: (cli <-> graph) and of the world package (world <-> world_check) remove; no other.
+KNOWN_CYCLES = {frozenset({"hovercraft_sim.cli", "hovercraft_sim.graph"}),
+                frozenset({"hovercraft_sim.world", "hovercraft_sim.world_check"})}
+
+
+def test_no_new_import_cycle_through_function_level_imports() -> None:
+    assert cycles(import_graph()) <= KNOWN_CYCLES
+
+
+def test_the_cores_import_neither_rclpy_nor_the_simulator() -> None:
+    for path in modules():
+        name = module_name(path)
+        if not name.startswith("hovercraft_autopilot"):
+            continue
+        names = imported(path)
+        assert not any(m.startswith("hovercraft_sim") for m in names), name
+        if ".nodes" not in name:
+            assert not any(m.split(".")[0] == "rclpy" for m in names), name
+
+
+def test_the_conventions_import_only_the_facet_names() -> None:
+    path = ROOT / "hovercraft_autopilot" / "conventions.py"
+    assert {m for m in imported(path) if m.startswith("hovercraft")} == {
+        "hovercraft_autopilot.facets", "hovercraft_autopilot.facets.FACET_NAMES"}
+
+
+#: Node-package modules a module outside nodes/ may import: the rclpy adapters every
+#: rclpy node of the package shares (hovercraft graph's monitor, the live view), and the
+#: parameter-file validator, which reads what every node declares.
+SHARED_NODE_HELPERS = {"hovercraft_autopilot.nodes.common",
+                       "hovercraft_autopilot.nodes.diagnostics",
+                       "hovercraft_autopilot.nodes.param_files"}
+#: bag_cli's player, moved out of the node with the bag package's restructuring.
+KNOWN_NODE_IMPORTS = {("hovercraft_sim.bag_cli", "hovercraft_sim.nodes.player_node")}
+
+
+def test_no_tool_imports_a_node_module() -> None:
+    found = {(name, dep) for name, deps in import_graph().items() if ".nodes" not in name
+             for dep in deps if ".nodes." in dep and dep not in SHARED_NODE_HELPERS}
+    assert found <= KNOWN_NODE_IMPORTS
