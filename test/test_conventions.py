@@ -96,10 +96,9 @@ def test_wrap_angle_of_an_array_is_the_wrap_of_each_element_bit_for_bit() -> Non
     assert np.all((wrapped >= -math.pi) & (wrapped < math.pi))
 
 
-#: ``% 2 pi`` outside filters.wrap_angle that is not the flight's wrap: robustness's set of
-#: directions modulo 2 pi; reproduce's error on logged arrays, left to the reproduction's
-#: restructuring.
-KNOWN_WRAPS = {"hovercraft_sim/robustness.py", "hovercraft_sim/reproduce.py"}
+#: ``% 2 pi`` outside filters.wrap_angle that is not an angle wrap: the classification's set
+#: of wall directions modulo 2 pi, in [0, 2 pi).
+KNOWN_WRAPS = {"hovercraft_sim/classify.py"}
 
 
 def test_no_other_angle_wrap_in_the_package() -> None:
@@ -217,10 +216,9 @@ def test_no_import_cycle_at_module_level() -> None:
     assert cycles(import_graph(top_level_only=True)) == set()
 
 
-#: Cycles through imports inside functions that the restructurings of the batch engine
-#: (cli <-> graph) and of the world package (world <-> world_check) remove; no other.
-KNOWN_CYCLES = {frozenset({"hovercraft_sim.cli", "hovercraft_sim.graph"}),
-                frozenset({"hovercraft_sim.world", "hovercraft_sim.world_check"})}
+#: A cycle through imports inside functions that the world package's restructuring
+#: (world <-> world_check) removes; no other.
+KNOWN_CYCLES = {frozenset({"hovercraft_sim.world", "hovercraft_sim.world_check"})}
 
 
 def test_no_new_import_cycle_through_function_level_imports() -> None:

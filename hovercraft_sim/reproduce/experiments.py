@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from hovercraft_autopilot.facets import L15, L90, R15, R90
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_sim.batch import (
     Chunk,
     FlightJob,
@@ -202,10 +203,6 @@ class Flight:
         }
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def _stats(values: np.ndarray) -> tuple[float | None, float | None]:
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
@@ -245,7 +242,7 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
     m["dnear_mean"], m["dnear_sd"] = _stats(d_near)
     m["dleft_mean"], m["dleft_sd"] = _stats(d_left)
     m["dright_mean"], m["dright_sd"] = _stats(d_right)
-    err = np.abs(_wrap(np.asarray(log.setpoint) - np.asarray(log.psi)))
+    err = np.abs(wrap_angle(np.asarray(log.setpoint) - np.asarray(log.psi)))
     settled = np.nonzero(err < SETTLED)[0]
     m["align_t"] = float(t[settled[0]]) if len(settled) else None
     of = np.asarray(log.of, dtype=float).reshape(-1, 8)
