@@ -1,5 +1,5 @@
 """One home for each convention: the topic table, the angle wrap, the saccade lock and its
-priority, and the import graph (no cycle, no upward import, no tool importing a node)."""
+priority (the import graph's rules are test_architecture.py's)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,10 @@ from hovercraft_sim.fleet.autopilot import FleetAutopilot
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("hovercraft_autopilot", "hovercraft_sim")
+
+
+def modules() -> list[Path]:
+    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
 
 
 # --- the topic table ----------------------------------------------------------------------
@@ -144,115 +148,3 @@ def test_inhibition_is_the_saccade_lock_held_while_unknown() -> None:
     headings = np.array([0.9 * end, 1.1 * end, -math.pi + 0.1 * end, 1.0 + 3.0 * end])
     assert saccade_lock(setpoints, headings, end).tolist() == [
         inhibited(float(s), float(h), end) for s, h in zip(setpoints, headings, strict=True)]
-
-
-# --- the import graph ---------------------------------------------------------------------
-
-def modules() -> list[Path]:
-    return sorted(p for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py"))
-
-
-def module_name(path: Path) -> str:
-    parts = path.relative_to(ROOT).with_suffix("").parts
-    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-
-
-def imported(path: Path, top_level_only: bool = False) -> set[str]:
-    """Every module ``path`` imports (anywhere in it, or at its top level only)."""
-    tree = ast.parse(path.read_text())
-    out: set[str] = set()
-    for node in (tree.body if top_level_only else ast.walk(tree)):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out |= {node.module} | {f"{node.module}.{a.name}" for a in node.names}
-    return out
-
-
-def import_graph(top_level_only: bool = False) -> dict[str, set[str]]:
-    paths = {module_name(p): p for p in modules()}
-    return {name: {m for m in imported(p, top_level_only) if m in paths and m != name}
-            for name, p in paths.items()}
-
-
-def cycles(graph: dict[str, set[str]]) -> set[frozenset[str]]:
-    """The strongly connected components of more than one module."""
-    index: dict[str, int] = {}
-    low: dict[str, int] = {}
-    stack: list[str] = []
-    out: set[frozenset[str]] = set()
-
-    def visit(v: str) -> None:
-        index[v] = low[v] = len(index)
-        stack.append(v)
-        for w in graph[v]:
-            if w not in index:
-                visit(w)
-                low[v] = min(low[v], low[w])
-            elif w in stack:
-                low[v] = min(low[v], index[w])
-        if low[v] == index[v]:
-            comp = []
-            while True:
-                w = stack.pop()
-                comp.append(w)
-                if w == v:
-                    break
-            if len(comp) > 1:
-                out.add(frozenset(comp))
-
-    for v in graph:
-        if v not in index:
-            visit(v)
-    return out
-
-
-def test_cycle_finder_finds_a_cycle() -> None:
-    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == {frozenset("abc")}
-    assert cycles({"a": {"b"}, "b": set()}) == set()
-
-
-def test_no_import_cycle_at_module_level() -> None:
-    assert cycles(import_graph(top_level_only=True)) == set()
-
-
-#: A cycle through imports inside functions that the world package's restructuring
-#: (world <-> world_check) removes; no other.
-KNOWN_CYCLES = {frozenset({"hovercraft_sim.world", "hovercraft_sim.world_check"})}
-
-
-def test_no_new_import_cycle_through_function_level_imports() -> None:
-    assert cycles(import_graph()) <= KNOWN_CYCLES
-
-
-def test_the_cores_import_neither_rclpy_nor_the_simulator() -> None:
-    for path in modules():
-        name = module_name(path)
-        if not name.startswith("hovercraft_autopilot"):
-            continue
-        names = imported(path)
-        assert not any(m.startswith("hovercraft_sim") for m in names), name
-        if ".nodes" not in name:
-            assert not any(m.split(".")[0] == "rclpy" for m in names), name
-
-
-def test_the_conventions_import_only_the_facet_names() -> None:
-    path = ROOT / "hovercraft_autopilot" / "conventions.py"
-    assert {m for m in imported(path) if m.startswith("hovercraft")} == {
-        "hovercraft_autopilot.facets", "hovercraft_autopilot.facets.FACET_NAMES"}
-
-
-#: Node-package modules a module outside nodes/ may import: the rclpy adapters every
-#: rclpy node of the package shares (hovercraft graph's monitor, the live view), and the
-#: parameter-file validator, which reads what every node declares.
-SHARED_NODE_HELPERS = {"hovercraft_autopilot.nodes.common",
-                       "hovercraft_autopilot.nodes.diagnostics",
-                       "hovercraft_autopilot.nodes.param_files"}
-#: bag_cli's player, moved out of the node with the bag package's restructuring.
-KNOWN_NODE_IMPORTS = {("hovercraft_sim.bag_cli", "hovercraft_sim.nodes.player_node")}
-
-
-def test_no_tool_imports_a_node_module() -> None:
-    found = {(name, dep) for name, deps in import_graph().items() if ".nodes" not in name
-             for dep in deps if ".nodes." in dep and dep not in SHARED_NODE_HELPERS}
-    assert found <= KNOWN_NODE_IMPORTS
