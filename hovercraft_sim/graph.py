@@ -60,6 +60,7 @@ from typing import IO, Any
 
 import yaml
 
+from hovercraft_autopilot import conventions as topics
 from hovercraft_autopilot.arbiter import saccade_lock_priority
 from hovercraft_autopilot.conventions import AUTOPILOT_ENDPOINTS, GRAPH_TOPICS, NAMESPACE, full_name
 from hovercraft_autopilot.filters import wrap_angle
@@ -464,11 +465,11 @@ class FlightMonitor:
         self.arrivals: list[float] = []      #: wall time [s] each pose arrived
         self.first_arrival: dict[int, float] = {}   #: stamp [ns] -> first arrival [s]
         self.outcome: str | None = None
-        self.odom_sub = self.node.create_subscription(Odometry, "ground_truth/odom",
+        self.odom_sub = self.node.create_subscription(Odometry, topics.ODOM,
                                                       self._on_odom, deep)
-        self.node.create_subscription(Vector3Stamped, "heading_setpoint", self._on_setpoint,
+        self.node.create_subscription(Vector3Stamped, topics.HEADING_SETPOINT, self._on_setpoint,
                                       deep)
-        self.node.create_subscription(String, "sim/outcome", self._on_outcome, QOS_LATCHED)
+        self.node.create_subscription(String, topics.OUTCOME, self._on_outcome, QOS_LATCHED)
         from hovercraft_autopilot.nodes.diagnostics import DiagnosticsCollector
 
         self.diagnostics = DiagnosticsCollector(self.node)
@@ -477,8 +478,8 @@ class FlightMonitor:
         self.cmd_received: dict[int, int] = {}
         self.active: list[str] = []          #: thrust_arbiter/active, every change
         if deadlines:
-            self.node.create_subscription(WrenchStamped, "cmd_wrench", self._on_cmd, deep)
-            self.node.create_subscription(String, "thrust_arbiter/active",
+            self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH, self._on_cmd, deep)
+            self.node.create_subscription(String, topics.ARBITER_ACTIVE,
                                           lambda m: self.active.append(m.data), QOS_LATCHED)
         self._deadlines = deadlines
         self.executor = SingleThreadedExecutor(context=self.context)

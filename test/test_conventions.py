@@ -68,8 +68,6 @@ def test_full_names_put_relative_topics_in_the_namespace() -> None:
 
 
 CREATE = {"create_publisher", "create_subscription", "create_sensor_subscription"}
-#: hovercraft graph's monitor still names its five topics itself (graph.py is being split).
-KNOWN_LITERAL_TOPICS = {"hovercraft_sim/graph.py"}
 
 
 def test_nodes_name_their_topics_from_the_table() -> None:
@@ -83,7 +81,7 @@ def test_nodes_name_their_topics_from_the_table() -> None:
                     and node.func.attr in CREATE and len(node.args) >= 2 \
                     and isinstance(node.args[1], (ast.Constant, ast.JoinedStr)):
                 found.add(str(path.relative_to(ROOT)))
-    assert found <= KNOWN_LITERAL_TOPICS
+    assert found == set()
 
 
 # --- one angle wrap -----------------------------------------------------------------------
