@@ -21,6 +21,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from geometry_msgs.msg import WrenchStamped
@@ -214,8 +215,11 @@ def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
         finally:
             proc.send_signal(signal.SIGINT)
             proc.wait(10)
-    rate = (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
-    assert rate == pytest.approx(12.0, rel=0.15)
+    # 12 Hz on a 100 Hz control clock: readings 8 or 9 ticks apart (a reading a loaded
+    # subscriber missed leaves a wider gap, never a narrower one)
+    gaps = np.diff(sorted(set(arrivals)))
+    assert gaps.min() >= 0.08 - 1e-9
+    assert 0.08 - 1e-9 <= float(np.median(gaps)) <= 0.09 + 1e-9
     assert len(imu) > 200
     assert proc.returncode == 0
 
