@@ -36,7 +36,8 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import Imu
 
 from hovercraft_autopilot.messages import imu_msg
-from hovercraft_sim.bag import BagReader, _message_class
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.bag.schema import message_class
 from hovercraft_sim.graph import reserve_domain, ros_environment
 from hovercraft_sim.player import spacing_errors
 
@@ -141,12 +142,12 @@ def bench_replay(bag: Path, seconds: float, work: Path) -> dict:
                                          if info.qos.durability == "transient_local"
                                          else DurabilityPolicy.VOLATILE))
             node.create_subscription(
-                _message_class(info.msg_type), topic,
+                message_class(info.msg_type), topic,
                 lambda _d, t=topic: got[t].append(time.monotonic()), qos, raw=True)
         end_ns = reader.start_ns + round(seconds * 1e9)
         # Play a copy cut to the first ``seconds`` (rate 1).
         cut = work / "replay_cut"
-        from hovercraft_sim.bag import BagWriter
+        from hovercraft_sim.bag.writer import BagWriter
 
         with BagWriter(cut, overwrite=True) as writer:
             for topic, info in reader.topics.items():

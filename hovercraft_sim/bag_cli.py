@@ -31,7 +31,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from hovercraft_sim.bag import BagError, BagReader
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.errors import BagError
 
 EXIT_OK, EXIT_DIVERGED = 0, 1
 EXIT_DAMAGED = 1            #: ``bag info``: the bag has damaged chunks (they are listed)
@@ -261,7 +262,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_repair(args: argparse.Namespace) -> int:
     """``hovercraft bag repair``: rewrite a cut or damaged bag from every intact chunk."""
-    from hovercraft_sim.bag import repair_bag
+    from hovercraft_sim.bag.salvage import repair_bag
 
     result = repair_bag(Path(args.bag))
     after = BagReader(result.path)

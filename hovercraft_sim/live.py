@@ -5,7 +5,7 @@ hovercraft_sim.live``; alone: the ``live_view`` console script).  It subscribes 
 never deserialized but for the transforms) to the topics a viewer needs (:data:`TOPICS`:
 walls, ground-truth pose, optic flow, commands, set-points, diagnostics) and logs each
 message on a Foxglove channel of the same name, with encoding ``cdr`` and the ``ros2msg``
-schema a bag carries (:func:`hovercraft_sim.bag.message_definition`), stamped with the
+schema a bag carries (:func:`hovercraft_sim.bag.schema.message_definition`), stamped with the
 receive time on the node's clock (simulated time in the graph), as the recorder logs it.
 The transforms are streamed as tf has them, on ``/tf`` and ``/tf_static``
 (tf2_msgs/msg/TFMessage, :mod:`hovercraft_sim.tf`).  So the live stream and a recorded bag
@@ -53,7 +53,8 @@ from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.nodes.common import LeanNode, run_node
 from hovercraft_autopilot.params import Declared, ParamSpec
-from hovercraft_sim.bag import QosSpec, _message_class, message_definition
+from hovercraft_sim.bag.qos import QosSpec
+from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.foxglove_layout import INSTALL_HINT
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS
 from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr
@@ -124,7 +125,7 @@ class LiveViewNode(LeanNode):
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
                 else DurabilityPolicy.VOLATILE)
             self.create_subscription(
-                _message_class(msg_type), topic,
+                message_class(msg_type), topic,
                 self._callback(topic, latched, tf_topics.get(topic)
                                if msg_type == TRANSFORM_TYPE else None),
                 profile, raw=True)

@@ -27,7 +27,9 @@ from dataclasses import dataclass, field
 from typing import Any, BinaryIO
 
 from hovercraft_autopilot.timing import NS_PER_S
-from hovercraft_sim.bag import BagError, BagReader, QosSpec
+from hovercraft_sim.bag.qos import QosSpec
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.errors import BagError
 
 CLOCK_TOPIC = "/clock"
 

@@ -59,7 +59,7 @@ class FlightSeries:
 def read_series(bag_path: str | Path, namespace: str = NAMESPACE) -> FlightSeries:
     """Read the topics a plot needs from a bag directory or .mcap file."""
     from hovercraft_autopilot.messages import odom_yaw, stamp_seconds
-    from hovercraft_sim.bag import BagReader
+    from hovercraft_sim.bag.reader import BagReader
 
     reader = BagReader(bag_path)
     name = {t: full_name(t, namespace) for t in (

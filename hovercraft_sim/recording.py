@@ -35,7 +35,8 @@ from hovercraft_autopilot.conventions import (
 )
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_autopilot.thrusters import Command
-from hovercraft_sim.bag import BagWriter, QosSpec
+from hovercraft_sim.bag.qos import QosSpec
+from hovercraft_sim.bag.writer import BagWriter
 from hovercraft_sim.eye import Eye, delta_phi, of_band
 from hovercraft_sim.flight import FlightResult
 from hovercraft_sim.markers import walls_marker_array

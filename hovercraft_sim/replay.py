@@ -64,7 +64,8 @@ from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import read_imu, read_range, read_yaw, time_ns
 from hovercraft_autopilot.thrusters import to_command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
-from hovercraft_sim.bag import BagError, BagReader
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.errors import BagError
 
 #: Default tolerance on every compared field [N, N m, rad, -].
 DEFAULT_TOLERANCE = 1e-9

@@ -14,7 +14,7 @@ geometry_msgs/msg/TransformStamped (which Foxglove reads as transforms): one per
 ``ground_truth/transform`` and the 8 static ones, latched, on ``facet_transforms``.  Bags
 and the live view carry the standard ``/tf`` and ``/tf_static`` topics of type
 tf2_msgs/msg/TFMessage, encoded here (:func:`tf_message_cdr`) with the schema of
-:data:`hovercraft_sim.bag.FALLBACK_DEFINITIONS`: that is what ``ros2 bag play``, tf2 and
+:data:`hovercraft_sim.bag.schema.FALLBACK_DEFINITIONS`: that is what ``ros2 bag play``, tf2 and
 RViz users replay, and what Foxglove's 3D panel reads from a bag.
 """
 
@@ -142,7 +142,7 @@ class _CdrReader:
 @dataclass
 class TFMessage:
     """tf2_msgs/msg/TFMessage where the tf2_msgs Python package is not installed: what
-    :class:`hovercraft_sim.bag.BagReader` yields for ``/tf`` and ``/tf_static``."""
+    :class:`hovercraft_sim.bag.reader.BagReader` yields for ``/tf`` and ``/tf_static``."""
 
     transforms: list[TransformStamped] = field(default_factory=list)
 

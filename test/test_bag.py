@@ -45,7 +45,7 @@ from hovercraft_sim.bag import (
     repair,
     type_hash,
 )
-from hovercraft_sim.cdr import canonical
+from hovercraft_sim.bag.cdr import canonical
 
 T0 = 1_700_000_000_000_000_000  # a log time [ns] in 2023
 MS = 1_000_000  # [ns]

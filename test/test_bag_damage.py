@@ -69,7 +69,7 @@ def chunk_offsets(bag: Path) -> list[tuple[int, int]]:
 
 def chunk_messages(bag: Path, offset: int) -> int:
     """How many messages the chunk at ``offset`` holds."""
-    from hovercraft_sim.bag_integrity import chunk_records, read_chunk_at
+    from hovercraft_sim.bag.integrity import chunk_records, read_chunk_at
 
     with open(mcap_of(bag), "rb") as f:
         size = f.seek(0, 2)

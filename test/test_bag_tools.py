@@ -467,7 +467,7 @@ def subscriber(domain: int, reader: BagReader, topics: dict[str, str]) -> Iterat
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from hovercraft_sim.bag import _message_class
+    from hovercraft_sim.bag.schema import message_class as _message_class
 
     context = rclpy.Context()
     rclpy.init(args=[], context=context, domain_id=domain)

@@ -24,7 +24,7 @@ from std_msgs.msg import Bool, ColorRGBA, Float64, Header, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from hovercraft_sim.bag import BagReader, BagWriter
-from hovercraft_sim.cdr import canonical
+from hovercraft_sim.bag.cdr import canonical
 from hovercraft_sim.flight import fly
 from hovercraft_sim.recording import write_flight_bag
 from hovercraft_sim.world import StartPose, load_world

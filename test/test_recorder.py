@@ -188,7 +188,7 @@ def probe(domain: int) -> Iterator[tuple[dict[str, list[bytes]], object]]:
     Yields ({topic: [cdr, ...]}, spin(seconds))."""
     from rclpy.experimental import EventsExecutor
 
-    from hovercraft_sim.bag import _message_class
+    from hovercraft_sim.bag.schema import message_class as _message_class
     from hovercraft_sim.nodes.recorder_node import graph_topics
 
     context = rclpy.Context()

@@ -32,7 +32,10 @@ from rclpy.signals import SignalHandlerOptions
 from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.messages import clock_msg
 from hovercraft_autopilot.params import Declared, ParamSpec
-from hovercraft_sim.bag import BagError, BagReader, QosSpec, _message_class
+from hovercraft_sim.bag.qos import QosSpec
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.bag.schema import message_class
+from hovercraft_sim.errors import BagError
 from hovercraft_sim.player import (
     CLOCK_TOPIC,
     Player,
@@ -104,7 +107,7 @@ class PlayerNode(Node):
         for recorded, published in list(self.player.topics.items()):
             info = self.reader.topics[recorded]
             try:
-                cls = _message_class(info.msg_type)
+                cls = message_class(info.msg_type)
             except BagError as e:
                 if info.msg_type.endswith("TFMessage"):
                     # tf2_msgs is not among the ROS wheels on PyPI: where it is missing,

@@ -1,6 +1,6 @@
 """``recorder`` node: every topic of the graph (or a chosen set) into a rosbag2 MCAP bag.
 
-Writes the bag directory ``output`` with :class:`hovercraft_sim.bag.BagWriter` (metadata.yaml
+Writes the bag directory ``output`` with :class:`hovercraft_sim.bag.writer.BagWriter` (metadata.yaml
 version 9, ros2msg schemas from the installed definitions, cdr messages, channel metadata
 ``offered_qos_profiles`` and ``topic_type_hash``, statistics, indexes, zstd chunks), the way
 ``ros2 bag record`` does:
@@ -58,7 +58,10 @@ from rclpy.signals import SignalHandlerOptions
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.params import Declared, ParamSpec
-from hovercraft_sim.bag import BagError, BagWriter, QosSpec, _message_class, message_definition
+from hovercraft_sim.bag.qos import QosSpec
+from hovercraft_sim.bag.schema import message_class, message_definition
+from hovercraft_sim.bag.writer import BagWriter
+from hovercraft_sim.errors import BagError
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
 from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, StaticTransforms, tf_message_cdr
 
@@ -75,7 +78,7 @@ def matched_qos(offers: Sequence[tuple[str, str]], fallback: QosSpec | None = No
 
     Args:
         offers: one ``(reliability, durability)`` per publisher, policy names as in
-            :class:`~hovercraft_sim.bag.QosSpec` (``"reliable"``/``"best_effort"``,
+            :class:`~hovercraft_sim.bag.qos.QosSpec` (``"reliable"``/``"best_effort"``,
             ``"volatile"``/``"transient_local"``).
         fallback: what to use when there is no publisher (default: reliable, volatile).
 
@@ -337,7 +340,7 @@ class RecorderNode(Node):
     def _subscribe(self, topic: str, msg_type: str, qos: QosSpec) -> None:
         try:
             message_definition(msg_type)
-            _message_class(msg_type)
+            message_class(msg_type)
         except BagError as e:
             self._skip(topic, str(e))
             return
@@ -355,7 +358,7 @@ class RecorderNode(Node):
             self._on_lost(topic, event)
 
         return self.create_subscription(
-            _message_class(msg_type), topic, on_message, _profile(qos, self.config.queue_depth),
+            message_class(msg_type), topic, on_message, _profile(qos, self.config.queue_depth),
             raw=True, event_callbacks=SubscriptionEventCallbacks(message_lost=on_lost))
 
     # --- recording -------------------------------------------------------------------------

@@ -1,4 +1,9 @@
-"""Canonical CDR: the same message always serialises to the same bytes.
+"""CDR of message objects: rclpy's (de)serialisation, and canonical bytes.
+
+:func:`rclpy_serialization` imports ``rclpy.serialization`` on first use (the bytes paths of
+the bag package work without rclpy).
+
+Canonical CDR: the same message always serialises to the same bytes.
 
 rclpy (through Fast CDR) skips the alignment gaps of a CDR stream without writing them, so
 the padding before an 8-byte field that follows a string, and the trailing padding of a
@@ -153,3 +158,20 @@ def canonical(data: bytes, cls: type) -> bytes:
                        f"(needs {end})")
     out[end:] = bytes(len(data) - end)     # trailing padding
     return bytes(out)
+
+
+@functools.lru_cache(maxsize=1)
+def rclpy_serialization() -> Any:
+    """The ``rclpy.serialization`` module (``serialize_message``, ``deserialize_message``).
+
+    Raises:
+        BagError: rclpy is not installed (with the install hint).
+    """
+    try:
+        from rclpy import serialization
+    except ImportError as e:
+        raise BagError(
+            f"rclpy is needed to (de)serialize message objects: {e} "
+            "(pip install ros-jazzy-rclpy ros-jazzy-rmw-fastrtps-cpp)"
+        ) from e
+    return serialization

@@ -10,9 +10,10 @@ Every byte of a bag that a reader uses is checked before it is trusted:
   neither allocate absurd memory nor hand out wrong messages.
 
 DamageError is reported as :class:`BagError` with one line naming the file and the byte offset
-of the damaged record.  :func:`salvage` reads a damaged or cut file record by record and,
+of the damaged record.  :func:`scan` reads a damaged or cut file record by record and,
 where the record structure is lost, searches forward for the next chunk whose CRC holds,
-so every intact chunk survives wherever the damage is.
+so every intact chunk survives wherever the damage is (:mod:`hovercraft_sim.bag.salvage`
+rewrites the file from what it found).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import BinaryIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
@@ -34,11 +35,11 @@ from mcap.records import Channel, Chunk, ChunkIndex, McapRecord, Message, Schema
 from mcap.stream_reader import breakup_chunk
 from mcap.summary import Summary
 
+from hovercraft_sim.bag.well_known import MAGIC
 from hovercraft_sim.errors import BagError
 
 #: Largest uncompressed chunk accepted [bytes]; a bigger declared size is damage.
 MAX_CHUNK_BYTES = 1 << 30
-_MAGIC = b"\x89MCAP0\r\n"
 _RECORD_HEAD = 9                  # opcode (1) + length (8)
 _FOOTER_BODY = 8 + 8 + 4
 _COMPRESSIONS = ("", "zstd", "lz4")
@@ -151,7 +152,7 @@ def chunk_records(chunk: Chunk) -> list[McapRecord]:
 def read_chunk_at(stream: BinaryIO, offset: int, length: int, size: int) -> Chunk:
     """The Chunk record at ``offset`` of ``length`` bytes (from a chunk index) in a file of
     ``size`` bytes; DamageError when it is not one."""
-    if offset < len(_MAGIC) or length < _RECORD_HEAD or offset + length > size:
+    if offset < len(MAGIC) or length < _RECORD_HEAD or offset + length > size:
         raise DamageError(f"chunk of {length} bytes at {offset} lies outside the file")
     stream.seek(offset)
     raw = stream.read(length)
@@ -163,8 +164,8 @@ def read_chunk_at(stream: BinaryIO, offset: int, length: int, size: int) -> Chun
 
 def check_summary_crc(path: Path, stream: BinaryIO, size: int) -> None:
     """BagError when the footer's summary CRC does not match the summary section."""
-    footer_at = size - len(_MAGIC) - _RECORD_HEAD - _FOOTER_BODY
-    if footer_at < len(_MAGIC):
+    footer_at = size - len(MAGIC) - _RECORD_HEAD - _FOOTER_BODY
+    if footer_at < len(MAGIC):
         raise BagError(f"{path}: truncated: no footer")
     stream.seek(footer_at)
     raw = stream.read(_RECORD_HEAD + _FOOTER_BODY)
@@ -175,7 +176,7 @@ def check_summary_crc(path: Path, stream: BinaryIO, size: int) -> None:
     if crc == 0:
         return
     start = summary_start or footer_at
-    if not len(_MAGIC) <= start <= footer_at:
+    if not len(MAGIC) <= start <= footer_at:
         raise BagError(f"{path}: damaged footer at offset {footer_at} (summary start "
                        f"{summary_start}); run `hovercraft bag repair`")
     stream.seek(start)
@@ -313,7 +314,7 @@ def scan(path: Path) -> Scan:
 
 
 def _scan(path: Path, view: memoryview, size: int, result: Scan) -> None:
-    position = len(_MAGIC)
+    position = len(MAGIC)
     in_sync = True
     while position + _RECORD_HEAD <= size:
         opcode = view[position]
@@ -385,8 +386,3 @@ def _next_chunk(view: memoryview, start: int, size: int) -> int | None:
             else:
                 return position
         position += 1
-
-
-def message_count(records: Iterable[Any]) -> int:
-    """How many Message records there are."""
-    return sum(1 for r in records if isinstance(r, Message))
