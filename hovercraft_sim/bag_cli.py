@@ -282,15 +282,13 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """``hovercraft bag play``."""
-    from hovercraft_sim.player import PlayOptions, parse_remaps
+    from hovercraft_sim.player import PlayOptions, parse_remaps, play_bag
 
     options = PlayOptions(rate=args.rate, start=args.start, loop=args.loop,
                           topics=tuple(args.topics) if args.topics else None,
                           remap=parse_remaps(args.remap or []), clock_hz=args.clock,
                           delay=args.delay, wait_for_subscribers=args.wait_for_subscribers)
     BagReader(args.bag)               # bad input is reported before rclpy starts
-    from hovercraft_sim.nodes.player_node import play_bag
-
     stats = play_bag(args.bag, options)
     median, worst = stats.lateness_summary()
     print(f"published {sum(stats.published.values())} messages on {len(stats.published)} "

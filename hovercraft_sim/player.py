@@ -1,11 +1,13 @@
-"""Play a bag back with its original timing: the scheduling core of the ``player`` node.
+"""Play a bag back with its original timing: the scheduling core and its ROS publishers.
 
-What ``ros2 bag play`` does, without ROS types, so that it can be tested with a fake clock:
-every message of the bag goes out in log-time order at wall time
+What ``ros2 bag play`` does.  :class:`Player` has no ROS types, so that it can be tested with
+a fake clock: every message of the bag goes out in log-time order at wall time
 ``wall_start + (log_time - origin) / rate``, where ``origin`` is the bag's start plus
-``start`` seconds.  The node (:mod:`hovercraft_sim.nodes.player_node`) supplies the
-``publish`` and ``publish_clock`` callables; it creates one publisher per topic with the
-recorded QoS (:func:`playback_qos`), so latched topics stay latched.
+``start`` seconds, through ``publish`` and ``publish_clock`` callables.
+:class:`BagPublishers` supplies them on a node: one publisher per topic with the recorded QoS
+(:func:`playback_qos`), so latched topics stay latched.  The ``player`` node
+(:mod:`hovercraft_sim.nodes.player_node`) and ``hovercraft bag play`` (:func:`play_bag`) both
+play through it.  rclpy is imported on first use only: importing this module needs no ROS.
 
 * ``topics``: play only these (full names); ``remap``: publish topic ``a`` as ``b``;
 * ``start`` [s]: begin that far into the bag; the newest message of each latched
@@ -19,8 +21,10 @@ recorded QoS (:func:`playback_qos`), so latched topics stay latched.
 from __future__ import annotations
 
 import math
+import signal
 import statistics
 import struct
+import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -331,3 +335,116 @@ def spacing_errors(recorded_ns: Sequence[int], received_s: Sequence[float],
         raise ValueError(f"{len(recorded_ns)} recorded times but {len(received_s)} received")
     return [(received_s[i] - received_s[i - 1]) - (recorded_ns[i] - recorded_ns[i - 1])
             / NS_PER_S / rate for i in range(1, len(recorded_ns))]
+
+
+# --- on a ROS graph ------------------------------------------------------------------------
+
+def qos_profile(qos: QosSpec) -> Any:
+    """An rclpy ``QoSProfile`` for a recorded offer (unknown depth: see :func:`playback_qos`)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    q = playback_qos(qos)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if q.history == "keep_all" else HistoryPolicy.KEEP_LAST,
+        depth=max(q.depth, 1),
+        reliability=(ReliabilityPolicy.BEST_EFFORT if q.reliability == "best_effort"
+                     else ReliabilityPolicy.RELIABLE),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if q.durability == "transient_local"
+                    else DurabilityPolicy.VOLATILE))
+
+
+class BagPublishers:
+    """The publishers of a bag's played topics on ``node``, and the :class:`Player` feeding them.
+
+    One publisher per played topic, typed from the bag's schema name and offered with the
+    recorded QoS (:func:`qos_profile`); CDR bytes are published as they were recorded.  With
+    ``options.clock_hz`` > 0, the playback time goes out on ``/clock``.
+
+    Args:
+        node: an rclpy node to create the publishers on.
+        reader: the bag.
+        options: what and how to play.
+
+    Raises:
+        BagError: a played topic whose message type has no installed Python class (topics
+            of tf2_msgs/msg/TFMessage are then left out with a warning instead: tf2_msgs is
+            not among the ROS wheels on PyPI, and nothing here could subscribe to them).
+    """
+
+    def __init__(self, node: Any, reader: BagReader, options: PlayOptions) -> None:
+        from hovercraft_sim.bag.schema import message_class
+
+        self.node = node
+        self.reader = reader
+        self.options = options
+        self.player = Player(reader, options, self._publish, self._publish_clock,
+                             ready=self._subscribed)
+        self.publishers_by_topic: dict[str, Any] = {}
+        for recorded, published in list(self.player.topics.items()):
+            info = reader.topics[recorded]
+            try:
+                cls = message_class(info.msg_type)
+            except BagError as e:
+                if info.msg_type.endswith("TFMessage"):
+                    node.get_logger().warn(f"not playing {recorded}: {e}")
+                    del self.player.topics[recorded]
+                    continue
+                raise BagError(f"{reader.path}: topic {recorded!r}: {e}") from e
+            self.publishers_by_topic[published] = node.create_publisher(
+                cls, published, qos_profile(info.qos))
+        self._clock_pub = None
+        if options.clock_hz > 0:
+            from rosgraph_msgs.msg import Clock
+
+            self._clock_pub = node.create_publisher(Clock, CLOCK_TOPIC, 10)
+
+    def _subscribed(self) -> bool:
+        return all(p.get_subscription_count() > 0 for p in self.publishers_by_topic.values())
+
+    def _publish(self, topic: str, data: bytes) -> None:
+        pub = self.publishers_by_topic.get(topic)
+        if pub is not None:
+            pub.publish(data)
+
+    def _publish_clock(self, ns: int) -> None:
+        from hovercraft_autopilot.messages import clock_msg
+
+        assert self._clock_pub is not None
+        self._clock_pub.publish(clock_msg(ns))
+
+    def play(self, stop: Callable[[], bool] | None = None) -> PlayStats:
+        """Play until the end (or, looping, until ``stop()`` is true or rclpy shuts down)."""
+        import rclpy
+
+        def stopped() -> bool:
+            return (stop is not None and stop()) or not rclpy.ok(context=self.node.context)
+
+        return self.player.run(stopped)
+
+
+def play_bag(bag: str, options: PlayOptions, args: list[str] | None = None) -> PlayStats:
+    """Init rclpy in a context of its own, play ``bag`` from a node named ``player`` until the
+    end or SIGINT/SIGTERM, shut down.  Used by ``hovercraft bag play``.
+
+    Raises:
+        BagError: an unreadable bag, a topic it lacks, a type with no Python class.
+    """
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    context = rclpy.Context()
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stopping.set())
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        node = Node("player", context=context)
+        return BagPublishers(node, BagReader(bag), options).play(stopping.is_set)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
