@@ -20,6 +20,7 @@ play through it.  rclpy is imported on first use only: importing this module nee
 
 from __future__ import annotations
 
+import io
 import math
 import signal
 import statistics
@@ -28,9 +29,11 @@ import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, BinaryIO
 
 from hovercraft_autopilot.timing import NS_PER_S
+from hovercraft_sim.bag.integrity import DamagedChunk, DamageError, chunk_data, read_chunk_at
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
@@ -105,13 +108,11 @@ class PlayStats:
         published: messages published per (published) topic.
         lateness: for every message, actual minus scheduled wall time [s].
         loops: completed passes over the bag.
-        clock_ticks: /clock messages published.
     """
 
     published: dict[str, int] = field(default_factory=dict)
     lateness: list[float] = field(default_factory=list)
     loops: int = 0
-    clock_ticks: int = 0
 
     def lateness_summary(self) -> tuple[float, float]:
         """(median, worst) lateness [s]; (0, 0) when nothing was published."""
@@ -137,38 +138,25 @@ def played_topics(reader: BagReader, options: PlayOptions) -> dict[str, str]:
 
 
 _MESSAGE_OPCODE = 0x05
-_CHUNK_OPCODE = 0x06
 
 
-def _decompress(compression: str, data: bytes, size: int, where: str) -> bytes:
-    if compression == "":
-        return data
-    if compression == "zstd":
-        import zstandard
+def _chunk_messages(stream: BinaryIO, index: Any, size: int, channels: dict[int, str],
+                    wanted: set[str], start_ns: int,
+                    file: Path) -> Iterator[tuple[str, int, int, bytes]]:
+    """The messages of one chunk of ``file`` (``size`` bytes) in file order, after the chunk's
+    checks (:func:`hovercraft_sim.bag.integrity.chunk_data`: header, decompression, CRC),
+    parsed one at a time (so that no call takes the tens of milliseconds that parsing a whole
+    chunk in Python takes).
 
-        return zstandard.decompress(data, max_output_size=size)
-    if compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(data)
-    raise BagError(f"{where}: unsupported chunk compression {compression!r}")
-
-
-def _chunk_messages(stream: BinaryIO, index: Any, channels: dict[int, str], wanted: set[str],
-                    start_ns: int, where: str) -> Iterator[tuple[str, int, int, bytes]]:
-    """The messages of one chunk in file order, parsed one at a time (so that no call takes
-    the tens of milliseconds that parsing a whole chunk in Python takes)."""
-    stream.seek(index.chunk_start_offset)
-    record = stream.read(index.chunk_length)
-    if len(record) != index.chunk_length or record[0] != _CHUNK_OPCODE:
-        raise BagError(f"{where}: no chunk at offset {index.chunk_start_offset}")
-    pos = 9 + 24
-    (name_length,) = struct.unpack_from("<I", record, pos + 4)
-    compression = record[pos + 8:pos + 8 + name_length].decode()
-    pos += 8 + name_length
-    (size,) = struct.unpack_from("<Q", record, pos)
-    data = _decompress(compression, record[pos + 8:pos + 8 + size], index.uncompressed_size,
-                       where)
+    Raises:
+        BagError: a damaged chunk, naming the file and the chunk's offset.
+    """
+    try:
+        data = chunk_data(read_chunk_at(stream, index.chunk_start_offset, index.chunk_length,
+                                        size))
+    except DamageError as e:
+        raise BagError(f"{DamagedChunk(file, index.chunk_start_offset, str(e))}; "
+                       "`hovercraft bag repair` salvages the intact chunks") from e
     view = memoryview(data)
     pos, end = 0, len(data)
     while pos + 9 <= end:
@@ -217,9 +205,10 @@ def timed_messages(reader: BagReader, topics: Sequence[str],
     for file, chunks, channels in plans:
         try:
             with open(file, "rb") as stream:
+                size = stream.seek(0, io.SEEK_END)
                 for chunk in chunks:
-                    yield from _chunk_messages(stream, chunk, channels, wanted, start_ns,
-                                               str(file))
+                    yield from _chunk_messages(stream, chunk, size, channels, wanted, start_ns,
+                                               file)
         except OSError as e:
             raise BagError(f"cannot read {file}: {e}") from e
         except (struct.error, ValueError, UnicodeDecodeError) as e:
@@ -287,7 +276,6 @@ class Player:
         assert self._publish_clock is not None
         elapsed = self._next_clock - self._wall0
         self._publish_clock(self._pass_origin + round(elapsed * self.options.rate * NS_PER_S))
-        self.stats.clock_ticks += 1
         self._next_clock += self._clock_period
 
     def run(self, stop: Callable[[], bool] = lambda: False) -> PlayStats:

@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 from hovercraft_sim import cli
 from hovercraft_sim.bag import BagError, BagReader, repair_bag
 from hovercraft_sim.bag_cli import bag_info
+from hovercraft_sim.player import Player, PlayOptions
 
 NS = "/hovercraft"
 
@@ -117,6 +118,27 @@ def test_a_damaged_chunk_is_refused_listed_and_left_out_by_repair(
     assert BagReader(bag).damaged_chunks() == []
     assert cli.main(["bag", "repair", str(bag)]) == 0
     assert "intact, nothing to repair" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("where", "length"), [("inside", 400), ("zstd", 64)],
+                         ids=["400-bytes-overwritten", "64-bytes-flipped-in-zstd-data"])
+def test_the_player_refuses_a_damaged_chunk_before_publishing_from_it(
+        original: Path, original_messages: list, tmp_path: Path, where: str,
+        length: int) -> None:
+    """The player checks each chunk as the reader does: it publishes every message of the
+    chunks before the damaged one, exactly as recorded, then stops with the reader's line."""
+    offset, chunk_length = chunk_offsets(original)[1]
+    at = offset + chunk_length // 2
+    with open(mcap_of(original), "rb") as f:
+        f.seek(at)
+        flipped = bytes(b ^ 0xFF for b in f.read(length))
+    bag = damaged_copy(original, tmp_path / "bag", at, flipped)
+    sent: list[tuple[str, bytes]] = []
+    player = Player(BagReader(bag), PlayOptions(rate=1e6), lambda t, d: sent.append((t, d)))
+    with pytest.raises(BagError, match=f"^{mcap_of(bag)}: damaged chunk at offset {offset} "):
+        player.run()
+    before = chunk_messages(original, chunk_offsets(original)[0][0])
+    assert sent == [(topic, data) for topic, _log, _pub, data in original_messages[:before]]
 
 
 def test_damage_in_the_summary_is_refused_and_repair_rebuilds_it(

@@ -128,9 +128,9 @@ def _decompress(chunk: Chunk) -> bytes:
     return data
 
 
-def chunk_records(chunk: Chunk) -> list[McapRecord]:
-    """The records of a chunk after its checks (decompression, size, CRC); DamageError
-    otherwise."""
+def chunk_data(chunk: Chunk) -> bytes:
+    """The decompressed records of a chunk after its checks (decompression, size, CRC);
+    DamageError otherwise."""
     try:
         data = _decompress(chunk)
     except DamageError:
@@ -140,6 +140,13 @@ def chunk_records(chunk: Chunk) -> list[McapRecord]:
     if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
         raise DamageError(f"CRC mismatch: expected {chunk.uncompressed_crc:#010x}, "
                      f"computed {zlib.crc32(data):#010x}")
+    return data
+
+
+def chunk_records(chunk: Chunk) -> list[McapRecord]:
+    """The records of a chunk after its checks (:func:`chunk_data`); DamageError
+    otherwise."""
+    data = chunk_data(chunk)
     plain = Chunk(compression="", data=data, message_start_time=chunk.message_start_time,
                   message_end_time=chunk.message_end_time, uncompressed_size=len(data),
                   uncompressed_crc=0)
