@@ -33,7 +33,13 @@ from pathlib import Path
 from typing import Any, BinaryIO
 
 from hovercraft_autopilot.timing import NS_PER_S
-from hovercraft_sim.bag.integrity import DamagedChunk, DamageError, chunk_data, read_chunk_at
+from hovercraft_sim.bag.integrity import (
+    DamagedChunk,
+    DamageError,
+    chunk_data,
+    chunk_indexes,
+    read_chunk_at,
+)
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
@@ -178,18 +184,10 @@ def timed_messages(reader: BagReader, topics: Sequence[str],
     Bags whose chunks follow each other in time (every bag a recorder writes) are read this
     way; otherwise (overlapping chunks or files) :meth:`BagReader.raw_messages` sorts them.
     """
-    from mcap.reader import make_reader
-
     plans = []
     previous_end = -1
-    for file in reader.files:
-        try:
-            with open(file, "rb") as stream:
-                summary = make_reader(stream).get_summary()
-        except OSError as e:
-            raise BagError(f"cannot read {file}: {e}") from e
-        chunks = sorted(summary.chunk_indexes, key=lambda c: (c.message_start_time,
-                                                               c.chunk_start_offset))
+    for file, summary in zip(reader.files, reader.summaries, strict=True):
+        chunks = chunk_indexes(summary)
         counted = summary.statistics.message_count if summary.statistics else 0
         ordered = bool(chunks) or counted == 0
         for chunk in chunks:

@@ -99,6 +99,12 @@ class BagReader:
         self.message_count = total
         self._classes: dict[str, type] = {}
 
+    @property
+    def summaries(self) -> list[Summary]:
+        """The MCAP summary of each file (in the order of :attr:`files`), checked when the
+        bag was opened."""
+        return list(self._summaries)
+
     def raw_messages(
         self,
         topics: Iterable[str] | None = None,
