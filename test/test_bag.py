@@ -347,7 +347,7 @@ def test_bytes_path_equals_message_path(tmp_path: Path) -> None:
     a = list(BagReader(tmp_path / "objects").raw_messages())
     b = list(BagReader(tmp_path / "bytes").raw_messages())
     assert a == b
-    # what rclpy serialises, with its uninitialised padding zeroed (hovercraft_sim.cdr)
+    # what rclpy serialises, with its uninitialised padding zeroed (hovercraft_sim.bag.cdr)
     assert [cdr for *_, cdr in a] == [canonical(serialize_message(m), type(m)) for m in messages]
     assert [deserialize_message(cdr, type(m)) for (*_, cdr), m in zip(a, messages, strict=True)] \
         == messages
