@@ -262,7 +262,7 @@ def iter_messages(path: Path, stream: BinaryIO, summary: Summary,
         yield topic, log, publish, data
 
 
-# --- salvage -------------------------------------------------------------------------------
+# --- the resync scan, what repair salvages from -------------------------------------------
 
 @dataclass
 class Scan:
