@@ -38,6 +38,7 @@ from sensor_msgs.msg import Imu
 from hovercraft_autopilot.messages import imu_msg
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.bag.schema import message_class
+from hovercraft_sim.errors import BagError
 from hovercraft_sim.graph import reserve_domain, ros_environment
 from hovercraft_sim.player import spacing_errors
 
@@ -134,15 +135,23 @@ def bench_size(minute: float, work: Path) -> tuple[Path, dict]:
 
 def bench_replay(bag: Path, seconds: float, work: Path) -> dict:
     reader = BagReader(bag)
-    got: dict[str, list[float]] = {t: [] for t in reader.topics}
+    # Topics whose type has no Python class here (tf2_msgs/msg/TFMessage is not among the
+    # ROS wheels on PyPI) are left out: the player does not play them either.
+    classes: dict[str, type] = {}
+    for topic, info in reader.topics.items():
+        with contextlib.suppress(BagError):
+            classes[topic] = message_class(info.msg_type)
+    got: dict[str, list[float]] = {t: [] for t in classes}
     with reserve_domain(None) as domain, ros_node(domain, "bench_subscriber") as (node, ex):
         for topic, info in reader.topics.items():
+            if topic not in classes:
+                continue
             qos = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
                              durability=(DurabilityPolicy.TRANSIENT_LOCAL
                                          if info.qos.durability == "transient_local"
                                          else DurabilityPolicy.VOLATILE))
             node.create_subscription(
-                message_class(info.msg_type), topic,
+                classes[topic], topic,
                 lambda _d, t=topic: got[t].append(time.monotonic()), qos, raw=True)
         end_ns = reader.start_ns + round(seconds * 1e9)
         # Play a copy cut to the first ``seconds`` (rate 1).
@@ -150,9 +159,11 @@ def bench_replay(bag: Path, seconds: float, work: Path) -> dict:
         from hovercraft_sim.bag.writer import BagWriter
 
         with BagWriter(cut, overwrite=True) as writer:
-            for topic, info in reader.topics.items():
+            for topic in classes:
+                info = reader.topics[topic]
                 writer.add_topic(topic, info.msg_type, info.qos)
-            for topic, log_ns, pub_ns, data in reader.raw_messages(end_ns=end_ns):
+            for topic, log_ns, pub_ns, data in reader.raw_messages(list(classes),
+                                                                   end_ns=end_ns):
                 writer.write(topic, data, log_ns, pub_ns)
         proc = subprocess.Popen(
             [sys.executable, "-m", "hovercraft_sim.nodes.player_node", "--ros-args",
