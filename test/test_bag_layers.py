@@ -1,9 +1,10 @@
 """The bag package's layering, read from the import statements of its modules.
 
-``hovercraft_sim.bag`` is the storage format: its modules import each other without a cycle
-and nothing of ``hovercraft_sim`` above the format (errors only, and the tf decoder on first
-use); the tools that use bags (``bag_cli``, ``player``) import no node module; the user-facing
-names of the former ``bag.py`` still import from the package.
+``hovercraft_sim.bag`` is the storage format: each of its modules imports only the ones
+below it (so there is no cycle) and nothing of ``hovercraft_sim`` above the format (errors
+only, and the tf decoder on first use); the tools that use bags (``bag_cli``, ``player``)
+import no node module; the user-facing names of the former ``bag.py`` still import from the
+package.
 """
 
 from __future__ import annotations
@@ -41,44 +42,32 @@ def imports(path: Path) -> dict[str, bool]:
     return found
 
 
-def bag_graph() -> dict[str, set[str]]:
-    """Import edges between the modules of the bag package (module-level and on first use)."""
-    modules = {module_name(p): p for p in sorted(BAG.glob("*.py"))}
-    return {name: {m for m in imports(path) if m in modules and m != name}
-            for name, path in modules.items()}
+#: The package's modules from the bottom up, as its docstring lists them: each may import
+#: only modules before it.
+ORDER = ("well_known", "yaml_layout", "qos", "schema", "cdr", "integrity", "files", "metadata",
+         "mcap_file", "writer", "reader", "salvage", "__init__")
 
 
-def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
-    state: dict[str, int] = {}
-    stack: list[str] = []
-
-    def visit(node: str) -> list[str] | None:
-        state[node] = 1
-        stack.append(node)
-        for nxt in sorted(graph[node]):
-            if state.get(nxt) == 1:
-                return [*stack[stack.index(nxt):], nxt]
-            if nxt not in state and (cycle := visit(nxt)):
-                return cycle
-        stack.pop()
-        state[node] = 2
-        return None
-
-    for node in sorted(graph):
-        if node not in state and (cycle := visit(node)):
-            return cycle
-    return None
+def bag_imports(path: Path) -> set[str]:
+    """The modules of the bag package that ``path`` imports (anywhere in it), by short name
+    (``"__init__"`` for the package itself)."""
+    out = set()
+    for name in imports(path):
+        if name == "hovercraft_sim.bag":
+            out.add("__init__")
+        elif name.startswith("hovercraft_sim.bag."):
+            out.add(name.split(".")[2])
+    return out
 
 
-def test_find_cycle_sees_a_cycle() -> None:
-    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
-    assert find_cycle({"a": {"b"}, "b": set()}) is None
+def test_every_bag_module_has_its_place_in_the_order() -> None:
+    assert sorted(ORDER) == sorted(p.stem for p in BAG.glob("*.py"))
 
 
-def test_bag_modules_import_each_other_without_a_cycle() -> None:
-    graph = bag_graph()
-    assert len(graph) >= 10, sorted(graph)
-    assert find_cycle(graph) is None
+@pytest.mark.parametrize("module", ORDER)
+def test_each_bag_module_imports_only_the_modules_below_it(module: str) -> None:
+    below = set(ORDER[:ORDER.index(module)])
+    assert bag_imports(BAG / f"{module}.py") - below == set()
 
 
 def test_the_bag_package_imports_nothing_above_the_format() -> None:
