@@ -31,7 +31,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from hovercraft_sim.bag import BagError, BagReader
+from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.errors import BagError
 
 EXIT_OK, EXIT_DIVERGED = 0, 1
 EXIT_DAMAGED = 1            #: ``bag info``: the bag has damaged chunks (they are listed)
@@ -261,7 +262,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_repair(args: argparse.Namespace) -> int:
     """``hovercraft bag repair``: rewrite a cut or damaged bag from every intact chunk."""
-    from hovercraft_sim.bag import repair_bag
+    from hovercraft_sim.bag.salvage import repair_bag
 
     result = repair_bag(Path(args.bag))
     after = BagReader(result.path)
@@ -281,15 +282,13 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 def cmd_play(args: argparse.Namespace) -> int:
     """``hovercraft bag play``."""
-    from hovercraft_sim.player import PlayOptions, parse_remaps
+    from hovercraft_sim.player import PlayOptions, parse_remaps, play_bag
 
     options = PlayOptions(rate=args.rate, start=args.start, loop=args.loop,
                           topics=tuple(args.topics) if args.topics else None,
                           remap=parse_remaps(args.remap or []), clock_hz=args.clock,
                           delay=args.delay, wait_for_subscribers=args.wait_for_subscribers)
     BagReader(args.bag)               # bad input is reported before rclpy starts
-    from hovercraft_sim.nodes.player_node import play_bag
-
     stats = play_bag(args.bag, options)
     median, worst = stats.lateness_summary()
     print(f"published {sum(stats.published.values())} messages on {len(stats.published)} "
