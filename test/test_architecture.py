@@ -126,14 +126,12 @@ def test_the_conventions_import_only_the_facet_names() -> None:
 SHARED_NODE_HELPERS = {"hovercraft_autopilot.nodes.common",
                        "hovercraft_autopilot.nodes.diagnostics",
                        "hovercraft_autopilot.nodes.param_files"}
-#: bag_cli's player, moved out of the node with the bag package's restructuring.
-KNOWN_NODE_IMPORTS = {("hovercraft_sim.bag_cli", "hovercraft_sim.nodes.player_node")}
 
 
 def test_no_tool_imports_a_node_module() -> None:
     found = {(name, dep) for name, deps in import_graph().items() if ".nodes" not in name
              for dep in deps if ".nodes." in dep and dep not in SHARED_NODE_HELPERS}
-    assert found <= KNOWN_NODE_IMPORTS
+    assert found == set()
 
 
 @pytest.mark.parametrize("core", CORES)
