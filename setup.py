@@ -39,7 +39,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml", "msg_conventions.md"]),
         (f"share/{PACKAGE}/worlds", sorted(glob("worlds/*.yaml") + glob("worlds/*.pgm")
-                                           + glob("worlds/*.png") + ["worlds/make_worlds.py"])),
+                                           + glob("worlds/*.png"))),
         (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml") + glob("config/*.json"))),
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],

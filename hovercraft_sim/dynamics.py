@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
+from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
 
 #: Table II: lift fan control signal [-] -> yaw time constant tau_psi [s], static gain H [rad/s]
 TABLE_II_LIFT = (0.36, 0.37, 0.38, 0.39, 0.40, 0.41, 0.42)
@@ -79,8 +80,8 @@ class HovercraftParams:
     coriolis_factor: float = param(2.0, "factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)",
                                    "", 0.0, 2.0)
     dt: float = param(0.0005, "integration step (2 kHz)", "s", 1e-6, 0.01)
-    length: float = param(0.36, "hull length (collision box)", "m", 0.01, 10.0)
-    width: float = param(0.21, "hull width (collision box)", "m", 0.01, 10.0)
+    length: float = param(HULL_LENGTH, "hull length (collision box)", "m", 0.01, 10.0)
+    width: float = param(HULL_WIDTH, "hull width (collision box)", "m", 0.01, 10.0)
     thrusters: ThrusterParams = field(default_factory=ThrusterParams)
 
     def __post_init__(self) -> None:

@@ -53,6 +53,7 @@ from hovercraft_sim.classify import (  # noqa: F401  (re-exported: a map's kinds
     wall_corners,
 )
 from hovercraft_sim.errors import RobustnessError
+from hovercraft_sim.world.generator import default_duration
 
 # ---------------------------------------------------------------------------------------------
 # The grid
@@ -449,40 +450,13 @@ def write_map(m: RobustnessMap, world, out_dir: str | Path) -> tuple[Path, Path]
 # ---------------------------------------------------------------------------------------------
 # Command line
 
-DURATION_SPEED = 0.15
-"""[m/s] the time limit of a flight is its corridor's centre-line length at this speed (half
-the slowest mean speed the paper reports, 0.29 m/s in the 0.8 m maze), at least 60 s."""
-
-
 @lru_cache(maxsize=1)
 def make_worlds_module():
-    """The world generator ``worlds/make_worlds.py`` (``build_world``, ``centre_line``,
-    ``DEFAULTS``), imported from the source tree or the installed worlds directory."""
-    import importlib.util
+    """The world generator :mod:`hovercraft_sim.world.generator` (``build_world``,
+    ``centre_line``, ``DEFAULTS``, the world tables), part of the installed package."""
+    from hovercraft_sim.world import generator
 
-    from hovercraft_sim.world import worlds_dir
-
-    for path in (Path(__file__).resolve().parents[1] / "worlds" / "make_worlds.py",
-                 worlds_dir() / "make_worlds.py"):
-        if path.is_file():
-            spec = importlib.util.spec_from_file_location("make_worlds", path)
-            module = importlib.util.module_from_spec(spec)
-            assert spec.loader is not None
-            spec.loader.exec_module(module)
-            return module
-    raise RobustnessError("worlds/make_worlds.py not found: geometry variants need the "
-                          "source tree's world generator")
-
-
-def default_duration(world_name: str) -> float:
-    """Time limit [s] of a flight in a shipped world (centre line / :data:`DURATION_SPEED`,
-    rounded up to 10 s, at least 60 s); 120 s for any other world."""
-    try:
-        length = float(np.sum(np.hypot(*np.diff(
-            make_worlds_module().centre_line(world_name), axis=0).T)))
-    except (KeyError, RobustnessError):
-        return 120.0
-    return max(60.0, 10.0 * math.ceil(length / DURATION_SPEED / 10.0))
+    return generator
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:

@@ -75,7 +75,7 @@ def test_a_corridor_without_exit_gate_is_refused() -> None:
 
 def test_every_shipped_world_is_enclosed() -> None:
     from hovercraft_sim.world import shipped_worlds
-    from hovercraft_sim.world_check import check_enclosed
+    from hovercraft_sim.world.check import check_enclosed
 
     for name in shipped_worlds():
         check_enclosed(load_world(name))

@@ -7,7 +7,6 @@ under test.  No ROS needed.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import re
 from pathlib import Path
@@ -32,20 +31,11 @@ from hovercraft_sim.world import (
     world_from_dict,
     worlds_dir,
 )
+from hovercraft_sim.world import generator as make_worlds
 
 REPO = Path(__file__).resolve().parents[1]
 SQRT2 = math.sqrt(2.0)
 
-
-def _load_generator():
-    spec = importlib.util.spec_from_file_location("make_worlds", REPO / "worlds" / "make_worlds.py")
-    module = importlib.util.module_from_spec(spec)
-    assert spec.loader is not None
-    spec.loader.exec_module(module)
-    return module
-
-
-make_worlds = _load_generator()
 
 PAPER = ["bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "s_turn", "tapered", "u_turn"]
 NEW = ["bend120_1.2", "lmaze_right_0.9", "narrow_0.7", "tjunction", "wide_1.5", "zigzag60"]
@@ -412,7 +402,7 @@ def test_tapered_geometry():
     conv = [h % 180 for h in headings]
     assert any(np.isclose(conv, 1.5)) and any(np.isclose(conv, 28.5))
     # straight section: two walls at 63 deg, 0.8 m apart
-    geo = make_worlds._tapered_geometry(p)
+    geo = make_worlds.tapered_geometry(p)
     mid = 0.25 * (geo["L"] + geo["R"] + geo["L2"] + geo["R2"])
     n = np.array([math.cos(math.radians(63 - 90)), math.sin(math.radians(63 - 90))])
     d = world.raycast(*mid, np.array([math.radians(-27), math.radians(153)]))

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from hovercraft_sim.world import _RAY_EPS, CONTACT_TOLERANCE, VectorWorld, ray_segment_hits
+from hovercraft_sim.world.base import CONTACT_TOLERANCE, RAY_EPS, ray_segment_hits
+from hovercraft_sim.world.vector import VectorWorld
 
 
 class FleetWorld:
@@ -70,8 +71,8 @@ class FleetWorld:
             with np.errstate(divide="ignore", invalid="ignore"):
                 u = (wx * ey - wy * ex) / den
                 s = (wx * my - wy * mx) / den
-            out |= (den != 0.0) & (u > 0.0) & (u <= 1.0) & (s >= -_RAY_EPS) \
-                & (s <= 1.0 + _RAY_EPS)
+            out |= (den != 0.0) & (u > 0.0) & (u <= 1.0) & (s >= -RAY_EPS) \
+                & (s <= 1.0 + RAY_EPS)
         return out
 
 
@@ -81,11 +82,9 @@ class FleetVectorWorld(FleetWorld):
 
     def __init__(self, world: VectorWorld) -> None:
         super().__init__(world)
-        w = world
-        self._ax, self._ay, self._ex, self._ey = w._ax, w._ay, w._ex, w._ey
-        self._len = w._len
-        self._inv_ee = w._inv_ee
-        self._grid = (w._gx0, w._gy0, w._inv_h, w._nx, w._ny)
+        (self._ax, self._ay, self._ex, self._ey, self._len,
+         self._inv_ee) = world.segment_arrays
+        self._grid = world.bucket_grid
 
     def raycast(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray,
                 max_range: float) -> np.ndarray:

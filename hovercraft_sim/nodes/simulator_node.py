@@ -97,7 +97,8 @@ from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
 from hovercraft_sim.tf import base_link_msg, facet_msgs
-from hovercraft_sim.world import StartPose, World, load_world
+from hovercraft_sim.world.base import StartPose, World
+from hovercraft_sim.world.loading import load_world
 
 MODES = ("realtime", "lockstep")
 #: facet_transforms: latched, the 8 static transforms kept for late subscribers

@@ -18,18 +18,22 @@ from typing import Any
 import numpy as np
 
 from hovercraft_sim.errors import WorldError
+from hovercraft_sim.world.base import HULL_WIDTH, World
 
 #: Grid cell of the check [m].
 CELL = 0.05
-#: Half the hull's width [m] (world.HULL_WIDTH / 2): walls closer to a cell's centre block it.
-HALF_WIDTH = 0.105
+#: Half the hull's width [m]: walls closer to a cell's centre block it.
+HALF_WIDTH = 0.5 * HULL_WIDTH
 #: Largest grid of the check [cells]; coarser cells above it.
 MAX_CELLS = 400_000
 
 
-def _segments_cells(segments: np.ndarray, ox: float, oy: float, cell: float, shape:
-                    tuple[int, int]) -> np.ndarray:
-    """Cells (4-connected supercover) crossed by the segments (N, 4) [m]."""
+def segments_cells(segments: np.ndarray, ox: float, oy: float, cell: float, shape:
+                   tuple[int, int]) -> np.ndarray:
+    """Cells crossed by the segments (N, 4) ``x1, y1, x2, y2`` [m] (a 4-connected
+    supercover) on the grid of ``shape`` (H, W) cells of side ``cell`` [m] with its lower-left
+    corner at (``ox``, ``oy``) [m]; a segment less than one cell outside the grid marks the
+    border cells."""
     H, W = shape
     out = np.zeros(shape, dtype=bool)
     box = (ox - cell, oy - cell, ox + (W + 1) * cell, oy + (H + 1) * cell)
@@ -88,35 +92,7 @@ def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
     return out
 
 
-def _wall_mask(world: Any, ox: float, oy: float, cell: float,
-               shape: tuple[int, int]) -> tuple[np.ndarray, list[tuple[float, float, int]]]:
-    """Cells holding a wall, and the open ends of the walls (x, y, wall index)."""
-    from hovercraft_sim.world import GridWorld, VectorWorld
-
-    ends: list[tuple[float, float, int]] = []
-    if isinstance(world, VectorWorld):
-        for i, (pts, closed) in enumerate(world.walls):
-            if not closed:
-                ends += [(float(pts[0][0]), float(pts[0][1]), i),
-                         (float(pts[-1][0]), float(pts[-1][1]), i)]
-        return _segments_cells(world.segments, ox, oy, cell, shape), ends
-    if isinstance(world, GridWorld):
-        H, W = shape
-        occ = world.occupancy
-        r = world.resolution
-        rows, cols = np.nonzero(occ)
-        x = world.origin[0] + (cols + 0.5) * r
-        y = world.origin[1] + (rows + 0.5) * r
-        ci = np.floor((y - oy) / cell).astype(int)
-        cj = np.floor((x - ox) / cell).astype(int)
-        ok = (ci >= 0) & (ci < H) & (cj >= 0) & (cj < W)
-        mask = np.zeros(shape, dtype=bool)
-        mask[ci[ok], cj[ok]] = True
-        return mask, ends
-    raise WorldError(f"{world._label}: cannot check a {type(world).__name__}")
-
-
-def check_enclosed(world: Any) -> None:
+def check_enclosed(world: World) -> None:
     """WorldError unless every start pose of ``world`` is enclosed by walls and exits."""
     poses = [(name, i, p) for name, s in world.start_sets.items()
              for i, p in enumerate(s.poses)]
@@ -127,10 +103,10 @@ def check_enclosed(world: Any) -> None:
     while math.ceil((xmax - xmin) / cell) * math.ceil((ymax - ymin) / cell) > MAX_CELLS:
         cell *= 1.25
     shape = (max(1, math.ceil((ymax - ymin) / cell)), max(1, math.ceil((xmax - xmin) / cell)))
-    walls, ends = _wall_mask(world, xmin, ymin, cell, shape)
+    walls, ends = world.wall_cells(xmin, ymin, cell, shape)
     blocked = _dilate(walls, max(1, math.floor(HALF_WIDTH / cell)))
-    gates = np.array(world._gates, dtype=float).reshape(-1, 4)
-    blocked |= _segments_cells(gates, xmin, ymin, cell, shape)
+    gates = np.asarray(world.exits, dtype=float).reshape(-1, 4)
+    blocked |= segments_cells(gates, xmin, ymin, cell, shape)
     checked: dict[int, tuple[int, int] | None] = {}
     for set_name, index, pose in poses:
         start = _free_cell_near(blocked, (pose.y - ymin) / cell, (pose.x - xmin) / cell)
@@ -146,7 +122,7 @@ def check_enclosed(world: Any) -> None:
         ex, ey = xmin + (edge[1] + 0.5) * cell, ymin + (edge[0] + 0.5) * cell
         gap = _gap_place(world, path, xmin, ymin, cell, ends)
         raise WorldError(
-            f"{world._label}: start_sets.{set_name}.poses[{index}]: from (x, y) = "
+            f"{world.label}: start_sets.{set_name}.poses[{index}]: from (x, y) = "
             f"({pose.x:g}, {pose.y:g}) m the craft can leave the world at its edge near "
             f"({ex:.2f}, {ey:.2f}) m without crossing an exit: {gap}")
 
@@ -189,7 +165,7 @@ def _escape(blocked: np.ndarray, start: tuple[int, int]) -> Any:
     return None
 
 
-def _gap_place(world: Any, path: list[tuple[int, int]], ox: float, oy: float, cell: float,
+def _gap_place(world: World, path: list[tuple[int, int]], ox: float, oy: float, cell: float,
                ends: list[tuple[float, float, int]]) -> str:
     """Where the escape path leaves the walls: the open wall end it passes closest to
     (vector worlds), else the last point of the path near a wall."""

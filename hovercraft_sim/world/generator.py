@@ -1,0 +1,600 @@
+"""Generate the shipped worlds (``worlds/*.yaml``) from a few named geometric parameters.
+
+Each world of section 4 of Serres & Ruffier (2015) is built by :func:`build_world` from the
+parameters in :data:`DEFAULTS` (metres, degrees), which any keyword argument overrides, so that
+the geometry can be varied for sensitivity studies::
+
+    from hovercraft_sim.world import world_from_dict
+    from hovercraft_sim.world.generator import build_world
+    world = world_from_dict(build_world("lmaze_1.0", width=0.9))
+
+The tables :data:`PAPER_WORLDS`, :data:`GENERALITY_WORLDS`, :data:`LIMIT_WORLDS` and
+:data:`NEW_WORLDS` sort the worlds by what they test, and :func:`default_duration` gives a
+flight's time limit in each from its centre line.  ``worlds/make_worlds.py`` (or ``python -m
+hovercraft_sim.world.generator --out DIR``) rewrites the YAML files; ``--previews DIR`` also
+draws a PNG preview of each world (matplotlib).  What was read from the paper and what was
+chosen is documented in ``docs/worlds.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from hovercraft_sim.errors import WorldError
+from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
+from hovercraft_sim.world.loading import load_world, shipped_worlds
+
+ARENA = [0.0, 0.0, 6.0, 6.0]
+"""The paper's environment: a 6 m x 6 m arena (section 2.1) [m]."""
+
+DEFAULTS: dict[str, dict[str, Any]] = {
+    # Fig. 3: 1 m wide corridor, 45 degree bend 2.5 m from the starting point, turning left.
+    "bend45": {
+        "width": 1.0,  # [m] corridor width
+        "axis_x": 4.5,  # [m] centre line of the first (northbound) straight
+        "start_y": 0.35,  # [m] y0 of the starting points
+        "bend_distance": 2.5,  # [m] from the starting points to the bend, along the axis
+        "bend_deg": 45.0,  # [deg] left turn at the bend
+        "leg2_length": 3.5,  # [m] centre line after the bend, up to the exit gate
+        "start_x": [4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8],  # [m] Fig. 3a
+        "psi0_deg": 75.0,
+        "psi_set_deg": 90.0,
+    },
+    # Fig. 4: corridors with four L-junctions, about 17 m of centre line.
+    "lmaze_0.8": {
+        "width": 0.8,
+        "first_x": 4.5,  # [m] centre line of leg 1 (north)
+        "top_y": 4.8,  # [m] centre line of leg 2 (west)
+        "mid_x": 2.6,  # [m] centre line of leg 3 (south)
+        "bottom_y": 0.8,  # [m] centre line of leg 4 (west)
+        "last_x": 0.8,  # [m] centre line of leg 5 (north)
+        "exit_y": 5.3,  # [m] exit gate across leg 5
+        "start_x": [4.25, 4.35, 4.40, 4.50, 4.60, 4.70, 4.75],  # [m] Fig. 4a
+        "start_y": 0.35,
+        "psi0_deg": 75.0,
+        "psi_set_deg": 90.0,
+    },
+    "lmaze_1.0": {
+        "width": 1.0,
+        "first_x": 4.5,
+        "top_y": 4.8,
+        "mid_x": 2.6,
+        "bottom_y": 0.8,
+        "last_x": 0.8,
+        "exit_y": 5.3,
+        "start_x": [4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8],  # [m] Fig. 4c
+        "start_y": 0.35,
+        "psi0_deg": 75.0,
+        "psi_set_deg": 90.0,
+    },
+    "lmaze_1.2": {
+        "width": 1.2,
+        "first_x": 4.4,  # walls at x = 3.8 and 5.0 hold x0 = 4.0 ... 4.8
+        "top_y": 4.8,
+        "mid_x": 2.6,
+        "bottom_y": 0.8,
+        "last_x": 0.8,
+        "exit_y": 5.3,
+        "start_x": [4.0, 4.1, 4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8],  # [m] Fig. 4b
+        "start_y": 0.35,
+        "psi0_deg": 75.0,
+        "psi_set_deg": 90.0,
+    },
+    # Fig. 5: converging (27 deg taper), straight 0.8 m section at 63 deg, diverging.
+    "tapered": {
+        "entrance_width": 2.6,  # [m] the widest, at x = 0
+        "entrance_y": 0.0,  # [m] lower end of the entrance
+        "converge_axis_deg": 15.0,  # [deg] axis of the converging section (= psi0)
+        "taper_deg": 27.0,  # [deg] angle between the two walls of a tapered section
+        "straight_width": 0.8,  # [m]
+        "straight_heading_deg": 63.0,  # [deg]
+        "straight_length": 0.6,  # [m]
+        "diverge_axis_deg": 90.0,  # [deg] axis of the diverging section
+        "exit_y": 5.9,  # [m] exit gate, across the diverging section
+        "start_x": 0.35,
+        "start_y": [0.50, 0.75, 1.00, 1.25, 1.50, 1.75, 2.00, 2.25],  # [m] Fig. 5a
+        "psi0_deg": 15.0,
+        "psi_set_deg": 15.0,
+    },
+    # Fig. 6: 0.8 m wide S-shaped passage left by two baffles in a wider tunnel.
+    "s_turn": {
+        "tunnel_width": 2.0,  # [m] the tunnel spans x in [0, tunnel_width]
+        "tunnel_length": 5.0,  # [m] it runs north from y = 0 to the exit gate
+        "passage": 0.8,  # [m] width of the S-shaped passage
+        "first_baffle_y": 2.0,  # [m] baffle from the left (west) wall; the next one from the
+        # right wall, ``passage`` further north
+        "starts": [[0.5, 0.35, 35.0], [0.5, 0.35, 40.0], [0.5, 0.35, 45.0],
+                   [0.5, 0.35, 50.0], [1.5, 0.35, 70.0], [1.5, 0.35, 80.0],
+                   [1.5, 0.35, 90.0], [1.5, 0.35, 95.0]],  # [m, m, deg] Fig. 6a
+        "psi_set_deg": 90.0,
+    },
+    # The paper's title: a U-shaped turn (two 1 m lanes, a divider and a square end).
+    "u_turn": {
+        "width": 1.0,  # [m] width of each lane
+        "right_x": 5.0,  # [m] east wall of the northbound lane
+        "divider_length": 4.0,  # [m] the divider runs from y = 0 to this y
+        "start_x": [4.3, 4.5, 4.7],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    # Corridors the paper did not fly, to check that the autopilot generalises: other widths,
+    # turn angles, turn orders and a junction.  A polyline corridor is given by its width,
+    # the start of its centre line and (heading [deg], length [m]) legs.
+    "zigzag60": {
+        "width": 1.0,
+        "origin": [1.5, 0.0],  # [m] start of the centre line (on the start wall)
+        "legs": [[90.0, 1.8], [30.0, 1.6], [90.0, 1.0], [150.0, 1.6], [90.0, 1.2]],
+        "start_offsets": [-0.3, -0.15, 0.0, 0.15, 0.3],  # [m] across the entrance
+        "start_y": 0.35,  # [m] along the first leg
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "lmaze_right_0.9": {
+        "width": 0.9,
+        "origin": [1.5, 0.0],
+        "legs": [[90.0, 4.8], [0.0, 1.9], [-90.0, 4.0], [0.0, 1.8], [90.0, 4.5]],
+        "start_offsets": [-0.25, -0.12, 0.0, 0.12, 0.25],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "bend120_1.2": {
+        "width": 1.2,
+        "origin": [4.5, 0.0],
+        "legs": [[90.0, 3.4], [210.0, 3.4]],
+        "start_offsets": [-0.35, -0.18, 0.0, 0.18, 0.35],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "narrow_0.7": {
+        "width": 0.7,
+        "origin": [1.0, 0.0],
+        "legs": [[90.0, 2.5], [0.0, 2.5], [90.0, 2.5], [180.0, 1.5]],
+        "start_offsets": [-0.15, -0.07, 0.0, 0.07, 0.15],
+        "start_y": 0.35,
+        "psi0_deg": [80.0, 90.0, 100.0],
+        "psi_set_deg": 90.0,
+    },
+    "wide_1.5": {
+        "width": 1.5,
+        "origin": [1.0, 0.0],
+        "legs": [[90.0, 2.4], [0.0, 3.0], [90.0, 2.6]],
+        "start_offsets": [-0.5, -0.25, 0.0, 0.25, 0.5],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    # A T-junction: a stem north into a cross corridor open at both ends.
+    "tjunction": {
+        "width": 1.0,
+        "stem_x": 3.0,  # [m] centre line of the stem
+        "stem_length": 3.5,  # [m] from the start wall to the cross corridor
+        "arm_length": 2.5,  # [m] from the stem's centre line to each exit gate
+        "start_offsets": [-0.3, -0.15, 0.0, 0.15, 0.3],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+}
+"""Default parameters of each shipped world (metres, degrees)."""
+
+PAPER_WORLDS = ("bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "tapered", "s_turn", "u_turn")
+"""The corridors of the paper's section 4 (and its title's U-turn)."""
+
+POLYLINE_WORLDS = ("zigzag60", "lmaze_right_0.9", "wide_1.5", "bend120_1.2", "narrow_0.7")
+"""Corridors given by a centre line of legs."""
+
+GENERALITY_WORLDS = ("zigzag60", "lmaze_right_0.9", "wide_1.5", "tjunction")
+"""Corridors the paper did not fly (other widths, turn angles, turn orders, a junction),
+held out of the calibration to test how it generalises."""
+
+LIMIT_WORLDS = ("bend120_1.2", "narrow_0.7")
+"""Corridors past what the autopilot can be expected to fly, kept to show where it stops: a
+120 deg hairpin (its far wall slopes towards the open side, so Eq. 15 and the side rule turn
+the craft into the closed corner) and a 0.7 m corridor (Eq. 7 puts the craft 0.22 m from the
+wall, within the 0.21 m half-diagonal of the 0.36 x 0.21 m hull that a turn in place sweeps)."""
+
+NEW_WORLDS = (*GENERALITY_WORLDS, *LIMIT_WORLDS)
+"""Every corridor the paper did not fly."""
+
+DURATION_SPEED = 0.15
+"""[m/s] the time limit of a flight is its corridor's centre-line length at this speed (half
+the slowest mean speed the paper reports, 0.29 m/s in the 0.8 m maze), at least 60 s."""
+
+OTHER_WORLD_DURATION = 120.0
+"""[s] time limit of a flight in a world the generator does not build (a user's world file,
+a map, a world built in code)."""
+
+
+def _unit(deg: float) -> np.ndarray:
+    a = math.radians(deg)
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def _left_normal(v: np.ndarray) -> np.ndarray:
+    return np.array([-v[1], v[0]]) / float(np.hypot(v[0], v[1]))
+
+
+def offset_walls(centre: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right walls of a corridor of ``width`` [m] around the centre polyline
+    (K, 2) [m], with mitred (sharp) corners: each wall vertex is where the two offset lines
+    meet.  Returns (left, right), each (K, 2), in the direction of travel."""
+    centre = np.asarray(centre, dtype=float)
+    half = 0.5 * width
+    normals = [_left_normal(b - a) for a, b in itertools.pairwise(centre)]
+    offs = [normals[0]]
+    for n1, n2 in itertools.pairwise(normals):
+        offs.append((n1 + n2) / (1.0 + float(n1 @ n2)))
+    offs.append(normals[-1])
+    offs = np.array(offs)
+    return centre + half * offs, centre - half * offs
+
+
+def _intersect(p: np.ndarray, u: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Intersection of the lines p + s u and q + t v."""
+    s, _ = np.linalg.solve(np.column_stack([u, -v]), q - p)
+    return p + s * u
+
+
+def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
+    def cross(o: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
+        return float((p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]))
+
+    d1, d2 = cross(c, d, a), cross(c, d, b)
+    d3, d4 = cross(a, b, c), cross(a, b, d)
+    return (d1 * d2 < 0.0) and (d3 * d4 < 0.0)
+
+
+def check_walls(walls: list[np.ndarray]) -> None:
+    """Raise ValueError if two non-adjacent wall segments cross (a malformed corridor)."""
+    segs = [(w[k], w[k + 1], i, k) for i, w in enumerate(walls) for k in range(len(w) - 1)]
+    for m, (a, b, i, k) in enumerate(segs):
+        for c, d, j, q in segs[m + 1:]:
+            if i == j and abs(k - q) <= 1:
+                continue
+            if _segments_cross(a, b, c, d):
+                raise ValueError(f"walls[{i}] segment {k} crosses walls[{j}] segment {q}")
+
+
+def centre_line(name: str, **overrides: Any) -> np.ndarray:
+    """Centre line (K, 2) [m] of a corridor world, from its start wall to its exit gate."""
+    p = _params(name, overrides)
+    if name == "bend45":
+        bend = np.array([p["axis_x"], p["start_y"] + p["bend_distance"]])
+        end = bend + p["leg2_length"] * _unit(90.0 + p["bend_deg"])
+        return np.array([[p["axis_x"], 0.0], bend, end])
+    if name.startswith("lmaze") and name not in POLYLINE_WORLDS:
+        return np.array([[p["first_x"], 0.0], [p["first_x"], p["top_y"]],
+                         [p["mid_x"], p["top_y"]], [p["mid_x"], p["bottom_y"]],
+                         [p["last_x"], p["bottom_y"]], [p["last_x"], p["exit_y"]]])
+    if name == "u_turn":
+        w = p["width"]
+        east = p["right_x"] - 0.5 * w
+        west = p["right_x"] - 1.5 * w
+        turn_y = p["divider_length"] + 0.5 * w
+        return np.array([[east, 0.0], [east, turn_y], [west, turn_y], [west, 0.0]])
+    if name == "s_turn":
+        t = p["tunnel_width"]
+        g = p["passage"]
+        b1 = p["first_baffle_y"]
+        return np.array([[t - 0.5 * g, 0.0], [t - 0.5 * g, b1 + 0.5 * g],
+                         [0.5 * g, b1 + 0.5 * g], [0.5 * g, p["tunnel_length"]]])
+    if name in POLYLINE_WORLDS:
+        points = [np.asarray(p["origin"], dtype=float)]
+        for heading, length in p["legs"]:
+            points.append(points[-1] + length * _unit(heading))
+        return np.array(points)
+    if name == "tjunction":
+        top = p["stem_length"] + 0.5 * p["width"]
+        return np.array([[p["stem_x"], 0.0], [p["stem_x"], top],
+                         [p["stem_x"] + p["arm_length"], top]])
+    if name == "tapered":
+        geo = tapered_geometry(p)
+        return np.array([[0.0, p["entrance_y"] + 0.5 * p["entrance_width"]],
+                         0.5 * (geo["L"] + geo["R"]), 0.5 * (geo["L2"] + geo["R2"]),
+                         0.5 * (geo["exit_left"] + geo["exit_right"])])
+    raise KeyError(f"unknown world {name!r} (known: {', '.join(DEFAULTS)})")
+
+
+def default_duration(world_name: str) -> float:
+    """Time limit [s] of a flight in world ``world_name``: for a world of :data:`DEFAULTS`,
+    its centre line's length / :data:`DURATION_SPEED`, rounded up to 10 s, at least 60 s;
+    :data:`OTHER_WORLD_DURATION` for any other world.  A shipped world (a YAML file in
+    :func:`~hovercraft_sim.world.loading.worlds_dir`) the generator does not build has no
+    time limit to derive: WorldError."""
+    if world_name not in DEFAULTS:
+        if world_name in shipped_worlds():
+            raise WorldError(f"{world_name}: shipped world without an entry in "
+                             "hovercraft_sim.world.generator.DEFAULTS: no centre line to "
+                             "derive its flight duration from")
+        return OTHER_WORLD_DURATION
+    length = float(np.sum(np.hypot(*np.diff(centre_line(world_name), axis=0).T)))
+    return max(60.0, 10.0 * math.ceil(length / DURATION_SPEED / 10.0))
+
+
+def _params(name: str, overrides: dict[str, Any]) -> dict[str, Any]:
+    if name not in DEFAULTS:
+        raise KeyError(f"unknown world {name!r} (known: {', '.join(DEFAULTS)})")
+    unknown = set(overrides) - set(DEFAULTS[name])
+    if unknown:
+        raise KeyError(f"{name}: unknown parameter(s) {sorted(unknown)} "
+                       f"(known: {', '.join(DEFAULTS[name])})")
+    return {**DEFAULTS[name], **overrides}
+
+
+def tapered_geometry(p: dict[str, Any]) -> dict[str, np.ndarray]:
+    """Corners (2,) [m] of the tapered corridor from its parameters ``p`` (those of
+    :data:`DEFAULTS` ``["tapered"]``), by name: ``entrance_left``, ``entrance_right``, ``L``,
+    ``R`` (start of the straight section), ``L2``, ``R2`` (its end), ``exit_left``,
+    ``exit_right``.  The converging walls leave the entrance ends at
+    converge_axis -/+ taper / 2 and stop where they are ``straight_width`` apart across the
+    straight section (its two corners facing each other); the straight section runs
+    ``straight_length`` at ``straight_heading_deg``; the diverging walls open at
+    diverge_axis +/- taper / 2 up to the exit line y = exit_y."""
+    half = 0.5 * p["taper_deg"]
+    d = _unit(p["straight_heading_deg"])
+    n = np.array([d[1], -d[0]])  # right normal of the straight section
+    e_left = np.array([0.0, p["entrance_y"] + p["entrance_width"]])
+    e_right = np.array([0.0, p["entrance_y"]])
+    u_left = _unit(p["converge_axis_deg"] - half)
+    u_right = _unit(p["converge_axis_deg"] + half)
+    # R - L = straight_width * n with L = e_left + t1 u_left, R = e_right + t2 u_right.
+    a = np.array([[-u_left @ n, u_right @ n], [-u_left @ d, u_right @ d]])
+    rhs = np.array([p["straight_width"] - (e_right - e_left) @ n, -(e_right - e_left) @ d])
+    t1, t2 = np.linalg.solve(a, rhs)
+    left = e_left + t1 * u_left
+    right = e_right + t2 * u_right
+    left2 = left + p["straight_length"] * d
+    right2 = right + p["straight_length"] * d
+    v_left = _unit(p["diverge_axis_deg"] + half)
+    v_right = _unit(p["diverge_axis_deg"] - half)
+    y = p["exit_y"]
+    exit_left = left2 + (y - left2[1]) / v_left[1] * v_left
+    exit_right = right2 + (y - right2[1]) / v_right[1] * v_right
+    return {"entrance_left": e_left, "entrance_right": e_right, "L": left, "R": right,
+            "L2": left2, "R2": right2, "exit_left": exit_left, "exit_right": exit_right}
+
+
+def _r(v: float) -> float:
+    out = round(float(v), 6)
+    return 0.0 if out == 0.0 else out
+
+
+def _pts(points: Any) -> list[list[float]]:
+    return [[_r(x), _r(y)] for x, y in np.asarray(points, dtype=float)]
+
+
+def _pose(x: float, y: float, psi_deg: float, psi_set_deg: float) -> dict[str, float]:
+    return {"x": _r(x), "y": _r(y), "psi_deg": _r(psi_deg), "psi_set_deg": _r(psi_set_deg)}
+
+
+def _corridor(name: str, p: dict[str, Any]) -> tuple[list[np.ndarray], np.ndarray]:
+    """One wall polyline (left wall from the exit back to the start, the start wall, the right
+    wall to the exit) and the exit gate across the open end."""
+    left, right = offset_walls(centre_line(name, **p), p["width"])
+    wall = np.vstack([left[::-1], right])
+    return [wall], np.array([left[-1], right[-1]])
+
+
+def build_world(name: str, **overrides: Any) -> dict[str, Any]:
+    """The world file content (a dict ready for YAML) of shipped world ``name`` with its
+    :data:`DEFAULTS` parameters updated by ``overrides``."""
+    p = _params(name, overrides)
+    geometry = {k: v for k, v in p.items() if not k.startswith(("start", "psi"))}
+    if name == "bend45":
+        geometry["start_y"] = p["start_y"]  # the bend is located from the starting points
+    if name == "bend45":
+        walls, gate = _corridor(name, p)
+        poses = [_pose(x, p["start_y"], p["psi0_deg"], p["psi_set_deg"]) for x in p["start_x"]]
+        sets = {"fig3a": {"description": "Fig. 3a: 7 starts x0 = 4.20 ... 4.80 m, y0 = 0.35 m, "
+                                         "psi0 = 75 deg, set-point 90 deg", "poses": poses}}
+        axis = 90.0
+        description = (f"{p['width']:g} m wide corridor running north with a "
+                       f"{p['bend_deg']:g} deg bend to the left {p['bend_distance']:g} m from "
+                       "the starting points, then north-west to the exit (Serres & Ruffier "
+                       "2015, section 4.1, Fig. 3).")
+    elif name.startswith("lmaze") and name not in POLYLINE_WORLDS:
+        walls, gate = _corridor(name, p)
+        poses = [_pose(x, p["start_y"], p["psi0_deg"], p["psi_set_deg"]) for x in p["start_x"]]
+        panel = {"lmaze_0.8": "4a", "lmaze_1.2": "4b", "lmaze_1.0": "4c"}.get(name, "4")
+        sets = {"fig4": {"description": f"Fig. {panel}: {len(poses)} starts x0 = "
+                                        f"{min(p['start_x']):.2f} ... {max(p['start_x']):.2f} "
+                                        "m, y0 = 0.35 m, psi0 = 75 deg, set-point 90 deg",
+                         "poses": poses}}
+        axis = 90.0
+        length = float(np.sum(np.hypot(*np.diff(centre_line(name, **p), axis=0).T)))
+        description = (f"{p['width']:g} m wide corridor with four square L-junctions (left, "
+                       f"left, right, right), {length:.1f} m of centre line: north, west, "
+                       "south, west, north to the exit (section 4.2, Fig. 4).")
+    elif name == "u_turn":
+        w = p["width"]
+        rx = p["right_x"]
+        top = p["divider_length"] + w
+        div = rx - w
+        lx = rx - 2.0 * w
+        walls = [np.array([[div, p["divider_length"]], [div, 0.0], [rx, 0.0], [rx, top],
+                           [lx, top], [lx, 0.0]])]
+        gate = np.array([[lx, 0.0], [div, 0.0]])
+        poses = [_pose(x, p["start_y"], psi, p["psi_set_deg"])
+                 for x in p["start_x"] for psi in p["psi0_deg"]]
+        sets = {"default": {"description": "starts x0 = 4.3, 4.5, 4.7 m, y0 = 0.35 m, psi0 = 75, "
+                                           "90, 105 deg, set-point 90 deg (as in Fig. 3)",
+                            "poses": poses}}
+        axis = 90.0
+        description = (f"U-shaped turn: a {w:g} m lane north, a square end {w:g} m deep and "
+                       f"{2 * w:g} m across around the end of a {p['divider_length']:g} m "
+                       f"divider, and a {w:g} m lane back south to the exit.")
+    elif name == "s_turn":
+        t = p["tunnel_width"]
+        g = p["passage"]
+        b1 = p["first_baffle_y"]
+        b2 = b1 + g
+        length = p["tunnel_length"]
+        walls = [np.array([[0.0, length], [0.0, 0.0], [t, 0.0], [t, length]]),
+                 np.array([[0.0, b1], [t - g, b1]]),
+                 np.array([[t, b2], [g, b2]])]
+        gate = np.array([[0.0, length], [t, length]])
+        poses = [_pose(x, y, psi, p["psi_set_deg"]) for x, y, psi in p["starts"]]
+        sets = {"fig6a": {"description": "Fig. 6a: (0.5, 0.35) m with psi0 = 35, 40, 45, 50 deg "
+                                         "and (1.5, 0.35) m with psi0 = 70, 80, 90, 95 deg, "
+                                         "set-point 90 deg", "poses": poses}}
+        axis = 90.0
+        description = (f"{t:g} m wide tunnel running north in which a baffle from the left "
+                       f"wall (y = {b1:g} m) and one from the right wall (y = {b2:g} m) leave a "
+                       f"{g:g} m wide S-shaped passage (section 4.4, Fig. 6; after the blowfly "
+                       "tunnel of Kern et al. 2012).")
+    elif name == "tapered":
+        geo = tapered_geometry(p)
+        walls = [np.array([geo["exit_left"], geo["L2"], geo["L"], geo["entrance_left"],
+                           geo["entrance_right"], geo["R"], geo["R2"], geo["exit_right"]])]
+        gate = np.array([geo["exit_left"], geo["exit_right"]])
+        poses = [_pose(p["start_x"], y, p["psi0_deg"], p["psi_set_deg"]) for y in p["start_y"]]
+        sets = {"fig5a": {"description": "Fig. 5a: 8 starts x0 = 0.35 m, y0 = 0.50 ... 2.25 m, "
+                                         "psi0 = 15 deg, set-point 15 deg", "poses": poses}}
+        axis = p["converge_axis_deg"]
+        exit_width = float(np.hypot(*(geo["exit_right"] - geo["exit_left"])))
+        geometry["exit_width"] = _r(exit_width)
+        description = (f"Tapered corridor: {p['entrance_width']:g} m wide at the entrance, "
+                       f"converging ({p['taper_deg']:g} deg between the walls) to a "
+                       f"{p['straight_width']:g} m wide straight section at "
+                       f"{p['straight_heading_deg']:g} deg, then diverging northwards to "
+                       f"{exit_width:.2f} m at the exit (section 4.3, Fig. 5).")
+    elif name in POLYLINE_WORLDS or name == "tjunction":
+        if name == "tjunction":
+            w, sx, arm = p["width"], p["stem_x"], p["arm_length"]
+            low, high = p["stem_length"], p["stem_length"] + w
+            walls = [np.array([[sx - arm, low], [sx - 0.5 * w, low], [sx - 0.5 * w, 0.0],
+                               [sx + 0.5 * w, 0.0], [sx + 0.5 * w, low], [sx + arm, low]]),
+                     np.array([[sx - arm, high], [sx + arm, high]])]
+            gates = [np.array([[sx - arm, low], [sx - arm, high]]),
+                     np.array([[sx + arm, low], [sx + arm, high]])]
+            x_axis = sx
+            description = (f"T-junction: a {w:g} m wide stem north for {p['stem_length']:g} m "
+                           f"into a cross corridor open at both ends, {arm:g} m each way (not in "
+                           "the paper).")
+        else:
+            walls, gate = _corridor(name, p)
+            gates = [gate]
+            x_axis = p["origin"][0]
+            turns = np.diff([h for h, _ in p["legs"]])
+            turns = (turns + 180.0) % 360.0 - 180.0
+            description = (f"{p['width']:g} m wide corridor with turns of "
+                           f"{', '.join(f'{t:+g}' for t in turns)} deg (+: left), not in the "
+                           "paper.")
+        poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
+                 for dx in p["start_offsets"] for psi in p["psi0_deg"]]
+        sets = {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
+                                            f"{p['start_y']:g} m, psi0 = "
+                                            f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
+                                            f"set-point {p['psi_set_deg']:g} deg",
+                             "poses": poses}}
+        axis = 90.0
+        check_walls(walls)
+        return {
+            "name": name,
+            "description": description,
+            "bounds": list(ARENA),
+            "corridor_axis_deg": _r(axis),
+            "geometry": {k: (_r(v) if isinstance(v, float) else v) for k, v in geometry.items()},
+            "walls": [{"points": _pts(w), "closed": False} for w in walls],
+            "exits": [_pts(g) for g in gates],
+            "start_sets": sets,
+        }
+    else:  # pragma: no cover - _params rejects unknown names
+        raise KeyError(name)
+    check_walls(walls)
+    return {
+        "name": name,
+        "description": description,
+        "bounds": list(ARENA),
+        "corridor_axis_deg": _r(axis),
+        "geometry": {k: (_r(v) if isinstance(v, float) else v) for k, v in geometry.items()},
+        "walls": [{"points": _pts(w), "closed": False} for w in walls],
+        "exits": [_pts(gate)],
+        "start_sets": sets,
+    }
+
+
+HEADER = ("# Generated by worlds/make_worlds.py from named parameters (see `geometry`);\n"
+          "# change the parameters there and rerun it rather than editing this file.\n"
+          "# Units: metres; angles in degrees (keys ending in _deg).\n")
+
+
+def world_yaml(name: str, **overrides: Any) -> str:
+    """The text of the world file of ``name``."""
+    data = build_world(name, **overrides)
+    return HEADER + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+
+
+def draw_preview(world: Any, path: Path) -> None:
+    """Draw a loaded world (walls, exit gates, start hulls) to a PNG with matplotlib."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.0, 4.0), dpi=90)
+    xmin, ymin, xmax, ymax = world.bounds
+    ax.add_patch(plt.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False,
+                               ec="0.7", lw=0.8, ls=":"))
+    for line in world.wall_polylines():
+        ax.plot(line[:, 0], line[:, 1], color="k", lw=1.6)
+    for x1, y1, x2, y2 in world.exits:
+        ax.plot([x1, x2], [y1, y2], color="tab:green", lw=2.0, ls="--")
+    for start_set in world.start_sets.values():
+        for pose in start_set.poses:
+            c, s = math.cos(pose.psi), math.sin(pose.psi)
+            a, b = 0.5 * HULL_LENGTH, 0.5 * HULL_WIDTH
+            hull = np.array([[a, b], [-a, b], [-a, -b], [a, -b], [a, b]])
+            xy = hull @ np.array([[c, s], [-s, c]]) + [pose.x, pose.y]
+            ax.plot(xy[:, 0], xy[:, 1], color="tab:blue", lw=0.6)
+            ax.plot([pose.x, pose.x + 0.25 * c], [pose.y, pose.y + 0.25 * s],
+                    color="tab:red", lw=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlim(xmin - 0.1, xmax + 0.1)
+    ax.set_ylim(ymin - 0.1, ymax + 0.1)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(world.name, fontsize=10)
+    ax.grid(True, lw=0.3, color="0.85")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None, default_out: Path | None = None) -> int:
+    """Write every shipped world file into ``--out`` (default ``default_out``; required when
+    that is None); optionally draw previews."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=default_out, required=default_out is None,
+                        help="directory to write the YAML files to"
+                        + (f" (default: {default_out})" if default_out is not None else ""))
+    parser.add_argument("--previews", type=Path, default=None,
+                        help="also draw worlds_<name>.png previews into this directory")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for name in DEFAULTS:
+        path = args.out / f"{name}.yaml"
+        path.write_text(world_yaml(name), encoding="utf-8")
+        print(f"wrote {path}")
+    if args.previews is not None:
+        args.previews.mkdir(parents=True, exist_ok=True)
+        for name in DEFAULTS:
+            png = args.previews / f"worlds_{name}.png"
+            draw_preview(load_world(args.out / f"{name}.yaml"), png)
+            print(f"drew {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
