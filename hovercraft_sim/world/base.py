@@ -177,14 +177,6 @@ class World(ABC):
                 return True
         return False
 
-    def start_poses(self, set_name: str) -> tuple[StartPose, ...]:
-        """The poses of start set ``set_name`` (WorldError naming the known sets if absent)."""
-        try:
-            return self.start_sets[set_name].poses
-        except KeyError:
-            known = ", ".join(sorted(self.start_sets)) or "none"
-            fail(self.label, "start_sets", f"no start set {set_name!r} (known: {known})")
-
     @abstractmethod
     def wall_cells(self, ox: float, oy: float, cell: float, shape: tuple[int, int]
                    ) -> tuple[np.ndarray, list[tuple[float, float, int]]]:

@@ -240,12 +240,6 @@ def offset_walls(centre: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarr
     return centre + half * offs, centre - half * offs
 
 
-def _intersect(p: np.ndarray, u: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Intersection of the lines p + s u and q + t v."""
-    s, _ = np.linalg.solve(np.column_stack([u, -v]), q - p)
-    return p + s * u
-
-
 def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
     def cross(o: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
         return float((p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]))

@@ -316,6 +316,5 @@ class VectorWorld(World):
 
     @property
     def walls(self) -> list[tuple[np.ndarray, bool]]:
-        """The walls as given: (vertices (K, 2) [m], closed) pairs."""
+        """The walls as given: (vertices (K, 2) [m], closed) pairs (copies)."""
         return [(p.copy(), closed) for p, closed in self._walls]
-
