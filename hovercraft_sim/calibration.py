@@ -11,9 +11,10 @@ paper's start sets again under other noise seeds, and scores
 
 so that every exit counts more than any number, and the numbers pull the search towards the
 paper's timeline and speeds.  The corridors the paper did not fly
-(``make_worlds.NEW_WORLDS``) are never flown during the search: the best trial and the
-starting point are flown there afterwards, so that the report says how the result
-generalises.  Optuna is an optional dependency (``pip install saccadic_hovercraft[calibrate]``).
+(``hovercraft_sim.world.generator.NEW_WORLDS``) are never flown during the search: the best
+trial and the starting point are flown there afterwards, so that the report says how the
+result generalises.  Optuna is an optional dependency
+(``pip install saccadic_hovercraft[calibrate]``).
 """
 
 from __future__ import annotations
