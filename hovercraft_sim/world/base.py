@@ -110,7 +110,7 @@ class World(ABC):
         xmin, ymin, xmax, ymax = (float(b) for b in bounds)
         if not (math.isfinite(xmin + ymin + xmax + ymax) and xmin < xmax and ymin < ymax):
             fail(self.label, "bounds", f"need xmin < xmax and ymin < ymax, got "
-                  f"{format_value([xmin, ymin, xmax, ymax])}")
+                 f"{format_value([xmin, ymin, xmax, ymax])}")
         self.bounds = (xmin, ymin, xmax, ymax)
         gates = np.asarray(list(exits), dtype=float).reshape(-1, 4)
         self.exits = gates
@@ -195,13 +195,13 @@ class World(ABC):
                 where = f"start_sets.{set_name}.poses[{i}]"
                 if not self.in_bounds(pose.x, pose.y):
                     fail(self.label, where,
-                          f"start (x, y) = ({pose.x:g}, {pose.y:g}) m is outside the bounds "
-                          f"{list(self.bounds)}")
+                         f"start (x, y) = ({pose.x:g}, {pose.y:g}) m is outside the bounds "
+                         f"{list(self.bounds)}")
                 if self.hull_collides(pose.x, pose.y, pose.psi):
                     fail(self.label, where,
-                          f"hull at (x, y, psi) = ({pose.x:g} m, {pose.y:g} m, "
-                          f"{math.degrees(pose.psi):g} deg) intersects a wall (wall "
-                          f"{self.wall_distance(pose.x, pose.y):.4f} m from its centre)")
+                         f"hull at (x, y, psi) = ({pose.x:g} m, {pose.y:g} m, "
+                         f"{math.degrees(pose.psi):g} deg) intersects a wall (wall "
+                         f"{self.wall_distance(pose.x, pose.y):.4f} m from its centre)")
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(name={self.name!r}, bounds={self.bounds}, "

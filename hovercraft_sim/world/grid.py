@@ -139,7 +139,7 @@ class GridWorld(World):
         occ = np.ascontiguousarray(occupancy, dtype=bool)
         if occ.ndim != 2 or occ.size == 0:
             fail(self.label, "image", f"occupancy must be a non-empty 2-D array, got shape "
-                  f"{occ.shape}")
+                 f"{occ.shape}")
         r = float(resolution)
         if not (math.isfinite(r) and r > 0.0):
             fail(self.label, "resolution", f"must be > 0, got {format_value(r)}")

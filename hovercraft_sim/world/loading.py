@@ -62,7 +62,7 @@ def _check_keys(obj: Any, src: str, where: str, allowed: Sequence[str],
     for key in obj:
         if key not in allowed:
             fail(src, _join(where, str(key)),
-                  f"unknown key {str(key)!r} (allowed keys: {', '.join(allowed)})")
+                 f"unknown key {str(key)!r} (allowed keys: {', '.join(allowed)})")
     for key in required:
         if key not in obj:
             fail(src, _join(where, key), "missing required key")
@@ -202,27 +202,27 @@ def _walls_from(value: Any, src: str) -> tuple[list[np.ndarray], list[bool]]:
         for k in range(1, len(pts)):
             if pts[k] == pts[k - 1]:
                 fail(src, f"{where}.{key}[{k}]",
-                      f"point {list(pts[k])} repeats the previous one (zero-length segment)")
+                     f"point {list(pts[k])} repeats the previous one (zero-length segment)")
         if key == "polygon":
             if len(pts) < 2 or pts[0] != pts[-1]:
                 first = list(pts[0]) if pts else None
                 last = list(pts[-1]) if pts else None
                 fail(src, f"{where}.polygon", f"unclosed polygon: last point {last} differs "
-                      f"from first point {first} (use points + closed: true to close it "
-                      "implicitly)")
+                     f"from first point {first} (use points + closed: true to close it "
+                     "implicitly)")
             pts = pts[:-1]
             if len(pts) < 3:
                 fail(src, f"{where}.polygon",
-                      f"a polygon needs at least 3 distinct points, got {len(pts)}")
+                     f"a polygon needs at least 3 distinct points, got {len(pts)}")
         elif closed:
             if len(pts) >= 2 and pts[0] == pts[-1]:
                 pts = pts[:-1]
             if len(pts) < 3:
                 fail(src, f"{where}.points", f"unclosed polygon: closed: true needs at least "
-                      f"3 distinct points, got {len(pts)}")
+                     f"3 distinct points, got {len(pts)}")
         elif len(pts) < 2:
             fail(src, f"{where}.points",
-                  f"a polyline needs at least 2 points, got {len(pts)}")
+                 f"a polyline needs at least 2 points, got {len(pts)}")
         walls.append(np.array(pts, dtype=float))
         flags.append(closed)
     return walls, flags
@@ -257,7 +257,7 @@ def _exits_from(value: Any, src: str,
             for k, (px, py) in enumerate(((x1, y1), (x2, y2))):
                 if not (xmin - 1e-9 <= px <= xmax + 1e-9 and ymin - 1e-9 <= py <= ymax + 1e-9):
                     fail(src, f"{where}[{k}]", f"gate end {[px, py]} is outside the bounds "
-                          f"{list(bounds)}")
+                         f"{list(bounds)}")
         gates.append((x1, y1, x2, y2))
     return gates
 

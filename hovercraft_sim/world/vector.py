@@ -94,7 +94,7 @@ class VectorWorld(World):
             need = 3 if is_closed else 2
             if len(pts) < need:
                 fail(self.label, f"walls[{i}]",
-                      f"needs at least {need} points, got {len(pts)}")
+                     f"needs at least {need} points, got {len(pts)}")
             ring = np.vstack([pts, pts[:1]]) if is_closed else pts
             segments.append(np.hstack([ring[:-1], ring[1:]]))
         seg = np.vstack(segments)
