@@ -66,7 +66,7 @@ def make_start(world, x: float, y: float, psi: float, psi_set: float | None,
                flag: str = "--start"):
     """A StartPose checked against the world: inside its bounds, hull clear of the walls."""
     from hovercraft_sim.dynamics import HovercraftParams
-    from hovercraft_sim.world import StartPose
+    from hovercraft_sim.world.base import StartPose
 
     if not world.in_bounds(x, y):
         raise UsageError(f"{flag}: ({x:g}, {y:g}) m is outside world {world.name}'s bounds "

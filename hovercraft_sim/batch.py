@@ -79,7 +79,7 @@ class WorldSpec:
 
 @lru_cache(maxsize=64)
 def _load_world(source: str, data: str):
-    from hovercraft_sim.world import load_world, world_from_dict
+    from hovercraft_sim.world.loading import load_world, world_from_dict
 
     if data:
         return world_from_dict(json.loads(data))
@@ -165,7 +165,7 @@ def fly_classified(world, start, seed: int, duration: float, sim_params, ap_para
 
 def fly_job(job: FlightJob) -> Flown:
     """One job with the scalar runner (the reference of the fleet chunks)."""
-    from hovercraft_sim.world import StartPose
+    from hovercraft_sim.world.base import StartPose
 
     world = job.world.load()
     sim, ap = load_job_params(job.params_file, job.zeta_scale)
@@ -182,7 +182,7 @@ def fly_group(jobs: Sequence[FlightJob], progress: str | None = None,
     than the engine's MIN_FLEET flight by flight, which is faster."""
     from hovercraft_sim.fleet import fly_fleet
     from hovercraft_sim.fleet.engine import MIN_FLEET
-    from hovercraft_sim.world import StartPose
+    from hovercraft_sim.world.base import StartPose
 
     if len(jobs) < MIN_FLEET:
         return [fly_job(j) for j in jobs]

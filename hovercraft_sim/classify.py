@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hovercraft_sim.errors import RobustnessError
-from hovercraft_sim.world import HULL_LENGTH, HULL_WIDTH
+from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
 
 #: Every kind a flight is classified into, in the order the rules are tried, with its meaning.
 FAILURE_KINDS: dict[str, str] = {

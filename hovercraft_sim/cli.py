@@ -67,7 +67,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     """``hovercraft run``."""
     from hovercraft_sim.config import load_params
     from hovercraft_sim.recording import default_bag_dir
-    from hovercraft_sim.world import load_world
+    from hovercraft_sim.world.loading import load_world
 
     check_duration(args.duration)
     check_seed(args.seed)
@@ -146,7 +146,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_worlds(args: argparse.Namespace) -> int:
     """``hovercraft worlds``: the shipped worlds and their start sets."""
-    from hovercraft_sim.world import load_world, shipped_worlds
+    from hovercraft_sim.world.loading import load_world, shipped_worlds
 
     for name in shipped_worlds():
         w = load_world(name)

@@ -177,7 +177,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         parse_start,
     )
     from hovercraft_sim.config import load_params, read_node_sections
-    from hovercraft_sim.world import load_world
+    from hovercraft_sim.world.loading import load_world
 
     check_duration(args.duration)
     check_seed(args.seed)

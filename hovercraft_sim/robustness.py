@@ -53,6 +53,7 @@ from hovercraft_sim.classify import (  # noqa: F401  (re-exported: a map's kinds
     wall_corners,
 )
 from hovercraft_sim.errors import RobustnessError
+from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
 from hovercraft_sim.world.generator import default_duration
 
 # ---------------------------------------------------------------------------------------------
@@ -141,7 +142,7 @@ class Grid:
 
 
 def build_grid(world, n: int = 500, n_seeds: int = 3, heading_span: float = math.radians(60.0),
-               seed0: int = 0, hull: tuple[float, float] = (0.36, 0.21),
+               seed0: int = 0, hull: tuple[float, float] = (HULL_LENGTH, HULL_WIDTH),
                margin: float = 0.01) -> Grid:
     """A square grid of start positions on :func:`start_line` (from ``margin`` [m] beyond the
     hull's half width off each wall) and headings axis +- ``heading_span`` [rad], the
@@ -462,7 +463,7 @@ def make_worlds_module():
 def cmd_robustness(args: argparse.Namespace) -> int:
     """``hovercraft robustness``: fly one map and write its PNG and JSON."""
     from hovercraft_sim.errors import WorldError
-    from hovercraft_sim.world import load_world
+    from hovercraft_sim.world.loading import load_world
 
     positive_int("--n", args.n)
     positive_int("--seeds", args.seeds)

@@ -152,7 +152,7 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
     import datetime
     import os
 
-    from hovercraft_sim.world import load_world, shipped_worlds
+    from hovercraft_sim.world.loading import load_world, shipped_worlds
 
     say = log or (lambda _m: None)
     t0 = time.perf_counter()

@@ -321,7 +321,7 @@ def fly_jobs(jobs_list: Sequence[ExperimentJob], *, jobs: int | None = None,
 @dataclass(frozen=True)
 class Variant:
     """A change of what the paper does not give: the surge/sway friction (``zeta_scale``)
-    or the inferred geometry of one world (``overrides`` of make_worlds' parameters)."""
+    or the inferred geometry of one world (``overrides`` of the world generator's parameters)."""
 
     key: str
     description: str
