@@ -94,13 +94,8 @@ def test_no_import_cycle_at_module_level() -> None:
     assert cycles(import_graph(top_level_only=True)) == set()
 
 
-#: A cycle through imports inside functions that the world package's restructuring
-#: (world <-> world_check) removes; no other.
-KNOWN_CYCLES = {frozenset({"hovercraft_sim.world", "hovercraft_sim.world_check"})}
-
-
-def test_no_new_import_cycle_through_function_level_imports() -> None:
-    assert cycles(import_graph()) <= KNOWN_CYCLES
+def test_no_import_cycle_through_function_level_imports() -> None:
+    assert cycles(import_graph()) == set()
 
 
 def test_the_cores_import_neither_rclpy_nor_the_simulator() -> None:
