@@ -147,3 +147,18 @@ def test_after_sigkill_of_every_process_repair_recovers_all_but_the_last_second(
     recorded = [time_ns(m.header.stamp)
                 for _, _, m in repaired.messages([f"{NS}/ground_truth/odom"])]
     assert max(recorded) >= last - SECOND, (max(recorded), last)
+
+
+def test_a_node_asked_to_stop_ends_even_if_its_shutdown_hangs() -> None:
+    """The stop deadline every node arms on its first stop signal: a shutdown stuck in the
+    middleware is ended by SIGALRM; a second signal does not move the deadline."""
+    code = ("import signal, time\n"
+            "from hovercraft_autopilot.nodes.common import arm_stop_deadline\n"
+            "arm_stop_deadline(2)\n"
+            "arm_stop_deadline(30)\n"
+            "print(signal.getitimer(signal.ITIMER_REAL)[0], flush=True)\n"
+            "time.sleep(120)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=100)
+    assert proc.returncode == -signal.SIGALRM, proc.stderr
+    assert 0.0 < float(proc.stdout) <= 2.0

@@ -451,7 +451,23 @@ class OpticFlowInput:
 
 # --- main ----------------------------------------------------------------------------------
 
+#: [s] once asked to stop, a node has this long to shut down cleanly; then SIGALRM (whose
+#: default action ends the process) ends it, so that a shutdown stuck in the middleware
+#: (seen under load, after its parent died) cannot leave it running.  A recorder cut this way
+#: leaves a bag that ``hovercraft bag repair`` closes.
+STOP_GRACE = 20
+
+
+def arm_stop_deadline(seconds: int = STOP_GRACE) -> None:
+    """Make sure the process ends within ``seconds`` [s] of the first stop request (later
+    requests do not move the deadline)."""
+    if signal.getitimer(signal.ITIMER_REAL)[0] == 0.0:
+        signal.signal(signal.SIGALRM, signal.SIG_DFL)
+        signal.alarm(seconds)
+
+
 def _interrupt(_signum: int, _frame: Any) -> None:
+    arm_stop_deadline()
     raise KeyboardInterrupt
 
 
@@ -475,6 +491,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
     Returns the process exit code: 0, or 1 when the configuration is refused."""
     # rclpy's own handlers shut the context down before a `finally` could publish.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     signal.signal(signal.SIGHUP, _interrupt)       # a closed terminal
     node: Node | None = None

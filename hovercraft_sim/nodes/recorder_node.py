@@ -57,6 +57,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
+from hovercraft_autopilot.nodes.common import arm_stop_deadline
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
@@ -475,6 +476,7 @@ def main(args: list[str] | None = None) -> int:
     stopping = threading.Event()
 
     def on_signal(_signum: int, _frame: Any) -> None:
+        arm_stop_deadline()
         stopping.set()
 
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
