@@ -19,8 +19,7 @@ from hovercraft_sim.config import load_params
 from hovercraft_sim.flight import fly
 from hovercraft_sim.robustness import default_duration
 from hovercraft_sim.world import load_world
-
-PAPER_WORLDS = ("bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "tapered", "s_turn", "u_turn")
+from hovercraft_sim.world.generator import PAPER_WORLDS
 
 #: (key, what is put back, {dotted parameter: value}); "sim." prefixes the simulator's
 ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (

@@ -20,6 +20,7 @@ import numpy as np
 
 from hovercraft_sim.errors import RobustnessError
 from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
+from hovercraft_sim.world.vector import VectorWorld
 
 #: Every kind a flight is classified into, in the order the rules are tried, with its meaning.
 FAILURE_KINDS: dict[str, str] = {
@@ -84,10 +85,9 @@ def wall_corners(world) -> list[Corner]:
     """The vertices of a vector world's walls with the directions of every wall segment that
     leaves them, including segments of other walls passing through them (so a baffle's root
     on the tunnel wall is a T, not a free end).  A grid world has none (empty list)."""
-    segments = getattr(world, "segments", None)
-    walls = getattr(world, "walls", None)
-    if segments is None or walls is None:
+    if not isinstance(world, VectorWorld):
         return []
+    segments, walls = world.segments, world.walls
     vertices: dict[tuple[float, float], None] = {}
     for pts, _closed in walls:
         for x, y in np.asarray(pts, dtype=float):
