@@ -39,7 +39,13 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any, Generic, TypeVar
 
-from hovercraft_sim.classify import FlightTail, classify_end, saccade_ages, wall_corners
+from hovercraft_sim.classify import (
+    FlightTail,
+    classify_end,
+    saccade_ages,
+    tail_length,
+    wall_corners,
+)
 from hovercraft_sim.errors import ClusterError, RobustnessError
 
 T = TypeVar("T")
@@ -129,7 +135,7 @@ class FlightJob:
 
 
 @dataclass
-class Flown(Generic[T]):
+class Flown:
     """What the engine gives a reducer of one flight."""
 
     job: Any                                   #: the FlightJob (the caller's subclass)
@@ -193,11 +199,10 @@ def fly_group(jobs: Sequence[FlightJob], progress: str | None = None,
     world = j0.world.load()
     sim, ap = load_job_params(j0.params_file, j0.zeta_scale)
     hp = sim.hovercraft
-    tail = FlightTail.for_rate(sim.control_rate).poses.maxlen
     flights = fly_fleet(world, [StartPose(*j.start) for j in jobs], [j.seed for j in jobs],
                         duration=j0.duration, sim_params=sim, autopilot_params=ap,
-                        keep_tail=tail, keep_log=j0.keep_log, progress=progress,
-                        position=position)
+                        keep_tail=tail_length(sim.control_rate), keep_log=j0.keep_log,
+                        progress=progress, position=position)
     corners = corners_of(j0.world)
     out = []
     for job, f in zip(jobs, flights, strict=True):

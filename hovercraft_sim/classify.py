@@ -189,6 +189,11 @@ def classify(result, world, clock_origin: float = 1.0,
     return classify_end(result.outcome, world, end, ages, path, hull, corners)
 
 
+def tail_length(control_rate: float) -> int:
+    """How many poses cover :data:`STUCK_WINDOW` at ``control_rate`` [Hz] (both ends)."""
+    return math.ceil(STUCK_WINDOW * control_rate) + 1
+
+
 class FlightTail:
     """The hull poses (x, y, psi) [m, m, rad] after each of a flight's last ``keep`` control
     ticks (the poses the simulator checks for contact): where the flight ended and how far
@@ -200,7 +205,7 @@ class FlightTail:
     @classmethod
     def for_rate(cls, control_rate: float) -> FlightTail:
         """A tail long enough for :data:`STUCK_WINDOW` at ``control_rate`` [Hz]."""
-        return cls(math.ceil(STUCK_WINDOW * control_rate) + 1)
+        return cls(tail_length(control_rate))
 
     def after_step(self, frame, out, state) -> None:
         """Remember the pose after the step."""

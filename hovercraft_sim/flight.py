@@ -158,18 +158,14 @@ class FlightLogger:
 
     def log(self) -> FlightLog:
         """The columns as arrays (``active`` as a list of strings)."""
-        ticks = dict(zip(TICK_COLUMNS, zip(*self._ticks, strict=True), strict=False)) \
-            if self._ticks else {}
-        arrays: dict[str, Any] = {}
-        for name in TICK_COLUMNS:
-            column = list(ticks.get(name, ()))
-            arrays[name] = column if name == "active" else np.asarray(column)
-        if self._ticks:
-            arrays["t"] = np.asarray([t - self.t0 for t in ticks["t"]])
-        refreshes = dict(zip(OF_COLUMNS, zip(*self._refreshes, strict=True), strict=False)) \
-            if self._refreshes else {}
-        for name in OF_COLUMNS:
-            arrays[name] = np.asarray(list(refreshes.get(name, ())))
+        ticks = list(zip(*self._ticks, strict=True)) or [()] * len(TICK_COLUMNS)
+        refreshes = list(zip(*self._refreshes, strict=True)) or [()] * len(OF_COLUMNS)
+        arrays: dict[str, Any] = {
+            name: list(column) if name == "active" else np.asarray(column)
+            for name, column in zip(TICK_COLUMNS, ticks, strict=True)}
+        arrays["t"] = arrays["t"] - self.t0
+        arrays.update({name: np.asarray(column)
+                       for name, column in zip(OF_COLUMNS, refreshes, strict=True)})
         if not self._refreshes:
             for name in ("of", "of_status", "true_of", "distances"):
                 arrays[name] = np.zeros((0, 8))

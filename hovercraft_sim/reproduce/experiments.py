@@ -17,6 +17,7 @@ import numpy as np
 
 from hovercraft_autopilot.facets import L15, L90, R15, R90
 from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_sim import batch
 from hovercraft_sim.batch import (
     Chunk,
     FlightJob,
@@ -262,7 +263,7 @@ def flight_metrics(log, saccade_times: Sequence[float]) -> tuple[dict[str, float
 def fly_job(job: ExperimentJob) -> Flight:
     """Fly one job with the scalar runner and reduce it to a :class:`Flight` (the
     reference of :func:`fly_jobs`)."""
-    return flight_of(fly_chunk(Chunk((job,), engine="scalar"))[0])
+    return flight_of(batch.fly_job(job))
 
 
 def flight_of(flown: Flown) -> Flight:
