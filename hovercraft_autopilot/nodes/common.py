@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -464,6 +465,15 @@ def arm_stop_deadline(seconds: int = STOP_GRACE) -> None:
     if signal.getitimer(signal.ITIMER_REAL)[0] == 0.0:
         signal.signal(signal.SIGALRM, signal.SIG_DFL)
         signal.alarm(seconds)
+
+
+def stop_handler(stopping: threading.Event) -> Callable[[int, Any], None]:
+    """A signal handler for a node with its own loop: it asks the loop to stop (sets
+    ``stopping``) and arms the stop deadline."""
+    def handler(_signum: int, _frame: Any) -> None:
+        arm_stop_deadline()
+        stopping.set()
+    return handler
 
 
 def _interrupt(_signum: int, _frame: Any) -> None:

@@ -30,7 +30,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.errors import HovercraftError
-from hovercraft_autopilot.nodes.common import arm_stop_deadline
+from hovercraft_autopilot.nodes.common import stop_handler
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
@@ -106,12 +106,8 @@ def main(args: list[str] | None = None) -> int:
     """Console script ``player``.  Exit code 0, or 1 on a bad bag or parameter."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stopping = threading.Event()
-    def on_signal(_signum: int, _frame: Any) -> None:
-        arm_stop_deadline()
-        stopping.set()
-
     for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, on_signal)
+        signal.signal(s, stop_handler(stopping))
     node = None
     code = 0
     try:

@@ -57,7 +57,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
-from hovercraft_autopilot.nodes.common import arm_stop_deadline
+from hovercraft_autopilot.nodes.common import stop_handler
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
@@ -475,12 +475,8 @@ def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stopping = threading.Event()
 
-    def on_signal(_signum: int, _frame: Any) -> None:
-        arm_stop_deadline()
-        stopping.set()
-
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, on_signal)
+        signal.signal(sig, stop_handler(stopping))
     # The C++ events executor keeps up with several 10,000 messages per second, where the
     # Python executors fall behind at a few thousand.
     executor = EventsExecutor()
