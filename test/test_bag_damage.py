@@ -68,6 +68,17 @@ def chunk_offsets(bag: Path) -> list[tuple[int, int]]:
     return sorted((c.chunk_start_offset, c.chunk_length) for c in summary.chunk_indexes)
 
 
+def second_chunk_flipped(original: Path, target: Path, length: int) -> tuple[Path, int]:
+    """A copy of the bag with ``length`` bytes in the middle of its second chunk inverted,
+    and that chunk's offset."""
+    offset, chunk_length = chunk_offsets(original)[1]
+    at = offset + chunk_length // 2
+    with open(mcap_of(original), "rb") as f:
+        f.seek(at)
+        flipped = bytes(b ^ 0xFF for b in f.read(length))
+    return damaged_copy(original, target, at, flipped), offset
+
+
 def chunk_messages(bag: Path, offset: int) -> int:
     """How many messages the chunk at ``offset`` holds."""
     from hovercraft_sim.bag.integrity import chunk_records, read_chunk_at
@@ -85,12 +96,7 @@ def chunk_messages(bag: Path, offset: int) -> int:
 def test_a_damaged_chunk_is_refused_listed_and_left_out_by_repair(
         original: Path, original_messages: list, tmp_path: Path, where: str,
         length: int, capsys: pytest.CaptureFixture[str]) -> None:
-    offset, chunk_length = chunk_offsets(original)[1]
-    at = offset + chunk_length // 2
-    with open(mcap_of(original), "rb") as f:
-        f.seek(at)
-        flipped = bytes(b ^ 0xFF for b in f.read(length))
-    bag = damaged_copy(original, tmp_path / "bag", at, flipped)
+    bag, offset = second_chunk_flipped(original, tmp_path / "bag", length)
     mcap = mcap_of(bag)
     with pytest.raises(BagError, match=f"^{mcap}: damaged chunk at offset {offset} "):
         list(BagReader(bag).raw_messages())
@@ -127,12 +133,7 @@ def test_the_player_refuses_a_damaged_chunk_before_publishing_from_it(
         length: int) -> None:
     """The player checks each chunk as the reader does: it publishes every message of the
     chunks before the damaged one, exactly as recorded, then stops with the reader's line."""
-    offset, chunk_length = chunk_offsets(original)[1]
-    at = offset + chunk_length // 2
-    with open(mcap_of(original), "rb") as f:
-        f.seek(at)
-        flipped = bytes(b ^ 0xFF for b in f.read(length))
-    bag = damaged_copy(original, tmp_path / "bag", at, flipped)
+    bag, offset = second_chunk_flipped(original, tmp_path / "bag", length)
     sent: list[tuple[str, bytes]] = []
     player = Player(BagReader(bag), PlayOptions(rate=1e6), lambda t, d: sent.append((t, d)))
     with pytest.raises(BagError, match=f"^{mcap_of(bag)}: damaged chunk at offset {offset} "):

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-import yaml
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_harness import Harness, ros_harness
+from test_graph import straight_world
 
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_sim.bag import BagError, BagReader, repair
@@ -33,16 +33,6 @@ NS = "/hovercraft"
 DEEP = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
                   durability=DurabilityPolicy.VOLATILE)
 SECOND = 10**9
-
-
-def straight_world(path: Path) -> Path:
-    """A closed straight corridor 1 m wide, 40 m long, running north."""
-    doc = {"name": "straight_1", "description": "straight corridor for tests",
-           "bounds": [0.0, -1.0, 10.0, 41.0],
-           "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
-           "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}
-    path.write_text(yaml.safe_dump(doc))
-    return path
 
 
 def gone(pid: int) -> bool:
