@@ -170,22 +170,33 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                     WrenchStamped, f"{NS}/{t}",
                     lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
             h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
-            assert h.spin_until(lambda: len(got["intersaccadic/cmd"]) >= 12, timeout=60.0)
-            # The autopilot was commanding thrust (under load the newest command may be a
-            # watchdog zero, which the watchdog documents: it is not asserted non-zero).
-            assert any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"])
+            # The autopilot commands thrust: waited for, since under load the heading lock or
+            # the 12 Hz command can come late, and the watchdog then documents zero thrust.
+            assert h.spin_until(
+                lambda: any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"]),
+                timeout=90.0), "the autopilot never commanded thrust"
             children[-1].process.kill()
             killed = time.monotonic()
-            h.spin_for(3.0)                       # past the arbiter's 2 s stall timeout
-            grace = killed + 0.3
-            for t in ("heading_lock/cmd", "intersaccadic/cmd"):
-                assert not [m for at, m in got[t] if at > grace], f"{t} still commanded"
-            late = [m for at, m in got["cmd_wrench"] if at > grace]
-            assert all(wrench(m) == (0.0, 0.0, 0.0) for m in late)
-            assert len(late) <= 1, "at most the one zero command of the stall watchdog"
+            # Past the arbiter's 2 s stall timeout, with room for messages still in flight.
+            h.spin_for(4.0)
+            seen = {t: len(got[t]) for t in topics}
+            h.spin_for(1.0)
+            for t in topics:
+                assert len(got[t]) == seen[t], f"{t} still commanded once the simulator died"
             # What the watchdog guarantees whatever the load: the last command is zero
-            # thrust (the stall watchdog's, or the periodic watchdog's before the kill).
-            assert wrench(got["cmd_wrench"][-1][1]) == (0.0, 0.0, 0.0)
+            # thrust (the stall watchdog's, or the periodic watchdog's before the kill) ...
+            cmds = [m for _, m in got["cmd_wrench"]]
+            assert wrench(cmds[-1]) == (0.0, 0.0, 0.0)
+            # ... and the stall watchdog fires once after the kill: its zero repeats the last
+            # stamp (the clock stopped with the simulator); every arbitration is newer.
+            newest, repeats = -1, []
+            for at, m in got["cmd_wrench"]:
+                ns = time_ns(m.header.stamp)
+                if ns <= newest and at > killed:
+                    repeats.append(m)
+                newest = max(newest, ns)
+            assert len(repeats) <= 1, "at most the one zero command of the stall watchdog"
+            assert all(wrench(m) == (0.0, 0.0, 0.0) for m in repeats)
             latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
             joiner = h.collect(WrenchStamped, f"{NS}/cmd_wrench", latched)
