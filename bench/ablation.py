@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import math
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
 
+from hovercraft_sim.batch import run_tasks
 from hovercraft_sim.config import load_params
 from hovercraft_sim.flight import fly
 from hovercraft_sim.robustness import default_duration
@@ -88,8 +88,8 @@ def main() -> None:
     jobs = [(k, w, i, s) for k in keys for w in worlds
             for i in range(sum(len(ss.poses) for ss in load_world(w).start_sets.values()))
             for s in seeds]
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(_fly, jobs, chunksize=4))
+    # Parameter objects, not files, so not batch.fly_many's jobs; its pool all the same.
+    results = run_tasks(_fly, jobs, [1] * len(jobs), workers=args.jobs, desc="ablations")
     print(f"| removed reading | {' | '.join(worlds)} | total |")
     print("|---|" + "---|" * (len(worlds) + 1))
     for key in keys:

@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from hovercraft_sim.batch import run_tasks
 from hovercraft_sim.dynamics import HovercraftParams
 from hovercraft_sim.flight import fly
 from hovercraft_sim.simulator import SimParams
@@ -55,9 +54,8 @@ def main() -> None:
     sizes = {n: len(next(iter(load_world(n).start_sets.values())).poses) for n in worlds}
     jobs = [(z, n, i) for z in zetas for n in worlds for i in range(sizes[n])]
     ok: dict[tuple[float, str], int] = {}
-    with ProcessPoolExecutor(os.cpu_count()) as pool:
-        for z, n, good in pool.map(_one, jobs, chunksize=2):
-            ok[(z, n)] = ok.get((z, n), 0) + good
+    for z, n, good in run_tasks(_one, jobs, [1] * len(jobs), desc="friction sweep"):
+        ok[(z, n)] = ok.get((z, n), 0) + good
     print("zeta [kg/s] | " + " | ".join(worlds) + " | total | V_f [m/s] | D [m]")
     for z in zetas:
         v, d = steady_state(z)

@@ -11,10 +11,10 @@ set-point 149 deg), and how many of the 7 Fig. 3a starts exit.
 from __future__ import annotations
 
 import math
-from concurrent.futures import ProcessPoolExecutor
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_sim.batch import run_tasks
 from hovercraft_sim.dynamics import HovercraftParams
 from hovercraft_sim.flight import fly
 from hovercraft_sim.simulator import SimParams
@@ -40,9 +40,9 @@ def job(args: tuple[float, float]) -> str:
 
 
 def main() -> None:
-    with ProcessPoolExecutor() as pool:
-        for line in pool.map(job, [(s, z) for z in ZETAS for s in GAINS]):
-            print(line)
+    tasks = [(s, z) for z in ZETAS for s in GAINS]
+    for line in run_tasks(job, tasks, [7] * len(tasks), desc="Fig. 3a runs"):
+        print(line)
 
 
 if __name__ == "__main__":

@@ -143,3 +143,21 @@ def test_no_tool_imports_the_live_view() -> None:
     """The live view is a node although it lives beside the tools."""
     found = {name for name, deps in import_graph().items() if deps & NODE_MODULES}
     assert found == set()
+
+
+#: Scripts that measure a pool itself: the fleet benchmark times each engine in a pool of
+#: its own size, and reads the CPU time of the pool's children.
+OWN_POOL = {"bench/bench_fleet.py"}
+
+
+def test_only_the_batch_engine_starts_worker_processes() -> None:
+    """``batch.run_tasks`` is the one place that knows about workers: every other module,
+    bench script and test flies many flights through it (docs/architecture.md)."""
+    pools = {"concurrent.futures.ProcessPoolExecutor", "multiprocessing",
+             "multiprocessing.Pool", "concurrent.futures"}
+    scripts = sorted((ROOT / "bench").glob("*.py")) + sorted((ROOT / "test").glob("*.py"))
+    offenders = sorted(
+        str(p.relative_to(ROOT)) for p in [*modules(), *scripts]
+        if imported(p) & pools and str(p.relative_to(ROOT)) not in OWN_POOL
+        and module_name(p) != "hovercraft_sim.batch")
+    assert offenders == []

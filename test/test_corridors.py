@@ -4,10 +4,10 @@ seeds, and corridors the paper did not fly (held out of the calibration)."""
 from __future__ import annotations
 
 from collections import Counter
-from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
+from hovercraft_sim.batch import run_tasks
 from hovercraft_sim.flight import fly
 from hovercraft_sim.robustness import default_duration, make_worlds_module
 from hovercraft_sim.world import load_world
@@ -27,8 +27,7 @@ def fly_all(names: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, i
     jobs = [(n, i, s) for n in names
             for i in range(sum(len(ss.poses) for ss in load_world(n).start_sets.values()))
             for s in seeds]
-    with ProcessPoolExecutor(max_workers=2) as pool:
-        return list(pool.map(_fly, jobs, chunksize=4))
+    return run_tasks(_fly, jobs, [1] * len(jobs), workers=2, progress=False)
 
 
 @pytest.mark.slow
