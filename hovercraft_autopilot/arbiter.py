@@ -68,6 +68,12 @@ class LockSpec:
                                  ">= 0 s")
 
 
+#: The active-source texts of the zero commands an arbiter publishes on its own: when every
+#: command has stopped (the stall watchdog), and when it shuts down.
+STALLED = "idle (stalled)"
+SHUT_DOWN = "idle (shut down)"
+
+
 @dataclass
 class Arbitration:
     """Result of one arbitration: the command and, per axis, the winning source or None."""

@@ -12,7 +12,7 @@ from std_msgs.msg import Bool
 
 from hovercraft_autopilot.conventions import DIAGNOSTICS as TOPIC
 from hovercraft_autopilot.messages import clock_msg, wrench_msg
-from hovercraft_autopilot.nodes.diagnostics import QOS, Counter
+from hovercraft_autopilot.nodes.diagnostics import QOS, Counter, DiagnosticsCollector
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_autopilot.thrusters import Command
 
@@ -43,6 +43,27 @@ def test_counter_levels_follow_the_last_period() -> None:
     s = c.status("n")                 # nothing new: OK again, the total kept
     assert (s.level, values(s)) == (DiagnosticStatus.OK, {"trips": 3})
     assert s.name == "n: watchdog" and s.hardware_id == "hovercraft"
+
+
+class _NoSubscriptions:
+    def create_subscription(self, *args, **kwargs) -> None:
+        return None
+
+
+def test_summary_tells_the_stalls_of_the_flight_from_the_one_after_its_end() -> None:
+    collector = DiagnosticsCollector(_NoSubscriptions())
+    watchdog = Counter("watchdog", {"trips": 4, "stalls": 1}).status("hovercraft/thrust_arbiter")
+    deadlines = Counter("control deadlines", {"ticks": 900, "missed": 2, "zero_thrust": 0})
+    collector._on_array(DiagnosticArray(status=[watchdog,
+                                                deadlines.status("hovercraft/simulator")]))
+    assert collector.summary().splitlines() == [
+        "watchdog trips: 4 (stalls: 1)",
+        "missed control deadlines: 2 of 900 ticks (0 at zero thrust)"]
+    assert collector.summary(0).splitlines()[0] == \
+        "watchdog trips: 4 (stalls: 0 during the flight, 1 after its end)"
+    assert collector.summary(1).splitlines()[0] == "watchdog trips: 4 (stalls: 1 during the flight)"
+    assert DiagnosticsCollector(_NoSubscriptions()).summary().splitlines()[0] == \
+        "watchdog trips: unknown (no diagnostics received)"
 
 
 def test_optic_flow_range_levels() -> None:

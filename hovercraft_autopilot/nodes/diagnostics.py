@@ -122,10 +122,18 @@ class DiagnosticsCollector:
             spin(0.05)
         return True
 
-    def summary(self) -> str:
-        """The lines of ``hovercraft graph``'s summary: watchdog trips, missed deadlines."""
+    def summary(self, stalls_in_flight: int | None = None) -> str:
+        """The lines of ``hovercraft graph``'s summary: watchdog trips, missed deadlines.
+
+        ``stalls_in_flight``: the stalls seen before the flight's outcome, when the caller
+        followed them (the arbiter's count also holds the stall of a graph that outlives
+        its flight by its stall timeout: the simulator stops ticking at the outcome)."""
         trips = self.count("thrust_arbiter: watchdog", "trips")
         stalls = self.count("thrust_arbiter: watchdog", "stalls")
+        if stalls is not None and stalls_in_flight is not None:
+            after = stalls - stalls_in_flight
+            stalls = f"{stalls_in_flight} during the flight" + (
+                f", {after} after its end" if after > 0 else "")
         missed = self.count("simulator: control deadlines", "missed")
         zero = self.count("simulator: control deadlines", "zero_thrust")
         ticks = self.count("simulator: control deadlines", "ticks")

@@ -42,6 +42,8 @@ from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.arbiter import (
     AXES,
+    SHUT_DOWN,
+    STALLED,
     InputSpec,
     LockSpec,
     ThrustArbiter,
@@ -224,7 +226,7 @@ class ThrustArbiterNode(LeanNode):
 
     def _level(self, window: dict[str, int]) -> int:
         """ERROR while a required input is not live, WARN after a trip in the period."""
-        if self.active.startswith("idle (") and self.active != "idle (shut down)":
+        if self.active.startswith("idle (") and self.active != SHUT_DOWN:
             return ERROR
         return WARN if any(window.values()) else OK
 
@@ -331,7 +333,7 @@ class ThrustArbiterNode(LeanNode):
             return
         self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust")
         self.watchdog.add("stalls")
-        self._publish_zero("idle (stalled)")
+        self._publish_zero(STALLED)
 
     def _publish_zero(self, active: str) -> None:
         ns = max(self.get_clock().now().nanoseconds, self.last_ns or 0)
@@ -339,7 +341,7 @@ class ThrustArbiterNode(LeanNode):
 
     def close(self) -> None:
         """On shutdown: a last zero command."""
-        self._publish_zero("idle (shut down)")
+        self._publish_zero(SHUT_DOWN)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -168,7 +168,7 @@ def _run(plan: RunPlan) -> int:
         monitor.diagnostics.wait_for_update(monitor.spin, ("simulator: control deadlines",
                                                            "thrust_arbiter: watchdog"), 2.0)
         print(result.summary())
-        print(monitor.diagnostics.summary())
+        print(monitor.diagnostics.summary(monitor.stalls_in_flight))
         _report_speed(monitor, plan.mode)
         if plan.mode == "realtime":
             print(_deadline_line(monitor, children))

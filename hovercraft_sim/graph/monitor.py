@@ -11,6 +11,7 @@ import time
 from typing import Any
 
 from hovercraft_autopilot import conventions as topics
+from hovercraft_autopilot.arbiter import SHUT_DOWN, STALLED
 from hovercraft_autopilot.conventions import AUTOPILOT_ENDPOINTS, GRAPH_TOPICS, NAMESPACE, full_name
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
@@ -60,10 +61,13 @@ class FlightMonitor:
         self.odom_received: dict[int, int] = {}
         self.cmd_received: dict[int, int] = {}
         self.active: list[str] = []          #: thrust_arbiter/active, every change
+        #: the arbiter's stall watchdog firing before the outcome arrived; one after it is
+        #: the end of the flight (the simulator stops ticking, the nodes are still up)
+        self.stalls_in_flight = 0
+        self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active,
+                                      QOS_LATCHED)
         if deadlines:
             self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH, self._on_cmd, deep)
-            self.node.create_subscription(String, topics.ARBITER_ACTIVE,
-                                          lambda m: self.active.append(m.data), QOS_LATCHED)
         self._deadlines = deadlines
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -79,6 +83,11 @@ class FlightMonitor:
         self.arrivals.append(time.monotonic())
         if ns not in self.first_arrival:
             self.first_arrival[ns] = self.arrivals[-1]
+
+    def _on_active(self, m: Any) -> None:
+        self.active.append(m.data)
+        if m.data == STALLED and self.outcome is None:
+            self.stalls_in_flight += 1
 
     def _on_cmd(self, m: Any, info: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
@@ -101,7 +110,7 @@ class FlightMonitor:
                 missed += 1
         trips = sum(1 for before, after in itertools.pairwise(self.active)
                     if after.startswith("idle") and not before.startswith("idle")
-                    and after != "idle (shut down)")
+                    and after != SHUT_DOWN)
         return missed, max(len(ticks) - 1, 0), trips
 
     def _on_setpoint(self, m: Any) -> None:
