@@ -161,3 +161,17 @@ def test_only_the_batch_engine_starts_worker_processes() -> None:
         if imported(p) & pools and str(p.relative_to(ROOT)) not in OWN_POOL
         and module_name(p) != "hovercraft_sim.batch")
     assert offenders == []
+
+
+def test_every_known_gap_is_a_strict_xfail_on_its_assertion() -> None:
+    """A measured gap is kept as ``xfail(strict=True, raises=AssertionError)``: strict, so
+    meeting the claim turns it red until un-marked; ``raises``, so a crash on the way is
+    not taken for the known gap."""
+    loose = []
+    for path in sorted((ROOT / "test").glob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and ast.unparse(node.func) == "pytest.mark.xfail":
+                keys = {k.arg: ast.unparse(k.value) for k in node.keywords}
+                if keys.get("strict") != "True" or keys.get("raises") != "AssertionError":
+                    loose.append(f"{path.name}:{node.lineno}")
+    assert loose == []

@@ -31,7 +31,7 @@ def fly_all(names: tuple[str, ...], seeds: tuple[int, ...]) -> list[tuple[str, i
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured with the calibrated defaults: 271 of 275 exit; 4 collide (lmaze_1.0 start 1 seed "
     "0, s_turn start 1 seeds 0 and 2, u_turn start 1 seed 0): the hull's turn in place clips "
     "a wall the craft rides within 0.21 m of (docs/model.md, 'What is still wrong')"))
@@ -46,7 +46,7 @@ def test_every_paper_start_exits_under_five_seeds() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured with the calibrated defaults, seed 0: zigzag60 15/15, tjunction 15/15, "
     "lmaze_right_0.9 13/15 and wide_1.5 13/15 exit (87 %, under 95 %); the calibration's "
     "starting point did better there (docs/model.md, 'Calibration')"))

@@ -103,7 +103,7 @@ def test_steady_state_matches_eqs_6_7(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     'Fig. 3b run, 2.2 s <= t <= 6.6 s: V_f = 0.357 m/s (paper 0.48) and the nearer '
     'wall at 0.277 m (paper 0.31): with the calibrated friction the forward loop '
     'keeps a pole of ~10 s'))
@@ -128,7 +128,7 @@ def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     'the Fig. 3b run fires +30 deg at 8.67 s and +30 deg at 11.84 s (paper: 6.6 s and'
     ' 10 s, late by the slow speed climb), then a third, -30 deg at 20.6 s, and exits'
     ' with its set-point at 120 deg (paper: 149 deg)'))
@@ -158,7 +158,7 @@ def test_maze_speed_increases_with_width(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     'the Fig. 4d run exits; its speed is 0.262 m/s over the run (paper 0.35, -25 %) '
     'and 0.336 m/s over 2.2-10 s (paper 0.47 +- 0.07); min(D_90, D_-90) 0.337 m is '
     'within'))
@@ -185,7 +185,7 @@ def sturn_saccades(flights) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "S-turn n = 30: most frequent count 2 (14 flights, the starts at x0 = 1.5 m, which need "
     "only the second baffle's two turns in our geometry), then 5 (8) and 4 (5)"))
 def test_sturn_most_frequent_saccade_count(flights) -> None:
@@ -206,7 +206,7 @@ def test_sturn_saccade_amplitudes(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "the typical S-turn run (of the most frequent count, 2) fires 2 saccades; Fig. 6g's "
     "fires 5"))
 def test_sturn_typical_run_saccades(flights) -> None:
