@@ -2,7 +2,7 @@
 
 ``hovercraft_sim.bag`` is the storage format: each of its modules imports only the ones
 below it (so there is no cycle) and nothing of ``hovercraft_sim`` above the format (errors
-only, and the tf decoder on first use); the tools that use bags (``bag_cli``, ``player``)
+only: the TFMessage codec is part of the format); the tools that use bags (``bag_cli``, ``player``)
 import no node module; the user-facing names of the former ``bag.py`` still import from the
 package.
 """
@@ -44,8 +44,8 @@ def imports(path: Path) -> dict[str, bool]:
 
 #: The package's modules from the bottom up, as its docstring lists them: each may import
 #: only modules before it.
-ORDER = ("well_known", "yaml_layout", "qos", "schema", "cdr", "integrity", "files", "metadata",
-         "mcap_file", "writer", "reader", "salvage", "__init__")
+ORDER = ("well_known", "yaml_layout", "qos", "schema", "cdr", "tf_message", "integrity", "files",
+         "metadata", "mcap_file", "writer", "reader", "salvage", "__init__")
 
 
 def bag_imports(path: Path) -> set[str]:
@@ -72,13 +72,11 @@ def test_each_bag_module_imports_only_the_modules_below_it(module: str) -> None:
 
 def test_the_bag_package_imports_nothing_above_the_format() -> None:
     allowed = {"hovercraft_sim.errors"}
-    on_first_use = {"hovercraft_sim.tf"}     # TFMessage without tf2_msgs, in BagReader.messages
     for path in sorted(BAG.glob("*.py")):
-        for name, top in imports(path).items():
+        for name in imports(path):
             if name.startswith("hovercraft_sim.bag"):
                 continue
-            assert name in allowed or (name in on_first_use and not top), \
-                f"{module_name(path)} imports {name}"
+            assert name in allowed, f"{module_name(path)} imports {name}"
 
 
 @pytest.mark.parametrize("tool", ["bag_cli", "player"])

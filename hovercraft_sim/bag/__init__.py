@@ -29,6 +29,7 @@ One concern per module, each importing only those listed before it:
 - :mod:`~hovercraft_sim.bag.qos`: :class:`QosSpec` and the ``offered_qos_profiles`` strings;
 - :mod:`~hovercraft_sim.bag.schema`: schema texts, type hashes, message classes;
 - :mod:`~hovercraft_sim.bag.cdr`: rclpy's (de)serialisation and canonical CDR bytes;
+- :mod:`~hovercraft_sim.bag.tf_message`: tf2_msgs/msg/TFMessage in CDR (no tf2_msgs);
 - :mod:`~hovercraft_sim.bag.integrity`: checked chunks and summaries, the resync scan;
 - :mod:`~hovercraft_sim.bag.files`: locating a bag's files, opening checked summaries;
 - :mod:`~hovercraft_sim.bag.metadata`: metadata.yaml;

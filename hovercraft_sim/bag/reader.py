@@ -4,7 +4,7 @@ Reads what rosbag2 or :class:`hovercraft_sim.bag.writer.BagWriter` wrote.  Every
 is checked before any of its messages is handed out (:mod:`hovercraft_sim.bag.integrity`).
 Message objects are deserialised with ``rclpy.serialization.deserialize_message`` (imported on
 first use: :meth:`BagReader.raw_messages` works without rclpy); ``tf2_msgs/msg/TFMessage``,
-which the ROS wheels on PyPI lack, is decoded by :mod:`hovercraft_sim.tf`.
+which the ROS wheels on PyPI lack, is decoded by :mod:`hovercraft_sim.bag.tf_message`.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import full_type, message_class
 from hovercraft_sim.errors import BagError
 
-#: BagReader.messages: the topic's type is TFMessage, decoded by hovercraft_sim.tf
+#: BagReader.messages: the topic's type is TFMessage, decoded by bag.tf_message
 _TF_MESSAGE: type = type("TFMessageDecodedInPython", (), {})
 
 
@@ -155,7 +155,7 @@ class BagReader:
                         raise BagError(f"{self.path}: topic {topic!r}: {e}") from e
                     cls = self._classes[topic] = _TF_MESSAGE
             if cls is _TF_MESSAGE:      # tf2_msgs is not among the ROS wheels: decode here
-                from hovercraft_sim.tf import tf_message_from_cdr
+                from hovercraft_sim.bag.tf_message import tf_message_from_cdr
 
                 try:
                     yield topic, log_time, tf_message_from_cdr(data)

@@ -92,7 +92,7 @@ FALLBACK_DEFINITIONS: dict[str, tuple[str, str]] = {
 }
 
 
-#: BagReader.messages: the topic's type is TFMessage, decoded by hovercraft_sim.tf
+#: BagReader.messages: the topic's type is TFMessage, decoded by bag.tf_message
 
 @functools.cache
 def _msg_file_text(package: str, name: str) -> str:
