@@ -340,6 +340,31 @@ def test_arbiter_publishes_zero_when_shut_down() -> None:
         assert _wrench(cmds[1]) == (0.0, 0.0, 0.0)
 
 
+def test_arbiter_waits_until_its_last_zero_is_acknowledged(capfd) -> None:
+    """A writer that exits right after publishing can leave its last message undelivered
+    to some subscribers: the shutdown zero is waited for, and a warning names the topic
+    that a subscriber did not acknowledge."""
+    from hovercraft_autopilot.nodes.thrust_arbiter_node import SHUTDOWN_ACK_TIMEOUT
+
+    with ros_harness() as h:
+        node, _, _, _, cmds, _, _ = _arbiter(h)
+        waited: list[tuple[str, int]] = []
+        for pub in (node.pub_cmd, node.pub_lift, node.pub_active):
+            def wait(timeout, pub=pub, real=pub.wait_for_all_acked):
+                waited.append((pub.topic_name, timeout.nanoseconds))
+                return real(timeout)
+            pub.wait_for_all_acked = wait
+        node.close()
+        assert [t for t, _ in waited] == ["/cmd_wrench", "/lift_fan", "/thrust_arbiter/active"]
+        assert all(0 <= ns <= SHUTDOWN_ACK_TIMEOUT * 1e9 for _, ns in waited)
+        assert "not acknowledged" not in capfd.readouterr().err
+        node.pub_cmd.wait_for_all_acked = lambda timeout: False      # a deaf subscriber
+        node.close()
+        assert "the last zero command on /cmd_wrench was not acknowledged" in \
+            capfd.readouterr().err
+        assert h.spin_until(lambda: len(cmds) == 2)
+
+
 # --- simulator -----------------------------------------------------------------------------
 
 def test_simulator_alone_publishes_every_sensor_at_its_rate(corridor_1m) -> None:

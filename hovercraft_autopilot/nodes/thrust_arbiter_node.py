@@ -27,7 +27,8 @@ every control period in which no triggering command has come for longer than the
 trigger timeout, so a dead heading lock gives zero thrust within two control periods; when
 commands stop altogether (the clock stops with the simulator, or a real craft's inputs
 die), one zero command is published after ``stall_timeout`` of wall time, and another one
-when the node shuts down.
+when the node shuts down, which the node waits to see acknowledged by every subscriber
+(:data:`SHUTDOWN_ACK_TIMEOUT`) before it exits.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from typing import Any
 
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.arbiter import (
@@ -90,6 +92,10 @@ CONTROL_PERIOD = ParamSpec("control period: the watchdog's period; the default h
                            "timeout is 1.5 of it", "s", 1e-4, 1.0)
 STALL_TIMEOUT = ParamSpec("wall time without any command after which one zero command is "
                           "published", "s", 0.01, 3600.0)
+#: [s] of wall time the last zero command may take to be acknowledged by every (reliable)
+#: subscriber before the node exits: a writer that exits at once can leave it undelivered
+#: to some of them (the thruster driver among them), well within the nodes' stop deadline
+SHUTDOWN_ACK_TIMEOUT = 1.0
 _INPUT_SPECS = {
     "topic": ParamSpec("topic of this input (WrenchStamped)"),
     "priority": ParamSpec("priority, higher wins", "", 0, 255),
@@ -340,8 +346,17 @@ class ThrustArbiterNode(LeanNode):
         self._publish(ns, ZERO, active)
 
     def close(self) -> None:
-        """On shutdown: a last zero command."""
+        """On shutdown: a last zero command, waited for until every subscriber has
+        acknowledged it (at most :data:`SHUTDOWN_ACK_TIMEOUT`; a warning if not)."""
         self._publish_zero(SHUT_DOWN)
+        end = self._steady.now() + Duration(seconds=SHUTDOWN_ACK_TIMEOUT)
+        for pub in (self.pub_cmd, self.pub_lift, self.pub_active):
+            left = end - self._steady.now()
+            if not pub.wait_for_all_acked(max(left, Duration(seconds=0))):
+                self.get_logger().warn(f"the last zero command on {pub.topic_name} was not "
+                                       f"acknowledged by every subscriber within "
+                                       f"{SHUTDOWN_ACK_TIMEOUT} s")
+                return
 
 
 def main(args: list[str] | None = None) -> int:
