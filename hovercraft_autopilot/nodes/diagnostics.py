@@ -130,16 +130,17 @@ class DiagnosticsCollector:
         its flight by its stall timeout: the simulator stops ticking at the outcome)."""
         trips = self.count("thrust_arbiter: watchdog", "trips")
         stalls = self.count("thrust_arbiter: watchdog", "stalls")
+        stalls_text = str(stalls)
         if stalls is not None and stalls_in_flight is not None:
             after = stalls - stalls_in_flight
-            stalls = f"{stalls_in_flight} during the flight" + (
+            stalls_text = f"{stalls_in_flight} during the flight" + (
                 f", {after} after its end" if after > 0 else "")
         missed = self.count("simulator: control deadlines", "missed")
         zero = self.count("simulator: control deadlines", "zero_thrust")
         ticks = self.count("simulator: control deadlines", "ticks")
         unknown = "unknown (no diagnostics received)"
         return ("watchdog trips: " + (unknown if trips is None else
-                                      f"{trips} (stalls: {stalls})") + "\n"
+                                      f"{trips} (stalls: {stalls_text})") + "\n"
                 "missed control deadlines: " + (unknown if missed is None else
                                                 f"{missed} of {ticks} ticks "
                                                 f"({zero} at zero thrust)"))
