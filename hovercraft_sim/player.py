@@ -45,6 +45,8 @@ from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
 
 CLOCK_TOPIC = "/clock"
+#: [s] of wall time the last messages may take to be acknowledged before the player exits
+ACK_TIMEOUT = 1.0
 
 
 def parse_remaps(items: Iterable[str]) -> dict[str, str]:
@@ -399,13 +401,25 @@ class BagPublishers:
         self._clock_pub.publish(clock_msg(ns))
 
     def play(self, stop: Callable[[], bool] | None = None) -> PlayStats:
-        """Play until the end (or, looping, until ``stop()`` is true or rclpy shuts down)."""
+        """Play until the end (or, looping, until ``stop()`` is true or rclpy shuts down),
+        then wait (at most :data:`ACK_TIMEOUT`) until every subscriber has the last
+        messages: a player that exits at once can leave them undelivered."""
         import rclpy
+        from rclpy.duration import Duration
 
         def stopped() -> bool:
             return (stop is not None and stop()) or not rclpy.ok(context=self.node.context)
 
-        return self.player.run(stopped)
+        stats = self.player.run(stopped)
+        end = time.monotonic() + ACK_TIMEOUT
+        unacked = [p.topic_name for p in self.publishers_by_topic.values()
+                   if not p.wait_for_all_acked(Duration(seconds=max(0.0,
+                                                                    end - time.monotonic())))]
+        if unacked:
+            self.node.get_logger().warn(f"the last messages on {', '.join(unacked)} were not "
+                                        f"acknowledged by every subscriber within "
+                                        f"{ACK_TIMEOUT} s")
+        return stats
 
 
 def play_bag(bag: str, options: PlayOptions, args: list[str] | None = None) -> PlayStats:

@@ -594,3 +594,34 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
     assert len(clocks) > 50 and clocks == sorted(clocks)
     assert reader.start_ns <= clocks[0] and clocks[-1] <= reader.end_ns + S // 10
     assert f"published {reader.topics[f'{NS}/imu'].count + 1} messages on 2 topics" in output
+
+
+@pytest.mark.ros
+def test_play_waits_for_the_last_messages_to_be_acknowledged(batch_bag: Path, capfd) -> None:
+    """A player that exits right after its last message can leave it undelivered: the end of
+    a play waits (at most ACK_TIMEOUT) for every publisher, and names the topic that was
+    not acknowledged."""
+    import rclpy
+
+    from hovercraft_sim.player import ACK_TIMEOUT, BagPublishers
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node("player", context=context)
+        played = BagPublishers(node, BagReader(batch_bag),
+                               PlayOptions(rate=1000.0, topics=(f"{NS}/walls", f"{NS}/imu")))
+        waited: list[tuple[str, int]] = []
+        for topic, pub in played.publishers_by_topic.items():
+            def wait(timeout, topic=topic):
+                waited.append((topic, timeout.nanoseconds))
+                return topic != f"{NS}/imu"            # the imu's subscriber never answers
+            pub.wait_for_all_acked = wait
+        stats = played.play()
+        assert stats is not None
+        assert sorted(t for t, _ in waited) == [f"{NS}/imu", f"{NS}/walls"]
+        assert all(0 <= ns <= ACK_TIMEOUT * 1e9 for _, ns in waited)
+        assert f"the last messages on {NS}/imu were not acknowledged" in capfd.readouterr().err
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
