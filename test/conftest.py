@@ -3,10 +3,16 @@
 from __future__ import annotations
 
 import math
+import os
 
 import pytest
 
 from hovercraft_sim.world import StartPose, World, world_from_dict
+
+# A graph started without --domain-id joins the exported ROS_DOMAIN_ID: a developer's own
+# would put every test's graph in one domain.  Tests that want one export it themselves,
+# a domain reserved for them (reserve_domain), so they stay apart from each other.
+os.environ.pop("ROS_DOMAIN_ID", None)
 
 
 def straight_corridor(width: float = 1.0, length: float = 40.0) -> World:

@@ -1,22 +1,24 @@
 """``hovercraft graph``: bring up the whole ROS 2 node graph, fly one flight, summarise it.
 
 ``ros2 launch`` is not on PyPI, so this is the bring-up: every node runs as its own OS
-process (``python -m <module> --ros-args ...``), in the namespace ``/hovercraft``, on a
-ROS domain of its own (ROS_DOMAIN_ID: a free one near the process id, unless
-``--domain-id``), with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST)
-and Fast DDS over UDP (no shared memory).  The recorder (unless ``--no-record``) and the
-autopilot nodes start first; once the graph shows all their endpoints the simulator starts,
-paused, and a small monitor node in this process un-pauses it once it receives the ground
-truth itself.  The monitor follows ``ground_truth/odom``, ``heading_setpoint`` and
-``sim/outcome`` (at a lower CPU priority: it is off the control loop's critical path); at
-the flight's end (exit, collision, leaving the world, ``--duration``) every node gets SIGINT
-(then SIGTERM, SIGKILL), the simulator first and the recorder last, and the summary of
-``hovercraft run`` is printed, computed from what the monitor received, with the real-time
-factor it measured (on stderr), then the run's watchdog trips and missed control deadlines
-from ``/diagnostics``.  ``--live`` adds the Foxglove live view (:mod:`hovercraft_sim.live`).
-With ``--out DIR`` the node logs, ``trajectory.csv`` (the
-ground truth of every tick, exact decimal floats), ``summary.json`` and ``pids.json`` are
-kept there, and the bag goes there instead of ``bags/``.
+process (``python -m <module> --ros-args ...``), in the namespace ``/hovercraft``, on the
+ROS domain ``--domain-id``, else the user's exported ``ROS_DOMAIN_ID`` (with the user's
+discovery settings, so that their ``ros2`` tools see the graph), else (or with
+``--isolate``) a domain of its own: a free one near the process id, reserved with a lock
+file, with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); Fast DDS
+over UDP (no shared memory) in every case. The first line printed names the domain. The
+recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
+all their endpoints the simulator starts, paused, and a small monitor node in this process
+un-pauses it once it receives the ground truth itself. The monitor follows
+``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU priority: it
+is off the control loop's critical path); at the flight's end (exit, collision, leaving the
+world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), the simulator first
+and the recorder last, and the summary of ``hovercraft run`` is printed, computed from what
+the monitor received, with the real-time factor it measured (on stderr), then the run's
+watchdog trips and missed control deadlines from ``/diagnostics``. ``--live`` adds the
+Foxglove live view (:mod:`hovercraft_sim.live`). With ``--out DIR`` the node logs,
+``trajectory.csv`` (the ground truth of every tick, exact decimal floats), ``summary.json``
+and ``pids.json`` are kept there, and the bag goes there instead of ``bags/``.
 
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
 section per node name, or ``/**``; :mod:`hovercraft_sim.config`).  Its values, the run's
@@ -76,6 +78,7 @@ from hovercraft_sim.graph.processes import (  # noqa: F401
     Stopped,
     check_alive,
     check_stop,
+    graph_domain,
     kill_group,
     on_stop_signal,
     reserve_domain,
@@ -126,13 +129,15 @@ def _run(plan: RunPlan) -> int:
             work = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="hovercraft-")))
         log_dir = work / "logs"
         log_dir.mkdir(exist_ok=True)
-        domain = stack.enter_context(reserve_domain(plan.domain_id))
+        domain, how = stack.enter_context(graph_domain(plan.domain_id, plan.isolate))
+        print(f"ROS domain: {domain} ({how})", flush=True)
         params_file = work / "graph_params.yaml"
         write_params_file(node_parameters(plan), params_file)
-        env = ros_environment(domain, log_dir)
+        env = ros_environment(domain, log_dir, isolated=how.startswith("isolated"))
         for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
                     "FASTDDS_BUILTIN_TRANSPORTS"):
-            os.environ[key] = env[key]
+            if key in env:
+                os.environ[key] = env[key]
         monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
         stack.callback(monitor.close)
         children: list[Child] = []

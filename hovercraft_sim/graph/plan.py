@@ -19,9 +19,11 @@ from hovercraft_sim.errors import HovercraftError, UsageError
 from hovercraft_sim.graph.processes import (
     AUTOPILOT_NODES,
     LIVE_NODE,
+    MAX_DOMAIN_ID,
     RECORDER_NODE,
     RT_PRIORITY,
     SIMULATOR_NODE,
+    user_domain,
 )
 
 # --- arguments -----------------------------------------------------------------------------
@@ -37,7 +39,7 @@ class RunPlan:
     duration: float
     mode: str
     rtf: float
-    domain_id: int | None
+    domain_id: int | None                   #: --domain-id, None: ROS_DOMAIN_ID or isolated
     out: Path | None
     wall_timeout: float
     sections: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -45,6 +47,7 @@ class RunPlan:
     plot: bool = False
     live_port: int | None = None            #: the live view's port, None: no live view
     rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
+    isolate: bool = False                   #: a free domain of its own even if one is exported
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -71,8 +74,13 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         raise _usage("--rtf", f"{args.rtf!r} is not in [0.01, 100]")
     if not 0 <= args.rt_priority <= 99:
         raise _usage("--rt-priority", f"{args.rt_priority!r} is not in 0..99")
-    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
-        raise _usage("--domain-id", f"{args.domain_id!r} is not in 0..232")
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise _usage("--domain-id", f"{args.domain_id!r} is not in 0..{MAX_DOMAIN_ID}")
+    isolate = bool(getattr(args, "isolate", False))
+    if isolate and args.domain_id is not None:
+        raise _usage("--isolate", "give either --isolate or --domain-id, not both")
+    if args.domain_id is None and not isolate:
+        user_domain()                       # a bad ROS_DOMAIN_ID is bad input: exit 2
     world = load_world(args.world)
     if args.start is not None and args.start_set is not None:
         raise _usage("--start", "give either --start or --start-set, not both")
@@ -120,7 +128,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
                    sections, bag, bool(args.plot), live_port,
-                   args.rt_priority if args.mode == "realtime" else 0)
+                   args.rt_priority if args.mode == "realtime" else 0, isolate)
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -206,7 +214,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "at normal priority")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID (default: a free one for this run)")
+                        help="ROS domain of the nodes (default: the exported ROS_DOMAIN_ID, "
+                        "else a free one reserved for this run)")
+    parser.add_argument("--isolate", action="store_true",
+                        help="run on a free ROS domain of its own (discovery on this host "
+                        "only) even when ROS_DOMAIN_ID is exported")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")
     parser.add_argument("--out", help="directory for the bag (default: bags/), the node logs, "
                         "trajectory.csv and summary.json (default: only the bag is kept)")

@@ -43,7 +43,9 @@ _DOMAINS = range(1, 101)
 @contextlib.contextmanager
 def reserve_domain(requested: int | None) -> Iterator[int]:
     """A ROS domain id for this run: ``requested``, or the first one near the process id
-    that no other run on this host holds (a lock file in the temp directory)."""
+    that no other run on this host holds (a lock file in the temp directory).  The lock
+    files keep hovercraft runs apart only: another ROS system on the host may use the
+    same domain, which is why a graph prefers the user's own ``ROS_DOMAIN_ID``."""
     if requested is not None:
         yield requested
         return
@@ -66,17 +68,63 @@ def reserve_domain(requested: int | None) -> Iterator[int]:
     raise GraphError(f"no free ROS domain id in {_DOMAINS.start}..{_DOMAINS.stop - 1}")
 
 
-def ros_environment(domain_id: int, log_dir: Path) -> dict[str, str]:
-    """The environment of every process of the graph."""
+#: The largest ROS_DOMAIN_ID (REP 2000 / the ROS 2 domain id documentation: 0..232 on Linux).
+MAX_DOMAIN_ID = 232
+
+
+def user_domain(environ: dict[str, str] | None = None) -> int | None:
+    """The user's exported ``ROS_DOMAIN_ID``, None when unset or empty (UsageError naming
+    the variable and its value when it is not an integer in 0..232)."""
+    from hovercraft_sim.errors import UsageError
+
+    value = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
+    if not value:
+        return None
+    try:
+        domain = int(value)
+    except ValueError:
+        domain = -1
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise UsageError(f"ROS_DOMAIN_ID: {value!r} is not an integer in 0..{MAX_DOMAIN_ID}")
+    return domain
+
+
+@contextlib.contextmanager
+def graph_domain(requested: int | None, isolate: bool,
+                 environ: dict[str, str] | None = None) -> Iterator[tuple[int, str]]:
+    """The ROS domain of a graph run and where it comes from: ``--domain-id``, else the
+    user's ``ROS_DOMAIN_ID`` (unless ``isolate``), else a free one reserved for the run
+    (:func:`reserve_domain`).  Yields (domain id, how it was chosen)."""
+    if requested is not None:
+        yield requested, "--domain-id"
+        return
+    exported = None if isolate else user_domain(environ)
+    if exported is not None:
+        yield exported, "ROS_DOMAIN_ID"
+        return
+    how = "isolated: --isolate" if isolate else "isolated: ROS_DOMAIN_ID is not set"
+    with reserve_domain(None) as domain:
+        yield domain, how
+
+
+def ros_environment(domain_id: int, log_dir: Path, isolated: bool = True) -> dict[str, str]:
+    """The environment of every process of the graph.  ``isolated``: discovery kept on this
+    host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); otherwise the user's own discovery
+    settings are kept, so that their tools see the graph as they see the rest of their
+    ROS system."""
     env = dict(os.environ)
     prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     if sys.prefix not in prefixes:
         prefixes.append(sys.prefix)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+    env.update(ROS_DOMAIN_ID=str(domain_id),
                RMW_IMPLEMENTATION="rmw_fastrtps_cpp", AMENT_PREFIX_PATH=os.pathsep.join(prefixes),
                ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1",
                FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
-    env.pop("ROS_LOCALHOST_ONLY", None)
+    if isolated:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env.pop("ROS_LOCALHOST_ONLY", None)
+    elif "ROS_AUTOMATIC_DISCOVERY_RANGE" not in env and env.get("ROS_LOCALHOST_ONLY") != "1":
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"     # Jazzy's default, said aloud
     return env
 
 

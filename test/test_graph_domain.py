@@ -1,0 +1,135 @@
+"""The ROS domain of ``hovercraft graph``: ``--domain-id``, else the user's exported
+ROS_DOMAIN_ID (an outside subscriber in that domain receives the graph's topics), else, or
+with ``--isolate``, a free domain of its own; the first line printed names it.
+
+Each test exports a domain it has reserved itself (the lock files of reserve_domain), so the
+tests stay apart from each other and from other graphs on the host."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from nav_msgs.msg import Odometry
+from ros_harness import ros_harness
+
+from hovercraft_sim.errors import UsageError
+from hovercraft_sim.graph import graph_domain, reserve_domain, ros_environment
+
+NS = "/hovercraft"
+
+
+def straight_world(path: Path) -> Path:
+    path.write_text(yaml.safe_dump({
+        "name": "straight_1", "description": "straight corridor for tests",
+        "bounds": [0.0, -1.0, 10.0, 41.0],
+        "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
+        "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
+    return path
+
+
+def graph(tmp_path: Path, env: dict[str, str], *extra: str) -> subprocess.Popen:
+    world = straight_world(tmp_path / "straight.yaml")
+    return subprocess.Popen(
+        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+         "4.5,0.35,90", "--mode", "lockstep", "--duration", "3", "--no-record", *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def domain_line(stdout: str) -> tuple[int, str]:
+    m = re.match(r"ROS domain: (\d+) \((.*)\)\n", stdout)
+    assert m, stdout
+    return int(m.group(1)), m.group(2)
+
+
+# --- the choice ----------------------------------------------------------------------------
+
+def test_the_flag_wins_then_the_exported_domain_then_a_reserved_one() -> None:
+    with graph_domain(7, False, {"ROS_DOMAIN_ID": "42"}) as chosen:
+        assert chosen == (7, "--domain-id")
+    with graph_domain(None, False, {"ROS_DOMAIN_ID": " 42 "}) as chosen:
+        assert chosen == (42, "ROS_DOMAIN_ID")
+    with graph_domain(None, False, {"ROS_DOMAIN_ID": ""}) as (domain, how):
+        assert how == "isolated: ROS_DOMAIN_ID is not set" and 1 <= domain <= 100
+        with reserve_domain(None) as other:
+            assert other != domain, "a reserved domain is held for the run"
+    with graph_domain(None, True, {"ROS_DOMAIN_ID": "42"}) as (domain, how):
+        assert how == "isolated: --isolate" and domain != 42
+
+
+@pytest.mark.parametrize("value", ["abc", "-1", "233", "4.5"])
+def test_a_bad_exported_domain_is_refused_naming_it(value: str) -> None:
+    with pytest.raises(UsageError, match=f"ROS_DOMAIN_ID: '{re.escape(value)}' is not"), \
+            graph_domain(None, False, {"ROS_DOMAIN_ID": value}):
+        pass
+
+
+def test_isolated_runs_keep_discovery_on_the_host_and_a_users_domain_keeps_theirs(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    assert ros_environment(5, tmp_path)["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    env = ros_environment(5, tmp_path, isolated=False)
+    assert (env["ROS_DOMAIN_ID"], env["ROS_AUTOMATIC_DISCOVERY_RANGE"]) == ("5", "SUBNET")
+
+
+def test_a_bad_exported_domain_exits_2_with_one_line(tmp_path: Path) -> None:
+    proc = graph(tmp_path, {**os.environ, "ROS_DOMAIN_ID": "banana"})
+    _out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    assert err.strip().splitlines() == [
+        "hovercraft graph: error: ROS_DOMAIN_ID: 'banana' is not an integer in 0..232"]
+
+
+# --- whole graphs --------------------------------------------------------------------------
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_graph_joins_the_exported_domain(tmp_path: Path) -> None:
+    with reserve_domain(None) as users, ros_harness(users) as h:
+        odom = h.collect(Odometry, f"{NS}/ground_truth/odom")
+        proc = graph(tmp_path, {**os.environ, "ROS_DOMAIN_ID": str(users)})
+        try:
+            h.spin_until(lambda: proc.poll() is not None, timeout=180.0)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        out, err = proc.communicate(timeout=30)
+        h.spin_for(0.2)
+    assert proc.returncode in (0, 1), err
+    assert domain_line(out) == (users, "ROS_DOMAIN_ID")
+    assert len(odom) >= 100, f"the outside subscriber received {len(odom)} odometry messages"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_isolate_keeps_the_graph_out_of_the_exported_domain(tmp_path: Path) -> None:
+    with reserve_domain(None) as users, ros_harness(users) as h:
+        odom = h.collect(Odometry, f"{NS}/ground_truth/odom")
+        proc = graph(tmp_path, {**os.environ, "ROS_DOMAIN_ID": str(users)}, "--isolate")
+        try:
+            h.spin_until(lambda: proc.poll() is not None, timeout=180.0)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode in (0, 1), err
+    domain, how = domain_line(out)
+    assert how == "isolated: --isolate" and domain != users
+    assert "outcome:" in out, "the isolated flight flew"
+    assert odom == [], "nothing of the isolated graph reached the exported domain"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_without_an_exported_domain_the_graph_isolates_itself(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    proc = graph(tmp_path, env)
+    out, err = proc.communicate(timeout=180)
+    assert proc.returncode in (0, 1), err
+    domain, how = domain_line(out)
+    assert how == "isolated: ROS_DOMAIN_ID is not set" and 1 <= domain <= 100
