@@ -12,6 +12,9 @@
   <license>BSD-3-Clause</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>rosidl_parser</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -24,6 +27,11 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- mcap, zstandard, lz4 (bags) and foxglove-sdk (the live view) have no rosdep key:
+       on a full ROS 2 install they come from pip (README, "On a full ROS 2 install");
+       test/test_dependencies.py keeps this file, setup.py and the README in step. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -44,6 +44,9 @@ setup(
         (f"share/{PACKAGE}/launch", sorted(glob("launch/*.launch.py"))),
     ],
     python_requires=">=3.10",
+    # Runtime imports, each also an <exec_depend> of package.xml under its rosdep key where
+    # rosdep has one; mcap, zstandard, lz4 and foxglove-sdk have none (README: the pip line
+    # for a full ROS 2 install).  test/test_dependencies.py walks the imports and holds it.
     install_requires=[
         "numpy>=1.24",
         "pyyaml>=6",
@@ -51,6 +54,7 @@ setup(
         "matplotlib>=3.7",
         "mcap>=1.6",
         "zstandard>=0.20",
+        "lz4>=4",                     # lz4-compressed MCAP chunks (bag repair/integrity)
         "tqdm>=4.60",
         "ros-jazzy-rclpy",
         "ros-jazzy-common-interfaces",
