@@ -68,13 +68,10 @@ def make_start(world, x: float, y: float, psi: float, psi_set: float | None,
     from hovercraft_sim.dynamics import HovercraftParams
     from hovercraft_sim.world.base import StartPose
 
-    if not world.in_bounds(x, y):
-        raise UsageError(f"{flag}: ({x:g}, {y:g}) m is outside world {world.name}'s bounds "
-                         f"{list(world.bounds)}")
     hp = HovercraftParams()
-    if world.hull_collides(x, y, psi, hp.length, hp.width):
-        raise UsageError(f"{flag}: the hull at ({x:g}, {y:g}) m, {math.degrees(psi):g} deg "
-                         f"touches a wall of world {world.name}")
+    problem = world.start_problem(x, y, psi, hp.length, hp.width)
+    if problem is not None:
+        raise UsageError(f"{flag}: {problem}")
     return StartPose(x, y, psi, world.corridor_axis if psi_set is None else psi_set)
 
 

@@ -54,6 +54,7 @@ def test_five_nodes_started_one_by_one_fly_the_craft(tmp_path: Path) -> None:
             assert h.spin_until(moved, timeout=120.0), (
                 f"the craft did not leave its start pose (last pose {poses[-1:]}); "
                 f"thrust_arbiter:\n{children[-1].tail()}\nsimulator:\n{children[0].tail()}")
+            started = {c.name: c.log_path.read_text() for c in children}   # the start only
         finally:
             for child in reversed(children):
                 stop_node(child)
@@ -62,3 +63,13 @@ def test_five_nodes_started_one_by_one_fly_the_craft(tmp_path: Path) -> None:
             assert "following simulated time" in log, name
         sim_log = (tmp_path / "simulator.log").read_text()
         assert "following simulated time" not in sim_log, "the simulator is the clock"
+        # A clean start warns of no clock: no wall-clock stamp reaches the simulator (the
+        # arbiter follows a /clock it has seen before it stamps or judges a stamp), and no
+        # node sees stamps of two clocks.  (Realtime lateness, ``late_*``, is the machine's
+        # load at start, not a clock.)
+        assert [line for line in started["simulator"].splitlines()
+                if "[WARN]" in line or "[ERROR]" in line] == []
+        for name, log in started.items():
+            warnings = [line for line in log.splitlines()
+                        if ("[WARN]" in line or "[ERROR]" in line) and ".late_" not in line]
+            assert warnings == [], name

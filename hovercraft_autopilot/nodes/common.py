@@ -177,35 +177,43 @@ def _policy(qos: QoSProfile, policy: str) -> str:
 # --- time ----------------------------------------------------------------------------------
 
 def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
-                 period: float = 0.1) -> bool:
+                 period: float = 0.1) -> Callable[[], bool] | None:
     """Follow simulated time whenever a simulator publishes ``/clock``.
 
     When ``use_sim_time`` was given (a parameter file, ``-p``, a launch file), the node
-    keeps it and this does nothing.  Otherwise the node starts on the wall clock (a real
-    craft's drivers stamp with it) and checks the graph every ``period`` [s] of wall time;
-    as soon as ``/clock`` has a publisher it sets ``use_sim_time`` to true, logs it and calls
-    ``on_switch`` (a node that keeps stamps of the wall clock forgets them there).  Returns
-    whether the node watches."""
+    keeps it and this does nothing (returns None).  Otherwise the node starts on the wall
+    clock (a real craft's drivers stamp with it) and checks the graph every ``period`` [s] of
+    wall time; as soon as ``/clock`` has a publisher it sets ``use_sim_time`` to true, logs it
+    and calls ``on_switch`` (a node that keeps stamps of the wall clock forgets them there).
+    Returns the check itself, for a node to call before it stamps anything with its clock:
+    it switches at once if a simulator has appeared since the last check, so that nothing
+    is stamped with the wall clock once a /clock publisher is known; it returns whether the
+    node follows simulated time."""
     # rclpy keeps the overrides of the command line and parameter files here; it has no
     # public accessor for "was this parameter given".
     overrides = getattr(node, "_parameter_overrides", {})
     if "use_sim_time" in overrides:
-        return False
+        return None
     steady = Clock(clock_type=ClockType.STEADY_TIME)
     timer: Any = None
+    switched: list[bool] = []
 
-    def check() -> None:
+    def check() -> bool:
+        if switched:
+            return True
         if node.count_publishers(CLOCK) < 1:
-            return
+            return False
+        switched.append(True)
         timer.cancel()
         node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
         node.get_logger().info("/clock has a publisher: following simulated time "
                                "(use_sim_time: true)")
         if on_switch is not None:
             on_switch()
+        return True
 
     timer = node.create_timer(period, check, clock=steady)
-    return True
+    return check
 
 
 # --- parameters ----------------------------------------------------------------------------
@@ -313,6 +321,19 @@ def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
         except ParameterUninitializedException:    # declared by type, with no default
             return None
 
+    def named(error: Exception) -> str:
+        """The one error format, ``<node>.<name>: <problem>``: a message of ``build`` that
+        starts with its parameters' names (``mode: ...``, ``start_x, start_y: ...``) gets the
+        node's name in front; one naming no parameter, ``<node>: <problem>``."""
+        text = str(error)
+        if text.startswith(f"{owner}."):
+            return text
+        head, sep, _rest = text.partition(": ")
+        if sep and all(n.strip() in table or node.has_parameter(n.strip())
+                       for n in head.split(",")):
+            return f"{owner}.{text}"
+        return f"{owner}: {text}"
+
     unknown = unknown_overrides(node)
     if unknown:
         raise ParameterError(f"{owner}: unknown parameter {unknown[0]!r} (not one of the "
@@ -320,9 +341,7 @@ def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
     try:
         config = build(current)
     except (ParameterError, ValueError) as e:
-        text = str(e)
-        raise ParameterError(text if text.startswith(f"{owner}.") else
-                             f"{node.get_fully_qualified_name()}: {text}") from e
+        raise ParameterError(named(e)) from e
 
     def as_declared(params: list[Parameter]) -> list[Parameter]:
         """An integer set where a double is declared becomes that double (so that the
@@ -344,7 +363,7 @@ def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],
 
             build(get)
         except (ParameterError, ValueError) as e:
-            return SetParametersResult(successful=False, reason=str(e))
+            return SetParametersResult(successful=False, reason=named(e))
         return SetParametersResult(successful=True)
 
     def on_applied(_params: list[Parameter]) -> None:

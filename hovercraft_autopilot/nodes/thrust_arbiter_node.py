@@ -226,7 +226,7 @@ class ThrustArbiterNode(LeanNode):
         self.create_timer(c.control_period, self._on_period)
         self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
                           clock=self._steady)
-        follow_clock(self, self._on_clock_switch)
+        self._clock_check = follow_clock(self, self._on_clock_switch)
         self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0}, level=self._level)
         self.diagnostics = DiagnosticsPublisher(self, [self.watchdog])
 
@@ -271,6 +271,7 @@ class ThrustArbiterNode(LeanNode):
             if cmd is None:
                 self.guard.drop(topic, reason)
                 return
+            settled = self._sync_clock()
             ns = time_ns(m.header.stamp)
             t = ns_to_seconds(ns)
             if spec.strict and self.last_ns is not None and ns < self.last_ns:
@@ -281,7 +282,7 @@ class ThrustArbiterNode(LeanNode):
                 self.guard.drop(topic, f"stamp {t!r} s is older than the last command")
                 return
             clock = self.get_clock().now().nanoseconds
-            if clock > 0 and abs(clock - ns) > 60 * 10**9:
+            if settled and clock > 0 and abs(clock - ns) > 60 * 10**9:
                 self.guard.warn("clock", f"the clock ({ns_to_seconds(clock):.3f} s) and the "
                                 f"stamp of {topic} ({t:.3f} s) disagree: is use_sim_time set?")
             if not spec.strict and ns == self.last_ns:
@@ -320,12 +321,27 @@ class ThrustArbiterNode(LeanNode):
             self.active = active
             self.pub_active.publish(string_msg(active))
 
+    def _sync_clock(self) -> bool:
+        """Before stamping or judging a stamp: follow the simulator's /clock at once if one
+        has appeared since the last graph check, so that no command a simulator receives
+        is stamped with the wall clock (decades after its simulated time).  False while the
+        node follows the clock but has not found a /clock publisher yet."""
+        return self._clock_check is None or self._clock_check()
+
+    def _other_clock(self, now: float) -> bool:
+        """The triggering inputs are stamped in another clock than the node's (simulated
+        time, whose /clock this node has not discovered yet) [s]."""
+        return self._last_trigger is not None and abs(now - self._last_trigger) > 60.0
+
     def _on_period(self) -> None:
         """Watchdog on the node's clock: zero thrust when the triggering inputs are late."""
+        settled = self._sync_clock()
         now_ns = self.get_clock().now().nanoseconds
         if now_ns <= 0:
             return
         now = ns_to_seconds(now_ns)
+        if not settled and self._other_clock(now):
+            return          # no zero in the wall clock for a simulator: wait for its /clock
         if self._clock_ref is None:
             self._clock_ref = now
         ref = self._last_trigger if self._last_trigger is not None else self._clock_ref
@@ -336,6 +352,9 @@ class ThrustArbiterNode(LeanNode):
         """Wall-clock watchdog: one zero command once every command has stopped."""
         idle = (self._steady.now() - self._last_wall).nanoseconds * 1e-9
         if self._last_cmd == ZERO or idle < self.config.stall_timeout:
+            return
+        if not self._sync_clock() and self._other_clock(
+                ns_to_seconds(self.get_clock().now().nanoseconds)):
             return
         self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust")
         self.watchdog.add("stalls")

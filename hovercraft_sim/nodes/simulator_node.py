@@ -93,6 +93,7 @@ from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, Dia
 from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_sim.errors import WorldError
 from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
@@ -216,15 +217,12 @@ class SimulatorNode(LeanNode):
         """``world``: use this world instead of loading the ``world`` parameter."""
         super().__init__("simulator", **kwargs)
         declare_all(self, declarations())
-        self.config = watch_parameters(self, _build, self._apply)
+        self._given_world = world
+        self._worlds: dict[str, World] = {}
+        self.config = watch_parameters(self, self._build, self._apply)
         c = self.config
-        self.world = world if world is not None else load_world(c.world)
+        self.world = self._world(c.world)
         self.start = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
-        if self.world.hull_collides(c.start_x, c.start_y, c.start_psi,
-                                    c.sim.hovercraft.length, c.sim.hovercraft.width):
-            raise ParameterError(f"start_x, start_y, start_psi: the hull at ({c.start_x:g} m, "
-                                 f"{c.start_y:g} m, {math.degrees(c.start_psi):g} deg) touches "
-                                 f"a wall of world {self.world.name}")
         self.sim = Simulator(self.world, self.start, c.sim, c.seed)
         eye = c.sim.eye
         self._bands = [of_band(az, eye) for az in FACET_AZIMUTHS]
@@ -286,6 +284,34 @@ class SimulatorNode(LeanNode):
             self._timer = self.create_timer(0.02, self._on_watch, clock=self._steady)
 
     # --- configuration ---------------------------------------------------------------------
+
+    def _world(self, name: str) -> World:
+        """The world of the ``world`` parameter (loaded once per name), or the one given."""
+        if self._given_world is not None:
+            return self._given_world
+        if name not in self._worlds:
+            self._worlds[name] = load_world(name)
+        return self._worlds[name]
+
+    def _build(self, get: Callable[[str], Any]) -> SimulatorConfig:
+        """The configuration, refused as ``hovercraft run`` refuses it: a world that does not
+        load, a start outside the world's bounds or with the hull touching a wall (the same
+        text as ``--start``'s, under the parameters' names)."""
+        config = _build(get)
+        try:
+            world = self._world(config.world)
+        except WorldError as e:
+            raise ParameterError(f"world: {e}") from e
+        hull = config.sim.hovercraft
+        problem = world.start_problem(config.start_x, config.start_y, config.start_psi,
+                                      hull.length, hull.width)
+        if problem is None:
+            return config
+        xmin, ymin, xmax, ymax = world.bounds
+        names = [n for n, v, lo, hi in (("start_x", config.start_x, xmin, xmax),
+                                        ("start_y", config.start_y, ymin, ymax))
+                 if not lo <= v <= hi] or ["start_x", "start_y", "start_psi"]
+        raise ParameterError(f"{', '.join(names)}: {problem}")
 
     def _apply(self, config: SimulatorConfig) -> None:
         old = self.config

@@ -155,6 +155,18 @@ class World(ABC):
         xmin, ymin, xmax, ymax = self.bounds
         return xmin <= x <= xmax and ymin <= y <= ymax
 
+    def start_problem(self, x: float, y: float, psi: float, length: float = HULL_LENGTH,
+                      width: float = HULL_WIDTH) -> str | None:
+        """Why a flight cannot start at (x, y) [m], heading ``psi`` [rad] with a ``length``
+        x ``width`` [m] hull: outside the bounds, or the hull touching a wall; None if it
+        can.  One text for ``hovercraft run --start`` and the simulator node's start."""
+        if not self.in_bounds(x, y):
+            return f"({x:g}, {y:g}) m is outside world {self.name}'s bounds {list(self.bounds)}"
+        if self.hull_collides(x, y, psi, length, width):
+            return (f"the hull at ({x:g}, {y:g}) m, {math.degrees(psi):g} deg touches a wall "
+                    f"of world {self.name}")
+        return None
+
     def crossed_exit(self, x0: float, y0: float, x1: float, y1: float) -> bool:
         """True if the motion segment (x0, y0) -> (x1, y1) [m] crosses an exit gate.
 
