@@ -6,7 +6,10 @@ never deserialized but for the transforms) to the topics a viewer needs (:data:`
 walls, ground-truth pose, optic flow, commands, set-points, diagnostics) and logs each
 message on a Foxglove channel of the same name, with encoding ``cdr`` and the ``ros2msg``
 schema a bag carries (:func:`hovercraft_sim.bag.schema.message_definition`), stamped with the
-receive time on the node's clock (simulated time in the graph), as the recorder logs it.
+receive time on the node's clock (simulated time in the graph), as the recorder logs it:
+never decreasing, and one clock for the whole stream: what arrives while a simulated clock
+has not started yet (reads 0: the latched walls and static transforms, the first eye set)
+is held and logged at the clock's first reading, never at the wall clock's.
 The transforms are streamed as tf has them, on ``/tf`` and ``/tf_static``
 (tf2_msgs/msg/TFMessage, :mod:`hovercraft_sim.tf`).  So the live stream and a recorded bag
 have the same topics, types and schemas, and open in the same Foxglove layout
@@ -111,6 +114,8 @@ class LiveViewNode(LeanNode):
             raise HovercraftError(f"live_view: cannot serve on {host}:{port}: {e}") from e
         self.channels: dict[str, Any] = {}
         self._latched: dict[str, bytes] = {}
+        self._held: list[tuple[str, bool, str | None, bytes]] = []
+        self._last_log = 0
         self._static = StaticTransforms()
         tf_topics = {full_name(t, self.get_namespace().rstrip("/")): tf
                      for t, tf in TF_TOPICS.items()}
@@ -141,29 +146,51 @@ class LiveViewNode(LeanNode):
         self.channels[topic] = foxglove.Channel(topic, message_encoding="cdr",
                                                 schema=schema)
 
-    def _now(self) -> int:
+    def _now(self) -> int | None:
+        """The log time [ns]: the node's clock, never decreasing; None while a simulated
+        clock has not started (reads 0)."""
         now = self.get_clock().now().nanoseconds
-        return now if now > 0 else Clock(clock_type=ClockType.SYSTEM_TIME).now().nanoseconds
+        if now <= 0:
+            return None
+        self._last_log = max(now, self._last_log)
+        return self._last_log
 
     def _callback(self, topic: str, latched: bool, tf_topic: str | None) -> Any:
         def on_message(data: bytes) -> None:
             now = self._now()
-            self.channels[topic].log(bytes(data), log_time=now)
-            if latched:
-                self._latched[topic] = bytes(data)
-            if tf_topic is None:
+            if now is None:
+                self._held.append((topic, latched, tf_topic, bytes(data)))
                 return
-            transform = deserialize_message(data, TransformStamped)
-            if tf_topic == "/tf_static":
-                cdr = self._static.add([transform])
-                self._latched[tf_topic] = cdr
-            else:
-                cdr = tf_message_cdr([transform])
-            self.channels[tf_topic].log(cdr, log_time=now)
+            self._flush_held(now)
+            self._log(topic, latched, tf_topic, bytes(data), now)
         return on_message
+
+    def _flush_held(self, now: int) -> None:
+        """What arrived before the clock started, logged at its first reading ``now``."""
+        held, self._held = self._held, []
+        for item in held:
+            self._log(*item, now)
+
+    def _log(self, topic: str, latched: bool, tf_topic: str | None, data: bytes,
+             now: int) -> None:
+        self.channels[topic].log(data, log_time=now)
+        if latched:
+            self._latched[topic] = data
+        if tf_topic is None:
+            return
+        transform = deserialize_message(data, TransformStamped)
+        if tf_topic == "/tf_static":
+            cdr = self._static.add([transform])
+            self._latched[tf_topic] = cdr
+        else:
+            cdr = tf_message_cdr([transform])
+        self.channels[tf_topic].log(cdr, log_time=now)
 
     def _resend_latched(self) -> None:
         now = self._now()
+        if now is None:
+            return
+        self._flush_held(now)
         for topic, data in self._latched.items():
             self.channels[topic].log(data, log_time=now)
 

@@ -8,6 +8,7 @@ layout's topics and message paths must exist, with the same types, in a recorded
 
 from __future__ import annotations
 
+import itertools
 import json
 import signal
 import socket
@@ -105,6 +106,7 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
          "4.5,0.35,90", "--mode", "realtime", "--duration", "8", "--no-record", "--live",
          "--live-port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     received: dict[str, list[bytes]] = {}
+    log_times: list[tuple[int, str]] = []      # every message's log time [ns], as it came
     try:
         deadline = time.monotonic() + 90
         with connect(port, deadline) as ws:
@@ -116,15 +118,17 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
                 if msg["op"] == "advertise":
                     channels.update({c["id"]: c for c in msg["channels"]})
             by_topic = {c["topic"]: c for c in channels.values()}
-            subs = [{"id": i, "channelId": by_topic[t]["id"]} for i, t in enumerate(WANTED)]
+            topics = sorted(by_topic)               # every channel, not only those decoded
+            subs = [{"id": i, "channelId": by_topic[t]["id"]} for i, t in enumerate(topics)]
             ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
             while time.monotonic() < deadline and not (
                     all(received.get(t) for t in WANTED) and
                     len(received.get(f"{NS}/ground_truth/odom", [])) >= 100):
                 frame = ws.recv(timeout=10)
                 if isinstance(frame, bytes) and frame[0] == 1:
-                    sub_id, _log_time = struct.unpack_from("<IQ", frame, 1)
-                    received.setdefault(WANTED[sub_id], []).append(frame[13:])
+                    sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
+                    received.setdefault(topics[sub_id], []).append(frame[13:])
+                    log_times.append((log_time, topics[sub_id]))
         output = proc.communicate(timeout=120)[0]     # the flight ends by itself
     finally:
         if proc.poll() is None:
@@ -150,3 +154,13 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
     assert decoded[f"{NS}/eye/left_15"][-1].header.frame_id == "facet_left_15"
     assert any(s.name.endswith("control deadlines")
                for a in decoded["/diagnostics"] for s in a.status)
+    # One clock per stream: every log time is simulated time (the flight's clock starts at
+    # 1 s and runs at most 8 s here; the wall clock reads ~1.8e9 s), and never decreases.
+    assert all(1_000_000_000 <= t <= 20_000_000_000 for t, _ in log_times), \
+        [(t, topic) for t, topic in log_times if not 1e9 <= t <= 2e10][:5]
+    steps_back = [(a, b) for a, b in itertools.pairwise(log_times) if b[0] < a[0]]
+    assert steps_back == [], steps_back[:5]
+    # ... and so is every /diagnostics header, the simulator's and the arbiter's alike
+    stamps = {(s.name, a.header.stamp.sec) for a in decoded["/diagnostics"] for s in a.status}
+    assert {name.split(": ")[1] for name, _ in stamps} >= {"control deadlines", "watchdog"}
+    assert all(1 <= sec <= 20 for _, sec in stamps), sorted(stamps)

@@ -62,17 +62,30 @@ class Counter:
 class DiagnosticsPublisher:
     """Publishes the node's counters on ``/diagnostics`` every ``period`` [s] (wall)."""
 
-    def __init__(self, node: Node, counters: Sequence[Counter], period: float = 1.0) -> None:
+    def __init__(self, node: Node, counters: Sequence[Counter], period: float = 1.0,
+                 stamp: Callable[[], int | None] | None = None) -> None:
+        """``stamp()``: the header stamp [ns] of the next array, None: not yet (the
+        default: the node's clock, None while a simulated clock reads 0)."""
         self._node = node
+        self._stamp = stamp if stamp is not None else self._clock_stamp
         self.counters = list(counters)
         self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, QOS)
         self._name = node.get_fully_qualified_name().lstrip("/")
         node.create_timer(period, self.publish, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
+    def _clock_stamp(self) -> int | None:
+        now = self._node.get_clock().now().nanoseconds
+        return now if now > 0 else None
+
     def publish(self) -> None:
-        """One DiagnosticArray with a status per counter, stamped with the node's clock."""
+        """One DiagnosticArray with a status per counter, stamped by ``stamp`` (in the clock
+        of the node's other messages); none while there is no stamp yet (the counts are
+        cumulative: the next array has them)."""
+        ns = self._stamp()
+        if ns is None:
+            return
         msg = DiagnosticArray()
-        msg.header.stamp = to_time(max(self._node.get_clock().now().nanoseconds, 0))
+        msg.header.stamp = to_time(ns)
         msg.status = [c.status(self._name) for c in self.counters]
         self._pub.publish(msg)
 

@@ -228,7 +228,8 @@ class ThrustArbiterNode(LeanNode):
                           clock=self._steady)
         self._clock_check = follow_clock(self, self._on_clock_switch)
         self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0}, level=self._level)
-        self.diagnostics = DiagnosticsPublisher(self, [self.watchdog])
+        self.diagnostics = DiagnosticsPublisher(self, [self.watchdog],
+                                                stamp=self._diagnostics_stamp)
 
     def _level(self, window: dict[str, int]) -> int:
         """ERROR while a required input is not live, WARN after a trip in the period."""
@@ -332,6 +333,15 @@ class ThrustArbiterNode(LeanNode):
         """The triggering inputs are stamped in another clock than the node's (simulated
         time, whose /clock this node has not discovered yet) [s]."""
         return self._last_trigger is not None and abs(now - self._last_trigger) > 60.0
+
+    def _diagnostics_stamp(self) -> int | None:
+        """/diagnostics in the clock of the commands: none while a simulated clock has not
+        started (reads 0) or a simulator's /clock has appeared but is not followed yet."""
+        settled = self._sync_clock()
+        now = self.get_clock().now().nanoseconds
+        if now <= 0 or (not settled and self._other_clock(ns_to_seconds(now))):
+            return None
+        return now
 
     def _on_period(self) -> None:
         """Watchdog on the node's clock: zero thrust when the triggering inputs are late."""

@@ -276,7 +276,10 @@ class SimulatorNode(LeanNode):
         self.of_range = Counter("optic flow range", {f"{n}_{k}": 0 for n in FACET_NAMES
                                                      for k in ("below", "saturated")},
                                 level=_of_level, message=_of_message)
-        self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range])
+        # stamped in simulated time, as every other message of the simulator (its own
+        # clock is the wall clock: it paces itself by it)
+        self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range],
+                                                stamp=self.sim.stamp_ns)
         self._timer = None
         if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
             self._start()
