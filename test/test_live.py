@@ -164,3 +164,39 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
     stamps = {(s.name, a.header.stamp.sec) for a in decoded["/diagnostics"] for s in a.status}
     assert {name.split(": ")[1] for name, _ in stamps} >= {"control deadlines", "watchdog"}
     assert all(1 <= sec <= 20 for _, sec in stamps), sorted(stamps)
+
+
+# --- subprotocols --------------------------------------------------------------------------
+
+@pytest.mark.ros
+def test_the_live_view_speaks_foxglove_sdk_v1_only(tmp_path: Path) -> None:
+    """foxglove-sdk's server (rust/foxglove/src/websocket/handshake.rs) selects only
+    ``foxglove.sdk.v1`` and answers HTTP 400 to a client that does not offer it, with no
+    option to add another; the README says which clients connect.  Pinned here, so that a
+    foxglove-sdk that accepts ``foxglove.websocket.v1`` is noticed (and the README updated)."""
+    from websockets.exceptions import InvalidStatus
+
+    from hovercraft_sim.graph import reserve_domain, ros_environment
+
+    port = free_port()
+    with reserve_domain(None) as domain:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "hovercraft_sim.live", "--ros-args", "-p", f"port:={port}"],
+            env=ros_environment(domain, tmp_path), stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
+        try:
+            deadline = time.monotonic() + 60
+            with connect(port, deadline) as ws:          # offers foxglove.sdk.v1
+                assert ws.subprotocol == "foxglove.sdk.v1"
+                assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
+            with websockets_sync.connect(
+                    f"ws://127.0.0.1:{port}", open_timeout=5,
+                    subprotocols=["foxglove.websocket.v1", "foxglove.sdk.v1"]) as ws:
+                assert ws.subprotocol == "foxglove.sdk.v1"     # both offered: the SDK's
+            with pytest.raises(InvalidStatus) as refused:
+                websockets_sync.connect(f"ws://127.0.0.1:{port}", open_timeout=5,
+                                        subprotocols=["foxglove.websocket.v1"])
+            assert refused.value.response.status_code == 400
+        finally:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(20)

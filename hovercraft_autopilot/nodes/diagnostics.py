@@ -4,8 +4,10 @@ Each node keeps cumulative counters of what went wrong (missed control deadlines
 watchdog trips, facets out of their LMS range) in :class:`Counter` objects; a
 :class:`DiagnosticsPublisher` publishes one DiagnosticStatus per counter every ``period``
 [s] of wall time (and when asked, e.g. at the end of a flight), as diagnostic_updater does:
-``name`` ``<node>: <what>``, ``hardware_id`` ``hovercraft``, the level of the last period
-(OK: nothing happened in it; otherwise the counter's level), a message, and the values
+``name`` ``<node's full name without the leading slash>: <what>``
+(``hovercraft/simulator: control deadlines`` in the graph's namespace), ``hardware_id``
+``hovercraft``, the level of the last period (OK: nothing happened in it; otherwise the
+counter's level), a message, and the values
 (every count since the start, as text).  :class:`DiagnosticsCollector` is the other side:
 it keeps the newest status per name (``hovercraft graph``'s summary).
 """
