@@ -241,3 +241,15 @@ def test_the_readme_pip_line_lists_the_libraries_rosdep_does_not_have(setup_kwar
         name = word.strip("'\"")
         if re.match(r"[A-Za-z]", name) and requirement_name(name) in pip_only:
             assert name == declared[requirement_name(name)], (name, declared)
+
+
+def test_the_launch_files_ros_imports_are_exec_depends() -> None:
+    """ros2 launch runs the installed launch file: launch and launch_ros are not on PyPI, so
+    they are declared in package.xml only."""
+    found: set[str] = set()
+    for path in (ROOT / "launch").glob("*.launch.py"):
+        found |= {name.split(".")[0] for name in imported_names(path, "launch_file")}
+    third_party = {m for m in found if m not in sys.stdlib_module_names
+                   and m not in FIRST_PARTY and m != "__future__"}
+    assert {"launch", "launch_ros"} <= third_party
+    assert sorted(third_party - exec_depends()) == []

@@ -371,7 +371,11 @@ class ThrustArbiterNode(LeanNode):
         self._publish_zero(STALLED)
 
     def _publish_zero(self, active: str) -> None:
-        ns = max(self.get_clock().now().nanoseconds, self.last_ns or 0)
+        settled = self._sync_clock()
+        now = self.get_clock().now().nanoseconds
+        if not settled and self._other_clock(ns_to_seconds(now)):
+            now = 0         # the inputs' clock is simulated time: repeat the last stamp
+        ns = max(now, self.last_ns or 0)
         self._publish(ns, ZERO, active)
 
     def close(self) -> None:
