@@ -18,8 +18,13 @@ import yaml
 from nav_msgs.msg import Odometry
 from ros_harness import ros_harness
 
-from hovercraft_sim.errors import UsageError
-from hovercraft_sim.graph import graph_domain, reserve_domain, ros_environment
+from hovercraft_sim.errors import GraphError, UsageError
+from hovercraft_sim.graph.processes import (
+    graph_domain,
+    one_graph_in,
+    reserve_domain,
+    ros_environment,
+)
 
 NS = "/hovercraft"
 
@@ -67,6 +72,20 @@ def test_a_bad_exported_domain_is_refused_naming_it(value: str) -> None:
     with pytest.raises(UsageError, match=f"ROS_DOMAIN_ID: '{re.escape(value)}' is not"), \
             graph_domain(None, False, {"ROS_DOMAIN_ID": value}):
         pass
+
+
+def test_a_second_graph_in_the_same_domain_is_refused() -> None:
+    with reserve_domain(None) as users, graph_domain(None, False,
+                                                     {"ROS_DOMAIN_ID": str(users)}):
+        for requested, environ in ((None, {"ROS_DOMAIN_ID": str(users)}), (users, {})):
+            with pytest.raises(GraphError, match=f"^ROS domain {users}: another hovercraft "
+                               "graph on this host runs in it"), \
+                    graph_domain(requested, False, environ):
+                pass
+        with graph_domain(None, True, {"ROS_DOMAIN_ID": str(users)}) as (domain, _how):
+            assert domain != users, "--isolate still runs"
+    with one_graph_in(users):
+        pass                                # free again once the first graph has ended
 
 
 def test_isolated_runs_keep_discovery_on_the_host_and_a_users_domain_keeps_theirs(

@@ -90,17 +90,42 @@ def user_domain(environ: dict[str, str] | None = None) -> int | None:
 
 
 @contextlib.contextmanager
+def one_graph_in(domain: int) -> Iterator[None]:
+    """Held while a graph runs in ``domain`` (a lock file in the temp directory): a second
+    hovercraft graph on this host in the same domain is refused, since the two graphs'
+    ``/hovercraft`` topics would mix (GraphError naming the domain)."""
+    lock = Path(tempfile.gettempdir()) / f"hovercraft-graph-in-domain-{domain}.lock"
+    fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise GraphError(f"ROS domain {domain}: another hovercraft graph on this host runs "
+                         "in it (the two graphs' /hovercraft topics would mix); give "
+                         "--isolate or another --domain-id") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
+@contextlib.contextmanager
 def graph_domain(requested: int | None, isolate: bool,
                  environ: dict[str, str] | None = None) -> Iterator[tuple[int, str]]:
     """The ROS domain of a graph run and where it comes from: ``--domain-id``, else the
     user's ``ROS_DOMAIN_ID`` (unless ``isolate``), else a free one reserved for the run
-    (:func:`reserve_domain`).  Yields (domain id, how it was chosen)."""
+    (:func:`reserve_domain`).  Yields (domain id, how it was chosen); a domain given or
+    exported is refused while another hovercraft graph on this host runs in it
+    (:func:`one_graph_in`)."""
     if requested is not None:
-        yield requested, "--domain-id"
+        with one_graph_in(requested):
+            yield requested, "--domain-id"
         return
     exported = None if isolate else user_domain(environ)
     if exported is not None:
-        yield exported, "ROS_DOMAIN_ID"
+        with one_graph_in(exported):
+            yield exported, "ROS_DOMAIN_ID"
         return
     how = "isolated: --isolate" if isolate else "isolated: ROS_DOMAIN_ID is not set"
     with reserve_domain(None) as domain:
