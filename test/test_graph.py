@@ -1,8 +1,10 @@
-"""Graph-level tests: every node in its own OS process, over real topics.
+"""Graph-level tests: every node in its own OS process (or, ``--composed``, all in one), over
+real topics.
 
 * lockstep: the S-turn start (0.5 m, 0.35 m, 45 deg) flies the batch runner's trajectory,
   tick by tick (positions bit for bit; the heading through the odometry's quaternion within
-  1e-15 rad), and prints the batch runner's summary;
+  1e-15 rad), and prints the batch runner's summary, with the nodes as processes and
+  composed in one process, recorded either way;
 * faults: heading_lock killed mid-run (zero thrust within two control periods, the flight
   goes on to a clear outcome); the simulator killed (the autopilot stops commanding and no
   command stays latched);
@@ -33,6 +35,7 @@ from sensor_msgs.msg import Imu, Range
 
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_autopilot.nodes.common import QOS_DEFAULT
+from hovercraft_sim.bag import BagReader
 from hovercraft_sim.flight import fly
 from hovercraft_sim.graph import (
     AUTOPILOT_NODES,
@@ -79,13 +82,15 @@ def wrench(m: WrenchStamped) -> tuple[float, float, float]:
 # --- lockstep equals the batch runner ------------------------------------------------------
 
 @pytest.mark.slow
-def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> None:
+@pytest.mark.parametrize("layout", [[], ["--composed"]], ids=["processes", "composed"])
+def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path,
+                                                           layout: list[str]) -> None:
     duration = 60.0
     with reserve_domain(None) as domain:
         proc = subprocess.run(
             graph_command("--world", "s_turn", "--start", "0.5,0.35,45", "--mode", "lockstep",
                           "--duration", str(duration), "--domain-id", str(domain),
-                          "--out", str(tmp_path)),
+                          "--out", str(tmp_path), *layout),
             capture_output=True, text=True, timeout=240)
     world = load_world("s_turn")
     start = StartPose(0.5, 0.35, math.radians(45.0), world.corridor_axis)
@@ -110,6 +115,12 @@ def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> No
     dpsi = max(abs(math.remainder(r[3] - p, 2 * math.pi))
                for r, p in zip(rows[:n], log.psi, strict=True))
     assert dpsi < 1e-15
+    if layout:
+        # the composed recorder holds the flight: every pose, tick 0 twice (the recorder
+        # in its own process is test_recorder.py's)
+        bag = Path(re.search(r"^bag: (.+)$", proc.stdout, flags=re.M).group(1))
+        odom = BagReader(bag).topics[f"{NS}/ground_truth/odom"].count
+        assert odom == len(rows) + 1, "tick 0 is published twice"
 
 
 # --- faults --------------------------------------------------------------------------------

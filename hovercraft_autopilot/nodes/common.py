@@ -494,6 +494,17 @@ def _check_params_files(args: Sequence[str]) -> None:
         check_node_names(read_sections(path), path)
 
 
+def close_node(node: Node, context: Any = None) -> None:
+    """End a node: its ``close()`` (if any: a last message, the bag) while the context is
+    still valid, then destroy it (also when ``close()`` raised)."""
+    try:
+        close = getattr(node, "close", None)
+        if close is not None and rclpy.ok(context=context):
+            close()
+    finally:
+        node.destroy_node()
+
+
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
     """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM/SIGHUP or an external
     shutdown, then shut down cleanly.  The node's ``close()`` (if any) runs while the
@@ -520,11 +531,9 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> 
         code = 1
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None and rclpy.ok():
-                close()
-            executor.shutdown()
-            node.destroy_node()
+            executor.remove_node(node)
+            close_node(node)
+        executor.shutdown()
         rclpy.try_shutdown()
     return code
 

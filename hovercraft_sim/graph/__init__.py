@@ -48,10 +48,19 @@ import signal
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from hovercraft_sim.errors import GraphError, HovercraftError
 from hovercraft_sim.flight import FlightResult
+from hovercraft_sim.graph.composed import (
+    Components,
+    realtime_scheduling,
+    ros_args,
+    start_components,
+    start_simulator,
+)
 from hovercraft_sim.graph.monitor import FlightMonitor, saccades_from_setpoints  # noqa: F401
 from hovercraft_sim.graph.plan import (  # noqa: F401  (the package's public names)
     RunPlan,
@@ -83,7 +92,6 @@ from hovercraft_sim.graph.processes import (  # noqa: F401
     start_node,
     stop_node,
 )
-from hovercraft_sim.simulator import DEADLINE_PATTERN
 
 # --- the run -------------------------------------------------------------------------------
 
@@ -116,7 +124,6 @@ def run_graph(args: argparse.Namespace) -> int:
             signal.signal(sig, handler)
 
 
-#: The stop signal received, if any (set by the handler, acted on by the monitor's spin).
 def _run(plan: RunPlan) -> int:
     with contextlib.ExitStack() as stack:
         if plan.out is not None:
@@ -130,38 +137,25 @@ def _run(plan: RunPlan) -> int:
         params_file = work / "graph_params.yaml"
         write_params_file(node_parameters(plan), params_file)
         env = ros_environment(domain, log_dir)
-        for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
-                    "FASTDDS_BUILTIN_TRANSPORTS"):
+        keys = ["ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
+                "FASTDDS_BUILTIN_TRANSPORTS"] + (["ROS_LOG_DIR"] if plan.composed else [])
+        for key in keys:
             os.environ[key] = env[key]
-        monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
-        stack.callback(monitor.close)
-        children: list[Child] = []
-        stack.callback(_stop_all, children)
-        first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
-            ((LIVE_NODE,) if plan.live_port is not None else ())
         if plan.live_port is not None:
             print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
                   "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
-        for name, module in (*first, *AUTOPILOT_NODES):
-            group = children[0].group if children else 0
-            # The recorder just below the control loop: above every normally scheduled
-            # process, so that it acknowledges what it receives before the publishers'
-            # keep-last histories drop it.
-            priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
-                and plan.rt_priority else plan.rt_priority
-            children.append(start_node(name, module, params_file, env, log_dir, group,
-                                       priority))
-        _wait_connected(monitor, children, plan.bag is not None,
-                        deadline=time.monotonic() + 60.0)
-        children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
-                                   children[0].group, plan.rt_priority))
-        _write_pids(work, children)
-        monitor.release(children, deadline=time.monotonic() + 60.0)
-        # The monitor is off the control loop's critical path: let the nodes go first.
-        niceness = os.getpriority(os.PRIO_PROCESS, 0)
-        os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))
-        stack.callback(_restore_priority, niceness)
-        outcome = _wait_outcome(monitor, children, plan.wall_timeout)
+        if plan.composed:
+            # before the middleware starts its threads, which inherit the policy
+            policy = stack.enter_context(realtime_scheduling(plan.rt_priority))
+            monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime",
+                                    ros_args=ros_args(params_file), events=True)
+            stack.callback(monitor.close)
+            graph = _start_composed(plan, monitor, stack, policy)
+        else:
+            monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
+            stack.callback(monitor.close)
+            graph = _start_processes(plan, monitor, stack, params_file, env, log_dir, work)
+        outcome = _wait_outcome(monitor, graph.check, plan.wall_timeout)
         monitor.spin_until_quiet(0.3)   # the backlog, and the final ground truth
         result = monitor.result(plan, outcome)
         # the arbiter's counts come once a second: wait for those after the flight
@@ -171,12 +165,12 @@ def _run(plan: RunPlan) -> int:
         print(monitor.diagnostics.summary(monitor.stalls_in_flight))
         _report_speed(monitor, plan.mode)
         if plan.mode == "realtime":
-            print(_deadline_line(monitor, children))
+            print(_deadline_line(monitor, graph.policies))
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses)
         outcome = result.outcome
         if plan.bag is not None:
-            _stop_all(children)             # the recorder, last, closes the bag
+            graph.stop()                    # the recorder, last, closes the bag
             print(f"bag: {plan.bag}")
             if plan.plot:
                 from hovercraft_sim.plots import plot_bag
@@ -184,6 +178,69 @@ def _run(plan: RunPlan) -> int:
                 print(f"plot: {plot_bag(plan.bag, plan.bag / 'flight.png')}")
     check_stop()                        # a signal while the nodes were being stopped
     return EXIT_OK if outcome == "exited" else EXIT_FLIGHT_FAILED
+
+
+@dataclass
+class _Graph:
+    """The running nodes, however they run."""
+
+    check: Callable[[], None]       #: raises GraphError when a node died or failed
+    stop: Callable[[], None]        #: stops every node, the simulator first, the recorder last
+    policies: dict[str, str]        #: scheduling policy of each control-loop process
+
+
+def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
+                     params_file: Path, env: dict[str, str], log_dir: Path,
+                     work: Path) -> _Graph:
+    """Every node as its own process, the simulator last and released once connected."""
+    children: list[Child] = []
+    stack.callback(_stop_all, children)
+    first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
+        ((LIVE_NODE,) if plan.live_port is not None else ())
+    for name, module in (*first, *AUTOPILOT_NODES):
+        group = children[0].group if children else 0
+        # The recorder just below the control loop: above every normally scheduled
+        # process, so that it acknowledges what it receives before the publishers'
+        # keep-last histories drop it.
+        priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
+            and plan.rt_priority else plan.rt_priority
+        children.append(start_node(name, module, params_file, env, log_dir, group,
+                                   priority))
+    _wait_connected(monitor, lambda: check_alive(children, "while starting"),
+                    plan.bag is not None, deadline=time.monotonic() + 60.0)
+    children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
+                               children[0].group, plan.rt_priority))
+    _write_pids(work, children)
+    monitor.release(lambda: check_alive(children, "while starting"),
+                    deadline=time.monotonic() + 60.0)
+    # The monitor is off the control loop's critical path: let the nodes go first.
+    niceness = os.getpriority(os.PRIO_PROCESS, 0)
+    os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))
+    stack.callback(_restore_priority, niceness)
+    simulator = children[-1]
+
+    def check() -> None:
+        code = simulator.process.poll()
+        if code is not None and monitor.outcome is None:
+            monitor.spin(0.2)
+            if monitor.outcome is None:
+                raise GraphError(f"the simulator exited with code {code} before the flight "
+                                 f"ended:\n{simulator.tail()}")
+    return _Graph(check, lambda: _stop_all(children),
+                  {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]})
+
+
+def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
+                    policy: str) -> _Graph:
+    """Every node in this process on the monitor's executor (:mod:`.composed`)."""
+    components = Components(monitor.context, monitor.executor)
+    stack.callback(components.stop)
+    start_components(plan, components)
+    _wait_connected(monitor, components.check, plan.bag is not None,
+                    deadline=time.monotonic() + 60.0)
+    start_simulator(components)
+    monitor.release(components.check, deadline=time.monotonic() + 60.0)
+    return _Graph(components.check, components.stop, {"composed process": policy})
 
 
 def _stop_all(children: list[Child]) -> None:
@@ -196,26 +253,21 @@ def _stop_all(children: list[Child]) -> None:
     children.clear()                # stopped once: the exit path does not stop them again
 
 
-def _wait_connected(monitor: FlightMonitor, children: list[Child], recording: bool,
+def _wait_connected(monitor: FlightMonitor, check: Callable[[], None], recording: bool,
                     deadline: float) -> None:
     while not monitor.connected(recording):
-        check_alive(children, "while starting")
+        check()
         if time.monotonic() > deadline:
             raise GraphError("the autopilot nodes did not connect within 60 s")
         monitor.spin(0.05)
 
 
-def _wait_outcome(monitor: FlightMonitor, children: list[Child], wall_timeout: float) -> str:
+def _wait_outcome(monitor: FlightMonitor, check: Callable[[], None],
+                  wall_timeout: float) -> str:
     deadline = time.monotonic() + wall_timeout
-    simulator = children[-1]
     while monitor.outcome is None:
         monitor.spin(0.05)
-        code = simulator.process.poll()
-        if code is not None and monitor.outcome is None:
-            monitor.spin(0.2)
-            if monitor.outcome is None:
-                raise GraphError(f"the simulator exited with code {code} before the flight "
-                                 f"ended:\n{simulator.tail()}")
+        check()
         if time.monotonic() > deadline:
             raise GraphError(f"no outcome within {wall_timeout:g} s of wall time")
     return monitor.outcome
@@ -234,15 +286,15 @@ def _report_speed(monitor: FlightMonitor, mode: str) -> None:
               f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
 
 
-def _deadline_line(monitor: FlightMonitor, children: list[Child]) -> str:
-    """The realtime summary line: missed deadlines (as the simulator counted them: periods
-    it stepped without their own command), watchdog trips, scheduling."""
+def _deadline_line(monitor: FlightMonitor, policies: dict[str, str]) -> str:
+    """The realtime summary line: missed deadlines (the simulator's count on
+    ``/diagnostics``: ticks it stepped without their own command), watchdog trips,
+    scheduling."""
     _seen, _periods, trips = monitor.deadline_report()
-    simulator = next(c for c in children if c.name == SIMULATOR_NODE[0])
-    found = DEADLINE_PATTERN.findall(simulator.log_path.read_text(errors="replace"))
-    missed, periods = (int(v) for v in found[-1]) if found else (0, 0)
+    name = "simulator: control deadlines"
+    missed = monitor.diagnostics.count(name, "missed") or 0
+    periods = monitor.diagnostics.count(name, "ticks") or 0
     share = 100.0 * missed / periods if periods else 0.0
-    policies = {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]}
     if all(p.startswith("SCHED_FIFO") for p in policies.values()):
         scheduling = next(iter(policies.values()), "")
     else:

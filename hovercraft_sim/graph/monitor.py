@@ -8,6 +8,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 from typing import Any
 
 from hovercraft_autopilot import conventions as topics
@@ -18,17 +19,21 @@ from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams
 from hovercraft_sim.errors import GraphError
 from hovercraft_sim.flight import FlightResult
 from hovercraft_sim.graph.plan import RunPlan
-from hovercraft_sim.graph.processes import RECORDER_NODE, Child, check_alive, check_stop
+from hovercraft_sim.graph.processes import RECORDER_NODE, check_stop
 
 # --- monitor -------------------------------------------------------------------------------
 
 class FlightMonitor:
     """Follows the flight from this process: ground truth, set-points and the outcome."""
 
-    def __init__(self, domain_id: int, deadlines: bool = False) -> None:
+    def __init__(self, domain_id: int, deadlines: bool = False,
+                 ros_args: list[str] | None = None, events: bool = False) -> None:
         """``deadlines``: also follow ``cmd_wrench`` and ``thrust_arbiter/active`` to count
         missed control deadlines and watchdog trips (realtime mode; see
-        :meth:`deadline_report`)."""
+        :meth:`deadline_report`).  ``ros_args``: the context's arguments (``--ros-args
+        --params-file ...`` for nodes composed into it); ``events``: spin with rclpy's
+        events executor (C++), which the composed graph's nodes share, instead of the
+        single-threaded Python executor."""
         import rclpy
         from geometry_msgs.msg import Vector3Stamped, WrenchStamped
         from nav_msgs.msg import Odometry
@@ -39,7 +44,7 @@ class FlightMonitor:
         from hovercraft_autopilot.nodes.common import QOS_DEFAULT, QOS_LATCHED
 
         self.context = rclpy.Context()
-        rclpy.init(args=[], context=self.context, domain_id=domain_id)
+        rclpy.init(args=ros_args or [], context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("graph_monitor", namespace=NAMESPACE,
                                       context=self.context)
         deep = QoSProfile(depth=100_000, reliability=QOS_DEFAULT.reliability,
@@ -50,7 +55,8 @@ class FlightMonitor:
         self.first_arrival: dict[int, float] = {}   #: stamp [ns] -> first arrival [s]
         self.outcome: str | None = None
         self.odom_sub = self.node.create_subscription(Odometry, topics.ODOM,
-                                                      self._on_odom, deep)
+                                                      self._received(self._on_odom, events),
+                                                      deep)
         self.node.create_subscription(Vector3Stamped, topics.HEADING_SETPOINT, self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, topics.OUTCOME, self._on_outcome, QOS_LATCHED)
@@ -67,10 +73,25 @@ class FlightMonitor:
         self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active,
                                       QOS_LATCHED)
         if deadlines:
-            self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH, self._on_cmd, deep)
+            self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH,
+                                          self._received(self._on_cmd, events), deep)
         self._deadlines = deadlines
-        self.executor = SingleThreadedExecutor(context=self.context)
+        if events:
+            from rclpy.experimental import EventsExecutor
+
+            self.executor = EventsExecutor(context=self.context)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+
+    @staticmethod
+    def _received(callback: Callable[[Any, Any], None], events: bool) -> Callable[..., None]:
+        """``callback(message, info)`` as a subscription callback.  The events executor
+        hands over no message info: there (one process, no socket between the nodes) the
+        receive time is the time the callback runs, on the same system clock."""
+        if not events:
+            return callback
+        return lambda m: callback(m, {"received_timestamp": time.time_ns()})
 
     def _on_odom(self, m: Any, info: Any) -> None:
         from hovercraft_autopilot.messages import odom_yaw, time_ns
@@ -158,16 +179,17 @@ class FlightMonitor:
                     return False
         return True
 
-    def release(self, children: list[Child], deadline: float) -> None:
+    def release(self, check: Callable[[], None], deadline: float) -> None:
         """Once this monitor receives the simulator's ground truth (its own subscription has
-        matched, so it misses no tick), set the simulator's ``paused`` to false."""
+        matched, so it misses no tick), set the simulator's ``paused`` to false.  ``check``
+        raises GraphError when a node died meanwhile."""
         from rcl_interfaces.msg import Parameter as ParameterMsg
         from rcl_interfaces.msg import ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
         client = self.node.create_client(SetParameters, f"{NAMESPACE}/simulator/set_parameters")
         while self.odom_sub.get_publisher_count() < 1 or not client.service_is_ready():
-            check_alive(children, "while starting")
+            check()
             if time.monotonic() > deadline:
                 raise GraphError("the simulator did not connect within 60 s")
             self.spin(0.05)

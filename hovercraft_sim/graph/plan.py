@@ -45,6 +45,7 @@ class RunPlan:
     plot: bool = False
     live_port: int | None = None            #: the live view's port, None: no live view
     rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
+    composed: bool = False                  #: the nodes in this process, on one executor
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -120,7 +121,8 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
                    sections, bag, bool(args.plot), live_port,
-                   args.rt_priority if args.mode == "realtime" else 0)
+                   args.rt_priority if args.mode == "realtime" else 0,
+                   bool(getattr(args, "composed", False)))
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -204,6 +206,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "SCHED_FIFO at this priority (1-99; 0: normal scheduling), the "
                         "recorder one below; refused without the privilege, then they run "
                         "at normal priority")
+    parser.add_argument("--composed", action="store_true",
+                        help="run the simulator, the autopilot nodes, the recorder and the live "
+                        "view in this process on one executor (ROS composition; several "
+                        "times faster in lockstep) instead of one process per node")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
