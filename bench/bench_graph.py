@@ -1,17 +1,20 @@
-"""Benchmark of the multi-process node graph, measured by a subscriber (not the publisher).
+"""Benchmark of the node graph, measured by a subscriber (not the publisher).
 
 * lockstep: real-time factor of the S-turn flight (0.5 m, 0.35 m, 45 deg) through the
   whole graph (``hovercraft graph --mode lockstep``), as its monitor node measures it (the
   flight's simulated time / the wall time between the first and the last
   ``ground_truth/odom`` it received); median of ``--runs``; the same on a longer flight (a
-  straight corridor, ``--long`` simulated seconds) for the steady state.  No other
-  subscriber runs meanwhile: one more process woken at every tick slows the graph;
+  straight corridor, ``--long`` simulated seconds) for the steady state.  Each flight is
+  flown side by side with the nodes as separate processes (the default) and composed in one
+  process (``--composed``), alternating run by run, and the ratio of the medians printed.
+  No other subscriber runs meanwhile: one more process woken at every tick slows the graph;
 * realtime: the rate of each ``eye/*`` topic (nominal 12 Hz) and the share of control
   periods that missed their deadline: tick k missed when the ``cmd_wrench`` stamped t_k had
   not arrived before the ``/clock`` of tick k+1 (the simulator then steps with an older
   command).
 
-Usage: ``python bench/bench_graph.py [--runs 3] [--long 30] [--realtime 30]``.
+Usage: ``python bench/bench_graph.py [--runs 3] [--long 30] [--realtime 30]`` (``--realtime
+0``: no realtime flight).
 """
 
 from __future__ import annotations
@@ -139,34 +142,47 @@ def straight_world(path: Path) -> Path:
     return path
 
 
+#: how the nodes run: (name, extra flags of ``hovercraft graph``)
+LAYOUTS = (("processes", []), ("composed", ["--composed"]))
+
+
+def compare(label: str, args: list[str], runs: int) -> dict[str, float]:
+    """Fly ``args`` ``runs`` times in each layout, alternating; print each run, the medians
+    and their ratio; returns {layout: median real-time factor}."""
+    rtfs: dict[str, list[float]] = {name: [] for name, _ in LAYOUTS}
+    for i in range(runs):
+        for name, extra in LAYOUTS:
+            rtf, flight = lockstep_rtf([*args, *extra])
+            rtfs[name].append(rtf)
+            print(f"{label} lockstep, {name}, run {i + 1}: RTF {rtf:.2f} ({flight})",
+                  flush=True)
+    medians = {name: statistics.median(values) for name, values in rtfs.items()}
+    print(f"{label} lockstep real-time factor, median of {runs}: " + ", ".join(
+        f"{name} {m:.2f} ({', '.join(f'{v:.2f}' for v in rtfs[name])})"
+        for name, m in medians.items())
+        + f"; composed / processes: {medians['composed'] / medians['processes']:.2f}",
+        flush=True)
+    return medians
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--long", type=float, default=30.0, help="long lockstep flight [s]")
-    parser.add_argument("--realtime", type=float, default=30.0, help="realtime flight [s]")
+    parser.add_argument("--realtime", type=float, default=30.0,
+                        help="realtime flight [s] (0: none)")
     args = parser.parse_args(argv)
     s_turn = ["--world", "s_turn", "--start", "0.5,0.35,45"]
     with tempfile.TemporaryDirectory() as tmp:
-        for label, extra in (("recorded", ["--out", tmp]), ("not recorded", ["--no-record"])):
-            rtfs = []
-            for i in range(args.runs):
-                rtf, flight = lockstep_rtf([*s_turn, *extra])
-                rtfs.append(rtf)
-                print(f"S-turn lockstep ({label}) run {i + 1}: RTF {rtf:.2f} ({flight})",
-                      flush=True)
-            print(f"S-turn lockstep ({label}) real-time factor, median of {args.runs}: "
-                  f"{statistics.median(rtfs):.2f}")
+        compare("S-turn (recorded)", [*s_turn, "--out", tmp], args.runs)
+        compare("S-turn (not recorded)", [*s_turn, "--no-record"], args.runs)
     with tempfile.TemporaryDirectory() as tmp:
         world = straight_world(Path(tmp) / "straight.yaml")
         straight = ["--world", str(world), "--start", "4.5,0.35,90"]
-        long_rtfs = []
-        for i in range(args.runs):
-            rtf, flight = lockstep_rtf([*straight, "--duration", str(args.long), "--no-record"])
-            long_rtfs.append(rtf)
-            print(f"straight corridor lockstep run {i + 1}: RTF {rtf:.2f} ({flight})",
-                  flush=True)
-        print(f"straight corridor lockstep real-time factor, median of {args.runs}: "
-              f"{statistics.median(long_rtfs):.2f}")
+        compare(f"straight corridor {args.long:g} s (not recorded)",
+                [*straight, "--duration", str(args.long), "--no-record"], args.runs)
+        if args.realtime <= 0:
+            return 0
         with graph_run([*straight, "--mode", "realtime", "--duration", str(args.realtime),
                         "--no-record"]) as p:
             rates = p.eye_rates()
