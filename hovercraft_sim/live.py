@@ -94,6 +94,8 @@ def declarations(_values: Any = None) -> list[Declared]:
 class LiveViewNode(LeanNode):
     """Graph topics -> Foxglove channels (see the module docstring)."""
 
+    publishes_on_close = False      #: close() only stops the server (after a shutdown too)
+
     def __init__(self, **kwargs: Any) -> None:
         try:
             import foxglove
@@ -175,7 +177,7 @@ class LiveViewNode(LeanNode):
 def main(args: list[str] | None = None) -> int:
     """Console script ``live_view``: serve until SIGINT or SIGTERM (exit code 1, one line,
     when foxglove-sdk is missing or the port is taken)."""
-    return run_node(LiveViewNode, args)
+    return run_node(LiveViewNode, args, name="live_view")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import signal
 import sys
-import threading
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
@@ -467,18 +466,36 @@ def arm_stop_deadline(seconds: int = STOP_GRACE) -> None:
         signal.alarm(seconds)
 
 
-def stop_handler(stopping: threading.Event) -> Callable[[int, Any], None]:
-    """A signal handler for a node with its own loop: it asks the loop to stop (sets
-    ``stopping``) and arms the stop deadline."""
-    def handler(_signum: int, _frame: Any) -> None:
-        arm_stop_deadline()
-        stopping.set()
-    return handler
+#: The signals that stop a node's process (SIGHUP: its terminal closed).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
-def _interrupt(_signum: int, _frame: Any) -> None:
-    arm_stop_deadline()
-    raise KeyboardInterrupt
+class StopRequest:
+    """The one signal policy of every process that spins a node, ``hovercraft graph``'s
+    included: SIGINT, SIGTERM and SIGHUP ask the process's loop to stop (the loop looks
+    between two callbacks: a handler never raises into rclpy's C++ code, where an
+    exception would surface as an unrelated error, nor into the middle of a write), and the
+    first one arms the stop deadline (``grace`` [s], :func:`arm_stop_deadline`; None: the
+    process escalates by itself, as the graph of separate processes does).  Later signals
+    change nothing.  ``signum`` is the first signal's number."""
+
+    def __init__(self, grace: int | None = STOP_GRACE) -> None:
+        self.grace = grace
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, _frame: Any) -> None:
+        if self.signum is None:
+            self.signum = signum
+            if self.grace is not None:
+                arm_stop_deadline(self.grace)
+
+    def is_set(self) -> bool:
+        """Whether a stop signal has arrived."""
+        return self.signum is not None
+
+    def install(self) -> dict[int, Any]:
+        """Handle the stop signals with this request; returns the former handlers."""
+        return {sig: signal.signal(sig, self) for sig in STOP_SIGNALS}
 
 
 def _check_params_files(args: Sequence[str]) -> None:
@@ -495,45 +512,96 @@ def _check_params_files(args: Sequence[str]) -> None:
 
 
 def close_node(node: Node, context: Any = None) -> None:
-    """End a node: its ``close()`` (if any: a last message, the bag) while the context is
-    still valid, then destroy it (also when ``close()`` raised)."""
+    """End a node: its ``close()`` (if any: a last message, the bag), then destroy it (also
+    when ``close()`` raised).  A ``close()`` that publishes runs only while the context is
+    still valid; one that does not (a node whose ``publishes_on_close`` is false: the
+    recorder closing its bag) runs after an external shutdown too."""
     try:
         close = getattr(node, "close", None)
-        if close is not None and rclpy.ok(context=context):
+        if close is not None and (rclpy.ok(context=context) or
+                                  not getattr(node, "publishes_on_close", True)):
             close()
     finally:
         node.destroy_node()
 
 
-def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None) -> int:
-    """Init rclpy, spin the node made by ``factory`` until SIGINT/SIGTERM/SIGHUP or an external
-    shutdown, then shut down cleanly.  The node's ``close()`` (if any) runs while the
-    context is still valid, so that it can publish a last message (a zero command).
-    Returns the process exit code: 0, or 1 when the configuration is refused."""
-    # rclpy's own handlers shut the context down before a `finally` could publish.
+#: The body of a node's process: ``body(node, executor, stopped)`` runs until ``stopped()``.
+Body = Callable[[Any, Any, Callable[[], bool]], None]
+
+
+def spin_until(executor: Any, stop: Callable[[], bool], seconds: float | None = None) -> None:
+    """Run callbacks until ``stop()`` or, if given, for ``seconds`` of wall time; ``stop`` is
+    checked between callbacks and at least every 0.05 s."""
+    import time
+
+    end = None if seconds is None else time.monotonic() + seconds
+    while not stop():
+        timeout = 0.05 if end is None else min(0.05, end - time.monotonic())
+        if timeout <= 0:
+            return
+        executor.spin_once(timeout_sec=timeout)
+
+
+def _spin(_node: Node, executor: Any, stopped: Callable[[], bool]) -> None:
+    spin_until(executor, lambda: stopped() or not rclpy.ok())
+
+
+def error_line(name: str, error: BaseException) -> str:
+    """The one error print of a node's process: ``<name>: error: <message>``."""
+    return f"{name}: error: {error}"
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
+             name: str, events: bool = False, body: Body | None = None,
+             after: Callable[[Any], int] | None = None) -> int:
+    """The lifecycle of every process that spins a node (the five nodes, the recorder, the
+    player, the live view):
+
+    * start: rclpy without its own signal handlers (they would shut the context down before
+      ``close()`` could publish), the ``--params-file`` sections checked, the node made by
+      ``factory``, added to one executor (rclpy's single-threaded one, or with ``events``
+      its C++ events executor);
+    * run: ``body(node, executor, stopped)`` (default: spin until stopped);
+    * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
+      between two callbacks, and arm the stop deadline); an external shutdown stops it too;
+    * end: the node's ``close()`` (if any: a last zero command, the bag) while the context
+      is still valid, then it is destroyed and rclpy shut down; ``after(node)`` (a summary
+      line) returns an exit code of its own;
+    * errors: a refused configuration or a failure of the node (a HovercraftError, a
+      ParameterException) is one line on stderr, ``<name>: error: <message>``, exit code 1.
+
+    Returns the process's exit code: 0, or 1."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    signal.signal(signal.SIGHUP, _interrupt)       # a closed terminal
+    stopping = StopRequest()
+    stopping.install()
+    if events:
+        from rclpy.experimental import EventsExecutor
+
+        executor: Any = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
     node: Node | None = None
-    executor = SingleThreadedExecutor()
     code = 0
     try:
         _check_params_files(sys.argv if args is None else args)
         node = factory()
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        (body or _spin)(node, executor, stopping.is_set)
+    except ExternalShutdownException:
         pass
     except (HovercraftError, ParameterException) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(error_line(name, e), file=sys.stderr)
         code = 1
     finally:
         if node is not None:
             executor.remove_node(node)
-            close_node(node)
+            try:
+                close_node(node)
+            except HovercraftError as e:
+                print(error_line(name, e), file=sys.stderr)
+                code = 1
+            if after is not None:
+                code = max(code, after(node))
         executor.shutdown()
         rclpy.try_shutdown()
     return code
-

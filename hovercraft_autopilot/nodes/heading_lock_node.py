@@ -190,7 +190,7 @@ class HeadingLockNode(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``heading_lock``."""
-    return run_node(HeadingLockNode, args)
+    return run_node(HeadingLockNode, args, name="heading_lock")
 
 
 if __name__ == "__main__":

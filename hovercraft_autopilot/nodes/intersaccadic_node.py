@@ -157,7 +157,7 @@ class IntersaccadicNode(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``intersaccadic``."""
-    return run_node(IntersaccadicNode, args)
+    return run_node(IntersaccadicNode, args, name="intersaccadic")
 
 
 if __name__ == "__main__":

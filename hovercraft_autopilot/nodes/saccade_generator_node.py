@@ -142,7 +142,7 @@ class SaccadeGeneratorNode(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``saccade_generator``."""
-    return run_node(SaccadeGeneratorNode, args)
+    return run_node(SaccadeGeneratorNode, args, name="saccade_generator")
 
 
 if __name__ == "__main__":

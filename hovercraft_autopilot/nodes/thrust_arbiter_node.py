@@ -361,7 +361,7 @@ class ThrustArbiterNode(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``thrust_arbiter``."""
-    return run_node(ThrustArbiterNode, args)
+    return run_node(ThrustArbiterNode, args, name="thrust_arbiter")
 
 
 if __name__ == "__main__":

@@ -79,14 +79,12 @@ from hovercraft_sim.graph.processes import (  # noqa: F401
     RECORDER_NODE,
     RT_PRIORITY,
     SIMULATOR_NODE,
-    STOP_REQUESTED,
-    STOP_SIGNALS,
+    STOP_REQUEST,
     Child,
     Stopped,
     check_alive,
     check_stop,
     kill_group,
-    on_stop_signal,
     reserve_domain,
     ros_environment,
     start_node,
@@ -102,8 +100,13 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    STOP_REQUESTED.clear()
-    previous = {sig: signal.signal(sig, on_stop_signal) for sig in STOP_SIGNALS}
+    from hovercraft_autopilot.nodes.common import STOP_GRACE, StopRequest
+
+    # composed, this process is the nodes' process: their stop deadline is its own; the
+    # separate processes are escalated to SIGKILL by this one, which needs no deadline
+    request = StopRequest(STOP_GRACE if plan.composed else None)
+    STOP_REQUEST[:] = [request]
+    previous = request.install()
     try:
         return _run(plan)
     except GraphError as e:

@@ -215,8 +215,10 @@ class FlightMonitor:
         """Tear down in the order that Fast DDS tolerates."""
         import rclpy
 
+        from hovercraft_autopilot.nodes.common import close_node
+
         self.executor.shutdown()
-        self.node.destroy_node()
+        close_node(self.node, self.context)
         rclpy.try_shutdown(context=self.context)
 
     def result(self, plan: RunPlan, outcome: str) -> FlightResult:

@@ -191,28 +191,17 @@ class Stopped(BaseException):
         return signal.Signals(self.signum).name
 
 
-#: The signals that stop a run (SIGINT: Ctrl-C; SIGHUP: the terminal closed).
-STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-
-
-STOP_REQUESTED: list[int] = []
-
-
-def on_stop_signal(signum: int, _frame: Any) -> None:
-    """Ask the run to stop, once: later signals are ignored while the nodes are being
-    stopped (:func:`stop_node` escalates to SIGKILL by itself).  The handler does not raise:
-    an exception raised inside rclpy's C++ code (where a handler may run) would surface as
-    an unrelated RuntimeError; :meth:`FlightMonitor.spin`, which every wait of the run
-    calls, raises :class:`Stopped` instead."""
-    for sig in STOP_SIGNALS:
-        signal.signal(sig, signal.SIG_IGN)
-    STOP_REQUESTED.append(signum)
+#: The stop signal of this run, if any (:class:`~hovercraft_autopilot.nodes.common.
+#: StopRequest`, the nodes' own policy; :func:`hovercraft_sim.graph.run_graph` installs a
+#: fresh one per run): the handler only records it, :meth:`FlightMonitor.spin`, which every
+#: wait of the run calls, raises :class:`Stopped` (through :func:`check_stop`).
+STOP_REQUEST: list[Any] = []
 
 
 def check_stop() -> None:
     """Raise :class:`Stopped` if a stop signal has arrived."""
-    if STOP_REQUESTED:
-        raise Stopped(STOP_REQUESTED[0])
+    if STOP_REQUEST and STOP_REQUEST[0].is_set():
+        raise Stopped(STOP_REQUEST[0].signum)
 
 
 def check_alive(children: list[Child], during: str) -> None:

@@ -16,21 +16,16 @@ between two messages.
 
 from __future__ import annotations
 
-import signal
 import sys
-import threading
+from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 
-from hovercraft_autopilot.errors import HovercraftError
-from hovercraft_autopilot.nodes.common import stop_handler
+from hovercraft_autopilot.nodes.common import run_node
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
@@ -102,31 +97,18 @@ class PlayerNode(Node):
         return self.playback.play(stop)
 
 
+def _play(node: PlayerNode, _executor: Any, stopped: Callable[[], bool]) -> None:
+    stats = node.play(stopped)
+    median, worst = stats.lateness_summary()
+    print(f"player: published {sum(stats.published.values())} messages on "
+          f"{len(stats.published)} topics (lateness median {median * 1e3:.2f} ms, worst "
+          f"{worst * 1e3:.2f} ms)", file=sys.stderr)
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script ``player``.  Exit code 0, or 1 on a bad bag or parameter."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping = threading.Event()
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, stop_handler(stopping))
-    node = None
-    code = 0
-    try:
-        node = PlayerNode()
-        stats = node.play(stopping.is_set)
-        median, worst = stats.lateness_summary()
-        print(f"player: published {sum(stats.published.values())} messages on "
-              f"{len(stats.published)} topics (lateness median {median * 1e3:.2f} ms, worst "
-              f"{worst * 1e3:.2f} ms)", file=sys.stderr)
-    except ExternalShutdownException:
-        pass
-    except (HovercraftError, ParameterException) as e:
-        print(f"player: error: {e}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Console script ``player``: play the bag (until SIGINT, SIGTERM or SIGHUP when
+    looping).  Exit code 0, or 1 on a bad bag or parameter."""
+    return run_node(PlayerNode, args, name="player", body=_play)
 
 
 if __name__ == "__main__":

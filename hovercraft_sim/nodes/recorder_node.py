@@ -36,10 +36,7 @@ warning.  The recorder only subscribes: it can never stall or take down a publis
 from __future__ import annotations
 
 import re
-import signal
 import sys
-import threading
-import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -48,16 +45,14 @@ import rclpy
 from geometry_msgs.msg import TransformStamped
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
-from hovercraft_autopilot.errors import HovercraftError, ParameterError
-from hovercraft_autopilot.nodes.common import stop_handler
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.nodes.common import error_line, run_node, spin_until
 from hovercraft_autopilot.params import Declared, ParamSpec
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
@@ -264,6 +259,8 @@ def _config(node: Node) -> RecorderConfig:
 class RecorderNode(Node):
     """Subscribes (raw) to the chosen topics and writes every message to one bag."""
 
+    publishes_on_close = False      #: close() only closes the bag (after a shutdown too)
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
         for name, default, description in _PARAMETERS:
@@ -426,7 +423,8 @@ class RecorderNode(Node):
 
     def close(self) -> None:
         """Write what is held (messages before the clock started) and close the bag.
-        Idempotent.  Raises BagError when the bag cannot be closed."""
+        Idempotent.  Raises BagError when the bag cannot be closed (unless a write error
+        stopped the recording already: that one is reported)."""
         if self.writer.finished:
             return
         try:
@@ -438,9 +436,13 @@ class RecorderNode(Node):
         except BagError as e:
             self._fail(e)
         try:
-            self.writer.finish()
-        except OSError as e:             # closing the file failed too (a full disk)
-            raise BagError(f"cannot close bag file {self.writer.path}: {e}") from e
+            try:
+                self.writer.finish()
+            except OSError as e:         # closing the file failed too (a full disk)
+                raise BagError(f"cannot close bag file {self.writer.path}: {e}") from e
+        except BagError:
+            if self.error is None:       # else the write error is the one reported
+                raise
 
     def summary(self) -> str:
         """One line: messages and topics recorded, and what was lost or skipped."""
@@ -457,59 +459,28 @@ class RecorderNode(Node):
 
 # --- main ----------------------------------------------------------------------------------
 
-def spin_until(executor: Any, stop: Callable[[], bool], seconds: float | None = None) -> None:
-    """Run callbacks until ``stop()`` or, if given, for ``seconds`` of wall time."""
-    end = None if seconds is None else time.monotonic() + seconds
-    while not stop():
-        timeout = 0.05 if end is None else min(0.05, end - time.monotonic())
-        if timeout <= 0:
-            return
-        executor.spin_once(timeout_sec=timeout)
+def _record(node: RecorderNode, executor: Any, stopped: Callable[[], bool]) -> None:
+    """Record until stopped (or a write error), then deliver what is still queued."""
+    spin_until(executor, lambda: stopped() or not rclpy.ok() or node.error is not None)
+    if node.error is None and rclpy.ok():
+        spin_until(executor, lambda: node.error is not None, node.config.drain)
+
+
+def _report(node: RecorderNode) -> int:
+    """The recording's summary line (and its error, if any); 1 after an error."""
+    if node.error is not None:
+        print(error_line("recorder", node.error), file=sys.stderr)
+    print(f"recorder: {node.summary()}", file=sys.stderr)
+    return 1 if node.error is not None else 0
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console script ``recorder``: record until SIGINT or SIGTERM.  Exit code 0, or 1 when
-    the output cannot be written (at start or while recording) or a parameter is refused."""
-    from rclpy.experimental import EventsExecutor
-
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stopping = threading.Event()
-
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, stop_handler(stopping))
-    # The C++ events executor keeps up with several 10,000 messages per second, where the
-    # Python executors fall behind at a few thousand.
-    executor = EventsExecutor()
-    node: RecorderNode | None = None
-    code = 0
-    try:
-        node = RecorderNode()
-        executor.add_node(node)
-        recorder = node
-        spin_until(executor, lambda: stopping.is_set() or not rclpy.ok()
-                   or recorder.error is not None)
-        if recorder.error is None and rclpy.ok():
-            spin_until(executor, lambda: recorder.error is not None, recorder.config.drain)
-    except ExternalShutdownException:
-        pass
-    except (HovercraftError, ParameterException) as e:
-        print(f"recorder: error: {e}", file=sys.stderr)
-        code = 1
-    finally:
-        if node is not None:
-            try:
-                node.close()
-            except BagError as e:
-                if node.error is None:
-                    node.error = e
-            if node.error is not None:
-                print(f"recorder: error: {node.error}", file=sys.stderr)
-                code = 1
-            print(f"recorder: {node.summary()}", file=sys.stderr)
-            executor.shutdown()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    """Console script ``recorder``: record until SIGINT, SIGTERM or SIGHUP.  Exit code 0,
+    or 1 when the output cannot be written (at start or while recording) or a parameter is
+    refused.  The C++ events executor keeps up with several 10,000 messages per second,
+    where the Python executors fall behind at a few thousand."""
+    return run_node(RecorderNode, args, name="recorder", events=True, body=_record,
+                    after=_report)
 
 
 if __name__ == "__main__":

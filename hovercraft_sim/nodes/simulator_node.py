@@ -498,7 +498,7 @@ class SimulatorNode(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     """Console script ``simulator``."""
-    return run_node(SimulatorNode, args)
+    return run_node(SimulatorNode, args, name="simulator")
 
 
 if __name__ == "__main__":
