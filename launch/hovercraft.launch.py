@@ -4,18 +4,21 @@ hovercraft.launch.py`` (after ``colcon build`` and sourcing ``install/setup.bash
 Starts the simulator and the four autopilot nodes, each as its own process, in the
 namespace ``namespace`` (default ``hovercraft``, as ``hovercraft graph`` does), every one
 with the shipped parameter file ``config/hovercraft.yaml`` (or ``params_file``).  The
-simulator runs in realtime, waits until the graph is connected before tick 0, and is the
-clock (it publishes ``/clock`` and does not follow it); the autopilot nodes use simulated
-time.  Add ``live:=true`` to start the Foxglove live view (``live_view``, port 8765; needs
-foxglove-sdk).  ``hovercraft graph`` is the same bring-up without ``launch`` (which is not
-on PyPI), with lockstep runs and a summary.
+flight is ``world:=NAME`` (a shipped world or a world file; default ``s_turn``) from
+``start:=x,y,psi_deg[,setpoint_deg]`` (metres and degrees as ``hovercraft graph --start``;
+default: the S-turn's start), checked against the world as ``hovercraft graph`` checks it.
+The simulator runs in realtime, waits until the graph is connected before tick 0, and is
+the clock (it publishes ``/clock`` and does not follow it); the autopilot nodes use
+simulated time.  Add ``live:=true`` to start the Foxglove live view (``live_view``, port
+8765; needs foxglove-sdk).  ``hovercraft graph`` is the same bring-up without ``launch``
+(which is not on PyPI), with lockstep runs and a summary.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
@@ -29,12 +32,34 @@ LIVE_VIEW = "live_view"
 PARAMS_FILE = "config/hovercraft.yaml"
 
 
+def _graph(context: object, namespace: object, params: object) -> list[Node]:
+    """The five nodes, with the flight's world and start resolved at launch time."""
+    from hovercraft_sim.graph.plan import launch_parameters
+
+    flight = launch_parameters(LaunchConfiguration("world").perform(context),
+                               LaunchConfiguration("start").perform(context))
+    simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
+                     namespace=namespace, output="screen",
+                     parameters=[params, {"use_sim_time": False, "wait_for_graph": True,
+                                          **flight["simulator"]}])
+    autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
+                      output="screen",
+                      parameters=[params, {"use_sim_time": True, **flight.get(exe, {})}])
+                 for exe in AUTOPILOT]
+    return [*autopilot, simulator]
+
+
 def generate_launch_description() -> LaunchDescription:
     """The simulator, the four autopilot nodes and (optionally) the live view."""
     default_params = os.path.join(get_package_share_directory(PACKAGE), PARAMS_FILE)
     namespace = LaunchConfiguration("namespace")
     params = LaunchConfiguration("params_file")
     arguments = [
+        DeclareLaunchArgument("world", default_value="s_turn",
+                              description="a shipped world's name or a world file"),
+        DeclareLaunchArgument("start", default_value="",
+                              description="x,y,psi_deg[,setpoint_deg] (m, m, deg, deg); "
+                              "empty: the S-turn's start"),
         DeclareLaunchArgument("namespace", default_value="hovercraft",
                               description="namespace of every node and topic"),
         DeclareLaunchArgument("params_file", default_value=default_params,
@@ -42,13 +67,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("live", default_value="false",
                               description="start the Foxglove live view (port 8765)"),
     ]
-    simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
-                     namespace=namespace, output="screen",
-                     parameters=[params, {"use_sim_time": False, "wait_for_graph": True}])
-    autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
-                      output="screen", parameters=[params, {"use_sim_time": True}])
-                 for exe in AUTOPILOT]
     live = Node(package=PACKAGE, executable=LIVE_VIEW, name=LIVE_VIEW, namespace=namespace,
                 output="screen", parameters=[{"use_sim_time": True}],
                 condition=IfCondition(LaunchConfiguration("live")))
-    return LaunchDescription([*arguments, *autopilot, live, simulator])
+    return LaunchDescription([*arguments, live,
+                              OpaqueFunction(function=_graph, args=[namespace, params])])

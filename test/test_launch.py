@@ -55,6 +55,61 @@ def test_every_executable_and_file_the_launch_file_names_exists() -> None:
         assert f"/**/{exe}" in sections, exe
 
 
+def launch_arguments() -> dict[str, str]:
+    """{name: default} of every DeclareLaunchArgument in the launch file's syntax tree."""
+    out = {}
+    for node in ast.walk(ast.parse(LAUNCH.read_text())):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "DeclareLaunchArgument":
+            defaults = [k.value for k in node.keywords if k.arg == "default_value"]
+            default = defaults[0] if defaults else None
+            out[ast.literal_eval(node.args[0])] = ast.unparse(default) if default else ""
+    return out
+
+
+def test_the_launch_file_takes_the_flight_and_the_bring_up_as_arguments() -> None:
+    args = launch_arguments()
+    assert set(args) == {"world", "start", "params_file", "namespace", "live"}
+    assert args["world"] == "'s_turn'" and args["namespace"] == "'hovercraft'"
+
+
+def test_a_launched_start_is_hovercraft_graphs_start() -> None:
+    """world:= and start:= give the nodes what hovercraft graph's flags give them."""
+    import argparse
+
+    from hovercraft_sim.graph.plan import (
+        add_arguments,
+        launch_parameters,
+        node_parameters,
+        plan_run,
+    )
+
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    for start in ("4.6,0.35,75", "4.6,0.35,75,80"):
+        graph = node_parameters(plan_run(parser.parse_args(
+            ["--world", "bend45", "--start", start, "--no-record"])))
+        launched = launch_parameters("bend45", start)
+        for node, values in launched.items():
+            assert values == {k: graph[node][k] for k in values}, node
+        assert set(launched["simulator"]) == {"world", "start_x", "start_y", "start_psi",
+                                              "start_setpoint"}
+    assert launch_parameters("s_turn", "") == {"simulator": {"world": "s_turn"},
+                                               "saccade_generator": {}}
+
+
+@pytest.mark.parametrize(("world", "start", "named"), [
+    ("bend45", "4.6,0.35", "start: expected x,y,psi_deg"),
+    ("bend45", "100,100,0", "start: (100, 100) m is outside world bend45"),
+    ("no_such_world", "1,1,0", "no_such_world"),
+])
+def test_a_bad_launched_start_is_refused_naming_it(world: str, start: str, named: str) -> None:
+    from hovercraft_sim.errors import HovercraftError
+    from hovercraft_sim.graph.plan import launch_parameters
+
+    with pytest.raises(HovercraftError, match=re.escape(named)):
+        launch_parameters(world, start)
+
+
 @pytest.mark.skipif(importlib.util.find_spec("launch_ros") is None,
                     reason="launch_ros is not installed (not on PyPI; a full ROS 2 install)")
 def test_the_launch_description_starts_the_five_nodes(monkeypatch) -> None:
@@ -66,7 +121,16 @@ def test_the_launch_description_starts_the_five_nodes(monkeypatch) -> None:
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     description = module.generate_launch_description()
+    from launch import LaunchContext
+    from launch.actions import OpaqueFunction
+
+    context = LaunchContext()
+    context.launch_configurations.update(world="bend45", start="4.6,0.35,75",
+                                         namespace="hovercraft", params_file="p.yaml",
+                                         live="true")
     nodes = [e for e in description.entities if isinstance(e, Node)]
+    for opaque in (e for e in description.entities if isinstance(e, OpaqueFunction)):
+        nodes += [e for e in opaque.execute(context) if isinstance(e, Node)]
     assert {n.node_package for n in nodes} == {"saccadic_hovercraft"}
     assert {n.node_executable for n in nodes} == {
         "simulator", "saccade_generator", "intersaccadic", "heading_lock", "thrust_arbiter",

@@ -227,3 +227,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="give up after this many wall seconds (default: from --duration)")
 
 
+
+
+def launch_parameters(world: str, start: str) -> dict[str, dict[str, Any]]:
+    """The start of a flight as ``ros2 launch saccadic_hovercraft hovercraft.launch.py``
+    passes it (``world:=NAME start:=x,y,psi_deg[,setpoint_deg]``; an empty ``start``: the
+    simulator's defaults, the S-turn's start): the simulator's ``world`` and ``start_*``
+    parameters and the saccade generator's ``initial_setpoint``, checked and coupled as
+    :func:`plan_run` and :func:`node_parameters` do for ``hovercraft graph`` (the set-point
+    defaults to the world's corridor axis).  {node: {name: value}}; UsageError or WorldError
+    naming ``start`` or the world."""
+    from hovercraft_sim.args import make_start, parse_start
+    from hovercraft_sim.world.loading import load_world
+
+    out: dict[str, dict[str, Any]] = {"simulator": {"world": world}, "saccade_generator": {}}
+    if not start.strip():
+        return out
+    s = make_start(load_world(world), *parse_start(start, "start"), flag="start")
+    out["simulator"].update(start_x=float(s.x), start_y=float(s.y), start_psi=float(s.psi),
+                            start_setpoint=float(s.psi_set))
+    out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
+    return out
