@@ -11,7 +11,9 @@ with an odometry estimator would publish ``odom`` -> ``base_link`` beside it).
 
 ``tf2_msgs`` is not among the ROS 2 wheels on PyPI, so the graph publishes
 geometry_msgs/msg/TransformStamped (which Foxglove reads as transforms): one per tick on
-``ground_truth/transform`` and the 8 static ones, latched, on ``facet_transforms``.  Bags
+``ground_truth/transform`` and the 8 static ones, latched, on ``facet_transforms``.  Where
+tf2_msgs is importable (a full ROS 2 install) the simulator also sends them as tf2 does, on
+``/tf`` and ``/tf_static`` (:class:`TfBroadcaster`), for tf2_echo and RViz.  Bags
 and the live view carry the standard ``/tf`` and ``/tf_static`` topics of type
 tf2_msgs/msg/TFMessage, encoded here (:func:`tf_message_cdr`) with the schema of
 :data:`hovercraft_sim.bag.schema.FALLBACK_DEFINITIONS`: that is what ``ros2 bag play``, tf2 and
@@ -84,3 +86,46 @@ class StaticTransforms:
         for m in transforms:
             self._by_child[m.child_frame_id] = m
         return tf_message_cdr(list(self._by_child.values()))
+
+
+def tf2_message_class() -> type | None:
+    """tf2_msgs/msg/TFMessage where tf2_msgs is importable (a full ROS 2 install), else
+    None (the PyPI wheels have no tf2_msgs)."""
+    try:
+        from tf2_msgs.msg import TFMessage as Tf2Message
+    except ImportError:
+        return None
+    return Tf2Message
+
+
+class TfBroadcaster:
+    """``/tf`` and ``/tf_static`` on the ROS graph, as tf2's broadcasters send them (``/tf``
+    reliable, volatile, keep last 100; ``/tf_static`` reliable, transient local, keep last 1,
+    every static transform in its one message), beside the TransformStamped topics.  Where
+    tf2_msgs is not importable it publishes nothing (:attr:`available` is false)."""
+
+    def __init__(self, node: object) -> None:
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        self._cls = tf2_message_class()
+        self.available = self._cls is not None
+        self.pub_tf = self.pub_static = None
+        if self._cls is None:
+            return
+        reliable = dict(history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_tf = node.create_publisher(  # type: ignore[attr-defined]
+            self._cls, "/tf", QoSProfile(depth=100, durability=DurabilityPolicy.VOLATILE,
+                                         **reliable))
+        self.pub_static = node.create_publisher(  # type: ignore[attr-defined]
+            self._cls, "/tf_static", QoSProfile(
+                depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, **reliable))
+
+    def message(self, transforms: list[TransformStamped]) -> object:
+        """A tf2_msgs TFMessage of ``transforms`` (only when :attr:`available`)."""
+        assert self._cls is not None
+        return self._cls(transforms=transforms)
+
+    def publish_static(self, transforms: list[TransformStamped]) -> None:
+        """Latch every static transform on ``/tf_static``, in one message."""
+        if self.pub_static is not None:
+            self.pub_static.publish(self.message(transforms))

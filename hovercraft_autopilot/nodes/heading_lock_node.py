@@ -126,8 +126,10 @@ class HeadingLockNode(LeanNode):
             self.guard.drop(IMU, reason)
             return
         ns = time_ns(m.header.stamp)
-        if self._gyro and ns <= self._gyro[-1][0]:
-            self.guard.drop(IMU, f"stamp {ns_to_seconds(ns)!r} s is not newer than the last "
+        if self._gyro and ns == self._gyro[-1][0]:
+            return          # the tick published again (lockstep's tick 0): already held
+        if self._gyro and ns < self._gyro[-1][0]:
+            self.guard.drop(IMU, f"stamp {ns_to_seconds(ns)!r} s is older than the last "
                             "reading")
             return
         self._gyro.append((ns, value))

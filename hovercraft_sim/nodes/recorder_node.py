@@ -312,6 +312,10 @@ class RecorderNode(Node):
                                         c.exclude)
         for topic, reason in skipped.items():
             self._skip(topic, reason)
+        if c.graph_topics:      # the graph's /tf, /tf_static are written from its transforms
+            for topic in set(TF_TOPICS.values()) & set(chosen):
+                del chosen[topic]
+                self._skip(topic, "written from the graph's TransformStamped topics")
         for topic, msg_type in chosen.items():
             state = self.recorded.get(topic)
             if state is None:

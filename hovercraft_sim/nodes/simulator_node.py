@@ -32,7 +32,9 @@ A flight ends when the craft exits, collides, leaves the world or after ``durati
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
 latches ``sim/outcome`` and stops: no more sensor readings, the clock holds.  The walls are
 latched on ``walls`` (MarkerArray) at start, and the 8 static base_link -> facet_*
-transforms on ``facet_transforms`` (:mod:`hovercraft_sim.tf`).  Run alone, it flies the
+transforms on ``facet_transforms`` (:mod:`hovercraft_sim.tf`); where tf2_msgs is
+importable (a full ROS 2 install) also on ``/tf_static``, and world -> base_link on ``/tf``
+at every tick, for tf2 and RViz.  Run alone, it flies the
 S-turn in realtime with zero thrust: every sensor topic at its rate, like turtlesim.
 """
 
@@ -96,7 +98,7 @@ from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
 from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
-from hovercraft_sim.tf import base_link_msg, facet_msgs
+from hovercraft_sim.tf import TfBroadcaster, base_link_msg, facet_msgs
 from hovercraft_sim.world.base import StartPose, World
 from hovercraft_sim.world.loading import load_world
 
@@ -267,8 +269,11 @@ class SimulatorNode(LeanNode):
             self.create_subscription(WrenchStamped, INTERSACCADIC_CMD, self._on_intersaccadic,
                                      QOS_DEFAULT)
         self.pub_walls.publish(walls_marker_array(self.world, self.sim.stamp_ns(0)))
-        for m in facet_msgs(self.sim.stamp_ns(0)):
+        facets = facet_msgs(self.sim.stamp_ns(0))
+        for m in facets:
             self.pub_tf_static.publish(m)
+        self.tf2 = TfBroadcaster(self)      # /tf, /tf_static where tf2_msgs is installed
+        self.tf2.publish_static(facets)
         self.get_logger().info(
             f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
             f"{math.degrees(self.start.psi):.1f} deg), set-point "
@@ -364,8 +369,10 @@ class SimulatorNode(LeanNode):
 
     def _truth(self, ns: int) -> list[tuple[Any, Any]]:
         s = self.sim.craft.state
+        base_link = base_link_msg(ns, s.x, s.y, s.psi)
+        tf2 = [(self.tf2.pub_tf, self.tf2.message([base_link]))] if self.tf2.available else []
         return [(self.pub_odom, odom_msg(ns, s.x, s.y, s.psi, s.v_f, s.v_s, s.r)),
-                (self.pub_tf, base_link_msg(ns, s.x, s.y, s.psi)),
+                (self.pub_tf, base_link), *tf2,
                 (self.pub_clock, clock_msg(ns))]
 
     def _step(self, cmd: Command, lift: float | None) -> None:
