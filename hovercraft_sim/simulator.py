@@ -15,7 +15,6 @@ This class is shared by the batch runner and the ``simulator`` ROS node.
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 
@@ -167,11 +166,6 @@ class Simulator:
             elif not w.in_bounds(s.x, s.y):
                 self.outcome = "left_world"
         return self.outcome
-
-
-#: The realtime deadline line of the simulator node's log, as :func:`deadline_text` writes it
-#: and ``hovercraft graph`` reads it back: (missed periods, periods).
-DEADLINE_PATTERN = re.compile(r"realtime: (\d+) of (\d+) control periods missed")
 
 
 def deadline_text(missed: int, periods: int) -> str:

@@ -68,8 +68,9 @@ class Run:
 
 
 @contextmanager
-def flying(tmp_path: Path) -> Iterator[Run]:
-    """A lockstep flight of 60 s recorded under ``tmp_path/run``, 3 s of it flown."""
+def flying(tmp_path: Path, *layout: str) -> Iterator[Run]:
+    """A lockstep flight of 60 s recorded under ``tmp_path/run``, 3 s of it flown
+    (``layout``: ``--composed`` for the nodes in the graph's process)."""
     world = straight_world(tmp_path / "straight.yaml")
     out = tmp_path / "run"
     with reserve_domain(None) as domain, ros_harness(domain) as h:
@@ -77,7 +78,7 @@ def flying(tmp_path: Path) -> Iterator[Run]:
         proc = subprocess.Popen(
             [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
              "4.5,0.35,90", "--duration", "60", "--mode", "lockstep", "--domain-id",
-             str(domain), "--out", str(out)],
+             str(domain), "--out", str(out), *layout],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         run = Run(proc, out, h, odom)
         try:
@@ -106,6 +107,20 @@ def test_a_stop_signal_stops_every_node_and_closes_the_bag(sig: signal.Signals,
         assert run.proc.returncode == 128 + sig, stderr
         assert all(gone(p) for p in nodes), "a node outlived the graph"
         assert f"stopped by {sig.name}" in stderr
+        reader = BagReader(run.bag)              # closed: it has its summary
+        assert reader.metadata is not None
+        recorded = [m for _, _, m in reader.messages([f"{NS}/ground_truth/odom"])]
+        assert max(time_ns(m.header.stamp) for m in recorded) >= 3 * SECOND
+
+
+def test_a_stop_signal_stops_the_composed_graph_and_closes_the_bag(tmp_path: Path) -> None:
+    with flying(tmp_path, "--composed") as run:
+        assert set(run.pids.values()) == {run.proc.pid}, "every node in the graph's process"
+        run.proc.send_signal(signal.SIGINT)
+        assert run.harness.spin_until(lambda: run.proc.poll() is not None, 60.0)
+        _, stderr = run.proc.communicate(timeout=30)
+        assert run.proc.returncode == 128 + signal.SIGINT, stderr
+        assert "stopped by SIGINT" in stderr
         reader = BagReader(run.bag)              # closed: it has its summary
         assert reader.metadata is not None
         recorded = [m for _, _, m in reader.messages([f"{NS}/ground_truth/odom"])]

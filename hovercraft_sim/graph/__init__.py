@@ -153,7 +153,7 @@ def _run(plan: RunPlan) -> int:
             monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime",
                                     ros_args=ros_args(params_file), events=True)
             stack.callback(monitor.close)
-            graph = _start_composed(plan, monitor, stack, policy)
+            graph = _start_composed(plan, monitor, stack, policy, work)
         else:
             monitor = FlightMonitor(domain, deadlines=plan.mode == "realtime")
             stack.callback(monitor.close)
@@ -213,7 +213,7 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                     plan.bag is not None, deadline=time.monotonic() + 60.0)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority))
-    _write_pids(work, children)
+    _write_pids(work, {c.name: c.process.pid for c in children})
     monitor.release(lambda: check_alive(children, "while starting"),
                     deadline=time.monotonic() + 60.0)
     # The monitor is off the control loop's critical path: let the nodes go first.
@@ -234,7 +234,7 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
 
 
 def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
-                    policy: str) -> _Graph:
+                    policy: str, work: Path) -> _Graph:
     """Every node in this process on the monitor's executor (:mod:`.composed`)."""
     components = Components(monitor.context, monitor.executor)
     stack.callback(components.stop)
@@ -242,6 +242,7 @@ def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Exi
     _wait_connected(monitor, components.check, plan.bag is not None,
                     deadline=time.monotonic() + 60.0)
     start_simulator(components)
+    _write_pids(work, {node.get_name(): os.getpid() for node in components.nodes})
     monitor.release(components.check, deadline=time.monotonic() + 60.0)
     return _Graph(components.check, components.stop, {"composed process": policy})
 
@@ -312,8 +313,9 @@ def _restore_priority(niceness: int) -> None:
         os.setpriority(os.PRIO_PROCESS, 0, niceness)
 
 
-def _write_pids(out: Path, children: list[Child]) -> None:
-    (out / "pids.json").write_text(json.dumps({c.name: c.process.pid for c in children}))
+def _write_pids(out: Path, pids: dict[str, int]) -> None:
+    """pids.json: each node's process id (composed: this process's, for every node)."""
+    (out / "pids.json").write_text(json.dumps(pids))
 
 
 def _write_outputs(out: Path, result: FlightResult,

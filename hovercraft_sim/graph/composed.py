@@ -88,9 +88,26 @@ class Components:
                 raise GraphError(f"node {node.get_name()}: {error}")
 
     def stop(self) -> None:
-        """Close (a last message, the bag) and destroy every node, last made first."""
-        from hovercraft_autopilot.nodes.common import close_node
+        """Close (a last message, the bag) and destroy every node, last made first (the
+        simulator first, the recorder last).  Before that the simulator is paused (it steps
+        no more) and what is still queued is delivered, for the recorder's ``drain`` seconds
+        at most, as the recorder's own process does on a stop signal: the executor still
+        serves a node's queued messages after it is removed, so none is destroyed while
+        messages for it may be pending."""
+        from rclpy.parameter import Parameter
 
+        from hovercraft_autopilot.nodes.common import close_node, spin_until
+
+        if not self.nodes:
+            return
+        drain = 0.0
+        for node in self.nodes:
+            if node.get_name() == SIMULATOR_NODE[0]:
+                node.set_parameters([Parameter("paused", Parameter.Type.BOOL, True)])
+            elif node.get_name() == RECORDER_NODE[0]:
+                drain = node.config.drain
+        if drain > 0 and self.context.ok():
+            spin_until(self.executor, lambda: False, drain)
         errors = []
         while self.nodes:
             node = self.nodes.pop()
