@@ -104,7 +104,7 @@ def test_a_misspelt_node_is_refused_everywhere(tmp_path: Path, capsys) -> None:
     proc = subprocess.run([str(exe), "--ros-args", "--params-file", str(path)],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 1
-    assert proc.stderr.strip().splitlines()[-1] == f"error: {path}: unknown node " \
+    assert proc.stderr.strip().splitlines()[-1] == f"heading_lock: error: {path}: unknown node " \
         "'intersacadic' (the nodes are simulator, saccade_generator, intersaccadic, " \
         "heading_lock, thrust_arbiter, recorder, player, live_view)"
 
