@@ -270,3 +270,24 @@ def test_bad_arguments_exit_2_naming_the_flag(args: list[str], flag: str, tmp_pa
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and flag in lines[0], proc.stderr
+
+
+# --- composed ------------------------------------------------------------------------------
+
+def test_a_failing_callback_of_a_composed_node_is_a_graph_error() -> None:
+    """Composed, a node's callback that raises stops the run with one error naming it, as a
+    node process that dies does with the separate processes."""
+    from hovercraft_sim.errors import GraphError
+    from hovercraft_sim.graph.monitor import FlightMonitor
+
+    with reserve_domain(None) as domain:
+        monitor = FlightMonitor(domain, events=True)
+        try:
+            def fail() -> None:
+                raise RuntimeError("the dynamics diverged")
+            monitor.node.create_timer(0.01, fail)
+            with pytest.raises(GraphError, match="callback failed: RuntimeError: the "
+                                                 "dynamics diverged"):
+                monitor.spin(2.0)
+        finally:
+            monitor.close()

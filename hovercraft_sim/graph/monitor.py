@@ -76,6 +76,7 @@ class FlightMonitor:
             self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH,
                                           self._received(self._on_cmd, events), deep)
         self._deadlines = deadlines
+        self._events = events
         if events:
             from rclpy.experimental import EventsExecutor
 
@@ -143,14 +144,21 @@ class FlightMonitor:
         self.outcome = m.data
 
     def spin(self, seconds: float) -> None:
-        """Handle what arrives for ``seconds`` of wall time."""
+        """Handle what arrives for ``seconds`` of wall time.  On the events executor, which
+        composed nodes share, a callback that raised is a GraphError naming it (the
+        composed counterpart of a node's process dying)."""
         end = time.monotonic() + seconds
         while True:
             check_stop()
             left = end - time.monotonic()
             if left <= 0:
                 return
-            self.executor.spin_once(timeout_sec=min(left, 0.05))
+            try:
+                self.executor.spin_once(timeout_sec=min(left, 0.05))
+            except Exception as e:
+                if not self._events:
+                    raise
+                raise GraphError(f"a node's callback failed: {type(e).__name__}: {e}") from e
 
     def spin_until_quiet(self, quiet: float) -> None:
         """Handle what arrives until nothing has for ``quiet`` seconds of wall time (the
