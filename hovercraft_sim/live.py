@@ -57,7 +57,7 @@ from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.foxglove_layout import INSTALL_HINT
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS
-from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr
+from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr_of_transform
 
 #: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
 #: global /diagnostics.
@@ -155,12 +155,11 @@ class LiveViewNode(LeanNode):
                 self._latched[topic] = bytes(data)
             if tf_topic is None:
                 return
-            transform = deserialize_message(data, TransformStamped)
             if tf_topic == "/tf_static":
-                cdr = self._static.add([transform])
+                cdr = self._static.add([deserialize_message(data, TransformStamped)])
                 self._latched[tf_topic] = cdr
             else:
-                cdr = tf_message_cdr([transform])
+                cdr = tf_message_cdr_of_transform(bytes(data))
             self.channels[tf_topic].log(cdr, log_time=now)
         return on_message
 

@@ -35,6 +35,7 @@ from hovercraft_sim.bag.tf_message import (  # noqa: F401  (the tf names, re-exp
     TF_TYPE,
     TFMessage,
     tf_message_cdr,
+    tf_message_cdr_of_transform,
     tf_message_from_cdr,
 )
 

@@ -27,6 +27,7 @@ from hovercraft_sim.tf import (
     base_link_msg,
     facet_msgs,
     tf_message_cdr,
+    tf_message_cdr_of_transform,
     tf_message_from_cdr,
 )
 from hovercraft_sim.world import StartPose
@@ -57,6 +58,21 @@ def test_tf_message_cdr_is_the_standard_serialization() -> None:
     assert ours == bytes(theirs)
     back = tf_message_from_cdr(ours)
     assert back.transforms == transforms
+
+
+@pytest.mark.parametrize(("frame", "child"), [("world", "base_link"), ("w", "b"),
+                                              ("map", "facet_left_105"), ("", "")])
+def test_a_transforms_cdr_reencoded_as_a_tf_message_is_its_serialization(
+        frame: str, child: str) -> None:
+    """The recorder's and the live view's per-tick /tf: the transform's CDR re-encoded
+    equals the TFMessage of the transform, whatever padding the frame names leave."""
+    from rclpy.serialization import serialize_message
+
+    m = base_link_msg(1_234_567_890, 4.6, -0.35, 1.3)
+    m.header.frame_id, m.child_frame_id = frame, child
+    assert tf_message_cdr_of_transform(serialize_message(m)) == tf_message_cdr([m])
+    with pytest.raises(ValueError):
+        tf_message_cdr_of_transform(serialize_message(m)[:-8])
 
 
 def test_tf_message_schema_and_hash_are_jazzys() -> None:

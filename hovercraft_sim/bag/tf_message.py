@@ -86,6 +86,26 @@ class _CdrReader:
         return bytes(raw[:-1]).decode("utf-8")
 
 
+def tf_message_cdr_of_transform(data: bytes) -> bytes:
+    """The CDR of a TFMessage holding the one geometry_msgs/msg/TransformStamped whose CDR
+    is ``data``, re-encoded field by field (the doubles' padding differs, the sequence's
+    count coming first), without building the message: what the recorder and the live view
+    do at every tick for ``/tf``.  Equals ``tf_message_cdr([deserialize(data)])``; ValueError
+    when ``data`` is not a TransformStamped."""
+    r = _CdrReader(data)
+    sec, nanosec = r._take("<iI", 4)
+    frame, child = r.string(), r.string()
+    values = r._take("<7d", 8)
+    out = _Cdr()
+    out.u32(1)
+    out.i32(sec)
+    out.u32(nanosec)
+    out.string(frame)
+    out.string(child)
+    out.f64(*values)
+    return _CDR_LE + bytes(out.buf)
+
+
 @dataclass
 class TFMessage:
     """tf2_msgs/msg/TFMessage where the tf2_msgs Python package is not installed: what

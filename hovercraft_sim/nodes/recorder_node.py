@@ -59,7 +59,7 @@ from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter
 from hovercraft_sim.errors import BagError
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
-from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, StaticTransforms, tf_message_cdr
+from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, StaticTransforms, tf_message_cdr_of_transform
 
 #: Chunk size [bytes, uncompressed]: about one second of the graph's data (~170 kB/s).
 CHUNK_SIZE = 160 * 1024
@@ -409,12 +409,11 @@ class RecorderNode(Node):
         ``/tf_static`` one with every static transform so far (hovercraft_sim.tf)."""
         from rclpy.serialization import deserialize_message
 
-        transform = deserialize_message(data, TransformStamped)
         if tf_topic not in self.writer.counts:
             qos = next(q for t, _, q in TF_BAG_TOPICS if t == tf_topic)
             self.writer.add_topic(tf_topic, TF_TYPE, qos)
-        cdr = self._static.add([transform]) if tf_topic == "/tf_static" else \
-            tf_message_cdr([transform])
+        cdr = self._static.add([deserialize_message(data, TransformStamped)]) \
+            if tf_topic == "/tf_static" else tf_message_cdr_of_transform(bytes(data))
         self.writer.write(tf_topic, cdr, log_ns)
 
     def _fail(self, error: BagError) -> None:
