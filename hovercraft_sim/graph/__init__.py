@@ -18,6 +18,13 @@ With ``--out DIR`` the node logs, ``trajectory.csv`` (the
 ground truth of every tick, exact decimal floats), ``summary.json`` and ``pids.json`` are
 kept there, and the bag goes there instead of ``bags/``.
 
+``--composed``: the same nodes, in the same order, as components of this process on the
+monitor's one executor (rclpy's events executor) instead of one process each
+(:mod:`hovercraft_sim.graph.composed`, the ROS composition pattern): the same topics,
+parameters and lockstep trajectory, several times faster in lockstep (docs/benchmarks.md);
+a node's failure is the run's (exit 1), its logs go to this process's stderr, and
+``pids.json`` names this process for every node.
+
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
 section per node name, or ``/**``; :mod:`hovercraft_sim.config`).  Its values, the run's
 flags and the couplings the batch runner makes (the thruster constants and the control
