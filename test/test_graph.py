@@ -291,3 +291,16 @@ def test_a_failing_callback_of_a_composed_node_is_a_graph_error() -> None:
                 monitor.spin(2.0)
         finally:
             monitor.close()
+
+
+def test_every_node_of_the_graph_can_be_composed() -> None:
+    """Each node module the processes start has the class the composed graph makes."""
+    from rclpy.node import Node
+
+    from hovercraft_sim.graph import LIVE_NODE, RECORDER_NODE
+    from hovercraft_sim.graph.composed import NODE_CLASSES, node_class
+
+    modules = [m for _, m in (*AUTOPILOT_NODES, SIMULATOR_NODE, RECORDER_NODE, LIVE_NODE)]
+    assert sorted(modules) == sorted(NODE_CLASSES)
+    for module in modules:
+        assert issubclass(node_class(module), Node), module
