@@ -60,7 +60,7 @@ from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.foxglove_layout import INSTALL_HINT
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS
-from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr
+from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr_of_transform
 
 #: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
 #: global /diagnostics.
@@ -96,6 +96,8 @@ def declarations(_values: Any = None) -> list[Declared]:
 
 class LiveViewNode(LeanNode):
     """Graph topics -> Foxglove channels (see the module docstring)."""
+
+    publishes_on_close = False      #: close() only stops the server (after a shutdown too)
 
     def __init__(self, **kwargs: Any) -> None:
         try:
@@ -178,12 +180,11 @@ class LiveViewNode(LeanNode):
             self._latched[topic] = data
         if tf_topic is None:
             return
-        transform = deserialize_message(data, TransformStamped)
         if tf_topic == "/tf_static":
-            cdr = self._static.add([transform])
+            cdr = self._static.add([deserialize_message(data, TransformStamped)])
             self._latched[tf_topic] = cdr
         else:
-            cdr = tf_message_cdr([transform])
+            cdr = tf_message_cdr_of_transform(data)
         self.channels[tf_topic].log(cdr, log_time=now)
 
     def _resend_latched(self) -> None:
@@ -202,7 +203,7 @@ class LiveViewNode(LeanNode):
 def main(args: list[str] | None = None) -> int:
     """Console script ``live_view``: serve until SIGINT or SIGTERM (exit code 1, one line,
     when foxglove-sdk is missing or the port is taken)."""
-    return run_node(LiveViewNode, args)
+    return run_node(LiveViewNode, args, name="live_view")
 
 
 if __name__ == "__main__":

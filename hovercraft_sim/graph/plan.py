@@ -48,6 +48,7 @@ class RunPlan:
     live_port: int | None = None            #: the live view's port, None: no live view
     rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
     isolate: bool = False                   #: a free domain of its own even if one is exported
+    composed: bool = False                  #: the nodes in this process, on one executor
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -128,7 +129,8 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
                    sections, bag, bool(args.plot), live_port,
-                   args.rt_priority if args.mode == "realtime" else 0, isolate)
+                   args.rt_priority if args.mode == "realtime" else 0, isolate,
+                   bool(getattr(args, "composed", False)))
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -212,6 +214,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "SCHED_FIFO at this priority (1-99; 0: normal scheduling), the "
                         "recorder one below; refused without the privilege, then they run "
                         "at normal priority")
+    parser.add_argument("--composed", action="store_true",
+                        help="run the simulator, the autopilot nodes, the recorder and the live "
+                        "view in this process on one executor (ROS composition; several "
+                        "times faster in lockstep) instead of one process per node")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS domain of the nodes (default: the exported ROS_DOMAIN_ID, "
@@ -233,3 +239,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="give up after this many wall seconds (default: from --duration)")
 
 
+
+
+def launch_parameters(world: str, start: str) -> dict[str, dict[str, Any]]:
+    """The start of a flight as ``ros2 launch saccadic_hovercraft hovercraft.launch.py``
+    passes it (``world:=NAME start:=x,y,psi_deg[,setpoint_deg]``; an empty ``start``: the
+    simulator's defaults, the S-turn's start): the simulator's ``world`` and ``start_*``
+    parameters and the saccade generator's ``initial_setpoint``, checked and coupled as
+    :func:`plan_run` and :func:`node_parameters` do for ``hovercraft graph`` (the set-point
+    defaults to the world's corridor axis).  {node: {name: value}}; UsageError or WorldError
+    naming ``start`` or the world."""
+    from hovercraft_sim.args import make_start, parse_start
+    from hovercraft_sim.world.loading import load_world
+
+    out: dict[str, dict[str, Any]] = {"simulator": {"world": world}, "saccade_generator": {}}
+    if not start.strip():
+        return out
+    s = make_start(load_world(world), *parse_start(start, "start"), flag="start")
+    out["simulator"].update(start_x=float(s.x), start_y=float(s.y), start_psi=float(s.psi),
+                            start_setpoint=float(s.psi_set))
+    out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
+    return out
