@@ -319,6 +319,46 @@ def test_arbiter_zero_thrust_within_two_periods_when_heading_lock_stops() -> Non
         assert active[-1].data == "idle (heading_lock not live)"
 
 
+def test_arbiter_holds_a_late_heading_lock_command_for_the_next_tick() -> None:
+    """The watchdog answers a tick whose heading-lock command is late; the late command
+    arriving afterwards (stamped like that tick) is not answered a second time, and it is
+    live: the watchdog does not trip at the next tick, whose command answers it."""
+    with ros_harness() as h:
+        node, hl, isi, lock, cmds, _, _ = _arbiter(h)
+        clock = h.publisher(Clock, "/clock")
+        h.connect(clock)
+        lock.publish(Bool(data=False))
+        isi.publish(wrench_msg(T0, Command(1.0, 0.0, 0.0)))
+        for k in range(1, 4):
+            clock.publish(clock_msg(T0 + k * TICK))
+            h.spin_for(0.02)
+            hl.publish(wrench_msg(T0 + k * TICK, Command(0.0, 0.0, 0.1)))
+            assert h.spin_until(lambda k=k: len(cmds) == k)
+        for k in (4, 5):                          # the heading lock falls two ticks behind
+            clock.publish(clock_msg(T0 + k * TICK))
+            h.spin_for(0.05)
+        assert h.spin_until(lambda: len(cmds) == 4)
+        assert time_ns(cmds[3].header.stamp) == T0 + 5 * TICK
+        assert _wrench(cmds[3]) == (0.0, 0.0, 0.0)
+        assert node.watchdog.counts["trips"] == 1
+        for k in (4, 5):                          # ... and catches up
+            hl.publish(wrench_msg(T0 + k * TICK, Command(0.0, 0.0, 0.2)))
+        h.spin_for(0.1)
+        assert len(cmds) == 4, "a tick the watchdog answered is not answered again"
+        clock.publish(clock_msg(T0 + 6 * TICK))
+        h.spin_for(0.05)
+        assert node.watchdog.counts["trips"] == 1, "the late command is live"
+        hl.publish(wrench_msg(T0 + 6 * TICK, Command(0.0, 0.0, 0.3)))
+        assert h.spin_until(lambda: len(cmds) == 5)
+        assert time_ns(cmds[4].header.stamp) == T0 + 6 * TICK
+        assert _wrench(cmds[4]) == (1.0, 0.0, 0.3)
+        hl.publish(wrench_msg(T0 + 6 * TICK, Command(0.0, 0.0, 0.3)))   # the tick again
+        assert h.spin_until(lambda: len(cmds) == 6)
+        assert cmds[5] == cmds[4], "a tick published again gets the same answer"
+        h.spin_for(0.05)
+        assert len(cmds) == 6
+
+
 def test_arbiter_drops_a_nan_wrench() -> None:
     with ros_harness() as h:
         node, hl, _, _, cmds, _, _ = _arbiter(h)

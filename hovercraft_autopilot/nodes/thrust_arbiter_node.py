@@ -14,7 +14,9 @@ that mask lower priorities while engaged, all configured by parameters::
 (the defaults: :func:`~hovercraft_autopilot.arbiter.paper_arbiter`).  Unlike twist_mux, it
 arbitrates per axis and publishes zero thrust when no input is live (or a ``required`` one
 is not).  A message of a non-strict input stamped t triggers an arbitration at t: publishes
-``lift_fan`` (Float64, Table II) and then ``cmd_wrench`` stamped t.  A strict input (one at
+``lift_fan`` (Float64, Table II) and then ``cmd_wrench`` stamped t, once: the same message
+again (a tick published again) gets the same answer, but one that comes after the watchdog
+has commanded at t or later is only held for the next arbitration.  A strict input (one at
 another rate, the 12 Hz intersaccadic command) is used from the next arbitration on.  The
 winning sources go to ``thrust_arbiter/active`` (latched, on change).
 
@@ -206,6 +208,9 @@ class ThrustArbiterNode(LeanNode):
         self._last_trigger: float | None = None    # newest stamp of a triggering command [s]
         self._clock_ref: float | None = None       # first clock reading seen [s]
         self.last_ns: int | None = None            # stamp of the last command published
+        #: stamp of the triggering command the last command published answers (None when
+        #: the last one is the watchdog's, the stall zero or the shutdown zero)
+        self._answered_ns: int | None = None
         self._last_out: tuple[tuple[Any, Any], ...] = ()
         self._last_cmd = ZERO
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -244,6 +249,7 @@ class ThrustArbiterNode(LeanNode):
         self._last_trigger = None
         self._clock_ref = None
         self.last_ns = None
+        self._answered_ns = None
         self._last_out = ()
 
     def _declare(self) -> None:
@@ -286,14 +292,20 @@ class ThrustArbiterNode(LeanNode):
             if settled and clock > 0 and abs(clock - ns) > 60 * 10**9:
                 self.guard.warn("clock", f"the clock ({ns_to_seconds(clock):.3f} s) and the "
                                 f"stamp of {topic} ({t:.3f} s) disagree: is use_sim_time set?")
-            if not spec.strict and ns == self.last_ns:
+            if spec.strict:
+                return
+            # A triggering command is live whether or not it is answered: the watchdog
+            # judges lateness by it, or one late command would keep it tripping every tick.
+            self._last_trigger = t if self._last_trigger is None else max(
+                self._last_trigger, t)
+            if ns == self._answered_ns:
                 for pub, msg in self._last_out:       # the tick again: the same answer
                     pub.publish(msg)
                 return
-            if not spec.strict:
-                self._last_trigger = t if self._last_trigger is None else max(
-                    self._last_trigger, t)
-                self._arbitrate(ns)
+            # A command the watchdog (or the stall zero) has already answered at this stamp
+            # or later is held for the next arbitration: one command per stamp.
+            if self._arbitrate(ns):
+                self._answered_ns = ns
         return callback
 
     def _arbitrate(self, ns: int) -> bool:
@@ -316,6 +328,7 @@ class ThrustArbiterNode(LeanNode):
         for pub, msg in self._last_out:
             pub.publish(msg)
         self.last_ns = max(ns, self.last_ns or ns)
+        self._answered_ns = None
         self._last_cmd = cmd
         self._last_wall = self._steady.now()
         if active != self.active:
