@@ -110,4 +110,4 @@ def test_the_simulator_executable_exits_non_zero_with_the_one_line(tmp_path: Pat
     proc = subprocess.run([str(exe), "--ros-args", "-p", "start_x:=100.0"], env=env,
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode != 0
-    assert proc.stderr.strip().splitlines() == [f"error: {expected}"], proc.stderr
+    assert proc.stderr.strip().splitlines() == [f"simulator: error: {expected}"], proc.stderr
