@@ -25,6 +25,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 FIRST_PARTY = ("hovercraft_sim", "hovercraft_autopilot")
+#: ROS packages that are not among the PyPI wheels and are imported only where they can be
+#: (a full ROS 2 install: tf2_msgs for /tf): package.xml declares them, setup.py cannot.
+ROS_ONLY = {"tf2_msgs"}
 
 #: Python libraries imported at run time -> their rosdep key (rosdistro's rosdep/python.yaml),
 #: None where rosdep has no key: those are pip-installed on a full ROS 2 install (README).
@@ -163,10 +166,13 @@ def exec_depends() -> set[str]:
 
 
 def undeclared(imports: dict[str, set[str]], requirements: list[str]) -> list[str]:
-    """One line per third-party module no declared distribution provides."""
+    """One line per third-party module no declared distribution provides (the ROS-only
+    packages aside: package.xml declares those)."""
     provided = provided_by(requirements)
     problems = []
     for module, users in sorted(imports.items()):
+        if module in ROS_ONLY:
+            continue
         dists = distributions(module)
         if not dists & provided:
             problems.append(f"{module} (from {sorted(users)[0]}; distribution "
@@ -211,12 +217,15 @@ def test_an_undeclared_import_is_found(setup_kwargs, imports) -> None:
 def test_every_ros_package_imported_is_an_exec_depend(imports) -> None:
     ros = {m for m in imports if any(d.startswith("ros-") for d in distributions(m))}
     assert {"rclpy", "std_msgs", "diagnostic_msgs"} <= ros
+    assert "tf2_msgs" in imports     # hovercraft_sim.tf, where a full install has it
+    ros |= ROS_ONLY & set(imports)
     assert sorted(ros - exec_depends()) == []
 
 
 def test_every_library_imported_has_its_rosdep_key_or_is_pip_only(setup_kwargs,
                                                                   imports) -> None:
-    libraries = {m for m in imports if not any(d.startswith("ros-") for d in distributions(m))}
+    libraries = {m for m in imports if not any(d.startswith("ros-") for d in distributions(m))
+                 and m not in ROS_ONLY}
     assert sorted(libraries - set(ROSDEP_KEYS) - EXTRA_ONLY) == [], \
         "a new library: give it its rosdep key (or None) in ROSDEP_KEYS"
     keys = {k for k in ROSDEP_KEYS.values() if k}
