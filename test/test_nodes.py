@@ -471,6 +471,35 @@ def test_simulator_lockstep_waits_for_the_command_of_the_tick(corridor_1m) -> No
         assert sim.sim.command == Command()
 
 
+def test_simulator_ignores_a_wall_clock_command_until_one_comes_in_simulated_time(
+        corridor_1m) -> None:
+    """An arbiter that has not discovered /clock yet stamps with the wall clock: at a start
+    that is no fault (no warning, nothing applied); once commands come in simulated time,
+    a command from the future is dropped with a warning."""
+    wall = 1_797_600_000 * 10**9
+    with ros_harness() as h:
+        sim = h.add(SimulatorNode(corridor_1m, context=h.context, parameter_overrides=[
+            Parameter("mode", value="lockstep"), Parameter("start_x", value=4.5),
+            Parameter("start_y", value=2.0), Parameter("start_psi", value=90.0 * DEG),
+            Parameter("start_timeout", value=0.0), Parameter("start_delay", value=0.0),
+            Parameter("lockstep_timeout", value=5.0),
+            Parameter("wait_for_intersaccadic", value=False)]))
+        cmd = h.publisher(WrenchStamped, "cmd_wrench")
+        lift = h.publisher(Float64, "lift_fan")
+        odom = h.collect(Odometry, "ground_truth/odom")
+        h.connect(cmd, lift)
+        assert h.spin_until(lambda: len(odom) >= 1)
+        cmd.publish(wrench_msg(wall, Command(SURGE_GAIN, 0.0, 0.0)))
+        assert h.spin_until(lambda: sim._n_wrench == 1)
+        assert "cmd_wrench" not in sim.guard.dropped and sim._wrench is None
+        lift.publish(Float64(data=0.42))
+        cmd.publish(wrench_msg(T0, Command(0.0, 0.0, 0.0)))
+        assert h.spin_until(lambda: sim._n_wrench == 2)
+        cmd.publish(wrench_msg(wall, Command(SURGE_GAIN, 0.0, 0.0)))
+        assert h.spin_until(lambda: sim.guard.dropped.get("cmd_wrench") == 1)
+        assert sim._wrench[0] <= T0 + TICK
+
+
 # --- parameters ----------------------------------------------------------------------------
 
 def test_invalid_parameter_is_refused_with_a_reason() -> None:

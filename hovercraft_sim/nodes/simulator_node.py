@@ -110,6 +110,9 @@ QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: lockstep: wall time [s] after which tick 0 is published again while its command is missing
 START_RETRY = 0.25
+#: A command stamped this far [ns] ahead of simulated time is in another clock (the wall
+#: clock of an arbiter that has not discovered /clock yet: decades ahead), not late.
+OTHER_CLOCK_NS = 60 * 10**9
 
 #: Run parameters: (name, default, spec, can change at run time).
 RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
@@ -235,6 +238,8 @@ class SimulatorNode(LeanNode):
         self._wrench: tuple[int, Command] | None = None
         self._lift: float | None = None
         self._n_wrench = 0
+        self._in_sim_time = False    #: a command stamped in simulated time has arrived
+        self._wall_clock_noted = False
         self._n_lift = 0
         #: realtime mode: periods stepped, and those stepped without their own command
         self.realtime_periods = 0
@@ -349,10 +354,21 @@ class SimulatorNode(LeanNode):
             return
         ns = time_ns(m.header.stamp)
         now = self.sim.stamp_ns()
+        if ns > now and not self._in_sim_time and ns - now > OTHER_CLOCK_NS:
+            # An arbiter started before this simulator stamps with the wall clock until it
+            # has discovered /clock, which under load can take longer than the first tick:
+            # not a fault at a start, so logged once, not warned of.
+            if not self._wall_clock_noted:
+                self._wall_clock_noted = True
+                self.get_logger().info(f"{CMD_WRENCH} stamped {ns_to_seconds(ns)!r} s, not "
+                                       "in simulated time: ignored until its publisher "
+                                       "follows /clock")
+            return
         if ns > now:
             self.guard.drop(CMD_WRENCH, f"stamp {ns_to_seconds(ns)!r} s is later than the "
                             f"simulated time {ns_to_seconds(now)!r} s")
             return
+        self._in_sim_time = True
         if self._wrench is None or ns >= self._wrench[0]:
             self._wrench = (ns, cmd)
         self._try_lockstep()
