@@ -300,11 +300,12 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """``hovercraft bag replay-autopilot``."""
-    from hovercraft_sim.replay import replay_from_files
+    from hovercraft_sim.replay import DEFAULT_TOLERANCE, replay_from_files
 
     setpoint = None if args.setpoint is None else math.radians(args.setpoint)
+    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
     report = replay_from_files(args.bag, args.params, namespace=args.namespace,
-                               tolerance=args.tolerance, initial_setpoint=setpoint)
+                               tolerance=tolerance, initial_setpoint=setpoint)
     print(json.dumps(report.as_dict(), indent=2) if args.json else report.text())
     return EXIT_DIVERGED if report.diverged() else EXIT_OK
 
@@ -328,7 +329,6 @@ def _non_negative(text: str) -> float:
 def register(subparsers: Any) -> None:
     """Add ``bag`` and its subcommands to the ``hovercraft`` parser."""
     from hovercraft_autopilot.conventions import NAMESPACE
-    from hovercraft_sim.replay import DEFAULT_TOLERANCE
 
     bag = subparsers.add_parser("bag", help="inspect, plot, export, repair, play and replay bags",
                                 description=__doc__.split("\n")[0])
@@ -377,8 +377,8 @@ def register(subparsers: Any) -> None:
                             help="feed the recorded sensors to the autopilot, compare commands")
     replay.add_argument("bag", help="bag directory or .mcap file")
     replay.add_argument("--params", help="parameter file (config/*.yaml format)")
-    replay.add_argument("--tolerance", type=_non_negative, default=DEFAULT_TOLERANCE,
-                        help="largest accepted difference [N, N m, rad, -]")
+    replay.add_argument("--tolerance", type=_non_negative, default=None,
+                        help="largest accepted difference [N, N m, rad, -] (default 1e-9)")
     replay.add_argument("--setpoint", type=float, default=None,
                         help="initial heading set-point [deg] (default: the first recorded)")
     replay.add_argument("--namespace", default=NAMESPACE, help="namespace of the graph topics")

@@ -110,10 +110,10 @@ def read_base(path: str | Path | None) -> dict[str, dict[str, Any]]:
     """The node sections of a base parameter file ({} for the defaults), checked by loading."""
     if path is None:
         return {}
-    from hovercraft_sim.config import load_params, read_node_sections
+    from hovercraft_sim.config import read_params
 
-    load_params(path)   # refuses a bad file with the file, node and key named
-    return {n: dict(v) for n, v in read_node_sections(path).items() if n != "**"}
+    sections = read_params(path)[0]  # refuses a bad file with the file, node and key named
+    return {n: dict(v) for n, v in sections.items() if n != "**"}
 
 
 def write_params(path: Path, base: dict[str, dict[str, Any]],

@@ -66,7 +66,6 @@ def run_summary(flown: Flown) -> dict:
 def cmd_run(args: argparse.Namespace) -> int:
     """``hovercraft run``."""
     from hovercraft_sim.config import load_params
-    from hovercraft_sim.recording import default_bag_dir
     from hovercraft_sim.world.loading import load_world
 
     check_duration(args.duration)
@@ -92,11 +91,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         x, y, psi, psi_set = parse_start(args.start)
         p = make_start(world, x, y, psi, psi_set)
         starts = [(p.x, p.y, p.psi, p.psi_set)]
-    stem = default_bag_dir(world.name, out_root)
+    stem = None
+    if not args.no_record:     # a bag needs the message packages; a flight does not
+        from hovercraft_sim.recording import default_bag_dir
+
+        stem = default_bag_dir(world.name, out_root)
     jobs = []
     for i, start in enumerate(starts):
         bag = None
-        if not args.no_record:
+        if stem is not None:
             bag = str(stem) if len(starts) == 1 else str(stem / f"{world.name}_{i:02d}")
         jobs.append(RunJob(WorldSpec(source=str(args.world)), start, args.seed, args.duration,
                            args.params, keep_log=bag is not None, bag_dir=bag))

@@ -10,8 +10,10 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
         hovercraft.zeta: 0.1224    # kg/s
 
 It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.nodes.param_files`:
-every parameter against what its node declares, unknown nodes and parameters refused, the
-same message for the same bad value).  The batch runner then maps each node's section onto
+every parameter against what its node declares, its schema in :mod:`hovercraft_sim.schemas`,
+unknown nodes and parameters refused, the same message for the same bad value).  Nothing
+here imports rclpy or a message package: a parameter file loads where ROS is not installed
+(the batch runner, the fleet, a Dask worker).  The batch runner then maps each node's section onto
 the dataclass that node wraps (simulator -> SimParams, intersaccadic -> IntersaccadicParams,
 saccade_generator -> SaccadeParams, heading_lock -> HeadingLockParams), field by field with
 the dotted names of :func:`hovercraft_autopilot.params.flatten`; what a node has beyond its
@@ -28,9 +30,10 @@ from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.nodes.param_files import check_file
-from hovercraft_autopilot.params import build, flatten
+from hovercraft_autopilot.nodes import param_files
+from hovercraft_autopilot.params import Declared, build, flatten
 from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_sim.schemas import SCHEMAS
 from hovercraft_sim.simulator import SimParams
 
 NODE_CLASSES: dict[str, type] = {
@@ -53,27 +56,46 @@ def config_file(name: str) -> Path:
     raise ParameterError(f"config/{name}: no such shipped parameter file")
 
 
+def node_declarations(node: str, values: dict[str, Any] | None = None) -> dict[str, Declared]:
+    """{name: Declared} of every parameter ``node`` declares (its schema) given ``values``."""
+    return param_files.node_declarations(SCHEMAS, node, values)
+
+
 def read_node_sections(path: str | Path) -> dict[str, dict[str, Any]]:
     """{node name: {param: value}} from a ROS 2 parameter file (``/**`` merged into every
     node's), every value checked and in its declared type (ParameterError otherwise)."""
-    return check_file(path)
+    return param_files.check_file(path, SCHEMAS)
 
 
 def load_params(path: str | Path | None) -> tuple[SimParams, AutopilotParams]:
     """Simulation and autopilot parameters from a parameter file (defaults if None)."""
+    return read_params(path)[1:]
+
+
+def read_params(path: str | Path | None
+                ) -> tuple[dict[str, dict[str, Any]], SimParams, AutopilotParams]:
+    """The checked node sections of a parameter file (:func:`read_node_sections`) and the
+    parameters built from them (:func:`load_params`), the file read once."""
     if path is None:
-        return SimParams(), AutopilotParams()
+        return {}, SimParams(), AutopilotParams()
     sections = read_node_sections(path)
+    return (sections, *params_from_sections(sections, str(path)))
+
+
+def params_from_sections(sections: dict[str, dict[str, Any]], source: str
+                         ) -> tuple[SimParams, AutopilotParams]:
+    """Each node's dataclass built from its checked section (see the module docstring);
+    ParameterError naming ``source`` and the node for a bad combination."""
     built: dict[str, Any] = {}
     for node, cls in NODE_CLASSES.items():
         fields = {name for name, _, _ in flatten(cls)}
         values = {k: v for k, v in sections.get(node, {}).items() if k in fields}
         try:
-            built[node] = build(cls, values, f"{path}: {node}")
+            built[node] = build(cls, values, f"{source}: {node}")
         except ParameterError as e:
-            if str(path) in str(e):
+            if source in str(e):
                 raise
-            raise ParameterError(f"{path}: {node}: {e}") from e    # name the file
+            raise ParameterError(f"{source}: {node}: {e}") from e    # name the file
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
                          heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters)

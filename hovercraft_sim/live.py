@@ -25,7 +25,6 @@ from __future__ import annotations
 from typing import Any
 
 from geometry_msgs.msg import TransformStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -51,12 +50,13 @@ from hovercraft_autopilot.conventions import (
 )
 from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.nodes.common import LeanNode, run_node
-from hovercraft_autopilot.params import Declared, ParamSpec
+from hovercraft_autopilot.nodes.common import LeanNode, declare_read_only, run_node
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.foxglove_layout import INSTALL_HINT
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS
+from hovercraft_sim.schemas import LIVE_VIEW_SCALARS
+from hovercraft_sim.schemas import live_view as live_view_schema
 from hovercraft_sim.tf import TF_TOPICS, StaticTransforms, tf_message_cdr
 
 #: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
@@ -77,20 +77,6 @@ def streamed_topics(namespace: str) -> dict[str, tuple[str, QosSpec]]:
     return out
 
 
-#: (name, default, description) of the node's parameters
-_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
-    ("host", "127.0.0.1", "address the WebSocket server listens on"),
-    ("port", 8765, "TCP port of the WebSocket server (0: any free one)"),
-    ("latched_period", 1.0, "wall time between two sends of the latched topics [s]"),
-)
-
-
-def declarations(_values: Any = None) -> list[Declared]:
-    """Every parameter of the node (what it declares)."""
-    return [Declared(name, default, ParamSpec(description), read_only=True)
-            for name, default, description in _PARAMETERS]
-
-
 class LiveViewNode(LeanNode):
     """Graph topics -> Foxglove channels (see the module docstring)."""
 
@@ -101,10 +87,8 @@ class LiveViewNode(LeanNode):
             raise HovercraftError(INSTALL_HINT) from e
         self._foxglove = foxglove
         super().__init__("live_view", **kwargs)
-        for name, default, description in _PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(
-                description=description, read_only=True))
-        host, port, period = (self.get_parameter(n).value for n, _, _ in _PARAMETERS)
+        declare_read_only(self, live_view_schema())
+        host, port, period = (self.get_parameter(n).value for n, _, _ in LIVE_VIEW_SCALARS)
         try:
             self.server = foxglove.start_server(name="hovercraft", host=host, port=int(port))
         except (RuntimeError, OSError, ValueError) as e:

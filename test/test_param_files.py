@@ -12,15 +12,18 @@ import pytest
 from rclpy.parameter import Parameter
 from ros_harness import ros_harness
 
+from hovercraft_autopilot import schemas
+from hovercraft_autopilot.conventions import NODE_NAMES
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.nodes import intersaccadic_node
 from hovercraft_autopilot.nodes.common import _check_params_files
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
-from hovercraft_autopilot.nodes.param_files import check_file, node_declarations, read_sections
+from hovercraft_autopilot.nodes.param_files import read_sections
 from hovercraft_autopilot.params import flatten, param
 from hovercraft_sim import cli
-from hovercraft_sim.config import load_params
+from hovercraft_sim.config import load_params, node_declarations
+from hovercraft_sim.config import read_node_sections as check_file
+from hovercraft_sim.schemas import SCHEMAS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -116,7 +119,7 @@ def test_the_parameters_come_from_the_dataclasses(monkeypatch, tmp_path: Path) -
     extended = dataclasses.make_dataclass(
         "IntersaccadicParams", [("k9", float, param(0.5, "a new gain", "", 0.0, 1.0))],
         bases=(IntersaccadicParams,), frozen=True)
-    monkeypatch.setattr(intersaccadic_node, "IntersaccadicParams", extended)
+    monkeypatch.setattr(schemas, "IntersaccadicParams", extended)
     assert check_file(params_file(tmp_path, "    k9: 1\n"))["intersaccadic"]["k9"] == 1.0
     with pytest.raises(ParameterError, match=r"intersaccadic\.k9: 2\.0 is above its maximum"):
         check_file(params_file(tmp_path, "    k9: 2\n"))
@@ -143,3 +146,22 @@ def test_the_arbiter_declares_the_parameters_of_its_inputs(tmp_path: Path) -> No
 def test_the_shipped_file_passes() -> None:
     checked = check_file(ROOT / "config" / "hovercraft.yaml")
     assert checked["heading_lock"]["sensor_tolerance"] == 0.005
+
+
+def test_every_node_has_a_schema_and_declares_what_it_says() -> None:
+    """The schemas are the nodes' declarations: one per node name, and a node started
+    declares exactly its schema's parameters, with its defaults and descriptions."""
+    assert tuple(SCHEMAS) == NODE_NAMES
+    with ros_harness() as h:
+        node = IntersaccadicNode(context=h.context)
+        try:
+            table = node_declarations("intersaccadic")
+            assert set(node._parameters) == set(table)
+            for name, d in table.items():
+                if name in ("use_sim_time", "start_type_description_service"):
+                    continue
+                assert node.get_parameter(name).value == d.default, name
+                described = node.describe_parameter(name).description
+                assert described.startswith(d.spec.description), name
+        finally:
+            node.destroy_node()

@@ -16,12 +16,15 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 import time
 from collections import Counter
 from pathlib import Path
 
 import numpy as np
 import pytest
+from no_ros import environment
 
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_sim import reproduce as rp
@@ -292,10 +295,16 @@ def test_flight_is_deterministic() -> None:
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory) -> tuple[Path, int, float]:
+    """``hovercraft reproduce --quick`` in a process (and its workers) where rclpy and the
+    message packages cannot be imported: the reproduction needs no ROS."""
     out = tmp_path_factory.mktemp("reproduction")
+    env = environment(tmp_path_factory.mktemp("no_ros"))
     t0 = time.perf_counter()
-    rc = main(["reproduce", "--out", str(out), "--quick", "--quiet"])
-    return out, rc, time.perf_counter() - t0
+    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.cli", "reproduce", "--out",
+                           str(out), "--quick", "--quiet"], env=env, capture_output=True,
+                          text=True, timeout=1200)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    return out, proc.returncode, time.perf_counter() - t0
 
 
 PANELS = ["fig3a", "fig3b", "fig3c", "fig3d", "fig3e", "fig3f", "fig3g", "fig4a", "fig4b",

@@ -23,6 +23,7 @@ from typing import Any, TypeVar
 import rclpy
 from rcl_interfaces.msg import (
     ParameterDescriptor,
+    ParameterType,
     SetParametersResult,
 )
 from rclpy.clock import Clock, ClockType
@@ -253,6 +254,19 @@ def declare_all(node: Node, declarations: Sequence[Declared]) -> None:
         desc = descriptor(d.spec, None, d.read_only, dynamic=False)
         if node.declare_parameter(d.name, _ROS_TYPES[d.type], desc).value is None:
             raise ParameterError(f"{node.get_name()}.{d.name}: not set (it has no default)")
+
+
+def declare_read_only(node: Node, declarations: Sequence[Declared]) -> None:
+    """Declare the read-only parameters of a node that checks its own values once at start
+    (recorder, player, live view): each with its schema's description, typed by its
+    default (rclpy refuses another type), a list without a default as a string array."""
+    for d in declarations:
+        desc = ParameterDescriptor(description=d.spec.description, read_only=True)
+        if d.default is None:
+            desc.type = ParameterType.PARAMETER_STRING_ARRAY
+            node.declare_parameter(d.name, Parameter.Type.STRING_ARRAY, desc)
+        else:
+            node.declare_parameter(d.name, d.default, desc)
 
 
 def declare(node: Node, name: str, default: Any, spec: ParamSpec,

@@ -18,7 +18,7 @@ same command.
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,13 +39,12 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
+from hovercraft_autopilot.params import check_value
+from hovercraft_autopilot.schemas import SENSOR_TOLERANCE
+from hovercraft_autopilot.schemas import heading_lock as declarations
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
 from hovercraft_autopilot.timing import ns_to_seconds
 
-CONTROL_PERIOD = ParamSpec("control period: the heading lock's sample time", "s", 1e-4, 1.0)
-SENSOR_TOLERANCE = ParamSpec("largest stamp difference between a compass reading and the gyro "
-                             "reading paired with it", "s", 0.0, 1.0)
 #: gyro readings kept for pairing (0.16 s at 200 Hz)
 GYRO_DEPTH = 32
 
@@ -58,13 +57,6 @@ class HeadingLockConfig:
     thrusters: ThrusterParams
     control_period: float
     sensor_tolerance: float
-
-
-def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """Every parameter of the node, from the cores' dataclasses (new fields included)."""
-    return [*declared(HeadingLockParams), *declared(ThrusterParams, "thrusters."),
-            Declared("control_period", 0.01, CONTROL_PERIOD, read_only=True),
-            Declared("sensor_tolerance", 0.005, SENSOR_TOLERANCE)]
 
 
 def _build(get: Callable[[str], Any]) -> HeadingLockConfig:

@@ -18,7 +18,7 @@ runner).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -39,12 +39,10 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import Declared, declared, spec_of
 from hovercraft_autopilot.saccade import SaccadeParams, inhibited
+from hovercraft_autopilot.schemas import intersaccadic as declarations
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
-
-_END_ERROR = SaccadeParams.__dataclass_fields__["saccade_end_error"]
 
 
 @dataclass(frozen=True)
@@ -54,12 +52,6 @@ class IntersaccadicConfig:
     intersaccadic: IntersaccadicParams
     thrusters: ThrusterParams
     inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
-
-
-def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """Every parameter of the node, from the cores' dataclasses (new fields included)."""
-    return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
-            Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))]
 
 
 def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:

@@ -10,10 +10,12 @@ A file has the standard ROS 2 form, one section per node name (``simulator``,
 Scalars are typed as ROS 2 reads them (rcl_yaml_param_parser), not as YAML 1.1 would:
 ``1e300`` is a number (PyYAML alone reads it as a string), ``"1.0"`` (quoted) a string.
 
-Each section is checked against what its node declares (each node module's
-``declarations()``, built from the cores' parameter dataclasses, so a new field is known
-as soon as it exists) with :func:`~hovercraft_autopilot.params.coerce`, the check the nodes
-run on their own parameters: an integer where a double is declared is taken as the double;
+Each section is checked against what its node declares (its parameter schema, plain data
+built from the cores' parameter dataclasses so that a new field is known as soon as it
+exists: :data:`hovercraft_sim.schemas.SCHEMAS`, which the caller passes in, so that this
+module imports neither a node nor the simulator) with
+:func:`~hovercraft_autopilot.params.coerce`, the check the nodes run on their own
+parameters: an integer where a double is declared is taken as the double;
 a bad value gets one message, ``<file>: <node>.<name>: <problem>``, the node's own message
 behind the file's name; a section for a node this package does not have, and a parameter
 its node does not declare, are refused.  A ``/**`` parameter must be one of every node.
@@ -21,28 +23,19 @@ its node does not declare, are refused.  A ``/**`` parameter must be one of ever
 
 from __future__ import annotations
 
-import importlib
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from hovercraft_autopilot.conventions import NODE_NAMES
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.params import Declared, ParamSpec, coerce
 
-#: Every node of the package: name -> module with ``declarations(values)``.
-NODE_MODULES = {
-    "simulator": "hovercraft_sim.nodes.simulator_node",
-    "saccade_generator": "hovercraft_autopilot.nodes.saccade_generator_node",
-    "intersaccadic": "hovercraft_autopilot.nodes.intersaccadic_node",
-    "heading_lock": "hovercraft_autopilot.nodes.heading_lock_node",
-    "thrust_arbiter": "hovercraft_autopilot.nodes.thrust_arbiter_node",
-    "recorder": "hovercraft_sim.nodes.recorder_node",
-    "player": "hovercraft_sim.nodes.player_node",
-    "live_view": "hovercraft_sim.live",
-}
+#: node name -> its declarations given its configured values (a schema table)
+Schemas = Mapping[str, Callable[[Mapping[str, Any] | None], Sequence[Declared]]]
 #: what rclpy declares in every node
 ROS_DECLARED = (
     Declared("use_sim_time", False, ParamSpec("follow simulated time on /clock")),
@@ -105,33 +98,34 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def node_declarations(node: str, values: Mapping[str, Any] | None = None) -> dict[str, Declared]:
+def node_declarations(schemas: Schemas, node: str, values: Mapping[str, Any] | None = None
+                      ) -> dict[str, Declared]:
     """{name: Declared} of every parameter ``node`` declares given ``values`` (the
-    arbiter's depend on its ``input_names`` and ``lock_names``)."""
-    module = importlib.import_module(NODE_MODULES[node])
-    return {d.name: d for d in (*module.declarations(values), *ROS_DECLARED)}
+    arbiter's depend on its ``input_names`` and ``lock_names``), rclpy's own included."""
+    return {d.name: d for d in (*schemas[node](values), *ROS_DECLARED)}
 
 
-def check_node_names(sections: Mapping[str, Any], source: str) -> None:
+def check_node_names(sections: Mapping[str, Any], source: str,
+                     names: Sequence[str] = NODE_NAMES) -> None:
     """ParameterError for a section whose node this package does not have."""
     for name in sections:
-        if name != WILDCARD and name not in NODE_MODULES:
+        if name != WILDCARD and name not in names:
             raise ParameterError(f"{source}: unknown node {name!r} (the nodes are "
-                                 f"{', '.join(NODE_MODULES)})")
+                                 f"{', '.join(names)})")
 
 
-def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str
+def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str, schemas: Schemas
                    ) -> dict[str, dict[str, Any]]:
-    """Every value checked and in its declared type: {node: {name: value}} for each node
-    the file configures (every node when it has a ``/**`` section).  ParameterError naming
-    ``source``, the node, the parameter and the value."""
-    check_node_names(sections, source)
+    """Every value checked against ``schemas`` and in its declared type: {node: {name:
+    value}} for each node the file configures (every node when it has a ``/**`` section).
+    ParameterError naming ``source``, the node, the parameter and the value."""
+    check_node_names(sections, source, list(schemas))
     common = dict(sections.get(WILDCARD, {}))
-    nodes = list(NODE_MODULES) if common else [n for n in sections if n != WILDCARD]
+    nodes = list(schemas) if common else [n for n in sections if n != WILDCARD]
     out: dict[str, dict[str, Any]] = {}
     for node in nodes:
         values = {**common, **sections.get(node, {})}
-        table = node_declarations(node, values)
+        table = node_declarations(schemas, node, values)
         checked: dict[str, Any] = {}
         for name, value in values.items():
             if name.startswith(QOS_OVERRIDES):
@@ -150,9 +144,9 @@ def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str
     return out
 
 
-def check_file(path: str | Path) -> dict[str, dict[str, Any]]:
+def check_file(path: str | Path, schemas: Schemas) -> dict[str, dict[str, Any]]:
     """:func:`read_sections` then :func:`check_sections`."""
-    return check_sections(read_sections(path), str(path))
+    return check_sections(read_sections(path), str(path), schemas)
 
 
 def params_files(args: Sequence[str]) -> list[str]:

@@ -19,7 +19,7 @@ last one (a simulator publishing a tick again) is answered with the same two mes
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -45,12 +45,11 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
+from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
+from hovercraft_autopilot.schemas import INITIAL_SETPOINT
+from hovercraft_autopilot.schemas import saccade_generator as declarations
 from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
-
-INITIAL_SETPOINT = ParamSpec("heading set-point before the first saccade (the corridor axis; "
-                             "REP 103, counter-clockwise from east)", "rad", -math.pi, math.pi)
 
 
 @dataclass(frozen=True)
@@ -59,12 +58,6 @@ class SaccadeConfig:
 
     saccade: SaccadeParams
     initial_setpoint: float
-
-
-def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """Every parameter of the node, from the core's dataclass (new fields included)."""
-    return [*declared(SaccadeParams),
-            Declared("initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)]
 
 
 def _build(get: Callable[[str], Any]) -> SaccadeConfig:

@@ -33,7 +33,7 @@ when the node shuts down, which the node waits to see acknowledged by every subs
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -43,22 +43,16 @@ from rclpy.duration import Duration
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.arbiter import (
-    AXES,
     SHUT_DOWN,
     STALLED,
     InputSpec,
     LockSpec,
     ThrustArbiter,
-    paper_arbiter,
-    saccade_lock_priority,
 )
 from hovercraft_autopilot.conventions import (
     ARBITER_ACTIVE,
     CMD_WRENCH,
-    HEADING_LOCK_CMD,
-    INTERSACCADIC_CMD,
     LIFT_FAN,
-    SACCADE_ACTIVE,
 )
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.messages import (
@@ -80,37 +74,16 @@ from hovercraft_autopilot.nodes.common import (
     watch_parameters,
 )
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
-from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
+from hovercraft_autopilot.params import check_value
+from hovercraft_autopilot.schemas import ARBITER_PERIOD, STALL_TIMEOUT
+from hovercraft_autopilot.schemas import thrust_arbiter as declarations
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_command
 from hovercraft_autopilot.timing import ns_to_seconds
 
-#: Default topic of each input and lock of the paper's arbiter.
-DEFAULT_TOPICS = {"heading_lock": HEADING_LOCK_CMD, "intersaccadic": INTERSACCADIC_CMD,
-                  "saccade": SACCADE_ACTIVE}
-
-CONTROL_PERIOD = ParamSpec("control period: the watchdog's period; the default heading-lock "
-                           "timeout is 1.5 of it", "s", 1e-4, 1.0)
-STALL_TIMEOUT = ParamSpec("wall time without any command after which one zero command is "
-                          "published", "s", 0.01, 3600.0)
 #: [s] of wall time the last zero command may take to be acknowledged by every (reliable)
 #: subscriber before the node exits: a writer that exits at once can leave it undelivered
 #: to some of them (the thruster driver among them), well within the nodes' stop deadline
 SHUTDOWN_ACK_TIMEOUT = 1.0
-_INPUT_SPECS = {
-    "topic": ParamSpec("topic of this input (WrenchStamped)"),
-    "priority": ParamSpec("priority, higher wins", "", 0, 255),
-    "timeout": ParamSpec("the input is live while its newest command is no older", "s",
-                         1e-6, 3600.0),
-    "axes": ParamSpec(f"axes it commands, a subset of {list(AXES)}"),
-    "required": ParamSpec("nothing is commanded while this input is not live"),
-    "strict": ParamSpec("use only commands stamped strictly before the arbitration time"),
-}
-_LOCK_SPECS = {
-    "topic": ParamSpec("topic of this lock (Bool)"),
-    "priority": ParamSpec("while engaged, masks every input of lower priority", "", 0, 255),
-    "timeout": ParamSpec("the lock expires when not refreshed for longer (0: never)", "s",
-                         0.0, 3600.0),
-}
 
 
 @dataclass(frozen=True)
@@ -129,42 +102,6 @@ class ArbiterConfig:
         return ThrustArbiter(list(self.inputs), list(self.locks))
 
 
-_GROUP_TYPES = {"topic": str, "priority": int, "timeout": float, "axes": list,
-                "required": bool, "strict": bool}
-
-
-def declarations(values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """Every parameter of the node for the inputs and locks named by ``values``'
-    ``input_names`` and ``lock_names`` (default: the paper's arbiter).  The paper's inputs
-    and locks have defaults; any other needs all its ``topics.<name>.*`` or
-    ``locks.<name>.*`` parameters given."""
-    values = values or {}
-    paper = paper_arbiter(float(values.get("control_period", 0.01)),
-                          saccade_lock_priority=saccade_lock_priority())
-    names = ParamSpec("names of the command inputs; each has topics.<name>.* parameters")
-    lock_names = ParamSpec("names of the locks; each has locks.<name>.* parameters")
-    out = [Declared("control_period", 0.01, CONTROL_PERIOD, read_only=True),
-           Declared("stall_timeout", 2.0, STALL_TIMEOUT),
-           *declared(ThrusterParams, "thrusters."),
-           Declared("input_names", list(paper.inputs), names, read_only=True),
-           Declared("lock_names", list(paper.locks), lock_names, read_only=True)]
-    for name in values.get("input_names", list(paper.inputs)):
-        known = paper.inputs.get(name)
-        defaults = {} if known is None else {
-            "topic": DEFAULT_TOPICS[name], "priority": known.priority, "timeout": known.timeout,
-            "axes": list(known.axes), "required": known.required, "strict": known.strict}
-        out += [Declared(f"topics.{name}.{key}", defaults.get(key), spec, read_only=True,
-                         kind=_GROUP_TYPES[key]) for key, spec in _INPUT_SPECS.items()]
-    for name in values.get("lock_names", list(paper.locks)):
-        known_lock = paper.locks.get(name)
-        defaults = {} if known_lock is None else {
-            "topic": DEFAULT_TOPICS[name], "priority": known_lock.priority,
-            "timeout": known_lock.timeout}
-        out += [Declared(f"locks.{name}.{key}", defaults.get(key), spec, read_only=True,
-                         kind=_GROUP_TYPES[key]) for key, spec in _LOCK_SPECS.items()]
-    return out
-
-
 def _build(get: Callable[[str], Any]) -> ArbiterConfig:
     inputs = []
     topics: dict[str, str] = {}
@@ -181,7 +118,7 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
         topics[name] = get(f"{key}.topic")
     if not inputs:
         raise ParameterError("input_names: at least one input is needed")
-    for name, spec in (("control_period", CONTROL_PERIOD), ("stall_timeout", STALL_TIMEOUT)):
+    for name, spec in (("control_period", ARBITER_PERIOD), ("stall_timeout", STALL_TIMEOUT)):
         check_value("thrust_arbiter", name, get(name), spec)
     config = ArbiterConfig(tuple(inputs), tuple(locks), topics,
                            build_dataclass(ThrusterParams, get, "thrusters."),

@@ -60,7 +60,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         make_start,
         parse_start,
     )
-    from hovercraft_sim.config import load_params, read_node_sections
+    from hovercraft_sim.config import read_params
     from hovercraft_sim.world.loading import load_world
 
     check_duration(args.duration)
@@ -91,8 +91,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     sections: dict[str, dict[str, Any]] = {}
     if args.params:
         try:    # the nodes' own validator, then the dataclasses: before any node starts
-            sections = read_node_sections(args.params)
-            load_params(args.params)
+            sections = read_params(args.params)[0]
         except HovercraftError as e:
             raise _usage("--params", str(e)) from e
     wall = args.wall_timeout if args.wall_timeout is not None else \

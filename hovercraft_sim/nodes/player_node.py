@@ -22,42 +22,17 @@ import threading
 from typing import Any
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.errors import HovercraftError
-from hovercraft_autopilot.nodes.common import stop_handler
-from hovercraft_autopilot.params import Declared, ParamSpec
+from hovercraft_autopilot.nodes.common import declare_read_only, stop_handler
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
 from hovercraft_sim.player import BagPublishers, PlayOptions, PlayStats, parse_remaps
-
-_SCALARS: tuple[tuple[str, Any, str], ...] = (
-    ("bag", "", "bag directory or .mcap file to play"),
-    ("rate", 1.0, "playback speed factor (2.0: twice as fast)"),
-    ("start_offset", 0.0, "start this far into the bag [s]"),
-    ("loop", False, "play again from start_offset at the end"),
-    ("clock", 0.0, "publish the playback time on /clock at this rate [Hz]; 0: do not"),
-    ("delay", 0.0, "wall time to wait before the first message [s]"),
-    ("wait_for_subscribers", 0.0, "then wait up to this long [s] until every played topic has "
-     "a subscriber"),
-)
-_ARRAYS: tuple[tuple[str, str], ...] = (
-    ("topics", "topics to play (full names); none given: every topic"),
-    ("remap", "topic remappings, each /from:=/to"),
-)
-
-
-def declarations(_values: Any = None) -> list[Declared]:
-    """Every parameter of the node (what it declares)."""
-    return [*(Declared(name, default, ParamSpec(description), read_only=True)
-              for name, default, description in _SCALARS),
-            *(Declared(name, None, ParamSpec(description), read_only=True, kind=list)
-              for name, description in _ARRAYS)]
+from hovercraft_sim.schemas import player as player_schema
 
 
 class PlayerNode(Node):
@@ -66,13 +41,7 @@ class PlayerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)
-        for name, default, description in _SCALARS:
-            self.declare_parameter(name, default, ParameterDescriptor(description=description,
-                                                                      read_only=True))
-        for name, description in _ARRAYS:
-            self.declare_parameter(name, Parameter.Type.STRING_ARRAY, ParameterDescriptor(
-                description=description, type=ParameterType.PARAMETER_STRING_ARRAY,
-                read_only=True))
+        declare_read_only(self, player_schema())
         path = self.get_parameter("bag").value
         if not path:
             raise BagError("parameter bag: give the bag directory to play (-p bag:=DIR)")

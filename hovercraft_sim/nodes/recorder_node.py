@@ -46,31 +46,24 @@ from typing import Any
 
 import rclpy
 from geometry_msgs.msg import TransformStamped
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException, ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
-from hovercraft_autopilot.nodes.common import stop_handler
-from hovercraft_autopilot.params import Declared, ParamSpec
+from hovercraft_autopilot.nodes.common import declare_read_only, stop_handler
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter
 from hovercraft_sim.errors import BagError
 from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
+from hovercraft_sim.schemas import RECORDER_SCALARS
+from hovercraft_sim.schemas import recorder as recorder_schema
 from hovercraft_sim.tf import TF_TOPICS, TF_TYPE, StaticTransforms, tf_message_cdr
-
-#: Chunk size [bytes, uncompressed]: about one second of the graph's data (~170 kB/s).
-CHUNK_SIZE = 160 * 1024
-#: Topics every ROS node has; not recorded unless named in ``topics``.
-DEFAULT_EXCLUDE = r"^/(rosout|parameter_events)$"
-
 
 # --- plain-value helpers (no ROS types) ----------------------------------------------------
 
@@ -208,33 +201,8 @@ class RecorderConfig:
     drain: float
 
 
-_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
-    ("output", "", "bag directory to create (default: bags/<UTC time>_recording); must not "
-     "exist or be empty"),
-    ("regex", "", "also record discovered topics matching this regular expression"),
-    ("exclude", DEFAULT_EXCLUDE, "do not record discovered topics matching this regular "
-     "expression (unless named in topics)"),
-    ("graph_topics", False, "subscribe at start to every topic of the hovercraft graph in this "
-     "node's namespace, before their publishers exist"),
-    ("queue_depth", 1000, "subscription queue depth [messages] (keep last)"),
-    ("chunk_size", CHUNK_SIZE, "MCAP chunk size [bytes, uncompressed]"),
-    ("max_chunk_duration", 1.0, "close a chunk after this much log time [s] (bounds what a "
-     "SIGKILL loses)"),
-    ("discovery_period", 0.2, "wall time between two looks at the graph's topics [s]"),
-    ("compression", "zstd", "chunk compression: zstd, lz4 or none"),
-    ("drain", 0.2, "on SIGINT/SIGTERM, keep receiving for this long [s] before closing"),
-)
-
-
-def declarations(_values: Any = None) -> list[Declared]:
-    """Every parameter of the node (what it declares)."""
-    return [*(Declared(name, default, ParamSpec(description), read_only=True)
-              for name, default, description in _PARAMETERS),
-            Declared("topics", None, ParamSpec("topics to record"), read_only=True, kind=list)]
-
-
 def _config(node: Node) -> RecorderConfig:
-    get = {name: node.get_parameter(name).value for name, *_ in _PARAMETERS}
+    get = {name: node.get_parameter(name).value for name, *_ in RECORDER_SCALARS}
     try:
         topics = node.get_parameter("topics").value or []
     except ParameterUninitializedException:    # declared by type: none given
@@ -266,14 +234,7 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
-        for name, default, description in _PARAMETERS:
-            self.declare_parameter(name, default, ParameterDescriptor(description=description,
-                                                                      read_only=True))
-        self.declare_parameter(
-            "topics", Parameter.Type.STRING_ARRAY,
-            ParameterDescriptor(description="topics to record (absolute, or relative to the "
-                                "node's namespace); none given: every topic",
-                                type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True))
+        declare_read_only(self, recorder_schema())
         self.config = _config(self)
         c = self.config
         self.writer = BagWriter(c.output, chunk_size=c.chunk_size, compression=c.compression)

@@ -39,7 +39,7 @@ S-turn in realtime with zero thrust: every sensor topic at its rate, like turtle
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -90,11 +90,13 @@ from hovercraft_autopilot.nodes.common import (
     watch_parameters,
 )
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
-from hovercraft_autopilot.params import Declared, ParamSpec, check_value, declared
+from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.eye import Reading, of_band
 from hovercraft_sim.markers import walls_marker_array
+from hovercraft_sim.schemas import SIMULATOR_RUN
+from hovercraft_sim.schemas import simulator as declarations
 from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
 from hovercraft_sim.tf import base_link_msg, facet_msgs
 from hovercraft_sim.world.base import StartPose, World
@@ -107,42 +109,6 @@ QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: lockstep: wall time [s] after which tick 0 is published again while its command is missing
 START_RETRY = 0.25
-
-#: Run parameters: (name, default, spec, can change at run time).
-RUN_PARAMETERS: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
-    ("world", "s_turn", ParamSpec("world: a shipped world's name or a world YAML path"), False),
-    ("start_x", 0.5, ParamSpec("start position, x (east)", "m", -1e6, 1e6), False),
-    ("start_y", 0.35, ParamSpec("start position, y (north)", "m", -1e6, 1e6), False),
-    ("start_psi", math.pi / 4.0, ParamSpec("start heading (REP 103)", "rad", -math.pi, math.pi),
-     False),
-    ("start_setpoint", math.pi / 2.0, ParamSpec("initial heading set-point (the corridor axis); "
-                                               "the saccade_generator's initial_setpoint",
-                                               "rad", -math.pi, math.pi), False),
-    ("seed", 0, ParamSpec("seed of the eye's and the sensors' noise", "", 0, 2**31 - 1), False),
-    ("mode", "realtime", ParamSpec("realtime (paced by the wall clock) or lockstep (waits for "
-                                   "each tick's command)"), False),
-    ("real_time_factor", 1.0, ParamSpec("realtime mode: simulated seconds per wall second", "",
-                                        0.01, 100.0), True),
-    ("command_timeout", 0.1, ParamSpec("realtime mode: zero thrust when the newest command is "
-                                       "older (simulated time)", "s", 0.0, 3600.0), True),
-    ("lockstep_timeout", 1.0, ParamSpec("lockstep mode: wall time to wait for a tick's command "
-                                        "before applying zero thrust", "s", 0.001, 3600.0), True),
-    ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
-                                        "the graph is connected before tick 0"), False),
-    ("wait_for_intersaccadic", True, ParamSpec(
-        "lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like "
-        "it, so that the arbiter holds it at the next tick whatever the machine's load"), False),
-    ("start_timeout", 20.0, ParamSpec("wall time to wait for every sensor topic and the ground "
-                                      "truth to have a subscriber and the commands a publisher "
-                                      "before tick 0 (lockstep mode, wait_for_graph)", "s", 0.0,
-                                      3600.0), False),
-    ("start_delay", 0.3, ParamSpec("wall time between the graph being connected and tick 0",
-                                   "s", 0.0, 60.0), False),
-    ("duration", 0.0, ParamSpec("flight duration, then timed_out (0: no limit)", "s", 0.0, 1e6),
-     True),
-    ("paused", False, ParamSpec("hold the simulation (no tick 0, no step) while true"), True),
-)
-
 
 @dataclass(frozen=True)
 class SimulatorConfig:
@@ -165,14 +131,6 @@ class SimulatorConfig:
     start_delay: float
     duration: float
     paused: bool
-
-
-def declarations(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """Every parameter of the node: the run's settings and SimParams' fields (nested as
-    ``hovercraft.zeta``...), new fields included."""
-    return [*(Declared(name, default, spec, read_only=not live)
-              for name, default, spec, live in RUN_PARAMETERS),
-            *declared(SimParams, read_only=True)]
 
 
 def _deadline_level(window: dict[str, int]) -> int:
@@ -203,8 +161,8 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     mode = get("mode")
     if mode not in MODES:
         raise ParameterError(f"mode: {mode!r} is not one of {', '.join(MODES)}")
-    values = {name: get(name) for name, *_ in RUN_PARAMETERS}
-    for name, _, spec, _ in RUN_PARAMETERS:
+    values = {name: get(name) for name, *_ in SIMULATOR_RUN}
+    for name, _, spec, _ in SIMULATOR_RUN:
         check_value("simulator", name, values[name], spec)
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
