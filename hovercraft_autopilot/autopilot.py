@@ -30,9 +30,9 @@ from hovercraft_autopilot.intersaccadic import (
     IntersaccadicOutput,
     IntersaccadicParams,
 )
-from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeGenerator, SaccadeParams, inhibited
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan_command, to_command
-from hovercraft_autopilot.timing import StampedBuffer
+from hovercraft_autopilot.timing import StampedBuffer, eye_period, fresh_flow, inhibited
 
 
 @dataclass(frozen=True)
@@ -66,16 +66,21 @@ class Autopilot:
     """Saccade generator, heading lock, intersaccadic regulator and arbiter, composed."""
 
     def __init__(self, initial_setpoint: float, params: AutopilotParams | None = None,
-                 control_period: float = 0.01, t0: float = 0.0) -> None:
-        """``initial_setpoint`` [rad]; ``control_period`` [s]; flight start ``t0`` [s]."""
+                 control_period: float = 0.01, t0: float = 0.0,
+                 of_period: float = eye_period()) -> None:
+        """``initial_setpoint`` [rad]; ``control_period`` [s]; flight start ``t0`` [s];
+        ``of_period`` [s]: the eye's refresh period (the regulators' first step, the
+        intersaccadic command's timeout in the arbiter)."""
         self.params = params or AutopilotParams()
         p = self.params
         self.control_period = control_period
+        self.of_period = of_period
         self.saccades = SaccadeGenerator(initial_setpoint, p.saccade, t0)
         self.heading_lock = HeadingLock(p.heading_lock)
-        self.intersaccadic = DualOFRegulator(p.intersaccadic)
+        self.intersaccadic = DualOFRegulator(p.intersaccadic, of_period)
         self.arbiter = paper_arbiter(
-            control_period, saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
+            control_period, of_period,
+            saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
         self._of_used: float = -math.inf
         self._setpoints: StampedBuffer[float] = StampedBuffer()
@@ -89,7 +94,7 @@ class Autopilot:
         # 1. saccade generator
         event = None
         newest = self._of.before(t)
-        if newest is not None and newest[0] > self._of_used:
+        if newest is not None and fresh_flow(newest[0], self._of_used, t):
             self._of_used = newest[0]
             event = self.saccades.on_optic_flow(newest[0], newest[1])
         lock = self.saccades.on_heading(heading)

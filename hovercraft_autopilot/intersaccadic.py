@@ -29,6 +29,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L30, L45, L90, R30, R45, R90
 from hovercraft_autopilot.filters import LeadFilter, PIController
 from hovercraft_autopilot.params import param, validate
+from hovercraft_autopilot.timing import eye_period, regulator_step
 
 DEG = math.pi / 180.0
 
@@ -91,8 +92,11 @@ class IntersaccadicOutput:
 class DualOFRegulator:
     """The intersaccadic system.  Call :meth:`update` with each new set of 8 OF readings."""
 
-    def __init__(self, params: IntersaccadicParams | None = None) -> None:
+    def __init__(self, params: IntersaccadicParams | None = None,
+                 of_period: float = eye_period()) -> None:
+        """``of_period`` [s]: the eye's refresh period, the first set's step."""
         self.params = params or IntersaccadicParams()
+        self.of_period = of_period
         p = self.params
         self.forward = PIController(p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
         self.side = LeadFilter(p.k3, p.lead_a, p.lead_t)
@@ -109,7 +113,7 @@ class DualOFRegulator:
         p = self.params
         w_left = frontolateral(of[L30], of[L45], of[L90])
         w_right = frontolateral(of[R30], of[R45], of[R90])
-        dt = None if self._last_t is None else t - self._last_t
+        dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
         self._last_t = t
         if inhibited and p.inhibit == "outputs":
             # Turned off: states frozen; the lead restarts from rest when turned on again,
@@ -117,8 +121,6 @@ class DualOFRegulator:
             self.side.reset()
             self.last = IntersaccadicOutput(0.0, 0.0, w_left, w_right, True)
             return self.last
-        if dt is None or dt <= 0.0 or dt > p.max_dt:
-            dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
         set_fwd = 0.0 if inhibited else p.omega_set_fwd
         self.forward.lo = p.u_f_min_saccade if inhibited else p.u_f_min
         set_side = 0.0 if inhibited and p.inhibit == "setpoints" else p.omega_set_side

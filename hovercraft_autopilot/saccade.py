@@ -23,15 +23,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
-from hovercraft_autopilot.filters import Angle, wrap_angle
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
-
-if TYPE_CHECKING:
-    import numpy as np
+from hovercraft_autopilot.timing import (  # noqa: F401  (the lock's rules, by their old names)
+    inhibited,
+    saccade_lock,
+    within_isi,
+)
 
 DEG = math.pi / 180.0
 SQRT3 = math.sqrt(3.0)
@@ -116,21 +117,6 @@ class SaccadeEvent:
     trigger_sum: float    #: the trigger's signal (1/TTC or omega_15 + omega_-15) [rad/s]
 
 
-def saccade_lock(setpoint: Angle, heading: Angle, threshold: float) -> bool | np.ndarray:
-    """The saccadic lock (section 4.2): |psi_set - psi| > ``threshold`` [rad], the heading
-    error wrapped to [-pi, pi).  Elementwise on NumPy arrays of set-points and headings."""
-    return abs(wrap_angle(setpoint - heading)) > threshold
-
-
-def inhibited(setpoint: float | None, heading: float | None, threshold: float) -> bool:
-    """Whether the saccadic system holds the intersaccadic layer off, from the newest
-    set-point and compass heading [rad] it knows: the lock, :func:`saccade_lock`, and held
-    while either is still unknown (before the first set-point)."""
-    if setpoint is None or heading is None:
-        return True
-    return bool(saccade_lock(setpoint, heading, threshold))
-
-
 class SaccadeGenerator:
     """Owns the heading set-point; fires saccades from the OF, ends them from the compass."""
 
@@ -149,7 +135,7 @@ class SaccadeGenerator:
         total = trigger_signal(of[L15], of[R15], p.trigger_quantity)
         if total <= p.trigger_threshold:
             return None
-        if self.last_trigger is not None and t - self.last_trigger < p.min_isi:
+        if within_isi(t, self.last_trigger, p.min_isi):
             return None
         if self.in_saccade and not p.trigger_while_turning:
             return None

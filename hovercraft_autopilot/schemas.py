@@ -31,6 +31,7 @@ from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.params import Declared, ParamSpec, declared, spec_of
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.thrusters import ThrusterParams
+from hovercraft_autopilot.timing import EYE_RATE
 
 # --- saccade_generator ---------------------------------------------------------------------
 
@@ -47,14 +48,18 @@ def saccade_generator(_values: Mapping[str, Any] | None = None) -> list[Declared
 # --- intersaccadic -------------------------------------------------------------------------
 
 _END_ERROR = SaccadeParams.__dataclass_fields__["saccade_end_error"]
+EYE_RATE_SPEC = ParamSpec("refresh rate of the eye whose optic flow the node receives: the "
+                          "regulators' first step is one period of it (the simulator's "
+                          "eye.refresh_rate)", "Hz", 0.1, 1000.0)
 
 
 def intersaccadic(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The intersaccadic regulator's parameters: IntersaccadicParams', the thruster
-    constants (``thrusters.*``) and the saccade generator's end-of-saccade error, which
-    gives its inhibition."""
+    constants (``thrusters.*``), the saccade generator's end-of-saccade error, which gives
+    its inhibition, and the eye's refresh rate."""
     return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
-            Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR))]
+            Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR)),
+            Declared("eye_rate", EYE_RATE, EYE_RATE_SPEC, read_only=True)]
 
 
 # --- heading_lock --------------------------------------------------------------------------

@@ -17,7 +17,7 @@ import numpy as np
 
 from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams, TickOutput
 from hovercraft_autopilot.saccade import SaccadeEvent
-from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_autopilot.timing import eye_period, ns_to_seconds
 from hovercraft_sim.dynamics import State
 from hovercraft_sim.simulator import SensorFrame, SimParams, Simulator
 
@@ -184,7 +184,8 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
-    pilot = Autopilot(start.psi_set, autopilot_params, 1.0 / sp.control_rate, t0=t0)
+    pilot = Autopilot(start.psi_set, autopilot_params, 1.0 / sp.control_rate, t0=t0,
+                      of_period=eye_period(sp.eye.refresh_rate))
     n_ticks = round(duration * sp.control_rate)
     logger = FlightLogger(t0) if keep_log else None
     watching = ([logger] if logger is not None else []) + list(observers)

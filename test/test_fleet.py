@@ -110,6 +110,16 @@ def test_other_inhibition_modes_fly_as_the_scalar_runner(inhibit: str) -> None:
     fly_both(world, starts, [11, 12, 13, 14], 15.0, autopilot_params=ap)
 
 
+def test_another_eye_rate_flies_as_the_scalar_runner() -> None:
+    """An eye refreshing at 20 Hz: both engines take the regulators' first step and the
+    arbiter's timeout from the eye's period (hovercraft_autopilot.timing)."""
+    world = load_world("s_turn")
+    sp = SimParams()
+    sp = replace(sp, eye=replace(sp.eye, refresh_rate=20.0))
+    starts = list(world.start_sets["fig6a"].poses)[:2]
+    fly_both(world, starts, [3, 4], 8.0, sim_params=sp)
+
+
 def test_flights_that_go_on_after_their_outcome() -> None:
     """``stop_at_outcome=False`` (the benchmarks' mode) flies the whole duration: these
     S-turn starts exit after 18-21 s and fly on."""

@@ -39,10 +39,12 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
-from hovercraft_autopilot.saccade import SaccadeParams, inhibited
+from hovercraft_autopilot.params import check_value
+from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_autopilot.schemas import EYE_RATE_SPEC
 from hovercraft_autopilot.schemas import intersaccadic as declarations
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
-from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
+from hovercraft_autopilot.timing import StampedBuffer, eye_period, inhibited, ns_to_seconds
 
 
 @dataclass(frozen=True)
@@ -52,13 +54,15 @@ class IntersaccadicConfig:
     intersaccadic: IntersaccadicParams
     thrusters: ThrusterParams
     inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
+    of_period: float        #: [s] the eye's refresh period (1 / eye_rate)
 
 
 def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
     end_error = SaccadeParams(saccade_end_error=get("saccade_end_error"))
+    check_value("intersaccadic", "eye_rate", get("eye_rate"), EYE_RATE_SPEC)
     return IntersaccadicConfig(build_dataclass(IntersaccadicParams, get),
                                build_dataclass(ThrusterParams, get, "thrusters."),
-                               end_error.saccade_end_error)
+                               end_error.saccade_end_error, eye_period(get("eye_rate")))
 
 
 class IntersaccadicNode(LeanNode):
@@ -69,7 +73,7 @@ class IntersaccadicNode(LeanNode):
         declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
-        self.core = DualOFRegulator(self.config.intersaccadic)
+        self.core = DualOFRegulator(self.config.intersaccadic, self.config.of_period)
         self.guard = InputGuard(self)
         # deep enough for the readings that come while a set is completed and held
         self._setpoints: StampedBuffer[float] = StampedBuffer(64)
@@ -85,7 +89,7 @@ class IntersaccadicNode(LeanNode):
 
     def _apply(self, config: IntersaccadicConfig) -> None:
         """New gains take effect at the next set; the regulators keep their states."""
-        fresh = DualOFRegulator(config.intersaccadic)
+        fresh = DualOFRegulator(config.intersaccadic, config.of_period)
         self.core.params = fresh.params
         retune(self.core.forward, fresh.forward, ("gain", "tau", "lo", "hi"))
         retune(self.core.side, fresh.side, ("gain", "a", "T"))

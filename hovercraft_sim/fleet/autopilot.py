@@ -29,14 +29,16 @@ from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.filters import lead_coefficients, wrap_angle
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.saccade import (
-    SIN30,
-    SaccadeEvent,
-    SaccadeParams,
-    incidence_estimate,
-    saccade_lock,
-)
+from hovercraft_autopilot.saccade import SIN30, SaccadeEvent, SaccadeParams, incidence_estimate
 from hovercraft_autopilot.thrusters import ThrusterParams
+from hovercraft_autopilot.timing import (
+    eye_period,
+    fresh_flow,
+    inhibited,
+    regulator_step,
+    saccade_lock,
+    within_isi,
+)
 
 
 def clip(lo, hi, u: np.ndarray) -> np.ndarray:
@@ -165,8 +167,9 @@ class FleetIntersaccadic(_State):
     """:class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` of each craft.  The
     time of the last update is shared: every craft gets its optic flow at the same ticks."""
 
-    def __init__(self, n: int, p: IntersaccadicParams) -> None:
+    def __init__(self, n: int, p: IntersaccadicParams, of_period: float = eye_period()) -> None:
         self.params = p
+        self.of_period = of_period
         self.forward = FleetPI(n, p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
         self.side = FleetLead(n, p.k3, p.lead_a, p.lead_t)
         self._last_t: float | None = None
@@ -182,11 +185,9 @@ class FleetIntersaccadic(_State):
         p = self.params
         w_left = frontolateral(of[:, L30], of[:, L45], of[:, L90])
         w_right = frontolateral(of[:, R30], of[:, R45], of[:, R90])
-        dt = None if self._last_t is None else t - self._last_t
+        dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
         self._last_t = t
         off = inhibited & (p.inhibit == "outputs")
-        if dt is None or dt <= 0.0 or dt > p.max_dt:
-            dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
         on = ~off
         set_fwd = np.where(inhibited, 0.0, p.omega_set_fwd)
         lo = np.where(inhibited, p.u_f_min_saccade, p.u_f_min)
@@ -236,7 +237,7 @@ class FleetSaccades(_State):
         p = self.params
         total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity)
         fire = total > p.trigger_threshold
-        fire &= ~(~np.isnan(self.last_trigger) & (t - self.last_trigger < p.min_isi))
+        fire &= ~within_isi(t, self.last_trigger, p.min_isi)    # NaN: no saccade yet
         if not p.trigger_while_turning:
             fire &= ~self.in_saccade
         fired = np.flatnonzero(fire)
@@ -282,16 +283,17 @@ class FleetAutopilot:
     """:class:`hovercraft_autopilot.autopilot.Autopilot` of each craft, tick by tick."""
 
     def __init__(self, setpoints: np.ndarray, params: AutopilotParams | None,
-                 control_period: float, t0: float) -> None:
+                 control_period: float, t0: float, of_period: float = eye_period()) -> None:
         self.params = params or AutopilotParams()
         p = self.params
         n = len(setpoints)
         self.control_period = control_period
         self.saccades = FleetSaccades(setpoints, p.saccade, t0)
         self.heading_lock = FleetHeadingLock(n, p.heading_lock)
-        self.intersaccadic = FleetIntersaccadic(n, p.intersaccadic)
+        self.intersaccadic = FleetIntersaccadic(n, p.intersaccadic, of_period)
         arbiter = paper_arbiter(
-            control_period, saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
+            control_period, of_period,
+            saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
         isi = arbiter.inputs["intersaccadic"]
         self._isi_timeout = isi.timeout
         self._isi_masked = isi.priority < arbiter.locks["saccade"].priority
@@ -328,7 +330,7 @@ class FleetAutopilot:
         p = self.params
         th = p.thrusters
         # 1. saccade generator
-        if self._of_t is not None and self._of_t < t and self._of_t > self._of_used:
+        if fresh_flow(self._of_t, self._of_used, t):
             self._of_used = self._of_t
             self.saccades.on_optic_flow(self._of_t, self._of)
         lock = self.saccades.on_heading(heading)
@@ -357,11 +359,10 @@ class FleetAutopilot:
         if of is not None:
             self._of_t = t
             self._of = of
-            if self._prev_t is None:
-                clamp = np.ones(len(lock), dtype=bool)
-            else:
-                clamp = saccade_lock(self._prev_setpoint, self._prev_heading,
-                                     p.saccade.saccade_end_error)
+            known = self._prev_t is not None
+            clamp = np.broadcast_to(inhibited(self._prev_setpoint if known else None,
+                                              self._prev_heading, p.saccade.saccade_end_error),
+                                    len(lock))
             isi_u_f, isi_u_s = self.intersaccadic.update(t, of, clamp)
             self.isi_out = (isi_u_f, isi_u_s)
             self._isi_t = t

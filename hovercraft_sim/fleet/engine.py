@@ -25,7 +25,7 @@ import numpy as np
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.filters import wrap_angle
-from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_autopilot.timing import eye_period, ns_to_seconds
 from hovercraft_sim.eye import lms_readings, theoretical_of
 from hovercraft_sim.fleet.autopilot import FleetAutopilot
 from hovercraft_sim.fleet.dynamics import FleetState, advance
@@ -118,7 +118,8 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
     th = hp.thrusters
     t0 = ns_to_seconds(ref.stamp_ns(0))
     period = 1.0 / sp.control_rate
-    pilot = FleetAutopilot(np.array([s.psi_set for s in starts], dtype=float), ap, period, t0)
+    pilot = FleetAutopilot(np.array([s.psi_set for s in starts], dtype=float), ap, period, t0,
+                           eye_period(sp.eye.refresh_rate))
     eye_gens, sensor_gens = [], []
     for seed in seeds:
         ss = np.random.SeedSequence(seed).spawn(2)

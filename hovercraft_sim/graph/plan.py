@@ -12,9 +12,10 @@ from typing import Any
 
 import yaml
 
-from hovercraft_autopilot.arbiter import saccade_lock_priority
+from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_autopilot.timing import eye_period
 from hovercraft_sim.errors import HovercraftError, UsageError
 from hovercraft_sim.graph.processes import (
     AUTOPILOT_NODES,
@@ -153,6 +154,12 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     if "control_rate" in sim:
         for name in ("heading_lock", "thrust_arbiter"):
             out[name]["control_period"] = 1.0 / float(sim["control_rate"])
+    if "eye.refresh_rate" in sim:      # the regulators' first step, the command's timeout
+        rate = float(sim["eye.refresh_rate"])
+        out["intersaccadic"]["eye_rate"] = rate
+        period = out["thrust_arbiter"].get("control_period", 0.01)
+        timeout = paper_arbiter(period, eye_period(rate)).inputs["intersaccadic"].timeout
+        out["thrust_arbiter"].setdefault("topics.intersaccadic.timeout", timeout)
     if plan.live_port is not None:
         out[LIVE_NODE[0]] = {"port": plan.live_port}
     for params in out.values():
