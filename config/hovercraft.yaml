@@ -65,6 +65,7 @@
     turn_base: 1.5707963267948966  # angle added to the incidence to update the set-point [rad]
 /**/intersaccadic:
   ros__parameters:
+    eye_rate: 12.0  # refresh rate of the eye whose optic flow the node receives: the regulators' first step is one period of it (the simulator's eye.refresh_rate) [Hz]
     forward_scale: 0.378  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]

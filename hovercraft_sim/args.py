@@ -1,19 +1,43 @@
 """The command line's edge: the checks every ``hovercraft`` subcommand applies to its flags.
 
-Each check returns the value (converted to SI where the flag is in degrees) or raises
+One way for every command: argparse converts a flag to its type (``type=float``,
+``type=int``); the command then checks its value with the functions here, each of which
+returns the value (converted to SI where the flag is in degrees) or raises
 :class:`~hovercraft_sim.errors.UsageError` with a one-line message naming the flag and the
-bad value.  The subcommands (:mod:`hovercraft_sim.cli`, :mod:`hovercraft_sim.graph`,
-:mod:`hovercraft_sim.robustness`, :mod:`hovercraft_sim.reproduce`,
-:mod:`hovercraft_sim.calibration`) import them from here.
+bad value, which ``hovercraft`` prints and exits 2 on.  argparse's own errors (an unknown
+flag, a value that is not a number) are one line and exit 2 too (:class:`Parser`).  The
+subcommands (:mod:`hovercraft_sim.cli`, :mod:`hovercraft_sim.graph`,
+:mod:`hovercraft_sim.bag_cli`, :mod:`hovercraft_sim.robustness`,
+:mod:`hovercraft_sim.reproduce`, :mod:`hovercraft_sim.calibration`) import them from here.
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
+import sys
 from pathlib import Path
 
 from hovercraft_sim.errors import UsageError
+
+#: exit status on bad input
+EXIT_BAD_INPUT = 2
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line, ``PROG: error: MESSAGE`` (argparse's
+    message names the flag and the value), with exit status 2; its subcommands' parsers
+    are of this class too."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def warn_deprecated(old: str, new: str) -> None:
+    """A one-line warning on stderr that flag ``old`` is a deprecated alias of ``new``."""
+    print(f"hovercraft: warning: {old} is deprecated, use {new}", file=sys.stderr)
+
 
 #: Largest |heading| accepted in --start [deg]; headings are wrapped to [-180, 180].
 MAX_HEADING_DEG = 360.0
@@ -87,10 +111,37 @@ def check_out_dir(path: Path, flag: str = "--out") -> None:
         raise UsageError(f"{flag}: {path} is not writable")
 
 
-
-
 def positive_int(flag: str, value: int) -> int:
     """``value`` if it is a positive int, else a UsageError naming ``flag``."""
     if value < 1:
         raise UsageError(f"{flag}: {value!r} must be a positive integer")
     return value
+
+
+def check_positive(flag: str, value: float) -> float:
+    """A finite number > 0, else a UsageError naming ``flag``."""
+    if not (math.isfinite(value) and value > 0):
+        raise UsageError(f"{flag}: {value!r} is not a positive number")
+    return value
+
+
+def check_non_negative(flag: str, value: float) -> float:
+    """A finite number >= 0, else a UsageError naming ``flag``."""
+    if not (math.isfinite(value) and value >= 0):
+        raise UsageError(f"{flag}: {value!r} is not a number >= 0")
+    return value
+
+
+def add_set_argument(parser: argparse.ArgumentParser) -> None:
+    """The ``--set NODE.NAME=VALUE`` option (repeatable): a parameter over the file's."""
+    parser.add_argument("--set", action="append", default=[], metavar="NODE.NAME=VALUE",
+                        help="set one parameter over the parameter file's, as a file sets it "
+                             "(e.g. simulator.hovercraft.zeta=0.5); repeatable")
+
+
+def parse_overrides(texts: list[str], flag: str = "--set") -> tuple:
+    """The ``--set`` values as (``node.name``, value) pairs (see
+    :func:`hovercraft_sim.config.parse_override`)."""
+    from hovercraft_sim.config import parse_override
+
+    return tuple(parse_override(t, flag) for t in texts)

@@ -31,6 +31,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from hovercraft_sim.args import check_non_negative, check_positive
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
 
@@ -284,6 +285,9 @@ def cmd_play(args: argparse.Namespace) -> int:
     """``hovercraft bag play``."""
     from hovercraft_sim.player import PlayOptions, parse_remaps, play_bag
 
+    check_positive("--rate", args.rate)
+    for flag in ("--start", "--clock", "--delay", "--wait-for-subscribers"):
+        check_non_negative(flag, getattr(args, flag[2:].replace("-", "_")))
     options = PlayOptions(rate=args.rate, start=args.start, loop=args.loop,
                           topics=tuple(args.topics) if args.topics else None,
                           remap=parse_remaps(args.remap or []), clock_hz=args.clock,
@@ -303,7 +307,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from hovercraft_sim.replay import DEFAULT_TOLERANCE, replay_from_files
 
     setpoint = None if args.setpoint is None else math.radians(args.setpoint)
-    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else args.tolerance
+    tolerance = DEFAULT_TOLERANCE if args.tolerance is None else \
+        check_non_negative("--tolerance", args.tolerance)
     report = replay_from_files(args.bag, args.params, namespace=args.namespace,
                                tolerance=tolerance, initial_setpoint=setpoint)
     print(json.dumps(report.as_dict(), indent=2) if args.json else report.text())
@@ -311,20 +316,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 # --- parser --------------------------------------------------------------------------------
-
-def _positive(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    value = float(text)
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number >= 0")
-    return value
-
 
 def register(subparsers: Any) -> None:
     """Add ``bag`` and its subcommands to the ``hovercraft`` parser."""
@@ -358,18 +349,18 @@ def register(subparsers: Any) -> None:
 
     play = sub.add_parser("play", help="publish a bag with its timing and QoS")
     play.add_argument("bag", help="bag directory or .mcap file")
-    play.add_argument("--rate", type=_positive, default=1.0, help="speed factor")
-    play.add_argument("--start", type=_non_negative, default=0.0,
+    play.add_argument("--rate", type=float, default=1.0, help="speed factor")
+    play.add_argument("--start", type=float, default=0.0,
                       help="start this far into the bag [s]")
     play.add_argument("--loop", action="store_true", help="play again at the end")
     play.add_argument("--topics", nargs="+", help="only these topics (full names)")
     play.add_argument("--remap", nargs="+", metavar="FROM:=TO", help="publish FROM as TO")
-    play.add_argument("--clock", type=_non_negative, nargs="?", const=40.0, default=0.0,
+    play.add_argument("--clock", type=float, nargs="?", const=40.0, default=0.0,
                       metavar="HZ", help="publish the playback time on /clock "
                       "(default 40 Hz when given without a rate)")
-    play.add_argument("--delay", type=_non_negative, default=0.0,
+    play.add_argument("--delay", type=float, default=0.0,
                       help="wait this long before the first message [s]")
-    play.add_argument("--wait-for-subscribers", type=_non_negative, default=0.0, metavar="S",
+    play.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
                       help="then wait up to S seconds until every played topic has a subscriber")
     play.set_defaults(func=cmd_play)
 
@@ -377,7 +368,7 @@ def register(subparsers: Any) -> None:
                             help="feed the recorded sensors to the autopilot, compare commands")
     replay.add_argument("bag", help="bag directory or .mcap file")
     replay.add_argument("--params", help="parameter file (config/*.yaml format)")
-    replay.add_argument("--tolerance", type=_non_negative, default=None,
+    replay.add_argument("--tolerance", type=float, default=None,
                         help="largest accepted difference [N, N m, rad, -] (default 1e-9)")
     replay.add_argument("--setpoint", type=float, default=None,
                         help="initial heading set-point [deg] (default: the first recorded)")

@@ -35,7 +35,7 @@ import math
 import os
 import sys
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, Generic, TypeVar
 
@@ -93,16 +93,13 @@ def _load_world(source: str, data: str):
 
 
 @lru_cache(maxsize=8)
-def load_job_params(params_file: str | None, zeta_scale: float = 1.0):
-    """(SimParams, AutopilotParams) of a parameter file (defaults if None), with the
-    surge/sway friction multiplied by ``zeta_scale`` (cached per process)."""
+def load_job_params(params_file: str | None, set_params: tuple[tuple[str, Any], ...] = ()):
+    """(SimParams, AutopilotParams) of a parameter file (defaults if None) with the
+    overrides ``set_params`` (``("simulator.hovercraft.zeta", 0.5)``..., checked as the
+    file is: :func:`hovercraft_sim.config.read_params`), cached per process."""
     from hovercraft_sim.config import load_params
 
-    sim, ap = load_params(params_file)
-    if zeta_scale != 1.0:
-        hp = sim.hovercraft
-        sim = replace(sim, hovercraft=replace(hp, zeta=hp.zeta * zeta_scale))
-    return sim, ap
+    return load_params(params_file, set_params)
 
 
 @lru_cache(maxsize=64)
@@ -125,13 +122,14 @@ class FlightJob:
     seed: int
     duration: float                            #: longest flight [s]
     params_file: str | None = None
-    zeta_scale: float = 1.0                    #: factor on the surge/sway friction
+    #: parameter overrides over the file: (``node.name``, value) pairs
+    set_params: tuple[tuple[str, Any], ...] = ()
     keep_log: bool = False                     #: keep the FlightLog for the reducer
 
     @property
     def group(self) -> tuple:
         """Jobs of one group can share a fleet chunk."""
-        return (self.world, self.params_file, self.zeta_scale, self.duration, self.keep_log)
+        return (self.world, self.params_file, self.set_params, self.duration, self.keep_log)
 
 
 @dataclass
@@ -174,7 +172,7 @@ def fly_job(job: FlightJob) -> Flown:
     from hovercraft_sim.world.base import StartPose
 
     world = job.world.load()
-    sim, ap = load_job_params(job.params_file, job.zeta_scale)
+    sim, ap = load_job_params(job.params_file, job.set_params)
     result, kind, tail = fly_classified(world, StartPose(*job.start), job.seed, job.duration,
                                         sim, ap, corners_of(job.world), keep_log=job.keep_log)
     return Flown(job, result, kind, tail.end_pose, tail.recent_path(),
@@ -197,7 +195,7 @@ def fly_group(jobs: Sequence[FlightJob], progress: str | None = None,
         raise RobustnessError("fly_group: the jobs of a fleet chunk must share world, "
                               "parameters, duration and log choice")
     world = j0.world.load()
-    sim, ap = load_job_params(j0.params_file, j0.zeta_scale)
+    sim, ap = load_job_params(j0.params_file, j0.set_params)
     hp = sim.hovercraft
     flights = fly_fleet(world, [StartPose(*j.start) for j in jobs], [j.seed for j in jobs],
                         duration=j0.duration, sim_params=sim, autopilot_params=ap,

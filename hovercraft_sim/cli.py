@@ -4,7 +4,7 @@ Subcommands (``hovercraft SUBCOMMAND --help`` for each one's flags)::
 
     hovercraft demo          the main job: the node graph flies Fig. 4d's start, recorded
     hovercraft run --world s_turn --start 0.5,0.35,45 [--duration S] [--seed N] [--out DIR]
-    hovercraft run --world s_turn --scenario fig6a [--jobs N]
+    hovercraft run --world s_turn --start-set fig6a [--jobs N]
     hovercraft graph --world s_turn --start 0.5,0.35,45 [--mode lockstep|realtime]
     hovercraft worlds        the shipped worlds and their start sets
     hovercraft bag info|plot|export|repair|play|replay-autopilot BAG
@@ -16,11 +16,16 @@ Degrees appear only here, at the user's edge (start headings); everything inside
 Exit status: 0 when every flight left its corridor through the exit, 1 when one collided,
 left the world or timed out, 2 on bad input (with a one-line message naming the flag, file
 or field and the bad value).
+
+Every subcommand is registered the same way: each module of :data:`COMMAND_MODULES` has
+``register(subparsers)``, which adds its parser and the function that runs it; a command
+imports what it needs when it runs, so that registering them all imports no ROS.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import sys
 from dataclasses import dataclass
@@ -30,11 +35,15 @@ from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_sim.args import (  # noqa: F401  (MAX_*: the limits users read here)
     MAX_DURATION,
     MAX_SEED,
+    Parser,
+    add_set_argument,
     check_duration,
     check_out_dir,
     check_seed,
     make_start,
+    parse_overrides,
     parse_start,
+    warn_deprecated,
 )
 from hovercraft_sim.batch import FlightJob, Flown, WorldSpec, fly_many
 from hovercraft_sim.errors import UsageError
@@ -75,19 +84,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.plot and args.no_record:
         raise UsageError("--plot: needs the recording (drop --no-record)")
     world = load_world(args.world)
-    load_params(args.params)                  # validate before any flight
+    overrides = parse_overrides(args.set)
+    load_params(args.params, overrides)       # validate before any flight
     out_root = Path(args.out) if args.out else Path("bags")
     if not args.no_record:
         check_out_dir(out_root)
+    flag = "--start-set"
     if args.scenario is not None:
-        if args.scenario not in world.start_sets:
-            raise UsageError(f"--scenario: world {world.name} has no start set "
-                             f"{args.scenario!r}; it has {sorted(world.start_sets)}")
-        poses = world.start_sets[args.scenario].poses
+        warn_deprecated("--scenario", "--start-set")
+        flag, args.start_set = "--scenario", args.scenario
+    if args.start_set is not None:
+        if args.start_set not in world.start_sets:
+            raise UsageError(f"{flag}: world {world.name} has no start set "
+                             f"{args.start_set!r}; it has {sorted(world.start_sets)}")
+        poses = world.start_sets[args.start_set].poses
         starts = [(p.x, p.y, p.psi, p.psi_set) for p in poses]
     else:
         if args.start is None:
-            raise UsageError("--start or --scenario is required")
+            raise UsageError("--start or --start-set is required")
         x, y, psi, psi_set = parse_start(args.start)
         p = make_start(world, x, y, psi, psi_set)
         starts = [(p.x, p.y, p.psi, p.psi_set)]
@@ -102,7 +116,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if stem is not None:
             bag = str(stem) if len(starts) == 1 else str(stem / f"{world.name}_{i:02d}")
         jobs.append(RunJob(WorldSpec(source=str(args.world)), start, args.seed, args.duration,
-                           args.params, keep_log=bag is not None, bag_dir=bag))
+                           args.params, overrides, keep_log=bag is not None, bag_dir=bag))
     # flight by flight (the reference runner), each flight on its own worker
     results = fly_many(jobs, run_summary, workers=args.jobs, engine="scalar",
                        progress=len(jobs) > 1 and not args.quiet)
@@ -140,7 +154,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         from hovercraft_sim import graph
     except ImportError as e:  # pragma: no cover - rclpy is a dependency
         raise UsageError(f"demo: the ROS 2 graph cannot start ({e})") from e
-    parser = argparse.ArgumentParser(prog="hovercraft graph")
+    parser = Parser(prog="hovercraft graph")
     graph.add_arguments(parser)
     gargs = parser.parse_args(["--world", DEMO_WORLD, "--start", DEMO_START,
                                "--mode", "lockstep", "--plot"])
@@ -158,19 +172,24 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``hovercraft``."""
-    parser = argparse.ArgumentParser(prog="hovercraft", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+#: The modules of the subcommands, each with ``register(subparsers)``.
+COMMAND_MODULES = ("hovercraft_sim.cli", "hovercraft_sim.graph", "hovercraft_sim.bag_cli",
+                   "hovercraft_sim.reproduce", "hovercraft_sim.robustness",
+                   "hovercraft_sim.calibration")
 
+
+def register(sub) -> None:
+    """Add ``run``, ``demo`` and ``worlds`` to the ``hovercraft`` command."""
     run = sub.add_parser("run", help="fly the closed loop in-process (batch runner)")
     run.add_argument("--world", default="s_turn", help="shipped world name or world file")
     group = run.add_mutually_exclusive_group()
     group.add_argument("--start", help="x,y,psi_deg[,setpoint_deg] (m, m, deg, deg)")
-    group.add_argument("--scenario", help="fly the world's whole start set NAME")
+    group.add_argument("--start-set", help="fly the world's whole start set NAME")
+    group.add_argument("--scenario", help="deprecated: --start-set")
     run.add_argument("--duration", type=float, default=90.0, help="longest flight [s]")
     run.add_argument("--seed", type=int, default=0, help="noise seed")
     run.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_set_argument(run)
     run.add_argument("--out", help="directory for the bags (default: bags/)")
     run.add_argument("--no-record", action="store_true", help="do not write bags")
     run.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
@@ -185,27 +204,14 @@ def build_parser() -> argparse.ArgumentParser:
     worlds = sub.add_parser("worlds", help="list the shipped worlds")
     worlds.set_defaults(func=cmd_worlds)
 
-    # Subcommands contributed by other modules: each has register(subparsers).
-    import importlib
 
-    for module in ("hovercraft_sim.bag_cli", "hovercraft_sim.reproduce",
-                   "hovercraft_sim.calibration"):
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as e:
-            if e.name != module:
-                raise
-            continue
-        mod.register(sub)
-
-    try:
-        from hovercraft_sim import graph
-    except ImportError:  # pragma: no cover - the graph needs rclpy
-        graph = None
-    if graph is not None and hasattr(graph, "add_arguments"):
-        g = sub.add_parser("graph", help="fly the full ROS 2 node graph, one process per node")
-        graph.add_arguments(g)
-        g.set_defaults(func=graph.run_graph)
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``hovercraft``: every module of :data:`COMMAND_MODULES`
+    registers its subcommands."""
+    parser = Parser(prog="hovercraft", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for module in COMMAND_MODULES:
+        importlib.import_module(module).register(sub)
     return parser
 
 

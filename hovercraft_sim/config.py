@@ -7,7 +7,7 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
         omega_set_fwd: 2.2689      # rad/s
     simulator:
       ros__parameters:
-        hovercraft.zeta: 0.1224    # kg/s
+        hovercraft.zeta: 1.11      # kg/s
 
 It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.nodes.param_files`:
 every parameter against what its node declares, its schema in :mod:`hovercraft_sim.schemas`,
@@ -67,19 +67,60 @@ def read_node_sections(path: str | Path) -> dict[str, dict[str, Any]]:
     return param_files.check_file(path, SCHEMAS)
 
 
-def load_params(path: str | Path | None) -> tuple[SimParams, AutopilotParams]:
-    """Simulation and autopilot parameters from a parameter file (defaults if None)."""
-    return read_params(path)[1:]
+#: parameter overrides: (``node.name``, value) pairs, ``simulator.hovercraft.zeta`` -> 0.5
+Overrides = tuple[tuple[str, Any], ...]
 
 
-def read_params(path: str | Path | None
+def parse_override(text: str, flag: str = "--set") -> tuple[str, Any]:
+    """``NODE.NAME=VALUE`` (``simulator.hovercraft.zeta=0.5``) -> (``node.name``, value),
+    the value typed as a parameter file types it (a list as a tuple).  The name and the
+    value are checked with the file's when the parameters are read (:func:`read_params`);
+    UsageError naming ``flag`` for what is not of that form."""
+    from hovercraft_sim.errors import UsageError
+
+    name, eq, value = text.partition("=")
+    node, dot, param = name.strip().partition(".")
+    if not (eq and dot and node and param):
+        raise UsageError(f"{flag}: {text!r} is not NODE.NAME=VALUE "
+                         "(e.g. simulator.hovercraft.zeta=0.5)")
+    try:
+        parsed = param_files.read_value(value)
+    except ParameterError as e:
+        raise UsageError(f"{flag}: {text!r}: {e}") from e
+    return f"{node}.{param}", tuple(parsed) if isinstance(parsed, list) else parsed
+
+
+def _with_overrides(sections: dict[str, dict[str, Any]], overrides: Overrides
+                    ) -> dict[str, dict[str, Any]]:
+    out = {node: dict(values) for node, values in sections.items()}
+    for dotted, value in overrides:
+        node, name = dotted.split(".", 1)
+        out.setdefault(node, {})[name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def load_params(path: str | Path | None, overrides: Overrides = ()
+                ) -> tuple[SimParams, AutopilotParams]:
+    """Simulation and autopilot parameters from a parameter file (defaults if None), with
+    ``overrides`` (see :func:`read_params`)."""
+    return read_params(path, overrides)[1:]
+
+
+def read_params(path: str | Path | None, overrides: Overrides = ()
                 ) -> tuple[dict[str, dict[str, Any]], SimParams, AutopilotParams]:
-    """The checked node sections of a parameter file (:func:`read_node_sections`) and the
-    parameters built from them (:func:`load_params`), the file read once."""
-    if path is None:
+    """The checked node sections of a parameter file (:func:`read_node_sections`), with
+    ``overrides`` set over them (checked by the same validator: an unknown node or
+    parameter, a bad value is a ParameterError naming ``--set``), and the parameters built
+    from them (:func:`load_params`); the file read once."""
+    if path is None and not overrides:
         return {}, SimParams(), AutopilotParams()
-    sections = read_node_sections(path)
-    return (sections, *params_from_sections(sections, str(path)))
+    sections = param_files.read_sections(path) if path is not None else {}
+    if overrides:
+        param_files.check_sections(_with_overrides({}, overrides), "--set", SCHEMAS)
+    source = str(path) if path is not None else "--set"
+    sections = param_files.check_sections(_with_overrides(sections, overrides), source,
+                                          SCHEMAS)
+    return (sections, *params_from_sections(sections, source))
 
 
 def params_from_sections(sections: dict[str, dict[str, Any]], source: str

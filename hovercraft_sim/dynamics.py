@@ -19,10 +19,11 @@ then follows, within 14 % of the table's measured column (docs/model.md lists bo
 Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites Roubieu et
 al. 2014).  The pole-cancelling reading zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s (the
 surge time constant equal to the zero tau_2 = 7 s of C_Vf) makes a craft that glides with
-its controls clamped and none of the paper's start sets got through in our sweep; the
-default 0.6 kg/s (m / zeta = 1.4 s) is the best of the sweep and lets the craft lose most
-of its speed within a saccade, as section 5.3 describes.  It is a parameter; docs/model.md
-shows how results depend on it.
+its controls clamped and none of the paper's start sets got through in our sweep.  The
+default, 1.11 kg/s at the nominal lift fan signal (42 %; m / zeta = 0.77 s), rising as the
+lift fan slows, was found by ``hovercraft calibrate`` (docs/model.md, "Calibration") and
+lets the craft lose most of its speed within a saccade, as section 5.3 describes.  It is a
+parameter; docs/model.md shows how results depend on it.
 
 Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), an exponential
 integrator: yaw rate and heading are integrated exactly over the step (Eq. 1c is linear
@@ -52,11 +53,11 @@ TABLE_II_TAU = (0.07172, 0.09437, 0.1087, 0.1424, 0.1852, 0.1859, 0.1882)
 TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
 
 MASS = 0.857
-#: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s); the
-#: default is the value that let the most flights of the paper's start sets through in the
-#: sweep of docs/model.md (0.3-0.6 kg/s best; 0.1224 kg/s: none), i.e. a surge time
-#: constant m / zeta = 1.4 s, so that with the controls clamped during a saccade the craft
-#: loses most of its speed within the minimum ISI, as section 5.3 describes.
+#: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s), but no
+#: flight of the paper's start sets gets through with it; the default [kg/s] at 42 % lift is
+#: the calibrated one (docs/model.md, "Calibration"), a surge time constant m / zeta =
+#: 0.77 s, so that with the controls clamped during a saccade the craft loses most of its
+#: speed within the minimum ISI, as section 5.3 describes.
 ZETA_DEFAULT = 1.11
 #: zeta_f = zeta_s grows as the lift fan slows and the skirt settles: zeta = zeta_42 (mu /
 #: mu_42)^p.  Section 2.2 says only that the friction coefficients depend on the lift fan

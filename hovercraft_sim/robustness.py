@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from hovercraft_sim.args import check_out_dir, positive_int
+from hovercraft_sim.args import add_set_argument, check_out_dir, parse_overrides, positive_int
 from hovercraft_sim.batch import (
     Chunk,
     FlightJob,
@@ -246,7 +246,8 @@ class RobustnessMap:
     runs: list[MapRun] = field(default_factory=list)
     n_requested: int = 0
     params_file: str | None = None
-    zeta_scale: float = 1.0
+    #: parameter overrides over the file: (``node.name``, value) pairs
+    set_params: tuple[tuple[str, Any], ...] = ()
 
     def counts(self) -> np.ndarray:
         """(P, H, K) flights per cell and kind (K = len(FAILURE_KINDS), in its order)."""
@@ -293,7 +294,8 @@ class RobustnessMap:
             "seeds": list(g.seeds),
             "duration": self.duration,
             "params_file": self.params_file,
-            "zeta_scale": self.zeta_scale,
+            "set_params": {name: list(v) if isinstance(v, tuple) else v
+                           for name, v in self.set_params},
             "start_line": {"origin": [round(v, 6) for v in line.origin],
                            "direction_deg": round(math.degrees(line.direction), 6),
                            "coordinate": line.coordinate,
@@ -315,7 +317,7 @@ class RobustnessMap:
 
 def plan_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
              heading_span: float = math.radians(60.0), duration: float = 90.0,
-             params_file: str | None = None, zeta_scale: float = 1.0
+             params_file: str | None = None, set_params: tuple[tuple[str, Any], ...] = ()
              ) -> tuple[RobustnessMap, list[MapJob]]:
     """The empty map of ``world`` (at least ``n`` flights, ``n_seeds`` noise seeds per pose,
     each at most ``duration`` [s]; initial set-point: the corridor axis) and its flights."""
@@ -331,8 +333,8 @@ def plan_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
                 continue
             for seed in grid.seeds:
                 jobs_list.append(MapJob(world, (x, y, float(psi), grid.line.axis), seed,
-                                        duration, params_file, zeta_scale, i=i, j=j))
-    return RobustnessMap(w.name, grid, duration, [], n, params_file, zeta_scale), jobs_list
+                                        duration, params_file, set_params, i=i, j=j))
+    return RobustnessMap(w.name, grid, duration, [], n, params_file, set_params), jobs_list
 
 
 def map_chunks(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], workers: int,
@@ -362,12 +364,13 @@ def fly_maps(plans: Sequence[tuple[RobustnessMap, list[MapJob]]], *, jobs: int |
 
 def fly_map(world: WorldSpec, *, n: int = 500, n_seeds: int = 3,
             heading_span: float = math.radians(60.0), duration: float = 90.0,
-            params_file: str | None = None, zeta_scale: float = 1.0, jobs: int | None = None,
+            params_file: str | None = None, set_params: tuple[tuple[str, Any], ...] = (),
+            jobs: int | None = None,
             progress: bool = True, cluster: str | None = None,
             engine: str = "fleet") -> RobustnessMap:
     """Plan and fly one map (see :func:`plan_map` and :func:`fly_maps`)."""
     plan = plan_map(world, n=n, n_seeds=n_seeds, heading_span=heading_span, duration=duration,
-                    params_file=params_file, zeta_scale=zeta_scale)
+                    params_file=params_file, set_params=set_params)
     return fly_maps([plan], jobs=jobs, progress=progress, desc=f"robustness {plan[0].world}",
                     cluster=cluster, engine=engine)[0]
 
@@ -476,8 +479,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
                               "seconds")
     out = Path(args.out)
     check_out_dir(out)
-    if args.params is not None:
-        load_job_params(args.params)          # validate before flying
+    set_params = parse_overrides(args.set)
+    if args.params is not None or set_params:
+        load_job_params(args.params, set_params)      # validate before flying
     check_cluster(args.cluster)
     try:
         world = load_world(args.world)
@@ -486,7 +490,8 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     spec = WorldSpec(source=str(args.world))
     duration = args.duration if args.duration is not None else default_duration(world.name)
     m = fly_map(spec, n=args.n, n_seeds=args.seeds, heading_span=math.radians(args.heading_span),
-                duration=duration, params_file=args.params, jobs=args.jobs,
+                duration=duration, params_file=args.params, set_params=set_params,
+                jobs=args.jobs,
                 progress=not args.quiet, cluster=args.cluster)
     png, js = write_map(m, world, out)
     totals = m.totals()
@@ -507,8 +512,8 @@ def add_cluster_argument(p: argparse.ArgumentParser) -> None:
                         "(default: this machine's processes)")
 
 
-def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
-    """Add ``robustness`` to the ``hovercraft`` subcommands."""
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``robustness`` to the ``hovercraft`` command."""
     p = subparsers.add_parser(
         "robustness", help="success map over start position x heading, with failure kinds")
     p.add_argument("--world", required=True, help="shipped world name or world file")
@@ -520,6 +525,7 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
                    help="longest flight [s] (default: the corridor's length at 0.15 m/s, "
                         "at least 60 s)")
     p.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_set_argument(p)
     p.add_argument("--out", default="robustness", help="output directory (default robustness/)")
     p.add_argument("--jobs", type=int, default=None,
                    help="worker processes (default: cores; with --cluster local: its workers)")

@@ -1,13 +1,13 @@
 """The simulated hovercraft in its world: dynamics, eye, gyro and compass on a fixed schedule.
 
-Time is counted in control ticks k of ``control_period`` (default 10 ms, 100 Hz).  At each
-tick the simulator offers a :class:`SensorFrame` (gyro, compass, and the 8 LMS readings when
-the eye refreshes), then integrates the dynamics over the period at 2 kHz with the command
-held (:meth:`Simulator.step`).  The eye refreshes at 12 Hz on this grid: at tick k when
-floor(k f_eye / f_ctrl) advances (ticks 0, 9, 17, 25, 34, ...: exactly 12 refreshes per
-second, each within one control period of its ideal time).  Stamps are integer nanoseconds
-``clock_origin + k * control_period``; the origin defaults to 1 s because ROS reads a zero
-stamp as "unset".
+Time is counted in control ticks k of ``control_period`` (``control_rate`` default 100 Hz:
+10 ms).  At each tick the simulator offers a :class:`SensorFrame` (gyro, compass, and the
+8 LMS readings when the eye refreshes), then integrates the dynamics over the period at
+2 kHz with the command held (:meth:`Simulator.step`).  The eye refreshes at 12 Hz on this
+grid: at tick k when floor(k f_eye / f_ctrl) advances (ticks 0, 9, 17, 25, 34, ...:
+exactly 12 refreshes per second, each within one control period of its ideal time).
+Stamps are integer nanoseconds ``clock_origin + k * control_period``; the origin defaults
+to 1 s because ROS reads a zero stamp as "unset".
 
 This class is shared by the batch runner and the ``simulator`` ROS node.
 """

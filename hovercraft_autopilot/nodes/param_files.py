@@ -87,6 +87,15 @@ def read_sections(path: str | Path) -> dict[str, dict[str, Any]]:
     return sections
 
 
+def read_value(text: str) -> Any:
+    """One value written as in a parameter file (``0.5``, ``1e300``, ``true``, ``[a, b]``),
+    typed as ROS 2 types it; ParameterError if it is not valid YAML."""
+    try:
+        return yaml.load(text, Loader=_RosLoader)
+    except yaml.YAMLError as e:
+        raise ParameterError(f"not a valid value ({str(e).splitlines()[0]})") from e
+
+
 def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k, v in d.items():

@@ -270,9 +270,18 @@ def _write_outputs(out: Path, result: FlightResult,
     (out / "trajectory.csv").write_text("\n".join(lines) + "\n")
 
 
+def register(subparsers) -> None:
+    """Add ``graph`` to the ``hovercraft`` command."""
+    g = subparsers.add_parser("graph", help="fly the full ROS 2 node graph, one process per node")
+    add_arguments(g)
+    g.set_defaults(func=run_graph)
+
+
 def main(argv: list[str] | None = None) -> int:
     """``python -m hovercraft_sim.graph``: the same as ``hovercraft graph``."""
-    parser = argparse.ArgumentParser(prog="hovercraft graph", description=__doc__.split("\n")[0])
+    from hovercraft_sim.args import Parser
+
+    parser = Parser(prog="hovercraft graph", description=__doc__.split("\n")[0])
     add_arguments(parser)
     return run_graph(parser.parse_args(argv))
 

@@ -16,6 +16,7 @@ from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.timing import eye_period
+from hovercraft_sim.args import add_set_argument
 from hovercraft_sim.errors import HovercraftError, UsageError
 from hovercraft_sim.graph.processes import (
     AUTOPILOT_NODES,
@@ -59,6 +60,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         check_out_dir,
         check_seed,
         make_start,
+        parse_overrides,
         parse_start,
     )
     from hovercraft_sim.config import read_params
@@ -90,10 +92,13 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
             raise _usage("--start", "--start or --start-set is required")
         start = make_start(world, *parse_start(args.start))
     sections: dict[str, dict[str, Any]] = {}
-    if args.params:
+    overrides = parse_overrides(getattr(args, "set", []))
+    if args.params or overrides:
         try:    # the nodes' own validator, then the dataclasses: before any node starts
-            sections = read_params(args.params)[0]
+            sections = read_params(args.params, overrides)[0]
         except HovercraftError as e:
+            if str(e).startswith("--set"):
+                raise UsageError(str(e)) from e
             raise _usage("--params", str(e)) from e
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
@@ -211,6 +216,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "recorder one below; refused without the privilege, then they run "
                         "at normal priority")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_set_argument(parser)
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS_DOMAIN_ID (default: a free one for this run)")
     parser.add_argument("--no-record", action="store_true", help="do not record a bag")

@@ -133,7 +133,7 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
             vg.update(group(by_variant.get(v.key, [])))
             rows = table_rows(vg, quick)
             rep.sensitivity[v.key] = {
-                "description": v.description, "zeta_scale": v.zeta_scale, "world": v.world,
+                "description": v.description, "scale": dict(v.scale), "world": v.world,
                 "overrides": dict(v.overrides),
                 "experiments": [e.key for e in v.experiments() if e in experiments],
                 "rows": {r["key"]: {k: r[k] for k in ("ours", "ours_sd", "ours_text",
@@ -250,8 +250,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def register(subparsers) -> None:
-    """Add ``reproduce`` and ``robustness`` to the ``hovercraft`` command."""
-    from hovercraft_sim.robustness import add_cluster_argument, add_robustness_parser
+    """Add ``reproduce`` to the ``hovercraft`` command."""
+    from hovercraft_sim.robustness import add_cluster_argument
 
     p = subparsers.add_parser("reproduce", help="fly section 4 of the paper; figures, table, "
                               "sensitivity and robustness maps")
@@ -268,4 +268,3 @@ def register(subparsers) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output")
     add_cluster_argument(p)
     p.set_defaults(func=cmd_reproduce)
-    add_robustness_parser(subparsers)

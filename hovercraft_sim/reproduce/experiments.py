@@ -321,12 +321,14 @@ def fly_jobs(jobs_list: Sequence[ExperimentJob], *, jobs: int | None = None,
 
 @dataclass(frozen=True)
 class Variant:
-    """A change of what the paper does not give: the surge/sway friction (``zeta_scale``)
-    or the inferred geometry of one world (``overrides`` of the world generator's parameters)."""
+    """A change of what the paper does not give: a parameter scaled (``scale``: (``node.name``,
+    factor) pairs, flown as overrides of the run's parameters, e.g. the surge/sway friction
+    halved) or the inferred geometry of one world (``overrides`` of the world generator's
+    parameters)."""
 
     key: str
     description: str
-    zeta_scale: float = 1.0
+    scale: tuple[tuple[str, float], ...] = ()
     world: str | None = None
     overrides: tuple[tuple[str, float], ...] = ()
     #: a shipped parameter file (``config/<params>``) flown instead of the run's parameters
@@ -340,6 +342,25 @@ class Variant:
 
         return str(config_file(self.params))
 
+    def set_params(self, params_file: str | None) -> tuple[tuple[str, Any], ...]:
+        """The overrides this variant flies over ``params_file``: each scaled parameter at
+        its factor times the file's value (checked as the file is)."""
+        if not self.scale:
+            return ()
+        from hovercraft_sim.config import read_params
+
+        sections = read_params(params_file)[0]
+        out = []
+        for dotted, factor in self.scale:
+            node, name = dotted.split(".", 1)
+            value = sections.get(node, {}).get(name)
+            if value is None:
+                from hovercraft_sim.config import node_declarations
+
+                value = node_declarations(node)[name].default
+            out.append((dotted, float(value) * factor))
+        return tuple(out)
+
     def experiments(self) -> list[Experiment]:
         """The experiments this variant re-flies."""
         if self.world is None:
@@ -351,8 +372,10 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("paper_literal", "the letter of the paper (config/paper_literal.yaml): Eq. 10's raw "
             "sum against 35 deg/s, Table I's K_psi = 4 and K_2, the lift fan and zeta as between "
             "saccades, only the minimum ISI between saccades", params="paper_literal.yaml"),
-    Variant("zeta_half", "surge/sway friction zeta halved", zeta_scale=0.5),
-    Variant("zeta_double", "surge/sway friction zeta doubled", zeta_scale=2.0),
+    Variant("zeta_half", "surge/sway friction zeta halved",
+            scale=(("simulator.hovercraft.zeta", 0.5),)),
+    Variant("zeta_double", "surge/sway friction zeta doubled",
+            scale=(("simulator.hovercraft.zeta", 2.0),)),
     Variant("bend45_axis_4.45", "bend45: corridor axis x = 4.45 m (the starts 4.2-4.8 m at "
             "75 deg fit axes 4.448-4.552 m)", world="bend45", overrides=(("axis_x", 4.45),)),
     Variant("bend45_axis_4.55", "bend45: corridor axis x = 4.55 m", world="bend45",
@@ -413,6 +436,8 @@ def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant |
               params_file: str | None, keep_series: bool) -> list[ExperimentJob]:
     """The flights of ``experiments`` (nominal, or under ``variant``)."""
     jobs = []
+    file = variant.params_file(params_file) if variant is not None else params_file
+    set_params = variant.set_params(file) if variant is not None else ()
     for exp in experiments:
         overrides = variant.overrides if variant is not None and variant.world == exp.world \
             else ()
@@ -422,10 +447,7 @@ def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant |
         for i in flight_indices(exp, len(poses), quick):
             p = poses[i % len(poses)]
             jobs.append(ExperimentJob(spec, (p.x, p.y, p.psi, p.psi_set), i,
-                                      exp.time_limit(),
-                                      variant.params_file(params_file) if variant is not None
-                                      else params_file,
-                                      variant.zeta_scale if variant is not None else 1.0,
+                                      exp.time_limit(), file, set_params,
                                       experiment=exp.key, index=i, keep_series=keep_series))
     return jobs
 
