@@ -20,9 +20,14 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/hovercraft demo
 
+# Serial by default.  TEST_WORKERS=2: two pytest-xdist workers, the ROS tests one after the
+# other on one of them, each other test module whole on either (test/conftest.py); on a
+# loaded machine it saved nothing and starved a realtime graph test (docs/benchmarks.md).
+TEST_WORKERS ?= 0
+
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest
+	$(PY) -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadgroup)
 
 clean:
 	rm -rf $(VENV) build install log

@@ -65,6 +65,7 @@ setup(
             *LIVE,
             "websockets>=12",
             "pytest>=7",
+            "pytest-xdist>=3",
             "ruff>=0.5",
             "scipy>=1.10",
             "rosbags>=0.10",

@@ -34,3 +34,22 @@ def corridor_1m() -> World:
 def fig3_start() -> StartPose:
     """Fig. 3b's start: (4.60 m, 0.35 m), psi0 = 75 deg, set-point 90 deg."""
     return StartPose(4.6, 0.35, math.radians(75.0), math.radians(90.0))
+
+
+#: Test modules that start rclpy nodes or ROS graphs: under pytest-xdist (``make test``)
+#: they run one after the other on one worker, as in a serial run, while the other workers
+#: fly the batch and fleet tests.
+ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostics", "test_driver",
+               "test_graph", "test_graph_signals", "test_launch", "test_live", "test_nodes",
+               "test_param_files", "test_recorder", "test_ros_run", "test_tf"}
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Under pytest-xdist with ``--dist loadgroup``: every ROS module in one group, every
+    other module a group of its own (its module- and session-scoped flights are flown once,
+    on one worker)."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        module = item.module.__name__.rsplit(".", 1)[-1]
+        item.add_marker(pytest.mark.xdist_group("ros" if module in ROS_MODULES else module))
