@@ -37,6 +37,7 @@
        test/test_dependencies.py keeps this file, setup.py and the README in step. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-xdist</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -12,9 +12,11 @@ from typing import Any
 
 import yaml
 
-from hovercraft_autopilot.arbiter import saccade_lock_priority
+from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_autopilot.timing import eye_period
+from hovercraft_sim.args import add_set_argument
 from hovercraft_sim.errors import HovercraftError, UsageError
 from hovercraft_sim.graph.processes import (
     AUTOPILOT_NODES,
@@ -62,9 +64,10 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         check_out_dir,
         check_seed,
         make_start,
+        parse_overrides,
         parse_start,
     )
-    from hovercraft_sim.config import load_params, read_node_sections
+    from hovercraft_sim.config import read_params
     from hovercraft_sim.world.loading import load_world
 
     check_duration(args.duration)
@@ -98,11 +101,13 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
             raise _usage("--start", "--start or --start-set is required")
         start = make_start(world, *parse_start(args.start))
     sections: dict[str, dict[str, Any]] = {}
-    if args.params:
+    overrides = parse_overrides(getattr(args, "set", []))
+    if args.params or overrides:
         try:    # the nodes' own validator, then the dataclasses: before any node starts
-            sections = read_node_sections(args.params)
-            load_params(args.params)
+            sections = read_params(args.params, overrides)[0]
         except HovercraftError as e:
+            if str(e).startswith("--set"):
+                raise UsageError(str(e)) from e
             raise _usage("--params", str(e)) from e
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
@@ -164,6 +169,12 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     if "control_rate" in sim:
         for name in ("heading_lock", "thrust_arbiter"):
             out[name]["control_period"] = 1.0 / float(sim["control_rate"])
+    if "eye.refresh_rate" in sim:      # the regulators' first step, the command's timeout
+        rate = float(sim["eye.refresh_rate"])
+        out["intersaccadic"]["eye_rate"] = rate
+        period = out["thrust_arbiter"].get("control_period", 0.01)
+        timeout = paper_arbiter(period, eye_period(rate)).inputs["intersaccadic"].timeout
+        out["thrust_arbiter"].setdefault("topics.intersaccadic.timeout", timeout)
     if plan.live_port is not None:
         out[LIVE_NODE[0]] = {"port": plan.live_port}
     for params in out.values():
@@ -219,6 +230,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "view in this process on one executor (ROS composition; several "
                         "times faster in lockstep) instead of one process per node")
     parser.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_set_argument(parser)
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS domain of the nodes (default: the exported ROS_DOMAIN_ID, "
                         "else a free one reserved for this run)")
