@@ -132,6 +132,9 @@ class Simulator:
         if self.eye_refreshes(self.k):
             dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
             true_of = theoretical_of(dist, s.v_f, s.v_s, s.r, AZIMUTHS)
+            seen = self.world.seen(s.x, s.y, s.psi + AZIMUTHS, dist, p.eye.max_range)
+            if seen is not None:   # a textureless wall first along a ray: no flow to read
+                true_of = np.where(seen, true_of, 0.0)
             of, status = self.eye.measure(true_of)
             # The readings travel as sensor_msgs/Range, whose fields are float32: round them
             # here, so that the batch runner uses exactly what a node receives.

@@ -38,7 +38,8 @@ SQRT2 = math.sqrt(2.0)
 
 
 PAPER = ["bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "s_turn", "tapered", "u_turn"]
-NEW = ["bend120_1.2", "lmaze_right_0.9", "narrow_0.7", "tjunction", "wide_1.5", "zigzag60"]
+NEW = ["baffles", "bend120_1.2", "lmaze_right_0.9", "narrow_0.7", "textureless", "tjunction",
+       "wide_1.5", "zigzag60"]
 SHIPPED = PAPER + NEW
 EXPECTED_SETS = {  # world: (start set, number of poses) from the figure captions
     "bend45": ("fig3a", 7),
@@ -697,7 +698,11 @@ BAD_CASES = {
     "unknown-top-key": (_with(colour="red"), r"colour: unknown key 'colour'"),
     "unknown-wall-key": (
         _with(walls=[{"points": [[0, 0], [4, 0]], "closd": True}]),
-        r"walls\[0\]\.closd: unknown key 'closd' \(allowed keys: points, closed, polygon\)"),
+        r"walls\[0\]\.closd: unknown key 'closd' \(allowed keys: points, closed, polygon, "
+        r"textured\)"),
+    "textured-not-bool": (
+        _with(walls=[{"points": [[0, 0], [4, 0]], "textured": "no"}]),
+        r"walls\[0\]\.textured: must be true or false, got 'no'"),
     "unknown-pose-key": (
         _with(start_sets={"s": {"poses": [{"x": 2, "y": 2, "psi_deg": 90, "z": 1}]}}),
         r"start_sets\.s\.poses\[0\]\.z: unknown key 'z'"),

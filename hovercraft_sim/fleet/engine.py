@@ -181,6 +181,9 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
             dist = fw.raycast(s.x, s.y, s.psi[:, None] + AZIMUTHS, sp.eye.max_range)
             true_of = theoretical_of(dist, s.v_f[:, None], s.v_s[:, None], s.r[:, None],
                                      AZIMUTHS)
+            seen = fw.seen(s.x, s.y, s.psi[:, None] + AZIMUTHS, dist, sp.eye.max_range)
+            if seen is not None:   # the simulator's rule: no flow from a textureless wall
+                true_of = np.where(seen, true_of, 0.0)
             of, status = lms_readings(true_of, eye_noise.next(), eye.dphi, eye.preferred,
                                       sp.eye)
             of = of.astype(np.float32).astype(np.float64)

@@ -34,6 +34,15 @@ class FleetWorld:
         return np.array([self.world.raycast(float(xi), float(yi), a, max_range)
                          for xi, yi, a in zip(x, y, angles, strict=True)]).reshape(angles.shape)
 
+    def seen(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray, dist: np.ndarray,
+             max_range: float) -> np.ndarray | None:
+        """(N, K) :meth:`World.seen` of each craft (None when every wall is textured)."""
+        if self.world.seen(float(x[0]), float(y[0]), angles[0], dist[0], max_range) is None:
+            return None
+        return np.array([self.world.seen(float(xi), float(yi), a, d, max_range)
+                         for xi, yi, a, d in zip(x, y, angles, dist, strict=True)]
+                        ).reshape(dist.shape)
+
     def wall_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """(N,) distances [m] from each (x, y) to the nearest wall."""
         return np.array([self.world.wall_distance(float(xi), float(yi))
@@ -85,6 +94,7 @@ class FleetVectorWorld(FleetWorld):
         (self._ax, self._ay, self._ex, self._ey, self._len,
          self._inv_ee) = world.segment_arrays
         self._grid = world.bucket_grid
+        self._textured: FleetVectorWorld | None = None
 
     def raycast(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray,
                 max_range: float) -> np.ndarray:
@@ -101,6 +111,17 @@ class FleetVectorWorld(FleetWorld):
         for i in np.flatnonzero(collinear):
             dist[i] = self.world.raycast(float(x[i]), float(y[i]), angles[i], max_range)
         return dist
+
+    def seen(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray, dist: np.ndarray,
+             max_range: float) -> np.ndarray | None:
+        """:meth:`VectorWorld.seen` of every craft: (N, K) bool, or None when every wall is
+        textured (the textured walls' distances from the same vectorised ray cast)."""
+        world = self.world
+        if world.textured_world is None:
+            return None if all(world.textured) else np.zeros(dist.shape, dtype=bool)
+        if self._textured is None:
+            self._textured = FleetVectorWorld(world.textured_world)
+        return self._textured.raycast(x, y, angles, max_range) <= dist
 
     def _inside_grid(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         gx0, gy0, inv_h, nx, ny = self._grid

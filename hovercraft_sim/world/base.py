@@ -134,6 +134,12 @@ class World(ABC):
         ``angles`` [rad] (any shape; the result has the same shape); ``np.inf`` where no wall
         lies within ``max_range`` [m].  A ray from a point on a wall returns 0."""
 
+    def seen(self, x: float, y: float, angles: np.ndarray, dist: np.ndarray,
+             max_range: float = 20.0) -> np.ndarray | None:
+        """Whether the eye reads the first wall along each ray (bool, the shape of ``dist``)
+        or None when every wall is textured (the default: a world without texture flags)."""
+        return None
+
     @abstractmethod
     def hull_collides(self, x: float, y: float, psi: float, length: float = HULL_LENGTH,
                       width: float = HULL_WIDTH) -> bool:

@@ -185,6 +185,31 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "psi0_deg": [75.0, 90.0, 105.0],
         "psi_set_deg": 90.0,
     },
+    # Harder corridors for the robust autopilot (docs/worlds.md): thin baffles with free tips,
+    # and a textureless wall stretch on each side of a corridor (the eye reads no flow there).
+    "baffles": {
+        "tunnel_width": 1.6,  # [m] the tunnel spans x in [0, tunnel_width]
+        "tunnel_length": 5.8,  # [m] north from y = 0 to the exit gate
+        "passage": 0.8,  # [m] gap each zero-thickness baffle leaves
+        "baffle_y": [1.6, 3.0, 4.4],  # [m] baffles, alternately from the left (west) wall
+        # and the right wall
+        "start_offsets": [-0.25, -0.12, 0.0, 0.12, 0.25],  # [m] about the first passage's centre
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
+    "textureless": {
+        "width": 1.0,
+        "axis_x": 4.0,  # [m] centre line of the first (northbound) leg
+        "turn_y": 4.0,  # [m] centre line of the second (westbound) leg
+        "exit_x": 1.0,  # [m] exit gate across the second leg
+        "right_blank": [0.8, 2.2],  # [m] y span of the right wall without texture
+        "left_blank": [2.2, 3.2],  # [m] y span of the left wall without texture
+        "start_offsets": [-0.3, -0.15, 0.0, 0.15, 0.3],
+        "start_y": 0.35,
+        "psi0_deg": [75.0, 90.0, 105.0],
+        "psi_set_deg": 90.0,
+    },
 }
 """Default parameters of each shipped world (metres, degrees)."""
 
@@ -204,7 +229,13 @@ LIMIT_WORLDS = ("bend120_1.2", "narrow_0.7")
 the craft into the closed corner) and a 0.7 m corridor (Eq. 7 puts the craft 0.22 m from the
 wall, within the 0.21 m half-diagonal of the 0.36 x 0.21 m hull that a turn in place sweeps)."""
 
-NEW_WORLDS = (*GENERALITY_WORLDS, *LIMIT_WORLDS)
+HARD_WORLDS = ("baffles", "textureless")
+"""Corridors built to test the robust autopilot (config/robust.yaml) where the paper's
+reading is weak: thin baffles whose free tips one +-15 deg facet sees while the other looks
+past them, and a stretch of each side wall with no texture, as Roubieu et al. (2014) tested
+with their hovercraft (the eye reads no flow from a wall flagged ``textured: false``)."""
+
+NEW_WORLDS = (*GENERALITY_WORLDS, *LIMIT_WORLDS, *HARD_WORLDS)
 """Every corridor the paper did not fly."""
 
 DURATION_SPEED = 0.15
@@ -292,6 +323,19 @@ def centre_line(name: str, **overrides: Any) -> np.ndarray:
         top = p["stem_length"] + 0.5 * p["width"]
         return np.array([[p["stem_x"], 0.0], [p["stem_x"], top],
                          [p["stem_x"] + p["arm_length"], top]])
+    if name == "baffles":
+        t, g = p["tunnel_width"], p["passage"]
+        xs = [t - 0.5 * g if k % 2 == 0 else 0.5 * g for k in range(len(p["baffle_y"]))]
+        pts = [[xs[0], 0.0]]
+        for k, y in enumerate(p["baffle_y"]):
+            pts.append([xs[k], y + 0.5 * g])
+            if k + 1 < len(xs):
+                pts.append([xs[k + 1], y + 0.5 * g])
+        pts.append([xs[-1], p["tunnel_length"]])
+        return np.array(pts)
+    if name == "textureless":
+        return np.array([[p["axis_x"], 0.0], [p["axis_x"], p["turn_y"]],
+                         [p["exit_x"], p["turn_y"]]])
     if name == "tapered":
         geo = tapered_geometry(p)
         return np.array([[0.0, p["entrance_y"] + 0.5 * p["entrance_width"]],
@@ -463,6 +507,62 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
                        f"{p['straight_width']:g} m wide straight section at "
                        f"{p['straight_heading_deg']:g} deg, then diverging northwards to "
                        f"{exit_width:.2f} m at the exit (section 4.3, Fig. 5).")
+    elif name in HARD_WORLDS:
+        textured = None
+        if name == "baffles":
+            t, g = p["tunnel_width"], p["passage"]
+            length = p["tunnel_length"]
+            walls = [np.array([[0.0, length], [0.0, 0.0], [t, 0.0], [t, length]])]
+            for k, y in enumerate(p["baffle_y"]):
+                walls.append(np.array([[0.0, y], [t - g, y]]) if k % 2 == 0
+                             else np.array([[t, y], [g, y]]))
+            gate = np.array([[0.0, length], [t, length]])
+            x_axis = t - 0.5 * g
+            description = (f"{t:g} m wide tunnel running north with {len(p['baffle_y'])} "
+                           "zero-thickness baffles, alternately from the left and the right "
+                           f"wall, each leaving a {g:g} m passage: free baffle tips in the "
+                           "way (not in the paper).")
+        else:
+            w, ax, ty, ex = p["width"], p["axis_x"], p["turn_y"], p["exit_x"]
+            lx, rx = ax - 0.5 * w, ax + 0.5 * w
+            low, high = ty - 0.5 * w, ty + 0.5 * w
+            (r0, r1), (l0, l1) = p["right_blank"], p["left_blank"]
+            walls = [np.array([[ex, low], [lx, low], [lx, l1]]),
+                     np.array([[lx, l1], [lx, l0]]),
+                     np.array([[lx, l0], [lx, 0.0], [rx, 0.0], [rx, r0]]),
+                     np.array([[rx, r0], [rx, r1]]),
+                     np.array([[rx, r1], [rx, high], [ex, high]])]
+            textured = [True, False, True, False, True]
+            gate = np.array([[ex, low], [ex, high]])
+            x_axis = ax
+            description = (f"{w:g} m wide corridor north then west (a left L-junction) whose "
+                           f"right wall has no texture for y = {r0:g} ... {r1:g} m and left "
+                           f"wall for y = {l0:g} ... {l1:g} m: the eye reads no optic flow "
+                           "there (Roubieu et al. 2014 tested such a stretch; not in the "
+                           "paper).")
+        poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
+                 for dx in p["start_offsets"] for psi in p["psi0_deg"]]
+        sets = {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
+                                            f"{p['start_y']:g} m, psi0 = "
+                                            f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
+                                            f"set-point {p['psi_set_deg']:g} deg",
+                             "poses": poses}}
+        check_walls(walls)
+        wall_items = [{"points": _pts(wl), "closed": False} for wl in walls]
+        if textured is not None:
+            for item, flag in zip(wall_items, textured, strict=True):
+                if not flag:
+                    item["textured"] = False
+        return {
+            "name": name,
+            "description": description,
+            "bounds": list(ARENA),
+            "corridor_axis_deg": 90.0,
+            "geometry": {k: (_r(v) if isinstance(v, float) else v) for k, v in geometry.items()},
+            "walls": wall_items,
+            "exits": [_pts(gate)],
+            "start_sets": sets,
+        }
     elif name in POLYLINE_WORLDS or name == "tjunction":
         if name == "tjunction":
             w, sx, arm = p["width"], p["stem_x"], p["arm_length"]

@@ -41,7 +41,7 @@ _MAP_KEYS = ("image", "resolution", "origin", "occupied_thresh", "free_thresh", 
 _MAP_EXTENSION_KEYS = ("name", "description", "exits", "corridor_axis_deg", "start_sets",
                        "geometry")
 _MAP_REQUIRED = ("image", "resolution", "origin", "occupied_thresh", "free_thresh", "negate")
-_WALL_KEYS = ("points", "closed", "polygon")
+_WALL_KEYS = ("points", "closed", "polygon", "textured")
 _START_SET_KEYS = ("description", "poses")
 _POSE_KEYS = ("x", "y", "psi_deg", "psi_set_deg")
 
@@ -171,8 +171,10 @@ def world_from_dict(data: Any, source: str | Path | None = None) -> World:
     return _vector_from_dict(data, src, Path(source) if source is not None else None)
 
 
-def _walls_from(value: Any, src: str) -> tuple[list[np.ndarray], list[bool]]:
-    """Parse ``walls``.  Rules: ``points`` + ``closed: false`` (the default) is a polyline of
+def _walls_from(value: Any, src: str) -> tuple[list[np.ndarray], list[bool], list[bool]]:
+    """Parse ``walls``: (vertices, closed flags, textured flags).  ``textured: false`` marks
+    a wall the eye reads no optic flow from (default true).  Rules: ``points`` + ``closed:
+    false`` (the default) is a polyline of
     at least 2 points; ``points`` + ``closed: true`` a polygon closed implicitly (a last point
     equal to the first is dropped) of at least 3 distinct points; ``polygon`` an explicitly
     closed ring whose last point must equal its first (else it is an unclosed polygon), with
@@ -181,9 +183,14 @@ def _walls_from(value: Any, src: str) -> tuple[list[np.ndarray], list[bool]]:
         fail(src, "walls", f"must be a non-empty list of walls, got {format_value(value)}")
     walls: list[np.ndarray] = []
     flags: list[bool] = []
+    textured: list[bool] = []
     for i, wall in enumerate(value):
         where = f"walls[{i}]"
         _check_keys(wall, src, where, _WALL_KEYS)
+        texture = wall.get("textured", True)
+        if not isinstance(texture, bool):
+            fail(src, f"{where}.textured", f"must be true or false, got {format_value(texture)}")
+        textured.append(texture)
         if ("points" in wall) == ("polygon" in wall):
             fail(src, where, "give exactly one of 'points' or 'polygon'")
         key = "points" if "points" in wall else "polygon"
@@ -225,7 +232,7 @@ def _walls_from(value: Any, src: str) -> tuple[list[np.ndarray], list[bool]]:
                  f"a polyline needs at least 2 points, got {len(pts)}")
         walls.append(np.array(pts, dtype=float))
         flags.append(closed)
-    return walls, flags
+    return walls, flags, textured
 
 
 def _bounds_from(value: Any, src: str) -> tuple[float, float, float, float]:
@@ -310,13 +317,13 @@ def _vector_from_dict(data: Mapping[str, Any], src: str, source: Path | None) ->
     name = _text(data["name"], src, "name")
     description = _text(data.get("description", "") or "", src, "description")
     bounds = _bounds_from(data["bounds"], src)
-    walls, flags = _walls_from(data["walls"], src)
+    walls, flags, textured = _walls_from(data["walls"], src)
     exits = _exits_from(data.get("exits"), src, bounds)
     axis = _axis_from(data, src)
     start_sets = _start_sets_from(data.get("start_sets"), src, axis)
     geometry = _geometry_from(data.get("geometry"), src)
-    world = VectorWorld(walls, closed=flags, name=name, description=description,
-                        bounds=bounds, exits=exits, start_sets=start_sets,
+    world = VectorWorld(walls, closed=flags, textured=textured, name=name,
+                        description=description, bounds=bounds, exits=exits, start_sets=start_sets,
                         corridor_axis=axis, source=source, geometry=geometry, validate=False)
     _validate_with_label(world, src)
     return world

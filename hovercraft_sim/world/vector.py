@@ -66,13 +66,16 @@ class VectorWorld(World):
     """A world whose walls are zero-thickness polylines and polygons.
 
     ``walls``: a sequence of (K, 2) arrays of vertices [m]; ``closed[i]`` says whether wall i
-    is a polygon (an edge joins its last vertex to its first).  Other keyword arguments are
+    is a polygon (an edge joins its last vertex to its first); ``textured[i]`` (default
+    True) whether wall i carries a texture the eye can read (a textureless wall hides what
+    lies behind it but gives no optic flow, :meth:`seen`).  Other keyword arguments are
     the :class:`World` attributes (``bounds`` defaults to the walls' bounding box).  When
     ``validate`` is true the start sets are checked (:meth:`World.validate_start_sets`).
     """
 
     def __init__(self, walls: Sequence[Any], *, closed: Sequence[bool] | None = None,
-                 name: str = "world", description: str = "",
+                 textured: Sequence[bool] | None = None, name: str = "world",
+                 description: str = "",
                  bounds: Sequence[float] | None = None,
                  exits: Iterable[Sequence[float]] = (),
                  start_sets: Mapping[str, StartSet] | None = None,
@@ -85,6 +88,9 @@ class VectorWorld(World):
         flags = [False] * len(arrays) if closed is None else [bool(f) for f in closed]
         if len(flags) != len(arrays):
             fail(self.label, "walls", f"{len(arrays)} walls but {len(flags)} closed flags")
+        texture = [True] * len(arrays) if textured is None else [bool(f) for f in textured]
+        if len(texture) != len(arrays):
+            fail(self.label, "walls", f"{len(arrays)} walls but {len(texture)} textured flags")
         if not arrays:
             fail(self.label, "walls", "must hold at least one wall")
         segments = []
@@ -110,6 +116,19 @@ class VectorWorld(World):
                          exits=exits, start_sets=start_sets, corridor_axis=corridor_axis,
                          source=source, geometry=geometry)
         self._walls = [(pts.copy(), f) for pts, f in zip(arrays, flags, strict=True)]
+        self._textured = tuple(texture)
+        self.textured_world: VectorWorld | None = None
+        """The world of the textured walls alone (None when every wall is textured: then
+        the eye reads every wall, and :meth:`seen` is None)."""
+        self._texture_free = False
+        if not all(texture):
+            kept = [(pts, f) for pts, f, t in zip(arrays, flags, texture, strict=True) if t]
+            self._texture_free = not kept
+            if kept:
+                self.textured_world = VectorWorld([k for k, _ in kept],
+                                                  closed=[f for _, f in kept],
+                                                  name=f"{name} (textured walls)",
+                                                  bounds=bounds, validate=False)
         self.segments = seg
         """(N, 4) wall segments x1, y1, x2, y2 [m]."""
         self._ax = np.ascontiguousarray(seg[:, 0])
@@ -208,6 +227,20 @@ class VectorWorld(World):
         dist = np.maximum(dist, 0.0)
         dist[dist > max_range] = np.inf
         return dist.reshape(ang.shape)
+
+    def seen(self, x: float, y: float, angles: np.ndarray, dist: np.ndarray,
+             max_range: float = 20.0) -> np.ndarray | None:
+        """Whether the first wall along each ray is textured (bool, the shape of ``dist``,
+        the :meth:`raycast` distances [m] of the same rays), so that the eye reads it; None
+        when every wall is textured.  A ray whose first hit is a textureless wall sees no
+        contrast: the eye reads no flow there.  Where a textured and a textureless wall meet
+        at the hit point the ray counts as seeing texture."""
+        if self.textured_world is None and not self._texture_free:
+            return None
+        if self._texture_free:
+            return np.zeros(np.shape(dist), dtype=bool)
+        d_tex = self.textured_world.raycast(x, y, angles, max_range)
+        return d_tex <= dist
 
     def _collinear_hits(self, wx: np.ndarray, wy: np.ndarray, c: np.ndarray, s: np.ndarray,
                         collinear: np.ndarray) -> np.ndarray:
@@ -313,6 +346,11 @@ class VectorWorld(World):
         """The bucket grid of the hull and distance queries: lower-left corner x, y [m],
         1 / cell side [1/m], number of columns and of rows."""
         return self._gx0, self._gy0, self._inv_h, self._nx, self._ny
+
+    @property
+    def textured(self) -> tuple[bool, ...]:
+        """Each wall's texture flag, in the order of :attr:`walls`."""
+        return self._textured
 
     @property
     def walls(self) -> list[tuple[np.ndarray, bool]]:
