@@ -76,6 +76,8 @@ setup(
         ],
         # hovercraft calibrate: the search over the values the paper leaves open
         "calibrate": ["optuna>=3"],
+        # bench/tune_robust.py: CMA-ES through optuna's sampler
+        "tune": ["optuna>=3", "cmaes>=0.10"],
     },
     zip_safe=False,
     maintainer="saccadic_hovercraft maintainers",

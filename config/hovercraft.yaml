@@ -53,6 +53,7 @@
         u_batt: 8.2  # battery voltage U_batt [V]
 /**/saccade_generator:
   ros__parameters:
+    brake_time: 0.0  # beyond the paper (config/robust.yaml): hold the lock and the old set-point this long after a trigger, so the craft brakes before it turns; 0: off [s]
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
     max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
@@ -61,10 +62,12 @@
     startup_as_saccade: true  # start the ISI timer at t = 0 (start-up treated as a saccade)
     trigger_quantity: "inverse_ttc"  # 'inverse_ttc': Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin 30 deg (3.2.1's example); 'sum': Eq. 10's raw sum
     trigger_threshold: 0.6108652381980153  # threshold of the saccade trigger (3.2.1: 35 deg/s) [rad/s]
+    trigger_one_facet: false  # beyond the paper (config/robust.yaml): a +-15 deg facet reading 0 beside one reading flow counts as reading the same
     trigger_while_turning: false  # allow a new trigger while the previous saccade still turns the body (3.2.2: ISI >= Tr)
     turn_base: 1.5707963267948966  # angle added to the incidence to update the set-point [rad]
 /**/intersaccadic:
   ros__parameters:
+    blind_u_f_max: 1.0  # beyond the paper (config/robust.yaml): cap of u_f (integral held) while no frontolateral facet reads flow; u_f_max or more: off
     forward_scale: 0.378  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]

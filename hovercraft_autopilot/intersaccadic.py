@@ -61,6 +61,12 @@ class IntersaccadicParams:
                          "zero) or 'outputs' (u_f = u_s = 0, states frozen)")
     max_dt: float = param(0.5, "longest OF interval integrated; longer gaps restart the "
                           "regulators' sampling", "s", 0.01, 10.0)
+    # -- beyond the paper (config/robust.yaml; off in the paper's reading) ----------------
+    blind_u_f_max: float = param(
+        1.0, "beyond the paper: while no frontolateral facet of either side reads any flow "
+        "(a textureless wall, nothing in range, or the craft at rest), the forward command "
+        "is capped at this and the forward integral is held, instead of winding up to full "
+        "thrust on a zero feedback; u_f_max or more: off", "", 0.0, 1.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -125,7 +131,11 @@ class DualOFRegulator:
         # While the lock holds, the forward set-point is zero and the integral is held: the
         # proportional action brakes in proportion to the flow, and stops at standstill
         # (an integral would wind up on a flow that cannot go negative, and reverse).
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, hold=inhibited)
+        # beyond the paper (blind_u_f_max): the eye reads nothing, a bounded forward command
+        blind = p.blind_u_f_max < p.u_f_max and not inhibited and w_left + w_right <= 0.0
+        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, hold=inhibited or blind)
+        if blind:
+            u_f = min(p.blind_u_f_max, u_f)
         larger = max(w_left, w_right)
         # The wall followed: + left, - right; none while neither side sees any flow.
         toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)

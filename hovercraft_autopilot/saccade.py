@@ -66,6 +66,19 @@ class SaccadeParams:
         "rad", 0.0, math.pi)
     startup_as_saccade: bool = param(True, "start the ISI timer at t = 0 (start-up treated "
                                      "as a saccade)")
+    # -- beyond the paper (config/robust.yaml; off in the paper's reading) ----------------
+    trigger_one_facet: bool = param(
+        False, "beyond the paper: when one +-15 deg facet reads nothing (its flow under its "
+        "band or in its null direction, e.g. aimed past a baffle's tip or along a 45 deg "
+        "wall) and the other reads flow, the trigger takes twice the reading that is there, "
+        "as if the wall were symmetric; False: Eq. 10's sum as it is")
+    brake_time: float = param(
+        0.0, "beyond the paper: a triggered saccade first holds the lock and the old "
+        "set-point for this long (the intersaccadic layer off: the craft brakes) and applies "
+        "its new set-point at the first optic flow this long after the trigger (the minimum "
+        "ISI then counts from there), so that the turn in place starts slower; 0: the turn "
+        "starts at the trigger (5.3: the robot 'does not decelerate before performing a body "
+        "saccade')", "s", 0.0, 10.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -77,11 +90,16 @@ class SaccadeParams:
 TRIGGER_QUANTITIES = ("inverse_ttc", "sum")
 
 
-def trigger_signal(omega_left: float, omega_right: float, quantity: str = "inverse_ttc") -> float:
+def trigger_signal(omega_left: float, omega_right: float, quantity: str = "inverse_ttc",
+                   one_facet: bool = False) -> float:
     """What the trigger compares with its threshold [rad/s], from the +-15 deg magnitudes:
     Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin(30 deg) (``inverse_ttc``) or the raw sum of
-    Eq. 10 (``sum``)."""
+    Eq. 10 (``sum``).  ``one_facet`` (beyond the paper,
+    :attr:`SaccadeParams.trigger_one_facet`): a facet reading 0 beside one reading flow
+    counts as reading the same."""
     total = omega_left + omega_right
+    if one_facet and (omega_left <= 0.0) != (omega_right <= 0.0):
+        total = 2.0 * total
     return total / SIN30 if quantity == "inverse_ttc" else total
 
 
@@ -142,11 +160,18 @@ class SaccadeGenerator:
         self.last_trigger: float | None = t0 if self.params.startup_as_saccade else None
         self.in_saccade = False
         self.events: list[SaccadeEvent] = []
+        #: beyond the paper (brake_time): (due time [s], new set-point [rad]) of a saccade
+        #: that brakes before it turns, None otherwise
+        self.pending: tuple[float, float] | None = None
 
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires."""
         p = self.params
-        total = trigger_signal(of[L15], of[R15], p.trigger_quantity)
+        if self.pending is not None and t >= self.pending[0]:
+            self.setpoint = self.pending[1]   # brake_time: the braking saccade turns now,
+            self.pending = None               # and the minimum ISI counts from its turn
+            self.last_trigger = t
+        total = trigger_signal(of[L15], of[R15], p.trigger_quantity, p.trigger_one_facet)
         if total <= p.trigger_threshold:
             return None
         if self.last_trigger is not None and t - self.last_trigger < p.min_isi:
@@ -159,10 +184,14 @@ class SaccadeGenerator:
         amplitude = side * p.turn_base - i_hat
         amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
         before = self.setpoint
-        self.setpoint = wrap_angle(before + amplitude)
+        after = wrap_angle(before + amplitude)
+        if p.brake_time > 0.0:
+            self.pending = (t + p.brake_time, after)
+        else:
+            self.setpoint = after
         self.last_trigger = t
         self.in_saccade = True
-        event = SaccadeEvent(t, side, i_hat, amplitude, before, self.setpoint, total)
+        event = SaccadeEvent(t, side, i_hat, amplitude, before, after, total)
         self.events.append(event)
         return event
 
@@ -173,4 +202,6 @@ class SaccadeGenerator:
         absolute heading error exceeds 2 deg, so the lock is simply |psi_set - psi| > 2 deg.
         """
         self.in_saccade = saccade_lock(self.setpoint, heading, self.params.saccade_end_error)
+        if self.pending is not None:   # brake_time: the lock holds while the craft brakes
+            self.in_saccade = True
         return self.in_saccade

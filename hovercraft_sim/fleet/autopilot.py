@@ -185,14 +185,18 @@ class FleetIntersaccadic(_State):
         dt = None if self._last_t is None else t - self._last_t
         self._last_t = t
         off = inhibited & (p.inhibit == "outputs")
+        # beyond the paper (blind_u_f_max): no flow on either side, a bounded forward command
+        blind = ~inhibited & (w_left + w_right <= 0.0) if p.blind_u_f_max < p.u_f_max \
+            else np.zeros(len(inhibited), dtype=bool)
         if dt is None or dt <= 0.0 or dt > p.max_dt:
             dt = 1.0 / 12.0 if dt is None or dt <= 0.0 else p.max_dt
         on = ~off
         set_fwd = np.where(inhibited, 0.0, p.omega_set_fwd)
         lo = np.where(inhibited, p.u_f_min_saccade, p.u_f_min)
         set_side = np.where(inhibited & (p.inhibit == "setpoints"), 0.0, p.omega_set_side)
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, lo=lo, hold=inhibited,
-                                  active=on)
+        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, lo=lo,
+                                  hold=inhibited | blind, active=on)
+        u_f = np.where(blind, np.minimum(p.blind_u_f_max, u_f), u_f)
         larger = np.maximum(w_left, w_right)
         toward = np.where(larger <= 0.0, 0.0, np.where(w_left >= w_right, 1.0, -1.0))
         e_side = toward * (set_side - larger)
@@ -208,9 +212,11 @@ class FleetIntersaccadic(_State):
 
 
 def trigger_signal(omega_left: np.ndarray, omega_right: np.ndarray,
-                   quantity: str) -> np.ndarray:
+                   quantity: str, one_facet: bool = False) -> np.ndarray:
     """:func:`hovercraft_autopilot.saccade.trigger_signal` of each craft [rad/s]."""
     total = omega_left + omega_right
+    if one_facet:
+        total = np.where((omega_left <= 0.0) != (omega_right <= 0.0), 2.0 * total, total)
     return total / SIN30 if quantity == "inverse_ttc" else total
 
 
@@ -219,7 +225,7 @@ class FleetSaccades(_State):
     test on arrays, each saccade's incidence, side and set-point by the scalar core's rules.
     ``events[i]``: the saccades of craft ``ids[i]``."""
 
-    _arrays = ("setpoint", "last_trigger", "in_saccade", "ids")
+    _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint")
 
     def __init__(self, setpoints: np.ndarray, p: SaccadeParams, t0: float) -> None:
         n = len(setpoints)
@@ -229,12 +235,20 @@ class FleetSaccades(_State):
         self.in_saccade = np.zeros(n, dtype=bool)
         self.ids = np.arange(n)
         self.events: list[list[SaccadeEvent]] = [[] for _ in range(n)]
+        # beyond the paper (brake_time): due time [s] (nan: none) and set-point [rad] of a
+        # saccade that brakes before it turns
+        self.pending_t = np.full(n, math.nan)
+        self.pending_setpoint = np.zeros(n)
 
     def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
         """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades; returns the
         indices of the crafts that fired."""
         p = self.params
-        total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity)
+        due = t >= self.pending_t   # nan: False
+        self.setpoint = np.where(due, self.pending_setpoint, self.setpoint)
+        self.pending_t = np.where(due, math.nan, self.pending_t)
+        self.last_trigger = np.where(due, t, self.last_trigger)
+        total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity, p.trigger_one_facet)
         fire = total > p.trigger_threshold
         fire &= ~(~np.isnan(self.last_trigger) & (t - self.last_trigger < p.min_isi))
         if not p.trigger_while_turning:
@@ -249,7 +263,11 @@ class FleetSaccades(_State):
             amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
             before = float(self.setpoint[i])
             after = wrap_angle(before + amplitude)
-            self.setpoint[i] = after
+            if p.brake_time > 0.0:
+                self.pending_t[i] = t + p.brake_time
+                self.pending_setpoint[i] = after
+            else:
+                self.setpoint[i] = after
             self.last_trigger[i] = t
             self.in_saccade[i] = True
             self.events[self.ids[i]].append(
@@ -259,6 +277,7 @@ class FleetSaccades(_State):
     def on_heading(self, heading: np.ndarray) -> np.ndarray:
         """Compass headings [rad]: the saccadic lock of each craft."""
         self.in_saccade = saccade_lock(self.setpoint, heading, self.params.saccade_end_error)
+        self.in_saccade = self.in_saccade | ~np.isnan(self.pending_t)   # brake_time
         return self.in_saccade
 
 

@@ -1,0 +1,99 @@
+"""Tune config/robust.yaml's values with CMA-ES (optuna's CmaEsSampler) on robustness maps.
+
+The robust autopilot goes beyond the paper (docs/model.md, "Beyond the paper").  Its values
+are searched on a subset of corridors (TUNE_WORLDS) with small maps (+-30 deg headings, the
+fleet engine); the other corridors are held out and measured only once the search is over
+(docs/model.md gives both).  The objective is the mean exit rate over the tuning worlds
+minus its spread (the worst world counts twice).  Every trial writes its parameter file to
+``--out``; the best one is printed as the YAML to put in config/robust.yaml.
+
+    nice -n 10 timeout 1800 .venv/bin/python bench/tune_robust.py --trials 30 --n 120 \\
+        --out /tmp/tune
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import optuna
+
+from hovercraft_sim.batch import WorldSpec
+from hovercraft_sim.robustness import fly_maps, plan_map
+from hovercraft_sim.world.generator import default_duration
+
+TUNE_WORLDS = ("s_turn", "u_turn", "lmaze_1.0", "lmaze_right_0.9", "narrow_0.7")
+"""Corridors the search scores (paper and project corridors); the rest are held out."""
+
+#: name: (node, parameter, low, high) of each continuous value searched
+SPACE = {
+    "brake_time": ("saccade_generator", "brake_time", 0.0, 1.5),
+    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.9),
+    "min_isi": ("saccade_generator", "min_isi", 1.0, 3.5),
+    "u_f_max": ("intersaccadic", "u_f_max", 0.2, 1.0),
+    "forward_scale": ("intersaccadic", "forward_scale", 0.2, 1.0),
+    "omega_set_side": ("intersaccadic", "omega_set_side", 1.0, 2.2),
+    "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.1, 1.0),
+    "k_psi": ("heading_lock", "k_psi", 0.3, 1.5),
+}
+
+
+def params_yaml(values: dict[str, float]) -> str:
+    """A parameter file (config/*.yaml format) setting ``values`` (names of SPACE)."""
+    nodes: dict[str, list[str]] = {}
+    for name, v in values.items():
+        node, key, _, _ = SPACE[name]
+        nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
+    return "".join(f"/**/{node}:\n  ros__parameters:\n" + "\n".join(lines) + "\n"
+                   for node, lines in nodes.items())
+
+
+def rates(params_file: str | None, worlds, n: int, seeds: int) -> dict[str, float]:
+    """Exit rate of each world's map (+-30 deg headings) under ``params_file``."""
+    plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                      duration=default_duration(w), params_file=params_file) for w in worlds]
+    maps = fly_maps(plans, progress=False)
+    return {m.world: m.success_rate for m in maps}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=30)
+    ap.add_argument("--n", type=int, default=120, help="flights per map")
+    ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--seed", type=int, default=0, help="sampler seed")
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "trials.jsonl"
+
+    def objective(trial: optuna.Trial) -> float:
+        values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
+        f = out / f"trial_{trial.number:03d}.yaml"
+        f.write_text(params_yaml(values))
+        r = rates(str(f), TUNE_WORLDS, args.n, args.seeds)
+        score = sum(r.values()) / len(r) + min(r.values())
+        with log.open("a") as fh:
+            fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
+                                 "score": score}) + "\n")
+        print(trial.number, round(score, 4), {k: round(v, 3) for k, v in r.items()},
+              flush=True)
+        return score
+
+    sampler = optuna.samplers.CmaEsSampler(seed=args.seed, n_startup_trials=0)
+    study = optuna.create_study(direction="maximize", sampler=sampler)
+    # start from the shipped defaults' values where the box holds them
+    study.enqueue_trial({"brake_time": 0.5, "trigger_threshold": 0.6109, "min_isi": 2.25,
+                         "u_f_max": 1.0, "forward_scale": 0.378, "omega_set_side": 1.5708,
+                         "blind_u_f_max": 1.0, "k_psi": 0.578})
+    study.optimize(objective, n_trials=args.trials)
+    print("best", study.best_value)
+    print(params_yaml(study.best_params))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

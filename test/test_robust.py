@@ -1,0 +1,184 @@
+"""The robust autopilot (config/robust.yaml), which goes beyond the paper: its mechanisms
+one by one, the textureless walls the eye honours, the fleet mirror of both, and the
+targets of a real craft (docs/model.md, "Beyond the paper")."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_fleet import assert_same_flight
+
+from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
+from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams, trigger_signal
+from hovercraft_sim.config import load_params
+from hovercraft_sim.fleet import fly_fleet
+from hovercraft_sim.fleet.autopilot import FleetIntersaccadic, FleetSaccades
+from hovercraft_sim.fleet.autopilot import trigger_signal as fleet_trigger_signal
+from hovercraft_sim.fleet.world import fleet_world
+from hovercraft_sim.flight import fly
+from hovercraft_sim.simulator import Simulator
+from hovercraft_sim.world import StartPose, VectorWorld, load_world, world_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+ROBUST = ROOT / "config" / "robust.yaml"
+DEG = math.pi / 180.0
+
+
+# ---------------------------------------------------------------------------------------------
+# Each mechanism, off by default
+
+
+def test_every_mechanism_is_off_in_the_paper_reading() -> None:
+    s, i = SaccadeParams(), IntersaccadicParams()
+    assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
+    assert i.blind_u_f_max >= i.u_f_max
+
+
+def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
+    """robust.yaml sets only autopilot nodes' values (the craft and its eye stay the
+    default ones: it senses OF, gyro and compass only)."""
+    sim, ap = load_params(ROBUST)
+    default_sim, default_ap = load_params(None)
+    assert sim == default_sim
+    assert ap != default_ap
+    assert ap.saccade.brake_time > 0.0
+    assert ap.intersaccadic.blind_u_f_max < ap.intersaccadic.u_f_max
+
+
+def of_vector(**readings: float) -> list[float]:
+    of = [0.0] * 8
+    names = {"l15": L15, "r15": R15, "l30": L30, "r30": R30, "l45": L45, "r45": R45}
+    for k, v in readings.items():
+        of[names[k]] = v
+    return of
+
+
+def test_trigger_one_facet_doubles_a_lone_reading() -> None:
+    assert trigger_signal(0.2, 0.0, "inverse_ttc") == pytest.approx(0.4)
+    assert trigger_signal(0.2, 0.0, "inverse_ttc", one_facet=True) == pytest.approx(0.8)
+    assert trigger_signal(0.2, 0.1, "sum", one_facet=True) == pytest.approx(0.3)
+    left = np.array([0.2, 0.2, 0.0])
+    right = np.array([0.0, 0.1, 0.0])
+    np.testing.assert_array_equal(fleet_trigger_signal(left, right, "sum", True),
+                                  [trigger_signal(a, b, "sum", True)
+                                   for a, b in zip(left, right, strict=True)])
+    # a baffle's tip in one facet only: fires with the mechanism, not without
+    of = of_vector(l15=0.2, l30=0.3, r30=0.1, r45=0.2, l45=0.1)
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    robust = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                      trigger_one_facet=True))
+    assert plain.on_optic_flow(5.0, of) is None
+    assert robust.on_optic_flow(5.0, of) is not None
+
+
+def test_brake_time_holds_the_lock_then_turns() -> None:
+    p = SaccadeParams(startup_as_saccade=False, brake_time=0.5)
+    gen = SaccadeGenerator(90 * DEG, p)
+    fire = of_vector(l15=0.3, r15=0.3, r45=0.5, l45=0.1)
+    event = gen.on_optic_flow(5.0, fire)
+    assert event is not None and event.amplitude == pytest.approx(90 * DEG, abs=1e-9)
+    assert gen.setpoint == pytest.approx(90 * DEG)          # still braking
+    assert gen.on_heading(90 * DEG) is True                  # the lock holds meanwhile
+    quiet = of_vector()
+    gen.on_optic_flow(5.4, quiet)
+    assert gen.setpoint == pytest.approx(90 * DEG)
+    gen.on_optic_flow(5.5, quiet)                            # due: the turn starts
+    assert gen.setpoint == pytest.approx(event.setpoint_after)
+    assert gen.last_trigger == 5.5                           # ISI from the turn
+    assert gen.on_heading(event.setpoint_after) is False
+    # the fleet mirror: same set-points and locks at the same stamps
+    fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
+    fleet.on_optic_flow(5.0, np.array([fire]))
+    assert fleet.setpoint[0] == pytest.approx(90 * DEG)
+    assert fleet.on_heading(np.array([90 * DEG]))[0]
+    fleet.on_optic_flow(5.5, np.array([quiet]))
+    assert fleet.setpoint[0] == gen.setpoint and fleet.last_trigger[0] == 5.5
+
+
+def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
+    blind = [0.0] * 8
+    plain = DualOFRegulator(IntersaccadicParams())
+    capped = DualOFRegulator(IntersaccadicParams(blind_u_f_max=0.2))
+    u_plain = [plain.update(t, blind).u_f for t in np.arange(0.0, 3.0, 1 / 12)]
+    u_capped = [capped.update(t, blind).u_f for t in np.arange(0.0, 3.0, 1 / 12)]
+    assert max(u_plain) > 0.5
+    assert max(u_capped) == pytest.approx(0.2)
+    assert capped.forward.integral == 0.0                    # held: no wind-up
+    fleet = FleetIntersaccadic(1, IntersaccadicParams(blind_u_f_max=0.2))
+    u_fleet = [fleet.update(t, np.zeros((1, 8)), np.zeros(1, dtype=bool))[0][0]
+               for t in np.arange(0.0, 3.0, 1 / 12)]
+    assert u_fleet == u_capped
+
+
+# ---------------------------------------------------------------------------------------------
+# Textureless walls
+
+
+def blank_corridor() -> VectorWorld:
+    """A 1 m corridor along +x whose left wall (y = 1) has no texture for x in [2, 4]."""
+    walls = [np.array([[0.0, 0.0], [8.0, 0.0]]), np.array([[0.0, 1.0], [2.0, 1.0]]),
+             np.array([[2.0, 1.0], [4.0, 1.0]]), np.array([[4.0, 1.0], [8.0, 1.0]])]
+    return VectorWorld(walls, textured=[True, True, False, True], bounds=(0, -1, 8, 2),
+                       validate=False)
+
+
+def test_a_textureless_wall_hides_but_gives_no_flow() -> None:
+    w = blank_corridor()
+    angles = np.array([90 * DEG, -90 * DEG, 45 * DEG])
+    dist = w.raycast(3.0, 0.5, angles)
+    np.testing.assert_allclose(dist, [0.5, 0.5, 0.5 * math.sqrt(2)])   # still a wall
+    np.testing.assert_array_equal(w.seen(3.0, 0.5, angles, dist), [False, True, False])
+    assert w.seen(1.0, 0.5, angles, w.raycast(1.0, 0.5, angles)).all()
+    # every wall textured: no mask at all (the default path, unchanged)
+    plain = VectorWorld([np.array([[0.0, 0.0], [1.0, 0.0]])], bounds=(0, -1, 1, 1),
+                        validate=False)
+    assert plain.seen(0.5, 0.5, angles, dist) is None
+    fw = fleet_world(w)
+    x, y = np.array([3.0, 1.0]), np.array([0.5, 0.5])
+    ang = np.vstack([angles, angles])
+    d = fw.raycast(x, y, ang, 20.0)
+    np.testing.assert_array_equal(fw.seen(x, y, ang, d, 20.0),
+                                  [w.seen(3.0, 0.5, angles, d[0]), w.seen(1.0, 0.5, angles, d[1])])
+
+
+def test_the_eye_reads_nothing_from_a_textureless_wall() -> None:
+    w = blank_corridor()
+    sim = Simulator(w, StartPose(3.0, 0.5, 0.0, 0.0), seed=0)
+    sim.craft.state.v_f = 0.4
+    frame = sim.sense()
+    assert frame.of is not None
+    left = [k for k, a in enumerate(FACET_AZIMUTHS) if a > 0]
+    assert all(frame.of[k] == 0.0 for k in left)             # the blank left wall
+    assert frame.of[7] > 0.0                                 # the textured right wall
+
+
+def test_the_textureless_world_file_flags_its_blank_stretches() -> None:
+    w = load_world("textureless")
+    assert w.textured.count(False) == 2
+    data = {"name": "t", "bounds": [0, 0, 2, 2], "walls": [
+        {"points": [[0, 0], [2, 0]], "textured": False}, {"points": [[0, 1], [2, 1]]}]}
+    assert world_from_dict(data).textured == (False, True)
+
+
+# ---------------------------------------------------------------------------------------------
+# The fleet mirror flies robust.yaml as the scalar cores do
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["s_turn", "lmaze_1.0", "baffles", "textureless"])
+def test_robust_yaml_flies_the_same_in_the_fleet(name: str) -> None:
+    sim, ap = load_params(ROBUST)
+    assert isinstance(ap, AutopilotParams)
+    world = load_world(name)
+    starts = [p for s in world.start_sets.values() for p in s.poses][::2]
+    seeds = list(range(len(starts)))
+    fleet = fly_fleet(world, starts, seeds, duration=25.0, trace=True, sim_params=sim,
+                      autopilot_params=ap)
+    for s, seed, f in zip(starts, seeds, fleet, strict=True):
+        assert_same_flight(fly(world, s, seed=seed, duration=25.0, sim_params=sim,
+                               autopilot_params=ap), f)
