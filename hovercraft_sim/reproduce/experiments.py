@@ -351,6 +351,9 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("paper_literal", "the letter of the paper (config/paper_literal.yaml): Eq. 10's raw "
             "sum against 35 deg/s, Table I's K_psi = 4 and K_2, the lift fan and zeta as between "
             "saccades, only the minimum ISI between saccades", params="paper_literal.yaml"),
+    Variant("robust", "beyond the paper (config/robust.yaml): the robust autopilot for a real "
+            "craft, the same senses (OF, gyro, compass) with mechanisms the paper does not have "
+            "(docs/model.md, 'Beyond the paper')", params="robust.yaml"),
     Variant("zeta_half", "surge/sway friction zeta halved", zeta_scale=0.5),
     Variant("zeta_double", "surge/sway friction zeta doubled", zeta_scale=2.0),
     Variant("bend45_axis_4.45", "bend45: corridor axis x = 4.45 m (the starts 4.2-4.8 m at "

@@ -107,6 +107,7 @@ def write_report(out: Path, report: dict[str, Any]) -> tuple[Path, Path]:
     lines += ["", "The steady-state flight (`steady`) ends at its 50 s time limit by design "
               "(`timed_out`): its corridor is longer than what it covers."]
     literal = report["sensitivity"].get("paper_literal")
+    robust = report["sensitivity"].get("robust")
     if literal:
         nominal = {r["key"]: r for r in report["rows"]}
         judged = [k for k, r in nominal.items() if r["rule"] != "info"]
@@ -116,14 +117,27 @@ def write_report(out: Path, report: dict[str, Any]) -> tuple[Path, Path]:
                   f"The same flights with `config/paper_literal.yaml` ({literal['description']}): "
                   f"{n_lit} of {len(judged)} judged numbers within tolerance, against {n_def} "
                   "with the defaults. docs/model.md (\"Readings\") says which sentence each "
-                  "default reads and what removing it costs.", "",
-                  "| claim | paper | defaults | within | paper_literal | within |",
-                  "|---|---|---|---|---|---|"]
+                  "default reads and what removing it costs."]
+        header = "| claim | paper | defaults | within | paper_literal | within |"
+        rule = "|---|---|---|---|---|---|"
+        if robust:
+            n_rob = sum(bool(robust["rows"][k]["within"]) for k in judged)
+            lines += ["", f"The robust autopilot, `config/robust.yaml`, goes beyond the paper "
+                      f"({robust['description']}): {n_rob} of {len(judged)} within tolerance; "
+                      "it is not a reading of the paper, and its numbers are no claim about "
+                      "the paper's."]
+            header += " robust (beyond the paper) | within |"
+            rule += "---|---|"
+        lines += ["", header, rule]
         for k in judged:
             n = nominal[k]
             r = {**n, **literal["rows"][k]}
-            lines.append(f"| {n['quantity']} | {_paper_text(n)} | {_ours_text(n)} | "
-                         f"{_verdict(n['within'])} | {_ours_text(r)} | {_verdict(r['within'])} |")
+            row = (f"| {n['quantity']} | {_paper_text(n)} | {_ours_text(n)} | "
+                   f"{_verdict(n['within'])} | {_ours_text(r)} | {_verdict(r['within'])} |")
+            if robust:
+                b = {**n, **robust["rows"][k]}
+                row += f" {_ours_text(b)} | {_verdict(b['within'])} |"
+            lines.append(row)
     if report["sensitivity"]:
         lines += ["", "## Sensitivity to what the paper does not give", "",
                   "Each variant re-flies the experiments it touches (the friction: all of them; "

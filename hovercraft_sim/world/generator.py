@@ -641,8 +641,11 @@ def draw_preview(world: Any, path: Path) -> None:
     xmin, ymin, xmax, ymax = world.bounds
     ax.add_patch(plt.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False,
                                ec="0.7", lw=0.8, ls=":"))
-    for line in world.wall_polylines():
-        ax.plot(line[:, 0], line[:, 1], color="k", lw=1.6)
+    textured = getattr(world, "textured", None) or [True] * len(world.wall_polylines())
+    for line, flag in zip(world.wall_polylines(), textured, strict=True):
+        # a textureless wall (the eye reads no flow from it): light and dashed
+        ax.plot(line[:, 0], line[:, 1], color="k" if flag else "0.6", lw=1.6,
+                ls="-" if flag else "--")
     for x1, y1, x2, y2 in world.exits:
         ax.plot([x1, x2], [y1, y2], color="tab:green", lw=2.0, ls="--")
     for start_set in world.start_sets.values():
