@@ -77,8 +77,7 @@ def draw_fig6(world, starts, flights, png: Path) -> None:
     for s in {(p.x, p.y, p.psi) for p in starts}:
         ax.annotate("", xy=(s[0] + 0.25 * math.cos(s[2]), s[1] + 0.25 * math.sin(s[2])),
                     xytext=(s[0], s[1]), arrowprops={"arrowstyle": "->", "color": "red"})
-    ax.set_title("(a) Fig. 6a's 8 starts x 5 seeds (blue: x0 = 0.5 m, orange: 1.5 m)",
-                 fontsize=9)
+    ax.set_title("(a) 8 starts x 5 seeds\n(blue: x0 = 0.5 m, orange: 1.5 m)", fontsize=9)
     ax = axes[1]
     f = flights[typical]
     tr = f.trace
@@ -90,10 +89,9 @@ def draw_fig6(world, starts, flights, png: Path) -> None:
     for e in f.result.saccades:
         k = min(len(tr) - 1, round((e.t - CLOCK_ORIGIN) * CONTROL_RATE))
         ax.plot(tr[k, 0], tr[k, 1], "r*", ms=8)
-    ax.set_title(f"(c) start ({starts[typical].x:g}, {starts[typical].y:g}) m, "
-                 f"{math.degrees(starts[typical].psi):.0f} deg, seed "
-                 f"{typical % len(SEEDS)}: {len(f.result.saccades)} saccades (red), pose every "
-                 "400 ms", fontsize=9)
+    ax.set_title(f"(c) ({starts[typical].x:g}, {starts[typical].y:g}) m, "
+                 f"{math.degrees(starts[typical].psi):.0f} deg, seed {typical % len(SEEDS)}:\n"
+                 f"{len(f.result.saccades)} saccades (red), pose every 400 ms", fontsize=9)
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -29,15 +29,19 @@ TUNE_WORLDS = ("s_turn", "u_turn", "lmaze_1.0", "lmaze_right_0.9", "narrow_0.7")
 
 #: name: (node, parameter, low, high) of each continuous value searched
 SPACE = {
-    "brake_time": ("saccade_generator", "brake_time", 0.0, 1.5),
-    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.9),
-    "min_isi": ("saccade_generator", "min_isi", 1.0, 3.5),
-    "u_f_max": ("intersaccadic", "u_f_max", 0.2, 1.0),
-    "forward_scale": ("intersaccadic", "forward_scale", 0.2, 1.0),
-    "omega_set_side": ("intersaccadic", "omega_set_side", 1.0, 2.2),
-    "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.1, 1.0),
-    "k_psi": ("heading_lock", "k_psi", 0.3, 1.5),
+    "brake_time": ("saccade_generator", "brake_time", 0.0, 1.2),
+    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.5, 0.75),
+    "min_isi": ("saccade_generator", "min_isi", 1.5, 3.0),
+    "u_f_max": ("intersaccadic", "u_f_max", 0.5, 1.0),
+    "forward_scale": ("intersaccadic", "forward_scale", 0.3, 0.5),
+    "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
+    "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.2, 1.0),
+    "k_psi": ("heading_lock", "k_psi", 0.45, 0.75),
 }
+#: where the search starts: the shipped defaults, with a half-second brake
+START = {"brake_time": 0.5, "trigger_threshold": 0.6109, "min_isi": 2.25, "u_f_max": 1.0,
+         "forward_scale": 0.378, "omega_set_side": 1.5708, "blind_u_f_max": 1.0,
+         "k_psi": 0.578}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -83,12 +87,11 @@ def main(argv: list[str] | None = None) -> int:
               flush=True)
         return score
 
-    sampler = optuna.samplers.CmaEsSampler(seed=args.seed, n_startup_trials=0)
+    # CMA-ES from START, steps of 0.15 of each range (optuna scales every range to [0, 1])
+    sampler = optuna.samplers.CmaEsSampler(x0=START, sigma0=0.15, seed=args.seed,
+                                           n_startup_trials=0)
     study = optuna.create_study(direction="maximize", sampler=sampler)
-    # start from the shipped defaults' values where the box holds them
-    study.enqueue_trial({"brake_time": 0.5, "trigger_threshold": 0.6109, "min_isi": 2.25,
-                         "u_f_max": 1.0, "forward_scale": 0.378, "omega_set_side": 1.5708,
-                         "blind_u_f_max": 1.0, "k_psi": 0.578})
+    study.enqueue_trial(START)
     study.optimize(objective, n_trials=args.trials)
     print("best", study.best_value)
     print(params_yaml(study.best_params))

@@ -23,6 +23,7 @@ from hovercraft_sim.fleet.world import fleet_world
 from hovercraft_sim.flight import fly
 from hovercraft_sim.simulator import Simulator
 from hovercraft_sim.world import StartPose, VectorWorld, load_world, world_from_dict
+from hovercraft_sim.world.generator import NEW_WORLDS, PAPER_WORLDS
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBUST = ROOT / "config" / "robust.yaml"
@@ -182,3 +183,61 @@ def test_robust_yaml_flies_the_same_in_the_fleet(name: str) -> None:
     for s, seed, f in zip(starts, seeds, fleet, strict=True):
         assert_same_flight(fly(world, s, seed=seed, duration=25.0, sim_params=sim,
                                autopilot_params=ap), f)
+
+
+# ---------------------------------------------------------------------------------------------
+# The targets of a real craft: dense maps (+-30 deg headings) with config/robust.yaml
+
+PAPER_TARGET = 0.99   #: every paper corridor
+OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did not fly
+#: exit rates measured (hovercraft robustness --world W --n 500 --seeds 3 --heading-span 30
+#: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
+MEASURED: dict[str, tuple[float, int]] = {
+    "bend45": (1.0, 0), "lmaze_0.8": (0.998, 0), "lmaze_1.0": (0.9963, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.8187, 37),
+    "u_turn": (0.9345, 33), "zigzag60": (1.0, 0), "lmaze_right_0.9": (0.9138, 9),
+    "wide_1.5": (0.9231, 42), "tjunction": (1.0, 0), "bend120_1.2": (0.1044, 42),
+    "narrow_0.7": (0.8766, 16), "baffles": (0.6447, 47), "textureless": (0.9981, 0),
+}
+
+
+def robust_map(world: str):
+    from hovercraft_sim.batch import WorldSpec
+    from hovercraft_sim.robustness import fly_map
+    from hovercraft_sim.world.generator import default_duration
+
+    return fly_map(WorldSpec(world), n=500, n_seeds=3, heading_span=30.0 * DEG,
+                   duration=default_duration(world), params_file=str(ROBUST), progress=False)
+
+
+def target_params(worlds, target: float) -> list:
+    out = []
+    for w in worlds:
+        rate, timeouts = MEASURED[w]
+        if rate >= target and timeouts == 0:
+            out.append(w)
+        else:
+            out.append(pytest.param(w, marks=pytest.mark.xfail(
+                strict=True, raises=AssertionError,
+                reason=f"measured {100 * rate:.1f} % exit with {timeouts} timeouts, under "
+                       f"{100 * target:.0f} % (docs/model.md, 'Beyond the paper')")))
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", target_params(PAPER_WORLDS, PAPER_TARGET))
+def test_robust_flies_every_paper_corridor_at_99_percent(world: str) -> None:
+    """The dense map of every paper corridor: at least 99 % exit, no timeout."""
+    m = robust_map(world)
+    assert m.totals()["timed_out"] == 0, m.totals()
+    assert m.success_rate >= PAPER_TARGET, m.totals()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("world", target_params(NEW_WORLDS, OWN_TARGET))
+def test_robust_flies_every_corridor_of_our_own_at_97_percent(world: str) -> None:
+    """The dense map of every corridor the paper did not fly (the harder ones included):
+    at least 97 % exit, no timeout."""
+    m = robust_map(world)
+    assert m.totals()["timed_out"] == 0, m.totals()
+    assert m.success_rate >= OWN_TARGET, m.totals()
