@@ -315,7 +315,11 @@ def test_quick_writes_every_file(quick_run) -> None:
     """--quick flies end to end and writes every figure, the table, the paper-literal
     comparison and a map per shipped world (its speed: bench/bench_reproduce.py)."""
     out, rc, _ = quick_run
-    assert "## The letter of the paper beside our readings" in (out / "results.md").read_text()
+    text = (out / "results.md").read_text()
+    assert "## The letter of the paper beside our readings" in text
+    # the robust autopilot flies beside them, said to go beyond the paper
+    assert "| robust (beyond the paper) | within |" in text
+    assert "The robust autopilot (beyond the paper (config/robust.yaml)" in text
     for name in PANELS:
         png = out / f"{name}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name

@@ -122,8 +122,8 @@ def write_report(out: Path, report: dict[str, Any]) -> tuple[Path, Path]:
         rule = "|---|---|---|---|---|---|"
         if robust:
             n_rob = sum(bool(robust["rows"][k]["within"]) for k in judged)
-            lines += ["", f"The robust autopilot, `config/robust.yaml`, goes beyond the paper "
-                      f"({robust['description']}): {n_rob} of {len(judged)} within tolerance; "
+            lines += ["", f"The robust autopilot ({robust['description']}): {n_rob} of "
+                      f"{len(judged)} within tolerance; "
                       "it is not a reading of the paper, and its numbers are no claim about "
                       "the paper's."]
             header += " robust (beyond the paper) | within |"
