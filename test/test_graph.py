@@ -33,6 +33,7 @@ from sensor_msgs.msg import Imu, Range
 
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_autopilot.nodes.common import QOS_DEFAULT
+from hovercraft_sim.config import load_params
 from hovercraft_sim.flight import fly
 from hovercraft_sim.graph import (
     AUTOPILOT_NODES,
@@ -80,16 +81,31 @@ def wrench(m: WrenchStamped) -> tuple[float, float, float]:
 
 @pytest.mark.slow
 def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> None:
-    duration = 60.0
+    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 60.0)
+
+
+@pytest.mark.slow
+def test_lockstep_graph_flies_robust_yaml_as_the_batch_runner(tmp_path: Path) -> None:
+    """The robust autopilot's mechanisms (beyond the paper) live in the cores the nodes use,
+    and the textureless walls in the simulator's eye: the graph flies the batch's flight."""
+    lockstep_equals_batch(tmp_path, "textureless", (4.0, 0.35, 80.0), 30.0,
+                          str(Path(__file__).resolve().parents[1] / "config" / "robust.yaml"))
+
+
+def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, float, float],
+                          duration: float, params: str | None = None) -> None:
+    """A lockstep graph from ``pose`` (x, y [m], psi [deg]) is the batch runner's flight."""
+    extra = ["--params", params] if params else []
     with reserve_domain(None) as domain:
         proc = subprocess.run(
-            graph_command("--world", "s_turn", "--start", "0.5,0.35,45", "--mode", "lockstep",
-                          "--duration", str(duration), "--domain-id", str(domain),
-                          "--out", str(tmp_path)),
+            graph_command("--world", world_name, "--start", ",".join(f"{v:g}" for v in pose),
+                          "--mode", "lockstep", "--duration", str(duration), "--domain-id",
+                          str(domain), "--out", str(tmp_path), *extra),
             capture_output=True, text=True, timeout=240)
-    world = load_world("s_turn")
-    start = StartPose(0.5, 0.35, math.radians(45.0), world.corridor_axis)
-    batch = fly(world, start, seed=0, duration=duration)
+    world = load_world(world_name)
+    start = StartPose(pose[0], pose[1], math.radians(pose[2]), world.corridor_axis)
+    sim, ap = load_params(params)
+    batch = fly(world, start, seed=0, duration=duration, sim_params=sim, autopilot_params=ap)
     assert proc.returncode == (0 if batch.outcome == "exited" else 1), proc.stderr
     assert batch.summary() in proc.stdout
     # /diagnostics: no watchdog trip in lockstep; every tick stepped is counted, none at zero
