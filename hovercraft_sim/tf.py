@@ -115,10 +115,10 @@ class TfBroadcaster:
             return
         reliable = dict(history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_tf = node.create_publisher(  # type: ignore[attr-defined]
-            self._cls, "/tf", QoSProfile(depth=100, durability=DurabilityPolicy.VOLATILE,
+            self._cls, TF_TOPICS[TRANSFORM], QoSProfile(depth=100, durability=DurabilityPolicy.VOLATILE,
                                          **reliable))
         self.pub_static = node.create_publisher(  # type: ignore[attr-defined]
-            self._cls, "/tf_static", QoSProfile(
+            self._cls, TF_TOPICS[FACET_TRANSFORMS], QoSProfile(
                 depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, **reliable))
 
     def message(self, transforms: list[TransformStamped]) -> object:
