@@ -115,8 +115,8 @@ class TfBroadcaster:
             return
         reliable = dict(history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
         self.pub_tf = node.create_publisher(  # type: ignore[attr-defined]
-            self._cls, TF_TOPICS[TRANSFORM], QoSProfile(depth=100, durability=DurabilityPolicy.VOLATILE,
-                                         **reliable))
+            self._cls, TF_TOPICS[TRANSFORM],
+            QoSProfile(depth=100, durability=DurabilityPolicy.VOLATILE, **reliable))
         self.pub_static = node.create_publisher(  # type: ignore[attr-defined]
             self._cls, TF_TOPICS[FACET_TRANSFORMS], QoSProfile(
                 depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, **reliable))
