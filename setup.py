@@ -15,7 +15,7 @@ PACKAGE = "saccadic_hovercraft"
 # Executables: (console-script name, "module:function").  Node executables carry the
 # same names as the ROS nodes they start.
 CONSOLE_SCRIPTS = [
-    ("hovercraft", "hovercraft_sim.cli:main"),
+    ("hovercraft", "hovercraft_sim.commands.cli:main"),
     ("simulator", "hovercraft_sim.nodes.simulator_node:main"),
     ("saccade_generator", "hovercraft_autopilot.nodes.saccade_generator_node:main"),
     ("intersaccadic", "hovercraft_autopilot.nodes.intersaccadic_node:main"),
@@ -23,7 +23,7 @@ CONSOLE_SCRIPTS = [
     ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node:main"),
     ("recorder", "hovercraft_sim.nodes.recorder_node:main"),
     ("player", "hovercraft_sim.nodes.player_node:main"),
-    ("live_view", "hovercraft_sim.live:main"),
+    ("live_view", "hovercraft_sim.nodes.live_node:main"),
 ]
 #: the live view (hovercraft graph --live): a Foxglove WebSocket server
 LIVE = ["foxglove-sdk>=0.30"]

@@ -14,10 +14,10 @@ import math
 from collections import Counter
 from dataclasses import replace
 
-from hovercraft_sim.batch import run_tasks
-from hovercraft_sim.config import load_params
-from hovercraft_sim.flight import fly
-from hovercraft_sim.robustness import default_duration
+from hovercraft_sim.data.config import load_params
+from hovercraft_sim.runs.batch import run_tasks
+from hovercraft_sim.runs.robustness import default_duration
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 from hovercraft_sim.world.generator import PAPER_WORLDS
 

@@ -38,9 +38,9 @@ from sensor_msgs.msg import Imu
 from hovercraft_autopilot.messages import imu_msg
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.bag.schema import message_class
+from hovercraft_sim.commands.graph import reserve_domain, ros_environment
+from hovercraft_sim.data.player import spacing_errors
 from hovercraft_sim.errors import BagError
-from hovercraft_sim.graph import reserve_domain, ros_environment
-from hovercraft_sim.player import spacing_errors
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
@@ -118,7 +118,7 @@ def bench_size(minute: float, work: Path) -> tuple[Path, dict]:
         "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
     out = work / "graph"
     run = subprocess.run(
-        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
          "4.5,0.35,90", "--mode", "lockstep", "--duration", str(minute), "--out", str(out)],
         capture_output=True, text=True, timeout=1200)
     (bag,) = [p for p in out.iterdir() if (p / "metadata.yaml").is_file()]

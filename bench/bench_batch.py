@@ -17,8 +17,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from hovercraft_sim.flight import fly
-from hovercraft_sim.recording import write_flight_bag
+from hovercraft_sim.data.recording import write_flight_bag
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 
 

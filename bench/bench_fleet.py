@@ -32,10 +32,10 @@ import time
 import tracemalloc
 from concurrent.futures import ProcessPoolExecutor
 
-from hovercraft_sim.batch import WorldSpec
-from hovercraft_sim.fleet import fly_fleet
-from hovercraft_sim.flight import fly
-from hovercraft_sim.robustness import fly_maps, plan_map
+from hovercraft_sim.runs.batch import WorldSpec
+from hovercraft_sim.runs.robustness import fly_maps, plan_map
+from hovercraft_sim.sim.fleet import fly_fleet
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose, load_world
 
 WORLD = "bend45"

@@ -40,7 +40,7 @@ from sensor_msgs.msg import Range
 
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import time_ns
-from hovercraft_sim.graph import reserve_domain, ros_environment
+from hovercraft_sim.commands.graph import reserve_domain, ros_environment
 
 NS = "/hovercraft"
 DEEP = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE,
@@ -111,7 +111,7 @@ def graph_run(args: list[str]) -> Iterator[Probe]:
         try:
             with tempfile.TemporaryDirectory() as tmp:
                 env = ros_environment(domain, Path(tmp))
-                cmd = [sys.executable, "-m", "hovercraft_sim.graph", *args,
+                cmd = [sys.executable, "-m", "hovercraft_sim.commands.graph", *args,
                        "--domain-id", str(domain)]
                 proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, text=True)
                 probe.spin_while(proc)
@@ -123,7 +123,7 @@ def graph_run(args: list[str]) -> Iterator[Probe]:
 
 def lockstep_rtf(args: list[str]) -> tuple[float, str]:
     """(real-time factor, outcome line) of one lockstep ``hovercraft graph`` run."""
-    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.graph", *args, "--mode",
+    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.commands.graph", *args, "--mode",
                            "lockstep"], capture_output=True, text=True, timeout=900)
     found = re.search(r"real-time factor ([0-9.]+)", proc.stderr)
     if found is None:

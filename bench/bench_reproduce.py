@@ -2,7 +2,7 @@
 
     python bench/bench_reproduce.py [--skip-full] [--worlds bend45,lmaze_1.0] [--jobs N]
 
-Each command runs in a fresh process (``python -m hovercraft_sim.cli``) on all cores, its
+Each command runs in a fresh process (``python -m hovercraft_sim.commands.cli``) on all cores, its
 output in a temporary directory; the script prints the wall time of each, the phases the
 reproduction reports in results.json, the number of flights, and the machine's load
 average before and after (the machine is shared: a load above the core count means the
@@ -27,7 +27,7 @@ def run(argv: list[str]) -> float:
     """Wall time [s] of ``hovercraft <argv>`` in a fresh process (exit status 0 or 1)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.cli", *argv], env=env,
+    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.commands.cli", *argv], env=env,
                           capture_output=True, text=True)
     elapsed = time.perf_counter() - t0
     if proc.returncode not in (0, 1):

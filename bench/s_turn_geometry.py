@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hovercraft_sim.config import load_params
-from hovercraft_sim.fleet import fly_fleet
-from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.data.config import load_params
+from hovercraft_sim.sim.fleet import fly_fleet
+from hovercraft_sim.sim.simulator import SimParams
 from hovercraft_sim.world import world_from_dict
 from hovercraft_sim.world.generator import build_world, default_duration
 

@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from hovercraft_sim.batch import run_tasks
-from hovercraft_sim.dynamics import HovercraftParams
-from hovercraft_sim.flight import fly
-from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.runs.batch import run_tasks
+from hovercraft_sim.sim.dynamics import HovercraftParams
+from hovercraft_sim.sim.flight import fly
+from hovercraft_sim.sim.simulator import SimParams
 from hovercraft_sim.world import StartPose, load_world, world_from_dict
 
 WORLDS = ("s_turn", "lmaze_1.0", "bend45", "u_turn", "tapered")

@@ -14,10 +14,10 @@ import math
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_sim.batch import run_tasks
-from hovercraft_sim.dynamics import HovercraftParams
-from hovercraft_sim.flight import fly
-from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.runs.batch import run_tasks
+from hovercraft_sim.sim.dynamics import HovercraftParams
+from hovercraft_sim.sim.flight import fly
+from hovercraft_sim.sim.simulator import SimParams
 from hovercraft_sim.world import load_world
 
 GAINS = (0.1, 0.2, 0.3, 0.5, 1.0)

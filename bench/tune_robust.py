@@ -20,8 +20,8 @@ from pathlib import Path
 
 import optuna
 
-from hovercraft_sim.batch import WorldSpec
-from hovercraft_sim.robustness import fly_maps, plan_map
+from hovercraft_sim.runs.batch import WorldSpec
+from hovercraft_sim.runs.robustness import fly_maps, plan_map
 from hovercraft_sim.world.generator import default_duration
 
 TUNE_WORLDS = ("s_turn", "u_turn", "lmaze_1.0", "lmaze_right_0.9", "narrow_0.7")

@@ -11,11 +11,11 @@ them, in the spirit of generate_parameter_library:
 * the parameter-file validator (:mod:`hovercraft_autopilot.nodes.param_files`) checks a
   file's sections against them;
 * the batch runner, the fleet and the experiments load parameter files through that
-  validator (:mod:`hovercraft_sim.config`).
+  validator (:mod:`hovercraft_sim.data.config`).
 
 Plain Python: no rclpy, no message package, so a parameter file loads where ROS is not
 installed.  The simulator's, recorder's, player's and live view's schemas are in
-:mod:`hovercraft_sim.schemas`, with the table of every node.
+:mod:`hovercraft_sim.sim.schemas`, with the table of every node.
 """
 
 from __future__ import annotations

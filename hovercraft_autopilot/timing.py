@@ -3,7 +3,7 @@ period, the regulators' step, the ISI, the saccade lock and the inhibition.
 
 The batch autopilot (:mod:`hovercraft_autopilot.autopilot`), the nodes
 (``saccade_generator_node``, ``intersaccadic_node``) and the fleet's NumPy mirror
-(:mod:`hovercraft_sim.fleet.autopilot`) all apply these functions, so that they cannot
+(:mod:`hovercraft_sim.sim.fleet.autopilot`) all apply these functions, so that they cannot
 disagree on a rule; the ones a fleet applies to arrays take arrays too.
 
 The autopilot is a graph of nodes that exchange stamped messages.  To give the same result

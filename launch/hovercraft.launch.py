@@ -34,7 +34,7 @@ PARAMS_FILE = "config/hovercraft.yaml"
 
 def _graph(context: object, namespace: object, params: object) -> list[Node]:
     """The five nodes, with the flight's world and start resolved at launch time."""
-    from hovercraft_sim.graph.plan import launch_parameters
+    from hovercraft_sim.commands.graph.plan import launch_parameters
 
     flight = launch_parameters(LaunchConfiguration("world").perform(context),
                                LaunchConfiguration("start").perform(context))

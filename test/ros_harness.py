@@ -17,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from hovercraft_autopilot.nodes.common import QOS_DEFAULT
-from hovercraft_sim.graph import reserve_domain
+from hovercraft_sim.commands.graph import reserve_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")

@@ -29,7 +29,7 @@ from hovercraft_autopilot.thrusters import (
     lift_fan_signal,
 )
 from hovercraft_autopilot.timing import StampedBuffer
-from hovercraft_sim.dynamics import Hovercraft, HovercraftParams, friction_at, yaw_time_constant
+from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, friction_at, yaw_time_constant
 
 DEG = math.pi / 180.0
 AZ = np.asarray(FACET_AZIMUTHS)

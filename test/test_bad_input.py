@@ -24,7 +24,7 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 
 from hovercraft_autopilot.errors import HovercraftError
-from hovercraft_sim import cli
+from hovercraft_sim.commands import cli
 from hovercraft_sim.errors import WorldError
 from hovercraft_sim.world import load_world, world_from_dict
 
@@ -133,7 +133,7 @@ def test_a_heading_beyond_180_flies_as_its_wrapped_equivalent(
 
 
 def test_the_graph_refuses_bad_flags_before_starting_a_node(tmp_path: Path) -> None:
-    from hovercraft_sim.graph import add_arguments, plan_run
+    from hovercraft_sim.commands.graph import add_arguments, plan_run
 
     parser = argparse.ArgumentParser()
     add_arguments(parser)
@@ -239,7 +239,7 @@ NODES = st.sampled_from(["intersaccadic", "heading_lock", "simulator", "saccade_
     VALUES))
 def test_fuzzed_parameter_files_load_or_fail_with_one_line(
         tmp_path_factory: pytest.TempPathFactory, doc: Any) -> None:
-    from hovercraft_sim.config import load_params
+    from hovercraft_sim.data.config import load_params
 
     path = tmp_path_factory.mktemp("p") / "fuzzed_params.yaml"
     path.write_text(yaml.safe_dump(doc))
@@ -260,7 +260,7 @@ FLAG_TEXT = st.one_of(st.text(string.printable, max_size=12),
     ["--start", "--seed", "--duration", "--rtf", "--domain-id", "--index", "--wall-timeout",
      "--rt-priority", "--mode", "--start-set", "--world"]), FLAG_TEXT, max_size=4))
 def test_fuzzed_graph_flags_plan_or_fail_with_one_line(flags: dict[str, str]) -> None:
-    from hovercraft_sim.graph import add_arguments, plan_run
+    from hovercraft_sim.commands.graph import add_arguments, plan_run
 
     parser = argparse.ArgumentParser(exit_on_error=False)
     add_arguments(parser)

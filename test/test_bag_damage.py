@@ -20,10 +20,10 @@ from fuzzing import fuzz_settings
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from hovercraft_sim import cli
 from hovercraft_sim.bag import BagError, BagReader, repair_bag
-from hovercraft_sim.bag_cli import bag_info
-from hovercraft_sim.player import Player, PlayOptions
+from hovercraft_sim.commands import cli
+from hovercraft_sim.commands.bag_cli import bag_info
+from hovercraft_sim.data.player import Player, PlayOptions
 
 NS = "/hovercraft"
 

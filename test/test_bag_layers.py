@@ -79,7 +79,7 @@ def test_the_bag_package_imports_nothing_above_the_format() -> None:
             assert name in allowed, f"{module_name(path)} imports {name}"
 
 
-@pytest.mark.parametrize("tool", ["bag_cli", "player"])
+@pytest.mark.parametrize("tool", ["commands/bag_cli", "data/player"])
 def test_bag_tools_import_no_node_module(tool: str) -> None:
     used = imports(ROOT / "hovercraft_sim" / f"{tool}.py")
     nodes = sorted(m for m in used if m.startswith(("hovercraft_sim.nodes",
@@ -91,7 +91,8 @@ def test_player_module_imports_without_ros() -> None:
     import subprocess
     import sys
 
-    code = ("import sys, hovercraft_sim.player, hovercraft_sim.bag_cli, hovercraft_sim.bag; "
+    code = ("import sys, hovercraft_sim.data.player, hovercraft_sim.commands.bag_cli, "
+            "hovercraft_sim.bag; "
             "print(sorted(m for m in ('rclpy', 'rosidl_parser') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, check=True).stdout.strip()

@@ -25,11 +25,11 @@ from mcap.writer import Writer
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import String
 
-from hovercraft_sim import cli
 from hovercraft_sim.bag import BagError, BagReader, BagWriter, QosSpec, repair
-from hovercraft_sim.bag_cli import csv_name, export_csv
-from hovercraft_sim.player import Player, PlayOptions, parse_remaps
-from hovercraft_sim.replay import replay_autopilot, replay_from_files
+from hovercraft_sim.commands import cli
+from hovercraft_sim.commands.bag_cli import csv_name, export_csv
+from hovercraft_sim.data.player import Player, PlayOptions, parse_remaps
+from hovercraft_sim.data.replay import replay_autopilot, replay_from_files
 
 NS = "/hovercraft"
 START = "0.5,0.35,45"
@@ -453,7 +453,7 @@ def test_remap_needs_absolute_names_on_both_sides(item: str) -> None:
 # --- playing over ROS ----------------------------------------------------------------------
 
 def ros_env(domain: int) -> dict[str, str]:
-    from hovercraft_sim.graph import ros_environment
+    from hovercraft_sim.commands.graph import ros_environment
 
     log_dir = Path(os.environ.get("TMPDIR", "/tmp"))
     return ros_environment(domain, log_dir)
@@ -515,7 +515,7 @@ def test_play_into_subscribers_message_by_message(batch_bag: Path) -> None:
     behind on some topic, and reliable keep-last drops them.)  The pacing itself is tested
     on a fake clock above (test_player_paces_by_log_time); its wall-clock spacing on a real
     graph is a measurement, made by bench/bench_bags.py, not an assertion here."""
-    from hovercraft_sim.graph import reserve_domain
+    from hovercraft_sim.commands.graph import reserve_domain
 
     reader = BagReader(batch_bag)
     # /tf, /tf_static: tf2_msgs is not installable here, so they are not played
@@ -555,7 +555,7 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
     from rosgraph_msgs.msg import Clock
     from visualization_msgs.msg import MarkerArray
 
-    from hovercraft_sim.graph import reserve_domain
+    from hovercraft_sim.commands.graph import reserve_domain
 
     reader = BagReader(batch_bag)
     with reserve_domain(None) as domain, \
@@ -566,7 +566,7 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
         node.create_subscription(Clock, "/clock", lambda m: clocks.append(
             m.clock.sec * S + m.clock.nanosec), 100)
         player = subprocess.Popen(
-            [sys.executable, "-m", "hovercraft_sim.cli", "bag", "play", str(batch_bag),
+            [sys.executable, "-m", "hovercraft_sim.commands.cli", "bag", "play", str(batch_bag),
              "--topics", f"{NS}/imu", f"{NS}/walls", "--remap", f"{NS}/imu:=/replayed/imu",
              "--clock", "50", "--wait-for-subscribers", "30", "--rate", "2"],
             env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -603,7 +603,7 @@ def test_play_waits_for_the_last_messages_to_be_acknowledged(batch_bag: Path, ca
     not acknowledged."""
     import rclpy
 
-    from hovercraft_sim.player import ACK_TIMEOUT, BagPublishers
+    from hovercraft_sim.data.player import ACK_TIMEOUT, BagPublishers
 
     context = rclpy.Context()
     rclpy.init(context=context)

@@ -7,14 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from hovercraft_sim import calibration as cal
-from hovercraft_sim.cli import main
-from hovercraft_sim.config import load_params
+from hovercraft_sim.commands.cli import main
+from hovercraft_sim.data.config import load_params
+from hovercraft_sim.runs import calibration as cal
 
 
 def test_every_unknown_names_a_parameter_and_its_basis() -> None:
     from hovercraft_autopilot.params import flatten
-    from hovercraft_sim.config import NODE_CLASSES
+    from hovercraft_sim.data.config import NODE_CLASSES
 
     for u in cal.UNKNOWNS:
         names = {n for n, _, _ in flatten(NODE_CLASSES[u.node])}

@@ -25,8 +25,8 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from hovercraft_sim.bag import BagReader, BagWriter
 from hovercraft_sim.bag.cdr import canonical
-from hovercraft_sim.flight import fly
-from hovercraft_sim.recording import write_flight_bag
+from hovercraft_sim.data.recording import write_flight_bag
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose, load_world
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY if hasattr(Stores, "ROS2_JAZZY") else Stores.LATEST)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from hovercraft_sim.cli import main
+from hovercraft_sim.commands.cli import main
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -127,7 +127,7 @@ def test_set_is_the_parameter_file_s_value(tmp_path: Path, capsys) -> None:
 def test_every_command_registers_one_way(monkeypatch) -> None:
     """Each module of COMMAND_MODULES registers its commands; a missing one is an error,
     not a command silently left out."""
-    from hovercraft_sim import cli
+    from hovercraft_sim.commands import cli
 
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")

@@ -18,7 +18,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.intersaccadic import INHIBIT_MODES, IntersaccadicParams
 from hovercraft_autopilot.saccade import inhibited, saccade_lock
-from hovercraft_sim.fleet.autopilot import FleetAutopilot
+from hovercraft_sim.sim.fleet.autopilot import FleetAutopilot
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("hovercraft_autopilot", "hovercraft_sim")
@@ -100,7 +100,7 @@ def test_wrap_angle_of_an_array_is_the_wrap_of_each_element_bit_for_bit() -> Non
 
 #: ``% 2 pi`` outside filters.wrap_angle that is not an angle wrap: the classification's set
 #: of wall directions modulo 2 pi, in [0, 2 pi).
-KNOWN_WRAPS = {"hovercraft_sim/classify.py"}
+KNOWN_WRAPS = {"hovercraft_sim/sim/classify.py"}
 
 
 def test_no_other_angle_wrap_in_the_package() -> None:

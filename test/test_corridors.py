@@ -7,9 +7,9 @@ from collections import Counter
 
 import pytest
 
-from hovercraft_sim.batch import run_tasks
-from hovercraft_sim.flight import fly
-from hovercraft_sim.robustness import default_duration, make_worlds_module
+from hovercraft_sim.runs.batch import run_tasks
+from hovercraft_sim.runs.robustness import default_duration, make_worlds_module
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 
 SEEDS = (0, 1, 2, 3, 4)

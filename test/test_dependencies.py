@@ -196,10 +196,10 @@ def all_requirements(kwargs: dict) -> list[str]:
 
 
 def test_the_walk_reaches_lazy_imports_and_modules_named_in_strings(imports) -> None:
-    # hovercraft_sim.plots imports matplotlib inside functions; hovercraft_sim.calibration
+    # hovercraft_sim.data.plots imports matplotlib inside functions; hovercraft_sim.runs.calibration
     # (optuna) is reached only through importlib.import_module in the command line
-    assert "hovercraft_sim.plots" in imports["matplotlib"]
-    assert "hovercraft_sim.calibration" in imports["optuna"]
+    assert "hovercraft_sim.data.plots" in imports["matplotlib"]
+    assert "hovercraft_sim.runs.calibration" in imports["optuna"]
     assert {"rclpy", "mcap", "numpy"} <= set(imports)
 
 
@@ -217,7 +217,7 @@ def test_an_undeclared_import_is_found(setup_kwargs, imports) -> None:
 def test_every_ros_package_imported_is_an_exec_depend(imports) -> None:
     ros = {m for m in imports if any(d.startswith("ros-") for d in distributions(m))}
     assert {"rclpy", "std_msgs", "diagnostic_msgs"} <= ros
-    assert "tf2_msgs" in imports     # hovercraft_sim.tf, where a full install has it
+    assert "tf2_msgs" in imports     # hovercraft_sim.data.tf, where a full install has it
     ros |= ROS_ONLY & set(imports)
     assert sorted(ros - exec_depends()) == []
 

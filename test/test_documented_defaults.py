@@ -13,7 +13,7 @@ import pytest
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.params import flatten
-from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.sim.simulator import SimParams
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,7 +33,8 @@ for _name, _default, _spec in flatten(AutopilotParams):
 #: the modules of the parameter dataclasses
 MODULES = ["hovercraft_autopilot/intersaccadic.py", "hovercraft_autopilot/saccade.py",
            "hovercraft_autopilot/heading_lock.py", "hovercraft_autopilot/thrusters.py",
-           "hovercraft_sim/dynamics.py", "hovercraft_sim/eye.py", "hovercraft_sim/simulator.py"]
+           "hovercraft_sim/sim/dynamics.py", "hovercraft_sim/sim/eye.py",
+           "hovercraft_sim/sim/simulator.py"]
 
 NUMBER = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
 
@@ -86,7 +87,7 @@ def test_the_modules_state_their_defaults(module: str) -> None:
     assert wrong == []
 
 
-@pytest.mark.parametrize("module", ["hovercraft_sim/config.py",
+@pytest.mark.parametrize("module", ["hovercraft_sim/data/config.py",
                                     "hovercraft_autopilot/nodes/param_files.py"])
 def test_the_parameter_file_examples_show_the_defaults(module: str) -> None:
     doc = ast.get_docstring(ast.parse((ROOT / module).read_text()))

@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
-from hovercraft_sim.dynamics import (
+from hovercraft_sim.sim.dynamics import (
     TABLE_II_LIFT,
     TABLE_II_TAU,
     Hovercraft,

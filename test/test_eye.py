@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
-from hovercraft_sim.eye import Eye, EyeParams, Reading, delta_phi, of_band, theoretical_of
+from hovercraft_sim.sim.eye import Eye, EyeParams, Reading, delta_phi, of_band, theoretical_of
 
 DEG = math.pi / 180.0
 AZ = np.asarray(FACET_AZIMUTHS)

@@ -1,7 +1,7 @@
 """The fleet engine against the scalar runner: the same flights, flown as arrays.
 
-Every test flies the same starts and seeds through :func:`hovercraft_sim.flight.fly` (the
-reference) and :func:`hovercraft_sim.fleet.fly_fleet`, and compares outcomes, saccade
+Every test flies the same starts and seeds through :func:`hovercraft_sim.sim.flight.fly` (the
+reference) and :func:`hovercraft_sim.sim.fleet.fly_fleet`, and compares outcomes, saccade
 times and amplitudes exactly and the trajectories within 1e-9 m (they agree bit for bit on
 x86-64; the bound leaves room for a platform whose sine differs by an ulp).
 """
@@ -18,11 +18,11 @@ import pytest
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_sim.batch import fly_classified
-from hovercraft_sim.classify import STUCK_WINDOW
-from hovercraft_sim.fleet import fly_fleet
-from hovercraft_sim.flight import fly
-from hovercraft_sim.simulator import SimParams
+from hovercraft_sim.runs.batch import fly_classified
+from hovercraft_sim.sim.classify import STUCK_WINDOW
+from hovercraft_sim.sim.fleet import fly_fleet
+from hovercraft_sim.sim.flight import fly
+from hovercraft_sim.sim.simulator import SimParams
 from hovercraft_sim.world import GridWorld, StartPose, load_world, rasterize, shipped_worlds
 
 TRAJECTORY_TOL = 1e-9   #: [m, rad, m/s, rad/s] largest difference of any state variable
@@ -176,8 +176,8 @@ def test_starts_and_seeds_must_pair_up(corridor_1m, fig3_start) -> None:
 
 
 def small_map(name: str, n: int = 48, duration: float = 20.0):
-    from hovercraft_sim.batch import WorldSpec
-    from hovercraft_sim.robustness import plan_map
+    from hovercraft_sim.runs.batch import WorldSpec
+    from hovercraft_sim.runs.robustness import plan_map
 
     return plan_map(WorldSpec(source=name), n=n, n_seeds=1, duration=duration)
 
@@ -190,8 +190,8 @@ def runs_of(maps) -> list[list[dict]]:
 def test_a_map_flown_by_the_fleet_is_the_scalar_runners_map() -> None:
     """A small map of the S-turn (25 s flights) on two processes, in two fleet chunks: the
     same kinds, outcomes, end poses and saccades as flight by flight."""
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-    from hovercraft_sim.robustness import fly_maps, map_chunks
+    from hovercraft_sim.runs.robustness import fly_maps, map_chunks
+    from hovercraft_sim.sim.fleet.engine import MIN_FLEET
 
     fleet = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False)
     scalar = fly_maps([small_map("s_turn", duration=25.0)], jobs=2, progress=False,
@@ -208,7 +208,7 @@ def test_a_map_on_a_local_dask_cluster_of_two_workers_is_the_local_map() -> None
     """A LocalCluster of two worker processes, reached by its scheduler's address as a
     remote cluster would be: the map's chunks run there, and the map is the local one."""
     distributed = pytest.importorskip("dask.distributed")
-    from hovercraft_sim.robustness import fly_maps, map_chunks
+    from hovercraft_sim.runs.robustness import fly_maps, map_chunks
 
     local = fly_maps([small_map("s_turn", duration=8.0)], jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -226,7 +226,7 @@ def test_robustness_cli_on_a_local_cluster(tmp_path, capsys) -> None:
     pytest.importorskip("dask.distributed")
     import json
 
-    from hovercraft_sim.cli import main
+    from hovercraft_sim.commands.cli import main
 
     args = ["robustness", "--world", "s_turn", "--n", "4", "--seeds", "1", "--duration", "4",
             "--quiet"]
@@ -239,7 +239,7 @@ def test_robustness_cli_on_a_local_cluster(tmp_path, capsys) -> None:
 
 @pytest.mark.parametrize("value", ["remote", "tcp://", "http://host:8786"])
 def test_a_bad_cluster_is_refused_before_flying(tmp_path, capsys, value: str) -> None:
-    from hovercraft_sim.cli import main
+    from hovercraft_sim.commands.cli import main
 
     out = tmp_path / "out"
     assert main(["robustness", "--world", "s_turn", "--cluster", value, "--out",
@@ -280,8 +280,8 @@ def test_the_reproductions_flights_are_the_scalar_runners() -> None:
     """The reproduction's first 24 S-turn flights of Fig. 6 (with their series, 12 s) as one
     fleet chunk, and a small group flown flight by flight: the same Flight summaries,
     metrics and series as the scalar fly_job."""
-    from hovercraft_sim.fleet.engine import MIN_FLEET
-    from hovercraft_sim.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
+    from hovercraft_sim.runs.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
+    from hovercraft_sim.sim.fleet.engine import MIN_FLEET
 
     jobs = make_jobs([EXP["fig6"]], False, None, None, keep_series=True)
     jobs = [replace(j, duration=12.0) for j in jobs[:MIN_FLEET]]
@@ -304,7 +304,7 @@ def test_the_reproductions_flights_are_the_scalar_runners() -> None:
 def test_world_queries_of_many_poses_are_the_scalar_ones(name: str) -> None:
     """Ray casts, wall distances (inside and far outside the bounds, and of non-finite
     points), hull contacts near the walls and exit crossings of 4,000 random poses."""
-    from hovercraft_sim.fleet.world import fleet_world
+    from hovercraft_sim.sim.fleet.world import fleet_world
 
     world = load_world(name)
     fw = fleet_world(world)
@@ -339,8 +339,8 @@ def test_dynamics_of_many_crafts_are_the_scalar_integrators() -> None:
     """One control period of 500 random crafts (states, saturating commands, lift fans
     across Table II's rows) against Hovercraft.advance, within 1e-12."""
     from hovercraft_autopilot.thrusters import Command
-    from hovercraft_sim.dynamics import Hovercraft, HovercraftParams, State
-    from hovercraft_sim.fleet.dynamics import FleetState, advance
+    from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, State
+    from hovercraft_sim.sim.fleet.dynamics import FleetState, advance
 
     p = HovercraftParams()
     rng = np.random.default_rng(3)

@@ -11,8 +11,8 @@ import pytest
 import yaml
 
 from hovercraft_autopilot.conventions import full_name
-from hovercraft_sim.flight import fly
-from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
+from hovercraft_sim.data.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 
 DEG = math.pi / 180.0

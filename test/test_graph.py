@@ -36,9 +36,7 @@ from sensor_msgs.msg import Imu, Range
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_autopilot.nodes.common import QOS_DEFAULT
 from hovercraft_sim.bag import BagReader
-from hovercraft_sim.config import load_params
-from hovercraft_sim.flight import fly
-from hovercraft_sim.graph import (
+from hovercraft_sim.commands.graph import (
     AUTOPILOT_NODES,
     SIMULATOR_NODE,
     RunPlan,
@@ -49,6 +47,8 @@ from hovercraft_sim.graph import (
     stop_node,
     write_params_file,
 )
+from hovercraft_sim.data.config import load_params
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose, load_world
 
 pytestmark = pytest.mark.ros
@@ -69,7 +69,7 @@ def straight_world(path: Path) -> Path:
 
 
 def graph_command(*args: str) -> list[str]:
-    return [sys.executable, "-m", "hovercraft_sim.graph", *args]
+    return [sys.executable, "-m", "hovercraft_sim.commands.graph", *args]
 
 
 def stamps(messages: list) -> list[int]:
@@ -295,8 +295,8 @@ def test_bad_arguments_exit_2_naming_the_flag(args: list[str], flag: str, tmp_pa
 def test_a_failing_callback_of_a_composed_node_is_a_graph_error() -> None:
     """Composed, a node's callback that raises stops the run with one error naming it, as a
     node process that dies does with the separate processes."""
+    from hovercraft_sim.commands.graph.monitor import FlightMonitor
     from hovercraft_sim.errors import GraphError
-    from hovercraft_sim.graph.monitor import FlightMonitor
 
     with reserve_domain(None) as domain:
         monitor = FlightMonitor(domain, events=True)
@@ -315,8 +315,8 @@ def test_every_node_of_the_graph_can_be_composed() -> None:
     """Each node module the processes start has the class the composed graph makes."""
     from rclpy.node import Node
 
-    from hovercraft_sim.graph import LIVE_NODE, RECORDER_NODE
-    from hovercraft_sim.graph.composed import NODE_CLASSES, node_class
+    from hovercraft_sim.commands.graph import LIVE_NODE, RECORDER_NODE
+    from hovercraft_sim.commands.graph.composed import NODE_CLASSES, node_class
 
     modules = [m for _, m in (*AUTOPILOT_NODES, SIMULATOR_NODE, RECORDER_NODE, LIVE_NODE)]
     assert sorted(modules) == sorted(NODE_CLASSES)

@@ -33,7 +33,7 @@ def test_a_recorded_bag_is_in_simulated_time_throughout(tmp_path: Path) -> None:
         "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
     out = tmp_path / "out"
     proc = subprocess.run(
-        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
          "4.5,0.35,90", "--mode", "lockstep", "--duration", "3", "--isolate", "--out",
          str(out)], capture_output=True, text=True, timeout=240)
     assert proc.returncode in (0, 1), proc.stderr

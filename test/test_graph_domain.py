@@ -18,13 +18,13 @@ import yaml
 from nav_msgs.msg import Odometry
 from ros_harness import ros_harness
 
-from hovercraft_sim.errors import GraphError, UsageError
-from hovercraft_sim.graph.processes import (
+from hovercraft_sim.commands.graph.processes import (
     graph_domain,
     one_graph_in,
     reserve_domain,
     ros_environment,
 )
+from hovercraft_sim.errors import GraphError, UsageError
 
 NS = "/hovercraft"
 
@@ -41,7 +41,7 @@ def straight_world(path: Path) -> Path:
 def graph(tmp_path: Path, env: dict[str, str], *extra: str) -> subprocess.Popen:
     world = straight_world(tmp_path / "straight.yaml")
     return subprocess.Popen(
-        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
          "4.5,0.35,90", "--mode", "lockstep", "--duration", "3", "--no-record", *extra],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 

@@ -26,7 +26,7 @@ from test_graph import straight_world
 
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_sim.bag import BagError, BagReader, repair
-from hovercraft_sim.graph import reserve_domain
+from hovercraft_sim.commands.graph import reserve_domain
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 NS = "/hovercraft"
@@ -76,7 +76,8 @@ def flying(tmp_path: Path, *layout: str) -> Iterator[Run]:
     with reserve_domain(None) as domain, ros_harness(domain) as h:
         odom = h.collect(Odometry, f"{NS}/ground_truth/odom", DEEP)
         proc = subprocess.Popen(
-            [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+            [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world),
+             "--start",
              "4.5,0.35,90", "--duration", "60", "--mode", "lockstep", "--domain-id",
              str(domain), "--out", str(out), *layout],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

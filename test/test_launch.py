@@ -76,7 +76,7 @@ def test_a_launched_start_is_hovercraft_graphs_start() -> None:
     """world:= and start:= give the nodes what hovercraft graph's flags give them."""
     import argparse
 
-    from hovercraft_sim.graph.plan import (
+    from hovercraft_sim.commands.graph.plan import (
         add_arguments,
         launch_parameters,
         node_parameters,
@@ -103,8 +103,8 @@ def test_a_launched_start_is_hovercraft_graphs_start() -> None:
     ("no_such_world", "1,1,0", "no_such_world"),
 ])
 def test_a_bad_launched_start_is_refused_naming_it(world: str, start: str, named: str) -> None:
+    from hovercraft_sim.commands.graph.plan import launch_parameters
     from hovercraft_sim.errors import HovercraftError
-    from hovercraft_sim.graph.plan import launch_parameters
 
     with pytest.raises(HovercraftError, match=re.escape(named)):
         launch_parameters(world, start)

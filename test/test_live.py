@@ -23,9 +23,9 @@ import yaml
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from hovercraft_sim.bag import BagReader
-from hovercraft_sim.flight import fly
-from hovercraft_sim.foxglove_layout import SHIPPED, build_layout, series_paths
-from hovercraft_sim.recording import write_flight_bag
+from hovercraft_sim.data.foxglove_layout import SHIPPED, build_layout, series_paths
+from hovercraft_sim.data.recording import write_flight_bag
+from hovercraft_sim.sim.flight import fly
 
 pytest.importorskip("foxglove")
 websockets_sync = pytest.importorskip("websockets.sync.client")
@@ -102,7 +102,7 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
         "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "hovercraft_sim.graph", "--world", str(world), "--start",
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
          "4.5,0.35,90", "--mode", "realtime", "--duration", "8", "--no-record", "--live",
          "--live-port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     received: dict[str, list[bytes]] = {}
@@ -176,12 +176,13 @@ def test_the_live_view_speaks_foxglove_sdk_v1_only(tmp_path: Path) -> None:
     foxglove-sdk that accepts ``foxglove.websocket.v1`` is noticed (and the README updated)."""
     from websockets.exceptions import InvalidStatus
 
-    from hovercraft_sim.graph import reserve_domain, ros_environment
+    from hovercraft_sim.commands.graph import reserve_domain, ros_environment
 
     port = free_port()
     with reserve_domain(None) as domain:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "hovercraft_sim.live", "--ros-args", "-p", f"port:={port}"],
+            [sys.executable, "-m", "hovercraft_sim.nodes.live_node", "--ros-args", "-p",
+             f"port:={port}"],
             env=ros_environment(domain, tmp_path), stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL)
         try:

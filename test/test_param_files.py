@@ -20,10 +20,10 @@ from hovercraft_autopilot.nodes.common import _check_params_files
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
 from hovercraft_autopilot.nodes.param_files import read_sections
 from hovercraft_autopilot.params import flatten, param
-from hovercraft_sim import cli
-from hovercraft_sim.config import load_params, node_declarations
-from hovercraft_sim.config import read_node_sections as check_file
-from hovercraft_sim.schemas import SCHEMAS
+from hovercraft_sim.commands import cli
+from hovercraft_sim.data.config import load_params, node_declarations
+from hovercraft_sim.data.config import read_node_sections as check_file
+from hovercraft_sim.sim.schemas import SCHEMAS
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -31,10 +31,11 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import String
 
 from hovercraft_autopilot.messages import clock_msg, imu_msg, time_ns
-from hovercraft_sim import cli
 from hovercraft_sim.bag import BagError, BagReader, QosSpec
-from hovercraft_sim.flight import fly
-from hovercraft_sim.graph import reserve_domain, ros_environment
+from hovercraft_sim.commands import cli
+from hovercraft_sim.commands.graph import reserve_domain, ros_environment
+from hovercraft_sim.data.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
+from hovercraft_sim.data.replay import replay_from_files
 from hovercraft_sim.nodes.recorder_node import (
     LogClock,
     compatible,
@@ -42,8 +43,7 @@ from hovercraft_sim.nodes.recorder_node import (
     matched_qos,
     select_topics,
 )
-from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
-from hovercraft_sim.replay import replay_from_files
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose, load_world
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -135,7 +135,8 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 30.0
 
 def graph(domain: int, mode: str, duration: float, *extra: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "hovercraft_sim.graph", "--world", "s_turn", "--start", START,
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", "s_turn", "--start",
+         START,
          "--mode", mode, "--duration", str(duration), "--domain-id", str(domain), *extra],
         capture_output=True, text=True, timeout=300)
 
@@ -232,7 +233,8 @@ def recorded_graph_run(tmp_path: Path, mode: str, duration: float
             recorder(domain, bag, log, "use_sim_time:=true", "graph_topics:=true") as proc:
         wait_started(proc, log)
         run = subprocess.Popen(
-            [sys.executable, "-m", "hovercraft_sim.graph", "--world", "s_turn", "--start", START,
+            [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", "s_turn", "--start",
+             START,
              "--mode", mode, "--duration", str(duration), "--domain-id", str(domain),
              "--no-record", "--params", str(params),
              # This recorder is an outside process at normal priority: with the graph's

@@ -27,10 +27,10 @@ import pytest
 from no_ros import environment
 
 from hovercraft_autopilot.saccade import SaccadeEvent
-from hovercraft_sim import reproduce as rp
-from hovercraft_sim import robustness as rb
-from hovercraft_sim.cli import main
-from hovercraft_sim.flight import FlightLog, FlightResult
+from hovercraft_sim.commands.cli import main
+from hovercraft_sim.runs import reproduce as rp
+from hovercraft_sim.runs import robustness as rb
+from hovercraft_sim.sim.flight import FlightLog, FlightResult
 from hovercraft_sim.world import shipped_worlds, world_from_dict
 
 DEG = math.pi / 180.0
@@ -300,7 +300,8 @@ def quick_run(tmp_path_factory) -> tuple[Path, int, float]:
     out = tmp_path_factory.mktemp("reproduction")
     env = environment(tmp_path_factory.mktemp("no_ros"))
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.cli", "reproduce", "--out",
+    proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.commands.cli", "reproduce",
+                           "--out",
                            str(out), "--quick", "--quiet"], env=env, capture_output=True,
                           text=True, timeout=1200)
     assert "Traceback" not in proc.stderr, proc.stderr

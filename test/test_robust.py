@@ -15,13 +15,13 @@ from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, R15, R30, R45
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams, trigger_signal
-from hovercraft_sim.config import load_params
-from hovercraft_sim.fleet import fly_fleet
-from hovercraft_sim.fleet.autopilot import FleetIntersaccadic, FleetSaccades
-from hovercraft_sim.fleet.autopilot import trigger_signal as fleet_trigger_signal
-from hovercraft_sim.fleet.world import fleet_world
-from hovercraft_sim.flight import fly
-from hovercraft_sim.simulator import Simulator
+from hovercraft_sim.data.config import load_params
+from hovercraft_sim.sim.fleet import fly_fleet
+from hovercraft_sim.sim.fleet.autopilot import FleetIntersaccadic, FleetSaccades
+from hovercraft_sim.sim.fleet.autopilot import trigger_signal as fleet_trigger_signal
+from hovercraft_sim.sim.fleet.world import fleet_world
+from hovercraft_sim.sim.flight import fly
+from hovercraft_sim.sim.simulator import Simulator
 from hovercraft_sim.world import StartPose, VectorWorld, load_world, world_from_dict
 from hovercraft_sim.world.generator import NEW_WORLDS, PAPER_WORLDS
 
@@ -202,8 +202,8 @@ MEASURED: dict[str, tuple[float, int]] = {
 
 
 def robust_map(world: str):
-    from hovercraft_sim.batch import WorldSpec
-    from hovercraft_sim.robustness import fly_map
+    from hovercraft_sim.runs.batch import WorldSpec
+    from hovercraft_sim.runs.robustness import fly_map
     from hovercraft_sim.world.generator import default_duration
 
     return fly_map(WorldSpec(world), n=500, n_seeds=3, heading_span=30.0 * DEG,

@@ -45,7 +45,7 @@ def test_the_blocker_blocks(blocked_env) -> None:
 
 def test_parameter_files_load_without_ros(blocked_env) -> None:
     proc = python(blocked_env, f"""
-        from hovercraft_sim.config import load_params, read_node_sections
+        from hovercraft_sim.data.config import load_params, read_node_sections
         from ros_free_probe import ros_modules
 
         sections = read_node_sections({str(CONFIG)!r})
@@ -62,7 +62,7 @@ def test_batch_fleet_and_dask_worker_fly_without_ros(blocked_env) -> None:
     with the same outcome, none of them importing ROS."""
     proc = python(blocked_env, f"""
         import json
-        from hovercraft_sim.batch import FlightJob, WorldSpec, fly_many
+        from hovercraft_sim.runs.batch import FlightJob, WorldSpec, fly_many
         from ros_free_probe import reduce, ros_modules
 
         job = FlightJob(WorldSpec(source="s_turn"), (0.5, 0.35, 0.785, 1.571), 0, 4.0,
@@ -86,7 +86,8 @@ def test_batch_fleet_and_dask_worker_fly_without_ros(blocked_env) -> None:
 
 def test_hovercraft_run_without_ros(blocked_env) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "hovercraft_sim.cli", "run", "--no-record", "--world", "s_turn",
+        [sys.executable, "-m", "hovercraft_sim.commands.cli", "run", "--no-record", "--world",
+         "s_turn",
          "--start", "0.5,0.35,45", "--duration", "3", "--params", str(CONFIG), "--json"],
         env=blocked_env, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode in (0, 1), proc.stderr

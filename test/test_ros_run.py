@@ -17,7 +17,7 @@ import pytest
 from nav_msgs.msg import Odometry
 from ros_harness import ros_harness
 
-from hovercraft_sim.graph import Child, ros_environment, stop_node
+from hovercraft_sim.commands.graph import Child, ros_environment, stop_node
 
 pytestmark = pytest.mark.ros
 

@@ -27,7 +27,7 @@ pytestmark = pytest.mark.ros
 
 def run_refusal(*argv: str) -> str:
     """The one line ``hovercraft run`` refuses ``argv`` with (exit status 2)."""
-    from hovercraft_sim.cli import main
+    from hovercraft_sim.commands.cli import main
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err):

@@ -20,9 +20,8 @@ from sensor_msgs.msg import Range
 
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_sim.bag import FALLBACK_DEFINITIONS, BagReader
-from hovercraft_sim.flight import fly
-from hovercraft_sim.recording import write_flight_bag
-from hovercraft_sim.tf import (
+from hovercraft_sim.data.recording import write_flight_bag
+from hovercraft_sim.data.tf import (
     TF_TYPE,
     base_link_msg,
     facet_msgs,
@@ -30,6 +29,7 @@ from hovercraft_sim.tf import (
     tf_message_cdr_of_transform,
     tf_message_from_cdr,
 )
+from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)

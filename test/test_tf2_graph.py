@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_sim.graph import reserve_domain, ros_environment
+from hovercraft_sim.commands.graph import reserve_domain, ros_environment
 
 pytestmark = pytest.mark.ros
 SOURCE = Path(__file__).parent / "data" / "tf2_msgs"

@@ -56,7 +56,7 @@ def test_world_modules_import_only_lower_layers(module: str) -> None:
 def test_the_hull_has_the_papers_size_everywhere() -> None:
     """Fig. 1a: 0.36 m x 0.21 m; the dynamics' collision box and the enclosure check's
     half-width are that hull."""
-    from hovercraft_sim.dynamics import HovercraftParams
+    from hovercraft_sim.sim.dynamics import HovercraftParams
     from hovercraft_sim.world.check import HALF_WIDTH
 
     assert (HULL_LENGTH, HULL_WIDTH) == (0.36, 0.21)
@@ -67,7 +67,7 @@ def test_the_hull_has_the_papers_size_everywhere() -> None:
 def test_the_generator_is_the_packaged_module() -> None:
     """Geometry variants and durations use the installed module, not a file of the source
     tree found at run time."""
-    from hovercraft_sim.robustness import make_worlds_module
+    from hovercraft_sim.runs.robustness import make_worlds_module
 
     assert make_worlds_module() is generator
     assert Path(generator.__file__).resolve().parent == PACKAGE_DIR

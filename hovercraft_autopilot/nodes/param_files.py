@@ -12,7 +12,7 @@ Scalars are typed as ROS 2 reads them (rcl_yaml_param_parser), not as YAML 1.1 w
 
 Each section is checked against what its node declares (its parameter schema, plain data
 built from the cores' parameter dataclasses so that a new field is known as soon as it
-exists: :data:`hovercraft_sim.schemas.SCHEMAS`, which the caller passes in, so that this
+exists: :data:`hovercraft_sim.sim.schemas.SCHEMAS`, which the caller passes in, so that this
 module imports neither a node nor the simulator) with
 :func:`~hovercraft_autopilot.params.coerce`, the check the nodes run on their own
 parameters: an integer where a double is declared is taken as the double;

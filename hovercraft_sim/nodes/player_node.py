@@ -2,9 +2,10 @@
 
 The counterpart of ``ros2 bag play`` (rosbag2 is not on PyPI): one publisher per played
 topic, typed from the bag's schema names and offered with the QoS recorded in the channel
-metadata (:func:`hovercraft_sim.player.playback_qos`; latched topics stay latched), CDR
-bytes published as they were recorded, paced by log time (:class:`hovercraft_sim.player.Player`;
-the publishers are :class:`hovercraft_sim.player.BagPublishers`, which ``hovercraft bag
+metadata (:func:`hovercraft_sim.data.player.playback_qos`; latched topics stay latched), CDR
+bytes published as they were recorded, paced by log time
+(:class:`hovercraft_sim.data.player.Player`;
+the publishers are :class:`hovercraft_sim.data.player.BagPublishers`, which ``hovercraft bag
 play`` uses too).  With ``clock`` > 0 it publishes the playback time on ``/clock`` at that
 rate [Hz], so that nodes started with ``use_sim_time:=true`` follow the bag.
 
@@ -25,14 +26,14 @@ from rclpy.node import Node
 
 from hovercraft_autopilot.nodes.common import declare_read_only, run_node
 from hovercraft_sim.bag.reader import BagReader
+from hovercraft_sim.data.player import BagPublishers, PlayOptions, PlayStats, parse_remaps
 from hovercraft_sim.errors import BagError
-from hovercraft_sim.player import BagPublishers, PlayOptions, PlayStats, parse_remaps
-from hovercraft_sim.schemas import player as player_schema
+from hovercraft_sim.sim.schemas import player as player_schema
 
 
 class PlayerNode(Node):
     """A bag's topics published from the node's parameters; :meth:`play` runs the playback
-    (:class:`hovercraft_sim.player.BagPublishers`)."""
+    (:class:`hovercraft_sim.data.player.BagPublishers`)."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("player", **kwargs)

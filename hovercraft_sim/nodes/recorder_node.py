@@ -18,7 +18,7 @@ version 9, ros2msg schemas from the installed definitions, cdr messages, channel
   (depth 0: the graph does not tell publishers' depths, as rosbag2 records it);
 * topics are discovered every ``discovery_period`` (wall time); ``topics`` (names), ``regex``
   and ``exclude`` choose which; with ``graph_topics:=true`` the topics of the hovercraft graph
-  (:data:`hovercraft_sim.recording.TOPICS` in the node's namespace, ``/clock`` global) are
+  (:data:`hovercraft_sim.data.recording.TOPICS` in the node's namespace, ``/clock`` global) are
   subscribed at start, before their publishers exist, so that nothing they publish later is
   missed;
 * a chunk is closed and written after ``chunk_size`` bytes or ``max_chunk_duration`` of log
@@ -59,16 +59,16 @@ from hovercraft_autopilot.nodes.common import (
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter
-from hovercraft_sim.errors import BagError
-from hovercraft_sim.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
-from hovercraft_sim.schemas import RECORDER_SCALARS
-from hovercraft_sim.schemas import recorder as recorder_schema
-from hovercraft_sim.tf import (
+from hovercraft_sim.data.recording import TF_BAG_TOPICS, TOPICS, default_bag_dir
+from hovercraft_sim.data.tf import (
     TF_TOPICS,
     TF_TYPE,
     StaticTransforms,
     tf_message_cdr_of_transform,
 )
+from hovercraft_sim.errors import BagError
+from hovercraft_sim.sim.schemas import RECORDER_SCALARS
+from hovercraft_sim.sim.schemas import recorder as recorder_schema
 
 # --- plain-value helpers (no ROS types) ----------------------------------------------------
 
@@ -377,7 +377,7 @@ class RecorderNode(Node):
 
     def _write_tf(self, tf_topic: str, data: bytes, log_ns: int) -> None:
         """The transform as tf2 has it: one TFMessage on ``/tf`` per transform, and on
-        ``/tf_static`` one with every static transform so far (hovercraft_sim.tf)."""
+        ``/tf_static`` one with every static transform so far (hovercraft_sim.data.tf)."""
         from rclpy.serialization import deserialize_message
 
         if tf_topic not in self.writer.counts:

@@ -1,6 +1,6 @@
 """``simulator`` node: the world, the hovercraft's dynamics (2 kHz) and its sensors.
 
-A thin adapter over :class:`hovercraft_sim.simulator.Simulator`, the batch runner's
+A thin adapter over :class:`hovercraft_sim.sim.simulator.Simulator`, the batch runner's
 simulator.  At each control tick k (stamp t_k = clock_origin + k / control_rate) it
 publishes, in this order: the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
 ``imu`` (gyro), ``compass``, ``ground_truth/odom``, ``ground_truth/transform`` (world ->
@@ -32,7 +32,7 @@ A flight ends when the craft exits, collides, leaves the world or after ``durati
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
 latches ``sim/outcome`` and stops: no more sensor readings, the clock holds.  The walls are
 latched on ``walls`` (MarkerArray) at start, and the 8 static base_link -> facet_*
-transforms on ``facet_transforms`` (:mod:`hovercraft_sim.tf`); where tf2_msgs is
+transforms on ``facet_transforms`` (:mod:`hovercraft_sim.data.tf`); where tf2_msgs is
 importable (a full ROS 2 install) also on ``/tf_static``, and world -> base_link on ``/tf``
 at every tick, for tf2 and RViz.  Run alone, it flies the
 S-turn in realtime with zero thrust: every sensor topic at its rate, like turtlesim.
@@ -95,13 +95,13 @@ from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, Dia
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_sim.data.markers import walls_marker_array
+from hovercraft_sim.data.tf import TfBroadcaster, base_link_msg, facet_msgs
 from hovercraft_sim.errors import WorldError
-from hovercraft_sim.eye import Reading, of_band
-from hovercraft_sim.markers import walls_marker_array
-from hovercraft_sim.schemas import SIMULATOR_RUN
-from hovercraft_sim.schemas import simulator as declarations
-from hovercraft_sim.simulator import SimParams, Simulator, deadline_text
-from hovercraft_sim.tf import TfBroadcaster, base_link_msg, facet_msgs
+from hovercraft_sim.sim.eye import Reading, of_band
+from hovercraft_sim.sim.schemas import SIMULATOR_RUN
+from hovercraft_sim.sim.schemas import simulator as declarations
+from hovercraft_sim.sim.simulator import SimParams, Simulator, deadline_text
 from hovercraft_sim.world.base import StartPose, World
 from hovercraft_sim.world.loading import load_world
 

@@ -1,0 +1,285 @@
+"""The node processes of a ``hovercraft graph`` run: the ROS domain, the environment, and
+each node started as its own OS process in one process group with a parent-death signal
+(:func:`start_node`), stopped in order (:func:`stop_node`)."""
+
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from hovercraft_autopilot.conventions import NAMESPACE
+from hovercraft_sim.errors import GraphError
+
+#: (node name, module), in start order; the simulator starts last and stops first.
+AUTOPILOT_NODES = (
+    ("thrust_arbiter", "hovercraft_autopilot.nodes.thrust_arbiter_node"),
+    ("heading_lock", "hovercraft_autopilot.nodes.heading_lock_node"),
+    ("intersaccadic", "hovercraft_autopilot.nodes.intersaccadic_node"),
+    ("saccade_generator", "hovercraft_autopilot.nodes.saccade_generator_node"),
+)
+SIMULATOR_NODE = ("simulator", "hovercraft_sim.nodes.simulator_node")
+RECORDER_NODE = ("recorder", "hovercraft_sim.nodes.recorder_node")
+LIVE_NODE = ("live_view", "hovercraft_sim.nodes.live_node")
+EXIT_OK, EXIT_FLIGHT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+#: Realtime mode: SCHED_FIFO priority of the control loop's nodes (see docs/benchmarks.md).
+RT_PRIORITY = 10
+_DOMAINS = range(1, 101)
+
+
+
+# --- processes -----------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def reserve_domain(requested: int | None) -> Iterator[int]:
+    """A ROS domain id for this run: ``requested``, or the first one near the process id
+    that no other run on this host holds (a lock file in the temp directory).  The lock
+    files keep hovercraft runs apart only: another ROS system on the host may use the
+    same domain, which is why a graph prefers the user's own ``ROS_DOMAIN_ID``."""
+    if requested is not None:
+        yield requested
+        return
+    first = os.getpid() % len(_DOMAINS)
+    for i in range(len(_DOMAINS)):
+        domain = _DOMAINS[(first + i) % len(_DOMAINS)]
+        lock = Path(tempfile.gettempdir()) / f"hovercraft-ros-domain-{domain}.lock"
+        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+        return
+    raise GraphError(f"no free ROS domain id in {_DOMAINS.start}..{_DOMAINS.stop - 1}")
+
+
+#: The largest ROS_DOMAIN_ID (REP 2000 / the ROS 2 domain id documentation: 0..232 on Linux).
+MAX_DOMAIN_ID = 232
+
+
+def user_domain(environ: dict[str, str] | None = None) -> int | None:
+    """The user's exported ``ROS_DOMAIN_ID``, None when unset or empty (UsageError naming
+    the variable and its value when it is not an integer in 0..232)."""
+    from hovercraft_sim.errors import UsageError
+
+    value = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
+    if not value:
+        return None
+    try:
+        domain = int(value)
+    except ValueError:
+        domain = -1
+    if not 0 <= domain <= MAX_DOMAIN_ID:
+        raise UsageError(f"ROS_DOMAIN_ID: {value!r} is not an integer in 0..{MAX_DOMAIN_ID}")
+    return domain
+
+
+@contextlib.contextmanager
+def one_graph_in(domain: int) -> Iterator[None]:
+    """Held while a graph runs in ``domain`` (a lock file in the temp directory): a second
+    hovercraft graph on this host in the same domain is refused, since the two graphs'
+    ``/hovercraft`` topics would mix (GraphError naming the domain)."""
+    lock = Path(tempfile.gettempdir()) / f"hovercraft-graph-in-domain-{domain}.lock"
+    fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise GraphError(f"ROS domain {domain}: another hovercraft graph on this host runs "
+                         "in it (the two graphs' /hovercraft topics would mix); give "
+                         "--isolate or another --domain-id") from None
+    try:
+        yield
+    finally:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def graph_domain(requested: int | None, isolate: bool,
+                 environ: dict[str, str] | None = None) -> Iterator[tuple[int, str]]:
+    """The ROS domain of a graph run and where it comes from: ``--domain-id``, else the
+    user's ``ROS_DOMAIN_ID`` (unless ``isolate``), else a free one reserved for the run
+    (:func:`reserve_domain`).  Yields (domain id, how it was chosen); a domain given or
+    exported is refused while another hovercraft graph on this host runs in it
+    (:func:`one_graph_in`)."""
+    if requested is not None:
+        with one_graph_in(requested):
+            yield requested, "--domain-id"
+        return
+    exported = None if isolate else user_domain(environ)
+    if exported is not None:
+        with one_graph_in(exported):
+            yield exported, "ROS_DOMAIN_ID"
+        return
+    how = "isolated: --isolate" if isolate else "isolated: ROS_DOMAIN_ID is not set"
+    with reserve_domain(None) as domain:
+        yield domain, how
+
+
+def ros_environment(domain_id: int, log_dir: Path, isolated: bool = True) -> dict[str, str]:
+    """The environment of every process of the graph.  ``isolated``: discovery kept on this
+    host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); otherwise the user's own discovery
+    settings are kept, so that their tools see the graph as they see the rest of their
+    ROS system."""
+    env = dict(os.environ)
+    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in prefixes:
+        prefixes.append(sys.prefix)
+    env.update(ROS_DOMAIN_ID=str(domain_id),
+               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", AMENT_PREFIX_PATH=os.pathsep.join(prefixes),
+               ROS_LOG_DIR=str(log_dir), PYTHONUNBUFFERED="1",
+               FASTDDS_BUILTIN_TRANSPORTS="UDPv4")
+    if isolated:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        env.pop("ROS_LOCALHOST_ONLY", None)
+    elif "ROS_AUTOMATIC_DISCOVERY_RANGE" not in env and env.get("ROS_LOCALHOST_ONLY") != "1":
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SUBNET"     # Jazzy's default, said aloud
+    return env
+
+
+@dataclass
+class Child:
+    """One node's process."""
+
+    name: str
+    process: subprocess.Popen
+    log: IO[bytes]
+    log_path: Path
+    group: int = 0          #: the process group it was started in (its pid if it leads it)
+    policy: str = ""        #: its scheduling policy once started (``SCHED_FIFO 10``)
+
+    def tail(self, lines: int = 5) -> str:
+        """The last lines of its output."""
+        self.log.flush()
+        text = self.log_path.read_text(errors="replace").strip().splitlines()
+        return "\n".join(text[-lines:])
+
+
+_PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
+
+
+def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
+    """What a node's process does between fork and exec: join the process group ``group``
+    (0: lead a new one), on Linux ask for SIGTERM when this process dies (exiting at once
+    if it died already, before the request), and with ``rt_priority`` > 0 try SCHED_FIFO at
+    that priority (every thread it starts inherits it; refused: normal scheduling)."""
+    parent = os.getpid()
+    prctl = None
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            prctl = ctypes.CDLL(None, use_errno=True).prctl
+
+    def setup() -> None:
+        try:
+            os.setpgid(0, group)
+        except OSError:              # the group's leader is gone: lead a group of our own
+            os.setpgid(0, 0)
+        if prctl is not None:
+            prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+            if os.getppid() != parent:
+                os.kill(os.getpid(), signal.SIGTERM)
+        if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+    return setup
+
+
+def _policy(pid: int) -> str:
+    """The scheduling policy of a process, e.g. ``SCHED_FIFO 10`` or ``SCHED_OTHER``."""
+    try:
+        policy = os.sched_getscheduler(pid)
+        priority = os.sched_getparam(pid).sched_priority
+    except (OSError, AttributeError):
+        return "unknown scheduling"
+    name = {getattr(os, n, None): n for n in ("SCHED_OTHER", "SCHED_FIFO", "SCHED_RR",
+                                              "SCHED_BATCH", "SCHED_IDLE")}.get(policy, "?")
+    return f"{name} {priority}" if priority else name
+
+
+def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
+               log_dir: Path, group: int = 0, rt_priority: int = 0) -> Child:
+    """Start one node as ``python -m module`` in the graph's namespace, in the process group
+    ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
+    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted."""
+    log_path = log_dir / f"{name}.log"
+    log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
+    cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
+           "--params-file", str(params_file)]
+    process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                               stdin=subprocess.DEVNULL,
+                               preexec_fn=_child_setup(group, rt_priority))
+    return Child(name, process, log, log_path, group or process.pid, _policy(process.pid))
+
+
+def stop_node(child: Child, grace: float = 5.0) -> int | None:
+    """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+    p = child.process
+    for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+        if p.poll() is not None:
+            break
+        p.send_signal(sig)
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            p.wait(wait)
+    child.log.close()
+    return p.poll()
+
+
+def kill_group(children: list[Child]) -> None:
+    """SIGKILL whatever is left of the nodes' process groups (after :func:`stop_node`)."""
+    for group in {c.group for c in children}:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(group, signal.SIGKILL)
+
+
+# --- stopping ------------------------------------------------------------------------------
+
+class Stopped(BaseException):
+    """SIGINT, SIGTERM or SIGHUP arrived: stop the nodes, close the bag, exit 128 + signum.
+
+    A BaseException, like KeyboardInterrupt, so that no ``except Exception`` swallows it."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+    @property
+    def name(self) -> str:
+        """The signal's name (``SIGTERM``)."""
+        return signal.Signals(self.signum).name
+
+
+#: The stop signal of this run, if any (:class:`~hovercraft_autopilot.nodes.common.
+#: StopRequest`, the nodes' own policy; :func:`hovercraft_sim.commands.graph.run_graph` installs a
+#: fresh one per run): the handler only records it, :meth:`FlightMonitor.spin`, which every
+#: wait of the run calls, raises :class:`Stopped` (through :func:`check_stop`).
+STOP_REQUEST: list[Any] = []
+
+
+def check_stop() -> None:
+    """Raise :class:`Stopped` if a stop signal has arrived."""
+    if STOP_REQUEST and STOP_REQUEST[0].is_set():
+        raise Stopped(STOP_REQUEST[0].signum)
+
+
+def check_alive(children: list[Child], during: str) -> None:
+    for child in children:
+        code = child.process.poll()
+        if code is not None:
+            raise GraphError(f"node {child.name} exited with code {code} {during}:\n"
+                             f"{child.tail()}")

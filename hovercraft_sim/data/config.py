@@ -1,0 +1,143 @@
+"""Parameter files: one YAML, read by the ROS nodes (``--params-file``) and the batch runner.
+
+The file has the standard ROS 2 form, one section per node name (or ``/**`` for all)::
+
+    intersaccadic:
+      ros__parameters:
+        omega_set_fwd: 2.2689      # rad/s
+    simulator:
+      ros__parameters:
+        hovercraft.zeta: 1.11      # kg/s
+
+It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.nodes.param_files`:
+every parameter against what its node declares, its schema in :mod:`hovercraft_sim.sim.schemas`,
+unknown nodes and parameters refused, the same message for the same bad value).  Nothing
+here imports rclpy or a message package: a parameter file loads where ROS is not installed
+(the batch runner, the fleet, a Dask worker).  The batch runner then maps each node's section onto
+the dataclass that node wraps (simulator -> SimParams, intersaccadic -> IntersaccadicParams,
+saccade_generator -> SaccadeParams, heading_lock -> HeadingLockParams), field by field with
+the dotted names of :func:`hovercraft_autopilot.params.flatten`; what a node has beyond its
+dataclass (run mode, topics, timeouts, the thruster constants the autopilot nodes repeat
+from the simulator's) does not change a batch flight.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.heading_lock import HeadingLockParams
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_autopilot.nodes import param_files
+from hovercraft_autopilot.params import Declared, build, flatten
+from hovercraft_autopilot.saccade import SaccadeParams
+from hovercraft_sim.sim.schemas import SCHEMAS
+from hovercraft_sim.sim.simulator import SimParams
+
+NODE_CLASSES: dict[str, type] = {
+    "simulator": SimParams,
+    "intersaccadic": IntersaccadicParams,
+    "saccade_generator": SaccadeParams,
+    "heading_lock": HeadingLockParams,
+}
+
+
+def config_file(name: str) -> Path:
+    """A shipped parameter file (``config/<name>``): the installed share directory's copy if
+    there is one, else the source tree's.  ParameterError if neither exists."""
+    import sys
+
+    for directory in (Path(sys.prefix) / "share" / "saccadic_hovercraft" / "config",
+                      Path(__file__).resolve().parents[2] / "config"):
+        if (directory / name).is_file():
+            return directory / name
+    raise ParameterError(f"config/{name}: no such shipped parameter file")
+
+
+def node_declarations(node: str, values: dict[str, Any] | None = None) -> dict[str, Declared]:
+    """{name: Declared} of every parameter ``node`` declares (its schema) given ``values``."""
+    return param_files.node_declarations(SCHEMAS, node, values)
+
+
+def read_node_sections(path: str | Path) -> dict[str, dict[str, Any]]:
+    """{node name: {param: value}} from a ROS 2 parameter file (``/**`` merged into every
+    node's), every value checked and in its declared type (ParameterError otherwise)."""
+    return param_files.check_file(path, SCHEMAS)
+
+
+#: parameter overrides: (``node.name``, value) pairs, ``simulator.hovercraft.zeta`` -> 0.5
+Overrides = tuple[tuple[str, Any], ...]
+
+
+def parse_override(text: str, flag: str = "--set") -> tuple[str, Any]:
+    """``NODE.NAME=VALUE`` (``simulator.hovercraft.zeta=0.5``) -> (``node.name``, value),
+    the value typed as a parameter file types it (a list as a tuple).  The name and the
+    value are checked with the file's when the parameters are read (:func:`read_params`);
+    UsageError naming ``flag`` for what is not of that form."""
+    from hovercraft_sim.errors import UsageError
+
+    name, eq, value = text.partition("=")
+    node, dot, param = name.strip().partition(".")
+    if not (eq and dot and node and param):
+        raise UsageError(f"{flag}: {text!r} is not NODE.NAME=VALUE "
+                         "(e.g. simulator.hovercraft.zeta=0.5)")
+    try:
+        parsed = param_files.read_value(value)
+    except ParameterError as e:
+        raise UsageError(f"{flag}: {text!r}: {e}") from e
+    return f"{node}.{param}", tuple(parsed) if isinstance(parsed, list) else parsed
+
+
+def _with_overrides(sections: dict[str, dict[str, Any]], overrides: Overrides
+                    ) -> dict[str, dict[str, Any]]:
+    out = {node: dict(values) for node, values in sections.items()}
+    for dotted, value in overrides:
+        node, name = dotted.split(".", 1)
+        out.setdefault(node, {})[name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def load_params(path: str | Path | None, overrides: Overrides = ()
+                ) -> tuple[SimParams, AutopilotParams]:
+    """Simulation and autopilot parameters from a parameter file (defaults if None), with
+    ``overrides`` (see :func:`read_params`)."""
+    return read_params(path, overrides)[1:]
+
+
+def read_params(path: str | Path | None, overrides: Overrides = ()
+                ) -> tuple[dict[str, dict[str, Any]], SimParams, AutopilotParams]:
+    """The checked node sections of a parameter file (:func:`read_node_sections`), with
+    ``overrides`` set over them (checked by the same validator: an unknown node or
+    parameter, a bad value is a ParameterError naming ``--set``), and the parameters built
+    from them (:func:`load_params`); the file read once."""
+    if path is None and not overrides:
+        return {}, SimParams(), AutopilotParams()
+    sections = param_files.read_sections(path) if path is not None else {}
+    if overrides:
+        param_files.check_sections(_with_overrides({}, overrides), "--set", SCHEMAS)
+    source = str(path) if path is not None else "--set"
+    sections = param_files.check_sections(_with_overrides(sections, overrides), source,
+                                          SCHEMAS)
+    return (sections, *params_from_sections(sections, source))
+
+
+def params_from_sections(sections: dict[str, dict[str, Any]], source: str
+                         ) -> tuple[SimParams, AutopilotParams]:
+    """Each node's dataclass built from its checked section (see the module docstring);
+    ParameterError naming ``source`` and the node for a bad combination."""
+    built: dict[str, Any] = {}
+    for node, cls in NODE_CLASSES.items():
+        fields = {name for name, _, _ in flatten(cls)}
+        values = {k: v for k, v in sections.get(node, {}).items() if k in fields}
+        try:
+            built[node] = build(cls, values, f"{source}: {node}")
+        except ParameterError as e:
+            if source in str(e):
+                raise
+            raise ParameterError(f"{source}: {node}: {e}") from e    # name the file
+    sim = built["simulator"]
+    ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
+                         heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters)
+    return sim, ap

@@ -1,0 +1,179 @@
+"""The simulated hovercraft in its world: dynamics, eye, gyro and compass on a fixed schedule.
+
+Time is counted in control ticks k of ``control_period`` (``control_rate`` default 100 Hz:
+10 ms).  At each tick the simulator offers a :class:`SensorFrame` (gyro, compass, and the
+8 LMS readings when the eye refreshes), then integrates the dynamics over the period at
+2 kHz with the command held (:meth:`Simulator.step`).  The eye refreshes at 12 Hz on this
+grid: at tick k when floor(k f_eye / f_ctrl) advances (ticks 0, 9, 17, 25, 34, ...:
+exactly 12 refreshes per second, each within one control period of its ideal time).
+Stamps are integer nanoseconds ``clock_origin + k * control_period``; the origin defaults
+to 1 s because ROS reads a zero stamp as "unset".
+
+This class is shared by the batch runner and the ``simulator`` ROS node.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.params import param, validate
+from hovercraft_autopilot.thrusters import ZERO, Command
+from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
+from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, State
+from hovercraft_sim.sim.eye import Eye, EyeParams, theoretical_of
+
+AZIMUTHS = np.asarray(FACET_AZIMUTHS)
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Simulation schedule and sensor models."""
+
+    control_rate: float = param(100.0, "control (and gyro/compass) rate", "Hz", 1.0, 2000.0)
+    clock_origin: float = param(1.0, "simulated time of tick 0", "s", 0.0, 1e6)
+    gyro_noise: float = param(0.0, "std of white noise on the gyro (not in the paper)",
+                              "rad/s", 0.0, 10.0)
+    compass_noise: float = param(0.0, "std of white noise on the compass (not in the paper)",
+                                 "rad", 0.0, 1.0)
+    hovercraft: HovercraftParams = field(default_factory=HovercraftParams)
+    eye: EyeParams = field(default_factory=EyeParams)
+
+    def __post_init__(self) -> None:
+        validate(self)
+        steps = 1.0 / (self.control_rate * self.hovercraft.dt)
+        if abs(steps - round(steps)) > 1e-9:
+            raise ParameterError(f"SimParams.control_rate: {self.control_rate!r} Hz is not a "
+                                 f"divisor of the {1.0 / self.hovercraft.dt:g} Hz dynamics")
+        if self.eye.refresh_rate > self.control_rate:
+            raise ParameterError(f"EyeParams.refresh_rate: {self.eye.refresh_rate!r} Hz exceeds "
+                                 f"the control rate {self.control_rate!r} Hz")
+
+    @property
+    def period_ns(self) -> int:
+        """Control period [ns]."""
+        return round(NS_PER_S / self.control_rate)
+
+    @property
+    def steps_per_period(self) -> int:
+        """Dynamics steps per control period."""
+        return round(1.0 / (self.control_rate * self.hovercraft.dt))
+
+
+@dataclass
+class SensorFrame:
+    """Everything sensed (and, for recording only, true) at one tick."""
+
+    k: int
+    stamp_ns: int
+    t: float                       #: ns_to_seconds(stamp_ns)
+    yaw_rate: float                #: gyro [rad/s]
+    heading: float                 #: compass [rad], REP 103
+    of: np.ndarray | None          #: 8 LMS readings [rad/s] when the eye refreshed (float32 values)
+    of_status: np.ndarray | None
+    true_of: np.ndarray | None     #: Eq. 2 signed flows [rad/s] (ground truth)
+    distances: np.ndarray | None   #: D_phi [m] (ground truth)
+    state: State                   #: ground truth (a copy)
+
+
+class Simulator:
+    """World + hovercraft + eye + gyro + compass."""
+
+    def __init__(self, world, start, params: SimParams | None = None, seed: int = 0) -> None:
+        """``world``: a loaded world; ``start``: a StartPose (x, y, psi [m, m, rad]);
+        ``seed``: fixes the eye's and the sensors' noise."""
+        self.params = params or SimParams()
+        self.world = world
+        self.start = start
+        p = self.params
+        seeds = np.random.SeedSequence(seed).spawn(2)
+        self.eye = Eye(p.eye, seed=seeds[0])
+        self._rng = np.random.Generator(np.random.PCG64(seeds[1]))
+        self.craft = Hovercraft(p.hovercraft, State(start.x, start.y, start.psi))
+        self.k = 0
+        self.origin_ns = round(p.clock_origin * NS_PER_S)
+        ratio = Fraction(p.eye.refresh_rate).limit_denominator(10_000) / \
+            Fraction(p.control_rate).limit_denominator(10_000)
+        self._eye_ratio = ratio
+        self.outcome: str | None = None       #: None while flying, else "exited"/"collided"/...
+        self.min_wall_distance = world.wall_distance(start.x, start.y)
+        self.command = ZERO
+        self.lift_fan = p.hovercraft.thrusters.lift_fan_nominal
+
+    def stamp_ns(self, k: int | None = None) -> int:
+        """Stamp [ns] of tick ``k`` (default: the current tick)."""
+        return self.origin_ns + (self.k if k is None else k) * self.params.period_ns
+
+    def eye_refreshes(self, k: int) -> bool:
+        """Whether the eye delivers new readings at tick ``k``."""
+        if k == 0:
+            return True
+        r = self._eye_ratio
+        return math.floor(k * r) != math.floor((k - 1) * r)
+
+    def sense(self) -> SensorFrame:
+        """The sensor readings of the current tick."""
+        p = self.params
+        s = self.craft.state
+        yaw_rate = s.r
+        heading = s.psi
+        if p.gyro_noise > 0.0:
+            yaw_rate += p.gyro_noise * self._rng.standard_normal()
+        if p.compass_noise > 0.0:
+            heading = wrap_angle(heading + p.compass_noise * self._rng.standard_normal())
+        of = status = true_of = dist = None
+        if self.eye_refreshes(self.k):
+            dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
+            true_of = theoretical_of(dist, s.v_f, s.v_s, s.r, AZIMUTHS)
+            seen = self.world.seen(s.x, s.y, s.psi + AZIMUTHS, dist, p.eye.max_range)
+            if seen is not None:   # a textureless wall first along a ray: no flow to read
+                true_of = np.where(seen, true_of, 0.0)
+            of, status = self.eye.measure(true_of)
+            # The readings travel as sensor_msgs/Range, whose fields are float32: round them
+            # here, so that the batch runner uses exactly what a node receives.
+            of = of.astype(np.float32).astype(np.float64)
+        stamp = self.stamp_ns()
+        return SensorFrame(self.k, stamp, ns_to_seconds(stamp), yaw_rate, heading, of, status,
+                           true_of, dist, s.copy())
+
+    def step(self, command: Command, lift_fan: float) -> str | None:
+        """Integrate one control period with ``command`` [N, N m] held; returns the outcome
+        once the flight has ended (exited, collided, left_world).  A non-finite command or
+        lift fan signal is replaced by zero thrust / the nominal lift (never integrated)."""
+        p = self.params
+        if not command.is_finite():
+            command = ZERO
+        if not math.isfinite(lift_fan):
+            lift_fan = p.hovercraft.thrusters.lift_fan_nominal
+        self.command = command
+        self.lift_fan = lift_fan
+        s = self.craft.state
+        x0, y0 = s.x, s.y
+        s = self.craft.advance(command, lift_fan, p.steps_per_period)
+        self.k += 1
+        w = self.world
+        d = w.wall_distance(s.x, s.y)
+        if d < self.min_wall_distance:
+            self.min_wall_distance = d
+        if self.outcome is None:
+            if w.hull_collides(s.x, s.y, s.psi, p.hovercraft.length, p.hovercraft.width):
+                self.outcome = "collided"
+            elif w.crossed_exit(x0, y0, s.x, s.y):
+                self.outcome = "exited"
+            elif not w.in_bounds(s.x, s.y):
+                self.outcome = "left_world"
+        return self.outcome
+
+
+def deadline_text(missed: int, periods: int) -> str:
+    """The realtime deadline line of the simulator's log: ``missed`` of ``periods`` control
+    periods stepped without their own command."""
+    share = 100.0 * missed / periods if periods else 0.0
+    return (f"realtime: {missed} of {periods} control periods missed their deadline "
+            f"({share:.2f} %: stepped without their own command)")
