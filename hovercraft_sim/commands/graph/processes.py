@@ -40,6 +40,23 @@ _DOMAINS = range(1, 101)
 
 # --- processes -----------------------------------------------------------------------------
 
+def _try_lock(name: str) -> int | None:
+    """An exclusive lock on the file ``name`` of the temp directory, taken without waiting:
+    its file descriptor, None when another process holds it."""
+    fd = os.open(Path(tempfile.gettempdir()) / name, os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        return None
+    return fd
+
+
+def _release(fd: int) -> None:
+    fcntl.flock(fd, fcntl.LOCK_UN)
+    os.close(fd)
+
+
 @contextlib.contextmanager
 def reserve_domain(requested: int | None) -> Iterator[int]:
     """A ROS domain id for this run: ``requested``, or the first one near the process id
@@ -52,18 +69,13 @@ def reserve_domain(requested: int | None) -> Iterator[int]:
     first = os.getpid() % len(_DOMAINS)
     for i in range(len(_DOMAINS)):
         domain = _DOMAINS[(first + i) % len(_DOMAINS)]
-        lock = Path(tempfile.gettempdir()) / f"hovercraft-ros-domain-{domain}.lock"
-        fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
+        fd = _try_lock(f"hovercraft-ros-domain-{domain}.lock")
+        if fd is None:
             continue
         try:
             yield domain
         finally:
-            fcntl.flock(fd, fcntl.LOCK_UN)
-            os.close(fd)
+            _release(fd)
         return
     raise GraphError(f"no free ROS domain id in {_DOMAINS.start}..{_DOMAINS.stop - 1}")
 
@@ -94,20 +106,15 @@ def one_graph_in(domain: int) -> Iterator[None]:
     """Held while a graph runs in ``domain`` (a lock file in the temp directory): a second
     hovercraft graph on this host in the same domain is refused, since the two graphs'
     ``/hovercraft`` topics would mix (GraphError naming the domain)."""
-    lock = Path(tempfile.gettempdir()) / f"hovercraft-graph-in-domain-{domain}.lock"
-    fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o666)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(fd)
+    fd = _try_lock(f"hovercraft-graph-in-domain-{domain}.lock")
+    if fd is None:
         raise GraphError(f"ROS domain {domain}: another hovercraft graph on this host runs "
                          "in it (the two graphs' /hovercraft topics would mix); give "
-                         "--isolate or another --domain-id") from None
+                         "--isolate or another --domain-id")
     try:
         yield
     finally:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        os.close(fd)
+        _release(fd)
 
 
 @contextlib.contextmanager
