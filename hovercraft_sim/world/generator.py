@@ -412,6 +412,18 @@ def _pts(points: Any) -> list[list[float]]:
     return [[_r(x), _r(y)] for x, y in np.asarray(points, dtype=float)]
 
 
+def _entrance_set(p: dict, x_axis: float) -> dict:
+    """The start set ``entrance`` of a corridor of our own: ``p``'s offsets from the axis
+    ``x_axis`` [m] across the entrance at ``start_y``, each with every ``psi0_deg``."""
+    poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
+             for dx in p["start_offsets"] for psi in p["psi0_deg"]]
+    return {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
+                                        f"{p['start_y']:g} m, psi0 = "
+                                        f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
+                                        f"set-point {p['psi_set_deg']:g} deg",
+                         "poses": poses}}
+
+
 def _pose(x: float, y: float, psi_deg: float, psi_set_deg: float) -> dict[str, float]:
     return {"x": _r(x), "y": _r(y), "psi_deg": _r(psi_deg), "psi_set_deg": _r(psi_set_deg)}
 
@@ -540,13 +552,7 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
                            f"wall for y = {l0:g} ... {l1:g} m: the eye reads no optic flow "
                            "there (Roubieu et al. 2014 tested such a stretch; not in the "
                            "paper).")
-        poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
-                 for dx in p["start_offsets"] for psi in p["psi0_deg"]]
-        sets = {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
-                                            f"{p['start_y']:g} m, psi0 = "
-                                            f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
-                                            f"set-point {p['psi_set_deg']:g} deg",
-                             "poses": poses}}
+        sets = _entrance_set(p, x_axis)
         check_walls(walls)
         wall_items = [{"points": _pts(wl), "closed": False} for wl in walls]
         if textured is not None:
@@ -585,13 +591,7 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
             description = (f"{p['width']:g} m wide corridor with turns of "
                            f"{', '.join(f'{t:+g}' for t in turns)} deg (+: left), not in the "
                            "paper.")
-        poses = [_pose(x_axis + dx, p["start_y"], psi, p["psi_set_deg"])
-                 for dx in p["start_offsets"] for psi in p["psi0_deg"]]
-        sets = {"entrance": {"description": f"{len(poses)} starts across the entrance, y0 = "
-                                            f"{p['start_y']:g} m, psi0 = "
-                                            f"{', '.join(f'{a:g}' for a in p['psi0_deg'])} deg, "
-                                            f"set-point {p['psi_set_deg']:g} deg",
-                             "poses": poses}}
+        sets = _entrance_set(p, x_axis)
         axis = 90.0
         check_walls(walls)
         return {
