@@ -12,10 +12,10 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from mcap.reader import make_reader
 from rclpy.serialization import deserialize_message
+from test_graph import straight_world
 from visualization_msgs.msg import MarkerArray
 
 from hovercraft_autopilot.messages import time_ns
@@ -25,12 +25,7 @@ SECOND = 1_000_000_000
 
 
 def test_a_recorded_bag_is_in_simulated_time_throughout(tmp_path: Path) -> None:
-    world = tmp_path / "straight.yaml"
-    world.write_text(yaml.safe_dump({
-        "name": "straight_1", "description": "straight corridor for tests",
-        "bounds": [0.0, -1.0, 10.0, 41.0],
-        "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
-        "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
+    world = straight_world(tmp_path / "straight.yaml")
     out = tmp_path / "out"
     proc = subprocess.run(
         [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",

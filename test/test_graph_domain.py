@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 
 import pytest
-import yaml
 from nav_msgs.msg import Odometry
 from ros_harness import ros_harness
+from test_graph import straight_world
 
 from hovercraft_sim.commands.graph.processes import (
     graph_domain,
@@ -27,15 +27,6 @@ from hovercraft_sim.commands.graph.processes import (
 from hovercraft_sim.errors import GraphError, UsageError
 
 NS = "/hovercraft"
-
-
-def straight_world(path: Path) -> Path:
-    path.write_text(yaml.safe_dump({
-        "name": "straight_1", "description": "straight corridor for tests",
-        "bounds": [0.0, -1.0, 10.0, 41.0],
-        "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
-        "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
-    return path
 
 
 def graph(tmp_path: Path, env: dict[str, str], *extra: str) -> subprocess.Popen:

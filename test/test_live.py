@@ -19,8 +19,8 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from test_graph import straight_world
 
 from hovercraft_sim.bag import BagReader
 from hovercraft_sim.data.foxglove_layout import SHIPPED, build_layout, series_paths
@@ -94,12 +94,7 @@ def connect(port: int, deadline: float):
 @pytest.mark.ros
 @pytest.mark.slow
 def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
-    world = tmp_path / "straight.yaml"
-    world.write_text(yaml.safe_dump({
-        "name": "straight_1", "description": "straight corridor for tests",
-        "bounds": [0.0, -1.0, 10.0, 41.0],
-        "walls": [{"points": [[4.0, 40.0], [4.0, 0.0], [5.0, 0.0], [5.0, 40.0]]}],
-        "exits": [[[4.0, 39.5], [5.0, 39.5]]], "corridor_axis_deg": 90.0}))
+    world = straight_world(tmp_path / "straight.yaml")
     port = free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
