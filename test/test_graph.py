@@ -156,10 +156,14 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
                           "--mode", "lockstep", "--domain-id", str(domain), "--out", str(out)),
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
-            assert h.spin_until(lambda: clock and time_ns(clock[-1].clock) >= 3 * 10**9,
-                                timeout=60.0), "the flight did not start"
+            # The probe's own subscriptions may match after the graph's (discovery on a loaded
+            # machine): wait until it has seen the heading lock and thrust, not just the clock.
+            assert h.spin_until(lambda: clock and time_ns(clock[-1].clock) >= 3 * 10**9
+                                and hl and any(wrench(m) != (0.0, 0.0, 0.0) for m in cmds),
+                                timeout=60.0), "no flight, or the probe saw no thrust"
             pids = json.loads((out / "pids.json").read_text())
             os.kill(pids["heading_lock"], signal.SIGKILL)
+            killed_at = time_ns(clock[-1].clock) / 1e9      # [s] simulated time at the kill
             h.spin_until(lambda: proc.poll() is not None, timeout=120.0)
             stdout, stderr = proc.communicate(timeout=30)
         finally:
@@ -180,7 +184,8 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
     assert "outcome: timed_out after 8.00 s" in stdout
     # one watchdog trip per tick without heading_lock: its summary line says so
     trips = int(re.search(r"watchdog trips: (\d+)", stdout).group(1))
-    assert trips >= (8.0 - 3.5) * 100 * 0.9, stdout
+    assert killed_at < 7.0, "the probe matched too late to test the rest of the flight"
+    assert trips >= (8.0 - killed_at - 0.5) * 100 * 0.9, stdout
 
 
 @pytest.mark.slow
