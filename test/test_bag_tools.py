@@ -28,6 +28,7 @@ from std_msgs.msg import String
 from hovercraft_sim.bag import BagError, BagReader, BagWriter, QosSpec, repair
 from hovercraft_sim.commands import cli
 from hovercraft_sim.commands.bag_cli import csv_name, export_csv
+from hovercraft_sim.data.config import load_params
 from hovercraft_sim.data.player import Player, PlayOptions, parse_remaps
 from hovercraft_sim.data.replay import replay_autopilot, replay_from_files
 
@@ -123,6 +124,22 @@ def test_replay_cli_reports_zero_difference(batch_bag: Path,
     assert {t["topic"]: t["max_abs_diff"] for t in doc["topics"]} == {
         f"{NS}/{t}": 0.0 for t in ("heading_setpoint", "saccade/active", "heading_lock/cmd",
                                    "intersaccadic/cmd", "cmd_wrench", "lift_fan")}
+
+
+def test_replay_takes_the_eye_rate_from_the_parameter_file(tmp_path: Path) -> None:
+    # An eye refreshing at 4 Hz: the arbiter's intersaccadic timeout is 2.5 periods of it
+    # (0.625 s; 0.208 s at 12 Hz, shorter than the 0.25 s between two sets), and the
+    # regulators' first step one period, so the replay must use the file's rate.
+    params = tmp_path / "eye4.yaml"
+    params.write_text("simulator:\n  ros__parameters:\n    eye:\n      refresh_rate: 4.0\n")
+    bag = run_batch(tmp_path / "out", "--params", str(params))
+    assert BagReader(bag).topics[f"{NS}/eye/left_15"].count == 20      # 5 s at 4 Hz
+    report = replay_from_files(bag, params)
+    assert not report.diverged()
+    assert all(d.max_abs_diff == 0.0 and d.note == "" for d in report.topics), report.topics
+    # the same bag replayed with the default eye's 12 Hz period differs: the check can fail
+    wrong = replay_autopilot(bag, load_params(params)[1], tolerance=0.0)
+    assert wrong.diverged()
 
 
 def test_replay_reports_the_divergence_of_another_setpoint(

@@ -63,7 +63,7 @@ from hovercraft_autopilot.conventions import (
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import read_imu, read_range, read_yaw, time_ns
 from hovercraft_autopilot.thrusters import to_command
-from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
+from hovercraft_autopilot.timing import NS_PER_S, eye_period, ns_to_seconds
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.errors import BagError
 
@@ -275,7 +275,8 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
 def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
                      control_period: float = 0.01, namespace: str = NAMESPACE,
                      tolerance: float = DEFAULT_TOLERANCE,
-                     initial_setpoint: float | None = None) -> ReplayReport:
+                     initial_setpoint: float | None = None,
+                     of_period: float = eye_period()) -> ReplayReport:
     """Feed a bag's sensor readings into the autopilot and compare its outputs.
 
     Args:
@@ -286,12 +287,16 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         tolerance: largest accepted absolute difference of any field [N, N m, rad, -].
         initial_setpoint: heading set-point before the first saccade [rad]; default: the
             first recorded ``heading_setpoint``.
+        of_period: the recording eye's refresh period [s] (the regulators' first step and
+            the arbiter's intersaccadic timeout), 1 / the simulator's ``eye.refresh_rate``.
 
     Raises:
         BagError: unreadable bag, missing sensor topics, no tick, no set-point.
     """
     if not (math.isfinite(tolerance) and tolerance >= 0.0):
         raise BagError(f"tolerance must be a finite number >= 0, got {tolerance!r}")
+    if not (math.isfinite(of_period) and of_period > 0.0):
+        raise BagError(f"of_period must be a finite number > 0 s, got {of_period!r}")
     reader = BagReader(bag)
     report = ReplayReport(Path(bag), tolerance)
     rec = _read(reader, namespace, report)
@@ -328,7 +333,8 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         of_at[ticks[i]] = (stamp, tuple(v for v in row if v is not None))
         report.of_sets += 1
 
-    pilot = Autopilot(initial_setpoint, params, control_period, t0=ns_to_seconds(ticks[0]))
+    pilot = Autopilot(initial_setpoint, params, control_period, t0=ns_to_seconds(ticks[0]),
+                      of_period=of_period)
     thrusters = pilot.params.thrusters
     replayed: dict[str, dict[int, tuple[float, ...]]] = {t: {} for t, _ in OUTPUTS}
     for stamp in ticks:
@@ -396,9 +402,10 @@ def _compare(diff: TopicDiff, recorded: list[tuple[int, tuple[float, ...]]],
 def replay_from_files(bag: str | Path, params_file: str | Path | None = None,
                       **kwargs: Any) -> ReplayReport:
     """:func:`replay_autopilot` with the parameters (and control period) of a parameter
-    file as ``hovercraft run --params`` reads it."""
+    file as ``hovercraft run --params`` reads it (the eye's refresh period included)."""
     from hovercraft_sim.data.config import load_params
 
     sim, autopilot = load_params(params_file)
-    return replay_autopilot(bag, autopilot, 1.0 / sim.control_rate, **kwargs)
+    return replay_autopilot(bag, autopilot, 1.0 / sim.control_rate,
+                            of_period=eye_period(sim.eye.refresh_rate), **kwargs)
 
