@@ -6,7 +6,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hovercraft_sim.commands.args import check_out_dir, positive_int
+from hovercraft_sim.commands.args import (
+    add_set_argument,
+    check_out_dir,
+    parse_overrides,
+    positive_int,
+)
 from hovercraft_sim.runs.batch import check_cluster, load_job_params
 from hovercraft_sim.runs.reproduce import reproduce
 from hovercraft_sim.runs.reproduce.experiments import QUICK_MAP_N
@@ -22,8 +27,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         positive_int("--jobs", args.jobs)
     if args.map_n is not None:
         positive_int("--map-n", args.map_n)
-    if args.params is not None:
-        load_job_params(args.params)
+    set_params = parse_overrides(args.set)
+    if args.params is not None or set_params:
+        load_job_params(args.params, set_params)      # validate before flying
 
     check_cluster(args.cluster)
     progress = not args.quiet
@@ -35,7 +41,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     report = reproduce(out, quick=args.quick, params_file=args.params, jobs=args.jobs,
                        progress=progress, maps=not args.no_maps,
                        sensitivity=not args.no_sensitivity, map_n=args.map_n, log=say,
-                       cluster=args.cluster)
+                       cluster=args.cluster, set_params=set_params)
     s = report["summary"]
     print(f"{s['within']} of {s['judged']} numbers of section 4 within tolerance "
           f"({report['n_flights']} flights, {report['elapsed_s']:.0f} s)")
@@ -55,6 +61,7 @@ def register(subparsers) -> None:
                    "reproduction/)")
     p.add_argument("--quick", action="store_true", help="reduced start sets and maps (tests)")
     p.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_set_argument(p)
     p.add_argument("--jobs", type=int, default=None, help="parallel flights (default: cores)")
     p.add_argument("--map-n", type=int, default=None,
                    help="least flights per robustness map "

@@ -94,13 +94,16 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
                     variants: Sequence[Variant] = VARIANTS,
                     log: Callable[[str], None] | None = None,
                     timing: dict[str, float] | None = None,
-                    cluster: str | None = None) -> Reproduction:
+                    cluster: str | None = None,
+                    set_params: tuple[tuple[str, Any], ...] = ()) -> Reproduction:
     """Fly the nominal experiments (with series, for the figures) and, if ``sensitivity``,
-    every variant; compute the table.  Wall times [s] of the phases go into ``timing``."""
+    every variant; compute the table.  ``set_params``: (``node.name``, value) overrides
+    over ``params_file`` (``--set``).  Wall times [s] of the phases go into ``timing``."""
     say = log or (lambda _m: None)
     timing = {} if timing is None else timing
     t0 = time.perf_counter()
-    jobs_nominal = make_jobs(experiments, quick, None, params_file, keep_series=True)
+    jobs_nominal = make_jobs(experiments, quick, None, params_file, keep_series=True,
+                             set_params=set_params)
     say(f"section 4: {len(jobs_nominal)} flights")
     nominal = fly_jobs(jobs_nominal, jobs=jobs, cluster=cluster, desc="section 4",
                        progress=progress)
@@ -114,7 +117,8 @@ def run_experiments(*, quick: bool = False, params_file: str | None = None,
         vjobs: list[tuple[str, ExperimentJob]] = []
         for v in variants:
             exps = [e for e in v.experiments() if e in experiments]
-            vjobs += [(v.key, j) for j in make_jobs(exps, quick, v, params_file, False)]
+            vjobs += [(v.key, j) for j in make_jobs(exps, quick, v, params_file, False,
+                                                    set_params)]
         say(f"sensitivity: {len(vjobs)} flights over {len(variants)} variants")
         flown = fly_jobs([j for _, j in vjobs], jobs=jobs, cluster=cluster,
                          desc="sensitivity", progress=progress)
@@ -141,8 +145,11 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
               jobs: int | None = None, progress: bool = True, maps: bool = True,
               sensitivity: bool = True, map_n: int | None = None,
               log: Callable[[str], None] | None = None,
-              cluster: str | None = None) -> dict[str, Any]:
-    """Fly everything, draw every figure, write the report; returns the report (JSON dict)."""
+              cluster: str | None = None,
+              set_params: tuple[tuple[str, Any], ...] = ()) -> dict[str, Any]:
+    """Fly everything, draw every figure, write the report; returns the report (JSON dict).
+    ``set_params``: (``node.name``, value) overrides over ``params_file`` (``--set``), for
+    every flight that flies the run's parameters."""
     import datetime
     import os
 
@@ -153,7 +160,8 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
     timing: dict[str, float] = {}
     out.mkdir(parents=True, exist_ok=True)
     rep = run_experiments(quick=quick, params_file=params_file, jobs=jobs, progress=progress,
-                          sensitivity=sensitivity, log=say, timing=timing, cluster=cluster)
+                          sensitivity=sensitivity, log=say, timing=timing, cluster=cluster,
+                          set_params=set_params)
     say("figures")
     t1 = time.perf_counter()
     figures = draw_figures(out, rep.groups, quick)
@@ -165,7 +173,8 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
         seeds = 1 if quick else 3
         names = shipped_worlds()
         plans = [plan_map(WorldSpec(source=name), n=n, n_seeds=seeds,
-                          duration=default_duration(name), params_file=params_file)
+                          duration=default_duration(name), params_file=params_file,
+                          set_params=set_params)
                  for name in names]
         say(f"robustness maps: {sum(len(j) for _, j in plans)} flights over {len(names)} "
             "worlds")
@@ -177,13 +186,14 @@ def reproduce(out: Path, *, quick: bool = False, params_file: str | None = None,
             robustness[name] = {"n_runs": len(m.runs), "success_rate": m.success_rate,
                                 "totals": m.totals(), "json": js.name, "png": png.name}
         timing["robustness_s"] = round(time.perf_counter() - t1, 1)
-    sim, _ = load_job_params(params_file)
+    sim, _ = load_job_params(params_file, set_params)
     judged = [r for r in rep.rows if r["within"] is not None]
     report = {
         "paper": "Serres J R, Ruffier F (2015) J. Bionic Eng. 12(1):47-60, section 4",
         "quick": quick, "commit": git_commit(),
         "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "params_file": params_file, "zeta": sim.hovercraft.zeta,
+        "params_file": params_file, "set": {k: v for k, v in set_params},
+        "zeta": sim.hovercraft.zeta,
         "workers": jobs or os.cpu_count() or 1,
         "summary": {"judged": len(judged), "within": sum(bool(r["within"]) for r in judged),
                     "outside": [r["key"] for r in judged if not r["within"]]},

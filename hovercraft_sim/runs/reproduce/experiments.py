@@ -342,14 +342,16 @@ class Variant:
 
         return str(config_file(self.params))
 
-    def set_params(self, params_file: str | None) -> tuple[tuple[str, Any], ...]:
-        """The overrides this variant flies over ``params_file``: each scaled parameter at
-        its factor times the file's value (checked as the file is)."""
+    def set_params(self, params_file: str | None,
+                   base: tuple[tuple[str, Any], ...] = ()) -> tuple[tuple[str, Any], ...]:
+        """The overrides this variant flies over ``params_file`` and the run's overrides
+        ``base``: each scaled parameter at its factor times the value they give (checked as
+        the file is)."""
         if not self.scale:
             return ()
         from hovercraft_sim.data.config import read_params
 
-        sections = read_params(params_file)[0]
+        sections = read_params(params_file, base)[0]
         out = []
         for dotted, factor in self.scale:
             node, name = dotted.split(".", 1)
@@ -436,11 +438,18 @@ def quick_variants(variants: Sequence[Variant]) -> list[Variant]:
 
 
 def make_jobs(experiments: Sequence[Experiment], quick: bool, variant: Variant | None,
-              params_file: str | None, keep_series: bool) -> list[ExperimentJob]:
-    """The flights of ``experiments`` (nominal, or under ``variant``)."""
+              params_file: str | None, keep_series: bool,
+              set_params: tuple[tuple[str, Any], ...] = ()) -> list[ExperimentJob]:
+    """The flights of ``experiments`` (nominal, or under ``variant``), with the run's
+    parameter overrides ``set_params`` (``--set``) over ``params_file``; a variant that flies
+    a shipped file of its own flies it without them, as it does without ``params_file``."""
     jobs = []
-    file = variant.params_file(params_file) if variant is not None else params_file
-    set_params = variant.set_params(file) if variant is not None else ()
+    if variant is not None and variant.params is not None:
+        file, set_params = variant.params_file(params_file), ()
+    else:
+        file = params_file
+    if variant is not None:
+        set_params = (*set_params, *variant.set_params(file, set_params))
     for exp in experiments:
         overrides = variant.overrides if variant is not None and variant.world == exp.world \
             else ()
