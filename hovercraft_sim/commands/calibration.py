@@ -29,9 +29,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                        unknowns=unknowns_named(args.unknowns, args.range or ()),
                        base_file=args.params,
                        seeds=seeds, quick=args.quick, jobs=args.jobs,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, pareto=args.pareto)
     best = report["best"]
-    print(f"best of {len(report['trials'])} trials: score {best['score']:.2f}, "
+    front = f" (front of {len(report['front'])}, pareto.png)" if args.pareto else ""
+    print(f"best of {len(report['trials'])} trials{front}: score {best['score']:.2f}, "
           f"{best['n_failed']} failed flights, {best['n_within']}/{best['n_judged']} claims "
           f"within; wrote {out / 'calibrated.yaml'} and {out / 'calibration.md'}")
     return 0
@@ -55,5 +56,8 @@ def register(subparsers) -> None:
                    help="the reproduction's quick flights only (a smoke test of the search)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     p.add_argument("--out", default="calibration", help="output directory")
+    p.add_argument("--pareto", action="store_true",
+                   help="two objectives (failed flights, claims' distance) instead of their "
+                        "weighted sum: the front, pareto.png, best = fewest failed flights")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_calibrate)

@@ -71,6 +71,18 @@ UNKNOWNS: tuple[Unknown, ...] = (
 )
 
 
+#: more readings the search can take by name (``--unknowns``), outside the default set: the
+#: forward loop's trade-off (docs/model.md, "The forward loop's trade-off") searches them too
+MORE_UNKNOWNS: tuple[Unknown, ...] = (
+    Unknown("simulator", "hovercraft.coriolis_factor", 1.0, 2.0, False,
+            "Eqs. 1a-1b print the Coriolis terms with a factor 2; a rigid body's is 1 "
+            "(docs/model.md)"),
+    Unknown("intersaccadic", "u_f_max", 0.1, 1.0, True,
+            "assumption: the thrusters' range in flight is not given; Table II's forward-signal "
+            "column spans only -6 % to >= 0, which fits cruise commands of a few percent"),
+)
+
+
 def unknowns_named(keys: Sequence[str] | None,
                    ranges: Sequence[str] = ()) -> tuple[Unknown, ...]:
     """The unknowns named by ``keys`` (all if None), with the ranges ``NODE.PARAM=LO:HI`` of
@@ -78,11 +90,11 @@ def unknowns_named(keys: Sequence[str] | None,
     range."""
     from dataclasses import replace
 
-    by_key = {u.key: u for u in UNKNOWNS}
+    by_key = {u.key: u for u in (*UNKNOWNS, *MORE_UNKNOWNS)}
     bad = [k for k in keys or () if k not in by_key]
     if bad:
         raise CalibrationError(f"--unknowns: {bad[0]!r} is not one of {', '.join(by_key)}")
-    chosen = {k: by_key[k] for k in (keys or by_key)}
+    chosen = {k: by_key[k] for k in (keys or [u.key for u in UNKNOWNS])}
     for text in ranges:
         key, _, span = text.partition("=")
         lo_text, _, hi_text = span.partition(":")
@@ -149,6 +161,18 @@ def claim_distance(row: dict[str, Any]) -> float | None:
     return 0.0 if row["within"] else 1.0
 
 
+def pareto_front(points: Sequence[tuple[float, float]]) -> list[int]:
+    """Indices of the points no other point dominates (both coordinates minimised; a point
+    equal to an earlier one is not repeated), in order of the first coordinate."""
+    front = []
+    for i, (a, b) in enumerate(points):
+        dominated = any((c <= a and d <= b and (c < a or d < b)) or ((c, d) == (a, b) and j < i)
+                        for j, (c, d) in enumerate(points) if j != i)
+        if not dominated:
+            front.append(i)
+    return sorted(front, key=lambda i: points[i])
+
+
 @dataclass
 class Evaluation:
     """What one set of values gives on the paper's experiments."""
@@ -159,6 +183,7 @@ class Evaluation:
     n_failed: int                       #: flights that did not exit
     n_within: int                       #: judged claims within tolerance
     n_judged: int
+    distance: float = 0.0               #: [tolerances] sum of the judged claims' distances
     failed: dict[str, int] = field(default_factory=dict)    #: per experiment
     claims: dict[str, float | None] = field(default_factory=dict)   #: ours, per claim key
     within: dict[str, bool | None] = field(default_factory=dict)
@@ -167,6 +192,7 @@ class Evaluation:
         """JSON summary."""
         return {"values": self.values, "score": round(self.score, 4),
                 "n_flights": self.n_flights, "n_failed": self.n_failed,
+                "distance": round(self.distance, 4),
                 "failed": self.failed, "n_within": self.n_within, "n_judged": self.n_judged,
                 "claims": self.claims, "within": self.within}
 
@@ -208,7 +234,7 @@ def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[st
         if f.outcome != "exited":
             failed[f.experiment] = failed.get(f.experiment, 0) + 1
     n_failed = sum(failed.values())
-    score = FAIL_WEIGHT * n_failed
+    distance = 0.0
     claims: dict[str, float | None] = {}
     within: dict[str, bool | None] = {}
     n_within = n_judged = 0
@@ -218,11 +244,11 @@ def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[st
         d = claim_distance(row)
         if d is None:
             continue
-        score += d
+        distance += d
         n_judged += 1
         n_within += bool(row["within"]) and row["valid"]
-    return Evaluation(dict(values), score, len(flights) + len(extra), n_failed, n_within,
-                      n_judged, failed, claims, within)
+    return Evaluation(dict(values), FAIL_WEIGHT * n_failed + distance, len(flights) + len(extra),
+                      n_failed, n_within, n_judged, distance, failed, claims, within)
 
 
 def held_out_exits(values: dict[str, float], workdir: Path, *,
@@ -274,11 +300,18 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
               base_file: str | None = None, seeds: Sequence[int] = (1, 2),
               held_out: Sequence[str] | None = None,
               held_out_seeds: Sequence[int] = (0, 1, 2), quick: bool = False,
-              jobs: int | None = None, progress: bool = True,
+              jobs: int | None = None, progress: bool = True, pareto: bool = False,
               log: Callable[[str], None] = print) -> dict[str, Any]:
     """Search ``unknowns`` for ``trials`` trials (the current values first), write
     ``calibration.json``, ``calibration.md`` and ``calibrated.yaml`` into ``out``; return the
-    report."""
+    report.
+
+    ``pareto``: search the two objectives apart (failed flights, claims' distance), with
+    Optuna's multi-objective TPE, instead of their weighted sum; the report gives the front
+    (``front``, trial numbers), draws ``pareto.png``, and "best" is the front's member with
+    the fewest failed flights (then the least distance): exits first, as the score weighs
+    them.  The front's member nearest the paper's numbers (``closest``) is flown on the
+    held-out corridors too."""
     try:
         import optuna
     except ModuleNotFoundError as e:
@@ -307,17 +340,27 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         log(f"trial {trial.number}: score {ev.score:.2f}, {ev.n_failed} of {ev.n_flights} "
             f"flights fail, {ev.n_within}/{ev.n_judged} claims within  "
             + "  ".join(f"{k.split('.')[-1]}={v:.4g}" for k, v in values.items()))
-        return ev.score
+        return (float(ev.n_failed), ev.distance) if pareto else ev.score
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(direction="minimize",
-                                sampler=optuna.samplers.TPESampler(seed=seed, multivariate=True))
+    sampler = optuna.samplers.TPESampler(seed=seed, multivariate=True)
+    study = optuna.create_study(directions=["minimize", "minimize"], sampler=sampler) \
+        if pareto else optuna.create_study(direction="minimize", sampler=sampler)
     study.enqueue_trial({k: min(max(v, u.low), u.high)
                          for (k, v), u in zip(start.items(), unknowns, strict=True)})
     study.optimize(objective, n_trials=trials, show_progress_bar=False)
-    best_ev = evaluations[study.best_trial.number]
+    front: list[int] = []
+    if pareto:
+        front = pareto_front([(ev.n_failed, ev.distance) for ev in evaluations])
+        best_number = min(front, key=lambda i: (evaluations[i].n_failed,
+                                                evaluations[i].distance))
+        closest_number = min(front, key=lambda i: (evaluations[i].distance,
+                                                   evaluations[i].n_failed))
+    else:
+        best_number = closest_number = study.best_trial.number
+    best_ev = evaluations[best_number]
     first_ev = evaluations[0]
-    log(f"best: trial {study.best_trial.number}, score {best_ev.score:.2f}; flying the "
+    log(f"best: trial {best_number}, score {best_ev.score:.2f}; flying the "
         f"held-out corridors ({', '.join(held)})")
     generalisation = {
         "start": held_out_exits(first_ev.values, work, base=base, worlds=held,
@@ -325,13 +368,20 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         "best": held_out_exits(best_ev.values, work, base=base, worlds=held,
                                seeds=held_out_seeds, jobs=jobs, tag="held_out_best"),
     }
+    if closest_number != best_number:
+        generalisation["closest"] = held_out_exits(
+            evaluations[closest_number].values, work, base=base, worlds=held,
+            seeds=held_out_seeds, jobs=jobs, tag="held_out_closest")
     write_params(out / "calibrated.yaml", base, best_ev.values)
+    if pareto:
+        draw_front(out / "pareto.png", evaluations, front, best_number, closest_number)
     report = {
         "unknowns": [{"key": u.key, "low": u.low, "high": u.high, "log": u.log,
                       "basis": u.basis} for u in unknowns],
         "trials": [ev.as_dict() for ev in evaluations],
         "start": first_ev.as_dict(), "best": best_ev.as_dict(),
-        "best_trial": study.best_trial.number, "seed": seed, "extra_seeds": list(seeds),
+        "best_trial": best_number, "seed": seed, "extra_seeds": list(seeds),
+        "pareto": pareto, "front": front, "closest_trial": closest_number,
         "quick": quick, "held_out_worlds": held, "held_out_seeds": list(held_out_seeds),
         "generalisation": generalisation,
         "wall_time_s": round(time.perf_counter() - t0, 1),
@@ -339,6 +389,35 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
     (out / "calibration.json").write_text(json.dumps(report, indent=1, sort_keys=True))
     (out / "calibration.md").write_text(markdown(report))
     return report
+
+
+def draw_front(path: Path, evaluations: Sequence[Evaluation], front: Sequence[int],
+               best: int, closest: int) -> Path:
+    """``pareto.png``: every trial's failed flights against its claims' distance, the front
+    joined, the start, the chosen best and the closest member marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
+    ax.scatter([e.n_failed for e in evaluations], [e.distance for e in evaluations], s=12,
+               color="0.6", label=f"trials ({len(evaluations)})")
+    ax.plot([evaluations[i].n_failed for i in front], [evaluations[i].distance for i in front],
+            "o-", color="C0", ms=5, label=f"front ({len(front)})")
+    for i, mark, name in ((0, "s", "start (trial 0)"), (best, "*", f"best (trial {best})"),
+                          (closest, "D", f"closest (trial {closest})")):
+        ax.plot(evaluations[i].n_failed, evaluations[i].distance, mark, ms=10, mfc="none",
+                color="C3" if i == best else "k", label=name)
+    n = evaluations[0].n_flights
+    ax.set_xlabel(f"flights that do not exit (of {n})")
+    ax.set_ylabel("judged claims' distance from the paper [tolerances]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def _share(counts: dict[str, int]) -> str:
@@ -357,17 +436,31 @@ def markdown(report: dict[str, Any]) -> str:
         lines.append(f"| `{u['key']}` | {u['low']:g}-{u['high']:g}{' (log)' if u['log'] else ''}"
                      f" | {report['start']['values'][u['key']]:.4g}"
                      f" | {report['best']['values'][u['key']]:.4g} | {u['basis']} |")
-    lines += ["", "| | score | failed flights | claims within |", "|---|---|---|---|"]
+    lines += ["", "| | score | failed flights | claims within | distance |",
+              "|---|---|---|---|---|"]
     for name in ("start", "best"):
         ev = report[name]
         lines.append(f"| {name} | {ev['score']:.2f} | {ev['n_failed']}/{ev['n_flights']} | "
-                     f"{ev['n_within']}/{ev['n_judged']} |")
+                     f"{ev['n_within']}/{ev['n_judged']} | {ev.get('distance', 0.0):.2f} |")
+    if report.get("pareto"):
+        keys = [u["key"] for u in report["unknowns"]]
+        lines += ["", "The front (no trial has fewer failed flights and a smaller distance; "
+                  "best: the fewest failed flights, then the least distance; `pareto.png`):",
+                  "", "| trial | failed | claims within | distance | "
+                  + " | ".join(f"`{k.split('.')[-1]}`" for k in keys) + " |",
+                  "|" + "---|" * (4 + len(keys))]
+        for i in report["front"]:
+            ev = report["trials"][i]
+            lines.append(f"| {i} | {ev['n_failed']} | {ev['n_within']}/{ev['n_judged']} | "
+                         f"{ev['distance']:.2f} | "
+                         + " | ".join(f"{ev['values'][k]:.4g}" for k in keys) + " |")
     seeds = ", ".join(str(s) for s in report["held_out_seeds"])
-    lines += ["", f"Held out of the search (every start, seeds {seeds}): flights that exit.", "",
-              "| world | start | best |", "|---|---|---|"]
     gen = report["generalisation"]
+    names = [n for n in ("start", "best", "closest") if n in gen]
+    lines += ["", f"Held out of the search (every start, seeds {seeds}): flights that exit.", "",
+              "| world | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for w in report["held_out_worlds"]:
-        lines.append(f"| {w} | {_share(gen['start'][w])} | {_share(gen['best'][w])} |")
+        lines.append(f"| {w} | " + " | ".join(_share(gen[n][w]) for n in names) + " |")
     return "\n".join(lines) + "\n"
 
 
