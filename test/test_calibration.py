@@ -84,8 +84,12 @@ def test_a_pareto_search_reports_its_front(tmp_path: Path,
     monkeypatch.setattr(cal, "evaluate", evaluate)
     monkeypatch.setattr(cal, "held_out_exits", lambda values, workdir, *, tag, worlds, **_kw:
                         held.append(tag) or {w: {"exited": 3} for w in worlds})
+    flown: list[str] = []
+    monkeypatch.setattr(cal, "map_rates", lambda values, workdir, *, worlds, n, tag, **_kw:
+                        flown.append(tag) or {w: values["heading_lock.k_psi"] / 2 for w in worlds})
     report = cal.calibrate(tmp_path, trials=12, seeds=(), held_out=["tjunction"],
-                           progress=False, pareto=True, log=lambda _m: None)
+                           progress=False, pareto=True, front_maps=("s_turn",),
+                           log=lambda _m: None)
     trials = report["trials"]
     points = [(t["n_failed"], t["distance"]) for t in trials]
     front = report["front"]
@@ -104,7 +108,15 @@ def test_a_pareto_search_reports_its_front(tmp_path: Path,
     assert (tmp_path / "pareto.png").stat().st_size > 10_000
     md = (tmp_path / "calibration.md").read_text()
     assert "The front" in md and "| world | start | best | closest |" in md
-    assert all(f"\n| {i} | {points[i][0]} |" in md for i in front)
+    assert "| map s_turn |" in md
+    members = list(dict.fromkeys([0, *front]))
+    assert flown == [f"map_{i:03d}" for i in members]
+    assert set(report["maps"]) == {str(i) for i in members}
+    for i in members:
+        rate = trials[i]["values"]["heading_lock.k_psi"] / 2
+        assert report["maps"][str(i)] == {"s_turn": rate}
+        assert f" {100 * rate:.1f} % |" in md
+    assert all(f"\n| {i if i else '0 (start)'} | {points[i][0]} |" in md for i in front)
     sim, _ = load_params(tmp_path / "calibrated.yaml")
     assert sim.hovercraft.zeta == pytest.approx(trials[best]["values"]["simulator.hovercraft.zeta"])
 
@@ -115,6 +127,8 @@ def test_a_pareto_search_reports_its_front(tmp_path: Path,
     (["--range", "simulator.nope=1:2"], "--range: 'simulator.nope'"),
     (["--unknowns", "heading_lock.k1"], "--unknowns: 'heading_lock.k1'"),
     (["--seeds", "1,x"], "--seeds: '1,x'"),
+    (["--front-maps", "s_turn,nowhere"], "--front-maps: "),
+    (["--front-map-n", "0"], "--front-map-n: must be at least 1"),
 ])
 def test_bad_flags_are_one_line_errors(tmp_path: Path, capsys, args, message) -> None:
     rc = main(["calibrate", "--out", str(tmp_path / "c"), "--no-progress", *args])

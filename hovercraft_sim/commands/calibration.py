@@ -6,13 +6,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hovercraft_sim.errors import CalibrationError
+from hovercraft_sim.errors import CalibrationError, WorldError
 from hovercraft_sim.runs.calibration import calibrate, unknowns_named
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     """``hovercraft calibrate``."""
     from hovercraft_sim.commands.args import check_out_dir
+    from hovercraft_sim.world import load_world
 
     out = Path(args.out)
     check_out_dir(out)
@@ -25,11 +26,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise CalibrationError(f"--seeds: seeds must be >= 0, got {args.seeds!r}")
     if args.jobs is not None and args.jobs < 1:
         raise CalibrationError(f"--jobs: must be at least 1, got {args.jobs}")
+    maps = tuple(w for w in (args.front_maps or "").split(",") if w.strip())
+    for w in maps:
+        try:
+            load_world(w)
+        except WorldError as e:
+            raise CalibrationError(f"--front-maps: {e}") from e
+    if args.front_map_n < 1:
+        raise CalibrationError(f"--front-map-n: must be at least 1, got {args.front_map_n}")
     report = calibrate(out, trials=args.trials, seed=args.seed,
                        unknowns=unknowns_named(args.unknowns, args.range or ()),
                        base_file=args.params,
                        seeds=seeds, quick=args.quick, jobs=args.jobs,
-                       progress=not args.no_progress, pareto=args.pareto)
+                       progress=not args.no_progress, pareto=args.pareto,
+                       front_maps=maps, front_map_n=args.front_map_n)
     best = report["best"]
     front = f" (front of {len(report['front'])}, pareto.png)" if args.pareto else ""
     print(f"best of {len(report['trials'])} trials{front}: score {best['score']:.2f}, "
@@ -59,5 +69,10 @@ def register(subparsers) -> None:
     p.add_argument("--pareto", action="store_true",
                    help="two objectives (failed flights, claims' distance) instead of their "
                         "weighted sum: the front, pareto.png, best = fewest failed flights")
+    p.add_argument("--front-maps", default=None, metavar="WORLD[,WORLD...]",
+                   help="after the search, fly these worlds' robustness maps for the start and "
+                        "every member of the front (--pareto) or the best")
+    p.add_argument("--front-map-n", type=int, default=200,
+                   help="least flights per map of --front-maps (default 200)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_calibrate)

@@ -277,6 +277,20 @@ def held_out_exits(values: dict[str, float], workdir: Path, *,
     return out
 
 
+def map_rates(values: dict[str, float], workdir: Path, *, base: dict[str, dict[str, Any]],
+              worlds: Sequence[str], n: int = 200, jobs: int | None = None,
+              tag: str = "map") -> dict[str, float]:
+    """{world: share of exits} of a robustness map of each of ``worlds`` (at least ``n``
+    flights, +-30 deg headings, one noise seed), as ``hovercraft robustness`` flies it."""
+    from hovercraft_sim.runs.batch import WorldSpec
+    from hovercraft_sim.runs.robustness import default_duration, fly_map
+
+    params = str(write_params(workdir / f"{tag}.yaml", base, values))
+    return {w: round(fly_map(WorldSpec(source=w), n=n, n_seeds=1, duration=default_duration(w),
+                             params_file=params, jobs=jobs, progress=False).success_rate, 4)
+            for w in worlds}
+
+
 # ---------------------------------------------------------------------------------------------
 # The search
 
@@ -301,6 +315,7 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
               held_out: Sequence[str] | None = None,
               held_out_seeds: Sequence[int] = (0, 1, 2), quick: bool = False,
               jobs: int | None = None, progress: bool = True, pareto: bool = False,
+              front_maps: Sequence[str] = (), front_map_n: int = 200,
               log: Callable[[str], None] = print) -> dict[str, Any]:
     """Search ``unknowns`` for ``trials`` trials (the current values first), write
     ``calibration.json``, ``calibration.md`` and ``calibrated.yaml`` into ``out``; return the
@@ -311,7 +326,8 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
     (``front``, trial numbers), draws ``pareto.png``, and "best" is the front's member with
     the fewest failed flights (then the least distance): exits first, as the score weighs
     them.  The front's member nearest the paper's numbers (``closest``) is flown on the
-    held-out corridors too."""
+    held-out corridors too.  ``front_maps``: worlds whose robustness map (``front_map_n``
+    flights) is flown for the start and every member of the front, after the search."""
     try:
         import optuna
     except ModuleNotFoundError as e:
@@ -372,6 +388,11 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         generalisation["closest"] = held_out_exits(
             evaluations[closest_number].values, work, base=base, worlds=held,
             seeds=held_out_seeds, jobs=jobs, tag="held_out_closest")
+    maps: dict[str, dict[str, float]] = {}
+    for i in dict.fromkeys([0, *front] if pareto else [0, best_number]) if front_maps else ():
+        log(f"maps of trial {i}: {', '.join(front_maps)}")
+        maps[str(i)] = map_rates(evaluations[i].values, work, base=base, worlds=front_maps,
+                                 n=front_map_n, jobs=jobs, tag=f"map_{i:03d}")
     write_params(out / "calibrated.yaml", base, best_ev.values)
     if pareto:
         draw_front(out / "pareto.png", evaluations, front, best_number, closest_number)
@@ -382,6 +403,7 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         "start": first_ev.as_dict(), "best": best_ev.as_dict(),
         "best_trial": best_number, "seed": seed, "extra_seeds": list(seeds),
         "pareto": pareto, "front": front, "closest_trial": closest_number,
+        "maps": maps, "map_worlds": list(front_maps), "map_n": front_map_n,
         "quick": quick, "held_out_worlds": held, "held_out_seeds": list(held_out_seeds),
         "generalisation": generalisation,
         "wall_time_s": round(time.perf_counter() - t0, 1),
@@ -442,18 +464,28 @@ def markdown(report: dict[str, Any]) -> str:
         ev = report[name]
         lines.append(f"| {name} | {ev['score']:.2f} | {ev['n_failed']}/{ev['n_flights']} | "
                      f"{ev['n_within']}/{ev['n_judged']} | {ev.get('distance', 0.0):.2f} |")
+    maps, map_worlds = report.get("maps", {}), report.get("map_worlds", [])
+
+    def rates(i: int) -> str:
+        got = maps.get(str(i), {})
+        return "".join(f" {100 * got[w]:.1f} % |" if w in got else " |" for w in map_worlds)
+
     if report.get("pareto"):
         keys = [u["key"] for u in report["unknowns"]]
         lines += ["", "The front (no trial has fewer failed flights and a smaller distance; "
-                  "best: the fewest failed flights, then the least distance; `pareto.png`):",
-                  "", "| trial | failed | claims within | distance | "
-                  + " | ".join(f"`{k.split('.')[-1]}`" for k in keys) + " |",
-                  "|" + "---|" * (4 + len(keys))]
-        for i in report["front"]:
+                  "best: the fewest failed flights, then the least distance; `pareto.png`"
+                  + (f"; maps of {report['map_n']} flights, +-30 deg" if map_worlds else "")
+                  + "):", "", "| trial | failed | claims within | distance | "
+                  + " | ".join(f"`{k.split('.')[-1]}`" for k in keys) + " |"
+                  + "".join(f" map {w} |" for w in map_worlds),
+                  "|" + "---|" * (4 + len(keys) + len(map_worlds))]
+        for i in dict.fromkeys([0, *report["front"]]):
             ev = report["trials"][i]
-            lines.append(f"| {i} | {ev['n_failed']} | {ev['n_within']}/{ev['n_judged']} | "
+            name = f"{i} (start)" if i == 0 else str(i)
+            lines.append(f"| {name} | {ev['n_failed']} | {ev['n_within']}/{ev['n_judged']} | "
                          f"{ev['distance']:.2f} | "
-                         + " | ".join(f"{ev['values'][k]:.4g}" for k in keys) + " |")
+                         + " | ".join(f"{ev['values'][k]:.4g}" for k in keys) + " |"
+                         + rates(i))
     seeds = ", ".join(str(s) for s in report["held_out_seeds"])
     gen = report["generalisation"]
     names = [n for n in ("start", "best", "closest") if n in gen]
