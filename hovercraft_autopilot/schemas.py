@@ -8,7 +8,7 @@ them, in the spirit of generate_parameter_library:
 
 * the nodes declare their ROS parameters from them (with a ParameterDescriptor each,
   :func:`hovercraft_autopilot.nodes.common.declare_all`);
-* the parameter-file validator (:mod:`hovercraft_autopilot.nodes.param_files`) checks a
+* the parameter-file validator (:mod:`hovercraft_autopilot.param_files`) checks a
   file's sections against them;
 * the batch runner, the fleet and the experiments load parameter files through that
   validator (:mod:`hovercraft_sim.data.config`).

@@ -88,7 +88,7 @@ def test_the_modules_state_their_defaults(module: str) -> None:
 
 
 @pytest.mark.parametrize("module", ["hovercraft_sim/data/config.py",
-                                    "hovercraft_autopilot/nodes/param_files.py"])
+                                    "hovercraft_autopilot/param_files.py"])
 def test_the_parameter_file_examples_show_the_defaults(module: str) -> None:
     doc = ast.get_docstring(ast.parse((ROOT / module).read_text()))
     examples = re.findall(rf"^\s+([a-z_.0-9]+): ({NUMBER})\s+#", doc, re.M)

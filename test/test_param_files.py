@@ -18,7 +18,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.nodes.common import _check_params_files
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
-from hovercraft_autopilot.nodes.param_files import read_sections
+from hovercraft_autopilot.param_files import read_sections
 from hovercraft_autopilot.params import flatten, param
 from hovercraft_sim.commands import cli
 from hovercraft_sim.data.config import load_params, node_declarations

@@ -534,7 +534,7 @@ class StopRequest:
 def _check_params_files(args: Sequence[str]) -> None:
     """A section of a ``--params-file`` for a node this package does not have (a misspelt
     name) is refused, as ``hovercraft run`` and ``hovercraft graph`` refuse it."""
-    from hovercraft_autopilot.nodes.param_files import (
+    from hovercraft_autopilot.param_files import (
         check_node_names,
         params_files,
         read_sections,

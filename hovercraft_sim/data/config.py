@@ -9,7 +9,7 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
       ros__parameters:
         hovercraft.zeta: 1.11      # kg/s
 
-It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.nodes.param_files`:
+It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.param_files`:
 every parameter against what its node declares, its schema in :mod:`hovercraft_sim.sim.schemas`,
 unknown nodes and parameters refused, the same message for the same bad value).  Nothing
 here imports rclpy or a message package: a parameter file loads where ROS is not installed
@@ -26,11 +26,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from hovercraft_autopilot import param_files
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.nodes import param_files
 from hovercraft_autopilot.params import Declared, build, flatten
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_sim.sim.schemas import SCHEMAS
