@@ -1,0 +1,145 @@
+"""Record the golden flights of test/test_golden.py (run from the repository's root):
+
+    python test/data/golden/record.py            # writes test/data/golden/flights.npz
+
+The flights: every start of the paper worlds' start sets (``world.start_sets``) under three
+seeds (the start's index, 1000 + index, and 2000 + index with gyro and compass noise), and
+200 random starts and seeds near the first start set of four paper worlds (half of them
+with gyro and compass noise), each flown by :func:`hovercraft_sim.sim.flight.fly` for up
+to :data:`DURATION` s, ending at its outcome.  Per flight the file keeps the outcome, the
+flight time, the saccades (time, side, incidence, amplitude, set-point after), the summary
+numbers, the state (x, y, psi, v_f, v_s, r) every :data:`SUBSAMPLE` ticks, and the
+SHA-256 of every log column (float64, int or text bytes), so that bit-for-bit identity of
+the whole log can be checked; the first :data:`FULL_PER_GROUP` flight of each world,
+noise setting and group keeps every log column whole (but the stamps, the time and the
+arbiter's text, :data:`DIGEST_ONLY`).
+
+The goldens are the model's reference: re-record them only for a change of the model that
+is meant to change the flights, and say so in the commit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[3]
+sys.path.insert(0, str(ROOT))
+
+from hovercraft_sim.sim.flight import FlightLog, fly  # noqa: E402
+from hovercraft_sim.sim.simulator import SimParams  # noqa: E402
+from hovercraft_sim.world import StartPose, load_world  # noqa: E402
+from hovercraft_sim.world.generator import PAPER_WORLDS  # noqa: E402
+
+OUT = Path(__file__).resolve().with_name("flights.npz")
+DURATION = 20.0          #: [s] longest flight
+SUBSAMPLE = 20           #: state kept every this many control ticks (0.2 s)
+FULL_PER_GROUP = 1       #: flights per (world, noise) group with every log column kept whole
+RANDOM_WORLDS = ("bend45", "lmaze_1.0", "s_turn", "u_turn")
+RANDOM_PER_WORLD = 50
+NOISY = {"gyro_noise": 0.02, "compass_noise": 0.01}   #: [rad/s, rad] sensor noise std
+STATE = ("x", "y", "psi", "v_f", "v_s", "r")
+#: log columns compared whole (FlightLog's fields, ``active`` as text)
+COLUMNS = tuple(FlightLog.__dataclass_fields__)
+#: columns whose digest is kept but not their values (the tick's stamps and time)
+DIGEST_ONLY = ("stamp_ns", "t", "active")
+
+
+def column_bytes(log: FlightLog, name: str) -> bytes:
+    """The bytes of one log column that its digest covers (float64 / int64 / int8 / text)."""
+    value = getattr(log, name)
+    if name == "active":
+        return "\n".join(value).encode()
+    a = np.asarray(value)
+    if a.dtype == np.bool_:
+        a = a.astype(np.int8)
+    elif a.dtype.kind == "f":
+        a = a.astype(np.float64)
+    elif a.dtype.kind in "iu" and name != "of_status":
+        a = a.astype(np.int64)
+    return np.ascontiguousarray(a).tobytes()
+
+
+def digest(log: FlightLog, name: str) -> str:
+    """SHA-256 (hex) of :func:`column_bytes`."""
+    return hashlib.sha256(column_bytes(log, name)).hexdigest()
+
+
+def random_starts(world, n: int, rng: np.random.Generator) -> list[StartPose]:
+    """``n`` starts near the world's first start set: +-0.2 m, +-35 deg, hull clear."""
+    base = next(iter(world.start_sets.values())).poses
+    out: list[StartPose] = []
+    while len(out) < n:
+        p = base[rng.integers(len(base))]
+        x, y = p.x + rng.uniform(-0.2, 0.2), p.y + rng.uniform(-0.2, 0.2)
+        psi = p.psi + math.radians(rng.uniform(-35.0, 35.0))
+        if world.in_bounds(x, y) and not world.hull_collides(x, y, psi):
+            out.append(StartPose(x, y, psi, p.psi_set))
+    return out
+
+
+def flight_plan() -> list[dict]:
+    """Every golden flight: world, start (x, y, psi, psi_set), seed, noisy, group."""
+    plan: list[dict] = []
+    for name in PAPER_WORLDS:
+        world = load_world(name)
+        poses = [p for s in world.start_sets.values() for p in s.poses]
+        for offset, noisy in ((0, False), (1000, False), (2000, True)):
+            for i, p in enumerate(poses):
+                plan.append({"world": name, "start": [p.x, p.y, p.psi, p.psi_set],
+                             "seed": offset + i, "noisy": noisy, "group": "paper"})
+    for name in RANDOM_WORLDS:
+        world = load_world(name)
+        rng = np.random.default_rng(sum(map(ord, name)) + 16)
+        starts = random_starts(world, RANDOM_PER_WORLD, rng)
+        seeds = [int(s) for s in rng.integers(0, 2**31, len(starts))]
+        for j, (p, seed) in enumerate(zip(starts, seeds, strict=True)):
+            plan.append({"world": name, "start": [p.x, p.y, p.psi, p.psi_set], "seed": seed,
+                         "noisy": j % 2 == 1, "group": "random"})
+    return plan
+
+
+def sim_params(noisy: bool) -> SimParams:
+    """The simulator's parameters of a golden flight."""
+    return SimParams(**NOISY) if noisy else SimParams()
+
+
+def main() -> None:
+    plan = flight_plan()
+    worlds = {name: load_world(name) for name in {f["world"] for f in plan}}
+    full_count: dict[tuple, int] = {}
+    arrays: dict[str, np.ndarray] = {}
+    meta = []
+    for i, f in enumerate(plan):
+        res = fly(worlds[f["world"]], StartPose(*f["start"]), seed=f["seed"],
+                  duration=DURATION, sim_params=sim_params(f["noisy"]))
+        log = res.log
+        key = (f["world"], f["noisy"], f["group"])
+        full = full_count.get(key, 0) < FULL_PER_GROUP
+        full_count[key] = full_count.get(key, 0) + int(full)
+        meta.append({**f, "outcome": res.outcome, "duration": res.duration,
+                     "mean_speed": res.mean_speed, "min_wall_distance": res.min_wall_distance,
+                     "saccades": [[e.t, e.side, e.incidence, e.amplitude, e.setpoint_after]
+                                  for e in res.saccades],
+                     "digests": {c: digest(log, c) for c in COLUMNS}, "full": full})
+        arrays[f"state_{i}"] = np.column_stack([getattr(log, c) for c in STATE])[::SUBSAMPLE]
+        if full:
+            for c in COLUMNS:
+                if c not in DIGEST_ONLY:
+                    arrays[f"log_{i}_{c}"] = np.asarray(getattr(log, c))
+        if i % 50 == 0:
+            print(f"{i}/{len(plan)}", file=sys.stderr)
+    arrays["meta"] = np.frombuffer(json.dumps(
+        {"duration": DURATION, "subsample": SUBSAMPLE, "noisy": NOISY, "flights": meta}
+    ).encode(), dtype=np.uint8)
+    np.savez_compressed(OUT, **arrays)
+    print(f"{len(plan)} flights -> {OUT} ({OUT.stat().st_size / 1e6:.2f} MB)")
+
+
+if __name__ == "__main__":
+    main()
