@@ -71,6 +71,7 @@ setup(
         "zstandard>=0.20",
         "lz4>=4",                     # lz4-compressed MCAP chunks (bag repair/integrity)
         "tqdm>=4.60",
+        "numba>=0.68",                # the model's compiled kernels (hovercraft_autopilot.compiled)
         "ros-jazzy-rclpy",
         "ros-jazzy-common-interfaces",
         "ros-jazzy-rmw-fastrtps-cpp",

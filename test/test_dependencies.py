@@ -41,6 +41,9 @@ ROSDEP_KEYS = {
     "zstandard": None,
     "lz4": None,
     "foxglove": None,
+    # rosdep's python3-numba resolves on Debian and Ubuntu bionic/focal only, not on Jazzy's
+    # Ubuntu noble: declaring it would make `rosdep install` fail there, so it comes from pip
+    "numba": None,
 }
 #: Imported only by optional commands, declared as setup.py extras (not on a ROS install).
 EXTRA_ONLY = {"dask", "optuna"}

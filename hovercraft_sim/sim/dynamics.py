@@ -34,15 +34,19 @@ in the coupling; against a tight-tolerance Runge-Kutta reference (DOP853, rtol 1
 stays within 1e-7 m and 5e-8 m/s over 6 s of hard manoeuvres (test/test_dynamics.py).
 Inputs are held constant over each control period (zero-order hold) and saturate as the
 thrusters do (see :func:`saturate`).
+
+The integrator is one compiled kernel, :func:`integrate` (:mod:`hovercraft_autopilot.compiled`):
+:class:`Hovercraft` (the simulator node, ``fly()``) and the fleet engine
+(:mod:`hovercraft_sim.sim.fleet.dynamics`) both call it, so there is one implementation of
+Eq. 1.
 """
 
 from __future__ import annotations
 
-import cmath
 import math
 from dataclasses import dataclass, field
 
-from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
 from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
@@ -105,32 +109,118 @@ class State:
         return State(self.x, self.y, self.psi, self.v_f, self.v_s, self.r)
 
 
+@kernel
 def yaw_time_constant(lift_fan: float) -> float:
     """Table II: tau_psi [s] at lift fan signal ``lift_fan`` [-] (clamped to 36-42 %)."""
     lifts = TABLE_II_LIFT
+    taus = TABLE_II_TAU
     u = min(lifts[-1], max(lifts[0], lift_fan))
     for i in range(len(lifts) - 1):
         if u <= lifts[i + 1]:
             w = (u - lifts[i]) / (lifts[i + 1] - lifts[i])
-            return TABLE_II_TAU[i] + w * (TABLE_II_TAU[i + 1] - TABLE_II_TAU[i])
-    return TABLE_II_TAU[-1]
+            return taus[i] + w * (taus[i + 1] - taus[i])
+    return taus[-1]
+
+
+@kernel
+def friction(zeta: float, exponent: float, lift_fan: float) -> float:
+    """zeta_f = zeta_s [kg/s] at lift fan signal ``lift_fan`` [-]: ``zeta`` at 42 %, times
+    (tau_psi(42 %) / tau_psi(lift_fan))^p with p = ``exponent``."""
+    if exponent == 0.0:
+        return zeta
+    ratio = TABLE_II_TAU[-1] / yaw_time_constant(lift_fan)
+    return zeta * ratio ** exponent
 
 
 def friction_at(params: HovercraftParams, lift_fan: float) -> float:
     """zeta_f = zeta_s [kg/s] at lift fan signal ``lift_fan`` [-]: ``params.zeta`` at 42 %,
     times (tau_psi(42 %) / tau_psi(lift_fan))^p with p = ``zeta_lift_exponent``."""
-    if params.zeta_lift_exponent == 0.0:
-        return params.zeta
-    ratio = TABLE_II_TAU[-1] / yaw_time_constant(lift_fan)
-    return params.zeta * ratio ** params.zeta_lift_exponent
+    return friction(params.zeta, params.zeta_lift_exponent, lift_fan)
 
 
+@kernel
+def clip_signal(u: float) -> float:
+    """One thruster's control signal within [-1, 1] [-]."""
+    return min(1.0, max(-1.0, u))
+
+
+@kernel
 def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]:
     """Thruster limits: each control signal of Eq. 1 within [-1, 1] (full reverse to full
     forward), independently, as Eq. 1 treats them.  A real pair of rear thrusters shares
     its range between surge (common mode) and yaw (differential), |u_f| + |u_psi| <= 1;
     the paper's model does not, and neither does this one (docs/model.md)."""
-    return (min(1.0, max(-1.0, u_f)), min(1.0, max(-1.0, u_s)), min(1.0, max(-1.0, u_psi)))
+    return clip_signal(u_f), clip_signal(u_s), clip_signal(u_psi)
+
+
+@kernel
+def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
+              fx: float, fy: float, tz: float, lift_fan: float,
+              mass: float, inertia: float, zeta: float, zeta_exponent: float,
+              coriolis: float, dt: float, surge_gain: float, sway_gain: float,
+              yaw_gain: float, n_steps: int
+              ) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """Eq. 1 over ``n_steps`` steps of ``dt`` [s] with the wrench (fx, fy, tz) [N, N, N m]
+    and the lift fan signal [-] held: the one integrator of the model (the module
+    docstring gives the scheme).  State in: pose (x, y, psi) [m, m, rad], body velocities
+    (v_f, v_s) [m/s] and yaw rate r [rad/s]; out: the new state (psi wrapped into
+    [-pi, pi)) and the saturated control signals (u_f, u_s, u_psi) [-].
+
+    The body velocity v = V_f + i V_s is complex in the scheme; it is written here in real
+    and imaginary parts exactly as CPython computes complex arithmetic (products
+    (a + ib)(c + id) = (ac - bd) + i(ad + bc), the quotient b / k by Smith's method as
+    ``complex.__truediv__``, exp(x + iy) = e^x (cos y + i sin y) as ``cmath.exp``), so that
+    compiled or not it gives the floats of the model's complex form."""
+    u_f = clip_signal(fx / surge_gain)
+    u_s = clip_signal(fy / sway_gain)
+    u_psi = clip_signal(tz / yaw_gain)
+    tau = yaw_time_constant(lift_fan)
+    mu = inertia / tau
+    r_inf = yaw_gain * u_psi / mu
+    a_r = math.exp(-dt / tau)
+    b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
+    a = friction(zeta, zeta_exponent, lift_fan) / mass
+    c = coriolis
+    # dv/dt = -(a + i c r) v + b, b = (surge_gain u_f + i sway_gain u_s) / m
+    b_re = surge_gain * u_f / mass
+    b_im = sway_gain * u_s / mass
+    e_a = math.exp(-a * dt)
+    half = 0.5 * dt
+    for _ in range(n_steps):
+        r_new = r_inf + (r - r_inf) * a_r
+        dpsi = r_inf * dt + (r - r_inf) * b_r
+        k_im = c * dpsi / dt             # k = a + i c r, yaw rate frozen at its step mean
+        if abs(k_im) <= a:               # v_inf = b / k (Smith's method)
+            ratio = k_im / a
+            den = a + k_im * ratio
+            vi_re = (b_re + b_im * ratio) / den
+            vi_im = (b_im - b_re * ratio) / den
+        else:
+            ratio = a / k_im
+            den = a * ratio + k_im
+            vi_re = (b_re * ratio + b_im) / den
+            vi_im = (b_im * ratio - b_re) / den
+        theta = -k_im * dt               # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
+        e_re = e_a * math.cos(theta)
+        e_im = e_a * math.sin(theta)
+        p_re = v_f - vi_re               # v_new = v_inf + (v - v_inf) exp(-k dt)
+        p_im = v_s - vi_im
+        nv_f = vi_re + (p_re * e_re - p_im * e_im)
+        nv_s = vi_im + (p_re * e_im + p_im * e_re)
+        # world displacement: mid-step body velocity rotated by the mid-step heading
+        phi = psi + 0.5 * dpsi
+        cs = math.cos(phi)
+        sn = math.sin(phi)
+        h_re = half * (v_f + nv_f)
+        h_im = half * (v_s + nv_s)
+        x += h_re * cs - h_im * sn
+        y += h_re * sn + h_im * cs
+        psi += dpsi
+        v_f = nv_f
+        v_s = nv_s
+        r = r_new
+    psi = (psi + math.pi) % (2.0 * math.pi) - math.pi     # filters.wrap_angle
+    return x, y, psi, v_f, v_s, r, u_f, u_s, u_psi
 
 
 class Hovercraft:
@@ -149,41 +239,15 @@ class Hovercraft:
         return saturate(cmd.fx / t.surge_gain, cmd.fy / t.sway_gain, cmd.tz / t.yaw_gain)
 
     def advance(self, cmd: Command, lift_fan: float, n_steps: int) -> State:
-        """Integrate ``n_steps`` steps of ``dt`` with the command held; return the state."""
+        """Integrate ``n_steps`` steps of ``dt`` with the command held (:func:`integrate`);
+        return the state."""
         p = self.params
         th = p.thrusters
-        u_f, u_s, u_psi = self.signals(cmd)
+        s = self.state
+        (s.x, s.y, s.psi, s.v_f, s.v_s, s.r, u_f, u_s, u_psi) = integrate(
+            s.x, s.y, s.psi, s.v_f, s.v_s, s.r, float(cmd.fx), float(cmd.fy), float(cmd.tz),
+            float(lift_fan), p.mass, p.inertia, p.zeta, p.zeta_lift_exponent,
+            p.coriolis_factor, p.dt, th.surge_gain, th.sway_gain, th.yaw_gain, n_steps)
         self.u = (u_f, u_s, u_psi)
         self.lift_fan = lift_fan
-        tau = yaw_time_constant(lift_fan)
-        mu = p.inertia / tau
-        r_inf = th.yaw_gain * u_psi / mu
-        dt = p.dt
-        a_r = math.exp(-dt / tau)
-        b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
-        a = friction_at(p, lift_fan) / p.mass
-        c = p.coriolis_factor
-        # Body velocity as a complex number v = V_f + i V_s:  dv/dt = -(a + i c r) v + b.
-        b = complex(th.surge_gain * u_f, th.sway_gain * u_s) / p.mass
-        s = self.state
-        x, y, psi, r = s.x, s.y, s.psi, s.r
-        v = complex(s.v_f, s.v_s)
-        exp = cmath.exp
-        rect = cmath.rect
-        for _ in range(n_steps):
-            r_new = r_inf + (r - r_inf) * a_r
-            dpsi = r_inf * dt + (r - r_inf) * b_r
-            k = complex(a, c * dpsi / dt)      # yaw rate frozen at its step mean
-            v_inf = b / k
-            v_new = v_inf + (v - v_inf) * exp(-k * dt)
-            # world displacement: mid-step body velocity rotated by the mid-step heading
-            d = 0.5 * dt * (v + v_new) * rect(1.0, psi + 0.5 * dpsi)
-            x += d.real
-            y += d.imag
-            psi += dpsi
-            v = v_new
-            r = r_new
-        v_f, v_s = v.real, v.imag
-        psi = wrap_angle(psi)
-        s.x, s.y, s.psi, s.v_f, s.v_s, s.r = x, y, psi, v_f, v_s, r
         return s
