@@ -9,10 +9,11 @@ so that a regulator fed at an irregular rate (the 12 Hz optic-flow sensors land 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, TypeVar
+from typing import TypeVar
 
-if TYPE_CHECKING:
-    import numpy as np
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
 
 #: an angle [rad], or a NumPy array of them (the fleet engine's, one per craft)
 Angle = TypeVar("Angle", float, "np.ndarray")
@@ -45,21 +46,49 @@ class PIController:
     def update(self, error: float, dt: float, hold: bool = False) -> float:
         """Advance by ``dt`` [s] with the new input sample ``error``; return the output.
         ``hold``: keep the integral as it is (proportional action only)."""
-        prev = self._prev_error
-        self._prev_error = error
-        if hold:
-            return min(self.hi, max(self.lo, self.gain * self.tau * error + self.integral))
-        candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
-        proportional = self.gain * self.tau * error
-        u = proportional + candidate
-        winding_up = candidate > self.integral if u > self.hi else candidate < self.integral
-        if (u > self.hi or u < self.lo) and winding_up:
-            u = proportional + self.integral  # hold the integral: anti-windup
-        else:
-            self.integral = candidate
-        return min(self.hi, max(self.lo, u))
+        u, self.integral, self._prev_error = pi_step(
+            self.integral, self._prev_error, float(error), dt, self.gain, self.tau, self.lo,
+            self.hi, bool(hold))
+        return u
 
 
+@kernel
+def pi_step(integral: float, prev_error: float, error: float, dt: float, gain: float,
+            tau: float, lo: float, hi: float, hold: bool) -> tuple[float, float, float]:
+    """One update of :class:`PIController`: (output, new integral, new previous input)
+    from the state (``integral``, ``prev_error``), the input ``error`` and the step ``dt``
+    [s]; ``hold`` keeps the integral (proportional action only)."""
+    if hold:
+        return min(hi, max(lo, gain * tau * error + integral)), integral, error
+    candidate = integral + gain * dt * 0.5 * (error + prev_error)
+    proportional = gain * tau * error
+    u = proportional + candidate
+    winding_up = candidate > integral if u > hi else candidate < integral
+    if (u > hi or u < lo) and winding_up:
+        u = proportional + integral  # hold the integral: anti-windup
+    else:
+        integral = candidate
+    return min(hi, max(lo, u)), integral, error
+
+
+@kernel
+def pi_step_all(integral: np.ndarray, prev_error: np.ndarray, error: np.ndarray, dt: float,
+                gain: float, tau: float, lo: np.ndarray, hi: float, hold: np.ndarray,
+                active: np.ndarray) -> np.ndarray:
+    """:func:`pi_step` of each craft (arrays of shape (N,)); the state arrays are updated
+    in place where ``active``; returns the outputs (meaningless where not active)."""
+    out = np.empty(error.shape[0])
+    for i in range(error.shape[0]):
+        u, new_integral, new_prev = pi_step(integral[i], prev_error[i], error[i], dt, gain,
+                                            tau, lo[i], hi, hold[i])
+        out[i] = u
+        if active[i]:
+            integral[i] = new_integral
+            prev_error[i] = new_prev
+    return out
+
+
+@kernel
 def lead_coefficients(gain: float, a: float, T: float, dt: float
                       ) -> tuple[float, float, float, float]:
     """Tustin coefficients (b_now, b_prev, a_now, a_prev) of K (1 + a T s) / (1 + T s) over a
@@ -89,20 +118,44 @@ class LeadFilter:
 
     def update(self, x: float, dt: float) -> float:
         """Advance by ``dt`` [s] with input ``x``; return the output."""
-        if not self._started:
-            # Start at the steady state of the current input: no initial kick.
-            self._started = True
-            self._x = x
-            self._y = self.gain * x
-            return self._y
-        b_now, b_prev, a_now, a_prev = lead_coefficients(self.gain, self.a, self.T, dt)
-        y = (b_now * x + b_prev * self._x - a_prev * self._y) / a_now
-        self._x = x
-        self._y = y
+        y, self._x, self._y = lead_step(self._x, self._y, self._started, float(x), dt,
+                                        self.gain, self.a, self.T)
+        self._started = True
         return y
 
 
+@kernel
+def lead_step(x_prev: float, y_prev: float, started: bool, x: float, dt: float, gain: float,
+              a: float, T: float) -> tuple[float, float, float]:
+    """One update of :class:`LeadFilter`: (output, new previous input, new previous
+    output).  Not ``started``: the filter starts at the steady state of ``x`` (no kick)."""
+    if not started:
+        return gain * x, x, gain * x
+    b_now, b_prev, a_now, a_prev = lead_coefficients(gain, a, T, dt)
+    y = (b_now * x + b_prev * x_prev - a_prev * y_prev) / a_now
+    return y, x, y
+
+
+@kernel
+def lead_step_all(x_prev: np.ndarray, y_prev: np.ndarray, started: np.ndarray,
+                  x: np.ndarray, dt: float, gain: float, a: float, T: float,
+                  active: np.ndarray) -> np.ndarray:
+    """:func:`lead_step` of each craft; the state arrays are updated in place where
+    ``active`` (and ``started`` set there); returns the outputs."""
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        y, nx, ny = lead_step(x_prev[i], y_prev[i], started[i], x[i], dt, gain, a, T)
+        out[i] = y
+        if active[i]:
+            x_prev[i] = nx
+            y_prev[i] = ny
+            started[i] = True
+    return out
+
+
+@kernel
 def wrap_angle(angle: Angle) -> Angle:
     """Wrap an angle [rad] into [-pi, pi): (angle + pi) mod 2 pi - pi, the one wrap of the
-    package.  Elementwise on a NumPy array, with the same floats as on each element."""
+    package.  Elementwise on a NumPy array, with the same floats as on each element (a
+    kernel, so that the compiled cores use this one too)."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -18,7 +18,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from hovercraft_autopilot.filters import PIController, wrap_angle
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.filters import PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
 
 DEG = math.pi / 180.0
@@ -54,11 +57,44 @@ class HeadingLock:
 
     def update(self, setpoint: float, heading: float, yaw_rate: float, dt: float) -> float:
         """Return u_psi [-] (+ counter-clockwise) from set-point and compass heading [rad],
-        gyro yaw rate [rad/s] and the control period ``dt`` [s]."""
+        gyro yaw rate [rad/s] and the control period ``dt`` [s] (:func:`heading_lock_step`)."""
         p = self.params
-        error = wrap_angle(setpoint - heading)
-        rate_sp = p.k_psi * p.k_c * error / p.k_g               # [rad/s]
-        rate_sp = max(-p.max_yaw_rate, min(p.max_yaw_rate, rate_sp))
-        self.rate_setpoint = rate_sp
-        rate_error_volts = p.k_g * (rate_sp - yaw_rate)          # [V]
-        return self.rate_pi.update(rate_error_volts, dt)
+        pi = self.rate_pi
+        u, self.rate_setpoint, pi.integral, pi._prev_error = heading_lock_step(
+            pi.integral, pi._prev_error, float(setpoint), float(heading), float(yaw_rate), dt,
+            p.k_psi, p.k_c, p.k_g, p.max_yaw_rate, p.k1, p.tau1, p.u_psi_max)
+        return u
+
+
+@kernel
+def heading_lock_step(integral: float, prev_error: float, setpoint: float, heading: float,
+                      yaw_rate: float, dt: float, k_psi: float, k_c: float, k_g: float,
+                      max_yaw_rate: float, k1: float, tau1: float, u_psi_max: float
+                      ) -> tuple[float, float, float, float]:
+    """One update of the cascade: (u_psi [-], yaw-rate set-point [rad/s], the rate PI's new
+    integral and previous input) from its state, the set-point and heading [rad], the
+    gyro [rad/s] and the step ``dt`` [s]; the gains are :class:`HeadingLockParams`'."""
+    error = wrap_angle(setpoint - heading)
+    rate_sp = k_psi * k_c * error / k_g                      # [rad/s]
+    rate_sp = max(-max_yaw_rate, min(max_yaw_rate, rate_sp))
+    rate_error_volts = k_g * (rate_sp - yaw_rate)            # [V]
+    u, integral, prev_error = pi_step(integral, prev_error, rate_error_volts, dt, k1, tau1,
+                                      -u_psi_max, u_psi_max, False)
+    return u, rate_sp, integral, prev_error
+
+
+@kernel
+def heading_lock_step_all(integral: np.ndarray, prev_error: np.ndarray,
+                          setpoint: np.ndarray, heading: np.ndarray, yaw_rate: np.ndarray,
+                          dt: float, k_psi: float, k_c: float, k_g: float,
+                          max_yaw_rate: float, k1: float, tau1: float, u_psi_max: float
+                          ) -> np.ndarray:
+    """:func:`heading_lock_step` of each craft (arrays of shape (N,), the rate PI's state
+    updated in place); returns u_psi of each."""
+    out = np.empty(setpoint.shape[0])
+    for i in range(setpoint.shape[0]):
+        u, _, integral[i], prev_error[i] = heading_lock_step(
+            integral[i], prev_error[i], setpoint[i], heading[i], yaw_rate[i], dt, k_psi, k_c,
+            k_g, max_yaw_rate, k1, tau1, u_psi_max)
+        out[i] = u
+    return out

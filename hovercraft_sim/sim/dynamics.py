@@ -47,6 +47,7 @@ import math
 from dataclasses import dataclass, field
 
 from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
 from hovercraft_sim.world.base import HULL_LENGTH, HULL_WIDTH
@@ -219,7 +220,7 @@ def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
         v_f = nv_f
         v_s = nv_s
         r = r_new
-    psi = (psi + math.pi) % (2.0 * math.pi) - math.pi     # filters.wrap_angle
+    psi = wrap_angle(psi)
     return x, y, psi, v_f, v_s, r, u_f, u_s, u_psi
 
 

@@ -1,10 +1,13 @@
 """The autopilot of Fig. 2b for N crafts at once: :mod:`hovercraft_autopilot` on arrays.
 
-One class per scalar core, each mirroring it operation for operation with per-craft state
-in arrays of shape (N,):
+One class per scalar core, with per-craft state in arrays of shape (N,):
 
-* :class:`FleetPI`, :class:`FleetLead` -- :mod:`hovercraft_autopilot.filters`;
-* :class:`FleetHeadingLock` -- :mod:`hovercraft_autopilot.heading_lock`;
+* :class:`FleetPI`, :class:`FleetLead` -- :mod:`hovercraft_autopilot.filters`, and
+  :class:`FleetHeadingLock` -- :mod:`hovercraft_autopilot.heading_lock`: state only, updated
+  by the scalar cores' own compiled kernels (no copy of their arithmetic);
+
+the others still mirror their scalar core operation for operation:
+
 * :class:`FleetIntersaccadic` -- :mod:`hovercraft_autopilot.intersaccadic`;
 * :class:`FleetSaccades` -- :mod:`hovercraft_autopilot.saccade` (the trigger on arrays,
   each saccade's event from the scalar core's own functions);
@@ -26,8 +29,8 @@ import numpy as np
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
-from hovercraft_autopilot.filters import lead_coefficients, wrap_angle
-from hovercraft_autopilot.heading_lock import HeadingLockParams
+from hovercraft_autopilot.filters import lead_step_all, pi_step_all, wrap_angle
+from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step_all
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SIN30, SaccadeEvent, SaccadeParams, incidence_estimate
 from hovercraft_autopilot.thrusters import ThrusterParams
@@ -61,7 +64,8 @@ class _State:
 
 
 class FleetPI(_State):
-    """:class:`hovercraft_autopilot.filters.PIController` of each craft."""
+    """The state of a :class:`hovercraft_autopilot.filters.PIController` for each craft,
+    updated by the same kernel (:func:`hovercraft_autopilot.filters.pi_step_all`)."""
 
     _arrays = ("integral", "prev_error")
 
@@ -78,30 +82,18 @@ class FleetPI(_State):
         """:meth:`PIController.update` of each craft with input ``error``; ``lo``: the lower
         limit (scalar or per craft, default the constructor's), ``hold`` (bool per craft);
         crafts where ``active`` is False keep their state (their output is meaningless)."""
-        lo = self.lo if lo is None else lo
-        hi = self.hi
-        prev = self.prev_error
-        candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
-        proportional = self.gain * self.tau * error
-        u = proportional + candidate
-        winding_up = np.where(u > hi, candidate > self.integral, candidate < self.integral)
-        anti = ((u > hi) | (u < lo)) & winding_up
-        u = np.where(anti, proportional + self.integral, u)
-        keep_integral = anti if hold is None else anti | hold
-        if hold is not None:
-            u = np.where(hold, proportional + self.integral, u)
-        new_integral = np.where(keep_integral, self.integral, candidate)
-        if active is None:
-            self.integral = new_integral
-            self.prev_error = error
-        else:
-            self.integral = np.where(active, new_integral, self.integral)
-            self.prev_error = np.where(active, error, prev)
-        return clip(lo, hi, u)
+        n = len(self.integral)
+        lo = np.broadcast_to(np.asarray(self.lo if lo is None else lo, dtype=float), (n,))
+        hold = np.zeros(n, dtype=bool) if hold is None else np.asarray(hold, dtype=bool)
+        active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        return pi_step_all(self.integral, self.prev_error,
+                           np.ascontiguousarray(error, dtype=float), dt, self.gain, self.tau,
+                           np.ascontiguousarray(lo), float(self.hi), hold, active)
 
 
 class FleetLead(_State):
-    """:class:`hovercraft_autopilot.filters.LeadFilter` of each craft."""
+    """The state of a :class:`hovercraft_autopilot.filters.LeadFilter` for each craft,
+    updated by the same kernel (:func:`hovercraft_autopilot.filters.lead_step_all`)."""
 
     _arrays = ("x", "y", "started")
 
@@ -121,20 +113,17 @@ class FleetLead(_State):
 
     def update(self, x: np.ndarray, dt: float, active: np.ndarray) -> np.ndarray:
         """:meth:`LeadFilter.update` of the crafts where ``active`` is True."""
-        b_now, b_prev, a_now, a_prev = lead_coefficients(self.gain, self.a, self.T, dt)
-        y = np.where(self.started, (b_now * x + b_prev * self.x - a_prev * self.y) / a_now,
-                     self.gain * x)
-        self.x = np.where(active, x, self.x)
-        self.y = np.where(active, y, self.y)
-        self.started = self.started | active
-        return y
+        return lead_step_all(self.x, self.y, self.started,
+                             np.ascontiguousarray(x, dtype=float), dt, self.gain, self.a,
+                             self.T, np.asarray(active, dtype=bool))
 
 
 # -- heading lock ----------------------------------------------------------------------------
 
 
 class FleetHeadingLock(_State):
-    """:class:`hovercraft_autopilot.heading_lock.HeadingLock` of each craft."""
+    """The state of a :class:`hovercraft_autopilot.heading_lock.HeadingLock` for each
+    craft, updated by its kernel (``heading_lock_step_all``)."""
 
     def __init__(self, n: int, p: HeadingLockParams) -> None:
         self.params = p
@@ -147,11 +136,12 @@ class FleetHeadingLock(_State):
                dt: float) -> np.ndarray:
         """u_psi [-] of each craft (see :meth:`HeadingLock.update`)."""
         p = self.params
-        error = wrap_angle(setpoint - heading)
-        rate_sp = p.k_psi * p.k_c * error / p.k_g
-        rate_sp = clip(-p.max_yaw_rate, p.max_yaw_rate, rate_sp)
-        rate_error_volts = p.k_g * (rate_sp - yaw_rate)
-        return self.rate_pi.update(rate_error_volts, dt)
+        n = len(self.rate_pi.integral)
+        f64 = [np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=float)
+               for v in (setpoint, heading, yaw_rate)]
+        return heading_lock_step_all(self.rate_pi.integral, self.rate_pi.prev_error, *f64, dt,
+                                     p.k_psi, p.k_c, p.k_g, p.max_yaw_rate, p.k1, p.tau1,
+                                     p.u_psi_max)
 
 
 # -- intersaccadic ---------------------------------------------------------------------------
