@@ -18,8 +18,9 @@ from hovercraft_sim.world.generator import default_duration
 REPO = Path(__file__).resolve().parents[1]
 PACKAGE_DIR = REPO / "hovercraft_sim" / "world"
 
-# Each module may import only the modules before it (and hovercraft_sim.errors).
-LAYERS = ["base", "check", "vector", "grid", "raster", "loading", "generator"]
+# Each module may import only the modules before it (and hovercraft_sim.errors, and the
+# kernel decorator hovercraft_autopilot.compiled).
+LAYERS = ["kernels", "base", "check", "vector", "grid", "raster", "loading", "generator"]
 
 
 def _imports(path: Path) -> set[str]:
@@ -44,7 +45,8 @@ def test_world_modules_import_only_lower_layers(module: str) -> None:
     """No cycle inside the package, nothing from the rest of the simulator but its errors,
     no ROS."""
     allowed = {f"hovercraft_sim.world.{m}" for m in LAYERS[:LAYERS.index(module)]}
-    allowed |= {"hovercraft_sim.errors", "hovercraft_sim.errors.WorldError"}
+    allowed |= {"hovercraft_sim.errors", "hovercraft_sim.errors.WorldError",
+                "hovercraft_autopilot.compiled", "hovercraft_autopilot.compiled.kernel"}
     ours = {n for n in _imports(PACKAGE_DIR / f"{module}.py")
             if n.startswith(("hovercraft_sim", "hovercraft_autopilot"))}
     # "from hovercraft_sim.world.base import X" names the module and the module.X pairs

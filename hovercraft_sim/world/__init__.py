@@ -35,7 +35,6 @@ from hovercraft_sim.world.base import (
     StartPose,
     StartSet,
     World,
-    ray_segment_hits,
 )
 from hovercraft_sim.world.grid import GridWorld
 from hovercraft_sim.world.loading import load_world, shipped_worlds, world_from_dict, worlds_dir
@@ -54,7 +53,6 @@ __all__ = [
     "World",
     "load_world",
     "rasterize",
-    "ray_segment_hits",
     "save_map",
     "shipped_worlds",
     "world_from_dict",

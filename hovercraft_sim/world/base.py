@@ -20,23 +20,18 @@ from typing import Any, NoReturn
 import numpy as np
 
 from hovercraft_sim.errors import WorldError
+from hovercraft_sim.world.kernels import CONTACT_TOLERANCE as CONTACT_TOLERANCE
+from hovercraft_sim.world.kernels import RAY_EPS as RAY_EPS
+from hovercraft_sim.world.kernels import crosses_gate
 
 HULL_LENGTH = 0.36
 """Length of the hovercraft's hull [m] (Serres & Ruffier 2015, Fig. 1a: 0.36 x 0.21 x 0.14 m)."""
 HULL_WIDTH = 0.21
 """Width of the hovercraft's hull [m]."""
 
-CONTACT_TOLERANCE = 1e-9
-"""A wall closer than this to the hull [m] counts as touching it, i.e. as a collision."""
-
 DEFAULT_CORRIDOR_AXIS_DEG = 90.0
 """Corridor axis used when a world file gives no ``corridor_axis_deg`` (north, the paper's
 corridor Y axis)."""
-
-RAY_EPS = 1e-9
-"""Relative tolerance on the wall parameter of a ray hit and of an exit crossing (a ray
-through a wall's corner hits it; a motion through a gate's end crosses it)."""
-
 
 
 @dataclass(frozen=True)
@@ -113,7 +108,7 @@ class World(ABC):
                  f"{format_value([xmin, ymin, xmax, ymax])}")
         self.bounds = (xmin, ymin, xmax, ymax)
         gates = np.asarray(list(exits), dtype=float).reshape(-1, 4)
-        self.exits = gates
+        self.exits = np.ascontiguousarray(gates)
         self._gates = [tuple(float(v) for v in g) for g in gates]
         self.start_sets: dict[str, StartSet] = dict(start_sets or {})
         self.corridor_axis = float(corridor_axis)
@@ -179,21 +174,7 @@ class World(ABC):
         The segment is half-open: ending on a gate counts, starting on one does not (so one
         crossing is reported once); the direction of the crossing does not matter, and a
         motion along the gate's own line does not cross it."""
-        mx = x1 - x0
-        my = y1 - y0
-        for gx1, gy1, gx2, gy2 in self._gates:
-            ex = gx2 - gx1
-            ey = gy2 - gy1
-            den = mx * ey - my * ex
-            if den == 0.0:
-                continue
-            wx = gx1 - x0
-            wy = gy1 - y0
-            u = (wx * ey - wy * ex) / den
-            s = (wx * my - wy * mx) / den
-            if 0.0 < u <= 1.0 and -RAY_EPS <= s <= 1.0 + RAY_EPS:
-                return True
-        return False
+        return crosses_gate(float(x0), float(y0), float(x1), float(y1), self.exits)
 
     @abstractmethod
     def wall_cells(self, ox: float, oy: float, cell: float, shape: tuple[int, int]
@@ -224,27 +205,3 @@ class World(ABC):
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(name={self.name!r}, bounds={self.bounds}, "
                 f"exits={len(self._gates)}, start_sets={sorted(self.start_sets)})")
-
-
-# ---------------------------------------------------------------------------------------------
-# Ray-segment kernel
-
-
-def ray_segment_hits(wx: np.ndarray, wy: np.ndarray, c: np.ndarray, s: np.ndarray,
-                     ex: np.ndarray, ey: np.ndarray, length: np.ndarray
-                     ) -> tuple[np.ndarray, np.ndarray]:
-    """Distances [m] along rays of direction (c, s) to wall segments starting at (wx, wy)
-    from the ray's origin with edge vector (ex, ey) and ``length``, broadcast over any leading
-    axes: inf where a ray misses a segment (a corner within ``RAY_EPS`` is hit), and
-    cross(w, e), |e| times the origin's distance to each wall's line (for collinear rays)."""
-    cross_we = wx * ey - wy * ex  # |e| x distance of (x, y) to the wall's line
-    den = c * ey - s * ex  # cross(d, e)
-    snum = wx * s - wy * c  # cross(w, d)
-    sign = np.sign(den)
-    den = den * sign
-    tnum = cross_we * sign
-    snum = snum * sign
-    tol = den * RAY_EPS
-    hit = (den > 1e-12 * length) & (tnum >= -tol) & (snum >= -tol) & (snum <= den + tol)
-    return np.divide(tnum, den, out=np.full(den.shape, np.inf), where=hit), cross_we
-

@@ -22,44 +22,17 @@ from hovercraft_sim.world.base import (
     StartSet,
     World,
     fail,
-    ray_segment_hits,
 )
 from hovercraft_sim.world.check import check_enclosed, segments_cells
+from hovercraft_sim.world.kernels import hull_collides as hull_collides_kernel
+from hovercraft_sim.world.kernels import raycast as raycast_kernel
+from hovercraft_sim.world.kernels import wall_distance2
 
 # Bucket grid of a VectorWorld.
 _BUCKET_CELL = 0.05  # [m] side of a bucket cell
 _BUCKET_MARGIN = 0.5  # [m] the bucket grid covers the bounds grown by this margin
 _BUCKET_MAX_CELLS = 250_000  # the cell grows until the grid has at most this many cells
 _NEAR_RADIUS = 0.25  # [m] hulls whose circumscribed radius is below this use the buckets
-
-
-def _hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float,
-                       seg: tuple[float, float, float, float, float]) -> bool:
-    """Liang-Barsky clip of one wall segment against the hull box |u| <= a, |v| <= b in the
-    hull frame (centre (x, y), axes (c, s) and (-s, c)); True if any part of it is inside."""
-    ax, ay, ex, ey, _ = seg
-    wx = ax - x
-    wy = ay - y
-    u0 = wx * c + wy * s
-    v0 = wy * c - wx * s
-    du = ex * c + ey * s
-    dv = ey * c - ex * s
-    t0 = 0.0
-    t1 = 1.0
-    for p, q in ((-du, u0 + a), (du, a - u0), (-dv, v0 + b), (dv, b - v0)):
-        if p == 0.0:
-            if q < 0.0:
-                return False
-        else:
-            r = q / p
-            if p < 0.0:
-                if r > t0:
-                    t0 = r
-            elif r < t1:
-                t1 = r
-            if t0 > t1:
-                return False
-    return True
 
 
 class VectorWorld(World):
@@ -137,8 +110,6 @@ class VectorWorld(World):
         self._ey = np.ascontiguousarray(seg[:, 3] - seg[:, 1])
         self._len = np.hypot(self._ex, self._ey)
         self._inv_ee = 1.0 / (self._len * self._len)
-        self._seg_py = [tuple(v) for v in np.column_stack(
-            [self._ax, self._ay, self._ex, self._ey, self._inv_ee]).tolist()]
         self._build_buckets()
         if validate:
             self.validate_start_sets()
@@ -177,8 +148,8 @@ class VectorWorld(World):
         self._dmin = dmin
         self._lower = (dmin - half_diag).tolist()
         # Candidate lists are filled on first use (a flight visits few cells).
-        self._nearest: list[tuple | None] = [None] * ncell
-        self._near: list[tuple | None] = [None] * ncell
+        self._nearest: list[np.ndarray | None] = [None] * ncell   # segment indices
+        self._near: list[np.ndarray | None] = [None] * ncell
 
     def _fill(self, k: int) -> None:
         """Compute the two candidate lists of bucket cell ``k``."""
@@ -187,11 +158,8 @@ class VectorWorld(World):
         cx = self._gx0 + (k % self._nx + 0.5) * h
         cy = self._gy0 + (k // self._nx + 0.5) * h
         d = self._distances(np.array([[cx]]), np.array([[cy]]))[0]
-        segs = self._seg_py
-        self._nearest[k] = tuple(segs[i] for i in np.flatnonzero(
-            d <= self._dmin[k] + 2.0 * half_diag + 1e-12))
-        self._near[k] = tuple(segs[i] for i in np.flatnonzero(
-            d <= _NEAR_RADIUS + half_diag + 1e-12))
+        self._nearest[k] = np.flatnonzero(d <= self._dmin[k] + 2.0 * half_diag + 1e-12)
+        self._near[k] = np.flatnonzero(d <= _NEAR_RADIUS + half_diag + 1e-12)
 
     def _distances(self, px: np.ndarray, py: np.ndarray) -> np.ndarray:
         """Point-to-segment distances [m]: points (M, 1) against all N segments -> (M, N)."""
@@ -212,20 +180,12 @@ class VectorWorld(World):
 
     def raycast(self, x: float, y: float, angles: np.ndarray,
                 max_range: float = 20.0) -> np.ndarray:
-        """Exact ray casting against every segment (all rays x all segments in one numpy
-        pass).  See :meth:`World.raycast`."""
+        """Exact ray casting against every segment (:func:`.kernels.raycast`).  See
+        :meth:`World.raycast`."""
         ang = np.asarray(angles, dtype=float)
-        c = np.cos(ang).reshape(-1, 1)
-        s = np.sin(ang).reshape(-1, 1)
-        wx = self._ax - x
-        wy = self._ay - y
-        t, cross_we = ray_segment_hits(wx, wy, c, s, self._ex, self._ey, self._len)
-        dist = t.min(axis=1)
-        collinear = np.abs(cross_we) <= 1e-9 * self._len
-        if collinear.any():
-            dist = np.minimum(dist, self._collinear_hits(wx, wy, c, s, collinear))
-        dist = np.maximum(dist, 0.0)
-        dist[dist > max_range] = np.inf
+        dist = raycast_kernel(float(x), float(y), np.ascontiguousarray(ang.reshape(-1)),
+                              self._ax, self._ay, self._ex, self._ey, self._len,
+                              float(max_range))
         return dist.reshape(ang.shape)
 
     def seen(self, x: float, y: float, angles: np.ndarray, dist: np.ndarray,
@@ -241,20 +201,6 @@ class VectorWorld(World):
             return np.zeros(np.shape(dist), dtype=bool)
         d_tex = self.textured_world.raycast(x, y, angles, max_range)
         return d_tex <= dist
-
-    def _collinear_hits(self, wx: np.ndarray, wy: np.ndarray, c: np.ndarray, s: np.ndarray,
-                        collinear: np.ndarray) -> np.ndarray:
-        """Hits of rays running along the line of a wall whose line holds the ray origin."""
-        idx = np.flatnonzero(collinear)
-        ex = self._ex[idx]
-        ey = self._ey[idx]
-        parallel = np.abs(c * ey - s * ex) <= 1e-9 * self._len[idx]
-        ta = wx[idx] * c + wy[idx] * s  # (n, k) projections of the two ends on the ray
-        tb = (wx[idx] + ex) * c + (wy[idx] + ey) * s
-        lo = np.minimum(ta, tb)
-        hi = np.maximum(ta, tb)
-        t = np.where(parallel & (hi >= 0.0), np.maximum(lo, 0.0), np.inf)
-        return t.min(axis=1)
 
     def hull_collides(self, x: float, y: float, psi: float, length: float = HULL_LENGTH,
                       width: float = HULL_WIDTH) -> bool:
@@ -275,20 +221,18 @@ class VectorWorld(World):
                 candidates = self._within(x, y, radius)
         else:
             candidates = self._within(x, y, radius)
-        c = math.cos(psi)
-        s = math.sin(psi)
-        a = 0.5 * length + CONTACT_TOLERANCE
-        b = 0.5 * width + CONTACT_TOLERANCE
-        return any(_hull_hits_segment(x, y, c, s, a, b, seg) for seg in candidates)
+        return bool(hull_collides_kernel(float(x), float(y), float(psi), float(length),
+                                         float(width), self._ax, self._ay, self._ex,
+                                         self._ey, candidates))
 
-    def _within(self, x: float, y: float, radius: float) -> list[tuple]:
-        """Segments closer than ``radius`` [m] to (x, y) (numpy over all segments)."""
+    def _within(self, x: float, y: float, radius: float) -> np.ndarray:
+        """Indices of the segments closer than ``radius`` [m] to (x, y) (numpy over all)."""
         d = self._distances(np.array([[x]]), np.array([[y]]))[0]
-        return [self._seg_py[k] for k in np.flatnonzero(d <= radius + CONTACT_TOLERANCE)]
+        return np.flatnonzero(d <= radius + CONTACT_TOLERANCE)
 
     def wall_distance(self, x: float, y: float) -> float:
-        """See :meth:`World.wall_distance` (exact; pure Python over the bucket's few
-        candidate segments, numpy over all segments outside the bucket grid)."""
+        """See :meth:`World.wall_distance` (exact; :func:`.kernels.wall_distance2` over the
+        bucket's few candidate segments, numpy over all segments outside the bucket grid)."""
         k = self._cell(x, y)
         if k < 0:
             if not (math.isfinite(x) and math.isfinite(y)):
@@ -296,21 +240,8 @@ class VectorWorld(World):
             return float(self._distances(np.array([[x]]), np.array([[y]])).min())
         if self._nearest[k] is None:
             self._fill(k)
-        best = math.inf
-        for ax, ay, ex, ey, inv_ee in self._nearest[k]:
-            wx = x - ax
-            wy = y - ay
-            t = (wx * ex + wy * ey) * inv_ee
-            if t < 0.0:
-                t = 0.0
-            elif t > 1.0:
-                t = 1.0
-            dx = wx - t * ex
-            dy = wy - t * ey
-            d2 = dx * dx + dy * dy
-            if d2 < best:
-                best = d2
-        return math.sqrt(best)
+        return math.sqrt(wall_distance2(float(x), float(y), self._ax, self._ay, self._ex,
+                                        self._ey, self._inv_ee, self._nearest[k]))
 
     def wall_cells(self, ox: float, oy: float, cell: float, shape: tuple[int, int]
                    ) -> tuple[np.ndarray, list[tuple[float, float, int]]]:

@@ -1,12 +1,11 @@
 """World queries for N poses at once: :mod:`hovercraft_sim.world` on arrays.
 
 :func:`fleet_world` wraps a loaded world.  For a :class:`~hovercraft_sim.world.VectorWorld`
-the ray casts, wall distances, hull checks and exit crossings of every craft run as one
-NumPy pass over all wall segments, with the same arithmetic as the scalar methods (which
-the equivalence tests check); the rare ray whose origin lies on the line of a wall, and
-anything outside the world's bucket grid, falls back to the scalar method.  Any other
-world (e.g. a :class:`~hovercraft_sim.world.GridWorld`) is queried craft by craft through
-its scalar methods: exact, but without the fleet's speed-up on the eye and the contacts.
+the ray casts, wall distances, hull checks and exit crossings of every craft are the
+scalar methods' own kernels (:mod:`hovercraft_sim.world.kernels`) run over the crafts in
+one compiled loop; a wall distance outside the world's bucket grid is the scalar method's.
+Any other world (e.g. a :class:`~hovercraft_sim.world.GridWorld`) is queried craft by
+craft through its scalar methods: exact, but without the fleet's speed-up.
 """
 
 from __future__ import annotations
@@ -15,7 +14,12 @@ import math
 
 import numpy as np
 
-from hovercraft_sim.world.base import CONTACT_TOLERANCE, RAY_EPS, ray_segment_hits
+from hovercraft_sim.world.kernels import (
+    crosses_gate_all,
+    hull_collides_all,
+    raycast_all,
+    wall_distance_all,
+)
 from hovercraft_sim.world.vector import VectorWorld
 
 
@@ -67,22 +71,9 @@ class FleetWorld:
 
     def crossed_exit(self, x0: np.ndarray, y0: np.ndarray, x1: np.ndarray,
                      y1: np.ndarray) -> np.ndarray:
-        """(N,) bool: :meth:`World.crossed_exit` of each motion segment."""
-        mx = x1 - x0
-        my = y1 - y0
-        out = np.zeros(len(x0), dtype=bool)
-        for gx1, gy1, gx2, gy2 in self._gates:
-            ex = gx2 - gx1
-            ey = gy2 - gy1
-            den = mx * ey - my * ex
-            wx = gx1 - x0
-            wy = gy1 - y0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                u = (wx * ey - wy * ex) / den
-                s = (wx * my - wy * mx) / den
-            out |= (den != 0.0) & (u > 0.0) & (u <= 1.0) & (s >= -RAY_EPS) \
-                & (s <= 1.0 + RAY_EPS)
-        return out
+        """(N,) bool: :meth:`World.crossed_exit` of each motion segment (its kernel)."""
+        f64 = [np.ascontiguousarray(v, dtype=float) for v in (x0, y0, x1, y1)]
+        return crosses_gate_all(*f64, self.world.exits)
 
 
 class FleetVectorWorld(FleetWorld):
@@ -98,19 +89,11 @@ class FleetVectorWorld(FleetWorld):
 
     def raycast(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray,
                 max_range: float) -> np.ndarray:
-        """:meth:`VectorWorld.raycast` of every craft: (N, K) distances [m]."""
-        c = np.cos(angles)[:, :, None]
-        s = np.sin(angles)[:, :, None]
-        wx = (self._ax - x[:, None])[:, None, :]       # (N, 1, S)
-        wy = (self._ay - y[:, None])[:, None, :]
-        t, cross_we = ray_segment_hits(wx, wy, c, s, self._ex, self._ey, self._len)
-        dist = t.min(axis=2)
-        collinear = (np.abs(cross_we) <= 1e-9 * self._len).any(axis=(1, 2))
-        dist = np.maximum(dist, 0.0)
-        dist[dist > max_range] = np.inf
-        for i in np.flatnonzero(collinear):
-            dist[i] = self.world.raycast(float(x[i]), float(y[i]), angles[i], max_range)
-        return dist
+        """:meth:`VectorWorld.raycast` of every craft (its kernel): (N, K) distances [m]."""
+        return raycast_all(np.ascontiguousarray(x, dtype=float),
+                           np.ascontiguousarray(y, dtype=float),
+                           np.ascontiguousarray(angles, dtype=float), self._ax, self._ay,
+                           self._ex, self._ey, self._len, float(max_range))
 
     def seen(self, x: np.ndarray, y: np.ndarray, angles: np.ndarray, dist: np.ndarray,
              max_range: float) -> np.ndarray | None:
@@ -130,56 +113,28 @@ class FleetVectorWorld(FleetWorld):
         return (fx >= 0.0) & (fx < nx) & (fy >= 0.0) & (fy < ny)
 
     def wall_distance(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """:meth:`VectorWorld.wall_distance` of every craft: (N,) [m]."""
-        wx = x[:, None] - self._ax
-        wy = y[:, None] - self._ay
-        with np.errstate(invalid="ignore"):
-            t = np.clip((wx * self._ex + wy * self._ey) * self._inv_ee, 0.0, 1.0)
-            dx = wx - t * self._ex
-            dy = wy - t * self._ey
-            d = np.sqrt((dx * dx + dy * dy).min(axis=1))
+        """:meth:`VectorWorld.wall_distance` of every craft: (N,) [m] (the kernel over every
+        segment inside the bucket grid, where the scalar method takes the bucket's
+        candidates, which hold the nearest segment; the hypot of every segment outside)."""
+        x = np.ascontiguousarray(x, dtype=float)
+        y = np.ascontiguousarray(y, dtype=float)
+        d = wall_distance_all(x, y, self._ax, self._ay, self._ex, self._ey, self._inv_ee)
         outside = ~self._inside_grid(x, y)
         if outside.any():
-            # outside the bucket grid the scalar method takes the hypot of every segment
-            far = np.hypot(dx[outside], dy[outside]).min(axis=1)
-            finite = np.isfinite(x[outside]) & np.isfinite(y[outside])
-            d[outside] = np.where(finite, far, np.nan)
+            d[outside] = [self.world.wall_distance(float(a), float(b))
+                          for a, b in zip(x[outside], y[outside], strict=True)]
         return d
 
     def hull_collides(self, x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: float,
                       width: float, near: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`VectorWorld.hull_collides` of every craft (exact Liang-Barsky clip of
-        every segment against each hull; crafts farther than the hull's circumradius from
-        every wall, by ``near``, are skipped)."""
-        out = ~(np.isfinite(x) & np.isfinite(y) & np.isfinite(psi))
-        radius = 0.5 * math.hypot(length, width)
-        cand = ~out if near is None else ~out & ~(near > radius + 1e-6)
-        idx = np.flatnonzero(cand)
-        if idx.size == 0:
-            return out
-        c = np.cos(psi[idx])[:, None]
-        s = np.sin(psi[idx])[:, None]
-        a = 0.5 * length + CONTACT_TOLERANCE
-        b = 0.5 * width + CONTACT_TOLERANCE
-        wx = self._ax - x[idx, None]
-        wy = self._ay - y[idx, None]
-        u0 = wx * c + wy * s
-        v0 = wy * c - wx * s
-        du = self._ex * c + self._ey * s
-        dv = self._ey * c - self._ex * s
-        t0 = np.zeros(u0.shape)
-        t1 = np.ones(u0.shape)
-        rejected = np.zeros(u0.shape, dtype=bool)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            for p, q in ((-du, u0 + a), (du, a - u0), (-dv, v0 + b), (dv, b - v0)):
-                zero = p == 0.0
-                rejected |= zero & (q < 0.0)
-                r = q / p
-                t0 = np.where(~zero & (p < 0.0) & (r > t0), r, t0)
-                t1 = np.where(~zero & (p > 0.0) & (r < t1), r, t1)
-        hits = ~rejected & ~(t0 > t1)
-        out[idx] = hits.any(axis=1)
-        return out
+        """:meth:`VectorWorld.hull_collides` of every craft (its kernel against every
+        segment; crafts farther than the hull's circumradius from every wall, by ``near``,
+        are skipped)."""
+        f64 = [np.ascontiguousarray(v, dtype=float) for v in (x, y, psi)]
+        near = np.zeros(len(f64[0])) if near is None else np.ascontiguousarray(near,
+                                                                                dtype=float)
+        return hull_collides_all(*f64, float(length), float(width), near, self._ax,
+                                 self._ay, self._ex, self._ey)
 
 
 def fleet_world(world) -> FleetWorld:

@@ -1,0 +1,235 @@
+"""The geometric kernels of a vector world: ray casts, wall distances, hull contacts and exit
+crossings, one pose at a time and for N poses at once (the fleet's), compiled by
+:func:`hovercraft_autopilot.compiled.kernel`.
+
+:class:`hovercraft_sim.world.vector.VectorWorld`'s queries and the fleet's
+(:mod:`hovercraft_sim.sim.fleet.world`) both call these, so each rule of the geometry is
+written once.  Walls are segments given as arrays: start (ax, ay) [m], edge vector
+(ex, ey) [m], length [m] and 1 / length^2 [1/m^2] (``VectorWorld.segment_arrays``); gates
+as an (G, 4) array x1, y1, x2, y2 [m].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
+
+CONTACT_TOLERANCE = 1e-9
+"""A wall closer than this to the hull [m] counts as touching it, i.e. as a collision."""
+
+RAY_EPS = 1e-9
+"""Relative tolerance on the wall parameter of a ray hit and of an exit crossing (a ray
+through a wall's corner hits it; a motion through a gate's end crosses it)."""
+
+
+@kernel
+def ray_distance(x: float, y: float, c: float, s: float, ax: np.ndarray, ay: np.ndarray,
+                 ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
+                 max_range: float) -> float:
+    """Distance [m] from (x, y) along the direction (c, s) = (cos, sin) of the ray's world
+    angle to the first wall segment it meets (a corner within ``RAY_EPS`` is hit), inf
+    beyond ``max_range`` [m] or when it meets none.  A ray along the line of a wall that
+    holds its origin meets that wall at its nearest end ahead (or at once if inside it)."""
+    best = math.inf
+    for j in range(ax.shape[0]):
+        wx = ax[j] - x
+        wy = ay[j] - y
+        cross_we = wx * ey[j] - wy * ex[j]     # |e| x distance of (x, y) to the wall's line
+        den = c * ey[j] - s * ex[j]            # cross(d, e)
+        snum = wx * s - wy * c                 # cross(w, d)
+        if den < 0.0:
+            den = -den
+            tnum = -cross_we
+            snum = -snum
+        elif den > 0.0:
+            tnum = cross_we
+        else:
+            den = 0.0
+            tnum = 0.0
+            snum = 0.0
+        tol = den * RAY_EPS
+        if den > 1e-12 * length[j] and tnum >= -tol and snum >= -tol and snum <= den + tol:
+            t = tnum / den
+            if t < best:
+                best = t
+        # the origin on the wall's line, and the ray along it
+        if abs(cross_we) <= 1e-9 * length[j] and abs(c * ey[j] - s * ex[j]) <= 1e-9 * length[j]:
+            ta = wx * c + wy * s
+            tb = (wx + ex[j]) * c + (wy + ey[j]) * s
+            if max(ta, tb) >= 0.0:
+                t = max(min(ta, tb), 0.0)
+                if t < best:
+                    best = t
+    best = max(best, 0.0)
+    if best > max_range:
+        return math.inf
+    return best
+
+
+@kernel
+def raycast(x: float, y: float, angles: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+            ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
+            max_range: float) -> np.ndarray:
+    """:func:`ray_distance` along each world angle [rad] of ``angles`` (K,) -> (K,) [m]."""
+    out = np.empty(angles.shape[0])
+    for k in range(angles.shape[0]):
+        out[k] = ray_distance(x, y, math.cos(angles[k]), math.sin(angles[k]), ax, ay, ex, ey,
+                              length, max_range)
+    return out
+
+
+@kernel
+def raycast_all(x: np.ndarray, y: np.ndarray, angles: np.ndarray, ax: np.ndarray,
+                ay: np.ndarray, ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
+                max_range: float) -> np.ndarray:
+    """:func:`raycast` of N poses: (N,) positions [m], (N, K) world angles -> (N, K) [m]."""
+    n, m = angles.shape
+    out = np.empty((n, m))
+    for i in range(n):
+        for k in range(m):
+            out[i, k] = ray_distance(x[i], y[i], math.cos(angles[i, k]),
+                                     math.sin(angles[i, k]), ax, ay, ex, ey, length,
+                                     max_range)
+    return out
+
+
+@kernel
+def wall_distance2(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
+                   ey: np.ndarray, inv_ee: np.ndarray, candidates: np.ndarray) -> float:
+    """Squared distance [m^2] from (x, y) to the nearest of the segments ``candidates``
+    (indices)."""
+    best = math.inf
+    for q in range(candidates.shape[0]):
+        j = candidates[q]
+        wx = x - ax[j]
+        wy = y - ay[j]
+        t = (wx * ex[j] + wy * ey[j]) * inv_ee[j]
+        if t < 0.0:
+            t = 0.0
+        elif t > 1.0:
+            t = 1.0
+        dx = wx - t * ex[j]
+        dy = wy - t * ey[j]
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best = d2
+    return best
+
+
+@kernel
+def wall_distance_all(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                      ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray) -> np.ndarray:
+    """Distance [m] from each of N points to the nearest of all segments (sqrt of
+    :func:`wall_distance2`)."""
+    every = np.arange(ax.shape[0])
+    out = np.empty(x.shape[0])
+    for i in range(x.shape[0]):
+        out[i] = math.sqrt(wall_distance2(x[i], y[i], ax, ay, ex, ey, inv_ee, every))
+    return out
+
+
+@kernel
+def hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float, ax: float,
+                      ay: float, ex: float, ey: float) -> bool:
+    """Liang-Barsky clip of one wall segment against the hull box |u| <= a, |v| <= b in the
+    hull frame (centre (x, y), axes (c, s) and (-s, c)); True if any part of it is inside."""
+    wx = ax - x
+    wy = ay - y
+    u0 = wx * c + wy * s
+    v0 = wy * c - wx * s
+    du = ex * c + ey * s
+    dv = ey * c - ex * s
+    t0 = 0.0
+    t1 = 1.0
+    for side in range(4):
+        if side == 0:
+            p, q = -du, u0 + a
+        elif side == 1:
+            p, q = du, a - u0
+        elif side == 2:
+            p, q = -dv, v0 + b
+        else:
+            p, q = dv, b - v0
+        if p == 0.0:
+            if q < 0.0:
+                return False
+        else:
+            r = q / p
+            if p < 0.0:
+                if r > t0:
+                    t0 = r
+            elif r < t1:
+                t1 = r
+            if t0 > t1:
+                return False
+    return True
+
+
+@kernel
+def hull_collides(x: float, y: float, psi: float, length: float, width: float,
+                  ax: np.ndarray, ay: np.ndarray, ex: np.ndarray, ey: np.ndarray,
+                  candidates: np.ndarray) -> bool:
+    """Whether the ``length`` x ``width`` [m] hull at (x, y, psi) [m, m, rad], grown by
+    ``CONTACT_TOLERANCE``, touches one of the segments ``candidates`` (indices)."""
+    c = math.cos(psi)
+    s = math.sin(psi)
+    a = 0.5 * length + CONTACT_TOLERANCE
+    b = 0.5 * width + CONTACT_TOLERANCE
+    for q in range(candidates.shape[0]):
+        j = candidates[q]
+        if hull_hits_segment(x, y, c, s, a, b, ax[j], ay[j], ex[j], ey[j]):
+            return True
+    return False
+
+
+@kernel
+def hull_collides_all(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: float,
+                      width: float, near: np.ndarray, ax: np.ndarray, ay: np.ndarray,
+                      ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
+    """:func:`hull_collides` of N poses against every segment; a pose that is not finite
+    collides, one whose wall distance ``near`` [m] exceeds the hull's circumradius does
+    not (the check is skipped)."""
+    every = np.arange(ax.shape[0])
+    radius = 0.5 * math.hypot(length, width)
+    out = np.zeros(x.shape[0], dtype=np.bool_)
+    for i in range(x.shape[0]):
+        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(psi[i])):
+            out[i] = True
+        elif not near[i] > radius + 1e-6:
+            out[i] = hull_collides(x[i], y[i], psi[i], length, width, ax, ay, ex, ey, every)
+    return out
+
+
+@kernel
+def crosses_gate(x0: float, y0: float, x1: float, y1: float, gates: np.ndarray) -> bool:
+    """Whether the motion segment (x0, y0) -> (x1, y1) [m] crosses one of ``gates`` (G, 4):
+    half-open (ending on a gate counts, starting on one does not), either direction, never
+    along the gate's own line."""
+    mx = x1 - x0
+    my = y1 - y0
+    for g in range(gates.shape[0]):
+        ex = gates[g, 2] - gates[g, 0]
+        ey = gates[g, 3] - gates[g, 1]
+        den = mx * ey - my * ex
+        if den == 0.0:
+            continue
+        wx = gates[g, 0] - x0
+        wy = gates[g, 1] - y0
+        u = (wx * ey - wy * ex) / den
+        s = (wx * my - wy * mx) / den
+        if 0.0 < u <= 1.0 and -RAY_EPS <= s <= 1.0 + RAY_EPS:
+            return True
+    return False
+
+
+@kernel
+def crosses_gate_all(x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray,
+                     gates: np.ndarray) -> np.ndarray:
+    """:func:`crosses_gate` of N motion segments."""
+    out = np.zeros(x0.shape[0], dtype=np.bool_)
+    for i in range(x0.shape[0]):
+        out[i] = crosses_gate(x0[i], y0[i], x1[i], y1[i], gates)
+    return out
