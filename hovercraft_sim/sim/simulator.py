@@ -101,6 +101,7 @@ class Simulator:
         ratio = Fraction(p.eye.refresh_rate).limit_denominator(10_000) / \
             Fraction(p.control_rate).limit_denominator(10_000)
         self._eye_ratio = ratio
+        self._eye_num, self._eye_den = ratio.numerator, ratio.denominator
         self.outcome: str | None = None       #: None while flying, else "exited"/"collided"/...
         self.min_wall_distance = world.wall_distance(start.x, start.y)
         self.command = ZERO
@@ -114,8 +115,8 @@ class Simulator:
         """Whether the eye delivers new readings at tick ``k``."""
         if k == 0:
             return True
-        r = self._eye_ratio
-        return math.floor(k * r) != math.floor((k - 1) * r)
+        num, den = self._eye_num, self._eye_den      # floor(k r) in integers, r = num / den
+        return (k * num) // den != ((k - 1) * num) // den
 
     def sense(self) -> SensorFrame:
         """The sensor readings of the current tick."""
