@@ -72,23 +72,6 @@ def pi_step(integral: float, prev_error: float, error: float, dt: float, gain: f
 
 
 @kernel
-def pi_step_all(integral: np.ndarray, prev_error: np.ndarray, error: np.ndarray, dt: float,
-                gain: float, tau: float, lo: np.ndarray, hi: float, hold: np.ndarray,
-                active: np.ndarray) -> np.ndarray:
-    """:func:`pi_step` of each craft (arrays of shape (N,)); the state arrays are updated
-    in place where ``active``; returns the outputs (meaningless where not active)."""
-    out = np.empty(error.shape[0])
-    for i in range(error.shape[0]):
-        u, new_integral, new_prev = pi_step(integral[i], prev_error[i], error[i], dt, gain,
-                                            tau, lo[i], hi, hold[i])
-        out[i] = u
-        if active[i]:
-            integral[i] = new_integral
-            prev_error[i] = new_prev
-    return out
-
-
-@kernel
 def lead_coefficients(gain: float, a: float, T: float, dt: float
                       ) -> tuple[float, float, float, float]:
     """Tustin coefficients (b_now, b_prev, a_now, a_prev) of K (1 + a T s) / (1 + T s) over a
@@ -134,23 +117,6 @@ def lead_step(x_prev: float, y_prev: float, started: bool, x: float, dt: float, 
     b_now, b_prev, a_now, a_prev = lead_coefficients(gain, a, T, dt)
     y = (b_now * x + b_prev * x_prev - a_prev * y_prev) / a_now
     return y, x, y
-
-
-@kernel
-def lead_step_all(x_prev: np.ndarray, y_prev: np.ndarray, started: np.ndarray,
-                  x: np.ndarray, dt: float, gain: float, a: float, T: float,
-                  active: np.ndarray) -> np.ndarray:
-    """:func:`lead_step` of each craft; the state arrays are updated in place where
-    ``active`` (and ``started`` set there); returns the outputs."""
-    out = np.empty(x.shape[0])
-    for i in range(x.shape[0]):
-        y, nx, ny = lead_step(x_prev[i], y_prev[i], started[i], x[i], dt, gain, a, T)
-        out[i] = y
-        if active[i]:
-            x_prev[i] = nx
-            y_prev[i] = ny
-            started[i] = True
-    return out
 
 
 @kernel

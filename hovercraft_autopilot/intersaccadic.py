@@ -25,9 +25,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L30, L45, L90, R30, R45, R90
-from hovercraft_autopilot.filters import LeadFilter, PIController
+from hovercraft_autopilot.filters import LeadFilter, PIController, lead_step, pi_step
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.timing import eye_period, regulator_step
 
@@ -77,8 +80,10 @@ class IntersaccadicParams:
 
 
 INHIBIT_MODES = ("setpoints", "forward_setpoint", "outputs")
+SETPOINTS, FORWARD_SETPOINT, OUTPUTS = 0, 1, 2     #: their indices, as the kernels take them
 
 
+@kernel
 def frontolateral(omega_30: float, omega_45: float, omega_90: float) -> float:
     """Eq. 5: max(4 omega_30, 2 omega_45, omega_90) [rad/s], magnitudes of one side."""
     return max(4.0 * omega_30, 2.0 * omega_45, omega_90)
@@ -117,38 +122,95 @@ class DualOFRegulator:
         and the outputs are zero.
         """
         p = self.params
-        w_left = frontolateral(of[L30], of[L45], of[L90])
-        w_right = frontolateral(of[R30], of[R45], of[R90])
         dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
         self._last_t = t
-        if inhibited and p.inhibit == "outputs":
-            # Turned off: states frozen; the lead restarts from rest when turned on again,
-            # so the error seen before the saccade does not kick the craft after it.
-            self.side.reset()
-            self.last = IntersaccadicOutput(0.0, 0.0, w_left, w_right, True)
-            return self.last
-        set_fwd = 0.0 if inhibited else p.omega_set_fwd
-        self.forward.lo = p.u_f_min_saccade if inhibited else p.u_f_min
-        set_side = 0.0 if inhibited and p.inhibit == "setpoints" else p.omega_set_side
-        # While the lock holds, the forward set-point is zero and the integral is held: the
-        # proportional action brakes in proportion to the flow, and stops at standstill
-        # (an integral would wind up on a flow that cannot go negative, and reverse).
-        # beyond the paper (blind_u_f_max): the eye reads nothing, a bounded forward command
-        blind = p.blind_u_f_max < p.u_f_max and not inhibited and w_left + w_right <= 0.0
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, hold=inhibited or blind)
-        if blind:
-            u_f = min(p.blind_u_f_max, u_f)
-        larger = max(w_left, w_right)
-        # The wall followed: + left, - right; none while neither side sees any flow.
-        toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
-        # Signed error (+: move left).  The lead acts on the signed error, so that a change
-        # of the wall followed is a step of the filter's input in the new wall's direction.
-        e_side = toward * (set_side - larger)
-        if inhibited and p.inhibit == "forward_setpoint":
-            self.side.reset()
-            u_s = 0.0
+        fwd, side = self.forward, self.side
+        inhibited = bool(inhibited)
+        if inhibited:
+            fwd.lo = p.u_f_min_saccade if p.inhibit != "outputs" else fwd.lo
         else:
-            u_s = self.side.update(e_side, dt)
-        u_s = min(p.u_s_max, max(-p.u_s_max, u_s))
+            fwd.lo = p.u_f_min
+        (u_f, u_s, w_left, w_right, fwd.integral, fwd._prev_error, side._x, side._y,
+         side._started) = intersaccadic_step(
+            fwd.integral, fwd._prev_error, side._x, side._y, side._started,
+            np.asarray(of, dtype=float), dt, inhibited, INHIBIT_MODES.index(p.inhibit),
+            *kernel_params(p))
         self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, inhibited)
         return self.last
+
+
+def kernel_params(p: IntersaccadicParams) -> tuple[float, ...]:
+    """The parameters of :func:`intersaccadic_step`, in its order, from ``p``."""
+    return (p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_min_saccade, p.u_f_max,
+            p.omega_set_fwd, p.omega_set_side, p.blind_u_f_max, p.k3, p.lead_a, p.lead_t,
+            p.u_s_max)
+
+
+@kernel
+def intersaccadic_step(fwd_integral: float, fwd_prev: float, side_x: float, side_y: float,
+                       side_started: bool, of: np.ndarray, dt: float, inhibited: bool,
+                       mode: int, k_fwd: float, tau2: float, u_f_min: float,
+                       u_f_min_saccade: float, u_f_max: float, omega_set_fwd: float,
+                       omega_set_side: float, blind_u_f_max: float, k3: float, lead_a: float,
+                       lead_t: float, u_s_max: float):
+    """One update of the dual OF regulator (Eqs. 6-7) on the 8 OF magnitudes ``of``
+    [rad/s] after ``dt`` [s]: (u_f, u_s, w_left, w_right) and the new states of the
+    forward PI (integral, previous input) and of the side lead (previous input, output,
+    started).  ``mode``: the index of ``IntersaccadicParams.inhibit`` in
+    :data:`INHIBIT_MODES`, what the saccadic lock ``inhibited`` clamps."""
+    w_left = frontolateral(of[L30], of[L45], of[L90])
+    w_right = frontolateral(of[R30], of[R45], of[R90])
+    if inhibited and mode == OUTPUTS:
+        # Turned off: states frozen; the lead restarts from rest when turned on again,
+        # so the error seen before the saccade does not kick the craft after it.
+        return (0.0, 0.0, w_left, w_right, fwd_integral, fwd_prev, 0.0, 0.0, False)
+    set_fwd = 0.0 if inhibited else omega_set_fwd
+    lo = u_f_min_saccade if inhibited else u_f_min
+    set_side = 0.0 if inhibited and mode == SETPOINTS else omega_set_side
+    # While the lock holds, the forward set-point is zero and the integral is held: the
+    # proportional action brakes in proportion to the flow, and stops at standstill
+    # (an integral would wind up on a flow that cannot go negative, and reverse).
+    # beyond the paper (blind_u_f_max): the eye reads nothing, a bounded forward command
+    blind = blind_u_f_max < u_f_max and not inhibited and w_left + w_right <= 0.0
+    u_f, fwd_integral, fwd_prev = pi_step(fwd_integral, fwd_prev,
+                                          set_fwd - (w_left + w_right), dt, k_fwd, tau2, lo,
+                                          u_f_max, inhibited or blind)
+    if blind:
+        u_f = min(blind_u_f_max, u_f)
+    larger = max(w_left, w_right)
+    # The wall followed: + left, - right; none while neither side sees any flow.
+    toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
+    # Signed error (+: move left).  The lead acts on the signed error, so that a change
+    # of the wall followed is a step of the filter's input in the new wall's direction.
+    e_side = toward * (set_side - larger)
+    if inhibited and mode == FORWARD_SETPOINT:
+        side_x, side_y, side_started = 0.0, 0.0, False
+        u_s = 0.0
+    else:
+        u_s, side_x, side_y = lead_step(side_x, side_y, side_started, e_side, dt, k3, lead_a,
+                                        lead_t)
+        side_started = True
+    u_s = min(u_s_max, max(-u_s_max, u_s))
+    return (u_f, u_s, w_left, w_right, fwd_integral, fwd_prev, side_x, side_y, side_started)
+
+
+@kernel
+def intersaccadic_step_all(fwd_integral: np.ndarray, fwd_prev: np.ndarray,
+                           side_x: np.ndarray, side_y: np.ndarray, side_started: np.ndarray,
+                           of: np.ndarray, dt: float, inhibited: np.ndarray, mode: int,
+                           k_fwd: float, tau2: float, u_f_min: float, u_f_min_saccade: float,
+                           u_f_max: float, omega_set_fwd: float, omega_set_side: float,
+                           blind_u_f_max: float, k3: float, lead_a: float, lead_t: float,
+                           u_s_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`intersaccadic_step` of each craft: ``of`` (N, 8), the state arrays (N,)
+    updated in place; returns (u_f, u_s) of each."""
+    n = of.shape[0]
+    u_f = np.empty(n)
+    u_s = np.empty(n)
+    for i in range(n):
+        (u_f[i], u_s[i], _, _, fwd_integral[i], fwd_prev[i], side_x[i], side_y[i],
+         side_started[i]) = intersaccadic_step(
+            fwd_integral[i], fwd_prev[i], side_x[i], side_y[i], side_started[i], of[i], dt,
+            inhibited[i], mode, k_fwd, tau2, u_f_min, u_f_min_saccade, u_f_max,
+            omega_set_fwd, omega_set_side, blind_u_f_max, k3, lead_a, lead_t, u_s_max)
+    return u_f, u_s

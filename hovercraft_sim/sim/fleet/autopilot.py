@@ -2,13 +2,13 @@
 
 One class per scalar core, with per-craft state in arrays of shape (N,):
 
-* :class:`FleetPI`, :class:`FleetLead` -- :mod:`hovercraft_autopilot.filters`, and
-  :class:`FleetHeadingLock` -- :mod:`hovercraft_autopilot.heading_lock`: state only, updated
-  by the scalar cores' own compiled kernels (no copy of their arithmetic);
+* :class:`FleetPI` -- :mod:`hovercraft_autopilot.filters`, :class:`FleetHeadingLock` --
+  :mod:`hovercraft_autopilot.heading_lock`, :class:`FleetIntersaccadic` --
+  :mod:`hovercraft_autopilot.intersaccadic`: state only, updated by the scalar cores' own
+  compiled kernels (no copy of their arithmetic);
 
 the others still mirror their scalar core operation for operation:
 
-* :class:`FleetIntersaccadic` -- :mod:`hovercraft_autopilot.intersaccadic`;
 * :class:`FleetSaccades` -- :mod:`hovercraft_autopilot.saccade` (the trigger on arrays,
   each saccade's event from the scalar core's own functions);
 * :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`, with the
@@ -28,10 +28,15 @@ import numpy as np
 
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.autopilot import AutopilotParams
-from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
-from hovercraft_autopilot.filters import lead_step_all, pi_step_all, wrap_angle
+from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step_all
-from hovercraft_autopilot.intersaccadic import IntersaccadicParams
+from hovercraft_autopilot.intersaccadic import (
+    INHIBIT_MODES,
+    IntersaccadicParams,
+    intersaccadic_step_all,
+)
+from hovercraft_autopilot.intersaccadic import kernel_params as intersaccadic_constants
 from hovercraft_autopilot.saccade import SIN30, SaccadeEvent, SaccadeParams, incidence_estimate
 from hovercraft_autopilot.thrusters import ThrusterParams
 from hovercraft_autopilot.timing import (
@@ -64,8 +69,8 @@ class _State:
 
 
 class FleetPI(_State):
-    """The state of a :class:`hovercraft_autopilot.filters.PIController` for each craft,
-    updated by the same kernel (:func:`hovercraft_autopilot.filters.pi_step_all`)."""
+    """The state of a :class:`hovercraft_autopilot.filters.PIController` for each craft (the
+    kernels of the cores that own one update it)."""
 
     _arrays = ("integral", "prev_error")
 
@@ -76,46 +81,6 @@ class FleetPI(_State):
         self.lo = lo
         self.integral = np.zeros(n)
         self.prev_error = np.zeros(n)
-
-    def update(self, error: np.ndarray, dt: float, lo=None, hold=None,
-               active: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`PIController.update` of each craft with input ``error``; ``lo``: the lower
-        limit (scalar or per craft, default the constructor's), ``hold`` (bool per craft);
-        crafts where ``active`` is False keep their state (their output is meaningless)."""
-        n = len(self.integral)
-        lo = np.broadcast_to(np.asarray(self.lo if lo is None else lo, dtype=float), (n,))
-        hold = np.zeros(n, dtype=bool) if hold is None else np.asarray(hold, dtype=bool)
-        active = np.ones(n, dtype=bool) if active is None else np.asarray(active, dtype=bool)
-        return pi_step_all(self.integral, self.prev_error,
-                           np.ascontiguousarray(error, dtype=float), dt, self.gain, self.tau,
-                           np.ascontiguousarray(lo), float(self.hi), hold, active)
-
-
-class FleetLead(_State):
-    """The state of a :class:`hovercraft_autopilot.filters.LeadFilter` for each craft,
-    updated by the same kernel (:func:`hovercraft_autopilot.filters.lead_step_all`)."""
-
-    _arrays = ("x", "y", "started")
-
-    def __init__(self, n: int, gain: float, a: float, T: float) -> None:
-        self.gain = gain
-        self.a = a
-        self.T = T
-        self.x = np.zeros(n)
-        self.y = np.zeros(n)
-        self.started = np.zeros(n, dtype=bool)
-
-    def reset(self, where: np.ndarray) -> None:
-        """:meth:`LeadFilter.reset` of the crafts where ``where`` is True."""
-        self.started = self.started & ~where
-        self.x = np.where(where, 0.0, self.x)
-        self.y = np.where(where, 0.0, self.y)
-
-    def update(self, x: np.ndarray, dt: float, active: np.ndarray) -> np.ndarray:
-        """:meth:`LeadFilter.update` of the crafts where ``active`` is True."""
-        return lead_step_all(self.x, self.y, self.started,
-                             np.ascontiguousarray(x, dtype=float), dt, self.gain, self.a,
-                             self.T, np.asarray(active, dtype=bool))
 
 
 # -- heading lock ----------------------------------------------------------------------------
@@ -147,56 +112,37 @@ class FleetHeadingLock(_State):
 # -- intersaccadic ---------------------------------------------------------------------------
 
 
-def frontolateral(omega_30: np.ndarray, omega_45: np.ndarray,
-                  omega_90: np.ndarray) -> np.ndarray:
-    """:func:`hovercraft_autopilot.intersaccadic.frontolateral` of each craft [rad/s]."""
-    return np.maximum(np.maximum(4.0 * omega_30, 2.0 * omega_45), omega_90)
-
-
 class FleetIntersaccadic(_State):
-    """:class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` of each craft.  The
-    time of the last update is shared: every craft gets its optic flow at the same ticks."""
+    """The state of a :class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` for each
+    craft (its forward PI and side lead), updated by the same kernel
+    (``intersaccadic_step_all``).  The time of the last update is shared: every craft gets
+    its optic flow at the same ticks."""
+
+    _arrays = ("fwd_integral", "fwd_prev", "side_x", "side_y", "side_started")
 
     def __init__(self, n: int, p: IntersaccadicParams, of_period: float = eye_period()) -> None:
         self.params = p
         self.of_period = of_period
-        self.forward = FleetPI(n, p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
-        self.side = FleetLead(n, p.k3, p.lead_a, p.lead_t)
+        self.fwd_integral = np.zeros(n)
+        self.fwd_prev = np.zeros(n)
+        self.side_x = np.zeros(n)
+        self.side_y = np.zeros(n)
+        self.side_started = np.zeros(n, dtype=bool)
+        self._mode = INHIBIT_MODES.index(p.inhibit)
+        self._constants = intersaccadic_constants(p)
         self._last_t: float | None = None
-
-    def take(self, keep: np.ndarray) -> None:
-        self.forward.take(keep)
-        self.side.take(keep)
 
     def update(self, t: float, of: np.ndarray, inhibited: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
         """(u_f, u_s) [-] of each craft for its 8 OF magnitudes ``of`` (N, 8) [rad/s] at
         ``t`` [s] and its saccadic lock ``inhibited`` (see :meth:`DualOFRegulator.update`)."""
         p = self.params
-        w_left = frontolateral(of[:, L30], of[:, L45], of[:, L90])
-        w_right = frontolateral(of[:, R30], of[:, R45], of[:, R90])
         dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
         self._last_t = t
-        off = inhibited & (p.inhibit == "outputs")
-        # beyond the paper (blind_u_f_max): no flow on either side, a bounded forward command
-        blind = ~inhibited & (w_left + w_right <= 0.0) if p.blind_u_f_max < p.u_f_max \
-            else np.zeros(len(inhibited), dtype=bool)
-        on = ~off
-        set_fwd = np.where(inhibited, 0.0, p.omega_set_fwd)
-        lo = np.where(inhibited, p.u_f_min_saccade, p.u_f_min)
-        set_side = np.where(inhibited & (p.inhibit == "setpoints"), 0.0, p.omega_set_side)
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, lo=lo,
-                                  hold=inhibited | blind, active=on)
-        u_f = np.where(blind, np.minimum(p.blind_u_f_max, u_f), u_f)
-        larger = np.maximum(w_left, w_right)
-        toward = np.where(larger <= 0.0, 0.0, np.where(w_left >= w_right, 1.0, -1.0))
-        e_side = toward * (set_side - larger)
-        side_off = inhibited & (p.inhibit == "forward_setpoint")
-        self.side.reset(off | side_off)
-        side_on = on & ~side_off
-        u_s = np.where(side_on, self.side.update(e_side, dt, side_on), 0.0)
-        u_s = clip(-p.u_s_max, p.u_s_max, u_s)
-        return np.where(off, 0.0, u_f), np.where(off, 0.0, u_s)
+        return intersaccadic_step_all(
+            self.fwd_integral, self.fwd_prev, self.side_x, self.side_y, self.side_started,
+            np.ascontiguousarray(of, dtype=float), dt, np.asarray(inhibited, dtype=bool),
+            self._mode, *self._constants)
 
 
 # -- saccade generator -----------------------------------------------------------------------
