@@ -17,7 +17,10 @@ import functools
 import importlib.util
 import json
 import math
+import os
 import platform
+import subprocess
+import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -153,3 +156,38 @@ def test_fly_fleet_flies_the_goldens(group: tuple[str, bool]) -> None:
         where = f"{g['world']} start {g['start']} seed {g['seed']} noisy {g['noisy']}"
         check_summary(where, g, ff.result)
         check_log(where, i, g, arrays, ff.result.log)
+
+
+UNCOMPILED = """
+import json, sys
+sys.path.insert(0, {test_dir!r})
+import hovercraft_autopilot.compiled as compiled
+assert not compiled.COMPILED, "HOVERCRAFT_NO_JIT did not switch the compiler off"
+import test_golden as tg
+from hovercraft_sim.sim.flight import fly
+from hovercraft_sim.world import StartPose
+meta, _ = tg.golden()
+rec = tg.recorder()
+wrong = []
+for i in {indices!r}:
+    g = meta["flights"][i]
+    res = fly(tg.world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
+              duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]))
+    wrong += [(i, c) for c in rec.COLUMNS if rec.digest(res.log, c) != g["digests"][c]]
+    wrong += [(i, "outcome")] if res.outcome != g["outcome"] else []
+print(json.dumps(wrong))
+"""
+
+
+@pytest.mark.skipif(not BIT_FOR_BIT, reason="bit for bit needs x86-64's C library floats")
+def test_the_kernels_fly_the_goldens_uncompiled_too() -> None:
+    """The kernels are plain Python: with the compiler switched off (HOVERCRAFT_NO_JIT=1)
+    the same code flies the same flights, every log column bit for bit."""
+    meta, _ = golden()
+    noisy = [i for i, f in enumerate(meta["flights"]) if f["full"] and f["noisy"]][:1]
+    quiet = [i for i, f in enumerate(meta["flights"]) if f["full"] and not f["noisy"]][:1]
+    code = UNCOMPILED.format(test_dir=str(Path(__file__).parent), indices=noisy + quiet)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=dict(os.environ, HOVERCRAFT_NO_JIT="1"), check=False)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
