@@ -24,12 +24,16 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.timing import (  # noqa: F401  (the lock's rules, by their old names)
     inhibited,
+    isi_holds,
     saccade_lock,
     within_isi,
 )
@@ -89,6 +93,7 @@ class SaccadeParams:
 
 
 TRIGGER_QUANTITIES = ("inverse_ttc", "sum")
+INCIDENCE_AZIMUTH = 30.0 * DEG   #: [rad] azimuth of the facets of Eq. 15
 
 
 def trigger_signal(omega_left: float, omega_right: float, quantity: str = "inverse_ttc",
@@ -97,14 +102,24 @@ def trigger_signal(omega_left: float, omega_right: float, quantity: str = "inver
     Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin(30 deg) (``inverse_ttc``) or the raw sum of
     Eq. 10 (``sum``).  ``one_facet`` (beyond the paper,
     :attr:`SaccadeParams.trigger_one_facet`): a facet reading 0 beside one reading flow
-    counts as reading the same."""
+    counts as reading the same (:func:`trigger`)."""
+    return trigger(float(omega_left), float(omega_right), quantity == "inverse_ttc",
+                   bool(one_facet))
+
+
+@kernel
+def trigger(omega_left: float, omega_right: float, inverse_ttc: bool,
+            one_facet: bool) -> float:
+    """:func:`trigger_signal` with the quantity as a flag (True: 1/TTC, False: the sum)."""
     total = omega_left + omega_right
     if one_facet and (omega_left <= 0.0) != (omega_right <= 0.0):
         total = 2.0 * total
-    return total / SIN30 if quantity == "inverse_ttc" else total
+    return total / SIN30 if inverse_ttc else total
 
 
-def incidence_estimate(omega_left: float, omega_right: float, azimuth: float = 30.0 * DEG) -> float:
+@kernel
+def incidence_estimate(omega_left: float, omega_right: float, azimuth: float = INCIDENCE_AZIMUTH
+                       ) -> float:
     """Eq. 14 (Eq. 15 at azimuth 30 deg): angle of incidence [rad] from two symmetric facets.
 
     ``omega_left``/``omega_right``: magnitudes [rad/s] at +azimuth / -azimuth.  Positive when
@@ -151,32 +166,18 @@ class SaccadeGenerator:
         self.pending: tuple[float, float] | None = None
 
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
-        """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires."""
-        p = self.params
-        if self.pending is not None and t >= self.pending[0]:
-            self.setpoint = self.pending[1]   # brake_time: the braking saccade turns now,
-            self.pending = None               # and the minimum ISI counts from its turn
-            self.last_trigger = t
-        total = trigger_signal(of[L15], of[R15], p.trigger_quantity, p.trigger_one_facet)
-        if total <= p.trigger_threshold:
+        """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires
+        (:func:`saccade_on_flow`)."""
+        last = math.nan if self.last_trigger is None else self.last_trigger
+        due, after_brake = (math.nan, 0.0) if self.pending is None else self.pending
+        (fired, side, i_hat, amplitude, before, after, total, self.setpoint, last,
+         self.in_saccade, due, after_brake) = saccade_on_flow(
+            self.setpoint, last, self.in_saccade, due, after_brake, float(t),
+            np.asarray(of, dtype=float), *kernel_params(self.params))
+        self.last_trigger = None if math.isnan(last) else last
+        self.pending = None if math.isnan(due) else (due, after_brake)
+        if not fired:
             return None
-        if within_isi(t, self.last_trigger, p.min_isi):
-            return None
-        if self.in_saccade and not p.trigger_while_turning:
-            return None
-        i_hat = incidence_estimate(of[L30], of[R30])
-        i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
-        side = 1 if of[R45] > of[L45] else -1
-        amplitude = side * p.turn_base - i_hat
-        amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
-        before = self.setpoint
-        after = wrap_angle(before + amplitude)
-        if p.brake_time > 0.0:
-            self.pending = (t + p.brake_time, after)
-        else:
-            self.setpoint = after
-        self.last_trigger = t
-        self.in_saccade = True
         event = SaccadeEvent(t, side, i_hat, amplitude, before, after, total)
         self.events.append(event)
         return event
@@ -191,3 +192,78 @@ class SaccadeGenerator:
         if self.pending is not None:   # brake_time: the lock holds while the craft brakes
             self.in_saccade = True
         return self.in_saccade
+
+
+def kernel_params(p: SaccadeParams) -> tuple:
+    """The parameters of :func:`saccade_on_flow`, in its order, from ``p``."""
+    return (p.trigger_quantity == "inverse_ttc", p.trigger_one_facet, p.trigger_threshold,
+            p.min_isi, p.trigger_while_turning, p.max_incidence, p.turn_base,
+            p.max_amplitude, p.brake_time)
+
+
+@kernel
+def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pending_t: float,
+                    pending_setpoint: float, t: float, of: np.ndarray, inverse_ttc: bool,
+                    one_facet: bool, threshold: float, min_isi: float,
+                    while_turning: bool, max_incidence: float, turn_base: float,
+                    max_amplitude: float, brake_time: float):
+    """The saccade generator on one set of 8 OF magnitudes ``of`` [rad/s] stamped ``t``
+    [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before, set-point
+    after, trigger signal) of the saccade it fires (fired False: none, the rest
+    meaningless), then the new state: set-point [rad], last trigger [s] (NaN: none yet),
+    in saccade, and the braking saccade's due time [s] (NaN: none) and set-point [rad]."""
+    if t >= pending_t:              # brake_time: the braking saccade turns now,
+        setpoint = pending_setpoint  # and the minimum ISI counts from its turn
+        pending_t = math.nan
+        last_trigger = t
+    total = trigger(of[L15], of[R15], inverse_ttc, one_facet)
+    none = (False, 0, 0.0, 0.0, 0.0, 0.0, total, setpoint, last_trigger, in_saccade,
+            pending_t, pending_setpoint)
+    if total <= threshold:
+        return none
+    if isi_holds(t, last_trigger, min_isi):
+        return none
+    if in_saccade and not while_turning:
+        return none
+    i_hat = incidence_estimate(of[L30], of[R30], INCIDENCE_AZIMUTH)
+    i_hat = max(-max_incidence, min(max_incidence, i_hat))
+    side = 1 if of[R45] > of[L45] else -1
+    amplitude = side * turn_base - i_hat
+    amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
+    before = setpoint
+    after = wrap_angle(before + amplitude)
+    if brake_time > 0.0:
+        pending_t = t + brake_time
+        pending_setpoint = after
+    else:
+        setpoint = after
+    return (True, side, i_hat, amplitude, before, after, total, setpoint, t, True, pending_t,
+            pending_setpoint)
+
+
+@kernel
+def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
+                        in_saccade: np.ndarray, pending_t: np.ndarray,
+                        pending_setpoint: np.ndarray, t: float, of: np.ndarray,
+                        inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
+                        while_turning: bool, max_incidence: float, turn_base: float,
+                        max_amplitude: float, brake_time: float) -> np.ndarray:
+    """:func:`saccade_on_flow` of each craft, ``of`` (N, 8), the state arrays (N,) updated
+    in place; returns (N, 7) rows fired, side, incidence, amplitude, set-point before and
+    after, trigger signal."""
+    n = of.shape[0]
+    out = np.zeros((n, 7))
+    for i in range(n):
+        (fired, side, i_hat, amplitude, before, after, total, setpoint[i], last_trigger[i],
+         in_saccade[i], pending_t[i], pending_setpoint[i]) = saccade_on_flow(
+            setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i], t,
+            of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning, max_incidence,
+            turn_base, max_amplitude, brake_time)
+        out[i, 0] = 1.0 if fired else 0.0
+        out[i, 1] = side
+        out[i, 2] = i_hat
+        out[i, 3] = amplitude
+        out[i, 4] = before
+        out[i, 5] = after
+        out[i, 6] = total
+    return out

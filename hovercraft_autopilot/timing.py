@@ -24,6 +24,7 @@ from __future__ import annotations
 from collections import deque
 from typing import TYPE_CHECKING, Generic, TypeVar
 
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import Angle, wrap_angle
 
 if TYPE_CHECKING:
@@ -60,13 +61,16 @@ def fresh_flow(stamp: float | None, used: float, t: float) -> bool:
     return stamp is not None and used < stamp < t
 
 
-def within_isi(t: float, last_trigger: float | np.ndarray | None,
-               min_isi: float) -> bool | np.ndarray:
+def within_isi(t: float, last_trigger: float | None, min_isi: float) -> bool:
     """Whether a trigger at ``t`` [s] falls within the minimum inter-saccadic interval of
-    the last one, at ``last_trigger`` (None, or NaN in an array: no saccade yet, the ISI
-    does not hold).  Elementwise on a NumPy array of last triggers."""
-    if last_trigger is None:
-        return False
+    the last one, at ``last_trigger`` (None: no saccade yet, the ISI does not hold):
+    :func:`isi_holds`."""
+    return last_trigger is not None and bool(isi_holds(t, last_trigger, min_isi))
+
+
+@kernel
+def isi_holds(t: float, last_trigger: float, min_isi: float) -> bool:
+    """:func:`within_isi` with NaN for "no saccade yet" (the kernels' form)."""
     return t - last_trigger < min_isi
 
 

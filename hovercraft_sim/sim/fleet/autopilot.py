@@ -4,13 +4,13 @@ One class per scalar core, with per-craft state in arrays of shape (N,):
 
 * :class:`FleetPI` -- :mod:`hovercraft_autopilot.filters`, :class:`FleetHeadingLock` --
   :mod:`hovercraft_autopilot.heading_lock`, :class:`FleetIntersaccadic` --
-  :mod:`hovercraft_autopilot.intersaccadic`: state only, updated by the scalar cores' own
-  compiled kernels (no copy of their arithmetic);
+  :mod:`hovercraft_autopilot.intersaccadic`, :class:`FleetSaccades` --
+  :mod:`hovercraft_autopilot.saccade` (its saccades; the end of a saccade from the compass
+  is still its own NumPy code): state only, updated by the scalar cores' own compiled
+  kernels (no copy of their arithmetic);
 
-the others still mirror their scalar core operation for operation:
+the last still mirrors its scalar core operation for operation:
 
-* :class:`FleetSaccades` -- :mod:`hovercraft_autopilot.saccade` (the trigger on arrays,
-  each saccade's event from the scalar core's own functions);
 * :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`, with the
   paper arbiter's rules (:func:`hovercraft_autopilot.arbiter.paper_arbiter`) read from the
   arbiter it builds.
@@ -28,8 +28,6 @@ import numpy as np
 
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.autopilot import AutopilotParams
-from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
-from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step_all
 from hovercraft_autopilot.intersaccadic import (
     INHIBIT_MODES,
@@ -37,7 +35,8 @@ from hovercraft_autopilot.intersaccadic import (
     intersaccadic_step_all,
 )
 from hovercraft_autopilot.intersaccadic import kernel_params as intersaccadic_constants
-from hovercraft_autopilot.saccade import SIN30, SaccadeEvent, SaccadeParams, incidence_estimate
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, saccade_on_flow_all, trigger
+from hovercraft_autopilot.saccade import kernel_params as saccade_constants
 from hovercraft_autopilot.thrusters import ThrusterParams
 from hovercraft_autopilot.timing import (
     eye_period,
@@ -45,7 +44,6 @@ from hovercraft_autopilot.timing import (
     inhibited,
     regulator_step,
     saccade_lock,
-    within_isi,
 )
 
 
@@ -151,16 +149,15 @@ class FleetIntersaccadic(_State):
 def trigger_signal(omega_left: np.ndarray, omega_right: np.ndarray,
                    quantity: str, one_facet: bool = False) -> np.ndarray:
     """:func:`hovercraft_autopilot.saccade.trigger_signal` of each craft [rad/s]."""
-    total = omega_left + omega_right
-    if one_facet:
-        total = np.where((omega_left <= 0.0) != (omega_right <= 0.0), 2.0 * total, total)
-    return total / SIN30 if quantity == "inverse_ttc" else total
+    return np.array([trigger(float(a), float(b), quantity == "inverse_ttc", bool(one_facet))
+                     for a, b in zip(np.ravel(omega_left), np.ravel(omega_right), strict=True)]
+                    ).reshape(np.shape(omega_left))
 
 
 class FleetSaccades(_State):
-    """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: the trigger
-    test on arrays, each saccade's incidence, side and set-point by the scalar core's rules.
-    ``events[i]``: the saccades of craft ``ids[i]``."""
+    """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: its state as
+    arrays, updated by the scalar core's kernel.  ``events[i]``: the saccades of craft
+    ``ids[i]``."""
 
     _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint")
 
@@ -178,37 +175,18 @@ class FleetSaccades(_State):
         self.pending_setpoint = np.zeros(n)
 
     def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
-        """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades; returns the
-        indices of the crafts that fired."""
-        p = self.params
-        due = t >= self.pending_t   # nan: False
-        self.setpoint = np.where(due, self.pending_setpoint, self.setpoint)
-        self.pending_t = np.where(due, math.nan, self.pending_t)
-        self.last_trigger = np.where(due, t, self.last_trigger)
-        total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity, p.trigger_one_facet)
-        fire = total > p.trigger_threshold
-        fire &= ~within_isi(t, self.last_trigger, p.min_isi)    # NaN: no saccade yet
-        if not p.trigger_while_turning:
-            fire &= ~self.in_saccade
-        fired = np.flatnonzero(fire)
+        """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades (the scalar
+        core's kernel, ``saccade_on_flow_all``); returns the indices of the crafts that
+        fired."""
+        rows = saccade_on_flow_all(self.setpoint, self.last_trigger, self.in_saccade,
+                                   self.pending_t, self.pending_setpoint, float(t),
+                                   np.ascontiguousarray(of, dtype=float),
+                                   *saccade_constants(self.params))
+        fired = np.flatnonzero(rows[:, 0])
         for i in fired:
-            o = of[i]
-            i_hat = incidence_estimate(float(o[L30]), float(o[R30]))
-            i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
-            side = 1 if o[R45] > o[L45] else -1
-            amplitude = side * p.turn_base - i_hat
-            amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
-            before = float(self.setpoint[i])
-            after = wrap_angle(before + amplitude)
-            if p.brake_time > 0.0:
-                self.pending_t[i] = t + p.brake_time
-                self.pending_setpoint[i] = after
-            else:
-                self.setpoint[i] = after
-            self.last_trigger[i] = t
-            self.in_saccade[i] = True
+            _, side, i_hat, amplitude, before, after, total = rows[i].tolist()
             self.events[self.ids[i]].append(
-                SaccadeEvent(t, side, i_hat, amplitude, before, after, float(total[i])))
+                SaccadeEvent(t, int(side), i_hat, amplitude, before, after, total))
         return fired
 
     def on_heading(self, heading: np.ndarray) -> np.ndarray:
