@@ -1,13 +1,16 @@
 """The autopilot of Fig. 2b for N crafts at once: :mod:`hovercraft_autopilot` on arrays.
 
-One class per scalar core, each mirroring it operation for operation with per-craft state
-in arrays of shape (N,):
+One class per scalar core, with per-craft state in arrays of shape (N,):
 
-* :class:`FleetPI`, :class:`FleetLead` -- :mod:`hovercraft_autopilot.filters`;
-* :class:`FleetHeadingLock` -- :mod:`hovercraft_autopilot.heading_lock`;
-* :class:`FleetIntersaccadic` -- :mod:`hovercraft_autopilot.intersaccadic`;
-* :class:`FleetSaccades` -- :mod:`hovercraft_autopilot.saccade` (the trigger on arrays,
-  each saccade's event from the scalar core's own functions);
+* :class:`FleetPI` -- :mod:`hovercraft_autopilot.filters`, :class:`FleetHeadingLock` --
+  :mod:`hovercraft_autopilot.heading_lock`, :class:`FleetIntersaccadic` --
+  :mod:`hovercraft_autopilot.intersaccadic`, :class:`FleetSaccades` --
+  :mod:`hovercraft_autopilot.saccade` (its saccades; the end of a saccade from the compass
+  is still its own NumPy code): state only, updated by the scalar cores' own compiled
+  kernels (no copy of their arithmetic);
+
+the last still mirrors its scalar core operation for operation:
+
 * :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`, with the
   paper arbiter's rules (:func:`hovercraft_autopilot.arbiter.paper_arbiter`) read from the
   arbiter it builds.
@@ -25,11 +28,15 @@ import numpy as np
 
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.autopilot import AutopilotParams
-from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
-from hovercraft_autopilot.filters import lead_coefficients, wrap_angle
-from hovercraft_autopilot.heading_lock import HeadingLockParams
-from hovercraft_autopilot.intersaccadic import IntersaccadicParams
-from hovercraft_autopilot.saccade import SIN30, SaccadeEvent, SaccadeParams, incidence_estimate
+from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step_all
+from hovercraft_autopilot.intersaccadic import (
+    INHIBIT_MODES,
+    IntersaccadicParams,
+    intersaccadic_step_all,
+)
+from hovercraft_autopilot.intersaccadic import kernel_params as intersaccadic_constants
+from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, saccade_on_flow_all, trigger
+from hovercraft_autopilot.saccade import kernel_params as saccade_constants
 from hovercraft_autopilot.thrusters import ThrusterParams
 from hovercraft_autopilot.timing import (
     eye_period,
@@ -37,7 +44,6 @@ from hovercraft_autopilot.timing import (
     inhibited,
     regulator_step,
     saccade_lock,
-    within_isi,
 )
 
 
@@ -61,7 +67,8 @@ class _State:
 
 
 class FleetPI(_State):
-    """:class:`hovercraft_autopilot.filters.PIController` of each craft."""
+    """The state of a :class:`hovercraft_autopilot.filters.PIController` for each craft (the
+    kernels of the cores that own one update it)."""
 
     _arrays = ("integral", "prev_error")
 
@@ -73,68 +80,13 @@ class FleetPI(_State):
         self.integral = np.zeros(n)
         self.prev_error = np.zeros(n)
 
-    def update(self, error: np.ndarray, dt: float, lo=None, hold=None,
-               active: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`PIController.update` of each craft with input ``error``; ``lo``: the lower
-        limit (scalar or per craft, default the constructor's), ``hold`` (bool per craft);
-        crafts where ``active`` is False keep their state (their output is meaningless)."""
-        lo = self.lo if lo is None else lo
-        hi = self.hi
-        prev = self.prev_error
-        candidate = self.integral + self.gain * dt * 0.5 * (error + prev)
-        proportional = self.gain * self.tau * error
-        u = proportional + candidate
-        winding_up = np.where(u > hi, candidate > self.integral, candidate < self.integral)
-        anti = ((u > hi) | (u < lo)) & winding_up
-        u = np.where(anti, proportional + self.integral, u)
-        keep_integral = anti if hold is None else anti | hold
-        if hold is not None:
-            u = np.where(hold, proportional + self.integral, u)
-        new_integral = np.where(keep_integral, self.integral, candidate)
-        if active is None:
-            self.integral = new_integral
-            self.prev_error = error
-        else:
-            self.integral = np.where(active, new_integral, self.integral)
-            self.prev_error = np.where(active, error, prev)
-        return clip(lo, hi, u)
-
-
-class FleetLead(_State):
-    """:class:`hovercraft_autopilot.filters.LeadFilter` of each craft."""
-
-    _arrays = ("x", "y", "started")
-
-    def __init__(self, n: int, gain: float, a: float, T: float) -> None:
-        self.gain = gain
-        self.a = a
-        self.T = T
-        self.x = np.zeros(n)
-        self.y = np.zeros(n)
-        self.started = np.zeros(n, dtype=bool)
-
-    def reset(self, where: np.ndarray) -> None:
-        """:meth:`LeadFilter.reset` of the crafts where ``where`` is True."""
-        self.started = self.started & ~where
-        self.x = np.where(where, 0.0, self.x)
-        self.y = np.where(where, 0.0, self.y)
-
-    def update(self, x: np.ndarray, dt: float, active: np.ndarray) -> np.ndarray:
-        """:meth:`LeadFilter.update` of the crafts where ``active`` is True."""
-        b_now, b_prev, a_now, a_prev = lead_coefficients(self.gain, self.a, self.T, dt)
-        y = np.where(self.started, (b_now * x + b_prev * self.x - a_prev * self.y) / a_now,
-                     self.gain * x)
-        self.x = np.where(active, x, self.x)
-        self.y = np.where(active, y, self.y)
-        self.started = self.started | active
-        return y
-
 
 # -- heading lock ----------------------------------------------------------------------------
 
 
 class FleetHeadingLock(_State):
-    """:class:`hovercraft_autopilot.heading_lock.HeadingLock` of each craft."""
+    """The state of a :class:`hovercraft_autopilot.heading_lock.HeadingLock` for each
+    craft, updated by its kernel (``heading_lock_step_all``)."""
 
     def __init__(self, n: int, p: HeadingLockParams) -> None:
         self.params = p
@@ -147,66 +99,48 @@ class FleetHeadingLock(_State):
                dt: float) -> np.ndarray:
         """u_psi [-] of each craft (see :meth:`HeadingLock.update`)."""
         p = self.params
-        error = wrap_angle(setpoint - heading)
-        rate_sp = p.k_psi * p.k_c * error / p.k_g
-        rate_sp = clip(-p.max_yaw_rate, p.max_yaw_rate, rate_sp)
-        rate_error_volts = p.k_g * (rate_sp - yaw_rate)
-        return self.rate_pi.update(rate_error_volts, dt)
+        n = len(self.rate_pi.integral)
+        f64 = [np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=float)
+               for v in (setpoint, heading, yaw_rate)]
+        return heading_lock_step_all(self.rate_pi.integral, self.rate_pi.prev_error, *f64, dt,
+                                     p.k_psi, p.k_c, p.k_g, p.max_yaw_rate, p.k1, p.tau1,
+                                     p.u_psi_max)
 
 
 # -- intersaccadic ---------------------------------------------------------------------------
 
 
-def frontolateral(omega_30: np.ndarray, omega_45: np.ndarray,
-                  omega_90: np.ndarray) -> np.ndarray:
-    """:func:`hovercraft_autopilot.intersaccadic.frontolateral` of each craft [rad/s]."""
-    return np.maximum(np.maximum(4.0 * omega_30, 2.0 * omega_45), omega_90)
-
-
 class FleetIntersaccadic(_State):
-    """:class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` of each craft.  The
-    time of the last update is shared: every craft gets its optic flow at the same ticks."""
+    """The state of a :class:`hovercraft_autopilot.intersaccadic.DualOFRegulator` for each
+    craft (its forward PI and side lead), updated by the same kernel
+    (``intersaccadic_step_all``).  The time of the last update is shared: every craft gets
+    its optic flow at the same ticks."""
+
+    _arrays = ("fwd_integral", "fwd_prev", "side_x", "side_y", "side_started")
 
     def __init__(self, n: int, p: IntersaccadicParams, of_period: float = eye_period()) -> None:
         self.params = p
         self.of_period = of_period
-        self.forward = FleetPI(n, p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
-        self.side = FleetLead(n, p.k3, p.lead_a, p.lead_t)
+        self.fwd_integral = np.zeros(n)
+        self.fwd_prev = np.zeros(n)
+        self.side_x = np.zeros(n)
+        self.side_y = np.zeros(n)
+        self.side_started = np.zeros(n, dtype=bool)
+        self._mode = INHIBIT_MODES.index(p.inhibit)
+        self._constants = intersaccadic_constants(p)
         self._last_t: float | None = None
-
-    def take(self, keep: np.ndarray) -> None:
-        self.forward.take(keep)
-        self.side.take(keep)
 
     def update(self, t: float, of: np.ndarray, inhibited: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
         """(u_f, u_s) [-] of each craft for its 8 OF magnitudes ``of`` (N, 8) [rad/s] at
         ``t`` [s] and its saccadic lock ``inhibited`` (see :meth:`DualOFRegulator.update`)."""
         p = self.params
-        w_left = frontolateral(of[:, L30], of[:, L45], of[:, L90])
-        w_right = frontolateral(of[:, R30], of[:, R45], of[:, R90])
         dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
         self._last_t = t
-        off = inhibited & (p.inhibit == "outputs")
-        # beyond the paper (blind_u_f_max): no flow on either side, a bounded forward command
-        blind = ~inhibited & (w_left + w_right <= 0.0) if p.blind_u_f_max < p.u_f_max \
-            else np.zeros(len(inhibited), dtype=bool)
-        on = ~off
-        set_fwd = np.where(inhibited, 0.0, p.omega_set_fwd)
-        lo = np.where(inhibited, p.u_f_min_saccade, p.u_f_min)
-        set_side = np.where(inhibited & (p.inhibit == "setpoints"), 0.0, p.omega_set_side)
-        u_f = self.forward.update(set_fwd - (w_left + w_right), dt, lo=lo,
-                                  hold=inhibited | blind, active=on)
-        u_f = np.where(blind, np.minimum(p.blind_u_f_max, u_f), u_f)
-        larger = np.maximum(w_left, w_right)
-        toward = np.where(larger <= 0.0, 0.0, np.where(w_left >= w_right, 1.0, -1.0))
-        e_side = toward * (set_side - larger)
-        side_off = inhibited & (p.inhibit == "forward_setpoint")
-        self.side.reset(off | side_off)
-        side_on = on & ~side_off
-        u_s = np.where(side_on, self.side.update(e_side, dt, side_on), 0.0)
-        u_s = clip(-p.u_s_max, p.u_s_max, u_s)
-        return np.where(off, 0.0, u_f), np.where(off, 0.0, u_s)
+        return intersaccadic_step_all(
+            self.fwd_integral, self.fwd_prev, self.side_x, self.side_y, self.side_started,
+            np.ascontiguousarray(of, dtype=float), dt, np.asarray(inhibited, dtype=bool),
+            self._mode, *self._constants)
 
 
 # -- saccade generator -----------------------------------------------------------------------
@@ -215,16 +149,15 @@ class FleetIntersaccadic(_State):
 def trigger_signal(omega_left: np.ndarray, omega_right: np.ndarray,
                    quantity: str, one_facet: bool = False) -> np.ndarray:
     """:func:`hovercraft_autopilot.saccade.trigger_signal` of each craft [rad/s]."""
-    total = omega_left + omega_right
-    if one_facet:
-        total = np.where((omega_left <= 0.0) != (omega_right <= 0.0), 2.0 * total, total)
-    return total / SIN30 if quantity == "inverse_ttc" else total
+    return np.array([trigger(float(a), float(b), quantity == "inverse_ttc", bool(one_facet))
+                     for a, b in zip(np.ravel(omega_left), np.ravel(omega_right), strict=True)]
+                    ).reshape(np.shape(omega_left))
 
 
 class FleetSaccades(_State):
-    """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: the trigger
-    test on arrays, each saccade's incidence, side and set-point by the scalar core's rules.
-    ``events[i]``: the saccades of craft ``ids[i]``."""
+    """:class:`hovercraft_autopilot.saccade.SaccadeGenerator` of each craft: its state as
+    arrays, updated by the scalar core's kernel.  ``events[i]``: the saccades of craft
+    ``ids[i]``."""
 
     _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint")
 
@@ -242,37 +175,18 @@ class FleetSaccades(_State):
         self.pending_setpoint = np.zeros(n)
 
     def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
-        """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades; returns the
-        indices of the crafts that fired."""
-        p = self.params
-        due = t >= self.pending_t   # nan: False
-        self.setpoint = np.where(due, self.pending_setpoint, self.setpoint)
-        self.pending_t = np.where(due, math.nan, self.pending_t)
-        self.last_trigger = np.where(due, t, self.last_trigger)
-        total = trigger_signal(of[:, L15], of[:, R15], p.trigger_quantity, p.trigger_one_facet)
-        fire = total > p.trigger_threshold
-        fire &= ~within_isi(t, self.last_trigger, p.min_isi)    # NaN: no saccade yet
-        if not p.trigger_while_turning:
-            fire &= ~self.in_saccade
-        fired = np.flatnonzero(fire)
+        """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades (the scalar
+        core's kernel, ``saccade_on_flow_all``); returns the indices of the crafts that
+        fired."""
+        rows = saccade_on_flow_all(self.setpoint, self.last_trigger, self.in_saccade,
+                                   self.pending_t, self.pending_setpoint, float(t),
+                                   np.ascontiguousarray(of, dtype=float),
+                                   *saccade_constants(self.params))
+        fired = np.flatnonzero(rows[:, 0])
         for i in fired:
-            o = of[i]
-            i_hat = incidence_estimate(float(o[L30]), float(o[R30]))
-            i_hat = max(-p.max_incidence, min(p.max_incidence, i_hat))
-            side = 1 if o[R45] > o[L45] else -1
-            amplitude = side * p.turn_base - i_hat
-            amplitude = max(-p.max_amplitude, min(p.max_amplitude, amplitude))
-            before = float(self.setpoint[i])
-            after = wrap_angle(before + amplitude)
-            if p.brake_time > 0.0:
-                self.pending_t[i] = t + p.brake_time
-                self.pending_setpoint[i] = after
-            else:
-                self.setpoint[i] = after
-            self.last_trigger[i] = t
-            self.in_saccade[i] = True
+            _, side, i_hat, amplitude, before, after, total = rows[i].tolist()
             self.events[self.ids[i]].append(
-                SaccadeEvent(t, side, i_hat, amplitude, before, after, float(total[i])))
+                SaccadeEvent(t, int(side), i_hat, amplitude, before, after, total))
         return fired
 
     def on_heading(self, heading: np.ndarray) -> np.ndarray:
