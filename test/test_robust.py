@@ -201,13 +201,20 @@ MEASURED: dict[str, tuple[float, int]] = {
 }
 
 
-def robust_map(world: str):
+@pytest.fixture(scope="module")
+def robust_maps() -> dict:
+    """The dense map of every corridor (paper and own) with config/robust.yaml, flown once for
+    the module: all 15 in one pool of the batch engine, so that both cores stay busy from the
+    first map's flights to the last's (a map flown alone leaves a core idle while its last
+    chunk finishes)."""
     from hovercraft_sim.runs.batch import WorldSpec
-    from hovercraft_sim.runs.robustness import fly_map
+    from hovercraft_sim.runs.robustness import fly_maps, plan_map
     from hovercraft_sim.world.generator import default_duration
 
-    return fly_map(WorldSpec(world), n=500, n_seeds=3, heading_span=30.0 * DEG,
-                   duration=default_duration(world), params_file=str(ROBUST), progress=False)
+    names = [*PAPER_WORLDS, *NEW_WORLDS]
+    plans = [plan_map(WorldSpec(w), n=500, n_seeds=3, heading_span=30.0 * DEG,
+                      duration=default_duration(w), params_file=str(ROBUST)) for w in names]
+    return dict(zip(names, fly_maps(plans, progress=False), strict=True))
 
 
 def target_params(worlds, target: float) -> list:
@@ -226,18 +233,18 @@ def target_params(worlds, target: float) -> list:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("world", target_params(PAPER_WORLDS, PAPER_TARGET))
-def test_robust_flies_every_paper_corridor_at_99_percent(world: str) -> None:
+def test_robust_flies_every_paper_corridor_at_99_percent(robust_maps, world: str) -> None:
     """The dense map of every paper corridor: at least 99 % exit, no timeout."""
-    m = robust_map(world)
+    m = robust_maps[world]
     assert m.totals()["timed_out"] == 0, m.totals()
     assert m.success_rate >= PAPER_TARGET, m.totals()
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("world", target_params(NEW_WORLDS, OWN_TARGET))
-def test_robust_flies_every_corridor_of_our_own_at_97_percent(world: str) -> None:
+def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world: str) -> None:
     """The dense map of every corridor the paper did not fly (the harder ones included):
     at least 97 % exit, no timeout."""
-    m = robust_map(world)
+    m = robust_maps[world]
     assert m.totals()["timed_out"] == 0, m.totals()
     assert m.success_rate >= OWN_TARGET, m.totals()
