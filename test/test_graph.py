@@ -204,11 +204,14 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                     for name, module in (*AUTOPILOT_NODES, SIMULATOR_NODE)]
         try:
             topics = ("cmd_wrench", "heading_lock/cmd", "intersaccadic/cmd")
+            # Each message with the wall time its publisher sent it at [ns] (the host's one
+            # system clock): what came after the kill is judged by when it was published,
+            # not by when a probe that runs late under load got to it.
             got: dict[str, list] = {t: [] for t in topics}
             for t in topics:
                 h.probe.create_subscription(
                     WrenchStamped, f"{NS}/{t}",
-                    lambda m, t=t: got[t].append((time.monotonic(), m)), DEEP)
+                    lambda m, info, t=t: got[t].append((info["source_timestamp"], m)), DEEP)
             h.collect(Odometry, f"{NS}/ground_truth/odom")   # the simulator waits for one
             # The autopilot commands thrust: waited for, since under load the heading lock or
             # the 12 Hz command can come late, and the watchdog then documents zero thrust.
@@ -216,13 +219,15 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                 lambda: any(wrench(m) != (0.0, 0.0, 0.0) for _, m in got["cmd_wrench"]),
                 timeout=90.0), "the autopilot never commanded thrust"
             children[-1].process.kill()
-            killed = time.monotonic()
-            # Past the arbiter's 2 s stall timeout, with room for messages still in flight.
-            h.spin_for(4.0)
-            seen = {t: len(got[t]) for t in topics}
-            h.spin_for(1.0)
+            killed = time.time_ns()
+            # Past the arbiter's 2 s stall timeout, with room for messages still in flight;
+            # then a second more in which nothing may be published (and half a second for it
+            # to arrive).
+            h.spin_for(5.5)
+            quiet = killed + 4 * 10**9
             for t in topics:
-                assert len(got[t]) == seen[t], f"{t} still commanded once the simulator died"
+                late = [at for at, _ in got[t] if at > quiet]
+                assert late == [], f"{t} still commanded once the simulator died"
             # What the watchdog guarantees whatever the load: the last command is zero
             # thrust (the stall watchdog's, or the periodic watchdog's before the kill) ...
             cmds = [m for _, m in got["cmd_wrench"]]
@@ -262,7 +267,10 @@ def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
         proc = subprocess.Popen([sys.executable, "-m", "hovercraft_sim.nodes.simulator_node"],
                                 env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
-            assert h.spin_until(lambda: len(arrivals) >= 30, timeout=30.0)
+            # The probe's two subscriptions match the simulator each in its own time (the
+            # later one, on a loaded machine, a second or more after the other): wait until
+            # both have seen their share of the readings.
+            assert h.spin_until(lambda: len(arrivals) >= 30 and len(imu) > 200, timeout=90.0)
         finally:
             proc.send_signal(signal.SIGINT)
             proc.wait(10)
@@ -271,7 +279,9 @@ def test_simulator_alone_publishes_its_sensors(tmp_path: Path) -> None:
     gaps = np.diff(sorted(set(arrivals)))
     assert gaps.min() >= 0.08 - 1e-9
     assert 0.08 - 1e-9 <= float(np.median(gaps)) <= 0.09 + 1e-9
-    assert len(imu) > 200
+    # the IMU at every 10 ms tick (the same rule: a missed reading widens a gap)
+    imu_gaps = np.diff(sorted(set(stamps(imu)))) / 1e9
+    assert imu_gaps.min() >= 0.01 - 1e-9 and float(np.median(imu_gaps)) == pytest.approx(0.01)
     assert proc.returncode == 0
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -29,12 +30,13 @@ from hovercraft_sim.errors import GraphError, UsageError
 NS = "/hovercraft"
 
 
-def graph(tmp_path: Path, env: dict[str, str], *extra: str) -> subprocess.Popen:
+def graph(tmp_path: Path, env: dict[str, str], *extra: str,
+          duration: float = 3.0) -> subprocess.Popen:
     world = straight_world(tmp_path / "straight.yaml")
     return subprocess.Popen(
         [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
-         "4.5,0.35,90", "--mode", "lockstep", "--duration", "3", "--no-record", *extra],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+         "4.5,0.35,90", "--mode", "lockstep", "--duration", str(duration), "--no-record",
+         *extra], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def domain_line(stdout: str) -> tuple[int, str]:
@@ -102,17 +104,22 @@ def test_a_bad_exported_domain_exits_2_with_one_line(tmp_path: Path) -> None:
 def test_the_graph_joins_the_exported_domain(tmp_path: Path) -> None:
     with reserve_domain(None) as users, ros_harness(users) as h:
         odom = h.collect(Odometry, f"{NS}/ground_truth/odom")
-        proc = graph(tmp_path, {**os.environ, "ROS_DOMAIN_ID": str(users)})
+        # The graph does not wait for an outside subscriber, which a loaded machine can match
+        # seconds after the flight began: a flight long enough for it, stopped (SIGINT) once
+        # the subscriber has received its share.
+        proc = graph(tmp_path, {**os.environ, "ROS_DOMAIN_ID": str(users)}, duration=60.0)
         try:
-            h.spin_until(lambda: proc.poll() is not None, timeout=180.0)
+            h.spin_until(lambda: len(odom) >= 100 or proc.poll() is not None, timeout=180.0)
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=60)
         finally:
             if proc.poll() is None:
                 proc.kill()
-        out, err = proc.communicate(timeout=30)
-        h.spin_for(0.2)
-    assert proc.returncode in (0, 1), err
-    assert domain_line(out) == (users, "ROS_DOMAIN_ID")
+                proc.communicate(timeout=30)
     assert len(odom) >= 100, f"the outside subscriber received {len(odom)} odometry messages"
+    assert proc.returncode == 128 + signal.SIGINT, err
+    assert domain_line(out) == (users, "ROS_DOMAIN_ID")
 
 
 @pytest.mark.ros

@@ -98,10 +98,12 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
     port = free_port()
     proc = subprocess.Popen(
         [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
-         "4.5,0.35,90", "--mode", "realtime", "--duration", "8", "--no-record", "--live",
+         "4.5,0.35,90", "--mode", "realtime", "--duration", "60", "--no-record", "--live",
          "--live-port", str(port)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     received: dict[str, list[bytes]] = {}
     log_times: list[tuple[int, str]] = []      # every message's log time [ns], as it came
+    # A flight long enough for a client that connects late on a loaded machine, stopped
+    # (SIGINT) once the client has received what it waits for.
     try:
         deadline = time.monotonic() + 90
         with connect(port, deadline) as ws:
@@ -124,12 +126,14 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
                     sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
                     received.setdefault(topics[sub_id], []).append(frame[13:])
                     log_times.append((log_time, topics[sub_id]))
-        output = proc.communicate(timeout=120)[0]     # the flight ends by itself
+        proc.send_signal(signal.SIGINT)
+        output = proc.communicate(timeout=60)[0]
     finally:
         if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.communicate(timeout=60)
-    assert proc.returncode in (0, 1), output
+            proc.kill()
+            proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGINT, output
+    assert "stopped by SIGINT" in output
     assert all(received.get(t) for t in WANTED), (sorted(received), output)
     store = get_typestore(Stores.EMPTY)
     for topic in WANTED:
@@ -150,15 +154,15 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
     assert any(s.name.endswith("control deadlines")
                for a in decoded["/diagnostics"] for s in a.status)
     # One clock per stream: every log time is simulated time (the flight's clock starts at
-    # 1 s and runs at most 8 s here; the wall clock reads ~1.8e9 s), and never decreases.
-    assert all(1_000_000_000 <= t <= 20_000_000_000 for t, _ in log_times), \
-        [(t, topic) for t, topic in log_times if not 1e9 <= t <= 2e10][:5]
+    # 1 s and runs at most 60 s here; the wall clock reads ~1.8e9 s), and never decreases.
+    assert all(1_000_000_000 <= t <= 61_000_000_000 for t, _ in log_times), \
+        [(t, topic) for t, topic in log_times if not 1e9 <= t <= 6.1e10][:5]
     steps_back = [(a, b) for a, b in itertools.pairwise(log_times) if b[0] < a[0]]
     assert steps_back == [], steps_back[:5]
     # ... and so is every /diagnostics header, the simulator's and the arbiter's alike
     stamps = {(s.name, a.header.stamp.sec) for a in decoded["/diagnostics"] for s in a.status}
     assert {name.split(": ")[1] for name, _ in stamps} >= {"control deadlines", "watchdog"}
-    assert all(1 <= sec <= 20 for _, sec in stamps), sorted(stamps)
+    assert all(1 <= sec <= 61 for _, sec in stamps), sorted(stamps)
 
 
 # --- subprotocols --------------------------------------------------------------------------
