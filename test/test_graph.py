@@ -3,8 +3,9 @@ real topics.
 
 * lockstep: the S-turn start (0.5 m, 0.35 m, 45 deg) flies the batch runner's trajectory,
   tick by tick (positions bit for bit; the heading through the odometry's quaternion within
-  1e-15 rad), and prints the batch runner's summary, with the nodes as processes and
-  composed in one process, recorded either way;
+  1e-15 rad), and prints the batch runner's summary, with the nodes as processes (its first
+  12 s) and composed in one process (to its exit), recorded either way; so does the robust
+  autopilot's flight in the textureless world (to its exit, as processes);
 * faults: heading_lock killed mid-run (zero thrust within two control periods, the flight
   goes on to a clear outcome); the simulator killed (the autopilot stops commanding and no
   command stays latched);
@@ -83,10 +84,15 @@ def wrench(m: WrenchStamped) -> tuple[float, float, float]:
 # --- lockstep equals the batch runner ------------------------------------------------------
 
 @pytest.mark.slow
-@pytest.mark.parametrize("layout", [[], ["--composed"]], ids=["processes", "composed"])
-def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path,
-                                                           layout: list[str]) -> None:
-    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 60.0, layout=layout)
+@pytest.mark.parametrize(("layout", "duration"), [([], 12.0), (["--composed"], 60.0)],
+                         ids=["processes", "composed"])
+def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path, layout: list[str],
+                                                           duration: float) -> None:
+    """The S-turn start: composed, the whole flight to its exit (29.96 s, four saccades);
+    as processes, its first 12 s (the start-up alignment and two saccades, then the time
+    limit's outcome), at a third of the cost (the processes' exit is the robust flight's,
+    below)."""
+    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), duration, layout=layout)
 
 
 @pytest.mark.slow
