@@ -43,19 +43,38 @@ def fig3_start() -> StartPose:
 
 
 #: Test modules that start rclpy nodes or ROS graphs: under pytest-xdist (``make test``)
-#: they run one after the other on one worker, as in a serial run, while the other workers
-#: fly the batch and fleet tests.
-ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostics", "test_driver",
-               "test_graph", "test_graph_signals", "test_launch", "test_live", "test_nodes",
-               "test_param_files", "test_recorder", "test_ros_run", "test_tf"}
+#: they run one after the other on one worker, as in a serial run, while the other worker
+#: flies the batch and fleet tests (a lockstep graph beside a realtime one would take the
+#: cores the realtime one needs).
+ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostic_names", "test_diagnostics",
+               "test_driver", "test_graph", "test_graph_clock", "test_graph_domain",
+               "test_graph_signals", "test_launch", "test_live", "test_nodes",
+               "test_param_files", "test_recorder", "test_ros_run", "test_simulator_start",
+               "test_tf", "test_tf2_graph"}
+
+#: The groups that take longest, longest first (docs/benchmarks.md, "The test suite"): under
+#: xdist they are handed out first, so that no long module starts last while the other
+#: worker has nothing left to do; every other module follows in collection order.
+LONGEST_FIRST = ("ros", "test_robust", "test_fleet", "test_reproduce", "test_corridors",
+                 "test_bag_damage", "test_calibration", "test_world", "test_architecture")
+
+
+def xdist_group(module: str) -> str:
+    """The xdist group of a test module: ``ros`` for every ROS module, else its own name."""
+    return "ros" if module in ROS_MODULES else module
 
 
 def pytest_collection_modifyitems(config, items) -> None:
     """Under pytest-xdist with ``--dist loadgroup``: every ROS module in one group, every
     other module a group of its own (its module- and session-scoped flights are flown once,
-    on one worker)."""
-    if not config.pluginmanager.hasplugin("xdist"):
+    on one worker), the longest groups first (``--no-loadscope-reorder`` keeps this order;
+    xdist would otherwise sort the groups by their number of tests)."""
+    if not hasattr(config, "workerinput"):          # not an xdist worker: serial run
         return
+    rank = {g: k for k, g in enumerate(LONGEST_FIRST)}
+    groups = {}
     for item in items:
-        module = item.module.__name__.rsplit(".", 1)[-1]
-        item.add_marker(pytest.mark.xdist_group("ros" if module in ROS_MODULES else module))
+        group = xdist_group(item.module.__name__.rsplit(".", 1)[-1])
+        groups[item.nodeid] = group
+        item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda item: rank.get(groups[item.nodeid], len(rank)))
