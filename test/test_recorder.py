@@ -24,6 +24,7 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
+from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
@@ -370,11 +371,15 @@ def wait_matched(publishers: list, counts: list[int], timeout: float = 30.0) -> 
                                                                    strict=True)):
         assert time.monotonic() < deadline, "the recorder did not subscribe"
         time.sleep(0.05)
-    time.sleep(0.2)
 
 
 def publish_ticks(clock_pub, imu_pub, first: int, last: int, rate: float) -> None:
-    """Ticks ``first``..``last - 1``: /clock then imu, ``rate`` ticks per wall second."""
+    """Ticks ``first``..``last - 1``: /clock then imu, ``rate`` ticks per wall second.
+
+    The first tick is waited for until every subscriber has acknowledged it: a publisher
+    sees its subscriber before the subscriber has matched it (on a loaded machine, a second
+    or more before), and what it sends meanwhile beyond its keep-last history is lost to
+    the subscriber; once the first tick is acknowledged, both sides have matched."""
     t0 = time.monotonic()
     for k in range(first, last):
         while time.monotonic() < t0 + (k - first) / rate:
@@ -382,6 +387,11 @@ def publish_ticks(clock_pub, imu_pub, first: int, last: int, rate: float) -> Non
         ns = S + k * TICK
         clock_pub.publish(clock_msg(ns))
         imu_pub.publish(imu_msg(ns, 0.001 * k))
+        if k == first:
+            for pub in (clock_pub, imu_pub):
+                assert pub.wait_for_all_acked(Duration(seconds=30)), \
+                    f"the recorder did not acknowledge {pub.topic_name}"
+            t0 = time.monotonic() - 1 / rate
 
 
 @pytest.mark.ros
