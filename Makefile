@@ -20,14 +20,16 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/hovercraft demo
 
-# Serial by default.  TEST_WORKERS=2: two pytest-xdist workers, the ROS tests one after the
-# other on one of them, each other test module whole on either (test/conftest.py); on a
-# loaded machine it saved nothing and starved a realtime graph test (docs/benchmarks.md).
-TEST_WORKERS ?= 0
+# Two pytest-xdist workers by default (TEST_WORKERS=0: serial): the ROS tests one after the
+# other on one of them, each other test module whole on either, the longest first
+# (test/conftest.py); docs/benchmarks.md has the times.  PYTEST_ARGS: more pytest options,
+# e.g. PYTEST_ARGS=--durations=20.
+TEST_WORKERS ?= 2
+PYTEST_ARGS ?=
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadgroup)
+	$(PY) -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder) $(PYTEST_ARGS)
 
 clean:
 	rm -rf $(VENV) build install log
