@@ -501,6 +501,16 @@ def subscriber(domain: int, reader: BagReader, topics: dict[str, str]) -> Iterat
         rclpy.shutdown(context=context)
 
 
+def realtime_player() -> None:
+    """Between fork and exec of a player: SCHED_FIFO 10 where permitted, as ``hovercraft
+    graph`` runs its realtime nodes (docs/benchmarks.md).  At normal priority on a loaded
+    machine a player stalled for half a second, then sent the late messages at once, more
+    of them than the keep-last history of 10 a reliable writer holds until they are
+    acknowledged."""
+    with contextlib.suppress(OSError, AttributeError):
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+
+
 def same_cdr(received: bytes, recorded: bytes) -> bool:
     """Equal CDR, allowing the up to 3 zero bytes that DDS pads a payload to 4 bytes with."""
     padding = received[len(recorded):]
@@ -525,7 +535,8 @@ def test_play_into_subscribers_message_by_message(batch_bag: Path) -> None:
             [sys.executable, "-m", "hovercraft_sim.nodes.player_node", "--ros-args",
              "-p", f"bag:={batch_bag}", "-p", "delay:=0.5", "-p", "wait_for_subscribers:=30.0",
              "-p", "rate:=1.0"],
-            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=realtime_player)
         try:
             deadline = time.monotonic() + 60
             while player.poll() is None and time.monotonic() < deadline:
@@ -569,7 +580,8 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
             [sys.executable, "-m", "hovercraft_sim.commands.cli", "bag", "play", str(batch_bag),
              "--topics", f"{NS}/imu", f"{NS}/walls", "--remap", f"{NS}/imu:=/replayed/imu",
              "--clock", "50", "--wait-for-subscribers", "30", "--rate", "2"],
-            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            preexec_fn=realtime_player)
         try:
             deadline = time.monotonic() + 60
             while not sub["got"] and time.monotonic() < deadline:
