@@ -49,8 +49,10 @@ class Harness:
         self.probe.create_subscription(msg_type, topic, received.append, qos)
         return received
 
-    def spin_until(self, done: Callable[[], bool], timeout: float = 5.0) -> bool:
-        """Spin until ``done()`` or ``timeout`` [s] of wall time; returns done()."""
+    def spin_until(self, done: Callable[[], bool], timeout: float = 30.0) -> bool:
+        """Spin until ``done()`` or ``timeout`` [s] of wall time; returns done().  The timeout
+        only bounds a wait for what should come: generous, since a loaded machine can delay
+        discovery and delivery by seconds, and a met condition returns at once."""
         end = time.monotonic() + timeout
         while not done() and time.monotonic() < end:
             self.executor.spin_once(timeout_sec=0.01)

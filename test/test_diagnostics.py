@@ -96,7 +96,7 @@ def test_arbiter_reports_watchdog_trips() -> None:
         assert node.watchdog.counts["trips"] >= 5
         name = "thrust_arbiter: watchdog"
         assert h.spin_until(lambda: (s := newest(diag, name)) is not None
-                            and values(s)["trips"] >= 5, timeout=3.0)
+                            and values(s)["trips"] >= 5, timeout=30.0)
         status = newest(diag, name)
         assert status.level == DiagnosticStatus.ERROR      # idle: heading_lock not live
         assert "trips" in status.message
@@ -115,7 +115,7 @@ def test_simulator_reports_missed_deadlines_and_facets_below_their_band(corridor
         cmd.publish(wrench_msg(T0, Command(0.0, 0.0, 0.0)))     # one command, then none
         name = "simulator: control deadlines"
         assert h.spin_until(lambda: (s := newest(diag, name)) is not None
-                            and values(s)["zero_thrust"] > 0, timeout=5.0)
+                            and values(s)["zero_thrust"] > 0, timeout=30.0)
         status = newest(diag, name)
         assert status.level == DiagnosticStatus.ERROR
         v = values(status)

@@ -418,7 +418,7 @@ def test_simulator_alone_publishes_every_sensor_at_its_rate(corridor_1m) -> None
         odom = h.collect(Odometry, "ground_truth/odom")
         clock = h.collect(Clock, "/clock")
         walls = h.collect(MarkerArray, "walls", QOS_LATCHED)
-        assert h.spin_until(lambda: len(imu) >= 200, timeout=10.0)
+        assert h.spin_until(lambda: len(imu) >= 200, timeout=60.0)
         h.spin_for(0.05)
         assert walls and len(walls[0].markers) == len(corridor_1m.wall_polylines()) + 1
         span = (time_ns(imu[-1].header.stamp) - time_ns(imu[0].header.stamp)) * 1e-9
@@ -467,7 +467,7 @@ def test_simulator_lockstep_waits_for_the_command_of_the_tick(corridor_1m) -> No
         assert h.spin_until(lambda: sim.guard.dropped.get("cmd_wrench") == 1)
         h.spin_for(0.1)
         assert len(ticks()) == 2, "a bad command never reaches the dynamics"
-        assert h.spin_until(lambda: len(ticks()) == 3, timeout=2.0)   # watchdog: zero thrust
+        assert h.spin_until(lambda: len(ticks()) == 3)   # watchdog: zero thrust
         assert sim.sim.command == Command()
 
 

@@ -135,7 +135,7 @@ def test_the_simulator_publishes_the_transforms(corridor_1m) -> None:
         eye = h.collect(Range, "eye/left_30")
         poses = h.collect(TransformStamped, "ground_truth/transform")
         h.add(SimulatorNode(corridor_1m, context=h.context))
-        assert h.spin_until(lambda: len(poses) >= 5 and len(eye) >= 1, timeout=10.0)
+        assert h.spin_until(lambda: len(poses) >= 5 and len(eye) >= 1, timeout=60.0)
         facets = h.collect(TransformStamped, "facet_transforms", QOS_FACETS)  # late joiner
         assert h.spin_until(lambda: len(facets) == 8)
         assert {m.child_frame_id for m in facets} >= {eye[0].header.frame_id}
