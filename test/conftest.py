@@ -44,28 +44,33 @@ def fig3_start() -> StartPose:
 
 #: Test modules that start rclpy nodes or ROS graphs: under pytest-xdist (``make test``)
 #: they run one after the other on one worker, as in a serial run, while the other worker
-#: flies the batch and fleet tests (a lockstep graph beside a realtime one would take the
-#: cores the realtime one needs).
+#: flies the batch and fleet tests.  The graph tests that fly in lockstep only (no wall-clock
+#: deadline, every wait a wait for what the test observes) are a second group, which may run
+#: beside the first: their graphs take no more of the cores than a batch test's pool does.
 ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostic_names", "test_diagnostics",
-               "test_driver", "test_graph", "test_graph_clock", "test_graph_domain",
-               "test_graph_signals", "test_launch", "test_live", "test_nodes",
+               "test_driver", "test_graph", "test_launch", "test_live", "test_nodes",
                "test_param_files", "test_recorder", "test_ros_run", "test_simulator_start",
                "test_tf", "test_tf2_graph"}
+LOCKSTEP_GRAPH_MODULES = {"test_graph_clock", "test_graph_domain", "test_graph_signals"}
 
 #: The groups that take longest, longest first (docs/benchmarks.md, "The test suite"): under
 #: xdist they are handed out first, so that no long module starts last while the other
 #: worker has nothing left to do; every other module follows in collection order.
-LONGEST_FIRST = ("ros", "test_robust", "test_fleet", "test_reproduce", "test_corridors",
-                 "test_bag_damage", "test_calibration", "test_world", "test_architecture")
+LONGEST_FIRST = ("ros", "test_robust", "ros_lockstep", "test_fleet", "test_reproduce",
+                 "test_corridors", "test_bag_damage", "test_calibration", "test_world",
+                 "test_architecture")
 
 
 def xdist_group(module: str) -> str:
-    """The xdist group of a test module: ``ros`` for every ROS module, else its own name."""
-    return "ros" if module in ROS_MODULES else module
+    """The xdist group of a test module: ``ros`` or ``ros_lockstep`` for the ROS modules,
+    else its own name."""
+    if module in ROS_MODULES:
+        return "ros"
+    return "ros_lockstep" if module in LOCKSTEP_GRAPH_MODULES else module
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    """Under pytest-xdist with ``--dist loadgroup``: every ROS module in one group, every
+    """Under pytest-xdist with ``--dist loadgroup``: the ROS modules in their two groups, every
     other module a group of its own (its module- and session-scoped flights are flown once,
     on one worker), the longest groups first (``--no-loadscope-reorder`` keeps this order;
     xdist would otherwise sort the groups by their number of tests)."""
