@@ -392,6 +392,22 @@ def small_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return directory
 
 
+def test_played_reliable_topics_keep_a_deep_history_latched_ones_their_depth() -> None:
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    from hovercraft_sim.data.player import RELIABLE_PLAY_DEPTH, qos_profile
+
+    imu = qos_profile(QosSpec(reliability="reliable", durability="volatile", depth=10))
+    assert imu.depth == RELIABLE_PLAY_DEPTH >= 1000
+    assert imu.reliability == ReliabilityPolicy.RELIABLE
+    assert imu.durability == DurabilityPolicy.VOLATILE
+    assert qos_profile(QosSpec(reliability="reliable", durability="volatile",
+                               depth=5000)).depth == 5000
+    walls = qos_profile(QosSpec(durability="transient_local", depth=1))
+    assert walls.depth == 1 and walls.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert qos_profile(QosSpec(reliability="best_effort", depth=5)).depth == 5
+
+
 def play(bag: Path, **options: object) -> tuple[list[tuple[float, str, str]],
                                                 list[tuple[float, int]]]:
     """Play ``bag`` on a fake clock: ([(wall offset [s], topic, text)], [(offset, clock ns)])."""

@@ -327,14 +327,26 @@ def spacing_errors(recorded_ns: Sequence[int], received_s: Sequence[float],
 
 # --- on a ROS graph ------------------------------------------------------------------------
 
+#: least history [messages] of a played reliable, volatile, keep-last topic: the depth is not
+#: part of QoS matching, so subscribers still see the recorded offer, but a subscriber that
+#: falls behind for a moment (a loaded machine: 10 messages are 50 ms of a 100 Hz topic at
+#: twice the speed) has the messages resent instead of losing those beyond the recorded 10
+RELIABLE_PLAY_DEPTH = 1000
+
+
 def qos_profile(qos: QosSpec) -> Any:
-    """An rclpy ``QoSProfile`` for a recorded offer (unknown depth: see :func:`playback_qos`)."""
+    """An rclpy ``QoSProfile`` for a recorded offer (unknown depth: see :func:`playback_qos`;
+    a reliable, volatile, keep-last topic keeps at least :data:`RELIABLE_PLAY_DEPTH`
+    messages; a latched one keeps its recorded depth, which is what a late subscriber gets)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     q = playback_qos(qos)
+    depth = max(q.depth, 1)
+    if q.reliability == "reliable" and q.durability == "volatile" and q.history == "keep_last":
+        depth = max(depth, RELIABLE_PLAY_DEPTH)
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL if q.history == "keep_all" else HistoryPolicy.KEEP_LAST,
-        depth=max(q.depth, 1),
+        depth=depth,
         reliability=(ReliabilityPolicy.BEST_EFFORT if q.reliability == "best_effort"
                      else ReliabilityPolicy.RELIABLE),
         durability=(DurabilityPolicy.TRANSIENT_LOCAL if q.durability == "transient_local"
