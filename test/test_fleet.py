@@ -14,6 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_golden import recorder
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
@@ -71,16 +72,9 @@ def test_paper_start_sets_fly_as_the_scalar_runner(name: str) -> None:
 
 
 def random_starts(world, n: int, rng: np.random.Generator) -> list[StartPose]:
-    """``n`` starts near the world's first start set: +-0.2 m, +-35 deg, hull clear."""
-    base = next(iter(world.start_sets.values())).poses
-    out: list[StartPose] = []
-    while len(out) < n:
-        p = base[rng.integers(len(base))]
-        x, y = p.x + rng.uniform(-0.2, 0.2), p.y + rng.uniform(-0.2, 0.2)
-        psi = p.psi + math.radians(rng.uniform(-35.0, 35.0))
-        if world.in_bounds(x, y) and not world.hull_collides(x, y, psi):
-            out.append(StartPose(x, y, psi, p.psi_set))
-    return out
+    """``n`` starts near the world's first start set: +-0.2 m, +-35 deg, hull clear (the
+    golden flights' rule, test/data/golden/record.py)."""
+    return recorder().random_starts(world, n, rng)
 
 
 @pytest.mark.slow
