@@ -137,7 +137,8 @@ def test_fly_flies_the_goldens() -> None:
         g = meta["flights"][i]
         where = f"{g['world']} start {g['start']} seed {g['seed']} noisy {g['noisy']}"
         res = fly(world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
-                  duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]))
+                  duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]),
+                  autopilot_params=rec.autopilot_params())
         check_summary(where, g, res)
         check_log(where, i, g, arrays, res.log)
 
@@ -151,7 +152,8 @@ def test_fly_fleet_flies_the_goldens(group: tuple[str, bool]) -> None:
     flights = [meta["flights"][i] for i in idx]
     fleet = fly_fleet(world(group[0]), [StartPose(*f["start"]) for f in flights],
                       [f["seed"] for f in flights], duration=meta["duration"],
-                      sim_params=rec.sim_params(group[1]), keep_log=True, batch=200)
+                      sim_params=rec.sim_params(group[1]),
+                      autopilot_params=rec.autopilot_params(), keep_log=True, batch=200)
     for i, g, ff in zip(idx, flights, fleet, strict=True):
         where = f"{g['world']} start {g['start']} seed {g['seed']} noisy {g['noisy']}"
         check_summary(where, g, ff.result)
@@ -172,7 +174,8 @@ wrong = []
 for i in {indices!r}:
     g = meta["flights"][i]
     res = fly(tg.world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
-              duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]))
+              duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]),
+              autopilot_params=rec.autopilot_params())
     wrong += [(i, c) for c in rec.COLUMNS if rec.digest(res.log, c) != g["digests"][c]]
     wrong += [(i, "outcome")] if res.outcome != g["outcome"] else []
 print(json.dumps(wrong))

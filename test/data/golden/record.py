@@ -31,12 +31,16 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[3]
 sys.path.insert(0, str(ROOT))
 
+from hovercraft_autopilot.autopilot import AutopilotParams  # noqa: E402
+from hovercraft_sim.data.config import load_params  # noqa: E402
 from hovercraft_sim.sim.flight import FlightLog, fly  # noqa: E402
 from hovercraft_sim.sim.simulator import SimParams  # noqa: E402
 from hovercraft_sim.world import StartPose, load_world  # noqa: E402
 from hovercraft_sim.world.generator import PAPER_WORLDS  # noqa: E402
 
 OUT = Path(__file__).resolve().with_name("flights.npz")
+#: the reading the goldens fly under, whatever the shipped defaults are
+PARAMS = Path(__file__).resolve().with_name("params.yaml")
 DURATION = 20.0          #: [s] longest flight
 SUBSAMPLE = 20           #: state kept every this many control ticks (0.2 s)
 FULL_PER_GROUP = 1       #: flights per (world, noise) group with every log column kept whole
@@ -104,9 +108,21 @@ def flight_plan() -> list[dict]:
     return plan
 
 
+def params(noisy: bool) -> tuple[SimParams, AutopilotParams]:
+    """The simulator's and the autopilot's parameters of a golden flight: :data:`PARAMS`,
+    with :data:`NOISY`'s sensor noise when ``noisy``."""
+    overrides = tuple((f"simulator.{k}", v) for k, v in NOISY.items()) if noisy else ()
+    return load_params(PARAMS, overrides)
+
+
 def sim_params(noisy: bool) -> SimParams:
-    """The simulator's parameters of a golden flight."""
-    return SimParams(**NOISY) if noisy else SimParams()
+    """The simulator's parameters of a golden flight (:func:`params`)."""
+    return params(noisy)[0]
+
+
+def autopilot_params() -> AutopilotParams:
+    """The autopilot's parameters of every golden flight (:func:`params`)."""
+    return params(False)[1]
 
 
 def main() -> None:
@@ -117,7 +133,8 @@ def main() -> None:
     meta = []
     for i, f in enumerate(plan):
         res = fly(worlds[f["world"]], StartPose(*f["start"]), seed=f["seed"],
-                  duration=DURATION, sim_params=sim_params(f["noisy"]))
+                  duration=DURATION, sim_params=sim_params(f["noisy"]),
+                  autopilot_params=autopilot_params())
         log = res.log
         key = (f["world"], f["noisy"], f["group"])
         full = full_count.get(key, 0) < FULL_PER_GROUP
