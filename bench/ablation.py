@@ -17,6 +17,7 @@ from dataclasses import replace
 from hovercraft_sim.data.config import load_params
 from hovercraft_sim.runs.batch import run_tasks
 from hovercraft_sim.runs.robustness import default_duration
+from hovercraft_sim.sim.dynamics import ZETA_DEFAULT
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 from hovercraft_sim.world.generator import PAPER_WORLDS
@@ -33,15 +34,22 @@ ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("zeta_constant", "zeta independent of the lift fan",
      {"sim.hovercraft.zeta_lift_exponent": 0.0}),
     ("k_psi_4", "Table I's K_psi = 4", {"heading_lock.k_psi": 4.0}),
+    ("k_psi_timeline", "K_psi 0.578, the first calibration's, near 4.1's timeline",
+     {"heading_lock.k_psi": 0.578}),
     ("forward_scale_1", "K_2 as printed (forward_scale 1)", {"intersaccadic.forward_scale": 1.0}),
+    ("coriolis_2", "the printed Coriolis factor 2", {"sim.hovercraft.coriolis_factor": 2.0}),
     ("coriolis_1", "rigid-body Coriolis factor 1", {"sim.hovercraft.coriolis_factor": 1.0}),
-    ("zeta_half", "zeta_42 halved (0.555 kg/s)", {"sim.hovercraft.zeta": 0.555}),
-    ("zeta_double", "zeta_42 doubled (2.22 kg/s)", {"sim.hovercraft.zeta": 2.22}),
+    ("u_f_max_1", "the forward signal's full range (u_f_max 1)", {"intersaccadic.u_f_max": 1.0}),
+    ("zeta_half", f"zeta_42 halved ({ZETA_DEFAULT / 2:.4g} kg/s)",
+     {"sim.hovercraft.zeta": ZETA_DEFAULT / 2}),
+    ("zeta_double", f"zeta_42 doubled ({ZETA_DEFAULT * 2:.4g} kg/s)",
+     {"sim.hovercraft.zeta": ZETA_DEFAULT * 2}),
     ("paper_literal", "all of the above at the letter (config/paper_literal.yaml)",
      {"saccade.trigger_quantity": "sum", "saccade.trigger_while_turning": True,
       "sim.hovercraft.thrusters.lift_fan_saccade": 0.0, "sim.hovercraft.zeta": 1.0,
       "sim.hovercraft.zeta_lift_exponent": 0.0, "heading_lock.k_psi": 4.0,
-      "intersaccadic.forward_scale": 1.0}),
+      "intersaccadic.forward_scale": 1.0, "sim.hovercraft.coriolis_factor": 2.0,
+      "intersaccadic.u_f_max": 1.0}),
 )
 
 

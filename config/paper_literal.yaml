@@ -12,6 +12,8 @@
       zeta: 1.0
       # Section 2.2 says the friction depends on the lift fan, but gives no law: constant.
       zeta_lift_exponent: 0.0
+      # Eqs. 1a-1b as printed: 2 m V_s psi_dot, 2 m V_f psi_dot.
+      coriolis_factor: 2.0
       thrusters:
         # Table II's law of u_f during saccades too (u_f = 0 there: 42 %).
         lift_fan_saccade: 0.0
@@ -31,3 +33,4 @@
 /**/intersaccadic:
   ros__parameters:
     forward_scale: 1.0  # K_2 = 0.14 as printed, OF in rad/s
+    u_f_max: 1.0  # Eq. 1's full range of the forward signal

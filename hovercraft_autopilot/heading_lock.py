@@ -25,7 +25,7 @@ from hovercraft_autopilot.filters import PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
 
 DEG = math.pi / 180.0
-K_PSI_DEFAULT = 0.578
+K_PSI_DEFAULT = 0.7099
 
 
 @dataclass(frozen=True)
@@ -35,7 +35,8 @@ class HeadingLockParams:
     k_c: float = param(9.17e-3 / DEG, "compass gain K_c (9.17e-3 V/deg)", "V/rad", 0.0, 100.0)
     k_g: float = param(5e-3 / DEG, "gyro gain K_g (5e-3 V/(deg/s))", "V/(rad/s)", 1e-6, 100.0)
     k_psi: float = param(K_PSI_DEFAULT, "outer heading loop gain K_psi (Table I prints 4; "
-                         "4.1's timeline needs ~0.55: docs/model.md)", "", 0.0, 1000.0)
+                         "4.1's timeline needs ~0.55-0.75; calibrated: docs/model.md)", "",
+                         0.0, 1000.0)
     k1: float = param(30.0, "inner rate PI gain K_1", "1/(V s)", 0.0, 1e4)
     tau1: float = param(0.33, "inner rate PI zero tau_1", "s", 0.0, 100.0)
     max_yaw_rate: float = param(50.0 * DEG, "yaw-rate set-point limit (section 5.3)", "rad/s",

@@ -46,9 +46,9 @@ def flights() -> list[tuple[str, int, int, str]]:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured with the calibrated defaults: 271 of 275 exit; 4 collide (lmaze_1.0 start 1 seed "
-    "0, s_turn start 1 seeds 0 and 2, u_turn start 1 seed 0): the hull's turn in place clips "
-    "a wall the craft rides within 0.21 m of (docs/model.md, 'What is still wrong')"))
+    "measured with the calibrated defaults (trial 208 of the Pareto search): 274 of 275 exit; "
+    "s_turn start 1 seed 3 collides (docs/model.md, 'What is still wrong'); no trial of a "
+    "25-trial search around it, under these five seeds, failed fewer than 1 of 297 flights"))
 def test_every_paper_start_exits_under_five_seeds(flights) -> None:
     """Section 4 reports no collision: all 55 starts of its figures (and the U-turn's) exit,
     none collides or times out, for each of 5 noise seeds (275 flights)."""
@@ -61,9 +61,9 @@ def test_every_paper_start_exits_under_five_seeds(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured with the calibrated defaults, seed 0: zigzag60 15/15, tjunction 15/15, "
-    "lmaze_right_0.9 13/15 and wide_1.5 13/15 exit (87 %, under 95 %); the calibration's "
-    "starting point did better there (docs/model.md, 'Calibration')"))
+    "measured with the calibrated defaults, seed 0: zigzag60, lmaze_right_0.9 and tjunction "
+    "15/15, wide_1.5 14/15 exit (93 %, under 95 %: start 0 times out, turning back at the "
+    "junction; docs/model.md, 'What is still wrong')"))
 def test_corridors_the_paper_did_not_fly_are_flown_too(flights) -> None:
     """Other widths (0.9, 1.5 m), turn angles (60 deg bends), turn orders (right first) and a
     T-junction, never seen by the calibration: at least 95 % of their starts exit in each."""

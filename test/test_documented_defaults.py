@@ -99,7 +99,8 @@ def test_the_parameter_file_examples_show_the_defaults(module: str) -> None:
 
 
 def test_docs_model_states_the_defaults() -> None:
-    """docs/model.md's `name = value` and the "shipped" column of the calibration table."""
+    """docs/model.md's `name = value` and the "shipped" column of the adopted reading's
+    table (the six calibrated values)."""
     text = (ROOT / "docs" / "model.md").read_text()
     pairs = re.findall(rf"`([a-z_]+\.[a-z_.0-9]+) = ({NUMBER}|true|false|[a-z_]+)(?: (deg))?`",
                        text)
@@ -109,5 +110,5 @@ def test_docs_model_states_the_defaults() -> None:
     assert wrong == []
     assert all(n in DEFAULTS for n, _, _ in pairs), [n for n, _, _ in pairs if n not in DEFAULTS]
     shipped = re.findall(rf"^\| `([a-z_.]+)`(?: \[[^]]*\])? \|.*\| ({NUMBER}) \|$", text, re.M)
-    assert len(shipped) == 4
+    assert len(shipped) == 6
     assert [(n, v) for n, v in shipped if not same(v, DEFAULTS[n])] == []

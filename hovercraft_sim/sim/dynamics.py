@@ -20,10 +20,12 @@ Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites R
 al. 2014).  The pole-cancelling reading zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s (the
 surge time constant equal to the zero tau_2 = 7 s of C_Vf) makes a craft that glides with
 its controls clamped and none of the paper's start sets got through in our sweep.  The
-default, 1.11 kg/s at the nominal lift fan signal (42 %; m / zeta = 0.77 s), rising as the
-lift fan slows, was found by ``hovercraft calibrate`` (docs/model.md, "Calibration") and
-lets the craft lose most of its speed within a saccade, as section 5.3 describes.  It is a
-parameter; docs/model.md shows how results depend on it.
+default, 0.4468 kg/s at the nominal lift fan signal (42 %; m / zeta = 1.9 s), rising
+steeply as the lift fan slows (x 7.7 at 36 %), was found by ``hovercraft calibrate
+--pareto`` (docs/model.md, "The forward loop's trade-off, searched"): the member of the
+front with the fewest failed flights.  The steep rise lets the craft lose most of its
+speed within a saccade, as section 5.3 describes.  It is a parameter; docs/model.md shows
+how results depend on it.
 
 Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), an exponential
 integrator: yaw rate and heading are integrated exactly over the step (Eq. 1c is linear
@@ -60,14 +62,21 @@ TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
 MASS = 0.857
 #: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s), but no
 #: flight of the paper's start sets gets through with it; the default [kg/s] at 42 % lift is
-#: the calibrated one (docs/model.md, "Calibration"), a surge time constant m / zeta =
-#: 0.77 s, so that with the controls clamped during a saccade the craft loses most of its
-#: speed within the minimum ISI, as section 5.3 describes.
-ZETA_DEFAULT = 1.11
+#: a calibrated one (docs/model.md, "The forward loop's trade-off, searched": trial 208 of
+#: the 300-trial Pareto search), a surge time constant m / zeta = 1.9 s at 42 %, 0.25 s at
+#: the 36 % of a saccade (ZETA_LIFT_EXPONENT), so that with the controls clamped during a
+#: saccade the craft loses most of its speed within the minimum ISI, as section 5.3
+#: describes.  Not a sentence of the paper: tuned.
+ZETA_DEFAULT = 0.4468
 #: zeta_f = zeta_s grows as the lift fan slows and the skirt settles: zeta = zeta_42 (mu /
 #: mu_42)^p.  Section 2.2 says only that the friction coefficients depend on the lift fan
-#: signal; the power law on Table II's mu is our assumption (docs/model.md).
-ZETA_LIFT_EXPONENT = 1.15
+#: signal; the power law on Table II's mu is our assumption (docs/model.md), its exponent
+#: tuned with ZETA_DEFAULT.
+ZETA_LIFT_EXPONENT = 1.8765
+#: Eqs. 1a-1b print the Coriolis terms as 2 m V_s psi_dot and 2 m V_f psi_dot, a rigid body
+#: has 1; the default is the Pareto search's value between the two (docs/model.md, "The
+#: forward loop's trade-off, searched"): tuned, not read.  2: the letter (paper_literal.yaml).
+CORIOLIS_FACTOR = 1.7595
 
 
 @dataclass(frozen=True)
@@ -77,14 +86,15 @@ class HovercraftParams:
     mass: float = param(MASS, "mass m", "kg", 1e-3, 1e3)
     inertia: float = param(0.0125, "moment of inertia J about the yaw axis", "kg m^2", 1e-6, 1e3)
     zeta: float = param(ZETA_DEFAULT, "surge and sway viscous friction zeta_f = zeta_s at the "
-                        "nominal lift fan signal, 42 % (not in the paper: see docs/model.md)",
-                        "kg/s", 1e-4, 100.0)
+                        "nominal lift fan signal, 42 % (not in the paper: calibrated, see "
+                        "docs/model.md)", "kg/s", 1e-4, 100.0)
     zeta_lift_exponent: float = param(
         ZETA_LIFT_EXPONENT, "zeta follows the lift fan as (mu / mu_42)^p, mu = J / tau_psi of "
         "Table II (2.2: friction coefficients 'whose values depend on the lift fan control "
         "signal'; the law is an assumption); 0: zeta constant", "", 0.0, 10.0)
-    coriolis_factor: float = param(2.0, "factor of the Coriolis terms of Eqs. 1a-1b (paper: 2)",
-                                   "", 0.0, 2.0)
+    coriolis_factor: float = param(
+        CORIOLIS_FACTOR, "factor of the Coriolis terms of Eqs. 1a-1b (printed: 2; a rigid "
+        "body: 1; calibrated between them, docs/model.md)", "", 0.0, 2.0)
     dt: float = param(0.0005, "integration step (2 kHz)", "s", 1e-6, 0.01)
     length: float = param(HULL_LENGTH, "hull length (collision box)", "m", 0.01, 10.0)
     width: float = param(HULL_WIDTH, "hull width (collision box)", "m", 0.01, 10.0)

@@ -373,7 +373,8 @@ class Variant:
 VARIANTS: tuple[Variant, ...] = (
     Variant("paper_literal", "the letter of the paper (config/paper_literal.yaml): Eq. 10's raw "
             "sum against 35 deg/s, Table I's K_psi = 4 and K_2, the lift fan and zeta as between "
-            "saccades, only the minimum ISI between saccades", params="paper_literal.yaml"),
+            "saccades, only the minimum ISI between saccades, Eq. 1's Coriolis factor 2 and "
+            "the full forward range", params="paper_literal.yaml"),
     Variant("robust", "beyond the paper (config/robust.yaml): the robust autopilot for a real "
             "craft, the same senses (OF, gyro, compass) with mechanisms the paper does not have "
             "(docs/model.md, 'Beyond the paper')", params="robust.yaml"),
