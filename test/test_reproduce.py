@@ -219,6 +219,21 @@ def test_sturn_typical_run_saccades(flights) -> None:
     assert abs(len(typ.saccades) - 5) <= 1
 
 
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "26 of 33 judged numbers within with the defaults (trial 208): outside fig3_vf_first, "
+    "fig3_d_first, fig3_align_t, fig3_s1_t, fig3_s1_reach_t, fig3_s2_t, fig4d_speed_first; "
+    "the search's readings with 27 or 28 fail 2 of its 187 flights or 4 of the 275 of seeds "
+    "0-4 (docs/model.md, 'What is still wrong')"))
+def test_at_least_27_of_the_33_judged_numbers_are_within(flights) -> None:
+    """The paper as far as it goes: at least 27 of the 33 judged claims of the table within
+    their tolerance, with the shipped defaults."""
+    rows = [r for r in rp.table_rows(flights) if r["rule"] != "info"]
+    assert len(rows) == 33
+    outside = [r["key"] for r in rows if not r["within"]]
+    assert len(rows) - len(outside) >= 27, outside
+
+
 # ---------------------------------------------------------------------------------------------
 # The instrument: the table
 
