@@ -29,7 +29,7 @@ import pytest
 
 from hovercraft_sim.sim.fleet import fly_fleet
 from hovercraft_sim.sim.flight import fly
-from hovercraft_sim.world import StartPose, load_world
+from hovercraft_sim.world import StartPose
 
 GOLDEN = Path(__file__).resolve().parent / "data" / "golden"
 TOL = 1e-9          #: [m, rad, m/s, rad/s] largest difference of any state or log value
@@ -57,7 +57,7 @@ def golden() -> tuple[dict, dict]:
 
 @functools.cache
 def world(name: str):
-    return load_world(name)
+    return recorder().golden_world(name)
 
 
 def check_summary(where: str, g: dict, result) -> None:

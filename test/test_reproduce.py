@@ -136,10 +136,10 @@ def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the Fig. 3b run fires two saccades, +30 deg at 7.92 s and +30 deg at 10.67 s (paper: '
-    '6.6 s and 10 s, late by the slow speed climb), and exits with its set-point at 150 deg '
-    '(paper 149 deg, within); no trial of the Pareto search fired the first before 7.17 s '
-    '(7.75 s on the front)'))
+    'the Fig. 3b run fires two saccades, +30 deg at 7.42 s (paper 6.6 s, late by the slow '
+    'speed climb) and +30 deg at 10.17 s (paper 10 s, within), and exits with its set-point '
+    'at 150 deg (paper 149 deg, within); no trial of the Pareto search (bend measured along '
+    'the axis) fired the first before 7.17 s (7.75 s on the front)'))
 def test_fig3_saccades(flights) -> None:
     """Sec. 4.1: two saccades, +29 deg at t = 6.6 s and +30 deg at t = 10 s (+- 0.5 s,
     +- 5 deg), final set-point 149 deg (+- 7 deg)."""
@@ -220,14 +220,10 @@ def test_sturn_typical_run_saccades(flights) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "26 of 33 judged numbers within with the defaults (trial 208): outside fig3_vf_first, "
-    "fig3_d_first, fig3_align_t, fig3_s1_t, fig3_s1_reach_t, fig3_s2_t, fig4d_speed_first; "
-    "the search's readings with 27 or 28 fail 2 of its 187 flights or 4 of the 275 of seeds "
-    "0-4 (docs/model.md, 'What is still wrong')"))
 def test_at_least_27_of_the_33_judged_numbers_are_within(flights) -> None:
     """The paper as far as it goes: at least 27 of the 33 judged claims of the table within
-    their tolerance, with the shipped defaults."""
+    their tolerance, with the shipped defaults (measured: 27; outside fig3_vf_first,
+    fig3_d_first, fig3_align_t, fig3_s1_t, fig3_s2_reach_t, fig4d_speed_first)."""
     rows = [r for r in rp.table_rows(flights) if r["rule"] != "info"]
     assert len(rows) == 33
     outside = [r["key"] for r in rows if not r["within"]]

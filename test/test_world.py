@@ -373,9 +373,13 @@ def test_bend45_geometry():
     assert all(pose.psi_set == pytest.approx(math.pi / 2) for pose in
                world.start_sets["fig3a"].poses)
     assert world.raycast(4.5, 1.0, np.array([0.0, math.pi])).tolist() == pytest.approx([0.5, 0.5])
-    # The outer (right, x = 5) wall turns at y = y0 + 2.5 + 0.5 tan(22.5 deg), the mitre of
-    # a 45 deg bend of the axis 2.5 m from the starting points (the file keeps 1 um).
-    outer = p["start_y"] + p["bend_distance"] + 0.5 * math.tan(math.radians(22.5))
+    # The outer (right, x = 5) wall, the one followed from the start, turns at y = y0 + 2.5
+    # (4.1: "a bend located 2.5 m from the starting-point", read to that corner); the
+    # axis bends 0.5 tan(22.5 deg) before it (the file keeps 1 um).
+    assert p["bend_measured_to"] == "outer_corner"
+    outer = p["start_y"] + p["bend_distance"]
+    assert make_worlds.centre_line("bend45")[1][1] == pytest.approx(
+        outer - 0.5 * math.tan(math.radians(22.5)))
     assert world.raycast(4.99, 0.35, np.array([math.pi / 2]))[0] == pytest.approx(
         outer + 0.01 - 0.35, abs=2e-6)
     # After the bend the walls run at 135 deg, 1 m apart.
@@ -790,3 +794,24 @@ def test_bad_map_file(tmp_path, case):
     with pytest.raises(WorldError, match=re.escape(str(path)) + ": " + pattern) as info:
         load_world(path)
     assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("corner", [(0.0, 1.0), (0.0, 0.97)], ids=["on_corners", "shifted"])
+def test_a_diagonal_wall_on_the_lattice_leaves_no_gap(corner):
+    """A 45 deg wall through the grid's cell corners (here x + y = 1 at 1 cm) is drawn
+    4-connected: the free cells on its two sides are not joined through a corner, and every
+    cell drawn touches the wall (within r sqrt 2 of it)."""
+    from scipy import ndimage
+
+    x0, y0 = corner
+    world = VectorWorld([np.array([[x0, y0], [x0 + y0, 0.0]])], bounds=(0.0, 0.0, 1.0, 1.0))
+    r = 0.01
+    occ, (ox, oy) = rasterize(world, r)
+    labels, _ = ndimage.label(~occ)
+    below = labels[int((0.1 - oy) / r), int((0.1 - ox) / r)]
+    above = labels[int((0.9 - oy) / r), int((0.9 - ox) / r)]
+    assert below != 0 and above != 0 and below != above
+    rows, cols = np.nonzero(occ)
+    centres = np.column_stack([ox + (cols + 0.5) * r, oy + (rows + 0.5) * r])
+    far = [world.wall_distance(x, y) for x, y in centres]
+    assert max(far) <= r * math.sqrt(2.0) / 2.0 + 1e-9

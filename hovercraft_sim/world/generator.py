@@ -41,7 +41,14 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "width": 1.0,  # [m] corridor width
         "axis_x": 4.5,  # [m] centre line of the first (northbound) straight
         "start_y": 0.35,  # [m] y0 of the starting points
-        "bend_distance": 2.5,  # [m] from the starting points to the bend, along the axis
+        # 4.1: "a bend located 2.5 m from the starting-point".  The text does not say along
+        # what: ``bend_measured_to`` reads it to the corner of the wall the craft follows
+        # from the start (the right, outer wall; Fig. 3's first section follows it), so
+        # that the axis bends 2.5 - 0.5 tan(22.5 deg) = 2.293 m from the starts;
+        # "axis": along the corridor axis (the reading shipped before), "inner_corner":
+        # to the left wall's corner (axis bend 2.707 m).  docs/worlds.md, docs/model.md.
+        "bend_distance": 2.5,  # [m] from the starting points to the bend (see above)
+        "bend_measured_to": "outer_corner",  # outer_corner, axis or inner_corner
         "bend_deg": 45.0,  # [deg] left turn at the bend
         "leg2_length": 3.5,  # [m] centre line after the bend, up to the exit gate
         "start_x": [4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8],  # [m] Fig. 3a
@@ -291,11 +298,28 @@ def check_walls(walls: list[np.ndarray]) -> None:
                 raise ValueError(f"walls[{i}] segment {k} crosses walls[{j}] segment {q}")
 
 
+BEND_MEASURES = ("outer_corner", "axis", "inner_corner")
+
+
+def bend_axis_distance(p: dict[str, Any]) -> float:
+    """bend45: the distance [m] from the starting points to the bend of the corridor axis,
+    from ``bend_distance`` read as ``bend_measured_to`` says (a mitred corner of the bend
+    lies 0.5 width tan(bend / 2) before or after the axis' bend, on the outer or the inner
+    wall)."""
+    measure = p["bend_measured_to"]
+    if measure not in BEND_MEASURES:
+        raise ValueError(f"bend45: bend_measured_to {measure!r} is not one of "
+                         f"{', '.join(BEND_MEASURES)}")
+    mitre = 0.5 * p["width"] * math.tan(math.radians(0.5 * p["bend_deg"]))
+    return p["bend_distance"] + {"outer_corner": -mitre, "axis": 0.0, "inner_corner": mitre}[
+        measure]
+
+
 def centre_line(name: str, **overrides: Any) -> np.ndarray:
     """Centre line (K, 2) [m] of a corridor world, from its start wall to its exit gate."""
     p = _params(name, overrides)
     if name == "bend45":
-        bend = np.array([p["axis_x"], p["start_y"] + p["bend_distance"]])
+        bend = np.array([p["axis_x"], p["start_y"] + bend_axis_distance(p)])
         end = bend + p["leg2_length"] * _unit(90.0 + p["bend_deg"])
         return np.array([[p["axis_x"], 0.0], bend, end])
     if name.startswith("lmaze") and name not in POLYLINE_WORLDS:
@@ -451,7 +475,8 @@ def build_world(name: str, **overrides: Any) -> dict[str, Any]:
         axis = 90.0
         description = (f"{p['width']:g} m wide corridor running north with a "
                        f"{p['bend_deg']:g} deg bend to the left {p['bend_distance']:g} m from "
-                       "the starting points, then north-west to the exit (Serres & Ruffier "
+                       f"the starting points (to its {p['bend_measured_to'].replace('_', ' ')}"
+                       "), then north-west to the exit (Serres & Ruffier "
                        "2015, section 4.1, Fig. 3).")
     elif name.startswith("lmaze") and name not in POLYLINE_WORLDS:
         walls, gate = _corridor(name, p)

@@ -18,6 +18,14 @@ from hovercraft_sim.world.grid import ray_cells
 from hovercraft_sim.world.vector import VectorWorld
 
 
+def _off_line(i: np.ndarray, j: np.ndarray, line: tuple[float, float, float, float]
+              ) -> np.ndarray:
+    """Distance [cells] of the centres of cells (i, j) from the line (px, py) + t (dx, dy)
+    (grid units, unit direction)."""
+    px, py, dx, dy = line
+    return np.abs((j + 0.5 - px) * dy - (i + 0.5 - py) * dx)
+
+
 def rasterize(world: VectorWorld, resolution: float,
               margin: float = 0.0) -> tuple[np.ndarray, tuple[float, float]]:
     """Occupancy grid of a vector world: every cell that a wall segment passes through is
@@ -45,7 +53,20 @@ def rasterize(world: VectorWorld, resolution: float,
         T, ci, cj = ray_cells(np.array([[(x1 - ox) / r], [(y1 - oy) / r]]),
                               np.array([d[0], d[1]]), np.array([0.0]), np.array([tb]), nmax)
         ok = np.isfinite(T) & (ci >= -1) & (ci <= H) & (cj >= -1) & (cj <= W)
-        occ[np.clip(ci[ok], 0, H - 1), np.clip(cj[ok], 0, W - 1)] = True
+        order = np.argsort(T[ok], kind="stable")
+        i, j = ci[ok][order], cj[ok][order]
+        # Where the segment passes through or within rounding of a cell corner (a 45 deg
+        # wall on the lattice), consecutive cells can touch at that corner only; of the two
+        # cells beside the corner, the one on the segment's side of it (either, through the
+        # corner itself) touches the segment and closes the gap.
+        diag = (i[1:] != i[:-1]) & (j[1:] != j[:-1])
+        if diag.any():
+            ia, ja, ib, jb = i[:-1][diag], j[:-1][diag], i[1:][diag], j[1:][diag]
+            line = ((x1 - ox) / r, (y1 - oy) / r, d[0][0], d[1][0])
+            first = _off_line(ia, jb, line) <= _off_line(ib, ja, line)
+            i = np.concatenate([i, np.where(first, ia, ib)])
+            j = np.concatenate([j, np.where(first, jb, ja)])
+        occ[np.clip(i, 0, H - 1), np.clip(j, 0, W - 1)] = True
     return occ, (ox, oy)
 
 

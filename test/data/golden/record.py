@@ -14,8 +14,10 @@ the whole log can be checked; the first :data:`FULL_PER_GROUP` flight of each wo
 noise setting and group keeps every log column whole (but the stamps, the time and the
 arbiter's text, :data:`DIGEST_ONLY`).
 
-The goldens are the model's reference: re-record them only for a change of the model that
-is meant to change the flights, and say so in the commit.
+They fly under their own parameter file (:data:`PARAMS`) in their own copies of the paper's
+worlds (:data:`WORLDS`), so that a change of the shipped defaults or worlds leaves them as
+they are.  The goldens are the engines' reference: re-record them only for a change of the
+model that is meant to change the flights, and say so in the commit.
 """
 
 from __future__ import annotations
@@ -41,6 +43,8 @@ from hovercraft_sim.world.generator import PAPER_WORLDS  # noqa: E402
 OUT = Path(__file__).resolve().with_name("flights.npz")
 #: the reading the goldens fly under, whatever the shipped defaults are
 PARAMS = Path(__file__).resolve().with_name("params.yaml")
+#: the worlds they fly in, as they were recorded, whatever the shipped worlds become
+WORLDS = Path(__file__).resolve().with_name("worlds")
 DURATION = 20.0          #: [s] longest flight
 SUBSAMPLE = 20           #: state kept every this many control ticks (0.2 s)
 FULL_PER_GROUP = 1       #: flights per (world, noise) group with every log column kept whole
@@ -91,14 +95,14 @@ def flight_plan() -> list[dict]:
     """Every golden flight: world, start (x, y, psi, psi_set), seed, noisy, group."""
     plan: list[dict] = []
     for name in PAPER_WORLDS:
-        world = load_world(name)
+        world = golden_world(name)
         poses = [p for s in world.start_sets.values() for p in s.poses]
         for offset, noisy in ((0, False), (1000, False), (2000, True)):
             for i, p in enumerate(poses):
                 plan.append({"world": name, "start": [p.x, p.y, p.psi, p.psi_set],
                              "seed": offset + i, "noisy": noisy, "group": "paper"})
     for name in RANDOM_WORLDS:
-        world = load_world(name)
+        world = golden_world(name)
         rng = np.random.default_rng(sum(map(ord, name)) + 16)
         starts = random_starts(world, RANDOM_PER_WORLD, rng)
         seeds = [int(s) for s in rng.integers(0, 2**31, len(starts))]
@@ -106,6 +110,11 @@ def flight_plan() -> list[dict]:
             plan.append({"world": name, "start": [p.x, p.y, p.psi, p.psi_set], "seed": seed,
                          "noisy": j % 2 == 1, "group": "random"})
     return plan
+
+
+def golden_world(name: str):
+    """The world ``name`` as the goldens were recorded in (:data:`WORLDS`)."""
+    return load_world(WORLDS / f"{name}.yaml")
 
 
 def params(noisy: bool) -> tuple[SimParams, AutopilotParams]:
@@ -127,7 +136,7 @@ def autopilot_params() -> AutopilotParams:
 
 def main() -> None:
     plan = flight_plan()
-    worlds = {name: load_world(name) for name in {f["world"] for f in plan}}
+    worlds = {name: golden_world(name) for name in {f["world"] for f in plan}}
     full_count: dict[tuple, int] = {}
     arrays: dict[str, np.ndarray] = {}
     meta = []
