@@ -17,6 +17,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.intersaccadic import INHIBIT_MODES
 from hovercraft_autopilot.thrusters import ZERO, Command
@@ -146,27 +149,73 @@ class ThrustArbiter:
                                 or now - stamp <= self.locks[name].timeout))
 
     def arbitrate(self, now: float) -> Arbitration:
-        """The command to apply at ``now`` [s]."""
-        engaged = self.engaged(now)
-        for spec in self.inputs.values():
-            if spec.required and not self.live(spec.name, now):
-                return Arbitration(ZERO, dict.fromkeys(AXES), f"{spec.name} not live", engaged)
-        mask = max((self.locks[name].priority for name in engaged), default=-1)
-        values = {a: 0.0 for a in AXES}
-        sources: dict[str, str | None] = dict.fromkeys(AXES)
-        best: dict[str, int] = {}
-        for spec in self.inputs.values():
-            held = self.current(spec.name, now)
-            if spec.priority < mask or held is None or now - held[0] > spec.timeout:
-                continue
-            cmd = held[1]
-            for axis in spec.axes:
-                if spec.priority > best.get(axis, -1):
-                    best[axis] = spec.priority
-                    values[axis] = getattr(cmd, axis)
-                    sources[axis] = spec.name
-        return Arbitration(Command(values["fx"], values["fy"], values["tz"]), sources, "",
-                           engaged)
+        """The command to apply at ``now`` [s] (the rules: :func:`arbitrate_held`)."""
+        specs = list(self.inputs.values())
+        n = len(specs)
+        held = [self.current(spec.name, now) for spec in specs]
+        locks = list(self._lock.items())
+        lock_specs = [self.locks[name] for name, _ in locks]
+        values = np.zeros(3)
+        sources = np.full(3, -1, dtype=np.int64)
+        engaged_flags = np.zeros(len(locks), dtype=np.bool_)
+        missing = arbitrate_held(
+            float(now), np.array([s.priority for s in specs], dtype=float),
+            np.array([s.timeout for s in specs], dtype=float),
+            np.array([[a in s.axes for a in AXES] for s in specs], dtype=np.bool_).reshape(n, 3),
+            np.array([s.required for s in specs], dtype=np.bool_),
+            np.array([h is not None for h in held], dtype=np.bool_),
+            np.array([h[0] if h is not None else 0.0 for h in held], dtype=float),
+            np.array([[h[1].fx, h[1].fy, h[1].tz] if h is not None else [0.0] * 3
+                      for h in held], dtype=float).reshape(n, 3),
+            np.array([lk.priority for lk in lock_specs], dtype=float),
+            np.array([lk.timeout for lk in lock_specs], dtype=float),
+            np.array([st for _, (st, _) in locks], dtype=float),
+            np.array([on for _, (_, on) in locks], dtype=np.bool_), values, sources,
+            engaged_flags)
+        engaged = tuple(name for (name, _), on in zip(locks, engaged_flags, strict=True) if on)
+        if missing >= 0:
+            return Arbitration(ZERO, dict.fromkeys(AXES), f"{specs[missing].name} not live",
+                               engaged)
+        return Arbitration(Command(float(values[0]), float(values[1]), float(values[2])),
+                           {a: specs[j].name if j >= 0 else None
+                            for a, j in zip(AXES, sources.tolist(), strict=True)}, "", engaged)
+
+
+@kernel
+def arbitrate_held(now: float, priority: np.ndarray, timeout: np.ndarray, axes: np.ndarray,
+                   required: np.ndarray, held: np.ndarray, stamps: np.ndarray,
+                   commands: np.ndarray, lock_priority: np.ndarray, lock_timeout: np.ndarray,
+                   lock_stamp: np.ndarray, lock_on: np.ndarray, values: np.ndarray,
+                   sources: np.ndarray, engaged: np.ndarray) -> int:
+    """The arbitration rules at ``now`` [s], on arrays: inputs i with their ``priority``,
+    ``timeout`` [s], ``axes`` (n, 3) of fx, fy, tz, ``required`` flag, and the command
+    they hold (``held``; its stamp [s] and (fx, fy, tz) [N, N, N m] row of ``commands``);
+    locks j with their priority, timeout [s] (0: never expires), stamp [s] and state.
+    Fills ``values`` (3,) with the command, ``sources`` (3,) with the winning input of
+    each axis (-1: none) and ``engaged`` with the locks engaged and not expired; returns
+    the first required input that is not live (the command is then zero), else -1."""
+    mask = -1.0
+    for j in range(lock_priority.shape[0]):
+        on = lock_on[j] and (lock_timeout[j] == 0.0 or now - lock_stamp[j] <= lock_timeout[j])
+        engaged[j] = on
+        if on and lock_priority[j] > mask:
+            mask = lock_priority[j]
+    best = np.full(3, -1.0)
+    for a in range(3):
+        values[a] = 0.0
+        sources[a] = -1
+    for i in range(priority.shape[0]):
+        if required[i] and not (held[i] and now - stamps[i] <= timeout[i]):
+            return i
+    for i in range(priority.shape[0]):
+        if priority[i] < mask or not held[i] or now - stamps[i] > timeout[i]:
+            continue
+        for a in range(3):
+            if axes[i, a] and priority[i] > best[a]:
+                best[a] = priority[i]
+                values[a] = commands[i, a]
+                sources[a] = i
+    return -1
 
 
 def saccade_lock_priority(inhibit: str = "outputs") -> int:

@@ -34,6 +34,7 @@ from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.timing import (  # noqa: F401  (the lock's rules, by their old names)
     inhibited,
     isi_holds,
+    lock_holds,
     saccade_lock,
     within_isi,
 )
@@ -188,9 +189,10 @@ class SaccadeGenerator:
         Section 4.2: the speed and side control signals are clamped to zero while the
         absolute heading error exceeds 2 deg, so the lock is simply |psi_set - psi| > 2 deg.
         """
-        self.in_saccade = saccade_lock(self.setpoint, heading, self.params.saccade_end_error)
-        if self.pending is not None:   # brake_time: the lock holds while the craft brakes
-            self.in_saccade = True
+        # brake_time: the lock holds while the craft brakes
+        self.in_saccade = bool(lock_holds(self.setpoint, float(heading),
+                                          self.params.saccade_end_error,
+                                          self.pending is not None))
         return self.in_saccade
 
 

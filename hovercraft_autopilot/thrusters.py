@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.params import param, validate
 
 
@@ -78,12 +79,21 @@ def to_command(u_f: float, u_s: float, u_psi: float, p: ThrusterParams) -> Comma
 
 def lift_fan_signal(u_f: float, p: ThrusterParams) -> float:
     """Table II: lift fan control signal [-] for a forward control signal ``u_f`` [-]."""
-    return max(p.lift_fan_min, min(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
+    return lift_fan(u_f, False, p.lift_fan_nominal, p.lift_fan_min, 0.0)
 
 
 def lift_fan_command(u_f: float, saccade: bool, p: ThrusterParams) -> float:
     """The lift fan signal [-] the arbiter sends with a command: ``lift_fan_saccade`` while
     the saccade lock ``saccade`` holds (unless it is 0), Table II's law of ``u_f`` otherwise."""
-    if saccade and p.lift_fan_saccade > 0.0:
-        return p.lift_fan_saccade
-    return lift_fan_signal(u_f, p)
+    return lift_fan(float(u_f), bool(saccade), p.lift_fan_nominal, p.lift_fan_min,
+                    p.lift_fan_saccade)
+
+
+@kernel
+def lift_fan(u_f: float, saccade: bool, nominal: float, minimum: float,
+             during_saccade: float) -> float:
+    """:func:`lift_fan_command` in the kernels' form (the :class:`ThrusterParams` fields
+    ``lift_fan_nominal``, ``lift_fan_min``, ``lift_fan_saccade``) [-]."""
+    if saccade and during_saccade > 0.0:
+        return during_saccade
+    return max(minimum, min(nominal, nominal + u_f))

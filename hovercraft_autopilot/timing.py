@@ -21,14 +21,12 @@ real robot, every node follows fixed rules about which input it uses at a tick s
 
 from __future__ import annotations
 
-from collections import deque
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import Generic, TypeVar
+
+import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import Angle, wrap_angle
-
-if TYPE_CHECKING:
-    import numpy as np
 
 V = TypeVar("V")
 
@@ -48,8 +46,16 @@ def regulator_step(last: float | None, t: float, period: float, max_dt: float) -
     ``t``, the previous one stamped ``last`` (None: the first): the actual interval; one
     eye ``period`` for the first set (or a stamp that did not advance); ``max_dt`` for a
     longer gap (the regulators' sampling restarts)."""
-    dt = None if last is None else t - last
-    if dt is None or dt <= 0.0:
+    return regulator_dt(last is not None, 0.0 if last is None else last, t, period, max_dt)
+
+
+@kernel
+def regulator_dt(known: bool, last: float, t: float, period: float, max_dt: float) -> float:
+    """:func:`regulator_step` in the kernels' form: ``known`` False for the first set."""
+    if not known:
+        return period
+    dt = t - last
+    if not dt > 0.0:
         return period
     return max_dt if dt > max_dt else dt
 
@@ -58,7 +64,13 @@ def fresh_flow(stamp: float | None, used: float, t: float) -> bool:
     """Whether the saccade generator takes the newest optic-flow set, stamped ``stamp``
     (None: none yet), at the tick stamped ``t``: a set stamped strictly before the tick
     (never one of the same tick) and newer than the last set it took, stamped ``used``."""
-    return stamp is not None and used < stamp < t
+    return stamp is not None and flow_is_fresh(stamp, used, t)
+
+
+@kernel
+def flow_is_fresh(stamp: float, used: float, t: float) -> bool:
+    """:func:`fresh_flow` of a set that exists (the kernels' form)."""
+    return used < stamp < t
 
 
 def within_isi(t: float, last_trigger: float | None, min_isi: float) -> bool:
@@ -72,6 +84,23 @@ def within_isi(t: float, last_trigger: float | None, min_isi: float) -> bool:
 def isi_holds(t: float, last_trigger: float, min_isi: float) -> bool:
     """:func:`within_isi` with NaN for "no saccade yet" (the kernels' form)."""
     return t - last_trigger < min_isi
+
+
+@kernel
+def lock_holds(setpoint: float, heading: float, threshold: float, braking: bool) -> bool:
+    """The saccade generator's lock from a compass reading: :func:`saccade_lock` of the
+    set-point [rad] and heading [rad], or held while a braking saccade waits to turn
+    (``braking``, beyond the paper: ``SaccadeParams.brake_time``)."""
+    return abs(wrap_angle(setpoint - heading)) > threshold or braking
+
+
+@kernel
+def inhibition(known: bool, setpoint: float, heading: float, threshold: float) -> bool:
+    """:func:`inhibited` in the kernels' form: ``known`` False while the set-point or the
+    heading stamped before the optic-flow set is still unknown."""
+    if not known:
+        return True
+    return abs(wrap_angle(setpoint - heading)) > threshold
 
 
 def saccade_lock(setpoint: Angle, heading: Angle, threshold: float) -> bool | np.ndarray:
@@ -92,44 +121,96 @@ def inhibited(setpoint: Angle | None, heading: Angle | None,
     return lock if getattr(lock, "ndim", 0) > 0 else bool(lock)
 
 
+# -- a stamped buffer as an array (the compiled autopilot's) ---------------------------------
+#
+# ``buf`` is a float array [head, count, stamps (depth), values (depth x width)]: a ring of
+# the newest ``depth`` (stamp, value) pairs with exactly :class:`StampedBuffer`'s rules, which
+# the class applies through the same two kernels.
+
+
+@kernel
+def ring_push(buf: np.ndarray, depth: int, stamp: float) -> int:
+    """Where (slot index) a value stamped ``stamp`` goes in ring ``buf``; -1: refused
+    (older than the newest held).  A stamp equal to the newest replaces it."""
+    head = int(buf[0])
+    count = int(buf[1])
+    if count > 0:
+        last = (head - 1) % depth
+        if stamp < buf[2 + last]:
+            return -1
+        if stamp == buf[2 + last]:
+            return last
+    buf[2 + head] = stamp
+    buf[0] = (head + 1) % depth
+    buf[1] = min(count + 1, depth)
+    return head
+
+
+@kernel
+def ring_before(buf: np.ndarray, depth: int, stamp: float) -> int:
+    """The slot of the newest value stamped strictly before ``stamp`` in ring ``buf``, or
+    -1."""
+    head = int(buf[0])
+    for j in range(int(buf[1])):
+        slot = (head - 1 - j) % depth
+        if buf[2 + slot] < stamp:
+            return slot
+    return -1
+
+
+@kernel
+def ring_latest(buf: np.ndarray, depth: int) -> int:
+    """The slot of the newest value in ring ``buf``, or -1."""
+    return (int(buf[0]) - 1) % depth if buf[1] > 0 else -1
+
+
+def ring_size(depth: int, width: int) -> int:
+    """Length of the array of a ring of ``depth`` values of ``width`` floats."""
+    return 2 + depth * (1 + width)
+
+
 class StampedBuffer(Generic[V]):
     """The newest ``depth`` (stamp [s], value) pairs of one input, in stamp order."""
 
     def __init__(self, depth: int = 4) -> None:
-        self._items: deque[tuple[float, V]] = deque(maxlen=depth)
+        self._depth = depth
+        self._ring = np.zeros(ring_size(depth, 0))
+        self._values: list = [None] * depth
 
     def push(self, stamp: float, value: V) -> bool:
         """Add a value; refused (False) when older than the newest one held."""
-        if self._items and stamp < self._items[-1][0]:
+        slot = ring_push(self._ring, self._depth, float(stamp))
+        if slot < 0:
             return False
-        if self._items and stamp == self._items[-1][0]:
-            self._items[-1] = (stamp, value)
-            return True
-        self._items.append((stamp, value))
+        self._values[slot] = value
         return True
+
+    def _item(self, slot: int) -> tuple[float, V]:
+        return float(self._ring[2 + slot]), self._values[slot]
 
     def at(self, stamp: float) -> V | None:
         """The value stamped exactly ``stamp``, or None."""
-        for s, v in reversed(self._items):
-            if s == stamp:
-                return v
-            if s < stamp:
-                return None
+        latest = self.latest()
+        if latest is not None and latest[0] == stamp:
+            return latest[1]
+        # the newest before the next float up is the one stamped exactly ``stamp``, if any
+        slot = ring_before(self._ring, self._depth, float(np.nextafter(stamp, np.inf)))
+        if slot >= 0 and self._ring[2 + slot] == stamp:
+            return self._values[slot]
         return None
 
     def before(self, stamp: float) -> tuple[float, V] | None:
         """The newest (stamp, value) stamped strictly before ``stamp``, or None."""
-        for s, v in reversed(self._items):
-            if s < stamp:
-                return s, v
-        return None
+        slot = ring_before(self._ring, self._depth, float(stamp))
+        return None if slot < 0 else self._item(slot)
 
     def latest(self) -> tuple[float, V] | None:
         """The newest (stamp, value), or None."""
-        return self._items[-1] if self._items else None
+        slot = ring_latest(self._ring, self._depth)
+        return None if slot < 0 else self._item(slot)
 
     def __len__(self) -> int:
-        return len(self._items)
+        return int(self._ring[1])
 
 
 NS_PER_S = 1_000_000_000

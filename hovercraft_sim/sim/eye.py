@@ -34,6 +34,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.params import param, validate
 
@@ -86,10 +87,32 @@ def of_band(azimuth: float, p: EyeParams) -> tuple[float, float]:
 def theoretical_of(distances: np.ndarray, v_f: float, v_s: float, yaw_rate: float,
                    azimuths: np.ndarray) -> np.ndarray:
     """Eq. 2: signed OF [rad/s] (+ counter-clockwise) for facets at ``azimuths`` [rad]
-    seeing walls at ``distances`` [m] (inf: nothing in sight, translational part 0)."""
-    with np.errstate(divide="ignore"):
-        inv = np.where(np.isfinite(distances), 1.0 / distances, 0.0)
-    return -yaw_rate + (v_f * np.sin(azimuths) - v_s * np.cos(azimuths)) * inv
+    seeing walls at ``distances`` [m] (inf: nothing in sight, translational part 0).
+    Broadcasts (a fleet's (N, 8) distances with (N, 1) speeds); :func:`flow` of each."""
+    az = np.asarray(azimuths, dtype=float)
+    d, vf, vs, r, sn, cs = np.broadcast_arrays(np.asarray(distances, dtype=float), v_f, v_s,
+                                               yaw_rate, np.sin(az), np.cos(az))
+    out = _flows(*(np.ascontiguousarray(a, dtype=float).ravel() for a in (d, vf, vs, r, sn, cs)))
+    return out.reshape(d.shape)
+
+
+@kernel
+def flow(distance: float, v_f: float, v_s: float, yaw_rate: float, sin_az: float,
+         cos_az: float) -> float:
+    """Eq. 2 for one facet whose azimuth has sine ``sin_az`` and cosine ``cos_az``: the
+    signed OF [rad/s] with a wall at ``distance`` [m] (not finite: no translational part),
+    the body speeds [m/s] and the yaw rate [rad/s]."""
+    inv = 1.0 / distance if math.isfinite(distance) else 0.0
+    return -yaw_rate + (v_f * sin_az - v_s * cos_az) * inv
+
+
+@kernel
+def _flows(d: np.ndarray, vf: np.ndarray, vs: np.ndarray, r: np.ndarray, sn: np.ndarray,
+           cs: np.ndarray) -> np.ndarray:
+    out = np.empty(d.shape[0])
+    for i in range(d.shape[0]):
+        out[i] = flow(d[i], vf[i], vs[i], r[i], sn[i], cs[i])
+    return out
 
 
 def lms_readings(true_of: np.ndarray, noise: np.ndarray, dphi: np.ndarray,
@@ -98,26 +121,44 @@ def lms_readings(true_of: np.ndarray, noise: np.ndarray, dphi: np.ndarray,
     :class:`Reading` status for signed theoretical flows ``true_of`` [rad/s] (Eq. 2), given
     standard normal draws ``noise`` (scaled here by ``p.noise_sigma``), the facets'
     inter-receptor angles ``dphi`` [rad] and preferred directions ``preferred`` (+1 left,
-    -1 right).  Any leading shape: the last axis is the facets' (one eye, or a fleet's)."""
-    magnitude = np.asarray(true_of, dtype=float) * preferred
-    noise = noise * p.noise_sigma
-    moving = magnitude > 0.0
-    with np.errstate(divide="ignore"):
-        dt_true = np.where(moving, dphi / np.where(moving, magnitude, 1.0), np.inf)
-    dt_meas = dt_true + noise
-    if p.quantum > 0.0:
-        dt_meas = np.where(np.isfinite(dt_meas), np.round(dt_meas / p.quantum) * p.quantum,
-                           dt_meas)
-    slow = moving & (dt_meas > p.dt_max)
-    fast = moving & (dt_meas < p.dt_min)
-    ok = moving & ~slow & ~fast
-    top = np.broadcast_to(dphi / p.dt_min, magnitude.shape)   # [rad/s] saturation value
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(ok, dphi / dt_meas, np.where(fast, top, 0.0))
-    status = np.full(magnitude.shape, Reading.OK, dtype=np.int8)
-    status[~moving] = Reading.NULL_DIRECTION
-    status[slow] = Reading.TOO_SLOW
-    status[fast] = Reading.TOO_FAST
+    -1 right).  Any leading shape: the last axis is the facets' (one eye, or a fleet's);
+    :func:`lms_reading` of each."""
+    f, z, a, b = np.broadcast_arrays(np.asarray(true_of, dtype=float), noise, dphi, preferred)
+    flat = [np.ascontiguousarray(v, dtype=float).ravel() for v in (f, z, a, b)]
+    out, status = _readings(*flat, p.noise_sigma, p.quantum, p.dt_min, p.dt_max)
+    return out.reshape(f.shape), status.reshape(f.shape)
+
+
+@kernel
+def lms_reading(true_of: float, noise: float, dphi: float, preferred: float, sigma: float,
+                quantum: float, dt_min: float, dt_max: float) -> tuple[float, int]:
+    """One LMS (the module docstring's black box): its reading [rad/s] (>= 0) and its
+    :class:`Reading` status for the signed flow ``true_of`` [rad/s], the standard normal
+    draw ``noise``, the inter-receptor angle ``dphi`` [rad] and the preferred direction
+    (+1 left, -1 right); ``sigma``, ``quantum``, ``dt_min``, ``dt_max`` [s]: the
+    :class:`EyeParams` fields ``noise_sigma``, ``quantum``, ``dt_min``, ``dt_max``."""
+    magnitude = true_of * preferred
+    if not magnitude > 0.0:
+        return 0.0, 1                      # Reading.NULL_DIRECTION
+    dt_meas = dphi / magnitude + noise * sigma
+    if quantum > 0.0 and math.isfinite(dt_meas):
+        dt_meas = np.rint(dt_meas / quantum) * quantum
+    if dt_meas > dt_max:
+        return 0.0, 2                      # Reading.TOO_SLOW
+    if dt_meas < dt_min:
+        return dphi / dt_min, 3            # Reading.TOO_FAST
+    return dphi / dt_meas, 0               # Reading.OK
+
+
+@kernel
+def _readings(f: np.ndarray, z: np.ndarray, a: np.ndarray, b: np.ndarray, sigma: float,
+              quantum: float, dt_min: float, dt_max: float) -> tuple[np.ndarray, np.ndarray]:
+    out = np.empty(f.shape[0])
+    status = np.empty(f.shape[0], dtype=np.int8)
+    for i in range(f.shape[0]):
+        v, st = lms_reading(f[i], z[i], a[i], b[i], sigma, quantum, dt_min, dt_max)
+        out[i] = v
+        status[i] = st
     return out, status
 
 

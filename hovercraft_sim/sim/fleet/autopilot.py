@@ -5,19 +5,16 @@ One class per scalar core, with per-craft state in arrays of shape (N,):
 * :class:`FleetPI` -- :mod:`hovercraft_autopilot.filters`, :class:`FleetHeadingLock` --
   :mod:`hovercraft_autopilot.heading_lock`, :class:`FleetIntersaccadic` --
   :mod:`hovercraft_autopilot.intersaccadic`, :class:`FleetSaccades` --
-  :mod:`hovercraft_autopilot.saccade` (its saccades; the end of a saccade from the compass
-  is still its own NumPy code): state only, updated by the scalar cores' own compiled
-  kernels (no copy of their arithmetic);
+  :mod:`hovercraft_autopilot.saccade`: state only, updated by the scalar cores' own
+  compiled kernels (no copy of their arithmetic);
+* :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`: each
+  craft's state array, updated by the autopilot's own tick kernel
+  (:func:`~hovercraft_autopilot.autopilot.autopilot_tick`: the stamped buffers, the
+  visibility rules, the arbiter and the lift fan included).
 
-the last still mirrors its scalar core operation for operation:
-
-* :class:`FleetAutopilot` -- :class:`hovercraft_autopilot.autopilot.Autopilot`, with the
-  paper arbiter's rules (:func:`hovercraft_autopilot.arbiter.paper_arbiter`) read from the
-  arbiter it builds.
-
-Every craft of a fleet shares the tick grid, so the stamps, the optic-flow schedule and the
-visibility rules of :mod:`hovercraft_autopilot.timing` are scalars here.  A change of the
-model in a scalar core is made in its mirror too; test/test_fleet.py flies both.
+The fleet engine's compiled flight loop (:mod:`hovercraft_sim.sim.fleet.loop`) calls the
+same tick kernel; :class:`FleetAutopilot` serves the worlds it cannot fly (a map's
+occupancy grid), tick by tick from Python.
 """
 
 from __future__ import annotations
@@ -26,8 +23,10 @@ import math
 
 import numpy as np
 
+from hovercraft_autopilot import autopilot as ap
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
-from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.autopilot import AutopilotParams, autopilot_tick
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step_all
 from hovercraft_autopilot.intersaccadic import (
     INHIBIT_MODES,
@@ -37,14 +36,7 @@ from hovercraft_autopilot.intersaccadic import (
 from hovercraft_autopilot.intersaccadic import kernel_params as intersaccadic_constants
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, saccade_on_flow_all, trigger
 from hovercraft_autopilot.saccade import kernel_params as saccade_constants
-from hovercraft_autopilot.thrusters import ThrusterParams
-from hovercraft_autopilot.timing import (
-    eye_period,
-    fresh_flow,
-    inhibited,
-    regulator_step,
-    saccade_lock,
-)
+from hovercraft_autopilot.timing import eye_period, lock_holds, regulator_step
 
 
 def clip(lo, hi, u: np.ndarray) -> np.ndarray:
@@ -190,30 +182,42 @@ class FleetSaccades(_State):
         return fired
 
     def on_heading(self, heading: np.ndarray) -> np.ndarray:
-        """Compass headings [rad]: the saccadic lock of each craft."""
-        self.in_saccade = saccade_lock(self.setpoint, heading, self.params.saccade_end_error)
-        self.in_saccade = self.in_saccade | ~np.isnan(self.pending_t)   # brake_time
+        """Compass headings [rad]: the saccadic lock of each craft (the scalar core's
+        kernel, :func:`~hovercraft_autopilot.timing.lock_holds`)."""
+        self.in_saccade = locks_hold(self.setpoint, np.ascontiguousarray(
+            np.broadcast_to(heading, self.setpoint.shape), dtype=float),
+            self.params.saccade_end_error, self.pending_t)
         return self.in_saccade
 
 
-# -- thrusters and the whole autopilot -------------------------------------------------------
+@kernel
+def locks_hold(setpoint: np.ndarray, heading: np.ndarray, threshold: float,
+               pending_t: np.ndarray) -> np.ndarray:
+    """:func:`~hovercraft_autopilot.timing.lock_holds` of each craft."""
+    out = np.empty(setpoint.shape[0], dtype=np.bool_)
+    for i in range(setpoint.shape[0]):
+        out[i] = lock_holds(setpoint[i], heading[i], threshold, not math.isnan(pending_t[i]))
+    return out
 
 
-def lift_fan_signal(u_f: np.ndarray, p: ThrusterParams) -> np.ndarray:
-    """:func:`hovercraft_autopilot.thrusters.lift_fan_signal` of each craft [-]."""
-    return np.maximum(p.lift_fan_min, np.minimum(p.lift_fan_nominal, p.lift_fan_nominal + u_f))
+# -- the whole autopilot ---------------------------------------------------------------------
 
 
-def lift_fan_command(u_f: np.ndarray, saccade: np.ndarray, p: ThrusterParams) -> np.ndarray:
-    """:func:`hovercraft_autopilot.thrusters.lift_fan_command` of each craft [-]."""
-    law = lift_fan_signal(u_f, p)
-    if p.lift_fan_saccade > 0.0:
-        return np.where(saccade, p.lift_fan_saccade, law)
-    return law
+@kernel
+def autopilot_tick_all(states: np.ndarray, prm: np.ndarray, work: tuple, t: float,
+                       yaw_rate: np.ndarray, heading: np.ndarray, of: np.ndarray,
+                       has_of: bool, outs: np.ndarray) -> None:
+    """:func:`hovercraft_autopilot.autopilot.autopilot_tick` of each craft: ``states``
+    (N, N_STATE) updated in place, ``outs`` (N, N_OUT) filled."""
+    for i in range(states.shape[0]):
+        autopilot_tick(states[i], prm, work, t, yaw_rate[i], heading[i], of[i], has_of,
+                       outs[i])
 
 
 class FleetAutopilot:
-    """:class:`hovercraft_autopilot.autopilot.Autopilot` of each craft, tick by tick."""
+    """:class:`hovercraft_autopilot.autopilot.Autopilot` of each craft, tick by tick: the
+    same kernel (:func:`~hovercraft_autopilot.autopilot.autopilot_tick`) on each craft's
+    row of ``states``."""
 
     def __init__(self, setpoints: np.ndarray, params: AutopilotParams | None,
                  control_period: float, t0: float, of_period: float = eye_period()) -> None:
@@ -221,87 +225,56 @@ class FleetAutopilot:
         p = self.params
         n = len(setpoints)
         self.control_period = control_period
-        self.saccades = FleetSaccades(setpoints, p.saccade, t0)
-        self.heading_lock = FleetHeadingLock(n, p.heading_lock)
-        self.intersaccadic = FleetIntersaccadic(n, p.intersaccadic, of_period)
         arbiter = paper_arbiter(
             control_period, of_period,
             saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
-        isi = arbiter.inputs["intersaccadic"]
-        self._isi_timeout = isi.timeout
-        self._isi_masked = isi.priority < arbiter.locks["saccade"].priority
-        # newest optic flow (stamp shared by the fleet) and the one the saccades used
-        self._of_t: float | None = None
-        self._of = np.zeros((n, 8))
-        self._of_used = -math.inf
-        # newest intersaccadic command, as forces [N]
-        self._isi_t: float | None = None
-        self._isi_fx = np.zeros(n)
-        self._isi_fy = np.zeros(n)
-        # set-point and compass of the previous tick
-        self._prev_t: float | None = None
-        self._prev_setpoint = np.zeros(n)
-        self._prev_heading = np.zeros(n)
-        self.lock = np.zeros(n, dtype=bool)
-        #: after each tick: whether the intersaccadic command was applied (else the arbiter
-        #: gave fx = fy = 0), and the intersaccadic outputs (u_f, u_s) [-] of an OF tick
-        self.isi_applied = np.zeros(n, dtype=bool)
+        self._isi_masked = arbiter.inputs["intersaccadic"].priority < \
+            arbiter.locks["saccade"].priority
+        self.kernel_params = ap.kernel_params(p, control_period, of_period, arbiter)
+        self.states = np.stack([ap.initial_state(float(s), p, t0) for s in setpoints]) \
+            if n else np.zeros((0, ap.N_STATE))
+        self.outs = np.zeros((n, ap.N_OUT))
+        self._work = ap.work_arrays()
+        self.ids = np.arange(n)
+        #: ``events[i]``: the saccades of craft i (its index in the fleet as built)
+        self.events: list[list[SaccadeEvent]] = [[] for _ in range(n)]
         self.isi_out: tuple[np.ndarray, np.ndarray] | None = None
+
+    @property
+    def setpoint(self) -> np.ndarray:
+        """Each craft's heading set-point after the last tick [rad]."""
+        return self.outs[:, ap.OUT_SETPOINT]
+
+    @property
+    def lock(self) -> np.ndarray:
+        """Each craft's saccade lock at the last tick."""
+        return self.outs[:, ap.LOCK] != 0.0
+
+    @property
+    def isi_applied(self) -> np.ndarray:
+        """Whether the intersaccadic command was applied at the last tick (else the arbiter
+        gave fx = fy = 0)."""
+        return self.outs[:, ap.SRC_FX] == ap.INPUTS.index("intersaccadic")
 
     def take(self, keep: np.ndarray) -> None:
         """Keep only the crafts selected by ``keep`` (crafts whose flight ended drop out)."""
-        self.saccades.take(keep)
-        self.heading_lock.take(keep)
-        self.intersaccadic.take(keep)
-        for name in ("_of", "_isi_fx", "_isi_fy", "_prev_setpoint", "_prev_heading", "lock"):
-            setattr(self, name, getattr(self, name)[keep])
+        self.states = self.states[keep]
+        self.outs = self.outs[keep]
+        self.ids = self.ids[keep]
 
     def tick(self, t: float, yaw_rate: np.ndarray, heading: np.ndarray,
              of: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """One control period at ``t`` [s] (see :meth:`Autopilot.tick`): the wrench
         (fx, fy, tz) [N, N, N m] and the lift fan signal [-] of each craft."""
-        p = self.params
-        th = p.thrusters
-        # 1. saccade generator
-        if fresh_flow(self._of_t, self._of_used, t):
-            self._of_used = self._of_t
-            self.saccades.on_optic_flow(self._of_t, self._of)
-        lock = self.saccades.on_heading(heading)
-        self.lock = lock
-        setpoint = self.saccades.setpoint
-        # 2. heading lock
-        u_psi_cmd = self.heading_lock.update(setpoint, heading, yaw_rate, self.control_period)
-        tz = u_psi_cmd * th.yaw_gain
-        # 3. arbiter: the heading lock is live (stamped t); the intersaccadic command,
-        # stamped before t, while it is live and not masked by the saccade lock
-        isi_live = self._isi_t is not None and self._isi_t < t and \
-            t - self._isi_t <= self._isi_timeout
-        if isi_live:
-            use = ~lock if self._isi_masked else np.ones(len(lock), dtype=bool)
-            fx = np.where(use, self._isi_fx, 0.0)
-            fy = np.where(use, self._isi_fy, 0.0)
-        else:
-            use = np.zeros(len(lock), dtype=bool)
-            fx = np.zeros(len(lock))
-            fy = np.zeros(len(lock))
-        self.isi_applied = use
-        self.isi_out = None
-        u_f = fx / th.surge_gain
-        lift = lift_fan_command(u_f, lock, th)   # the saccade lock never expires (timeout 0)
-        # 4. intersaccadic, on a new OF set
-        if of is not None:
-            self._of_t = t
-            self._of = of
-            known = self._prev_t is not None
-            clamp = np.broadcast_to(inhibited(self._prev_setpoint if known else None,
-                                              self._prev_heading, p.saccade.saccade_end_error),
-                                    len(lock))
-            isi_u_f, isi_u_s = self.intersaccadic.update(t, of, clamp)
-            self.isi_out = (isi_u_f, isi_u_s)
-            self._isi_t = t
-            self._isi_fx = isi_u_f * th.surge_gain
-            self._isi_fy = isi_u_s * th.sway_gain
-        self._prev_t = t
-        self._prev_setpoint = setpoint.copy()
-        self._prev_heading = heading
-        return fx, fy, tz, lift
+        n = len(self.ids)
+        f64 = [np.ascontiguousarray(np.broadcast_to(v, (n,)), dtype=float)
+               for v in (yaw_rate, heading)]
+        has_of = of is not None
+        flows = np.ascontiguousarray(of, dtype=float) if has_of else np.zeros((n, 8))
+        autopilot_tick_all(self.states, self.kernel_params, self._work, float(t), *f64, flows,
+                           has_of, self.outs)
+        o = self.outs
+        for i in np.flatnonzero(o[:, ap.FIRED]):
+            self.events[self.ids[i]].append(ap.saccade_event(o[i]))
+        self.isi_out = (o[:, ap.ISI_U_F].copy(), o[:, ap.ISI_U_S].copy()) if has_of else None
+        return o[:, ap.FX].copy(), o[:, ap.FY].copy(), o[:, ap.TZ].copy(), o[:, ap.LIFT].copy()

@@ -242,7 +242,7 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
         finish(np.arange(len(ids)), n_ticks)
     if bar is not None:
         bar.close()
-    events = pilot.saccades.events
+    events = pilot.events
     flights = []
     for i, (start, seed) in enumerate(zip(starts, seeds, strict=True)):
         oc, steps, p, mw, end, recent, speed = done.get(
@@ -280,7 +280,7 @@ class _Log:
         c = self.cols
         for name, v in (("x", s.x), ("y", s.y), ("psi", s.psi), ("v_f", s.v_f),
                         ("v_s", s.v_s), ("r", s.r), ("gyro", gyro), ("compass", compass),
-                        ("setpoint", pilot.saccades.setpoint), ("lock", pilot.lock),
+                        ("setpoint", pilot.setpoint), ("lock", pilot.lock),
                         ("u_f", fx / th.surge_gain), ("u_s", fy / th.sway_gain),
                         ("u_psi", tz / th.yaw_gain), ("fx", fx), ("fy", fy), ("tz", tz),
                         ("lift_fan", lift), ("hl_tz", tz), ("isi_applied", pilot.isi_applied)):
