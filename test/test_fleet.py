@@ -3,7 +3,10 @@
 Every test flies the same starts and seeds through :func:`hovercraft_sim.sim.flight.fly` (the
 reference) and :func:`hovercraft_sim.sim.fleet.fly_fleet`, and compares outcomes, saccade
 times and amplitudes exactly and the trajectories within 1e-9 m (they agree bit for bit on
-x86-64; the bound leaves room for a platform whose sine differs by an ulp).
+x86-64; the bound leaves room for a platform whose sine differs by an ulp).  The reference
+is ``fly()`` with an observer (:data:`STEPPED`), which steps the nodes' classes
+(``Simulator``, ``Autopilot``) tick by tick from Python, so the compiled flight loop is
+checked against the classes the nodes run.
 """
 
 from __future__ import annotations
@@ -51,13 +54,24 @@ def assert_same_flight(scalar, fleet_flight) -> None:
         assert diff.max() <= TRAJECTORY_TOL, f"{where}: {diff.max():.3g}"
 
 
+class _Watch:
+    """An observer that keeps nothing: ``fly()`` with it steps the scalar classes."""
+
+    def after_step(self, frame, out, state) -> None:
+        pass
+
+
+STEPPED = (_Watch(),)
+
+
 def fly_both(world, starts, seeds, duration, **kw):
     fleet = fly_fleet(world, starts, seeds, duration=duration, trace=True,
                       sim_params=kw.get("sim_params"),
                       autopilot_params=kw.get("autopilot_params"),
                       stop_at_outcome=kw.get("stop_at_outcome", True))
     for s, seed, f in zip(starts, seeds, fleet, strict=True):
-        assert_same_flight(fly(world, s, seed=seed, duration=duration, **kw), f)
+        assert_same_flight(fly(world, s, seed=seed, duration=duration, observers=STEPPED, **kw),
+                           f)
     return fleet
 
 
@@ -256,7 +270,7 @@ def test_the_fleets_log_is_the_scalar_runners_log() -> None:
     duration = 22.0
     fleet = fly_fleet(world, starts, [0, 1, 2, 3], duration=duration, keep_log=True)
     for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
-        a = fly(world, s, seed=i, duration=duration).log
+        a = fly(world, s, seed=i, duration=duration, observers=STEPPED).log
         b = f.result.log
         for fl in fields(a):
             va, vb = getattr(a, fl.name), getattr(b, fl.name)
@@ -362,6 +376,6 @@ def test_bit_for_bit_on_x86_64() -> None:
     starts = list(world.start_sets["fig3a"].poses)
     fleet = fly_fleet(world, starts, list(range(len(starts))), duration=12.0, trace=True)
     for i, (s, f) in enumerate(zip(starts, fleet, strict=True)):
-        log = fly(world, s, seed=i, duration=12.0).log
+        log = fly(world, s, seed=i, duration=12.0, observers=STEPPED).log
         np.testing.assert_array_equal(f.trace, np.column_stack([getattr(log, c)
                                                                 for c in STATE]))

@@ -143,6 +143,30 @@ def test_fly_flies_the_goldens() -> None:
         check_log(where, i, g, arrays, res.log)
 
 
+class _Watch:
+    def after_step(self, frame, out, state) -> None:
+        pass
+
+
+def test_the_nodes_classes_stepped_tick_by_tick_fly_the_goldens() -> None:
+    """``fly()`` with an observer steps ``Simulator`` and ``Autopilot`` (the nodes'
+    classes) from Python instead of the compiled flight loop: the same flights, every log
+    column, noisy and quiet."""
+    meta, arrays = golden()
+    rec = recorder()
+    full = [i for i, f in enumerate(meta["flights"]) if f["full"]]
+    noisy = [i for i in full if meta["flights"][i]["noisy"]][:3]
+    quiet = [i for i in full if not meta["flights"][i]["noisy"]][:3]
+    for i in noisy + quiet:
+        g = meta["flights"][i]
+        where = f"{g['world']} start {g['start']} seed {g['seed']} noisy {g['noisy']}"
+        res = fly(world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
+                  duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]),
+                  autopilot_params=rec.autopilot_params(), observers=(_Watch(),))
+        check_summary(where, g, res)
+        check_log(where, i, g, arrays, res.log)
+
+
 @pytest.mark.parametrize("group", sorted(by_group()), ids=lambda g: f"{g[0]}-noisy{g[1]}")
 def test_fly_fleet_flies_the_goldens(group: tuple[str, bool]) -> None:
     """The fleet engine on every golden flight of one world and noise setting, logs kept."""

@@ -180,7 +180,21 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     ``duration`` [s] runs out.  ``keep_log`` keeps the :class:`FlightLog` (a
     :class:`FlightLogger` among the observers); each of ``observers`` sees every tick (see
     :class:`FlightObserver`).  ``stop_at_outcome=False`` flies the whole duration whatever
-    happens (walls do not stop the craft): for benchmarks of the computing cost only."""
+    happens (walls do not stop the craft): for benchmarks of the computing cost only.
+
+    Without observers, a flight in a vector world is a fleet of one, flown by the compiled
+    flight loop (:mod:`hovercraft_sim.sim.fleet.loop`); otherwise (observers, a map's
+    occupancy grid) the simulator and the autopilot are stepped here tick by tick, through
+    the same kernels."""
+    if not observers:
+        from hovercraft_sim.sim.fleet.loop import fly_vector_batch
+        from hovercraft_sim.world.vector import VectorWorld
+        if isinstance(world, VectorWorld):
+            (flight,) = fly_vector_batch(world, [start], [seed], duration,
+                                         sim_params or SimParams(),
+                                         autopilot_params or AutopilotParams(),
+                                         stop_at_outcome, 0, None, False, 0, keep_log)
+            return flight.result
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))

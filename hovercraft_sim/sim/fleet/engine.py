@@ -32,6 +32,7 @@ from hovercraft_sim.sim.fleet.dynamics import FleetState, advance
 from hovercraft_sim.sim.fleet.world import fleet_world
 from hovercraft_sim.sim.flight import FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import SimParams, Simulator
+from hovercraft_sim.world.vector import VectorWorld
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
 NOISE_BLOCK = 64        #: eye refreshes (and control ticks) of noise drawn at once per craft
@@ -112,6 +113,9 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
     n = len(starts)
     if n == 0:
         return []
+    if isinstance(world, VectorWorld):      # the compiled flight loop
+        return fly_vector_batch(world, starts, seeds, duration, sp, ap, stop_at_outcome,
+                                keep_tail, progress, trace, position, keep_log)
     fw = fleet_world(world)
     ref = Simulator(world, starts[0], sp, 0)        # the schedule, stamps and eye constants
     hp = sp.hovercraft
@@ -258,6 +262,9 @@ def _fly_batch(world, starts, seeds, duration: float, sp: SimParams, ap: Autopil
         flights.append(FleetFlight(result, end, recent, speed,
                                    traces[i, :steps] if traces is not None else None))
     return flights
+
+
+from hovercraft_sim.sim.fleet.loop import fly_vector_batch  # noqa: E402  (it imports this module)
 
 
 class _Log:

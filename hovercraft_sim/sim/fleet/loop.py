@@ -1,0 +1,444 @@
+"""The compiled flight loop: N crafts of a vector world flown to the end by one kernel call.
+
+:func:`fly_span` flies every craft still flying through a span of control ticks, craft
+after craft (the crafts are independent: each has its own state, its own noise and its own
+rows of the logs), tick by tick as :func:`hovercraft_sim.sim.flight.fly` does:
+
+1. the sensors of :class:`~hovercraft_sim.sim.simulator.Simulator` (:func:`sense`): gyro
+   and compass with their noise, and at each eye refresh the ray casts of
+   :mod:`hovercraft_sim.world.kernels`, Eq. 2 (:func:`hovercraft_sim.sim.eye.flow`), the
+   textureless walls and the LMS black box (:func:`hovercraft_sim.sim.eye.lms_reading`),
+   rounded to float32 as the nodes receive them;
+2. the autopilot, :func:`hovercraft_autopilot.autopilot.autopilot_tick`;
+3. the simulator's step (:func:`step`): Eq. 1's integrator
+   (:func:`hovercraft_sim.sim.dynamics.integrate`), the wall distance, the contact check,
+   the exit gates and the world's bounds, and the flight's outcome.
+
+Each craft's noise is pre-drawn per span from the generators ``Simulator`` builds from its
+seed, in the order the scalar runner draws it, so a flight here is the scalar runner's
+flight bit for bit.  Logs and saccades go into preallocated arrays; a craft whose flight
+ended is skipped from then on.  :func:`fly_vector_batch` is the Python side: it builds the
+arrays, draws the noise, calls :func:`fly_span` once per simulated second (the progress
+bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from hovercraft_autopilot import autopilot as ap
+from hovercraft_autopilot.arbiter import AXES
+from hovercraft_autopilot.autopilot import AutopilotParams, autopilot_tick
+from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.facets import FACET_AZIMUTHS
+from hovercraft_autopilot.filters import wrap_angle
+from hovercraft_autopilot.saccade import SaccadeEvent
+from hovercraft_autopilot.timing import NS_PER_S, eye_period
+from hovercraft_sim.sim.dynamics import integrate
+from hovercraft_sim.sim.eye import flow, lms_reading
+from hovercraft_sim.sim.flight import FlightLog, FlightResult
+from hovercraft_sim.sim.simulator import SimParams, Simulator
+from hovercraft_sim.world.kernels import (
+    crosses_gate,
+    hull_collides,
+    ray_distance,
+    wall_distance2,
+)
+
+AZIMUTHS = np.asarray(FACET_AZIMUTHS)
+#: outcome codes of :func:`fly_span`
+OUTCOMES = ("", "exited", "collided", "left_world")
+#: the per-tick log columns (``tick_log``'s last axis)
+TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock", "u_f",
+        "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "src_fx", "src_fy", "src_tz",
+        "missing")
+N_TICK = len(TICK)
+N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, isi_u_s
+N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
+
+
+@kernel
+def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
+                  ey: np.ndarray, inv_ee: np.ndarray, every: np.ndarray,
+                  grid: np.ndarray) -> float:
+    """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m]: inside the bucket grid (its
+    corner x, y, 1 / side, columns, rows in ``grid``) the kernel's distance over every
+    segment (the bucket's candidates hold the nearest one), outside it the hypot of
+    every segment; NaN for a position that is not finite."""
+    fx = (x - grid[0]) * grid[2]
+    fy = (y - grid[1]) * grid[2]
+    if 0.0 <= fx < grid[3] and 0.0 <= fy < grid[4]:
+        return math.sqrt(wall_distance2(x, y, ax, ay, ex, ey, inv_ee, every))
+    if not (math.isfinite(x) and math.isfinite(y)):
+        return math.nan
+    best = math.inf
+    for j in range(ax.shape[0]):
+        wx = x - ax[j]
+        wy = y - ay[j]
+        t = min(max((wx * ex[j] + wy * ey[j]) * inv_ee[j], 0.0), 1.0)
+        d = math.hypot(wx - t * ex[j], wy - t * ey[j])
+        if d < best:
+            best = d
+    return best
+
+
+@kernel
+def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
+          eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
+          status: np.ndarray, true_of: np.ndarray, dist: np.ndarray) -> None:
+    """One eye refresh of :meth:`Simulator.sense` at the pose (x, y, psi) [m, m, rad] with
+    the body speeds [m/s] and yaw rate [rad/s]: fills ``dist`` (D_phi [m]), ``true_of``
+    (Eq. 2 [rad/s], zero where a textureless wall is first along the ray), ``of`` (the LMS
+    readings [rad/s] as float32 values) and ``status`` from the 8 draws ``eye_noise``."""
+    ax, ay, ex, ey, length, seen_mode, tax, tay, tex, tey, tlen = world[:11]
+    az, sin_az, cos_az, dphi, preferred, consts = eye
+    max_range = consts[0]
+    for f in range(8):
+        angle = psi + az[f]
+        c = math.cos(angle)
+        s = math.sin(angle)
+        d = ray_distance(x, y, c, s, ax, ay, ex, ey, length, max_range)
+        dist[f] = d
+        w = flow(d, v_f, v_s, r, sin_az[f], cos_az[f])
+        # a textureless wall first along the ray: no flow to read
+        if seen_mode == 2 or (seen_mode == 1 and not ray_distance(
+                x, y, c, s, tax, tay, tex, tey, tlen, max_range) <= d):
+            w = 0.0
+        true_of[f] = w
+        v, st = lms_reading(w, eye_noise[f], dphi[f], preferred[f], consts[1], consts[2],
+                            consts[3], consts[4])
+        of[f] = np.float64(np.float32(v))
+        status[f] = st
+
+
+@kernel
+def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
+         n_steps: int) -> None:
+    """:meth:`Simulator.step`'s integration: a command that is not finite is replaced by
+    zero thrust, a lift fan signal that is not finite by the nominal one (``dyn``: mass,
+    inertia, zeta, its lift exponent, Coriolis factor, dt, the three gains, the nominal
+    lift fan signal); ``state`` (x, y, psi, v_f, v_s, r) advanced in place."""
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tz)):
+        fx = 0.0
+        fy = 0.0
+        tz = 0.0
+    if not math.isfinite(lift):
+        lift = dyn[9]
+    (state[0], state[1], state[2], state[3], state[4], state[5], _, _, _) = integrate(
+        state[0], state[1], state[2], state[3], state[4], state[5], fx, fy, tz, lift,
+        dyn[0], dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], dyn[8], n_steps)
+
+
+@kernel
+def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
+            hull: np.ndarray) -> int:
+    """The outcome code (:data:`OUTCOMES`) of the motion (x0, y0) -> ``state``'s pose:
+    collided (the hull touches a wall; ``near``: the wall distance [m] there, to skip a
+    pose far from every wall), else exited (an exit gate crossed), else left_world (out
+    of the bounds), else 0 (still flying)."""
+    ax, ay, ex, ey = world[0], world[1], world[2], world[3]
+    gates, bounds, every = world[11], world[12], world[14]
+    x, y, psi = state[0], state[1], state[2]
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
+        return 2
+    radius = 0.5 * math.hypot(hull[0], hull[1])
+    if not near > radius + 1e-6 and hull_collides(x, y, psi, hull[0], hull[1], ax, ay, ex,
+                                                   ey, every):
+        return 2
+    if crosses_gate(x0, y0, x, y, gates):
+        return 1
+    if not (bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]):
+        return 3
+    return 0
+
+
+@kernel
+def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
+             sim: np.ndarray, pilots: np.ndarray, prm: np.ndarray, work: tuple,
+             books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
+             world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
+             stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
+             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray) -> None:
+    """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
+    ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
+    its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
+    ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
+    track's ring of step lengths [m], poses checked, the two last poses checked;
+    ``eye_z`` (N, refreshes in the span, 8) and ``sensor_z`` (N, ticks in the span, gyro
+    and/or compass) the span's noise; ``sensor``: gyro and compass noise std [rad/s,
+    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them."""
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
+    out = np.zeros(ap.N_OUT)
+    of = np.zeros(8)
+    status = np.zeros(8, dtype=np.int64)
+    true_of = np.zeros(8)
+    dist = np.zeros(8)
+    tail_n = tail.shape[1]
+    first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
+    for i in range(sim.shape[0]):
+        if not active[i]:
+            continue
+        s = sim[i]
+        for k in range(k0, k1):
+            x0 = s[0]
+            y0 = s[1]
+            if log_ticks:
+                for c in range(6):
+                    tick_log[i, k, c] = s[c]
+            yaw_rate = s[5]
+            heading = s[2]
+            j = 0
+            if sensor[0] > 0.0:
+                yaw_rate = yaw_rate + sensor[0] * sensor_z[i, k - k0, j]
+                j += 1
+            if sensor[1] > 0.0:
+                heading = wrap_angle(heading + sensor[1] * sensor_z[i, k - k0, j])
+            has_of = refresh[k]
+            if has_of:
+                sense(s[0], s[1], s[2], s[3], s[4], s[5], eye_z[i, of_row[k] - first_refresh],
+                      world, eye, of, status, true_of, dist)
+            autopilot_tick(pilots[i], prm, work, ts[k], yaw_rate, heading, of, has_of, out)
+            if out[ap.FIRED] != 0.0:
+                e = n_events[i]
+                events[i, e, 0] = out[ap.SACCADE_T]
+                events[i, e, 1] = out[ap.SIDE]
+                events[i, e, 2] = out[ap.INCIDENCE]
+                events[i, e, 3] = out[ap.AMPLITUDE]
+                events[i, e, 4] = out[ap.BEFORE]
+                events[i, e, 5] = out[ap.AFTER]
+                events[i, e, 6] = out[ap.TRIGGER]
+                n_events[i] = e + 1
+            if log_ticks:
+                row = tick_log[i, k]
+                row[6] = yaw_rate
+                row[7] = heading
+                row[8] = out[ap.OUT_SETPOINT]
+                row[9] = out[ap.LOCK]
+                row[10] = out[ap.U_F]
+                row[11] = out[ap.U_S]
+                row[12] = out[ap.U_PSI]
+                row[13] = out[ap.FX]
+                row[14] = out[ap.FY]
+                row[15] = out[ap.TZ]
+                row[16] = out[ap.LIFT]
+                row[17] = out[ap.HL_TZ]
+                row[18] = out[ap.SRC_FX]
+                row[19] = out[ap.SRC_FY]
+                row[20] = out[ap.SRC_TZ]
+                row[21] = out[ap.MISSING]
+            if log_of and has_of:
+                row = of_log[i, of_row[k]]
+                for f in range(8):
+                    row[f] = of[f]
+                    row[8 + f] = status[f]
+                    row[16 + f] = true_of[f]
+                    row[24 + f] = dist[f]
+                row[32] = out[ap.ISI_U_F]
+                row[33] = out[ap.ISI_U_S]
+            # the simulator's step
+            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps)
+            steps[i] = k + 1
+            path[i] += math.hypot(s[0] - x0, s[1] - y0)
+            d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3], world[13],
+                              world[14], world[15])
+            if d < min_wall[i]:
+                min_wall[i] = d
+            if code[i] == 0:
+                if tail_n:
+                    slot = checked[i] % tail_n
+                    tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1]) \
+                        if checked[i] >= 1 else 0.0
+                prev_xy[i, 0] = last_xy[i, 0]
+                prev_xy[i, 1] = last_xy[i, 1]
+                last_xy[i, 0] = s[0]
+                last_xy[i, 1] = s[1]
+                last_xy[i, 2] = s[2]
+                checked[i] += 1
+                code[i] = outcome(x0, y0, s, d, world, hull)
+                if code[i] != 0 and stop_at_outcome:
+                    active[i] = False
+                    break
+
+
+def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
+    """[s] :func:`~hovercraft_autopilot.timing.ns_to_seconds` of every tick's stamp."""
+    ns = origin_ns + np.arange(n_ticks, dtype=np.int64) * period_ns
+    sec, nsec = np.divmod(ns, NS_PER_S)
+    return sec.astype(float) + nsec.astype(float) * 1e-9
+
+
+def refreshes(sim: Simulator, n_ticks: int) -> np.ndarray:
+    """Whether the eye refreshes at each tick (:meth:`Simulator.eye_refreshes`)."""
+    k = np.arange(n_ticks, dtype=np.int64)
+    num, den = sim._eye_num, sim._eye_den
+    out = (k * num) // den != ((k - 1) * num) // den
+    if n_ticks:
+        out[0] = True
+    return out
+
+
+def world_arrays(world) -> tuple:
+    """The arrays of :func:`fly_span`'s ``world`` of a VectorWorld."""
+    ax, ay, ex, ey, length, inv_ee = world.segment_arrays
+    if world.textured_world is not None:
+        mode = 1
+        tax, tay, tex, tey, tlen, _ = world.textured_world.segment_arrays
+    else:
+        mode = 0 if all(world.textured) else 2
+        tax = tay = tex = tey = tlen = np.zeros(0)
+    gates = np.ascontiguousarray(np.asarray(world.exits, dtype=float).reshape(-1, 4))
+    grid = np.array(world.bucket_grid, dtype=float)
+    return (ax, ay, ex, ey, length, mode, tax, tay, tex, tey, tlen, gates,
+            np.array(world.bounds, dtype=float), inv_ee, np.arange(len(ax)), grid)
+
+
+def eye_arrays(sim: Simulator) -> tuple:
+    """The arrays of :func:`fly_span`'s ``eye`` for the simulator's eye."""
+    eye = sim.eye
+    p = sim.params.eye
+    return (AZIMUTHS.copy(), np.sin(AZIMUTHS), np.cos(AZIMUTHS), eye.dphi.copy(),
+            eye.preferred.copy(),
+            np.array([p.max_range, p.noise_sigma, p.quantum, p.dt_min, p.dt_max]))
+
+
+def _describe(src: tuple[int, int, int], missing: int) -> str:
+    """The arbiter's active-source text of a tick (:meth:`Arbitration.describe`) from its
+    winning inputs per axis (-1: none) and its missing required input (-1: none)."""
+    if missing >= 0:
+        return f"idle ({ap.INPUTS[missing]} not live)"
+    by: dict[str, list[str]] = {}
+    for axis, j in zip(AXES, src, strict=True):
+        if j >= 0:
+            by.setdefault(ap.INPUTS[j], []).append(axis)
+    return " ".join(f"{','.join(a)}:{s}" for s, a in by.items()) if by else "idle"
+
+
+def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
+                     autopilot: AutopilotParams, stop_at_outcome: bool, keep_tail: int,
+                     progress: str | None, trace: bool, position: int, keep_log: bool):
+    """:func:`hovercraft_sim.sim.fleet.engine.fly_fleet`'s batch in a vector world, by
+    :func:`fly_span`: the list of :class:`~hovercraft_sim.sim.fleet.engine.FleetFlight`."""
+    from hovercraft_sim.sim.fleet.engine import FleetFlight, _recent
+    n = len(starts)
+    ref = Simulator(world, starts[0], sp, 0)        # the schedule, stamps and eye constants
+    hp = sp.hovercraft
+    th = hp.thrusters
+    period = 1.0 / sp.control_rate
+    n_ticks = round(duration * sp.control_rate)
+    ts = tick_times(ref.origin_ns, sp.period_ns, max(n_ticks, 1))
+    t0 = float(ts[0])
+    refresh = refreshes(ref, n_ticks)
+    of_row = (np.cumsum(refresh) - 1).astype(np.int64)
+    n_refresh = int(refresh.sum())
+    of_period = eye_period(sp.eye.refresh_rate)
+    arbiter = ap.paper_arbiter(period, of_period, saccade_lock_priority=ap.saccade_lock_priority(
+        autopilot.intersaccadic.inhibit))
+    prm = ap.kernel_params(autopilot, period, of_period, arbiter)
+    pilots = np.stack([ap.initial_state(float(s.psi_set), autopilot, t0) for s in starts])
+    sim = np.array([[s.x, s.y, s.psi, 0.0, 0.0, 0.0] for s in starts], dtype=float)
+    eye_gens, sensor_gens = [], []
+    for seed in seeds:
+        ss = np.random.SeedSequence(seed).spawn(2)
+        eye_gens.append(np.random.Generator(np.random.PCG64(ss[0])))
+        sensor_gens.append(np.random.Generator(np.random.PCG64(ss[1])))
+    n_sensor = int(sp.gyro_noise > 0.0) + int(sp.compass_noise > 0.0)
+    tail_n = max(0, keep_tail - 1)
+    books = (np.ones(n, dtype=np.bool_), np.zeros(n, dtype=np.int64),
+             np.zeros(n, dtype=np.int64), np.zeros(n),
+             np.array([world.wall_distance(s.x, s.y) for s in starts], dtype=float),
+             np.zeros((n, tail_n)), np.zeros(n, dtype=np.int64), np.full((n, 2), math.nan),
+             np.full((n, 3), math.nan))
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
+    log_ticks = keep_log or trace
+    tick_log = np.zeros((n, n_ticks, N_TICK)) if log_ticks else np.zeros((1, 1, N_TICK))
+    of_log = np.zeros((n, n_refresh, N_OF_LOG)) if keep_log else np.zeros((1, 1, N_OF_LOG))
+    w = world_arrays(world)
+    e = eye_arrays(ref)
+    dyn = np.array([hp.mass, hp.inertia, hp.zeta, hp.zeta_lift_exponent, hp.coriolis_factor,
+                    hp.dt, th.surge_gain, th.sway_gain, th.yaw_gain, th.lift_fan_nominal])
+    hull = np.array([hp.length, hp.width])
+    sensor = np.array([sp.gyro_noise, sp.compass_noise])
+    work = ap.work_arrays()
+    saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
+    span = max(1, round(sp.control_rate))
+    bar = None
+    if progress is not None:
+        from tqdm import tqdm
+        bar = tqdm(total=round(n_ticks * period, 2), desc=f"{progress} ({n} flights)",
+                   unit="s", file=sys.stderr, leave=False, position=position,
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}{postfix}]")
+    for k0 in range(0, n_ticks, span):
+        k1 = min(n_ticks, k0 + span)
+        flying = np.flatnonzero(active)
+        if flying.size == 0:
+            break
+        m = int(refresh[k0:k1].sum())
+        eye_z = np.zeros((n, m, 8))
+        sensor_z = np.zeros((n, k1 - k0, max(n_sensor, 1)))
+        for i in flying:
+            if m:
+                eye_z[i] = eye_gens[i].standard_normal(m * 8).reshape(m, 8)
+            if n_sensor:
+                sensor_z[i] = sensor_gens[i].standard_normal((k1 - k0) * n_sensor).reshape(
+                    k1 - k0, n_sensor)
+        events = np.zeros((n, m + 2, N_EVENT))
+        n_events = np.zeros(n, dtype=np.int64)
+        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
+                 sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
+                 tick_log, keep_log, of_log, events, n_events)
+        for i in np.flatnonzero(n_events):
+            for row in events[i, :n_events[i]]:
+                t, side, i_hat, amplitude, before, after, total = row.tolist()
+                saccades[i].append(SaccadeEvent(t, int(side), i_hat, amplitude, before, after,
+                                                total))
+        if bar is not None and k1 % span == 0:
+            bar.update(1.0)
+            bar.set_postfix(flying=int(active.sum()), refresh=False)
+    if bar is not None:
+        bar.close()
+    flights = []
+    for i, (start, seed) in enumerate(zip(starts, seeds, strict=True)):
+        k = int(steps[i])
+        elapsed = k / sp.control_rate
+        oc = OUTCOMES[code[i]] or "timed_out"
+        log = _log(tick_log[i], of_log[i], k, refresh, ts, t0, ref) if keep_log else None
+        result = FlightResult(world=world.name, start=(start.x, start.y, start.psi,
+                                                       start.psi_set),
+                              seed=seed, outcome=oc, duration=elapsed,
+                              mean_speed=path[i] / elapsed if elapsed > 0 else 0.0,
+                              min_wall_distance=float(min_wall[i]), saccades=saccades[i],
+                              log=log)
+        c = int(checked[i])
+        end = tuple(float(v) for v in last_xy[i]) if c else None
+        speed = (math.hypot(last_xy[i, 0] - prev_xy[i, 0], last_xy[i, 1] - prev_xy[i, 1])
+                 / period if c >= 2 else math.nan)
+        flights.append(FleetFlight(result, end, _recent(tail[i], c, tail_n), speed,
+                                   tick_log[i, :k, :6].copy() if trace else None))
+    return flights
+
+
+def _log(ticks: np.ndarray, ofs: np.ndarray, k: int, refresh: np.ndarray, ts: np.ndarray,
+         t0: float, ref: Simulator) -> FlightLog:
+    """The :class:`FlightLog` of one craft's first ``k`` ticks, as fly() builds it."""
+    cols = {name: ticks[:k, j].copy() for j, name in enumerate(TICK[:18])}
+    cols["lock"] = cols["lock"].astype(bool)
+    m = int(refresh[:k].sum())
+    codes = ticks[:k, 18:22].astype(np.int64)
+    texts: dict[tuple, str] = {}
+    active = []
+    for row in map(tuple, codes.tolist()):
+        if row not in texts:
+            texts[row] = _describe(row[:3], row[3])
+        active.append(texts[row])
+    stamps = ref.origin_ns + np.arange(k, dtype=np.int64) * ref.params.period_ns
+    return FlightLog(stamp_ns=stamps, t=ts[:k] - t0, active=active,
+                     of_tick=np.flatnonzero(refresh[:k]), of=ofs[:m, 0:8].copy(),
+                     of_status=ofs[:m, 8:16].astype(np.int8), true_of=ofs[:m, 16:24].copy(),
+                     distances=ofs[:m, 24:32].copy(), isi_u_f=ofs[:m, 32].copy(),
+                     isi_u_s=ofs[:m, 33].copy(), **cols)
+
+
+__all__ = ["fly_span", "fly_vector_batch", "outcome", "sense", "step", "wall_distance"]
