@@ -20,6 +20,7 @@ from fractions import Fraction
 
 import numpy as np
 
+from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.filters import wrap_angle
@@ -27,7 +28,7 @@ from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
 from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, State
-from hovercraft_sim.sim.eye import Eye, EyeParams, theoretical_of
+from hovercraft_sim.sim.eye import Eye, EyeParams, flow, lms_reading
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
 
@@ -106,6 +107,7 @@ class Simulator:
         self.min_wall_distance = world.wall_distance(start.x, start.y)
         self.command = ZERO
         self.lift_fan = p.hovercraft.thrusters.lift_fan_nominal
+        self._eye_arrays = eye_constants(self.eye, p.eye)
 
     def stamp_ns(self, k: int | None = None) -> int:
         """Stamp [ns] of tick ``k`` (default: the current tick)."""
@@ -119,26 +121,25 @@ class Simulator:
         return (k * num) // den != ((k - 1) * num) // den
 
     def sense(self) -> SensorFrame:
-        """The sensor readings of the current tick."""
+        """The sensor readings of the current tick (:func:`gyro_compass`,
+        :func:`eye_readings`)."""
         p = self.params
         s = self.craft.state
-        yaw_rate = s.r
-        heading = s.psi
-        if p.gyro_noise > 0.0:
-            yaw_rate += p.gyro_noise * self._rng.standard_normal()
-        if p.compass_noise > 0.0:
-            heading = wrap_angle(heading + p.compass_noise * self._rng.standard_normal())
+        z_gyro = self._rng.standard_normal() if p.gyro_noise > 0.0 else 0.0
+        z_compass = self._rng.standard_normal() if p.compass_noise > 0.0 else 0.0
+        yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise, z_gyro,
+                                         z_compass)
         of = status = true_of = dist = None
         if self.eye_refreshes(self.k):
             dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
-            true_of = theoretical_of(dist, s.v_f, s.v_s, s.r, AZIMUTHS)
             seen = self.world.seen(s.x, s.y, s.psi + AZIMUTHS, dist, p.eye.max_range)
-            if seen is not None:   # a textureless wall first along a ray: no flow to read
-                true_of = np.where(seen, true_of, 0.0)
-            of, status = self.eye.measure(true_of)
-            # The readings travel as sensor_msgs/Range, whose fields are float32: round them
-            # here, so that the batch runner uses exactly what a node receives.
-            of = of.astype(np.float32).astype(np.float64)
+            eye = self.eye
+            of, status, true_of = np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8)
+            eye_readings(np.ascontiguousarray(dist, dtype=float),
+                         np.ones(8, dtype=np.bool_) if seen is None else
+                         np.ascontiguousarray(seen, dtype=np.bool_), s.v_f, s.v_s, s.r,
+                         eye.rng.standard_normal(8), self._eye_arrays, of, status, true_of)
+            status = status.astype(np.int8)
         stamp = self.stamp_ns()
         return SensorFrame(self.k, stamp, ns_to_seconds(stamp), yaw_rate, heading, of, status,
                            true_of, dist, s.copy())
@@ -148,10 +149,11 @@ class Simulator:
         once the flight has ended (exited, collided, left_world).  A non-finite command or
         lift fan signal is replaced by zero thrust / the nominal lift (never integrated)."""
         p = self.params
-        if not command.is_finite():
+        fx, fy, tz, lift_fan = held_command(float(command.fx), float(command.fy),
+                                            float(command.tz), float(lift_fan),
+                                            p.hovercraft.thrusters.lift_fan_nominal)
+        if (fx, fy, tz) != (command.fx, command.fy, command.tz):
             command = ZERO
-        if not math.isfinite(lift_fan):
-            lift_fan = p.hovercraft.thrusters.lift_fan_nominal
         self.command = command
         self.lift_fan = lift_fan
         s = self.craft.state
@@ -163,13 +165,86 @@ class Simulator:
         if d < self.min_wall_distance:
             self.min_wall_distance = d
         if self.outcome is None:
-            if w.hull_collides(s.x, s.y, s.psi, p.hovercraft.length, p.hovercraft.width):
-                self.outcome = "collided"
-            elif w.crossed_exit(x0, y0, s.x, s.y):
-                self.outcome = "exited"
-            elif not w.in_bounds(s.x, s.y):
-                self.outcome = "left_world"
+            hit = w.hull_collides(s.x, s.y, s.psi, p.hovercraft.length, p.hovercraft.width)
+            code = outcome_code(bool(hit), bool(not hit and w.crossed_exit(x0, y0, s.x, s.y)),
+                                bool(w.in_bounds(s.x, s.y)))
+            self.outcome = OUTCOMES[code] or None
         return self.outcome
+
+
+#: the outcomes of a flight by their codes (:func:`outcome_code`); "" while it flies
+OUTCOMES = ("", "exited", "collided", "left_world")
+
+
+@kernel
+def outcome_code(hit: bool, exited: bool, inside: bool) -> int:
+    """The outcome of a control period's motion (:data:`OUTCOMES`): collided when the
+    hull touches a wall at its end (``hit``), else exited when it crossed an exit gate,
+    else left_world when its end is out of the world's bounds (not ``inside``), else 0."""
+    if hit:
+        return 2
+    if exited:
+        return 1
+    if not inside:
+        return 3
+    return 0
+
+
+@kernel
+def held_command(fx: float, fy: float, tz: float, lift_fan: float,
+                 nominal: float) -> tuple[float, float, float, float]:
+    """The wrench [N, N, N m] and lift fan signal [-] integrated over a control period: a
+    wrench with a value that is not finite becomes zero thrust, a lift fan signal that is
+    not finite the ``nominal`` one."""
+    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tz)):
+        fx = 0.0
+        fy = 0.0
+        tz = 0.0
+    if not math.isfinite(lift_fan):
+        lift_fan = nominal
+    return fx, fy, tz, lift_fan
+
+
+@kernel
+def gyro_compass(r: float, psi: float, gyro_noise: float, compass_noise: float,
+                 z_gyro: float, z_compass: float) -> tuple[float, float]:
+    """The gyro [rad/s] and compass [rad] readings of yaw rate ``r`` and heading ``psi``
+    with their white noise (std ``gyro_noise``, ``compass_noise``; standard normal draws
+    ``z_gyro``, ``z_compass``, drawn in this order and only for a noise above 0)."""
+    yaw_rate = r
+    heading = psi
+    if gyro_noise > 0.0:
+        yaw_rate = yaw_rate + gyro_noise * z_gyro
+    if compass_noise > 0.0:
+        heading = wrap_angle(heading + compass_noise * z_compass)
+    return yaw_rate, heading
+
+
+def eye_constants(eye: Eye, p: EyeParams) -> tuple:
+    """The eye's constants as :func:`eye_readings` takes them."""
+    return (AZIMUTHS.copy(), np.sin(AZIMUTHS), np.cos(AZIMUTHS), eye.dphi.copy(),
+            eye.preferred.copy(),
+            np.array([p.max_range, p.noise_sigma, p.quantum, p.dt_min, p.dt_max]))
+
+
+@kernel
+def eye_readings(dist: np.ndarray, seen: np.ndarray, v_f: float, v_s: float, r: float,
+                 noise: np.ndarray, eye: tuple, of: np.ndarray, status: np.ndarray,
+                 true_of: np.ndarray) -> None:
+    """One eye refresh from the 8 rays' distances ``dist`` [m] and whether the first wall
+    along each is textured (``seen``): ``true_of``, Eq. 2 [rad/s] (zero where the wall is
+    textureless: no flow to read), and the LMS readings ``of`` [rad/s] with their
+    ``status`` for the 8 standard normal draws ``noise``.  The readings travel as
+    sensor_msgs/Range, whose fields are float32: they are rounded to float32 here, so that
+    the batch runner uses exactly what a node receives."""
+    _, sin_az, cos_az, dphi, preferred, consts = eye
+    for f in range(8):
+        w = flow(dist[f], v_f, v_s, r, sin_az[f], cos_az[f]) if seen[f] else 0.0
+        true_of[f] = w
+        v, st = lms_reading(w, noise[f], dphi[f], preferred[f], consts[1], consts[2],
+                            consts[3], consts[4])
+        of[f] = np.float64(np.float32(v))
+        status[f] = st
 
 
 def deadline_text(missed: int, periods: int) -> str:

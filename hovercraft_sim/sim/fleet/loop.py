@@ -34,13 +34,20 @@ from hovercraft_autopilot.arbiter import AXES
 from hovercraft_autopilot.autopilot import AutopilotParams, autopilot_tick
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
-from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
 from hovercraft_sim.sim.dynamics import integrate
-from hovercraft_sim.sim.eye import flow, lms_reading
 from hovercraft_sim.sim.flight import FlightLog, FlightResult
-from hovercraft_sim.sim.simulator import SimParams, Simulator
+from hovercraft_sim.sim.simulator import (
+    OUTCOMES,
+    SimParams,
+    Simulator,
+    eye_constants,
+    eye_readings,
+    gyro_compass,
+    held_command,
+    outcome_code,
+)
 from hovercraft_sim.world.kernels import (
     crosses_gate,
     hull_collides,
@@ -49,8 +56,6 @@ from hovercraft_sim.world.kernels import (
 )
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
-#: outcome codes of :func:`fly_span`
-OUTCOMES = ("", "exited", "collided", "left_world")
 #: the per-tick log columns (``tick_log``'s last axis)
 TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock", "u_f",
         "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "src_fx", "src_fy", "src_tz",
@@ -88,45 +93,35 @@ def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nda
 @kernel
 def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
           eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
-          status: np.ndarray, true_of: np.ndarray, dist: np.ndarray) -> None:
+          status: np.ndarray, true_of: np.ndarray, dist: np.ndarray,
+          seen: np.ndarray) -> None:
     """One eye refresh of :meth:`Simulator.sense` at the pose (x, y, psi) [m, m, rad] with
-    the body speeds [m/s] and yaw rate [rad/s]: fills ``dist`` (D_phi [m]), ``true_of``
-    (Eq. 2 [rad/s], zero where a textureless wall is first along the ray), ``of`` (the LMS
-    readings [rad/s] as float32 values) and ``status`` from the 8 draws ``eye_noise``."""
+    the body speeds [m/s] and yaw rate [rad/s]: the ray casts of the world's kernels
+    (``dist``, D_phi [m]; ``seen``, the first wall along the ray textured), then
+    :func:`~hovercraft_sim.sim.simulator.eye_readings` (``true_of``, ``of``, ``status``)
+    from the 8 draws ``eye_noise``."""
     ax, ay, ex, ey, length, seen_mode, tax, tay, tex, tey, tlen = world[:11]
-    az, sin_az, cos_az, dphi, preferred, consts = eye
-    max_range = consts[0]
+    az = eye[0]
+    max_range = eye[5][0]
     for f in range(8):
         angle = psi + az[f]
         c = math.cos(angle)
         s = math.sin(angle)
         d = ray_distance(x, y, c, s, ax, ay, ex, ey, length, max_range)
         dist[f] = d
-        w = flow(d, v_f, v_s, r, sin_az[f], cos_az[f])
-        # a textureless wall first along the ray: no flow to read
-        if seen_mode == 2 or (seen_mode == 1 and not ray_distance(
-                x, y, c, s, tax, tay, tex, tey, tlen, max_range) <= d):
-            w = 0.0
-        true_of[f] = w
-        v, st = lms_reading(w, eye_noise[f], dphi[f], preferred[f], consts[1], consts[2],
-                            consts[3], consts[4])
-        of[f] = np.float64(np.float32(v))
-        status[f] = st
+        seen[f] = seen_mode == 0 or (seen_mode == 1 and ray_distance(
+            x, y, c, s, tax, tay, tex, tey, tlen, max_range) <= d)
+    eye_readings(dist, seen, v_f, v_s, r, eye_noise, eye, of, status, true_of)
 
 
 @kernel
 def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
          n_steps: int) -> None:
-    """:meth:`Simulator.step`'s integration: a command that is not finite is replaced by
-    zero thrust, a lift fan signal that is not finite by the nominal one (``dyn``: mass,
-    inertia, zeta, its lift exponent, Coriolis factor, dt, the three gains, the nominal
-    lift fan signal); ``state`` (x, y, psi, v_f, v_s, r) advanced in place."""
-    if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(tz)):
-        fx = 0.0
-        fy = 0.0
-        tz = 0.0
-    if not math.isfinite(lift):
-        lift = dyn[9]
+    """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
+    exponent, Coriolis factor, dt, the three gains, the nominal lift fan signal) of the
+    command :func:`~hovercraft_sim.sim.simulator.held_command` makes of (fx, fy, tz,
+    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place."""
+    fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn[9])
     (state[0], state[1], state[2], state[3], state[4], state[5], _, _, _) = integrate(
         state[0], state[1], state[2], state[3], state[4], state[5], fx, fy, tz, lift,
         dyn[0], dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], dyn[8], n_steps)
@@ -135,24 +130,20 @@ def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: n
 @kernel
 def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
             hull: np.ndarray) -> int:
-    """The outcome code (:data:`OUTCOMES`) of the motion (x0, y0) -> ``state``'s pose:
-    collided (the hull touches a wall; ``near``: the wall distance [m] there, to skip a
-    pose far from every wall), else exited (an exit gate crossed), else left_world (out
-    of the bounds), else 0 (still flying)."""
+    """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
+    ``state``'s pose, with the vector world's kernels (``near``: the wall distance [m]
+    there, to skip the contact check of a pose far from every wall; a pose that is not
+    finite collides)."""
     ax, ay, ex, ey = world[0], world[1], world[2], world[3]
     gates, bounds, every = world[11], world[12], world[14]
     x, y, psi = state[0], state[1], state[2]
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
-        return 2
+        return outcome_code(True, False, False)
     radius = 0.5 * math.hypot(hull[0], hull[1])
-    if not near > radius + 1e-6 and hull_collides(x, y, psi, hull[0], hull[1], ax, ay, ex,
-                                                   ey, every):
-        return 2
-    if crosses_gate(x0, y0, x, y, gates):
-        return 1
-    if not (bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3]):
-        return 3
-    return 0
+    hit = not near > radius + 1e-6 and hull_collides(x, y, psi, hull[0], hull[1], ax, ay,
+                                                      ex, ey, every)
+    return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, gates),
+                        bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
 
 
 @kernel
@@ -176,6 +167,7 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     status = np.zeros(8, dtype=np.int64)
     true_of = np.zeros(8)
     dist = np.zeros(8)
+    seen = np.zeros(8, dtype=np.bool_)
     tail_n = tail.shape[1]
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
@@ -188,18 +180,13 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
             if log_ticks:
                 for c in range(6):
                     tick_log[i, k, c] = s[c]
-            yaw_rate = s[5]
-            heading = s[2]
-            j = 0
-            if sensor[0] > 0.0:
-                yaw_rate = yaw_rate + sensor[0] * sensor_z[i, k - k0, j]
-                j += 1
-            if sensor[1] > 0.0:
-                heading = wrap_angle(heading + sensor[1] * sensor_z[i, k - k0, j])
+            z = sensor_z[i, k - k0]
+            yaw_rate, heading = gyro_compass(s[5], s[2], sensor[0], sensor[1], z[0],
+                                             z[1] if sensor[0] > 0.0 else z[0])
             has_of = refresh[k]
             if has_of:
                 sense(s[0], s[1], s[2], s[3], s[4], s[5], eye_z[i, of_row[k] - first_refresh],
-                      world, eye, of, status, true_of, dist)
+                      world, eye, of, status, true_of, dist, seen)
             autopilot_tick(pilots[i], prm, work, ts[k], yaw_rate, heading, of, has_of, out)
             if out[ap.FIRED] != 0.0:
                 e = n_events[i]
@@ -295,15 +282,6 @@ def world_arrays(world) -> tuple:
             np.array(world.bounds, dtype=float), inv_ee, np.arange(len(ax)), grid)
 
 
-def eye_arrays(sim: Simulator) -> tuple:
-    """The arrays of :func:`fly_span`'s ``eye`` for the simulator's eye."""
-    eye = sim.eye
-    p = sim.params.eye
-    return (AZIMUTHS.copy(), np.sin(AZIMUTHS), np.cos(AZIMUTHS), eye.dphi.copy(),
-            eye.preferred.copy(),
-            np.array([p.max_range, p.noise_sigma, p.quantum, p.dt_min, p.dt_max]))
-
-
 def _describe(src: tuple[int, int, int], missing: int) -> str:
     """The arbiter's active-source text of a tick (:meth:`Arbitration.describe`) from its
     winning inputs per axis (-1: none) and its missing required input (-1: none)."""
@@ -356,7 +334,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
     tick_log = np.zeros((n, n_ticks, N_TICK)) if log_ticks else np.zeros((1, 1, N_TICK))
     of_log = np.zeros((n, n_refresh, N_OF_LOG)) if keep_log else np.zeros((1, 1, N_OF_LOG))
     w = world_arrays(world)
-    e = eye_arrays(ref)
+    e = eye_constants(ref.eye, sp.eye)
     dyn = np.array([hp.mass, hp.inertia, hp.zeta, hp.zeta_lift_exponent, hp.coriolis_factor,
                     hp.dt, th.surge_gain, th.sway_gain, th.yaw_gain, th.lift_fan_nominal])
     hull = np.array([hp.length, hp.width])
@@ -377,13 +355,13 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
             break
         m = int(refresh[k0:k1].sum())
         eye_z = np.zeros((n, m, 8))
-        sensor_z = np.zeros((n, k1 - k0, max(n_sensor, 1)))
+        sensor_z = np.zeros((n, k1 - k0, 2))
         for i in flying:
             if m:
                 eye_z[i] = eye_gens[i].standard_normal(m * 8).reshape(m, 8)
             if n_sensor:
-                sensor_z[i] = sensor_gens[i].standard_normal((k1 - k0) * n_sensor).reshape(
-                    k1 - k0, n_sensor)
+                sensor_z[i, :, :n_sensor] = sensor_gens[i].standard_normal(
+                    (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
         events = np.zeros((n, m + 2, N_EVENT))
         n_events = np.zeros(n, dtype=np.int64)
         fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
