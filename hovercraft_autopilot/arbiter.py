@@ -200,7 +200,6 @@ def arbitrate_held(now: float, priority: np.ndarray, timeout: np.ndarray, axes: 
         engaged[j] = on
         if on and lock_priority[j] > mask:
             mask = lock_priority[j]
-    best = np.full(3, -1.0)
     for a in range(3):
         values[a] = 0.0
         sources[a] = -1
@@ -211,8 +210,8 @@ def arbitrate_held(now: float, priority: np.ndarray, timeout: np.ndarray, axes: 
         if priority[i] < mask or not held[i] or now - stamps[i] > timeout[i]:
             continue
         for a in range(3):
-            if axes[i, a] and priority[i] > best[a]:
-                best[a] = priority[i]
+            # the best priority so far on the axis (-1: none)
+            if axes[i, a] and (sources[a] < 0 or priority[i] > priority[sources[a]]):
                 values[a] = commands[i, a]
                 sources[a] = i
     return -1

@@ -289,10 +289,9 @@ def test_the_reproductions_flights_are_the_scalar_runners() -> None:
     fleet chunk, and a small group flown flight by flight: the same Flight summaries,
     metrics and series as the scalar fly_job."""
     from hovercraft_sim.runs.reproduce import EXP, fly_job, fly_job_chunk, fly_jobs, make_jobs
-    from hovercraft_sim.sim.fleet.engine import MIN_FLEET
 
     jobs = make_jobs([EXP["fig6"]], False, None, None, keep_series=True)
-    jobs = [replace(j, duration=12.0) for j in jobs[:MIN_FLEET]]
+    jobs = [replace(j, duration=12.0) for j in jobs[:24]]
     fleet = fly_job_chunk(tuple(jobs))
     for job, f in zip(jobs, fleet, strict=True):
         ref = fly_job(job)

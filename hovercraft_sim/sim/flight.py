@@ -195,6 +195,19 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
                                          autopilot_params or AutopilotParams(),
                                          stop_at_outcome, 0, None, False, 0, keep_log)
             return flight.result
+    return fly_stepped(world, start, seed=seed, duration=duration, sim_params=sim_params,
+                       autopilot_params=autopilot_params, keep_log=keep_log,
+                       stop_at_outcome=stop_at_outcome, observers=observers)[0]
+
+
+def fly_stepped(world, start, *, seed: int = 0, duration: float = 60.0,
+                sim_params: SimParams | None = None,
+                autopilot_params: AutopilotParams | None = None, keep_log: bool = True,
+                stop_at_outcome: bool = True, observers: Sequence[FlightObserver] = ()
+                ) -> tuple[FlightResult, Simulator]:
+    """:func:`fly` with the simulator and the autopilot (the nodes' classes) stepped tick
+    by tick from Python, in any world; returns the result and the simulator at the end
+    (:attr:`Simulator.outcome_k`: the tick the outcome came at)."""
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
@@ -231,4 +244,4 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
         min_wall_distance=sim.min_wall_distance,
         saccades=list(pilot.saccades.events),
         log=logger.log() if logger is not None else None,
-    )
+    ), sim

@@ -104,6 +104,7 @@ class Simulator:
         self._eye_ratio = ratio
         self._eye_num, self._eye_den = ratio.numerator, ratio.denominator
         self.outcome: str | None = None       #: None while flying, else "exited"/"collided"/...
+        self.outcome_k: int | None = None     #: the tick count when the outcome came
         self.min_wall_distance = world.wall_distance(start.x, start.y)
         self.command = ZERO
         self.lift_fan = p.hovercraft.thrusters.lift_fan_nominal
@@ -169,6 +170,8 @@ class Simulator:
             code = outcome_code(bool(hit), bool(not hit and w.crossed_exit(x0, y0, s.x, s.y)),
                                 bool(w.in_bounds(s.x, s.y)))
             self.outcome = OUTCOMES[code] or None
+            if self.outcome is not None:
+                self.outcome_k = self.k
         return self.outcome
 
 
