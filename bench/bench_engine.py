@@ -2,7 +2,8 @@
 
     git archive <commit> | tar -x -C /tmp/before        # the engine to compare with
     python bench/bench_engine.py --before /tmp/before [--repeats 5] [--map 1000]
-        [--jobs 2] [--scaling 10,100,1000,10000] [--parts flight,map,scaling,memory,trial,compile]
+        [--jobs 2] [--scaling 10,100,1000,10000]
+        [--parts compile,node,flight,map,scaling,memory,trial]
 
 Every measurement runs in a child process of its own whose ``PYTHONPATH`` starts with the
 source tree measured (``--before``, then this tree), one after the other, so the two
@@ -24,6 +25,9 @@ engines meet the same machine load within minutes:
   ``--jobs`` processes.
 * ``compile`` (this tree only): a fresh process's first flight with an empty numba cache
   (compiling every kernel), then with the cache just written, and the import time.
+* ``node``: what a node process pays for the autopilot (``Autopilot``, the nodes' cores'
+  composition): the import, the first two ticks (loading the cached kernels) and the cost
+  of a tick, median of three fresh processes of each tree.
 
 The load average is printed before and after.
 """
@@ -150,6 +154,25 @@ def child_compile() -> dict:
     return {"import": imported, "first_fly": first_fly, "first_fleet": first_fleet}
 
 
+def child_node(ticks: int) -> dict:
+    """What a node process pays for the autopilot: the import, the first two ticks (the
+    cached kernels loaded), then the cost of a tick."""
+    t0 = time.perf_counter()
+    from hovercraft_autopilot.autopilot import Autopilot
+    imported = time.perf_counter() - t0
+    flows = [0.1, 0.2, 0.3, 0.4, 0.4, 0.3, 0.2, 0.1]
+    pilot = Autopilot(0.0)
+    t0 = time.perf_counter()
+    pilot.tick(1.0, 0.0, 0.0, flows)
+    pilot.tick(1.01, 0.0, 0.0, None)
+    first = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for k in range(ticks):
+        pilot.tick(1.02 + 0.01 * k, 0.0, 0.0, flows if k % 8 == 0 else None)
+    return {"import": imported, "first_ticks": first,
+            "tick_us": 1e6 * (time.perf_counter() - t0) / ticks}
+
+
 # -- parent side -------------------------------------------------------------------------------
 
 
@@ -173,7 +196,7 @@ def main() -> None:
     ap.add_argument("--map", type=int, default=1000)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scaling", default="10,100,1000,10000")
-    ap.add_argument("--parts", default="compile,flight,map,scaling,memory,trial")
+    ap.add_argument("--parts", default="compile,node,flight,map,scaling,memory,trial")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("args", nargs="*", help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -183,7 +206,8 @@ def main() -> None:
               "scaling": lambda: child_scaling([int(v) for v in a.args[0].split(",")]),
               "memory": lambda: child_memory(int(a.args[0])),
               "trial": lambda: child_trial(int(a.args[0])),
-              "compile": child_compile}[a.child]
+              "compile": child_compile,
+              "node": lambda: child_node(int(a.args[0]))}[a.child]
         print(json.dumps(fn()))
         return
     trees = ([("before", a.before.resolve())] if a.before else []) + [("after", HERE)]
@@ -199,6 +223,16 @@ def main() -> None:
         for label, r in (("empty cache", cold), ("cached", warm)):
             print(f"  {label:12s} import {r['import']:.2f}  first fly {r['first_fly']:.2f}  "
                   f"first fleet {r['first_fleet']:.2f}  process {r['process_wall']:.2f}")
+    if "node" in parts:
+        print("\na node process's autopilot: import, first two ticks, then per tick "
+              "(median of 3 fresh processes)")
+        for k, t in trees:
+            rs = [run_child(t, "node", "5000") for _ in range(3)]
+            med = {key: statistics.median(r[key] for r in rs)
+                   for key in ("import", "first_ticks", "tick_us", "process_wall")}
+            print(f"  {k:7s} import {med['import']:.3f} s  first two ticks "
+                  f"{med['first_ticks']:.3f} s  tick {med['tick_us']:.1f} us  process "
+                  f"{med['process_wall']:.2f} s")
     if "flight" in parts:
         print(f"\none 60 s S-turn flight, fly(), whole minute, median of {a.repeats} [s]")
         res = {k: run_child(t, "flight", str(a.repeats)) for k, t in trees}
