@@ -128,14 +128,9 @@ class ThrustArbiter:
         return True
 
     def current(self, name: str, now: float) -> tuple[float, Command] | None:
-        """The (stamp, command) of input ``name`` usable at ``now`` [s], live or not."""
-        buf = self._cmd[name]
-        if self.inputs[name].strict:
-            return buf.before(now)
-        latest = buf.latest()
-        if latest is not None and latest[0] > now:
-            return buf.before(now)
-        return latest
+        """The (stamp, command) of input ``name`` usable at ``now`` [s], live or not
+        (:func:`~hovercraft_autopilot.timing.ring_usable`)."""
+        return self._cmd[name].usable(now, self.inputs[name].strict)
 
     def live(self, name: str, now: float) -> bool:
         """Whether input ``name`` has a command no older than its timeout at ``now`` [s]."""

@@ -60,9 +60,9 @@ from hovercraft_autopilot.timing import (
     lock_holds,
     regulator_dt,
     ring_before,
-    ring_latest,
     ring_push,
     ring_size,
+    ring_usable,
 )
 
 
@@ -128,7 +128,7 @@ P_PERIOD, P_OF_PERIOD, P_END_ERROR, P_MODE, P_MAX_DT = 0, 1, 2, 3, 4
 # saccade); the arbiter's inputs heading_lock and intersaccadic (priority, timeout, axes
 # (3), required, strict each), and the lock's priority and timeout
 P_SACCADE = 5
-P_HL = P_SACCADE + 9
+P_HL = P_SACCADE + len(saccade_params(SaccadeParams()))
 P_ISI = P_HL + 7
 P_TH = P_ISI + 12
 P_ARB = P_TH + 6
@@ -203,13 +203,7 @@ def _submit(st: np.ndarray, ring: int, t: float, fx: float, fy: float, tz: float
 @kernel
 def _held(st: np.ndarray, ring: int, strict: bool, now: float) -> int:
     """ThrustArbiter.current: the slot of the command usable at ``now`` [s], or -1."""
-    buf = st[ring:ring + SIZE_COMMAND]
-    if strict:
-        return ring_before(buf, DEPTH, now)
-    slot = ring_latest(buf, DEPTH)
-    if slot >= 0 and buf[2 + slot] > now:
-        return ring_before(buf, DEPTH, now)
-    return slot
+    return ring_usable(st[ring:ring + SIZE_COMMAND], DEPTH, strict, now)
 
 
 @kernel

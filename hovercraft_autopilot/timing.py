@@ -1,10 +1,11 @@
 """The autopilot's timing rules, in one place: which message a node may use, the eye
 period, the regulators' step, the ISI, the saccade lock and the inhibition.
 
-The batch autopilot (:mod:`hovercraft_autopilot.autopilot`), the nodes
-(``saccade_generator_node``, ``intersaccadic_node``) and the fleet's NumPy mirror
-(:mod:`hovercraft_sim.sim.fleet.autopilot`) all apply these functions, so that they cannot
-disagree on a rule; the ones a fleet applies to arrays take arrays too.
+The batch autopilot (:mod:`hovercraft_autopilot.autopilot`, whose compiled tick the fleet
+engine runs too), the nodes (``saccade_generator_node``, ``intersaccadic_node``,
+``thrust_arbiter_node``) all apply these functions, so that they cannot disagree on a
+rule; the rules are kernels (the stamped buffer's as rings over an array), which the
+compiled tick calls.
 
 The autopilot is a graph of nodes that exchange stamped messages.  To give the same result
 in the batch runner, in a lockstep simulation and (as closely as the network allows) on a
@@ -164,6 +165,20 @@ def ring_latest(buf: np.ndarray, depth: int) -> int:
     return (int(buf[0]) - 1) % depth if buf[1] > 0 else -1
 
 
+@kernel
+def ring_usable(buf: np.ndarray, depth: int, strict: bool, now: float) -> int:
+    """The slot of the value an input offers at ``now`` in ring ``buf`` (-1: none): the
+    newest stamped strictly before ``now`` for a ``strict`` input (one published at
+    another rate than the control period), else the newest, unless it is stamped after
+    ``now`` (then the newest before ``now``)."""
+    if strict:
+        return ring_before(buf, depth, now)
+    slot = ring_latest(buf, depth)
+    if slot >= 0 and buf[2 + slot] > now:
+        return ring_before(buf, depth, now)
+    return slot
+
+
 def ring_size(depth: int, width: int) -> int:
     """Length of the array of a ring of ``depth`` values of ``width`` floats."""
     return 2 + depth * (1 + width)
@@ -202,6 +217,11 @@ class StampedBuffer(Generic[V]):
     def before(self, stamp: float) -> tuple[float, V] | None:
         """The newest (stamp, value) stamped strictly before ``stamp``, or None."""
         slot = ring_before(self._ring, self._depth, float(stamp))
+        return None if slot < 0 else self._item(slot)
+
+    def usable(self, now: float, strict: bool) -> tuple[float, V] | None:
+        """The (stamp, value) an input offers at ``now`` (:func:`ring_usable`), or None."""
+        slot = ring_usable(self._ring, self._depth, bool(strict), float(now))
         return None if slot < 0 else self._item(slot)
 
     def latest(self) -> tuple[float, V] | None:

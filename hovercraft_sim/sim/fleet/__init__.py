@@ -1,8 +1,9 @@
-"""The fleet engine: many flights of the scalar model at once, as NumPy arrays.
+"""The fleet engine: many flights of the model at once.
 
-:func:`fly_fleet` flies N starts and seeds in one world in lockstep (:mod:`.engine`); its
-cores mirror the scalar ones concern by concern (:mod:`.dynamics`, :mod:`.world`,
-:mod:`.autopilot`; the eye is :func:`hovercraft_sim.sim.eye.lms_readings` itself).
+:func:`fly_fleet` flies N starts and seeds in one world (:mod:`.engine`) by the compiled
+flight loop (:mod:`.loop`), which calls the model's own kernels for each craft;
+:mod:`.dynamics`, :mod:`.world` and :mod:`.autopilot` are array interfaces to the same
+kernels, one call for many crafts.
 """
 
 from hovercraft_sim.sim.fleet.engine import FleetFlight, fly_fleet
