@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hovercraft_autopilot.compiled import COMPILED
 from hovercraft_sim.sim.fleet import fly_fleet
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose, load_world
@@ -218,3 +219,24 @@ def test_the_kernels_fly_the_goldens_uncompiled_too() -> None:
                          env=dict(os.environ, HOVERCRAFT_NO_JIT="1"), check=False)
     assert out.returncode == 0, out.stderr[-2000:]
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+@pytest.mark.skipif(not COMPILED, reason="numba is not importable or switched off")
+def test_the_kernel_cache_is_named_by_every_kernels_source(tmp_path, monkeypatch) -> None:
+    """numba checks a cached kernel against its own file only, so a flight loop compiled
+    with an older callee would stay old: the cache directory is a digest of the source of
+    every module with kernels, and a change of one of them names another directory."""
+    import hovercraft_autopilot.compiled as compiled
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    first = compiled.cache_dir()
+    assert first.parent == tmp_path and first == compiled.cache_dir()
+    real = Path.read_bytes
+    saccade = Path(compiled.__file__).with_name("saccade.py")
+
+    def edited(path: Path) -> bytes:
+        text = real(path)
+        return text + b"\n# edited\n" if path.resolve() == saccade.resolve() else text
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    assert compiled.cache_dir() != first
