@@ -19,14 +19,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
-from hovercraft_sim.sim.flight import FlightResult, fly_stepped
+from hovercraft_sim.sim.fleet.loop import fly_vector_batch
+from hovercraft_sim.sim.results import FleetFlight
 from hovercraft_sim.sim.simulator import SimParams
+from hovercraft_sim.sim.stepped import fly_stepped
 from hovercraft_sim.world.vector import VectorWorld
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
@@ -35,20 +36,6 @@ DEFAULT_BATCH = 2000    #: crafts flown at once by default
 #: compiled flight loop is faster than the scalar runner for a fleet of any size (a fleet of
 #: one is how ``fly()`` flies), so every group goes to the fleet
 MIN_FLEET = 1
-
-
-@dataclass
-class FleetFlight:
-    """One flight of a fleet: the scalar runner's result (with its log if asked for) and
-    the end of its track, as :class:`hovercraft_sim.sim.classify.FlightTail` remembers it."""
-
-    result: FlightResult
-    end_pose: tuple[float, float, float] | None   #: last pose checked for contact [m, m, rad]
-    recent_path: float       #: [m] path over the last ``keep_tail`` poses checked (0 if none)
-    end_speed: float         #: [m/s] ground speed over the last control period (nan if none)
-    #: with ``trace``: (ticks flown, 6) state sensed at each tick, x, y, psi, v_f, v_s, r
-    #: [m, m, rad, m/s, m/s, rad/s] (the columns of the scalar runner's log)
-    trace: np.ndarray | None = None
 
 
 def fly_fleet(world, starts: Sequence, seeds: Sequence[int], *, duration: float = 60.0,
@@ -127,18 +114,6 @@ def _fly_stepped(world, start, seed: int, duration: float, sp: SimParams,
                        np.asarray(track.trace, dtype=float).reshape(-1, 6) if trace else None)
 
 
-from hovercraft_sim.sim.fleet.loop import fly_vector_batch  # noqa: E402  (it imports this module)
-
-
-def _recent(ring: np.ndarray, checked: int, size: int) -> float:
-    """Path [m] over the last ``size + 1`` poses checked, from the ring of step lengths
-    (summed in time order, as TrackedWorld.recent_path sums them)."""
-    if size == 0 or checked < 2:
-        return 0.0
-    m = min(checked - 1, size)
-    start = (checked - m) % size
-    order = (start + np.arange(m)) % size
-    return float(np.sum(ring[order]))
 
 
 __all__ = ["FleetFlight", "fly_fleet"]

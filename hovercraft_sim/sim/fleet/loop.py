@@ -37,7 +37,7 @@ from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
 from hovercraft_sim.sim.dynamics import integrate
-from hovercraft_sim.sim.flight import FlightLog, FlightResult
+from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
     SimParams,
@@ -299,7 +299,6 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                      progress: str | None, trace: bool, position: int, keep_log: bool):
     """:func:`hovercraft_sim.sim.fleet.engine.fly_fleet`'s batch in a vector world, by
     :func:`fly_span`: the list of :class:`~hovercraft_sim.sim.fleet.engine.FleetFlight`."""
-    from hovercraft_sim.sim.fleet.engine import FleetFlight, _recent
     n = len(starts)
     ref = Simulator(world, starts[0], sp, 0)        # the schedule, stamps and eye constants
     hp = sp.hovercraft
@@ -417,6 +416,17 @@ def _log(ticks: np.ndarray, ofs: np.ndarray, k: int, refresh: np.ndarray, ts: np
                      of_status=ofs[:m, 8:16].astype(np.int8), true_of=ofs[:m, 16:24].copy(),
                      distances=ofs[:m, 24:32].copy(), isi_u_f=ofs[:m, 32].copy(),
                      isi_u_s=ofs[:m, 33].copy(), **cols)
+
+
+def _recent(ring: np.ndarray, checked: int, size: int) -> float:
+    """Path [m] over the last ``size + 1`` poses checked, from the ring of step lengths
+    (summed in time order, as TrackedWorld.recent_path sums them)."""
+    if size == 0 or checked < 2:
+        return 0.0
+    m = min(checked - 1, size)
+    start = (checked - m) % size
+    order = (start + np.arange(m)) % size
+    return float(np.sum(ring[order]))
 
 
 __all__ = ["fly_span", "fly_vector_batch", "outcome", "sense", "step", "wall_distance"]
