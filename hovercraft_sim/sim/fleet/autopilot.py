@@ -13,8 +13,8 @@ One class per scalar core, with per-craft state in arrays of shape (N,):
   visibility rules, the arbiter and the lift fan included).
 
 The fleet engine's compiled flight loop (:mod:`hovercraft_sim.sim.fleet.loop`) calls the
-same tick kernel; :class:`FleetAutopilot` serves the worlds it cannot fly (a map's
-occupancy grid), tick by tick from Python.
+same tick kernel inside the loop; these classes are the array interfaces to the kernels,
+one call from Python for many crafts.
 """
 
 from __future__ import annotations
