@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hovercraft_autopilot.compiled import COMPILED
 from hovercraft_sim.sim.fleet import fly_fleet
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import StartPose
@@ -143,6 +144,30 @@ def test_fly_flies_the_goldens() -> None:
         check_log(where, i, g, arrays, res.log)
 
 
+class _Watch:
+    def after_step(self, frame, out, state) -> None:
+        pass
+
+
+def test_the_nodes_classes_stepped_tick_by_tick_fly_the_goldens() -> None:
+    """``fly()`` with an observer steps ``Simulator`` and ``Autopilot`` (the nodes'
+    classes) from Python instead of the compiled flight loop: the same flights, every log
+    column, noisy and quiet."""
+    meta, arrays = golden()
+    rec = recorder()
+    full = [i for i, f in enumerate(meta["flights"]) if f["full"]]
+    noisy = [i for i in full if meta["flights"][i]["noisy"]][:3]
+    quiet = [i for i in full if not meta["flights"][i]["noisy"]][:3]
+    for i in noisy + quiet:
+        g = meta["flights"][i]
+        where = f"{g['world']} start {g['start']} seed {g['seed']} noisy {g['noisy']}"
+        res = fly(world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
+                  duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]),
+                  autopilot_params=rec.autopilot_params(), observers=(_Watch(),))
+        check_summary(where, g, res)
+        check_log(where, i, g, arrays, res.log)
+
+
 @pytest.mark.parametrize("group", sorted(by_group()), ids=lambda g: f"{g[0]}-noisy{g[1]}")
 def test_fly_fleet_flies_the_goldens(group: tuple[str, bool]) -> None:
     """The fleet engine on every golden flight of one world and noise setting, logs kept."""
@@ -194,3 +219,24 @@ def test_the_kernels_fly_the_goldens_uncompiled_too() -> None:
                          env=dict(os.environ, HOVERCRAFT_NO_JIT="1"), check=False)
     assert out.returncode == 0, out.stderr[-2000:]
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+@pytest.mark.skipif(not COMPILED, reason="numba is not importable or switched off")
+def test_the_kernel_cache_is_named_by_every_kernels_source(tmp_path, monkeypatch) -> None:
+    """numba checks a cached kernel against its own file only, so a flight loop compiled
+    with an older callee would stay old: the cache directory is a digest of the source of
+    every module with kernels, and a change of one of them names another directory."""
+    import hovercraft_autopilot.compiled as compiled
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    first = compiled.cache_dir()
+    assert first.parent == tmp_path and first == compiled.cache_dir()
+    real = Path.read_bytes
+    saccade = Path(compiled.__file__).with_name("saccade.py")
+
+    def edited(path: Path) -> bytes:
+        text = real(path)
+        return text + b"\n# edited\n" if path.resolve() == saccade.resolve() else text
+
+    monkeypatch.setattr(Path, "read_bytes", edited)
+    assert compiled.cache_dir() != first
