@@ -28,7 +28,7 @@ import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
-from hovercraft_autopilot.facets import L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.timing import (  # noqa: F401  (the lock's rules, by their old names)
@@ -84,6 +84,23 @@ class SaccadeParams:
         "ISI then counts from there), so that the turn in place starts slower; 0: the turn "
         "starts at the trigger (5.3: the robot 'does not decelerate before performing a body "
         "saccade')", "s", 0.0, 10.0)
+    loop_limit: float = param(
+        0.0, "beyond the paper: a loop breaker on the autopilot's own set-point history.  A "
+        "saccade that would take the total turn of the heading set-point since the start (the "
+        "sum of every saccade's amplitude, unwrapped) beyond +- this bound turns to the other "
+        "side instead (its side flipped, its amplitude recomputed), so that the craft cannot "
+        "circle a room or shuttle along a leg in one sense of rotation for ever; 0: off (the "
+        "paper: the side is always the sign of omega_45 - omega_-45)", "rad", 0.0, 20.0)
+    loop_alike: float = param(
+        0.0, "beyond the paper (with loop_limit): the loop breaker flips a saccade's side only "
+        "when the +-45 deg facets read alike, the smaller reading at least this fraction of "
+        "the larger (in a corner, where one side is much nearer, the saccade keeps turning "
+        "away from it); 0: flip whatever the readings", "", 0.0, 1.0)
+    side_weight_90: float = param(
+        0.0, "beyond the paper: the side rule compares omega_45 + w omega_90 of each side "
+        "instead of omega_45 alone (at a wall ahead both +-45 deg facets often see the same "
+        "front wall, and the +-90 deg facets tell which side is open); 0: the paper's "
+        "omega_45 - omega_-45", "", 0.0, 10.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -164,6 +181,9 @@ class SaccadeGenerator:
         #: beyond the paper (brake_time): (due time [s], new set-point [rad]) of a saccade
         #: that brakes before it turns, None otherwise
         self.pending: tuple[float, float] | None = None
+        #: beyond the paper (loop_limit): the total turn of the set-point since the start,
+        #: the sum of the saccades' amplitudes [rad]
+        self.turned = 0.0
 
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires
@@ -171,8 +191,8 @@ class SaccadeGenerator:
         last = math.nan if self.last_trigger is None else self.last_trigger
         due, after_brake = (math.nan, 0.0) if self.pending is None else self.pending
         (fired, side, i_hat, amplitude, before, after, total, self.setpoint, last,
-         self.in_saccade, due, after_brake) = saccade_on_flow(
-            self.setpoint, last, self.in_saccade, due, after_brake, float(t),
+         self.in_saccade, due, after_brake, self.turned) = saccade_on_flow(
+            self.setpoint, last, self.in_saccade, due, after_brake, self.turned, float(t),
             np.asarray(of, dtype=float), *kernel_params(self.params))
         self.last_trigger = None if math.isnan(last) else last
         self.pending = None if math.isnan(due) else (due, after_brake)
@@ -198,27 +218,29 @@ def kernel_params(p: SaccadeParams) -> tuple:
     """The parameters of :func:`saccade_on_flow`, in its order, from ``p``."""
     return (p.trigger_quantity == "inverse_ttc", p.trigger_one_facet, p.trigger_threshold,
             p.min_isi, p.trigger_while_turning, p.max_incidence, p.turn_base,
-            p.max_amplitude, p.brake_time)
+            p.max_amplitude, p.brake_time, p.loop_limit, p.loop_alike, p.side_weight_90)
 
 
 @kernel
 def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pending_t: float,
-                    pending_setpoint: float, t: float, of: np.ndarray, inverse_ttc: bool,
-                    one_facet: bool, threshold: float, min_isi: float,
+                    pending_setpoint: float, turned: float, t: float, of: np.ndarray,
+                    inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
                     while_turning: bool, max_incidence: float, turn_base: float,
-                    max_amplitude: float, brake_time: float):
+                    max_amplitude: float, brake_time: float, loop_limit: float,
+                    loop_alike: float, side_weight_90: float):
     """The saccade generator on one set of 8 OF magnitudes ``of`` [rad/s] stamped ``t``
     [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before, set-point
     after, trigger signal) of the saccade it fires (fired False: none, the rest
     meaningless), then the new state: set-point [rad], last trigger [s] (NaN: none yet),
-    in saccade, and the braking saccade's due time [s] (NaN: none) and set-point [rad]."""
+    in saccade, the braking saccade's due time [s] (NaN: none) and set-point [rad], and the
+    set-point's total turn since the start [rad] (``loop_limit``)."""
     if t >= pending_t:              # brake_time: the braking saccade turns now,
         setpoint = pending_setpoint  # and the minimum ISI counts from its turn
         pending_t = math.nan
         last_trigger = t
     total = trigger(of[L15], of[R15], inverse_ttc, one_facet)
     none = (False, 0, 0.0, 0.0, 0.0, 0.0, total, setpoint, last_trigger, in_saccade,
-            pending_t, pending_setpoint)
+            pending_t, pending_setpoint, turned)
     if total <= threshold:
         return none
     if isi_holds(t, last_trigger, min_isi):
@@ -227,9 +249,15 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
         return none
     i_hat = incidence_estimate(of[L30], of[R30], INCIDENCE_AZIMUTH)
     i_hat = max(-max_incidence, min(max_incidence, i_hat))
-    side = 1 if of[R45] > of[L45] else -1
+    side = 1 if of[R45] + side_weight_90 * of[R90] > of[L45] + side_weight_90 * of[L90] else -1
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
+    if (loop_limit > 0.0 and abs(turned + amplitude) > loop_limit     # beyond the paper
+            and min(of[L45], of[R45]) >= loop_alike * max(of[L45], of[R45])):
+        side = -side
+        amplitude = side * turn_base - i_hat
+        amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
+    turned += amplitude
     before = setpoint
     after = wrap_angle(before + amplitude)
     if brake_time > 0.0:
@@ -238,16 +266,18 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
     else:
         setpoint = after
     return (True, side, i_hat, amplitude, before, after, total, setpoint, t, True, pending_t,
-            pending_setpoint)
+            pending_setpoint, turned)
 
 
 @kernel
 def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
                         in_saccade: np.ndarray, pending_t: np.ndarray,
-                        pending_setpoint: np.ndarray, t: float, of: np.ndarray,
-                        inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
-                        while_turning: bool, max_incidence: float, turn_base: float,
-                        max_amplitude: float, brake_time: float) -> np.ndarray:
+                        pending_setpoint: np.ndarray, turned: np.ndarray, t: float,
+                        of: np.ndarray, inverse_ttc: bool, one_facet: bool, threshold: float,
+                        min_isi: float, while_turning: bool, max_incidence: float,
+                        turn_base: float, max_amplitude: float, brake_time: float,
+                        loop_limit: float, loop_alike: float,
+                        side_weight_90: float) -> np.ndarray:
     """:func:`saccade_on_flow` of each craft, ``of`` (N, 8), the state arrays (N,) updated
     in place; returns (N, 7) rows fired, side, incidence, amplitude, set-point before and
     after, trigger signal."""
@@ -255,10 +285,11 @@ def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
     out = np.zeros((n, 7))
     for i in range(n):
         (fired, side, i_hat, amplitude, before, after, total, setpoint[i], last_trigger[i],
-         in_saccade[i], pending_t[i], pending_setpoint[i]) = saccade_on_flow(
-            setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i], t,
-            of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning, max_incidence,
-            turn_base, max_amplitude, brake_time)
+         in_saccade[i], pending_t[i], pending_setpoint[i], turned[i]) = saccade_on_flow(
+            setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i],
+            turned[i], t, of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning,
+            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, loop_alike,
+            side_weight_90)
         out[i, 0] = 1.0 if fired else 0.0
         out[i, 1] = side
         out[i, 2] = i_hat

@@ -159,7 +159,8 @@ class FleetSaccades(_State):
     arrays, updated by the scalar core's kernel.  ``events[i]``: the saccades of craft
     ``ids[i]``."""
 
-    _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint")
+    _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint",
+               "turned")
 
     def __init__(self, setpoints: np.ndarray, p: SaccadeParams, t0: float) -> None:
         n = len(setpoints)
@@ -173,13 +174,16 @@ class FleetSaccades(_State):
         # saccade that brakes before it turns
         self.pending_t = np.full(n, math.nan)
         self.pending_setpoint = np.zeros(n)
+        # beyond the paper (loop_limit): the set-point's total turn since the start [rad]
+        self.turned = np.zeros(n)
 
     def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
         """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades (the scalar
         core's kernel, ``saccade_on_flow_all``); returns the indices of the crafts that
         fired."""
         rows = saccade_on_flow_all(self.setpoint, self.last_trigger, self.in_saccade,
-                                   self.pending_t, self.pending_setpoint, float(t),
+                                   self.pending_t, self.pending_setpoint, self.turned,
+                                   float(t),
                                    np.ascontiguousarray(of, dtype=float),
                                    *saccade_constants(self.params))
         fired = np.flatnonzero(rows[:, 0])
