@@ -24,7 +24,7 @@ from hovercraft_sim.runs.batch import WorldSpec
 from hovercraft_sim.runs.robustness import fly_maps, plan_map
 from hovercraft_sim.world.generator import default_duration
 
-TUNE_WORLDS = ("s_turn", "u_turn", "lmaze_1.0", "lmaze_right_0.9", "narrow_0.7")
+TUNE_WORLDS = ("s_turn", "lmaze_0.8", "narrow_0.7", "bend120_1.2", "baffles")
 """Corridors the search scores (paper and project corridors); the rest are held out."""
 
 #: name: (node, parameter, low, high) of each continuous value searched
@@ -37,11 +37,17 @@ SPACE = {
     "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
     "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.2, 1.0),
     "k_psi": ("heading_lock", "k_psi", 0.45, 0.75),
+    "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
+    "loop_alike": ("saccade_generator", "loop_alike", 0.0, 0.8),
+    "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
+    "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
 }
-#: where the search starts: the shipped defaults, with a half-second brake
-START = {"brake_time": 0.5, "trigger_threshold": 0.6109, "min_isi": 2.25, "u_f_max": 1.0,
-         "forward_scale": 0.378, "omega_set_side": 1.5708, "blind_u_f_max": 1.0,
-         "k_psi": 0.578}
+#: where the search starts: the previous config/robust.yaml (trial 7 of the first search) with
+#: the side rule weighing the +-90 deg facets (1.5) and the loop breaker at 200 deg
+START = {"brake_time": 0.477, "trigger_threshold": 0.621, "min_isi": 2.405, "u_f_max": 0.912,
+         "forward_scale": 0.367, "omega_set_side": 1.527, "blind_u_f_max": 0.814,
+         "k_psi": 0.566, "loop_limit": 3.5, "loop_alike": 0.0, "side_weight_90": 1.5,
+         "max_amplitude": 1.5708}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -69,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=0, help="sampler seed")
+    ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
+                    "from instead of START")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -88,10 +96,11 @@ def main(argv: list[str] | None = None) -> int:
         return score
 
     # CMA-ES from START, steps of 0.15 of each range (optuna scales every range to [0, 1])
-    sampler = optuna.samplers.CmaEsSampler(x0=START, sigma0=0.15, seed=args.seed,
+    start = json.loads(args.start) if args.start else START
+    sampler = optuna.samplers.CmaEsSampler(x0=start, sigma0=0.15, seed=args.seed,
                                            n_startup_trials=0)
     study = optuna.create_study(direction="maximize", sampler=sampler)
-    study.enqueue_trial(START)
+    study.enqueue_trial(start)
     study.optimize(objective, n_trials=args.trials)
     print("best", study.best_value)
     print(params_yaml(study.best_params))

@@ -12,7 +12,7 @@ import pytest
 from test_fleet import assert_same_flight
 
 from hovercraft_autopilot.autopilot import AutopilotParams
-from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams, trigger_signal
 from hovercraft_sim.data.config import load_params
@@ -37,6 +37,7 @@ DEG = math.pi / 180.0
 def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
+    assert (s.loop_limit, s.loop_alike, s.side_weight_90) == (0.0, 0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -53,7 +54,8 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
 
 def of_vector(**readings: float) -> list[float]:
     of = [0.0] * 8
-    names = {"l15": L15, "r15": R15, "l30": L30, "r30": R30, "l45": L45, "r45": R45}
+    names = {"l15": L15, "r15": R15, "l30": L30, "r30": R30, "l45": L45, "r45": R45,
+             "l90": L90, "r90": R90}
     for k, v in readings.items():
         of[names[k]] = v
     return of
@@ -99,6 +101,55 @@ def test_brake_time_holds_the_lock_then_turns() -> None:
     assert fleet.on_heading(np.array([90 * DEG]))[0]
     fleet.on_optic_flow(5.5, np.array([quiet]))
     assert fleet.setpoint[0] == gen.setpoint and fleet.last_trigger[0] == 5.5
+
+
+def test_side_weight_90_lets_the_side_facets_choose_the_open_side() -> None:
+    """Both +-45 deg facets on the same front wall, the right side wall near: the paper's
+    rule turns right (its tie goes to -1), the weighted one turns away from the near wall."""
+    of = of_vector(l15=0.4, r15=0.4, l45=0.3, r45=0.3, l90=0.2, r90=0.8)
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    weighted = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                        side_weight_90=1.0))
+    assert plain.on_optic_flow(5.0, of).side == -1
+    assert weighted.on_optic_flow(5.0, of).side == 1
+    fleet = FleetSaccades(np.array([90 * DEG]), weighted.params, 0.0)
+    fleet.on_optic_flow(5.0, np.array([of]))
+    assert fleet.events[0][0] == weighted.events[0]
+
+
+def loop_of(ratio: float) -> list[float]:
+    """A wall ahead, the left side nearer (the paper's side: turn right), the +-45 deg
+    readings in ``ratio``."""
+    return of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.5 * ratio)
+
+
+def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
+    """Three right turns of 90 deg under a 200 deg bound: the third turns left instead; with
+    loop_alike, only when the +-45 deg facets read alike."""
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    p = SaccadeParams(startup_as_saccade=False, loop_limit=200 * DEG)
+    gen = SaccadeGenerator(90 * DEG, p)
+    for k in range(3):
+        for g in (plain, gen):
+            g.on_optic_flow(5.0 * (k + 1), loop_of(0.9))
+            g.on_heading(g.setpoint)                        # each turn done
+    assert [e.side for e in plain.events] == [-1, -1, -1]
+    assert [e.side for e in gen.events] == [-1, -1, 1]
+    assert [round(math.degrees(e.amplitude)) for e in gen.events] == [-90, -90, 90]
+    assert gen.turned == pytest.approx(-90 * DEG)
+    # the fleet mirror: the same saccades, the same total turn
+    fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
+    for k in range(3):
+        fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of(0.9)]))
+        fleet.on_heading(fleet.setpoint.copy())
+    assert fleet.events[0] == gen.events and fleet.turned[0] == gen.turned
+    # a corner (one side far nearer): the breaker keeps turning away from it
+    corner = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                      loop_limit=200 * DEG, loop_alike=0.5))
+    for k in range(3):
+        corner.on_optic_flow(5.0 * (k + 1), loop_of(0.2))
+        corner.on_heading(corner.setpoint)
+    assert [e.side for e in corner.events] == [-1, -1, -1]
 
 
 def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
