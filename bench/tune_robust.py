@@ -30,24 +30,23 @@ TUNE_WORLDS = ("s_turn", "lmaze_0.8", "narrow_0.7", "bend120_1.2", "baffles")
 #: name: (node, parameter, low, high) of each continuous value searched
 SPACE = {
     "brake_time": ("saccade_generator", "brake_time", 0.0, 1.2),
-    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.5, 0.75),
+    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.8),
     "min_isi": ("saccade_generator", "min_isi", 1.5, 3.0),
-    "u_f_max": ("intersaccadic", "u_f_max", 0.5, 1.0),
     "forward_scale": ("intersaccadic", "forward_scale", 0.3, 0.5),
     "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
-    "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.2, 1.0),
     "k_psi": ("heading_lock", "k_psi", 0.45, 0.75),
     "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
-    "loop_alike": ("saccade_generator", "loop_alike", 0.0, 0.8),
     "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
     "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
+    "max_incidence": ("saccade_generator", "max_incidence", 0.7, 1.5708),
 }
+#: values every trial sets without searching them (the blind cap of the first search)
+FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
 #: where the search starts: the previous config/robust.yaml (trial 7 of the first search) with
 #: the side rule weighing the +-90 deg facets (1.5) and the loop breaker at 200 deg
-START = {"brake_time": 0.477, "trigger_threshold": 0.621, "min_isi": 2.405, "u_f_max": 0.912,
-         "forward_scale": 0.367, "omega_set_side": 1.527, "blind_u_f_max": 0.814,
-         "k_psi": 0.566, "loop_limit": 3.5, "loop_alike": 0.0, "side_weight_90": 1.5,
-         "max_amplitude": 1.5708}
+START = {"brake_time": 0.477, "trigger_threshold": 0.621, "min_isi": 2.405,
+         "forward_scale": 0.367, "omega_set_side": 1.527, "k_psi": 0.566, "loop_limit": 3.5,
+         "side_weight_90": 1.5, "max_amplitude": 1.5708, "max_incidence": 1.5708}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -56,15 +55,18 @@ def params_yaml(values: dict[str, float]) -> str:
     for name, v in values.items():
         node, key, _, _ = SPACE[name]
         nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
+    for node, key, v in FIXED.values():
+        nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
     return "".join(f"/**/{node}:\n  ros__parameters:\n" + "\n".join(lines) + "\n"
                    for node, lines in nodes.items())
 
 
-def rates(params_file: str | None, worlds, n: int, seeds: int) -> dict[str, float]:
+def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None
+          ) -> dict[str, float]:
     """Exit rate of each world's map (+-30 deg headings) under ``params_file``."""
     plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
                       duration=default_duration(w), params_file=params_file) for w in worlds]
-    maps = fly_maps(plans, progress=False)
+    maps = fly_maps(plans, jobs=jobs, progress=False)
     return {m.world: m.success_rate for m in maps}
 
 
@@ -73,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--n", type=int, default=120, help="flights per map")
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--seed", type=int, default=0, help="sampler seed")
     ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
@@ -86,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r = rates(str(f), TUNE_WORLDS, args.n, args.seeds)
+        r = rates(str(f), TUNE_WORLDS, args.n, args.seeds, args.jobs)
         score = sum(r.values()) / len(r) + min(r.values())
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,

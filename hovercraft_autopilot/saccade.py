@@ -91,11 +91,6 @@ class SaccadeParams:
         "side instead (its side flipped, its amplitude recomputed), so that the craft cannot "
         "circle a room or shuttle along a leg in one sense of rotation for ever; 0: off (the "
         "paper: the side is always the sign of omega_45 - omega_-45)", "rad", 0.0, 20.0)
-    loop_alike: float = param(
-        0.0, "beyond the paper (with loop_limit): the loop breaker flips a saccade's side only "
-        "when the +-45 deg facets read alike, the smaller reading at least this fraction of "
-        "the larger (in a corner, where one side is much nearer, the saccade keeps turning "
-        "away from it); 0: flip whatever the readings", "", 0.0, 1.0)
     side_weight_90: float = param(
         0.0, "beyond the paper: the side rule compares omega_45 + w omega_90 of each side "
         "instead of omega_45 alone (at a wall ahead both +-45 deg facets often see the same "
@@ -218,7 +213,7 @@ def kernel_params(p: SaccadeParams) -> tuple:
     """The parameters of :func:`saccade_on_flow`, in its order, from ``p``."""
     return (p.trigger_quantity == "inverse_ttc", p.trigger_one_facet, p.trigger_threshold,
             p.min_isi, p.trigger_while_turning, p.max_incidence, p.turn_base,
-            p.max_amplitude, p.brake_time, p.loop_limit, p.loop_alike, p.side_weight_90)
+            p.max_amplitude, p.brake_time, p.loop_limit, p.side_weight_90)
 
 
 @kernel
@@ -227,7 +222,7 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
                     inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
                     while_turning: bool, max_incidence: float, turn_base: float,
                     max_amplitude: float, brake_time: float, loop_limit: float,
-                    loop_alike: float, side_weight_90: float):
+                    side_weight_90: float):
     """The saccade generator on one set of 8 OF magnitudes ``of`` [rad/s] stamped ``t``
     [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before, set-point
     after, trigger signal) of the saccade it fires (fired False: none, the rest
@@ -252,8 +247,7 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
     side = 1 if of[R45] + side_weight_90 * of[R90] > of[L45] + side_weight_90 * of[L90] else -1
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
-    if (loop_limit > 0.0 and abs(turned + amplitude) > loop_limit     # beyond the paper
-            and min(of[L45], of[R45]) >= loop_alike * max(of[L45], of[R45])):
+    if loop_limit > 0.0 and abs(turned + amplitude) > loop_limit:   # beyond the paper
         side = -side
         amplitude = side * turn_base - i_hat
         amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
@@ -276,8 +270,7 @@ def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
                         of: np.ndarray, inverse_ttc: bool, one_facet: bool, threshold: float,
                         min_isi: float, while_turning: bool, max_incidence: float,
                         turn_base: float, max_amplitude: float, brake_time: float,
-                        loop_limit: float, loop_alike: float,
-                        side_weight_90: float) -> np.ndarray:
+                        loop_limit: float, side_weight_90: float) -> np.ndarray:
     """:func:`saccade_on_flow` of each craft, ``of`` (N, 8), the state arrays (N,) updated
     in place; returns (N, 7) rows fired, side, incidence, amplitude, set-point before and
     after, trigger signal."""
@@ -288,8 +281,7 @@ def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
          in_saccade[i], pending_t[i], pending_setpoint[i], turned[i]) = saccade_on_flow(
             setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i],
             turned[i], t, of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning,
-            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, loop_alike,
-            side_weight_90)
+            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, side_weight_90)
         out[i, 0] = 1.0 if fired else 0.0
         out[i, 1] = side
         out[i, 2] = i_hat

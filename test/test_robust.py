@@ -37,7 +37,7 @@ DEG = math.pi / 180.0
 def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
-    assert (s.loop_limit, s.loop_alike, s.side_weight_90) == (0.0, 0.0, 0.0)
+    assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -117,21 +117,19 @@ def test_side_weight_90_lets_the_side_facets_choose_the_open_side() -> None:
     assert fleet.events[0][0] == weighted.events[0]
 
 
-def loop_of(ratio: float) -> list[float]:
-    """A wall ahead, the left side nearer (the paper's side: turn right), the +-45 deg
-    readings in ``ratio``."""
-    return of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.5 * ratio)
+def loop_of() -> list[float]:
+    """A wall ahead, the left side nearer (the paper's side: turn right)."""
+    return of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.45)
 
 
 def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
-    """Three right turns of 90 deg under a 200 deg bound: the third turns left instead; with
-    loop_alike, only when the +-45 deg facets read alike."""
+    """Three right turns of 90 deg under a 200 deg bound: the third turns left instead."""
     plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
     p = SaccadeParams(startup_as_saccade=False, loop_limit=200 * DEG)
     gen = SaccadeGenerator(90 * DEG, p)
     for k in range(3):
         for g in (plain, gen):
-            g.on_optic_flow(5.0 * (k + 1), loop_of(0.9))
+            g.on_optic_flow(5.0 * (k + 1), loop_of())
             g.on_heading(g.setpoint)                        # each turn done
     assert [e.side for e in plain.events] == [-1, -1, -1]
     assert [e.side for e in gen.events] == [-1, -1, 1]
@@ -140,16 +138,9 @@ def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
     # the fleet mirror: the same saccades, the same total turn
     fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
     for k in range(3):
-        fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of(0.9)]))
+        fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of()]))
         fleet.on_heading(fleet.setpoint.copy())
     assert fleet.events[0] == gen.events and fleet.turned[0] == gen.turned
-    # a corner (one side far nearer): the breaker keeps turning away from it
-    corner = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
-                                                      loop_limit=200 * DEG, loop_alike=0.5))
-    for k in range(3):
-        corner.on_optic_flow(5.0 * (k + 1), loop_of(0.2))
-        corner.on_heading(corner.setpoint)
-    assert [e.side for e in corner.events] == [-1, -1, -1]
 
 
 def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
