@@ -5,6 +5,13 @@ value), counting the flights that exit.  The table of docs/model.md ("Readings")
 this script.
 
     python bench/ablation.py --seeds 0,1 [--jobs 2] [--worlds bend45,s_turn]
+
+``--robust``: the robust autopilot's rows instead (config/robust.yaml, which goes beyond the
+paper; docs/model.md, "Beyond the paper"): the dense map (+-30 deg headings, the fleet engine)
+of every corridor with robust.yaml, then with one of its mechanisms removed at a time
+(ROBUST_ABLATIONS), as exit rates per corridor.
+
+    python bench/ablation.py --robust --n 200 --map-seeds 1 [--jobs 2]
 """
 
 from __future__ import annotations
@@ -45,6 +52,47 @@ ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
 )
 
 
+#: (key, what is removed, ((node.parameter, value), ...)) over config/robust.yaml
+ROBUST_ABLATIONS: tuple[tuple[str, str, tuple[tuple[str, object], ...]], ...] = (
+    ("robust", "config/robust.yaml as shipped", ()),
+    ("no_side_weight_90", "the side rule on omega_45 alone (side_weight_90 0)",
+     (("saccade_generator.side_weight_90", 0.0),)),
+    ("no_loop_limit", "no loop breaker (loop_limit 0)", (("saccade_generator.loop_limit", 0.0),)),
+    ("no_brake", "no braking before a saccade (brake_time 0)",
+     (("saccade_generator.brake_time", 0.0),)),
+    ("no_blind_cap", "no cap while the eye reads nothing (blind_u_f_max 1)",
+     (("intersaccadic.blind_u_f_max", 1.0),)),
+    ("incidence_90", "the incidence unclamped (max_incidence 90 deg)",
+     (("saccade_generator.max_incidence", math.pi / 2),)),
+    ("amplitude_90", "amplitudes clamped at 90 deg (max_amplitude)",
+     (("saccade_generator.max_amplitude", math.pi / 2),)),
+    ("plus_one_facet", "adding trigger_one_facet",
+     (("saccade_generator.trigger_one_facet", True),)),
+)
+
+
+def robust_rows(n: int, seeds: int, jobs: int | None, worlds: list[str]) -> None:
+    """Print the robust autopilot's ablation table (exit rates of the dense maps)."""
+    from pathlib import Path
+
+    from hovercraft_sim.runs.batch import WorldSpec
+    from hovercraft_sim.runs.robustness import fly_maps, plan_map
+
+    robust = str(Path(__file__).resolve().parents[1] / "config" / "robust.yaml")
+    plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                      duration=default_duration(w), params_file=robust, set_params=sets)
+             for _, _, sets in ROBUST_ABLATIONS for w in worlds]
+    maps = fly_maps(plans, jobs=jobs, progress=False)
+    print(f"| removed from robust.yaml | {' | '.join(worlds)} | mean | timeouts |")
+    print("|---|" + "---|" * (len(worlds) + 2))
+    for k, (key, desc, _) in enumerate(ROBUST_ABLATIONS):
+        row = maps[k * len(worlds):(k + 1) * len(worlds)]
+        mean = sum(m.success_rate for m in row) / len(row)
+        timeouts = sum(m.totals()["timed_out"] for m in row)
+        cells = " | ".join(f"{100 * m.success_rate:.1f}" for m in row)
+        print(f"| {key} ({desc}) | {cells} | {100 * mean:.1f} | {timeouts} |", flush=True)
+
+
 def _set(obj, path: str, value):
     head, _, rest = path.partition(".")
     if rest:
@@ -81,7 +129,17 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--worlds", default=",".join(PAPER_WORLDS))
     ap.add_argument("--only", default="", help="comma-separated ablation keys (default: all)")
+    ap.add_argument("--robust", action="store_true",
+                    help="the robust autopilot's rows (dense maps) instead")
+    ap.add_argument("--n", type=int, default=200, help="--robust: flights per map")
+    ap.add_argument("--map-seeds", type=int, default=1, help="--robust: noise seeds per pose")
     args = ap.parse_args()
+    if args.robust:
+        from hovercraft_sim.world.generator import NEW_WORLDS
+        worlds = (args.worlds.split(",") if args.worlds != ",".join(PAPER_WORLDS)
+                  else [*PAPER_WORLDS, *NEW_WORLDS])
+        robust_rows(args.n, args.map_seeds, args.jobs, worlds)
+        return
     seeds = [int(s) for s in args.seeds.split(",")]
     worlds = args.worlds.split(",")
     keys = [k for k, _, _ in ABLATIONS if not args.only or k in args.only.split(",")]
