@@ -38,7 +38,7 @@ SPACE = {
     "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
     "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
     "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
-    "max_incidence": ("saccade_generator", "max_incidence", 0.7, 1.5708),
+    "max_incidence": ("saccade_generator", "max_incidence", 0.7, 1.5707),
 }
 #: values every trial sets without searching them (the blind cap of the first search)
 FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
@@ -46,7 +46,7 @@ FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
 #: the side rule weighing the +-90 deg facets (1.5) and the loop breaker at 200 deg
 START = {"brake_time": 0.477, "trigger_threshold": 0.621, "min_isi": 2.405,
          "forward_scale": 0.367, "omega_set_side": 1.527, "k_psi": 0.566, "loop_limit": 3.5,
-         "side_weight_90": 1.5, "max_amplitude": 1.5708, "max_incidence": 1.5708}
+         "side_weight_90": 1.5, "max_amplitude": 1.5708, "max_incidence": 1.5707}
 
 
 def params_yaml(values: dict[str, float]) -> str:

@@ -6,20 +6,23 @@
 #   hovercraft run --params config/robust.yaml ...
 #   hovercraft robustness --world s_turn --heading-span 30 --params config/robust.yaml
 #   hovercraft reproduce          (flies it as the variant `robust`)
-# Values: trial 7 of bench/tune_robust.py (CMA-ES from the defaults with a 0.5 s brake,
-# 11 trials, maps of 120 flights in s_turn, u_turn, lmaze_1.0, lmaze_right_0.9, narrow_0.7;
-# the other corridors held out).
+# Relative to the shipped defaults: every value not set here is the default's.
+# Values: trial 23 of bench/tune_robust.py (CMA-ES, 30 trials, maps of 100 flights in s_turn,
+# lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out).
 /**/saccade_generator:
   ros__parameters:
-    brake_time: 0.477  # a saccade brakes this long before it turns [s]
-    trigger_threshold: 0.621  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 2.405  # [s] (default 2.25)
+    side_weight_90: 2.475  # the side rule weighs the +-90 deg facets (beyond the paper)
+    loop_limit: 4.057  # the loop breaker's bound on the set-point's total turn [rad] (232 deg)
+    brake_time: 0.077  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.367  # clamp of |i_hat| [rad] (default 90 deg; here 78 deg)
+    max_amplitude: 1.709  # clamp of a saccade's amplitude [rad] (default 90 deg; here 98 deg)
+    trigger_threshold: 0.648  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 2.198  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
     blind_u_f_max: 0.814  # cap of u_f while no frontolateral facet reads flow
-    u_f_max: 0.912  # a bounded forward command (default 1)
-    forward_scale: 0.367  # (default 0.378)
-    omega_set_side: 1.527  # [rad/s] (default 90 deg/s = 1.571)
+    forward_scale: 0.393  # (default 0.378)
+    omega_set_side: 1.241  # [rad/s] (default 90 deg/s = 1.571)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.566  # (default 0.578)
+    k_psi: 0.599  # (default 0.578)
