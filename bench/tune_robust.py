@@ -9,6 +9,12 @@ minus its spread (the worst world counts twice).  Every trial writes its paramet
 
     nice -n 10 timeout 1800 .venv/bin/python bench/tune_robust.py --trials 30 --n 120 \\
         --out /tmp/tune
+
+``--measure``: no search; the final table of docs/model.md instead, every corridor's map
+with the shipped defaults and with config/robust.yaml, all in one pool of the fleet engine:
+
+    nice -n 10 .venv/bin/python bench/tune_robust.py --measure --n 500 --seeds 3 --jobs 2 \\
+        --out /tmp/measure
 """
 
 from __future__ import annotations
@@ -70,6 +76,30 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
     return {m.world: m.success_rate for m in maps}
 
 
+def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
+    """Print the measured table (default and robust.yaml, every corridor) and keep each map's
+    counts in ``out``/<variant>_<world>.json."""
+    from hovercraft_sim.world.generator import NEW_WORLDS, PAPER_WORLDS
+
+    robust = str(Path(__file__).resolve().parents[1] / "config" / "robust.yaml")
+    worlds = [*PAPER_WORLDS, *NEW_WORLDS]
+    plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                      duration=default_duration(w), params_file=f)
+             for f in (None, robust) for w in worlds]
+    maps = fly_maps(plans, jobs=jobs, progress=False)
+    default, tuned = maps[:len(worlds)], maps[len(worlds):]
+    print("| corridor | set | target | flights | default | robust | robust's failures | tuned on |")
+    print("|---|---|---|---|---|---|---|---|")
+    for w, d, r in zip(worlds, default, tuned, strict=True):
+        for tag, m in (("default", d), ("robust", r)):
+            (out / f"{tag}_{w}.json").write_text(json.dumps(m.as_dict()))
+        fails = ", ".join(f"{k} {v}" for k, v in r.totals().items() if v and k != "exited")
+        own = w in NEW_WORLDS
+        print(f"| {w} | {'own' if own else 'paper'} | {97 if own else 99} % | {len(r.runs)} | "
+              f"{100 * d.success_rate:.1f} % | {100 * r.success_rate:.1f} % | {fails or '-'} | "
+              f"{'yes' if w in TUNE_WORLDS else 'held out'} |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=30)
@@ -77,12 +107,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=2)
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--measure", action="store_true",
+                    help="no search: measure every corridor with and without robust.yaml")
     ap.add_argument("--seed", type=int, default=0, help="sampler seed")
     ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
                     "from instead of START")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.measure:
+        measure(args.n, args.seeds, args.jobs, out)
+        return 0
     log = out / "trials.jsonl"
 
     def objective(trial: optuna.Trial) -> float:
