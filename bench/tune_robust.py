@@ -38,9 +38,10 @@ SPACE = {
     "brake_time": ("saccade_generator", "brake_time", 0.0, 1.2),
     "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.8),
     "min_isi": ("saccade_generator", "min_isi", 1.5, 3.0),
-    "forward_scale": ("intersaccadic", "forward_scale", 0.3, 0.5),
+    "forward_scale": ("intersaccadic", "forward_scale", 0.25, 0.5),
+    "u_f_max": ("intersaccadic", "u_f_max", 0.4, 0.8617),
     "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
-    "k_psi": ("heading_lock", "k_psi", 0.45, 0.75),
+    "k_psi": ("heading_lock", "k_psi", 0.45, 0.9),
     "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
     "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
     "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
@@ -48,11 +49,13 @@ SPACE = {
 }
 #: values every trial sets without searching them (the blind cap of the first search)
 FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
-#: where the search starts: the previous config/robust.yaml (trial 7 of the first search) with
-#: the side rule weighing the +-90 deg facets (1.5) and the loop breaker at 200 deg
-START = {"brake_time": 0.477, "trigger_threshold": 0.621, "min_isi": 2.405,
-         "forward_scale": 0.367, "omega_set_side": 1.527, "k_psi": 0.566, "loop_limit": 3.5,
-         "side_weight_90": 1.5, "max_amplitude": 1.5708, "max_incidence": 1.5707}
+#: where the search starts: the mechanisms' values of the search on the craft before the
+#: trial 208 defaults (its trial 23), the forward gain and K_psi at those defaults, the forward
+#: command's cap under the default's 0.8617
+START = {"brake_time": 0.077, "trigger_threshold": 0.648, "min_isi": 2.198,
+         "forward_scale": 0.3276, "u_f_max": 0.75, "omega_set_side": 1.241, "k_psi": 0.7099,
+         "loop_limit": 4.057, "side_weight_90": 2.475, "max_amplitude": 1.709,
+         "max_incidence": 1.367}
 
 
 def params_yaml(values: dict[str, float]) -> str:

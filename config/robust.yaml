@@ -6,23 +6,26 @@
 #   hovercraft run --params config/robust.yaml ...
 #   hovercraft robustness --world s_turn --heading-span 30 --params config/robust.yaml
 #   hovercraft reproduce          (flies it as the variant `robust`)
-# Relative to the shipped defaults: every value not set here is the default's.
-# Values: trial 23 of bench/tune_robust.py (CMA-ES, 30 trials, maps of 100 flights in s_turn,
-# lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out).
+# Relative to the shipped defaults of the trial 208 reading (zeta 0.4468 kg/s, p 1.8765,
+# Coriolis factor 1.7595, forward_scale 0.3276, K_psi 0.7099, u_f_max 0.8617): every value not
+# set here is the default's, and the craft and its eye are the default ones.
+# Values: trial 36 of bench/tune_robust.py on those defaults (CMA-ES, 45 trials, maps of 100
+# flights in s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors
+# held out of the search).
 /**/saccade_generator:
   ros__parameters:
-    side_weight_90: 2.475  # the side rule weighs the +-90 deg facets (beyond the paper)
-    loop_limit: 4.057  # the loop breaker's bound on the set-point's total turn [rad] (232 deg)
-    brake_time: 0.077  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.367  # clamp of |i_hat| [rad] (default 90 deg; here 78 deg)
-    max_amplitude: 1.709  # clamp of a saccade's amplitude [rad] (default 90 deg; here 98 deg)
-    trigger_threshold: 0.648  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 2.198  # [s] (default 2.25)
+    side_weight_90: 2.551  # the side rule weighs the +-90 deg facets (beyond the paper)
+    loop_limit: 4.016  # the loop breaker's bound on the set-point's total turn [rad] (230 deg)
+    brake_time: 0.2265  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.4137  # clamp of |i_hat| [rad] (default 90 deg; here 81 deg)
+    max_amplitude: 1.5089  # clamp of a saccade's amplitude [rad] (default 90 deg; here 86.5 deg)
+    trigger_threshold: 0.6517  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.970  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
-    blind_u_f_max: 0.814  # cap of u_f while no frontolateral facet reads flow
-    forward_scale: 0.393  # (default 0.378)
-    omega_set_side: 1.241  # [rad/s] (default 90 deg/s = 1.571)
+    u_f_max: 0.6549  # a bounded forward command (default 0.8617)
+    forward_scale: 0.3993  # (default 0.3276)
+    omega_set_side: 1.2537  # [rad/s] (default 90 deg/s = 1.571)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.599  # (default 0.578)
+    k_psi: 0.6725  # (default 0.7099)

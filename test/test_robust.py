@@ -50,7 +50,7 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
     assert ap != default_ap
     assert ap.saccade.brake_time > 0.0
     assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 > 0.0
-    assert ap.intersaccadic.blind_u_f_max < ap.intersaccadic.u_f_max
+    assert ap.intersaccadic.u_f_max < default_ap.intersaccadic.u_f_max
 
 
 def of_vector(**readings: float) -> list[float]:
