@@ -113,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--measure", action="store_true",
                     help="no search: measure every corridor with and without robust.yaml")
     ap.add_argument("--seed", type=int, default=0, help="sampler seed")
+    ap.add_argument("--worlds", default=",".join(TUNE_WORLDS), help="the corridors scored")
+    ap.add_argument("--sigma", type=float, default=0.15, help="CMA-ES's first step, as a "
+                    "fraction of each range")
     ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
                     "from instead of START")
     args = ap.parse_args(argv)
@@ -127,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r = rates(str(f), TUNE_WORLDS, args.n, args.seeds, args.jobs)
+        r = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs)
         score = sum(r.values()) / len(r) + min(r.values())
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
@@ -138,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # CMA-ES from START, steps of 0.15 of each range (optuna scales every range to [0, 1])
     start = json.loads(args.start) if args.start else START
-    sampler = optuna.samplers.CmaEsSampler(x0=start, sigma0=0.15, seed=args.seed,
+    sampler = optuna.samplers.CmaEsSampler(x0=start, sigma0=args.sigma, seed=args.seed,
                                            n_startup_trials=0)
     study = optuna.create_study(direction="maximize", sampler=sampler)
     study.enqueue_trial(start)
