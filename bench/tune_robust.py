@@ -9,6 +9,12 @@ minus its spread (the worst world counts twice).  Every trial writes its paramet
 
     nice -n 10 timeout 1800 .venv/bin/python bench/tune_robust.py --trials 30 --n 120 \\
         --out /tmp/tune
+
+``--measure``: no search; the final table of docs/model.md instead, every corridor's map
+with the shipped defaults and with config/robust.yaml, all in one pool of the fleet engine:
+
+    nice -n 10 .venv/bin/python bench/tune_robust.py --measure --n 500 --seeds 3 --jobs 2 \\
+        --out /tmp/measure
 """
 
 from __future__ import annotations
@@ -24,24 +30,32 @@ from hovercraft_sim.runs.batch import WorldSpec
 from hovercraft_sim.runs.robustness import fly_maps, plan_map
 from hovercraft_sim.world.generator import default_duration
 
-TUNE_WORLDS = ("s_turn", "u_turn", "lmaze_1.0", "lmaze_right_0.9", "narrow_0.7")
+TUNE_WORLDS = ("s_turn", "lmaze_0.8", "narrow_0.7", "bend120_1.2", "baffles")
 """Corridors the search scores (paper and project corridors); the rest are held out."""
 
 #: name: (node, parameter, low, high) of each continuous value searched
 SPACE = {
     "brake_time": ("saccade_generator", "brake_time", 0.0, 1.2),
-    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.5, 0.75),
+    "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.8),
     "min_isi": ("saccade_generator", "min_isi", 1.5, 3.0),
-    "u_f_max": ("intersaccadic", "u_f_max", 0.5, 1.0),
-    "forward_scale": ("intersaccadic", "forward_scale", 0.3, 0.5),
+    "forward_scale": ("intersaccadic", "forward_scale", 0.25, 0.5),
+    "u_f_max": ("intersaccadic", "u_f_max", 0.4, 0.8617),
     "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
-    "blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.2, 1.0),
-    "k_psi": ("heading_lock", "k_psi", 0.45, 0.75),
+    "k_psi": ("heading_lock", "k_psi", 0.45, 0.9),
+    "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
+    "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
+    "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
+    "max_incidence": ("saccade_generator", "max_incidence", 0.7, 1.5707),
 }
-#: where the search starts: the shipped defaults, with a half-second brake
-START = {"brake_time": 0.5, "trigger_threshold": 0.6109, "min_isi": 2.25, "u_f_max": 1.0,
-         "forward_scale": 0.378, "omega_set_side": 1.5708, "blind_u_f_max": 1.0,
-         "k_psi": 0.578}
+#: values every trial sets without searching them (the blind cap of the first search)
+FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
+#: where the search starts: the mechanisms' values of the search on the craft before the
+#: trial 208 defaults (its trial 23), the forward gain and K_psi at those defaults, the forward
+#: command's cap under the default's 0.8617
+START = {"brake_time": 0.077, "trigger_threshold": 0.648, "min_isi": 2.198,
+         "forward_scale": 0.3276, "u_f_max": 0.75, "omega_set_side": 1.241, "k_psi": 0.7099,
+         "loop_limit": 4.057, "side_weight_90": 2.475, "max_amplitude": 1.709,
+         "max_incidence": 1.367}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -50,16 +64,43 @@ def params_yaml(values: dict[str, float]) -> str:
     for name, v in values.items():
         node, key, _, _ = SPACE[name]
         nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
+    for node, key, v in FIXED.values():
+        nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
     return "".join(f"/**/{node}:\n  ros__parameters:\n" + "\n".join(lines) + "\n"
                    for node, lines in nodes.items())
 
 
-def rates(params_file: str | None, worlds, n: int, seeds: int) -> dict[str, float]:
+def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None
+          ) -> dict[str, float]:
     """Exit rate of each world's map (+-30 deg headings) under ``params_file``."""
     plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
                       duration=default_duration(w), params_file=params_file) for w in worlds]
-    maps = fly_maps(plans, progress=False)
+    maps = fly_maps(plans, jobs=jobs, progress=False)
     return {m.world: m.success_rate for m in maps}
+
+
+def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
+    """Print the measured table (default and robust.yaml, every corridor) and keep each map's
+    counts in ``out``/<variant>_<world>.json."""
+    from hovercraft_sim.world.generator import NEW_WORLDS, PAPER_WORLDS
+
+    robust = str(Path(__file__).resolve().parents[1] / "config" / "robust.yaml")
+    worlds = [*PAPER_WORLDS, *NEW_WORLDS]
+    plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                      duration=default_duration(w), params_file=f)
+             for f in (None, robust) for w in worlds]
+    maps = fly_maps(plans, jobs=jobs, progress=False)
+    default, tuned = maps[:len(worlds)], maps[len(worlds):]
+    print("| corridor | set | target | flights | default | robust | robust's failures | tuned on |")
+    print("|---|---|---|---|---|---|---|---|")
+    for w, d, r in zip(worlds, default, tuned, strict=True):
+        for tag, m in (("default", d), ("robust", r)):
+            (out / f"{tag}_{w}.json").write_text(json.dumps(m.as_dict()))
+        fails = ", ".join(f"{k} {v}" for k, v in r.totals().items() if v and k != "exited")
+        own = w in NEW_WORLDS
+        print(f"| {w} | {'own' if own else 'paper'} | {97 if own else 99} % | {len(r.runs)} | "
+              f"{100 * d.success_rate:.1f} % | {100 * r.success_rate:.1f} % | {fails or '-'} | "
+              f"{'yes' if w in TUNE_WORLDS else 'held out'} |", flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,18 +108,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--trials", type=int, default=30)
     ap.add_argument("--n", type=int, default=120, help="flights per map")
     ap.add_argument("--seeds", type=int, default=2)
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--measure", action="store_true",
+                    help="no search: measure every corridor with and without robust.yaml")
     ap.add_argument("--seed", type=int, default=0, help="sampler seed")
+    ap.add_argument("--worlds", default=",".join(TUNE_WORLDS), help="the corridors scored")
+    ap.add_argument("--sigma", type=float, default=0.15, help="CMA-ES's first step, as a "
+                    "fraction of each range")
+    ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
+                    "from instead of START")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.measure:
+        measure(args.n, args.seeds, args.jobs, out)
+        return 0
     log = out / "trials.jsonl"
 
     def objective(trial: optuna.Trial) -> float:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r = rates(str(f), TUNE_WORLDS, args.n, args.seeds)
+        r = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs)
         score = sum(r.values()) / len(r) + min(r.values())
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
@@ -88,10 +140,11 @@ def main(argv: list[str] | None = None) -> int:
         return score
 
     # CMA-ES from START, steps of 0.15 of each range (optuna scales every range to [0, 1])
-    sampler = optuna.samplers.CmaEsSampler(x0=START, sigma0=0.15, seed=args.seed,
+    start = json.loads(args.start) if args.start else START
+    sampler = optuna.samplers.CmaEsSampler(x0=start, sigma0=args.sigma, seed=args.seed,
                                            n_startup_trials=0)
     study = optuna.create_study(direction="maximize", sampler=sampler)
-    study.enqueue_trial(START)
+    study.enqueue_trial(start)
     study.optimize(objective, n_trials=args.trials)
     print("best", study.best_value)
     print(params_yaml(study.best_params))

@@ -12,7 +12,7 @@ import pytest
 from test_fleet import assert_same_flight
 
 from hovercraft_autopilot.autopilot import AutopilotParams
-from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, R15, R30, R45
+from hovercraft_autopilot.facets import FACET_AZIMUTHS, L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams, trigger_signal
 from hovercraft_sim.data.config import load_params
@@ -37,6 +37,7 @@ DEG = math.pi / 180.0
 def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
+    assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -48,12 +49,14 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
     assert sim == default_sim
     assert ap != default_ap
     assert ap.saccade.brake_time > 0.0
-    assert ap.intersaccadic.blind_u_f_max < ap.intersaccadic.u_f_max
+    assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 > 0.0
+    assert ap.intersaccadic.u_f_max < default_ap.intersaccadic.u_f_max
 
 
 def of_vector(**readings: float) -> list[float]:
     of = [0.0] * 8
-    names = {"l15": L15, "r15": R15, "l30": L30, "r30": R30, "l45": L45, "r45": R45}
+    names = {"l15": L15, "r15": R15, "l30": L30, "r30": R30, "l45": L45, "r45": R45,
+             "l90": L90, "r90": R90}
     for k, v in readings.items():
         of[names[k]] = v
     return of
@@ -99,6 +102,46 @@ def test_brake_time_holds_the_lock_then_turns() -> None:
     assert fleet.on_heading(np.array([90 * DEG]))[0]
     fleet.on_optic_flow(5.5, np.array([quiet]))
     assert fleet.setpoint[0] == gen.setpoint and fleet.last_trigger[0] == 5.5
+
+
+def test_side_weight_90_lets_the_side_facets_choose_the_open_side() -> None:
+    """Both +-45 deg facets on the same front wall, the right side wall near: the paper's
+    rule turns right (its tie goes to -1), the weighted one turns away from the near wall."""
+    of = of_vector(l15=0.4, r15=0.4, l45=0.3, r45=0.3, l90=0.2, r90=0.8)
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    weighted = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                        side_weight_90=1.0))
+    assert plain.on_optic_flow(5.0, of).side == -1
+    assert weighted.on_optic_flow(5.0, of).side == 1
+    fleet = FleetSaccades(np.array([90 * DEG]), weighted.params, 0.0)
+    fleet.on_optic_flow(5.0, np.array([of]))
+    assert fleet.events[0][0] == weighted.events[0]
+
+
+def loop_of() -> list[float]:
+    """A wall ahead, the left side nearer (the paper's side: turn right)."""
+    return of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.45)
+
+
+def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
+    """Three right turns of 90 deg under a 200 deg bound: the third turns left instead."""
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    p = SaccadeParams(startup_as_saccade=False, loop_limit=200 * DEG)
+    gen = SaccadeGenerator(90 * DEG, p)
+    for k in range(3):
+        for g in (plain, gen):
+            g.on_optic_flow(5.0 * (k + 1), loop_of())
+            g.on_heading(g.setpoint)                        # each turn done
+    assert [e.side for e in plain.events] == [-1, -1, -1]
+    assert [e.side for e in gen.events] == [-1, -1, 1]
+    assert [round(math.degrees(e.amplitude)) for e in gen.events] == [-90, -90, 90]
+    assert gen.turned == pytest.approx(-90 * DEG)
+    # the fleet mirror: the same saccades, the same total turn
+    fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
+    for k in range(3):
+        fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of()]))
+        fleet.on_heading(fleet.setpoint.copy())
+    assert fleet.events[0] == gen.events and fleet.turned[0] == gen.turned
 
 
 def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
@@ -193,11 +236,11 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: exit rates measured (hovercraft robustness --world W --n 500 --seeds 3 --heading-span 30
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
-    "bend45": (1.0, 0), "lmaze_0.8": (0.998, 0), "lmaze_1.0": (0.9963, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.8187, 37),
-    "u_turn": (0.9345, 33), "zigzag60": (1.0, 0), "lmaze_right_0.9": (0.9138, 9),
-    "wide_1.5": (0.9231, 42), "tjunction": (1.0, 0), "bend120_1.2": (0.1044, 42),
-    "narrow_0.7": (0.8766, 16), "baffles": (0.6447, 47), "textureless": (0.9981, 0),
+    "bend45": (1.0, 0), "lmaze_0.8": (0.9882, 0), "lmaze_1.0": (1.0, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.7399, 77),
+    "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (0.9981, 0),
+    "wide_1.5": (0.9927, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
+    "narrow_0.7": (0.9982, 0), "baffles": (0.9194, 13), "textureless": (1.0, 0),
 }
 
 
