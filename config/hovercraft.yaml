@@ -55,10 +55,12 @@
   ros__parameters:
     brake_time: 0.0  # beyond the paper (config/robust.yaml): hold the lock and the old set-point this long after a trigger, so the craft brakes before it turns; 0: off [s]
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
+    loop_limit: 0.0  # beyond the paper (config/robust.yaml): a saccade that would take the set-point's total turn since the start beyond +- this turns to the other side; 0: off [rad]
     max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
     min_isi: 2.25  # minimum inter-saccadic interval [s]
     saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
+    side_weight_90: 0.0  # beyond the paper (config/robust.yaml): the side rule compares omega_45 + w omega_90 of each side; 0: the paper's omega_45 - omega_-45
     startup_as_saccade: true  # start the ISI timer at t = 0 (start-up treated as a saccade)
     trigger_quantity: "inverse_ttc"  # 'inverse_ttc': Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin 30 deg (3.2.1's example); 'sum': Eq. 10's raw sum
     trigger_threshold: 0.6108652381980153  # threshold of the saccade trigger (3.2.1: 35 deg/s) [rad/s]
