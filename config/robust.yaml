@@ -9,23 +9,24 @@
 # Relative to the shipped defaults of the trial 208 reading (zeta 0.4468 kg/s, p 1.8765,
 # Coriolis factor 1.7595, forward_scale 0.3276, K_psi 0.7099, u_f_max 0.8617): every value not
 # set here is the default's, and the craft and its eye are the default ones.
-# Values: trial 36 of bench/tune_robust.py on those defaults (CMA-ES, 45 trials, maps of 100
-# flights in s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors
-# held out of the search).
+# Values: bench/tune_robust.py on those defaults (CMA-ES on maps of 100-200 flights in
+# s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out of
+# the search): a 45-trial search (its trial 36), then 70 trials from it and 83 more from the
+# best of those (trial 29 of the last; docs/model.md, "How the values were found").
 /**/saccade_generator:
   ros__parameters:
-    side_weight_90: 2.551  # the side rule weighs the +-90 deg facets (beyond the paper)
-    loop_limit: 4.016  # the loop breaker's bound on the set-point's total turn [rad] (230 deg)
-    brake_time: 0.2265  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.4137  # clamp of |i_hat| [rad] (default 90 deg; here 81 deg)
-    max_amplitude: 1.5089  # clamp of a saccade's amplitude [rad] (default 90 deg; here 86.5 deg)
-    trigger_threshold: 0.6517  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 1.970  # [s] (default 2.25)
+    side_weight_90: 1.0794  # the side rule weighs the +-90 deg facets (beyond the paper)
+    loop_limit: 4.0908  # the loop breaker's bound on the set-point's total turn [rad] (234 deg)
+    brake_time: 0.5395  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.2210  # clamp of |i_hat| [rad] (default 90 deg; here 70 deg)
+    max_amplitude: 1.6708  # clamp of a saccade's amplitude [rad] (default 90 deg; here 95.7 deg)
+    trigger_threshold: 0.6774  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.7474  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
-    u_f_max: 0.6549  # a bounded forward command (default 0.8617)
-    forward_scale: 0.3993  # (default 0.3276)
-    omega_set_side: 1.2537  # [rad/s] (default 90 deg/s = 1.571)
+    u_f_max: 0.7051  # a bounded forward command (default 0.8617)
+    forward_scale: 0.2603  # (default 0.3276)
+    omega_set_side: 1.1842  # [rad/s] (default 90 deg/s = 1.571)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.6725  # (default 0.7099)
+    k_psi: 0.7258  # (default 0.7099)

@@ -236,11 +236,11 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: exit rates measured (hovercraft robustness --world W --n 500 --seeds 3 --heading-span 30
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
-    "bend45": (1.0, 0), "lmaze_0.8": (0.9882, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.7399, 77),
-    "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (0.9981, 0),
-    "wide_1.5": (0.9927, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9982, 0), "baffles": (0.9194, 13), "textureless": (1.0, 0),
+    "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.7821, 80),
+    "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
+    "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
+    "narrow_0.7": (0.9871, 0), "baffles": (0.9853, 0), "textureless": (1.0, 0),
 }
 
 
