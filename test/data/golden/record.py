@@ -22,6 +22,7 @@ model that is meant to change the flights, and say so in the commit.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -117,9 +118,11 @@ def golden_world(name: str):
     return load_world(WORLDS / f"{name}.yaml")
 
 
+@functools.cache
 def params(noisy: bool) -> tuple[SimParams, AutopilotParams]:
     """The simulator's and the autopilot's parameters of a golden flight: :data:`PARAMS`,
-    with :data:`NOISY`'s sensor noise when ``noisy``."""
+    with :data:`NOISY`'s sensor noise when ``noisy`` (read once per setting; both are frozen
+    dataclasses)."""
     overrides = tuple((f"simulator.{k}", v) for k, v in NOISY.items()) if noisy else ()
     return load_params(PARAMS, overrides)
 
