@@ -63,11 +63,15 @@ ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
 #: (key, what is removed, ((node.parameter, value), ...)) over config/robust.yaml
 ROBUST_ABLATIONS: tuple[tuple[str, str, tuple[tuple[str, object], ...]], ...] = (
     ("robust", "config/robust.yaml as shipped", ()),
-    ("no_side_weight_90", "the side rule on omega_45 alone (side_weight_90 0)",
-     (("saccade_generator.side_weight_90", 0.0),)),
+    ("no_opening", "no turn towards an ended wall (opening_ratio 0)",
+     (("saccade_generator.opening_ratio", 0.0),)),
+    ("no_silent_flow", "Eq. 15 with a silent +-30 deg facet at 0 (silent_flow 0)",
+     (("saccade_generator.silent_flow", 0.0),)),
+    ("no_opening_no_silent", "neither of those two (opening_ratio 0, silent_flow 0)",
+     (("saccade_generator.opening_ratio", 0.0), ("saccade_generator.silent_flow", 0.0))),
+    ("plus_side_weight_90", "adding the +-90 deg facets to the side rule at the search's "
+     "value (side_weight_90 0.5907)", (("saccade_generator.side_weight_90", 0.590653),)),
     ("no_loop_limit", "no loop breaker (loop_limit 0)", (("saccade_generator.loop_limit", 0.0),)),
-    ("neither", "neither of the two (side_weight_90 0, loop_limit 0)",
-     (("saccade_generator.side_weight_90", 0.0), ("saccade_generator.loop_limit", 0.0))),
     ("no_brake", "no braking before a saccade (brake_time 0)",
      (("saccade_generator.brake_time", 0.0),)),
     ("u_f_max_default", "the forward command's cap at the default (u_f_max 0.8617)",

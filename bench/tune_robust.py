@@ -4,7 +4,8 @@ The robust autopilot goes beyond the paper (docs/model.md, "Beyond the paper"). 
 are searched on a subset of corridors (TUNE_WORLDS) with small maps (+-30 deg headings, the
 fleet engine); the other corridors are held out and measured only once the search is over
 (docs/model.md gives both).  The objective is the mean exit rate over the tuning worlds
-minus its spread (the worst world counts twice).  Every trial writes its parameter file to
+plus the worst world's (the worst world counts twice), less ``--timeouts`` times the
+fraction of flights that timed out.  Every trial writes its parameter file to
 ``--out``; the best one is printed as the YAML to put in config/robust.yaml.
 
     nice -n 10 timeout 1800 .venv/bin/python bench/tune_robust.py --trials 30 --n 120 \\
@@ -46,16 +47,21 @@ SPACE = {
     "side_weight_90": ("saccade_generator", "side_weight_90", 0.0, 3.0),
     "max_amplitude": ("saccade_generator", "max_amplitude", 1.4, 2.4),
     "max_incidence": ("saccade_generator", "max_incidence", 0.7, 1.5707),
+    "silent_flow": ("saccade_generator", "silent_flow", 0.0, 0.218),
+    "opening_ratio": ("saccade_generator", "opening_ratio", 1.2, 4.0),
+    "opening_memory": ("saccade_generator", "opening_memory", 0.5, 8.0),
+    "opening_floor": ("saccade_generator", "opening_floor", 0.01, 0.436),
 }
 #: values every trial sets without searching them (the blind cap of the first search)
 FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
-#: where the search starts: the mechanisms' values of the search on the craft before the
-#: trial 208 defaults (its trial 23), the forward gain and K_psi at those defaults, the forward
-#: command's cap under the default's 0.8617
-START = {"brake_time": 0.077, "trigger_threshold": 0.648, "min_isi": 2.198,
-         "forward_scale": 0.3276, "u_f_max": 0.75, "omega_set_side": 1.241, "k_psi": 0.7099,
-         "loop_limit": 4.057, "side_weight_90": 2.475, "max_amplitude": 1.709,
-         "max_incidence": 1.367}
+#: where the search starts: config/robust.yaml of b683165 (the search before the opening and
+#: silent-facet rules), with those two rules on at hand-picked values (silent_flow half the
+#: +-30 deg band's bottom, opening_ratio 1.5, no floor) and the +-90 deg weight nearly off
+START = {"brake_time": 0.5395, "trigger_threshold": 0.6774, "min_isi": 1.7474,
+         "forward_scale": 0.2603, "u_f_max": 0.7051, "omega_set_side": 1.1842, "k_psi": 0.7258,
+         "loop_limit": 4.0908, "side_weight_90": 0.1, "max_amplitude": 1.6708,
+         "max_incidence": 1.2210, "silent_flow": 0.11, "opening_ratio": 1.5,
+         "opening_memory": 3.0, "opening_floor": 0.01}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -71,12 +77,15 @@ def params_yaml(values: dict[str, float]) -> str:
 
 
 def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None
-          ) -> dict[str, float]:
-    """Exit rate of each world's map (+-30 deg headings) under ``params_file``."""
+          ) -> tuple[dict[str, float], float]:
+    """Exit rate of each world's map (+-30 deg headings) under ``params_file``, and the
+    fraction of all their flights that timed out."""
     plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
                       duration=default_duration(w), params_file=params_file) for w in worlds]
     maps = fly_maps(plans, jobs=jobs, progress=False)
-    return {m.world: m.success_rate for m in maps}
+    flights = sum(len(m.runs) for m in maps)
+    return ({m.world: m.success_rate for m in maps},
+            sum(m.totals()["timed_out"] for m in maps) / flights)
 
 
 def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
@@ -116,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worlds", default=",".join(TUNE_WORLDS), help="the corridors scored")
     ap.add_argument("--sigma", type=float, default=0.15, help="CMA-ES's first step, as a "
                     "fraction of each range")
+    ap.add_argument("--timeouts", type=float, default=0.0, help="weight of the fraction "
+                    "of timed-out flights subtracted from the score (the targets allow none)")
     ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
                     "from instead of START")
     args = ap.parse_args(argv)
@@ -130,11 +141,11 @@ def main(argv: list[str] | None = None) -> int:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs)
-        score = sum(r.values()) / len(r) + min(r.values())
+        r, timed_out = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs)
+        score = sum(r.values()) / len(r) + min(r.values()) - args.timeouts * timed_out
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
-                                 "score": score}) + "\n")
+                                 "timed_out": timed_out, "score": score}) + "\n")
         print(trial.number, round(score, 4), {k: round(v, 3) for k, v in r.items()},
               flush=True)
         return score

@@ -59,8 +59,12 @@
     max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
     min_isi: 2.25  # minimum inter-saccadic interval [s]
+    opening_floor: 0.436  # beyond the paper (config/robust.yaml): opening_ratio divides a peak by the current +-90 deg reading or this, whichever is larger (the +-90 deg LMS band's bottom) [rad/s]
+    opening_memory: 3.0  # beyond the paper (config/robust.yaml): decay time of opening_ratio's peaks [s]
+    opening_ratio: 0.0  # beyond the paper (config/robust.yaml): a saccade turns towards the side whose +-90 deg reading fell below its recent peak / this (the wall it saw has ended); 0: off
     saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
     side_weight_90: 0.0  # beyond the paper (config/robust.yaml): the side rule compares omega_45 + w omega_90 of each side; 0: the paper's omega_45 - omega_-45
+    silent_flow: 0.0  # beyond the paper (config/robust.yaml): in Eq. 15 a silent +-30 deg facet beside one reading flow is taken to read this (at most its band's bottom, 0.218); 0: reads 0 (Eq. 15 as it is) [rad/s]
     startup_as_saccade: true  # start the ISI timer at t = 0 (start-up treated as a saccade)
     trigger_quantity: "inverse_ttc"  # 'inverse_ttc': Eq. 9's 1/TTC = (omega_15 + omega_-15) / sin 30 deg (3.2.1's example); 'sum': Eq. 10's raw sum
     trigger_threshold: 0.6108652381980153  # threshold of the saccade trigger (3.2.1: 35 deg/s) [rad/s]

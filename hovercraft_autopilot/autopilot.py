@@ -106,10 +106,11 @@ FWD_INTEGRAL, FWD_PREV, SIDE_X, SIDE_Y, SIDE_STARTED, ISI_KNOWN, ISI_LAST = 8, 9
 OF_USED = 15                 #: stamp of the optic flow the saccades took last (-inf: none)
 LOCK_SET, LOCK_T, LOCK_ON = 16, 17, 18   #: the arbiter's saccade lock: set, stamp, state
 TURNED = 19   #: the set-point's total turn since the start [rad] (saccade.loop_limit)
+PEAKS = 20    #: 3 values: the +-90 deg facets' decayed peaks and their stamp (opening_ratio)
 # rings: the optic flow (8 values), the set-points and headings the regulator's inhibition
 # reads, and the arbiter's two inputs (fx, fy, tz)
 SIZE_OF, SIZE_VALUE, SIZE_COMMAND = (ring_size(DEPTH, w) for w in (8, 1, 3))
-RING_OF = 20
+RING_OF = 23
 RING_SETPOINT = RING_OF + SIZE_OF
 RING_HEADING = RING_SETPOINT + SIZE_VALUE
 RING_HL = RING_HEADING + SIZE_VALUE
@@ -124,7 +125,7 @@ N_OUT = 29
 
 # -- the parameters as an array (:func:`kernel_params`) ----------------------------------------
 P_PERIOD, P_OF_PERIOD, P_END_ERROR, P_MODE, P_MAX_DT = 0, 1, 2, 3, 4
-# the 11 of saccade.kernel_params; k_psi, k_c, k_g, max_yaw_rate, k1, tau1, u_psi_max; the
+# the 15 of saccade.kernel_params; k_psi, k_c, k_g, max_yaw_rate, k1, tau1, u_psi_max; the
 # 12 of intersaccadic.kernel_params; gains (surge, sway, yaw) and lift fan (nominal, min,
 # saccade); the arbiter's inputs heading_lock and intersaccadic (priority, timeout, axes
 # (3), required, strict each), and the lock's priority and timeout
@@ -237,7 +238,9 @@ def autopilot_tick(st: np.ndarray, prm: np.ndarray, work: tuple, t: float, yaw_r
             st[SETPOINT], st[LAST_TRIGGER], st[IN_SACCADE] != 0.0, st[PENDING_T],
             st[PENDING_SETPOINT], st[TURNED], of_t, of_ring[base:base + 8], prm[q] != 0.0,
             prm[q + 1] != 0.0, prm[q + 2], prm[q + 3], prm[q + 4] != 0.0, prm[q + 5],
-            prm[q + 6], prm[q + 7], prm[q + 8], prm[q + 9], prm[q + 10])
+            prm[q + 6], prm[q + 7], prm[q + 8], prm[q + 9], prm[q + 10], prm[q + 11],
+            prm[q + 12], prm[q + 13], prm[q + 14],
+            st[PEAKS:PEAKS + 3])
         st[IN_SACCADE] = 1.0 if in_saccade else 0.0
         if fired:
             out[FIRED] = 1.0

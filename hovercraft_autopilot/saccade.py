@@ -97,6 +97,32 @@ class SaccadeParams:
         "instead of omega_45 alone (at a wall ahead both +-45 deg facets often see the same "
         "front wall, and the +-90 deg facets tell which side is open); 0: the paper's "
         "omega_45 - omega_-45", "", 0.0, 10.0)
+    silent_flow: float = param(
+        0.0, "beyond the paper: in Eq. 15, a +-30 deg facet that reads nothing (its flow under "
+        "its band or in its null direction) beside one that reads flow is taken to read this "
+        "instead of 0.  A silent LMS only says that its flow is under the bottom of its band, "
+        "delta_phi(30 deg) / delta_t_max = 0.218 rad/s at the paper's eye (Eq. 3, Table III), "
+        "so 0 is the most oblique wall the readings allow and the band's bottom the least "
+        "oblique; with 0 every silent facet gives |i_hat| = 60 deg whatever the wall (a slow "
+        "craft's flow drops under the band first at the farther facet); 0: the paper's Eq. 15 "
+        "as it is", "rad/s", 0.0, 5.0)
+    opening_ratio: float = param(
+        0.0, "beyond the paper: a saccade turns towards the side whose wall has just ended.  "
+        "Between saccades the generator keeps, for each +-90 deg facet, the peak of its "
+        "reading (decaying with opening_memory); when one side's reading has fallen below its "
+        "peak divided by this ratio (the wall it saw has ended: an inner corner, a baffle's "
+        "end, a gap) and the other side's has not, the saccade turns towards the opened side "
+        "instead of the side rule's choice; 0: off (the paper's side rule alone)", "", 0.0,
+        100.0)
+    opening_memory: float = param(
+        3.0, "beyond the paper: time constant of the decay of opening_ratio's peaks [s] (how "
+        "long an ended wall is remembered)", "s", 0.01, 100.0)
+    opening_floor: float = param(
+        0.436, "beyond the paper: opening_ratio compares a peak with the current reading or "
+        "this floor, whichever is larger [rad/s]: the bottom of the +-90 deg LMS's band, "
+        "delta_phi_90 / delta_t_max = 3.5 deg / 140 ms (Eq. 3, Table III), under which a "
+        "reading is 0, so that a far wall read at the band's bottom and then not at all is no "
+        "opening", "rad/s", 1e-3, 10.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -180,6 +206,9 @@ class SaccadeGenerator:
         #: beyond the paper (loop_limit): the total turn of the set-point since the start,
         #: the sum of the saccades' amplitudes [rad]
         self.turned = 0.0
+        #: beyond the paper (opening_ratio): the +-90 deg facets' decayed peaks [rad/s] and
+        #: their stamp [s]
+        self.peaks = np.zeros(3)
 
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires
@@ -189,7 +218,7 @@ class SaccadeGenerator:
         (fired, side, i_hat, amplitude, before, after, total, self.setpoint, last,
          self.in_saccade, due, after_brake, self.turned) = saccade_on_flow(
             self.setpoint, last, self.in_saccade, due, after_brake, self.turned, float(t),
-            np.asarray(of, dtype=float), *kernel_params(self.params))
+            np.asarray(of, dtype=float), *kernel_params(self.params), self.peaks)
         self.last_trigger = None if math.isnan(last) else last
         self.pending = None if math.isnan(due) else (due, after_brake)
         if not fired:
@@ -215,7 +244,19 @@ def kernel_params(p: SaccadeParams) -> tuple:
     """The parameters of :func:`saccade_on_flow`, in its order, from ``p``."""
     return (p.trigger_quantity == "inverse_ttc", p.trigger_one_facet, p.trigger_threshold,
             p.min_isi, p.trigger_while_turning, p.max_incidence, p.turn_base,
-            p.max_amplitude, p.brake_time, p.loop_limit, p.side_weight_90)
+            p.max_amplitude, p.brake_time, p.loop_limit, p.side_weight_90, p.silent_flow,
+            p.opening_ratio, p.opening_memory, p.opening_floor)
+
+
+@kernel
+def remember_walls(peaks: np.ndarray, t: float, of: np.ndarray, memory: float) -> None:
+    """``opening_ratio``'s memory (beyond the paper): the decayed peaks of the +-90 deg
+    facets' readings [rad/s] (``peaks``: left, right, and the stamp [s] of the last update,
+    NaN: none), updated in place with the readings ``of`` stamped ``t`` [s]."""
+    decay = math.exp(-(t - peaks[2]) / memory) if peaks[2] == peaks[2] else 0.0
+    peaks[0] = max(of[L90], peaks[0] * decay)
+    peaks[1] = max(of[R90], peaks[1] * decay)
+    peaks[2] = t
 
 
 @kernel
@@ -224,7 +265,8 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
                     inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
                     while_turning: bool, max_incidence: float, turn_base: float,
                     max_amplitude: float, brake_time: float, loop_limit: float,
-                    side_weight_90: float):
+                    side_weight_90: float, silent_flow: float, opening_ratio: float,
+                    opening_memory: float, opening_floor: float, peaks: np.ndarray):
     """The saccade generator on one set of 8 OF magnitudes ``of`` [rad/s] stamped ``t``
     [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before, set-point
     after, trigger signal) of the saccade it fires (fired False: none, the rest
@@ -235,6 +277,8 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
         setpoint = pending_setpoint  # and the minimum ISI counts from its turn
         pending_t = math.nan
         last_trigger = t
+    if opening_ratio > 0.0 and not in_saccade and math.isnan(pending_t):
+        remember_walls(peaks, t, of, opening_memory)   # beyond the paper
     total = trigger(of[L15], of[R15], inverse_ttc, one_facet)
     none = (False, 0, 0.0, 0.0, 0.0, 0.0, total, setpoint, last_trigger, in_saccade,
             pending_t, pending_setpoint, turned)
@@ -244,9 +288,24 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
         return none
     if in_saccade and not while_turning:
         return none
-    i_hat = incidence_estimate(of[L30], of[R30], INCIDENCE_AZIMUTH)
+    o30l = of[L30]
+    o30r = of[R30]
+    if silent_flow > 0.0:           # beyond the paper: a silent facet's flow is under its band
+        if o30l <= 0.0 < o30r:
+            o30l = min(silent_flow, o30r)
+        elif o30r <= 0.0 < o30l:
+            o30r = min(silent_flow, o30l)
+    i_hat = incidence_estimate(o30l, o30r, INCIDENCE_AZIMUTH)
     i_hat = max(-max_incidence, min(max_incidence, i_hat))
     side = 1 if of[R45] + side_weight_90 * of[R90] > of[L45] + side_weight_90 * of[L90] else -1
+    if opening_ratio > 0.0:         # beyond the paper: towards a wall that has just ended
+        drop_left = peaks[0] / max(of[L90], opening_floor)
+        drop_right = peaks[1] / max(of[R90], opening_floor)
+        if max(drop_left, drop_right) > opening_ratio:
+            side = 1 if drop_left > drop_right else -1
+        peaks[0] = 0.0               # the turn changes what each side sees
+        peaks[1] = 0.0
+        peaks[2] = math.nan
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
     if loop_limit > 0.0 and abs(turned + amplitude) > loop_limit:   # beyond the paper
@@ -272,7 +331,9 @@ def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
                         of: np.ndarray, inverse_ttc: bool, one_facet: bool, threshold: float,
                         min_isi: float, while_turning: bool, max_incidence: float,
                         turn_base: float, max_amplitude: float, brake_time: float,
-                        loop_limit: float, side_weight_90: float) -> np.ndarray:
+                        loop_limit: float, side_weight_90: float, silent_flow: float,
+                        opening_ratio: float, opening_memory: float,
+                        opening_floor: float, peaks: np.ndarray) -> np.ndarray:
     """:func:`saccade_on_flow` of each craft, ``of`` (N, 8), the state arrays (N,) updated
     in place; returns (N, 7) rows fired, side, incidence, amplitude, set-point before and
     after, trigger signal."""
@@ -283,7 +344,8 @@ def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
          in_saccade[i], pending_t[i], pending_setpoint[i], turned[i]) = saccade_on_flow(
             setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i],
             turned[i], t, of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning,
-            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, side_weight_90)
+            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, side_weight_90,
+            silent_flow, opening_ratio, opening_memory, opening_floor, peaks[i])
         out[i, 0] = 1.0 if fired else 0.0
         out[i, 1] = side
         out[i, 2] = i_hat

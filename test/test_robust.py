@@ -38,6 +38,7 @@ def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
     assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
+    assert (s.silent_flow, s.opening_ratio) == (0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -142,6 +143,80 @@ def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
         fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of()]))
         fleet.on_heading(fleet.setpoint.copy())
     assert fleet.events[0] == gen.events and fleet.turned[0] == gen.turned
+
+
+def test_silent_flow_bounds_the_incidence_of_a_silent_30_deg_facet() -> None:
+    """A wall straight ahead seen by a slow craft that sways: the -30 deg facet's flow
+    falls under its band and reads 0.  Eq. 15 then gives 60 deg whatever the wall; with
+    silent_flow the silent facet counts as reading that much, so the estimate is the least
+    oblique one the readings allow."""
+    of = of_vector(l15=0.4, r15=0.4, l30=0.43, r30=0.0, l45=0.3, r45=0.31)
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    bounded = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                       silent_flow=0.218))
+    e_plain, e_bounded = plain.on_optic_flow(5.0, of), bounded.on_optic_flow(5.0, of)
+    assert math.degrees(e_plain.incidence) == pytest.approx(-60.0)
+    expected = -math.atan((0.43 - 0.218) / ((0.43 + 0.218) * math.tan(30 * DEG)))
+    assert e_bounded.incidence == pytest.approx(expected)
+    assert math.degrees(e_bounded.incidence) == pytest.approx(-29.6, abs=0.1)
+    # never beyond the reading that is there (no sign flip), and both silent: Eq. 15's 0
+    low = of_vector(l15=0.4, r15=0.4, l30=0.1, r30=0.0, l45=0.3, r45=0.31)
+    assert SaccadeGenerator(90 * DEG, bounded.params).on_optic_flow(5.0, low).incidence == 0.0
+    # the fleet's loop flies the same rule
+    fleet = FleetSaccades(np.array([90 * DEG]), bounded.params, 0.0)
+    fleet.on_optic_flow(5.0, np.array([of]))
+    assert fleet.events[0][0] == e_bounded
+
+
+def opening_flight(p: SaccadeParams) -> SaccadeGenerator:
+    """Under a wall on the left (L90 high), then past its end (L90 silent) to a wall
+    ahead whose +-45 deg readings favour a right turn (the left side nearer)."""
+    gen = SaccadeGenerator(0.0, p)
+    for k in range(12):                                       # 1 s beside the wall
+        gen.on_optic_flow(4.0 + k / 12, of_vector(l90=1.6, r90=0.5))
+    gen.on_optic_flow(5.05, of_vector(l90=0.0, r90=0.5))     # the wall has ended
+    gen.on_optic_flow(5.2, of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.45, r90=0.5))
+    return gen
+
+
+def test_opening_ratio_turns_towards_the_wall_that_has_just_ended() -> None:
+    """The S-turn's first baffle: the craft flies under it, past its end, to the right
+    wall; the paper's side rule turns right (the left +-45 deg facet is nearer), the opening
+    rule turns left, into the gap where the left wall ended."""
+    plain = opening_flight(SaccadeParams(startup_as_saccade=False))
+    p = SaccadeParams(startup_as_saccade=False, opening_ratio=2.0, opening_floor=0.01)
+    gen = opening_flight(p)
+    assert [e.side for e in plain.events] == [-1]
+    assert [e.side for e in gen.events] == [1]
+    assert gen.peaks[0] == 0.0 and math.isnan(gen.peaks[2])   # forgotten at the turn
+    # a floor over the left wall's peak: no opening (the far wall read at the band's bottom)
+    floored = opening_flight(SaccadeParams(startup_as_saccade=False, opening_ratio=2.0,
+                                           opening_floor=1.0))
+    assert [e.side for e in floored.events] == [-1]
+    # a short memory forgets the wall: the paper's choice again
+    short = opening_flight(SaccadeParams(startup_as_saccade=False, opening_ratio=2.0,
+                                         opening_floor=0.01, opening_memory=0.05))
+    assert [e.side for e in short.events] == [-1]
+    # the fleet mirror: the same saccade, the same memory
+    fleet = FleetSaccades(np.array([0.0]), p, 0.0)
+    for k in range(12):
+        fleet.on_optic_flow(4.0 + k / 12, np.array([of_vector(l90=1.6, r90=0.5)]))
+    fleet.on_optic_flow(5.05, np.array([of_vector(l90=0.0, r90=0.5)]))
+    fleet.on_optic_flow(5.2, np.array([of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.45,
+                                                 r90=0.5)]))
+    assert fleet.events[0] == gen.events
+
+
+def test_opening_memory_is_not_fed_while_the_body_turns() -> None:
+    """During a saccade the rotation's flow reads on one side's facets: it is no wall."""
+    p = SaccadeParams(startup_as_saccade=False, opening_ratio=2.0, opening_floor=0.01)
+    gen = SaccadeGenerator(0.0, p)
+    gen.in_saccade = True
+    gen.on_optic_flow(4.0, of_vector(l90=1.6, r90=0.5))
+    assert list(gen.peaks[:2]) == [0.0, 0.0]
+    gen.in_saccade = False
+    gen.on_optic_flow(4.1, of_vector(l90=1.6, r90=0.5))
+    assert list(gen.peaks) == [1.6, 0.5, 4.1]
 
 
 def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
@@ -269,8 +344,9 @@ def target_params(worlds, target: float) -> list:
         else:
             out.append(pytest.param(w, marks=pytest.mark.xfail(
                 strict=True, raises=AssertionError,
-                reason=f"measured {100 * rate:.1f} % exit with {timeouts} timeouts, under "
-                       f"{100 * target:.0f} % (docs/model.md, 'Beyond the paper')")))
+                reason=f"measured {100 * rate:.1f} % exit with {timeouts} timeouts (target "
+                       f"{100 * target:.0f} % and none; docs/model.md, 'Beyond the "
+                       f"paper')")))
     return out
 
 

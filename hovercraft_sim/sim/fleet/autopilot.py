@@ -152,7 +152,7 @@ class FleetSaccades(_State):
     ``ids[i]``."""
 
     _arrays = ("setpoint", "last_trigger", "in_saccade", "ids", "pending_t", "pending_setpoint",
-               "turned")
+               "turned", "peaks")
 
     def __init__(self, setpoints: np.ndarray, p: SaccadeParams, t0: float) -> None:
         n = len(setpoints)
@@ -168,6 +168,8 @@ class FleetSaccades(_State):
         self.pending_setpoint = np.zeros(n)
         # beyond the paper (loop_limit): the set-point's total turn since the start [rad]
         self.turned = np.zeros(n)
+        # beyond the paper (opening_ratio): the +-90 deg facets' decayed peaks and stamp
+        self.peaks = np.zeros((n, 3))
 
     def on_optic_flow(self, t: float, of: np.ndarray) -> np.ndarray:
         """New OF readings (N, 8) [rad/s] stamped ``t``: fires the saccades (the scalar
@@ -177,7 +179,7 @@ class FleetSaccades(_State):
                                    self.pending_t, self.pending_setpoint, self.turned,
                                    float(t),
                                    np.ascontiguousarray(of, dtype=float),
-                                   *saccade_constants(self.params))
+                                   *saccade_constants(self.params), self.peaks)
         fired = np.flatnonzero(rows[:, 0])
         for i in fired:
             _, side, i_hat, amplitude, before, after, total = rows[i].tolist()
