@@ -9,24 +9,30 @@
 # Relative to the shipped defaults of the trial 208 reading (zeta 0.4468 kg/s, p 1.8765,
 # Coriolis factor 1.7595, forward_scale 0.3276, K_psi 0.7099, u_f_max 0.8617): every value not
 # set here is the default's, and the craft and its eye are the default ones.
-# Values: bench/tune_robust.py on those defaults (CMA-ES on maps of 100-200 flights in
+# Values: bench/tune_robust.py on those defaults (CMA-ES on maps of 100-300 flights in
 # s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out of
-# the search): a 45-trial search (its trial 36), then 70 trials from it and 83 more from the
-# best of those (trial 29 of the last; docs/model.md, "How the values were found").
+# the search): after the searches of the side weight and loop breaker (docs/model.md), a
+# 70-trial search with the silent-facet and opening rules added, then 45 and 60 trials from
+# its best with timeouts weighed (trial 38 of the last; docs/model.md, "How the values were
+# found").
 /**/saccade_generator:
   ros__parameters:
-    side_weight_90: 1.0794  # the side rule weighs the +-90 deg facets (beyond the paper)
-    loop_limit: 4.0908  # the loop breaker's bound on the set-point's total turn [rad] (234 deg)
-    brake_time: 0.5395  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.2210  # clamp of |i_hat| [rad] (default 90 deg; here 70 deg)
-    max_amplitude: 1.6708  # clamp of a saccade's amplitude [rad] (default 90 deg; here 95.7 deg)
-    trigger_threshold: 0.6774  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 1.7474  # [s] (default 2.25)
+    opening_ratio: 1.93579  # turn towards the side whose wall has just ended (beyond the paper)
+    opening_memory: 3.13165  # how long an ended wall is remembered [s]
+    opening_floor: 0.103073  # the reading a peak is divided by at least [rad/s]
+    silent_flow: 0.113432  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
+    side_weight_90: 0.0  # off: the search set 0.5907; the opening rule does its work (docs/model.md)
+    loop_limit: 3.58212  # the loop breaker's bound on the set-point's total turn [rad] (205 deg)
+    brake_time: 0.294311  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.30307  # clamp of |i_hat| [rad] (default 90 deg; here 74.7 deg)
+    max_amplitude: 1.63097  # clamp of a saccade's amplitude [rad] (default 90 deg; here 93.4 deg)
+    trigger_threshold: 0.693656  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.82474  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
-    u_f_max: 0.7051  # a bounded forward command (default 0.8617)
-    forward_scale: 0.2603  # (default 0.3276)
-    omega_set_side: 1.1842  # [rad/s] (default 90 deg/s = 1.571)
+    u_f_max: 0.75801  # a bounded forward command (default 0.8617)
+    forward_scale: 0.297262  # (default 0.3276)
+    omega_set_side: 1.17696  # [rad/s] (default 90 deg/s = 1.571)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.7258  # (default 0.7099)
+    k_psi: 0.793383  # (default 0.7099)
