@@ -272,7 +272,9 @@ def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pend
     after, trigger signal) of the saccade it fires (fired False: none, the rest
     meaningless), then the new state: set-point [rad], last trigger [s] (NaN: none yet),
     in saccade, the braking saccade's due time [s] (NaN: none) and set-point [rad], and the
-    set-point's total turn since the start [rad] (``loop_limit``)."""
+    set-point's total turn since the start [rad] (``loop_limit``).  ``peaks`` (3: the +-90
+    deg facets' decayed peaks [rad/s] and their stamp [s], ``opening_ratio``) is updated in
+    place."""
     if t >= pending_t:              # brake_time: the braking saccade turns now,
         setpoint = pending_setpoint  # and the minimum ISI counts from its turn
         pending_t = math.nan
