@@ -176,7 +176,7 @@ class ThrustArbiter:
                             for a, j in zip(AXES, sources.tolist(), strict=True)}, "", engaged)
 
 
-@kernel
+@kernel(borrowed=True)
 def arbitrate_held(now: float, priority: np.ndarray, timeout: np.ndarray, axes: np.ndarray,
                    required: np.ndarray, held: np.ndarray, stamps: np.ndarray,
                    commands: np.ndarray, lock_priority: np.ndarray, lock_timeout: np.ndarray,

@@ -187,7 +187,7 @@ def _ring_value(st: np.ndarray, ring: int, width: int, slot: int, j: int) -> flo
     return st[ring + 2 + DEPTH + slot * width + j]
 
 
-@kernel
+@kernel(borrowed=True)
 def _submit(st: np.ndarray, ring: int, t: float, fx: float, fy: float, tz: float) -> None:
     """ThrustArbiter.submit: a finite command stamped a finite ``t`` [s] into its ring."""
     if not (math.isfinite(t) and math.isfinite(fx) and math.isfinite(fy)
@@ -201,20 +201,20 @@ def _submit(st: np.ndarray, ring: int, t: float, fx: float, fy: float, tz: float
         st[base + 2] = tz
 
 
-@kernel
+@kernel(borrowed=True)
 def _held(st: np.ndarray, ring: int, strict: bool, now: float) -> int:
     """ThrustArbiter.current: the slot of the command usable at ``now`` [s], or -1."""
     return ring_usable(st[ring:ring + SIZE_COMMAND], DEPTH, strict, now)
 
 
-@kernel
+@kernel(borrowed=True)
 def _push_value(st: np.ndarray, ring: int, t: float, value: float) -> None:
     slot = ring_push(st[ring:ring + SIZE_VALUE], DEPTH, t)
     if slot >= 0:
         st[ring + 2 + DEPTH + slot] = value
 
 
-@kernel
+@kernel(borrowed=True)
 def autopilot_tick(st: np.ndarray, prm: np.ndarray, work: tuple, t: float, yaw_rate: float,
                    heading: float, of: np.ndarray, has_of: bool, out: np.ndarray) -> None:
     """One control period of one craft at ``t`` [s] (the module docstring's four steps):

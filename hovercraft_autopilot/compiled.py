@@ -69,8 +69,30 @@ else:
 COMPILED = numba is not None
 
 
-def kernel(function: F) -> F:
-    """``function`` compiled by numba (nopython, cached, no fast-math), or itself."""
+#: the kernels made with ``borrowed=True`` (test/test_fleet.py checks that none returns an
+#: array)
+BORROWED: list = []
+
+
+def kernel(function: F | None = None, *, borrowed: bool = False):
+    """``function`` compiled by numba (nopython, cached, no fast-math), or itself.
+
+    ``@kernel(borrowed=True)``: a kernel that only borrows the arrays it is given (its
+    callers own them for the whole call), makes no array of its own and returns none.
+    It is compiled without numba's reference counting (``_nrt=False``): each array it
+    receives, slices or passes on costs no atomic increment and decrement of the array's
+    count, which in the flight loop's kernels were about 120 a control tick.  The floats
+    are the same; a borrowed kernel that allocated an array would not compile, and
+    test/test_fleet.py checks that none returns one."""
+    if function is None:
+        return lambda f: kernel(f, borrowed=borrowed)
     if numba is None:
-        return function
-    return numba.njit(cache=True, nogil=True)(function)
+        compiled = function
+    elif borrowed:
+        compiled = numba.njit(cache=True, nogil=True, _nrt=False)(function)
+    else:
+        return numba.njit(cache=True, nogil=True)(function)
+    if borrowed:
+        BORROWED.append(compiled)
+    return compiled
+

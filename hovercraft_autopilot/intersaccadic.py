@@ -151,7 +151,7 @@ def kernel_params(p: IntersaccadicParams) -> tuple[float, ...]:
             p.u_s_max)
 
 
-@kernel
+@kernel(borrowed=True)
 def intersaccadic_step(fwd_integral: float, fwd_prev: float, side_x: float, side_y: float,
                        side_started: bool, of: np.ndarray, dt: float, inhibited: bool,
                        mode: int, k_fwd: float, tau2: float, u_f_min: float,

@@ -129,7 +129,7 @@ def inhibited(setpoint: Angle | None, heading: Angle | None,
 # the class applies through the same two kernels.
 
 
-@kernel
+@kernel(borrowed=True)
 def ring_push(buf: np.ndarray, depth: int, stamp: float) -> int:
     """Where (slot index) a value stamped ``stamp`` goes in ring ``buf``; -1: refused
     (older than the newest held).  A stamp equal to the newest replaces it."""
@@ -147,7 +147,7 @@ def ring_push(buf: np.ndarray, depth: int, stamp: float) -> int:
     return head
 
 
-@kernel
+@kernel(borrowed=True)
 def ring_before(buf: np.ndarray, depth: int, stamp: float) -> int:
     """The slot of the newest value stamped strictly before ``stamp`` in ring ``buf``, or
     -1."""
@@ -159,13 +159,13 @@ def ring_before(buf: np.ndarray, depth: int, stamp: float) -> int:
     return -1
 
 
-@kernel
+@kernel(borrowed=True)
 def ring_latest(buf: np.ndarray, depth: int) -> int:
     """The slot of the newest value in ring ``buf``, or -1."""
     return (int(buf[0]) - 1) % depth if buf[1] > 0 else -1
 
 
-@kernel
+@kernel(borrowed=True)
 def ring_usable(buf: np.ndarray, depth: int, strict: bool, now: float) -> int:
     """The slot of the value an input offers at ``now`` in ring ``buf`` (-1: none): the
     newest stamped strictly before ``now`` for a ``strict`` input (one published at

@@ -11,15 +11,21 @@ checked against the classes the nodes run.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import platform
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 from test_golden import recorder
 
 from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.compiled import COMPILED
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_sim.runs.batch import fly_classified
@@ -378,3 +384,41 @@ def test_bit_for_bit_on_x86_64() -> None:
         log = fly(world, s, seed=i, duration=12.0, observers=STEPPED).log
         np.testing.assert_array_equal(f.trace, np.column_stack([getattr(log, c)
                                                                 for c in STATE]))
+
+
+
+BORROWED_CHECK = """
+import json
+from numba.core import types
+from hovercraft_autopilot.compiled import BORROWED
+from hovercraft_sim.sim.fleet import fly_fleet
+from hovercraft_sim.world import load_world
+
+def holds_array(t):
+    if isinstance(t, types.BaseTuple):
+        return any(holds_array(e) for e in t.types)
+    return isinstance(t, types.ArrayCompatible)
+
+world = load_world("bend45")
+fly_fleet(world, list(world.start_sets["fig3a"].poses)[:2], [0, 1], duration=0.5)
+print(json.dumps({k.py_func.__name__: [str(s) for s in k.nopython_signatures
+                                       if holds_array(s.return_type)]
+                  for k in BORROWED if k.nopython_signatures}))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not COMPILED, reason="the kernels run as plain Python")
+def test_no_borrowed_kernel_returns_an_array(tmp_path) -> None:
+    """A kernel compiled without reference counting (``kernel(borrowed=True)``) hands no
+    array back: its caller would take a reference it never got.  In a process with an
+    empty kernel cache (so that the flight loop compiles every kernel it calls and each
+    callee records its signatures), a short fleet flight compiles the loop; no signature of
+    a borrowed kernel returns an array, and the loop's kernels are among those checked."""
+    out = subprocess.run([sys.executable, "-c", BORROWED_CHECK], capture_output=True,
+                         text=True, check=True, cwd=Path(__file__).resolve().parents[1],
+                         env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path)))
+    found = json.loads(out.stdout.strip().splitlines()[-1])
+    assert {"fly_span", "autopilot_tick", "sense", "step", "outcome", "arbitrate_held",
+            "ray_distance", "hull_collides"} <= set(found)
+    assert {name: sigs for name, sigs in found.items() if sigs} == {}

@@ -230,7 +230,7 @@ def eye_constants(eye: Eye, p: EyeParams) -> tuple:
             np.array([p.max_range, p.noise_sigma, p.quantum, p.dt_min, p.dt_max]))
 
 
-@kernel
+@kernel(borrowed=True)
 def eye_readings(dist: np.ndarray, seen: np.ndarray, v_f: float, v_s: float, r: float,
                  noise: np.ndarray, eye: tuple, of: np.ndarray, status: np.ndarray,
                  true_of: np.ndarray) -> None:

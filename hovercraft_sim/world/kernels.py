@@ -25,7 +25,7 @@ RAY_EPS = 1e-9
 through a wall's corner hits it; a motion through a gate's end crosses it)."""
 
 
-@kernel
+@kernel(borrowed=True)
 def ray_distance(x: float, y: float, c: float, s: float, ax: np.ndarray, ay: np.ndarray,
                  ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
                  max_range: float) -> float:
@@ -96,7 +96,7 @@ def raycast_all(x: np.ndarray, y: np.ndarray, angles: np.ndarray, ax: np.ndarray
     return out
 
 
-@kernel
+@kernel(borrowed=True)
 def wall_distance2(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
                    ey: np.ndarray, inv_ee: np.ndarray, candidates: np.ndarray) -> float:
     """Squared distance [m^2] from (x, y) to the nearest of the segments ``candidates``
@@ -168,7 +168,7 @@ def hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float
     return True
 
 
-@kernel
+@kernel(borrowed=True)
 def hull_collides(x: float, y: float, psi: float, length: float, width: float,
                   ax: np.ndarray, ay: np.ndarray, ex: np.ndarray, ey: np.ndarray,
                   candidates: np.ndarray) -> bool:
@@ -203,7 +203,7 @@ def hull_collides_all(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: flo
     return out
 
 
-@kernel
+@kernel(borrowed=True)
 def crosses_gate(x0: float, y0: float, x1: float, y1: float, gates: np.ndarray) -> bool:
     """Whether the motion segment (x0, y0) -> (x1, y1) [m] crosses one of ``gates`` (G, 4):
     half-open (ending on a gate counts, starting on one does not), either direction, never

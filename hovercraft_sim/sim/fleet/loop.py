@@ -65,7 +65,7 @@ N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, is
 N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
 
 
-@kernel
+@kernel(borrowed=True)
 def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
                   ey: np.ndarray, inv_ee: np.ndarray, every: np.ndarray,
                   grid: np.ndarray) -> float:
@@ -90,7 +90,7 @@ def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nda
     return best
 
 
-@kernel
+@kernel(borrowed=True)
 def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
           eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
           status: np.ndarray, true_of: np.ndarray, dist: np.ndarray,
@@ -114,7 +114,7 @@ def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
     eye_readings(dist, seen, v_f, v_s, r, eye_noise, eye, of, status, true_of)
 
 
-@kernel
+@kernel(borrowed=True)
 def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
          n_steps: int) -> None:
     """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
@@ -127,7 +127,7 @@ def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: n
         dyn[0], dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], dyn[8], n_steps)
 
 
-@kernel
+@kernel(borrowed=True)
 def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
             hull: np.ndarray) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
@@ -146,13 +146,14 @@ def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
                         bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
 
 
-@kernel
+@kernel(borrowed=True)
 def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
              sim: np.ndarray, pilots: np.ndarray, prm: np.ndarray, work: tuple,
              books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
              world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
              stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
-             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray) -> None:
+             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray,
+             scratch: tuple) -> None:
     """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
     ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
     its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
@@ -160,14 +161,10 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     track's ring of step lengths [m], poses checked, the two last poses checked;
     ``eye_z`` (N, refreshes in the span, 8) and ``sensor_z`` (N, ticks in the span, gyro
     and/or compass) the span's noise; ``sensor``: gyro and compass noise std [rad/s,
-    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them."""
+    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
+    (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
     active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
-    out = np.zeros(ap.N_OUT)
-    of = np.zeros(8)
-    status = np.zeros(8, dtype=np.int64)
-    true_of = np.zeros(8)
-    dist = np.zeros(8)
-    seen = np.zeros(8, dtype=np.bool_)
+    out, of, status, true_of, dist, seen = scratch
     tail_n = tail.shape[1]
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
@@ -248,6 +245,14 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                 if code[i] != 0 and stop_at_outcome:
                     active[i] = False
                     break
+
+
+def scratch_arrays() -> tuple:
+    """Zeroed scratch arrays of one :func:`fly_span` call: the autopilot's outputs
+    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), and the eye's 8 flows, statuses, true
+    flows, distances and textured flags."""
+    return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
+            np.zeros(8), np.zeros(8, dtype=np.bool_))
 
 
 def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
@@ -365,7 +370,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
         n_events = np.zeros(n, dtype=np.int64)
         fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
                  sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
-                 tick_log, keep_log, of_log, events, n_events)
+                 tick_log, keep_log, of_log, events, n_events, scratch_arrays())
         for i in np.flatnonzero(n_events):
             for row in events[i, :n_events[i]]:
                 t, side, i_hat, amplitude, before, after, total = row.tolist()
