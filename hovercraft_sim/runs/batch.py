@@ -256,7 +256,10 @@ def _chunk_indices(jobs: Sequence[FlightJob], workers: int, engine: str) -> list
             continue
         most = LOG_CHUNK if jobs[idx[0]].keep_log else CHUNK_MAX
         size = max(MIN_FLEET, min(most, math.ceil(len(idx) / max(1, workers))))
-        chunks += [idx[k:k + size] for k in range(0, len(idx), size)]
+        parts = math.ceil(len(idx) / size)
+        # every parts-th job: neighbouring jobs (a map's row, a start set) fly alike, so
+        # that each chunk gets its share of the long flights and the workers end together
+        chunks += [idx[c::parts] for c in range(parts)]
     return chunks
 
 
@@ -265,9 +268,11 @@ def plan_chunks(jobs: Sequence[FlightJob], workers: int, *, engine: str = "fleet
                 progress: bool = False) -> list[Chunk]:
     """The jobs cut into chunks, in job order within each group: with the fleet engine,
     about ``workers`` chunks per group of at most :data:`CHUNK_MAX` flights
-    (:data:`LOG_CHUNK` with logs), none smaller than the engine's MIN_FLEET but the last,
-    and a group smaller than MIN_FLEET one flight per chunk; with the scalar runner, one
-    flight per chunk.  ``progress``: a progress bar per fleet chunk."""
+    (:data:`LOG_CHUNK` with logs), of sizes within one of each other (chunk c of P takes
+    the group's jobs c, c + P, c + 2P...: neighbouring jobs fly alike, so that the chunks
+    cost about the same), and a group smaller than MIN_FLEET one flight per chunk; with
+    the scalar runner, one flight per chunk.  ``progress``: a progress bar per fleet
+    chunk."""
     return _chunks(jobs, _chunk_indices(jobs, workers, engine), workers, engine, reduce,
                    progress)
 
@@ -342,6 +347,19 @@ def _client(cluster: str, workers: int):
         raise ClusterError(f"--cluster: no Dask scheduler answers at {cluster}: {e}") from e
 
 
+class _NoBar:
+    """What :func:`run_tasks` uses of a tqdm bar, doing nothing."""
+
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+    def update(self, n: int) -> None:
+        return None
+
+
 def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], sizes: Sequence[int], *,
               workers: int | None = None, cluster: str | None = None, desc: str = "flights",
               progress: bool = True) -> list[R]:
@@ -349,15 +367,18 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], sizes: Sequence[int], *,
     processes or on the Dask ``cluster`` (see the module docstring), with one progress bar
     over the flights (``sizes``: the flights of each task).  ``fn`` and the tasks must be
     picklable for a pool or a cluster."""
-    from tqdm import tqdm
-
     tasks = list(tasks)
     if not tasks:
         return []
     cluster = check_cluster(cluster)
     n_workers = max(1, workers or os.cpu_count() or 1)
-    bar = tqdm(total=sum(sizes), desc=desc if cluster is None else f"{desc} on {cluster}",
-               unit="flight", disable=not progress, file=sys.stderr, leave=False, position=0)
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=sum(sizes), desc=desc if cluster is None else f"{desc} on {cluster}",
+                   unit="flight", file=sys.stderr, leave=False, position=0)
+    else:       # no bar, and no import of tqdm (50 ms, a few percent of a quick map)
+        bar = _NoBar()
     with bar:
         if cluster is None:
             if min(n_workers, len(tasks)) <= 1:
