@@ -123,5 +123,19 @@ def lead_step(x_prev: float, y_prev: float, started: bool, x: float, dt: float, 
 def wrap_angle(angle: Angle) -> Angle:
     """Wrap an angle [rad] into [-pi, pi): (angle + pi) mod 2 pi - pi, the one wrap of the
     package.  Elementwise on a NumPy array, with the same floats as on each element (a
-    kernel, so that the compiled cores use this one too)."""
+    kernel, so that the compiled cores use this one too).
+
+    A float v = angle + pi within (-2 pi, 2 pi) skips the C library's ``fmod``: there
+    fmod(v, 2 pi) is v itself, so Python's floor modulo is v (v > 0), v + 2 pi (v < 0) or
+    +0.0 (v == 0), the same floats as ``v % (2 pi)`` (test/test_conventions.py)."""
+    if isinstance(angle, float):
+        v = angle + math.pi
+        two_pi = 2.0 * math.pi
+        if -two_pi < v < two_pi:
+            if v > 0.0:
+                return v - math.pi
+            if v < 0.0:
+                return (v + two_pi) - math.pi
+            return 0.0 - math.pi
+        return v % two_pi - math.pi
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -98,6 +98,23 @@ def test_wrap_angle_of_an_array_is_the_wrap_of_each_element_bit_for_bit() -> Non
     assert np.all((wrapped >= -math.pi) & (wrapped < math.pi))
 
 
+def test_wrap_angle_of_a_float_is_the_floor_modulo_bit_for_bit() -> None:
+    """The float path (no ``fmod`` within (-2 pi, 2 pi) of angle + pi) gives the floats of
+    ``(angle + pi) % (2 pi) - pi`` everywhere: around every multiple of pi up to 8 pi, at
+    the edges of the fast path, at signed zeros and the non-finite floats."""
+    rng = np.random.default_rng(1)
+    edges = [k * math.pi for k in range(-8, 9)] + [2.0 * math.pi - math.pi,
+                                                  -2.0 * math.pi - math.pi, -math.pi]
+    near = [float(v) for e in edges for v in np.nextafter(e, [-np.inf, np.inf])]
+    ulps = [float(e + d * 1e-15) for e in edges for d in range(-8, 9)]
+    angles = (ANGLES + edges + near + ulps + [-0.0, math.inf, -math.inf, math.nan, 1e300]
+              + rng.uniform(-30.0, 30.0, 200_000).tolist()
+              + rng.uniform(-1e-3, 1e-3, 10_000).tolist())
+    got = np.array([wrap_angle(a) for a in angles])
+    want = np.array([(a + math.pi) % (2.0 * math.pi) - math.pi for a in angles])
+    assert got.tobytes() == want.tobytes()
+
+
 #: ``% 2 pi`` outside filters.wrap_angle that is not an angle wrap: the classification's set
 #: of wall directions modulo 2 pi, in [0, 2 pi).
 KNOWN_WRAPS = {"hovercraft_sim/sim/classify.py"}
