@@ -48,6 +48,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
@@ -164,6 +166,99 @@ def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]
     return clip_signal(u_f), clip_signal(u_s), clip_signal(u_psi)
 
 
+#: most integration steps :func:`integrate` holds in its scratch array at a time
+STEP_BLOCK = 64
+
+
+@kernel
+def lift_terms(lift_fan: float, mass: float, inertia: float, zeta: float,
+               zeta_exponent: float, dt: float) -> tuple[float, float, float, float, float]:
+    """What a step of :func:`integrate_held` takes from the lift fan signal [-]: the yaw
+    friction mu = J / tau_psi [N m s], the yaw rate's decay over a step exp(-dt / tau_psi)
+    and the integral of that decay over the step [s], the surge and sway friction over the
+    mass a = zeta / m [1/s] and its decay over a step exp(-a dt)."""
+    tau = yaw_time_constant(lift_fan)
+    mu = inertia / tau
+    a_r = math.exp(-dt / tau)
+    b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
+    a = friction(zeta, zeta_exponent, lift_fan) / mass
+    e_a = math.exp(-a * dt)
+    return mu, a_r, b_r, a, e_a
+
+
+@kernel(borrowed=True)
+def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
+                   u_f: float, u_s: float, u_psi: float, mu: float, a_r: float, b_r: float,
+                   a: float, e_a: float, mass: float, coriolis: float, dt: float,
+                   surge_gain: float, sway_gain: float, yaw_gain: float, n_steps: int,
+                   steps: np.ndarray) -> tuple[float, float, float, float, float, float]:
+    """:func:`integrate`'s ``n_steps`` steps from the saturated control signals (u_f, u_s,
+    u_psi) [-] and the lift fan's terms (:func:`lift_terms`), ``steps`` (K, 6) its scratch
+    (K >= 1): the new state (x, y, psi wrapped into [-pi, pi), v_f, v_s, r).
+
+    The yaw rate, the heading and everything they alone decide (the body velocity's
+    asymptote v_inf, exp(-k dt), the mid-step heading's cosine and sine) come first for K
+    steps at a time, then the body velocity and the position over those K steps: the same
+    operations on the same floats as one loop doing both (each step's yaw part needs
+    nothing of the velocity), in an order whose long dependency chains do not wait on the
+    sines and cosines."""
+    r_inf = yaw_gain * u_psi / mu
+    c = coriolis
+    # dv/dt = -(a + i c r) v + b, b = (surge_gain u_f + i sway_gain u_s) / m
+    b_re = surge_gain * u_f / mass
+    b_im = sway_gain * u_s / mass
+    half = 0.5 * dt
+    block = steps.shape[0]
+    for first in range(0, n_steps, block):
+        m = min(block, n_steps - first)
+        for n in range(m):
+            r_new = r_inf + (r - r_inf) * a_r
+            dpsi = r_inf * dt + (r - r_inf) * b_r
+            k_im = c * dpsi / dt             # k = a + i c r, yaw rate frozen at its step mean
+            if abs(k_im) <= a:               # v_inf = b / k (Smith's method)
+                ratio = k_im / a
+                den = a + k_im * ratio
+                vi_re = (b_re + b_im * ratio) / den
+                vi_im = (b_im - b_re * ratio) / den
+            else:
+                ratio = a / k_im
+                den = a * ratio + k_im
+                vi_re = (b_re * ratio + b_im) / den
+                vi_im = (b_im * ratio - b_re) / den
+            theta = -k_im * dt               # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
+            row = steps[n]
+            row[0] = vi_re
+            row[1] = vi_im
+            row[2] = e_a * math.cos(theta)
+            row[3] = e_a * math.sin(theta)
+            phi = psi + 0.5 * dpsi           # the mid-step heading
+            row[4] = math.cos(phi)
+            row[5] = math.sin(phi)
+            psi += dpsi
+            r = r_new
+        for n in range(m):
+            row = steps[n]
+            vi_re = row[0]
+            vi_im = row[1]
+            e_re = row[2]
+            e_im = row[3]
+            p_re = v_f - vi_re               # v_new = v_inf + (v - v_inf) exp(-k dt)
+            p_im = v_s - vi_im
+            nv_f = vi_re + (p_re * e_re - p_im * e_im)
+            nv_s = vi_im + (p_re * e_im + p_im * e_re)
+            # world displacement: mid-step body velocity rotated by the mid-step heading
+            cs = row[4]
+            sn = row[5]
+            h_re = half * (v_f + nv_f)
+            h_im = half * (v_s + nv_s)
+            x += h_re * cs - h_im * sn
+            y += h_re * sn + h_im * cs
+            v_f = nv_f
+            v_s = nv_s
+    psi = wrap_angle(psi)
+    return x, y, psi, v_f, v_s, r
+
+
 @kernel
 def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
               fx: float, fy: float, tz: float, lift_fan: float,
@@ -175,62 +270,21 @@ def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
     and the lift fan signal [-] held: the one integrator of the model (the module
     docstring gives the scheme).  State in: pose (x, y, psi) [m, m, rad], body velocities
     (v_f, v_s) [m/s] and yaw rate r [rad/s]; out: the new state (psi wrapped into
-    [-pi, pi)) and the saturated control signals (u_f, u_s, u_psi) [-].
+    [-pi, pi)) and the saturated control signals (u_f, u_s, u_psi) [-].  The steps are
+    :func:`integrate_held`'s, with the lift fan's terms of :func:`lift_terms` (the flight
+    loop keeps those of the last lift fan signal: :func:`hovercraft_sim.sim.fleet.loop.step`).
 
     The body velocity v = V_f + i V_s is complex in the scheme; it is written here in real
     and imaginary parts exactly as CPython computes complex arithmetic (products
     (a + ib)(c + id) = (ac - bd) + i(ad + bc), the quotient b / k by Smith's method as
     ``complex.__truediv__``, exp(x + iy) = e^x (cos y + i sin y) as ``cmath.exp``), so that
     compiled or not it gives the floats of the model's complex form."""
-    u_f = clip_signal(fx / surge_gain)
-    u_s = clip_signal(fy / sway_gain)
-    u_psi = clip_signal(tz / yaw_gain)
-    tau = yaw_time_constant(lift_fan)
-    mu = inertia / tau
-    r_inf = yaw_gain * u_psi / mu
-    a_r = math.exp(-dt / tau)
-    b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
-    a = friction(zeta, zeta_exponent, lift_fan) / mass
-    c = coriolis
-    # dv/dt = -(a + i c r) v + b, b = (surge_gain u_f + i sway_gain u_s) / m
-    b_re = surge_gain * u_f / mass
-    b_im = sway_gain * u_s / mass
-    e_a = math.exp(-a * dt)
-    half = 0.5 * dt
-    for _ in range(n_steps):
-        r_new = r_inf + (r - r_inf) * a_r
-        dpsi = r_inf * dt + (r - r_inf) * b_r
-        k_im = c * dpsi / dt             # k = a + i c r, yaw rate frozen at its step mean
-        if abs(k_im) <= a:               # v_inf = b / k (Smith's method)
-            ratio = k_im / a
-            den = a + k_im * ratio
-            vi_re = (b_re + b_im * ratio) / den
-            vi_im = (b_im - b_re * ratio) / den
-        else:
-            ratio = a / k_im
-            den = a * ratio + k_im
-            vi_re = (b_re * ratio + b_im) / den
-            vi_im = (b_im * ratio - b_re) / den
-        theta = -k_im * dt               # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
-        e_re = e_a * math.cos(theta)
-        e_im = e_a * math.sin(theta)
-        p_re = v_f - vi_re               # v_new = v_inf + (v - v_inf) exp(-k dt)
-        p_im = v_s - vi_im
-        nv_f = vi_re + (p_re * e_re - p_im * e_im)
-        nv_s = vi_im + (p_re * e_im + p_im * e_re)
-        # world displacement: mid-step body velocity rotated by the mid-step heading
-        phi = psi + 0.5 * dpsi
-        cs = math.cos(phi)
-        sn = math.sin(phi)
-        h_re = half * (v_f + nv_f)
-        h_im = half * (v_s + nv_s)
-        x += h_re * cs - h_im * sn
-        y += h_re * sn + h_im * cs
-        psi += dpsi
-        v_f = nv_f
-        v_s = nv_s
-        r = r_new
-    psi = wrap_angle(psi)
+    u_f, u_s, u_psi = saturate(fx / surge_gain, fy / sway_gain, tz / yaw_gain)
+    mu, a_r, b_r, a, e_a = lift_terms(lift_fan, mass, inertia, zeta, zeta_exponent, dt)
+    steps = np.empty((max(1, min(n_steps, STEP_BLOCK)), 6))
+    x, y, psi, v_f, v_s, r = integrate_held(x, y, psi, v_f, v_s, r, u_f, u_s, u_psi, mu, a_r,
+                                            b_r, a, e_a, mass, coriolis, dt, surge_gain,
+                                            sway_gain, yaw_gain, n_steps, steps)
     return x, y, psi, v_f, v_s, r, u_f, u_s, u_psi
 
 

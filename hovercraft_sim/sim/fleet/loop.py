@@ -36,7 +36,7 @@ from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
-from hovercraft_sim.sim.dynamics import integrate
+from hovercraft_sim.sim.dynamics import STEP_BLOCK, integrate_held, lift_terms, saturate
 from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
@@ -116,15 +116,25 @@ def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
 
 @kernel(borrowed=True)
 def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
-         n_steps: int) -> None:
+         n_steps: int, held: np.ndarray, steps: np.ndarray) -> None:
     """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
     exponent, Coriolis factor, dt, the three gains, the nominal lift fan signal) of the
     command :func:`~hovercraft_sim.sim.simulator.held_command` makes of (fx, fy, tz,
-    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place."""
+    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place: what
+    :func:`~hovercraft_sim.sim.dynamics.integrate` does, with the lift fan's terms kept in
+    ``held`` (the signal, then :func:`~hovercraft_sim.sim.dynamics.lift_terms`; NaN at
+    first) while the signal stays the same (the lift fan changes only at saccades), and
+    ``steps`` the integrator's scratch."""
     fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn[9])
-    (state[0], state[1], state[2], state[3], state[4], state[5], _, _, _) = integrate(
-        state[0], state[1], state[2], state[3], state[4], state[5], fx, fy, tz, lift,
-        dyn[0], dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], dyn[8], n_steps)
+    if lift != held[0]:
+        held[0] = lift
+        held[1], held[2], held[3], held[4], held[5] = lift_terms(lift, dyn[0], dyn[1],
+                                                                  dyn[2], dyn[3], dyn[5])
+    u_f, u_s, u_psi = saturate(fx / dyn[6], fy / dyn[7], tz / dyn[8])
+    (state[0], state[1], state[2], state[3], state[4], state[5]) = integrate_held(
+        state[0], state[1], state[2], state[3], state[4], state[5], u_f, u_s, u_psi,
+        held[1], held[2], held[3], held[4], held[5], dyn[0], dyn[4], dyn[5], dyn[6], dyn[7],
+        dyn[8], n_steps, steps)
 
 
 @kernel(borrowed=True)
@@ -164,7 +174,7 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
     (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
     active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
-    out, of, status, true_of, dist, seen = scratch
+    out, of, status, true_of, dist, seen, held, steps_scratch = scratch
     tail_n = tail.shape[1]
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
@@ -223,7 +233,8 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                 row[32] = out[ap.ISI_U_F]
                 row[33] = out[ap.ISI_U_S]
             # the simulator's step
-            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps)
+            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps, held,
+                 steps_scratch)
             steps[i] = k + 1
             path[i] += math.hypot(s[0] - x0, s[1] - y0)
             d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3], world[13],
@@ -247,12 +258,14 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                     break
 
 
-def scratch_arrays() -> tuple:
-    """Zeroed scratch arrays of one :func:`fly_span` call: the autopilot's outputs
-    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), and the eye's 8 flows, statuses, true
-    flows, distances and textured flags."""
+def scratch_arrays(n_steps: int) -> tuple:
+    """Scratch arrays of one :func:`fly_span` call: the autopilot's outputs
+    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), the eye's 8 flows, statuses, true
+    flows, distances and textured flags (zeros), :func:`step`'s lift fan terms (NaN: none
+    yet) and the integrator's scratch for ``n_steps`` steps a control period."""
     return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
-            np.zeros(8), np.zeros(8, dtype=np.bool_))
+            np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
+            np.zeros((max(1, min(n_steps, STEP_BLOCK)), 6)))
 
 
 def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
@@ -370,7 +383,8 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
         n_events = np.zeros(n, dtype=np.int64)
         fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
                  sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
-                 tick_log, keep_log, of_log, events, n_events, scratch_arrays())
+                 tick_log, keep_log, of_log, events, n_events,
+                 scratch_arrays(sp.steps_per_period))
         for i in np.flatnonzero(n_events):
             for row in events[i, :n_events[i]]:
                 t, side, i_hat, amplitude, before, after, total = row.tolist()
