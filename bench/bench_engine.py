@@ -2,7 +2,7 @@
 
     git archive <commit> | tar -x -C /tmp/before        # the engine to compare with
     python bench/bench_engine.py --before /tmp/before [--repeats 5] [--map 1000]
-        [--jobs 2] [--scaling 10,100,1000,10000]
+        [--jobs 2] [--scaling 10,100,1000,10000] [--world W] [--params FILE]
         [--parts compile,node,flight,map,scaling,memory,trial]
 
 Every measurement runs in a child process of its own whose ``PYTHONPATH`` starts with the
@@ -14,7 +14,12 @@ engines meet the same machine load within minutes:
   flight of warm-up (which loads or compiles the kernels); median wall time.
 * ``map``: ``hovercraft robustness --world bend45 --n MAP --seeds 1`` as the command flies
   it (flights end at their outcome) on ``--jobs`` processes, by the fleet engine and by the
-  scalar runner (flight by flight); wall time and the worker processes' CPU time.
+  scalar runner (flight by flight); wall time and the worker processes' CPU time, and the
+  CPU time of the process that plans and gathers them.  ``--params FILE``: both trees fly
+  the map with this parameter file, ``--world`` in this world (a name or a file): the
+  trees' defaults and shipped worlds may differ, and then their maps are other flights;
+  the goldens' reading and worlds (test/data/golden/params.yaml, worlds/bend45.yaml) are
+  be13be1's, which every tree since flies bit for bit.
 * ``scaling``: the fleet engine in one process, each fleet size flown 10 s whole; wall
   time and cost per flight-minute.
 * ``memory``: one fleet of each size flown 2 s with a map's 10 s track, each in a fresh
@@ -57,6 +62,12 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
+def _own_cpu() -> float:
+    import resource
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def child_flight(repeats: int) -> dict:
     from hovercraft_sim.sim.flight import fly
     from hovercraft_sim.world import load_world
@@ -73,15 +84,18 @@ def child_flight(repeats: int) -> dict:
     return {"warm_up": warm, "times": times, "median": statistics.median(times)}
 
 
-def child_map(n: int, jobs: int, engine: str) -> dict:
+def child_map(n: int, jobs: int, engine: str, world: str = WORLD, params: str = "") -> dict:
     from hovercraft_sim.runs.batch import WorldSpec
     from hovercraft_sim.runs.robustness import fly_maps, plan_map
-    plan = plan_map(WorldSpec(source=WORLD), n=n, n_seeds=1, duration=60.0)
+    plan = plan_map(WorldSpec(source=world), n=n, n_seeds=1, duration=60.0,
+                    params_file=params or None)
     c0 = _children_cpu()
+    s0 = _own_cpu()
     t0 = time.perf_counter()
     (m,) = fly_maps([plan], jobs=jobs, progress=False, engine=engine)
     wall = time.perf_counter() - t0
-    return {"wall": wall, "cpu": _children_cpu() - c0, "flights": len(m.runs),
+    return {"wall": wall, "cpu": _children_cpu() - c0, "own_cpu": _own_cpu() - s0,
+            "flights": len(m.runs),
             "simulated": sum(r.duration for r in m.runs), "exited": m.totals()["exited"],
             "runs": [json.dumps(r.as_dict(), sort_keys=True) for r in m.runs]}
 
@@ -197,12 +211,20 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scaling", default="10,100,1000,10000")
     ap.add_argument("--parts", default="compile,node,flight,map,scaling,memory,trial")
+    ap.add_argument("--world", default=WORLD,
+                    help="the map's world: a shipped world's name or a world file (default "
+                         "bend45; test/data/golden/worlds/bend45.yaml is the goldens' bend45, "
+                         "which be13be1 shipped)")
+    ap.add_argument("--params", type=Path,
+                    help="parameter file both trees fly the map with (default: each tree's "
+                         "defaults; test/data/golden/params.yaml gives both the same flights)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("args", nargs="*", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
         fn = {"flight": lambda: child_flight(int(a.args[0])),
-              "map": lambda: child_map(int(a.args[0]), int(a.args[1]), a.args[2]),
+              "map": lambda: child_map(int(a.args[0]), int(a.args[1]), a.args[2],
+                                       *a.args[3:]),
               "scaling": lambda: child_scaling([int(v) for v in a.args[0].split(",")]),
               "memory": lambda: child_memory(int(a.args[0])),
               "trial": lambda: child_trial(int(a.args[0])),
@@ -243,13 +265,18 @@ def main() -> None:
         if "before" in res:
             print(f"  speed-up {res['before']['median'] / res['after']['median']:.1f} x")
     if "map" in parts:
-        print(f"\nrobustness map of {WORLD}, --n {a.map} --seeds 1, {a.jobs} processes")
+        world = str(Path(a.world).resolve()) if Path(a.world).suffix else a.world
+        params = [str(a.params.resolve())] if a.params else []
+        print(f"\nrobustness map of {world}, --n {a.map} --seeds 1, {a.jobs} processes, "
+              f"parameters: {params[0] if params else 'each tree defaults'}")
         res = {}
         for k, t in trees:
             for engine in ("fleet", "scalar"):
-                r = res[(k, engine)] = run_child(t, "map", str(a.map), str(a.jobs), engine)
+                r = res[(k, engine)] = run_child(t, "map", str(a.map), str(a.jobs), engine,
+                                                 world, *params)
                 print(f"  {k:7s} {engine:7s} {r['flights']} flights, {r['simulated']:.0f} s "
-                      f"simulated: wall {r['wall']:.1f} s, CPU {r['cpu']:.1f} s, "
+                      f"simulated: wall {r['wall']:.2f} s, CPU {r['cpu']:.2f} s (workers) "
+                      f"+ {r['own_cpu']:.2f} s (the map's process), "
                       f"{r['exited']} exited, real-time factor {r['simulated'] / r['wall']:.0f}")
         runs = {key: r["runs"] for key, r in res.items()}
         print(f"  every map the same runs: {len({tuple(v) for v in runs.values()}) == 1}")
@@ -258,8 +285,10 @@ def main() -> None:
             for key, r in res.items():
                 if key == ("before", "scalar"):
                     continue
+                cpu = ref["cpu"] + ref["own_cpu"]
                 print(f"  before's scalar runner / {key[0]} {key[1]}: "
-                      f"{ref['wall'] / r['wall']:.1f} x wall, {ref['cpu'] / r['cpu']:.1f} x CPU")
+                      f"{ref['wall'] / r['wall']:.1f} x wall, {ref['cpu'] / r['cpu']:.1f} x "
+                      f"workers' CPU, {cpu / (r['cpu'] + r['own_cpu']):.1f} x all CPU")
     if "scaling" in parts:
         print("\nscaling: fleet engine, one process, 10 s flights (whole duration)")
         res = {k: run_child(t, "scaling", sizes) for k, t in trees}
