@@ -63,6 +63,9 @@ TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock
 N_TICK = len(TICK)
 N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, isi_u_s
 N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
+#: [m] what :func:`fly_span`'s lower bound of the wall distance loses at each step besides
+#: the step's length: far above the rounding of a distance or a step length (1e-15 m here)
+FLOOR_MARGIN = 1e-9
 
 
 @kernel(borrowed=True)
@@ -168,14 +171,16 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
     its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
     ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
-    track's ring of step lengths [m], poses checked, the two last poses checked;
+    track's ring of step lengths [m], poses checked, the two last poses checked, a lower
+    bound of the wall distance [m] (below);
     ``eye_z`` (N, refreshes in the span, 8) and ``sensor_z`` (N, ticks in the span, gyro
     and/or compass) the span's noise; ``sensor``: gyro and compass noise std [rad/s,
     rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
     (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, floor = books
     out, of, status, true_of, dist, seen, held, steps_scratch = scratch
     tail_n = tail.shape[1]
+    contact = 0.5 * math.hypot(hull[0], hull[1]) + 1e-6     # outcome()'s contact radius
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
         if not active[i]:
@@ -236,16 +241,33 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
             step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps, held,
                  steps_scratch)
             steps[i] = k + 1
-            path[i] += math.hypot(s[0] - x0, s[1] - y0)
-            d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3], world[13],
-                              world[14], world[15])
-            if d < min_wall[i]:
-                min_wall[i] = d
+            moved = math.hypot(s[0] - x0, s[1] - y0)
+            path[i] += moved
+            # The wall distance moves by at most the step's length (it is 1-Lipschitz), so
+            # floor[i], its last value less the steps since (each less FLOOR_MARGIN, far
+            # more than the rounding of a distance or a step), is below it.  While that
+            # bound is above both the shortest distance so far and the hull's contact
+            # radius, the distance can change neither the minimum nor the outcome (the
+            # contact check reads it only to be skipped beyond that radius): it is not
+            # computed, and the bound goes to the outcome check in its place.
+            floor[i] = floor[i] - moved - FLOOR_MARGIN
+            if floor[i] > min_wall[i] and floor[i] > contact:
+                d = floor[i]
+            else:
+                d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3],
+                                  world[13], world[14], world[15])
+                floor[i] = d - FLOOR_MARGIN
+                if d < min_wall[i]:
+                    min_wall[i] = d
             if code[i] == 0:
                 if tail_n:
                     slot = checked[i] % tail_n
-                    tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1]) \
-                        if checked[i] >= 1 else 0.0
+                    if checked[i] < 1:
+                        tail[i, slot] = 0.0
+                    elif last_xy[i, 0] == x0 and last_xy[i, 1] == y0:
+                        tail[i, slot] = moved      # the last pose checked is this step's start
+                    else:
+                        tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1])
                 prev_xy[i, 0] = last_xy[i, 0]
                 prev_xy[i, 1] = last_xy[i, 1]
                 last_xy[i, 0] = s[0]
@@ -345,8 +367,8 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
              np.zeros(n, dtype=np.int64), np.zeros(n),
              np.array([world.wall_distance(s.x, s.y) for s in starts], dtype=float),
              np.zeros((n, tail_n)), np.zeros(n, dtype=np.int64), np.full((n, 2), math.nan),
-             np.full((n, 3), math.nan))
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
+             np.full((n, 3), math.nan), np.full(n, -math.inf))
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, _ = books
     log_ticks = keep_log or trace
     tick_log = np.zeros((n, n_ticks, N_TICK)) if log_ticks else np.zeros((1, 1, N_TICK))
     of_log = np.zeros((n, n_refresh, N_OF_LOG)) if keep_log else np.zeros((1, 1, N_OF_LOG))
