@@ -193,15 +193,16 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
                    surge_gain: float, sway_gain: float, yaw_gain: float, n_steps: int,
                    steps: np.ndarray) -> tuple[float, float, float, float, float, float]:
     """:func:`integrate`'s ``n_steps`` steps from the saturated control signals (u_f, u_s,
-    u_psi) [-] and the lift fan's terms (:func:`lift_terms`), ``steps`` (K, 6) its scratch
+    u_psi) [-] and the lift fan's terms (:func:`lift_terms`), ``steps`` (K, 8) its scratch
     (K >= 1): the new state (x, y, psi wrapped into [-pi, pi), v_f, v_s, r).
 
-    The yaw rate, the heading and everything they alone decide (the body velocity's
-    asymptote v_inf, exp(-k dt), the mid-step heading's cosine and sine) come first for K
-    steps at a time, then the body velocity and the position over those K steps: the same
-    operations on the same floats as one loop doing both (each step's yaw part needs
-    nothing of the velocity), in an order whose long dependency chains do not wait on the
-    sines and cosines."""
+    K steps at a time, in three passes: the yaw rate and what it alone decides (the step's
+    heading change and the body velocity's asymptote v_inf, three divisions in a chain
+    that the steps overlap), then the heading with the cosines and sines of exp(-k dt)
+    and of the mid-step heading, then the body velocity and the position.  Each pass
+    needs only what the ones before it gave, so these are the operations of one loop
+    doing the whole step, on the same floats, in an order in which the divisions do not
+    wait on the C library's sines and cosines."""
     r_inf = yaw_gain * u_psi / mu
     c = coriolis
     # dv/dt = -(a + i c r) v + b, b = (surge_gain u_f + i sway_gain u_s) / m
@@ -211,7 +212,7 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
     block = steps.shape[0]
     for first in range(0, n_steps, block):
         m = min(block, n_steps - first)
-        for n in range(m):
+        for n in range(m):                   # the yaw rate, and what it alone decides
             r_new = r_inf + (r - r_inf) * a_r
             dpsi = r_inf * dt + (r - r_inf) * b_r
             k_im = c * dpsi / dt             # k = a + i c r, yaw rate frozen at its step mean
@@ -225,17 +226,22 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
                 den = a * ratio + k_im
                 vi_re = (b_re * ratio + b_im) / den
                 vi_im = (b_im * ratio - b_re) / den
-            theta = -k_im * dt               # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
             row = steps[n]
             row[0] = vi_re
             row[1] = vi_im
+            row[6] = dpsi
+            row[7] = k_im
+            r = r_new
+        for n in range(m):                   # the heading, and the sines and cosines
+            row = steps[n]
+            dpsi = row[6]
+            theta = -row[7] * dt             # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
             row[2] = e_a * math.cos(theta)
             row[3] = e_a * math.sin(theta)
             phi = psi + 0.5 * dpsi           # the mid-step heading
             row[4] = math.cos(phi)
             row[5] = math.sin(phi)
             psi += dpsi
-            r = r_new
         for n in range(m):
             row = steps[n]
             vi_re = row[0]
@@ -281,7 +287,7 @@ def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
     compiled or not it gives the floats of the model's complex form."""
     u_f, u_s, u_psi = saturate(fx / surge_gain, fy / sway_gain, tz / yaw_gain)
     mu, a_r, b_r, a, e_a = lift_terms(lift_fan, mass, inertia, zeta, zeta_exponent, dt)
-    steps = np.empty((max(1, min(n_steps, STEP_BLOCK)), 6))
+    steps = np.empty((max(1, min(n_steps, STEP_BLOCK)), 8))
     x, y, psi, v_f, v_s, r = integrate_held(x, y, psi, v_f, v_s, r, u_f, u_s, u_psi, mu, a_r,
                                             b_r, a, e_a, mass, coriolis, dt, surge_gain,
                                             sway_gain, yaw_gain, n_steps, steps)

@@ -287,7 +287,7 @@ def scratch_arrays(n_steps: int) -> tuple:
     yet) and the integrator's scratch for ``n_steps`` steps a control period."""
     return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
             np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
-            np.zeros((max(1, min(n_steps, STEP_BLOCK)), 6)))
+            np.zeros((max(1, min(n_steps, STEP_BLOCK)), 8)))
 
 
 def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
