@@ -18,8 +18,8 @@ Each craft's noise is pre-drawn per span from the generators ``Simulator`` build
 seed, in the order the scalar runner draws it, so a flight here is the scalar runner's
 flight bit for bit.  Logs and saccades go into preallocated arrays; a craft whose flight
 ended is skipped from then on.  :func:`fly_vector_batch` is the Python side: it builds the
-arrays, draws the noise, calls :func:`fly_span` once per simulated second (the progress
-bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
+arrays, draws the noise, calls :func:`fly_span` once per :data:`SPAN` simulated seconds (the
+progress bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
 """
 
 from __future__ import annotations
@@ -63,6 +63,9 @@ TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock
 N_TICK = len(TICK)
 N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, isi_u_s
 N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
+#: [s] simulated per :func:`fly_span` call: the noise of that long is drawn per craft at a
+#: time, and the progress bar moves by as much
+SPAN = 5.0
 #: [m] what :func:`fly_span`'s lower bound of the wall distance loses at each step besides
 #: the step's length: far above the rounding of a distance or a step length (1e-15 m here)
 FLOOR_MARGIN = 1e-9
@@ -380,7 +383,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
     sensor = np.array([sp.gyro_noise, sp.compass_noise])
     work = ap.work_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
-    span = max(1, round(sp.control_rate))
+    span = max(1, round(SPAN * sp.control_rate))
     bar = None
     if progress is not None:
         from tqdm import tqdm
@@ -397,7 +400,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
         sensor_z = np.zeros((n, k1 - k0, 2))
         for i in flying:
             if m:
-                eye_z[i] = eye_gens[i].standard_normal(m * 8).reshape(m, 8)
+                eye_gens[i].standard_normal(out=eye_z[i])
             if n_sensor:
                 sensor_z[i, :, :n_sensor] = sensor_gens[i].standard_normal(
                     (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
@@ -412,8 +415,8 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                 t, side, i_hat, amplitude, before, after, total = row.tolist()
                 saccades[i].append(SaccadeEvent(t, int(side), i_hat, amplitude, before, after,
                                                 total))
-        if bar is not None and k1 % span == 0:
-            bar.update(1.0)
+        if bar is not None:
+            bar.update((k1 - k0) * period)
             bar.set_postfix(flying=int(active.sum()), refresh=False)
     if bar is not None:
         bar.close()
