@@ -10,8 +10,9 @@ craft draws its eye and sensor noise from the generators
 flight here is the scalar runner's flight (test/test_fleet.py, test/test_golden.py).
 
 Large fleets are flown in batches (``batch`` crafts at a time, each with its own progress
-bar), which bounds the memory: about 1.6 kB per craft for the states and books plus a
-second of noise (about 12 kB), with ``keep_tail`` 8 bytes per remembered control tick, and
+bar), which bounds the memory: about 1.6 kB per craft for the states and books plus the
+noise and saccade rows of a span of the loop (5 s: about 15 kB), with ``keep_tail`` 8 bytes
+per remembered control tick, and
 with ``trace`` or ``keep_log`` the logs' rows (176 bytes per tick, 272 per eye refresh).
 """
 
