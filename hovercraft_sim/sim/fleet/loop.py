@@ -143,21 +143,28 @@ def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: n
         dyn[8], n_steps, steps)
 
 
+@kernel
+def contact_radius(length: float, width: float) -> float:
+    """[m] beyond which a hull ``length`` x ``width`` [m] cannot touch a wall: half its
+    diagonal plus 1e-6 m (the contact tolerance with room to spare)."""
+    return 0.5 * math.hypot(length, width) + 1e-6
+
+
 @kernel(borrowed=True)
 def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
-            hull: np.ndarray) -> int:
+            hull: np.ndarray, contact: float) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
     ``state``'s pose, with the vector world's kernels (``near``: the wall distance [m]
-    there, to skip the contact check of a pose far from every wall; a pose that is not
+    there, to skip the contact check of a pose farther than ``contact`` [m], the hull's
+    circumradius plus 1e-6 m (:func:`contact_radius`), from every wall; a pose that is not
     finite collides)."""
     ax, ay, ex, ey = world[0], world[1], world[2], world[3]
     gates, bounds, every = world[11], world[12], world[14]
     x, y, psi = state[0], state[1], state[2]
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
         return outcome_code(True, False, False)
-    radius = 0.5 * math.hypot(hull[0], hull[1])
-    hit = not near > radius + 1e-6 and hull_collides(x, y, psi, hull[0], hull[1], ax, ay,
-                                                      ex, ey, every)
+    hit = not near > contact and hull_collides(x, y, psi, hull[0], hull[1], ax, ay, ex, ey,
+                                               every)
     return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, gates),
                         bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
 
@@ -183,7 +190,7 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, floor = books
     out, of, status, true_of, dist, seen, held, steps_scratch = scratch
     tail_n = tail.shape[1]
-    contact = 0.5 * math.hypot(hull[0], hull[1]) + 1e-6     # outcome()'s contact radius
+    contact = contact_radius(hull[0], hull[1])
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
         if not active[i]:
@@ -277,7 +284,7 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                 last_xy[i, 1] = s[1]
                 last_xy[i, 2] = s[2]
                 checked[i] += 1
-                code[i] = outcome(x0, y0, s, d, world, hull)
+                code[i] = outcome(x0, y0, s, d, world, hull, contact)
                 if code[i] != 0 and stop_at_outcome:
                     active[i] = False
                     break
@@ -473,4 +480,5 @@ def _recent(ring: np.ndarray, checked: int, size: int) -> float:
     return float(np.sum(ring[order]))
 
 
-__all__ = ["fly_span", "fly_vector_batch", "outcome", "sense", "step", "wall_distance"]
+__all__ = ["contact_radius", "fly_span", "fly_vector_batch", "outcome", "sense", "step",
+           "wall_distance"]
