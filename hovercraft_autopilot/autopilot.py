@@ -214,7 +214,7 @@ def _push_value(st: np.ndarray, ring: int, t: float, value: float) -> None:
         st[ring + 2 + DEPTH + slot] = value
 
 
-@kernel(borrowed=True)
+@kernel(borrowed=True, inline=True)
 def autopilot_tick(st: np.ndarray, prm: np.ndarray, work: tuple, t: float, yaw_rate: float,
                    heading: float, of: np.ndarray, has_of: bool, out: np.ndarray) -> None:
     """One control period of one craft at ``t`` [s] (the module docstring's four steps):

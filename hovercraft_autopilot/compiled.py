@@ -48,12 +48,17 @@ def cache_dir() -> Path:
             text = path.read_bytes()
             if b"@kernel" in text:
                 digest.update(str(path.relative_to(root)).encode() + b"\0" + text + b"\0")
-    digest.update(f"{numba.__version__} {sys.version}".encode())
+    digest.update(f"{numba.__version__} {sys.version} {INLINE}".encode())
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
         os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"),
         "saccadic_hovercraft", "numba")
     return Path(base) / digest.hexdigest()[:16]
 
+
+#: whether ``kernel(inline=True)`` inlines (``HOVERCRAFT_NO_INLINE=1``: every kernel is
+#: compiled on its own and called, so that each records its signatures, which
+#: test/test_fleet.py reads)
+INLINE = os.environ.get("HOVERCRAFT_NO_INLINE", "") in ("", "0")
 
 try:
     if os.environ.get("HOVERCRAFT_NO_JIT", "") not in ("", "0"):
@@ -74,7 +79,7 @@ COMPILED = numba is not None
 BORROWED: list = []
 
 
-def kernel(function: F | None = None, *, borrowed: bool = False):
+def kernel(function: F | None = None, *, borrowed: bool = False, inline: bool = False):
     """``function`` compiled by numba (nopython, cached, no fast-math), or itself.
 
     ``@kernel(borrowed=True)``: a kernel that only borrows the arrays it is given (its
@@ -83,15 +88,21 @@ def kernel(function: F | None = None, *, borrowed: bool = False):
     receives, slices or passes on costs no atomic increment and decrement of the array's
     count, which in the flight loop's kernels were about 120 a control tick.  The floats
     are the same; a borrowed kernel that allocated an array would not compile, and
-    test/test_fleet.py checks that none returns one."""
+    test/test_fleet.py checks that none returns one.
+
+    ``inline=True``: numba writes the kernel into each compiled kernel that calls it
+    (``inline="always"``) instead of calling it, which spares passing its arguments (a
+    tuple of arrays is seven words an array) at every call; called from Python it is an
+    ordinary kernel."""
     if function is None:
-        return lambda f: kernel(f, borrowed=borrowed)
+        return lambda f: kernel(f, borrowed=borrowed, inline=inline)
     if numba is None:
         compiled = function
-    elif borrowed:
-        compiled = numba.njit(cache=True, nogil=True, _nrt=False)(function)
     else:
-        return numba.njit(cache=True, nogil=True)(function)
+        options = {"inline": "always"} if inline and INLINE else {}
+        if borrowed:
+            options["_nrt"] = False
+        compiled = numba.njit(cache=True, nogil=True, **options)(function)
     if borrowed:
         BORROWED.append(compiled)
     return compiled

@@ -412,13 +412,15 @@ print(json.dumps({k.py_func.__name__: [str(s) for s in k.nopython_signatures
 def test_no_borrowed_kernel_returns_an_array(tmp_path) -> None:
     """A kernel compiled without reference counting (``kernel(borrowed=True)``) hands no
     array back: its caller would take a reference it never got.  In a process with an
-    empty kernel cache (so that the flight loop compiles every kernel it calls and each
-    callee records its signatures), a short fleet flight compiles the loop; no signature of
-    a borrowed kernel returns an array, and the loop's kernels are among those checked."""
+    empty kernel cache and no inlining (so that the flight loop compiles every kernel it
+    calls and each callee records its signatures), a short fleet flight compiles the loop;
+    no signature of a borrowed kernel returns an array, and the loop's kernels are among
+    those checked."""
     out = subprocess.run([sys.executable, "-c", BORROWED_CHECK], capture_output=True,
                          text=True, check=True, cwd=Path(__file__).resolve().parents[1],
-                         env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path)))
+                         env=dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path),
+                                  HOVERCRAFT_NO_INLINE="1"))
     found = json.loads(out.stdout.strip().splitlines()[-1])
     assert {"fly_span", "autopilot_tick", "sense", "step", "outcome", "arbitrate_held",
-            "ray_distance", "hull_collides"} <= set(found)
+            "ray_distance", "hull_collides", "integrate_held"} <= set(found)
     assert {name: sigs for name, sigs in found.items() if sigs} == {}

@@ -186,7 +186,7 @@ def lift_terms(lift_fan: float, mass: float, inertia: float, zeta: float,
     return mu, a_r, b_r, a, e_a
 
 
-@kernel(borrowed=True)
+@kernel(borrowed=True, inline=True)
 def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
                    u_f: float, u_s: float, u_psi: float, mu: float, a_r: float, b_r: float,
                    a: float, e_a: float, mass: float, coriolis: float, dt: float,

@@ -96,7 +96,7 @@ def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nda
     return best
 
 
-@kernel(borrowed=True)
+@kernel(borrowed=True, inline=True)
 def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
           eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
           status: np.ndarray, true_of: np.ndarray, dist: np.ndarray,
@@ -120,7 +120,7 @@ def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
     eye_readings(dist, seen, v_f, v_s, r, eye_noise, eye, of, status, true_of)
 
 
-@kernel(borrowed=True)
+@kernel(borrowed=True, inline=True)
 def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
          n_steps: int, held: np.ndarray, steps: np.ndarray) -> None:
     """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
@@ -150,7 +150,7 @@ def contact_radius(length: float, width: float) -> float:
     return 0.5 * math.hypot(length, width) + 1e-6
 
 
-@kernel(borrowed=True)
+@kernel(borrowed=True, inline=True)
 def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
             hull: np.ndarray, contact: float) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
