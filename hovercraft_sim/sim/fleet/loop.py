@@ -18,8 +18,8 @@ Each craft's noise is pre-drawn per span from the generators ``Simulator`` build
 seed, in the order the scalar runner draws it, so a flight here is the scalar runner's
 flight bit for bit.  Logs and saccades go into preallocated arrays; a craft whose flight
 ended is skipped from then on.  :func:`fly_vector_batch` is the Python side: it builds the
-arrays, draws the noise, calls :func:`fly_span` once per simulated second (the progress
-bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
+arrays, draws the noise, calls :func:`fly_span` once per :data:`SPAN` simulated seconds (the
+progress bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
-from hovercraft_sim.sim.dynamics import integrate
+from hovercraft_sim.sim.dynamics import STEP_BLOCK, integrate_held, lift_terms, saturate
 from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
@@ -63,9 +63,15 @@ TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock
 N_TICK = len(TICK)
 N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, isi_u_s
 N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
+#: [s] simulated per :func:`fly_span` call: the noise of that long is drawn per craft at a
+#: time, and the progress bar moves by as much
+SPAN = 5.0
+#: [m] what :func:`fly_span`'s lower bound of the wall distance loses at each step besides
+#: the step's length: far above the rounding of a distance or a step length (1e-15 m here)
+FLOOR_MARGIN = 1e-9
 
 
-@kernel
+@kernel(borrowed=True)
 def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
                   ey: np.ndarray, inv_ee: np.ndarray, every: np.ndarray,
                   grid: np.ndarray) -> float:
@@ -90,7 +96,7 @@ def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nda
     return best
 
 
-@kernel
+@kernel(borrowed=True, inline=True)
 def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
           eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
           status: np.ndarray, true_of: np.ndarray, dist: np.ndarray,
@@ -114,61 +120,77 @@ def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
     eye_readings(dist, seen, v_f, v_s, r, eye_noise, eye, of, status, true_of)
 
 
-@kernel
+@kernel(borrowed=True, inline=True)
 def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
-         n_steps: int) -> None:
+         n_steps: int, held: np.ndarray, steps: np.ndarray) -> None:
     """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
     exponent, Coriolis factor, dt, the three gains, the nominal lift fan signal) of the
     command :func:`~hovercraft_sim.sim.simulator.held_command` makes of (fx, fy, tz,
-    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place."""
+    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place: what
+    :func:`~hovercraft_sim.sim.dynamics.integrate` does, with the lift fan's terms kept in
+    ``held`` (the signal, then :func:`~hovercraft_sim.sim.dynamics.lift_terms`; NaN at
+    first) while the signal stays the same (the lift fan changes only at saccades), and
+    ``steps`` the integrator's scratch."""
     fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn[9])
-    (state[0], state[1], state[2], state[3], state[4], state[5], _, _, _) = integrate(
-        state[0], state[1], state[2], state[3], state[4], state[5], fx, fy, tz, lift,
-        dyn[0], dyn[1], dyn[2], dyn[3], dyn[4], dyn[5], dyn[6], dyn[7], dyn[8], n_steps)
+    if lift != held[0]:
+        held[0] = lift
+        held[1], held[2], held[3], held[4], held[5] = lift_terms(lift, dyn[0], dyn[1],
+                                                                  dyn[2], dyn[3], dyn[5])
+    u_f, u_s, u_psi = saturate(fx / dyn[6], fy / dyn[7], tz / dyn[8])
+    (state[0], state[1], state[2], state[3], state[4], state[5]) = integrate_held(
+        state[0], state[1], state[2], state[3], state[4], state[5], u_f, u_s, u_psi,
+        held[1], held[2], held[3], held[4], held[5], dyn[0], dyn[4], dyn[5], dyn[6], dyn[7],
+        dyn[8], n_steps, steps)
 
 
 @kernel
+def contact_radius(length: float, width: float) -> float:
+    """[m] beyond which a hull ``length`` x ``width`` [m] cannot touch a wall: half its
+    diagonal plus 1e-6 m (the contact tolerance with room to spare)."""
+    return 0.5 * math.hypot(length, width) + 1e-6
+
+
+@kernel(borrowed=True, inline=True)
 def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
-            hull: np.ndarray) -> int:
+            hull: np.ndarray, contact: float) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
     ``state``'s pose, with the vector world's kernels (``near``: the wall distance [m]
-    there, to skip the contact check of a pose far from every wall; a pose that is not
+    there, to skip the contact check of a pose farther than ``contact`` [m], the hull's
+    circumradius plus 1e-6 m (:func:`contact_radius`), from every wall; a pose that is not
     finite collides)."""
     ax, ay, ex, ey = world[0], world[1], world[2], world[3]
     gates, bounds, every = world[11], world[12], world[14]
     x, y, psi = state[0], state[1], state[2]
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
         return outcome_code(True, False, False)
-    radius = 0.5 * math.hypot(hull[0], hull[1])
-    hit = not near > radius + 1e-6 and hull_collides(x, y, psi, hull[0], hull[1], ax, ay,
-                                                      ex, ey, every)
+    hit = not near > contact and hull_collides(x, y, psi, hull[0], hull[1], ax, ay, ex, ey,
+                                               every)
     return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, gates),
                         bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
 
 
-@kernel
+@kernel(borrowed=True)
 def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
              sim: np.ndarray, pilots: np.ndarray, prm: np.ndarray, work: tuple,
              books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
              world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
              stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
-             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray) -> None:
+             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray,
+             scratch: tuple) -> None:
     """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
     ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
     its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
     ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
-    track's ring of step lengths [m], poses checked, the two last poses checked;
+    track's ring of step lengths [m], poses checked, the two last poses checked, a lower
+    bound of the wall distance [m] (below);
     ``eye_z`` (N, refreshes in the span, 8) and ``sensor_z`` (N, ticks in the span, gyro
     and/or compass) the span's noise; ``sensor``: gyro and compass noise std [rad/s,
-    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them."""
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
-    out = np.zeros(ap.N_OUT)
-    of = np.zeros(8)
-    status = np.zeros(8, dtype=np.int64)
-    true_of = np.zeros(8)
-    dist = np.zeros(8)
-    seen = np.zeros(8, dtype=np.bool_)
+    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
+    (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, floor = books
+    out, of, status, true_of, dist, seen, held, steps_scratch = scratch
     tail_n = tail.shape[1]
+    contact = contact_radius(hull[0], hull[1])
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
     for i in range(sim.shape[0]):
         if not active[i]:
@@ -226,28 +248,56 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                 row[32] = out[ap.ISI_U_F]
                 row[33] = out[ap.ISI_U_S]
             # the simulator's step
-            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps)
+            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps, held,
+                 steps_scratch)
             steps[i] = k + 1
-            path[i] += math.hypot(s[0] - x0, s[1] - y0)
-            d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3], world[13],
-                              world[14], world[15])
-            if d < min_wall[i]:
-                min_wall[i] = d
+            moved = math.hypot(s[0] - x0, s[1] - y0)
+            path[i] += moved
+            # The wall distance moves by at most the step's length (it is 1-Lipschitz), so
+            # floor[i], its last value less the steps since (each less FLOOR_MARGIN, far
+            # more than the rounding of a distance or a step), is below it.  While that
+            # bound is above both the shortest distance so far and the hull's contact
+            # radius, the distance can change neither the minimum nor the outcome (the
+            # contact check reads it only to be skipped beyond that radius): it is not
+            # computed, and the bound goes to the outcome check in its place.
+            floor[i] = floor[i] - moved - FLOOR_MARGIN
+            if floor[i] > min_wall[i] and floor[i] > contact:
+                d = floor[i]
+            else:
+                d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3],
+                                  world[13], world[14], world[15])
+                floor[i] = d - FLOOR_MARGIN
+                if d < min_wall[i]:
+                    min_wall[i] = d
             if code[i] == 0:
                 if tail_n:
                     slot = checked[i] % tail_n
-                    tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1]) \
-                        if checked[i] >= 1 else 0.0
+                    if checked[i] < 1:
+                        tail[i, slot] = 0.0
+                    elif last_xy[i, 0] == x0 and last_xy[i, 1] == y0:
+                        tail[i, slot] = moved      # the last pose checked is this step's start
+                    else:
+                        tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1])
                 prev_xy[i, 0] = last_xy[i, 0]
                 prev_xy[i, 1] = last_xy[i, 1]
                 last_xy[i, 0] = s[0]
                 last_xy[i, 1] = s[1]
                 last_xy[i, 2] = s[2]
                 checked[i] += 1
-                code[i] = outcome(x0, y0, s, d, world, hull)
+                code[i] = outcome(x0, y0, s, d, world, hull, contact)
                 if code[i] != 0 and stop_at_outcome:
                     active[i] = False
                     break
+
+
+def scratch_arrays(n_steps: int) -> tuple:
+    """Scratch arrays of one :func:`fly_span` call: the autopilot's outputs
+    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), the eye's 8 flows, statuses, true
+    flows, distances and textured flags (zeros), :func:`step`'s lift fan terms (NaN: none
+    yet) and the integrator's scratch for ``n_steps`` steps a control period."""
+    return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
+            np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
+            np.zeros((max(1, min(n_steps, STEP_BLOCK)), 8)))
 
 
 def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
@@ -327,8 +377,8 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
              np.zeros(n, dtype=np.int64), np.zeros(n),
              np.array([world.wall_distance(s.x, s.y) for s in starts], dtype=float),
              np.zeros((n, tail_n)), np.zeros(n, dtype=np.int64), np.full((n, 2), math.nan),
-             np.full((n, 3), math.nan))
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy = books
+             np.full((n, 3), math.nan), np.full(n, -math.inf))
+    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, _ = books
     log_ticks = keep_log or trace
     tick_log = np.zeros((n, n_ticks, N_TICK)) if log_ticks else np.zeros((1, 1, N_TICK))
     of_log = np.zeros((n, n_refresh, N_OF_LOG)) if keep_log else np.zeros((1, 1, N_OF_LOG))
@@ -340,7 +390,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
     sensor = np.array([sp.gyro_noise, sp.compass_noise])
     work = ap.work_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
-    span = max(1, round(sp.control_rate))
+    span = max(1, round(SPAN * sp.control_rate))
     bar = None
     if progress is not None:
         from tqdm import tqdm
@@ -357,7 +407,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
         sensor_z = np.zeros((n, k1 - k0, 2))
         for i in flying:
             if m:
-                eye_z[i] = eye_gens[i].standard_normal(m * 8).reshape(m, 8)
+                eye_gens[i].standard_normal(out=eye_z[i])
             if n_sensor:
                 sensor_z[i, :, :n_sensor] = sensor_gens[i].standard_normal(
                     (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
@@ -365,14 +415,15 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
         n_events = np.zeros(n, dtype=np.int64)
         fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
                  sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
-                 tick_log, keep_log, of_log, events, n_events)
+                 tick_log, keep_log, of_log, events, n_events,
+                 scratch_arrays(sp.steps_per_period))
         for i in np.flatnonzero(n_events):
             for row in events[i, :n_events[i]]:
                 t, side, i_hat, amplitude, before, after, total = row.tolist()
                 saccades[i].append(SaccadeEvent(t, int(side), i_hat, amplitude, before, after,
                                                 total))
-        if bar is not None and k1 % span == 0:
-            bar.update(1.0)
+        if bar is not None:
+            bar.update((k1 - k0) * period)
             bar.set_postfix(flying=int(active.sum()), refresh=False)
     if bar is not None:
         bar.close()
@@ -429,4 +480,5 @@ def _recent(ring: np.ndarray, checked: int, size: int) -> float:
     return float(np.sum(ring[order]))
 
 
-__all__ = ["fly_span", "fly_vector_batch", "outcome", "sense", "step", "wall_distance"]
+__all__ = ["contact_radius", "fly_span", "fly_vector_batch", "outcome", "sense", "step",
+           "wall_distance"]
