@@ -11,12 +11,15 @@ from scipy.integrate import solve_ivp
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
 from hovercraft_sim.sim.dynamics import (
+    SMALL_ANGLE,
     TABLE_II_LIFT,
     TABLE_II_TAU,
     Hovercraft,
     HovercraftParams,
     State,
+    integrate,
     saturate,
+    small_cos_sin,
     yaw_time_constant,
 )
 
@@ -38,6 +41,66 @@ def reference_rhs(p: HovercraftParams, u_f: float, u_s: float, u_psi: float, lif
         return [vf * math.cos(psi) - vs * math.sin(psi), vf * math.sin(psi) + vs * math.cos(psi),
                 r, dvf, dvs, dr]
     return rhs
+
+
+def test_small_angles_take_the_library_cosine_and_sine_from_the_series() -> None:
+    """The integrator's step angles (a few mrad) take cos and sin from their series: on a
+    grid of the range and on random angles in it, the C library's floats to the last bit;
+    beyond the range, the library's own."""
+    rng = np.random.default_rng(7)
+    angles = np.concatenate([np.linspace(-SMALL_ANGLE, SMALL_ANGLE, 40001),
+                             rng.uniform(-SMALL_ANGLE, SMALL_ANGLE, 40000),
+                             rng.uniform(-1e-4, 1e-4, 10000), [0.0, -0.0]])
+    got = np.array([small_cos_sin(float(a)) for a in angles])
+    assert np.array_equal(got[:, 0], np.cos(angles))
+    assert np.array_equal(got[:, 1], np.sin(angles))
+    for a in (SMALL_ANGLE * 1.0001, -SMALL_ANGLE * 1.0001, -0.5, 3.0, 1e6):
+        assert small_cos_sin(a) == (math.cos(a), math.sin(a))
+
+
+def reference_steps(state, u_f, u_s, u_psi, lift, p: HovercraftParams, n_steps: int):
+    """integrate()'s scheme step by step with the library's cosine and sine of every
+    step's mid-heading (the scheme before the rotation), in plain Python."""
+    x, y, psi, v_f, v_s, r = state
+    tau = yaw_time_constant(lift)
+    mu = p.inertia / tau
+    zeta = p.zeta * (0.1882 / tau) ** p.zeta_lift_exponent
+    a = zeta / p.mass
+    dt = p.dt
+    r_inf = TH.yaw_gain * u_psi / mu
+    a_r, b_r = math.exp(-dt / tau), tau * (1.0 - math.exp(-dt / tau))
+    b = complex(TH.surge_gain * u_f, TH.sway_gain * u_s) / p.mass
+    v = complex(v_f, v_s)
+    for _ in range(n_steps):
+        dpsi = r_inf * dt + (r - r_inf) * b_r
+        r = r_inf + (r - r_inf) * a_r
+        k = complex(a, p.coriolis_factor * dpsi / dt)
+        v_inf = b / k
+        nv = v_inf + (v - v_inf) * complex(math.exp(-a * dt) * math.cos(-k.imag * dt),
+                                           math.exp(-a * dt) * math.sin(-k.imag * dt))
+        h = 0.5 * dt * (v + nv) * complex(math.cos(psi + 0.5 * dpsi), math.sin(psi + 0.5 * dpsi))
+        x, y, psi, v = x + h.real, y + h.imag, psi + dpsi, nv
+    return x, y, math.remainder(psi, 2 * math.pi), v.real, v.imag, r
+
+
+@pytest.mark.parametrize("u_psi", [0.0, 0.3, -1.0, 1.0])
+def test_the_mid_step_heading_turned_by_a_rotation_is_the_library_s(u_psi: float) -> None:
+    """A control period's twenty steps turn the mid-step heading's cosine and sine by a
+    rotation instead of calling the library at each step: at full yaw thrust from a
+    turning start the position stays within 1e-14 m of the step-by-step library one, the
+    heading, the yaw rate and the body velocity within 1e-15."""
+    p = HovercraftParams()
+    for psi0, r0 in ((0.3, 0.0), (-3.1, 4.0), (2.0, -6.0)):
+        start = (1.0, 2.0, psi0, 0.4, -0.1, r0)
+        u = (0.6, -0.4, u_psi)
+        fx, fy, tz = u[0] * TH.surge_gain, u[1] * TH.sway_gain, u[2] * TH.yaw_gain
+        got = integrate(*start, fx, fy, tz, 0.42, p.mass, p.inertia, p.zeta,
+                        p.zeta_lift_exponent, p.coriolis_factor, p.dt, TH.surge_gain,
+                        TH.sway_gain, TH.yaw_gain, 20)[:6]
+        ref = reference_steps(start, *u, 0.42, p, 20)
+        assert abs(got[0] - ref[0]) < 1e-14 and abs(got[1] - ref[1]) < 1e-14
+        assert abs(math.remainder(got[2] - ref[2], 2 * math.pi)) < 1e-15
+        assert all(abs(g - e) < 1e-15 for g, e in zip(got[3:], ref[3:], strict=True))
 
 
 @pytest.mark.parametrize("cf", [2.0, 1.0], ids=["coriolis2", "coriolis1"])

@@ -6,9 +6,15 @@ seeds, with and without gyro and compass noise, and 200 random starts and seeds)
 engines, :func:`hovercraft_sim.sim.flight.fly` and
 :func:`hovercraft_sim.sim.fleet.fly_fleet`, must fly them again: the same outcomes, flight
 times, saccade times and sides, incidences and amplitudes within 1e-12 rad, and
-trajectories within 1e-9 m (rad, m/s, rad/s); on x86-64 every log column must also be the
-recorded one bit for bit (its SHA-256).  Any change of the model changes some of them, so
-these tests fail until the goldens are recorded again on purpose.
+trajectories within 1e-9 m (rad, m/s, rad/s).  Any change of the model changes some of them,
+so these tests fail until the goldens are recorded again on purpose.
+
+On x86-64 every log column must also be bit for bit (its SHA-256) the one of
+``test/data/golden/digests.json``: the floats of today's engine, pinned by
+``record.py --digests``.  flights.npz comes from the engine before the kernels (be13be1);
+today's integrator takes the small angles' sines and cosines from their series and turns
+the mid-step heading's by a rotation (hovercraft_sim/sim/dynamics.py), which moves the
+trajectories by at most 3.6e-15 from it over the 365 flights.
 """
 
 from __future__ import annotations
@@ -57,6 +63,14 @@ def golden() -> tuple[dict, dict]:
 
 
 @functools.cache
+def digests() -> list[dict[str, str]]:
+    """Every golden flight's column digests as today's engine flies them (digests.json)."""
+    data = json.loads((GOLDEN / "digests.json").read_text())
+    assert data["columns"] == list(recorder().COLUMNS)
+    return data["flights"]
+
+
+@functools.cache
 def world(name: str):
     return recorder().golden_world(name)
 
@@ -102,7 +116,7 @@ def check_log(where: str, i: int, g: dict, arrays: dict, log) -> None:
             else:
                 assert np.array_equal(value, ref), f"{where}: {c}"
     if BIT_FOR_BIT:
-        wrong = [c for c in rec.COLUMNS if rec.digest(log, c) != g["digests"][c]]
+        wrong = [c for c in rec.COLUMNS if rec.digest(log, c) != digests()[i][c]]
         assert not wrong, f"{where}: not bit for bit in {wrong}"
 
 
@@ -201,7 +215,7 @@ for i in {indices!r}:
     res = fly(tg.world(g["world"]), StartPose(*g["start"]), seed=g["seed"],
               duration=meta["duration"], sim_params=rec.sim_params(g["noisy"]),
               autopilot_params=rec.autopilot_params())
-    wrong += [(i, c) for c in rec.COLUMNS if rec.digest(res.log, c) != g["digests"][c]]
+    wrong += [(i, c) for c in rec.COLUMNS if rec.digest(res.log, c) != tg.digests()[i][c]]
     wrong += [(i, "outcome")] if res.outcome != g["outcome"] else []
 print(json.dumps(wrong))
 """

@@ -35,7 +35,11 @@ heading (midpoint rule).  Exact for the stiff linear parts whatever the step, se
 in the coupling; against a tight-tolerance Runge-Kutta reference (DOP853, rtol 1e-11) it
 stays within 1e-7 m and 5e-8 m/s over 6 s of hard manoeuvres (test/test_dynamics.py).
 Inputs are held constant over each control period (zero-order hold) and saturate as the
-thrusters do (see :func:`saturate`).
+thrusters do (see :func:`saturate`).  Within a control period the mid-step heading's
+cosine and sine are turned from step to step by a rotation (one call of the C library a
+period instead of one a step), and the step angles' ones come from their series
+(:func:`small_cos_sin`): the trajectories move by at most 3.6e-15 from a step-by-step
+library evaluation (test/test_golden.py, test/test_dynamics.py).
 
 The integrator is one compiled kernel, :func:`integrate` (:mod:`hovercraft_autopilot.compiled`):
 :class:`Hovercraft` (the simulator node, ``fly()``) and the fleet engine
@@ -168,6 +172,24 @@ def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]
 
 #: most integration steps :func:`integrate` holds in its scratch array at a time
 STEP_BLOCK = 64
+#: [rad] largest angle whose cosine and sine :func:`small_cos_sin` takes from its series
+SMALL_ANGLE = 0.01
+
+
+@kernel(borrowed=True, inline=True)
+def small_cos_sin(angle: float) -> tuple[float, float]:
+    """cos and sin of ``angle`` [rad]: within +-SMALL_ANGLE from their Taylor series (to
+    the t^6 and t^7 terms: the next terms are under 1e-20 of the result, far below its last
+    bit), beyond it the C library's.  An integrator step turns the heading and the body
+    velocity by angles of a few milliradians (r dt, 2 kHz), where the series costs a fifth
+    of the library's sine and cosine; the cosine is the library's to the last bit there,
+    the sine to within one unit of its last place."""
+    if not abs(angle) <= SMALL_ANGLE:
+        return math.cos(angle), math.sin(angle)
+    t2 = angle * angle
+    c = 1.0 - t2 * (0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0)))
+    s = angle - angle * t2 * (1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0)))
+    return c, s
 
 
 @kernel
@@ -199,7 +221,12 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
     K steps at a time, in three passes: the yaw rate and what it alone decides (the step's
     heading change and the body velocity's asymptote v_inf, three divisions in a chain
     that the steps overlap), then the heading with the cosines and sines of exp(-k dt)
-    and of the mid-step heading, then the body velocity and the position.  Each pass
+    and of the mid-step heading, then the body velocity and the position.  The angle of
+    exp(-k dt) is a few milliradians (:func:`small_cos_sin`); the mid-step heading's
+    cosine and sine are the C library's at the first step and, at each later one, the
+    previous ones turned by the mean of the two steps' heading changes (an exact rotation
+    in exact arithmetic: phi_n - phi_(n-1) = (dpsi_(n-1) + dpsi_n) / 2), so that a call
+    makes one sine-cosine pair of the library instead of two a step.  Each pass
     needs only what the ones before it gave, so these are the operations of one loop
     doing the whole step, on the same floats, in an order in which the divisions do not
     wait on the C library's sines and cosines."""
@@ -210,6 +237,9 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
     b_im = sway_gain * u_s / mass
     half = 0.5 * dt
     block = steps.shape[0]
+    prev_dpsi = 0.0                          # the last step's heading change [rad]
+    c_phi = 1.0                              # the cosine and sine of its mid-step heading
+    s_phi = 0.0
     for first in range(0, n_steps, block):
         m = min(block, n_steps - first)
         for n in range(m):                   # the yaw rate, and what it alone decides
@@ -236,11 +266,19 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
             row = steps[n]
             dpsi = row[6]
             theta = -row[7] * dt             # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
-            row[2] = e_a * math.cos(theta)
-            row[3] = e_a * math.sin(theta)
-            phi = psi + 0.5 * dpsi           # the mid-step heading
-            row[4] = math.cos(phi)
-            row[5] = math.sin(phi)
+            c_theta, s_theta = small_cos_sin(theta)
+            row[2] = e_a * c_theta
+            row[3] = e_a * s_theta
+            if first + n == 0:               # the mid-step heading: its cosine and sine
+                phi = psi + 0.5 * dpsi
+                c_phi = math.cos(phi)
+                s_phi = math.sin(phi)
+            else:                            # turned on by the step's mean heading change
+                c_d, s_d = small_cos_sin(0.5 * (prev_dpsi + dpsi))
+                c_phi, s_phi = c_phi * c_d - s_phi * s_d, s_phi * c_d + c_phi * s_d
+            row[4] = c_phi
+            row[5] = s_phi
+            prev_dpsi = dpsi
             psi += dpsi
         for n in range(m):
             row = steps[n]

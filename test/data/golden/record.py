@@ -1,6 +1,7 @@
 """Record the golden flights of test/test_golden.py (run from the repository's root):
 
     python test/data/golden/record.py            # writes test/data/golden/flights.npz
+    python test/data/golden/record.py --digests  # writes test/data/golden/digests.json
 
 The flights: every start of the paper worlds' start sets (``world.start_sets``) under three
 seeds (the start's index, 1000 + index, and 2000 + index with gyro and compass noise), and
@@ -18,6 +19,13 @@ They fly under their own parameter file (:data:`PARAMS`) in their own copies of 
 worlds (:data:`WORLDS`), so that a change of the shipped defaults or worlds leaves them as
 they are.  The goldens are the engines' reference: re-record them only for a change of the
 model that is meant to change the flights, and say so in the commit.
+
+``--digests`` flies the same plan and writes only the SHA-256 of every log column to
+:data:`DIGESTS`: the engine's own floats, bit for bit.  flights.npz was recorded from the
+engine before the kernels (be13be1) and stays the reference of the model (trajectories
+within 1e-9 m); digests.json pins the floats of today's engine, so that a change of them
+(an integrator's rounding, a reordered sum) is made on purpose.  Re-record it for such a
+change only, and say so in the commit.
 """
 
 from __future__ import annotations
@@ -42,6 +50,8 @@ from hovercraft_sim.world import StartPose, load_world  # noqa: E402
 from hovercraft_sim.world.generator import PAPER_WORLDS  # noqa: E402
 
 OUT = Path(__file__).resolve().with_name("flights.npz")
+#: the log columns' digests of today's engine (``--digests``)
+DIGESTS = Path(__file__).resolve().with_name("digests.json")
 #: the reading the goldens fly under, whatever the shipped defaults are
 PARAMS = Path(__file__).resolve().with_name("params.yaml")
 #: the worlds they fly in, as they were recorded, whatever the shipped worlds become
@@ -137,16 +147,33 @@ def autopilot_params() -> AutopilotParams:
     return params(False)[1]
 
 
-def main() -> None:
-    plan = flight_plan()
+def fly_plan(plan: list[dict]):
+    """Each flight of ``plan`` as recorded: (flight, its FlightResult) in order."""
     worlds = {name: golden_world(name) for name in {f["world"] for f in plan}}
+    for f in plan:
+        yield f, fly(worlds[f["world"]], StartPose(*f["start"]), seed=f["seed"],
+                     duration=DURATION, sim_params=sim_params(f["noisy"]),
+                     autopilot_params=autopilot_params())
+
+
+def record_digests() -> None:
+    """digests.json: every flight's column digests as today's engine flies them."""
+    out = [{c: digest(res.log, c) for c in COLUMNS} for _, res in fly_plan(flight_plan())]
+    DIGESTS.write_text(json.dumps({"columns": list(COLUMNS), "flights": out}, indent=0) + "\n")
+    print(f"{len(out)} flights' digests -> {DIGESTS}")
+
+
+def main() -> None:
+    if sys.argv[1:] == ["--digests"]:
+        record_digests()
+        return
+    if sys.argv[1:]:
+        raise SystemExit(f"record.py: unknown arguments {sys.argv[1:]} (only --digests)")
+    plan = flight_plan()
     full_count: dict[tuple, int] = {}
     arrays: dict[str, np.ndarray] = {}
     meta = []
-    for i, f in enumerate(plan):
-        res = fly(worlds[f["world"]], StartPose(*f["start"]), seed=f["seed"],
-                  duration=DURATION, sim_params=sim_params(f["noisy"]),
-                  autopilot_params=autopilot_params())
+    for i, (f, res) in enumerate(fly_plan(plan)):
         log = res.log
         key = (f["world"], f["noisy"], f["group"])
         full = full_count.get(key, 0) < FULL_PER_GROUP
