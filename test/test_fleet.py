@@ -424,3 +424,24 @@ def test_no_borrowed_kernel_returns_an_array(tmp_path) -> None:
     assert {"fly_span", "autopilot_tick", "sense", "step", "outcome", "arbitrate_held",
             "ray_distance", "hull_collides", "integrate_held"} <= set(found)
     assert {name: sigs for name, sigs in found.items() if sigs} == {}
+
+
+def test_the_loop_and_the_world_measure_the_wall_distance_alike() -> None:
+    """One rule for the wall distance: the flight loop's kernel and the world's method give
+    the same floats inside the bucket grid, beyond it (a craft that has left the world) and
+    for a position that is not finite."""
+    from hovercraft_sim.sim.fleet.loop import wall_distance, world_arrays
+    from hovercraft_sim.world import load_world
+
+    world = load_world("s_turn")
+    w = world_arrays(world)
+    xmin, ymin, xmax, ymax = world.bounds
+    rng = np.random.default_rng(3)
+    points = rng.uniform([xmin - 4, ymin - 4], [xmax + 4, ymax + 4], size=(400, 2))
+    outside = 0
+    for x, y in points:
+        got = wall_distance(float(x), float(y), w[0], w[1], w[2], w[3], w[13], w[14], w[15])
+        assert got == world.wall_distance(float(x), float(y))
+        outside += not (xmin - 0.5 <= x <= xmax + 0.5 and ymin - 0.5 <= y <= ymax + 0.5)
+    assert outside > 100
+    assert math.isnan(wall_distance(math.nan, 1.0, w[0], w[1], w[2], w[3], w[13], w[14], w[15]))

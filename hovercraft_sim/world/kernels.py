@@ -119,6 +119,23 @@ def wall_distance2(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nd
     return best
 
 
+@kernel(borrowed=True)
+def wall_distance_every(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
+                        ey: np.ndarray, inv_ee: np.ndarray) -> float:
+    """Distance [m] from (x, y) to the nearest of every segment, each by the hypot of its
+    offset (the wall distance outside a vector world's bucket grid: the scalar world's
+    and the flight loop's one rule)."""
+    best = math.inf
+    for j in range(ax.shape[0]):
+        wx = x - ax[j]
+        wy = y - ay[j]
+        t = min(max((wx * ex[j] + wy * ey[j]) * inv_ee[j], 0.0), 1.0)
+        d = math.hypot(wx - t * ex[j], wy - t * ey[j])
+        if d < best:
+            best = d
+    return best
+
+
 @kernel
 def wall_distance_all(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray,
                       ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray) -> np.ndarray:

@@ -26,7 +26,7 @@ from hovercraft_sim.world.base import (
 from hovercraft_sim.world.check import check_enclosed, segments_cells
 from hovercraft_sim.world.kernels import hull_collides as hull_collides_kernel
 from hovercraft_sim.world.kernels import raycast as raycast_kernel
-from hovercraft_sim.world.kernels import wall_distance2
+from hovercraft_sim.world.kernels import wall_distance2, wall_distance_every
 
 # Bucket grid of a VectorWorld.
 _BUCKET_CELL = 0.05  # [m] side of a bucket cell
@@ -232,12 +232,14 @@ class VectorWorld(World):
 
     def wall_distance(self, x: float, y: float) -> float:
         """See :meth:`World.wall_distance` (exact; :func:`.kernels.wall_distance2` over the
-        bucket's few candidate segments, numpy over all segments outside the bucket grid)."""
+        bucket's few candidate segments, :func:`.kernels.wall_distance_every` over all of
+        them outside the bucket grid: the flight loop's kernels)."""
         k = self._cell(x, y)
         if k < 0:
             if not (math.isfinite(x) and math.isfinite(y)):
                 return math.nan
-            return float(self._distances(np.array([[x]]), np.array([[y]])).min())
+            return wall_distance_every(float(x), float(y), self._ax, self._ay, self._ex,
+                                       self._ey, self._inv_ee)
         if self._nearest[k] is None:
             self._fill(k)
         return math.sqrt(wall_distance2(float(x), float(y), self._ax, self._ay, self._ex,

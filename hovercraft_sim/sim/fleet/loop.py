@@ -53,6 +53,7 @@ from hovercraft_sim.world.kernels import (
     hull_collides,
     ray_distance,
     wall_distance2,
+    wall_distance_every,
 )
 
 AZIMUTHS = np.asarray(FACET_AZIMUTHS)
@@ -85,15 +86,7 @@ def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nda
         return math.sqrt(wall_distance2(x, y, ax, ay, ex, ey, inv_ee, every))
     if not (math.isfinite(x) and math.isfinite(y)):
         return math.nan
-    best = math.inf
-    for j in range(ax.shape[0]):
-        wx = x - ax[j]
-        wy = y - ay[j]
-        t = min(max((wx * ex[j] + wy * ey[j]) * inv_ee[j], 0.0), 1.0)
-        d = math.hypot(wx - t * ex[j], wy - t * ey[j])
-        if d < best:
-            best = d
-    return best
+    return wall_distance_every(x, y, ax, ay, ex, ey, inv_ee)
 
 
 @kernel(borrowed=True, inline=True)
