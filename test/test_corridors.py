@@ -47,8 +47,9 @@ def flights() -> list[tuple[str, int, int, str]]:
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured with the calibrated defaults (trial 208 of the Pareto search): 274 of 275 exit; "
-    "s_turn start 1 seed 3 collides (docs/model.md, 'What is still wrong'); no trial of a "
-    "25-trial search around it, under these five seeds, failed fewer than 1 of 297 flights"))
+    "s_turn start 1 seed 3 collides (docs/model.md, 'What is still wrong'); over seeds 0-19 "
+    "it fails 4 of 1,100; the best of a 200-trial search around it (0 of the calibration's "
+    "297 flights) fails 2 of these 275 and 11 of 1,100"))
 def test_every_paper_start_exits_under_five_seeds(flights) -> None:
     """Section 4 reports no collision: all 55 starts of its figures (and the U-turn's) exit,
     none collides or times out, for each of 5 noise seeds (275 flights)."""
