@@ -109,11 +109,12 @@ class SaccadeParams:
     opening_ratio: float = param(
         0.0, "beyond the paper: a saccade turns towards the side whose wall has just ended.  "
         "Between saccades the generator keeps, for each +-90 deg facet, the peak of its "
-        "reading (decaying with opening_memory); when one side's reading has fallen below its "
-        "peak divided by this ratio (the wall it saw has ended: an inner corner, a baffle's "
-        "end, a gap) and the other side's has not, the saccade turns towards the opened side "
-        "instead of the side rule's choice; 0: off (the paper's side rule alone)", "", 0.0,
-        100.0)
+        "reading (decaying with opening_memory), and forgets it at each turn; when one "
+        "side's peak is more than this ratio times its reading now (or opening_floor, "
+        "whichever is larger: the wall it saw has ended, at an inner corner, a baffle's end, "
+        "a gap), the saccade turns towards that side (towards the larger fall, if both "
+        "sides fell) instead of the side rule's choice; 0: off (the paper's side rule "
+        "alone)", "", 0.0, 100.0)
     opening_memory: float = param(
         3.0, "beyond the paper: time constant of the decay of opening_ratio's peaks [s] (how "
         "long an ended wall is remembered)", "s", 0.01, 100.0)
