@@ -203,6 +203,15 @@ def hull_collides(x: float, y: float, psi: float, length: float, width: float,
 
 
 @kernel
+def contact_radius(length: float, width: float) -> float:
+    """[m] beyond which a hull ``length`` x ``width`` [m] cannot touch a wall: half its
+    diagonal plus 1e-6 m (the contact tolerance with room to spare).  The fleet's and the
+    flight loop's contact checks are skipped for a pose farther than this from every
+    wall."""
+    return 0.5 * math.hypot(length, width) + 1e-6
+
+
+@kernel
 def hull_collides_all(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: float,
                       width: float, near: np.ndarray, ax: np.ndarray, ay: np.ndarray,
                       ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
@@ -210,12 +219,12 @@ def hull_collides_all(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: flo
     collides, one whose wall distance ``near`` [m] exceeds the hull's circumradius does
     not (the check is skipped)."""
     every = np.arange(ax.shape[0])
-    radius = 0.5 * math.hypot(length, width)
+    contact = contact_radius(length, width)
     out = np.zeros(x.shape[0], dtype=np.bool_)
     for i in range(x.shape[0]):
         if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(psi[i])):
             out[i] = True
-        elif not near[i] > radius + 1e-6:
+        elif not near[i] > contact:
             out[i] = hull_collides(x[i], y[i], psi[i], length, width, ax, ay, ex, ey, every)
     return out
 

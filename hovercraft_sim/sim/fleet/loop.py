@@ -49,6 +49,7 @@ from hovercraft_sim.sim.simulator import (
     outcome_code,
 )
 from hovercraft_sim.world.kernels import (
+    contact_radius,
     crosses_gate,
     hull_collides,
     ray_distance,
@@ -134,13 +135,6 @@ def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: n
         state[0], state[1], state[2], state[3], state[4], state[5], u_f, u_s, u_psi,
         held[1], held[2], held[3], held[4], held[5], dyn[0], dyn[4], dyn[5], dyn[6], dyn[7],
         dyn[8], n_steps, steps)
-
-
-@kernel
-def contact_radius(length: float, width: float) -> float:
-    """[m] beyond which a hull ``length`` x ``width`` [m] cannot touch a wall: half its
-    diagonal plus 1e-6 m (the contact tolerance with room to spare)."""
-    return 0.5 * math.hypot(length, width) + 1e-6
 
 
 @kernel(borrowed=True, inline=True)

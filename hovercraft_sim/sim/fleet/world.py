@@ -10,11 +10,10 @@ craft through its scalar methods: exact, but without the fleet's speed-up.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from hovercraft_sim.world.kernels import (
+    contact_radius,
     crosses_gate_all,
     hull_collides_all,
     raycast_all,
@@ -58,7 +57,7 @@ class FleetWorld:
         :meth:`wall_distance` at the same poses, to skip crafts far from every wall."""
         out = np.zeros(len(x), dtype=bool)
         todo = np.arange(len(x)) if near is None else np.flatnonzero(
-            ~(near > 0.5 * math.hypot(length, width) + 1e-6))
+            ~(near > contact_radius(length, width)))
         for i in todo:
             out[i] = self.world.hull_collides(float(x[i]), float(y[i]), float(psi[i]), length,
                                               width)
