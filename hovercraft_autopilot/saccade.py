@@ -254,7 +254,7 @@ def remember_walls(peaks: np.ndarray, t: float, of: np.ndarray, memory: float) -
     """``opening_ratio``'s memory (beyond the paper): the decayed peaks of the +-90 deg
     facets' readings [rad/s] (``peaks``: left, right, and the stamp [s] of the last update,
     NaN: none), updated in place with the readings ``of`` stamped ``t`` [s]."""
-    decay = math.exp(-(t - peaks[2]) / memory) if peaks[2] == peaks[2] else 0.0
+    decay = 0.0 if math.isnan(peaks[2]) else math.exp(-(t - peaks[2]) / memory)
     peaks[0] = max(of[L90], peaks[0] * decay)
     peaks[1] = max(of[R90], peaks[1] * decay)
     peaks[2] = t

@@ -182,8 +182,8 @@ def small_cos_sin(angle: float) -> tuple[float, float]:
     the t^6 and t^7 terms: the next terms are under 1e-20 of the result, far below its last
     bit), beyond it the C library's.  An integrator step turns the heading and the body
     velocity by angles of a few milliradians (r dt, 2 kHz), where the series costs a fifth
-    of the library's sine and cosine; the cosine is the library's to the last bit there,
-    the sine to within one unit of its last place."""
+    of the library's sine and cosine and gives the library's floats (to the last bit on
+    the 90,000 angles of test/test_dynamics.py)."""
     if not abs(angle) <= SMALL_ANGLE:
         return math.cos(angle), math.sin(angle)
     t2 = angle * angle
