@@ -7,6 +7,9 @@ fleet engine); the other corridors are held out and measured only once the searc
 plus the worst world's (the worst world counts twice), less ``--timeouts`` times the
 fraction of flights that timed out.  Every trial writes its parameter file to
 ``--out``; the best one is printed as the YAML to put in config/robust.yaml.
+``--noise-offsets 100,200`` flies the maps under noise seeds shifted by each offset and
+scores the pooled rates, so that the final measurement (noise seeds 0-2) stays out of the
+search: a search on the measured maps themselves fits their noise.
 
     nice -n 10 timeout 1800 .venv/bin/python bench/tune_robust.py --trials 30 --n 120 \\
         --out /tmp/tune
@@ -23,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import optuna
@@ -40,7 +44,7 @@ SPACE = {
     "trigger_threshold": ("saccade_generator", "trigger_threshold", 0.45, 0.8),
     "min_isi": ("saccade_generator", "min_isi", 1.5, 3.0),
     "forward_scale": ("intersaccadic", "forward_scale", 0.25, 0.5),
-    "u_f_max": ("intersaccadic", "u_f_max", 0.4, 0.8617),
+    "u_f_max": ("intersaccadic", "u_f_max", 0.4, 0.8898),
     "omega_set_side": ("intersaccadic", "omega_set_side", 1.1, 1.7),
     "k_psi": ("heading_lock", "k_psi", 0.45, 0.9),
     "loop_limit": ("saccade_generator", "loop_limit", 3.2, 6.5),
@@ -76,16 +80,27 @@ def params_yaml(values: dict[str, float]) -> str:
                    for node, lines in nodes.items())
 
 
-def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None
-          ) -> tuple[dict[str, float], float]:
+def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None,
+          offsets: tuple[int, ...] = (0,)) -> tuple[dict[str, float], float]:
     """Exit rate of each world's map (+-30 deg headings) under ``params_file``, and the
-    fraction of all their flights that timed out."""
-    plans = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
-                      duration=default_duration(w), params_file=params_file) for w in worlds]
+    fraction of all their flights that timed out.  ``offsets``: the maps are flown once for
+    each, their noise seeds shifted by it (the same starts and headings), and each world's
+    rate is over all of them."""
+    plans = []
+    for off in offsets:
+        for w in worlds:
+            m, jobs_list = plan_map(WorldSpec(w), n=n, n_seeds=seeds,
+                                    heading_span=math.radians(30.0),
+                                    duration=default_duration(w), params_file=params_file)
+            plans.append((m, [replace(j, seed=j.seed + off) for j in jobs_list]))
     maps = fly_maps(plans, jobs=jobs, progress=False)
-    flights = sum(len(m.runs) for m in maps)
-    return ({m.world: m.success_rate for m in maps},
-            sum(m.totals()["timed_out"] for m in maps) / flights)
+    exited: dict[str, int] = {}
+    flown: dict[str, int] = {}
+    for m in maps:
+        exited[m.world] = exited.get(m.world, 0) + m.totals()["exited"]
+        flown[m.world] = flown.get(m.world, 0) + len(m.runs)
+    return ({w: exited[w] / flown[w] for w in flown},
+            sum(m.totals()["timed_out"] for m in maps) / sum(flown.values()))
 
 
 def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
@@ -129,6 +144,9 @@ def main(argv: list[str] | None = None) -> int:
                     "of timed-out flights subtracted from the score (the targets allow none)")
     ap.add_argument("--start", default="", help="a trials.jsonl line's values (JSON) to start "
                     "from instead of START")
+    ap.add_argument("--noise-offsets", default="0", help="comma-separated shifts of the maps' "
+                    "noise seeds; the maps are flown under each (e.g. 100,200: noise seeds "
+                    "other than the final measurement's 0-2)")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -136,12 +154,14 @@ def main(argv: list[str] | None = None) -> int:
         measure(args.n, args.seeds, args.jobs, out)
         return 0
     log = out / "trials.jsonl"
+    offsets = tuple(int(s) for s in args.noise_offsets.split(","))
 
     def objective(trial: optuna.Trial) -> float:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r, timed_out = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs)
+        r, timed_out = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs,
+                             offsets)
         score = sum(r.values()) / len(r) + min(r.values()) - args.timeouts * timed_out
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
