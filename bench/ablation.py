@@ -21,6 +21,7 @@ import math
 from collections import Counter
 from dataclasses import replace
 
+from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_sim.data.config import load_params
 from hovercraft_sim.runs.batch import run_tasks
 from hovercraft_sim.runs.robustness import default_duration
@@ -28,6 +29,9 @@ from hovercraft_sim.sim.dynamics import ZETA_DEFAULT
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
 from hovercraft_sim.world.generator import PAPER_WORLDS
+
+#: the shipped forward cap, which robust.yaml lowers
+U_F_MAX_DEFAULT = IntersaccadicParams().u_f_max
 
 #: (key, what is put back, {dotted parameter: value}); "sim." prefixes the simulator's
 ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
@@ -46,7 +50,8 @@ ABLATIONS: tuple[tuple[str, str, dict[str, object]], ...] = (
     ("forward_scale_1", "K_2 as printed (forward_scale 1)", {"intersaccadic.forward_scale": 1.0}),
     ("coriolis_2", "the printed Coriolis factor 2", {"sim.hovercraft.coriolis_factor": 2.0}),
     ("coriolis_1", "rigid-body Coriolis factor 1", {"sim.hovercraft.coriolis_factor": 1.0}),
-    ("u_f_max_1", "the forward signal's full range (u_f_max 1)", {"intersaccadic.u_f_max": 1.0}),
+    ("u_f_max_calibrated", "the calibration's forward cap (u_f_max 0.8898; the default is "
+     "Eq. 1's full range)", {"intersaccadic.u_f_max": 0.8898}),
     ("zeta_half", f"zeta_42 halved ({ZETA_DEFAULT / 2:.4g} kg/s)",
      {"sim.hovercraft.zeta": ZETA_DEFAULT / 2}),
     ("zeta_double", f"zeta_42 doubled ({ZETA_DEFAULT * 2:.4g} kg/s)",
@@ -69,13 +74,13 @@ ROBUST_ABLATIONS: tuple[tuple[str, str, tuple[tuple[str, object], ...]], ...] = 
      (("saccade_generator.silent_flow", 0.0),)),
     ("no_opening_no_silent", "neither of those two (opening_ratio 0, silent_flow 0)",
      (("saccade_generator.opening_ratio", 0.0), ("saccade_generator.silent_flow", 0.0))),
-    ("plus_side_weight_90", "adding the +-90 deg facets to the side rule at the search's "
-     "value (side_weight_90 0.5907)", (("saccade_generator.side_weight_90", 0.590653),)),
+    ("no_side_weight_90", "the side rule on the +-45 deg facets alone (side_weight_90 0)",
+     (("saccade_generator.side_weight_90", 0.0),)),
     ("no_loop_limit", "no loop breaker (loop_limit 0)", (("saccade_generator.loop_limit", 0.0),)),
     ("no_brake", "no braking before a saccade (brake_time 0)",
      (("saccade_generator.brake_time", 0.0),)),
-    ("u_f_max_default", "the forward command's cap at the default (u_f_max 0.8617)",
-     (("intersaccadic.u_f_max", 0.8617),)),
+    ("u_f_max_default", "the forward command's cap at the default (u_f_max "
+     f"{U_F_MAX_DEFAULT:.4g})", (("intersaccadic.u_f_max", U_F_MAX_DEFAULT),)),
     ("plus_blind_cap", "adding a cap while the eye reads nothing (blind_u_f_max 0.5)",
      (("intersaccadic.blind_u_f_max", 0.5),)),
     ("incidence_90", "the incidence unclamped (max_incidence 90 deg)",

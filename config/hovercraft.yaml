@@ -36,14 +36,14 @@
       quantum: 0.0005  # temporal resolution of Delta_t (0: none) [s]
       refresh_rate: 12.0  # LMS refresh rate [Hz]
     hovercraft:
-      coriolis_factor: 1.7595  # factor of the Coriolis terms of Eqs. 1a-1b (printed: 2; a rigid body: 1; calibrated between them, docs/model.md)
+      coriolis_factor: 1.6038  # factor of the Coriolis terms of Eqs. 1a-1b (printed: 2; a rigid body: 1; calibrated between them, docs/model.md)
       dt: 0.0005  # integration step (2 kHz) [s]
       inertia: 0.0125  # moment of inertia J about the yaw axis [kg m^2]
       length: 0.36  # hull length (collision box) [m]
       mass: 0.857  # mass m [kg]
       width: 0.21  # hull width (collision box) [m]
-      zeta: 0.4468  # surge and sway viscous friction zeta_f = zeta_s at the nominal lift fan, 42 % (not in the paper: calibrated, see docs/model.md) [kg/s]
-      zeta_lift_exponent: 1.8765  # zeta follows the lift fan as (mu / mu_42)^p (2.2; the law is an assumption, p calibrated); 0: constant
+      zeta: 0.4518  # surge and sway viscous friction zeta_f = zeta_s at the nominal lift fan, 42 % (not in the paper: calibrated, see docs/model.md) [kg/s]
+      zeta_lift_exponent: 1.8150  # zeta follows the lift fan as (mu / mu_42)^p (2.2; the law is an assumption, p calibrated); 0: constant
       thrusters:
         arm: 0.095  # moment arm r of the rear thrusters [m]
         k_t: 0.094  # static gain thrust/voltage K_T [N/V]
@@ -75,7 +75,7 @@
   ros__parameters:
     blind_u_f_max: 1.0  # beyond the paper (config/robust.yaml): cap of u_f (integral held) while no frontolateral facet reads flow; u_f_max or more: off
     eye_rate: 12.0  # refresh rate of the eye whose optic flow the node receives: the regulators' first step is one period of it (the simulator's eye.refresh_rate) [Hz]
-    forward_scale: 0.3276  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
+    forward_scale: 0.3288  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]
     k3: 0.15  # side lead gain K_3 (Table I) [s/rad]
@@ -86,7 +86,7 @@
     omega_set_side: 1.5707963267948966  # side OF set-point (larger side) [rad/s]
     saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
     tau2: 7.0  # forward PI zero tau_2 (Table I) [s]
-    u_f_max: 0.8617  # forward control saturation, forward thrust (an assumption: the thrusters' range in flight, calibrated; 1: Eq. 1's full range)
+    u_f_max: 1.0  # forward control saturation, forward thrust: Eq. 1's full range (the calibration's 0.8898 gains nothing, docs/model.md); lower: a bounded forward command
     u_f_min: -1.0  # forward control saturation, braking (reverse) thrust
     u_f_min_saccade: -1.0  # forward control saturation, braking, while the saccadic lock holds (set-point modes)
     u_s_max: 1.0  # side control saturation |u_s|
@@ -103,7 +103,7 @@
     k1: 30.0  # inner rate PI gain K_1 [1/(V s)]
     k_c: 0.5254022981349649  # compass gain K_c (9.17e-3 V/deg) [V/rad]
     k_g: 0.2864788975654116  # gyro gain K_g (5e-3 V/(deg/s)) [V/(rad/s)]
-    k_psi: 0.7099  # outer heading loop gain K_psi (Table I prints 4; 4.1's timeline needs ~0.55-0.75; calibrated)
+    k_psi: 0.7546  # outer heading loop gain K_psi (Table I prints 4; 4.1's timeline needs ~0.55-0.75; calibrated)
     max_yaw_rate: 0.8726646259971648  # yaw-rate set-point limit (section 5.3) [rad/s]
     tau1: 0.33  # inner rate PI zero tau_1 [s]
     sensor_tolerance: 0.005  # largest stamp difference between a compass reading and the gyro reading paired with it [s]

@@ -6,33 +6,33 @@
 #   hovercraft run --params config/robust.yaml ...
 #   hovercraft robustness --world s_turn --heading-span 30 --params config/robust.yaml
 #   hovercraft reproduce          (flies it as the variant `robust`)
-# Relative to the shipped defaults of the trial 208 reading (zeta 0.4468 kg/s, p 1.8765,
-# Coriolis factor 1.7595, forward_scale 0.3276, K_psi 0.7099, u_f_max 0.8617): every value not
+# Relative to the shipped defaults of the trial 72 reading (zeta 0.4518 kg/s, p 1.8150,
+# Coriolis factor 1.6038, forward_scale 0.3288, K_psi 0.7546, u_f_max 1): every value not
 # set here is the default's, and the craft and its eye are the default ones.
 # Values: bench/tune_robust.py on those defaults (CMA-ES on maps of 100-300 flights in
 # s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out of
 # the search): after the searches of the side weight and loop breaker (docs/model.md), a
 # 70-trial search with the silent-facet and opening rules added, then 45 and 60 trials from
-# its best with timeouts weighed (trial 38 of the last; docs/model.md, "How the values were
-# found").
+# its best with timeouts weighed; on the trial 72 craft, 100 more from that file (trial 68 of
+# the last; docs/model.md, "How the values were found").
 /**/saccade_generator:
   ros__parameters:
-    opening_ratio: 1.93579  # turn towards the side whose wall has just ended (beyond the paper)
-    opening_memory: 3.13165  # how long an ended wall is remembered [s]
-    opening_floor: 0.103073  # the reading a peak is divided by at least [rad/s]
-    silent_flow: 0.113432  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
-    side_weight_90: 0.0  # off: the search set 0.5907; the opening rule does its work (docs/model.md)
-    loop_limit: 3.58212  # the loop breaker's bound on the set-point's total turn [rad] (205 deg)
-    brake_time: 0.294311  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.30307  # clamp of |i_hat| [rad] (default 90 deg; here 74.7 deg)
-    max_amplitude: 1.63097  # clamp of a saccade's amplitude [rad] (default 90 deg; here 93.4 deg)
-    trigger_threshold: 0.693656  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 1.82474  # [s] (default 2.25)
+    opening_ratio: 2.0694  # turn towards the side whose wall has just ended (beyond the paper)
+    opening_memory: 2.98674  # how long an ended wall is remembered [s]
+    opening_floor: 0.0574249  # the reading a peak is divided by at least [rad/s]
+    silent_flow: 0.11615  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
+    side_weight_90: 0.314986  # the +-90 deg facets' weight in the side rule
+    loop_limit: 3.5236  # the loop breaker's bound on the set-point's total turn [rad] (202 deg)
+    brake_time: 0.154369  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.28543  # clamp of |i_hat| [rad] (default 90 deg; here 73.6 deg)
+    max_amplitude: 1.60545  # clamp of a saccade's amplitude [rad] (default 90 deg; here 92.0 deg)
+    trigger_threshold: 0.682698  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.79961  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
-    u_f_max: 0.75801  # a bounded forward command (default 0.8617)
-    forward_scale: 0.297262  # (default 0.3276)
-    omega_set_side: 1.17696  # [rad/s] (default 90 deg/s = 1.571)
+    u_f_max: 0.726802  # a bounded forward command (default 1: Eq. 1's full range)
+    forward_scale: 0.29048  # (default 0.3288)
+    omega_set_side: 1.16981  # [rad/s] (default 90 deg/s = 1.571)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.793383  # (default 0.7099)
+    k_psi: 0.773675  # (default 0.7546)

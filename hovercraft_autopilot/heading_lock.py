@@ -25,7 +25,7 @@ from hovercraft_autopilot.filters import PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
 
 DEG = math.pi / 180.0
-K_PSI_DEFAULT = 0.7099
+K_PSI_DEFAULT = 0.7546
 
 
 @dataclass(frozen=True)

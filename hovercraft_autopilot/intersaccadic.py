@@ -47,18 +47,17 @@ class IntersaccadicParams:
                                   0.0, 20.0)
     k2: float = param(0.14, "forward PI gain K_2 (Table I)", "1/(rad)", 0.0, 100.0)
     tau2: float = param(7.0, "forward PI zero tau_2 (Table I)", "s", 0.0, 100.0)
-    forward_scale: float = param(0.3276, "factor on C_Vf's gain (Table I gives K_2 = 0.14 "
+    forward_scale: float = param(0.3288, "factor on C_Vf's gain (Table I gives K_2 = 0.14 "
                                  "without units; calibrated by hovercraft calibrate "
                                  "--pareto, docs/model.md); 1: K_2 in 1/rad as printed", "",
                                  0.0, 10.0)
     k3: float = param(0.15, "side lead gain K_3 (Table I)", "s/rad", 0.0, 100.0)
     lead_a: float = param(6.0, "side lead ratio a (Table I)", "", 1.0, 100.0)
     lead_t: float = param(0.2, "side lead time constant T (Table I)", "s", 1e-4, 100.0)
-    u_f_max: float = param(0.8617, "forward control saturation, forward thrust (an "
-                           "assumption: the thrusters' range in flight, calibrated with the "
-                           "forward loop, docs/model.md; Table II's forward-signal column "
-                           "spans only -6 % to >= 0); 1: the full range of Eq. 1", "", 0.0,
-                           1.0)
+    u_f_max: float = param(1.0, "forward control saturation, forward thrust: 1, the full "
+                           "range of Eq. 1 (the calibration's 0.8898 exits no more flights "
+                           "with the same claims, docs/model.md); lower: a bounded forward "
+                           "command (config/robust.yaml)", "", 0.0, 1.0)
     u_f_min: float = param(-1.0, "forward control saturation, braking (reverse) thrust", "",
                            -1.0, 0.0)
     u_s_max: float = param(1.0, "side control saturation |u_s|", "", 0.0, 1.0)

@@ -228,16 +228,16 @@ def test_heading_lock_large_step_is_rate_limited_and_settles() -> None:
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "with the calibrated K_psi = 0.7099 the 15 deg alignment takes 1.47 s (paper 2.2 s) and "
-    "the 29 deg step 1.88 s (paper 2.6 s); K_psi = 0.578 took 1.89 s and 2.42 s, but the "
-    "reading with it exits 269 of the 275 paper flights instead of 274 (docs/model.md)"))
+    "with the calibrated K_psi = 0.7546 the 15 deg alignment takes 1.39 s (paper 2.2 s) and "
+    "the 29 deg step 1.76 s (paper 2.6 s); K_psi = 0.578 took 1.89 s and 2.42 s, but the "
+    "reading with it exits 271 of the 275 paper flights instead of 275 (docs/model.md)"))
 @pytest.mark.parametrize(("step_deg", "paper_s"), [(15.0, 2.2), (29.0, 2.6)],
                          ids=["alignment", "first_saccade"])
 def test_heading_lock_follows_section_4_1s_timeline(step_deg: float, paper_s: float) -> None:
     """Section 4.1: the 15 deg start-up alignment is done within 2.2 s, and the first saccade's
     +29 deg set-point is reached 2.6 s after its trigger (6.6 s -> 9.2 s); with Table I's
     K_psi = 4 both take a fraction of that.  Tolerance: the 0.5 s of `hovercraft reproduce`'s
-    timeline claims.  Measured: 1.47 s and 1.88 s (K_psi 0.7099)."""
+    timeline claims.  Measured: 1.39 s and 1.76 s (K_psi 0.7546)."""
     def settle(params: HeadingLockParams) -> float:
         psi, _ = heading_step(step_deg * DEG, 6.0, lift=0.36, params=params)
         return float(np.argmax(np.abs(psi - step_deg * DEG) < 2 * DEG) * 0.01)

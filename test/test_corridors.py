@@ -45,11 +45,6 @@ def flights() -> list[tuple[str, int, int, str]]:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured with the calibrated defaults (trial 208 of the Pareto search): 274 of 275 exit; "
-    "s_turn start 1 seed 3 collides (docs/model.md, 'What is still wrong'); over seeds 0-19 "
-    "it fails 4 of 1,100; the best of a 200-trial search around it (0 of the calibration's "
-    "297 flights) fails 2 of these 275 and 11 of 1,100"))
 def test_every_paper_start_exits_under_five_seeds(flights) -> None:
     """Section 4 reports no collision: all 55 starts of its figures (and the U-turn's) exit,
     none collides or times out, for each of 5 noise seeds (275 flights)."""
@@ -62,9 +57,9 @@ def test_every_paper_start_exits_under_five_seeds(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured with the calibrated defaults, seed 0: zigzag60, lmaze_right_0.9 and tjunction "
-    "15/15, wide_1.5 14/15 exit (93 %, under 95 %: start 0 times out, turning back at the "
-    "junction; docs/model.md, 'What is still wrong')"))
+    "measured with the calibrated defaults (trial 72), seed 0: lmaze_right_0.9, wide_1.5 and "
+    "tjunction 15/15, zigzag60 14/15 exit (93 %, under 95 %: start 7 collides; "
+    "docs/model.md, 'What is still wrong')"))
 def test_corridors_the_paper_did_not_fly_are_flown_too(flights) -> None:
     """Other widths (0.9, 1.5 m), turn angles (60 deg bends), turn orders (right first) and a
     T-junction, never seen by the calibration: at least 95 % of their starts exit in each."""

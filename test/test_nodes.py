@@ -83,7 +83,7 @@ def test_heading_lock_commands_the_torque_of_table_i() -> None:
         # gyro volts K_g (rate_sp - r) = K_psi K_c e: u = K_1 (tau_1 + dt / 2) K_psi K_c e for
         # the first sample (trapezoid from rest).
         k_c = 9.17e-3 / DEG
-        u = 30.0 * (0.33 + 0.005) * 0.7099 * k_c * 0.01   # K_psi = 0.7099 (docs/model.md)
+        u = 30.0 * (0.33 + 0.005) * 0.7546 * k_c * 0.01   # K_psi = 0.7546 (docs/model.md)
         m = out[0]
         assert time_ns(m.header.stamp) == T0
         assert m.header.frame_id == "base_link"
@@ -183,7 +183,7 @@ def _intersaccadic(h, **overrides):
 def test_intersaccadic_forward_thrust_when_no_flow() -> None:
     """No flow at all: the forward error is the whole 130 deg/s set-point; the PI's first
     sample from rest (Tustin, one eye period dt = 1/12 s) is K (tau_2 + dt / 2) e with
-    K = K_2 forward_scale = 0.14 * 0.3276 (under u_f_max); no wall followed: u_s = 0."""
+    K = K_2 forward_scale = 0.14 * 0.3288 (under u_f_max); no wall followed: u_s = 0."""
     with ros_harness() as h:
         _, sp, compass, eye, out = _intersaccadic(h)
         sp.publish(yaw_msg(T0, 1.0))
@@ -197,7 +197,7 @@ def test_intersaccadic_forward_thrust_when_no_flow() -> None:
         assert h.spin_until(lambda: len(out) == 1)
         m = out[0]
         assert time_ns(m.header.stamp) == T0 + TICK
-        u_f = 0.14 * 0.3276 * (7.0 + 0.5 / 12.0) * 130.0 * DEG
+        u_f = 0.14 * 0.3288 * (7.0 + 0.5 / 12.0) * 130.0 * DEG
         assert m.wrench.force.x == pytest.approx(u_f * SURGE_GAIN, rel=1e-9)
         assert m.wrench.force.y == 0.0
         assert m.wrench.torque.z == 0.0

@@ -107,8 +107,8 @@ def test_steady_state_matches_eqs_6_7(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'Fig. 3b run, 2.2 s <= t <= 6.6 s: V_f = 0.394 m/s (paper 0.48) and the nearer '
-    'wall at 0.258 m (paper 0.31); no trial of the 300-trial Pareto search reached V_f '
+    'Fig. 3b run, 2.2 s <= t <= 6.6 s: V_f = 0.396 m/s (paper 0.48) and the nearer '
+    'wall at 0.259 m (paper 0.31); no trial of the 300-trial Pareto search reached V_f '
     '0.48 (nearest 0.422 m/s, failing 155 of 187 flights; 0.398 on the front)'))
 def test_fig3_first_section_is_at_the_operating_point(flights) -> None:
     """Sec. 4.1: between 2.2 and 6.6 s the Fig. 3b run follows the right wall at the final
@@ -123,9 +123,9 @@ def test_fig3_first_section_is_at_the_operating_point(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the Fig. 3b run aligns in 1.48 s (paper 2.2 s): the calibrated K_psi = 0.71 is faster '
-    'than the 0.55-0.58 the timeline asks for; with 0.578 the same reading exits 269 of 275 '
-    'flights instead of 274 (docs/model.md)'))
+    'the Fig. 3b run aligns in 1.40 s (paper 2.2 s): the calibrated K_psi = 0.75 is faster '
+    'than the 0.55-0.58 the timeline asks for; with 0.578 the same reading exits 271 of 275 '
+    'flights instead of 275 (docs/model.md)'))
 def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
     """Sec. 4.1: 'during the first 2.2 seconds of the simulation, the robot aligns its
     heading with the corridor axis' (within 0.5 s)."""
@@ -136,8 +136,8 @@ def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the Fig. 3b run fires two saccades, +30 deg at 7.42 s (paper 6.6 s, late by the slow '
-    'speed climb) and +30 deg at 10.17 s (paper 10 s, within), and exits with its set-point '
+    'the Fig. 3b run fires two saccades, +30 deg at 7.25 s (paper 6.6 s, late by the slow '
+    'speed climb) and +30 deg at 9.92 s (paper 10 s, within), and exits with its set-point '
     'at 150 deg (paper 149 deg, within); no trial of the Pareto search (bend measured along '
     'the axis) fired the first before 7.17 s (7.75 s on the front)'))
 def test_fig3_saccades(flights) -> None:
@@ -167,8 +167,8 @@ def test_maze_speed_increases_with_width(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the Fig. 4d run exits; its speed is 0.288 m/s over the run (paper 0.35, -18 %, within) '
-    'but 0.387 m/s over 2.2-10 s (paper 0.47 +- 0.07); min(D_90, D_-90) 0.380 m is within; '
+    'the Fig. 4d run exits; its speed is 0.330 m/s over the run (paper 0.35, -6 %, within) '
+    'but 0.385 m/s over 2.2-10 s (paper 0.47 +- 0.07); min(D_90, D_-90) 0.385 m is within; '
     'the Pareto search met 0.47 only in trials failing 46 of 187 flights or more'))
 def test_fig4d_speed_and_distance(flights) -> None:
     """Sec. 4.2, Fig. 4d: V = 0.35 m/s over the run (within 20 %), 0.47 m/s over

@@ -50,7 +50,7 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
     assert sim == default_sim
     assert ap != default_ap
     assert ap.saccade.brake_time > 0.0
-    assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 == 0.0
+    assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 > 0.0
     assert ap.saccade.silent_flow > 0.0 and ap.saccade.opening_ratio > 0.0
     assert ap.intersaccadic.u_f_max < default_ap.intersaccadic.u_f_max
 
@@ -313,10 +313,10 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
     "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (0.9982, 0), "tapered": (0.9926, 0), "s_turn": (0.9908, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9926, 0), "s_turn": (1.0, 0),
     "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
     "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9779, 0), "baffles": (1.0, 0), "textureless": (1.0, 0),
+    "narrow_0.7": (0.9982, 0), "baffles": (1.0, 0), "textureless": (1.0, 0),
 }
 
 

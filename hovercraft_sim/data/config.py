@@ -7,7 +7,7 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
         omega_set_fwd: 2.2689      # rad/s
     simulator:
       ros__parameters:
-        hovercraft.zeta: 0.4468    # kg/s
+        hovercraft.zeta: 0.4518    # kg/s
 
 It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.param_files`:
 every parameter against what its node declares, its schema in :mod:`hovercraft_sim.sim.schemas`,

@@ -20,10 +20,11 @@ Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites R
 al. 2014).  The pole-cancelling reading zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s (the
 surge time constant equal to the zero tau_2 = 7 s of C_Vf) makes a craft that glides with
 its controls clamped and none of the paper's start sets got through in our sweep.  The
-default, 0.4468 kg/s at the nominal lift fan signal (42 %; m / zeta = 1.9 s), rising
-steeply as the lift fan slows (x 7.7 at 36 %), was found by ``hovercraft calibrate
+default, 0.4518 kg/s at the nominal lift fan signal (42 %; m / zeta = 1.9 s), rising
+steeply as the lift fan slows (x 5.8 at 36 %), was found by ``hovercraft calibrate
 --pareto`` (docs/model.md, "The forward loop's trade-off, searched"): the member of the
-front with the fewest failed flights.  The steep rise lets the craft lose most of its
+300-trial front with the fewest failed flights, refined by a local search over twelve more
+noise seeds (trial 72).  The steep rise lets the craft lose most of its
 speed within a saccade, as section 5.3 describes.  It is a parameter; docs/model.md shows
 how results depend on it.
 
@@ -68,21 +69,21 @@ TABLE_II_GAIN = (0.906, 1.193, 1.351, 1.530, 1.898, 2.059, 2.205)
 MASS = 0.857
 #: zeta = m / tau_2 = 0.1224 kg/s would cancel the forward PI's zero (tau_2 = 7 s), but no
 #: flight of the paper's start sets gets through with it; the default [kg/s] at 42 % lift is
-#: a calibrated one (docs/model.md, "The forward loop's trade-off, searched": trial 208 of
-#: the 300-trial Pareto search), a surge time constant m / zeta = 1.9 s at 42 %, 0.25 s at
-#: the 36 % of a saccade (ZETA_LIFT_EXPONENT), so that with the controls clamped during a
-#: saccade the craft loses most of its speed within the minimum ISI, as section 5.3
-#: describes.  Not a sentence of the paper: tuned.
-ZETA_DEFAULT = 0.4468
+#: a calibrated one (docs/model.md, "The forward loop's trade-off, searched": trial 72 of
+#: the local search around the 300-trial Pareto front's trial 208), a surge time constant
+#: m / zeta = 1.9 s at 42 %, 0.33 s at the 36 % of a saccade (ZETA_LIFT_EXPONENT), so that
+#: with the controls clamped during a saccade the craft loses most of its speed within the
+#: minimum ISI, as section 5.3 describes.  Not a sentence of the paper: tuned.
+ZETA_DEFAULT = 0.4518
 #: zeta_f = zeta_s grows as the lift fan slows and the skirt settles: zeta = zeta_42 (mu /
 #: mu_42)^p.  Section 2.2 says only that the friction coefficients depend on the lift fan
 #: signal; the power law on Table II's mu is our assumption (docs/model.md), its exponent
 #: tuned with ZETA_DEFAULT.
-ZETA_LIFT_EXPONENT = 1.8765
+ZETA_LIFT_EXPONENT = 1.8150
 #: Eqs. 1a-1b print the Coriolis terms as 2 m V_s psi_dot and 2 m V_f psi_dot, a rigid body
-#: has 1; the default is the Pareto search's value between the two (docs/model.md, "The
+#: has 1; the default is the calibration's value between the two (docs/model.md, "The
 #: forward loop's trade-off, searched"): tuned, not read.  2: the letter (paper_literal.yaml).
-CORIOLIS_FACTOR = 1.7595
+CORIOLIS_FACTOR = 1.6038
 
 
 @dataclass(frozen=True)
