@@ -136,8 +136,8 @@ def test_fig3_startup_alignment_takes_2_2_s(flights) -> None:
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    'the Fig. 3b run fires two saccades, +30 deg at 7.25 s (paper 6.6 s, late by the slow '
-    'speed climb) and +30 deg at 9.92 s (paper 10 s, within), and exits with its set-point '
+    'the Fig. 3b run fires two saccades, +30 deg at 7.75 s (paper 6.6 s, late by the slow '
+    'speed climb) and +30 deg at 10.42 s (paper 10 s, within), and exits with its set-point '
     'at 150 deg (paper 149 deg, within); no trial of the Pareto search (bend measured along '
     'the axis) fired the first before 7.17 s (7.75 s on the front)'))
 def test_fig3_saccades(flights) -> None:
@@ -222,8 +222,8 @@ def test_sturn_typical_run_saccades(flights) -> None:
 @pytest.mark.slow
 def test_at_least_27_of_the_33_judged_numbers_are_within(flights) -> None:
     """The paper as far as it goes: at least 27 of the 33 judged claims of the table within
-    their tolerance, with the shipped defaults (measured: 27; outside fig3_vf_first,
-    fig3_d_first, fig3_align_t, fig3_s1_t, fig3_s2_reach_t, fig4d_speed_first)."""
+    their tolerance, with the shipped defaults (measured: 28; outside fig3_vf_first,
+    fig3_d_first, fig3_align_t, fig3_s1_t, fig4d_speed_first)."""
     rows = [r for r in rp.table_rows(flights) if r["rule"] != "info"]
     assert len(rows) == 33
     outside = [r["key"] for r in rows if not r["within"]]

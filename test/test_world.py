@@ -373,13 +373,13 @@ def test_bend45_geometry():
     assert all(pose.psi_set == pytest.approx(math.pi / 2) for pose in
                world.start_sets["fig3a"].poses)
     assert world.raycast(4.5, 1.0, np.array([0.0, math.pi])).tolist() == pytest.approx([0.5, 0.5])
-    # The outer (right, x = 5) wall, the one followed from the start, turns at y = y0 + 2.5
-    # (4.1: "a bend located 2.5 m from the starting-point", read to that corner); the
-    # axis bends 0.5 tan(22.5 deg) before it (the file keeps 1 um).
-    assert p["bend_measured_to"] == "outer_corner"
-    outer = p["start_y"] + p["bend_distance"]
-    assert make_worlds.centre_line("bend45")[1][1] == pytest.approx(
-        outer - 0.5 * math.tan(math.radians(22.5)))
+    # The axis bends at y = y0 + 2.5 (4.1: "a bend located 2.5 m from the starting-point",
+    # read along the axis); the outer (right, x = 5) wall, the one followed from the start,
+    # turns 0.5 tan(22.5 deg) after it (the file keeps 1 um).
+    assert p["bend_measured_to"] == "axis"
+    axis_bend = p["start_y"] + p["bend_distance"]
+    assert make_worlds.centre_line("bend45")[1][1] == pytest.approx(axis_bend)
+    outer = axis_bend + 0.5 * math.tan(math.radians(22.5))
     assert world.raycast(4.99, 0.35, np.array([math.pi / 2]))[0] == pytest.approx(
         outer + 0.01 - 0.35, abs=2e-6)
     # After the bend the walls run at 135 deg, 1 m apart.

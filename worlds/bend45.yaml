@@ -3,23 +3,23 @@
 # Units: metres; angles in degrees (keys ending in _deg).
 name: bend45
 description: 1 m wide corridor running north with a 45 deg bend to the left 2.5 m from the starting points
-  (to its outer corner), then north-west to the exit (Serres & Ruffier 2015, section 4.1, Fig. 3).
+  (to its axis), then north-west to the exit (Serres & Ruffier 2015, section 4.1, Fig. 3).
 bounds: [0.0, 0.0, 6.0, 6.0]
 corridor_axis_deg: 90.0
-geometry: {width: 1.0, axis_x: 4.5, bend_distance: 2.5, bend_measured_to: outer_corner, bend_deg: 45.0,
-  leg2_length: 3.5, start_y: 0.35}
+geometry: {width: 1.0, axis_x: 4.5, bend_distance: 2.5, bend_measured_to: axis, bend_deg: 45.0, leg2_length: 3.5,
+  start_y: 0.35}
 walls:
 - points:
-  - [1.671573, 4.764214]
-  - [4.0, 2.435786]
+  - [1.671573, 4.97132]
+  - [4.0, 2.642893]
   - [4.0, 0.0]
   - [5.0, 0.0]
-  - [5.0, 2.85]
-  - [2.37868, 5.47132]
+  - [5.0, 3.057107]
+  - [2.37868, 5.678427]
   closed: false
 exits:
-- - [1.671573, 4.764214]
-  - [2.37868, 5.47132]
+- - [1.671573, 4.97132]
+  - [2.37868, 5.678427]
 start_sets:
   fig3a:
     description: 'Fig. 3a: 7 starts x0 = 4.20 ... 4.80 m, y0 = 0.35 m, psi0 = 75 deg, set-point 90 deg'

@@ -386,9 +386,9 @@ VARIANTS: tuple[Variant, ...] = (
             "75 deg fit axes 4.448-4.552 m)", world="bend45", overrides=(("axis_x", 4.45),)),
     Variant("bend45_axis_4.55", "bend45: corridor axis x = 4.55 m", world="bend45",
             overrides=(("axis_x", 4.55),)),
-    Variant("bend45_bend_axis", "bend45: the 2.5 m to the bend read along the corridor axis "
-            "(the default reads it to the followed wall's corner, the axis bending 2.29 m from "
-            "the starts)", world="bend45", overrides=(("bend_measured_to", "axis"),)),
+    Variant("bend45_bend_outer", "bend45: the 2.5 m to the bend read to the followed (outer) "
+            "wall's corner, the axis bending 2.29 m from the starts (the default reads it "
+            "along the axis)", world="bend45", overrides=(("bend_measured_to", "outer_corner"),)),
     Variant("bend45_bend_inner", "bend45: the 2.5 m read to the inner corner (axis bend "
             "2.71 m)", world="bend45", overrides=(("bend_measured_to", "inner_corner"),)),
     Variant("lmaze_0.8_top_4.55", "lmaze_0.8: top leg 0.25 m lower (16.5 m of the 'mean "
