@@ -231,9 +231,11 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
             # to arrive).
             h.spin_for(5.5)
             quiet = killed + 4 * 10**9
-            for t in topics:
-                late = [at for at, _ in got[t] if at > quiet]
-                assert late == [], f"{t} still commanded once the simulator died"
+            # Every late message of every topic in the message (s after the kill, wrench), so
+            # that a failure under load says which node published what.
+            late = {t: [(round((at - killed) * 1e-9, 3), wrench(m)) for at, m in got[t]
+                        if at > quiet] for t in topics}
+            assert not any(late.values()), f"still commanded once the simulator died: {late}"
             # What the watchdog guarantees whatever the load: the last command is zero
             # thrust (the stall watchdog's, or the periodic watchdog's before the kill) ...
             cmds = [m for _, m in got["cmd_wrench"]]
