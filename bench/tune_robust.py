@@ -86,13 +86,10 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
     fraction of all their flights that timed out.  ``offsets``: the maps are flown once for
     each, their noise seeds shifted by it (the same starts and headings), and each world's
     rate is over all of them."""
-    plans = []
-    for off in offsets:
-        for w in worlds:
-            m, jobs_list = plan_map(WorldSpec(w), n=n, n_seeds=seeds,
-                                    heading_span=math.radians(30.0),
-                                    duration=default_duration(w), params_file=params_file)
-            plans.append((m, [replace(j, seed=j.seed + off) for j in jobs_list]))
+    planned = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                        duration=default_duration(w), params_file=params_file) for w in worlds]
+    plans = [(replace(m, runs=[]), [replace(j, seed=j.seed + off) for j in jobs_list])
+             for off in offsets for m, jobs_list in planned]
     maps = fly_maps(plans, jobs=jobs, progress=False)
     exited: dict[str, int] = {}
     flown: dict[str, int] = {}
