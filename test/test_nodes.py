@@ -424,8 +424,15 @@ def test_simulator_alone_publishes_every_sensor_at_its_rate(corridor_1m) -> None
         span = (time_ns(imu[-1].header.stamp) - time_ns(imu[0].header.stamp)) * 1e-9
         n_of = len(eye[0])
         assert n_of == pytest.approx(12.0 * span, abs=2)                 # 12 Hz
+        # Each facet's subscription matches the simulator's publisher on its own schedule
+        # (discovery takes longer on a loaded machine), and the last set may be in flight
+        # when the spin ends: compare the sets inside the span that every facet heard.
         stamps = [{time_ns(m.header.stamp) for m in facet} for facet in eye]
-        assert all(s == stamps[0] for s in stamps), "one stamp per set, all 8 facets"
+        first = max(min(s) for s in stamps)
+        last = min(max(s) for s in stamps)
+        assert last - first >= 1e9, "every facet heard at least a second of the eye"
+        shared = [{t for t in s if first <= t <= last} for s in stamps]
+        assert all(s == shared[0] for s in shared), "one stamp per set, all 8 facets"
         assert len(compass) >= 200 and len(odom) >= 200 and len(clock) >= 200
         m = imu[0]
         assert m.orientation_covariance[0] == -1.0
