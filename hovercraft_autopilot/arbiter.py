@@ -15,6 +15,7 @@ the intersaccadic regulator (surge and sway) while a saccade is in progress.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,10 +23,50 @@ import numpy as np
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.intersaccadic import INHIBIT_MODES
+from hovercraft_autopilot.records import FLAGS
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import StampedBuffer
 
 AXES = ("fx", "fy", "tz")
+
+# -- the arbiter's records (:func:`arbitrate_held`'s arrays) --------------------------------
+
+#: an input (:class:`InputSpec`): priority, timeout [s], the axes it commands (a flag per
+#: axis of :data:`AXES`), required, strict
+INPUT = np.dtype([("priority", np.float64), ("timeout", np.float64), ("axes", FLAGS, (3,)),
+                  ("required", np.bool_), ("strict", np.bool_)])
+#: what an input offers at the arbitration time: whether it holds a command, its stamp [s]
+#: and the command (fx, fy, tz) [N, N, N m]
+HELD = np.dtype([("held", np.bool_), ("stamp", np.float64), ("command", np.float64, (3,))])
+#: a lock (:class:`LockSpec`): priority, timeout [s] (0: never expires)
+LOCK = np.dtype([("priority", np.float64), ("timeout", np.float64)])
+#: a lock's newest state (its stamp [s], engaged or not) and, written by
+#: :func:`arbitrate_held`, whether it is engaged and not expired at the arbitration time
+LOCK_STATE = np.dtype([("stamp", np.float64), ("on", np.bool_), ("engaged", np.bool_)])
+#: an arbitration's result: the command (fx, fy, tz) and each axis's winning input (-1:
+#: none)
+RESULT = np.dtype([("command", np.float64, (3,)), ("source", np.int64, (3,))])
+
+
+def input_records(specs: list[InputSpec]) -> np.ndarray:
+    """The :data:`INPUT` records of ``specs``, in their order."""
+    out = np.zeros(len(specs), INPUT)
+    for rec, spec in zip(out, specs, strict=True):
+        rec["priority"] = spec.priority
+        rec["timeout"] = spec.timeout
+        rec["axes"] = [a in spec.axes for a in AXES]
+        rec["required"] = spec.required
+        rec["strict"] = spec.strict
+    return out
+
+
+def lock_records(specs: list[LockSpec]) -> np.ndarray:
+    """The :data:`LOCK` records of ``specs``, in their order."""
+    out = np.zeros(len(specs), LOCK)
+    for rec, spec in zip(out, specs, strict=True):
+        rec["priority"] = spec.priority
+        rec["timeout"] = spec.timeout
+    return out
 
 
 @dataclass(frozen=True)
@@ -88,17 +129,26 @@ class Arbitration:
     engaged: tuple[str, ...] = ()
 
     def describe(self) -> str:
-        """A short text for the latched active-source topic, e.g. 'fx,fy:intersaccadic tz:...'."""
-        if self.reason:
-            return f"idle ({self.reason})"
-        by_source: dict[str, list[str]] = {}
-        for axis in AXES:
-            src = self.sources.get(axis)
-            if src is not None:
-                by_source.setdefault(src, []).append(axis)
-        if not by_source:
-            return "idle"
-        return " ".join(f"{','.join(axes)}:{src}" for src, axes in by_source.items())
+        """A short text for the latched active-source topic, e.g. 'fx,fy:intersaccadic tz:...'
+        (:func:`describe_sources`)."""
+        return describe_sources(self.sources, self.reason)
+
+
+def describe_sources(sources: Mapping[str, str | None], reason: str = "") -> str:
+    """The active-source text of an arbitration: ``idle (<reason>)`` when it commanded
+    zero for ``reason``, else the axes each source won, e.g. 'fx,fy:intersaccadic
+    tz:heading_lock' (``sources``: the winner of each axis of :data:`AXES`, None: none),
+    'idle' when none won."""
+    if reason:
+        return f"idle ({reason})"
+    by_source: dict[str, list[str]] = {}
+    for axis in AXES:
+        src = sources.get(axis)
+        if src is not None:
+            by_source.setdefault(src, []).append(axis)
+    if not by_source:
+        return "idle"
+    return " ".join(f"{','.join(axes)}:{src}" for src, axes in by_source.items())
 
 
 class ThrustArbiter:
@@ -110,6 +160,7 @@ class ThrustArbiter:
             raise ParameterError(f"arbiter: duplicate input or lock name in {names!r}")
         self.inputs = {i.name: i for i in inputs}
         self.locks = {lk.name: lk for lk in (locks or [])}
+        self._input_records = input_records(inputs)
         self._cmd: dict[str, StampedBuffer[Command]] = {n: StampedBuffer() for n in self.inputs}
         self._lock: dict[str, tuple[float, bool]] = {}
 
@@ -135,80 +186,92 @@ class ThrustArbiter:
     def live(self, name: str, now: float) -> bool:
         """Whether input ``name`` has a command no older than its timeout at ``now`` [s]."""
         held = self.current(name, now)
-        return held is not None and now - held[0] <= self.inputs[name].timeout
+        return held is not None and bool(input_live(float(now), True, held[0],
+                                                    self.inputs[name].timeout))
 
     def engaged(self, now: float) -> tuple[str, ...]:
-        """The names of the locks engaged and not expired at ``now`` [s]."""
+        """The names of the locks engaged and not expired at ``now`` [s]
+        (:func:`lock_engaged`)."""
         return tuple(name for name, (stamp, on) in self._lock.items()
-                     if on and (self.locks[name].timeout == 0.0
-                                or now - stamp <= self.locks[name].timeout))
+                     if lock_engaged(float(now), on, stamp, self.locks[name].timeout))
 
     def arbitrate(self, now: float) -> Arbitration:
         """The command to apply at ``now`` [s] (the rules: :func:`arbitrate_held`)."""
         specs = list(self.inputs.values())
-        n = len(specs)
-        held = [self.current(spec.name, now) for spec in specs]
-        locks = list(self._lock.items())
-        lock_specs = [self.locks[name] for name, _ in locks]
-        values = np.zeros(3)
-        sources = np.full(3, -1, dtype=np.int64)
-        engaged_flags = np.zeros(len(locks), dtype=np.bool_)
-        missing = arbitrate_held(
-            float(now), np.array([s.priority for s in specs], dtype=float),
-            np.array([s.timeout for s in specs], dtype=float),
-            np.array([[a in s.axes for a in AXES] for s in specs], dtype=np.bool_).reshape(n, 3),
-            np.array([s.required for s in specs], dtype=np.bool_),
-            np.array([h is not None for h in held], dtype=np.bool_),
-            np.array([h[0] if h is not None else 0.0 for h in held], dtype=float),
-            np.array([[h[1].fx, h[1].fy, h[1].tz] if h is not None else [0.0] * 3
-                      for h in held], dtype=float).reshape(n, 3),
-            np.array([lk.priority for lk in lock_specs], dtype=float),
-            np.array([lk.timeout for lk in lock_specs], dtype=float),
-            np.array([st for _, (st, _) in locks], dtype=float),
-            np.array([on for _, (_, on) in locks], dtype=np.bool_), values, sources,
-            engaged_flags)
-        engaged = tuple(name for (name, _), on in zip(locks, engaged_flags, strict=True) if on)
+        held = np.zeros(len(specs), HELD)
+        for rec, spec in zip(held, specs, strict=True):
+            offered = self.current(spec.name, now)
+            if offered is not None:
+                rec["held"] = True
+                rec["stamp"] = offered[0]
+                rec["command"] = [offered[1].fx, offered[1].fy, offered[1].tz]
+        names = list(self._lock)
+        locks = lock_records([self.locks[name] for name in names])
+        states = np.zeros(len(names), LOCK_STATE)
+        for rec, name in zip(states, names, strict=True):
+            rec["stamp"], rec["on"] = self._lock[name]
+        result = np.zeros(1, RESULT)[0]
+        missing = arbitrate_held(float(now), self._input_records, held, locks, states, result)
+        engaged = tuple(name for name, rec in zip(names, states, strict=True) if rec["engaged"])
         if missing >= 0:
             return Arbitration(ZERO, dict.fromkeys(AXES), f"{specs[missing].name} not live",
                                engaged)
-        return Arbitration(Command(float(values[0]), float(values[1]), float(values[2])),
+        command = result["command"].tolist()
+        return Arbitration(Command(*command),
                            {a: specs[j].name if j >= 0 else None
-                            for a, j in zip(AXES, sources.tolist(), strict=True)}, "", engaged)
+                            for a, j in zip(AXES, result["source"].tolist(), strict=True)},
+                           "", engaged)
+
+
+@kernel
+def input_live(now: float, held: bool, stamp: float, timeout: float) -> bool:
+    """Whether an input is live at ``now`` [s]: it ``held`` a command, stamped ``stamp``
+    [s], no older than its ``timeout`` [s]."""
+    return held and now - stamp <= timeout
+
+
+@kernel
+def lock_engaged(now: float, on: bool, stamp: float, timeout: float) -> bool:
+    """Whether a lock set ``on`` at ``stamp`` [s] is engaged at ``now`` [s]: on and not
+    expired (``timeout`` [s]; 0: never expires)."""
+    return on and (timeout == 0.0 or now - stamp <= timeout)
 
 
 @kernel(borrowed=True)
-def arbitrate_held(now: float, priority: np.ndarray, timeout: np.ndarray, axes: np.ndarray,
-                   required: np.ndarray, held: np.ndarray, stamps: np.ndarray,
-                   commands: np.ndarray, lock_priority: np.ndarray, lock_timeout: np.ndarray,
-                   lock_stamp: np.ndarray, lock_on: np.ndarray, values: np.ndarray,
-                   sources: np.ndarray, engaged: np.ndarray) -> int:
-    """The arbitration rules at ``now`` [s], on arrays: inputs i with their ``priority``,
-    ``timeout`` [s], ``axes`` (n, 3) of fx, fy, tz, ``required`` flag, and the command
-    they hold (``held``; its stamp [s] and (fx, fy, tz) [N, N, N m] row of ``commands``);
-    locks j with their priority, timeout [s] (0: never expires), stamp [s] and state.
-    Fills ``values`` (3,) with the command, ``sources`` (3,) with the winning input of
-    each axis (-1: none) and ``engaged`` with the locks engaged and not expired; returns
-    the first required input that is not live (the command is then zero), else -1."""
+def arbitrate_held(now: float, inputs: np.ndarray, held: np.ndarray, locks: np.ndarray,
+                   lock_states: np.ndarray, result: np.void) -> int:
+    """The arbitration rules at ``now`` [s]: the inputs (:data:`INPUT` records) and what
+    each offers (:data:`HELD`), the locks (:data:`LOCK`) and their states
+    (:data:`LOCK_STATE`, whose ``engaged`` it writes).  Fills ``result`` (:data:`RESULT`)
+    with the command and the winning input of each axis; returns the first required input
+    that is not live (the command is then zero), else -1."""
     mask = -1.0
-    for j in range(lock_priority.shape[0]):
-        on = lock_on[j] and (lock_timeout[j] == 0.0 or now - lock_stamp[j] <= lock_timeout[j])
-        engaged[j] = on
-        if on and lock_priority[j] > mask:
-            mask = lock_priority[j]
+    for j in range(locks.shape[0]):
+        on = lock_engaged(now, lock_states[j]["on"], lock_states[j]["stamp"],
+                          locks[j]["timeout"])
+        lock_states[j]["engaged"] = on
+        if on and locks[j]["priority"] > mask:
+            mask = locks[j]["priority"]
+    command = result["command"]
+    source = result["source"]
     for a in range(3):
-        values[a] = 0.0
-        sources[a] = -1
-    for i in range(priority.shape[0]):
-        if required[i] and not (held[i] and now - stamps[i] <= timeout[i]):
+        command[a] = 0.0
+        source[a] = -1
+    for i in range(inputs.shape[0]):
+        if inputs[i]["required"] and not input_live(now, held[i]["held"], held[i]["stamp"],
+                                                    inputs[i]["timeout"]):
             return i
-    for i in range(priority.shape[0]):
-        if priority[i] < mask or not held[i] or now - stamps[i] > timeout[i]:
+    for i in range(inputs.shape[0]):
+        priority = inputs[i]["priority"]
+        if priority < mask or not input_live(now, held[i]["held"], held[i]["stamp"],
+                                             inputs[i]["timeout"]):
             continue
         for a in range(3):
             # the best priority so far on the axis (-1: none)
-            if axes[i, a] and (sources[a] < 0 or priority[i] > priority[sources[a]]):
-                values[a] = commands[i, a]
-                sources[a] = i
+            if inputs[i]["axes"][a] and (source[a] < 0
+                                         or priority > inputs[source[a]]["priority"]):
+                command[a] = held[i]["command"][a]
+                source[a] = i
     return -1
 
 

@@ -16,13 +16,15 @@ the same, bit for bit, as the nodes' in a lockstep run.  At each control tick t_
    the set-point and compass stamped before t_k exceeds 2 deg; its command, stamped t_k,
    reaches the arbiter from the next tick on.
 
-The whole tick is one kernel, :func:`autopilot_tick`, over one craft's state as a float
-array (:data:`N_STATE` entries: the saccade generator's, the heading lock's and the
-regulators' states, and the stamped buffers of :mod:`hovercraft_autopilot.timing` as
-rings) and its parameters as another (:func:`kernel_params`).  :class:`Autopilot` (the
+The whole tick is one kernel, :func:`autopilot_tick`, over one craft's state, a record of
+:data:`STATE` (the saccade generator's, the heading lock's and the regulators' states, and
+the stamped buffers of :mod:`hovercraft_autopilot.timing` as rings), and its parameters, a
+record of :data:`PARAMS` (:func:`kernel_params`: each core's parameter record, the periods
+and the arbiter's specs); it writes a record of :data:`TICK`.  :class:`Autopilot` (the
 batch runner's and the bag replay's) calls it once per tick; the fleet engine
 (:mod:`hovercraft_sim.sim.fleet`) calls it for each craft inside its compiled flight loop,
-so there is one implementation of the composition.
+on the rows of ``np.zeros(n, STATE)`` (:func:`initial_state`), so there is one
+implementation of the composition.
 """
 
 from __future__ import annotations
@@ -33,35 +35,35 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hovercraft_autopilot import arbiter, heading_lock, intersaccadic, saccade, thrusters
 from hovercraft_autopilot.arbiter import (
     AXES,
     Arbitration,
     ThrustArbiter,
     arbitrate_held,
+    describe_sources,
+    input_records,
+    lock_records,
     paper_arbiter,
     saccade_lock_priority,
 )
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step
 from hovercraft_autopilot.intersaccadic import (
-    INHIBIT_MODES,
     IntersaccadicOutput,
     IntersaccadicParams,
     intersaccadic_step,
 )
-from hovercraft_autopilot.intersaccadic import kernel_params as intersaccadic_params
+from hovercraft_autopilot.records import new_record, ring_dtype
 from hovercraft_autopilot.saccade import SaccadeEvent, SaccadeParams, saccade_on_flow
-from hovercraft_autopilot.saccade import kernel_params as saccade_params
 from hovercraft_autopilot.thrusters import Command, ThrusterParams, lift_fan
 from hovercraft_autopilot.timing import (
     eye_period,
     flow_is_fresh,
     inhibition,
     lock_holds,
-    regulator_dt,
     ring_before,
     ring_push,
-    ring_size,
     ring_usable,
 )
 
@@ -93,305 +95,298 @@ class TickOutput:
     intersaccadic: IntersaccadicOutput | None = None
 
 
-# -- one craft's state as an array -------------------------------------------------------------
+# -- one craft's state, parameters and tick as records -------------------------------------
 
 DEPTH = 4   #: values kept by each stamped buffer (as :class:`~.timing.StampedBuffer`)
-# the saccade generator
-SETPOINT, LAST_TRIGGER, IN_SACCADE, PENDING_T, PENDING_SETPOINT = 0, 1, 2, 3, 4
-# the heading lock's rate PI and its last yaw-rate set-point
-HL_INTEGRAL, HL_PREV, HL_RATE = 5, 6, 7
-# the intersaccadic regulator: forward PI, side lead, time of its last set (known, stamp)
-FWD_INTEGRAL, FWD_PREV, SIDE_X, SIDE_Y, SIDE_STARTED, ISI_KNOWN, ISI_LAST = 8, 9, 10, 11, 12, \
-    13, 14
-OF_USED = 15                 #: stamp of the optic flow the saccades took last (-inf: none)
-LOCK_SET, LOCK_T, LOCK_ON = 16, 17, 18   #: the arbiter's saccade lock: set, stamp, state
-TURNED = 19   #: the set-point's total turn since the start [rad] (saccade.loop_limit)
-PEAKS = 20    #: 3 values: the +-90 deg facets' decayed peaks and their stamp (opening_ratio)
-# rings: the optic flow (8 values), the set-points and headings the regulator's inhibition
-# reads, and the arbiter's two inputs (fx, fy, tz)
-SIZE_OF, SIZE_VALUE, SIZE_COMMAND = (ring_size(DEPTH, w) for w in (8, 1, 3))
-RING_OF = 23
-RING_SETPOINT = RING_OF + SIZE_OF
-RING_HEADING = RING_SETPOINT + SIZE_VALUE
-RING_HL = RING_HEADING + SIZE_VALUE
-RING_ISI = RING_HL + SIZE_COMMAND
-N_STATE = RING_ISI + SIZE_COMMAND
-
-# -- what a tick gives (the array ``out`` of :func:`autopilot_tick`) ---------------------------
-(FX, FY, TZ, LIFT, OUT_SETPOINT, LOCK, U_F, U_S, U_PSI, HL_TZ, MISSING, SRC_FX, SRC_FY, SRC_TZ,
- ENGAGED, FIRED, SIDE, INCIDENCE, AMPLITUDE, BEFORE, AFTER, TRIGGER, SACCADE_T, HAS_ISI,
- ISI_U_F, ISI_U_S, W_LEFT, W_RIGHT, ISI_INHIBITED) = range(29)
-N_OUT = 29
-
-# -- the parameters as an array (:func:`kernel_params`) ----------------------------------------
-P_PERIOD, P_OF_PERIOD, P_END_ERROR, P_MODE, P_MAX_DT = 0, 1, 2, 3, 4
-# the 15 of saccade.kernel_params; k_psi, k_c, k_g, max_yaw_rate, k1, tau1, u_psi_max; the
-# 12 of intersaccadic.kernel_params; gains (surge, sway, yaw) and lift fan (nominal, min,
-# saccade); the arbiter's inputs heading_lock and intersaccadic (priority, timeout, axes
-# (3), required, strict each), and the lock's priority and timeout
-P_SACCADE = 5
-P_HL = P_SACCADE + len(saccade_params(SaccadeParams()))
-P_ISI = P_HL + 7
-P_TH = P_ISI + 12
-P_ARB = P_TH + 6
-N_PARAMS = P_ARB + 16
+#: the arbiter's inputs and locks, in the order of its records
 INPUTS = ("heading_lock", "intersaccadic")
+LOCKS = ("saccade",)
+HL_INPUT, ISI_INPUT = (INPUTS.index(name) for name in ("heading_lock", "intersaccadic"))
+SACCADE_LOCK = LOCKS.index("saccade")
+FX_AXIS, FY_AXIS, TZ_AXIS = (AXES.index(axis) for axis in ("fx", "fy", "tz"))
+
+#: one craft's autopilot state (a fleet's: ``np.zeros(n, STATE)``, :func:`initial_state`)
+STATE = np.dtype([
+    ("saccade", saccade.STATE),
+    ("heading_lock", heading_lock.STATE),
+    ("intersaccadic", intersaccadic.STATE),
+    ("of_used", np.float64),      # stamp of the optic flow the saccades took last (-inf: none)
+    # the arbiter's saccade lock: set yet, and its newest state
+    ("lock_set", np.bool_),
+    ("locks", arbiter.LOCK_STATE, (len(LOCKS),)),
+    # rings: the optic flow, the set-points and headings the regulator's inhibition reads,
+    # and the arbiter's two inputs (fx, fy, tz)
+    ("of", ring_dtype(DEPTH, (8,))),
+    ("setpoints", ring_dtype(DEPTH)),
+    ("headings", ring_dtype(DEPTH)),
+    ("hl_cmd", ring_dtype(DEPTH, (len(AXES),))),
+    ("isi_cmd", ring_dtype(DEPTH, (len(AXES),))),
+    # the arbiter's scratch, rewritten at every tick: what each input offers, the result
+    ("held", arbiter.HELD, (len(INPUTS),)),
+    ("result", arbiter.RESULT),
+])
+
+#: the parameters of :func:`autopilot_tick` (:func:`kernel_params`)
+PARAMS = np.dtype([
+    ("period", np.float64),       # the control period [s]
+    ("of_period", np.float64),    # the eye's refresh period [s]
+    ("saccade", saccade.PARAMS.dtype),
+    ("heading_lock", heading_lock.PARAMS.dtype),
+    ("intersaccadic", intersaccadic.PARAMS.dtype),
+    ("thrusters", thrusters.PARAMS.dtype),
+    ("inputs", arbiter.INPUT, (len(INPUTS),)),
+    ("locks", arbiter.LOCK, (len(LOCKS),)),
+])
+
+#: what a tick gives (``out`` of :func:`autopilot_tick`): the wrench [N, N, N m], the lift
+#: fan signal [-], the set-point [rad], the lock, the arbitrated control signals [-], the
+#: heading lock's own torque [N m], the missing required input and the winning input of
+#: each axis (-1: none, :data:`INPUTS`), whether the saccade lock is engaged; the saccade
+#: fired (if ``fired``: :class:`SaccadeEvent`'s fields); and the intersaccadic layer's
+#: output (if ``has_isi``: :class:`IntersaccadicOutput`'s)
+TICK = np.dtype([
+    ("fx", np.float64), ("fy", np.float64), ("tz", np.float64), ("lift_fan", np.float64),
+    ("setpoint", np.float64), ("lock", np.bool_), ("u_f", np.float64), ("u_s", np.float64),
+    ("u_psi", np.float64), ("hl_tz", np.float64), ("missing", np.int64),
+    ("src_fx", np.int64), ("src_fy", np.int64), ("src_tz", np.int64), ("engaged", np.bool_),
+    ("fired", np.bool_), ("side", np.int64), ("incidence", np.float64),
+    ("amplitude", np.float64), ("before", np.float64), ("after", np.float64),
+    ("trigger", np.float64), ("saccade_t", np.float64),
+    ("has_isi", np.bool_), ("isi_u_f", np.float64), ("isi_u_s", np.float64),
+    ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
+])
 
 
 def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
-                  arbiter: ThrustArbiter) -> np.ndarray:
-    """The parameters of :func:`autopilot_tick` as an array, from ``p``, the periods [s]
-    and the paper arbiter's specs (:func:`paper_arbiter`)."""
-    th = p.thrusters
-    hl = p.heading_lock
-    out = [control_period, of_period, p.saccade.saccade_end_error,
-           float(INHIBIT_MODES.index(p.intersaccadic.inhibit)), p.intersaccadic.max_dt,
-           *[float(v) for v in saccade_params(p.saccade)],
-           hl.k_psi, hl.k_c, hl.k_g, hl.max_yaw_rate, hl.k1, hl.tau1, hl.u_psi_max,
-           *[float(v) for v in intersaccadic_params(p.intersaccadic)],
-           th.surge_gain, th.sway_gain, th.yaw_gain, th.lift_fan_nominal, th.lift_fan_min,
-           th.lift_fan_saccade]
-    if tuple(arbiter.inputs) != INPUTS or tuple(arbiter.locks) != ("saccade",):
+                  arbiter: ThrustArbiter) -> np.void:
+    """The parameter record (:data:`PARAMS`) of :func:`autopilot_tick`, from ``p``, the
+    periods [s] and the paper arbiter's specs (:func:`paper_arbiter`)."""
+    if tuple(arbiter.inputs) != INPUTS or tuple(arbiter.locks) != LOCKS:
         raise ValueError("autopilot_tick: the arbiter must be the paper's")
-    for name in INPUTS:
-        spec = arbiter.inputs[name]
-        out += [spec.priority, spec.timeout, *[float(a in spec.axes) for a in AXES],
-                float(spec.required), float(spec.strict)]
-    lock = arbiter.locks["saccade"]
-    out += [lock.priority, lock.timeout]
-    assert len(out) == N_PARAMS
-    return np.array(out, dtype=float)
+    rec = new_record(PARAMS)
+    rec["period"] = control_period
+    rec["of_period"] = of_period
+    saccade.PARAMS.fill(rec["saccade"], p.saccade)
+    heading_lock.PARAMS.fill(rec["heading_lock"], p.heading_lock)
+    intersaccadic.PARAMS.fill(rec["intersaccadic"], p.intersaccadic)
+    thrusters.PARAMS.fill(rec["thrusters"], p.thrusters)
+    rec["inputs"] = input_records([arbiter.inputs[name] for name in INPUTS])
+    rec["locks"] = lock_records([arbiter.locks[name] for name in LOCKS])
+    return rec
 
 
-def initial_state(setpoint: float, p: AutopilotParams, t0: float) -> np.ndarray:
-    """A craft's autopilot state at the start of its flight: set-point ``setpoint``
-    [rad], flight start ``t0`` [s] (the ISI timer's start, ``startup_as_saccade``)."""
-    st = np.zeros(N_STATE)
-    st[SETPOINT] = setpoint
-    st[LAST_TRIGGER] = t0 if p.saccade.startup_as_saccade else math.nan
-    st[PENDING_T] = math.nan
-    st[OF_USED] = -math.inf
-    return st
-
-
-def work_arrays() -> tuple:
-    """Scratch arrays of :func:`autopilot_tick`'s arbitration (reused from tick to tick)."""
-    flags = np.bool_
-    return (np.zeros(2), np.zeros(2), np.zeros((2, 3), dtype=flags), np.zeros(2, dtype=flags),
-            np.zeros(2, dtype=flags), np.zeros(2), np.zeros((2, 3)), np.zeros(1), np.zeros(1),
-            np.zeros(1), np.zeros(1, dtype=flags), np.zeros(3), np.zeros(3, dtype=np.int64),
-            np.zeros(1, dtype=flags))
-
-
-@kernel
-def _ring_value(st: np.ndarray, ring: int, width: int, slot: int, j: int) -> float:
-    return st[ring + 2 + DEPTH + slot * width + j]
+def initial_state(setpoints: Sequence[float], p: AutopilotParams, t0: float) -> np.ndarray:
+    """The autopilot states (:data:`STATE`) of crafts at the start of their flights: one
+    per set-point of ``setpoints`` [rad], flight start ``t0`` [s] (the ISI timer's start,
+    ``startup_as_saccade``)."""
+    states = np.zeros(len(setpoints), STATE)
+    for i, setpoint in enumerate(setpoints):
+        st = states[i]
+        saccade.initial_state(st["saccade"], float(setpoint), p.saccade, t0)
+        st["of_used"] = -math.inf
+    return states
 
 
 @kernel(borrowed=True)
-def _submit(st: np.ndarray, ring: int, t: float, fx: float, fy: float, tz: float) -> None:
+def _submit(ring: np.void, t: float, fx: float, fy: float, tz: float) -> None:
     """ThrustArbiter.submit: a finite command stamped a finite ``t`` [s] into its ring."""
     if not (math.isfinite(t) and math.isfinite(fx) and math.isfinite(fy)
             and math.isfinite(tz)):
         return
-    slot = ring_push(st[ring:ring + SIZE_COMMAND], DEPTH, t)
+    slot = ring_push(ring, t)
     if slot >= 0:
-        base = ring + 2 + DEPTH + slot * 3
-        st[base] = fx
-        st[base + 1] = fy
-        st[base + 2] = tz
+        value = ring["value"]
+        value[slot, FX_AXIS] = fx
+        value[slot, FY_AXIS] = fy
+        value[slot, TZ_AXIS] = tz
 
 
 @kernel(borrowed=True)
-def _held(st: np.ndarray, ring: int, strict: bool, now: float) -> int:
-    """ThrustArbiter.current: the slot of the command usable at ``now`` [s], or -1."""
-    return ring_usable(st[ring:ring + SIZE_COMMAND], DEPTH, strict, now)
+def _offer(ring: np.void, strict: bool, now: float, held: np.void) -> None:
+    """ThrustArbiter.current: the command of ``ring`` usable at ``now`` [s] into ``held``
+    (:data:`~.arbiter.HELD`)."""
+    slot = ring_usable(ring, strict, now)
+    held["held"] = slot >= 0
+    held["stamp"] = ring["stamp"][slot] if slot >= 0 else 0.0
+    command = held["command"]
+    for k in range(command.shape[0]):
+        command[k] = ring["value"][slot, k] if slot >= 0 else 0.0
 
 
 @kernel(borrowed=True)
-def _push_value(st: np.ndarray, ring: int, t: float, value: float) -> None:
-    slot = ring_push(st[ring:ring + SIZE_VALUE], DEPTH, t)
+def _push_value(ring: np.void, t: float, value: float) -> None:
+    slot = ring_push(ring, t)
     if slot >= 0:
-        st[ring + 2 + DEPTH + slot] = value
+        ring["value"][slot] = value
 
 
 @kernel(borrowed=True, inline=True)
-def autopilot_tick(st: np.ndarray, prm: np.ndarray, work: tuple, t: float, yaw_rate: float,
-                   heading: float, of: np.ndarray, has_of: bool, out: np.ndarray) -> None:
+def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading: float,
+                   of: np.ndarray, has_of: bool, out: np.void) -> None:
     """One control period of one craft at ``t`` [s] (the module docstring's four steps):
     gyro ``yaw_rate`` [rad/s], compass ``heading`` [rad], and, when ``has_of``, the 8 OF
-    magnitudes ``of`` [rad/s] of an eye refresh at ``t``.  ``st`` (:data:`N_STATE`) is
-    updated in place; ``out`` (:data:`N_OUT`) gets the wrench [N, N, N m], the lift fan
-    signal and the signals behind them (the indices FX ... ISI_INHIBITED)."""
-    for j in range(N_OUT):
-        out[j] = 0.0
-    q = P_SACCADE
+    magnitudes ``of`` [rad/s] of an eye refresh at ``t``.  ``st`` (:data:`STATE`) is
+    updated in place with the parameters ``prm`` (:data:`PARAMS`); ``out``
+    (:data:`TICK`) gets the wrench [N, N, N m], the lift fan signal and the signals behind
+    them."""
+    out["fired"] = False
+    out["side"] = 0
+    out["incidence"] = 0.0
+    out["amplitude"] = 0.0
+    out["before"] = 0.0
+    out["after"] = 0.0
+    out["trigger"] = 0.0
+    out["saccade_t"] = 0.0
+    out["has_isi"] = False
+    out["isi_u_f"] = 0.0
+    out["isi_u_s"] = 0.0
+    out["w_left"] = 0.0
+    out["w_right"] = 0.0
+    out["isi_inhibited"] = False
+    sac = st["saccade"]
+    sac_prm = prm["saccade"]
     # 1. saccade generator: the newest optic flow stamped before t, if not taken yet
-    of_ring = st[RING_OF:RING_OF + SIZE_OF]
-    slot = ring_before(of_ring, DEPTH, t)
-    if slot >= 0 and flow_is_fresh(of_ring[2 + slot], st[OF_USED], t):
-        of_t = of_ring[2 + slot]
-        st[OF_USED] = of_t
-        base = 2 + DEPTH + slot * 8
-        (fired, side, i_hat, amplitude, before, after, total, st[SETPOINT], st[LAST_TRIGGER],
-         in_saccade, st[PENDING_T], st[PENDING_SETPOINT], st[TURNED]) = saccade_on_flow(
-            st[SETPOINT], st[LAST_TRIGGER], st[IN_SACCADE] != 0.0, st[PENDING_T],
-            st[PENDING_SETPOINT], st[TURNED], of_t, of_ring[base:base + 8], prm[q] != 0.0,
-            prm[q + 1] != 0.0, prm[q + 2], prm[q + 3], prm[q + 4] != 0.0, prm[q + 5],
-            prm[q + 6], prm[q + 7], prm[q + 8], prm[q + 9], prm[q + 10], prm[q + 11],
-            prm[q + 12], prm[q + 13], prm[q + 14],
-            st[PEAKS:PEAKS + 3])
-        st[IN_SACCADE] = 1.0 if in_saccade else 0.0
+    of_ring = st["of"]
+    slot = ring_before(of_ring, t)
+    if slot >= 0 and flow_is_fresh(of_ring["stamp"][slot], st["of_used"], t):
+        of_t = of_ring["stamp"][slot]
+        st["of_used"] = of_t
+        fired, side, i_hat, amplitude, before, after, total = saccade_on_flow(
+            sac, sac_prm, of_t, of_ring["value"][slot])
         if fired:
-            out[FIRED] = 1.0
-            out[SIDE] = side
-            out[INCIDENCE] = i_hat
-            out[AMPLITUDE] = amplitude
-            out[BEFORE] = before
-            out[AFTER] = after
-            out[TRIGGER] = total
-            out[SACCADE_T] = of_t
-    end_error = prm[P_END_ERROR]
-    lock = lock_holds(st[SETPOINT], heading, end_error, not math.isnan(st[PENDING_T]))
-    st[IN_SACCADE] = 1.0 if lock else 0.0
-    setpoint = st[SETPOINT]
+            out["fired"] = True
+            out["side"] = side
+            out["incidence"] = i_hat
+            out["amplitude"] = amplitude
+            out["before"] = before
+            out["after"] = after
+            out["trigger"] = total
+            out["saccade_t"] = of_t
+    end_error = sac_prm["saccade_end_error"]
+    lock = lock_holds(sac["setpoint"], heading, end_error, not math.isnan(sac["pending_t"]))
+    sac["in_saccade"] = lock
+    setpoint = sac["setpoint"]
     # 2. heading lock
-    h = P_HL
-    u_psi_cmd, st[HL_RATE], st[HL_INTEGRAL], st[HL_PREV] = heading_lock_step(
-        st[HL_INTEGRAL], st[HL_PREV], setpoint, heading, yaw_rate, prm[P_PERIOD], prm[h],
-        prm[h + 1], prm[h + 2], prm[h + 3], prm[h + 4], prm[h + 5], prm[h + 6])
-    g = P_TH
-    surge, sway, yaw = prm[g], prm[g + 1], prm[g + 2]
+    u_psi_cmd = heading_lock_step(st["heading_lock"], prm["heading_lock"], setpoint, heading,
+                                  yaw_rate, prm["period"])
+    th = prm["thrusters"]
+    surge, sway, yaw = th["surge_gain"], th["sway_gain"], th["yaw_gain"]
     hl_tz = u_psi_cmd * yaw
-    _submit(st, RING_HL, t, 0.0 * surge, 0.0 * sway, hl_tz)
+    _submit(st["hl_cmd"], t, 0.0 * surge, 0.0 * sway, hl_tz)
+    locks = st["locks"]
     if math.isfinite(t):
-        st[LOCK_SET] = 1.0
-        st[LOCK_T] = t
-        st[LOCK_ON] = 1.0 if lock else 0.0
+        st["lock_set"] = True
+        locks[SACCADE_LOCK]["stamp"] = t
+        locks[SACCADE_LOCK]["on"] = lock
     # 3. arbiter
-    (priority, timeout, axes, required, held, stamps, commands, lock_priority, lock_timeout,
-     lock_stamp, lock_on, values, sources, engaged) = work
-    a = P_ARB
-    for i in range(2):
-        b = a + 7 * i
-        priority[i] = prm[b]
-        timeout[i] = prm[b + 1]
-        for k in range(3):
-            axes[i, k] = prm[b + 2 + k] != 0.0
-        required[i] = prm[b + 5] != 0.0
-        ring = RING_HL if i == 0 else RING_ISI
-        slot = _held(st, ring, prm[b + 6] != 0.0, t)
-        held[i] = slot >= 0
-        stamps[i] = st[ring + 2 + slot] if slot >= 0 else 0.0
-        for k in range(3):
-            commands[i, k] = st[ring + 2 + DEPTH + slot * 3 + k] if slot >= 0 else 0.0
-    n_locks = 1 if st[LOCK_SET] != 0.0 else 0
-    lock_priority[0] = prm[a + 14]
-    lock_timeout[0] = prm[a + 15]
-    lock_stamp[0] = st[LOCK_T]
-    lock_on[0] = st[LOCK_ON] != 0.0
-    missing = arbitrate_held(t, priority, timeout, axes, required, held, stamps, commands,
-                             lock_priority[:n_locks], lock_timeout[:n_locks],
-                             lock_stamp[:n_locks], lock_on[:n_locks], values, sources,
-                             engaged[:n_locks])
-    saccade_engaged = n_locks == 1 and engaged[0]
-    fx = 0.0 if missing >= 0 else values[0]
-    fy = 0.0 if missing >= 0 else values[1]
-    tz = 0.0 if missing >= 0 else values[2]
+    inputs = prm["inputs"]
+    held = st["held"]
+    _offer(st["hl_cmd"], inputs[HL_INPUT]["strict"], t, held[HL_INPUT])
+    _offer(st["isi_cmd"], inputs[ISI_INPUT]["strict"], t, held[ISI_INPUT])
+    n_locks = locks.shape[0] if st["lock_set"] else 0
+    result = st["result"]
+    missing = arbitrate_held(t, inputs, held, prm["locks"][:n_locks], locks[:n_locks], result)
+    saccade_engaged = n_locks > 0 and locks[SACCADE_LOCK]["engaged"]
+    command = result["command"]
+    source = result["source"]
+    fx = 0.0 if missing >= 0 else command[FX_AXIS]
+    fy = 0.0 if missing >= 0 else command[FY_AXIS]
+    tz = 0.0 if missing >= 0 else command[TZ_AXIS]
     u_f = fx / surge
-    out[FX] = fx
-    out[FY] = fy
-    out[TZ] = tz
-    out[LIFT] = lift_fan(u_f, saccade_engaged, prm[g + 3], prm[g + 4], prm[g + 5])
-    out[OUT_SETPOINT] = setpoint
-    out[LOCK] = 1.0 if lock else 0.0
-    out[U_F] = u_f
-    out[U_S] = fy / sway
-    out[U_PSI] = tz / yaw
-    out[HL_TZ] = hl_tz
-    out[MISSING] = missing
-    out[SRC_FX] = -1 if missing >= 0 else sources[0]
-    out[SRC_FY] = -1 if missing >= 0 else sources[1]
-    out[SRC_TZ] = -1 if missing >= 0 else sources[2]
-    out[ENGAGED] = 1.0 if saccade_engaged else 0.0 if n_locks == 1 else -1.0
+    out["fx"] = fx
+    out["fy"] = fy
+    out["tz"] = tz
+    out["lift_fan"] = lift_fan(u_f, saccade_engaged, th["lift_fan_nominal"],
+                               th["lift_fan_min"], th["lift_fan_saccade"])
+    out["setpoint"] = setpoint
+    out["lock"] = lock
+    out["u_f"] = u_f
+    out["u_s"] = fy / sway
+    out["u_psi"] = tz / yaw
+    out["hl_tz"] = hl_tz
+    out["missing"] = missing
+    out["src_fx"] = -1 if missing >= 0 else source[FX_AXIS]
+    out["src_fy"] = -1 if missing >= 0 else source[FY_AXIS]
+    out["src_tz"] = -1 if missing >= 0 else source[TZ_AXIS]
+    out["engaged"] = saccade_engaged
     # 4. intersaccadic, on a new OF set
     if has_of:
-        slot = ring_push(of_ring, DEPTH, t)
+        slot = ring_push(of_ring, t)
         if slot >= 0:
-            base = 2 + DEPTH + slot * 8
-            for k in range(8):
-                of_ring[base + k] = of[k]
-        sp_ring = st[RING_SETPOINT:RING_SETPOINT + SIZE_VALUE]
-        hd_ring = st[RING_HEADING:RING_HEADING + SIZE_VALUE]
-        sp = ring_before(sp_ring, DEPTH, t)
-        hd = ring_before(hd_ring, DEPTH, t)
-        clamp = inhibition(sp >= 0 and hd >= 0, sp_ring[2 + DEPTH + sp],
-                           hd_ring[2 + DEPTH + hd], end_error)
-        r = P_ISI
-        dt = regulator_dt(st[ISI_KNOWN] != 0.0, st[ISI_LAST], t, prm[P_OF_PERIOD],
-                          prm[P_MAX_DT])
-        st[ISI_KNOWN] = 1.0
-        st[ISI_LAST] = t
-        (isi_u_f, isi_u_s, w_left, w_right, st[FWD_INTEGRAL], st[FWD_PREV], st[SIDE_X],
-         st[SIDE_Y], side_started) = intersaccadic_step(
-            st[FWD_INTEGRAL], st[FWD_PREV], st[SIDE_X], st[SIDE_Y], st[SIDE_STARTED] != 0.0,
-            of, dt, clamp, int(prm[P_MODE]), prm[r], prm[r + 1], prm[r + 2], prm[r + 3],
-            prm[r + 4], prm[r + 5], prm[r + 6], prm[r + 7], prm[r + 8], prm[r + 9],
-            prm[r + 10], prm[r + 11])
-        st[SIDE_STARTED] = 1.0 if side_started else 0.0
-        _submit(st, RING_ISI, t, isi_u_f * surge, isi_u_s * sway, 0.0 * yaw)
-        out[HAS_ISI] = 1.0
-        out[ISI_U_F] = isi_u_f
-        out[ISI_U_S] = isi_u_s
-        out[W_LEFT] = w_left
-        out[W_RIGHT] = w_right
-        out[ISI_INHIBITED] = 1.0 if clamp else 0.0
-    _push_value(st, RING_SETPOINT, t, setpoint)
-    _push_value(st, RING_HEADING, t, heading)
+            value = of_ring["value"]
+            for k in range(value.shape[1]):
+                value[slot, k] = of[k]
+        sp_ring = st["setpoints"]
+        hd_ring = st["headings"]
+        sp = ring_before(sp_ring, t)
+        hd = ring_before(hd_ring, t)
+        clamp = inhibition(sp >= 0 and hd >= 0, sp_ring["value"][sp], hd_ring["value"][hd],
+                           end_error)
+        isi_u_f, isi_u_s, w_left, w_right = intersaccadic_step(
+            st["intersaccadic"], prm["intersaccadic"], t, of, prm["of_period"], clamp)
+        _submit(st["isi_cmd"], t, isi_u_f * surge, isi_u_s * sway, 0.0 * yaw)
+        out["has_isi"] = True
+        out["isi_u_f"] = isi_u_f
+        out["isi_u_s"] = isi_u_s
+        out["w_left"] = w_left
+        out["w_right"] = w_right
+        out["isi_inhibited"] = clamp
+    _push_value(st["setpoints"], t, setpoint)
+    _push_value(st["headings"], t, heading)
 
 
 class SaccadeState:
     """The saccade generator of an :class:`Autopilot`: its saccades and a view of its
-    state (read from the autopilot's state array)."""
+    state (read from the autopilot's state record)."""
 
-    def __init__(self, st: np.ndarray) -> None:
+    def __init__(self, st: np.void) -> None:
         self._st = st
         self.events: list[SaccadeEvent] = []
 
     @property
     def setpoint(self) -> float:
         """Heading set-point [rad]."""
-        return float(self._st[SETPOINT])
+        return float(self._st["setpoint"])
 
     @property
     def last_trigger(self) -> float | None:
         """Time [s] of the last saccade (or of the start), None: none yet."""
-        v = float(self._st[LAST_TRIGGER])
+        v = float(self._st["last_trigger"])
         return None if math.isnan(v) else v
 
     @property
     def in_saccade(self) -> bool:
         """Whether the saccade lock holds."""
-        return bool(self._st[IN_SACCADE])
+        return bool(self._st["in_saccade"])
 
 
-def saccade_event(out: np.ndarray) -> SaccadeEvent:
-    """The saccade a tick's ``out`` reports (``out[FIRED]`` set)."""
-    return SaccadeEvent(float(out[SACCADE_T]), int(out[SIDE]), float(out[INCIDENCE]),
-                        float(out[AMPLITUDE]), float(out[BEFORE]), float(out[AFTER]),
-                        float(out[TRIGGER]))
+def saccade_event(out: np.void) -> SaccadeEvent:
+    """The saccade a tick's ``out`` (:data:`TICK`) reports (``out["fired"]`` set)."""
+    return SaccadeEvent(float(out["saccade_t"]), int(out["side"]), float(out["incidence"]),
+                        float(out["amplitude"]), float(out["before"]), float(out["after"]),
+                        float(out["trigger"]))
 
 
-def arbitration(out: np.ndarray) -> Arbitration:
-    """The arbiter's result a tick's ``out`` reports."""
-    fx, fy, tz = (float(out[k]) for k in (FX, FY, TZ))
-    engaged = ("saccade",) if out[ENGAGED] > 0.0 else ()
-    if out[MISSING] >= 0:
+def active_source(sources: Sequence[int], missing: int) -> str:
+    """The arbiter's active-source text (:func:`~.arbiter.describe_sources`) of a tick's
+    winning input of each axis (indices of :data:`INPUTS`, -1: none) and its missing
+    required input (-1: none), as ``out``'s ``src_fx``, ``src_fy``, ``src_tz`` and
+    ``missing`` give them."""
+    if missing >= 0:
+        return describe_sources({}, f"{INPUTS[int(missing)]} not live")
+    return describe_sources({a: INPUTS[int(j)] if j >= 0 else None
+                             for a, j in zip(AXES, sources, strict=True)})
+
+
+def arbitration(out: np.void) -> Arbitration:
+    """The arbiter's result a tick's ``out`` (:data:`TICK`) reports."""
+    engaged = ("saccade",) if out["engaged"] else ()
+    if out["missing"] >= 0:
         return Arbitration(Command(), dict.fromkeys(AXES),
-                           f"{INPUTS[int(out[MISSING])]} not live", engaged)
-    return Arbitration(Command(fx, fy, tz),
+                           f"{INPUTS[int(out['missing'])]} not live", engaged)
+    return Arbitration(Command(float(out["fx"]), float(out["fy"]), float(out["tz"])),
                        {a: INPUTS[int(out[k])] if out[k] >= 0 else None
-                        for a, k in zip(AXES, (SRC_FX, SRC_FY, SRC_TZ), strict=True)},
+                        for a, k in zip(AXES, ("src_fx", "src_fy", "src_tz"), strict=True)},
                        "", engaged)
 
 
@@ -414,10 +409,10 @@ class Autopilot:
             control_period, of_period,
             saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
         self.kernel_params = kernel_params(p, control_period, of_period, self.arbiter)
-        self.state = initial_state(float(initial_setpoint), p, t0)
-        self.saccades = SaccadeState(self.state)
-        self._work = work_arrays()
-        self._out = np.zeros(N_OUT)
+        #: the state record (:data:`STATE`)
+        self.state = initial_state([float(initial_setpoint)], p, t0)[0]
+        self.saccades = SaccadeState(self.state["saccade"])
+        self._out = new_record(TICK)
         self._no_of = np.zeros(8)
 
     def tick(self, t: float, yaw_rate: float, heading: float,
@@ -426,19 +421,19 @@ class Autopilot:
         [rad], and the 8 OF magnitudes [rad/s] if the eye refreshed at ``t``."""
         out = self._out
         has_of = of is not None
-        autopilot_tick(self.state, self.kernel_params, self._work, float(t), float(yaw_rate),
+        autopilot_tick(self.state, self.kernel_params, float(t), float(yaw_rate),
                        float(heading),
                        np.asarray(of, dtype=float) if has_of else self._no_of, has_of, out)
         event = None
-        if out[FIRED]:
+        if out["fired"]:
             event = saccade_event(out)
             self.saccades.events.append(event)
         isi = None
-        if out[HAS_ISI]:
-            isi = IntersaccadicOutput(float(out[ISI_U_F]), float(out[ISI_U_S]),
-                                      float(out[W_LEFT]), float(out[W_RIGHT]),
-                                      bool(out[ISI_INHIBITED]))
-        return TickOutput(Command(float(out[FX]), float(out[FY]), float(out[TZ])),
-                          float(out[LIFT]), float(out[OUT_SETPOINT]), bool(out[LOCK]),
-                          float(out[U_F]), float(out[U_S]), float(out[U_PSI]),
-                          arbitration(out), float(out[HL_TZ]), event, isi)
+        if out["has_isi"]:
+            isi = IntersaccadicOutput(float(out["isi_u_f"]), float(out["isi_u_s"]),
+                                      float(out["w_left"]), float(out["w_right"]),
+                                      bool(out["isi_inhibited"]))
+        return TickOutput(Command(float(out["fx"]), float(out["fy"]), float(out["tz"])),
+                          float(out["lift_fan"]), float(out["setpoint"]), bool(out["lock"]),
+                          float(out["u_f"]), float(out["u_s"]), float(out["u_psi"]),
+                          arbitration(out), float(out["hl_tz"]), event, isi)

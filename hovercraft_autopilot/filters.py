@@ -14,9 +14,16 @@ from typing import TypeVar
 import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.records import new_record
 
 #: an angle [rad], or a NumPy array of them (the fleet engine's, one per craft)
 Angle = TypeVar("Angle", float, "np.ndarray")
+
+#: the state of a :class:`PIController`: its integral and its previous input
+PI_STATE = np.dtype([("integral", np.float64), ("prev_error", np.float64)])
+#: the state of a :class:`LeadFilter`: its previous input and output, and whether it has
+#: started (False: the next sample is taken as a steady input)
+LEAD_STATE = np.dtype([("x", np.float64), ("y", np.float64), ("started", np.bool_)])
 
 
 class PIController:
@@ -29,37 +36,50 @@ class PIController:
     """
 
     def __init__(self, gain: float, tau: float, lo: float = -math.inf, hi: float = math.inf,
-                 integral: float = 0.0) -> None:
-        """``gain`` K [output/(input s)], ``tau`` [s], output limits ``lo``/``hi``."""
+                 integral: float = 0.0, state: np.void | None = None) -> None:
+        """``gain`` K [output/(input s)], ``tau`` [s], output limits ``lo``/``hi``;
+        ``state``: a :data:`PI_STATE` record to keep the state in (None: its own)."""
         self.gain = gain
         self.tau = tau
         self.lo = lo
         self.hi = hi
-        self.integral = integral
-        self._prev_error = 0.0
+        #: the state (:data:`PI_STATE`): a record of its own, or a view into a core's
+        self.state = new_record(PI_STATE) if state is None else state
+        self.state["integral"] = integral
+        self.state["prev_error"] = 0.0
+
+    @property
+    def integral(self) -> float:
+        """The integral term [output]."""
+        return float(self.state["integral"])
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state["integral"] = value
 
     def reset(self, integral: float = 0.0) -> None:
         """Back to rest: integral set to ``integral``, previous input zero."""
-        self.integral = integral
-        self._prev_error = 0.0
+        self.state["integral"] = integral
+        self.state["prev_error"] = 0.0
 
     def update(self, error: float, dt: float, hold: bool = False) -> float:
         """Advance by ``dt`` [s] with the new input sample ``error``; return the output.
         ``hold``: keep the integral as it is (proportional action only)."""
-        u, self.integral, self._prev_error = pi_step(
-            self.integral, self._prev_error, float(error), dt, self.gain, self.tau, self.lo,
-            self.hi, bool(hold))
-        return u
+        return pi_step(self.state, float(error), dt, self.gain, self.tau, self.lo, self.hi,
+                       bool(hold))
 
 
 @kernel
-def pi_step(integral: float, prev_error: float, error: float, dt: float, gain: float,
-            tau: float, lo: float, hi: float, hold: bool) -> tuple[float, float, float]:
-    """One update of :class:`PIController`: (output, new integral, new previous input)
-    from the state (``integral``, ``prev_error``), the input ``error`` and the step ``dt``
-    [s]; ``hold`` keeps the integral (proportional action only)."""
+def pi_step(st: np.void, error: float, dt: float, gain: float, tau: float, lo: float,
+            hi: float, hold: bool) -> float:
+    """One update of :class:`PIController` (its state ``st``, :data:`PI_STATE`, updated in
+    place) with the input ``error`` after the step ``dt`` [s]: the output; ``hold`` keeps
+    the integral (proportional action only)."""
+    integral = st["integral"]
+    prev_error = st["prev_error"]
+    st["prev_error"] = error
     if hold:
-        return min(hi, max(lo, gain * tau * error + integral)), integral, error
+        return min(hi, max(lo, gain * tau * error + integral))
     candidate = integral + gain * dt * 0.5 * (error + prev_error)
     proportional = gain * tau * error
     u = proportional + candidate
@@ -67,8 +87,8 @@ def pi_step(integral: float, prev_error: float, error: float, dt: float, gain: f
     if (u > hi or u < lo) and winding_up:
         u = proportional + integral  # hold the integral: anti-windup
     else:
-        integral = candidate
-    return min(hi, max(lo, u)), integral, error
+        st["integral"] = candidate
+    return min(hi, max(lo, u))
 
 
 @kernel
@@ -84,39 +104,47 @@ def lead_coefficients(gain: float, a: float, T: float, dt: float
 class LeadFilter:
     """K (1 + a T s) / (1 + T s), Tustin-discretised (a > 1: phase lead)."""
 
-    def __init__(self, gain: float, a: float, T: float) -> None:
-        """``gain`` K, lead ratio ``a`` [-], time constant ``T`` [s]."""
+    def __init__(self, gain: float, a: float, T: float, state: np.void | None = None) -> None:
+        """``gain`` K, lead ratio ``a`` [-], time constant ``T`` [s]; ``state``: a
+        :data:`LEAD_STATE` record to keep the state in (None: its own)."""
         self.gain = gain
         self.a = a
         self.T = T
-        self._x = 0.0
-        self._y = 0.0
-        self._started = False
+        #: the state (:data:`LEAD_STATE`): a record of its own, or a view into a core's
+        self.state = new_record(LEAD_STATE) if state is None else state
+        self.reset()
 
     def reset(self) -> None:
         """Back to rest: the next sample is taken as a steady input."""
-        self._started = False
-        self._x = 0.0
-        self._y = 0.0
+        lead_rest(self.state)
 
     def update(self, x: float, dt: float) -> float:
         """Advance by ``dt`` [s] with input ``x``; return the output."""
-        y, self._x, self._y = lead_step(self._x, self._y, self._started, float(x), dt,
-                                        self.gain, self.a, self.T)
-        self._started = True
-        return y
+        return lead_step(self.state, float(x), dt, self.gain, self.a, self.T)
 
 
 @kernel
-def lead_step(x_prev: float, y_prev: float, started: bool, x: float, dt: float, gain: float,
-              a: float, T: float) -> tuple[float, float, float]:
-    """One update of :class:`LeadFilter`: (output, new previous input, new previous
-    output).  Not ``started``: the filter starts at the steady state of ``x`` (no kick)."""
-    if not started:
-        return gain * x, x, gain * x
-    b_now, b_prev, a_now, a_prev = lead_coefficients(gain, a, T, dt)
-    y = (b_now * x + b_prev * x_prev - a_prev * y_prev) / a_now
-    return y, x, y
+def lead_step(st: np.void, x: float, dt: float, gain: float, a: float, T: float) -> float:
+    """One update of :class:`LeadFilter` (its state ``st``, :data:`LEAD_STATE`, updated in
+    place) with input ``x`` after the step ``dt`` [s]: the output.  Not started: the
+    filter starts at the steady state of ``x`` (no kick)."""
+    if not st["started"]:
+        y = gain * x
+    else:
+        b_now, b_prev, a_now, a_prev = lead_coefficients(gain, a, T, dt)
+        y = (b_now * x + b_prev * st["x"] - a_prev * st["y"]) / a_now
+    st["x"] = x
+    st["y"] = y
+    st["started"] = True
+    return y
+
+
+@kernel
+def lead_rest(st: np.void) -> None:
+    """A :class:`LeadFilter`'s state ``st`` back to rest (not started, zeros)."""
+    st["x"] = 0.0
+    st["y"] = 0.0
+    st["started"] = False
 
 
 @kernel

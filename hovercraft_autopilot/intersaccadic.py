@@ -30,9 +30,18 @@ import numpy as np
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L30, L45, L90, R30, R45, R90
-from hovercraft_autopilot.filters import LeadFilter, PIController, lead_step, pi_step
+from hovercraft_autopilot.filters import (
+    LEAD_STATE,
+    PI_STATE,
+    LeadFilter,
+    PIController,
+    lead_rest,
+    lead_step,
+    pi_step,
+)
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.timing import eye_period, regulator_step
+from hovercraft_autopilot.records import Layout, new_record
+from hovercraft_autopilot.timing import eye_period, regulator_dt
 
 DEG = math.pi / 180.0
 
@@ -104,6 +113,16 @@ class IntersaccadicOutput:
     inhibited: bool       #: True while the saccadic system holds this layer off
 
 
+#: the regulator's parameter record: :class:`IntersaccadicParams`' fields by name, ``inhibit``
+#: as its index in :data:`INHIBIT_MODES` (``mode``)
+PARAMS = Layout(IntersaccadicParams,
+                convert={"inhibit": ("mode", np.int64, INHIBIT_MODES.index)})
+#: its state: the forward PI's, the side lead's, and the stamp [s] of its last set
+#: (``known`` False: none yet)
+STATE = np.dtype([("forward", PI_STATE), ("side", LEAD_STATE), ("known", np.bool_),
+                  ("last_t", np.float64)])
+
+
 class DualOFRegulator:
     """The intersaccadic system.  Call :meth:`update` with each new set of 8 OF readings."""
 
@@ -113,10 +132,22 @@ class DualOFRegulator:
         self.params = params or IntersaccadicParams()
         self.of_period = of_period
         p = self.params
-        self.forward = PIController(p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max)
-        self.side = LeadFilter(p.k3, p.lead_a, p.lead_t)
-        self._last_t: float | None = None
+        #: the state (:data:`STATE`), which :attr:`forward` and :attr:`side` view
+        self.state = new_record(STATE)
+        self.forward = PIController(p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max,
+                                    state=self.state["forward"])
+        self.side = LeadFilter(p.k3, p.lead_a, p.lead_t, state=self.state["side"])
         self.last = IntersaccadicOutput(0.0, 0.0, 0.0, 0.0, True)
+
+    @property
+    def params(self) -> IntersaccadicParams:
+        """The parameters (setting them rebuilds the kernel's parameter record)."""
+        return self._params
+
+    @params.setter
+    def params(self, p: IntersaccadicParams) -> None:
+        self._params = p
+        self._record = PARAMS.record(p)
 
     def update(self, t: float, of: Sequence[float], inhibited: bool = False) -> IntersaccadicOutput:
         """New OF readings at time ``t`` [s].
@@ -126,61 +157,51 @@ class DualOFRegulator:
         and the outputs are zero.
         """
         p = self.params
-        dt = regulator_step(self._last_t, t, self.of_period, p.max_dt)
-        self._last_t = t
-        fwd, side = self.forward, self.side
         inhibited = bool(inhibited)
         if inhibited:
-            fwd.lo = p.u_f_min_saccade if p.inhibit != "outputs" else fwd.lo
+            self.forward.lo = p.u_f_min_saccade if p.inhibit != "outputs" else self.forward.lo
         else:
-            fwd.lo = p.u_f_min
-        (u_f, u_s, w_left, w_right, fwd.integral, fwd._prev_error, side._x, side._y,
-         side._started) = intersaccadic_step(
-            fwd.integral, fwd._prev_error, side._x, side._y, side._started,
-            np.asarray(of, dtype=float), dt, inhibited, INHIBIT_MODES.index(p.inhibit),
-            *kernel_params(p))
+            self.forward.lo = p.u_f_min
+        u_f, u_s, w_left, w_right = intersaccadic_step(
+            self.state, self._record, float(t), np.asarray(of, dtype=float), self.of_period,
+            inhibited)
         self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, inhibited)
         return self.last
 
 
-def kernel_params(p: IntersaccadicParams) -> tuple[float, ...]:
-    """The parameters of :func:`intersaccadic_step`, in its order, from ``p``."""
-    return (p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_min_saccade, p.u_f_max,
-            p.omega_set_fwd, p.omega_set_side, p.blind_u_f_max, p.k3, p.lead_a, p.lead_t,
-            p.u_s_max)
-
-
 @kernel(borrowed=True)
-def intersaccadic_step(fwd_integral: float, fwd_prev: float, side_x: float, side_y: float,
-                       side_started: bool, of: np.ndarray, dt: float, inhibited: bool,
-                       mode: int, k_fwd: float, tau2: float, u_f_min: float,
-                       u_f_min_saccade: float, u_f_max: float, omega_set_fwd: float,
-                       omega_set_side: float, blind_u_f_max: float, k3: float, lead_a: float,
-                       lead_t: float, u_s_max: float):
-    """One update of the dual OF regulator (Eqs. 6-7) on the 8 OF magnitudes ``of``
-    [rad/s] after ``dt`` [s]: (u_f, u_s, w_left, w_right) and the new states of the
-    forward PI (integral, previous input) and of the side lead (previous input, output,
-    started).  ``mode``: the index of ``IntersaccadicParams.inhibit`` in
-    :data:`INHIBIT_MODES`, what the saccadic lock ``inhibited`` clamps."""
+def intersaccadic_step(st: np.void, prm: np.void, t: float, of: np.ndarray, of_period: float,
+                       inhibited: bool) -> tuple[float, float, float, float]:
+    """One update of the dual OF regulator (Eqs. 6-7; its state ``st``, :data:`STATE`,
+    updated in place; its parameters ``prm``, :data:`PARAMS`) on the 8 OF magnitudes
+    ``of`` [rad/s] stamped ``t`` [s] (the step: :func:`~.timing.regulator_dt`, one eye
+    period ``of_period`` [s] for the first set): (u_f, u_s, w_left, w_right).  ``prm``'s
+    ``mode`` (``inhibit``) says what the saccadic lock ``inhibited`` clamps."""
+    dt = regulator_dt(st["known"], st["last_t"], t, of_period, prm["max_dt"])
+    st["known"] = True
+    st["last_t"] = t
+    mode = prm["mode"]
     w_left = frontolateral(of[L30], of[L45], of[L90])
     w_right = frontolateral(of[R30], of[R45], of[R90])
     if inhibited and mode == OUTPUTS:
         # Turned off: states frozen; the lead restarts from rest when turned on again,
         # so the error seen before the saccade does not kick the craft after it.
-        return (0.0, 0.0, w_left, w_right, fwd_integral, fwd_prev, 0.0, 0.0, False)
-    set_fwd = 0.0 if inhibited else omega_set_fwd
-    lo = u_f_min_saccade if inhibited else u_f_min
-    set_side = 0.0 if inhibited and mode == SETPOINTS else omega_set_side
+        lead_rest(st["side"])
+        return (0.0, 0.0, w_left, w_right)
+    set_fwd = 0.0 if inhibited else prm["omega_set_fwd"]
+    lo = prm["u_f_min_saccade"] if inhibited else prm["u_f_min"]
+    set_side = 0.0 if inhibited and mode == SETPOINTS else prm["omega_set_side"]
     # While the lock holds, the forward set-point is zero and the integral is held: the
     # proportional action brakes in proportion to the flow, and stops at standstill
     # (an integral would wind up on a flow that cannot go negative, and reverse).
     # beyond the paper (blind_u_f_max): the eye reads nothing, a bounded forward command
-    blind = blind_u_f_max < u_f_max and not inhibited and w_left + w_right <= 0.0
-    u_f, fwd_integral, fwd_prev = pi_step(fwd_integral, fwd_prev,
-                                          set_fwd - (w_left + w_right), dt, k_fwd, tau2, lo,
-                                          u_f_max, inhibited or blind)
+    u_f_max = prm["u_f_max"]
+    blind = prm["blind_u_f_max"] < u_f_max and not inhibited and w_left + w_right <= 0.0
+    u_f = pi_step(st["forward"], set_fwd - (w_left + w_right), dt,
+                  prm["k2"] * prm["forward_scale"], prm["tau2"], lo, u_f_max,
+                  inhibited or blind)
     if blind:
-        u_f = min(blind_u_f_max, u_f)
+        u_f = min(prm["blind_u_f_max"], u_f)
     larger = max(w_left, w_right)
     # The wall followed: + left, - right; none while neither side sees any flow.
     toward = 0.0 if larger <= 0.0 else (1.0 if w_left >= w_right else -1.0)
@@ -188,33 +209,10 @@ def intersaccadic_step(fwd_integral: float, fwd_prev: float, side_x: float, side
     # of the wall followed is a step of the filter's input in the new wall's direction.
     e_side = toward * (set_side - larger)
     if inhibited and mode == FORWARD_SETPOINT:
-        side_x, side_y, side_started = 0.0, 0.0, False
+        lead_rest(st["side"])
         u_s = 0.0
     else:
-        u_s, side_x, side_y = lead_step(side_x, side_y, side_started, e_side, dt, k3, lead_a,
-                                        lead_t)
-        side_started = True
+        u_s = lead_step(st["side"], e_side, dt, prm["k3"], prm["lead_a"], prm["lead_t"])
+    u_s_max = prm["u_s_max"]
     u_s = min(u_s_max, max(-u_s_max, u_s))
-    return (u_f, u_s, w_left, w_right, fwd_integral, fwd_prev, side_x, side_y, side_started)
-
-
-@kernel
-def intersaccadic_step_all(fwd_integral: np.ndarray, fwd_prev: np.ndarray,
-                           side_x: np.ndarray, side_y: np.ndarray, side_started: np.ndarray,
-                           of: np.ndarray, dt: float, inhibited: np.ndarray, mode: int,
-                           k_fwd: float, tau2: float, u_f_min: float, u_f_min_saccade: float,
-                           u_f_max: float, omega_set_fwd: float, omega_set_side: float,
-                           blind_u_f_max: float, k3: float, lead_a: float, lead_t: float,
-                           u_s_max: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`intersaccadic_step` of each craft: ``of`` (N, 8), the state arrays (N,)
-    updated in place; returns (u_f, u_s) of each."""
-    n = of.shape[0]
-    u_f = np.empty(n)
-    u_s = np.empty(n)
-    for i in range(n):
-        (u_f[i], u_s[i], _, _, fwd_integral[i], fwd_prev[i], side_x[i], side_y[i],
-         side_started[i]) = intersaccadic_step(
-            fwd_integral[i], fwd_prev[i], side_x[i], side_y[i], side_started[i], of[i], dt,
-            inhibited[i], mode, k_fwd, tau2, u_f_min, u_f_min_saccade, u_f_max,
-            omega_set_fwd, omega_set_side, blind_u_f_max, k3, lead_a, lead_t, u_s_max)
-    return u_f, u_s
+    return (u_f, u_s, w_left, w_right)

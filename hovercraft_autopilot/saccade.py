@@ -1,19 +1,24 @@
 """Saccadic system (paper section 3.2): detection, incidence estimate, new heading.
 
-* Trigger (Eq. 10): a body saccade fires when omega_15 + omega_-15 exceeds 35 deg/s, i.e. a
-  time-to-contact of about 0.82 s, unless the previous saccade is less than the minimum
-  inter-saccadic interval (ISI = 2.25 s) old.
+* Trigger (Eqs. 9-10): a body saccade fires when the trigger signal of the +-15 deg facets
+  exceeds ``SaccadeParams.trigger_threshold`` (3.2.1 prints 35 deg/s; the signal is
+  ``trigger_quantity``: Eq. 9's 1/TTC or Eq. 10's sum omega_15 + omega_-15; the defaults:
+  :class:`SaccadeParams`, config/hovercraft.yaml), unless the previous saccade is younger
+  than the minimum inter-saccadic interval ``min_isi``.
 * Incidence (Eq. 15): i_hat = -atan( sqrt(3) (omega_30 - omega_-30) / (omega_30 + omega_-30) ).
 * Side: the sign of omega_45 - omega_-45: the craft turns away from the side that sees more
   flow (the nearer side): left (+1) when the right side sees more, right (-1) otherwise.
-* New set-point: psi_set <- psi_set + side * 90 deg - i_hat (section 4.1: the first saccade
-  of Fig. 3 adds 29 deg = 90 deg - 61 deg, 16 deg more incidence than the 45 deg bend).
-* Saccade in progress: while the heading error exceeds 2 deg (from the trigger until the
-  heading lock has turned the body); meanwhile the intersaccadic layer is inhibited.
+* New set-point: psi_set <- psi_set + side * turn_base - i_hat (section 4.1, with the
+  printed 90 deg: the first saccade of Fig. 3 adds 29 deg = 90 deg - 61 deg, 16 deg more
+  incidence than the 45 deg bend).
+* Saccade in progress: while the heading error exceeds ``saccade_end_error`` (4.2 prints 2
+  deg; from the trigger until the heading lock has turned the body); meanwhile the
+  intersaccadic layer is inhibited.
 
-The start of a flight is treated like a saccade: the ISI timer starts at t = 0 and the craft
-first aligns with its initial set-point (the corridor axis), so the rotational flow of that
-alignment cannot fire a saccade (docs/model.md, "start-up").
+The start of a flight is treated like a saccade (``startup_as_saccade``): the ISI timer
+starts at the flight's start and the craft first aligns with its initial set-point (the
+corridor axis), so the rotational flow of that alignment cannot fire a saccade
+(docs/model.md, "start-up").
 
 All OF values are LMS magnitudes (front-to-back positive) in rad/s; angles in rad.
 """
@@ -31,13 +36,8 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.timing import (  # noqa: F401  (the lock's rules, by their old names)
-    inhibited,
-    isi_holds,
-    lock_holds,
-    saccade_lock,
-    within_isi,
-)
+from hovercraft_autopilot.records import Layout, new_record
+from hovercraft_autopilot.timing import isi_holds, lock_holds
 
 DEG = math.pi / 180.0
 SQRT3 = math.sqrt(3.0)
@@ -190,6 +190,39 @@ class SaccadeEvent:
     trigger_sum: float    #: the trigger's signal (1/TTC or omega_15 + omega_-15) [rad/s]
 
 
+#: the generator's parameter record: :class:`SaccadeParams`' fields by name,
+#: ``trigger_quantity`` as the flag ``inverse_ttc`` (``startup_as_saccade`` sets the initial
+#: state instead: :func:`initial_state`)
+PARAMS = Layout(SaccadeParams,
+                convert={"trigger_quantity": ("inverse_ttc", np.bool_,
+                                              lambda q: q == "inverse_ttc")},
+                omit=("startup_as_saccade",))
+#: its state: the heading set-point [rad], the last trigger [s] (NaN: none yet), the lock;
+#: beyond the paper, the braking saccade's due time [s] (NaN: none) and set-point [rad]
+#: (``brake_time``), the set-point's total turn since the start [rad] (``loop_limit``) and
+#: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``)
+STATE = np.dtype([("setpoint", np.float64), ("last_trigger", np.float64),
+                  ("in_saccade", np.bool_), ("pending_t", np.float64),
+                  ("pending_setpoint", np.float64), ("turned", np.float64),
+                  ("peak_left", np.float64), ("peak_right", np.float64),
+                  ("peak_t", np.float64)])
+
+
+def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> None:
+    """The generator's state ``st`` at the start of a flight at ``t0`` [s] with the
+    set-point ``setpoint`` [rad]: the ISI timer started at ``t0`` if
+    ``p.startup_as_saccade``, no braking saccade, no turn, no peaks."""
+    st["setpoint"] = setpoint
+    st["last_trigger"] = t0 if p.startup_as_saccade else math.nan
+    st["in_saccade"] = False
+    st["pending_t"] = math.nan
+    st["pending_setpoint"] = 0.0
+    st["turned"] = 0.0
+    st["peak_left"] = 0.0
+    st["peak_right"] = 0.0
+    st["peak_t"] = 0.0
+
+
 class SaccadeGenerator:
     """Owns the heading set-point; fires saccades from the OF, ends them from the compass."""
 
@@ -197,31 +230,66 @@ class SaccadeGenerator:
                  t0: float = 0.0) -> None:
         """``initial_setpoint`` [rad] (the corridor axis), flight start time ``t0`` [s]."""
         self.params = params or SaccadeParams()
-        self.setpoint = float(initial_setpoint)
-        self.last_trigger: float | None = t0 if self.params.startup_as_saccade else None
-        self.in_saccade = False
+        #: the state (:data:`STATE`)
+        self.state = new_record(STATE)
+        initial_state(self.state, float(initial_setpoint), self.params, t0)
         self.events: list[SaccadeEvent] = []
-        #: beyond the paper (brake_time): (due time [s], new set-point [rad]) of a saccade
-        #: that brakes before it turns, None otherwise
-        self.pending: tuple[float, float] | None = None
-        #: beyond the paper (loop_limit): the total turn of the set-point since the start,
-        #: the sum of the saccades' amplitudes [rad]
-        self.turned = 0.0
-        #: beyond the paper (opening_ratio): the +-90 deg facets' decayed peaks [rad/s] and
-        #: their stamp [s]
-        self.peaks = np.zeros(3)
+
+    @property
+    def params(self) -> SaccadeParams:
+        """The parameters (setting them rebuilds the kernel's parameter record)."""
+        return self._params
+
+    @params.setter
+    def params(self, p: SaccadeParams) -> None:
+        self._params = p
+        self._record = PARAMS.record(p)
+
+    @property
+    def setpoint(self) -> float:
+        """The heading set-point [rad]."""
+        return float(self.state["setpoint"])
+
+    @property
+    def last_trigger(self) -> float | None:
+        """Time [s] of the last saccade (or of the start), None: none yet."""
+        v = float(self.state["last_trigger"])
+        return None if math.isnan(v) else v
+
+    @property
+    def in_saccade(self) -> bool:
+        """Whether the saccade lock holds."""
+        return bool(self.state["in_saccade"])
+
+    @in_saccade.setter
+    def in_saccade(self, value: bool) -> None:
+        self.state["in_saccade"] = bool(value)
+
+    @property
+    def pending(self) -> tuple[float, float] | None:
+        """Beyond the paper (brake_time): (due time [s], new set-point [rad]) of a saccade
+        that brakes before it turns, None otherwise."""
+        due = float(self.state["pending_t"])
+        return None if math.isnan(due) else (due, float(self.state["pending_setpoint"]))
+
+    @property
+    def turned(self) -> float:
+        """Beyond the paper (loop_limit): the set-point's total turn since the start, the
+        sum of the saccades' amplitudes [rad]."""
+        return float(self.state["turned"])
+
+    @property
+    def peaks(self) -> np.ndarray:
+        """Beyond the paper (opening_ratio): the +-90 deg facets' decayed peaks [rad/s]
+        (left, right) and their stamp [s] (a copy)."""
+        st = self.state
+        return np.array([st["peak_left"], st["peak_right"], st["peak_t"]])
 
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires
         (:func:`saccade_on_flow`)."""
-        last = math.nan if self.last_trigger is None else self.last_trigger
-        due, after_brake = (math.nan, 0.0) if self.pending is None else self.pending
-        (fired, side, i_hat, amplitude, before, after, total, self.setpoint, last,
-         self.in_saccade, due, after_brake, self.turned) = saccade_on_flow(
-            self.setpoint, last, self.in_saccade, due, after_brake, self.turned, float(t),
-            np.asarray(of, dtype=float), *kernel_params(self.params), self.peaks)
-        self.last_trigger = None if math.isnan(last) else last
-        self.pending = None if math.isnan(due) else (due, after_brake)
+        fired, side, i_hat, amplitude, before, after, total = saccade_on_flow(
+            self.state, self._record, float(t), np.asarray(of, dtype=float))
         if not fired:
             return None
         event = SaccadeEvent(t, side, i_hat, amplitude, before, after, total)
@@ -232,128 +300,88 @@ class SaccadeGenerator:
         """Compass heading [rad]; returns whether the saccadic system holds the lock.
 
         Section 4.2: the speed and side control signals are clamped to zero while the
-        absolute heading error exceeds 2 deg, so the lock is simply |psi_set - psi| > 2 deg.
-        """
-        # brake_time: the lock holds while the craft brakes
+        absolute heading error exceeds ``saccade_end_error``, so the lock is simply
+        |psi_set - psi| > saccade_end_error (held too while a braking saccade waits,
+        ``brake_time``)."""
         self.in_saccade = bool(lock_holds(self.setpoint, float(heading),
                                           self.params.saccade_end_error,
                                           self.pending is not None))
         return self.in_saccade
 
 
-def kernel_params(p: SaccadeParams) -> tuple:
-    """The parameters of :func:`saccade_on_flow`, in its order, from ``p``."""
-    return (p.trigger_quantity == "inverse_ttc", p.trigger_one_facet, p.trigger_threshold,
-            p.min_isi, p.trigger_while_turning, p.max_incidence, p.turn_base,
-            p.max_amplitude, p.brake_time, p.loop_limit, p.side_weight_90, p.silent_flow,
-            p.opening_ratio, p.opening_memory, p.opening_floor)
-
-
 @kernel
-def remember_walls(peaks: np.ndarray, t: float, of: np.ndarray, memory: float) -> None:
+def remember_walls(st: np.void, t: float, of: np.ndarray, memory: float) -> None:
     """``opening_ratio``'s memory (beyond the paper): the decayed peaks of the +-90 deg
-    facets' readings [rad/s] (``peaks``: left, right, and the stamp [s] of the last update,
-    NaN: none), updated in place with the readings ``of`` stamped ``t`` [s]."""
-    decay = 0.0 if math.isnan(peaks[2]) else math.exp(-(t - peaks[2]) / memory)
-    peaks[0] = max(of[L90], peaks[0] * decay)
-    peaks[1] = max(of[R90], peaks[1] * decay)
-    peaks[2] = t
+    facets' readings [rad/s] in the generator's state ``st`` (``peak_left``,
+    ``peak_right``, and ``peak_t``, the stamp [s] of the last update, NaN: none), updated
+    in place with the readings ``of`` stamped ``t`` [s]."""
+    decay = 0.0 if math.isnan(st["peak_t"]) else math.exp(-(t - st["peak_t"]) / memory)
+    st["peak_left"] = max(of[L90], st["peak_left"] * decay)
+    st["peak_right"] = max(of[R90], st["peak_right"] * decay)
+    st["peak_t"] = t
 
 
 @kernel
-def saccade_on_flow(setpoint: float, last_trigger: float, in_saccade: bool, pending_t: float,
-                    pending_setpoint: float, turned: float, t: float, of: np.ndarray,
-                    inverse_ttc: bool, one_facet: bool, threshold: float, min_isi: float,
-                    while_turning: bool, max_incidence: float, turn_base: float,
-                    max_amplitude: float, brake_time: float, loop_limit: float,
-                    side_weight_90: float, silent_flow: float, opening_ratio: float,
-                    opening_memory: float, opening_floor: float, peaks: np.ndarray):
-    """The saccade generator on one set of 8 OF magnitudes ``of`` [rad/s] stamped ``t``
-    [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before, set-point
-    after, trigger signal) of the saccade it fires (fired False: none, the rest
-    meaningless), then the new state: set-point [rad], last trigger [s] (NaN: none yet),
-    in saccade, the braking saccade's due time [s] (NaN: none) and set-point [rad], and the
-    set-point's total turn since the start [rad] (``loop_limit``).  ``peaks`` (3: the +-90
-    deg facets' decayed peaks [rad/s] and their stamp [s], ``opening_ratio``) is updated in
-    place."""
-    if t >= pending_t:              # brake_time: the braking saccade turns now,
-        setpoint = pending_setpoint  # and the minimum ISI counts from its turn
-        pending_t = math.nan
-        last_trigger = t
-    if opening_ratio > 0.0 and not in_saccade and math.isnan(pending_t):
-        remember_walls(peaks, t, of, opening_memory)   # beyond the paper
-    total = trigger(of[L15], of[R15], inverse_ttc, one_facet)
-    none = (False, 0, 0.0, 0.0, 0.0, 0.0, total, setpoint, last_trigger, in_saccade,
-            pending_t, pending_setpoint, turned)
-    if total <= threshold:
+def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
+    """The saccade generator (its state ``st``, :data:`STATE`, updated in place; its
+    parameters ``prm``, :data:`PARAMS`) on one set of 8 OF magnitudes ``of`` [rad/s]
+    stamped ``t`` [s] (Eqs. 9-15): (fired, side, incidence, amplitude, set-point before,
+    set-point after, trigger signal) of the saccade it fires (fired False: none, the rest
+    meaningless but the trigger signal)."""
+    if t >= st["pending_t"]:                  # brake_time: the braking saccade turns now,
+        st["setpoint"] = st["pending_setpoint"]  # and the minimum ISI counts from its turn
+        st["pending_t"] = math.nan
+        st["last_trigger"] = t
+    opening_ratio = prm["opening_ratio"]
+    if opening_ratio > 0.0 and not st["in_saccade"] and math.isnan(st["pending_t"]):
+        remember_walls(st, t, of, prm["opening_memory"])   # beyond the paper
+    total = trigger(of[L15], of[R15], prm["inverse_ttc"], prm["trigger_one_facet"])
+    none = (False, 0, 0.0, 0.0, 0.0, 0.0, total)
+    if total <= prm["trigger_threshold"]:
         return none
-    if isi_holds(t, last_trigger, min_isi):
+    if isi_holds(t, st["last_trigger"], prm["min_isi"]):
         return none
-    if in_saccade and not while_turning:
+    if st["in_saccade"] and not prm["trigger_while_turning"]:
         return none
     o30l = of[L30]
     o30r = of[R30]
+    silent_flow = prm["silent_flow"]
     if silent_flow > 0.0:           # beyond the paper: a silent facet's flow is under its band
         if o30l <= 0.0 < o30r:
             o30l = min(silent_flow, o30r)
         elif o30r <= 0.0 < o30l:
             o30r = min(silent_flow, o30l)
+    max_incidence = prm["max_incidence"]
     i_hat = incidence_estimate(o30l, o30r, INCIDENCE_AZIMUTH)
     i_hat = max(-max_incidence, min(max_incidence, i_hat))
-    side = 1 if of[R45] + side_weight_90 * of[R90] > of[L45] + side_weight_90 * of[L90] else -1
+    w90 = prm["side_weight_90"]
+    side = 1 if of[R45] + w90 * of[R90] > of[L45] + w90 * of[L90] else -1
     if opening_ratio > 0.0:         # beyond the paper: towards a wall that has just ended
-        drop_left = peaks[0] / max(of[L90], opening_floor)
-        drop_right = peaks[1] / max(of[R90], opening_floor)
+        drop_left = st["peak_left"] / max(of[L90], prm["opening_floor"])
+        drop_right = st["peak_right"] / max(of[R90], prm["opening_floor"])
         if max(drop_left, drop_right) > opening_ratio:
             side = 1 if drop_left > drop_right else -1
-        peaks[0] = 0.0               # the turn changes what each side sees
-        peaks[1] = 0.0
-        peaks[2] = math.nan
+        st["peak_left"] = 0.0        # the turn changes what each side sees
+        st["peak_right"] = 0.0
+        st["peak_t"] = math.nan
+    turn_base = prm["turn_base"]
+    max_amplitude = prm["max_amplitude"]
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
-    if loop_limit > 0.0 and abs(turned + amplitude) > loop_limit:   # beyond the paper
+    loop_limit = prm["loop_limit"]
+    if loop_limit > 0.0 and abs(st["turned"] + amplitude) > loop_limit:   # beyond the paper
         side = -side
         amplitude = side * turn_base - i_hat
         amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
-    turned += amplitude
-    before = setpoint
+    st["turned"] = st["turned"] + amplitude
+    before = st["setpoint"]
     after = wrap_angle(before + amplitude)
+    brake_time = prm["brake_time"]
     if brake_time > 0.0:
-        pending_t = t + brake_time
-        pending_setpoint = after
+        st["pending_t"] = t + brake_time
+        st["pending_setpoint"] = after
     else:
-        setpoint = after
-    return (True, side, i_hat, amplitude, before, after, total, setpoint, t, True, pending_t,
-            pending_setpoint, turned)
-
-
-@kernel
-def saccade_on_flow_all(setpoint: np.ndarray, last_trigger: np.ndarray,
-                        in_saccade: np.ndarray, pending_t: np.ndarray,
-                        pending_setpoint: np.ndarray, turned: np.ndarray, t: float,
-                        of: np.ndarray, inverse_ttc: bool, one_facet: bool, threshold: float,
-                        min_isi: float, while_turning: bool, max_incidence: float,
-                        turn_base: float, max_amplitude: float, brake_time: float,
-                        loop_limit: float, side_weight_90: float, silent_flow: float,
-                        opening_ratio: float, opening_memory: float,
-                        opening_floor: float, peaks: np.ndarray) -> np.ndarray:
-    """:func:`saccade_on_flow` of each craft, ``of`` (N, 8), the state arrays (N,) updated
-    in place; returns (N, 7) rows fired, side, incidence, amplitude, set-point before and
-    after, trigger signal."""
-    n = of.shape[0]
-    out = np.zeros((n, 7))
-    for i in range(n):
-        (fired, side, i_hat, amplitude, before, after, total, setpoint[i], last_trigger[i],
-         in_saccade[i], pending_t[i], pending_setpoint[i], turned[i]) = saccade_on_flow(
-            setpoint[i], last_trigger[i], in_saccade[i], pending_t[i], pending_setpoint[i],
-            turned[i], t, of[i], inverse_ttc, one_facet, threshold, min_isi, while_turning,
-            max_incidence, turn_base, max_amplitude, brake_time, loop_limit, side_weight_90,
-            silent_flow, opening_ratio, opening_memory, opening_floor, peaks[i])
-        out[i, 0] = 1.0 if fired else 0.0
-        out[i, 1] = side
-        out[i, 2] = i_hat
-        out[i, 3] = amplitude
-        out[i, 4] = before
-        out[i, 5] = after
-        out[i, 6] = total
-    return out
+        st["setpoint"] = after
+    st["last_trigger"] = t
+    st["in_saccade"] = True
+    return (True, side, i_hat, amplitude, before, after, total)

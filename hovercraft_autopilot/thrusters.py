@@ -19,8 +19,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.params import param, validate
+from hovercraft_autopilot.records import Layout
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,14 @@ class ThrusterParams:
     def yaw_gain(self) -> float:
         """T_z per unit u_psi [N m]."""
         return 2.0 * self.k_t * self.u_batt * self.arm
+
+
+#: the actuators' parameter record: the gains (:attr:`ThrusterParams.surge_gain`,
+#: ``sway_gain``, ``yaw_gain``, which K_T, U_batt and r enter through) and the lift fan's
+#: fields by name
+PARAMS = Layout(ThrusterParams, omit=("k_t", "u_batt", "arm"),
+                derived={name: (np.float64, lambda p, name=name: getattr(p, name))
+                         for name in ("surge_gain", "sway_gain", "yaw_gain")})
 
 
 @dataclass(frozen=True)

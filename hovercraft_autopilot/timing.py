@@ -28,6 +28,7 @@ import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import Angle, wrap_angle
+from hovercraft_autopilot.records import new_record, ring_dtype
 
 V = TypeVar("V")
 
@@ -42,17 +43,12 @@ def eye_period(rate: float = EYE_RATE) -> float:
     return 1.0 / rate
 
 
-def regulator_step(last: float | None, t: float, period: float, max_dt: float) -> float:
-    """[s] the interval the intersaccadic regulators integrate over at the set stamped
-    ``t``, the previous one stamped ``last`` (None: the first): the actual interval; one
-    eye ``period`` for the first set (or a stamp that did not advance); ``max_dt`` for a
-    longer gap (the regulators' sampling restarts)."""
-    return regulator_dt(last is not None, 0.0 if last is None else last, t, period, max_dt)
-
-
 @kernel
 def regulator_dt(known: bool, last: float, t: float, period: float, max_dt: float) -> float:
-    """:func:`regulator_step` in the kernels' form: ``known`` False for the first set."""
+    """[s] the interval the intersaccadic regulators integrate over at the set stamped
+    ``t``, the previous one stamped ``last`` (``known`` False: none, the first set): the
+    actual interval; one eye ``period`` for the first set (or a stamp that did not
+    advance); ``max_dt`` for a longer gap (the regulators' sampling restarts)."""
     if not known:
         return period
     dt = t - last
@@ -61,29 +57,19 @@ def regulator_dt(known: bool, last: float, t: float, period: float, max_dt: floa
     return max_dt if dt > max_dt else dt
 
 
-def fresh_flow(stamp: float | None, used: float, t: float) -> bool:
-    """Whether the saccade generator takes the newest optic-flow set, stamped ``stamp``
-    (None: none yet), at the tick stamped ``t``: a set stamped strictly before the tick
-    (never one of the same tick) and newer than the last set it took, stamped ``used``."""
-    return stamp is not None and flow_is_fresh(stamp, used, t)
-
-
 @kernel
 def flow_is_fresh(stamp: float, used: float, t: float) -> bool:
-    """:func:`fresh_flow` of a set that exists (the kernels' form)."""
+    """Whether the saccade generator takes the newest optic-flow set, stamped ``stamp``,
+    at the tick stamped ``t``: a set stamped strictly before the tick (never one of the
+    same tick) and newer than the last set it took, stamped ``used`` (-inf: none)."""
     return used < stamp < t
-
-
-def within_isi(t: float, last_trigger: float | None, min_isi: float) -> bool:
-    """Whether a trigger at ``t`` [s] falls within the minimum inter-saccadic interval of
-    the last one, at ``last_trigger`` (None: no saccade yet, the ISI does not hold):
-    :func:`isi_holds`."""
-    return last_trigger is not None and bool(isi_holds(t, last_trigger, min_isi))
 
 
 @kernel
 def isi_holds(t: float, last_trigger: float, min_isi: float) -> bool:
-    """:func:`within_isi` with NaN for "no saccade yet" (the kernels' form)."""
+    """Whether a trigger at ``t`` [s] falls within the minimum inter-saccadic interval
+    ``min_isi`` [s] of the last one, at ``last_trigger`` (NaN: no saccade yet, the ISI does
+    not hold)."""
     return t - last_trigger < min_isi
 
 
@@ -97,8 +83,10 @@ def lock_holds(setpoint: float, heading: float, threshold: float, braking: bool)
 
 @kernel
 def inhibition(known: bool, setpoint: float, heading: float, threshold: float) -> bool:
-    """:func:`inhibited` in the kernels' form: ``known`` False while the set-point or the
-    heading stamped before the optic-flow set is still unknown."""
+    """Whether the saccadic system holds the intersaccadic layer off, from the newest
+    set-point and compass heading [rad] it knows (stamped before the optic-flow set): the
+    lock, :func:`saccade_lock`, and held while either is still unknown (``known`` False:
+    before the first set-point)."""
     if not known:
         return True
     return abs(wrap_angle(setpoint - heading)) > threshold
@@ -110,98 +98,82 @@ def saccade_lock(setpoint: Angle, heading: Angle, threshold: float) -> bool | np
     return abs(wrap_angle(setpoint - heading)) > threshold
 
 
-def inhibited(setpoint: Angle | None, heading: Angle | None,
-              threshold: float) -> bool | np.ndarray:
-    """Whether the saccadic system holds the intersaccadic layer off, from the newest
-    set-point and compass heading [rad] it knows (stamped before the optic-flow set): the
-    lock, :func:`saccade_lock`, and held while either is still unknown (before the first
-    set-point).  Elementwise on NumPy arrays (a fleet's); True when either is None."""
-    if setpoint is None or heading is None:
-        return True
-    lock = saccade_lock(setpoint, heading, threshold)
-    return lock if getattr(lock, "ndim", 0) > 0 else bool(lock)
-
-
-# -- a stamped buffer as an array (the compiled autopilot's) ---------------------------------
+# -- a stamped buffer as a record (the compiled autopilot's) --------------------------------
 #
-# ``buf`` is a float array [head, count, stamps (depth), values (depth x width)]: a ring of
-# the newest ``depth`` (stamp, value) pairs with exactly :class:`StampedBuffer`'s rules, which
-# the class applies through the same two kernels.
+# A ring (:func:`~hovercraft_autopilot.records.ring_dtype`) holds the newest ``depth``
+# (stamp, value) pairs with exactly :class:`StampedBuffer`'s rules, which the class applies
+# through the same kernels: ``head`` (the next slot), ``count``, ``stamp`` (depth,) and the
+# caller's ``value`` (depth, ...), written at the slot :func:`ring_push` gives.
 
 
 @kernel(borrowed=True)
-def ring_push(buf: np.ndarray, depth: int, stamp: float) -> int:
-    """Where (slot index) a value stamped ``stamp`` goes in ring ``buf``; -1: refused
-    (older than the newest held).  A stamp equal to the newest replaces it."""
-    head = int(buf[0])
-    count = int(buf[1])
+def ring_push(ring: np.void, stamp: float) -> int:
+    """Where (slot index) a value stamped ``stamp`` goes in ``ring``; -1: refused (older
+    than the newest held).  A stamp equal to the newest replaces it."""
+    depth = ring["stamp"].shape[0]
+    head = ring["head"]
+    count = ring["count"]
     if count > 0:
         last = (head - 1) % depth
-        if stamp < buf[2 + last]:
+        if stamp < ring["stamp"][last]:
             return -1
-        if stamp == buf[2 + last]:
+        if stamp == ring["stamp"][last]:
             return last
-    buf[2 + head] = stamp
-    buf[0] = (head + 1) % depth
-    buf[1] = min(count + 1, depth)
+    ring["stamp"][head] = stamp
+    ring["head"] = (head + 1) % depth
+    ring["count"] = min(count + 1, depth)
     return head
 
 
 @kernel(borrowed=True)
-def ring_before(buf: np.ndarray, depth: int, stamp: float) -> int:
-    """The slot of the newest value stamped strictly before ``stamp`` in ring ``buf``, or
-    -1."""
-    head = int(buf[0])
-    for j in range(int(buf[1])):
+def ring_before(ring: np.void, stamp: float) -> int:
+    """The slot of the newest value stamped strictly before ``stamp`` in ``ring``, or -1."""
+    depth = ring["stamp"].shape[0]
+    head = ring["head"]
+    for j in range(ring["count"]):
         slot = (head - 1 - j) % depth
-        if buf[2 + slot] < stamp:
+        if ring["stamp"][slot] < stamp:
             return slot
     return -1
 
 
 @kernel(borrowed=True)
-def ring_latest(buf: np.ndarray, depth: int) -> int:
-    """The slot of the newest value in ring ``buf``, or -1."""
-    return (int(buf[0]) - 1) % depth if buf[1] > 0 else -1
+def ring_latest(ring: np.void) -> int:
+    """The slot of the newest value in ``ring``, or -1."""
+    return (ring["head"] - 1) % ring["stamp"].shape[0] if ring["count"] > 0 else -1
 
 
 @kernel(borrowed=True)
-def ring_usable(buf: np.ndarray, depth: int, strict: bool, now: float) -> int:
-    """The slot of the value an input offers at ``now`` in ring ``buf`` (-1: none): the
-    newest stamped strictly before ``now`` for a ``strict`` input (one published at
-    another rate than the control period), else the newest, unless it is stamped after
-    ``now`` (then the newest before ``now``)."""
+def ring_usable(ring: np.void, strict: bool, now: float) -> int:
+    """The slot of the value an input offers at ``now`` in ``ring`` (-1: none): the newest
+    stamped strictly before ``now`` for a ``strict`` input (one published at another rate
+    than the control period), else the newest, unless it is stamped after ``now`` (then
+    the newest before ``now``)."""
     if strict:
-        return ring_before(buf, depth, now)
-    slot = ring_latest(buf, depth)
-    if slot >= 0 and buf[2 + slot] > now:
-        return ring_before(buf, depth, now)
+        return ring_before(ring, now)
+    slot = ring_latest(ring)
+    if slot >= 0 and ring["stamp"][slot] > now:
+        return ring_before(ring, now)
     return slot
-
-
-def ring_size(depth: int, width: int) -> int:
-    """Length of the array of a ring of ``depth`` values of ``width`` floats."""
-    return 2 + depth * (1 + width)
 
 
 class StampedBuffer(Generic[V]):
     """The newest ``depth`` (stamp [s], value) pairs of one input, in stamp order."""
 
     def __init__(self, depth: int = 4) -> None:
-        self._depth = depth
-        self._ring = np.zeros(ring_size(depth, 0))
+        self._ring = new_record(ring_dtype(depth, None))
         self._values: list = [None] * depth
 
     def push(self, stamp: float, value: V) -> bool:
         """Add a value; refused (False) when older than the newest one held."""
-        slot = ring_push(self._ring, self._depth, float(stamp))
+        slot = ring_push(self._ring, float(stamp))
         if slot < 0:
             return False
         self._values[slot] = value
         return True
 
     def _item(self, slot: int) -> tuple[float, V]:
-        return float(self._ring[2 + slot]), self._values[slot]
+        return float(self._ring["stamp"][slot]), self._values[slot]
 
     def at(self, stamp: float) -> V | None:
         """The value stamped exactly ``stamp``, or None."""
@@ -209,28 +181,28 @@ class StampedBuffer(Generic[V]):
         if latest is not None and latest[0] == stamp:
             return latest[1]
         # the newest before the next float up is the one stamped exactly ``stamp``, if any
-        slot = ring_before(self._ring, self._depth, float(np.nextafter(stamp, np.inf)))
-        if slot >= 0 and self._ring[2 + slot] == stamp:
+        slot = ring_before(self._ring, float(np.nextafter(stamp, np.inf)))
+        if slot >= 0 and self._ring["stamp"][slot] == stamp:
             return self._values[slot]
         return None
 
     def before(self, stamp: float) -> tuple[float, V] | None:
         """The newest (stamp, value) stamped strictly before ``stamp``, or None."""
-        slot = ring_before(self._ring, self._depth, float(stamp))
+        slot = ring_before(self._ring, float(stamp))
         return None if slot < 0 else self._item(slot)
 
     def usable(self, now: float, strict: bool) -> tuple[float, V] | None:
         """The (stamp, value) an input offers at ``now`` (:func:`ring_usable`), or None."""
-        slot = ring_usable(self._ring, self._depth, bool(strict), float(now))
+        slot = ring_usable(self._ring, bool(strict), float(now))
         return None if slot < 0 else self._item(slot)
 
     def latest(self) -> tuple[float, V] | None:
         """The newest (stamp, value), or None."""
-        slot = ring_latest(self._ring, self._depth)
+        slot = ring_latest(self._ring)
         return None if slot < 0 else self._item(slot)
 
     def __len__(self) -> int:
-        return int(self._ring[1])
+        return int(self._ring["count"])
 
 
 NS_PER_S = 1_000_000_000

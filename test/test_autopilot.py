@@ -342,7 +342,7 @@ def test_the_first_regulator_step_is_one_eye_period() -> None:
     """The regulators' first step is the eye's period (1/12 s by default, 1/20 s for a
     20 Hz eye), not a constant: the forward PI's integral after one set is
     K * dt * e / 2 (Tustin from rest)."""
-    from hovercraft_autopilot.timing import eye_period, regulator_step
+    from hovercraft_autopilot.timing import eye_period, regulator_dt
 
     of = np.zeros(8)
     for rate in (12.0, 20.0):
@@ -352,7 +352,7 @@ def test_the_first_regulator_step_is_one_eye_period() -> None:
         gain = p.k2 * p.forward_scale
         assert reg.forward.integral == pytest.approx(gain * (1.0 / rate) * 0.5 * p.omega_set_fwd,
                                                      rel=1e-12)
-    assert regulator_step(None, 1.0, 0.05, 0.5) == 0.05
-    assert regulator_step(1.0, 1.0, 0.05, 0.5) == 0.05
-    assert regulator_step(1.0, 1.1, 0.05, 0.5) == pytest.approx(0.1)
-    assert regulator_step(1.0, 3.0, 0.05, 0.5) == 0.5
+    assert regulator_dt(False, 0.0, 1.0, 0.05, 0.5) == 0.05
+    assert regulator_dt(True, 1.0, 1.0, 0.05, 0.5) == 0.05
+    assert regulator_dt(True, 1.0, 1.1, 0.05, 0.5) == pytest.approx(0.1)
+    assert regulator_dt(True, 1.0, 3.0, 0.05, 0.5) == 0.5

@@ -17,8 +17,7 @@ from hovercraft_autopilot.conventions import GRAPH_TOPICS, NAMESPACE, full_name
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.intersaccadic import INHIBIT_MODES, IntersaccadicParams
-from hovercraft_autopilot.saccade import inhibited, saccade_lock
-from hovercraft_sim.sim.fleet.autopilot import FleetAutopilot
+from hovercraft_autopilot.timing import inhibition, saccade_lock
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("hovercraft_autopilot", "hovercraft_sim")
@@ -146,20 +145,18 @@ def test_every_autopilot_takes_the_one_lock_priority(mode: str) -> None:
     params = AutopilotParams(intersaccadic=IntersaccadicParams(inhibit=mode))
     scalar = Autopilot(0.0, params).arbiter
     assert scalar.locks["saccade"].priority == saccade_lock_priority(mode)
-    fleet = FleetAutopilot(np.zeros(2), params, 0.01, 0.0)
-    assert fleet._isi_masked == (scalar.inputs["intersaccadic"].priority
-                                 < scalar.locks["saccade"].priority)
     default = {d.name: d.default for d in declarations()}["locks.saccade.priority"]
     assert default == saccade_lock_priority()
 
 
 def test_inhibition_is_the_saccade_lock_held_while_unknown() -> None:
     end = math.radians(2.0)
-    assert inhibited(None, 0.0, end) and inhibited(0.0, None, end)
-    assert not inhibited(0.0, 0.9 * end, end)
-    assert inhibited(0.0, 1.1 * end, end)
-    assert not inhibited(math.pi - 0.1 * end, -math.pi + 0.1 * end, end)   # across +-pi
+    assert inhibition(False, 0.0, 0.0, end)                  # set-point or heading unknown
+    assert not inhibition(True, 0.0, 0.9 * end, end)
+    assert inhibition(True, 0.0, 1.1 * end, end)
+    assert not inhibition(True, math.pi - 0.1 * end, -math.pi + 0.1 * end, end)   # across +-pi
     setpoints = np.array([0.0, 0.0, math.pi - 0.1 * end, 1.0])
     headings = np.array([0.9 * end, 1.1 * end, -math.pi + 0.1 * end, 1.0 + 3.0 * end])
     assert saccade_lock(setpoints, headings, end).tolist() == [
-        inhibited(float(s), float(h), end) for s, h in zip(setpoints, headings, strict=True)]
+        inhibition(True, float(s), float(h), end)
+        for s, h in zip(setpoints, headings, strict=True)]

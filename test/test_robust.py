@@ -17,8 +17,6 @@ from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicPar
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams, trigger_signal
 from hovercraft_sim.data.config import load_params
 from hovercraft_sim.sim.fleet import fly_fleet
-from hovercraft_sim.sim.fleet.autopilot import FleetIntersaccadic, FleetSaccades
-from hovercraft_sim.sim.fleet.autopilot import trigger_signal as fleet_trigger_signal
 from hovercraft_sim.sim.fleet.world import fleet_world
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.sim.simulator import Simulator
@@ -68,11 +66,6 @@ def test_trigger_one_facet_doubles_a_lone_reading() -> None:
     assert trigger_signal(0.2, 0.0, "inverse_ttc") == pytest.approx(0.4)
     assert trigger_signal(0.2, 0.0, "inverse_ttc", one_facet=True) == pytest.approx(0.8)
     assert trigger_signal(0.2, 0.1, "sum", one_facet=True) == pytest.approx(0.3)
-    left = np.array([0.2, 0.2, 0.0])
-    right = np.array([0.0, 0.1, 0.0])
-    np.testing.assert_array_equal(fleet_trigger_signal(left, right, "sum", True),
-                                  [trigger_signal(a, b, "sum", True)
-                                   for a, b in zip(left, right, strict=True)])
     # a baffle's tip in one facet only: fires with the mechanism, not without
     of = of_vector(l15=0.2, l30=0.3, r30=0.1, r45=0.2, l45=0.1)
     plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
@@ -97,13 +90,6 @@ def test_brake_time_holds_the_lock_then_turns() -> None:
     assert gen.setpoint == pytest.approx(event.setpoint_after)
     assert gen.last_trigger == 5.5                           # ISI from the turn
     assert gen.on_heading(event.setpoint_after) is False
-    # the fleet mirror: same set-points and locks at the same stamps
-    fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
-    fleet.on_optic_flow(5.0, np.array([fire]))
-    assert fleet.setpoint[0] == pytest.approx(90 * DEG)
-    assert fleet.on_heading(np.array([90 * DEG]))[0]
-    fleet.on_optic_flow(5.5, np.array([quiet]))
-    assert fleet.setpoint[0] == gen.setpoint and fleet.last_trigger[0] == 5.5
 
 
 def test_side_weight_90_lets_the_side_facets_choose_the_open_side() -> None:
@@ -115,9 +101,6 @@ def test_side_weight_90_lets_the_side_facets_choose_the_open_side() -> None:
                                                         side_weight_90=1.0))
     assert plain.on_optic_flow(5.0, of).side == -1
     assert weighted.on_optic_flow(5.0, of).side == 1
-    fleet = FleetSaccades(np.array([90 * DEG]), weighted.params, 0.0)
-    fleet.on_optic_flow(5.0, np.array([of]))
-    assert fleet.events[0][0] == weighted.events[0]
 
 
 def loop_of() -> list[float]:
@@ -138,12 +121,6 @@ def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
     assert [e.side for e in gen.events] == [-1, -1, 1]
     assert [round(math.degrees(e.amplitude)) for e in gen.events] == [-90, -90, 90]
     assert gen.turned == pytest.approx(-90 * DEG)
-    # the fleet mirror: the same saccades, the same total turn
-    fleet = FleetSaccades(np.array([90 * DEG]), p, 0.0)
-    for k in range(3):
-        fleet.on_optic_flow(5.0 * (k + 1), np.array([loop_of()]))
-        fleet.on_heading(fleet.setpoint.copy())
-    assert fleet.events[0] == gen.events and fleet.turned[0] == gen.turned
 
 
 def test_silent_flow_bounds_the_incidence_of_a_silent_30_deg_facet() -> None:
@@ -163,10 +140,6 @@ def test_silent_flow_bounds_the_incidence_of_a_silent_30_deg_facet() -> None:
     # never beyond the reading that is there (no sign flip), and both silent: Eq. 15's 0
     low = of_vector(l15=0.4, r15=0.4, l30=0.1, r30=0.0, l45=0.3, r45=0.31)
     assert SaccadeGenerator(90 * DEG, bounded.params).on_optic_flow(5.0, low).incidence == 0.0
-    # the fleet's loop flies the same rule
-    fleet = FleetSaccades(np.array([90 * DEG]), bounded.params, 0.0)
-    fleet.on_optic_flow(5.0, np.array([of]))
-    assert fleet.events[0][0] == e_bounded
 
 
 def opening_flight(p: SaccadeParams) -> SaccadeGenerator:
@@ -198,14 +171,6 @@ def test_opening_ratio_turns_towards_the_wall_that_has_just_ended() -> None:
     short = opening_flight(SaccadeParams(startup_as_saccade=False, opening_ratio=2.0,
                                          opening_floor=0.01, opening_memory=0.05))
     assert [e.side for e in short.events] == [-1]
-    # the fleet mirror: the same saccade, the same memory
-    fleet = FleetSaccades(np.array([0.0]), p, 0.0)
-    for k in range(12):
-        fleet.on_optic_flow(4.0 + k / 12, np.array([of_vector(l90=1.6, r90=0.5)]))
-    fleet.on_optic_flow(5.05, np.array([of_vector(l90=0.0, r90=0.5)]))
-    fleet.on_optic_flow(5.2, np.array([of_vector(l15=0.4, r15=0.4, l45=0.5, r45=0.45,
-                                                 r90=0.5)]))
-    assert fleet.events[0] == gen.events
 
 
 def test_opening_memory_is_not_fed_while_the_body_turns() -> None:
@@ -229,10 +194,6 @@ def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> No
     assert max(u_plain) > 0.5
     assert max(u_capped) == pytest.approx(0.2)
     assert capped.forward.integral == 0.0                    # held: no wind-up
-    fleet = FleetIntersaccadic(1, IntersaccadicParams(blind_u_f_max=0.2))
-    u_fleet = [fleet.update(t, np.zeros((1, 8)), np.zeros(1, dtype=bool))[0][0]
-               for t in np.arange(0.0, 3.0, 1 / 12)]
-    assert u_fleet == u_capped
 
 
 # ---------------------------------------------------------------------------------------------

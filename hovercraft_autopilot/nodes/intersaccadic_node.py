@@ -44,7 +44,7 @@ from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.schemas import EYE_RATE_SPEC
 from hovercraft_autopilot.schemas import intersaccadic as declarations
 from hovercraft_autopilot.thrusters import ThrusterParams, to_command
-from hovercraft_autopilot.timing import StampedBuffer, eye_period, inhibited, ns_to_seconds
+from hovercraft_autopilot.timing import StampedBuffer, eye_period, inhibition, ns_to_seconds
 
 
 @dataclass(frozen=True)
@@ -139,8 +139,9 @@ class IntersaccadicNode(LeanNode):
         t = ns_to_seconds(ns)
         sp = self._setpoints.before(t)
         hd = self._headings.before(t)
-        clamp = inhibited(None if sp is None else sp[1], None if hd is None else hd[1],
-                          self.config.inhibit_error)
+        clamp = bool(inhibition(sp is not None and hd is not None,
+                                0.0 if sp is None else float(sp[1]),
+                                0.0 if hd is None else float(hd[1]), self.config.inhibit_error))
         out = self.core.update(t, of, clamp)
         self._last_msg = wrench_msg(ns, to_command(out.u_f, out.u_s, 0.0, self.config.thrusters))
         self.pub.publish(self._last_msg)

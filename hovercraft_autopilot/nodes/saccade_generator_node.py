@@ -49,7 +49,7 @@ from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.schemas import INITIAL_SETPOINT
 from hovercraft_autopilot.schemas import saccade_generator as declarations
-from hovercraft_autopilot.timing import StampedBuffer, fresh_flow, ns_to_seconds
+from hovercraft_autopilot.timing import StampedBuffer, flow_is_fresh, ns_to_seconds
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ class SaccadeGeneratorNode(LeanNode):
         if self.core is None:
             self.core = SaccadeGenerator(self.config.initial_setpoint, self.config.saccade, t)
         newest = self._of.before(t)
-        if newest is not None and fresh_flow(newest[0], self._of_used, t):
+        if newest is not None and flow_is_fresh(newest[0], self._of_used, t):
             self._of_used = newest[0]
             event = self.core.on_optic_flow(newest[0], newest[1])
             if event is not None:

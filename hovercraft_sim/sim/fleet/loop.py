@@ -30,7 +30,6 @@ import sys
 import numpy as np
 
 from hovercraft_autopilot import autopilot as ap
-from hovercraft_autopilot.arbiter import AXES
 from hovercraft_autopilot.autopilot import AutopilotParams, autopilot_tick
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import FACET_AZIMUTHS
@@ -158,7 +157,7 @@ def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
 
 @kernel(borrowed=True)
 def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
-             sim: np.ndarray, pilots: np.ndarray, prm: np.ndarray, work: tuple,
+             sim: np.ndarray, pilots: np.ndarray, prm: np.void,
              books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
              world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
              stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
@@ -166,7 +165,8 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
              scratch: tuple) -> None:
     """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
     ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
-    its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
+    its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, of ``ap.STATE``): the states,
+    ``prm`` (``ap.PARAMS``) the autopilot's parameters;
     ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
     track's ring of step lengths [m], poses checked, the two last poses checked, a lower
     bound of the wall distance [m] (below);
@@ -196,35 +196,35 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
             if has_of:
                 sense(s[0], s[1], s[2], s[3], s[4], s[5], eye_z[i, of_row[k] - first_refresh],
                       world, eye, of, status, true_of, dist, seen)
-            autopilot_tick(pilots[i], prm, work, ts[k], yaw_rate, heading, of, has_of, out)
-            if out[ap.FIRED] != 0.0:
+            autopilot_tick(pilots[i], prm, ts[k], yaw_rate, heading, of, has_of, out)
+            if out["fired"]:
                 e = n_events[i]
-                events[i, e, 0] = out[ap.SACCADE_T]
-                events[i, e, 1] = out[ap.SIDE]
-                events[i, e, 2] = out[ap.INCIDENCE]
-                events[i, e, 3] = out[ap.AMPLITUDE]
-                events[i, e, 4] = out[ap.BEFORE]
-                events[i, e, 5] = out[ap.AFTER]
-                events[i, e, 6] = out[ap.TRIGGER]
+                events[i, e, 0] = out["saccade_t"]
+                events[i, e, 1] = out["side"]
+                events[i, e, 2] = out["incidence"]
+                events[i, e, 3] = out["amplitude"]
+                events[i, e, 4] = out["before"]
+                events[i, e, 5] = out["after"]
+                events[i, e, 6] = out["trigger"]
                 n_events[i] = e + 1
             if log_ticks:
                 row = tick_log[i, k]
                 row[6] = yaw_rate
                 row[7] = heading
-                row[8] = out[ap.OUT_SETPOINT]
-                row[9] = out[ap.LOCK]
-                row[10] = out[ap.U_F]
-                row[11] = out[ap.U_S]
-                row[12] = out[ap.U_PSI]
-                row[13] = out[ap.FX]
-                row[14] = out[ap.FY]
-                row[15] = out[ap.TZ]
-                row[16] = out[ap.LIFT]
-                row[17] = out[ap.HL_TZ]
-                row[18] = out[ap.SRC_FX]
-                row[19] = out[ap.SRC_FY]
-                row[20] = out[ap.SRC_TZ]
-                row[21] = out[ap.MISSING]
+                row[8] = out["setpoint"]
+                row[9] = 1.0 if out["lock"] else 0.0
+                row[10] = out["u_f"]
+                row[11] = out["u_s"]
+                row[12] = out["u_psi"]
+                row[13] = out["fx"]
+                row[14] = out["fy"]
+                row[15] = out["tz"]
+                row[16] = out["lift_fan"]
+                row[17] = out["hl_tz"]
+                row[18] = out["src_fx"]
+                row[19] = out["src_fy"]
+                row[20] = out["src_tz"]
+                row[21] = out["missing"]
             if log_of and has_of:
                 row = of_log[i, of_row[k]]
                 for f in range(8):
@@ -232,10 +232,10 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
                     row[8 + f] = status[f]
                     row[16 + f] = true_of[f]
                     row[24 + f] = dist[f]
-                row[32] = out[ap.ISI_U_F]
-                row[33] = out[ap.ISI_U_S]
+                row[32] = out["isi_u_f"]
+                row[33] = out["isi_u_s"]
             # the simulator's step
-            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps, held,
+            step(s, out["fx"], out["fy"], out["tz"], out["lift_fan"], dyn, n_steps, held,
                  steps_scratch)
             steps[i] = k + 1
             moved = math.hypot(s[0] - x0, s[1] - y0)
@@ -278,11 +278,11 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
 
 
 def scratch_arrays(n_steps: int) -> tuple:
-    """Scratch arrays of one :func:`fly_span` call: the autopilot's outputs
-    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), the eye's 8 flows, statuses, true
+    """Scratch arrays of one :func:`fly_span` call: the autopilot's tick record
+    (:data:`~hovercraft_autopilot.autopilot.TICK`), the eye's 8 flows, statuses, true
     flows, distances and textured flags (zeros), :func:`step`'s lift fan terms (NaN: none
     yet) and the integrator's scratch for ``n_steps`` steps a control period."""
-    return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
+    return (np.zeros(1, ap.TICK)[0], np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
             np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
             np.zeros((max(1, min(n_steps, STEP_BLOCK)), 8)))
 
@@ -319,18 +319,6 @@ def world_arrays(world) -> tuple:
             np.array(world.bounds, dtype=float), inv_ee, np.arange(len(ax)), grid)
 
 
-def _describe(src: tuple[int, int, int], missing: int) -> str:
-    """The arbiter's active-source text of a tick (:meth:`Arbitration.describe`) from its
-    winning inputs per axis (-1: none) and its missing required input (-1: none)."""
-    if missing >= 0:
-        return f"idle ({ap.INPUTS[missing]} not live)"
-    by: dict[str, list[str]] = {}
-    for axis, j in zip(AXES, src, strict=True):
-        if j >= 0:
-            by.setdefault(ap.INPUTS[j], []).append(axis)
-    return " ".join(f"{','.join(a)}:{s}" for s, a in by.items()) if by else "idle"
-
-
 def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                      autopilot: AutopilotParams, stop_at_outcome: bool, keep_tail: int,
                      progress: str | None, trace: bool, position: int, keep_log: bool):
@@ -351,7 +339,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
     arbiter = ap.paper_arbiter(period, of_period, saccade_lock_priority=ap.saccade_lock_priority(
         autopilot.intersaccadic.inhibit))
     prm = ap.kernel_params(autopilot, period, of_period, arbiter)
-    pilots = np.stack([ap.initial_state(float(s.psi_set), autopilot, t0) for s in starts])
+    pilots = ap.initial_state([float(s.psi_set) for s in starts], autopilot, t0)
     sim = np.array([[s.x, s.y, s.psi, 0.0, 0.0, 0.0] for s in starts], dtype=float)
     eye_gens, sensor_gens = [], []
     for seed in seeds:
@@ -375,7 +363,6 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                     hp.dt, th.surge_gain, th.sway_gain, th.yaw_gain, th.lift_fan_nominal])
     hull = np.array([hp.length, hp.width])
     sensor = np.array([sp.gyro_noise, sp.compass_noise])
-    work = ap.work_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
     span = max(1, round(SPAN * sp.control_rate))
     bar = None
@@ -400,7 +387,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                     (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
         events = np.zeros((n, m + 2, N_EVENT))
         n_events = np.zeros(n, dtype=np.int64)
-        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
+        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, books, eye_z, sensor_z,
                  sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
                  tick_log, keep_log, of_log, events, n_events,
                  scratch_arrays(sp.steps_per_period))
@@ -446,7 +433,7 @@ def _log(ticks: np.ndarray, ofs: np.ndarray, k: int, refresh: np.ndarray, ts: np
     active = []
     for row in map(tuple, codes.tolist()):
         if row not in texts:
-            texts[row] = _describe(row[:3], row[3])
+            texts[row] = ap.active_source(row[:3], row[3])
         active.append(texts[row])
     stamps = ref.origin_ns + np.arange(k, dtype=np.int64) * ref.params.period_ns
     return FlightLog(stamp_ns=stamps, t=ts[:k] - t0, active=active,
