@@ -40,7 +40,6 @@ from hovercraft_autopilot.records import Layout, new_record
 from hovercraft_autopilot.timing import isi_holds, lock_holds
 
 DEG = math.pi / 180.0
-SQRT3 = math.sqrt(3.0)
 SIN30 = 0.5
 
 
