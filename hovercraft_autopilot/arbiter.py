@@ -210,16 +210,17 @@ class ThrustArbiter:
         states = np.zeros(len(names), LOCK_STATE)
         for rec, name in zip(states, names, strict=True):
             rec["stamp"], rec["on"] = self._lock[name]
-        result = np.zeros(1, RESULT)[0]
-        missing = arbitrate_held(float(now), self._input_records, held, locks, states, result)
+        command = np.zeros(len(AXES))
+        source = np.zeros(len(AXES), dtype=np.int64)
+        missing = arbitrate_held(float(now), self._input_records, held, locks, states, command,
+                                 source)
         engaged = tuple(name for name, rec in zip(names, states, strict=True) if rec["engaged"])
         if missing >= 0:
             return Arbitration(ZERO, dict.fromkeys(AXES), f"{specs[missing].name} not live",
                                engaged)
-        command = result["command"].tolist()
-        return Arbitration(Command(*command),
+        return Arbitration(Command(*command.tolist()),
                            {a: specs[j].name if j >= 0 else None
-                            for a, j in zip(AXES, result["source"].tolist(), strict=True)},
+                            for a, j in zip(AXES, source.tolist(), strict=True)},
                            "", engaged)
 
 
@@ -239,12 +240,13 @@ def lock_engaged(now: float, on: bool, stamp: float, timeout: float) -> bool:
 
 @kernel(borrowed=True)
 def arbitrate_held(now: float, inputs: np.ndarray, held: np.ndarray, locks: np.ndarray,
-                   lock_states: np.ndarray, result: np.void) -> int:
+                   lock_states: np.ndarray, command: np.ndarray, source: np.ndarray) -> int:
     """The arbitration rules at ``now`` [s]: the inputs (:data:`INPUT` records) and what
     each offers (:data:`HELD`), the locks (:data:`LOCK`) and their states
-    (:data:`LOCK_STATE`, whose ``engaged`` it writes).  Fills ``result`` (:data:`RESULT`)
-    with the command and the winning input of each axis; returns the first required input
-    that is not live (the command is then zero), else -1."""
+    (:data:`LOCK_STATE`, whose ``engaged`` it writes).  Fills ``command`` (fx, fy, tz) and
+    ``source``, the winning input of each axis (-1: none; a :data:`RESULT`'s fields);
+    returns the first required input that is not live (the command is then zero), else
+    -1."""
     mask = -1.0
     for j in range(locks.shape[0]):
         on = lock_engaged(now, lock_states[j]["on"], lock_states[j]["stamp"],
@@ -252,8 +254,6 @@ def arbitrate_held(now: float, inputs: np.ndarray, held: np.ndarray, locks: np.n
         lock_states[j]["engaged"] = on
         if on and locks[j]["priority"] > mask:
             mask = locks[j]["priority"]
-    command = result["command"]
-    source = result["source"]
     for a in range(3):
         command[a] = 0.0
         source[a] = -1

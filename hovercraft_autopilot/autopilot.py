@@ -30,7 +30,7 @@ implementation of the composition.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,6 +155,8 @@ TICK = np.dtype([
     ("has_isi", np.bool_), ("isi_u_f", np.float64), ("isi_u_s", np.float64),
     ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
 ])
+
+TICK_FIELDS = TICK.names
 
 
 def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
@@ -285,7 +287,8 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     _offer(st["isi_cmd"], inputs[ISI_INPUT]["strict"], t, held[ISI_INPUT])
     n_locks = locks.shape[0] if st["lock_set"] else 0
     result = st["result"]
-    missing = arbitrate_held(t, inputs, held, prm["locks"][:n_locks], locks[:n_locks], result)
+    missing = arbitrate_held(t, inputs, held, prm["locks"][:n_locks], locks[:n_locks],
+                             result["command"], result["source"])
     saccade_engaged = n_locks > 0 and locks[SACCADE_LOCK]["engaged"]
     command = result["command"]
     source = result["source"]
@@ -335,6 +338,15 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     _push_value(st["headings"], t, heading)
 
 
+@kernel(borrowed=True)
+def autopilot_tick_row(states: np.ndarray, prms: np.ndarray, t: float, yaw_rate: float,
+                       heading: float, of: np.ndarray, has_of: bool, outs: np.ndarray) -> None:
+    """:func:`autopilot_tick` on the first record of each of ``states``, ``prms`` and
+    ``outs`` (arrays of one): the call from Python, which hands numba an array of records
+    in well under a microsecond and a record alone (``np.void``) in tens of them."""
+    autopilot_tick(states[0], prms[0], t, yaw_rate, heading, of, has_of, outs[0])
+
+
 class SaccadeState:
     """The saccade generator of an :class:`Autopilot`: its saccades and a view of its
     state (read from the autopilot's state record)."""
@@ -360,8 +372,9 @@ class SaccadeState:
         return bool(self._st["in_saccade"])
 
 
-def saccade_event(out: np.void) -> SaccadeEvent:
-    """The saccade a tick's ``out`` (:data:`TICK`) reports (``out["fired"]`` set)."""
+def saccade_event(out: Mapping) -> SaccadeEvent:
+    """The saccade a tick's ``out`` (a :data:`TICK` record, or its fields by name) reports
+    (``out["fired"]`` set)."""
     return SaccadeEvent(float(out["saccade_t"]), int(out["side"]), float(out["incidence"]),
                         float(out["amplitude"]), float(out["before"]), float(out["after"]),
                         float(out["trigger"]))
@@ -378,8 +391,9 @@ def active_source(sources: Sequence[int], missing: int) -> str:
                              for a, j in zip(AXES, sources, strict=True)})
 
 
-def arbitration(out: np.void) -> Arbitration:
-    """The arbiter's result a tick's ``out`` (:data:`TICK`) reports."""
+def arbitration(out: Mapping) -> Arbitration:
+    """The arbiter's result a tick's ``out`` (a :data:`TICK` record, or its fields by name)
+    reports."""
     engaged = ("saccade",) if out["engaged"] else ()
     if out["missing"] >= 0:
         return Arbitration(Command(), dict.fromkeys(AXES),
@@ -408,22 +422,26 @@ class Autopilot:
         self.arbiter = paper_arbiter(
             control_period, of_period,
             saccade_lock_priority=saccade_lock_priority(p.intersaccadic.inhibit))
-        self.kernel_params = kernel_params(p, control_period, of_period, self.arbiter)
+        self._prms = np.zeros(1, PARAMS)
+        self._prms[0] = kernel_params(p, control_period, of_period, self.arbiter)
+        #: the parameter record (:data:`PARAMS`) the tick applies
+        self.kernel_params = self._prms[0]
+        self._states = initial_state([float(initial_setpoint)], p, t0)
         #: the state record (:data:`STATE`)
-        self.state = initial_state([float(initial_setpoint)], p, t0)[0]
+        self.state = self._states[0]
         self.saccades = SaccadeState(self.state["saccade"])
-        self._out = new_record(TICK)
+        self._outs = np.zeros(1, TICK)
         self._no_of = np.zeros(8)
 
     def tick(self, t: float, yaw_rate: float, heading: float,
              of: Sequence[float] | None = None) -> TickOutput:
         """One control period at ``t`` [s]: gyro ``yaw_rate`` [rad/s], compass ``heading``
         [rad], and the 8 OF magnitudes [rad/s] if the eye refreshed at ``t``."""
-        out = self._out
         has_of = of is not None
-        autopilot_tick(self.state, self.kernel_params, float(t), float(yaw_rate),
-                       float(heading),
-                       np.asarray(of, dtype=float) if has_of else self._no_of, has_of, out)
+        autopilot_tick_row(self._states, self._prms, float(t), float(yaw_rate), float(heading),
+                           np.asarray(of, dtype=float) if has_of else self._no_of, has_of,
+                           self._outs)
+        out = dict(zip(TICK_FIELDS, self._outs[0].item(), strict=True))   # Python values
         event = None
         if out["fired"]:
             event = saccade_event(out)

@@ -27,7 +27,7 @@ import numpy as np
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import PI_STATE, PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout, new_record
+from hovercraft_autopilot.records import Layout
 
 DEG = math.pi / 180.0
 
@@ -63,8 +63,9 @@ class HeadingLock:
     def __init__(self, params: HeadingLockParams | None = None) -> None:
         self.params = params or HeadingLockParams()
         p = self.params
+        self._states = np.zeros(1, STATE)
         #: the state (:data:`STATE`), which :attr:`rate_pi` views
-        self.state = new_record(STATE)
+        self.state = self._states[0]
         self.rate_pi = PIController(p.k1, p.tau1, -p.u_psi_max, p.u_psi_max,
                                     state=self.state["rate_pi"])
 
@@ -76,7 +77,8 @@ class HeadingLock:
     @params.setter
     def params(self, p: HeadingLockParams) -> None:
         self._params = p
-        self._record = PARAMS.record(p)
+        self._records = np.zeros(1, PARAMS.dtype)
+        PARAMS.fill(self._records[0], p)
 
     @property
     def rate_setpoint(self) -> float:
@@ -86,8 +88,8 @@ class HeadingLock:
     def update(self, setpoint: float, heading: float, yaw_rate: float, dt: float) -> float:
         """Return u_psi [-] (+ counter-clockwise) from set-point and compass heading [rad],
         gyro yaw rate [rad/s] and the control period ``dt`` [s] (:func:`heading_lock_step`)."""
-        return heading_lock_step(self.state, self._record, float(setpoint), float(heading),
-                                 float(yaw_rate), dt)
+        return heading_lock_step_row(self._states, self._records, float(setpoint),
+                                     float(heading), float(yaw_rate), dt)
 
 
 @kernel
@@ -105,3 +107,12 @@ def heading_lock_step(st: np.void, prm: np.void, setpoint: float, heading: float
     u_max = prm["u_psi_max"]
     return pi_step(st["rate_pi"], rate_error_volts, dt, prm["k1"], prm["tau1"], -u_max, u_max,
                    False)
+
+
+@kernel
+def heading_lock_step_row(states: np.ndarray, prms: np.ndarray, setpoint: float,
+                          heading: float, yaw_rate: float, dt: float) -> float:
+    """:func:`heading_lock_step` on the first record of ``states`` and of ``prms`` (arrays
+    of one): the call from Python (numba takes an array of records in well under a
+    microsecond, a record alone in tens of them)."""
+    return heading_lock_step(states[0], prms[0], setpoint, heading, yaw_rate, dt)

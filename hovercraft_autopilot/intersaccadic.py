@@ -40,7 +40,7 @@ from hovercraft_autopilot.filters import (
     pi_step,
 )
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout, new_record
+from hovercraft_autopilot.records import Layout
 from hovercraft_autopilot.timing import eye_period, regulator_dt
 
 DEG = math.pi / 180.0
@@ -132,8 +132,9 @@ class DualOFRegulator:
         self.params = params or IntersaccadicParams()
         self.of_period = of_period
         p = self.params
+        self._states = np.zeros(1, STATE)
         #: the state (:data:`STATE`), which :attr:`forward` and :attr:`side` view
-        self.state = new_record(STATE)
+        self.state = self._states[0]
         self.forward = PIController(p.k2 * p.forward_scale, p.tau2, p.u_f_min, p.u_f_max,
                                     state=self.state["forward"])
         self.side = LeadFilter(p.k3, p.lead_a, p.lead_t, state=self.state["side"])
@@ -147,7 +148,8 @@ class DualOFRegulator:
     @params.setter
     def params(self, p: IntersaccadicParams) -> None:
         self._params = p
-        self._record = PARAMS.record(p)
+        self._records = np.zeros(1, PARAMS.dtype)
+        PARAMS.fill(self._records[0], p)
 
     def update(self, t: float, of: Sequence[float], inhibited: bool = False) -> IntersaccadicOutput:
         """New OF readings at time ``t`` [s].
@@ -162,9 +164,9 @@ class DualOFRegulator:
             self.forward.lo = p.u_f_min_saccade if p.inhibit != "outputs" else self.forward.lo
         else:
             self.forward.lo = p.u_f_min
-        u_f, u_s, w_left, w_right = intersaccadic_step(
-            self.state, self._record, float(t), np.asarray(of, dtype=float), self.of_period,
-            inhibited)
+        u_f, u_s, w_left, w_right = intersaccadic_step_row(
+            self._states, self._records, float(t), np.asarray(of, dtype=float),
+            self.of_period, inhibited)
         self.last = IntersaccadicOutput(u_f, u_s, w_left, w_right, inhibited)
         return self.last
 
@@ -216,3 +218,12 @@ def intersaccadic_step(st: np.void, prm: np.void, t: float, of: np.ndarray, of_p
     u_s_max = prm["u_s_max"]
     u_s = min(u_s_max, max(-u_s_max, u_s))
     return (u_f, u_s, w_left, w_right)
+
+
+@kernel(borrowed=True)
+def intersaccadic_step_row(states: np.ndarray, prms: np.ndarray, t: float, of: np.ndarray,
+                           of_period: float, inhibited: bool) -> tuple[float, float, float, float]:
+    """:func:`intersaccadic_step` on the first record of ``states`` and of ``prms``
+    (arrays of one): the call from Python (numba takes an array of records in well under a
+    microsecond, a record alone in tens of them)."""
+    return intersaccadic_step(states[0], prms[0], t, of, of_period, inhibited)

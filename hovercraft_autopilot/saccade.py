@@ -36,7 +36,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout, new_record
+from hovercraft_autopilot.records import Layout
 from hovercraft_autopilot.timing import isi_holds, lock_holds
 
 DEG = math.pi / 180.0
@@ -229,8 +229,9 @@ class SaccadeGenerator:
                  t0: float = 0.0) -> None:
         """``initial_setpoint`` [rad] (the corridor axis), flight start time ``t0`` [s]."""
         self.params = params or SaccadeParams()
+        self._states = np.zeros(1, STATE)
         #: the state (:data:`STATE`)
-        self.state = new_record(STATE)
+        self.state = self._states[0]
         initial_state(self.state, float(initial_setpoint), self.params, t0)
         self.events: list[SaccadeEvent] = []
 
@@ -242,7 +243,8 @@ class SaccadeGenerator:
     @params.setter
     def params(self, p: SaccadeParams) -> None:
         self._params = p
-        self._record = PARAMS.record(p)
+        self._records = np.zeros(1, PARAMS.dtype)
+        PARAMS.fill(self._records[0], p)
 
     @property
     def setpoint(self) -> float:
@@ -287,8 +289,8 @@ class SaccadeGenerator:
     def on_optic_flow(self, t: float, of: Sequence[float]) -> SaccadeEvent | None:
         """New OF readings (8 magnitudes [rad/s]) at time ``t``; returns the saccade it fires
         (:func:`saccade_on_flow`)."""
-        fired, side, i_hat, amplitude, before, after, total = saccade_on_flow(
-            self.state, self._record, float(t), np.asarray(of, dtype=float))
+        fired, side, i_hat, amplitude, before, after, total = saccade_on_flow_row(
+            self._states, self._records, float(t), np.asarray(of, dtype=float))
         if not fired:
             return None
         event = SaccadeEvent(t, side, i_hat, amplitude, before, after, total)
@@ -384,3 +386,11 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     st["last_trigger"] = t
     st["in_saccade"] = True
     return (True, side, i_hat, amplitude, before, after, total)
+
+
+@kernel
+def saccade_on_flow_row(states: np.ndarray, prms: np.ndarray, t: float, of: np.ndarray):
+    """:func:`saccade_on_flow` on the first record of ``states`` and of ``prms`` (arrays
+    of one): the call from Python (numba takes an array of records in well under a
+    microsecond, a record alone in tens of them)."""
+    return saccade_on_flow(states[0], prms[0], t, of)

@@ -28,7 +28,7 @@ import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.filters import Angle, wrap_angle
-from hovercraft_autopilot.records import new_record, ring_dtype
+from hovercraft_autopilot.records import ring_dtype
 
 V = TypeVar("V")
 
@@ -157,23 +157,52 @@ def ring_usable(ring: np.void, strict: bool, now: float) -> int:
     return slot
 
 
+# the calls from Python: on the first ring of ``rings``, an array of one (numba takes an
+# array of records in well under a microsecond, a record alone in tens of them)
+
+
+@kernel(borrowed=True)
+def ring_push_row(rings: np.ndarray, stamp: float) -> int:
+    """:func:`ring_push` on ``rings[0]``."""
+    return ring_push(rings[0], stamp)
+
+
+@kernel(borrowed=True)
+def ring_before_row(rings: np.ndarray, stamp: float) -> int:
+    """:func:`ring_before` on ``rings[0]``."""
+    return ring_before(rings[0], stamp)
+
+
+@kernel(borrowed=True)
+def ring_latest_row(rings: np.ndarray) -> int:
+    """:func:`ring_latest` on ``rings[0]``."""
+    return ring_latest(rings[0])
+
+
+@kernel(borrowed=True)
+def ring_usable_row(rings: np.ndarray, strict: bool, now: float) -> int:
+    """:func:`ring_usable` on ``rings[0]``."""
+    return ring_usable(rings[0], strict, now)
+
+
 class StampedBuffer(Generic[V]):
     """The newest ``depth`` (stamp [s], value) pairs of one input, in stamp order."""
 
     def __init__(self, depth: int = 4) -> None:
-        self._ring = new_record(ring_dtype(depth, None))
+        self._rings = np.zeros(1, ring_dtype(depth, None))
+        self._stamps = self._rings[0]["stamp"]
         self._values: list = [None] * depth
 
     def push(self, stamp: float, value: V) -> bool:
         """Add a value; refused (False) when older than the newest one held."""
-        slot = ring_push(self._ring, float(stamp))
+        slot = ring_push_row(self._rings, float(stamp))
         if slot < 0:
             return False
         self._values[slot] = value
         return True
 
     def _item(self, slot: int) -> tuple[float, V]:
-        return float(self._ring["stamp"][slot]), self._values[slot]
+        return float(self._stamps[slot]), self._values[slot]
 
     def at(self, stamp: float) -> V | None:
         """The value stamped exactly ``stamp``, or None."""
@@ -181,28 +210,28 @@ class StampedBuffer(Generic[V]):
         if latest is not None and latest[0] == stamp:
             return latest[1]
         # the newest before the next float up is the one stamped exactly ``stamp``, if any
-        slot = ring_before(self._ring, float(np.nextafter(stamp, np.inf)))
-        if slot >= 0 and self._ring["stamp"][slot] == stamp:
+        slot = ring_before_row(self._rings, float(np.nextafter(stamp, np.inf)))
+        if slot >= 0 and self._stamps[slot] == stamp:
             return self._values[slot]
         return None
 
     def before(self, stamp: float) -> tuple[float, V] | None:
         """The newest (stamp, value) stamped strictly before ``stamp``, or None."""
-        slot = ring_before(self._ring, float(stamp))
+        slot = ring_before_row(self._rings, float(stamp))
         return None if slot < 0 else self._item(slot)
 
     def usable(self, now: float, strict: bool) -> tuple[float, V] | None:
         """The (stamp, value) an input offers at ``now`` (:func:`ring_usable`), or None."""
-        slot = ring_usable(self._ring, bool(strict), float(now))
+        slot = ring_usable_row(self._rings, bool(strict), float(now))
         return None if slot < 0 else self._item(slot)
 
     def latest(self) -> tuple[float, V] | None:
         """The newest (stamp, value), or None."""
-        slot = ring_latest(self._ring)
+        slot = ring_latest_row(self._rings)
         return None if slot < 0 else self._item(slot)
 
     def __len__(self) -> int:
-        return int(self._ring["count"])
+        return int(self._rings[0]["count"])
 
 
 NS_PER_S = 1_000_000_000

@@ -308,5 +308,5 @@ def test_the_wrapper_classes_keep_their_state_in_records() -> None:
     assert lock.rate_setpoint == lock.state["rate_setpoint"] > 0.0
     # a run-time parameter change rebuilds the record the kernel reads
     lock.params = HeadingLockParams(k_psi=2.0)
-    assert lock._record["k_psi"] == 2.0
+    assert lock._records[0]["k_psi"] == 2.0
     assert thrusters.PARAMS.record(ThrusterParams())["surge_gain"] == ThrusterParams().surge_gain

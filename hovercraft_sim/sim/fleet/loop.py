@@ -157,7 +157,7 @@ def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
 
 @kernel(borrowed=True)
 def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
-             sim: np.ndarray, pilots: np.ndarray, prm: np.void,
+             sim: np.ndarray, pilots: np.ndarray, prms: np.ndarray,
              books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
              world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
              stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
@@ -166,7 +166,7 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
     ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
     its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, of ``ap.STATE``): the states,
-    ``prm`` (``ap.PARAMS``) the autopilot's parameters;
+    ``prms`` (1, of ``ap.PARAMS``) the autopilot's parameters;
     ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
     track's ring of step lengths [m], poses checked, the two last poses checked, a lower
     bound of the wall distance [m] (below);
@@ -175,7 +175,9 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
     rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
     (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
     active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, floor = books
-    out, of, status, true_of, dist, seen, held, steps_scratch = scratch
+    outs, of, status, true_of, dist, seen, held, steps_scratch = scratch
+    out = outs[0]
+    prm = prms[0]
     tail_n = tail.shape[1]
     contact = contact_radius(hull[0], hull[1])
     first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
@@ -278,11 +280,11 @@ def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.n
 
 
 def scratch_arrays(n_steps: int) -> tuple:
-    """Scratch arrays of one :func:`fly_span` call: the autopilot's tick record
-    (:data:`~hovercraft_autopilot.autopilot.TICK`), the eye's 8 flows, statuses, true
+    """Scratch arrays of one :func:`fly_span` call: the autopilot's tick record (an array
+    of one :data:`~hovercraft_autopilot.autopilot.TICK`), the eye's 8 flows, statuses, true
     flows, distances and textured flags (zeros), :func:`step`'s lift fan terms (NaN: none
     yet) and the integrator's scratch for ``n_steps`` steps a control period."""
-    return (np.zeros(1, ap.TICK)[0], np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
+    return (np.zeros(1, ap.TICK), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
             np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
             np.zeros((max(1, min(n_steps, STEP_BLOCK)), 8)))
 
@@ -338,7 +340,8 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
     of_period = eye_period(sp.eye.refresh_rate)
     arbiter = ap.paper_arbiter(period, of_period, saccade_lock_priority=ap.saccade_lock_priority(
         autopilot.intersaccadic.inhibit))
-    prm = ap.kernel_params(autopilot, period, of_period, arbiter)
+    prms = np.zeros(1, ap.PARAMS)
+    prms[0] = ap.kernel_params(autopilot, period, of_period, arbiter)
     pilots = ap.initial_state([float(s.psi_set) for s in starts], autopilot, t0)
     sim = np.array([[s.x, s.y, s.psi, 0.0, 0.0, 0.0] for s in starts], dtype=float)
     eye_gens, sensor_gens = [], []
@@ -387,7 +390,7 @@ def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
                     (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
         events = np.zeros((n, m + 2, N_EVENT))
         n_events = np.zeros(n, dtype=np.int64)
-        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, books, eye_z, sensor_z,
+        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prms, books, eye_z, sensor_z,
                  sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
                  tick_log, keep_log, of_log, events, n_events,
                  scratch_arrays(sp.steps_per_period))
