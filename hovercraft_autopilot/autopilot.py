@@ -13,7 +13,8 @@ the same, bit for bit, as the nodes' in a lockstep run.  At each control tick t_
 3. thrust_arbiter (heading-lock command of t_k, newest lock, newest intersaccadic command
    stamped before t_k): the wrench and the lift fan signal for [t_k, t_k+1);
 4. intersaccadic (on each optic-flow set, stamped t_k): inhibited when the heading error of
-   the set-point and compass stamped before t_k exceeds 2 deg; its command, stamped t_k,
+   the set-point and compass stamped before t_k exceeds ``saccade_end_error`` (the paper's
+   2 deg); its command, stamped t_k,
    reaches the arbiter from the next tick on.
 
 The whole tick is one kernel, :func:`autopilot_tick`, over one craft's state, a record of
@@ -269,8 +270,8 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     sac["in_saccade"] = lock
     setpoint = sac["setpoint"]
     # 2. heading lock
-    u_psi_cmd = heading_lock_step(st["heading_lock"], prm["heading_lock"], setpoint, heading,
-                                  yaw_rate, prm["period"])
+    u_psi_cmd = heading_lock_step(st["heading_lock"], prm["heading_lock"], setpoint=setpoint,
+                                  heading=heading, yaw_rate=yaw_rate, dt=prm["period"])
     th = prm["thrusters"]
     surge, sway, yaw = th["surge_gain"], th["sway_gain"], th["yaw_gain"]
     hl_tz = u_psi_cmd * yaw
@@ -299,8 +300,9 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["fx"] = fx
     out["fy"] = fy
     out["tz"] = tz
-    out["lift_fan"] = lift_fan(u_f, saccade_engaged, th["lift_fan_nominal"],
-                               th["lift_fan_min"], th["lift_fan_saccade"])
+    out["lift_fan"] = lift_fan(u_f, saccade_engaged, nominal=th["lift_fan_nominal"],
+                               minimum=th["lift_fan_min"],
+                               during_saccade=th["lift_fan_saccade"])
     out["setpoint"] = setpoint
     out["lock"] = lock
     out["u_f"] = u_f
@@ -326,7 +328,8 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
         clamp = inhibition(sp >= 0 and hd >= 0, sp_ring["value"][sp], hd_ring["value"][hd],
                            end_error)
         isi_u_f, isi_u_s, w_left, w_right = intersaccadic_step(
-            st["intersaccadic"], prm["intersaccadic"], t, of, prm["of_period"], clamp)
+            st["intersaccadic"], prm["intersaccadic"], t, of, of_period=prm["of_period"],
+            inhibited=clamp)
         _submit(st["isi_cmd"], t, isi_u_f * surge, isi_u_s * sway, 0.0 * yaw)
         out["has_isi"] = True
         out["isi_u_f"] = isi_u_f

@@ -65,8 +65,8 @@ class PIController:
     def update(self, error: float, dt: float, hold: bool = False) -> float:
         """Advance by ``dt`` [s] with the new input sample ``error``; return the output.
         ``hold``: keep the integral as it is (proportional action only)."""
-        return pi_step(self.state, float(error), dt, self.gain, self.tau, self.lo, self.hi,
-                       bool(hold))
+        return pi_step(self.state, float(error), dt, gain=self.gain, tau=self.tau, lo=self.lo,
+                       hi=self.hi, hold=bool(hold))
 
 
 @kernel
@@ -120,7 +120,7 @@ class LeadFilter:
 
     def update(self, x: float, dt: float) -> float:
         """Advance by ``dt`` [s] with input ``x``; return the output."""
-        return lead_step(self.state, float(x), dt, self.gain, self.a, self.T)
+        return lead_step(self.state, float(x), dt, gain=self.gain, a=self.a, T=self.T)
 
 
 @kernel

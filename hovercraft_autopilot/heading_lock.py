@@ -34,7 +34,8 @@ DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class HeadingLockParams:
-    """Heading-lock gains; defaults from Table I and section 5.3."""
+    """Heading-lock gains; defaults from Table I and section 5.3, but ``k_psi`` (tuned: its
+    description, docs/model.md)."""
 
     k_c: float = param(9.17e-3 / DEG, "compass gain K_c (9.17e-3 V/deg)", "V/rad", 0.0, 100.0)
     k_g: float = param(5e-3 / DEG, "gyro gain K_g (5e-3 V/(deg/s))", "V/(rad/s)", 1e-6, 100.0)
@@ -105,8 +106,8 @@ def heading_lock_step(st: np.void, prm: np.void, setpoint: float, heading: float
     st["rate_setpoint"] = rate_sp
     rate_error_volts = prm["k_g"] * (rate_sp - yaw_rate)            # [V]
     u_max = prm["u_psi_max"]
-    return pi_step(st["rate_pi"], rate_error_volts, dt, prm["k1"], prm["tau1"], -u_max, u_max,
-                   False)
+    return pi_step(st["rate_pi"], rate_error_volts, dt, gain=prm["k1"], tau=prm["tau1"],
+                   lo=-u_max, hi=u_max, hold=False)
 
 
 @kernel

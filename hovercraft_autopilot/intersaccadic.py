@@ -6,17 +6,20 @@ Between saccades the hovercraft's surge and sway are driven by two intertwined O
   feedback signal, omega_side = max(K_30 omega_30, K_45 omega_45, K_90 omega_90) with
   K_phi = 1 / sin^2(phi);
 * the forward (bilateral) regulator drives u_f with C_Vf(s) = K_2 (1 + tau_2 s) / s so that
-  omega_L + omega_R follows omega_setFwd = 130 deg/s;
+  omega_L + omega_R follows omega_setFwd (Table I prints 130 deg/s);
 * the side (unilateral) regulator drives u_s with C_Vs(s) = K_3 (1 + a T s) / (1 + T s) so
-  that the larger of omega_L, omega_R follows omega_setSide = 90 deg/s, pushing the craft
-  towards (positive error) or away from (negative error) the wall on that side; its input
-  is that error signed by the side (+ left), and it is zero while neither side sees flow.
+  that the larger of omega_L, omega_R follows omega_setSide (printed 90 deg/s), pushing the
+  craft towards (positive error) or away from (negative error) the wall on that side; its
+  input is that error signed by the side (+ left), and it is zero while neither side sees
+  flow.
 
 Reading of Table I's units (see docs/model.md): optic flow in rad/s, control signals
-u_f, u_s dimensionless (the fraction of full thrust of Eq. 1), gains as printed.  The
-regulators update at each new set of OF readings (12 Hz, the LMS refresh), discretised by
-Tustin with the actual interval.  While the saccadic system inhibits this layer (Fig. 2b),
-its states are frozen and its outputs are zero.
+u_f, u_s dimensionless (the fraction of full thrust of Eq. 1), gains as printed (C_Vf's
+with the factor ``forward_scale``); the defaults are :class:`IntersaccadicParams`'
+(config/hovercraft.yaml).  The regulators update at each new set of OF readings (the LMS
+refresh, printed 12 Hz), discretised by Tustin with the actual interval.  While the
+saccadic system inhibits this layer (Fig. 2b), its states are frozen and its outputs are
+zero.
 """
 
 from __future__ import annotations
@@ -48,7 +51,8 @@ DEG = math.pi / 180.0
 
 @dataclass(frozen=True)
 class IntersaccadicParams:
-    """Parameters of the dual OF regulator; defaults are the paper's values."""
+    """Parameters of the dual OF regulator; defaults are the paper's values, but
+    ``forward_scale`` (calibrated: its description, docs/model.md)."""
 
     omega_set_fwd: float = param(130.0 * DEG, "forward OF set-point (sum of both sides)",
                                  "rad/s", 0.0, 20.0)
@@ -200,8 +204,8 @@ def intersaccadic_step(st: np.void, prm: np.void, t: float, of: np.ndarray, of_p
     u_f_max = prm["u_f_max"]
     blind = prm["blind_u_f_max"] < u_f_max and not inhibited and w_left + w_right <= 0.0
     u_f = pi_step(st["forward"], set_fwd - (w_left + w_right), dt,
-                  prm["k2"] * prm["forward_scale"], prm["tau2"], lo, u_f_max,
-                  inhibited or blind)
+                  gain=prm["k2"] * prm["forward_scale"], tau=prm["tau2"], lo=lo, hi=u_f_max,
+                  hold=inhibited or blind)
     if blind:
         u_f = min(prm["blind_u_f_max"], u_f)
     larger = max(w_left, w_right)
@@ -214,7 +218,8 @@ def intersaccadic_step(st: np.void, prm: np.void, t: float, of: np.ndarray, of_p
         lead_rest(st["side"])
         u_s = 0.0
     else:
-        u_s = lead_step(st["side"], e_side, dt, prm["k3"], prm["lead_a"], prm["lead_t"])
+        u_s = lead_step(st["side"], e_side, dt, gain=prm["k3"], a=prm["lead_a"],
+                        T=prm["lead_t"])
     u_s_max = prm["u_s_max"]
     u_s = min(u_s_max, max(-u_s_max, u_s))
     return (u_f, u_s, w_left, w_right)

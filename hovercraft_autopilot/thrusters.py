@@ -8,11 +8,12 @@ own thrusters:
 
     F_x = 2 K_T U_batt u_f   [N],   F_y = K_T U_batt u_s   [N],   T_z = 2 K_T U_batt r u_psi [N m]
 
-The lift fan follows the forward control signal as in Table II: 42 % for u_f >= 0, one
-percentage point less per percent of negative u_f, down to 36 % at u_f = -6 %.  While a body
-saccade is in progress it is held at ``lift_fan_saccade`` (36 %): section 3.2.1 reasons on
-the saccade's yaw dynamics "under u_LiftFan = 36 %", and section 4.2 says the craft is forced
-to slow down during the turn (see :func:`lift_fan_command`).
+The lift fan follows the forward control signal as in Table II (printed: 42 % for u_f >= 0,
+one percentage point less per percent of negative u_f, down to 36 % at u_f = -6 %;
+``lift_fan_nominal``, ``lift_fan_min``, config/hovercraft.yaml).  While a body saccade is in
+progress it is held at ``lift_fan_saccade``: section 3.2.1 reasons on the saccade's yaw
+dynamics "under u_LiftFan = 36 %", and section 4.2 says the craft is forced to slow down
+during the turn (see :func:`lift_fan_command`).
 """
 
 from __future__ import annotations
@@ -90,14 +91,15 @@ def to_command(u_f: float, u_s: float, u_psi: float, p: ThrusterParams) -> Comma
 
 def lift_fan_signal(u_f: float, p: ThrusterParams) -> float:
     """Table II: lift fan control signal [-] for a forward control signal ``u_f`` [-]."""
-    return lift_fan(u_f, False, p.lift_fan_nominal, p.lift_fan_min, 0.0)
+    return lift_fan(u_f, False, nominal=p.lift_fan_nominal, minimum=p.lift_fan_min,
+                    during_saccade=0.0)
 
 
 def lift_fan_command(u_f: float, saccade: bool, p: ThrusterParams) -> float:
     """The lift fan signal [-] the arbiter sends with a command: ``lift_fan_saccade`` while
     the saccade lock ``saccade`` holds (unless it is 0), Table II's law of ``u_f`` otherwise."""
-    return lift_fan(float(u_f), bool(saccade), p.lift_fan_nominal, p.lift_fan_min,
-                    p.lift_fan_saccade)
+    return lift_fan(float(u_f), bool(saccade), nominal=p.lift_fan_nominal,
+                    minimum=p.lift_fan_min, during_saccade=p.lift_fan_saccade)
 
 
 @kernel
