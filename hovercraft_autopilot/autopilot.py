@@ -31,7 +31,8 @@ implementation of the composition.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections import namedtuple
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,7 +158,8 @@ TICK = np.dtype([
     ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
 ])
 
-TICK_FIELDS = TICK.names
+#: a tick's output as Python values (bool, int, float), its fields by :data:`TICK`'s names
+TickValues = namedtuple("TickValues", TICK.names)
 
 
 def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
@@ -375,12 +377,10 @@ class SaccadeState:
         return bool(self._st["in_saccade"])
 
 
-def saccade_event(out: Mapping) -> SaccadeEvent:
-    """The saccade a tick's ``out`` (a :data:`TICK` record, or its fields by name) reports
-    (``out["fired"]`` set)."""
-    return SaccadeEvent(float(out["saccade_t"]), int(out["side"]), float(out["incidence"]),
-                        float(out["amplitude"]), float(out["before"]), float(out["after"]),
-                        float(out["trigger"]))
+def saccade_event(out: TickValues) -> SaccadeEvent:
+    """The saccade a tick's output reports (``out.fired`` set)."""
+    return SaccadeEvent(out.saccade_t, out.side, out.incidence, out.amplitude, out.before,
+                        out.after, out.trigger)
 
 
 def active_source(sources: Sequence[int], missing: int) -> str:
@@ -394,16 +394,16 @@ def active_source(sources: Sequence[int], missing: int) -> str:
                              for a, j in zip(AXES, sources, strict=True)})
 
 
-def arbitration(out: Mapping) -> Arbitration:
-    """The arbiter's result a tick's ``out`` (a :data:`TICK` record, or its fields by name)
-    reports."""
-    engaged = ("saccade",) if out["engaged"] else ()
-    if out["missing"] >= 0:
-        return Arbitration(Command(), dict.fromkeys(AXES),
-                           f"{INPUTS[int(out['missing'])]} not live", engaged)
-    return Arbitration(Command(float(out["fx"]), float(out["fy"]), float(out["tz"])),
-                       {a: INPUTS[int(out[k])] if out[k] >= 0 else None
-                        for a, k in zip(AXES, ("src_fx", "src_fy", "src_tz"), strict=True)},
+def arbitration(out: TickValues) -> Arbitration:
+    """The arbiter's result a tick's output reports."""
+    engaged = ("saccade",) if out.engaged else ()
+    if out.missing >= 0:
+        return Arbitration(Command(), dict.fromkeys(AXES), f"{INPUTS[out.missing]} not live",
+                           engaged)
+    return Arbitration(Command(out.fx, out.fy, out.tz),
+                       {a: INPUTS[j] if j >= 0 else None
+                        for a, j in zip(AXES, (out.src_fx, out.src_fy, out.src_tz),
+                                        strict=True)},
                        "", engaged)
 
 
@@ -444,17 +444,15 @@ class Autopilot:
         autopilot_tick_row(self._states, self._prms, float(t), float(yaw_rate), float(heading),
                            np.asarray(of, dtype=float) if has_of else self._no_of, has_of,
                            self._outs)
-        out = dict(zip(TICK_FIELDS, self._outs[0].item(), strict=True))   # Python values
+        out = TickValues._make(self._outs.tolist()[0])
         event = None
-        if out["fired"]:
+        if out.fired:
             event = saccade_event(out)
             self.saccades.events.append(event)
         isi = None
-        if out["has_isi"]:
-            isi = IntersaccadicOutput(float(out["isi_u_f"]), float(out["isi_u_s"]),
-                                      float(out["w_left"]), float(out["w_right"]),
-                                      bool(out["isi_inhibited"]))
-        return TickOutput(Command(float(out["fx"]), float(out["fy"]), float(out["tz"])),
-                          float(out["lift_fan"]), float(out["setpoint"]), bool(out["lock"]),
-                          float(out["u_f"]), float(out["u_s"]), float(out["u_psi"]),
-                          arbitration(out), float(out["hl_tz"]), event, isi)
+        if out.has_isi:
+            isi = IntersaccadicOutput(out.isi_u_f, out.isi_u_s, out.w_left, out.w_right,
+                                      out.isi_inhibited)
+        return TickOutput(Command(out.fx, out.fy, out.tz), out.lift_fan, out.setpoint,
+                          out.lock, out.u_f, out.u_s, out.u_psi, arbitration(out), out.hl_tz,
+                          event, isi)
