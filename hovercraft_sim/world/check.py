@@ -179,3 +179,108 @@ def _gap_place(world: World, path: list[tuple[int, int]], ox: float, oy: float, 
     x, y = (near[-1] if near else pts[0])
     return (f"a gap in the walls near ({x:.2f}, {y:.2f}) m, or the start is outside every "
             "corridor")
+
+
+# ---------------------------------------------------------------------------------------------
+# Checks of a generated corridor (hovercraft_sim.world.families)
+
+
+def wall_crossings(walls: list[np.ndarray], gates: np.ndarray | None = None
+                   ) -> list[tuple[str, str, tuple[float, float]]]:
+    """Where two wall segments (or a wall segment and an exit gate) cross: a list of
+    (field of the one, field of the other, crossing point [m]).  ``walls``: the polylines
+    (K, 2) [m]; ``gates``: (G, 4) x1, y1, x2, y2 [m].  Only proper crossings count (each
+    segment's ends strictly on either side of the other's line): walls that meet at a
+    shared end or at a T (a baffle's root on a tunnel wall) do not cross."""
+    segs: list[tuple[np.ndarray, np.ndarray, str]] = []
+    for i, w in enumerate(walls):
+        pts = np.asarray(w, dtype=float)
+        for k in range(len(pts) - 1):
+            segs.append((pts[k], pts[k + 1], f"walls[{i}].points[{k}]-[{k + 1}]"))
+    for g, gate in enumerate(np.asarray(gates if gates is not None else [], dtype=float)
+                             .reshape(-1, 4)):
+        segs.append((gate[:2], gate[2:], f"exits[{g}]"))
+    if len(segs) < 2:
+        return []
+    a = np.array([s[0] for s in segs])
+    b = np.array([s[1] for s in segs])
+    d = b - a
+    scale = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)
+
+    def side(p: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        # cross(dq, p - q) for every pair: (N, N) [m^2]
+        return (dq[None, :, 0] * (p[:, None, 1] - q[None, :, 1])
+                - dq[None, :, 1] * (p[:, None, 0] - q[None, :, 0]))
+
+    tol = 1e-9 * scale[None, :]
+    sa, sb = side(a, a, d), side(b, a, d)      # ends of segment i against the line of j
+    straddle = ((sa > tol) & (sb < -tol)) | ((sa < -tol) & (sb > tol))
+    cross = straddle & straddle.T
+    out = []
+    for i, j in zip(*np.nonzero(np.triu(cross, 1)), strict=True):
+        t = sa[i, j] / (sa[i, j] - sb[i, j])
+        p = a[i] + t * d[i]
+        out.append((segs[i][2], segs[j][2], (float(p[0]), float(p[1]))))
+    return out
+
+
+def check_no_crossings(world_label: str, walls: list[np.ndarray],
+                       gates: np.ndarray | None = None) -> None:
+    """WorldError naming the first two segments that cross (see :func:`wall_crossings`)."""
+    found = wall_crossings(walls, gates)
+    if found:
+        one, other, (x, y) = found[0]
+        raise WorldError(f"{world_label}: {one}: crosses {other} at ({x:.3f}, {y:.3f}) m "
+                         "(a self-intersecting corridor)")
+
+
+def check_passable(world: World, margin: float) -> None:
+    """WorldError unless from every start pose of ``world`` a disk of the hull's half width
+    plus ``margin`` [m] can reach an exit gate: a flood fill on a grid of :data:`CELL`
+    [m] whose cells within that radius of a wall are blocked (the exit is then reachable
+    through passages at least the hull's width plus twice the margin wide, to a cell)."""
+    poses = [(name, i, p) for name, s in world.start_sets.items()
+             for i, p in enumerate(s.poses)]
+    if not poses:
+        raise WorldError(f"{world.label}: start_sets: no start pose to check the passage from")
+    gates = np.asarray(world.exits, dtype=float).reshape(-1, 4)
+    if not len(gates):
+        raise WorldError(f"{world.label}: exits: no exit gate to reach")
+    xmin, ymin, xmax, ymax = world.bounds
+    cell = CELL
+    while math.ceil((xmax - xmin) / cell) * math.ceil((ymax - ymin) / cell) > MAX_CELLS:
+        cell *= 1.25
+    shape = (max(1, math.ceil((ymax - ymin) / cell)), max(1, math.ceil((xmax - xmin) / cell)))
+    walls, _ = world.wall_cells(xmin, ymin, cell, shape)
+    blocked = _dilate(walls, max(1, math.ceil((HALF_WIDTH + margin) / cell)))
+    target = segments_cells(gates, xmin, ymin, cell, shape) & ~blocked
+    for set_name, index, pose in poses:
+        start = _free_cell_near(blocked, (pose.y - ymin) / cell, (pose.x - xmin) / cell)
+        if start is not None and _reaches(blocked, target, start):
+            continue
+        raise WorldError(
+            f"{world.label}: start_sets.{set_name}.poses[{index}]: no passage from (x, y) = "
+            f"({pose.x:g}, {pose.y:g}) m to the exit is wider than the hull "
+            f"({HULL_WIDTH:g} m) with a {margin:g} m margin on each side (too narrow)")
+
+
+def _reaches(blocked: np.ndarray, target: np.ndarray, start: tuple[int, int]) -> bool:
+    """Whether the free cells 4-connected to ``start`` include a ``target`` cell."""
+    H, W = blocked.shape
+    flat_free = (~blocked).ravel()
+    flat_target = target.ravel()
+    seen = np.zeros(H * W, dtype=bool)
+    s = start[0] * W + start[1]
+    seen[s] = True
+    queue = deque([s])
+    while queue:
+        k = queue.popleft()
+        if flat_target[k]:
+            return True
+        i, j = divmod(k, W)
+        for n in (k - W if i > 0 else -1, k + W if i < H - 1 else -1,
+                  k - 1 if j > 0 else -1, k + 1 if j < W - 1 else -1):
+            if n >= 0 and flat_free[n] and not seen[n]:
+                seen[n] = True
+                queue.append(n)
+    return False

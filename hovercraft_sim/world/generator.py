@@ -656,25 +656,28 @@ def world_yaml(name: str, **overrides: Any) -> str:
     return HEADER + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
 
 
-def draw_preview(world: Any, path: Path) -> None:
-    """Draw a loaded world (walls, exit gates, start hulls) to a PNG with matplotlib."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def draw_world(ax: Any, world: Any, *, starts: bool = True, legend: bool = True) -> None:
+    """Draw a loaded world on matplotlib axes: textured walls black, textureless walls (the
+    eye reads no flow from them) grey and dashed, exit gates green and dashed, the start
+    hulls blue with a red heading tick; a legend names the kinds of wall present."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4.0, 4.0), dpi=90)
     xmin, ymin, xmax, ymax = world.bounds
     ax.add_patch(plt.Rectangle((xmin, ymin), xmax - xmin, ymax - ymin, fill=False,
                                ec="0.7", lw=0.8, ls=":"))
     textured = getattr(world, "textured", None) or [True] * len(world.wall_polylines())
+    shown: set[bool] = set()
     for line, flag in zip(world.wall_polylines(), textured, strict=True):
-        # a textureless wall (the eye reads no flow from it): light and dashed
-        ax.plot(line[:, 0], line[:, 1], color="k" if flag else "0.6", lw=1.6,
-                ls="-" if flag else "--")
-    for x1, y1, x2, y2 in world.exits:
-        ax.plot([x1, x2], [y1, y2], color="tab:green", lw=2.0, ls="--")
-    for start_set in world.start_sets.values():
+        label = None
+        if flag not in shown:
+            label = "wall" if flag else "textureless wall"
+            shown.add(flag)
+        ax.plot(line[:, 0], line[:, 1], color="k" if flag else "0.55", lw=1.6,
+                ls="-" if flag else "--", label=label)
+    for g, (x1, y1, x2, y2) in enumerate(world.exits):
+        ax.plot([x1, x2], [y1, y2], color="tab:green", lw=2.0, ls="--",
+                label="exit" if g == 0 else None)
+    for start_set in world.start_sets.values() if starts else ():
         for pose in start_set.poses:
             c, s = math.cos(pose.psi), math.sin(pose.psi)
             a, b = 0.5 * HULL_LENGTH, 0.5 * HULL_WIDTH
@@ -686,11 +689,56 @@ def draw_preview(world: Any, path: Path) -> None:
     ax.set_aspect("equal")
     ax.set_xlim(xmin - 0.1, xmax + 0.1)
     ax.set_ylim(ymin - 0.1, ymax + 0.1)
+    if legend and False in shown:
+        ax.legend(fontsize=6, loc="best")
+
+
+def draw_preview(world: Any, path: Path) -> None:
+    """Draw a loaded world (walls, textureless walls apart, exit gates, start hulls) to a
+    PNG with matplotlib."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(4.0, 4.0), dpi=90)
+    draw_world(ax, world)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_title(world.name, fontsize=10)
     ax.grid(True, lw=0.3, color="0.85")
     fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def draw_sheet(worlds: list[Any], path: Path, title: str = "", columns: int = 4) -> None:
+    """Draw several loaded worlds side by side (``columns`` per row) to one PNG, each
+    titled with its name, with one legend for the kinds of wall."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = max(1, math.ceil(len(worlds) / columns))
+    fig, axes = plt.subplots(rows, columns, figsize=(2.6 * columns, 2.7 * rows), dpi=80,
+                             squeeze=False)
+    for ax, world in zip(axes.ravel(), worlds, strict=False):
+        draw_world(ax, world, legend=False)
+        ax.set_title(world.name, fontsize=8)
+        ax.tick_params(labelsize=6)
+    for ax in axes.ravel()[len(worlds):]:
+        ax.axis("off")
+    handles = {}
+    for ax in axes.ravel():
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(lab, h)
+    if handles:
+        fig.legend(list(handles.values()), list(handles), loc="lower center",
+                   ncol=len(handles), fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0.04, 1, 0.97 if title else 1))
     fig.savefig(path)
     plt.close(fig)
 
