@@ -11,6 +11,8 @@ Subcommands (``hovercraft SUBCOMMAND --help`` for each one's flags)::
     hovercraft reproduce [--out DIR] [--quick]          section 4, figure by figure
     hovercraft robustness --world NAME [--n N]          a success map of start poses
     hovercraft calibrate [--trials N]                   search the unknown parameters
+    hovercraft generalise [--params FILE ...]           exit rates on the test corridors
+    hovercraft worlds generate --family NAME --count N --seed S --out DIR
 
 Degrees appear only here, at the user's edge (start headings); everything inside is SI.
 Exit status: 0 when every flight left its corridor through the exit, 1 when one collided,
@@ -176,7 +178,7 @@ def cmd_worlds(args: argparse.Namespace) -> int:
 COMMAND_MODULES = ("hovercraft_sim.commands.cli", "hovercraft_sim.commands.graph",
                    "hovercraft_sim.commands.bag_cli",
                    "hovercraft_sim.commands.reproduce", "hovercraft_sim.commands.robustness",
-                   "hovercraft_sim.commands.calibration")
+                   "hovercraft_sim.commands.calibration", "hovercraft_sim.commands.generalise")
 
 
 def register(sub) -> None:

@@ -150,11 +150,13 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
            "(a dead-end branch of 0.4-1.5 m across the turn), legs of 1.0-3.0 m, widths "
            "0.7-1.4 m"),
     Family("baffles", 3, {"baffles": (2, 5), "tunnel_width": (1.2, 2.2),
-                          "passage": (0.55, 1.0), "spacing": (0.6, 1.8),
+                          "passage": (0.6, 1.0), "spacing": (0.8, 1.8),
                           "first_baffle": (1.2, 2.0), "run_out": (1.0, 2.0)},
            "a straight tunnel 1.2-2.2 m wide with 2-5 thin baffles alternately from its "
-           "walls (2 close ones: an S-turn), each leaving a passage of 0.55-1.0 m, 0.6-1.8 m "
-           "apart: overlaps (tunnel width - two passages) from negative to 1.1 m"),
+           "walls (2 close ones: an S-turn), each leaving a passage of 0.6-1.0 m, 0.8-1.8 m "
+           "apart and at least as far apart as their passages are wide (the paper's S-turn, "
+           "0.8 m and 0.8 m, is the tightest corner of the box): overlaps (tunnel width - "
+           "two passages) from negative to 1.0 m"),
     Family("tapered", 4, {"narrow_width": (0.5, 1.2), "converge_ratio": (1.0, 3.0),
                           "diverge_ratio": (1.0, 3.0), "entrance_length": (0.6, 1.5),
                           "converge_length": (1.0, 3.0), "narrow_length": (0.3, 1.5),
@@ -345,8 +347,11 @@ def _draw_baffles(rng: np.random.Generator) -> _Draft:
     t = _uniform(rng, *r["tunnel_width"])
     passages = [_uniform(rng, *r["passage"]) for _ in range(n)]
     ys = [_uniform(rng, *r["first_baffle"])]
-    for _ in range(n - 1):
-        ys.append(ys[-1] + _uniform(rng, *r["spacing"]))
+    for k in range(n - 1):
+        gap = _uniform(rng, *r["spacing"])
+        if gap < max(passages[k], passages[k + 1]):
+            raise _RejectedError("baffles closer than their passages are wide")
+        ys.append(ys[-1] + gap)
     length = ys[-1] + _uniform(rng, *r["run_out"])
     first_left = bool(rng.random() < 0.5)
     x0 = -0.5 * t

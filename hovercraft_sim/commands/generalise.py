@@ -1,0 +1,76 @@
+"""The ``hovercraft generalise`` command: its flags and the function that runs it, over
+:mod:`hovercraft_sim.runs.generalise` (the run itself, which knows no flags)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hovercraft_sim.commands.args import check_out_dir, positive_int
+from hovercraft_sim.errors import UsageError
+
+DEFAULT_PARAMS = ("config/hovercraft.yaml",)
+
+
+def params_labels(files: list[str]) -> list[tuple[str, str]]:
+    """(label, file) of each parameter file: its stem, made unique."""
+    out: list[tuple[str, str]] = []
+    seen: dict[str, int] = {}
+    for f in files:
+        stem = Path(f).stem or f
+        seen[stem] = seen.get(stem, 0) + 1
+        out.append((stem if seen[stem] == 1 else f"{stem}_{seen[stem]}", f))
+    return out
+
+
+def cmd_generalise(args: argparse.Namespace) -> int:
+    """``hovercraft generalise``: fly the test corridors and write the report."""
+    from hovercraft_sim.errors import HovercraftError
+    from hovercraft_sim.runs.batch import check_cluster, load_job_params
+    from hovercraft_sim.runs.generalise import generalise
+    from hovercraft_sim.world.families import SPLITS, family_names
+
+    families = family_names(args.families)
+    positive_int("--count", args.count)
+    if args.count > len(SPLITS["test"]):
+        raise UsageError(f"--count: {args.count} exceeds the {len(SPLITS['test']):,} "
+                         "corridors of the test range")
+    if args.jobs is not None:
+        positive_int("--jobs", args.jobs)
+    check_cluster(args.cluster)
+    files = args.params or list(DEFAULT_PARAMS)
+    for f in files:
+        try:
+            load_job_params(f)          # validate before flying
+        except HovercraftError as e:
+            raise UsageError(f"--params: {e}") from e
+    out = Path(args.out)
+    check_out_dir(out)
+    report = generalise(families, params_labels(files), count=args.count, jobs=args.jobs,
+                        cluster=args.cluster, out=out, progress=not args.quiet)
+    print(report["markdown"], end="")
+    print(f"report: {out / 'generalise.md'}, {out / 'generalise.json'}, "
+          f"{out / 'generalise_<family>.png'}")
+    return 0
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    """Add ``generalise`` to the ``hovercraft`` command."""
+    from hovercraft_sim.commands.robustness import add_cluster_argument
+
+    p = subparsers.add_parser(
+        "generalise", help="exit rates with 95 %% intervals on the families' test corridors")
+    p.add_argument("--families", default="polyline,maze,baffles,tapered,blind",
+                   help="comma-separated families (default: all five)")
+    p.add_argument("--params", nargs="+", default=None, metavar="FILE",
+                   help="parameter files to compare (default: config/hovercraft.yaml)")
+    p.add_argument("--count", type=int, default=334,
+                   help="test corridors per family, 3 starts each (default 334: 1,002 "
+                        "flights)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="worker processes (default: cores; with --cluster local: its workers)")
+    add_cluster_argument(p)
+    p.add_argument("--out", default="generalise", help="output directory (default generalise/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_generalise)
+    return p
