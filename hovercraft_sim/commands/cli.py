@@ -164,13 +164,49 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_worlds(args: argparse.Namespace) -> int:
-    """``hovercraft worlds``: the shipped worlds and their start sets."""
+    """``hovercraft worlds``: the shipped worlds and their start sets; ``hovercraft worlds
+    generate``: corridors of a family written as world files."""
+    if getattr(args, "worlds_command", None) == "generate":
+        return cmd_worlds_generate(args)
     from hovercraft_sim.world.loading import load_world, shipped_worlds
 
     for name in shipped_worlds():
         w = load_world(name)
         sets = ", ".join(f"{k} ({len(v.poses)})" for k, v in w.start_sets.items())
         print(f"{name:10s} {w.description.splitlines()[0][:70]}  start sets: {sets}")
+    return EXIT_OK
+
+
+def cmd_worlds_generate(args: argparse.Namespace) -> int:
+    """``hovercraft worlds generate``: corridors ``--seed`` ... ``--seed + --count - 1`` of
+    ``--family`` as world files ``<family>_<seed>.yaml`` in ``--out`` (and, with
+    ``--previews``, one PNG of them all)."""
+    from hovercraft_sim.commands.args import positive_int
+    from hovercraft_sim.world.families import FAMILIES, corridor, corridor_yaml
+
+    if args.family not in FAMILIES:
+        raise UsageError(f"--family: {args.family!r} is not a family (families: "
+                         f"{', '.join(FAMILIES)})")
+    positive_int("--count", args.count)
+    if args.seed < 0 or args.seed + args.count > 2**32:
+        raise UsageError(f"--seed: {args.seed!r} is not a corridor seed in 0..{2**32 - 1} "
+                         f"(with --count {args.count})")
+    out = Path(args.out)
+    check_out_dir(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for seed in range(args.seed, args.seed + args.count):
+        path = out / f"{args.family}_{seed}.yaml"
+        path.write_text(corridor_yaml(corridor(args.family, seed)), encoding="utf-8")
+        paths.append(path)
+        print(f"wrote {path}")
+    if args.previews:
+        from hovercraft_sim.world.generator import draw_sheet
+        from hovercraft_sim.world.loading import load_world
+
+        png = out / f"{args.family}_{args.seed}-{args.seed + args.count - 1}.png"
+        draw_sheet([load_world(p) for p in paths], png, f"{args.family} corridors")
+        print(f"drew {png}")
     return EXIT_OK
 
 
@@ -204,8 +240,22 @@ def register(sub) -> None:
     demo = sub.add_parser("demo", help="the main job: the node graph flies Fig. 4d, recorded")
     demo.set_defaults(func=cmd_demo)
 
-    worlds = sub.add_parser("worlds", help="list the shipped worlds")
+    worlds = sub.add_parser("worlds", help="list the shipped worlds; 'generate': family "
+                                           "corridors as world files")
     worlds.set_defaults(func=cmd_worlds)
+    worlds_sub = worlds.add_subparsers(dest="worlds_command")
+    gen = worlds_sub.add_parser(
+        "generate", help="write corridors of a family (hovercraft_sim.world.families) as "
+                         "world files")
+    gen.add_argument("--family", required=True,
+                     help="polyline, maze, baffles, tapered or blind")
+    gen.add_argument("--count", type=int, default=1, help="corridors to write (default 1)")
+    gen.add_argument("--seed", type=int, default=0,
+                     help="the first corridor's seed; the others follow (default 0)")
+    gen.add_argument("--out", required=True, help="directory for the world files")
+    gen.add_argument("--previews", action="store_true",
+                     help="also draw all of them to one PNG")
+    gen.set_defaults(func=cmd_worlds)
 
 
 def build_parser() -> argparse.ArgumentParser:

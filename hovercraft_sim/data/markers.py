@@ -9,9 +9,14 @@ from hovercraft_autopilot.messages import WORLD_FRAME, to_time
 
 
 def walls_marker_array(world, stamp_ns: int) -> MarkerArray:
-    """One LINE_STRIP per wall polyline (grey) and per exit gate (green), 0.02 m wide."""
+    """One LINE_STRIP per wall polyline (grey; a textureless wall, which the eye reads no
+    flow from, light grey in namespace ``textureless_walls``) and per exit gate (green),
+    0.02 m wide."""
     out = MarkerArray()
-    strips = [(pl, (0.2, 0.2, 0.2), "walls") for pl in world.wall_polylines()]
+    textured = getattr(world, "textured", None) or [True] * len(world.wall_polylines())
+    strips = [(pl, (0.2, 0.2, 0.2), "walls") if flag else
+              (pl, (0.7, 0.7, 0.7), "textureless_walls")
+              for pl, flag in zip(world.wall_polylines(), textured, strict=True)]
     strips += [(((g[0], g[1]), (g[2], g[3])), (0.1, 0.7, 0.2), "exits") for g in world.exits]
     for i, (points, rgb, ns) in enumerate(strips):
         m = Marker()

@@ -45,6 +45,8 @@ class FlightSeries:
     fy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     tz: np.ndarray = field(default_factory=lambda: np.zeros(0))
     walls: list[np.ndarray] = field(default_factory=list)
+    #: walls the eye reads no flow from (``textured: false``), drawn apart
+    textureless: list[np.ndarray] = field(default_factory=list)
     exits: list[np.ndarray] = field(default_factory=list)
     outcome: str = ""
 
@@ -85,7 +87,8 @@ def read_series(bag_path: str | Path, namespace: str = NAMESPACE) -> FlightSerie
         elif topic == name[WALLS]:
             for m in msg.markers:
                 pts = np.array([(q.x, q.y) for q in m.points])
-                (s.exits if m.ns == "exits" else s.walls).append(pts)
+                {"exits": s.exits, "textureless_walls": s.textureless}.get(
+                    m.ns, s.walls).append(pts)
         elif topic == name[OUTCOME]:
             s.outcome = msg.data
     t0 = odom[0][0] if odom else 0.0
@@ -123,7 +126,10 @@ def series_from_log(log, world=None, outcome: str = "") -> FlightSeries:
         fx=np.asarray(log.fx, dtype=float), fy=np.asarray(log.fy, dtype=float),
         tz=np.asarray(log.tz, dtype=float), outcome=outcome)
     if world is not None:
-        s.walls = [np.asarray(w, dtype=float) for w in world.wall_polylines()]
+        lines = [np.asarray(w, dtype=float) for w in world.wall_polylines()]
+        textured = getattr(world, "textured", None) or [True] * len(lines)
+        s.walls = [w for w, f in zip(lines, textured, strict=True) if f]
+        s.textureless = [w for w, f in zip(lines, textured, strict=True) if not f]
         s.exits = [np.array([[x1, y1], [x2, y2]]) for x1, y1, x2, y2 in world.exits]
     return s
 
@@ -148,10 +154,15 @@ def save_figure(fig, png: str | Path) -> Path:
     return out
 
 
-def draw_walls(ax, walls: list[np.ndarray], exits: list[np.ndarray] | None = None) -> None:
-    """Walls in black, exit gates in green, metres, equal axes."""
+def draw_walls(ax, walls: list[np.ndarray], exits: list[np.ndarray] | None = None,
+               textureless: list[np.ndarray] | None = None) -> None:
+    """Walls in black, textureless walls (the eye reads no flow from them) grey and dashed
+    with a legend entry, exit gates in green, metres, equal axes."""
     for w in walls:
         ax.plot(w[:, 0], w[:, 1], "k-", lw=1.5)
+    for k, w in enumerate(textureless or []):
+        ax.plot(w[:, 0], w[:, 1], "--", color="0.55", lw=1.5,
+                label="textureless wall" if k == 0 else None)
     for g in exits or []:
         ax.plot(g[:, 0], g[:, 1], "g--", lw=1.0)
     ax.set_aspect("equal")
@@ -172,6 +183,16 @@ def draw_trajectory(ax, s: FlightSeries, pose_every: float = 2.8, color: str = "
         ax.plot(s.x[i], s.y[i], "r^", ms=6)
 
 
+def unwrapped_heading(psi: np.ndarray, setpoint: np.ndarray | None = None) -> np.ndarray:
+    """The heading [rad] unwrapped (no jump of 2 pi where it crosses +-pi) and, when the
+    unwrapped ``setpoint`` [rad] is given, shifted by whole turns to start within half a
+    turn of it, so that both curves climb past 180 deg together."""
+    out = np.unwrap(np.asarray(psi, dtype=float))
+    if len(out) and setpoint is not None and len(setpoint):
+        out = out + 2.0 * math.pi * round((float(setpoint[0]) - float(out[0])) / (2.0 * math.pi))
+    return out
+
+
 def plot_series(s: FlightSeries, png: str | Path, title: str = "") -> Path:
     """Fig. 3-style figure: trajectory over the walls, then the time series of
     V_f and V_s, psi and psi_set-point, omega_15 + omega_-15 with the trigger's threshold
@@ -180,15 +201,18 @@ def plot_series(s: FlightSeries, png: str | Path, title: str = "") -> Path:
     fig = plt.figure(figsize=(13, 8))
     gs = fig.add_gridspec(4, 2, width_ratios=[1.0, 1.3])
     ax_t = fig.add_subplot(gs[:, 0])
-    draw_walls(ax_t, s.walls, s.exits)
+    draw_walls(ax_t, s.walls, s.exits, s.textureless)
     draw_trajectory(ax_t, s)
+    if s.textureless:
+        ax_t.legend(fontsize=7, loc="best")
     ax_t.set_title(title or f"trajectory ({s.outcome or 'no outcome recorded'})")
     ax = [fig.add_subplot(gs[i, 1]) for i in range(4)]
     ax[0].plot(s.t, s.v_f, label="V_f")
     ax[0].plot(s.t, s.v_s, label="V_s")
     ax[0].set_ylabel("speed [m/s]")
-    ax[1].plot(s.t, np.degrees(s.psi), label="psi")
-    ax[1].plot(s.t_sp, np.degrees(np.unwrap(s.setpoint)), lw=0.8, label="psi set-point")
+    setpoint = np.unwrap(s.setpoint)
+    ax[1].plot(s.t, np.degrees(unwrapped_heading(s.psi, setpoint)), label="psi")
+    ax[1].plot(s.t_sp, np.degrees(setpoint), lw=0.8, label="psi set-point")
     ax[1].set_ylabel("heading [deg]")
     if len(s.t_of):
         ax[2].plot(s.t_of, np.degrees(s.of[:, L15] + s.of[:, R15]), label="omega_15 + omega_-15")

@@ -595,8 +595,7 @@ def _assemble(family: str, seed: int, draw: int, draft: _Draft, rng: np.random.G
             item["textured"] = False
         items.append(item)
     turns = draft.geometry.get("turns_deg")
-    kind = FAMILIES[family].description.split(":")[0]
-    description = (f"{family} corridor {seed} ({kind}"
+    description = (f"{family} corridor {seed} (widths, turns and stretches under geometry"
                    + (f"; from the {base} family" if base else "")
                    + (f"; turns {', '.join(f'{t:+.0f}' for t in turns)} deg" if turns else "")
                    + "); hovercraft_sim.world.families")
