@@ -19,6 +19,13 @@ with the shipped defaults and with config/robust.yaml, all in one pool of the fl
 
     nice -n 10 .venv/bin/python bench/tune_robust.py --measure --n 500 --seeds 3 --jobs 2 \\
         --out /tmp/measure
+
+``--families polyline,maze --train-count 20 --val-count 40``: every trial also flies 20
+corridors of each family from the training range (hovercraft_sim.world.families; 3 starts
+each) and scores their exit rates with the maps'; after the search the ``--val-top`` best
+trials fly 40 corridors of each family from the validation range, and the one with the best
+score there (the same formula over the families' validation rates) is printed as the best.
+The test range is never flown here (``hovercraft generalise`` flies it).
 """
 
 from __future__ import annotations
@@ -32,7 +39,9 @@ from pathlib import Path
 import optuna
 
 from hovercraft_sim.runs.batch import WorldSpec
+from hovercraft_sim.runs.generalise import fly_split
 from hovercraft_sim.runs.robustness import fly_maps, plan_map
+from hovercraft_sim.world.families import family_names, search_seeds
 from hovercraft_sim.world.generator import default_duration
 
 TUNE_WORLDS = ("s_turn", "lmaze_0.8", "narrow_0.7", "bend120_1.2", "baffles")
@@ -100,6 +109,15 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
             sum(m.totals()["timed_out"] for m in maps) / sum(flown.values()))
 
 
+def family_rates(params_file: str | None, families, split: str, count: int,
+                 jobs: int | None = None) -> dict[str, float]:
+    """{"family:<name>": exit rate} of ``count`` corridors of each family from ``split``
+    (train or validation only: the test range is refused)."""
+    counts = fly_split(params_file, families, split, count, jobs=jobs)
+    return {f"family:{f}": c.get("exited", 0) / max(1, sum(c.values()))
+            for f, c in counts.items()}
+
+
 def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
     """Print the measured table (default and robust.yaml, every corridor) and keep each map's
     counts in ``out``/<variant>_<world>.json."""
@@ -144,7 +162,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise-offsets", default="0", help="comma-separated shifts of the maps' "
                     "noise seeds; the maps are flown under each (e.g. 100,200: noise seeds "
                     "other than the final measurement's 0-2)")
+    ap.add_argument("--families", default="", help="comma-separated corridor families also "
+                    "scored (training range in the search, validation range to choose)")
+    ap.add_argument("--train-count", type=int, default=20,
+                    help="training corridors of each family per trial")
+    ap.add_argument("--val-count", type=int, default=40,
+                    help="validation corridors of each family per candidate")
+    ap.add_argument("--val-top", type=int, default=5,
+                    help="best trials flown on the validation corridors")
     args = ap.parse_args(argv)
+    families = family_names(args.families) if args.families else ()
+    if families:
+        search_seeds("train", args.train_count)      # refuses a range past the split's
+        search_seeds("validation", args.val_count)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.measure:
@@ -159,6 +189,8 @@ def main(argv: list[str] | None = None) -> int:
         f.write_text(params_yaml(values))
         r, timed_out = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs,
                              offsets)
+        if families:
+            r.update(family_rates(str(f), families, "train", args.train_count, args.jobs))
         score = sum(r.values()) / len(r) + min(r.values()) - args.timeouts * timed_out
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
@@ -174,10 +206,38 @@ def main(argv: list[str] | None = None) -> int:
     study = optuna.create_study(direction="maximize", sampler=sampler)
     study.enqueue_trial(start)
     study.optimize(objective, n_trials=args.trials)
-    print("best", study.best_value)
-    print(params_yaml(study.best_params))
+    best = study.best_trial
+    if families:
+        done = [t for t in study.trials if t.value is not None]
+        pool = sorted(done, key=lambda t: -t.value)[:args.val_top]
+        scored = []
+        for t in pool:
+            v = family_rates(str(out / f"trial_{t.number:03d}.yaml"), families, "validation",
+                             args.val_count, args.jobs)
+            score = sum(v.values()) / len(v) + min(v.values())
+            scored.append((score, t))
+            with log.open("a") as fh:
+                fh.write(json.dumps({"validation_of": t.number, "rates": v,
+                                     "score": score}) + "\n")
+            print("validation", t.number, round(score, 4), flush=True)
+        best = max(scored, key=lambda st: st[0])[1]
+    print("best", best.number, best.value)
+    print(params_yaml(best.params))
     return 0
 
 
+def _main() -> int:
+    """:func:`main` with a bad flag as one line on stderr and exit status 2."""
+    import sys
+
+    from hovercraft_autopilot.errors import HovercraftError
+
+    try:
+        return main()
+    except HovercraftError as e:
+        print(f"tune_robust: error: {e}", file=sys.stderr)
+        return 2
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(_main())

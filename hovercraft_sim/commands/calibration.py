@@ -34,12 +34,19 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             raise CalibrationError(f"--front-maps: {e}") from e
     if args.front_map_n < 1:
         raise CalibrationError(f"--front-map-n: must be at least 1, got {args.front_map_n}")
+    families: tuple[str, ...] = ()
+    if args.families:
+        from hovercraft_sim.world.families import family_names
+
+        families = family_names(args.families)
     report = calibrate(out, trials=args.trials, seed=args.seed,
                        unknowns=unknowns_named(args.unknowns, args.range or ()),
                        base_file=args.params,
                        seeds=seeds, quick=args.quick, jobs=args.jobs,
                        progress=not args.no_progress, pareto=args.pareto,
-                       front_maps=maps, front_map_n=args.front_map_n)
+                       front_maps=maps, front_map_n=args.front_map_n, families=families,
+                       train_count=args.train_count, val_count=args.val_count,
+                       val_top=args.val_top)
     best = report["best"]
     front = f" (front of {len(report['front'])}, pareto.png)" if args.pareto else ""
     print(f"best of {len(report['trials'])} trials{front}: score {best['score']:.2f}, "
@@ -74,5 +81,16 @@ def register(subparsers) -> None:
                         "every member of the front (--pareto) or the best")
     p.add_argument("--front-map-n", type=int, default=200,
                    help="least flights per map of --front-maps (default 200)")
+    p.add_argument("--families", default=None, metavar="FAMILY[,FAMILY...]",
+                   help="also fly corridors of these families (polyline, maze, baffles, "
+                        "tapered, blind): --train-count from the training range in every "
+                        "trial, --val-count from the validation range to choose the best; "
+                        "never the test range")
+    p.add_argument("--train-count", type=int, default=0,
+                   help="training corridors of each family per trial (3 starts each)")
+    p.add_argument("--val-count", type=int, default=0,
+                   help="validation corridors of each family per candidate")
+    p.add_argument("--val-top", type=int, default=5,
+                   help="best trials flown on the validation corridors (default 5)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_calibrate)

@@ -13,7 +13,11 @@ so that every exit counts more than any number, and the numbers pull the search 
 paper's timeline and speeds.  The corridors the paper did not fly
 (``hovercraft_sim.world.generator.NEW_WORLDS``) are never flown during the search: the best
 trial and the starting point are flown there afterwards, so that the report says how the
-result generalises.  Optuna is an optional dependency
+result generalises.  With ``families`` the search also flies ``train_count`` corridors of each
+named family (:mod:`hovercraft_sim.world.families`) drawn from the training range in every
+trial, each failed flight scored as a paper flight's, and chooses its best among the
+``val_top`` best trials by their failures on ``val_count`` corridors of the validation
+range; the test range stays for ``hovercraft generalise``.  Optuna is an optional dependency
 (``pip install saccadic_hovercraft[calibrate]``).
 """
 
@@ -216,11 +220,28 @@ def extra_seed_jobs(params_file: str, seeds: Sequence[int]) -> list:
     return jobs
 
 
+def family_evaluation(params_file: str | None, families: Sequence[str], split: str,
+                      count: int, jobs: int | None = None) -> dict[str, dict[str, int]]:
+    """{family: {kind: flights}} of ``count`` corridors of each of ``families`` from the
+    ``split`` range (train or validation; the test range is refused:
+    :func:`hovercraft_sim.world.families.search_seeds`)."""
+    from hovercraft_sim.runs.generalise import fly_split
+
+    return fly_split(params_file, families, split, count, jobs=jobs)
+
+
+def _family_failures(counts: dict[str, dict[str, int]]) -> dict[str, int]:
+    return {f"family:{f}": sum(v for k, v in c.items() if k != "exited")
+            for f, c in counts.items()}
+
+
 def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[str, Any]],
              seeds: Sequence[int] = (1, 2), quick: bool = False, jobs: int | None = None,
-             progress: bool = False, tag: str = "trial") -> Evaluation:
+             progress: bool = False, tag: str = "trial", families: Sequence[str] = (),
+             train_count: int = 0) -> Evaluation:
     """Fly section 4 with ``values`` (the reproduction's flights, then ``seeds`` more noise
-    seeds of every paper start) and score it."""
+    seeds of every paper start, then ``train_count`` training corridors of each of
+    ``families``) and score it."""
     from hovercraft_sim.runs.reproduce import fly_jobs, run_experiments
 
     params = write_params(workdir / f"{tag}.yaml", base, values)
@@ -233,6 +254,11 @@ def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[st
     for f in [*flights, *extra]:
         if f.outcome != "exited":
             failed[f.experiment] = failed.get(f.experiment, 0) + 1
+    n_family = 0
+    if families and train_count > 0:
+        counts = family_evaluation(str(params), families, "train", train_count, jobs)
+        failed.update({k: v for k, v in _family_failures(counts).items() if v})
+        n_family = sum(sum(c.values()) for c in counts.values())
     n_failed = sum(failed.values())
     distance = 0.0
     claims: dict[str, float | None] = {}
@@ -247,8 +273,9 @@ def evaluate(values: dict[str, float], workdir: Path, *, base: dict[str, dict[st
         distance += d
         n_judged += 1
         n_within += bool(row["within"]) and row["valid"]
-    return Evaluation(dict(values), FAIL_WEIGHT * n_failed + distance, len(flights) + len(extra),
-                      n_failed, n_within, n_judged, distance, failed, claims, within)
+    return Evaluation(dict(values), FAIL_WEIGHT * n_failed + distance,
+                      len(flights) + len(extra) + n_family, n_failed, n_within, n_judged,
+                      distance, failed, claims, within)
 
 
 def held_out_exits(values: dict[str, float], workdir: Path, *,
@@ -316,7 +343,8 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
               held_out_seeds: Sequence[int] = (0, 1, 2), quick: bool = False,
               jobs: int | None = None, progress: bool = True, pareto: bool = False,
               front_maps: Sequence[str] = (), front_map_n: int = 200,
-              log: Callable[[str], None] = print) -> dict[str, Any]:
+              families: Sequence[str] = (), train_count: int = 0, val_count: int = 0,
+              val_top: int = 5, log: Callable[[str], None] = print) -> dict[str, Any]:
     """Search ``unknowns`` for ``trials`` trials (the current values first), write
     ``calibration.json``, ``calibration.md`` and ``calibrated.yaml`` into ``out``; return the
     report.
@@ -327,7 +355,13 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
     the fewest failed flights (then the least distance): exits first, as the score weighs
     them.  The front's member nearest the paper's numbers (``closest``) is flown on the
     held-out corridors too.  ``front_maps``: worlds whose robustness map (``front_map_n``
-    flights) is flown for the start and every member of the front, after the search."""
+    flights) is flown for the start and every member of the front, after the search.
+
+    ``families``: every trial also flies ``train_count`` corridors of each family from the
+    training range (scored as failed flights); after the search the ``val_top`` best trials
+    (the front's members with ``pareto``) fly ``val_count`` corridors of each from the
+    validation range, and "best" is the one with the fewest failures there (then the
+    training score): ``validation`` in the report."""
     try:
         import optuna
     except ModuleNotFoundError as e:
@@ -337,6 +371,16 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
 
     if trials < 1:
         raise CalibrationError(f"--trials: must be at least 1, got {trials}")
+    if families:
+        from hovercraft_sim.world.families import search_seeds
+
+        if train_count < 1 or val_count < 1:
+            raise CalibrationError(f"--families: needs --train-count and --val-count of at "
+                                   f"least 1, got {train_count} and {val_count}")
+        if val_top < 1:
+            raise CalibrationError(f"--val-top: must be at least 1, got {val_top}")
+        search_seeds("train", train_count)          # refuses a range past the split's
+        search_seeds("validation", val_count)
     out.mkdir(parents=True, exist_ok=True)
     work = out / "trials"
     work.mkdir(exist_ok=True)
@@ -349,7 +393,8 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
     def objective(trial) -> float:
         values = {u.key: trial.suggest_float(u.key, u.low, u.high, log=u.log) for u in unknowns}
         ev = evaluate(values, work, base=base, seeds=seeds, quick=quick, jobs=jobs,
-                      tag=f"trial_{trial.number:03d}")
+                      tag=f"trial_{trial.number:03d}", families=families,
+                      train_count=train_count)
         evaluations.append(ev)
         trial.set_user_attr("n_failed", ev.n_failed)
         trial.set_user_attr("n_within", ev.n_within)
@@ -374,6 +419,20 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
                                                    evaluations[i].n_failed))
     else:
         best_number = closest_number = study.best_trial.number
+    validation: dict[str, dict[str, dict[str, int]]] = {}
+    if families:
+        pool = front if pareto else sorted(range(len(evaluations)),
+                                           key=lambda i: evaluations[i].score)[:val_top]
+        for i in pool:
+            params = str(write_params(work / f"validation_{i:03d}.yaml", base,
+                                      evaluations[i].values))
+            validation[str(i)] = family_evaluation(params, families, "validation", val_count,
+                                                   jobs)
+            log(f"trial {i} on {val_count} validation corridors of each family: "
+                f"{sum(_family_failures(validation[str(i)]).values())} failed flights")
+        best_number = min(pool, key=lambda i: (
+            sum(_family_failures(validation[str(i)]).values()), evaluations[i].n_failed,
+            evaluations[i].score))
     best_ev = evaluations[best_number]
     first_ev = evaluations[0]
     log(f"best: trial {best_number}, score {best_ev.score:.2f}; flying the "
@@ -405,6 +464,8 @@ def calibrate(out: Path, *, trials: int, seed: int = 0, unknowns: Sequence[Unkno
         "pareto": pareto, "front": front, "closest_trial": closest_number,
         "maps": maps, "map_worlds": list(front_maps), "map_n": front_map_n,
         "quick": quick, "held_out_worlds": held, "held_out_seeds": list(held_out_seeds),
+        "families": list(families), "train_count": train_count, "val_count": val_count,
+        "validation": validation,
         "generalisation": generalisation,
         "wall_time_s": round(time.perf_counter() - t0, 1),
     }
@@ -486,6 +547,17 @@ def markdown(report: dict[str, Any]) -> str:
                          f"{ev['distance']:.2f} | "
                          + " | ".join(f"{ev['values'][k]:.4g}" for k in keys) + " |"
                          + rates(i))
+    if report.get("validation"):
+        fams = report["families"]
+        lines += ["", f"Family corridors: {report['train_count']} of each family from the "
+                  f"training range in every trial, {report['val_count']} from the validation "
+                  "range for the candidates below; best: the fewest failed flights on "
+                  "validation.  Exits on validation:", "",
+                  "| trial | " + " | ".join(fams) + " |", "|---|" + "---|" * len(fams)]
+        for i, counts in report["validation"].items():
+            mark = " (best)" if int(i) == report["best_trial"] else ""
+            lines.append(f"| {i}{mark} | " + " | ".join(_share(counts[f]) for f in fams)
+                         + " |")
     seeds = ", ".join(str(s) for s in report["held_out_seeds"])
     gen = report["generalisation"]
     names = [n for n in ("start", "best", "closest") if n in gen]
