@@ -154,6 +154,7 @@ class BlindVerdict:
     segment: int            #: the wall segment hit (or nearest at the end pose)
     rays_met: int           #: facet rays that met its wall in the window
     rays_textured: int      #: of those, rays that met it on a textured stretch
+    segment_textured: bool = True   #: whether the segment itself is textured
 
     @property
     def unobservable(self) -> bool:
@@ -183,7 +184,7 @@ def blind_verdict(world, log, end_pose: tuple[float, float, float],
     t = np.asarray(log.t, dtype=float)
     ticks = np.asarray(log.of_tick, dtype=int)
     if not len(ticks):
-        return BlindVerdict(k, 0, 0)
+        return BlindVerdict(k, 0, 0, bool(textured[k]))
     ticks = ticks[ticks < len(t)]
     recent = ticks[t[ticks] >= t[-1] - window]
     az = np.asarray(FACET_AZIMUTHS, dtype=float)
@@ -198,7 +199,7 @@ def blind_verdict(world, log, end_pose: tuple[float, float, float],
         hit = np.isfinite(d_own) & (d_own <= d_all + 1e-9)
         met += int(np.sum(hit))
         seen += int(np.sum(hit & (d_tex <= d_all + 1e-9)))
-    return BlindVerdict(k, met, seen)
+    return BlindVerdict(k, met, seen, bool(textured[k]))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -229,6 +230,7 @@ class FamilyRun:
     unobservable: bool | None = None    #: blind family failures only
     rays_met: int | None = None
     rays_textured: int | None = None
+    segment_textured: bool | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly (degrees in the end heading)."""
@@ -241,7 +243,8 @@ class FamilyRun:
                "end_heading_deg": num(math.degrees(self.end[2]))}
         if self.unobservable is not None:
             out.update(unobservable=self.unobservable, rays_met=self.rays_met,
-                       rays_textured=self.rays_textured)
+                       rays_textured=self.rays_textured,
+                       segment_textured=self.segment_textured)
         return out
 
 
@@ -288,6 +291,7 @@ def fly_corridors(task: CorridorTask) -> list[FamilyRun]:
                                       flown.sim_params.eye.max_range)
                     run.unobservable = v.unobservable
                     run.rays_met, run.rays_textured = v.rays_met, v.rays_textured
+                    run.segment_textured = v.segment_textured
                 out.append(run)
     return out
 
@@ -366,9 +370,10 @@ class Cell:
             unobs = sum(bool(r.unobservable) for r in failed)
             own = len(failed) - unobs
             never = sum(r.rays_met == 0 for r in failed if r.unobservable is not None)
+            blank_segment = sum(r.segment_textured is False for r in failed)
             row["blind"] = {
                 "failures": len(failed), "unobservable": unobs, "autopilot": own,
-                "autopilot_never_met": never,
+                "autopilot_never_met": never, "hit_textureless_segment": blank_segment,
                 "unobservable_rate": round(unobs / n, 4) if n else None,
                 "unobservable_wilson_95": [round(v, 4) for v in wilson_interval(unobs, n)],
                 "autopilot_rate": round(own / n, 4) if n else None,
@@ -399,9 +404,10 @@ def markdown(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
                   f"met the wall hit in the last {BLIND_WINDOW:g} s met it on a textureless "
                   "stretch) or the autopilot's; shares of all flights, 95 % Wilson intervals "
                   "(never met: the autopilot's failures whose wall no ray met in that "
-                  "window).", "",
-                  "| parameters | failures | unobservable | autopilot's | never met |",
-                  "|---|---|---|---|---|"]
+                  "window; textureless segment: failures whose hull hit, or ended nearest, a "
+                  "textureless segment, whatever the rays saw of the rest of that wall).", "",
+                  "| parameters | failures | unobservable | autopilot's | never met "
+                  "| textureless segment |", "|---|---|---|---|---|---|"]
         for r in blind:
             b = r["blind"]
             ulo, uhi = b["unobservable_wilson_95"]
@@ -409,7 +415,8 @@ def markdown(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
             lines.append(f"| {r['params']} | {b['failures']} | {b['unobservable']} "
                          f"({_pct(b['unobservable_rate'])} %, {_pct(ulo)}-{_pct(uhi)} %) | "
                          f"{b['autopilot']} ({_pct(b['autopilot_rate'])} %, {_pct(alo)}-"
-                         f"{_pct(ahi)} %) | {b['autopilot_never_met']} |")
+                         f"{_pct(ahi)} %) | {b['autopilot_never_met']} | "
+                         f"{b['hit_textureless_segment']} |")
     return "\n".join(lines) + "\n"
 
 

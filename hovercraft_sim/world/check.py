@@ -252,7 +252,16 @@ def check_passable(world: World, margin: float) -> None:
         cell *= 1.25
     shape = (max(1, math.ceil((ymax - ymin) / cell)), max(1, math.ceil((xmax - xmin) / cell)))
     walls, _ = world.wall_cells(xmin, ymin, cell, shape)
-    blocked = _dilate(walls, max(1, math.ceil((HALF_WIDTH + margin) / cell)))
+    radius = (HALF_WIDTH + margin) / cell
+    blocked = walls.copy()
+    H, W = shape
+    reach = math.floor(radius)
+    for di in range(-reach, reach + 1):
+        for dj in range(-reach, reach + 1):
+            if di * di + dj * dj > radius * radius or (di == 0 and dj == 0):
+                continue
+            src = walls[max(0, -di):H - max(0, di), max(0, -dj):W - max(0, dj)]
+            blocked[max(0, di):H - max(0, -di), max(0, dj):W - max(0, -dj)] |= src
     target = segments_cells(gates, xmin, ymin, cell, shape) & ~blocked
     for set_name, index, pose in poses:
         start = _free_cell_near(blocked, (pose.y - ymin) / cell, (pose.x - xmin) / cell)
