@@ -377,7 +377,12 @@ class Cell:
                 "unobservable_rate": round(unobs / n, 4) if n else None,
                 "unobservable_wilson_95": [round(v, 4) for v in wilson_interval(unobs, n)],
                 "autopilot_rate": round(own / n, 4) if n else None,
-                "autopilot_wilson_95": [round(v, 4) for v in wilson_interval(own, n)]}
+                "autopilot_wilson_95": [round(v, 4) for v in wilson_interval(own, n)],
+                "autopilot_off_textureless_segment": len(failed) - blank_segment,
+                "autopilot_off_textureless_segment_rate": (
+                    round((len(failed) - blank_segment) / n, 4) if n else None),
+                "autopilot_off_textureless_segment_wilson_95": [
+                    round(v, 4) for v in wilson_interval(len(failed) - blank_segment, n)]}
         return row
 
 
@@ -405,18 +410,23 @@ def markdown(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
                   "stretch) or the autopilot's; shares of all flights, 95 % Wilson intervals "
                   "(never met: the autopilot's failures whose wall no ray met in that "
                   "window; textureless segment: failures whose hull hit, or ended nearest, a "
-                  "textureless segment, whatever the rays saw of the rest of that wall).", "",
-                  "| parameters | failures | unobservable | autopilot's | never met "
-                  "| textureless segment |", "|---|---|---|---|---|---|"]
+                  "textureless segment, whatever the rays saw of the rest of that wall; "
+                  "elsewhere: the other failures, the autopilot's under that looser rule).",
+                  "", "| parameters | failures | unobservable | autopilot's | never met "
+                  "| textureless segment | elsewhere |", "|---|---|---|---|---|---|---|"]
         for r in blind:
             b = r["blind"]
             ulo, uhi = b["unobservable_wilson_95"]
             alo, ahi = b["autopilot_wilson_95"]
+            slo, shi = b["autopilot_off_textureless_segment_wilson_95"]
             lines.append(f"| {r['params']} | {b['failures']} | {b['unobservable']} "
                          f"({_pct(b['unobservable_rate'])} %, {_pct(ulo)}-{_pct(uhi)} %) | "
                          f"{b['autopilot']} ({_pct(b['autopilot_rate'])} %, {_pct(alo)}-"
                          f"{_pct(ahi)} %) | {b['autopilot_never_met']} | "
-                         f"{b['hit_textureless_segment']} |")
+                         f"{b['hit_textureless_segment']} | "
+                         f"{b['autopilot_off_textureless_segment']} "
+                         f"({_pct(b['autopilot_off_textureless_segment_rate'])} %, "
+                         f"{_pct(slo)}-{_pct(shi)} %) |")
     return "\n".join(lines) + "\n"
 
 
