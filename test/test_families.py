@@ -292,3 +292,21 @@ def test_the_flight_plot_keeps_textureless_walls_apart_and_unwraps_the_heading()
     # a heading one turn away from its set-point is brought next to it
     assert unwrapped_heading(np.array([0.1]), np.array([2.0 * math.pi]))[0] == pytest.approx(
         0.1 + 2.0 * math.pi)
+
+
+def test_a_bag_of_a_textureless_world_keeps_its_textureless_walls_apart(tmp_path: Path) -> None:
+    from hovercraft_sim.data.plots import plot_series, read_series
+    from hovercraft_sim.data.recording import write_flight_bag
+    from hovercraft_sim.sim.flight import fly
+    from hovercraft_sim.sim.simulator import SimParams
+
+    world = load_world("textureless")
+    result = fly(world, world.start_sets["entrance"].poses[7], seed=0, duration=2.0,
+                 keep_log=True)
+    bag = write_flight_bag(result, world, tmp_path / "bag", SimParams())
+    s = read_series(bag)
+    blank = [p for p, t in zip(world.wall_polylines(), world.textured, strict=True) if not t]
+    assert len(s.textureless) == len(blank) == 2
+    assert all(np.allclose(a, b) for a, b in zip(s.textureless, blank, strict=True))
+    assert len(s.walls) == len(world.wall_polylines()) - 2
+    assert plot_series(s, tmp_path / "flight.png").stat().st_size > 0
