@@ -9,7 +9,8 @@ from pathlib import Path
 from hovercraft_sim.commands.args import check_out_dir, positive_int
 from hovercraft_sim.errors import UsageError
 
-DEFAULT_PARAMS = ("config/hovercraft.yaml",)
+DEFAULT_PARAMS = "hovercraft.yaml"
+"""The shipped parameter file flown when no ``--params`` is given (the defaults)."""
 
 
 def params_labels(files: list[str]) -> list[tuple[str, str]]:
@@ -38,7 +39,12 @@ def cmd_generalise(args: argparse.Namespace) -> int:
     if args.jobs is not None:
         positive_int("--jobs", args.jobs)
     check_cluster(args.cluster)
-    files = args.params or list(DEFAULT_PARAMS)
+    if args.params:
+        files = list(args.params)
+    else:
+        from hovercraft_sim.data.config import config_file
+
+        files = [str(config_file(DEFAULT_PARAMS))]
     for f in files:
         try:
             load_job_params(f)          # validate before flying
@@ -63,7 +69,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--families", default="polyline,maze,baffles,tapered,blind",
                    help="comma-separated families (default: all five)")
     p.add_argument("--params", nargs="+", default=None, metavar="FILE",
-                   help="parameter files to compare (default: config/hovercraft.yaml)")
+                   help="parameter files to compare (default: the shipped config/hovercraft.yaml)")
     p.add_argument("--count", type=int, default=334,
                    help="test corridors per family, 3 starts each (default 334: 1,002 "
                         "flights)")
