@@ -214,3 +214,36 @@ def test_no_search_names_the_test_range() -> None:
         assert "fly_split" in called or "family_evaluation" in called, path
         strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)}
         assert "test" not in strings, path
+
+
+# ---------------------------------------------------------------------------------------------
+# The issue's targets for robust.yaml (#24), measured on the test range; not met
+
+
+MEASURED = {
+    "polyline": "75.8 % (73.0-78.3 %), 45 timeouts of 1,002",
+    "maze": "69.9 % (67.0-72.6 %), 97 timeouts of 1,002",
+    "baffles": "85.9 % (83.6-87.9 %), 35 timeouts of 1,002",
+}
+
+
+@pytest.mark.parametrize("family", list(MEASURED))
+def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) -> None:
+    request.applymarker(pytest.mark.xfail(strict=True, reason=(
+        f"measured: robust.yaml on {family}'s 334 test corridors {MEASURED[family]} "
+        "(target >= 98 %, no timeout; docs/model.md, 'How it generalises: corridor "
+        "families')")))
+    report = gen.generalise([family], [("robust", str(ROOT / "config" / "robust.yaml"))],
+                            count=20, progress=False)
+    row = report["rows"][0]
+    assert row["rate"] >= 0.98 and row["kinds"].get("timed_out", 0) == 0
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 51.6 % "
+    "(48.5-54.7 %) of 1,002 flights, 7.2 % (5.7-8.9 %) counting every crash at a "
+    "textureless segment as unobservable (target <= 2 %)"))
+def test_robust_yaml_fails_at_most_2_percent_of_blind_flights_by_its_own_fault() -> None:
+    report = gen.generalise(["blind"], [("robust", str(ROOT / "config" / "robust.yaml"))],
+                            count=20, progress=False)
+    assert report["rows"][0]["blind"]["autopilot_rate"] <= 0.02

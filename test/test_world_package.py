@@ -20,7 +20,8 @@ PACKAGE_DIR = REPO / "hovercraft_sim" / "world"
 
 # Each module may import only the modules before it (and hovercraft_sim.errors, and the
 # kernel decorator hovercraft_autopilot.compiled).
-LAYERS = ["kernels", "base", "check", "vector", "grid", "raster", "loading", "generator"]
+LAYERS = ["kernels", "base", "check", "vector", "grid", "raster", "loading", "generator",
+          "families"]
 
 
 def _imports(path: Path) -> set[str]:

@@ -117,8 +117,8 @@ HEADING_SPAN_DEG = 30.0
 START_CLEARANCE = 0.02
 """[m] a start hull clears both walls of the entrance by at least this."""
 MAX_DRAWS = 400
-"""Draws a family makes for one seed before giving up (WorldError; never reached by the
-shipped ranges: see test/test_families.py)."""
+"""Draws a family makes for one seed before giving up (WorldError; the property tests of
+test/test_families.py draw random seeds of every family without reaching it)."""
 DURATION_SPEED = 0.15
 """[m/s] a flight's time limit is its corridor's centre-line length at this speed, rounded
 up to 10 s, at least 60 s (the shipped worlds' rule,
