@@ -410,8 +410,11 @@ def draw_map(m: RobustnessMap, world, png: str | Path) -> Path:
     ax0.set_title(f"{m.world}: {m.totals()['exited']}/{len(m.runs)} flights exit "
                   f"({100 * m.success_rate:.0f} %), {len(g.seeds)} seeds per pose\n"
                   "grey: hull would touch a wall; x: the paper's start poses", fontsize=9)
-    draw_walls(ax1, [np.asarray(w) for w in world.wall_polylines()],
-               [np.array([[a, b], [cc, d]]) for a, b, cc, d in world.exits])
+    lines = [np.asarray(w) for w in world.wall_polylines()]
+    textured = getattr(world, "textured", None) or [True] * len(lines)
+    draw_walls(ax1, [w for w, t in zip(lines, textured, strict=True) if t],
+               [np.array([[a, b], [cc, d]]) for a, b, cc, d in world.exits],
+               [w for w, t in zip(lines, textured, strict=True) if not t])
     (x0, y0), (x1, y1) = line.point(float(g.offsets[0])), line.point(float(g.offsets[-1]))
     ax1.plot([x0, x1], [y0, y1], "b-", lw=2.5, alpha=0.5, label="start line")
     totals = m.totals()
