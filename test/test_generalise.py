@@ -65,39 +65,51 @@ def test_a_crash_into_a_wall_seen_only_where_it_is_textureless_is_unobservable()
     end = (0.35, 1.7, math.radians(60.0))
     world = _tunnel(right_textured=False)
     v = gen.blind_verdict(world, _log(poses), end, HULL, max_range=1.2)
-    segs, _ = gen._wall_segments(world)
-    assert segs[v.segment].tolist() == [0.5, 1.0, 0.5, 3.0] and not v.segment_textured
+    segs = gen._wall_segments(world)[0]
+    assert segs[v.segment].tolist() == [0.5, 1.0, 0.5, 3.0] and v.wall == 1
     assert v.rays_met > 0 and v.rays_textured == 0 and v.unobservable
+    assert v.face_met >= v.rays_met and v.face_textured == 0 and v.unobservable_face
 
 
-def test_a_wall_seen_on_its_textured_part_makes_the_crash_the_autopilots() -> None:
+def test_the_strict_reading_counts_the_textured_rest_of_a_straight_wall() -> None:
     world = _tunnel(right_textured=False)
-    # rays of 8 m reach the textured part of the same wall beyond y = 3 m
+    # rays of 8 m reach the textured part of the same straight wall beyond y = 3 m
     v = gen.blind_verdict(world, _log([(0.0, 1.5 + 0.05 * k, math.radians(60.0))
                                        for k in range(12)]),
                           (0.35, 1.7, math.radians(60.0)), HULL, max_range=8.0)
-    assert v.rays_textured > 0 and not v.unobservable
-    textured = gen.blind_verdict(_tunnel(right_textured=True), _log([(0.0, 1.5, 1.0)]),
-                                 (0.35, 1.7, 1.0), HULL, max_range=1.2)
-    assert textured.rays_met > 0 and textured.rays_met == textured.rays_textured
-    assert not textured.unobservable
+    assert v.unobservable                               # the blank wall itself: no texture
+    assert v.face_textured > 0 and not v.unobservable_face
+
+
+def test_a_crash_into_a_textured_wall_is_the_autopilots() -> None:
+    v = gen.blind_verdict(_tunnel(right_textured=True), _log([(0.0, 1.5, 1.0)]),
+                          (0.35, 1.7, 1.0), HULL, max_range=1.2)
+    assert v.rays_met > 0 and v.rays_met == v.rays_textured
+    assert not v.unobservable and not v.unobservable_face
 
 
 def test_only_the_last_two_seconds_count() -> None:
     world = _tunnel(right_textured=False)
-    # 3 s of refreshes: the first second looks at the textured part, the last two do not
-    early = [(0.0, 4.5, -math.radians(60.0))] * 12
+    end = (0.35, 1.7, math.radians(60.0))
+    # 3 s of refreshes: the first second looks at the blank stretch, the last two look back
+    # down the corridor (no ray meets it): a wall not in view is the autopilot's failure
+    early = [(0.0, 1.5 + 0.05 * k, math.radians(60.0)) for k in range(12)]
+    late = [(0.0, 0.5, -math.radians(90.0))] * 26
+    v = gen.blind_verdict(world, _log(early + late), end, HULL, max_range=1.2)
+    assert v.rays_met == 0 and not v.unobservable
+    assert gen.blind_verdict(world, _log(early + late), end, HULL, max_range=1.2,
+                             window=3.5).unobservable
+    # and the strict reading: the textured part seen only in the first second is forgotten
+    seen_early = [(0.0, 4.5, -math.radians(60.0))] * 12
     late = [(0.0, 1.5 + 0.02 * k, math.radians(60.0)) for k in range(26)]
-    v = gen.blind_verdict(world, _log(early + late), (0.35, 1.7, math.radians(60.0)), HULL,
-                          max_range=1.2)
-    assert v.unobservable
-    v_all = gen.blind_verdict(world, _log(early + late), (0.35, 1.7, math.radians(60.0)),
-                              HULL, max_range=1.2, window=3.5)
-    assert not v_all.unobservable
+    assert gen.blind_verdict(world, _log(seen_early + late), end, HULL,
+                             max_range=1.2).unobservable_face
+    assert not gen.blind_verdict(world, _log(seen_early + late), end, HULL, max_range=1.2,
+                                 window=3.5).unobservable_face
 
 
 def test_the_wall_face_joins_a_straight_wall_cut_into_pieces() -> None:
-    segs, _ = gen._wall_segments(_tunnel(right_textured=False))
+    segs = gen._wall_segments(_tunnel(right_textured=False))[0]
     k = [s.tolist() for s in segs].index([0.5, 1.0, 0.5, 3.0])
     face = {tuple(segs[j]) for j in gen.wall_face(segs, k)}
     assert face == {(0.5, 0.0, 0.5, 1.0), (0.5, 1.0, 0.5, 3.0), (0.5, 3.0, 0.5, 6.0)}

@@ -12,10 +12,13 @@ per family and parameter file the exit rate with its 95 % Wilson interval
 
 On the ``blind`` family every failure is also judged **unobservable** or **the
 autopilot's** (:func:`blind_verdict`), after the flight, from its log: the wall the hull hit
-(the straight stretch of wall holding the segment nearest the hull at its end pose) is
-unobservable when every facet ray that met it during the last :data:`BLIND_WINDOW` of the
-flight met it on a textureless stretch; the 8 rays are cast again at each eye refresh with
-the world's kernel :func:`hovercraft_sim.world.kernels.raycast`.
+(the wall of the world file, ``walls[i]``, holding the segment nearest the hull at its end
+pose: a textureless stretch is a wall of its own) is unobservable when facet rays met it
+during the last :data:`BLIND_WINDOW` of the flight and every one met it textureless; the 8
+rays are cast again at each eye refresh with the world's kernel
+:func:`hovercraft_sim.world.kernels.raycast`.  A stricter reading is counted beside it:
+the straight stretch of wall the segment lies on (its textured and textureless pieces
+together, :func:`wall_face`) met only where it is textureless.
 
 :func:`fly_split` flies a split of the families for a search (``hovercraft calibrate``,
 ``bench/tune_robust.py``): train or validation only (:func:`~hovercraft_sim.world.families.
@@ -68,17 +71,20 @@ def wilson_interval(k: int, n: int, z: float = Z95) -> tuple[float, float]:
 # Which wall a flight hit, and whether its eye could see it
 
 
-def _wall_segments(world) -> tuple[np.ndarray, np.ndarray]:
-    """Every wall segment (N, 4) x1, y1, x2, y2 [m] in the world's order and its texture
-    flag (N,)."""
-    segs, flags = [], []
-    for (pts, closed), textured in zip(world.walls, world.textured, strict=True):
+def _wall_segments(world) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every wall segment (N, 4) x1, y1, x2, y2 [m] in the world's order, its texture flag
+    (N,) and the index of its wall in the world file's ``walls`` (N,)."""
+    segs, flags, owner = [], [], []
+    for i, ((pts, closed), textured) in enumerate(zip(world.walls, world.textured,
+                                                      strict=True)):
         ring = np.vstack([pts, pts[:1]]) if closed else pts
         for a, b in itertools.pairwise(ring):
             if float(np.hypot(*(b - a))) > 0.0:
                 segs.append([a[0], a[1], b[0], b[1]])
                 flags.append(textured)
-    return np.asarray(segs, dtype=float).reshape(-1, 4), np.asarray(flags, dtype=bool)
+                owner.append(i)
+    return (np.asarray(segs, dtype=float).reshape(-1, 4), np.asarray(flags, dtype=bool),
+            np.asarray(owner, dtype=int))
 
 
 def _segment_hull_distance(seg: np.ndarray, pose: tuple[float, float, float],
@@ -107,7 +113,7 @@ def hit_segment(world, pose: tuple[float, float, float],
                 hull: tuple[float, float]) -> int:
     """Index (in :func:`_wall_segments`' order) of the wall segment nearest the hull at
     ``pose`` (x, y, psi) [m, m, rad]: the one it hit, for a collision."""
-    segs, _ = _wall_segments(world)
+    segs = _wall_segments(world)[0]
     return int(np.argmin([_segment_hull_distance(s, pose, hull) for s in segs]))
 
 
@@ -152,54 +158,62 @@ class BlindVerdict:
     """Whether a failure of a blind-family flight was unobservable."""
 
     segment: int            #: the wall segment hit (or nearest at the end pose)
-    rays_met: int           #: facet rays that met its wall in the window
-    rays_textured: int      #: of those, rays that met it on a textured stretch
-    segment_textured: bool = True   #: whether the segment itself is textured
+    wall: int               #: its wall in the world file (``walls[wall]``)
+    rays_met: int           #: facet rays that met that wall in the window
+    rays_textured: int      #: of those, rays that met it on a textured segment
+    face_met: int           #: facet rays that met the straight stretch of wall (wall_face)
+    face_textured: int      #: of those, rays that met it on a textured segment
 
     @property
     def unobservable(self) -> bool:
-        """The wall was met, and only on textureless stretches."""
+        """The wall hit was met, and only where it is textureless."""
         return self.rays_met > 0 and self.rays_textured == 0
+
+    @property
+    def unobservable_face(self) -> bool:
+        """The stricter reading: the whole straight stretch of wall was met, and only
+        where it is textureless."""
+        return self.face_met > 0 and self.face_textured == 0
 
 
 def blind_verdict(world, log, end_pose: tuple[float, float, float],
                   hull: tuple[float, float], max_range: float,
                   window: float = BLIND_WINDOW) -> BlindVerdict:
     """Judge a failed flight from its :class:`~hovercraft_sim.sim.results.FlightLog`: the
-    wall hit is :func:`wall_face` of :func:`hit_segment` at ``end_pose``; at each eye
-    refresh of the last ``window`` [s] the 8 facet rays (the eye's azimuths about the
-    logged heading, ``max_range`` [m]) are cast with the world's kernel against every
-    wall, against that wall and against its textured segments: a ray meets the wall when
-    the wall is its first hit, on a textured stretch when a textured segment of it is."""
+    wall hit is the world file's wall holding :func:`hit_segment` at ``end_pose`` (and, for
+    the stricter reading, :func:`wall_face`); at each eye refresh of the last ``window``
+    [s] the 8 facet rays (the eye's azimuths about the logged heading, ``max_range`` [m])
+    are cast with the world's kernel against every wall, against the wall hit and against
+    its textured segments: a ray meets the wall when the wall is its first hit, on a
+    textured segment when a textured segment of it is."""
     from hovercraft_autopilot.facets import FACET_AZIMUTHS
     from hovercraft_sim.world.kernels import raycast
 
-    segs, textured = _wall_segments(world)
+    segs, textured, owner = _wall_segments(world)
     k = hit_segment(world, end_pose, hull)
-    face = wall_face(segs, k)
+    groups = [np.flatnonzero(owner == owner[k]), wall_face(segs, k)]
     every = _arrays(segs)
-    own = _arrays(segs[face])
-    tex = segs[face][textured[face]]
-    own_tex = _arrays(tex) if len(tex) else None
+    own = [_arrays(segs[g]) for g in groups]
+    own_tex = [_arrays(segs[g][textured[g]]) if textured[g].any() else None for g in groups]
     t = np.asarray(log.t, dtype=float)
     ticks = np.asarray(log.of_tick, dtype=int)
-    if not len(ticks):
-        return BlindVerdict(k, 0, 0, bool(textured[k]))
     ticks = ticks[ticks < len(t)]
-    recent = ticks[t[ticks] >= t[-1] - window]
+    recent = ticks[t[ticks] >= t[-1] - window] if len(ticks) else ticks
     az = np.asarray(FACET_AZIMUTHS, dtype=float)
-    met = seen = 0
+    met = [0, 0]
+    seen = [0, 0]
     for i in recent:
         x, y = float(log.x[i]), float(log.y[i])
         angles = np.ascontiguousarray(float(log.psi[i]) + az)
         d_all = raycast(x, y, angles, *every, max_range)
-        d_own = raycast(x, y, angles, *own, max_range)
-        d_tex = (raycast(x, y, angles, *own_tex, max_range) if own_tex is not None
-                 else np.full(len(az), np.inf))
-        hit = np.isfinite(d_own) & (d_own <= d_all + 1e-9)
-        met += int(np.sum(hit))
-        seen += int(np.sum(hit & (d_tex <= d_all + 1e-9)))
-    return BlindVerdict(k, met, seen, bool(textured[k]))
+        for g in range(2):
+            d_own = raycast(x, y, angles, *own[g], max_range)
+            d_tex = (raycast(x, y, angles, *own_tex[g], max_range) if own_tex[g] is not None
+                     else np.full(len(az), np.inf))
+            hit = np.isfinite(d_own) & (d_own <= d_all + 1e-9)
+            met[g] += int(np.sum(hit))
+            seen[g] += int(np.sum(hit & (d_tex <= d_all + 1e-9)))
+    return BlindVerdict(k, int(owner[k]), met[0], seen[0], met[1], seen[1])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -228,9 +242,9 @@ class FamilyRun:
     duration: float             #: [s]
     end: tuple[float, float, float]
     unobservable: bool | None = None    #: blind family failures only
+    unobservable_face: bool | None = None
     rays_met: int | None = None
     rays_textured: int | None = None
-    segment_textured: bool | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly (degrees in the end heading)."""
@@ -242,9 +256,9 @@ class FamilyRun:
                "end": [num(self.end[0]), num(self.end[1])],
                "end_heading_deg": num(math.degrees(self.end[2]))}
         if self.unobservable is not None:
-            out.update(unobservable=self.unobservable, rays_met=self.rays_met,
-                       rays_textured=self.rays_textured,
-                       segment_textured=self.segment_textured)
+            out.update(unobservable=self.unobservable,
+                       unobservable_face=self.unobservable_face, rays_met=self.rays_met,
+                       rays_textured=self.rays_textured)
         return out
 
 
@@ -290,8 +304,8 @@ def fly_corridors(task: CorridorTask) -> list[FamilyRun]:
                     v = blind_verdict(flown.world, r.log, flown.end_pose, (hp.length, hp.width),
                                       flown.sim_params.eye.max_range)
                     run.unobservable = v.unobservable
+                    run.unobservable_face = v.unobservable_face
                     run.rays_met, run.rays_textured = v.rays_met, v.rays_textured
-                    run.segment_textured = v.segment_textured
                 out.append(run)
     return out
 
@@ -370,19 +384,18 @@ class Cell:
             unobs = sum(bool(r.unobservable) for r in failed)
             own = len(failed) - unobs
             never = sum(r.rays_met == 0 for r in failed if r.unobservable is not None)
-            blank_segment = sum(r.segment_textured is False for r in failed)
+            strict = sum(bool(r.unobservable_face) for r in failed)
             row["blind"] = {
                 "failures": len(failed), "unobservable": unobs, "autopilot": own,
-                "autopilot_never_met": never, "hit_textureless_segment": blank_segment,
+                "autopilot_never_met": never,
                 "unobservable_rate": round(unobs / n, 4) if n else None,
                 "unobservable_wilson_95": [round(v, 4) for v in wilson_interval(unobs, n)],
                 "autopilot_rate": round(own / n, 4) if n else None,
                 "autopilot_wilson_95": [round(v, 4) for v in wilson_interval(own, n)],
-                "autopilot_off_textureless_segment": len(failed) - blank_segment,
-                "autopilot_off_textureless_segment_rate": (
-                    round((len(failed) - blank_segment) / n, 4) if n else None),
-                "autopilot_off_textureless_segment_wilson_95": [
-                    round(v, 4) for v in wilson_interval(len(failed) - blank_segment, n)]}
+                "unobservable_face": strict, "autopilot_face": len(failed) - strict,
+                "autopilot_face_rate": round((len(failed) - strict) / n, 4) if n else None,
+                "autopilot_face_wilson_95": [
+                    round(v, 4) for v in wilson_interval(len(failed) - strict, n)]}
         return row
 
 
@@ -405,28 +418,26 @@ def markdown(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> str:
                      f"{_pct(r['rate'])} % | {_pct(lo)}-{_pct(hi)} % | {kinds} | {t} |")
     blind = [r for r in rows if "blind" in r]
     if blind:
-        lines += ["", "Blind family: each failure judged unobservable (every facet ray that "
-                  f"met the wall hit in the last {BLIND_WINDOW:g} s met it on a textureless "
-                  "stretch) or the autopilot's; shares of all flights, 95 % Wilson intervals "
-                  "(never met: the autopilot's failures whose wall no ray met in that "
-                  "window; textureless segment: failures whose hull hit, or ended nearest, a "
-                  "textureless segment, whatever the rays saw of the rest of that wall; "
-                  "elsewhere: the other failures, the autopilot's under that looser rule).",
+        lines += ["", "Blind family: each failure judged unobservable (facet rays met the "
+                  f"wall hit, walls[i] of the world file, in the last {BLIND_WINDOW:g} s, and "
+                  "every one met it textureless) or the autopilot's; shares of all flights, "
+                  "95 % Wilson intervals.  Never met: failures at a wall no ray met in that "
+                  "window (the autopilot's).  Strict: the same with the whole straight "
+                  "stretch of wall (its textured and textureless pieces) as the wall hit.",
                   "", "| parameters | failures | unobservable | autopilot's | never met "
-                  "| textureless segment | elsewhere |", "|---|---|---|---|---|---|---|"]
+                  "| strict: unobservable | strict: autopilot's |",
+                  "|---|---|---|---|---|---|---|"]
         for r in blind:
             b = r["blind"]
             ulo, uhi = b["unobservable_wilson_95"]
             alo, ahi = b["autopilot_wilson_95"]
-            slo, shi = b["autopilot_off_textureless_segment_wilson_95"]
+            slo, shi = b["autopilot_face_wilson_95"]
             lines.append(f"| {r['params']} | {b['failures']} | {b['unobservable']} "
                          f"({_pct(b['unobservable_rate'])} %, {_pct(ulo)}-{_pct(uhi)} %) | "
                          f"{b['autopilot']} ({_pct(b['autopilot_rate'])} %, {_pct(alo)}-"
                          f"{_pct(ahi)} %) | {b['autopilot_never_met']} | "
-                         f"{b['hit_textureless_segment']} | "
-                         f"{b['autopilot_off_textureless_segment']} "
-                         f"({_pct(b['autopilot_off_textureless_segment_rate'])} %, "
-                         f"{_pct(slo)}-{_pct(shi)} %) |")
+                         f"{b['unobservable_face']} | {b['autopilot_face']} "
+                         f"({_pct(b['autopilot_face_rate'])} %, {_pct(slo)}-{_pct(shi)} %) |")
     return "\n".join(lines) + "\n"
 
 
