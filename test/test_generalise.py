@@ -252,9 +252,9 @@ def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) ->
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 51.6 % "
-    "(48.5-54.7 %) of 1,002 flights, 7.2 % (5.7-8.9 %) counting every crash at a "
-    "textureless segment as unobservable (target <= 2 %)"))
+    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 7.2 % "
+    "(5.7-8.9 %) of 1,002 flights, 51.6 % (48.5-54.7 %) in the strict reading (target "
+    "<= 2 %)"))
 def test_robust_yaml_fails_at_most_2_percent_of_blind_flights_by_its_own_fault() -> None:
     report = gen.generalise(["blind"], [("robust", str(ROOT / "config" / "robust.yaml"))],
                             count=20, progress=False)
