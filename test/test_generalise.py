@@ -241,7 +241,7 @@ MEASURED = {
 
 @pytest.mark.parametrize("family", list(MEASURED))
 def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) -> None:
-    request.applymarker(pytest.mark.xfail(strict=True, reason=(
+    request.applymarker(pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
         f"measured: robust.yaml on {family}'s 334 test corridors {MEASURED[family]} "
         "(target >= 98 %, no timeout; docs/model.md, 'How it generalises: corridor "
         "families')")))
@@ -251,7 +251,7 @@ def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) ->
     assert row["rate"] >= 0.98 and row["kinds"].get("timed_out", 0) == 0
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 7.2 % "
     "(5.7-8.9 %) of 1,002 flights, 51.6 % (48.5-54.7 %) in the strict reading (target "
     "<= 2 %)"))
