@@ -11,6 +11,8 @@ Subcommands (``hovercraft SUBCOMMAND --help`` for each one's flags)::
     hovercraft reproduce [--out DIR] [--quick]          section 4, figure by figure
     hovercraft robustness --world NAME [--n N]          a success map of start poses
     hovercraft calibrate [--trials N]                   search the unknown parameters
+    hovercraft generalise [--params FILE ...]           exit rates on the test corridors
+    hovercraft worlds generate --family NAME --count N --seed S --out DIR
 
 Degrees appear only here, at the user's edge (start headings); everything inside is SI.
 Exit status: 0 when every flight left its corridor through the exit, 1 when one collided,
@@ -162,7 +164,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def cmd_worlds(args: argparse.Namespace) -> int:
-    """``hovercraft worlds``: the shipped worlds and their start sets."""
+    """``hovercraft worlds``: the shipped worlds and their start sets; ``hovercraft worlds
+    generate``: corridors of a family written as world files."""
+    if getattr(args, "worlds_command", None) == "generate":
+        return cmd_worlds_generate(args)
     from hovercraft_sim.world.loading import load_world, shipped_worlds
 
     for name in shipped_worlds():
@@ -172,11 +177,44 @@ def cmd_worlds(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_worlds_generate(args: argparse.Namespace) -> int:
+    """``hovercraft worlds generate``: corridors ``--seed`` ... ``--seed + --count - 1`` of
+    ``--family`` as world files ``<family>_<seed>.yaml`` in ``--out`` (and, with
+    ``--previews``, one PNG of them all)."""
+    from hovercraft_sim.commands.args import positive_int
+    from hovercraft_sim.world.families import FAMILIES, corridor, corridor_yaml
+
+    if args.family not in FAMILIES:
+        raise UsageError(f"--family: {args.family!r} is not a family (families: "
+                         f"{', '.join(FAMILIES)})")
+    positive_int("--count", args.count)
+    if args.seed < 0 or args.seed + args.count > 2**32:
+        raise UsageError(f"--seed: {args.seed!r} is not a corridor seed in 0..{2**32 - 1} "
+                         f"(with --count {args.count})")
+    out = Path(args.out)
+    check_out_dir(out)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for seed in range(args.seed, args.seed + args.count):
+        path = out / f"{args.family}_{seed}.yaml"
+        path.write_text(corridor_yaml(corridor(args.family, seed)), encoding="utf-8")
+        paths.append(path)
+        print(f"wrote {path}")
+    if args.previews:
+        from hovercraft_sim.world.generator import draw_sheet
+        from hovercraft_sim.world.loading import load_world
+
+        png = out / f"{args.family}_{args.seed}-{args.seed + args.count - 1}.png"
+        draw_sheet([load_world(p) for p in paths], png, f"{args.family} corridors")
+        print(f"drew {png}")
+    return EXIT_OK
+
+
 #: The modules of the subcommands, each with ``register(subparsers)``.
 COMMAND_MODULES = ("hovercraft_sim.commands.cli", "hovercraft_sim.commands.graph",
                    "hovercraft_sim.commands.bag_cli",
                    "hovercraft_sim.commands.reproduce", "hovercraft_sim.commands.robustness",
-                   "hovercraft_sim.commands.calibration")
+                   "hovercraft_sim.commands.calibration", "hovercraft_sim.commands.generalise")
 
 
 def register(sub) -> None:
@@ -202,8 +240,22 @@ def register(sub) -> None:
     demo = sub.add_parser("demo", help="the main job: the node graph flies Fig. 4d, recorded")
     demo.set_defaults(func=cmd_demo)
 
-    worlds = sub.add_parser("worlds", help="list the shipped worlds")
+    worlds = sub.add_parser("worlds", help="list the shipped worlds; 'generate': family "
+                                           "corridors as world files")
     worlds.set_defaults(func=cmd_worlds)
+    worlds_sub = worlds.add_subparsers(dest="worlds_command")
+    gen = worlds_sub.add_parser(
+        "generate", help="write corridors of a family (hovercraft_sim.world.families) as "
+                         "world files")
+    gen.add_argument("--family", required=True,
+                     help="polyline, maze, baffles, tapered or blind")
+    gen.add_argument("--count", type=int, default=1, help="corridors to write (default 1)")
+    gen.add_argument("--seed", type=int, default=0,
+                     help="the first corridor's seed; the others follow (default 0)")
+    gen.add_argument("--out", required=True, help="directory for the world files")
+    gen.add_argument("--previews", action="store_true",
+                     help="also draw all of them to one PNG")
+    gen.set_defaults(func=cmd_worlds)
 
 
 def build_parser() -> argparse.ArgumentParser:
