@@ -19,7 +19,6 @@ from hovercraft_sim.data.config import load_params
 from hovercraft_sim.sim.fleet import fly_fleet
 from hovercraft_sim.sim.fleet.autopilot import FleetIntersaccadic, FleetSaccades
 from hovercraft_sim.sim.fleet.autopilot import trigger_signal as fleet_trigger_signal
-from hovercraft_sim.sim.fleet.world import fleet_world
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.sim.simulator import Simulator
 from hovercraft_sim.world import StartPose, VectorWorld, load_world, world_from_dict
@@ -258,12 +257,6 @@ def test_a_textureless_wall_hides_but_gives_no_flow() -> None:
     plain = VectorWorld([np.array([[0.0, 0.0], [1.0, 0.0]])], bounds=(0, -1, 1, 1),
                         validate=False)
     assert plain.seen(0.5, 0.5, angles, dist) is None
-    fw = fleet_world(w)
-    x, y = np.array([3.0, 1.0]), np.array([0.5, 0.5])
-    ang = np.vstack([angles, angles])
-    d = fw.raycast(x, y, ang, 20.0)
-    np.testing.assert_array_equal(fw.seen(x, y, ang, d, 20.0),
-                                  [w.seen(3.0, 0.5, angles, d[0]), w.seen(1.0, 0.5, angles, d[1])])
 
 
 def test_the_eye_reads_nothing_from_a_textureless_wall() -> None:

@@ -182,14 +182,12 @@ def fly_job(job: FlightJob) -> Flown:
 def fly_group(jobs: Sequence[FlightJob], progress: str | None = None,
               position: int = 0) -> list[Flown]:
     """Jobs of one group (see :attr:`FlightJob.group`) with the fleet engine, each
-    classified as :func:`fly_job` does (the same end pose, recent path and end speed); fewer
-    than the engine's MIN_FLEET flight by flight, which is faster."""
+    classified as :func:`fly_job` does (the same end pose, recent path and end speed)."""
     from hovercraft_sim.sim.fleet import fly_fleet
-    from hovercraft_sim.sim.fleet.engine import MIN_FLEET
     from hovercraft_sim.world.base import StartPose
 
-    if len(jobs) < MIN_FLEET:
-        return [fly_job(j) for j in jobs]
+    if not jobs:
+        return []
     j0 = jobs[0]
     if any(j.group != j0.group for j in jobs):
         raise RobustnessError("fly_group: the jobs of a fleet chunk must share world, "
@@ -240,8 +238,6 @@ def fly_chunk(chunk: Chunk[R]) -> list[R]:
 
 def _chunk_indices(jobs: Sequence[FlightJob], workers: int, engine: str) -> list[list[int]]:
     """The job indices of each chunk (see :func:`plan_chunks`)."""
-    from hovercraft_sim.sim.fleet.engine import MIN_FLEET
-
     if engine not in ENGINES:
         raise RobustnessError(f"engine: {engine!r} is neither 'fleet' nor 'scalar'")
     if engine == "scalar":
@@ -251,11 +247,8 @@ def _chunk_indices(jobs: Sequence[FlightJob], workers: int, engine: str) -> list
         groups.setdefault(j.group, []).append(k)
     chunks: list[list[int]] = []
     for idx in groups.values():
-        if len(idx) < MIN_FLEET:
-            chunks += [[k] for k in idx]
-            continue
         most = LOG_CHUNK if jobs[idx[0]].keep_log else CHUNK_MAX
-        size = max(MIN_FLEET, min(most, math.ceil(len(idx) / max(1, workers))))
+        size = max(1, min(most, math.ceil(len(idx) / max(1, workers))))
         parts = math.ceil(len(idx) / size)
         # every parts-th job: neighbouring jobs (a map's row, a start set) fly alike, so
         # that each chunk gets its share of the long flights and the workers end together
@@ -270,9 +263,8 @@ def plan_chunks(jobs: Sequence[FlightJob], workers: int, *, engine: str = "fleet
     about ``workers`` chunks per group of at most :data:`CHUNK_MAX` flights
     (:data:`LOG_CHUNK` with logs), of sizes within one of each other (chunk c of P takes
     the group's jobs c, c + P, c + 2P...: neighbouring jobs fly alike, so that the chunks
-    cost about the same), and a group smaller than MIN_FLEET one flight per chunk; with
-    the scalar runner, one flight per chunk.  ``progress``: a progress bar per fleet
-    chunk."""
+    cost about the same); with the scalar runner, one flight per chunk.  ``progress``: a
+    progress bar per fleet chunk."""
     return _chunks(jobs, _chunk_indices(jobs, workers, engine), workers, engine, reduce,
                    progress)
 

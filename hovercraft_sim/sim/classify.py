@@ -217,18 +217,37 @@ class FlightTail:
         return self.poses[-1] if self.poses else None
 
     def recent_path(self) -> float:
-        """Path length [m] over the remembered poses."""
-        if len(self.poses) < 2:
-            return 0.0
-        xy = np.asarray(self.poses)[:, :2]
-        return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+        """Path length [m] over the remembered poses (:func:`path_length`)."""
+        return path_length(self.poses)
 
     def end_speed(self, period: float) -> float:
-        """Ground speed [m/s] over the last control ``period`` [s]."""
-        if len(self.poses) < 2:
-            return math.nan
-        (x0, y0, _), (x1, y1, _) = self.poses[-2], self.poses[-1]
-        return math.hypot(x1 - x0, y1 - y0) / period
+        """Ground speed [m/s] over the last control ``period`` [s] (:func:`track_end`)."""
+        return track_end(list(self.poses)[-2:], period)[1]
+
+
+def track_end(poses: Sequence[tuple[float, float, float]],
+              period: float) -> tuple[tuple[float, float, float] | None, float]:
+    """Where a flight ended and how fast, from the last poses it was checked at for
+    contact (x, y, psi) [m, m, rad], in time order (only the last two are read), one
+    control ``period`` [s] apart: the last pose (None without one) and the ground speed
+    [m/s] between the last two (NaN without two).  The one rule of the end of a track, for
+    :class:`FlightTail` and the fleet engine's flights."""
+    if len(poses) == 0:
+        return None, math.nan
+    end = tuple(float(v) for v in poses[-1])
+    if len(poses) < 2:
+        return end, math.nan
+    (x0, y0, _), (x1, y1, _) = poses[-2], poses[-1]
+    return end, math.hypot(x1 - x0, y1 - y0) / period
+
+
+def path_length(poses: Sequence[tuple[float, float, float]]) -> float:
+    """Path length [m] through ``poses`` (x, y, psi) [m, m, rad] in time order: the sum of
+    the straight steps between them (0 for fewer than two)."""
+    if len(poses) < 2:
+        return 0.0
+    xy = np.asarray(poses, dtype=float)[:, :2]
+    return float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
 
 
 def saccade_ages(result, clock_origin: float) -> list[float]:

@@ -7,51 +7,54 @@ speed, V_s the side speed (+ left) and r = psi_dot:
     m dV_s/dt + c m V_f r + zeta_s V_s =   K_T U_batt u_s        (1b)
     J dr/dt   + mu r                   = 2 K_T U_batt r_arm u_psi (1c)
 
-with the Coriolis factor c = 2 as printed in the paper (the rigid-body value is 1; the
-``coriolis_factor`` parameter allows it), m = 0.857 kg, J = 0.0125 kg m^2, r_arm = 0.095 m,
-K_T = 0.094 N/V, U_batt = 8.2 V.
+The paper prints the Coriolis factor as c = 2 (a rigid body has 1); the model's c is the
+``coriolis_factor`` parameter of :class:`HovercraftParams`, whose default
+(:data:`CORIOLIS_FACTOR`, config/hovercraft.yaml) is calibrated, docs/model.md.  The paper
+prints m = 0.857 kg, J = 0.0125 kg m^2, r_arm = 0.095 m, K_T = 0.094 N/V, U_batt = 8.2 V.
 
 Yaw friction mu follows the lift fan signal through Table II: mu = J / tau_psi, tau_psi
 interpolated linearly between the table's rows (lift fan 36 % ... 42 %), so the yaw step
 response has exactly the table's time constant; the static gain H_psi = 2 K_T U_batt r / mu
-then follows, within 14 % of the table's measured column (docs/model.md lists both).
+then follows (docs/model.md compares it with the table's measured column).
 
 Surge/sway friction zeta = zeta_f = zeta_s is not given by the paper (it cites Roubieu et
 al. 2014).  The pole-cancelling reading zeta = m / tau_2 = 0.857 / 7 = 0.1224 kg/s (the
 surge time constant equal to the zero tau_2 = 7 s of C_Vf) makes a craft that glides with
-its controls clamped and none of the paper's start sets got through in our sweep.  The
-default, 0.4518 kg/s at the nominal lift fan signal (42 %; m / zeta = 1.9 s), rising
-steeply as the lift fan slows (x 5.8 at 36 %), was found by ``hovercraft calibrate
---pareto`` (docs/model.md, "The forward loop's trade-off, searched"): the member of the
-300-trial front with the fewest failed flights, refined by a local search over twelve more
-noise seeds (trial 72).  The steep rise lets the craft lose most of its
-speed within a saccade, as section 5.3 describes.  It is a parameter; docs/model.md shows
-how results depend on it.
+its controls clamped, and none of the paper's start sets got through in our sweep.  The
+model's zeta at the nominal lift fan signal is the ``zeta`` parameter, rising as the lift
+fan slows by the power law of ``zeta_lift_exponent``; both defaults (:data:`ZETA_DEFAULT`,
+:data:`ZETA_LIFT_EXPONENT`) were found by ``hovercraft calibrate --pareto`` (docs/model.md,
+"The forward loop's trade-off, searched").  The steep rise lets the craft lose most of its
+speed within a saccade, as section 5.3 describes; docs/model.md shows how results depend
+on it.
 
-Integrator: fixed step dt = 0.5 ms (2 kHz, as the paper's Simulink model), an exponential
-integrator: yaw rate and heading are integrated exactly over the step (Eq. 1c is linear
-with held input); the body velocity v = V_f + i V_s obeys dv/dt = -(zeta/m + i c r) v + F/m,
-integrated exactly with r frozen at its step mean; position uses the mid-step velocity and
-heading (midpoint rule).  Exact for the stiff linear parts whatever the step, second order
-in the coupling; against a tight-tolerance Runge-Kutta reference (DOP853, rtol 1e-11) it
-stays within 1e-7 m and 5e-8 m/s over 6 s of hard manoeuvres (test/test_dynamics.py).
+Integrator: fixed step dt (the ``dt`` parameter; the paper's Simulink model runs at 2 kHz),
+an exponential integrator: yaw rate and heading are integrated exactly over the step
+(Eq. 1c is linear with held input); the body velocity v = V_f + i V_s obeys
+dv/dt = -(zeta/m + i c r) v + F/m, integrated exactly with r frozen at its step mean;
+position uses the mid-step velocity and heading (midpoint rule).  Exact for the stiff linear
+parts whatever the step, second order in the coupling; test/test_dynamics.py holds it to a
+tight-tolerance Runge-Kutta reference (DOP853) over hard manoeuvres.
 Inputs are held constant over each control period (zero-order hold) and saturate as the
 thrusters do (see :func:`saturate`).  Within a control period the mid-step heading's
 cosine and sine are turned from step to step by a rotation (one call of the C library a
 period instead of one a step), and the step angles' ones come from their series
-(:func:`small_cos_sin`): the trajectories move by at most 3.6e-15 from a step-by-step
-library evaluation (test/test_golden.py, test/test_dynamics.py).
+(:func:`small_cos_sin`; test/test_golden.py, test/test_dynamics.py).
 
-The integrator is one compiled kernel, :func:`integrate` (:mod:`hovercraft_autopilot.compiled`):
-:class:`Hovercraft` (the simulator node, ``fly()``) and the fleet engine
-(:mod:`hovercraft_sim.sim.fleet.dynamics`) both call it, so there is one implementation of
-Eq. 1.
+The kernels read named records (style: fields declared once, offsets computed):
+:data:`STATE` (a craft's state, the fields of :class:`State`), :data:`DYN` (the parameters,
+built from :class:`HovercraftParams` by :func:`dynamics_record`), :data:`LIFT` (what a step
+takes from the lift fan signal) and :data:`STEP` (the integrator's scratch rows).  The
+composition of a control period's integration is one kernel, :func:`advance` (thruster
+limits, the lift fan's terms, :func:`integrate_held`): :class:`Hovercraft` (the simulator
+node, the stepped flights) and the flight loop (:mod:`hovercraft_sim.sim.fleet.loop`) both
+call it, so there is one implementation of Eq. 1.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -127,6 +130,60 @@ class State:
         return State(self.x, self.y, self.psi, self.v_f, self.v_s, self.r)
 
 
+#: a craft's state as the kernels keep it: the fields of :class:`State` [m, m, rad, m/s,
+#: m/s, rad/s], by name
+STATE = np.dtype([(f.name, np.float64) for f in fields(State)])
+#: the fields of :class:`~hovercraft_autopilot.thrusters.ThrusterParams` the integrator
+#: reads: the gains [N, N, N m per unit signal] and the nominal lift fan signal [-]
+DYN_THRUSTERS = ("surge_gain", "sway_gain", "yaw_gain", "lift_fan_nominal")
+#: the dynamics parameters as the kernels read them: every field of
+#: :class:`HovercraftParams` but its thrusters, then :data:`DYN_THRUSTERS` (SI units)
+DYN = np.dtype([(f.name, np.float64) for f in fields(HovercraftParams)
+                if f.name != "thrusters"] + [(name, np.float64) for name in DYN_THRUSTERS])
+#: what a step of :func:`integrate_held` takes from the lift fan signal (:func:`lift_terms`),
+#: kept while the signal stays the same: the signal [-] (NaN: none yet), the yaw friction
+#: mu = J / tau_psi [N m s], the yaw rate's decay over a step ``a_r`` [-] and its integral
+#: over the step ``b_r`` [s], the surge and sway friction over the mass ``a`` = zeta / m
+#: [1/s] and its decay over a step ``e_a`` [-]
+LIFT = np.dtype([("lift_fan", np.float64), ("mu", np.float64), ("a_r", np.float64),
+                 ("b_r", np.float64), ("a", np.float64), ("e_a", np.float64)])
+#: one row of the integrator's scratch (:func:`integrate_held`'s passes): the body
+#: velocity's asymptote v_inf (re, im) [m/s], exp(-k dt) (re, im) [-], the mid-step
+#: heading's cosine and sine [-], the step's heading change [rad] and Im k [1/s]
+STEP = np.dtype([(name, np.float64) for name in ("vi_re", "vi_im", "e_re", "e_im", "c_phi",
+                                                   "s_phi", "dpsi", "k_im")])
+
+
+def dynamics_record(p: HovercraftParams) -> np.void:
+    """The :data:`DYN` record of ``p``: each field by its name, from ``p`` or its
+    thrusters."""
+    rec = np.zeros(1, DYN)[0]
+    for name in DYN.names:
+        rec[name] = getattr(p.thrusters if name in DYN_THRUSTERS else p, name)
+    return rec
+
+
+def state_record(s: State) -> np.void:
+    """The :data:`STATE` record of ``s`` (a copy)."""
+    rec = np.zeros(1, STATE)[0]
+    for name in STATE.names:
+        rec[name] = getattr(s, name)
+    return rec
+
+
+def lift_record() -> np.void:
+    """A :data:`LIFT` record holding no lift fan signal yet (NaN)."""
+    rec = np.zeros(1, LIFT)[0]
+    rec["lift_fan"] = math.nan
+    return rec
+
+
+def step_scratch() -> np.ndarray:
+    """The integrator's scratch: :data:`STEP_BLOCK` rows of :data:`STEP` (the block a
+    call holds at a time; its size changes no float)."""
+    return np.zeros(STEP_BLOCK, STEP)
+
+
 @kernel
 def yaw_time_constant(lift_fan: float) -> float:
     """Table II: tau_psi [s] at lift fan signal ``lift_fan`` [-] (clamped to 36-42 %)."""
@@ -193,31 +250,35 @@ def small_cos_sin(angle: float) -> tuple[float, float]:
     return c, s
 
 
-@kernel
-def lift_terms(lift_fan: float, mass: float, inertia: float, zeta: float,
-               zeta_exponent: float, dt: float) -> tuple[float, float, float, float, float]:
-    """What a step of :func:`integrate_held` takes from the lift fan signal [-]: the yaw
-    friction mu = J / tau_psi [N m s], the yaw rate's decay over a step exp(-dt / tau_psi)
-    and the integral of that decay over the step [s], the surge and sway friction over the
-    mass a = zeta / m [1/s] and its decay over a step exp(-a dt)."""
+@kernel(borrowed=True)
+def lift_terms(lift_fan: float, dyn: np.void, terms: np.void) -> None:
+    """``terms`` (:data:`LIFT`) of the lift fan signal ``lift_fan`` [-] with the parameters
+    ``dyn`` (:data:`DYN`): what a step of :func:`integrate_held` takes from it."""
+    dt = dyn["dt"]
     tau = yaw_time_constant(lift_fan)
-    mu = inertia / tau
     a_r = math.exp(-dt / tau)
-    b_r = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
-    a = friction(zeta, zeta_exponent, lift_fan) / mass
-    e_a = math.exp(-a * dt)
-    return mu, a_r, b_r, a, e_a
+    a = friction(dyn["zeta"], dyn["zeta_lift_exponent"], lift_fan) / dyn["mass"]
+    terms["lift_fan"] = lift_fan
+    terms["mu"] = dyn["inertia"] / tau
+    terms["a_r"] = a_r
+    terms["b_r"] = tau * (1.0 - a_r)          # integral of exp(-s/tau) over the step
+    terms["a"] = a
+    terms["e_a"] = math.exp(-a * dt)
 
 
 @kernel(borrowed=True, inline=True)
-def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
-                   u_f: float, u_s: float, u_psi: float, mu: float, a_r: float, b_r: float,
-                   a: float, e_a: float, mass: float, coriolis: float, dt: float,
-                   surge_gain: float, sway_gain: float, yaw_gain: float, n_steps: int,
-                   steps: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    """:func:`integrate`'s ``n_steps`` steps from the saturated control signals (u_f, u_s,
-    u_psi) [-] and the lift fan's terms (:func:`lift_terms`), ``steps`` (K, 8) its scratch
-    (K >= 1): the new state (x, y, psi wrapped into [-pi, pi), v_f, v_s, r).
+def integrate_held(state: np.void, signals: tuple[float, float, float], terms: np.void,
+                   dyn: np.void, n_steps: int, steps: np.ndarray) -> None:
+    """``n_steps`` steps of ``dyn["dt"]`` [s] of ``state`` (:data:`STATE`, advanced in
+    place; psi wrapped into [-pi, pi)) from the saturated control signals (u_f, u_s, u_psi)
+    [-] and the lift fan's ``terms`` (:data:`LIFT`), ``steps`` (K >= 1 rows of
+    :data:`STEP`) its scratch.
+
+    The body velocity v = V_f + i V_s is complex in the scheme; it is written here in real
+    and imaginary parts exactly as CPython computes complex arithmetic (products
+    (a + ib)(c + id) = (ac - bd) + i(ad + bc), the quotient b / k by Smith's method as
+    ``complex.__truediv__``, exp(x + iy) = e^x (cos y + i sin y) as ``cmath.exp``), so that
+    compiled or not it gives the floats of the model's complex form.
 
     K steps at a time, in three passes: the yaw rate and what it alone decides (the step's
     heading change and the body velocity's asymptote v_inf, three divisions in a chain
@@ -231,11 +292,24 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
     needs only what the ones before it gave, so these are the operations of one loop
     doing the whole step, on the same floats, in an order in which the divisions do not
     wait on the C library's sines and cosines."""
-    r_inf = yaw_gain * u_psi / mu
-    c = coriolis
+    x = state["x"]
+    y = state["y"]
+    psi = state["psi"]
+    v_f = state["v_f"]
+    v_s = state["v_s"]
+    r = state["r"]
+    u_f, u_s, u_psi = signals
+    a_r = terms["a_r"]
+    b_r = terms["b_r"]
+    a = terms["a"]
+    e_a = terms["e_a"]
+    mass = dyn["mass"]
+    dt = dyn["dt"]
+    r_inf = dyn["yaw_gain"] * u_psi / terms["mu"]
+    c = dyn["coriolis_factor"]
     # dv/dt = -(a + i c r) v + b, b = (surge_gain u_f + i sway_gain u_s) / m
-    b_re = surge_gain * u_f / mass
-    b_im = sway_gain * u_s / mass
+    b_re = dyn["surge_gain"] * u_f / mass
+    b_im = dyn["sway_gain"] * u_s / mass
     half = 0.5 * dt
     block = steps.shape[0]
     prev_dpsi = 0.0                          # the last step's heading change [rad]
@@ -258,18 +332,18 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
                 vi_re = (b_re * ratio + b_im) / den
                 vi_im = (b_im * ratio - b_re) / den
             row = steps[n]
-            row[0] = vi_re
-            row[1] = vi_im
-            row[6] = dpsi
-            row[7] = k_im
+            row["vi_re"] = vi_re
+            row["vi_im"] = vi_im
+            row["dpsi"] = dpsi
+            row["k_im"] = k_im
             r = r_new
         for n in range(m):                   # the heading, and the sines and cosines
             row = steps[n]
-            dpsi = row[6]
-            theta = -row[7] * dt             # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
+            dpsi = row["dpsi"]
+            theta = -row["k_im"] * dt        # exp(-k dt) = e^(-a dt) (cos theta + i sin theta)
             c_theta, s_theta = small_cos_sin(theta)
-            row[2] = e_a * c_theta
-            row[3] = e_a * s_theta
+            row["e_re"] = e_a * c_theta
+            row["e_im"] = e_a * s_theta
             if first + n == 0:               # the mid-step heading: its cosine and sine
                 phi = psi + 0.5 * dpsi
                 c_phi = math.cos(phi)
@@ -277,60 +351,63 @@ def integrate_held(x: float, y: float, psi: float, v_f: float, v_s: float, r: fl
             else:                            # turned on by the step's mean heading change
                 c_d, s_d = small_cos_sin(0.5 * (prev_dpsi + dpsi))
                 c_phi, s_phi = c_phi * c_d - s_phi * s_d, s_phi * c_d + c_phi * s_d
-            row[4] = c_phi
-            row[5] = s_phi
+            row["c_phi"] = c_phi
+            row["s_phi"] = s_phi
             prev_dpsi = dpsi
             psi += dpsi
         for n in range(m):
             row = steps[n]
-            vi_re = row[0]
-            vi_im = row[1]
-            e_re = row[2]
-            e_im = row[3]
+            vi_re = row["vi_re"]
+            vi_im = row["vi_im"]
+            e_re = row["e_re"]
+            e_im = row["e_im"]
             p_re = v_f - vi_re               # v_new = v_inf + (v - v_inf) exp(-k dt)
             p_im = v_s - vi_im
             nv_f = vi_re + (p_re * e_re - p_im * e_im)
             nv_s = vi_im + (p_re * e_im + p_im * e_re)
             # world displacement: mid-step body velocity rotated by the mid-step heading
-            cs = row[4]
-            sn = row[5]
+            cs = row["c_phi"]
+            sn = row["s_phi"]
             h_re = half * (v_f + nv_f)
             h_im = half * (v_s + nv_s)
             x += h_re * cs - h_im * sn
             y += h_re * sn + h_im * cs
             v_f = nv_f
             v_s = nv_s
-    psi = wrap_angle(psi)
-    return x, y, psi, v_f, v_s, r
+    state["x"] = x
+    state["y"] = y
+    state["psi"] = wrap_angle(psi)
+    state["v_f"] = v_f
+    state["v_s"] = v_s
+    state["r"] = r
 
 
-@kernel
-def integrate(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
-              fx: float, fy: float, tz: float, lift_fan: float,
-              mass: float, inertia: float, zeta: float, zeta_exponent: float,
-              coriolis: float, dt: float, surge_gain: float, sway_gain: float,
-              yaw_gain: float, n_steps: int
-              ) -> tuple[float, float, float, float, float, float, float, float, float]:
-    """Eq. 1 over ``n_steps`` steps of ``dt`` [s] with the wrench (fx, fy, tz) [N, N, N m]
-    and the lift fan signal [-] held: the one integrator of the model (the module
-    docstring gives the scheme).  State in: pose (x, y, psi) [m, m, rad], body velocities
-    (v_f, v_s) [m/s] and yaw rate r [rad/s]; out: the new state (psi wrapped into
-    [-pi, pi)) and the saturated control signals (u_f, u_s, u_psi) [-].  The steps are
-    :func:`integrate_held`'s, with the lift fan's terms of :func:`lift_terms` (the flight
-    loop keeps those of the last lift fan signal: :func:`hovercraft_sim.sim.fleet.loop.step`).
+@kernel(borrowed=True, inline=True)
+def advance(state: np.void, wrench: tuple[float, float, float], lift_fan: float,
+            dyn: np.void, n_steps: int, terms: np.void,
+            steps: np.ndarray) -> tuple[float, float, float]:
+    """Eq. 1 over ``n_steps`` steps of ``dyn["dt"]`` [s] with the wrench (fx, fy, tz)
+    [N, N, N m] and the lift fan signal [-] held: the one composition of the model's
+    integration (the module docstring gives the scheme).  The control signals of the
+    wrench within the thrusters' limits (:func:`saturate`), the lift fan's ``terms``
+    (:data:`LIFT`, computed again only when the signal differs from the one they hold:
+    the lift fan changes only at saccades), then :func:`integrate_held` of ``state``
+    (:data:`STATE`, in place) with ``steps`` its scratch (:func:`step_scratch`).  Returns
+    the saturated control signals (u_f, u_s, u_psi) [-]."""
+    fx, fy, tz = wrench
+    signals = saturate(fx / dyn["surge_gain"], fy / dyn["sway_gain"], tz / dyn["yaw_gain"])
+    if lift_fan != terms["lift_fan"]:
+        lift_terms(lift_fan, dyn, terms)
+    integrate_held(state, signals, terms, dyn, n_steps, steps)
+    return signals
 
-    The body velocity v = V_f + i V_s is complex in the scheme; it is written here in real
-    and imaginary parts exactly as CPython computes complex arithmetic (products
-    (a + ib)(c + id) = (ac - bd) + i(ad + bc), the quotient b / k by Smith's method as
-    ``complex.__truediv__``, exp(x + iy) = e^x (cos y + i sin y) as ``cmath.exp``), so that
-    compiled or not it gives the floats of the model's complex form."""
-    u_f, u_s, u_psi = saturate(fx / surge_gain, fy / sway_gain, tz / yaw_gain)
-    mu, a_r, b_r, a, e_a = lift_terms(lift_fan, mass, inertia, zeta, zeta_exponent, dt)
-    steps = np.empty((max(1, min(n_steps, STEP_BLOCK)), 8))
-    x, y, psi, v_f, v_s, r = integrate_held(x, y, psi, v_f, v_s, r, u_f, u_s, u_psi, mu, a_r,
-                                            b_r, a, e_a, mass, coriolis, dt, surge_gain,
-                                            sway_gain, yaw_gain, n_steps, steps)
-    return x, y, psi, v_f, v_s, r, u_f, u_s, u_psi
+
+def integrate(state: np.void, wrench: tuple[float, float, float], lift_fan: float,
+              dyn: np.void, n_steps: int) -> tuple[float, float, float]:
+    """:func:`advance` from no lift fan terms yet, with a scratch of its own (for one
+    call: :class:`Hovercraft` keeps both between calls)."""
+    return advance(state, wrench, float(lift_fan), dyn, n_steps, lift_record(),
+                   step_scratch())
 
 
 class Hovercraft:
@@ -342,6 +419,10 @@ class Hovercraft:
         p = self.params
         self.u = (0.0, 0.0, 0.0)     #: last applied (saturated) control signals
         self.lift_fan = p.thrusters.lift_fan_nominal
+        self._dyn = dynamics_record(p)
+        self._terms = lift_record()
+        self._steps = step_scratch()
+        self._record = np.zeros(1, STATE)[0]
 
     def signals(self, cmd: Command) -> tuple[float, float, float]:
         """Control signals (u_f, u_s, u_psi) for a wrench command, after saturation."""
@@ -349,15 +430,15 @@ class Hovercraft:
         return saturate(cmd.fx / t.surge_gain, cmd.fy / t.sway_gain, cmd.tz / t.yaw_gain)
 
     def advance(self, cmd: Command, lift_fan: float, n_steps: int) -> State:
-        """Integrate ``n_steps`` steps of ``dt`` with the command held (:func:`integrate`);
+        """Integrate ``n_steps`` steps of ``dt`` with the command held (:func:`advance`);
         return the state."""
-        p = self.params
-        th = p.thrusters
         s = self.state
-        (s.x, s.y, s.psi, s.v_f, s.v_s, s.r, u_f, u_s, u_psi) = integrate(
-            s.x, s.y, s.psi, s.v_f, s.v_s, s.r, float(cmd.fx), float(cmd.fy), float(cmd.tz),
-            float(lift_fan), p.mass, p.inertia, p.zeta, p.zeta_lift_exponent,
-            p.coriolis_factor, p.dt, th.surge_gain, th.sway_gain, th.yaw_gain, n_steps)
-        self.u = (u_f, u_s, u_psi)
+        rec = self._record
+        for name in STATE.names:
+            rec[name] = getattr(s, name)
+        self.u = advance(rec, (float(cmd.fx), float(cmd.fy), float(cmd.tz)), float(lift_fan),
+                         self._dyn, n_steps, self._terms, self._steps)
+        for name in STATE.names:
+            setattr(s, name, float(rec[name]))
         self.lift_fan = lift_fan
         return s

@@ -14,8 +14,9 @@ Delta_phi / Delta_t_measured, where
 * Delta_t is quantised to 0.5 ms (rounded to the nearest multiple),
 * readings refresh at 12 Hz.
 
-Measurable band (Table III): Delta_t in [10 ms, 140 ms], i.e. 25-350 deg/s at +-90 deg,
-18-250 at +-45, 12.5-175 at +-30 and 6.5-91 at +-15 (the table rounds these).  Outside it
+These are the paper's printed values, the defaults of :class:`EyeParams`.  Measurable band
+(Table III): Delta_t in [10 ms, 140 ms], i.e. 25-350 deg/s at +-90 deg, 18-250 at +-45,
+12.5-175 at +-30 and 6.5-91 at +-15 (the table rounds these).  Outside it
 (documented choice, docs/model.md):
 
 * the reading is the magnitude in the sensor's preferred direction, front-to-back image
@@ -24,12 +25,14 @@ Measurable band (Table III): Delta_t in [10 ms, 140 ms], i.e. 25-350 deg/s at +-
 * too fast (measured Delta_t under 10 ms) saturates at the band's top, Delta_phi / 10 ms.
 
 Each eye owns its random generator (numpy PCG64, seeded), so a seed fixes every reading.
+The kernels read the eye's constants as one named record, :data:`EYE` (:meth:`Eye.record`),
+and one refresh's rays and readings as another, :data:`REFRESH`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from enum import IntEnum
 
 import numpy as np
@@ -71,6 +74,21 @@ class EyeParams:
             from hovercraft_autopilot.errors import ParameterError
             raise ParameterError(f"EyeParams.dt_max: {self.dt_max!r} must exceed dt_min "
                                  f"{self.dt_min!r}")
+
+
+#: the facets' constants, 8 each: azimuth [rad], its sine and cosine, the inter-receptor
+#: angle Delta_phi [rad] (Eq. 3) and the preferred direction (+1 left, -1 right)
+EYE_FACETS = ("azimuth", "sin_az", "cos_az", "dphi", "preferred")
+#: the eye's constants as the kernels read them: :data:`EYE_FACETS`, then every field of
+#: :class:`EyeParams` by its name (SI units)
+EYE = np.dtype([(name, np.float64, (8,)) for name in EYE_FACETS]
+               + [(f.name, np.float64) for f in fields(EyeParams)])
+#: one eye refresh of one craft: the rays' distances D_phi [m] and whether the first wall
+#: along each is textured (``seen``, 1 or 0: numba has no boolean sub-arrays), then Eq. 2's flows [rad/s] (``true_of``), the LMS
+#: readings [rad/s] (``of``) and their :class:`Reading` (``of_status``)
+REFRESH = np.dtype([("distances", np.float64, (8,)), ("seen", np.uint8, (8,)),
+                    ("true_of", np.float64, (8,)), ("of", np.float64, (8,)),
+                    ("of_status", np.int64, (8,))])
 
 
 def delta_phi(azimuth: float, p: EyeParams) -> float:
@@ -166,13 +184,27 @@ class Eye:
     """8 LMSs with their own seeded random generator."""
 
     def __init__(self, params: EyeParams | None = None, seed: int | None = 0,
-                 azimuths: tuple[float, ...] = FACET_AZIMUTHS) -> None:
+                 azimuths: tuple[float, ...] = FACET_AZIMUTHS,
+                 rng: np.random.Generator | None = None) -> None:
+        """``seed`` seeds the eye's generator, unless ``rng`` gives it."""
         self.params = params or EyeParams()
         self.azimuths = np.asarray(azimuths, dtype=float)
         self.preferred = np.where(self.azimuths >= 0.0, 1.0, -1.0)   # left +, right -
         self.dphi = self.params.delta_phi_90 * np.abs(np.sin(self.azimuths))
-        self.rng = np.random.Generator(np.random.PCG64(seed))
+        self.rng = rng if rng is not None else np.random.Generator(np.random.PCG64(seed))
         self.top = self.dphi / self.params.dt_min       # [rad/s] saturation value
+
+    def record(self) -> np.void:
+        """The eye's constants as the kernels read them (:data:`EYE`), each by name."""
+        rec = np.zeros(1, EYE)[0]
+        facets = {"azimuth": self.azimuths, "sin_az": np.sin(self.azimuths),
+                  "cos_az": np.cos(self.azimuths), "dphi": self.dphi,
+                  "preferred": self.preferred}
+        for name in EYE_FACETS:
+            rec[name] = facets[name]
+        for f in fields(EyeParams):
+            rec[f.name] = getattr(self.params, f.name)
+        return rec
 
     def measure(self, true_of: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """LMS readings [rad/s] (>= 0) and their :class:`Reading` status for the signed

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.saccade import SaccadeEvent
-from hovercraft_sim.sim.fleet.loop import fly_vector_batch
+from hovercraft_sim.sim.fleet.loop import FlightOptions, fly_vector_batch
 from hovercraft_sim.sim.results import FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import SimParams
 from hovercraft_sim.sim.stepped import (
@@ -46,10 +46,11 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     occupancy grid) the simulator and the autopilot are stepped here tick by tick, through
     the same kernels."""
     if not observers and isinstance(world, VectorWorld):
-        (flight,) = fly_vector_batch(world, [start], [seed], duration,
-                                     sim_params or SimParams(),
-                                     autopilot_params or AutopilotParams(),
-                                     stop_at_outcome, 0, None, False, 0, keep_log)
+        (flight,) = fly_vector_batch(
+            world, [start], [seed], sp=sim_params or SimParams(),
+            autopilot=autopilot_params or AutopilotParams(),
+            options=FlightOptions(duration=duration, stop_at_outcome=stop_at_outcome,
+                                  keep_log=keep_log))
         return flight.result
     return fly_stepped(world, start, seed=seed, duration=duration, sim_params=sim_params,
                        autopilot_params=autopilot_params, keep_log=keep_log,

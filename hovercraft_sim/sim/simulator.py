@@ -1,15 +1,21 @@
 """The simulated hovercraft in its world: dynamics, eye, gyro and compass on a fixed schedule.
 
-Time is counted in control ticks k of ``control_period`` (``control_rate`` default 100 Hz:
-10 ms).  At each tick the simulator offers a :class:`SensorFrame` (gyro, compass, and the
-8 LMS readings when the eye refreshes), then integrates the dynamics over the period at
-2 kHz with the command held (:meth:`Simulator.step`).  The eye refreshes at 12 Hz on this
-grid: at tick k when floor(k f_eye / f_ctrl) advances (ticks 0, 9, 17, 25, 34, ...:
-exactly 12 refreshes per second, each within one control period of its ideal time).
-Stamps are integer nanoseconds ``clock_origin + k * control_period``; the origin defaults
-to 1 s because ROS reads a zero stamp as "unset".
+Time is counted in control ticks k of the control period (:attr:`SimParams.control_rate`).
+At each tick the simulator offers a :class:`SensorFrame` (gyro, compass, and the 8 LMS
+readings when the eye refreshes), then integrates the dynamics over the period with the
+command held (:meth:`Simulator.step`).  The eye refreshes on this grid
+(:func:`eye_refreshes`): at tick k when floor(k f_eye / f_ctrl) advances (at the paper's
+12 Hz and a 100 Hz control: ticks 0, 9, 17, 25, 34, ..., exactly f_eye refreshes per
+second, each within one control period of its ideal time).  Stamps are integer
+nanoseconds ``clock_origin + k * control_period``; the origin's default is not zero
+because ROS reads a zero stamp as "unset".
 
-This class is shared by the batch runner and the ``simulator`` ROS node.
+The rules of a flight's sensing live here once, for this class (the ``simulator`` ROS
+node, the stepped flights) and the compiled flight loop (:mod:`hovercraft_sim.sim.fleet.loop`)
+alike: the noise streams of a seed (:func:`noise_streams`, :func:`sensor_draws`,
+:func:`eye_draws`), the eye's schedule (:func:`eye_ratio`, :func:`eye_refreshes`), the
+sensors' kernels (:func:`gyro_compass`, :func:`eye_readings`), the command a period
+integrates (:func:`held_command`) and the outcome's order (:func:`outcome_code`).
 """
 
 from __future__ import annotations
@@ -22,15 +28,12 @@ import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
-from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
 from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, State
-from hovercraft_sim.sim.eye import Eye, EyeParams, flow, lms_reading
-
-AZIMUTHS = np.asarray(FACET_AZIMUTHS)
+from hovercraft_sim.sim.eye import REFRESH, Eye, EyeParams, flow, lms_reading
 
 
 @dataclass(frozen=True)
@@ -60,6 +63,11 @@ class SimParams:
     def period_ns(self) -> int:
         """Control period [ns]."""
         return round(NS_PER_S / self.control_rate)
+
+    @property
+    def origin_ns(self) -> int:
+        """Stamp of tick 0 [ns]."""
+        return round(self.clock_origin * NS_PER_S)
 
     @property
     def steps_per_period(self) -> int:
@@ -93,54 +101,48 @@ class Simulator:
         self.world = world
         self.start = start
         p = self.params
-        seeds = np.random.SeedSequence(seed).spawn(2)
-        self.eye = Eye(p.eye, seed=seeds[0])
-        self._rng = np.random.Generator(np.random.PCG64(seeds[1]))
+        eye_rng, self._rng = noise_streams(seed)
+        self.eye = Eye(p.eye, rng=eye_rng)
         self.craft = Hovercraft(p.hovercraft, State(start.x, start.y, start.psi))
         self.k = 0
-        self.origin_ns = round(p.clock_origin * NS_PER_S)
-        ratio = Fraction(p.eye.refresh_rate).limit_denominator(10_000) / \
-            Fraction(p.control_rate).limit_denominator(10_000)
-        self._eye_ratio = ratio
-        self._eye_num, self._eye_den = ratio.numerator, ratio.denominator
+        self.origin_ns = p.origin_ns
+        self._eye_ratio = eye_ratio(p)
         self.outcome: str | None = None       #: None while flying, else "exited"/"collided"/...
         self.outcome_k: int | None = None     #: the tick count when the outcome came
         self.min_wall_distance = world.wall_distance(start.x, start.y)
         self.command = ZERO
         self.lift_fan = p.hovercraft.thrusters.lift_fan_nominal
-        self._eye_arrays = eye_constants(self.eye, p.eye)
+        self._eye_record = self.eye.record()
+        self._refresh = np.zeros(1, REFRESH)[0]
 
     def stamp_ns(self, k: int | None = None) -> int:
         """Stamp [ns] of tick ``k`` (default: the current tick)."""
         return self.origin_ns + (self.k if k is None else k) * self.params.period_ns
 
     def eye_refreshes(self, k: int) -> bool:
-        """Whether the eye delivers new readings at tick ``k``."""
-        if k == 0:
-            return True
-        num, den = self._eye_num, self._eye_den      # floor(k r) in integers, r = num / den
-        return (k * num) // den != ((k - 1) * num) // den
+        """Whether the eye delivers new readings at tick ``k`` (:func:`eye_refreshes`)."""
+        return bool(eye_refreshes(k, self._eye_ratio))
 
     def sense(self) -> SensorFrame:
         """The sensor readings of the current tick (:func:`gyro_compass`,
         :func:`eye_readings`)."""
         p = self.params
         s = self.craft.state
-        z_gyro = self._rng.standard_normal() if p.gyro_noise > 0.0 else 0.0
-        z_compass = self._rng.standard_normal() if p.compass_noise > 0.0 else 0.0
+        z_gyro, z_compass = sensor_draws(self._rng, 1, p.gyro_noise, p.compass_noise)[0]
         yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise, z_gyro,
                                          z_compass)
         of = status = true_of = dist = None
         if self.eye_refreshes(self.k):
-            dist = self.world.raycast(s.x, s.y, s.psi + AZIMUTHS, p.eye.max_range)
-            seen = self.world.seen(s.x, s.y, s.psi + AZIMUTHS, dist, p.eye.max_range)
-            eye = self.eye
-            of, status, true_of = np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8)
-            eye_readings(np.ascontiguousarray(dist, dtype=float),
-                         np.ones(8, dtype=np.bool_) if seen is None else
-                         np.ascontiguousarray(seen, dtype=np.bool_), s.v_f, s.v_s, s.r,
-                         eye.rng.standard_normal(8), self._eye_arrays, of, status, true_of)
-            status = status.astype(np.int8)
+            angles = s.psi + self.eye.azimuths
+            dist = self.world.raycast(s.x, s.y, angles, p.eye.max_range)
+            seen = self.world.seen(s.x, s.y, angles, dist, p.eye.max_range)
+            rays = self._refresh
+            rays["distances"] = dist
+            rays["seen"] = True if seen is None else seen
+            eye_readings(rays, s.v_f, s.v_s, s.r, eye_draws(self.eye.rng, 1)[0],
+                         self._eye_record)
+            of, true_of = rays["of"].copy(), rays["true_of"].copy()
+            status = rays["of_status"].astype(np.int8)
         stamp = self.stamp_ns()
         return SensorFrame(self.k, stamp, ns_to_seconds(stamp), yaw_rate, heading, of, status,
                            true_of, dist, s.copy())
@@ -223,36 +225,82 @@ def gyro_compass(r: float, psi: float, gyro_noise: float, compass_noise: float,
     return yaw_rate, heading
 
 
-def eye_constants(eye: Eye, p: EyeParams) -> tuple:
-    """The eye's constants as :func:`eye_readings` takes them."""
-    return (AZIMUTHS.copy(), np.sin(AZIMUTHS), np.cos(AZIMUTHS), eye.dphi.copy(),
-            eye.preferred.copy(),
-            np.array([p.max_range, p.noise_sigma, p.quantum, p.dt_min, p.dt_max]))
-
-
 @kernel(borrowed=True)
-def eye_readings(dist: np.ndarray, seen: np.ndarray, v_f: float, v_s: float, r: float,
-                 noise: np.ndarray, eye: tuple, of: np.ndarray, status: np.ndarray,
-                 true_of: np.ndarray) -> None:
-    """One eye refresh from the 8 rays' distances ``dist`` [m] and whether the first wall
-    along each is textured (``seen``): ``true_of``, Eq. 2 [rad/s] (zero where the wall is
-    textureless: no flow to read), and the LMS readings ``of`` [rad/s] with their
-    ``status`` for the 8 standard normal draws ``noise``.  The readings travel as
+def eye_readings(rays: np.void, v_f: float, v_s: float, r: float, noise: np.ndarray,
+                 eye: np.void) -> None:
+    """One eye refresh (``rays``, :data:`~hovercraft_sim.sim.eye.REFRESH`) from its rays'
+    distances [m] and whether the first wall along each is textured (``seen``), the body
+    speeds [m/s] and the yaw rate [rad/s]: ``true_of``, Eq. 2 [rad/s] (zero where the wall
+    is textureless: no flow to read), and the LMS readings ``of`` [rad/s] with their
+    ``of_status`` for the 8 standard normal draws ``noise``, with the eye's constants
+    ``eye`` (:data:`~hovercraft_sim.sim.eye.EYE`).  The readings travel as
     sensor_msgs/Range, whose fields are float32: they are rounded to float32 here, so that
     the batch runner uses exactly what a node receives."""
-    _, sin_az, cos_az, dphi, preferred, consts = eye
+    dist = rays["distances"]
+    seen = rays["seen"]
+    true_of = rays["true_of"]
+    of = rays["of"]
+    status = rays["of_status"]
+    sin_az = eye["sin_az"]
+    cos_az = eye["cos_az"]
+    dphi = eye["dphi"]
+    preferred = eye["preferred"]
     for f in range(8):
         w = flow(dist[f], v_f, v_s, r, sin_az[f], cos_az[f]) if seen[f] else 0.0
         true_of[f] = w
-        v, st = lms_reading(w, noise[f], dphi[f], preferred[f], consts[1], consts[2],
-                            consts[3], consts[4])
+        v, st = lms_reading(w, noise[f], dphi[f], preferred[f], eye["noise_sigma"],
+                            eye["quantum"], eye["dt_min"], eye["dt_max"])
         of[f] = np.float64(np.float32(v))
         status[f] = st
 
 
-def deadline_text(missed: int, periods: int) -> str:
-    """The realtime deadline line of the simulator's log: ``missed`` of ``periods`` control
-    periods stepped without their own command."""
+def noise_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The two generators of a flight's noise seed ``seed``: the eye's and the gyro's and
+    compass' (numpy PCG64 from ``SeedSequence(seed).spawn(2)``), drawn by
+    :func:`eye_draws` and :func:`sensor_draws`."""
+    eye, sensors = np.random.SeedSequence(seed).spawn(2)
+    return np.random.Generator(np.random.PCG64(eye)), np.random.Generator(np.random.PCG64(sensors))
+
+
+def eye_draws(rng: np.random.Generator, refreshes: int) -> np.ndarray:
+    """The eye's standard normal draws of ``refreshes`` refreshes: (refreshes, 8), the 8
+    facets' in turn, refresh after refresh."""
+    return rng.standard_normal((refreshes, 8))
+
+
+def sensor_draws(rng: np.random.Generator, ticks: int, gyro_noise: float,
+                 compass_noise: float) -> np.ndarray:
+    """The gyro's and compass' standard normal draws of ``ticks`` control ticks: (ticks, 2),
+    columns z_gyro, z_compass as :func:`gyro_compass` takes them.  Each tick draws the
+    gyro's, then the compass', each only if its noise std [rad/s, rad] is above 0 (0.0
+    where none is drawn)."""
+    z = np.zeros((ticks, 2))
+    drawn = [j for j, std in enumerate((gyro_noise, compass_noise)) if std > 0.0]
+    if drawn:
+        z[:, drawn] = rng.standard_normal(ticks * len(drawn)).reshape(ticks, len(drawn))
+    return z
+
+
+def eye_ratio(p: SimParams) -> Fraction:
+    """The eye's refresh rate over the control rate, as the exact fraction the schedule
+    (:func:`eye_refreshes`) counts with."""
+    return (Fraction(p.eye.refresh_rate).limit_denominator(10_000)
+            / Fraction(p.control_rate).limit_denominator(10_000))
+
+
+def eye_refreshes(k, ratio: Fraction):
+    """Whether the eye delivers new readings at tick ``k`` >= 0 (an int, or an integer
+    array for many ticks at once): at tick 0, and whenever floor(k ``ratio``) advances
+    (in integers: exact)."""
+    num, den = ratio.numerator, ratio.denominator
+    return (k == 0) | ((k * num) // den != ((k - 1) * num) // den)
+
+
+def deadline_text(missed: int, periods: int,
+                  detail: str = ": stepped without their own command") -> str:
+    """The realtime deadline line: ``missed`` of ``periods`` control periods stepped
+    without their own command, the share, then ``detail`` (the simulator's log says what a
+    miss is; ``hovercraft graph``'s summary goes on after it)."""
     share = 100.0 * missed / periods if periods else 0.0
     return (f"realtime: {missed} of {periods} control periods missed their deadline "
-            f"({share:.2f} %: stepped without their own command)")
+            f"({share:.2f} %{detail})")

@@ -1,17 +1,18 @@
 """The geometric kernels of a vector world: ray casts, wall distances, hull contacts and exit
-crossings, one pose at a time and for N poses at once (the fleet's), compiled by
-:func:`hovercraft_autopilot.compiled.kernel`.
+crossings of one pose, compiled by :func:`hovercraft_autopilot.compiled.kernel`.
 
-:class:`hovercraft_sim.world.vector.VectorWorld`'s queries and the fleet's
-(:mod:`hovercraft_sim.sim.fleet.world`) both call these, so each rule of the geometry is
-written once.  Walls are segments given as arrays: start (ax, ay) [m], edge vector
-(ex, ey) [m], length [m] and 1 / length^2 [1/m^2] (``VectorWorld.segment_arrays``); gates
-as an (G, 4) array x1, y1, x2, y2 [m].
+:class:`hovercraft_sim.world.vector.VectorWorld`'s queries and the flight loop
+(:mod:`hovercraft_sim.sim.fleet.loop`) both call these, so each rule of the geometry is
+written once.  Walls are :class:`Segments`, named arrays of one entry per segment
+(``VectorWorld.segment_arrays``; a variable number of segments, so a tuple of arrays
+rather than a structured record, which numba cannot give variable-length fields); gates
+are a (G, 4) array x1, y1, x2, y2 [m].
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
@@ -20,19 +21,24 @@ from hovercraft_autopilot.compiled import kernel
 CONTACT_TOLERANCE = 1e-9
 """A wall closer than this to the hull [m] counts as touching it, i.e. as a collision."""
 
+#: A vector world's wall segments, one entry per segment of each (N,) array: start ``ax``,
+#: ``ay`` [m], edge vector ``ex``, ``ey`` [m] (end - start), ``length`` [m] and ``inv_ee``,
+#: 1 / length^2 [1/m^2].  Built in one place, :class:`~hovercraft_sim.world.vector.VectorWorld`.
+Segments = namedtuple("Segments", ["ax", "ay", "ex", "ey", "length", "inv_ee"])
+
 RAY_EPS = 1e-9
 """Relative tolerance on the wall parameter of a ray hit and of an exit crossing (a ray
 through a wall's corner hits it; a motion through a gate's end crosses it)."""
 
 
 @kernel(borrowed=True)
-def ray_distance(x: float, y: float, c: float, s: float, ax: np.ndarray, ay: np.ndarray,
-                 ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
+def ray_distance(x: float, y: float, c: float, s: float, walls: Segments,
                  max_range: float) -> float:
     """Distance [m] from (x, y) along the direction (c, s) = (cos, sin) of the ray's world
-    angle to the first wall segment it meets (a corner within ``RAY_EPS`` is hit), inf
+    angle to the first of the ``walls`` it meets (a corner within ``RAY_EPS`` is hit), inf
     beyond ``max_range`` [m] or when it meets none.  A ray along the line of a wall that
     holds its origin meets that wall at its nearest end ahead (or at once if inside it)."""
+    ax, ay, ex, ey, length = walls.ax, walls.ay, walls.ex, walls.ey, walls.length
     best = math.inf
     for j in range(ax.shape[0]):
         wx = ax[j] - x
@@ -70,37 +76,22 @@ def ray_distance(x: float, y: float, c: float, s: float, ax: np.ndarray, ay: np.
 
 
 @kernel
-def raycast(x: float, y: float, angles: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-            ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
+def raycast(x: float, y: float, angles: np.ndarray, walls: Segments,
             max_range: float) -> np.ndarray:
     """:func:`ray_distance` along each world angle [rad] of ``angles`` (K,) -> (K,) [m]."""
     out = np.empty(angles.shape[0])
     for k in range(angles.shape[0]):
-        out[k] = ray_distance(x, y, math.cos(angles[k]), math.sin(angles[k]), ax, ay, ex, ey,
-                              length, max_range)
+        out[k] = ray_distance(x, y, math.cos(angles[k]), math.sin(angles[k]), walls,
+                              max_range)
     return out
 
-
-@kernel
-def raycast_all(x: np.ndarray, y: np.ndarray, angles: np.ndarray, ax: np.ndarray,
-                ay: np.ndarray, ex: np.ndarray, ey: np.ndarray, length: np.ndarray,
-                max_range: float) -> np.ndarray:
-    """:func:`raycast` of N poses: (N,) positions [m], (N, K) world angles -> (N, K) [m]."""
-    n, m = angles.shape
-    out = np.empty((n, m))
-    for i in range(n):
-        for k in range(m):
-            out[i, k] = ray_distance(x[i], y[i], math.cos(angles[i, k]),
-                                     math.sin(angles[i, k]), ax, ay, ex, ey, length,
-                                     max_range)
-    return out
 
 
 @kernel(borrowed=True)
-def wall_distance2(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
-                   ey: np.ndarray, inv_ee: np.ndarray, candidates: np.ndarray) -> float:
-    """Squared distance [m^2] from (x, y) to the nearest of the segments ``candidates``
+def wall_distance2(x: float, y: float, walls: Segments, candidates: np.ndarray) -> float:
+    """Squared distance [m^2] from (x, y) to the nearest of the ``walls`` ``candidates``
     (indices)."""
+    ax, ay, ex, ey, inv_ee = walls.ax, walls.ay, walls.ex, walls.ey, walls.inv_ee
     best = math.inf
     for q in range(candidates.shape[0]):
         j = candidates[q]
@@ -120,11 +111,11 @@ def wall_distance2(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.nd
 
 
 @kernel(borrowed=True)
-def wall_distance_every(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
-                        ey: np.ndarray, inv_ee: np.ndarray) -> float:
-    """Distance [m] from (x, y) to the nearest of every segment, each by the hypot of its
-    offset (the wall distance outside a vector world's bucket grid: the scalar world's
-    and the flight loop's one rule)."""
+def wall_distance_every(x: float, y: float, walls: Segments) -> float:
+    """Distance [m] from (x, y) to the nearest of every one of the ``walls``, each by the
+    hypot of its offset (the wall distance outside a vector world's bucket grid: the
+    scalar world's and the flight loop's one rule)."""
+    ax, ay, ex, ey, inv_ee = walls.ax, walls.ay, walls.ex, walls.ey, walls.inv_ee
     best = math.inf
     for j in range(ax.shape[0]):
         wx = x - ax[j]
@@ -136,25 +127,18 @@ def wall_distance_every(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: 
     return best
 
 
-@kernel
-def wall_distance_all(x: np.ndarray, y: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                      ex: np.ndarray, ey: np.ndarray, inv_ee: np.ndarray) -> np.ndarray:
-    """Distance [m] from each of N points to the nearest of all segments (sqrt of
-    :func:`wall_distance2`)."""
-    every = np.arange(ax.shape[0])
-    out = np.empty(x.shape[0])
-    for i in range(x.shape[0]):
-        out[i] = math.sqrt(wall_distance2(x[i], y[i], ax, ay, ex, ey, inv_ee, every))
-    return out
-
 
 @kernel
-def hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float, ax: float,
-                      ay: float, ex: float, ey: float) -> bool:
-    """Liang-Barsky clip of one wall segment against the hull box |u| <= a, |v| <= b in the
-    hull frame (centre (x, y), axes (c, s) and (-s, c)); True if any part of it is inside."""
-    wx = ax - x
-    wy = ay - y
+def hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float,
+                      walls: Segments, j: int) -> bool:
+    """Liang-Barsky clip of wall segment ``j`` of ``walls`` against the hull box |u| <= a,
+    |v| <= b [m] in the hull frame (centre (x, y) [m], axes (c, s) and (-s, c)); True if
+    any part of it is inside.  Eight parameters: the hull's frame and half sizes are the
+    clip's six numbers, passed as they are computed once per pose."""
+    ex = walls.ex[j]
+    ey = walls.ey[j]
+    wx = walls.ax[j] - x
+    wy = walls.ay[j] - y
     u0 = wx * c + wy * s
     v0 = wy * c - wx * s
     du = ex * c + ey * s
@@ -187,17 +171,16 @@ def hull_hits_segment(x: float, y: float, c: float, s: float, a: float, b: float
 
 @kernel(borrowed=True)
 def hull_collides(x: float, y: float, psi: float, length: float, width: float,
-                  ax: np.ndarray, ay: np.ndarray, ex: np.ndarray, ey: np.ndarray,
-                  candidates: np.ndarray) -> bool:
+                  walls: Segments, candidates: np.ndarray) -> bool:
     """Whether the ``length`` x ``width`` [m] hull at (x, y, psi) [m, m, rad], grown by
-    ``CONTACT_TOLERANCE``, touches one of the segments ``candidates`` (indices)."""
+    ``CONTACT_TOLERANCE``, touches one of the ``walls`` ``candidates`` (indices)."""
     c = math.cos(psi)
     s = math.sin(psi)
     a = 0.5 * length + CONTACT_TOLERANCE
     b = 0.5 * width + CONTACT_TOLERANCE
     for q in range(candidates.shape[0]):
         j = candidates[q]
-        if hull_hits_segment(x, y, c, s, a, b, ax[j], ay[j], ex[j], ey[j]):
+        if hull_hits_segment(x, y, c, s, a, b, walls, j):
             return True
     return False
 
@@ -205,28 +188,10 @@ def hull_collides(x: float, y: float, psi: float, length: float, width: float,
 @kernel
 def contact_radius(length: float, width: float) -> float:
     """[m] beyond which a hull ``length`` x ``width`` [m] cannot touch a wall: half its
-    diagonal plus 1e-6 m (the contact tolerance with room to spare).  The fleet's and the
-    flight loop's contact checks are skipped for a pose farther than this from every
-    wall."""
+    diagonal plus 1e-6 m (the contact tolerance with room to spare).  The flight loop's
+    contact check is skipped for a pose farther than this from every wall."""
     return 0.5 * math.hypot(length, width) + 1e-6
 
-
-@kernel
-def hull_collides_all(x: np.ndarray, y: np.ndarray, psi: np.ndarray, length: float,
-                      width: float, near: np.ndarray, ax: np.ndarray, ay: np.ndarray,
-                      ex: np.ndarray, ey: np.ndarray) -> np.ndarray:
-    """:func:`hull_collides` of N poses against every segment; a pose that is not finite
-    collides, one whose wall distance ``near`` [m] exceeds the hull's circumradius does
-    not (the check is skipped)."""
-    every = np.arange(ax.shape[0])
-    contact = contact_radius(length, width)
-    out = np.zeros(x.shape[0], dtype=np.bool_)
-    for i in range(x.shape[0]):
-        if not (math.isfinite(x[i]) and math.isfinite(y[i]) and math.isfinite(psi[i])):
-            out[i] = True
-        elif not near[i] > contact:
-            out[i] = hull_collides(x[i], y[i], psi[i], length, width, ax, ay, ex, ey, every)
-    return out
 
 
 @kernel(borrowed=True)
@@ -250,12 +215,3 @@ def crosses_gate(x0: float, y0: float, x1: float, y1: float, gates: np.ndarray) 
             return True
     return False
 
-
-@kernel
-def crosses_gate_all(x0: np.ndarray, y0: np.ndarray, x1: np.ndarray, y1: np.ndarray,
-                     gates: np.ndarray) -> np.ndarray:
-    """:func:`crosses_gate` of N motion segments."""
-    out = np.zeros(x0.shape[0], dtype=np.bool_)
-    for i in range(x0.shape[0]):
-        out[i] = crosses_gate(x0[i], y0[i], x1[i], y1[i], gates)
-    return out

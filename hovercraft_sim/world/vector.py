@@ -24,9 +24,9 @@ from hovercraft_sim.world.base import (
     fail,
 )
 from hovercraft_sim.world.check import check_enclosed, segments_cells
+from hovercraft_sim.world.kernels import Segments, wall_distance2, wall_distance_every
 from hovercraft_sim.world.kernels import hull_collides as hull_collides_kernel
 from hovercraft_sim.world.kernels import raycast as raycast_kernel
-from hovercraft_sim.world.kernels import wall_distance2, wall_distance_every
 
 # Bucket grid of a VectorWorld.
 _BUCKET_CELL = 0.05  # [m] side of a bucket cell
@@ -110,6 +110,8 @@ class VectorWorld(World):
         self._ey = np.ascontiguousarray(seg[:, 3] - seg[:, 1])
         self._len = np.hypot(self._ex, self._ey)
         self._inv_ee = 1.0 / (self._len * self._len)
+        self._segments = Segments(self._ax, self._ay, self._ex, self._ey, self._len,
+                                  self._inv_ee)
         self._build_buckets()
         if validate:
             self.validate_start_sets()
@@ -184,8 +186,7 @@ class VectorWorld(World):
         :meth:`World.raycast`."""
         ang = np.asarray(angles, dtype=float)
         dist = raycast_kernel(float(x), float(y), np.ascontiguousarray(ang.reshape(-1)),
-                              self._ax, self._ay, self._ex, self._ey, self._len,
-                              float(max_range))
+                              self._segments, float(max_range))
         return dist.reshape(ang.shape)
 
     def seen(self, x: float, y: float, angles: np.ndarray, dist: np.ndarray,
@@ -222,8 +223,7 @@ class VectorWorld(World):
         else:
             candidates = self._within(x, y, radius)
         return bool(hull_collides_kernel(float(x), float(y), float(psi), float(length),
-                                         float(width), self._ax, self._ay, self._ex,
-                                         self._ey, candidates))
+                                         float(width), self._segments, candidates))
 
     def _within(self, x: float, y: float, radius: float) -> np.ndarray:
         """Indices of the segments closer than ``radius`` [m] to (x, y) (numpy over all)."""
@@ -238,12 +238,11 @@ class VectorWorld(World):
         if k < 0:
             if not (math.isfinite(x) and math.isfinite(y)):
                 return math.nan
-            return wall_distance_every(float(x), float(y), self._ax, self._ay, self._ex,
-                                       self._ey, self._inv_ee)
+            return wall_distance_every(float(x), float(y), self._segments)
         if self._nearest[k] is None:
             self._fill(k)
-        return math.sqrt(wall_distance2(float(x), float(y), self._ax, self._ay, self._ex,
-                                        self._ey, self._inv_ee, self._nearest[k]))
+        return math.sqrt(wall_distance2(float(x), float(y), self._segments,
+                                        self._nearest[k]))
 
     def wall_cells(self, ox: float, oy: float, cell: float, shape: tuple[int, int]
                    ) -> tuple[np.ndarray, list[tuple[float, float, int]]]:
@@ -267,12 +266,12 @@ class VectorWorld(World):
         return [np.vstack([p, p[:1]]) if closed else p.copy() for p, closed in self._walls]
 
     @property
-    def segment_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                      np.ndarray, np.ndarray]:
+    def segment_arrays(self) -> Segments:
         """The wall segments as the contiguous (N,) arrays the queries use (shared, not
-        copies; do not modify): start x, start y [m], edge x, edge y [m] (end - start),
-        length [m] and 1 / length**2 [1/m**2]."""
-        return self._ax, self._ay, self._ex, self._ey, self._len, self._inv_ee
+        copies; do not modify), :class:`~hovercraft_sim.world.kernels.Segments`: start x,
+        start y [m], edge x, edge y [m] (end - start), length [m] and 1 / length**2
+        [1/m**2]."""
+        return self._segments
 
     @property
     def bucket_grid(self) -> tuple[float, float, float, int, int]:

@@ -311,13 +311,13 @@ def _deadline_line(monitor: FlightMonitor, policies: dict[str, str]) -> str:
     name = "simulator: control deadlines"
     missed = monitor.diagnostics.count(name, "missed") or 0
     periods = monitor.diagnostics.count(name, "ticks") or 0
-    share = 100.0 * missed / periods if periods else 0.0
     if all(p.startswith("SCHED_FIFO") for p in policies.values()):
         scheduling = next(iter(policies.values()), "")
     else:
         scheduling = ", ".join(f"{n} {p}" for n, p in policies.items())
-    return (f"realtime: {missed} of {periods} control periods missed their deadline "
-            f"({share:.2f} %); watchdog fell to idle {trips} times; nodes under {scheduling}")
+    from hovercraft_sim.sim.simulator import deadline_text
+    return (f"{deadline_text(missed, periods, detail='')}; watchdog fell to idle {trips} "
+            f"times; nodes under {scheduling}")
 
 
 def _restore_priority(niceness: int) -> None:

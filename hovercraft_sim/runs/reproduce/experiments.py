@@ -301,7 +301,7 @@ def reduce_flight(job: FlightJob, world, sim, r, kind: str, end_pose) -> Flight:
 
 def fly_job_chunk(chunk: tuple[ExperimentJob, ...]) -> list[Flight]:
     """Jobs of one world, parameter set and duration as one fleet chunk, each reduced as
-    :func:`fly_job` does (fewer than the engine's MIN_FLEET: flight by flight)."""
+    :func:`fly_job` does."""
     return fly_chunk(Chunk(tuple(chunk), flight_of))
 
 

@@ -2,8 +2,7 @@
 
 :func:`fly_fleet` flies N starts and seeds in one world (:mod:`.engine`) by the compiled
 flight loop (:mod:`.loop`), which calls the model's own kernels for each craft;
-:mod:`.dynamics`, :mod:`.world` and :mod:`.autopilot` are array interfaces to the same
-kernels, one call for many crafts.
+:mod:`.autopilot` is an array interface to the same kernels, one call for many crafts.
 """
 
 from hovercraft_sim.sim.fleet.engine import FleetFlight, fly_fleet

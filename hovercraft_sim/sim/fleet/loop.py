@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import namedtuple
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -33,22 +35,33 @@ from hovercraft_autopilot import autopilot as ap
 from hovercraft_autopilot.arbiter import AXES
 from hovercraft_autopilot.autopilot import AutopilotParams, autopilot_tick
 from hovercraft_autopilot.compiled import kernel
-from hovercraft_autopilot.facets import FACET_AZIMUTHS
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
-from hovercraft_sim.sim.dynamics import STEP_BLOCK, integrate_held, lift_terms, saturate
+from hovercraft_sim.sim.classify import track_end
+from hovercraft_sim.sim.dynamics import (
+    STATE,
+    advance,
+    dynamics_record,
+    lift_record,
+    step_scratch,
+)
+from hovercraft_sim.sim.eye import REFRESH, Eye
 from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
     SimParams,
-    Simulator,
-    eye_constants,
+    eye_draws,
+    eye_ratio,
     eye_readings,
+    eye_refreshes,
     gyro_compass,
     held_command,
+    noise_streams,
     outcome_code,
+    sensor_draws,
 )
 from hovercraft_sim.world.kernels import (
+    Segments,
     contact_radius,
     crosses_gate,
     hull_collides,
@@ -57,14 +70,82 @@ from hovercraft_sim.world.kernels import (
     wall_distance_every,
 )
 
-AZIMUTHS = np.asarray(FACET_AZIMUTHS)
-#: the per-tick log columns (``tick_log``'s last axis)
-TICK = ("x", "y", "psi", "v_f", "v_s", "r", "gyro", "compass", "setpoint", "lock", "u_f",
-        "u_s", "u_psi", "fx", "fy", "tz", "lift_fan", "hl_tz", "src_fx", "src_fy", "src_tz",
-        "missing")
-N_TICK = len(TICK)
-N_OF_LOG = 34     #: of (8), status (8), true_of (8), distances (8), isi_u_f, isi_u_s
-N_EVENT = 7       #: t, side, incidence, amplitude, set-point before and after, trigger
+# -- the records the loop reads and writes, each declared once ---------------------------
+
+#: the per-tick log's columns (:data:`TICK_LOG`'s fields, in order): the craft's state
+#: sensed at the tick (:data:`~hovercraft_sim.sim.dynamics.STATE`'s fields), the gyro and
+#: the compass, the autopilot's outputs as :class:`FlightLog` names them, and the arbiter's
+#: winning input of each axis and its missing required input (:data:`TICK_SOURCES`)
+TICK = (*STATE.names, "gyro", "compass", "setpoint", "lock", "u_f", "u_s", "u_psi", "fx",
+        "fy", "tz", "lift_fan", "hl_tz", "src_fx", "src_fy", "src_tz", "missing")
+#: the arbiter's columns of :data:`TICK`: an input's index, -1 for none
+TICK_SOURCES = ("src_fx", "src_fy", "src_tz", "missing")
+#: one control tick of one craft's log
+TICK_LOG = np.dtype([(name, np.bool_ if name == "lock" else
+                      np.int64 if name in TICK_SOURCES else np.float64) for name in TICK])
+#: one eye refresh of one craft's log, each field a :class:`FlightLog` field of that name:
+#: the LMS readings [rad/s] and their status, Eq. 2's flows [rad/s], the rays' distances
+#: [m] and the intersaccadic regulators' outputs [N] at the refresh
+OF_LOG = np.dtype([("of", np.float64, (8,)), ("of_status", np.int8, (8,)),
+                   ("true_of", np.float64, (8,)), ("distances", np.float64, (8,)),
+                   ("isi_u_f", np.float64), ("isi_u_s", np.float64)])
+#: one saccade: the fields of :class:`~hovercraft_autopilot.saccade.SaccadeEvent` by name
+EVENT = np.dtype([(f.name, np.int64 if f.type in ("int", int) else np.float64)
+                  for f in fields(SaccadeEvent)])
+#: one control tick of the flight's clock: its time [s], whether the eye refreshes, and
+#: that refresh's row in the refresh log (counted from the flight's first)
+CLOCK = np.dtype([("t", np.float64), ("refresh", np.bool_), ("of_row", np.int64)])
+#: what the loop keeps of each craft's flight besides its state: whether it flies, its
+#: outcome code (:data:`~hovercraft_sim.sim.simulator.OUTCOMES`), the ticks flown, the
+#: path [m], the shortest wall distance [m], the poses checked for contact, the last
+#: one (``end_*``) and the one before (``prev_*``) [m, m, rad], and a lower bound of the
+#: wall distance [m] (:func:`fly_span`)
+BOOKS = np.dtype([("active", np.bool_), ("code", np.int64), ("ticks", np.int64),
+                  ("path", np.float64), ("min_wall", np.float64), ("checked", np.int64),
+                  ("end_x", np.float64), ("end_y", np.float64), ("end_psi", np.float64),
+                  ("prev_x", np.float64), ("prev_y", np.float64), ("floor", np.float64)])
+#: a vector world's shape as the loop reads it: how its walls are seen (0: all textured,
+#: 1: some, through the textured walls' own segments, 2: none), its bounds [m] and its
+#: bucket grid (lower-left corner [m], 1 / cell side [1/m], columns, rows)
+SHAPE = np.dtype([("seen_mode", np.int64), ("xmin", np.float64), ("ymin", np.float64),
+                  ("xmax", np.float64), ("ymax", np.float64), ("grid_x", np.float64),
+                  ("grid_y", np.float64), ("grid_inv_side", np.float64),
+                  ("grid_columns", np.float64), ("grid_rows", np.float64)])
+#: the options of a batch's flights: the gyro and compass noise std [rad/s, rad], the
+#: integrator's steps a control period, and whether a flight stops at its outcome and
+#: whether the tick log and the refresh log are kept
+RUN = np.dtype([("gyro_noise", np.float64), ("compass_noise", np.float64),
+                ("n_steps", np.int64), ("stop_at_outcome", np.bool_), ("log_ticks", np.bool_),
+                ("log_of", np.bool_)])
+
+# The loop's arguments that hold arrays of a size only known at run time (a world's
+# segments, a batch's crafts and ticks): tuples built in one place each (below), read by
+# their names.  numba cannot put variable-length arrays into a record's fields.
+
+#: a vector world as the loop reads it (:func:`world_arrays`): its walls and its textured
+#: walls (:class:`~hovercraft_sim.world.kernels.Segments`), its exit gates (G, 4) [m],
+#: the indices of every wall segment, and its :data:`SHAPE`
+LoopWorld = namedtuple("LoopWorld", ["walls", "textured", "gates", "every", "shape"])
+#: the model: the world (:class:`LoopWorld`), the eye's constants
+#: (:data:`~hovercraft_sim.sim.eye.EYE`), the dynamics' parameters
+#: (:data:`~hovercraft_sim.sim.dynamics.DYN`) and the batch's options (:data:`RUN`)
+Model = namedtuple("Model", ["world", "eye", "dyn", "run"])
+#: the crafts: their states (N,) :data:`~hovercraft_sim.sim.dynamics.STATE`, their books
+#: (N,) :data:`BOOKS` and the ring of the step lengths [m] between their last poses
+#: checked (N, keep_tail - 1)
+Crafts = namedtuple("Crafts", ["state", "books", "tail"])
+#: one span of ticks: ticks ``k0`` to ``k1`` - 1 of the flight's ``clock`` (:data:`CLOCK`),
+#: the eye's draws of the span's refreshes (N, refreshes, 8) and the gyro's and compass'
+#: (N, ticks, 2) (:func:`~hovercraft_sim.sim.simulator.eye_draws`, ``sensor_draws``)
+Span = namedtuple("Span", ["k0", "k1", "clock", "eye_z", "sensor_z"])
+#: the logs: ticks (N, ticks, :data:`TICK_LOG`), refreshes (N, refreshes, :data:`OF_LOG`),
+#: the span's saccades (N, E, :data:`EVENT`) and their counts (N,)
+Logs = namedtuple("Logs", ["ticks", "refreshes", "events", "n_events"])
+#: the loop's scratch: the autopilot's tick output, one eye refresh
+#: (:data:`~hovercraft_sim.sim.eye.REFRESH`), the lift fan's terms
+#: (:data:`~hovercraft_sim.sim.dynamics.LIFT`) and the integrator's rows
+Scratch = namedtuple("Scratch", ["out", "rays", "terms", "steps"])
+
 #: [s] simulated per :func:`fly_span` call: the noise of that long is drawn per craft at a
 #: time, and the progress bar moves by as much
 SPAN = 5.0
@@ -74,249 +155,279 @@ FLOOR_MARGIN = 1e-9
 
 
 @kernel(borrowed=True)
-def wall_distance(x: float, y: float, ax: np.ndarray, ay: np.ndarray, ex: np.ndarray,
-                  ey: np.ndarray, inv_ee: np.ndarray, every: np.ndarray,
-                  grid: np.ndarray) -> float:
-    """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m]: inside the bucket grid (its
-    corner x, y, 1 / side, columns, rows in ``grid``) the kernel's distance over every
-    segment (the bucket's candidates hold the nearest one), outside it the hypot of
-    every segment; NaN for a position that is not finite."""
-    fx = (x - grid[0]) * grid[2]
-    fy = (y - grid[1]) * grid[2]
-    if 0.0 <= fx < grid[3] and 0.0 <= fy < grid[4]:
-        return math.sqrt(wall_distance2(x, y, ax, ay, ex, ey, inv_ee, every))
+def wall_distance(x: float, y: float, world: LoopWorld) -> float:
+    """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m]: inside the bucket grid the
+    kernel's distance over every segment (the bucket's candidates hold the nearest one),
+    outside it the hypot of every segment; NaN for a position that is not finite."""
+    shape = world.shape
+    fx = (x - shape["grid_x"]) * shape["grid_inv_side"]
+    fy = (y - shape["grid_y"]) * shape["grid_inv_side"]
+    if 0.0 <= fx < shape["grid_columns"] and 0.0 <= fy < shape["grid_rows"]:
+        return math.sqrt(wall_distance2(x, y, world.walls, world.every))
     if not (math.isfinite(x) and math.isfinite(y)):
         return math.nan
-    return wall_distance_every(x, y, ax, ay, ex, ey, inv_ee)
+    return wall_distance_every(x, y, world.walls)
 
 
 @kernel(borrowed=True, inline=True)
-def sense(x: float, y: float, psi: float, v_f: float, v_s: float, r: float,
-          eye_noise: np.ndarray, world: tuple, eye: tuple, of: np.ndarray,
-          status: np.ndarray, true_of: np.ndarray, dist: np.ndarray,
-          seen: np.ndarray) -> None:
-    """One eye refresh of :meth:`Simulator.sense` at the pose (x, y, psi) [m, m, rad] with
-    the body speeds [m/s] and yaw rate [rad/s]: the ray casts of the world's kernels
-    (``dist``, D_phi [m]; ``seen``, the first wall along the ray textured), then
-    :func:`~hovercraft_sim.sim.simulator.eye_readings` (``true_of``, ``of``, ``status``)
-    from the 8 draws ``eye_noise``."""
-    ax, ay, ex, ey, length, seen_mode, tax, tay, tex, tey, tlen = world[:11]
-    az = eye[0]
-    max_range = eye[5][0]
+def sense(state: np.void, rays: np.void, noise: np.ndarray, world: LoopWorld,
+          eye: np.void) -> None:
+    """One eye refresh of :meth:`Simulator.sense` of a craft in ``state``
+    (:data:`~hovercraft_sim.sim.dynamics.STATE`): the ray casts of the world's kernels
+    into ``rays`` (:data:`~hovercraft_sim.sim.eye.REFRESH`: the distances D_phi [m] and
+    whether the first wall along each ray is textured), then
+    :func:`~hovercraft_sim.sim.simulator.eye_readings` from the 8 draws ``noise``."""
+    x = state["x"]
+    y = state["y"]
+    psi = state["psi"]
+    az = eye["azimuth"]
+    max_range = eye["max_range"]
+    seen_mode = world.shape["seen_mode"]
+    dist = rays["distances"]
+    seen = rays["seen"]
     for f in range(8):
         angle = psi + az[f]
         c = math.cos(angle)
         s = math.sin(angle)
-        d = ray_distance(x, y, c, s, ax, ay, ex, ey, length, max_range)
+        d = ray_distance(x, y, c, s, world.walls, max_range)
         dist[f] = d
         seen[f] = seen_mode == 0 or (seen_mode == 1 and ray_distance(
-            x, y, c, s, tax, tay, tex, tey, tlen, max_range) <= d)
-    eye_readings(dist, seen, v_f, v_s, r, eye_noise, eye, of, status, true_of)
+            x, y, c, s, world.textured, max_range) <= d)
+    eye_readings(rays, state["v_f"], state["v_s"], state["r"], noise, eye)
 
 
 @kernel(borrowed=True, inline=True)
-def step(state: np.ndarray, fx: float, fy: float, tz: float, lift: float, dyn: np.ndarray,
-         n_steps: int, held: np.ndarray, steps: np.ndarray) -> None:
-    """:meth:`Simulator.step`'s integration (``dyn``: mass, inertia, zeta, its lift
-    exponent, Coriolis factor, dt, the three gains, the nominal lift fan signal) of the
-    command :func:`~hovercraft_sim.sim.simulator.held_command` makes of (fx, fy, tz,
-    lift); ``state`` (x, y, psi, v_f, v_s, r) advanced in place: what
-    :func:`~hovercraft_sim.sim.dynamics.integrate` does, with the lift fan's terms kept in
-    ``held`` (the signal, then :func:`~hovercraft_sim.sim.dynamics.lift_terms`; NaN at
-    first) while the signal stays the same (the lift fan changes only at saccades), and
-    ``steps`` the integrator's scratch."""
-    fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn[9])
-    if lift != held[0]:
-        held[0] = lift
-        held[1], held[2], held[3], held[4], held[5] = lift_terms(lift, dyn[0], dyn[1],
-                                                                  dyn[2], dyn[3], dyn[5])
-    u_f, u_s, u_psi = saturate(fx / dyn[6], fy / dyn[7], tz / dyn[8])
-    (state[0], state[1], state[2], state[3], state[4], state[5]) = integrate_held(
-        state[0], state[1], state[2], state[3], state[4], state[5], u_f, u_s, u_psi,
-        held[1], held[2], held[3], held[4], held[5], dyn[0], dyn[4], dyn[5], dyn[6], dyn[7],
-        dyn[8], n_steps, steps)
+def step(state: np.void, command: tuple[float, float, float, float], dyn: np.void,
+         n_steps: int, terms: np.void, steps: np.ndarray) -> None:
+    """:meth:`Simulator.step`'s integration of ``state`` (in place) over a control period:
+    :func:`~hovercraft_sim.sim.dynamics.advance` of the command
+    :func:`~hovercraft_sim.sim.simulator.held_command` makes of ``command`` (fx, fy, tz
+    [N, N, N m], lift fan signal [-]), with the lift fan's ``terms`` and the integrator's
+    scratch ``steps``."""
+    fx, fy, tz, lift = command
+    fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn["lift_fan_nominal"])
+    advance(state, (fx, fy, tz), lift, dyn, n_steps, terms, steps)
 
 
 @kernel(borrowed=True, inline=True)
-def outcome(x0: float, y0: float, state: np.ndarray, near: float, world: tuple,
-            hull: np.ndarray, contact: float) -> int:
+def outcome(x0: float, y0: float, state: np.void, near: float, world: LoopWorld,
+            dyn: np.void, contact: float) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
-    ``state``'s pose, with the vector world's kernels (``near``: the wall distance [m]
-    there, to skip the contact check of a pose farther than ``contact`` [m], the hull's
-    circumradius plus 1e-6 m (:func:`contact_radius`), from every wall; a pose that is not
-    finite collides)."""
-    ax, ay, ex, ey = world[0], world[1], world[2], world[3]
-    gates, bounds, every = world[11], world[12], world[14]
-    x, y, psi = state[0], state[1], state[2]
+    ``state``'s pose, with the vector world's kernels and the hull of ``dyn`` (``near``:
+    the wall distance [m] there, to skip the contact check of a pose farther than
+    ``contact`` [m], the hull's circumradius plus 1e-6 m (:func:`contact_radius`), from
+    every wall; a pose that is not finite collides)."""
+    x = state["x"]
+    y = state["y"]
+    psi = state["psi"]
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(psi)):
         return outcome_code(True, False, False)
-    hit = not near > contact and hull_collides(x, y, psi, hull[0], hull[1], ax, ay, ex, ey,
-                                               every)
-    return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, gates),
-                        bounds[0] <= x <= bounds[2] and bounds[1] <= y <= bounds[3])
+    hit = not near > contact and hull_collides(x, y, psi, dyn["length"], dyn["width"],
+                                               world.walls, world.every)
+    shape = world.shape
+    return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, world.gates),
+                        shape["xmin"] <= x <= shape["xmax"]
+                        and shape["ymin"] <= y <= shape["ymax"])
 
 
 @kernel(borrowed=True)
-def fly_span(k0: int, k1: int, ts: np.ndarray, refresh: np.ndarray, of_row: np.ndarray,
-             sim: np.ndarray, pilots: np.ndarray, prm: np.ndarray, work: tuple,
-             books: tuple, eye_z: np.ndarray, sensor_z: np.ndarray, sensor: np.ndarray,
-             world: tuple, eye: tuple, dyn: np.ndarray, hull: np.ndarray, n_steps: int,
-             stop_at_outcome: bool, log_ticks: bool, tick_log: np.ndarray, log_of: bool,
-             of_log: np.ndarray, events: np.ndarray, n_events: np.ndarray,
-             scratch: tuple) -> None:
-    """Fly ticks ``k0`` to ``k1`` - 1 of every craft still flying (``books[0]``, active).
-    ``ts``, ``refresh``, ``of_row``: each tick's time [s], whether the eye refreshes and
-    its row in ``of_log``; ``sim`` (N, 6) and ``pilots`` (N, N_STATE): the states;
-    ``books``: active, outcome code, ticks flown, path [m], minimum wall distance [m], the
-    track's ring of step lengths [m], poses checked, the two last poses checked, a lower
-    bound of the wall distance [m] (below);
-    ``eye_z`` (N, refreshes in the span, 8) and ``sensor_z`` (N, ticks in the span, gyro
-    and/or compass) the span's noise; ``sensor``: gyro and compass noise std [rad/s,
-    rad].  Saccades go to ``events`` (N, E, 7), ``n_events`` counting them.  ``scratch``
-    (:func:`scratch_arrays`, zeros): the tick's outputs and the eye's readings."""
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, floor = books
-    out, of, status, true_of, dist, seen, held, steps_scratch = scratch
+def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, work: tuple,
+             model: Model, logs: Logs, scratch: Scratch) -> None:
+    """Fly ticks ``span.k0`` to ``span.k1`` - 1 of every craft still flying (its books'
+    ``active``), with the span's noise draws, through the ``model`` (:class:`Model`);
+    ``pilots``, ``prm`` and ``work``: the crafts' autopilot states, the autopilot's
+    parameters and its scratch (:func:`~hovercraft_autopilot.autopilot.autopilot_tick`).
+    The tick log, the refresh log (as ``model.run`` asks) and the span's saccades go to
+    ``logs``; ``scratch``: :func:`scratch_arrays`."""
+    run = model.run
+    world = model.world
+    dyn = model.dyn
+    clock = span.clock
+    books = crafts.books
+    tail = crafts.tail
+    out = scratch.out
+    rays = scratch.rays
+    log_ticks = run["log_ticks"]
+    log_of = run["log_of"]
     tail_n = tail.shape[1]
-    contact = contact_radius(hull[0], hull[1])
-    first_refresh = of_row[k0] if refresh[k0] else of_row[k0] + 1
-    for i in range(sim.shape[0]):
-        if not active[i]:
+    contact = contact_radius(dyn["length"], dyn["width"])
+    k0 = span.k0
+    c0 = clock[k0]
+    first_refresh = c0["of_row"] if c0["refresh"] else c0["of_row"] + 1
+    for i in range(books.shape[0]):
+        b = books[i]
+        if not b["active"]:
             continue
-        s = sim[i]
-        for k in range(k0, k1):
-            x0 = s[0]
-            y0 = s[1]
+        s = crafts.state[i]
+        for k in range(k0, span.k1):
+            x0 = s["x"]
+            y0 = s["y"]
             if log_ticks:
-                for c in range(6):
-                    tick_log[i, k, c] = s[c]
-            z = sensor_z[i, k - k0]
-            yaw_rate, heading = gyro_compass(s[5], s[2], sensor[0], sensor[1], z[0],
-                                             z[1] if sensor[0] > 0.0 else z[0])
-            has_of = refresh[k]
+                row = logs.ticks[i, k]
+                row["x"] = x0
+                row["y"] = y0
+                row["psi"] = s["psi"]
+                row["v_f"] = s["v_f"]
+                row["v_s"] = s["v_s"]
+                row["r"] = s["r"]
+            z = span.sensor_z[i, k - k0]
+            yaw_rate, heading = gyro_compass(s["r"], s["psi"], run["gyro_noise"],
+                                             run["compass_noise"], z[0], z[1])
+            tick = clock[k]
+            has_of = tick["refresh"]
             if has_of:
-                sense(s[0], s[1], s[2], s[3], s[4], s[5], eye_z[i, of_row[k] - first_refresh],
-                      world, eye, of, status, true_of, dist, seen)
-            autopilot_tick(pilots[i], prm, work, ts[k], yaw_rate, heading, of, has_of, out)
+                sense(s, rays, span.eye_z[i, tick["of_row"] - first_refresh], world,
+                      model.eye)
+            autopilot_tick(pilots[i], prm, work, tick["t"], yaw_rate, heading, rays["of"],
+                           has_of, out)
             if out[ap.FIRED] != 0.0:
-                e = n_events[i]
-                events[i, e, 0] = out[ap.SACCADE_T]
-                events[i, e, 1] = out[ap.SIDE]
-                events[i, e, 2] = out[ap.INCIDENCE]
-                events[i, e, 3] = out[ap.AMPLITUDE]
-                events[i, e, 4] = out[ap.BEFORE]
-                events[i, e, 5] = out[ap.AFTER]
-                events[i, e, 6] = out[ap.TRIGGER]
-                n_events[i] = e + 1
+                e = logs.n_events[i]
+                ev = logs.events[i, e]
+                ev["t"] = out[ap.SACCADE_T]
+                ev["side"] = out[ap.SIDE]
+                ev["incidence"] = out[ap.INCIDENCE]
+                ev["amplitude"] = out[ap.AMPLITUDE]
+                ev["setpoint_before"] = out[ap.BEFORE]
+                ev["setpoint_after"] = out[ap.AFTER]
+                ev["trigger_sum"] = out[ap.TRIGGER]
+                logs.n_events[i] = e + 1
             if log_ticks:
-                row = tick_log[i, k]
-                row[6] = yaw_rate
-                row[7] = heading
-                row[8] = out[ap.OUT_SETPOINT]
-                row[9] = out[ap.LOCK]
-                row[10] = out[ap.U_F]
-                row[11] = out[ap.U_S]
-                row[12] = out[ap.U_PSI]
-                row[13] = out[ap.FX]
-                row[14] = out[ap.FY]
-                row[15] = out[ap.TZ]
-                row[16] = out[ap.LIFT]
-                row[17] = out[ap.HL_TZ]
-                row[18] = out[ap.SRC_FX]
-                row[19] = out[ap.SRC_FY]
-                row[20] = out[ap.SRC_TZ]
-                row[21] = out[ap.MISSING]
+                row = logs.ticks[i, k]
+                row["gyro"] = yaw_rate
+                row["compass"] = heading
+                row["setpoint"] = out[ap.OUT_SETPOINT]
+                row["lock"] = out[ap.LOCK]
+                row["u_f"] = out[ap.U_F]
+                row["u_s"] = out[ap.U_S]
+                row["u_psi"] = out[ap.U_PSI]
+                row["fx"] = out[ap.FX]
+                row["fy"] = out[ap.FY]
+                row["tz"] = out[ap.TZ]
+                row["lift_fan"] = out[ap.LIFT]
+                row["hl_tz"] = out[ap.HL_TZ]
+                row["src_fx"] = out[ap.SRC_FX]
+                row["src_fy"] = out[ap.SRC_FY]
+                row["src_tz"] = out[ap.SRC_TZ]
+                row["missing"] = out[ap.MISSING]
             if log_of and has_of:
-                row = of_log[i, of_row[k]]
+                ref = logs.refreshes[i, tick["of_row"]]
+                of = ref["of"]
+                status = ref["of_status"]
+                true_of = ref["true_of"]
+                dist = ref["distances"]
                 for f in range(8):
-                    row[f] = of[f]
-                    row[8 + f] = status[f]
-                    row[16 + f] = true_of[f]
-                    row[24 + f] = dist[f]
-                row[32] = out[ap.ISI_U_F]
-                row[33] = out[ap.ISI_U_S]
+                    of[f] = rays["of"][f]
+                    status[f] = rays["of_status"][f]
+                    true_of[f] = rays["true_of"][f]
+                    dist[f] = rays["distances"][f]
+                ref["isi_u_f"] = out[ap.ISI_U_F]
+                ref["isi_u_s"] = out[ap.ISI_U_S]
             # the simulator's step
-            step(s, out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT], dyn, n_steps, held,
-                 steps_scratch)
-            steps[i] = k + 1
-            moved = math.hypot(s[0] - x0, s[1] - y0)
-            path[i] += moved
+            step(s, (out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT]), dyn, run["n_steps"],
+                 scratch.terms, scratch.steps)
+            b["ticks"] = k + 1
+            moved = math.hypot(s["x"] - x0, s["y"] - y0)
+            b["path"] += moved
             # The wall distance moves by at most the step's length (it is 1-Lipschitz), so
-            # floor[i], its last value less the steps since (each less FLOOR_MARGIN, far
+            # the floor, its last value less the steps since (each less FLOOR_MARGIN, far
             # more than the rounding of a distance or a step), is below it.  While that
             # bound is above both the shortest distance so far and the hull's contact
             # radius, the distance can change neither the minimum nor the outcome (the
             # contact check reads it only to be skipped beyond that radius): it is not
             # computed, and the bound goes to the outcome check in its place.
-            floor[i] = floor[i] - moved - FLOOR_MARGIN
-            if floor[i] > min_wall[i] and floor[i] > contact:
-                d = floor[i]
+            floor = b["floor"] - moved - FLOOR_MARGIN
+            if floor > b["min_wall"] and floor > contact:
+                d = floor
             else:
-                d = wall_distance(s[0], s[1], world[0], world[1], world[2], world[3],
-                                  world[13], world[14], world[15])
-                floor[i] = d - FLOOR_MARGIN
-                if d < min_wall[i]:
-                    min_wall[i] = d
-            if code[i] == 0:
+                d = wall_distance(s["x"], s["y"], world)
+                floor = d - FLOOR_MARGIN
+                if d < b["min_wall"]:
+                    b["min_wall"] = d
+            b["floor"] = floor
+            if b["code"] == 0:
+                checked = b["checked"]
                 if tail_n:
-                    slot = checked[i] % tail_n
-                    if checked[i] < 1:
+                    slot = checked % tail_n
+                    if checked < 1:
                         tail[i, slot] = 0.0
-                    elif last_xy[i, 0] == x0 and last_xy[i, 1] == y0:
+                    elif b["end_x"] == x0 and b["end_y"] == y0:
                         tail[i, slot] = moved      # the last pose checked is this step's start
                     else:
-                        tail[i, slot] = math.hypot(s[0] - last_xy[i, 0], s[1] - last_xy[i, 1])
-                prev_xy[i, 0] = last_xy[i, 0]
-                prev_xy[i, 1] = last_xy[i, 1]
-                last_xy[i, 0] = s[0]
-                last_xy[i, 1] = s[1]
-                last_xy[i, 2] = s[2]
-                checked[i] += 1
-                code[i] = outcome(x0, y0, s, d, world, hull, contact)
-                if code[i] != 0 and stop_at_outcome:
-                    active[i] = False
+                        tail[i, slot] = math.hypot(s["x"] - b["end_x"], s["y"] - b["end_y"])
+                b["prev_x"] = b["end_x"]
+                b["prev_y"] = b["end_y"]
+                b["end_x"] = s["x"]
+                b["end_y"] = s["y"]
+                b["end_psi"] = s["psi"]
+                b["checked"] = checked + 1
+                b["code"] = outcome(x0, y0, s, d, world, dyn, contact)
+                if b["code"] != 0 and run["stop_at_outcome"]:
+                    b["active"] = False
                     break
 
 
-def scratch_arrays(n_steps: int) -> tuple:
-    """Scratch arrays of one :func:`fly_span` call: the autopilot's outputs
-    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), the eye's 8 flows, statuses, true
-    flows, distances and textured flags (zeros), :func:`step`'s lift fan terms (NaN: none
-    yet) and the integrator's scratch for ``n_steps`` steps a control period."""
-    return (np.zeros(ap.N_OUT), np.zeros(8), np.zeros(8, dtype=np.int64), np.zeros(8),
-            np.zeros(8), np.zeros(8, dtype=np.bool_), np.full(6, math.nan),
-            np.zeros((max(1, min(n_steps, STEP_BLOCK)), 8)))
+def scratch_arrays() -> Scratch:
+    """The scratch of one :func:`fly_span` call: the autopilot's outputs
+    (:data:`~hovercraft_autopilot.autopilot.N_OUT`), one eye refresh (zeros), the lift
+    fan's terms (none yet) and the integrator's rows."""
+    return Scratch(np.zeros(ap.N_OUT), np.zeros(1, REFRESH)[0], lift_record(),
+                   step_scratch())
 
 
-def tick_times(origin_ns: int, period_ns: int, n_ticks: int) -> np.ndarray:
-    """[s] :func:`~hovercraft_autopilot.timing.ns_to_seconds` of every tick's stamp."""
-    ns = origin_ns + np.arange(n_ticks, dtype=np.int64) * period_ns
+def tick_clock(sp: SimParams, n_ticks: int) -> np.ndarray:
+    """The flight's clock (:data:`CLOCK`) of ``n_ticks`` ticks: each tick's time [s],
+    :func:`~hovercraft_autopilot.timing.ns_to_seconds` of its stamp, whether the eye
+    refreshes (:func:`~hovercraft_sim.sim.simulator.eye_refreshes`) and that refresh's row."""
+    clock = np.zeros(n_ticks, CLOCK)
+    ns = sp.origin_ns + np.arange(n_ticks, dtype=np.int64) * sp.period_ns
     sec, nsec = np.divmod(ns, NS_PER_S)
-    return sec.astype(float) + nsec.astype(float) * 1e-9
+    clock["t"] = sec.astype(float) + nsec.astype(float) * 1e-9
+    clock["refresh"] = eye_refreshes(np.arange(n_ticks, dtype=np.int64), eye_ratio(sp))
+    clock["of_row"] = np.cumsum(clock["refresh"]) - 1
+    return clock
 
 
-def refreshes(sim: Simulator, n_ticks: int) -> np.ndarray:
-    """Whether the eye refreshes at each tick (:meth:`Simulator.eye_refreshes`)."""
-    k = np.arange(n_ticks, dtype=np.int64)
-    num, den = sim._eye_num, sim._eye_den
-    out = (k * num) // den != ((k - 1) * num) // den
-    if n_ticks:
-        out[0] = True
-    return out
-
-
-def world_arrays(world) -> tuple:
-    """The arrays of :func:`fly_span`'s ``world`` of a VectorWorld."""
-    ax, ay, ex, ey, length, inv_ee = world.segment_arrays
+def world_arrays(world) -> LoopWorld:
+    """The :class:`LoopWorld` of a VectorWorld."""
+    walls = world.segment_arrays
+    shape = np.zeros(1, SHAPE)[0]
     if world.textured_world is not None:
-        mode = 1
-        tax, tay, tex, tey, tlen, _ = world.textured_world.segment_arrays
+        shape["seen_mode"] = 1
+        textured = world.textured_world.segment_arrays
     else:
-        mode = 0 if all(world.textured) else 2
-        tax = tay = tex = tey = tlen = np.zeros(0)
+        shape["seen_mode"] = 0 if all(world.textured) else 2
+        textured = Segments(*(np.zeros(0) for _ in Segments._fields))
+    shape["xmin"], shape["ymin"], shape["xmax"], shape["ymax"] = world.bounds
+    (shape["grid_x"], shape["grid_y"], shape["grid_inv_side"], shape["grid_columns"],
+     shape["grid_rows"]) = world.bucket_grid
     gates = np.ascontiguousarray(np.asarray(world.exits, dtype=float).reshape(-1, 4))
-    grid = np.array(world.bucket_grid, dtype=float)
-    return (ax, ay, ex, ey, length, mode, tax, tay, tex, tey, tlen, gates,
-            np.array(world.bounds, dtype=float), inv_ee, np.arange(len(ax)), grid)
+    return LoopWorld(walls, textured, gates, np.arange(len(walls.ax)), shape)
+
+
+def run_record(sp: SimParams, options: FlightOptions) -> np.void:
+    """The :data:`RUN` record of a batch flown with ``sp`` and ``options``."""
+    run = np.zeros(1, RUN)[0]
+    run["gyro_noise"] = sp.gyro_noise
+    run["compass_noise"] = sp.compass_noise
+    run["n_steps"] = sp.steps_per_period
+    run["stop_at_outcome"] = options.stop_at_outcome
+    run["log_ticks"] = options.keep_log or options.trace
+    run["log_of"] = options.keep_log
+    return run
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    """How a batch of crafts is flown and what is kept of each flight (the options of
+    :func:`~hovercraft_sim.sim.fleet.engine.fly_fleet`, which documents each)."""
+
+    duration: float = 60.0            #: [s]
+    stop_at_outcome: bool = True
+    keep_tail: int = 0
+    progress: str | None = None
+    trace: bool = False
+    position: int = 0
+    keep_log: bool = False
 
 
 def _describe(src: tuple[int, int, int], missing: int) -> str:
@@ -331,129 +442,116 @@ def _describe(src: tuple[int, int, int], missing: int) -> str:
     return " ".join(f"{','.join(a)}:{s}" for s, a in by.items()) if by else "idle"
 
 
-def fly_vector_batch(world, starts, seeds, duration: float, sp: SimParams,
-                     autopilot: AutopilotParams, stop_at_outcome: bool, keep_tail: int,
-                     progress: str | None, trace: bool, position: int, keep_log: bool):
+def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotParams,
+                     options: FlightOptions) -> list[FleetFlight]:
     """:func:`hovercraft_sim.sim.fleet.engine.fly_fleet`'s batch in a vector world, by
     :func:`fly_span`: the list of :class:`~hovercraft_sim.sim.fleet.engine.FleetFlight`."""
     n = len(starts)
-    ref = Simulator(world, starts[0], sp, 0)        # the schedule, stamps and eye constants
-    hp = sp.hovercraft
-    th = hp.thrusters
     period = 1.0 / sp.control_rate
-    n_ticks = round(duration * sp.control_rate)
-    ts = tick_times(ref.origin_ns, sp.period_ns, max(n_ticks, 1))
-    t0 = float(ts[0])
-    refresh = refreshes(ref, n_ticks)
-    of_row = (np.cumsum(refresh) - 1).astype(np.int64)
+    n_ticks = round(options.duration * sp.control_rate)
+    clock = tick_clock(sp, max(n_ticks, 1))
+    t0 = float(clock["t"][0])
+    clock = clock[:n_ticks] if n_ticks else clock
+    refresh = clock["refresh"][:n_ticks]
     n_refresh = int(refresh.sum())
     of_period = eye_period(sp.eye.refresh_rate)
     arbiter = ap.paper_arbiter(period, of_period, saccade_lock_priority=ap.saccade_lock_priority(
         autopilot.intersaccadic.inhibit))
     prm = ap.kernel_params(autopilot, period, of_period, arbiter)
     pilots = np.stack([ap.initial_state(float(s.psi_set), autopilot, t0) for s in starts])
-    sim = np.array([[s.x, s.y, s.psi, 0.0, 0.0, 0.0] for s in starts], dtype=float)
-    eye_gens, sensor_gens = [], []
-    for seed in seeds:
-        ss = np.random.SeedSequence(seed).spawn(2)
-        eye_gens.append(np.random.Generator(np.random.PCG64(ss[0])))
-        sensor_gens.append(np.random.Generator(np.random.PCG64(ss[1])))
-    n_sensor = int(sp.gyro_noise > 0.0) + int(sp.compass_noise > 0.0)
-    tail_n = max(0, keep_tail - 1)
-    books = (np.ones(n, dtype=np.bool_), np.zeros(n, dtype=np.int64),
-             np.zeros(n, dtype=np.int64), np.zeros(n),
-             np.array([world.wall_distance(s.x, s.y) for s in starts], dtype=float),
-             np.zeros((n, tail_n)), np.zeros(n, dtype=np.int64), np.full((n, 2), math.nan),
-             np.full((n, 3), math.nan), np.full(n, -math.inf))
-    active, code, steps, path, min_wall, tail, checked, prev_xy, last_xy, _ = books
-    log_ticks = keep_log or trace
-    tick_log = np.zeros((n, n_ticks, N_TICK)) if log_ticks else np.zeros((1, 1, N_TICK))
-    of_log = np.zeros((n, n_refresh, N_OF_LOG)) if keep_log else np.zeros((1, 1, N_OF_LOG))
-    w = world_arrays(world)
-    e = eye_constants(ref.eye, sp.eye)
-    dyn = np.array([hp.mass, hp.inertia, hp.zeta, hp.zeta_lift_exponent, hp.coriolis_factor,
-                    hp.dt, th.surge_gain, th.sway_gain, th.yaw_gain, th.lift_fan_nominal])
-    hull = np.array([hp.length, hp.width])
-    sensor = np.array([sp.gyro_noise, sp.compass_noise])
+    state = np.zeros(n, STATE)
+    state["x"] = [s.x for s in starts]
+    state["y"] = [s.y for s in starts]
+    state["psi"] = [s.psi for s in starts]
+    streams = [noise_streams(seed) for seed in seeds]
+    tail_n = max(0, options.keep_tail - 1)
+    books = np.zeros(n, BOOKS)
+    books["active"] = True
+    books["min_wall"] = [world.wall_distance(s.x, s.y) for s in starts]
+    for name in ("end_x", "end_y", "end_psi", "prev_x", "prev_y"):
+        books[name] = math.nan
+    books["floor"] = -math.inf
+    crafts = Crafts(state, books, np.zeros((n, tail_n)))
+    run = run_record(sp, options)
+    tick_log = np.zeros((n, n_ticks if run["log_ticks"] else 0), TICK_LOG)
+    of_log = np.zeros((n, n_refresh if run["log_of"] else 0), OF_LOG)
+    model = Model(world_arrays(world), Eye(sp.eye).record(), dynamics_record(sp.hovercraft),
+                  run)
     work = ap.work_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
     span = max(1, round(SPAN * sp.control_rate))
     bar = None
-    if progress is not None:
+    if options.progress is not None:
         from tqdm import tqdm
-        bar = tqdm(total=round(n_ticks * period, 2), desc=f"{progress} ({n} flights)",
-                   unit="s", file=sys.stderr, leave=False, position=position,
+        bar = tqdm(total=round(n_ticks * period, 2), desc=f"{options.progress} ({n} flights)",
+                   unit="s", file=sys.stderr, leave=False, position=options.position,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}{postfix}]")
     for k0 in range(0, n_ticks, span):
         k1 = min(n_ticks, k0 + span)
-        flying = np.flatnonzero(active)
+        flying = np.flatnonzero(books["active"])
         if flying.size == 0:
             break
         m = int(refresh[k0:k1].sum())
         eye_z = np.zeros((n, m, 8))
         sensor_z = np.zeros((n, k1 - k0, 2))
         for i in flying:
-            if m:
-                eye_gens[i].standard_normal(out=eye_z[i])
-            if n_sensor:
-                sensor_z[i, :, :n_sensor] = sensor_gens[i].standard_normal(
-                    (k1 - k0) * n_sensor).reshape(k1 - k0, n_sensor)
-        events = np.zeros((n, m + 2, N_EVENT))
-        n_events = np.zeros(n, dtype=np.int64)
-        fly_span(k0, k1, ts, refresh, of_row, sim, pilots, prm, work, books, eye_z, sensor_z,
-                 sensor, w, e, dyn, hull, sp.steps_per_period, stop_at_outcome, log_ticks,
-                 tick_log, keep_log, of_log, events, n_events,
-                 scratch_arrays(sp.steps_per_period))
-        for i in np.flatnonzero(n_events):
-            for row in events[i, :n_events[i]]:
-                t, side, i_hat, amplitude, before, after, total = row.tolist()
-                saccades[i].append(SaccadeEvent(t, int(side), i_hat, amplitude, before, after,
-                                                total))
+            eye_rng, sensor_rng = streams[i]
+            eye_z[i] = eye_draws(eye_rng, m)
+            sensor_z[i] = sensor_draws(sensor_rng, k1 - k0, sp.gyro_noise, sp.compass_noise)
+        logs = Logs(tick_log, of_log, np.zeros((n, m + 2), EVENT), np.zeros(n, dtype=np.int64))
+        fly_span(Span(k0, k1, clock, eye_z, sensor_z), crafts, pilots, prm, work, model, logs,
+                 scratch_arrays())
+        for i in np.flatnonzero(logs.n_events):
+            for row in logs.events[i, :logs.n_events[i]]:
+                saccades[i].append(SaccadeEvent(**{name: row[name].item()
+                                                   for name in EVENT.names}))
         if bar is not None:
             bar.update((k1 - k0) * period)
-            bar.set_postfix(flying=int(active.sum()), refresh=False)
+            bar.set_postfix(flying=int(books["active"].sum()), refresh=False)
     if bar is not None:
         bar.close()
     flights = []
     for i, (start, seed) in enumerate(zip(starts, seeds, strict=True)):
-        k = int(steps[i])
+        b = books[i]
+        k = int(b["ticks"])
         elapsed = k / sp.control_rate
-        oc = OUTCOMES[code[i]] or "timed_out"
-        log = _log(tick_log[i], of_log[i], k, refresh, ts, t0, ref) if keep_log else None
+        oc = OUTCOMES[b["code"]] or "timed_out"
+        log = _log(tick_log[i], of_log[i], k, clock, t0, sp) if options.keep_log else None
         result = FlightResult(world=world.name, start=(start.x, start.y, start.psi,
                                                        start.psi_set),
                               seed=seed, outcome=oc, duration=elapsed,
-                              mean_speed=path[i] / elapsed if elapsed > 0 else 0.0,
-                              min_wall_distance=float(min_wall[i]), saccades=saccades[i],
+                              mean_speed=b["path"] / elapsed if elapsed > 0 else 0.0,
+                              min_wall_distance=float(b["min_wall"]), saccades=saccades[i],
                               log=log)
-        c = int(checked[i])
-        end = tuple(float(v) for v in last_xy[i]) if c else None
-        speed = (math.hypot(last_xy[i, 0] - prev_xy[i, 0], last_xy[i, 1] - prev_xy[i, 1])
-                 / period if c >= 2 else math.nan)
-        flights.append(FleetFlight(result, end, _recent(tail[i], c, tail_n), speed,
-                                   tick_log[i, :k, :6].copy() if trace else None))
+        c = int(b["checked"])
+        poses = [(b["prev_x"], b["prev_y"], math.nan), (b["end_x"], b["end_y"], b["end_psi"])]
+        end, speed = track_end(poses[2 - min(c, 2):], period)
+        trace = None
+        if options.trace:
+            trace = np.stack([tick_log[i, :k][name] for name in STATE.names], axis=1)
+        flights.append(FleetFlight(result, end, _recent(crafts.tail[i], c, tail_n), speed,
+                                   trace))
     return flights
 
 
-def _log(ticks: np.ndarray, ofs: np.ndarray, k: int, refresh: np.ndarray, ts: np.ndarray,
-         t0: float, ref: Simulator) -> FlightLog:
-    """The :class:`FlightLog` of one craft's first ``k`` ticks, as fly() builds it."""
-    cols = {name: ticks[:k, j].copy() for j, name in enumerate(TICK[:18])}
-    cols["lock"] = cols["lock"].astype(bool)
-    m = int(refresh[:k].sum())
-    codes = ticks[:k, 18:22].astype(np.int64)
+def _log(ticks: np.ndarray, ofs: np.ndarray, k: int, clock: np.ndarray, t0: float,
+         sp: SimParams) -> FlightLog:
+    """The :class:`FlightLog` of one craft's first ``k`` ticks, as fly() builds it: each
+    column of :data:`TICK` but the arbiter's (:data:`TICK_SOURCES`, the active-source
+    text), and each field of :data:`OF_LOG`, by name."""
+    cols = {name: ticks[:k][name].copy() for name in TICK if name not in TICK_SOURCES}
+    m = int(clock["refresh"][:k].sum())
+    cols.update({name: ofs[:m][name].copy() for name in OF_LOG.names})
     texts: dict[tuple, str] = {}
     active = []
+    codes = np.stack([ticks[:k][name] for name in TICK_SOURCES], axis=1)
     for row in map(tuple, codes.tolist()):
         if row not in texts:
             texts[row] = _describe(row[:3], row[3])
         active.append(texts[row])
-    stamps = ref.origin_ns + np.arange(k, dtype=np.int64) * ref.params.period_ns
-    return FlightLog(stamp_ns=stamps, t=ts[:k] - t0, active=active,
-                     of_tick=np.flatnonzero(refresh[:k]), of=ofs[:m, 0:8].copy(),
-                     of_status=ofs[:m, 8:16].astype(np.int8), true_of=ofs[:m, 16:24].copy(),
-                     distances=ofs[:m, 24:32].copy(), isi_u_f=ofs[:m, 32].copy(),
-                     isi_u_s=ofs[:m, 33].copy(), **cols)
+    stamps = sp.origin_ns + np.arange(k, dtype=np.int64) * sp.period_ns
+    return FlightLog(stamp_ns=stamps, t=clock["t"][:k] - t0, active=active,
+                     of_tick=np.flatnonzero(clock["refresh"][:k]), **cols)
 
 
 def _recent(ring: np.ndarray, checked: int, size: int) -> float:
