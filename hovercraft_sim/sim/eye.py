@@ -84,8 +84,9 @@ EYE_FACETS = ("azimuth", "sin_az", "cos_az", "dphi", "preferred")
 EYE = np.dtype([(name, np.float64, (8,)) for name in EYE_FACETS]
                + [(f.name, np.float64) for f in fields(EyeParams)])
 #: one eye refresh of one craft: the rays' distances D_phi [m] and whether the first wall
-#: along each is textured (``seen``, 1 or 0: numba has no boolean sub-arrays), then Eq. 2's flows [rad/s] (``true_of``), the LMS
-#: readings [rad/s] (``of``) and their :class:`Reading` (``of_status``)
+#: along each is textured (``seen``, 1 or 0: numba has no boolean sub-arrays), then
+#: Eq. 2's flows [rad/s] (``true_of``), the LMS readings [rad/s] (``of``) and their
+#: :class:`Reading` (``of_status``)
 REFRESH = np.dtype([("distances", np.float64, (8,)), ("seen", np.uint8, (8,)),
                     ("true_of", np.float64, (8,)), ("of", np.float64, (8,)),
                     ("of_status", np.int64, (8,))])

@@ -128,9 +128,9 @@ class Simulator:
         :func:`eye_readings`)."""
         p = self.params
         s = self.craft.state
-        z_gyro, z_compass = sensor_draws(self._rng, 1, p.gyro_noise, p.compass_noise)[0]
-        yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise, z_gyro,
-                                         z_compass)
+        z = sensor_draws(self._rng, 1, p.gyro_noise, p.compass_noise)[0]
+        yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise,
+                                         float(z["z_gyro"]), float(z["z_compass"]))
         of = status = true_of = dist = None
         if self.eye_refreshes(self.k):
             angles = s.psi + self.eye.azimuths
@@ -268,16 +268,23 @@ def eye_draws(rng: np.random.Generator, refreshes: int) -> np.ndarray:
     return rng.standard_normal((refreshes, 8))
 
 
+#: one control tick's standard normal draws of the gyro's and the compass' noise, as
+#: :func:`gyro_compass` takes them
+SENSOR_DRAWS = np.dtype([("z_gyro", np.float64), ("z_compass", np.float64)])
+
+
 def sensor_draws(rng: np.random.Generator, ticks: int, gyro_noise: float,
                  compass_noise: float) -> np.ndarray:
-    """The gyro's and compass' standard normal draws of ``ticks`` control ticks: (ticks, 2),
-    columns z_gyro, z_compass as :func:`gyro_compass` takes them.  Each tick draws the
-    gyro's, then the compass', each only if its noise std [rad/s, rad] is above 0 (0.0
-    where none is drawn)."""
-    z = np.zeros((ticks, 2))
-    drawn = [j for j, std in enumerate((gyro_noise, compass_noise)) if std > 0.0]
+    """The gyro's and compass' standard normal draws of ``ticks`` control ticks: (ticks,)
+    :data:`SENSOR_DRAWS`.  Each tick draws the gyro's, then the compass', each only if its
+    noise std [rad/s, rad] is above 0 (0.0 where none is drawn)."""
+    z = np.zeros(ticks, SENSOR_DRAWS)
+    drawn = [name for name, std in zip(SENSOR_DRAWS.names, (gyro_noise, compass_noise),
+                                       strict=True) if std > 0.0]
     if drawn:
-        z[:, drawn] = rng.standard_normal(ticks * len(drawn)).reshape(ticks, len(drawn))
+        draws = rng.standard_normal(ticks * len(drawn)).reshape(ticks, len(drawn))
+        for j, name in enumerate(drawn):
+            z[name] = draws[:, j]
     return z
 
 

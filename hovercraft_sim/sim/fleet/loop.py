@@ -49,6 +49,7 @@ from hovercraft_sim.sim.eye import REFRESH, Eye
 from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
+    SENSOR_DRAWS,
     SimParams,
     eye_draws,
     eye_ratio,
@@ -136,7 +137,8 @@ Model = namedtuple("Model", ["world", "eye", "dyn", "run"])
 Crafts = namedtuple("Crafts", ["state", "books", "tail"])
 #: one span of ticks: ticks ``k0`` to ``k1`` - 1 of the flight's ``clock`` (:data:`CLOCK`),
 #: the eye's draws of the span's refreshes (N, refreshes, 8) and the gyro's and compass'
-#: (N, ticks, 2) (:func:`~hovercraft_sim.sim.simulator.eye_draws`, ``sensor_draws``)
+#: (N, ticks) :data:`~hovercraft_sim.sim.simulator.SENSOR_DRAWS`
+#: (:func:`~hovercraft_sim.sim.simulator.eye_draws`, ``sensor_draws``)
 Span = namedtuple("Span", ["k0", "k1", "clock", "eye_z", "sensor_z"])
 #: the logs: ticks (N, ticks, :data:`TICK_LOG`), refreshes (N, refreshes, :data:`OF_LOG`),
 #: the span's saccades (N, E, :data:`EVENT`) and their counts (N,)
@@ -272,7 +274,7 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
                 row["r"] = s["r"]
             z = span.sensor_z[i, k - k0]
             yaw_rate, heading = gyro_compass(s["r"], s["psi"], run["gyro_noise"],
-                                             run["compass_noise"], z[0], z[1])
+                                             run["compass_noise"], z["z_gyro"], z["z_compass"])
             tick = clock[k]
             has_of = tick["refresh"]
             if has_of:
@@ -493,7 +495,7 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
             break
         m = int(refresh[k0:k1].sum())
         eye_z = np.zeros((n, m, 8))
-        sensor_z = np.zeros((n, k1 - k0, 2))
+        sensor_z = np.zeros((n, k1 - k0), SENSOR_DRAWS)
         for i in flying:
             eye_rng, sensor_rng = streams[i]
             eye_z[i] = eye_draws(eye_rng, m)
