@@ -1,5 +1,10 @@
 # Every parameter of every node of the saccadic_hovercraft graph, at its default
-# (the paper's values; SI units, radians).  Load it into any node with
+# (the paper's values; SI units, radians).  The thrusters are written once, in the
+# simulator's hovercraft.thrusters: the batch runner and hovercraft graph give them to the
+# autopilot nodes (their thrusters.*); a ROS parameter file cannot alias one block into
+# several sections (rcl's parser refuses YAML aliases), so a node run alone with this file
+# takes the thrusters' defaults, the same values, unless its section is given its own.
+# Load it into any node with
 #   ros2 run saccadic_hovercraft <node> --ros-args --params-file config/hovercraft.yaml
 # or give it to `hovercraft run --params` / `hovercraft graph --params`.
 /**:
@@ -90,13 +95,7 @@
     u_f_min: -1.0  # forward control saturation, braking (reverse) thrust
     u_f_min_saccade: -1.0  # forward control saturation, braking, while the saccadic lock holds (set-point modes)
     u_s_max: 1.0  # side control saturation |u_s|
-    thrusters:
-      arm: 0.095  # moment arm r of the rear thrusters [m]
-      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
-      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
-      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
-      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
-      u_batt: 8.2  # battery voltage U_batt [V]
+    # thrusters.*: the simulator's hovercraft.thrusters (written once, above)
 /**/heading_lock:
   ros__parameters:
     control_period: 0.01  # control period: the heading lock's sample time [s]
@@ -108,13 +107,7 @@
     tau1: 0.33  # inner rate PI zero tau_1 [s]
     sensor_tolerance: 0.005  # largest stamp difference between a compass reading and the gyro reading paired with it [s]
     u_psi_max: 1.0  # yaw control saturation |u_psi|
-    thrusters:
-      arm: 0.095  # moment arm r of the rear thrusters [m]
-      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
-      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
-      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
-      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
-      u_batt: 8.2  # battery voltage U_batt [V]
+    # thrusters.*: the simulator's hovercraft.thrusters (written once, above)
 /**/thrust_arbiter:
   ros__parameters:
     control_period: 0.01  # control period: the watchdog's period; the default heading-lock timeout is 1.5 of it [s]
@@ -126,13 +119,7 @@
         priority: 150  # while engaged, masks every input of lower priority
         timeout: 0.0  # the lock expires when not refreshed for longer (0: never) [s]
         topic: "saccade/active"  # topic of this lock (Bool)
-    thrusters:
-      arm: 0.095  # moment arm r of the rear thrusters [m]
-      k_t: 0.094  # static gain thrust/voltage K_T [N/V]
-      lift_fan_min: 0.36  # lift fan signal at u_f <= -6 % (Table II)
-      lift_fan_nominal: 0.42  # lift fan signal for u_f >= 0 (Table II)
-      lift_fan_saccade: 0.36  # lift fan signal while the saccade lock holds (3.2.1: tau_psi ~ 72 ms under u_LiftFan = 36 %); 0: follow u_f
-      u_batt: 8.2  # battery voltage U_batt [V]
+    # thrusters.*: the simulator's hovercraft.thrusters (written once, above)
     topics:
       heading_lock:
         axes: ["tz"]  # axes it commands, a subset of ['fx', 'fy', 'tz']

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 import numpy as np
 import pytest
@@ -11,15 +12,20 @@ from scipy.integrate import solve_ivp
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.thrusters import Command, ThrusterParams
 from hovercraft_sim.sim.dynamics import (
+    DYN,
+    DYN_THRUSTERS,
     SMALL_ANGLE,
+    STATE,
     TABLE_II_LIFT,
     TABLE_II_TAU,
     Hovercraft,
     HovercraftParams,
     State,
+    dynamics_record,
     integrate,
     saturate,
     small_cos_sin,
+    state_record,
     yaw_time_constant,
 )
 
@@ -94,13 +100,52 @@ def test_the_mid_step_heading_turned_by_a_rotation_is_the_library_s(u_psi: float
         start = (1.0, 2.0, psi0, 0.4, -0.1, r0)
         u = (0.6, -0.4, u_psi)
         fx, fy, tz = u[0] * TH.surge_gain, u[1] * TH.sway_gain, u[2] * TH.yaw_gain
-        got = integrate(*start, fx, fy, tz, 0.42, p.mass, p.inertia, p.zeta,
-                        p.zeta_lift_exponent, p.coriolis_factor, p.dt, TH.surge_gain,
-                        TH.sway_gain, TH.yaw_gain, 20)[:6]
+        rec = state_record(State(*start))
+        integrate(rec, (fx, fy, tz), 0.42, dynamics_record(p), 20)
+        got = [float(rec[name]) for name in STATE.names]
         ref = reference_steps(start, *u, 0.42, p, 20)
         assert abs(got[0] - ref[0]) < 1e-14 and abs(got[1] - ref[1]) < 1e-14
         assert abs(math.remainder(got[2] - ref[2], 2 * math.pi)) < 1e-15
         assert all(abs(g - e) < 1e-15 for g, e in zip(got[3:], ref[3:], strict=True))
+
+
+def test_the_dynamics_record_holds_every_parameter_by_its_name() -> None:
+    """DYN is declared from the dataclasses: every field of HovercraftParams but its
+    thrusters, and the thruster values the integrator reads; the record of parameters with
+    a distinct value in each field gives each back under its own name."""
+    hull = {f.name for f in fields(HovercraftParams)} - {"thrusters"}
+    assert set(DYN.names) == hull | set(DYN_THRUSTERS)
+    assert STATE.names == tuple(f.name for f in fields(State))
+    p = HovercraftParams(mass=0.9, inertia=0.013, zeta=0.43, zeta_lift_exponent=1.7,
+                         coriolis_factor=1.3, dt=0.00025, length=0.37, width=0.22,
+                         thrusters=ThrusterParams(k_t=0.095, u_batt=8.1, arm=0.096,
+                                                  lift_fan_nominal=0.41))
+    rec = dynamics_record(p)
+    values = [float(rec[name]) for name in DYN.names]
+    assert len(set(values)) == len(values)              # no two fields alike: a swap shows
+    for name in DYN.names:
+        assert rec[name] == getattr(p.thrusters if name in DYN_THRUSTERS else p, name), name
+
+
+def test_the_integrator_reads_its_records_by_name_not_by_position() -> None:
+    """The same parameters and state in records whose fields lie in the reverse order: the
+    same floats (a kernel that read an offset would read another field)."""
+    p = HovercraftParams()
+    start = State(1.0, 2.0, 0.3, 0.4, -0.1, 2.0)
+    reverse_dyn = np.dtype([(name, np.float64) for name in reversed(DYN.names)])
+    reverse_state = np.dtype([(name, np.float64) for name in reversed(STATE.names)])
+    dyn = dynamics_record(p)
+    other = np.zeros(1, reverse_dyn)[0]
+    for name in DYN.names:
+        other[name] = dyn[name]
+    a = state_record(start)
+    b = np.zeros(1, reverse_state)[0]
+    for name in STATE.names:
+        b[name] = a[name]
+    wrench = (0.6 * TH.surge_gain, -0.4 * TH.sway_gain, 0.3 * TH.yaw_gain)
+    assert integrate(a, wrench, 0.38, dyn, 20) == integrate(b, wrench, 0.38, other, 20)
+    assert [a[name] for name in STATE.names] == [b[name] for name in STATE.names]
+    assert a["x"] != 1.0 and a["r"] != 2.0
 
 
 @pytest.mark.parametrize("cf", [2.0, 1.0], ids=["coriolis2", "coriolis1"])
@@ -171,3 +216,32 @@ def test_yaw_time_constant_interpolates_and_clamps() -> None:
 def test_bad_parameters_are_refused_with_their_name(field: str, value: float) -> None:
     with pytest.raises(ParameterError, match=f"HovercraftParams.{field}"):
         HovercraftParams(**{field: value})
+
+
+def test_the_shipped_parameter_file_writes_the_thrusters_once() -> None:
+    """config/hovercraft.yaml holds one thrusters block, the simulator's; the batch runner
+    gives it to the autopilot, and rcl (``--params-file``) reads the file (it refuses YAML
+    aliases, so the block is not aliased into the autopilot nodes' sections)."""
+    from pathlib import Path
+
+    import yaml
+
+    from hovercraft_sim.data.config import load_params
+
+    path = Path(__file__).resolve().parents[1] / "config" / "hovercraft.yaml"
+    text = path.read_text()
+    doc = yaml.safe_load(text)
+
+    def blocks(node) -> int:
+        if not isinstance(node, dict):
+            return 0
+        return sum((k == "thrusters") + blocks(v) for k, v in node.items())
+
+    assert blocks(doc) == 1
+    assert "thrusters" in doc["/**/simulator"]["ros__parameters"]["hovercraft"]
+    sim, ap = load_params(path)
+    assert ap.thrusters == sim.hovercraft.thrusters == ThrusterParams()
+    rclpy = pytest.importorskip("rclpy")
+    context = rclpy.context.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=context)
+    rclpy.shutdown(context=context)

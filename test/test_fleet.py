@@ -380,3 +380,60 @@ def test_the_loop_and_the_world_measure_the_wall_distance_alike() -> None:
         outside += not (xmin - 0.5 <= x <= xmax + 0.5 and ymin - 0.5 <= y <= ymax + 0.5)
     assert outside > 100
     assert math.isnan(wall_distance(math.nan, 1.0, w))
+
+
+def test_the_loop_logs_are_declared_once_and_match_their_readers() -> None:
+    """The tick log's fields are TICK, in order; its state columns are the integrator's
+    STATE; TICK's other columns are the stepped flights' log columns (TICK_COLUMNS) but the
+    arbiter's, which become the active-source text; the refresh log's fields are
+    FlightLog's and OF_COLUMNS' names; a saccade's fields are SaccadeEvent's."""
+    from dataclasses import fields
+
+    from hovercraft_autopilot.saccade import SaccadeEvent
+    from hovercraft_sim.sim.dynamics import STATE as STATE_RECORD
+    from hovercraft_sim.sim.fleet.loop import EVENT, OF_LOG, TICK, TICK_LOG, TICK_SOURCES
+    from hovercraft_sim.sim.results import FlightLog
+    from hovercraft_sim.sim.stepped import OF_COLUMNS, TICK_COLUMNS
+
+    assert TICK_LOG.names == TICK
+    assert TICK[:len(STATE_RECORD.names)] == STATE_RECORD.names == STATE
+    logged = [c for c in TICK if c not in TICK_SOURCES]
+    assert logged == [c for c in TICK_COLUMNS if c not in ("stamp_ns", "t", "active")]
+    log_fields = {f.name for f in fields(FlightLog)}
+    assert set(logged) <= log_fields and set(OF_LOG.names) <= log_fields
+    assert set(OF_LOG.names) == set(OF_COLUMNS) - {"of_tick"}
+    assert EVENT.names == tuple(f.name for f in fields(SaccadeEvent))
+
+
+def test_no_hand_typed_offset_in_the_simulator_kernels() -> None:
+    """The simulator's kernels read their records and tuples by name: no subscript by an
+    integer literal (``dyn[2]``, ``row[6]``, ``world[11]``, ``gates[g, 2]``) in a kernel of
+    the flight loop, the dynamics, the sensors or the world's geometry (a sequence's first
+    and last, ``[0]`` and ``[-1]``, and an array's ``shape[k]`` are not offsets)."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1]
+    modules = ["hovercraft_sim/sim/fleet/loop.py", "hovercraft_sim/sim/dynamics.py",
+               "hovercraft_sim/sim/simulator.py", "hovercraft_sim/sim/eye.py",
+               "hovercraft_sim/world/kernels.py"]
+
+    def is_kernel(node: ast.FunctionDef) -> bool:
+        return any((d.func if isinstance(d, ast.Call) else d).id == "kernel"
+                   for d in node.decorator_list)
+
+    def offsets(sub: ast.Subscript) -> bool:
+        if isinstance(sub.value, ast.Attribute) and sub.value.attr == "shape":
+            return False
+        parts = sub.slice.elts if isinstance(sub.slice, ast.Tuple) else [sub.slice]
+        return any(isinstance(p, ast.Constant) and isinstance(p.value, int) and p.value != 0
+                   for p in parts)
+
+    found, kernels = [], 0
+    for m in modules:
+        for node in ast.walk(ast.parse((root / m).read_text())):
+            if isinstance(node, ast.FunctionDef) and is_kernel(node):
+                kernels += 1
+                found += [f"{m}:{sub.lineno} in {node.name}" for sub in ast.walk(node)
+                          if isinstance(sub, ast.Subscript) and offsets(sub)]
+    assert kernels >= 20
+    assert found == []

@@ -22,7 +22,7 @@ import numpy as np
 from hovercraft_sim.errors import WorldError
 from hovercraft_sim.world.kernels import CONTACT_TOLERANCE as CONTACT_TOLERANCE
 from hovercraft_sim.world.kernels import RAY_EPS as RAY_EPS
-from hovercraft_sim.world.kernels import crosses_gate
+from hovercraft_sim.world.kernels import crosses_gate, gate_records
 
 HULL_LENGTH = 0.36
 """Length of the hovercraft's hull [m] (Serres & Ruffier 2015, Fig. 1a: 0.36 x 0.21 x 0.14 m)."""
@@ -109,6 +109,7 @@ class World(ABC):
         self.bounds = (xmin, ymin, xmax, ymax)
         gates = np.asarray(list(exits), dtype=float).reshape(-1, 4)
         self.exits = np.ascontiguousarray(gates)
+        self._gate_records = gate_records(self.exits)
         self._gates = [tuple(float(v) for v in g) for g in gates]
         self.start_sets: dict[str, StartSet] = dict(start_sets or {})
         self.corridor_axis = float(corridor_axis)
@@ -174,7 +175,7 @@ class World(ABC):
         The segment is half-open: ending on a gate counts, starting on one does not (so one
         crossing is reported once); the direction of the crossing does not matter, and a
         motion along the gate's own line does not cross it."""
-        return crosses_gate(float(x0), float(y0), float(x1), float(y1), self.exits)
+        return crosses_gate(float(x0), float(y0), float(x1), float(y1), self._gate_records)
 
     @abstractmethod
     def wall_cells(self, ox: float, oy: float, cell: float, shape: tuple[int, int]

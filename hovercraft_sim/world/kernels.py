@@ -6,7 +6,7 @@ crossings of one pose, compiled by :func:`hovercraft_autopilot.compiled.kernel`.
 written once.  Walls are :class:`Segments`, named arrays of one entry per segment
 (``VectorWorld.segment_arrays``; a variable number of segments, so a tuple of arrays
 rather than a structured record, which numba cannot give variable-length fields); gates
-are a (G, 4) array x1, y1, x2, y2 [m].
+are :data:`GATE` records (:func:`gate_records` of a world's ``exits``).
 """
 
 from __future__ import annotations
@@ -25,6 +25,18 @@ CONTACT_TOLERANCE = 1e-9
 #: ``ay`` [m], edge vector ``ex``, ``ey`` [m] (end - start), ``length`` [m] and ``inv_ee``,
 #: 1 / length^2 [1/m^2].  Built in one place, :class:`~hovercraft_sim.world.vector.VectorWorld`.
 Segments = namedtuple("Segments", ["ax", "ay", "ex", "ey", "length", "inv_ee"])
+
+#: an exit gate, the segment (x1, y1) -> (x2, y2) [m]: a row of a world's ``exits``
+GATE = np.dtype([("x1", np.float64), ("y1", np.float64), ("x2", np.float64),
+                 ("y2", np.float64)])
+
+
+def gate_records(exits: np.ndarray) -> np.ndarray:
+    """A world's ``exits`` (G, 4) x1, y1, x2, y2 [m] as (G,) :data:`GATE` records (a
+    view where ``exits`` is contiguous float64 already)."""
+    rows = np.ascontiguousarray(np.asarray(exits, dtype=np.float64).reshape(-1, 4))
+    return rows.view(GATE).reshape(-1)
+
 
 RAY_EPS = 1e-9
 """Relative tolerance on the wall parameter of a ray hit and of an exit crossing (a ray
@@ -196,19 +208,20 @@ def contact_radius(length: float, width: float) -> float:
 
 @kernel(borrowed=True)
 def crosses_gate(x0: float, y0: float, x1: float, y1: float, gates: np.ndarray) -> bool:
-    """Whether the motion segment (x0, y0) -> (x1, y1) [m] crosses one of ``gates`` (G, 4):
-    half-open (ending on a gate counts, starting on one does not), either direction, never
-    along the gate's own line."""
+    """Whether the motion segment (x0, y0) -> (x1, y1) [m] crosses one of ``gates`` (G,)
+    :data:`GATE` (:func:`gate_records`): half-open (ending on a gate counts, starting on
+    one does not), either direction, never along the gate's own line."""
     mx = x1 - x0
     my = y1 - y0
     for g in range(gates.shape[0]):
-        ex = gates[g, 2] - gates[g, 0]
-        ey = gates[g, 3] - gates[g, 1]
+        gate = gates[g]
+        ex = gate["x2"] - gate["x1"]
+        ey = gate["y2"] - gate["y1"]
         den = mx * ey - my * ex
         if den == 0.0:
             continue
-        wx = gates[g, 0] - x0
-        wy = gates[g, 1] - y0
+        wx = gate["x1"] - x0
+        wy = gate["y1"] - y0
         u = (wx * ey - wy * ex) / den
         s = (wx * my - wy * mx) / den
         if 0.0 < u <= 1.0 and -RAY_EPS <= s <= 1.0 + RAY_EPS:

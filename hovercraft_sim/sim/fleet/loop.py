@@ -65,6 +65,7 @@ from hovercraft_sim.world.kernels import (
     Segments,
     contact_radius,
     crosses_gate,
+    gate_records,
     hull_collides,
     ray_distance,
     wall_distance2,
@@ -124,7 +125,8 @@ RUN = np.dtype([("gyro_noise", np.float64), ("compass_noise", np.float64),
 # their names.  numba cannot put variable-length arrays into a record's fields.
 
 #: a vector world as the loop reads it (:func:`world_arrays`): its walls and its textured
-#: walls (:class:`~hovercraft_sim.world.kernels.Segments`), its exit gates (G, 4) [m],
+#: walls (:class:`~hovercraft_sim.world.kernels.Segments`), its exit gates
+#: (:data:`~hovercraft_sim.world.kernels.GATE`),
 #: the indices of every wall segment, and its :data:`SHAPE`
 LoopWorld = namedtuple("LoopWorld", ["walls", "textured", "gates", "every", "shape"])
 #: the model: the world (:class:`LoopWorld`), the eye's constants
@@ -402,8 +404,8 @@ def world_arrays(world) -> LoopWorld:
     shape["xmin"], shape["ymin"], shape["xmax"], shape["ymax"] = world.bounds
     (shape["grid_x"], shape["grid_y"], shape["grid_inv_side"], shape["grid_columns"],
      shape["grid_rows"]) = world.bucket_grid
-    gates = np.ascontiguousarray(np.asarray(world.exits, dtype=float).reshape(-1, 4))
-    return LoopWorld(walls, textured, gates, np.arange(len(walls.ax)), shape)
+    return LoopWorld(walls, textured, gate_records(world.exits), np.arange(len(walls.ax)),
+                     shape)
 
 
 def run_record(sp: SimParams, options: FlightOptions) -> np.void:
