@@ -228,7 +228,7 @@ def saturate(u_f: float, u_s: float, u_psi: float) -> tuple[float, float, float]
     return clip_signal(u_f), clip_signal(u_s), clip_signal(u_psi)
 
 
-#: most integration steps :func:`integrate` holds in its scratch array at a time
+#: most integration steps :func:`integrate_held` holds in its scratch array at a time
 STEP_BLOCK = 64
 #: [rad] largest angle whose cosine and sine :func:`small_cos_sin` takes from its series
 SMALL_ANGLE = 0.01

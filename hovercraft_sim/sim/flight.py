@@ -44,7 +44,10 @@ def fly(world, start, *, seed: int = 0, duration: float = 60.0,
     Without observers, a flight in a vector world is a fleet of one, flown by the compiled
     flight loop (:mod:`hovercraft_sim.sim.fleet.loop`); otherwise (observers, a map's
     occupancy grid) the simulator and the autopilot are stepped here tick by tick, through
-    the same kernels."""
+    the same kernels.
+
+    Nine parameters: all but the world and the start are keyword-only, each named where
+    it is given (the commands, the runs and the tests name each)."""
     if not observers and isinstance(world, VectorWorld):
         (flight,) = fly_vector_batch(
             world, [start], [seed], sp=sim_params or SimParams(),

@@ -108,7 +108,8 @@ def fly_stepped(world, start, *, seed: int = 0, duration: float = 60.0,
                 ) -> tuple[FlightResult, Simulator]:
     """:func:`fly` with the simulator and the autopilot (the nodes' classes) stepped tick
     by tick from Python, in any world; returns the result and the simulator at the end
-    (:attr:`Simulator.outcome_k`: the tick the outcome came at)."""
+    (:attr:`Simulator.outcome_k`: the tick the outcome came at).  Nine parameters, as
+    :func:`fly`'s: all but the world and the start keyword-only."""
     sim = Simulator(world, start, sim_params, seed)
     sp = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))

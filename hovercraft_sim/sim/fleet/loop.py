@@ -10,16 +10,19 @@ rows of the logs), tick by tick as :func:`hovercraft_sim.sim.flight.fly` does:
    textureless walls and the LMS black box (:func:`hovercraft_sim.sim.eye.lms_reading`),
    rounded to float32 as the nodes receive them;
 2. the autopilot, :func:`hovercraft_autopilot.autopilot.autopilot_tick`;
-3. the simulator's step (:func:`step`): Eq. 1's integrator
-   (:func:`hovercraft_sim.sim.dynamics.integrate`), the wall distance, the contact check,
+3. the simulator's step (:func:`step`): Eq. 1's integration
+   (:func:`hovercraft_sim.sim.dynamics.advance`), the wall distance, the contact check,
    the exit gates and the world's bounds, and the flight's outcome.
 
-Each craft's noise is pre-drawn per span from the generators ``Simulator`` builds from its
-seed, in the order the scalar runner draws it, so a flight here is the scalar runner's
-flight bit for bit.  Logs and saccades go into preallocated arrays; a craft whose flight
-ended is skipped from then on.  :func:`fly_vector_batch` is the Python side: it builds the
-arrays, draws the noise, calls :func:`fly_span` once per :data:`SPAN` simulated seconds (the
-progress bar's step) and turns the arrays into :class:`~hovercraft_sim.sim.flight.FlightResult`.
+Each craft's noise is pre-drawn per span from its seed's generators
+(:func:`~hovercraft_sim.sim.simulator.noise_streams`, ``eye_draws``, ``sensor_draws``: the
+simulator's own), in the order the scalar runner draws it, so a flight here is the scalar
+runner's flight bit for bit.  Every argument of the kernels is a named record or a named
+tuple of arrays, each declared once below.  Logs and saccades go into preallocated
+arrays; a craft whose flight ended is skipped from then on.  :func:`fly_vector_batch` is
+the Python side: it builds the arrays, draws the noise, calls :func:`fly_span` once per
+:data:`SPAN` simulated seconds (the progress bar's step) and turns the arrays into
+:class:`~hovercraft_sim.sim.flight.FlightResult`.
 """
 
 from __future__ import annotations
