@@ -91,7 +91,8 @@ CORIOLIS_FACTOR = 1.6038
 
 @dataclass(frozen=True)
 class HovercraftParams:
-    """Physical parameters; defaults from section 2.2 (zeta: see the module docstring)."""
+    """Physical parameters; defaults from section 2.2 but the calibrated ``zeta``,
+    ``zeta_lift_exponent`` and ``coriolis_factor`` (see the module docstring)."""
 
     mass: float = param(MASS, "mass m", "kg", 1e-3, 1e3)
     inertia: float = param(0.0125, "moment of inertia J about the yaw axis", "kg m^2", 1e-6, 1e3)
@@ -406,8 +407,8 @@ def integrate(state: np.void, wrench: tuple[float, float, float], lift_fan: floa
               dyn: np.void, n_steps: int) -> tuple[float, float, float]:
     """:func:`advance` from no lift fan terms yet, with a scratch of its own (for one
     call: :class:`Hovercraft` keeps both between calls)."""
-    return advance(state, wrench, float(lift_fan), dyn, n_steps, lift_record(),
-                   step_scratch())
+    return advance(state, wrench=wrench, lift_fan=float(lift_fan), dyn=dyn, n_steps=n_steps,
+                   terms=lift_record(), steps=step_scratch())
 
 
 class Hovercraft:
@@ -436,8 +437,9 @@ class Hovercraft:
         rec = self._record
         for name in STATE.names:
             rec[name] = getattr(s, name)
-        self.u = advance(rec, (float(cmd.fx), float(cmd.fy), float(cmd.tz)), float(lift_fan),
-                         self._dyn, n_steps, self._terms, self._steps)
+        self.u = advance(rec, wrench=(float(cmd.fx), float(cmd.fy), float(cmd.tz)),
+                         lift_fan=float(lift_fan), dyn=self._dyn, n_steps=n_steps,
+                         terms=self._terms, steps=self._steps)
         for name in STATE.names:
             setattr(s, name, float(rec[name]))
         self.lift_fan = lift_fan

@@ -139,8 +139,8 @@ class Simulator:
             rays = self._refresh
             rays["distances"] = dist
             rays["seen"] = True if seen is None else seen
-            eye_readings(rays, s.v_f, s.v_s, s.r, eye_draws(self.eye.rng, 1)[0],
-                         self._eye_record)
+            eye_readings(rays, v_f=s.v_f, v_s=s.v_s, r=s.r,
+                         noise=eye_draws(self.eye.rng, 1)[0], eye=self._eye_record)
             of, true_of = rays["of"].copy(), rays["true_of"].copy()
             status = rays["of_status"].astype(np.int8)
         stamp = self.stamp_ns()

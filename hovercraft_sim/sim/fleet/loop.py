@@ -377,8 +377,8 @@ def scratch_arrays() -> Scratch:
     """The scratch of one :func:`fly_span` call: the autopilot's outputs
     (:data:`~hovercraft_autopilot.autopilot.N_OUT`), one eye refresh (zeros), the lift
     fan's terms (none yet) and the integrator's rows."""
-    return Scratch(np.zeros(ap.N_OUT), np.zeros(1, REFRESH)[0], lift_record(),
-                   step_scratch())
+    return Scratch(out=np.zeros(ap.N_OUT), rays=np.zeros(1, REFRESH)[0], terms=lift_record(),
+                   steps=step_scratch())
 
 
 def tick_clock(sp: SimParams, n_ticks: int) -> np.ndarray:
@@ -407,8 +407,8 @@ def world_arrays(world) -> LoopWorld:
     shape["xmin"], shape["ymin"], shape["xmax"], shape["ymax"] = world.bounds
     (shape["grid_x"], shape["grid_y"], shape["grid_inv_side"], shape["grid_columns"],
      shape["grid_rows"]) = world.bucket_grid
-    return LoopWorld(walls, textured, gate_records(world.exits), np.arange(len(walls.ax)),
-                     shape)
+    return LoopWorld(walls=walls, textured=textured, gates=gate_records(world.exits),
+                     every=np.arange(len(walls.ax)), shape=shape)
 
 
 def run_record(sp: SimParams, options: FlightOptions) -> np.void:
@@ -478,12 +478,12 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
     for name in ("end_x", "end_y", "end_psi", "prev_x", "prev_y"):
         books[name] = math.nan
     books["floor"] = -math.inf
-    crafts = Crafts(state, books, np.zeros((n, tail_n)))
+    crafts = Crafts(state=state, books=books, tail=np.zeros((n, tail_n)))
     run = run_record(sp, options)
     tick_log = np.zeros((n, n_ticks if run["log_ticks"] else 0), TICK_LOG)
     of_log = np.zeros((n, n_refresh if run["log_of"] else 0), OF_LOG)
-    model = Model(world_arrays(world), Eye(sp.eye).record(), dynamics_record(sp.hovercraft),
-                  run)
+    model = Model(world=world_arrays(world), eye=Eye(sp.eye).record(),
+                  dyn=dynamics_record(sp.hovercraft), run=run)
     work = ap.work_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
     span = max(1, round(SPAN * sp.control_rate))
@@ -505,9 +505,10 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
             eye_rng, sensor_rng = streams[i]
             eye_z[i] = eye_draws(eye_rng, m)
             sensor_z[i] = sensor_draws(sensor_rng, k1 - k0, sp.gyro_noise, sp.compass_noise)
-        logs = Logs(tick_log, of_log, np.zeros((n, m + 2), EVENT), np.zeros(n, dtype=np.int64))
-        fly_span(Span(k0, k1, clock, eye_z, sensor_z), crafts, pilots, prm, work, model, logs,
-                 scratch_arrays())
+        logs = Logs(ticks=tick_log, refreshes=of_log, events=np.zeros((n, m + 2), EVENT),
+                    n_events=np.zeros(n, dtype=np.int64))
+        span_k = Span(k0=k0, k1=k1, clock=clock, eye_z=eye_z, sensor_z=sensor_z)
+        fly_span(span_k, crafts, pilots, prm, work, model, logs, scratch_arrays())
         for i in np.flatnonzero(logs.n_events):
             for row in logs.events[i, :logs.n_events[i]]:
                 saccades[i].append(SaccadeEvent(**{name: row[name].item()
