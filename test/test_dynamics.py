@@ -21,15 +21,22 @@ from hovercraft_sim.sim.dynamics import (
     Hovercraft,
     HovercraftParams,
     State,
+    advance,
     dynamics_record,
-    integrate,
+    lift_record,
     saturate,
     small_cos_sin,
     state_record,
+    step_scratch,
     yaw_time_constant,
 )
 
 TH = ThrusterParams()
+
+
+def integrate(state, wrench, lift_fan: float, dyn, n_steps: int) -> tuple:
+    """dynamics.advance from no lift fan terms yet, with a scratch of its own."""
+    return advance(state, wrench, lift_fan, dyn, n_steps, lift_record(), step_scratch())
 
 
 def reference_rhs(p: HovercraftParams, u_f: float, u_s: float, u_psi: float, lift: float):
@@ -65,7 +72,7 @@ def test_small_angles_take_the_library_cosine_and_sine_from_the_series() -> None
 
 
 def reference_steps(state, u_f, u_s, u_psi, lift, p: HovercraftParams, n_steps: int):
-    """integrate()'s scheme step by step with the library's cosine and sine of every
+    """advance()'s scheme step by step with the library's cosine and sine of every
     step's mid-heading (the scheme before the rotation), in plain Python."""
     x, y, psi, v_f, v_s, r = state
     tau = yaw_time_constant(lift)

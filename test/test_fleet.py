@@ -437,3 +437,29 @@ def test_no_hand_typed_offset_in_the_simulator_kernels() -> None:
                           if isinstance(sub, ast.Subscript) and offsets(sub)]
     assert kernels >= 20
     assert found == []
+
+
+def test_the_deadline_text_has_one_home() -> None:
+    """The simulator node's log line and ``hovercraft graph``'s summary count missed
+    deadlines in the words of one function, simulator.deadline_text."""
+    from hovercraft_sim.commands.graph import _deadline_line
+    from hovercraft_sim.sim.simulator import deadline_text
+
+    assert deadline_text(3, 400) == ("realtime: 3 of 400 control periods missed their "
+                                     "deadline (0.75 %: stepped without their own command)")
+    assert deadline_text(0, 0, detail="") == ("realtime: 0 of 0 control periods missed their "
+                                              "deadline (0.00 %)")
+
+    class Diagnostics:
+        def count(self, name: str, key: str) -> int:
+            return {"missed": 3, "ticks": 400}[key]
+
+    class Monitor:
+        diagnostics = Diagnostics()
+
+        def deadline_report(self) -> tuple:
+            return None, None, 2
+
+    line = _deadline_line(Monitor(), {"simulator": "SCHED_FIFO 10"})
+    assert line == (f"{deadline_text(3, 400, detail='')}; watchdog fell to idle 2 times; "
+                    "nodes under SCHED_FIFO 10")

@@ -403,14 +403,6 @@ def advance(state: np.void, wrench: tuple[float, float, float], lift_fan: float,
     return signals
 
 
-def integrate(state: np.void, wrench: tuple[float, float, float], lift_fan: float,
-              dyn: np.void, n_steps: int) -> tuple[float, float, float]:
-    """:func:`advance` from no lift fan terms yet, with a scratch of its own (for one
-    call: :class:`Hovercraft` keeps both between calls)."""
-    return advance(state, wrench=wrench, lift_fan=float(lift_fan), dyn=dyn, n_steps=n_steps,
-                   terms=lift_record(), steps=step_scratch())
-
-
 class Hovercraft:
     """The rigid body and its thrusters.  :meth:`advance` integrates with held inputs."""
 
