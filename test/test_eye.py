@@ -176,6 +176,7 @@ def test_the_noise_streams_of_a_seed_are_the_simulators() -> None:
     """The simulator draws its gyro's, compass' and eye's noise from noise_streams(seed) as
     sensor_draws and eye_draws draw them for many ticks at once."""
     from hovercraft_sim.sim.simulator import (
+        SENSOR_DRAWS,
         SimParams,
         Simulator,
         eye_draws,
@@ -188,10 +189,11 @@ def test_the_noise_streams_of_a_seed_are_the_simulators() -> None:
     world = load_world("bend45")
     sim = Simulator(world, StartPose(0.5, 0.5, 0.0, 0.0), sp, seed=11)
     eye_rng, sensor_rng = noise_streams(11)
-    z = sensor_draws(sensor_rng, 3, sp.gyro_noise, sp.compass_noise)
+    z = sensor_draws(sensor_rng, sp.gyro_noise, sp.compass_noise, np.zeros(3, SENSOR_DRAWS))
     sim_draws = [(sim._rng.standard_normal(), sim._rng.standard_normal()) for _ in range(3)]
     assert sim_draws == [(r["z_gyro"], r["z_compass"]) for r in z]
-    np.testing.assert_array_equal(eye_draws(eye_rng, 2), sim.eye.rng.standard_normal((2, 8)))
-    only_compass = sensor_draws(noise_streams(11)[1], 2, 0.0, 0.02)
+    np.testing.assert_array_equal(eye_draws(eye_rng, np.zeros((2, 8))),
+                                  sim.eye.rng.standard_normal((2, 8)))
+    only_compass = sensor_draws(noise_streams(11)[1], 0.0, 0.02, np.zeros(2, SENSOR_DRAWS))
     assert (only_compass["z_gyro"] == 0.0).all()
     assert only_compass["z_compass"].tolist() == [z["z_gyro"][0], z["z_compass"][0]]

@@ -114,6 +114,7 @@ class Simulator:
         self.lift_fan = p.hovercraft.thrusters.lift_fan_nominal
         self._eye_record = self.eye.record()
         self._refresh = np.zeros(1, REFRESH)[0]
+        self._sensor_z = np.zeros(1, SENSOR_DRAWS)
 
     def stamp_ns(self, k: int | None = None) -> int:
         """Stamp [ns] of tick ``k`` (default: the current tick)."""
@@ -128,7 +129,7 @@ class Simulator:
         :func:`eye_readings`)."""
         p = self.params
         s = self.craft.state
-        z = sensor_draws(self._rng, 1, p.gyro_noise, p.compass_noise)[0]
+        z = sensor_draws(self._rng, p.gyro_noise, p.compass_noise, self._sensor_z)[0]
         yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise,
                                          float(z["z_gyro"]), float(z["z_compass"]))
         of = status = true_of = dist = None
@@ -140,7 +141,8 @@ class Simulator:
             rays["distances"] = dist
             rays["seen"] = True if seen is None else seen
             eye_readings(rays, v_f=s.v_f, v_s=s.v_s, r=s.r,
-                         noise=eye_draws(self.eye.rng, 1)[0], eye=self._eye_record)
+                         noise=eye_draws(self.eye.rng, np.empty((1, 8)))[0],
+                         eye=self._eye_record)
             of, true_of = rays["of"].copy(), rays["true_of"].copy()
             status = rays["of_status"].astype(np.int8)
         stamp = self.stamp_ns()
@@ -262,10 +264,12 @@ def noise_streams(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.Generator(np.random.PCG64(eye)), np.random.Generator(np.random.PCG64(sensors))
 
 
-def eye_draws(rng: np.random.Generator, refreshes: int) -> np.ndarray:
-    """The eye's standard normal draws of ``refreshes`` refreshes: (refreshes, 8), the 8
-    facets' in turn, refresh after refresh."""
-    return rng.standard_normal((refreshes, 8))
+def eye_draws(rng: np.random.Generator, out: np.ndarray) -> np.ndarray:
+    """The eye's standard normal draws of ``len(out)`` refreshes into ``out`` (refreshes,
+    8): the 8 facets' in turn, refresh after refresh; returns ``out``."""
+    if out.size:
+        rng.standard_normal(out=out)
+    return out
 
 
 #: one control tick's standard normal draws of the gyro's and the compass' noise, as
@@ -273,19 +277,21 @@ def eye_draws(rng: np.random.Generator, refreshes: int) -> np.ndarray:
 SENSOR_DRAWS = np.dtype([("z_gyro", np.float64), ("z_compass", np.float64)])
 
 
-def sensor_draws(rng: np.random.Generator, ticks: int, gyro_noise: float,
-                 compass_noise: float) -> np.ndarray:
-    """The gyro's and compass' standard normal draws of ``ticks`` control ticks: (ticks,)
-    :data:`SENSOR_DRAWS`.  Each tick draws the gyro's, then the compass', each only if its
-    noise std [rad/s, rad] is above 0 (0.0 where none is drawn)."""
-    z = np.zeros(ticks, SENSOR_DRAWS)
-    drawn = [name for name, std in zip(SENSOR_DRAWS.names, (gyro_noise, compass_noise),
-                                       strict=True) if std > 0.0]
-    if drawn:
-        draws = rng.standard_normal(ticks * len(drawn)).reshape(ticks, len(drawn))
-        for j, name in enumerate(drawn):
-            z[name] = draws[:, j]
-    return z
+def sensor_draws(rng: np.random.Generator, gyro_noise: float, compass_noise: float,
+                 out: np.ndarray) -> np.ndarray:
+    """The gyro's and compass' standard normal draws of ``len(out)`` control ticks into
+    ``out`` ((ticks,) :data:`SENSOR_DRAWS`, zeros where none is drawn); returns ``out``.
+    Each tick draws the gyro's, then the compass', each only if its noise std [rad/s,
+    rad] is above 0."""
+    gyro = gyro_noise > 0.0
+    compass = compass_noise > 0.0
+    if gyro and compass:
+        out.view(np.float64).reshape(-1, 2)[:] = rng.standard_normal((len(out), 2))
+    elif gyro:
+        out["z_gyro"] = rng.standard_normal(len(out))
+    elif compass:
+        out["z_compass"] = rng.standard_normal(len(out))
+    return out
 
 
 def eye_ratio(p: SimParams) -> Fraction:

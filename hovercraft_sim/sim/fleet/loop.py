@@ -503,8 +503,8 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
         sensor_z = np.zeros((n, k1 - k0), SENSOR_DRAWS)
         for i in flying:
             eye_rng, sensor_rng = streams[i]
-            eye_z[i] = eye_draws(eye_rng, m)
-            sensor_z[i] = sensor_draws(sensor_rng, k1 - k0, sp.gyro_noise, sp.compass_noise)
+            eye_draws(eye_rng, out=eye_z[i])
+            sensor_draws(sensor_rng, sp.gyro_noise, sp.compass_noise, out=sensor_z[i])
         logs = Logs(ticks=tick_log, refreshes=of_log, events=np.zeros((n, m + 2), EVENT),
                     n_events=np.zeros(n, dtype=np.int64))
         span_k = Span(k0=k0, k1=k1, clock=clock, eye_z=eye_z, sensor_z=sensor_z)
