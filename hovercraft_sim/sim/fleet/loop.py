@@ -125,16 +125,20 @@ RUN = np.dtype([("gyro_noise", np.float64), ("compass_noise", np.float64),
 
 # The loop's arguments that hold arrays of a size only known at run time (a world's
 # segments, a batch's crafts and ticks): tuples built in one place each (below), read by
-# their names.  numba cannot put variable-length arrays into a record's fields.
+# their names.  numba cannot put variable-length arrays into a record's fields.  The
+# records they carry are one-record arrays, which the kernels index once (``[0]``): a call
+# from Python unboxes an array several times faster than a NumPy record scalar (about
+# 20 us a :func:`fly_span` call, a tenth of a lone 60 s flight's time, with scalars).
 
 #: a vector world as the loop reads it (:func:`world_arrays`): its walls and its textured
 #: walls (:class:`~hovercraft_sim.world.kernels.Segments`), its exit gates
 #: (:data:`~hovercraft_sim.world.kernels.GATE`),
-#: the indices of every wall segment, and its :data:`SHAPE`
+#: the indices of every wall segment, and its :data:`SHAPE` (one record)
 LoopWorld = namedtuple("LoopWorld", ["walls", "textured", "gates", "every", "shape"])
 #: the model: the world (:class:`LoopWorld`), the eye's constants
 #: (:data:`~hovercraft_sim.sim.eye.EYE`), the dynamics' parameters
-#: (:data:`~hovercraft_sim.sim.dynamics.DYN`) and the batch's options (:data:`RUN`)
+#: (:data:`~hovercraft_sim.sim.dynamics.DYN`) and the batch's options (:data:`RUN`), one
+#: record each
 Model = namedtuple("Model", ["world", "eye", "dyn", "run"])
 #: the crafts: their states (N,) :data:`~hovercraft_sim.sim.dynamics.STATE`, their books
 #: (N,) :data:`BOOKS` and the ring of the step lengths [m] between their last poses
@@ -149,8 +153,8 @@ Span = namedtuple("Span", ["k0", "k1", "clock", "eye_z", "sensor_z"])
 #: the span's saccades (N, E, :data:`EVENT`) and their counts (N,)
 Logs = namedtuple("Logs", ["ticks", "refreshes", "events", "n_events"])
 #: the loop's scratch: the autopilot's tick output, one eye refresh
-#: (:data:`~hovercraft_sim.sim.eye.REFRESH`), the lift fan's terms
-#: (:data:`~hovercraft_sim.sim.dynamics.LIFT`) and the integrator's rows
+#: (:data:`~hovercraft_sim.sim.eye.REFRESH`, one record), the lift fan's terms
+#: (:data:`~hovercraft_sim.sim.dynamics.LIFT`, one record) and the integrator's rows
 Scratch = namedtuple("Scratch", ["out", "rays", "terms", "steps"])
 
 #: [s] simulated per :func:`fly_span` call: the noise of that long is drawn per craft at a
@@ -166,7 +170,7 @@ def wall_distance(x: float, y: float, world: LoopWorld) -> float:
     """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m]: inside the bucket grid the
     kernel's distance over every segment (the bucket's candidates hold the nearest one),
     outside it the hypot of every segment; NaN for a position that is not finite."""
-    shape = world.shape
+    shape = world.shape[0]
     fx = (x - shape["grid_x"]) * shape["grid_inv_side"]
     fy = (y - shape["grid_y"]) * shape["grid_inv_side"]
     if 0.0 <= fx < shape["grid_columns"] and 0.0 <= fy < shape["grid_rows"]:
@@ -189,7 +193,7 @@ def sense(state: np.void, rays: np.void, noise: np.ndarray, world: LoopWorld,
     psi = state["psi"]
     az = eye["azimuth"]
     max_range = eye["max_range"]
-    seen_mode = world.shape["seen_mode"]
+    seen_mode = world.shape[0]["seen_mode"]
     dist = rays["distances"]
     seen = rays["seen"]
     for f in range(8):
@@ -231,7 +235,7 @@ def outcome(x0: float, y0: float, state: np.void, near: float, world: LoopWorld,
         return outcome_code(True, False, False)
     hit = not near > contact and hull_collides(x, y, psi, dyn["length"], dyn["width"],
                                                world.walls, world.every)
-    shape = world.shape
+    shape = world.shape[0]
     return outcome_code(hit, not hit and crosses_gate(x0, y0, x, y, world.gates),
                         shape["xmin"] <= x <= shape["xmax"]
                         and shape["ymin"] <= y <= shape["ymax"])
@@ -246,14 +250,16 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
     parameters and its scratch (:func:`~hovercraft_autopilot.autopilot.autopilot_tick`).
     The tick log, the refresh log (as ``model.run`` asks) and the span's saccades go to
     ``logs``; ``scratch``: :func:`scratch_arrays`."""
-    run = model.run
+    run = model.run[0]
     world = model.world
-    dyn = model.dyn
+    dyn = model.dyn[0]
+    eye = model.eye[0]
     clock = span.clock
     books = crafts.books
     tail = crafts.tail
     out = scratch.out
-    rays = scratch.rays
+    rays = scratch.rays[0]
+    terms = scratch.terms[0]
     log_ticks = run["log_ticks"]
     log_of = run["log_of"]
     tail_n = tail.shape[1]
@@ -283,8 +289,7 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
             tick = clock[k]
             has_of = tick["refresh"]
             if has_of:
-                sense(s, rays, span.eye_z[i, tick["of_row"] - first_refresh], world,
-                      model.eye)
+                sense(s, rays, span.eye_z[i, tick["of_row"] - first_refresh], world, eye)
             autopilot_tick(pilots[i], prm, work, tick["t"], yaw_rate, heading, rays["of"],
                            has_of, out)
             if out[ap.FIRED] != 0.0:
@@ -331,7 +336,7 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
                 ref["isi_u_s"] = out[ap.ISI_U_S]
             # the simulator's step
             step(s, (out[ap.FX], out[ap.FY], out[ap.TZ], out[ap.LIFT]), dyn, run["n_steps"],
-                 scratch.terms, scratch.steps)
+                 terms, scratch.steps)
             b["ticks"] = k + 1
             moved = math.hypot(s["x"] - x0, s["y"] - y0)
             b["path"] += moved
@@ -374,11 +379,19 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
 
 
 def scratch_arrays() -> Scratch:
-    """The scratch of one :func:`fly_span` call: the autopilot's outputs
+    """The scratch of :func:`fly_span`'s calls (a batch's, reused from span to span: every
+    value in it is written before it is read): the autopilot's outputs
     (:data:`~hovercraft_autopilot.autopilot.N_OUT`), one eye refresh (zeros), the lift
     fan's terms (none yet) and the integrator's rows."""
-    return Scratch(out=np.zeros(ap.N_OUT), rays=np.zeros(1, REFRESH)[0], terms=lift_record(),
-                   steps=step_scratch())
+    return Scratch(out=np.zeros(ap.N_OUT), rays=np.zeros(1, REFRESH),
+                   terms=_one(lift_record()), steps=step_scratch())
+
+
+def _one(record: np.void) -> np.ndarray:
+    """A one-record array holding a copy of ``record``."""
+    out = np.zeros(1, record.dtype)
+    out[0] = record
+    return out
 
 
 def tick_clock(sp: SimParams, n_ticks: int) -> np.ndarray:
@@ -397,16 +410,18 @@ def tick_clock(sp: SimParams, n_ticks: int) -> np.ndarray:
 def world_arrays(world) -> LoopWorld:
     """The :class:`LoopWorld` of a VectorWorld."""
     walls = world.segment_arrays
-    shape = np.zeros(1, SHAPE)[0]
+    shape = np.zeros(1, SHAPE)
     if world.textured_world is not None:
         shape["seen_mode"] = 1
         textured = world.textured_world.segment_arrays
     else:
         shape["seen_mode"] = 0 if all(world.textured) else 2
         textured = Segments(*(np.zeros(0) for _ in Segments._fields))
-    shape["xmin"], shape["ymin"], shape["xmax"], shape["ymax"] = world.bounds
-    (shape["grid_x"], shape["grid_y"], shape["grid_inv_side"], shape["grid_columns"],
-     shape["grid_rows"]) = world.bucket_grid
+    for name, value in zip(("xmin", "ymin", "xmax", "ymax"), world.bounds, strict=True):
+        shape[name] = value
+    for name, value in zip(("grid_x", "grid_y", "grid_inv_side", "grid_columns", "grid_rows"),
+                           world.bucket_grid, strict=True):
+        shape[name] = value
     return LoopWorld(walls=walls, textured=textured, gates=gate_records(world.exits),
                      every=np.arange(len(walls.ax)), shape=shape)
 
@@ -482,9 +497,10 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
     run = run_record(sp, options)
     tick_log = np.zeros((n, n_ticks if run["log_ticks"] else 0), TICK_LOG)
     of_log = np.zeros((n, n_refresh if run["log_of"] else 0), OF_LOG)
-    model = Model(world=world_arrays(world), eye=Eye(sp.eye).record(),
-                  dyn=dynamics_record(sp.hovercraft), run=run)
+    model = Model(world=world_arrays(world), eye=_one(Eye(sp.eye).record()),
+                  dyn=_one(dynamics_record(sp.hovercraft)), run=_one(run))
     work = ap.work_arrays()
+    scratch = scratch_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
     span = max(1, round(SPAN * sp.control_rate))
     bar = None
@@ -508,7 +524,7 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
         logs = Logs(ticks=tick_log, refreshes=of_log, events=np.zeros((n, m + 2), EVENT),
                     n_events=np.zeros(n, dtype=np.int64))
         span_k = Span(k0=k0, k1=k1, clock=clock, eye_z=eye_z, sensor_z=sensor_z)
-        fly_span(span_k, crafts, pilots, prm, work, model, logs, scratch_arrays())
+        fly_span(span_k, crafts, pilots, prm, work, model, logs, scratch)
         for i in np.flatnonzero(logs.n_events):
             for row in logs.events[i, :logs.n_events[i]]:
                 saccades[i].append(SaccadeEvent(**{name: row[name].item()
