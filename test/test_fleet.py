@@ -375,11 +375,11 @@ def test_the_loop_and_the_world_measure_the_wall_distance_alike() -> None:
     points = rng.uniform([xmin - 4, ymin - 4], [xmax + 4, ymax + 4], size=(400, 2))
     outside = 0
     for x, y in points:
-        got = wall_distance(float(x), float(y), w)
+        got = wall_distance(float(x), float(y), w.walls, w.every, w.shape)
         assert got == world.wall_distance(float(x), float(y))
         outside += not (xmin - 0.5 <= x <= xmax + 0.5 and ymin - 0.5 <= y <= ymax + 0.5)
     assert outside > 100
-    assert math.isnan(wall_distance(math.nan, 1.0, w))
+    assert math.isnan(wall_distance(math.nan, 1.0, w.walls, w.every, w.shape))
 
 
 def test_the_loop_logs_are_declared_once_and_match_their_readers() -> None:

@@ -166,18 +166,22 @@ FLOOR_MARGIN = 1e-9
 
 
 @kernel(borrowed=True)
-def wall_distance(x: float, y: float, world: LoopWorld) -> float:
-    """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m]: inside the bucket grid the
-    kernel's distance over every segment (the bucket's candidates hold the nearest one),
-    outside it the hypot of every segment; NaN for a position that is not finite."""
-    shape = world.shape[0]
+def wall_distance(x: float, y: float, walls: Segments, every: np.ndarray,
+                  shape: np.ndarray) -> float:
+    """:meth:`VectorWorld.wall_distance` [m] at (x, y) [m] of a :class:`LoopWorld`'s
+    ``walls``, ``every`` and ``shape``: inside the bucket grid the kernel's distance over
+    every segment (the bucket's candidates hold the nearest one), outside it the hypot of
+    every segment; NaN for a position that is not finite.  It takes the three it reads, not
+    the world: a call that is not inlined copies its arguments, and the whole world cost
+    a lone flight a tenth of its time."""
+    shape = shape[0]
     fx = (x - shape["grid_x"]) * shape["grid_inv_side"]
     fy = (y - shape["grid_y"]) * shape["grid_inv_side"]
     if 0.0 <= fx < shape["grid_columns"] and 0.0 <= fy < shape["grid_rows"]:
-        return math.sqrt(wall_distance2(x, y, world.walls, world.every))
+        return math.sqrt(wall_distance2(x, y, walls, every))
     if not (math.isfinite(x) and math.isfinite(y)):
         return math.nan
-    return wall_distance_every(x, y, world.walls)
+    return wall_distance_every(x, y, walls)
 
 
 @kernel(borrowed=True, inline=True)
@@ -351,7 +355,7 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prm: np.ndarray, wo
             if floor > b["min_wall"] and floor > contact:
                 d = floor
             else:
-                d = wall_distance(s["x"], s["y"], world)
+                d = wall_distance(s["x"], s["y"], world.walls, world.every, world.shape)
                 floor = d - FLOOR_MARGIN
                 if d < b["min_wall"]:
                     b["min_wall"] = d
