@@ -95,7 +95,7 @@ def _segment_hull_distance(seg: np.ndarray, pose: tuple[float, float, float],
     x, y, psi = pose
     c, s = math.cos(psi), math.sin(psi)
     a, b = 0.5 * hull[0], 0.5 * hull[1]
-    if hull_hits_segment(x, y, c, s, a, b, seg[0], seg[1], seg[2] - seg[0], seg[3] - seg[1]):
+    if hull_hits_segment(x, y, c, s, a, b, _arrays(seg), 0):
         return 0.0
     ends = min(point_hull_distance(seg[0], seg[1], x, y, psi, *hull),
                point_hull_distance(seg[2], seg[3], x, y, psi, *hull))
@@ -145,12 +145,18 @@ def wall_face(segs: np.ndarray, k: int) -> np.ndarray:
     return np.array(sorted(face), dtype=int)
 
 
-def _arrays(segs: np.ndarray) -> tuple[np.ndarray, ...]:
+def _arrays(segs: np.ndarray):
+    """The (N, 4) segments x1, y1, x2, y2 [m] as the world kernels'
+    :class:`~hovercraft_sim.world.kernels.Segments` (every segment of non-zero length)."""
+    from hovercraft_sim.world.kernels import Segments
+
+    segs = np.asarray(segs, dtype=float).reshape(-1, 4)
     ax = np.ascontiguousarray(segs[:, 0])
     ay = np.ascontiguousarray(segs[:, 1])
     ex = np.ascontiguousarray(segs[:, 2] - segs[:, 0])
     ey = np.ascontiguousarray(segs[:, 3] - segs[:, 1])
-    return ax, ay, ex, ey, np.hypot(ex, ey)
+    length = np.hypot(ex, ey)
+    return Segments(ax=ax, ay=ay, ex=ex, ey=ey, length=length, inv_ee=1.0 / (length * length))
 
 
 @dataclass(frozen=True)
@@ -205,10 +211,10 @@ def blind_verdict(world, log, end_pose: tuple[float, float, float],
     for i in recent:
         x, y = float(log.x[i]), float(log.y[i])
         angles = np.ascontiguousarray(float(log.psi[i]) + az)
-        d_all = raycast(x, y, angles, *every, max_range)
+        d_all = raycast(x, y, angles, every, max_range)
         for g in range(2):
-            d_own = raycast(x, y, angles, *own[g], max_range)
-            d_tex = (raycast(x, y, angles, *own_tex[g], max_range) if own_tex[g] is not None
+            d_own = raycast(x, y, angles, own[g], max_range)
+            d_tex = (raycast(x, y, angles, own_tex[g], max_range) if own_tex[g] is not None
                      else np.full(len(az), np.inf))
             hit = np.isfinite(d_own) & (d_own <= d_all + 1e-9)
             met[g] += int(np.sum(hit))
