@@ -24,6 +24,7 @@ CONSOLE_SCRIPTS = [
     ("recorder", "hovercraft_sim.nodes.recorder_node:main"),
     ("player", "hovercraft_sim.nodes.player_node:main"),
     ("live_view", "hovercraft_sim.nodes.live_node:main"),
+    ("fault_relay", "hovercraft_sim.nodes.fault_relay_node:main"),
 ]
 #: the live view (hovercraft graph --live): a Foxglove WebSocket server
 LIVE = ["foxglove-sdk>=0.30"]

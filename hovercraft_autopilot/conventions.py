@@ -42,7 +42,7 @@ TRANSFORM_TYPE = "geometry_msgs/msg/TransformStamped"
 #: Every node of the package, by the name it runs under (its parameter file section); what
 #: each declares: :data:`hovercraft_sim.sim.schemas.SCHEMAS`.
 NODE_NAMES = ("simulator", "saccade_generator", "intersaccadic", "heading_lock",
-              "thrust_arbiter", "recorder", "player", "live_view")
+              "thrust_arbiter", "recorder", "player", "live_view", "fault_relay")
 
 
 def facet_topic(name: str) -> str:

@@ -18,6 +18,7 @@ from typing import Any
 
 from hovercraft_autopilot.params import Declared, ParamSpec, declared
 from hovercraft_autopilot.schemas import AUTOPILOT_SCHEMAS
+from hovercraft_sim.sim.faults import FaultParams
 from hovercraft_sim.sim.simulator import SimParams
 
 # --- simulator -----------------------------------------------------------------------------
@@ -141,9 +142,25 @@ def live_view(_values: Mapping[str, Any] | None = None) -> list[Declared]:
             for name, default, description in LIVE_VIEW_SCALARS]
 
 
+# --- fault_relay ---------------------------------------------------------------------------
+
+FAULT_RELAY_TOPICS = ("topics to relay (relative to the node's namespace, each a topic of the "
+                      "graph): each is republished on faults/<topic> with its own QoS")
+FAULT_RELAY_STREAM = ("name of the relay's fault stream, which with the seed draws the faults "
+                      "(empty: the first topic)")
+
+
+def fault_relay(_values: Mapping[str, Any] | None = None) -> list[Declared]:
+    """The fault relay's parameters (all read-only): its topics, its stream and the faults
+    (:class:`~hovercraft_sim.sim.faults.FaultParams`)."""
+    return [Declared("topics", None, ParamSpec(FAULT_RELAY_TOPICS), read_only=True, kind=list),
+            Declared("stream", "", ParamSpec(FAULT_RELAY_STREAM), read_only=True),
+            *declared(FaultParams, read_only=True)]
+
+
 #: Every node of the package: name -> its declarations given its configured values (the
 #: arbiter's depend on its ``input_names`` and ``lock_names``), in
 #: :data:`~hovercraft_autopilot.conventions.NODE_NAMES` order.
 SCHEMAS: dict[str, Callable[[Mapping[str, Any] | None], list[Declared]]] = {
     "simulator": simulator, **AUTOPILOT_SCHEMAS, "recorder": recorder, "player": player,
-    "live_view": live_view}
+    "live_view": live_view, "fault_relay": fault_relay}

@@ -213,6 +213,8 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
     stack.callback(_stop_all, children)
     first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
         ((LIVE_NODE,) if plan.live_port is not None else ())
+    faults = plan.faults
+    remaps = faults.remaps if faults is not None else (lambda _name: [])
     for name, module in (*first, *AUTOPILOT_NODES):
         group = children[0].group if children else 0
         # The recorder just below the control loop: above every normally scheduled
@@ -221,14 +223,26 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
             and plan.rt_priority else plan.rt_priority
         children.append(start_node(name, module, params_file, env, log_dir, group,
-                                   priority))
+                                   priority, remaps(name)))
+    if faults is not None:
+        from hovercraft_sim.commands.graph.faults import start_relays
+
+        children += start_relays(faults, work, env, log_dir, children[0].group,
+                                 plan.rt_priority)
+        monitor.endpoints = faults.endpoints()
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
                     plan.bag is not None, deadline=time.monotonic() + 60.0)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
-                               children[0].group, plan.rt_priority))
+                               children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0])))
     _write_pids(work, {c.name: c.process.pid for c in children})
     monitor.release(lambda: check_alive(children, "while starting"),
                     deadline=time.monotonic() + 60.0)
+    scheduler = None
+    if faults is not None:
+        from hovercraft_sim.commands.graph.faults import scheduler_for
+
+        scheduler = scheduler_for(faults, plan, monitor, children, params_file, env, log_dir,
+                                  work)
     # The monitor is off the control loop's critical path: let the nodes go first.
     niceness = os.getpriority(os.PRIO_PROCESS, 0)
     os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))
@@ -236,6 +250,8 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
     simulator = children[-1]
 
     def check() -> None:
+        if scheduler is not None:
+            scheduler.poll()
         code = simulator.process.poll()
         if code is not None and monitor.outcome is None:
             monitor.spin(0.2)

@@ -76,6 +76,8 @@ class FlightMonitor:
             self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH,
                                           self._received(self._on_cmd, events), deep)
         self._deadlines = deadlines
+        #: the endpoints :meth:`connected` waits for (``--faults`` moves some to its relays)
+        self.endpoints = dict(AUTOPILOT_ENDPOINTS)
         self._events = events
         if events:
             from rclpy.experimental import EventsExecutor
@@ -172,7 +174,7 @@ class FlightMonitor:
 
     def connected(self, recording: bool) -> bool:
         """Whether the graph shows every autopilot endpoint (and the recorder's)."""
-        for topic, (pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+        for topic, (pubs, subs) in self.endpoints.items():
             full = f"{NAMESPACE}/{topic}"
             if self.node.count_publishers(full) < pubs or \
                     self.node.count_subscribers(full) < subs:

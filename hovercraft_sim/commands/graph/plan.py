@@ -51,6 +51,7 @@ class RunPlan:
     rt_priority: int = 0                    #: SCHED_FIFO priority of the loop's nodes, 0: off
     isolate: bool = False                   #: a free domain of its own even if one is exported
     composed: bool = False                  #: the nodes in this process, on one executor
+    faults: Any = None                      #: --faults: a faults.FaultPlan, None: none
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -131,11 +132,26 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         if not 0 <= args.live_port <= 65535:
             raise _usage("--live-port", f"{args.live_port!r} is not in 0..65535")
         live_port = args.live_port
-    return RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
+    plan = RunPlan(world, str(args.world), start, args.seed, args.duration, args.mode,
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
                    sections, bag, bool(args.plot), live_port,
                    args.rt_priority if args.mode == "realtime" else 0, isolate,
                    bool(getattr(args, "composed", False)))
+    if getattr(args, "faults", None):
+        plan.faults = _plan_faults(args.faults, plan)
+    return plan
+
+
+def _plan_faults(path: str, plan: RunPlan) -> Any:
+    """``--faults FILE`` checked against the run (:mod:`.faults`)."""
+    from hovercraft_sim.commands.graph.faults import read_faults
+    from hovercraft_sim.sim.simulator import SimParams
+
+    if plan.composed:
+        raise _usage("--faults", "needs the nodes as processes (drop --composed): a composed "
+                     "node can neither be killed nor sit behind a relay")
+    origin = node_parameters(plan)["simulator"].get("clock_origin", SimParams().clock_origin)
+    return read_faults(Path(path), plan.duration, float(origin))
 
 
 def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
@@ -247,6 +263,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "needs foxglove-sdk: pip install 'saccadic_hovercraft[live]')")
     parser.add_argument("--live-port", type=int, default=8765,
                         help="TCP port of the live view (default 8765)")
+    parser.add_argument("--faults", metavar="FILE",
+                        help="inject faults (docs/faults.md): per topic, lost, late, duplicated "
+                        "and reordered messages through a relay; per autopilot node, a kill "
+                        "and a restart time (YAML)")
     parser.add_argument("--wall-timeout", type=float, default=None,
                         help="give up after this many wall seconds (default: from --duration)")
 

@@ -13,7 +13,7 @@ import signal
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -220,14 +220,16 @@ def _policy(pid: int) -> str:
 
 
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
-               log_dir: Path, group: int = 0, rt_priority: int = 0) -> Child:
+               log_dir: Path, group: int = 0, rt_priority: int = 0,
+               extra_args: Sequence[str] = (), log_name: str | None = None) -> Child:
     """Start one node as ``python -m module`` in the graph's namespace, in the process group
     ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
-    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted."""
-    log_path = log_dir / f"{name}.log"
+    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted.  ``extra_args``: more ROS
+    arguments (remappings); ``log_name``: its log's name (default: ``name``)."""
+    log_path = log_dir / f"{log_name or name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
-           "--params-file", str(params_file)]
+           "--params-file", str(params_file), *extra_args]
     process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                                stdin=subprocess.DEVNULL,
                                preexec_fn=_child_setup(group, rt_priority))
