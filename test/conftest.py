@@ -48,7 +48,7 @@ def fig3_start() -> StartPose:
 #: deadline, every wait a wait for what the test observes) are a second group, which may run
 #: beside the first: their graphs take no more of the cores than a batch test's pool does.
 ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostic_names", "test_diagnostics",
-               "test_driver", "test_graph", "test_launch", "test_live", "test_nodes",
+               "test_driver", "test_faults", "test_graph", "test_launch", "test_live", "test_nodes",
                "test_param_files", "test_recorder", "test_ros_run", "test_simulator_start",
                "test_tf", "test_tf2_graph"}
 LOCKSTEP_GRAPH_MODULES = {"test_graph_clock", "test_graph_domain", "test_graph_signals"}
