@@ -8,7 +8,9 @@ the tests of its faults:
   docs/faults.md says the craft does);
 * nodes: the heading lock is killed and restarted, then the intersaccadic node.
 
-Each flight must end without touching a wall, and its bag must be intact.  The faults of
+Each flight must end without touching a wall, and its bag must be intact.  The file's
+checks (a bad topic, node, rate or time: exit 2 naming it) and the fault core's draws are
+tested without ROS.  The faults of
 each message are drawn again here from the seed (:func:`hovercraft_sim.sim.faults.fates`):
 the relay's decisions are known without reading its log, which must agree.
 """
@@ -31,7 +33,6 @@ import yaml
 from hovercraft_sim.commands.graph import reserve_domain
 from hovercraft_sim.sim.faults import DELAY, DROP, DUPLICATE, PASS, REORDER, FaultParams, fates
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
 NS = "/hovercraft"
 TICK = 10_000_000                   #: control period [ns]
 ORIGIN = 1_000_000_000              #: stamp of tick 0 [ns] (the simulator's clock_origin)
@@ -143,6 +144,8 @@ def heading_lock_fates(flight: Flight) -> dict[int, str]:
     return fates(FaultParams(**HL_FAULTS, seed=SEED), "heading_lock/cmd", stamps)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
         message_flight: Flight) -> None:
     """The relays decided as the seed says (every eye refresh on its eight facets), no wall
@@ -158,6 +161,8 @@ def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
     assert all(eye[k] > 0 and hl[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_lost_refresh_is_held_until_the_arbiters_timeout(message_flight: Flight) -> None:
     """drop: a dropped refresh gets no intersaccadic command, and until the next refresh's
     command the arbiter flies the last one (surge and sway) while it is younger than its
@@ -186,6 +191,8 @@ def test_a_lost_refresh_is_held_until_the_arbiters_timeout(message_flight: Fligh
     assert held > 0, "no command was flown past a dropped refresh"
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight) -> None:
     """reorder: a refresh that arrives after the next one is older than the last complete
     set: dropped by the nodes (no command).  delay (30 ms, within the 83 ms refresh
@@ -203,6 +210,8 @@ def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight)
         commanded - {last}
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
     """duplicate: a refresh or a heading-lock command received twice is answered once; a
     repeated answer is the same message (one command per stamp)."""
@@ -216,6 +225,8 @@ def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
     assert {s for s, f in eye.items() if f == DUPLICATE} - {max(eye)} <= commanded
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_lost_late_or_reordered_heading_lock_command_gives_no_thrust_at_its_tick(
         message_flight: Flight) -> None:
     """heading_lock/cmd dropped, delayed past the arbiter's 15 ms timeout, or reordered: the
@@ -276,6 +287,8 @@ def rejoin_bound(flight: Flight, first_log: int) -> int:
     return max(ticks) + 2 * TICK
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Flight) -> None:
     """The heading lock killed: zero thrust within two control periods of its last command
     (the arbiter's required input times out), every tick until it is back; the craft coasts
@@ -298,6 +311,8 @@ def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Fli
     assert 0.0 < v_back < 0.9 * v_kill, (v_kill, v_back)
 
 
+@pytest.mark.ros
+@pytest.mark.slow
 def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
         kill_flight: Flight) -> None:
     """The intersaccadic node killed: surge and sway fall to zero once its last command is
@@ -324,3 +339,111 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     first_cmd = {s: wrench(m) for s, _, m in kill_flight.series("intersaccadic/cmd")}[first]
     flown = min(s for s, w in cmds if s > first and w[:2] == first_cmd[:2])
     assert flown <= max(rejoin_bound(kill_flight, first_log), first + TICK), (flown, first)
+
+
+# --- the file, checked at the edge ---------------------------------------------------------
+
+@pytest.mark.parametrize(("doc", "named"), [
+    ({"topics": {"eye/nope": {"drop_rate": 0.1}}}, "topics.eye/nope: 'eye/nope' is not a topic"),
+    ({"topics": {"ground_truth/odom": {"drop_rate": 0.1}}}, "topics.ground_truth/odom"),
+    ({"topics": {"eye": {"drop_rate": 1.5}}},
+     "topics.eye.drop_rate: 1.5 is above its maximum 1.0"),
+    ({"topics": {"eye": {"drop_rate": "often"}}}, "topics.eye.drop_rate: expected a number"),
+    ({"topics": {"eye": {"drop_rate": 0.6, "delay_rate": 0.6}}}, "topics.eye.drop_rate + "),
+    ({"topics": {"eye": {"drop": 0.1}}}, "topics.eye.drop: unknown field"),
+    ({"topics": {"eye": {"delay": 0.1}}}, "topics.eye: no rate above 0"),
+    ({"topics": {"eye": {"drop_rate": 0.1}, "eye/left_15": {"drop_rate": 0.1}}},
+     "topics.eye/left_15: eye/left_15 is relayed by topics.eye"),
+    ({"topics": {"compass": {"drop_rate": 0.1, "start": 3.0, "end": 2.0}}},
+     "topics.compass.end: 3.0 s is not after start 4.0 s"),
+    ({"nodes": {"simulator": {"kill_at": 1.0}}}, "nodes.simulator: 'simulator' is not a node"),
+    ({"nodes": {"heading_lock": {"kill_at": -1}}}, "nodes.heading_lock.kill_at: -1 is not"),
+    ({"nodes": {"heading_lock": {"restart_at": 2.0}}}, "nodes.heading_lock.kill_at: missing"),
+    ({"nodes": {"heading_lock": {"kill_at": 2.0, "restart_at": 1.0}}},
+     "nodes.heading_lock.restart_at: 1.0 s is not after kill_at 2.0 s"),
+    ({"nodes": {"heading_lock": {"kill_at": 100.0}}},
+     "nodes.heading_lock.kill_at: 100.0 s is not within the flight's --duration 4 s"),
+    ({"nodes": {"heading_lock": {"kill_at": 1.0, "clock": "cpu"}}},
+     "nodes.heading_lock.clock: 'cpu' is not one of simulated, wall"),
+    ({"seed": -3, "nodes": {"heading_lock": {"kill_at": 1.0}}}, "seed: -3 is below"),
+    ({"nodes": {}}, "no fault: give topics or nodes"),
+    ({"topic": {}}, "topic: unknown field"),
+    (["eye"], "expected a mapping"),
+], ids=["topic", "not-relayable", "rate", "rate-type", "rate-sum", "field", "no-rate",
+        "relayed-twice", "window", "node", "time", "no-kill", "restart-first", "duration",
+        "clock", "seed", "empty", "top-field", "not-a-mapping"])
+def test_a_bad_faults_file_exits_2_naming_the_field(tmp_path: Path, capsys, doc,
+                                                     named: str) -> None:
+    from hovercraft_sim.commands.graph import main
+
+    path = tmp_path / "faults.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    code = main(["--world", "bend45", "--start", START, "--duration", "4", "--no-record",
+                 "--faults", str(path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"hovercraft graph: error: --faults {path}: ") and named in err[0]
+
+
+@pytest.mark.parametrize(("extra", "named"), [
+    (["--composed"], "--faults: needs the nodes as processes"),
+    ([], "cannot read the file"),
+], ids=["composed", "missing"])
+def test_faults_a_run_cannot_take_exit_2(tmp_path: Path, capsys, extra: list[str],
+                                         named: str) -> None:
+    from hovercraft_sim.commands.graph import main
+
+    path = tmp_path / "faults.yaml"
+    if extra:
+        path.write_text(yaml.safe_dump({"nodes": {"heading_lock": {"kill_at": 1.0}}}))
+    code = main(["--world", "bend45", "--start", START, "--no-record", "--faults", str(path),
+                 *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and named in err[0], err
+
+
+def test_the_relays_sit_between_each_topics_publisher_and_its_subscribers() -> None:
+    """The remappings and the endpoints the graph waits for: every autopilot subscriber of a
+    relayed topic moves to faults/<topic> (the table agrees with the graph's endpoints)."""
+    from hovercraft_autopilot.conventions import AUTOPILOT_ENDPOINTS
+    from hovercraft_sim.commands.graph.faults import KILLABLE, SUBSCRIBERS, FaultPlan, Relay
+
+    for topic, (_pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+        if topic in SUBSCRIBERS:
+            assert sum(n in KILLABLE for n in SUBSCRIBERS[topic]) == subs, topic
+    relay = Relay("compass", ("compass",), FaultParams(drop_rate=0.1))
+    plan = FaultPlan(Path("f.yaml"), relays=(relay,), relayed={"compass": "compass"})
+    assert plan.remaps("heading_lock") == ["-r", "compass:=faults/compass"]
+    assert plan.remaps("thrust_arbiter") == [] and plan.remaps("simulator") == []
+    endpoints = plan.endpoints()
+    assert endpoints["compass"] == (0, 1) and endpoints["faults/compass"] == (1, 3)
+    assert relay.node_name == "fault_relay_compass"
+
+
+# --- the fault core ------------------------------------------------------------------------
+
+def test_the_same_seed_gives_the_same_faults_and_another_seed_others() -> None:
+    p = FaultParams(drop_rate=0.2, duplicate_rate=0.1, delay_rate=0.1, reorder_rate=0.1,
+                    seed=5)
+    stamps = [ORIGIN + k * 83_333_333 for k in range(400)]
+    first = fates(p, "eye", stamps)
+    assert fates(p, "eye", stamps) == first
+    assert fates(FaultParams(**{**p.__dict__, "seed": 6}), "eye", stamps) != first
+    assert fates(p, "compass", stamps) != first, "each stream draws its own faults"
+
+
+def test_the_rates_are_the_shares_of_the_messages() -> None:
+    """Over 20,000 messages each share is within 4.5 standard deviations of its rate."""
+    p = FaultParams(drop_rate=0.2, duplicate_rate=0.05, delay_rate=0.1, reorder_rate=0.15)
+    n = 20_000
+    counts = Counter(fates(p, "imu", [ORIGIN + k * TICK for k in range(n)]).values())
+    for kind, rate in ((DROP, 0.2), (DUPLICATE, 0.05), (DELAY, 0.1), (REORDER, 0.15),
+                       (PASS, 0.5)):
+        sigma = math.sqrt(rate * (1 - rate) / n)
+        assert abs(counts[kind] / n - rate) < 4.5 * sigma, (kind, counts)
+
+
+def test_messages_outside_the_window_pass() -> None:
+    p = FaultParams(drop_rate=1.0, start=2.0, end=3.0)
+    got = fates(p, "imu", [1_990_000_000, 2_000_000_000, 2_990_000_000, 3_000_000_000])
+    assert list(got.values()) == [PASS, DROP, DROP, PASS]
