@@ -109,7 +109,7 @@ def test_a_misspelt_node_is_refused_everywhere(tmp_path: Path, capsys) -> None:
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines()[-1] == f"heading_lock: error: {path}: unknown node " \
         "'intersacadic' (the nodes are simulator, saccade_generator, intersaccadic, " \
-        "heading_lock, thrust_arbiter, recorder, player, live_view)"
+        "heading_lock, thrust_arbiter, recorder, player, live_view, fault_relay)"
 
 
 def test_the_parameters_come_from_the_dataclasses(monkeypatch, tmp_path: Path) -> None:

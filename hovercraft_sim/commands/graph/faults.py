@@ -270,10 +270,9 @@ def _nodes(path: Path, doc: Mapping[Any, Any], duration: float) -> tuple[NodeFau
 
 
 def write_relay_params(relay: Relay, path: Path) -> None:
-    """The relay's parameter file: one ``/**`` section (its process holds only it)."""
-    from hovercraft_sim.commands.graph.plan import nest
-
-    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": nest(relay.parameters())}},
+    """The relay's parameter file: one ``/**`` section (its process holds only it; its
+    parameters' names have no groups)."""
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": relay.parameters()}},
                                    sort_keys=True))
 
 
