@@ -447,3 +447,54 @@ def test_messages_outside_the_window_pass() -> None:
     p = FaultParams(drop_rate=1.0, start=2.0, end=3.0)
     got = fates(p, "imu", [1_990_000_000, 2_000_000_000, 2_990_000_000, 3_000_000_000])
     assert list(got.values()) == [PASS, DROP, DROP, PASS]
+
+
+def test_the_scheduler_kills_then_restarts_each_node_at_its_time(tmp_path: Path) -> None:
+    """Kills and restarts come when the flight's clock (or the wall clock) reaches them, a
+    restart only after its kill, the restarted process in its predecessor's place."""
+    import signal
+
+    from hovercraft_sim.commands.graph.faults import FaultPlan, FaultScheduler, NodeFault
+    from hovercraft_sim.commands.graph.processes import Child
+
+    def child(name: str, log_name: str = "") -> Child:
+        path = tmp_path / f"{log_name or name}.log"
+        log = open(path, "wb")  # noqa: SIM115 - closed by the scheduler
+        return Child(name, subprocess.Popen(["sleep", "60"], stdout=log), log, path)
+
+    children = [child("thrust_arbiter"), child("heading_lock")]
+    plan = FaultPlan(Path("f.yaml"), nodes=(NodeFault("heading_lock", 1.0, 2.0),
+                                            NodeFault("thrust_arbiter", 30.0, clock="wall")))
+    clock: list[float | None] = [None]
+    restarted: list[tuple[str, int]] = []
+
+    def restart(name: str, n: int) -> Child:
+        restarted.append((name, n))
+        return child(name, f"{name}.restart{n}")
+
+    scheduler = FaultScheduler(plan, children, lambda: clock[0], restart,
+                               tmp_path / "faults.json", tmp_path / "pids.json")
+    try:
+        old = children[1].process
+        for now in (None, 0.5, 0.99):
+            clock[0] = now
+            scheduler.poll()
+            assert old.poll() is None and not scheduler.events
+        clock[0] = 1.0
+        scheduler.poll()
+        assert old.returncode == -signal.SIGKILL and restarted == []
+        clock[0] = 2.5
+        scheduler.poll()
+        assert restarted == [("heading_lock", 1)]
+        assert children[1].process is not old and children[1].process.poll() is None
+        assert children[0].process.poll() is None, "its wall time has not come"
+        logged = json.loads((tmp_path / "faults.json").read_text())
+        assert [(e["node"], e["action"], e["flight_time"]) for e in logged] == [
+            ("heading_lock", "kill", 1.0), ("heading_lock", "restart", 2.5)]
+        pids = json.loads((tmp_path / "pids.json").read_text())
+        assert pids["heading_lock"] == children[1].process.pid
+    finally:
+        for c in children:
+            c.process.kill()
+            c.process.wait()
+            c.log.close()

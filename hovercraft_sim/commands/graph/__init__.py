@@ -28,6 +28,10 @@ parameters and lockstep trajectory, several times faster in lockstep (docs/bench
 a node's failure is the run's (exit 1), its logs go to this process's stderr, and
 ``pids.json`` names this process for every node.
 
+``--faults FILE``: lost, late, duplicated and reordered messages on the topics the file
+names (a fault relay between each topic's publisher and its remapped subscribers), and
+autopilot nodes killed and restarted at given times (:mod:`.faults`, docs/faults.md).
+
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
 section per node name, or ``/**``; :mod:`hovercraft_sim.data.config`).  Its values, the run's
 flags and the couplings the batch runner makes (the thruster constants and the control
