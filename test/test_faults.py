@@ -167,6 +167,7 @@ def test_a_lost_refresh_is_held_until_the_arbiters_timeout(message_flight: Fligh
     """drop: a dropped refresh gets no intersaccadic command, and until the next refresh's
     command the arbiter flies the last one (surge and sway) while it is younger than its
     timeout (2.5 refresh periods), then zero."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     assert "saccades: 0 " in message_flight.stdout, "a saccade would mask the regulators"
     eye = eye_fates(message_flight)
     isi = {s: wrench(m) for s, _, m in message_flight.series("intersaccadic/cmd")}
@@ -197,6 +198,7 @@ def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight)
     """reorder: a refresh that arrives after the next one is older than the last complete
     set: dropped by the nodes (no command).  delay (30 ms, within the 83 ms refresh
     period): the refresh is answered, late."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     eye = eye_fates(message_flight)
     commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
     reordered = {s for s, f in eye.items() if f == REORDER}
@@ -215,6 +217,7 @@ def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight)
 def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
     """duplicate: a refresh or a heading-lock command received twice is answered once; a
     repeated answer is the same message (one command per stamp)."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     for topic in ("intersaccadic/cmd", "cmd_wrench"):
         by_stamp: dict[int, set] = {}
         for stamp, _, m in message_flight.series(topic):
@@ -233,6 +236,7 @@ def test_a_lost_late_or_reordered_heading_lock_command_gives_no_thrust_at_its_ti
     arbiter never arbitrates with it; its tick is flown with the previous command (the
     simulator's hold) or a watchdog zero; every command with thrust carries the heading
     lock's own torque for its stamp."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     hl_fates = heading_lock_fates(message_flight)
     torque = {s: wrench(m)[2] for s, _, m in message_flight.series("heading_lock/cmd")}
     lost = {s for s, f in hl_fates.items() if f in (DROP, DELAY, REORDER)}
@@ -319,6 +323,7 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     older than the arbiter's timeout, the heading lock alone commands (yaw) and the heading
     is held; restarted, its commands are flown again within one control period of the first
     reaching the arbiter."""
+    assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
     from hovercraft_autopilot.messages import odom_yaw
 
     ev = events(kill_flight)
