@@ -379,16 +379,27 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   params_file: Path, env: dict[str, str], log_dir: Path,
                   work: Path) -> FaultScheduler:
     """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
-    ``monitor``: its FlightMonitor, whose ground truth gives the seconds of flight)."""
+    ``monitor``: its FlightMonitor; the seconds of flight come from the simulator's newest
+    ``/clock``, subscribed to one deep on the monitor's node, or its newest pose)."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from hovercraft_autopilot.messages import time_ns
     from hovercraft_autopilot.timing import ns_to_seconds
     from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
     modules = dict(AUTOPILOT_NODES)
+    # The simulator's newest /clock, kept one deep: the monitor's own queues (every pose,
+    # set-point and command) run seconds behind when its lowered priority starves it.
+    clock: list[int] = []
+    monitor.node.create_subscription(
+        Clock, topics.CLOCK, lambda m: clock.__setitem__(slice(None), [time_ns(m.clock)]),
+        QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                   reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def flight_time() -> float | None:
-        if not monitor.poses:
-            return None
-        return ns_to_seconds(monitor.poses[-1][0]) - plan.clock_origin
+        newest = max([*clock, *(p[0] for p in monitor.poses[-1:])], default=None)
+        return None if newest is None else ns_to_seconds(newest) - plan.clock_origin
 
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
