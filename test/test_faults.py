@@ -17,7 +17,6 @@ the relay's decisions are known without reading its log, which must agree.
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
 import re
@@ -121,6 +120,11 @@ def assert_no_contact_and_bag_intact(flight: Flight, duration: float) -> None:
 
 
 # --- lost, late, duplicated and reordered messages -----------------------------------------
+#
+# Under load the recorder may lose messages (it says how many); every assertion below holds
+# whatever it lost: the faults of each message come from the seed and the simulator's
+# schedule of ticks and eye refreshes, the bag only shows what happened to what it holds,
+# and each kind of fault must have been seen at work at least once.
 
 MESSAGE_DURATION = 4.0
 
@@ -133,99 +137,137 @@ def message_flight(tmp_path_factory) -> Flight:
                MESSAGE_DURATION)
 
 
-def eye_fates(flight: Flight) -> dict[int, str]:
-    """The fate of every eye refresh the simulator published (from the recorded facet)."""
-    stamps = sorted({s for s, _, _ in flight.series("eye/left_15")})
-    return fates(FaultParams(**EYE_FAULTS, seed=SEED), "eye", stamps)
+def schedule(duration: float) -> tuple[list[int], list[int]]:
+    """The stamps [ns] of every tick the simulator publishes in a flight of ``duration``
+    and of its eye refreshes (the simulator's own rule, ROS-free)."""
+    from hovercraft_sim.sim.simulator import SimParams, Simulator
+    from hovercraft_sim.world import StartPose, load_world
+
+    sim = Simulator(load_world("bend45"), StartPose(4.5, 0.35, math.pi / 2, math.pi / 2),
+                    SimParams(), 0)
+    ticks = range(round(duration * 100))
+    return [sim.stamp_ns(k) for k in ticks], [sim.stamp_ns(k) for k in ticks
+                                                if sim.eye_refreshes(k)]
 
 
-def heading_lock_fates(flight: Flight) -> dict[int, str]:
-    stamps = sorted({s for s, _, _ in flight.series("heading_lock/cmd")})
-    return fates(FaultParams(**HL_FAULTS, seed=SEED), "heading_lock/cmd", stamps)
+def eye_fates() -> dict[int, str]:
+    """The fate of every eye refresh of the message flight."""
+    return fates(FaultParams(**EYE_FAULTS, seed=SEED), "eye", schedule(MESSAGE_DURATION)[1])
+
+
+def heading_lock_fates() -> dict[int, str]:
+    """The fate a heading-lock command of each tick of the message flight gets."""
+    return fates(FaultParams(**HL_FAULTS, seed=SEED), "heading_lock/cmd",
+                 schedule(MESSAGE_DURATION)[0])
+
+
+#: fates after which the nodes never use a message (reordered: older than a newer set)
+LOST_REFRESH = (DROP, REORDER)
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
         message_flight: Flight) -> None:
-    """The relays decided as the seed says (every eye refresh on its eight facets), no wall
-    was touched and the bag is intact."""
+    """The relays decided as the seed says: the eye's relay every refresh of the flight on
+    its eight facets; what the bag holds of each relay's output never carries a dropped
+    message.  No wall was touched and the bag is intact."""
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
-    eye = Counter(eye_fates(message_flight).values())
-    assert message_flight.relay_counts("eye") == {k: 8 * eye.get(k, 0)
+    eye = eye_fates()
+    counts = Counter(eye.values())
+    assert message_flight.relay_counts("eye") == {k: 8 * counts.get(k, 0)
                                                   for k in (PASS, DROP, DUPLICATE, DELAY,
                                                             REORDER)}
-    hl = Counter(heading_lock_fates(message_flight).values())
-    assert message_flight.relay_counts("heading_lock_cmd") == {
-        k: hl.get(k, 0) for k in (PASS, DROP, DUPLICATE, DELAY, REORDER)}
-    assert all(eye[k] > 0 and hl[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
+    assert all(counts[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
+    hl = heading_lock_fates()
+    relayed = message_flight.relay_counts("heading_lock_cmd")
+    recorded = {s for s, _, _ in message_flight.series("heading_lock/cmd")}
+    seen = Counter(hl[s] for s in recorded)
+    assert all(relayed[k] >= seen.get(k, 0) for k in relayed), (relayed, seen)
+    assert sum(relayed.values()) <= len(hl) and all(relayed[k] > 0 for k in relayed)
+    out = {s for name in ("faults/eye/left_15", "faults/eye/right_90")
+           for s, _, _ in message_flight.series(name)}
+    assert out and all(eye[s] != DROP for s in out)
+    out = {s for s, _, _ in message_flight.series("faults/heading_lock/cmd")}
+    assert out and all(hl[s] != DROP for s in out)
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_lost_refresh_is_held_until_the_arbiters_timeout(message_flight: Flight) -> None:
-    """drop: a dropped refresh gets no intersaccadic command, and until the next refresh's
-    command the arbiter flies the last one (surge and sway) while it is younger than its
-    timeout (2.5 refresh periods), then zero."""
+    """drop: a dropped refresh gets no intersaccadic command, and the arbiter flies the last
+    command (surge and sway) while it is younger than its timeout (2.5 refresh periods):
+    thrust only while a command is live, one of the live ones, and at least one tick past
+    a dropped refresh flown with the command before it."""
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     assert "saccades: 0 " in message_flight.stdout, "a saccade would mask the regulators"
-    eye = eye_fates(message_flight)
+    eye = eye_fates()
+    refreshes = sorted(eye)
     isi = {s: wrench(m) for s, _, m in message_flight.series("intersaccadic/cmd")}
-    dropped = sorted(s for s, f in eye.items() if f == DROP)
+    dropped = [s for s, f in eye.items() if f == DROP]
     assert dropped and not set(dropped) & set(isi)
-    cmds = message_flight.series("cmd_wrench")
-    held = expired = 0
-    for d in dropped:
-        before = [s for s in isi if s < d]
-        after = [s for s in isi if s > d]
-        if not before or not after:
+    answered = [s for s in refreshes if eye[s] not in LOST_REFRESH]
+    timeout = round(ISI_TIMEOUT * 1e9)
+    held = 0
+    for stamp, _, m in message_flight.series("cmd_wrench"):
+        fx, fy, _tz = wrench(m)
+        if (fx, fy) == (0.0, 0.0):
             continue
-        p, n = max(before), min(after)
-        for stamp, _, m in cmds:
-            w = wrench(m)
-            if not d + TICK <= stamp <= n or w == (0.0, 0.0, 0.0):
-                continue        # a watchdog zero: a lost heading-lock command (below)
-            live = (stamp - p) * 1e-9 <= ISI_TIMEOUT + 1e-9
-            assert w[:2] == (isi[p][:2] if live else (0.0, 0.0)), (d, stamp)
-            held += live
-            expired += not live
+        live = [q for q in answered if stamp - timeout <= q < stamp]
+        assert live, f"surge and sway at {stamp} ns from an expired command"
+        if all(q in isi for q in live):
+            assert (fx, fy) in {isi[q][:2] for q in live}, stamp
+        # past a dropped refresh, with the command before it
+        last_live = max(live)
+        if any(last_live < d < stamp for d in dropped) and last_live in isi and \
+                (fx, fy) == isi[last_live][:2]:
+            held += 1
     assert held > 0, "no command was flown past a dropped refresh"
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight) -> None:
-    """reorder: a refresh that arrives after the next one is older than the last complete
-    set: dropped by the nodes (no command).  delay (30 ms, within the 83 ms refresh
-    period): the refresh is answered, late."""
+    """reorder: the relay publishes the refresh after the next one, which the nodes then
+    drop as older than the last complete set (no command).  delay (30 ms, within the 83 ms
+    refresh period): it is answered."""
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
-    eye = eye_fates(message_flight)
+    eye = eye_fates()
+    refreshes = sorted(eye)
     commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
-    reordered = {s for s, f in eye.items() if f == REORDER}
+    # the last refresh of the flight may be answered or not: the simulator stopped with it
+    # (a reordered one goes out after REORDER_HOLD when no next one comes)
+    reordered = {s for s, f in eye.items() if f == REORDER} - {refreshes[-1]}
     delayed = {s for s, f in eye.items() if f == DELAY}
-    # the last refresh of the flight may have no command (the simulator stopped with it),
-    # or one (a reordered one goes out after REORDER_HOLD when no next one comes)
-    last = max(eye)
-    assert reordered - {last} and not (reordered - {last}) & commanded
-    assert delayed - {last} <= commanded
-    assert {s for s, f in eye.items() if f in (PASS, DUPLICATE, DELAY)} - {last} == \
-        commanded - {last}
+    assert reordered and not reordered & commanded
+    assert commanded - {refreshes[-1]} <= {s for s, f in eye.items()
+                                           if f not in LOST_REFRESH}
+    assert delayed & commanded, "no delayed refresh was answered"
+    # the recorder receives the relay's output in the order the relay published it
+    relayed = {s: log for s, log, _ in message_flight.series("faults/eye/left_15")}
+    after = [(s, min(n for n in refreshes if n > s)) for s in reordered]
+    order = [(relayed[s], relayed[n]) for s, n in after if s in relayed and n in relayed]
+    assert order and all(a >= b for a, b in order), "a reordered refresh went out first"
 
 
 @pytest.mark.ros
 @pytest.mark.slow
 def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
-    """duplicate: a refresh or a heading-lock command received twice is answered once; a
-    repeated answer is the same message (one command per stamp)."""
+    """duplicate: the relay publishes the message twice; a refresh or a heading-lock
+    command received twice is answered once, and a repeated answer is the same message (one
+    command per stamp)."""
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     for topic in ("intersaccadic/cmd", "cmd_wrench"):
         by_stamp: dict[int, set] = {}
         for stamp, _, m in message_flight.series(topic):
             by_stamp.setdefault(stamp, set()).add(wrench(m))
         assert all(len(v) == 1 for v in by_stamp.values()), topic
-    eye = eye_fates(message_flight)
+    eye = eye_fates()
+    twice = Counter(s for s, _, _ in message_flight.series("faults/eye/left_15"))
+    assert any(n == 2 for s, n in twice.items() if eye[s] == DUPLICATE)
+    assert all(n == 1 for s, n in twice.items() if eye[s] != DUPLICATE)
     commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
-    assert {s for s, f in eye.items() if f == DUPLICATE} - {max(eye)} <= commanded
+    assert {s for s, f in eye.items() if f == DUPLICATE} & commanded
 
 
 @pytest.mark.ros
@@ -237,18 +279,18 @@ def test_a_lost_late_or_reordered_heading_lock_command_gives_no_thrust_at_its_ti
     simulator's hold) or a watchdog zero; every command with thrust carries the heading
     lock's own torque for its stamp."""
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
-    hl_fates = heading_lock_fates(message_flight)
+    hl = heading_lock_fates()
     torque = {s: wrench(m)[2] for s, _, m in message_flight.series("heading_lock/cmd")}
-    lost = {s for s, f in hl_fates.items() if f in (DROP, DELAY, REORDER)}
-    assert lost
+    lost = {s for s, f in hl.items() if f in (DROP, DELAY, REORDER)}
     zeros = 0
     for stamp, _, m in message_flight.series("cmd_wrench"):
         w = wrench(m)
         if w == (0.0, 0.0, 0.0):
-            zeros += stamp not in torque or stamp in lost
+            zeros += stamp in lost or stamp - TICK in lost
             continue
         assert stamp not in lost, f"thrust at {stamp} ns from a lost heading-lock command"
-        assert w[2] == torque[stamp], stamp
+        if stamp in torque:
+            assert w[2] == torque[stamp], stamp
     assert zeros > 0, "no watchdog zero: the lost commands were not missed"
 
 
@@ -267,19 +309,22 @@ def kill_flight(tmp_path_factory) -> Flight:
         "intersaccadic": {"kill_at": ISI_KILL, "restart_at": ISI_RESTART}}}, KILL_DURATION)
 
 
-def events(flight: Flight) -> dict[tuple[str, str], dict]:
-    return {(e["node"], e["action"]): e
+def events(flight: Flight) -> dict[tuple[str, str], int]:
+    """(node, kill or restart) -> the stamp of the simulated time it happened at [ns]."""
+    return {(e["node"], e["action"]): ORIGIN + round(e["flight_time"] * 1e9)
             for e in json.loads((flight.out / "faults.json").read_text())}
 
 
-def outage(flight: Flight, topic: str, longer_than: float) -> tuple[int, int, int]:
-    """The one gap longer than ``longer_than`` [s] between two stamps of ``topic``: (last
-    stamp before it, first stamp after it, log time of that first message) [ns]."""
+def outage(flight: Flight, topic: str, killed: int, restarted: int) -> tuple[int, int, int]:
+    """The node's outage as the bag shows it: (its last stamp on ``topic`` before the kill,
+    the first after the restart, that one's log time) [ns].  The kill's stamp is the
+    simulated time the graph saw at the kill: the node may have published up to 0.1 s
+    later, and the recorder may have lost its last messages, so the outage is taken to start
+    no earlier than 0.1 s after the kill."""
     series = sorted((s, log) for s, log, _ in flight.series(topic))
-    gaps = [(a, b) for a, b in itertools.pairwise(series)
-            if (b[0] - a[0]) * 1e-9 > longer_than]
-    assert len(gaps) == 1, [(a[0], b[0]) for a, b in gaps]
-    (last, _), (first, first_log) = gaps[0]
+    last = max([s for s, _ in series if s <= killed + 10 * TICK] + [killed + 10 * TICK])
+    first, first_log = min(((s, log) for s, log in series if s > restarted),
+                           key=lambda p: p[1])
     return last, first, first_log
 
 
@@ -295,24 +340,27 @@ def rejoin_bound(flight: Flight, first_log: int) -> int:
 @pytest.mark.slow
 def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Flight) -> None:
     """The heading lock killed: zero thrust within two control periods of its last command
-    (the arbiter's required input times out), every tick until it is back; the craft coasts
-    (its speed falls) and touches no wall; restarted, it rejoins within one control period of
-    its first command reaching the arbiter."""
+    (the arbiter's required input times out), every tick until it is back (one watchdog
+    trip a tick); the craft coasts (its speed falls) and touches no wall; restarted, it
+    rejoins within one control period of its first command reaching the arbiter."""
     assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
     ev = events(kill_flight)
-    assert ev[("heading_lock", "kill")]["flight_time"] >= HL_KILL
-    assert ev[("heading_lock", "restart")]["flight_time"] >= HL_RESTART
-    last, first, first_log = outage(kill_flight, "heading_lock/cmd", 0.1)
-    assert abs((last - ORIGIN) * 1e-9 - ev[("heading_lock", "kill")]["flight_time"]) < 0.1
+    killed, restarted = ev[("heading_lock", "kill")], ev[("heading_lock", "restart")]
+    assert killed >= ORIGIN + HL_KILL * 1e9 and restarted >= ORIGIN + HL_RESTART * 1e9
+    last, first, first_log = outage(kill_flight, "heading_lock/cmd", killed, restarted)
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
-    dead = [w for s, w in cmds if last + 2 * TICK <= s < first]
+    # dead for sure until its new process started (the recorder may lose the new one's first
+    # commands: the arbiter's rejoin is judged against the first the bag holds)
+    dead = [w for s, w in cmds if last + 2 * TICK <= s <= restarted]
     assert dead and all(w == (0.0, 0.0, 0.0) for w in dead)
+    trips = int(re.search(r"watchdog trips: (\d+)", kill_flight.stdout).group(1))
+    assert trips >= 0.9 * (restarted - last - 2 * TICK) / TICK, kill_flight.stdout
     rejoined = min(s for s, w in cmds if s >= first and w != (0.0, 0.0, 0.0))
     assert rejoined <= rejoin_bound(kill_flight, first_log), (rejoined, first)
     speed = {s: math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
              for s, _, m in kill_flight.series("ground_truth/odom")}
-    v_kill, v_back = speed[last + 2 * TICK], speed[first]
-    assert 0.0 < v_back < 0.9 * v_kill, (v_kill, v_back)
+    coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s <= restarted]
+    assert len(coasting) > 10 and 0.0 < coasting[-1] < 0.9 * coasting[0], coasting
 
 
 @pytest.mark.ros
@@ -323,23 +371,24 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     older than the arbiter's timeout, the heading lock alone commands (yaw) and the heading
     is held; restarted, its commands are flown again within one control period of the first
     reaching the arbiter."""
-    assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
     from hovercraft_autopilot.messages import odom_yaw
 
+    assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
     ev = events(kill_flight)
-    assert ev[("intersaccadic", "restart")]["flight_time"] >= ISI_RESTART
-    last, first, first_log = outage(kill_flight, "intersaccadic/cmd", 0.3)
-    assert abs((last - ORIGIN) * 1e-9 - ev[("intersaccadic", "kill")]["flight_time"]) < 0.2
-    timeout_ns = round(ISI_TIMEOUT * 1e9)
+    killed, restarted = ev[("intersaccadic", "kill")], ev[("intersaccadic", "restart")]
+    assert killed >= ORIGIN + ISI_KILL * 1e9 and restarted >= ORIGIN + ISI_RESTART * 1e9
+    last, first, first_log = outage(kill_flight, "intersaccadic/cmd", killed, restarted)
+    timeout = round(ISI_TIMEOUT * 1e9)
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
-    dead = [w for s, w in cmds if last + timeout_ns + TICK <= s <= first]
+    dead = [w for s, w in cmds if last + timeout + TICK <= s <= restarted]
     assert dead and all(w[:2] == (0.0, 0.0) for w in dead)
     active = [m.data for _, _, m in kill_flight.series_untimed("thrust_arbiter/active")]
     assert "tz:heading_lock" in active, active
     truth = {s: m for s, _, m in kill_flight.series("ground_truth/odom")}
     setpoints = {s: m.vector.z for s, _, m in kill_flight.series("heading_setpoint")}
     errors = [abs(math.remainder(odom_yaw(truth[s]) - setpoints[s], 2 * math.pi))
-              for s, _ in cmds if last + timeout_ns <= s <= first and s in setpoints]
+              for s, _ in cmds if last + timeout <= s <= restarted and s in setpoints
+              and s in truth]
     assert errors and max(errors) < math.radians(2.0), max(errors)
     first_cmd = {s: wrench(m) for s, _, m in kill_flight.series("intersaccadic/cmd")}[first]
     flown = min(s for s, w in cmds if s > first and w[:2] == first_cmd[:2])

@@ -380,7 +380,8 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   work: Path) -> FaultScheduler:
     """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
     ``monitor``: its FlightMonitor; the seconds of flight come from the simulator's newest
-    ``/clock``, subscribed to one deep on the monitor's node, or its newest pose)."""
+    ``/clock``, subscribed to one deep on the monitor's node, and in realtime mode the wall
+    time since it was taken)."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
@@ -389,17 +390,25 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
     modules = dict(AUTOPILOT_NODES)
-    # The simulator's newest /clock, kept one deep: the monitor's own queues (every pose,
-    # set-point and command) run seconds behind when its lowered priority starves it.
-    clock: list[int] = []
+    # The simulator's newest /clock, kept one deep, and when it was taken: this process runs
+    # at a lowered priority and, on a loaded machine, its queues (every pose, set-point and
+    # command) and its callbacks run seconds behind the flight.  In realtime mode the
+    # simulator keeps the pace of the wall clock, so the flight's time is the clock last
+    # taken plus the wall time since, times the real-time factor.
+    clock: list[tuple[int, float]] = []
     monitor.node.create_subscription(
-        Clock, topics.CLOCK, lambda m: clock.__setitem__(slice(None), [time_ns(m.clock)]),
+        Clock, topics.CLOCK,
+        lambda m: clock.__setitem__(slice(None), [(time_ns(m.clock), time.monotonic())]),
         QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
+    pace = run.rtf if run.mode == "realtime" else 0.0
 
     def flight_time() -> float | None:
-        newest = max([*clock, *(p[0] for p in monitor.poses[-1:])], default=None)
-        return None if newest is None else ns_to_seconds(newest) - plan.clock_origin
+        seen = [ns_to_seconds(p[0]) for p in monitor.poses[-1:]]
+        if clock:
+            ns, taken = clock[0]
+            seen.append(ns_to_seconds(ns) + pace * (time.monotonic() - taken))
+        return max(seen) - plan.clock_origin if seen else None
 
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
