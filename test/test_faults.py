@@ -106,9 +106,15 @@ def assert_no_contact_and_bag_intact(flight: Flight, duration: float) -> None:
     metadata.yaml and the messages read."""
     from hovercraft_sim.bag import BagReader
 
-    assert f"outcome: timed_out after {duration:.2f} s" in flight.stdout, \
+    # the simulator's own word (the summary's duration is the monitor's, which may miss the
+    # last poses under load)
+    ended = (flight.out / "logs" / "simulator.log").read_text()
+    assert f"flight ended: timed_out after {duration:.2f} s" in ended, \
         flight.stdout + flight.stderr[-3000:]
+    assert "outcome: timed_out after " in flight.stdout and flight.returncode == 1
     reader = BagReader(flight.bag)
+    outcome = [m.data for _, _, m in reader.messages([f"{NS}/sim/outcome"])]
+    assert outcome == ["timed_out"], outcome
     assert reader.damaged_chunks() == []
     read = Counter(topic for topic, *_ in reader.raw_messages())
     assert read == {t: info.count for t, info in reader.topics.items() if info.count}
