@@ -30,6 +30,13 @@ engines meet the same machine load within minutes:
   ``--jobs`` processes.
 * ``compile`` (this tree only): a fresh process's first flight with an empty numba cache
   (compiling every kernel), then with the cache just written, and the import time.
+* ``abab``: the engines' CPU cost on a loaded machine: ``--rounds`` rounds, each a child
+  process of ``--before`` then one of this tree (the order alternating from round to
+  round), each flying the 60 s S-turn flight ``--repeats`` times and a fleet of 200 crafts
+  for 10 s, timed by the process's CPU clock (``time.process_time``), not the wall: the
+  median over rounds of each child's fastest flight and fleet, and their ratio (this tree
+  over ``--before``).  CPU time still grows with the machine's load (shared caches), but
+  the two trees meet it alike, round after round.
 * ``node``: what a node process pays for the autopilot (``Autopilot``, the nodes' cores'
   composition): the import, the first two ticks (loading the cached kernels) and the cost
   of a tick, median of three fresh processes of each tree.
@@ -82,6 +89,30 @@ def child_flight(repeats: int) -> dict:
         fly(world, start, seed=i, duration=60.0, keep_log=False, stop_at_outcome=False)
         times.append(time.perf_counter() - t0)
     return {"warm_up": warm, "times": times, "median": statistics.median(times)}
+
+
+def child_abab(repeats: int) -> dict:
+    """A 60 s S-turn flight ``repeats`` times and a 200-craft, 10 s fleet three times,
+    each after a warm-up, timed by this process's CPU clock [s]: the fastest of each."""
+    from hovercraft_sim.sim.fleet import fly_fleet
+    from hovercraft_sim.sim.flight import fly
+    from hovercraft_sim.world import load_world
+    world = load_world("s_turn")
+    start = world.start_sets["fig6a"].poses[2]
+    fly(world, start, seed=0, duration=60.0, keep_log=False, stop_at_outcome=False)
+    flights = []
+    for i in range(repeats):
+        t0 = time.process_time()
+        fly(world, start, seed=i, duration=60.0, keep_log=False, stop_at_outcome=False)
+        flights.append(time.process_time() - t0)
+    starts = [world.start_sets["fig6a"].poses[i % 8] for i in range(200)]
+    fly_fleet(world, starts[:10], list(range(10)), duration=1.0)
+    fleets = []
+    for _ in range(3):
+        t0 = time.process_time()
+        fly_fleet(world, starts, list(range(200)), duration=10.0, stop_at_outcome=False)
+        fleets.append(time.process_time() - t0)
+    return {"flight": min(flights), "fleet": min(fleets)}
 
 
 def child_map(n: int, jobs: int, engine: str, world: str = WORLD, params: str = "") -> dict:
@@ -208,6 +239,7 @@ def main() -> None:
     ap.add_argument("--before", type=Path, help="source tree of the engine to compare with")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--map", type=int, default=1000)
+    ap.add_argument("--rounds", type=int, default=8, help="abab: rounds of the two trees")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--scaling", default="10,100,1000,10000")
     ap.add_argument("--parts", default="compile,node,flight,map,scaling,memory,trial")
@@ -223,6 +255,7 @@ def main() -> None:
     a = ap.parse_args()
     if a.child:
         fn = {"flight": lambda: child_flight(int(a.args[0])),
+              "abab": lambda: child_abab(int(a.args[0])),
               "map": lambda: child_map(int(a.args[0]), int(a.args[1]), a.args[2],
                                        *a.args[3:]),
               "scaling": lambda: child_scaling([int(v) for v in a.args[0].split(",")]),
@@ -255,6 +288,23 @@ def main() -> None:
             print(f"  {k:7s} import {med['import']:.3f} s  first two ticks "
                   f"{med['first_ticks']:.3f} s  tick {med['tick_us']:.1f} us  process "
                   f"{med['process_wall']:.2f} s")
+    if "abab" in parts:
+        if not a.before:
+            raise SystemExit("abab needs --before")
+        rows: dict[str, list[dict]] = {"before": [], "after": []}
+        for i in range(a.rounds):
+            order = trees if i % 2 == 0 else trees[::-1]
+            for k, t in order:
+                rows[k].append(run_child(t, "abab", str(a.repeats)))
+        print(f"\nCPU time, {a.rounds} rounds alternating the trees: the fastest 60 s S-turn "
+              f"flight of {a.repeats} and 200-craft 10 s fleet of 3 per child; median over "
+              f"rounds [s]")
+        med = {k: {q: statistics.median(r[q] for r in v) for q in ("flight", "fleet")}
+               for k, v in rows.items()}
+        for k in ("before", "after"):
+            print(f"  {k:7s} flight {med[k]['flight']:.4f}  fleet {med[k]['fleet']:.3f}")
+        print(f"  after / before: flight {med['after']['flight'] / med['before']['flight']:.3f}"
+              f"  fleet {med['after']['fleet'] / med['before']['fleet']:.3f}")
     if "flight" in parts:
         print(f"\none 60 s S-turn flight, fly(), whole minute, median of {a.repeats} [s]")
         res = {k: run_child(t, "flight", str(a.repeats)) for k, t in trees}

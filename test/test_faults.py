@@ -1,0 +1,560 @@
+"""Faults injected into the realtime node graph (``hovercraft graph --faults``, docs/faults.md).
+
+Two flights on bend45's first straight (start 4.5 m, 0.35 m, 90 deg), each flown once for
+the tests of its faults:
+
+* messages: the eye's refreshes and the heading lock's commands go through fault relays that
+  drop, duplicate, delay and reorder them (one test per fault kind, each asserting what
+  docs/faults.md says the craft does);
+* nodes: the heading lock is killed and restarted, then the intersaccadic node.
+
+Each flight must end without touching a wall, and its bag must be intact.  The file's
+checks (a bad topic, node, rate or time: exit 2 naming it) and the fault core's draws are
+tested without ROS.  The faults of
+each message are drawn again here from the seed (:func:`hovercraft_sim.sim.faults.fates`):
+the relay's decisions are known without reading its log, which must agree.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hovercraft_sim.commands.graph import reserve_domain
+from hovercraft_sim.sim.faults import DELAY, DROP, DUPLICATE, PASS, REORDER, FaultParams, fates
+
+NS = "/hovercraft"
+TICK = 10_000_000                   #: control period [ns]
+ORIGIN = 1_000_000_000              #: stamp of tick 0 [ns] (the simulator's clock_origin)
+ISI_TIMEOUT = 2.5 / 12.0            #: the arbiter's intersaccadic timeout [s]
+START = "4.5,0.35,90"
+EYE_FAULTS = {"drop_rate": 0.1, "duplicate_rate": 0.1, "delay_rate": 0.1, "delay": 0.03,
+              "reorder_rate": 0.1}
+HL_FAULTS = {"drop_rate": 0.04, "duplicate_rate": 0.04, "delay_rate": 0.04, "delay": 0.03,
+             "reorder_rate": 0.04}
+SEED = 11
+
+
+def graph_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "hovercraft_sim.commands.graph", *args]
+
+
+@dataclass
+class Flight:
+    """A flight of the graph: its output directory, stdout and stderr, and its bag."""
+
+    out: Path
+    stdout: str
+    stderr: str
+    returncode: int
+    bag: Path
+
+    def series(self, topic: str) -> list[tuple[int, int, object]]:
+        """(stamp [ns], log time [ns], message) of a recorded topic, in log-time order."""
+        from hovercraft_autopilot.messages import time_ns
+        from hovercraft_sim.bag import BagReader
+
+        return [(time_ns(m.header.stamp), log, m)
+                for _, log, m in BagReader(self.bag).messages([f"{NS}/{topic}"])]
+
+    def series_untimed(self, topic: str) -> list[tuple[None, int, object]]:
+        """(None, log time [ns], message) of a recorded topic without a header."""
+        from hovercraft_sim.bag import BagReader
+
+        return [(None, log, m) for _, log, m in BagReader(self.bag).messages([f"{NS}/{topic}"])]
+
+    def relay_counts(self, name: str) -> dict[str, int]:
+        text = (self.out / "logs" / f"fault_relay_{name}.log").read_text()
+        m = re.search(r"fault_relay: (\d+) messages: (\d+) passed, (\d+) dropped, (\d+) "
+                      r"duplicated, (\d+) delayed, (\d+) reordered", text)
+        assert m, text[-2000:]
+        return dict(zip((PASS, DROP, DUPLICATE, DELAY, REORDER),
+                        (int(v) for v in m.groups()[1:]), strict=True))
+
+
+def fly(tmp: Path, faults: dict, duration: float) -> Flight:
+    path = tmp / "faults.yaml"
+    path.write_text(yaml.safe_dump(faults))
+    out = tmp / "run"
+    with reserve_domain(None) as domain:
+        proc = subprocess.run(
+            graph_command("--world", "bend45", "--start", START, "--mode", "realtime",
+                          "--duration", str(duration), "--domain-id", str(domain), "--out",
+                          str(out), "--faults", str(path)),
+            capture_output=True, text=True, timeout=240)
+    m = re.search(r"^bag: (.+)$", proc.stdout, flags=re.M)
+    assert m, proc.stdout + proc.stderr
+    return Flight(out, proc.stdout, proc.stderr, proc.returncode, Path(m.group(1)))
+
+
+def wrench(m) -> tuple[float, float, float]:
+    return (m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+
+
+def assert_no_contact_and_bag_intact(flight: Flight, duration: float) -> None:
+    """The flight ran to its time limit without touching a wall, and its bag opens, its
+    chunks pass their CRCs, and every topic's count agrees between the MCAP summary,
+    metadata.yaml and the messages read."""
+    from hovercraft_sim.bag import BagReader
+
+    # the simulator's own word (the summary's duration is the monitor's, which may miss the
+    # last poses under load)
+    ended = (flight.out / "logs" / "simulator.log").read_text()
+    assert f"flight ended: timed_out after {duration:.2f} s" in ended, \
+        flight.stdout + flight.stderr[-3000:]
+    assert "outcome: timed_out after " in flight.stdout and flight.returncode == 1
+    reader = BagReader(flight.bag)
+    outcome = [m.data for _, _, m in reader.messages([f"{NS}/sim/outcome"])]
+    assert outcome == ["timed_out"], outcome
+    assert reader.damaged_chunks() == []
+    read = Counter(topic for topic, *_ in reader.raw_messages())
+    assert read == {t: info.count for t, info in reader.topics.items() if info.count}
+    meta = reader.metadata["rosbag2_bagfile_information"]
+    listed = {t["topic_metadata"]["name"]: t["message_count"]
+              for t in meta["topics_with_message_count"]}
+    assert {t: n for t, n in listed.items() if n} == dict(read)
+    assert meta["message_count"] == sum(read.values()) == reader.message_count
+
+
+# --- lost, late, duplicated and reordered messages -----------------------------------------
+#
+# Under load the recorder may lose messages (it says how many); every assertion below holds
+# whatever it lost: the faults of each message come from the seed and the simulator's
+# schedule of ticks and eye refreshes, the bag only shows what happened to what it holds,
+# and each kind of fault must have been seen at work at least once.
+
+MESSAGE_DURATION = 4.0
+
+
+@pytest.fixture(scope="module")
+def message_flight(tmp_path_factory) -> Flight:
+    tmp = tmp_path_factory.mktemp("message_faults")
+    return fly(tmp, {"seed": SEED, "topics": {"eye": EYE_FAULTS,
+                                              "heading_lock/cmd": HL_FAULTS}},
+               MESSAGE_DURATION)
+
+
+def schedule(duration: float) -> tuple[list[int], list[int]]:
+    """The stamps [ns] of every tick the simulator publishes in a flight of ``duration``
+    and of its eye refreshes (the simulator's own rule, ROS-free)."""
+    from hovercraft_sim.sim.simulator import SimParams, Simulator
+    from hovercraft_sim.world import StartPose, load_world
+
+    sim = Simulator(load_world("bend45"), StartPose(4.5, 0.35, math.pi / 2, math.pi / 2),
+                    SimParams(), 0)
+    ticks = range(round(duration * 100))
+    return [sim.stamp_ns(k) for k in ticks], [sim.stamp_ns(k) for k in ticks
+                                                if sim.eye_refreshes(k)]
+
+
+def eye_fates() -> dict[int, str]:
+    """The fate of every eye refresh of the message flight."""
+    return fates(FaultParams(**EYE_FAULTS, seed=SEED), "eye", schedule(MESSAGE_DURATION)[1])
+
+
+def heading_lock_fates() -> dict[int, str]:
+    """The fate a heading-lock command of each tick of the message flight gets."""
+    return fates(FaultParams(**HL_FAULTS, seed=SEED), "heading_lock/cmd",
+                 schedule(MESSAGE_DURATION)[0])
+
+
+#: fates after which the nodes never use a message (reordered: older than a newer set)
+LOST_REFRESH = (DROP, REORDER)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
+        message_flight: Flight) -> None:
+    """The relays decided as the seed says: the eye's relay every refresh of the flight on
+    its eight facets; what the bag holds of each relay's output never carries a dropped
+    message.  No wall was touched and the bag is intact."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
+    eye = eye_fates()
+    counts = Counter(eye.values())
+    assert message_flight.relay_counts("eye") == {k: 8 * counts.get(k, 0)
+                                                  for k in (PASS, DROP, DUPLICATE, DELAY,
+                                                            REORDER)}
+    assert all(counts[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
+    hl = heading_lock_fates()
+    relayed = message_flight.relay_counts("heading_lock_cmd")
+    recorded = {s for s, _, _ in message_flight.series("heading_lock/cmd")}
+    seen = Counter(hl[s] for s in recorded)
+    assert all(relayed[k] >= seen.get(k, 0) for k in relayed), (relayed, seen)
+    assert sum(relayed.values()) <= len(hl) and all(relayed[k] > 0 for k in relayed)
+    out = {s for name in ("faults/eye/left_15", "faults/eye/right_90")
+           for s, _, _ in message_flight.series(name)}
+    assert out and all(eye[s] != DROP for s in out)
+    out = {s for s, _, _ in message_flight.series("faults/heading_lock/cmd")}
+    assert out and all(hl[s] != DROP for s in out)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_lost_refresh_is_held_until_the_arbiters_timeout(message_flight: Flight) -> None:
+    """drop: a dropped refresh gets no intersaccadic command, and the arbiter flies the last
+    command (surge and sway) while it is younger than its timeout (2.5 refresh periods):
+    thrust only while a command is live, one of the live ones, and at least one tick past
+    a dropped refresh flown with the command before it."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
+    assert "saccades: 0 " in message_flight.stdout, "a saccade would mask the regulators"
+    eye = eye_fates()
+    refreshes = sorted(eye)
+    isi = {s: wrench(m) for s, _, m in message_flight.series("intersaccadic/cmd")}
+    dropped = [s for s, f in eye.items() if f == DROP]
+    assert dropped and not set(dropped) & set(isi)
+    answered = [s for s in refreshes if eye[s] not in LOST_REFRESH]
+    timeout = round(ISI_TIMEOUT * 1e9)
+    held = 0
+    for stamp, _, m in message_flight.series("cmd_wrench"):
+        fx, fy, _tz = wrench(m)
+        if (fx, fy) == (0.0, 0.0):
+            continue
+        live = [q for q in answered if stamp - timeout <= q < stamp]
+        assert live, f"surge and sway at {stamp} ns from an expired command"
+        if all(q in isi for q in live):
+            assert (fx, fy) in {isi[q][:2] for q in live}, stamp
+        # past a dropped refresh, with the command before it
+        last_live = max(live)
+        if any(last_live < d < stamp for d in dropped) and last_live in isi and \
+                (fx, fy) == isi[last_live][:2]:
+            held += 1
+    assert held > 0, "no command was flown past a dropped refresh"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_reordered_refresh_is_lost_and_a_late_one_used(message_flight: Flight) -> None:
+    """reorder: the relay publishes the refresh after the next one, which the nodes then
+    drop as older than the last complete set (no command).  delay (30 ms, within the 83 ms
+    refresh period): it is answered."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
+    eye = eye_fates()
+    refreshes = sorted(eye)
+    commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
+    # the last refresh of the flight may be answered or not: the simulator stopped with it
+    # (a reordered one goes out after REORDER_HOLD when no next one comes)
+    reordered = {s for s, f in eye.items() if f == REORDER} - {refreshes[-1]}
+    delayed = {s for s, f in eye.items() if f == DELAY}
+    assert reordered and not reordered & commanded
+    assert commanded - {refreshes[-1]} <= {s for s, f in eye.items()
+                                           if f not in LOST_REFRESH}
+    assert delayed & commanded, "no delayed refresh was answered"
+    # the recorder receives the relay's output in the order the relay published it
+    relayed = {s: log for s, log, _ in message_flight.series("faults/eye/left_15")}
+    after = [(s, min(n for n in refreshes if n > s)) for s in reordered]
+    order = [(relayed[s], relayed[n]) for s, n in after if s in relayed and n in relayed]
+    assert order and all(a >= b for a, b in order), "a reordered refresh went out first"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
+    """duplicate: the relay publishes the message twice; a refresh or a heading-lock
+    command received twice is answered once, and a repeated answer is the same message (one
+    command per stamp)."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
+    for topic in ("intersaccadic/cmd", "cmd_wrench"):
+        by_stamp: dict[int, set] = {}
+        for stamp, _, m in message_flight.series(topic):
+            by_stamp.setdefault(stamp, set()).add(wrench(m))
+        assert all(len(v) == 1 for v in by_stamp.values()), topic
+    eye = eye_fates()
+    twice = Counter(s for s, _, _ in message_flight.series("faults/eye/left_15"))
+    assert any(n == 2 for s, n in twice.items() if eye[s] == DUPLICATE)
+    assert all(n == 1 for s, n in twice.items() if eye[s] != DUPLICATE)
+    commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
+    assert {s for s, f in eye.items() if f == DUPLICATE} & commanded
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_lost_late_or_reordered_heading_lock_command_gives_no_thrust_at_its_tick(
+        message_flight: Flight) -> None:
+    """heading_lock/cmd dropped, delayed past the arbiter's 15 ms timeout, or reordered: the
+    arbiter never arbitrates with it; its tick is flown with the previous command (the
+    simulator's hold) or a watchdog zero; every command with thrust carries the heading
+    lock's own torque for its stamp."""
+    assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
+    hl = heading_lock_fates()
+    torque = {s: wrench(m)[2] for s, _, m in message_flight.series("heading_lock/cmd")}
+    lost = {s for s, f in hl.items() if f in (DROP, DELAY, REORDER)}
+    zeros = 0
+    for stamp, _, m in message_flight.series("cmd_wrench"):
+        w = wrench(m)
+        if w == (0.0, 0.0, 0.0):
+            zeros += stamp in lost or stamp - TICK in lost
+            continue
+        assert stamp not in lost, f"thrust at {stamp} ns from a lost heading-lock command"
+        if stamp in torque:
+            assert w[2] == torque[stamp], stamp
+    assert zeros > 0, "no watchdog zero: the lost commands were not missed"
+
+
+# --- a node killed and restarted -----------------------------------------------------------
+
+KILL_DURATION = 7.0
+HL_KILL, HL_RESTART = 1.0, 1.5
+ISI_KILL, ISI_RESTART = 3.5, 4.0
+
+
+@pytest.fixture(scope="module")
+def kill_flight(tmp_path_factory) -> Flight:
+    tmp = tmp_path_factory.mktemp("node_faults")
+    return fly(tmp, {"nodes": {
+        "heading_lock": {"kill_at": HL_KILL, "restart_at": HL_RESTART},
+        "intersaccadic": {"kill_at": ISI_KILL, "restart_at": ISI_RESTART}}}, KILL_DURATION)
+
+
+def events(flight: Flight) -> dict[tuple[str, str], int]:
+    """(node, kill or restart) -> the stamp of the simulated time it happened at [ns]."""
+    return {(e["node"], e["action"]): ORIGIN + round(e["flight_time"] * 1e9)
+            for e in json.loads((flight.out / "faults.json").read_text())}
+
+
+def outage(flight: Flight, topic: str, killed: int, restarted: int) -> tuple[int, int, int]:
+    """The node's outage as the bag shows it: (its last stamp on ``topic`` before the kill,
+    the first after the restart, that one's log time) [ns].  The kill's stamp is the
+    simulated time the graph saw at the kill: the node may have published up to 0.1 s
+    later, and the recorder may have lost its last messages, so the outage is taken to start
+    no earlier than 0.1 s after the kill."""
+    series = sorted((s, log) for s, log, _ in flight.series(topic))
+    last = max([s for s, _ in series if s <= killed + 10 * TICK] + [killed + 10 * TICK])
+    first, first_log = min(((s, log) for s, log in series if s > restarted),
+                           key=lambda p: p[1])
+    return last, first, first_log
+
+
+def rejoin_bound(flight: Flight, first_log: int) -> int:
+    """The stamp of the newest tick recorded before the restarted node's first message
+    reached the recorder, plus one control period, plus one for the order in which the
+    recorder and the arbiter received them [ns]."""
+    ticks = [s for s, log, _ in flight.series("ground_truth/odom") if log <= first_log]
+    return max(ticks) + 2 * TICK
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Flight) -> None:
+    """The heading lock killed: zero thrust within two control periods of its last command
+    (the arbiter's required input times out), every tick until it is back (one watchdog
+    trip a tick); the craft coasts (its speed falls) and touches no wall; restarted, it
+    rejoins within one control period of its first command reaching the arbiter."""
+    assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
+    ev = events(kill_flight)
+    killed, restarted = ev[("heading_lock", "kill")], ev[("heading_lock", "restart")]
+    assert killed >= ORIGIN + HL_KILL * 1e9 and restarted >= ORIGIN + HL_RESTART * 1e9
+    last, first, first_log = outage(kill_flight, "heading_lock/cmd", killed, restarted)
+    cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
+    # dead for sure until its new process started (the recorder may lose the new one's first
+    # commands: the arbiter's rejoin is judged against the first the bag holds)
+    dead = [w for s, w in cmds if last + 2 * TICK <= s <= restarted]
+    assert dead and all(w == (0.0, 0.0, 0.0) for w in dead)
+    trips = int(re.search(r"watchdog trips: (\d+)", kill_flight.stdout).group(1))
+    assert trips >= 0.9 * (restarted - last - 2 * TICK) / TICK, kill_flight.stdout
+    rejoined = min(s for s, w in cmds if s >= first and w != (0.0, 0.0, 0.0))
+    assert rejoined <= rejoin_bound(kill_flight, first_log), (rejoined, first)
+    speed = {s: math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
+             for s, _, m in kill_flight.series("ground_truth/odom")}
+    coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s <= restarted]
+    assert len(coasting) > 10 and 0.0 < coasting[-1] < 0.9 * coasting[0], coasting
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
+        kill_flight: Flight) -> None:
+    """The intersaccadic node killed: surge and sway fall to zero once its last command is
+    older than the arbiter's timeout, the heading lock alone commands (yaw) and the heading
+    is held; restarted, its commands are flown again within one control period of the first
+    reaching the arbiter."""
+    from hovercraft_autopilot.messages import odom_yaw
+
+    assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
+    ev = events(kill_flight)
+    killed, restarted = ev[("intersaccadic", "kill")], ev[("intersaccadic", "restart")]
+    assert killed >= ORIGIN + ISI_KILL * 1e9 and restarted >= ORIGIN + ISI_RESTART * 1e9
+    last, first, first_log = outage(kill_flight, "intersaccadic/cmd", killed, restarted)
+    timeout = round(ISI_TIMEOUT * 1e9)
+    cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
+    dead = [w for s, w in cmds if last + timeout + TICK <= s <= restarted]
+    assert dead and all(w[:2] == (0.0, 0.0) for w in dead)
+    active = [m.data for _, _, m in kill_flight.series_untimed("thrust_arbiter/active")]
+    assert "tz:heading_lock" in active, active
+    truth = {s: m for s, _, m in kill_flight.series("ground_truth/odom")}
+    setpoints = {s: m.vector.z for s, _, m in kill_flight.series("heading_setpoint")}
+    errors = [abs(math.remainder(odom_yaw(truth[s]) - setpoints[s], 2 * math.pi))
+              for s, _ in cmds if last + timeout <= s <= restarted and s in setpoints
+              and s in truth]
+    assert errors and max(errors) < math.radians(2.0), max(errors)
+    first_cmd = {s: wrench(m) for s, _, m in kill_flight.series("intersaccadic/cmd")}[first]
+    flown = min(s for s, w in cmds if s > first and w[:2] == first_cmd[:2])
+    assert flown <= max(rejoin_bound(kill_flight, first_log), first + TICK), (flown, first)
+
+
+# --- the file, checked at the edge ---------------------------------------------------------
+
+@pytest.mark.parametrize(("doc", "named"), [
+    ({"topics": {"eye/nope": {"drop_rate": 0.1}}}, "topics.eye/nope: 'eye/nope' is not a topic"),
+    ({"topics": {"ground_truth/odom": {"drop_rate": 0.1}}}, "topics.ground_truth/odom"),
+    ({"topics": {"eye": {"drop_rate": 1.5}}},
+     "topics.eye.drop_rate: 1.5 is above its maximum 1.0"),
+    ({"topics": {"eye": {"drop_rate": "often"}}}, "topics.eye.drop_rate: expected a number"),
+    ({"topics": {"eye": {"drop_rate": 0.6, "delay_rate": 0.6}}}, "topics.eye.drop_rate + "),
+    ({"topics": {"eye": {"drop": 0.1}}}, "topics.eye.drop: unknown field"),
+    ({"topics": {"eye": {"delay": 0.1}}}, "topics.eye: no rate above 0"),
+    ({"topics": {"eye": {"drop_rate": 0.1}, "eye/left_15": {"drop_rate": 0.1}}},
+     "topics.eye/left_15: eye/left_15 is relayed by topics.eye"),
+    ({"topics": {"compass": {"drop_rate": 0.1, "start": 3.0, "end": 2.0}}},
+     "topics.compass.end: 3.0 s is not after start 4.0 s"),
+    ({"nodes": {"simulator": {"kill_at": 1.0}}}, "nodes.simulator: 'simulator' is not a node"),
+    ({"nodes": {"heading_lock": {"kill_at": -1}}}, "nodes.heading_lock.kill_at: -1 is not"),
+    ({"nodes": {"heading_lock": {"restart_at": 2.0}}}, "nodes.heading_lock.kill_at: missing"),
+    ({"nodes": {"heading_lock": {"kill_at": 2.0, "restart_at": 1.0}}},
+     "nodes.heading_lock.restart_at: 1.0 s is not after kill_at 2.0 s"),
+    ({"nodes": {"heading_lock": {"kill_at": 100.0}}},
+     "nodes.heading_lock.kill_at: 100.0 s is not within the flight's --duration 4 s"),
+    ({"nodes": {"heading_lock": {"kill_at": 1.0, "clock": "cpu"}}},
+     "nodes.heading_lock.clock: 'cpu' is not one of simulated, wall"),
+    ({"seed": -3, "nodes": {"heading_lock": {"kill_at": 1.0}}}, "seed: -3 is below"),
+    ({"nodes": {}}, "no fault: give topics or nodes"),
+    ({"topic": {}}, "topic: unknown field"),
+    (["eye"], "expected a mapping"),
+], ids=["topic", "not-relayable", "rate", "rate-type", "rate-sum", "field", "no-rate",
+        "relayed-twice", "window", "node", "time", "no-kill", "restart-first", "duration",
+        "clock", "seed", "empty", "top-field", "not-a-mapping"])
+def test_a_bad_faults_file_exits_2_naming_the_field(tmp_path: Path, capsys, doc,
+                                                     named: str) -> None:
+    from hovercraft_sim.commands.graph import main
+
+    path = tmp_path / "faults.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    code = main(["--world", "bend45", "--start", START, "--duration", "4", "--no-record",
+                 "--faults", str(path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert err[0].startswith(f"hovercraft graph: error: --faults {path}: ") and named in err[0]
+
+
+@pytest.mark.parametrize(("extra", "named"), [
+    (["--composed"], "--faults: needs the nodes as processes"),
+    ([], "cannot read the file"),
+], ids=["composed", "missing"])
+def test_faults_a_run_cannot_take_exit_2(tmp_path: Path, capsys, extra: list[str],
+                                         named: str) -> None:
+    from hovercraft_sim.commands.graph import main
+
+    path = tmp_path / "faults.yaml"
+    if extra:
+        path.write_text(yaml.safe_dump({"nodes": {"heading_lock": {"kill_at": 1.0}}}))
+    code = main(["--world", "bend45", "--start", START, "--no-record", "--faults", str(path),
+                 *extra])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and named in err[0], err
+
+
+def test_the_relays_sit_between_each_topics_publisher_and_its_subscribers() -> None:
+    """The remappings and the endpoints the graph waits for: every autopilot subscriber of a
+    relayed topic moves to faults/<topic> (the table agrees with the graph's endpoints)."""
+    from hovercraft_autopilot.conventions import AUTOPILOT_ENDPOINTS
+    from hovercraft_sim.commands.graph.faults import KILLABLE, SUBSCRIBERS, FaultPlan, Relay
+
+    for topic, (_pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+        if topic in SUBSCRIBERS:
+            assert sum(n in KILLABLE for n in SUBSCRIBERS[topic]) == subs, topic
+    relay = Relay("compass", ("compass",), FaultParams(drop_rate=0.1))
+    plan = FaultPlan(Path("f.yaml"), relays=(relay,), relayed={"compass": "compass"})
+    assert plan.remaps("heading_lock") == ["-r", "compass:=faults/compass"]
+    assert plan.remaps("thrust_arbiter") == [] and plan.remaps("simulator") == []
+    endpoints = plan.endpoints()
+    assert endpoints["compass"] == (0, 1) and endpoints["faults/compass"] == (1, 3)
+    assert relay.node_name == "fault_relay_compass"
+
+
+# --- the fault core ------------------------------------------------------------------------
+
+def test_the_same_seed_gives_the_same_faults_and_another_seed_others() -> None:
+    p = FaultParams(drop_rate=0.2, duplicate_rate=0.1, delay_rate=0.1, reorder_rate=0.1,
+                    seed=5)
+    stamps = [ORIGIN + k * 83_333_333 for k in range(400)]
+    first = fates(p, "eye", stamps)
+    assert fates(p, "eye", stamps) == first
+    assert fates(FaultParams(**{**p.__dict__, "seed": 6}), "eye", stamps) != first
+    assert fates(p, "compass", stamps) != first, "each stream draws its own faults"
+
+
+def test_the_rates_are_the_shares_of_the_messages() -> None:
+    """Over 20,000 messages each share is within 4.5 standard deviations of its rate."""
+    p = FaultParams(drop_rate=0.2, duplicate_rate=0.05, delay_rate=0.1, reorder_rate=0.15)
+    n = 20_000
+    counts = Counter(fates(p, "imu", [ORIGIN + k * TICK for k in range(n)]).values())
+    for kind, rate in ((DROP, 0.2), (DUPLICATE, 0.05), (DELAY, 0.1), (REORDER, 0.15),
+                       (PASS, 0.5)):
+        sigma = math.sqrt(rate * (1 - rate) / n)
+        assert abs(counts[kind] / n - rate) < 4.5 * sigma, (kind, counts)
+
+
+def test_messages_outside_the_window_pass() -> None:
+    p = FaultParams(drop_rate=1.0, start=2.0, end=3.0)
+    got = fates(p, "imu", [1_990_000_000, 2_000_000_000, 2_990_000_000, 3_000_000_000])
+    assert list(got.values()) == [PASS, DROP, DROP, PASS]
+
+
+def test_the_scheduler_kills_then_restarts_each_node_at_its_time(tmp_path: Path) -> None:
+    """Kills and restarts come when the flight's clock (or the wall clock) reaches them, a
+    restart only after its kill, the restarted process in its predecessor's place."""
+    import signal
+
+    from hovercraft_sim.commands.graph.faults import FaultPlan, FaultScheduler, NodeFault
+    from hovercraft_sim.commands.graph.processes import Child
+
+    def child(name: str, log_name: str = "") -> Child:
+        path = tmp_path / f"{log_name or name}.log"
+        log = open(path, "wb")  # noqa: SIM115 - closed by the scheduler
+        return Child(name, subprocess.Popen(["sleep", "60"], stdout=log), log, path)
+
+    children = [child("thrust_arbiter"), child("heading_lock")]
+    plan = FaultPlan(Path("f.yaml"), nodes=(NodeFault("heading_lock", 1.0, 2.0),
+                                            NodeFault("thrust_arbiter", 30.0, clock="wall")))
+    clock: list[float | None] = [None]
+    restarted: list[tuple[str, int]] = []
+
+    def restart(name: str, n: int) -> Child:
+        restarted.append((name, n))
+        return child(name, f"{name}.restart{n}")
+
+    scheduler = FaultScheduler(plan, children, lambda: clock[0], restart,
+                               tmp_path / "faults.json", tmp_path / "pids.json")
+    try:
+        old = children[1].process
+        for now in (None, 0.5, 0.99):
+            clock[0] = now
+            scheduler.poll()
+            assert old.poll() is None and not scheduler.events
+        clock[0] = 1.0
+        scheduler.poll()
+        assert old.returncode == -signal.SIGKILL and restarted == []
+        clock[0] = 2.5
+        scheduler.poll()
+        assert restarted == [("heading_lock", 1)]
+        assert children[1].process is not old and children[1].process.poll() is None
+        assert children[0].process.poll() is None, "its wall time has not come"
+        logged = json.loads((tmp_path / "faults.json").read_text())
+        assert [(e["node"], e["action"], e["flight_time"]) for e in logged] == [
+            ("heading_lock", "kill", 1.0), ("heading_lock", "restart", 2.5)]
+        pids = json.loads((tmp_path / "pids.json").read_text())
+        assert pids["heading_lock"] == children[1].process.pid
+    finally:
+        for c in children:
+            c.process.kill()
+            c.process.wait()
+            c.log.close()
