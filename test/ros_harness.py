@@ -16,7 +16,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
-from hovercraft_autopilot.nodes.common import QOS_DEFAULT
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_sim.commands.graph import reserve_domain
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"

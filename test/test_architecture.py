@@ -239,8 +239,9 @@ def test_the_conventions_import_only_the_facet_names() -> None:
 #: Node-package modules a module outside nodes/ may import: the rclpy adapters every
 #: rclpy node of the package shares (hovercraft graph's monitor).  The parameter-file
 #: validator is not one of them: it is plain Python beside the schemas it checks against.
-SHARED_NODE_HELPERS = {"hovercraft_autopilot.nodes.common",
-                       "hovercraft_autopilot.nodes.diagnostics"}
+SHARED_NODE_HELPERS = {f"hovercraft_autopilot.nodes.{m}" for m in (
+    "common", "qos", "lean_node", "clock", "parameters", "inputs", "signals", "process",
+    "diagnostics")}
 
 
 def test_no_tool_imports_a_node_module() -> None:

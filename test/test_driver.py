@@ -22,9 +22,9 @@ from std_msgs.msg import Bool, String
 
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import clock_msg, imu_msg, range_msg, time_ns, yaw_msg
-from hovercraft_autopilot.nodes.common import QOS_LATCHED
 from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode, nearest
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 
 pytestmark = pytest.mark.ros

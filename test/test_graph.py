@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 
 from hovercraft_autopilot.messages import time_ns
-from hovercraft_autopilot.nodes.common import QOS_DEFAULT
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_sim.bag import BagReader
 from hovercraft_sim.commands.graph import (
     AUTOPILOT_NODES,

@@ -159,7 +159,7 @@ def test_a_node_asked_to_stop_ends_even_if_its_shutdown_hangs() -> None:
     """The stop deadline every node arms on its first stop signal: a shutdown stuck in the
     middleware is ended by SIGALRM; a second signal does not move the deadline."""
     code = ("import signal, time\n"
-            "from hovercraft_autopilot.nodes.common import arm_stop_deadline\n"
+            "from hovercraft_autopilot.nodes.signals import arm_stop_deadline\n"
             "arm_stop_deadline(2)\n"
             "arm_stop_deadline(30)\n"
             "print(signal.getitimer(signal.ITIMER_REAL)[0], flush=True)\n"

@@ -33,9 +33,9 @@ from hovercraft_autopilot.messages import (
     wrench_msg,
     yaw_msg,
 )
-from hovercraft_autopilot.nodes.common import QOS_LATCHED
 from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 from hovercraft_autopilot.nodes.saccade_generator_node import SaccadeGeneratorNode
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_autopilot.thrusters import Command

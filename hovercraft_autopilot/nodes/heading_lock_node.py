@@ -28,17 +28,17 @@ from sensor_msgs.msg import Imu
 from hovercraft_autopilot.conventions import COMPASS, HEADING_LOCK_CMD, HEADING_SETPOINT, IMU
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
 from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_msg
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    InputGuard,
-    LeanNode,
+from hovercraft_autopilot.nodes.clock import follow_clock
+from hovercraft_autopilot.nodes.inputs import InputGuard
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import (
     build_dataclass,
     declare_all,
-    follow_clock,
     retune,
-    run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import SENSOR_TOLERANCE
 from hovercraft_autopilot.schemas import heading_lock as declarations

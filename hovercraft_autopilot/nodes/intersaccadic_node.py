@@ -27,18 +27,17 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, INTERSACCADIC_CMD
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    InputGuard,
-    LeanNode,
-    OpticFlowInput,
+from hovercraft_autopilot.nodes.clock import follow_clock
+from hovercraft_autopilot.nodes.inputs import InputGuard, OpticFlowInput
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import (
     build_dataclass,
     declare_all,
-    follow_clock,
     retune,
-    run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.schemas import EYE_RATE_SPEC

@@ -34,17 +34,12 @@ from hovercraft_autopilot.messages import (
     time_ns,
     yaw_msg,
 )
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    InputGuard,
-    LeanNode,
-    OpticFlowInput,
-    build_dataclass,
-    declare_all,
-    follow_clock,
-    run_node,
-    watch_parameters,
-)
+from hovercraft_autopilot.nodes.clock import follow_clock
+from hovercraft_autopilot.nodes.inputs import InputGuard, OpticFlowInput
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.schemas import INITIAL_SETPOINT

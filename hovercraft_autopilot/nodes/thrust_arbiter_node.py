@@ -64,18 +64,13 @@ from hovercraft_autopilot.messages import (
     time_ns,
     wrench_msg,
 )
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    QOS_LATCHED,
-    InputGuard,
-    LeanNode,
-    build_dataclass,
-    declare_all,
-    follow_clock,
-    run_node,
-    watch_parameters,
-)
+from hovercraft_autopilot.nodes.clock import follow_clock
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
+from hovercraft_autopilot.nodes.inputs import InputGuard
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import ARBITER_PERIOD, STALL_TIMEOUT
 from hovercraft_autopilot.schemas import thrust_arbiter as declarations

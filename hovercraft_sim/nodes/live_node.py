@@ -53,7 +53,9 @@ from hovercraft_autopilot.conventions import (
 )
 from hovercraft_autopilot.errors import HovercraftError
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.nodes.common import LeanNode, declare_read_only, run_node
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import declare_read_only
+from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.data.foxglove_layout import INSTALL_HINT

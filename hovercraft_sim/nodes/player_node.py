@@ -24,7 +24,8 @@ from typing import Any
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 
-from hovercraft_autopilot.nodes.common import declare_read_only, run_node
+from hovercraft_autopilot.nodes.parameters import declare_read_only
+from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_sim.bag.reader import BagReader
 from hovercraft_sim.data.player import BagPublishers, PlayOptions, PlayStats, parse_remaps
 from hovercraft_sim.errors import BagError

@@ -50,12 +50,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import ParameterError
-from hovercraft_autopilot.nodes.common import (
-    declare_read_only,
-    error_line,
-    run_node,
-    spin_until,
-)
+from hovercraft_autopilot.nodes.parameters import declare_read_only
+from hovercraft_autopilot.nodes.process import error_line, run_node, spin_until
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter

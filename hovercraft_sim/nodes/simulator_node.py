@@ -81,17 +81,12 @@ from hovercraft_autopilot.messages import (
     time_ns,
     yaw_msg,
 )
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    QOS_LATCHED,
-    InputGuard,
-    LeanNode,
-    build_dataclass,
-    declare_all,
-    run_node,
-    watch_parameters,
-)
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
+from hovercraft_autopilot.nodes.inputs import InputGuard
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds

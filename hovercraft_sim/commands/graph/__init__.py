@@ -111,7 +111,7 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from hovercraft_autopilot.nodes.common import STOP_GRACE, StopRequest
+    from hovercraft_autopilot.nodes.signals import STOP_GRACE, StopRequest
 
     # composed, this process is the nodes' process: their stop deadline is its own; the
     # separate processes are escalated to SIGKILL by this one, which needs no deadline

@@ -96,7 +96,7 @@ class Components:
         messages for it may be pending."""
         from rclpy.parameter import Parameter
 
-        from hovercraft_autopilot.nodes.common import close_node, spin_until
+        from hovercraft_autopilot.nodes.process import close_node, spin_until
 
         if not self.nodes:
             return

@@ -41,7 +41,7 @@ class FlightMonitor:
         from rclpy.qos import QoSProfile
         from std_msgs.msg import String
 
-        from hovercraft_autopilot.nodes.common import QOS_DEFAULT, QOS_LATCHED
+        from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 
         self.context = rclpy.Context()
         rclpy.init(args=ros_args or [], context=self.context, domain_id=domain_id)
@@ -223,7 +223,7 @@ class FlightMonitor:
         """Tear down in the order that Fast DDS tolerates."""
         import rclpy
 
-        from hovercraft_autopilot.nodes.common import close_node
+        from hovercraft_autopilot.nodes.process import close_node
 
         self.executor.shutdown()
         close_node(self.node, self.context)

@@ -271,7 +271,7 @@ class Stopped(BaseException):
         return signal.Signals(self.signum).name
 
 
-#: The stop signal of this run, if any (:class:`~hovercraft_autopilot.nodes.common.
+#: The stop signal of this run, if any (:class:`~hovercraft_autopilot.nodes.signals.
 #: StopRequest`, the nodes' own policy; :func:`hovercraft_sim.commands.graph.run_graph` installs a
 #: fresh one per run): the handler only records it, :meth:`FlightMonitor.spin`, which every
 #: wait of the run calls, raises :class:`Stopped` (through :func:`check_stop`).

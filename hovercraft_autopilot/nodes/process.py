@@ -1,0 +1,126 @@
+"""The one lifecycle of every process that spins a node: :func:`run_node` (start, spin,
+signals, end, the error line) and :func:`close_node`."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_autopilot.nodes.signals import StopRequest
+
+
+def _check_params_files(args: Sequence[str]) -> None:
+    """A section of a ``--params-file`` for a node this package does not have (a misspelt
+    name) is refused, as ``hovercraft run`` and ``hovercraft graph`` refuse it."""
+    from hovercraft_autopilot.param_files import (
+        check_node_names,
+        params_files,
+        read_sections,
+    )
+
+    for path in params_files(list(args)):
+        check_node_names(read_sections(path), path)
+
+
+def close_node(node: Node, context: Any = None) -> None:
+    """End a node: its ``close()`` (if any: a last message, the bag), then destroy it (also
+    when ``close()`` raised).  A ``close()`` that publishes runs only while the context is
+    still valid; one that does not (a node whose ``publishes_on_close`` is false: the
+    recorder closing its bag) runs after an external shutdown too."""
+    try:
+        close = getattr(node, "close", None)
+        if close is not None and (rclpy.ok(context=context) or
+                                  not getattr(node, "publishes_on_close", True)):
+            close()
+    finally:
+        node.destroy_node()
+
+
+#: The body of a node's process: ``body(node, executor, stopped)`` runs until ``stopped()``.
+Body = Callable[[Any, Any, Callable[[], bool]], None]
+
+
+def spin_until(executor: Any, stop: Callable[[], bool], seconds: float | None = None) -> None:
+    """Run callbacks until ``stop()`` or, if given, for ``seconds`` of wall time; ``stop`` is
+    checked between callbacks and at least every 0.05 s."""
+    import time
+
+    end = None if seconds is None else time.monotonic() + seconds
+    while not stop():
+        timeout = 0.05 if end is None else min(0.05, end - time.monotonic())
+        if timeout <= 0:
+            return
+        executor.spin_once(timeout_sec=timeout)
+
+
+def _spin(_node: Node, executor: Any, stopped: Callable[[], bool]) -> None:
+    spin_until(executor, lambda: stopped() or not rclpy.ok())
+
+
+def error_line(name: str, error: BaseException) -> str:
+    """The one error print of a node's process: ``<name>: error: <message>``."""
+    return f"{name}: error: {error}"
+
+
+def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
+             name: str, events: bool = False, body: Body | None = None,
+             after: Callable[[Any], int] | None = None) -> int:
+    """The lifecycle of every process that spins a node (the five nodes, the recorder, the
+    player, the live view):
+
+    * start: rclpy without its own signal handlers (they would shut the context down before
+      ``close()`` could publish), the ``--params-file`` sections checked, the node made by
+      ``factory``, added to one executor (rclpy's single-threaded one, or with ``events``
+      its C++ events executor);
+    * run: ``body(node, executor, stopped)`` (default: spin until stopped);
+    * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
+      between two callbacks, and arm the stop deadline); an external shutdown stops it too;
+    * end: the node's ``close()`` (if any: a last zero command, the bag) while the context
+      is still valid, then it is destroyed and rclpy shut down; ``after(node)`` (a summary
+      line) returns an exit code of its own;
+    * errors: a refused configuration or a failure of the node (a HovercraftError, a
+      ParameterException) is one line on stderr, ``<name>: error: <message>``, exit code 1.
+
+    Returns the process's exit code: 0, or 1."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stopping = StopRequest()
+    stopping.install()
+    if events:
+        from rclpy.experimental import EventsExecutor
+
+        executor: Any = EventsExecutor()
+    else:
+        executor = SingleThreadedExecutor()
+    node: Node | None = None
+    code = 0
+    try:
+        _check_params_files(sys.argv if args is None else args)
+        node = factory()
+        executor.add_node(node)
+        (body or _spin)(node, executor, stopping.is_set)
+    except ExternalShutdownException:
+        pass
+    except (HovercraftError, ParameterException) as e:
+        print(error_line(name, e), file=sys.stderr)
+        code = 1
+    finally:
+        if node is not None:
+            executor.remove_node(node)
+            try:
+                close_node(node)
+            except HovercraftError as e:
+                print(error_line(name, e), file=sys.stderr)
+                code = 1
+            if after is not None:
+                code = max(code, after(node))
+        executor.shutdown()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,33 @@
+"""QoS per msg_conventions.md: reliable, volatile, keep last 10; latched topics reliable,
+transient local, keep last 1; and the request-versus-offered rules a node checks its
+endpoints against."""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: Every topic but the latched ones (REP 2003: publishers reliable).
+QOS_DEFAULT = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+#: Latched topics (walls, outcome, active source).
+QOS_LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def incompatible(offered: QoSProfile, requested: QoSProfile) -> str | None:
+    """The policy that keeps a publisher offering ``offered`` from a subscription requesting
+    ``requested`` (DDS request-versus-offered rules for reliability and durability)."""
+    if requested.reliability == ReliabilityPolicy.RELIABLE and \
+            offered.reliability == ReliabilityPolicy.BEST_EFFORT:
+        return "reliability"
+    if requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and \
+            offered.durability == DurabilityPolicy.VOLATILE:
+        return "durability"
+    return None
+
+
+def policy_text(qos: QoSProfile, policy: str) -> str:
+    value = qos.reliability if policy == "reliability" else qos.durability
+    return f"is {value.name.lower()}"
