@@ -10,13 +10,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from hovercraft_autopilot.conventions import CLOCK
+from hovercraft_autopilot.nodes.parameters import given_parameters
 
 
 def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
                  period: float = 0.1) -> Callable[[], bool] | None:
     """Follow simulated time whenever a simulator publishes ``/clock``.
 
-    When ``use_sim_time`` was given (a parameter file, ``-p``, a launch file), the node
+    When ``use_sim_time: true`` was given (a parameter file, ``-p``, a launch file), the node
     keeps it and this does nothing (returns None).  Otherwise the node starts on the wall
     clock (a real craft's drivers stamp with it) and checks the graph every ``period`` [s] of
     wall time; as soon as ``/clock`` has a publisher it sets ``use_sim_time`` to true, logs it
@@ -25,10 +26,7 @@ def follow_clock(node: Node, on_switch: Callable[[], None] | None = None,
     it switches at once if a simulator has appeared since the last check, so that nothing
     is stamped with the wall clock once a /clock publisher is known; it returns whether the
     node follows simulated time."""
-    # rclpy keeps the overrides of the command line and parameter files here; it has no
-    # public accessor for "was this parameter given".
-    overrides = getattr(node, "_parameter_overrides", {})
-    if "use_sim_time" in overrides:
+    if "use_sim_time" in given_parameters(node):
         return None
     steady = Clock(clock_type=ClockType.STEADY_TIME)
     timer: Any = None

@@ -9,9 +9,13 @@ from typing import Any
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, incompatible, policy_text
+
+#: parameters rclpy declares on every node itself
+_ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
 
 
 class LeanNode(Node):
@@ -27,13 +31,26 @@ class LeanNode(Node):
     :attr:`qos_warnings`).  A sensor subscription (:meth:`create_sensor_subscription`) that
     finds a best-effort publisher (a driver using ``SensorDataQoS``) is made best effort,
     so that it receives from both kinds of publisher.
+
+    The parameters given to the node (parameter files, ``-p``, ``parameter_overrides``) are
+    kept in :attr:`given_parameters` (name -> Parameter): rclpy has no public accessor for
+    its overrides, so the node is made with ``automatically_declare_parameters_from_overrides``
+    and reads them back as parameters, before it declares any of its own
+    (:mod:`~hovercraft_autopilot.nodes.parameters` declares each again with its descriptor).
+    ``use_sim_time`` counts as given when true (rclpy declares it false otherwise).
     """
 
     def __init__(self, *args: Any, qos_check_period: float = 0.5, **kwargs: Any) -> None:
         self._endpoints: list[list[Any]] = []     # [kind, endpoint, sensor callback or None]
         self.qos_warnings: list[str] = []
         self._qos_seen: set[tuple[str, str, str]] = set()
+        kwargs.setdefault("automatically_declare_parameters_from_overrides", True)
         super().__init__(*args, **kwargs)
+        names = self.list_parameters([], 0).names
+        self.given_parameters: dict[str, Parameter] = {
+            name: self.get_parameter(name) for name in names
+            if name not in _ROS_PARAMETERS or (name == "use_sim_time" and
+                                               self.get_parameter(name).value is True)}
         self.create_timer(qos_check_period, self._check_qos,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
 

@@ -49,23 +49,54 @@ _ROS_TYPES = {str: Parameter.Type.STRING, int: Parameter.Type.INTEGER,
               list: Parameter.Type.STRING_ARRAY}
 
 
+def given_parameters(node: Node) -> dict[str, Parameter]:
+    """The parameters given to ``node`` (``--params-file``, ``-p``, the constructor's
+    ``parameter_overrides``) by name, as :class:`~hovercraft_autopilot.nodes.lean_node.
+    LeanNode` recorded them at its construction; empty for another node (whose overrides
+    rclpy applies when it declares a parameter)."""
+    return getattr(node, "given_parameters", {})
+
+
+def _declare(node: Node, name: str, value: Any, desc: ParameterDescriptor,
+             convert: Callable[[Any], Any] | None = None) -> Any:
+    """Declare ``name`` with ``value`` (a default, or a Parameter.Type) and ``desc``, taking
+    the value given to the node if any (converted by ``convert``).  A LeanNode's given
+    parameters were declared by rclpy when it was made (plain, without descriptor): such
+    one is declared again with its descriptor and the given value, through the public
+    parameter API (undeclare, then declare ignoring the override)."""
+    given = given_parameters(node).get(name)
+    if given is None or not node.has_parameter(name):
+        return node.declare_parameter(name, value, desc)
+    node.undeclare_parameter(name)
+    value = given.value if convert is None else convert(given)
+    return node.declare_parameter(name, value, desc, ignore_override=True)
+
+
+def declared_names(node: Node) -> dict[str, Declared]:
+    """The parameters declared by :func:`declare_all`, by name."""
+    return node.__dict__.setdefault("_declared", {})
+
+
 def declare_all(node: Node, declarations: Sequence[Declared]) -> None:
     """Declare every parameter of ``declarations`` (see :class:`~hovercraft_autopilot.params.
     Declared`) and remember them for :func:`watch_parameters`'s validation.  One without a
-    default is declared by its type and must be given (ParameterError otherwise)."""
-    table = node.__dict__.setdefault("_declared", {})
-    overrides = getattr(node, "_parameter_overrides", {})
+    default is declared by its type and must be given (ParameterError otherwise).  An
+    integer given where a double is declared (``k2: 1`` in a parameter file) is that double,
+    as ``hovercraft run`` reads it."""
+    table = declared_names(node)
     for d in declarations:
         table[d.name] = d
-        given = overrides.get(d.name)
-        if d.type is float and given is not None and given.type_ == Parameter.Type.INTEGER:
-            # ``k2: 1`` in a parameter file: the double 1.0, as hovercraft run reads it
-            overrides[d.name] = Parameter(d.name, Parameter.Type.DOUBLE, float(given.value))
+
+        def convert(given: Parameter, d: Declared = d) -> Any:
+            if d.type is float and given.type_ == Parameter.Type.INTEGER:
+                return float(given.value)
+            return given.value
         if d.default is not None:
-            node.declare_parameter(d.name, d.default, descriptor(d.spec, d.default, d.read_only))
+            _declare(node, d.name, d.default, descriptor(d.spec, d.default, d.read_only),
+                     convert)
             continue
         desc = descriptor(d.spec, None, d.read_only, dynamic=False)
-        if node.declare_parameter(d.name, _ROS_TYPES[d.type], desc).value is None:
+        if _declare(node, d.name, _ROS_TYPES[d.type], desc, convert).value is None:
             raise ParameterError(f"{node.get_name()}.{d.name}: not set (it has no default)")
 
 
@@ -77,9 +108,9 @@ def declare_read_only(node: Node, declarations: Sequence[Declared]) -> None:
         desc = ParameterDescriptor(description=d.spec.description, read_only=True)
         if d.default is None:
             desc.type = ParameterType.PARAMETER_STRING_ARRAY
-            node.declare_parameter(d.name, Parameter.Type.STRING_ARRAY, desc)
+            _declare(node, d.name, Parameter.Type.STRING_ARRAY, desc)
         else:
-            node.declare_parameter(d.name, d.default, desc)
+            _declare(node, d.name, d.default, desc)
 
 
 def declare(node: Node, name: str, default: Any, spec: ParamSpec,
@@ -108,10 +139,10 @@ QOS_OVERRIDES = "qos_overrides."
 def unknown_overrides(node: Node) -> list[str]:
     """Names given to the node (``--params-file``, ``-p``, overrides) that it does not
     declare: misspelt or meant for another node."""
-    # rclpy keeps the overrides here; it has no public accessor for them
-    overrides = getattr(node, "_parameter_overrides", {})
-    return sorted(n for n in overrides
-                  if not node.has_parameter(n) and not n.startswith(QOS_OVERRIDES))
+    table = declared_names(node)
+    return sorted(n for n in given_parameters(node)
+                  if n not in table and n not in ROS_PARAMETERS
+                  and not n.startswith(QOS_OVERRIDES))
 
 
 def watch_parameters(node: Node, build: Callable[[Callable[[str], Any]], T],

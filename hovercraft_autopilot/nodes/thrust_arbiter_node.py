@@ -68,7 +68,12 @@ from hovercraft_autopilot.nodes.clock import follow_clock
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.nodes.inputs import InputGuard
 from hovercraft_autopilot.nodes.lean_node import LeanNode
-from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.parameters import (
+    build_dataclass,
+    declare_all,
+    declared_names,
+    watch_parameters,
+)
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
@@ -191,7 +196,8 @@ class ThrustArbiterNode(LeanNode):
                  if d.name in ("control_period", "input_names", "lock_names")]
         declare_all(self, names)
         values = {d.name: self.get_parameter(d.name).value for d in names}
-        declare_all(self, [d for d in declarations(values) if not self.has_parameter(d.name)])
+        declared = declared_names(self)
+        declare_all(self, [d for d in declarations(values) if d.name not in declared])
 
     def _apply(self, config: ArbiterConfig) -> None:
         """Only the thruster constants (lift fan) and the stall timeout change at run time."""
