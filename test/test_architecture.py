@@ -241,7 +241,7 @@ def test_the_conventions_import_only_the_facet_names() -> None:
 #: validator is not one of them: it is plain Python beside the schemas it checks against.
 SHARED_NODE_HELPERS = {f"hovercraft_autopilot.nodes.{m}" for m in (
     "common", "qos", "lean_node", "clock", "parameters", "inputs", "signals", "process",
-    "diagnostics")}
+    "readiness", "managed", "diagnostics")}
 
 
 def test_no_tool_imports_a_node_module() -> None:

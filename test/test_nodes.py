@@ -39,6 +39,7 @@ from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 from hovercraft_autopilot.nodes.saccade_generator_node import SaccadeGeneratorNode
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_autopilot.thrusters import Command
+from hovercraft_sim.errors import GraphError
 from hovercraft_sim.nodes.simulator_node import SimulatorNode
 
 pytestmark = pytest.mark.ros
@@ -467,8 +468,12 @@ def test_simulator_lockstep_waits_for_the_command_of_the_tick(corridor_1m) -> No
         assert h.spin_until(lambda: sim.guard.dropped.get("cmd_wrench") == 1)
         h.spin_for(0.1)
         assert len(ticks()) == 2, "a bad command never reaches the dynamics"
-        assert h.spin_until(lambda: len(ticks()) == 3)   # watchdog: zero thrust
-        assert sim.sim.command == Command()
+        # nothing valid for the tick: the flight fails after lockstep_timeout of wall time,
+        # naming what is missing, rather than fly on with a command the batch never gave
+        with pytest.raises(GraphError, match=r"lockstep: no cmd_wrench stamped "
+                                             r"t = [0-9.]+ s within 0\.3 s of wall time"):
+            h.spin_for(3.0)
+        assert len(ticks()) == 2 and sim.outcome is None
 
 
 def test_simulator_ignores_a_wall_clock_command_until_one_comes_in_simulated_time(
@@ -545,7 +550,10 @@ def test_config_file_loads_and_holds_every_parameter_at_its_default(cls) -> None
         plain = cls(context=h.context)
         loaded = cls(context=h.context, cli_args=["--ros-args", "--params-file", str(CONFIG)])
         try:
-            names = set(plain._parameters) - {"use_sim_time", "start_type_description_service"}
+            # the flight's parameters; a managed node's bring-up (autostart) is the
+            # launch file's and the graph's, not the parameter file's
+            names = set(plain._parameters) - {"use_sim_time", "start_type_description_service",
+                                              "autostart"}
             text = CONFIG.read_text()
             for name in sorted(names):
                 assert loaded.get_parameter(name).value == plain.get_parameter(name).value

@@ -39,6 +39,7 @@ from hovercraft_autopilot.nodes.parameters import (
 )
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import SENSOR_TOLERANCE
 from hovercraft_autopilot.schemas import heading_lock as declarations
@@ -84,6 +85,15 @@ def nearest(gyro: Sequence[tuple[int, float]],
     return before, False
 
 
+def warm_kernels(config: HeadingLockConfig) -> None:
+    """Compile, or load from the cache, the kernels of a tick, on a throwaway core."""
+    core = HeadingLock(config.heading_lock)
+    u_psi = 0.0
+    for heading in (0.0, 0.5):
+        u_psi = core.update(0.1, heading, 0.2, config.control_period)
+    to_command(0.0, 0.0, u_psi, config.thrusters)
+
+
 class HeadingLockNode(LeanNode):
     """Gyro + compass + set-point of one tick -> one yaw-torque command."""
 
@@ -92,6 +102,7 @@ class HeadingLockNode(LeanNode):
         declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
+        warm_kernels(self.config)
         self.core = HeadingLock(self.config.heading_lock)
         self.guard = InputGuard(self)
         self._inputs: dict[int, dict[str, float]] = {}     # tick -> compass, set-point
@@ -104,6 +115,7 @@ class HeadingLockNode(LeanNode):
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
                                  QOS_DEFAULT)
+        self.ready_pub = announce_ready(self)
 
     def _apply(self, config: HeadingLockConfig) -> None:
         """New gains take effect at the next tick; the PI keeps its integral."""

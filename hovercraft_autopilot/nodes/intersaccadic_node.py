@@ -38,6 +38,7 @@ from hovercraft_autopilot.nodes.parameters import (
 )
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.schemas import EYE_RATE_SPEC
@@ -64,6 +65,23 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
                                end_error.saccade_end_error, eye_period(get("eye_rate")))
 
 
+def warm_kernels(config: IntersaccadicConfig) -> None:
+    """Compile, or load from the cache, the kernels of a set, on a throwaway core and
+    buffer."""
+    core = DualOFRegulator(config.intersaccadic, config.of_period)
+    buffer: StampedBuffer[float] = StampedBuffer(4)
+    for t in (0.0, 0.1):
+        buffer.push(t, 0.1)
+    buffer.latest()
+    before = buffer.before(0.1)
+    out = None
+    for t, clamp in ((0.0, inhibited(None, None, config.inhibit_error)),
+                     (0.1, inhibited(before[1] if before else 0.0, 0.5, config.inhibit_error)),
+                     (0.2, False)):
+        out = core.update(t, (1.0,) * 8, clamp)
+    to_command(out.u_f, out.u_s, 0.0, config.thrusters)
+
+
 class IntersaccadicNode(LeanNode):
     """Optic-flow set -> surge and sway forces, clamped to zero during saccades."""
 
@@ -72,6 +90,7 @@ class IntersaccadicNode(LeanNode):
         declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
+        warm_kernels(self.config)
         self.core = DualOFRegulator(self.config.intersaccadic, self.config.of_period)
         self.guard = InputGuard(self)
         # deep enough for the readings that come while a set is completed and held
@@ -85,6 +104,7 @@ class IntersaccadicNode(LeanNode):
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self._last_msg: WrenchStamped | None = None
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
+        self.ready_pub = announce_ready(self)
 
     def _apply(self, config: IntersaccadicConfig) -> None:
         """New gains take effect at the next set; the regulators keep their states."""

@@ -40,6 +40,7 @@ from hovercraft_autopilot.nodes.lean_node import LeanNode
 from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.schemas import INITIAL_SETPOINT
@@ -61,6 +62,21 @@ def _build(get: Callable[[str], Any]) -> SaccadeConfig:
     return SaccadeConfig(build_dataclass(SaccadeParams, get), float(setpoint))
 
 
+def warm_kernels(config: SaccadeConfig) -> None:
+    """Compile, or load from the cache, the kernels of a reading, on a throwaway core and
+    buffer (a flow strong enough to fire a saccade, then a weak one)."""
+    core = SaccadeGenerator(config.initial_setpoint, config.saccade, 0.0)
+    flows: StampedBuffer[tuple[float, ...]] = StampedBuffer()
+    used = -math.inf
+    for t, of in ((0.0, (20.0,) * 8), (1.0, (0.1,) * 8)):
+        flows.push(t, of)
+        newest = flows.before(t + 0.01)
+        if newest is not None and fresh_flow(newest[0], used, t + 0.01):
+            used = newest[0]
+            core.on_optic_flow(newest[0], newest[1])
+        core.on_heading(config.initial_setpoint)
+
+
 class SaccadeGeneratorNode(LeanNode):
     """Optic flow + compass -> saccade lock and heading set-point, one per compass reading."""
 
@@ -69,6 +85,7 @@ class SaccadeGeneratorNode(LeanNode):
         declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
+        warm_kernels(self.config)
         self.core: SaccadeGenerator | None = None
         self.guard = InputGuard(self)
         self._of: StampedBuffer[tuple[float, ...]] = StampedBuffer()
@@ -80,6 +97,7 @@ class SaccadeGeneratorNode(LeanNode):
                                                   QOS_DEFAULT)
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
+        self.ready_pub = announce_ready(self)
 
     def _apply(self, config: SaccadeConfig) -> None:
         """New thresholds take effect at the next reading."""

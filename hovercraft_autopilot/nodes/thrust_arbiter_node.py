@@ -67,7 +67,7 @@ from hovercraft_autopilot.messages import (
 from hovercraft_autopilot.nodes.clock import follow_clock
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.nodes.inputs import InputGuard
-from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.managed import INACTIVE, ManagedNode
 from hovercraft_autopilot.nodes.parameters import (
     build_dataclass,
     declare_all,
@@ -129,7 +129,20 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
     return config
 
 
-class ThrustArbiterNode(LeanNode):
+def warm_kernels(config: ArbiterConfig) -> None:
+    """Compile, or load from the cache, the kernels of an arbitration, on a throwaway core."""
+    core = config.arbiter()
+    for t in (0.0, 0.01):
+        for spec in config.inputs:
+            core.submit(spec.name, t, ZERO)
+        for lock in config.locks:
+            core.set_lock(lock.name, t, t > 0.0)
+        result = core.arbitrate(t)
+        result.describe()
+        lift_fan_command(0.0, t > 0.0, config.thrusters)
+
+
+class ThrustArbiterNode(ManagedNode):
     """Heading-lock and intersaccadic commands, saccade lock -> one wrench per control tick."""
 
     def __init__(self, **kwargs: Any) -> None:
@@ -153,9 +166,10 @@ class ThrustArbiterNode(LeanNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_wall = self._steady.now()
         self.active = ""
-        self.pub_lift = self.create_publisher(Float64, LIFT_FAN, QOS_DEFAULT)
-        self.pub_cmd = self.create_publisher(WrenchStamped, CMD_WRENCH, QOS_DEFAULT)
-        self.pub_active = self.create_publisher(String, ARBITER_ACTIVE, QOS_LATCHED)
+        # lifecycle publishers: nothing is published before activate, nor after deactivate
+        self.pub_lift = self.create_lifecycle_publisher(Float64, LIFT_FAN, QOS_DEFAULT)
+        self.pub_cmd = self.create_lifecycle_publisher(WrenchStamped, CMD_WRENCH, QOS_DEFAULT)
+        self.pub_active = self.create_lifecycle_publisher(String, ARBITER_ACTIVE, QOS_LATCHED)
         # Locks first, then the strict inputs: the executor serves subscriptions in creation
         # order, so a lock or an earlier strict command that arrived with a triggering
         # command is applied before it.
@@ -172,10 +186,28 @@ class ThrustArbiterNode(LeanNode):
         self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0}, level=self._level)
         self.diagnostics = DiagnosticsPublisher(self, [self.watchdog],
                                                 stamp=self._diagnostics_stamp)
+        self.start()
+
+    # --- lifecycle (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`) -------------
+
+    def warm(self) -> None:
+        warm_kernels(self.config)
+
+    def activate(self) -> None:
+        """A clean start: what came before activation does not count."""
+        self._on_clock_switch()
+        self._locks.clear()
+        self._last_cmd = ZERO
+        self._last_wall = self._steady.now()
+        self.active = ""
+
+    def deactivate(self) -> None:
+        """A zero wrench (and lift fan), then silence."""
+        self._publish_zero(INACTIVE)
 
     def _level(self, window: dict[str, int]) -> int:
         """ERROR while a required input is not live, WARN after a trip in the period."""
-        if self.active.startswith("idle (") and self.active != SHUT_DOWN:
+        if self.active.startswith("idle (") and self.active not in (SHUT_DOWN, INACTIVE):
             return ERROR
         return WARN if any(window.values()) else OK
 
@@ -205,13 +237,16 @@ class ThrustArbiterNode(LeanNode):
 
     def _lock_callback(self, name: str) -> Callable[[Bool], None]:
         def callback(m: Bool) -> None:
-            self._locks[name] = bool(m.data)
+            if self.is_active:
+                self._locks[name] = bool(m.data)
         return callback
 
     def _input_callback(self, spec: InputSpec) -> Callable[[WrenchStamped], None]:
         topic = self.config.topics[spec.name]
 
         def callback(m: WrenchStamped) -> None:
+            if not self.is_active:
+                return          # not commanding: nothing is held for a later activation
             cmd, reason = read_wrench(m)
             if cmd is None:
                 self.guard.drop(topic, reason)
@@ -296,6 +331,8 @@ class ThrustArbiterNode(LeanNode):
 
     def _on_period(self) -> None:
         """Watchdog on the node's clock: zero thrust when the triggering inputs are late."""
+        if not self.is_active:
+            return
         settled = self._sync_clock()
         now_ns = self.get_clock().now().nanoseconds
         if now_ns <= 0:
@@ -310,7 +347,12 @@ class ThrustArbiterNode(LeanNode):
             self.watchdog.add("trips")
 
     def _on_stall_check(self) -> None:
-        """Wall-clock watchdog: one zero command once every command has stopped."""
+        """Wall-clock watchdog: one zero command once every command has stopped (it
+        repeats the last command's stamp, so that in lockstep mode, where a slow node looks
+        like a stopped clock, it answers no tick: the simulator steps only on a command
+        stamped like its tick)."""
+        if not self.is_active:
+            return
         idle = (self._steady.now() - self._last_wall).nanoseconds * 1e-9
         if self._last_cmd == ZERO or idle < self.config.stall_timeout:
             return
@@ -322,16 +364,23 @@ class ThrustArbiterNode(LeanNode):
         self._publish_zero(STALLED)
 
     def _publish_zero(self, active: str) -> None:
+        """A zero command stamped like the last command (none yet: the node's clock, unless
+        that is the wall clock while the inputs are in simulated time: then 0)."""
+        if self.last_ns is not None:
+            self._publish(self.last_ns, ZERO, active)
+            return
         settled = self._sync_clock()
         now = self.get_clock().now().nanoseconds
         if not settled and self._other_clock(ns_to_seconds(now)):
-            now = 0         # the inputs' clock is simulated time: repeat the last stamp
-        ns = max(now, self.last_ns or 0)
-        self._publish(ns, ZERO, active)
+            now = 0
+        self._publish(now, ZERO, active)
 
     def close(self) -> None:
         """On shutdown: a last zero command, waited for until every subscriber has
-        acknowledged it (at most :data:`SHUTDOWN_ACK_TIMEOUT`; a warning if not)."""
+        acknowledged it (at most :data:`SHUTDOWN_ACK_TIMEOUT`; a warning if not); none
+        when the node is not active (it commanded nothing, or its deactivation did)."""
+        if not self.is_active:
+            return
         self._publish_zero(SHUT_DOWN)
         end = self._steady.now() + Duration(seconds=SHUTDOWN_ACK_TIMEOUT)
         for pub in (self.pub_cmd, self.pub_lift, self.pub_active):

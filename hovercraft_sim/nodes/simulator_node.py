@@ -13,11 +13,15 @@ fan signal (``lift_fan``):
   than ``command_timeout`` (simulated time) or none has come;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
   just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
-  a run is the batch runner's run whatever the machine's load; when none comes within
-  ``lockstep_timeout`` of wall time it applies zero thrust and goes on.  Before tick 0 it
-  waits (at most ``start_timeout``) until the graph is connected; tick 0 is published a
-  second time 0.25 s later (and again while its command is missing), exactly as built, for
-  a node that matched late: every node answers a repeated stamp as it did the first time.
+  a run is the batch runner's run whatever the machine's load and however long a node
+  takes: no rule of this mode reads the wall clock but one guard.  When nothing comes for
+  a tick within ``lockstep_timeout`` of wall time (a node died or hangs), the flight fails:
+  the node stops with an error naming the missing command (exit code 1; composed, the
+  run's error), rather than fly on with a command the batch runner would not have given.
+  Before tick 0 it waits (at most ``start_timeout``) until the graph is connected; tick 0
+  is published exactly twice, the second time 0.25 s later, exactly as built, for a node
+  that matched late: every node answers a repeated stamp as it did the first time, so the
+  number of messages a flight publishes does not depend on the machine either.
 
 Diagnostics (``/diagnostics``, 1 Hz and at the end): ``simulator: control deadlines``
 counts the ticks stepped without their own command (realtime: an older command, or zero
@@ -87,12 +91,13 @@ from hovercraft_autopilot.nodes.lean_node import LeanNode
 from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.data.markers import walls_marker_array
 from hovercraft_sim.data.tf import TfBroadcaster, base_link_msg, facet_msgs
-from hovercraft_sim.errors import WorldError
+from hovercraft_sim.errors import GraphError, WorldError
 from hovercraft_sim.sim.eye import Reading, of_band
 from hovercraft_sim.sim.schemas import SIMULATOR_RUN
 from hovercraft_sim.sim.schemas import simulator as declarations
@@ -243,6 +248,8 @@ class SimulatorNode(LeanNode):
         # clock is the wall clock: it paces itself by it)
         self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range],
                                                 stamp=self.sim.stamp_ns)
+        warm_kernels(self.world, self.start, c.sim, c.seed)
+        self.ready_pub = announce_ready(self)
         self._timer = None
         if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
             self._start()
@@ -450,29 +457,22 @@ class SimulatorNode(LeanNode):
             if self._ready_at is not None and (at_once or waited - self._ready_at >= c.start_delay):
                 self._start()
             return
-        if self.sim.k == 0 and waited > START_RETRY and (not self._replayed or (
-                self._wrench is None and
-                (self._steady.now() - self._started_at).nanoseconds * 1e-9 < c.start_timeout)):
-            # Tick 0 once more, as it was built, for a node that matched late; and again
-            # while its command is missing.  Every node answers a repeated stamp with what
-            # it published for it, so this changes nothing for the others.
+        if self.sim.k == 0 and waited > START_RETRY and not self._replayed:
+            # Tick 0 once more, as it was built, for a node that matched late.  Every node
+            # answers a repeated stamp with what it published for it, so this changes
+            # nothing for the others; once only, so that the messages of a flight are the
+            # same however long its first command takes.
             self._replayed = True
             self._republish()
             self._try_lockstep()
             return
         if waited > c.lockstep_timeout:
             t = ns_to_seconds(self.sim.stamp_ns())
-            if self._command_ready():
-                self.guard.warn("lockstep_timeout", f"no intersaccadic/cmd for t = {t!r} s "
-                                f"within {c.lockstep_timeout} s: going on")
-                self.deadlines.add("missed")
-                self._step(self._wrench[1], self._lift)  # type: ignore[index]
-                return
-            self.guard.warn("lockstep_timeout", f"no command for t = {t!r} s within "
-                            f"{c.lockstep_timeout} s: zero thrust")
-            self.deadlines.add("missed")
-            self.deadlines.add("zero_thrust")
-            self._step(ZERO, None)
+            missing = INTERSACCADIC_CMD if self._command_ready() else CMD_WRENCH
+            raise GraphError(f"lockstep: no {missing} stamped t = {t!r} s within "
+                             f"{c.lockstep_timeout} s of wall time (lockstep_timeout): "
+                             "a node died or hangs; the flight cannot go on as the "
+                             "batch runner's")
 
     def _command_ready(self) -> bool:
         """The command of the current tick and its lift fan signal are in hand."""
@@ -499,6 +499,18 @@ class SimulatorNode(LeanNode):
         ns = time_ns(m.header.stamp)
         self._isi_ns = ns if self._isi_ns is None else max(self._isi_ns, ns)
         self._try_lockstep()
+
+
+def warm_kernels(world: World, start: StartPose, params: SimParams, seed: int) -> None:
+    """Compile, or load from the cache, the kernels of a tick (sensing with an eye refresh,
+    one control period's integration, the outcome checks), on a throwaway simulator."""
+    sim = Simulator(world, start, params, seed)
+    for _ in range(2):
+        frame = sim.sense()
+        if frame.of is not None:
+            sim.eye.variance(frame.of)
+        sim.step(ZERO, params.hovercraft.thrusters.lift_fan_nominal)
+    sim.stamp_ns()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -69,7 +69,11 @@ from hovercraft_sim.commands.graph.composed import (
     start_components,
     start_simulator,
 )
-from hovercraft_sim.commands.graph.monitor import FlightMonitor, saccades_from_setpoints  # noqa: F401
+from hovercraft_sim.commands.graph.monitor import (  # noqa: F401
+    START_WAIT,
+    FlightMonitor,
+    saccades_from_setpoints,
+)
 from hovercraft_sim.commands.graph.plan import (  # noqa: F401  (the package's public names)
     RunPlan,
     add_arguments,
@@ -101,6 +105,9 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
 )
 from hovercraft_sim.errors import GraphError, HovercraftError
 from hovercraft_sim.sim.flight import FlightResult
+
+#: The nodes that compile kernels: the clock starts once each has said it is ready.
+READY_NODES = tuple(name for name, _ in (*AUTOPILOT_NODES, SIMULATOR_NODE))
 
 # --- the run -------------------------------------------------------------------------------
 
@@ -223,12 +230,12 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         children.append(start_node(name, module, params_file, env, log_dir, group,
                                    priority))
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
-                    plan.bag is not None, deadline=time.monotonic() + 60.0)
+                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority))
     _write_pids(work, {c.name: c.process.pid for c in children})
     monitor.release(lambda: check_alive(children, "while starting"),
-                    deadline=time.monotonic() + 60.0)
+                    deadline=time.monotonic() + START_WAIT, ready=READY_NODES)
     # The monitor is off the control loop's critical path: let the nodes go first.
     niceness = os.getpriority(os.PRIO_PROCESS, 0)
     os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))
@@ -253,10 +260,11 @@ def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Exi
     stack.callback(components.stop)
     start_components(plan, components)
     _wait_connected(monitor, components.check, plan.bag is not None,
-                    deadline=time.monotonic() + 60.0)
+                    deadline=time.monotonic() + START_WAIT)
     start_simulator(components)
     _write_pids(work, {node.get_name(): os.getpid() for node in components.nodes})
-    monitor.release(components.check, deadline=time.monotonic() + 60.0)
+    monitor.release(components.check, deadline=time.monotonic() + START_WAIT,
+                    ready=READY_NODES)
     return _Graph(components.check, components.stop, {"composed process": policy})
 
 
@@ -275,7 +283,7 @@ def _wait_connected(monitor: FlightMonitor, check: Callable[[], None], recording
     while not monitor.connected(recording):
         check()
         if time.monotonic() > deadline:
-            raise GraphError("the autopilot nodes did not connect within 60 s")
+            raise GraphError(f"the autopilot nodes did not connect within {START_WAIT:g} s")
         monitor.spin(0.05)
 
 

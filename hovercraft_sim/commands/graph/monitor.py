@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from hovercraft_autopilot import conventions as topics
@@ -20,6 +20,10 @@ from hovercraft_sim.commands.graph.plan import RunPlan
 from hovercraft_sim.commands.graph.processes import RECORDER_NODE, check_stop
 from hovercraft_sim.errors import GraphError
 from hovercraft_sim.sim.flight import FlightResult
+
+#: [s] of wall time the nodes may take to start, connect and say they are ready (with an
+#: empty kernel cache on a loaded machine, compiling takes minutes: docs/architecture.md)
+START_WAIT = 600.0
 
 # --- monitor -------------------------------------------------------------------------------
 
@@ -63,6 +67,9 @@ class FlightMonitor:
         from hovercraft_autopilot.nodes.diagnostics import DiagnosticsCollector
 
         self.diagnostics = DiagnosticsCollector(self.node)
+        from hovercraft_autopilot.nodes.readiness import ReadyCollector
+
+        self.ready = ReadyCollector(self.node)
         #: stamp [ns] -> when the middleware of this process received it [ns, system clock]
         self.odom_received: dict[int, int] = {}
         self.cmd_received: dict[int, int] = {}
@@ -124,6 +131,8 @@ class FlightMonitor:
         older command); both times are the middleware's receive times, so this process's
         own (lowered) priority does not count.  A watchdog trip is a change of
         ``thrust_arbiter/active`` to idle after it had been commanding."""
+        from hovercraft_autopilot.nodes.managed import INACTIVE
+
         ticks = sorted(self.odom_received)
         missed = 0
         for stamp, following in itertools.pairwise(ticks):
@@ -132,7 +141,7 @@ class FlightMonitor:
                 missed += 1
         trips = sum(1 for before, after in itertools.pairwise(self.active)
                     if after.startswith("idle") and not before.startswith("idle")
-                    and after != SHUT_DOWN)
+                    and after not in (SHUT_DOWN, INACTIVE))
         return missed, max(len(ticks) - 1, 0), trips
 
     def _on_setpoint(self, m: Any) -> None:
@@ -187,19 +196,25 @@ class FlightMonitor:
                     return False
         return True
 
-    def release(self, check: Callable[[], None], deadline: float) -> None:
-        """Once this monitor receives the simulator's ground truth (its own subscription has
-        matched, so it misses no tick), set the simulator's ``paused`` to false.  ``check``
-        raises GraphError when a node died meanwhile."""
+    def release(self, check: Callable[[], None], deadline: float,
+                ready: Sequence[str] = ()) -> None:
+        """Once every node of ``ready`` has said it is ready (its kernels compiled or
+        loaded: :mod:`~hovercraft_autopilot.nodes.readiness`) and this monitor receives the
+        simulator's ground truth (its own subscription has matched, so it misses no tick),
+        set the simulator's ``paused`` to false: the clock starts.  ``check`` raises
+        GraphError when a node died meanwhile."""
         from rcl_interfaces.msg import Parameter as ParameterMsg
         from rcl_interfaces.msg import ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
         client = self.node.create_client(SetParameters, f"{NAMESPACE}/simulator/set_parameters")
-        while self.odom_sub.get_publisher_count() < 1 or not client.service_is_ready():
+        while self.odom_sub.get_publisher_count() < 1 or not client.service_is_ready() or \
+                self.ready.missing(ready):
             check()
             if time.monotonic() > deadline:
-                raise GraphError("the simulator did not connect within 60 s")
+                missing = self.ready.missing(ready)
+                raise GraphError(f"not ready within {START_WAIT:g} s: " + (
+                    ", ".join(missing) if missing else "the simulator did not connect"))
             self.spin(0.05)
         value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
         request = SetParameters.Request(parameters=[ParameterMsg(name="paused", value=value)])

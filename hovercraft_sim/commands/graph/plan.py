@@ -28,6 +28,9 @@ from hovercraft_sim.commands.graph.processes import (
 )
 from hovercraft_sim.errors import HovercraftError, UsageError
 
+#: [s] of wall time without a tick's command after which a lockstep flight fails
+LOCKSTEP_GUARD = 30.0
+
 # --- arguments -----------------------------------------------------------------------------
 
 @dataclass
@@ -156,6 +159,9 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
                mode=plan.mode, real_time_factor=float(plan.rtf), wait_for_graph=True,
                paused=True,
                duration=float(plan.duration))
+    # lockstep: the one wall-clock guard, a failure of the run (the kernels are warm
+    # before the clock starts, so a tick takes milliseconds even on a loaded machine)
+    sim.setdefault("lockstep_timeout", LOCKSTEP_GUARD)
     out["saccade_generator"]["initial_setpoint"] = float(s.psi_set)
     end_error = out["saccade_generator"].get("saccade_end_error",
                                              SaccadeParams().saccade_end_error)

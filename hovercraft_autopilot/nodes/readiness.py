@@ -1,0 +1,52 @@
+"""Readiness: a node says, once, that it can answer a tick at once.
+
+A node whose callbacks run compiled kernels (the four autopilot nodes and the simulator)
+compiles them, or loads them from numba's cache, in its constructor, on a throwaway copy of
+its core (its ``warm_kernels``), and then publishes its name on ``ready`` (std_msgs/String,
+latched: reliable, transient local, keep last 1 per publisher, so a late subscriber gets
+every node's).  ``hovercraft graph`` starts the clock (releases the paused simulator) only
+once every node of the flight has said so: no first tick waits for a compiler, which in
+lockstep mode would only cost time and in realtime mode would cost the first ticks'
+commands (docs/benchmarks.md, "A clean realtime start").  A real craft's bring-up reads
+the same topic, or the managed nodes' lifecycle states (msg_conventions.md, "Bring-up").
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.qos import HistoryPolicy, QoSProfile
+from std_msgs.msg import String
+
+from hovercraft_autopilot.nodes.qos import QOS_LATCHED
+
+#: the topic, relative to the graph's namespace
+READY = "ready"
+#: its type
+READY_TYPE = "std_msgs/msg/String"
+
+
+def announce_ready(node: Any) -> Any:
+    """Publish the node's name on :data:`READY` (latched); returns the publisher, which the
+    node keeps for as long as it lives (a destroyed publisher's sample is not kept)."""
+    pub = node.create_publisher(String, READY, QOS_LATCHED)
+    pub.publish(String(data=node.get_name()))
+    return pub
+
+
+class ReadyCollector:
+    """The names received on :data:`READY` (the other side: the graph's monitor)."""
+
+    def __init__(self, node: Any) -> None:
+        self.names: set[str] = set()
+        # a history of its own per publisher, deep enough for every node's name at once
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=32,
+                         reliability=QOS_LATCHED.reliability, durability=QOS_LATCHED.durability)
+        node.create_subscription(String, READY, self._on_ready, qos)
+
+    def _on_ready(self, m: String) -> None:
+        self.names.add(m.data)
+
+    def missing(self, expected: Any) -> list[str]:
+        """The names of ``expected`` that have not said they are ready, in its order."""
+        return [n for n in expected if n not in self.names]
