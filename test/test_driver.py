@@ -13,19 +13,29 @@ import math
 
 import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetState
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from ros_harness import ros_harness
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
-from std_msgs.msg import Bool, String
+from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.messages import clock_msg, imu_msg, range_msg, time_ns, yaw_msg
+from hovercraft_autopilot.messages import (
+    clock_msg,
+    imu_msg,
+    range_msg,
+    time_ns,
+    wrench_msg,
+    yaw_msg,
+)
 from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode, nearest
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
 from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
+from hovercraft_autopilot.thrusters import Command
 
 pytestmark = pytest.mark.ros
 
@@ -165,3 +175,106 @@ def test_a_silent_gyro_gives_zero_thrust() -> None:
         assert late and all(m.wrench.torque.z == 0.0 and m.wrench.force.x == 0.0
                             for m in late)
         assert active[-1].data == "idle (heading_lock not live)"
+
+
+# --- managed nodes: a real craft's thrust comes only from a node activated on purpose ------
+
+def lifecycle_call(h, node_name: str, srv_type: type, request: object) -> object:
+    """Call one of a managed node's standard lifecycle services (``/<node>/<service>``) from
+    the probe, as ``ros2 lifecycle`` does; returns the response."""
+    service = {ChangeState: "change_state", GetState: "get_state"}[srv_type]
+    client = h.probe.create_client(srv_type, f"/{node_name}/{service}")
+    try:
+        assert h.spin_until(client.service_is_ready), f"no /{node_name}/{service}"
+        future = client.call_async(request)
+        assert h.spin_until(future.done), f"/{node_name}/{service} did not answer"
+        return future.result()
+    finally:
+        h.probe.destroy_client(client)
+
+
+def lifecycle_state(h, node_name: str) -> str:
+    return lifecycle_call(h, node_name, GetState, GetState.Request()).current_state.label
+
+
+def transition(h, node_name: str, transition_id: int) -> None:
+    request = ChangeState.Request(transition=Transition(id=transition_id))
+    assert lifecycle_call(h, node_name, ChangeState, request).success, transition_id
+
+
+def heading_lock_ticks(h, clock, cmd, ks: range) -> None:
+    """Heading-lock commands (torque) of ticks ``ks``, each after its clock."""
+    for k in ks:
+        t = T0 + k * 10 * MS
+        clock.publish(clock_msg(t))
+        cmd.publish(wrench_msg(t, Command(0.0, 0.0, 0.01)))
+        h.spin_for(0.03)
+
+
+def test_the_arbiter_commands_nothing_before_activate_and_a_zero_at_deactivate() -> None:
+    """autostart false: unconfigured, then inactive: heading-lock commands and its clock
+    come, nothing is published on cmd_wrench; activated through the standard service it
+    commands; deactivated, it publishes one zero wrench and falls silent."""
+    overrides = [Parameter("use_sim_time", value=True), Parameter("autostart", value=False)]
+    with ros_harness() as h:
+        node = h.add(ThrustArbiterNode(context=h.context, parameter_overrides=overrides))
+        clock = h.publisher(Clock, "/clock")
+        cmd = h.publisher(WrenchStamped, "heading_lock/cmd")
+        cmds = h.collect(WrenchStamped, "cmd_wrench")
+        lift = h.collect(Float64, "lift_fan")
+        h.connect(clock, cmd)
+        assert lifecycle_state(h, "thrust_arbiter") == "unconfigured"
+        heading_lock_ticks(h, clock, cmd, range(0, 5))
+        transition(h, "thrust_arbiter", Transition.TRANSITION_CONFIGURE)
+        assert lifecycle_state(h, "thrust_arbiter") == "inactive"
+        heading_lock_ticks(h, clock, cmd, range(5, 10))
+        h.spin_for(0.2)
+        assert cmds == [] and lift == [], "nothing commanded before activate"
+        transition(h, "thrust_arbiter", Transition.TRANSITION_ACTIVATE)
+        assert lifecycle_state(h, "thrust_arbiter") == "active"
+        heading_lock_ticks(h, clock, cmd, range(10, 15))
+        assert h.spin_until(lambda: any(m.wrench.torque.z != 0.0 for m in cmds))
+        # what came while inactive was not held for the active node: its first command
+        # answers a command received while active
+        assert min(time_ns(m.header.stamp) for m in cmds) >= T0 + 10 * 10 * MS
+        before = len(cmds)
+        transition(h, "thrust_arbiter", Transition.TRANSITION_DEACTIVATE)
+        assert lifecycle_state(h, "thrust_arbiter") == "inactive"
+        assert h.spin_until(lambda: len(cmds) > before)
+        zero = cmds[before]
+        assert (zero.wrench.force.x, zero.wrench.force.y, zero.wrench.torque.z) == (0.0,) * 3
+        assert time_ns(zero.header.stamp) == time_ns(cmds[before - 1].header.stamp), \
+            "the zero repeats the last command's stamp: it answers no new tick"
+        heading_lock_ticks(h, clock, cmd, range(15, 20))
+        h.spin_for(0.2)
+        assert len(cmds) == before + 1, "silent once deactivated"
+        assert node.is_active is False
+
+
+def test_the_simulator_applies_no_command_before_activate() -> None:
+    """The simulator's thruster-driver side is managed too: with autostart false it neither
+    ticks nor takes a command until activated through the standard services."""
+    from nav_msgs.msg import Odometry
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    overrides = [Parameter("autostart", value=False), Parameter("start_x", value=0.5),
+                 Parameter("start_y", value=0.35), Parameter("start_psi", value=0.785)]
+    with ros_harness() as h:
+        sim = h.add(SimulatorNode(context=h.context, parameter_overrides=overrides))
+        cmd = h.publisher(WrenchStamped, "cmd_wrench")
+        odom = h.collect(Odometry, "ground_truth/odom")
+        h.connect(cmd)
+        cmd.publish(wrench_msg(0, Command(1.0, 0.0, 0.0)))
+        h.spin_for(0.5)
+        assert odom == [] and sim._n_wrench == 0, "no tick, no command taken"
+        assert lifecycle_state(h, "simulator") == "unconfigured"
+        transition(h, "simulator", Transition.TRANSITION_CONFIGURE)
+        transition(h, "simulator", Transition.TRANSITION_ACTIVATE)
+        assert lifecycle_state(h, "simulator") == "active"
+        assert h.spin_until(lambda: len(odom) >= 10), "realtime: it flies once active"
+        transition(h, "simulator", Transition.TRANSITION_DEACTIVATE)
+        h.spin_for(0.2)
+        n = len(odom)
+        h.spin_for(0.5)
+        assert len(odom) == n, "inactive: the flight holds"

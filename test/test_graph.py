@@ -31,6 +31,9 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_harness import ros_harness
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+from busy_load import busy_load
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, Range
 
@@ -105,16 +108,19 @@ def test_lockstep_graph_flies_robust_yaml_as_the_batch_runner(tmp_path: Path) ->
 
 def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, float, float],
                           duration: float, params: str | None = None,
-                          layout: list[str] | None = None) -> None:
+                          layout: list[str] | None = None, env: dict[str, str] | None = None,
+                          timeout: float = 240.0) -> None:
     """A lockstep graph from ``pose`` (x, y [m], psi [deg]) is the batch runner's flight;
-    ``layout`` ``["--composed"]``: its nodes in one process, and its bag holds every pose."""
+    ``layout`` ``["--composed"]``: its nodes in one process, and its bag holds every pose
+    (``--no-record``: no bag); ``env``: the graph's environment."""
     extra = (["--params", params] if params else []) + list(layout or [])
     with reserve_domain(None) as domain:
         proc = subprocess.run(
             graph_command("--world", world_name, "--start", ",".join(f"{v:g}" for v in pose),
                           "--mode", "lockstep", "--duration", str(duration), "--domain-id",
-                          str(domain), "--out", str(tmp_path), *extra),
-            capture_output=True, text=True, timeout=240)
+                          str(domain), "--out", str(tmp_path / "run"), *extra),
+            capture_output=True, text=True, timeout=timeout, env=env)
+    tmp_path = tmp_path / "run"
     world = load_world(world_name)
     start = StartPose(pose[0], pose[1], math.radians(pose[2]), world.corridor_axis)
     sim, ap = load_params(params)
@@ -139,7 +145,7 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
     dpsi = max(abs(math.remainder(r[3] - p, 2 * math.pi))
                for r, p in zip(rows[:n], log.psi, strict=True))
     assert dpsi < 1e-15
-    if layout:
+    if "--composed" in (layout or []) and "--no-record" not in (layout or []):
         # the composed recorder holds the flight: every pose, tick 0 twice (the recorder
         # in its own process is test_recorder.py's)
         bag = Path(re.search(r"^bag: (.+)$", proc.stdout, flags=re.M).group(1))
@@ -147,10 +153,41 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
         assert odom == len(rows) + 1, "tick 0 is published twice"
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("layout", [[], ["--composed", "--no-record"]],
+                         ids=["processes", "composed"])
+def test_lockstep_with_an_empty_kernel_cache_is_the_batch_runners(tmp_path: Path,
+                                                                 layout: list[str]) -> None:
+    """Every kernel compiled from nothing while the graph starts (an empty NUMBA_CACHE_DIR):
+    the clock starts once every node has compiled its own, and no node's compile time
+    reaches the flight (no watchdog trip, no stall, the batch runner's trajectory)."""
+    cache = tmp_path / "numba_cache"
+    cache.mkdir()
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 12.0, layout=layout,
+                          env=env, timeout=900.0)
+    assert any(cache.rglob("*.nbi")), "the graph compiled into the empty cache"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("layout", [["--no-record"], ["--composed"]],
+                         ids=["processes", "composed"])
+def test_lockstep_under_two_busy_processes_is_the_batch_runners(tmp_path: Path,
+                                                               layout: list[str]) -> None:
+    """Two busy processes on the machine's cores for the whole flight, started and stopped
+    here: the nodes run late, the flight does not change."""
+    with busy_load(2) as busy:
+        lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 12.0, layout=layout,
+                              timeout=900.0)
+        assert all(p.poll() is None for p in busy), "the load lasted the whole flight"
+
+
 # --- faults --------------------------------------------------------------------------------
 
 @pytest.mark.slow
 def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Path) -> None:
+    """Realtime, as a craft flies: the arbiter's watchdog, on the simulated clock, answers
+    every tick the dead heading lock leaves without a command with zero thrust."""
     world = straight_world(tmp_path / "straight.yaml")
     out = tmp_path / "run"
     with reserve_domain(None) as domain, ros_harness(domain) as h:
@@ -159,7 +196,7 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
         clock = h.collect(Clock, "/clock", DEEP)
         proc = subprocess.Popen(
             graph_command("--world", str(world), "--start", "4.5,0.35,90", "--duration", "8",
-                          "--mode", "lockstep", "--domain-id", str(domain), "--out", str(out)),
+                          "--mode", "realtime", "--domain-id", str(domain), "--out", str(out)),
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         try:
             # The probe's own subscriptions may match after the graph's (discovery on a loaded
@@ -192,6 +229,44 @@ def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Pa
     trips = int(re.search(r"watchdog trips: (\d+)", stdout).group(1))
     assert killed_at < 7.0, "the probe matched too late to test the rest of the flight"
     assert trips >= (8.0 - killed_at - 0.5) * 100 * 0.9, stdout
+
+
+@pytest.mark.slow
+def test_a_dead_node_fails_a_lockstep_flight(tmp_path: Path) -> None:
+    """Lockstep: a dead heading lock leaves the tick without a command; after the one
+    wall-clock guard (lockstep_timeout) the run fails naming it, instead of flying on with
+    zero thrust the batch runner would never command.  The arbiter's stall zero, which
+    repeats the last command's stamp, answers no tick."""
+    world = straight_world(tmp_path / "straight.yaml")
+    out = tmp_path / "run"
+    with reserve_domain(None) as domain, ros_harness(domain) as h:
+        cmds = h.collect(WrenchStamped, f"{NS}/cmd_wrench", DEEP)
+        clock = h.collect(Clock, "/clock", DEEP)
+        proc = subprocess.Popen(
+            graph_command("--world", str(world), "--start", "4.5,0.35,90", "--duration", "30",
+                          "--mode", "lockstep", "--domain-id", str(domain), "--out", str(out),
+                          "--no-record", "--set", "simulator.lockstep_timeout=4"),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            assert h.spin_until(lambda: clock and time_ns(clock[-1].clock) >= 10**9
+                                and any(wrench(m) != (0.0, 0.0, 0.0) for m in cmds),
+                                timeout=120.0), "no flight, or the probe saw no thrust"
+            pids = json.loads((out / "pids.json").read_text())
+            os.kill(pids["heading_lock"], signal.SIGKILL)
+            h.spin_until(lambda: proc.poll() is not None, timeout=120.0)
+            stdout, stderr = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 1, stderr
+    assert "outcome:" not in stdout, "the flight must not end as if it had been flown"
+    assert re.search(r"lockstep: no cmd_wrench stamped t = [0-9.]+ s within 4\.0 s of wall "
+                     r"time \(lockstep_timeout\)", stderr), stderr
+    # the clock stopped at the tick that never got its command: the stall zero repeated the
+    # last command's stamp, older than that tick
+    last_tick = time_ns(clock[-1].clock)
+    assert wrench(cmds[-1]) == (0.0, 0.0, 0.0), "the arbiter's stall zero came last"
+    assert max(stamps(cmds)) < last_tick
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import re
 import signal
 import socket
 import struct
@@ -163,6 +164,47 @@ def test_graph_live_streams_decodable_messages(tmp_path: Path) -> None:
     stamps = {(s.name, a.header.stamp.sec) for a in decoded["/diagnostics"] for s in a.status}
     assert {name.split(": ")[1] for name, _ in stamps} >= {"control deadlines", "watchdog"}
     assert all(1 <= sec <= 61 for _, sec in stamps), sorted(stamps)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("layout", [[], ["--composed"]], ids=["processes", "composed"])
+def test_graph_prints_the_address_the_live_view_listens_on(tmp_path: Path,
+                                                           layout: list[str]) -> None:
+    """``--live-port 0``: the server binds a free port; the graph prints that port, and only
+    once the server listens: one connection attempt at the moment the line is read is
+    accepted."""
+    world = straight_world(tmp_path / "straight.yaml")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hovercraft_sim.commands.graph", "--world", str(world), "--start",
+         "4.5,0.35,90", "--mode", "realtime", "--duration", "60", "--no-record", "--live",
+         "--live-port", "0", *layout], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        text=True)
+    lines: list[str] = []
+    try:
+        port = None
+        deadline = time.monotonic() + 300
+        while port is None and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line)
+            found = re.match(r"live view: ws://127\.0\.0\.1:(\d+) ", line)
+            if found:
+                port = int(found.group(1))
+        assert port is not None, "".join(lines)
+        assert port != 0, "the port the server bound, not the one asked for"
+        with websockets_sync.connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                                     open_timeout=10) as ws:        # once: no retry
+            assert json.loads(ws.recv(timeout=10))["op"] == "serverInfo"
+        proc.send_signal(signal.SIGINT)
+        output = "".join(lines) + proc.communicate(timeout=60)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=30)
+    assert proc.returncode == 128 + signal.SIGINT, output
+    assert sum(line.startswith("live view: ") for line in output.splitlines()) == 1, output
 
 
 # --- subprotocols --------------------------------------------------------------------------

@@ -24,6 +24,9 @@ from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 READY = "ready"
 #: its type
 READY_TYPE = "std_msgs/msg/String"
+#: where the live view listens, once it does (std_msgs/String ``ws://host:port``, latched):
+#: the port the server really bound, also when it was asked for any free one (port 0)
+LIVE_URL = "live_view/url"
 
 
 def announce_ready(node: Any) -> Any:
@@ -34,18 +37,35 @@ def announce_ready(node: Any) -> Any:
     return pub
 
 
+def announce_url(node: Any, url: str) -> Any:
+    """Publish ``url`` on :data:`LIVE_URL` (latched); returns the publisher to keep."""
+    pub = node.create_publisher(String, LIVE_URL, QOS_LATCHED)
+    pub.publish(String(data=url))
+    return pub
+
+
 class ReadyCollector:
     """The names received on :data:`READY` (the other side: the graph's monitor)."""
 
-    def __init__(self, node: Any) -> None:
+    def __init__(self, node: Any, on_url: Any = None) -> None:
+        """``on_url(url)``: called with the live view's address when it comes."""
         self.names: set[str] = set()
+        self.url: str | None = None
+        self._on_url = on_url
         # a history of its own per publisher, deep enough for every node's name at once
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=32,
                          reliability=QOS_LATCHED.reliability, durability=QOS_LATCHED.durability)
         node.create_subscription(String, READY, self._on_ready, qos)
+        node.create_subscription(String, LIVE_URL, self._on_live_url, QOS_LATCHED)
 
     def _on_ready(self, m: String) -> None:
         self.names.add(m.data)
+
+    def _on_live_url(self, m: String) -> None:
+        if m.data != self.url:
+            self.url = m.data
+            if self._on_url is not None:
+                self._on_url(m.data)
 
     def missing(self, expected: Any) -> list[str]:
         """The names of ``expected`` that have not said they are ready, in its order."""

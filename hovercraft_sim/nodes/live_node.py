@@ -20,7 +20,9 @@ are sent again every ``latched_period`` [s] of wall time, so that a viewer that 
 late still draws the walls and the facets.
 
 Needs the ``foxglove-sdk`` package (``pip install 'saccadic_hovercraft[live]'``).
-Parameters: ``host`` (default 127.0.0.1), ``port`` (8765; 0: any free one, logged).
+Parameters: ``host`` (default 127.0.0.1), ``port`` (8765; 0: any free one).  Once the
+server listens, its address (``ws://host:port``, the port it bound) is logged and published
+on ``live_view/url`` (latched), where ``hovercraft graph`` reads it to print it.
 """
 
 from __future__ import annotations
@@ -56,6 +58,7 @@ from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.nodes.lean_node import LeanNode
 from hovercraft_autopilot.nodes.parameters import declare_read_only
 from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.readiness import announce_url
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.data.foxglove_layout import INSTALL_HINT
@@ -124,7 +127,11 @@ class LiveViewNode(LeanNode):
                 profile, raw=True)
         self.create_timer(period, self._resend_latched,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(f"live view: ws://{host}:{self.server.port} "
+        # the server listens once start_server has returned: its port is the one bound
+        # (another than the parameter's with port 0)
+        self.url = f"ws://{host}:{self.server.port}"
+        self.url_pub = announce_url(self, self.url)
+        self.get_logger().info(f"live view: {self.url} "
                                "(Foxglove: open connection, Foxglove WebSocket)")
 
     def _channel(self, topic: str, msg_type: str) -> None:

@@ -87,11 +87,10 @@ from hovercraft_autopilot.messages import (
 )
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.nodes.inputs import InputGuard
-from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.managed import ManagedNode
 from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
-from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
@@ -173,7 +172,7 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
-class SimulatorNode(LeanNode):
+class SimulatorNode(ManagedNode):
     """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
 
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
@@ -185,8 +184,8 @@ class SimulatorNode(LeanNode):
         self.config = watch_parameters(self, self._build, self._apply)
         c = self.config
         self.world = self._world(c.world)
-        self.start = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
-        self.sim = Simulator(self.world, self.start, c.sim, c.seed)
+        self.start_pose = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
+        self.sim = Simulator(self.world, self.start_pose, c.sim, c.seed)
         eye = c.sim.eye
         self._bands = [of_band(az, eye) for az in FACET_AZIMUTHS]
         self._imu_variance = c.sim.gyro_noise ** 2
@@ -236,9 +235,10 @@ class SimulatorNode(LeanNode):
         self.tf2 = TfBroadcaster(self)      # /tf, /tf_static where tf2_msgs is installed
         self.tf2.publish_static(facets)
         self.get_logger().info(
-            f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
-            f"{math.degrees(self.start.psi):.1f} deg), set-point "
-            f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
+            f"world {self.world.name}, start ({self.start_pose.x:.3f} m, "
+            f"{self.start_pose.y:.3f} m, {math.degrees(self.start_pose.psi):.1f} deg), "
+            f"set-point {math.degrees(self.start_pose.psi_set):.1f} deg, seed {c.seed}, "
+            f"{c.mode}")
         self.deadlines = Counter("control deadlines", {"ticks": 0, "missed": 0, "zero_thrust": 0},
                                  level=_deadline_level, message=_deadline_message)
         self.of_range = Counter("optic flow range", {f"{n}_{k}": 0 for n in FACET_NAMES
@@ -248,13 +248,33 @@ class SimulatorNode(LeanNode):
         # clock is the wall clock: it paces itself by it)
         self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range],
                                                 stamp=self.sim.stamp_ns)
-        warm_kernels(self.world, self.start, c.sim, c.seed)
-        self.ready_pub = announce_ready(self)
         self._timer = None
-        if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
-            self._start()
-        else:
+        if not (c.mode == "realtime" and not c.wait_for_graph):
             self._timer = self.create_timer(0.02, self._on_watch, clock=self._steady)
+        self.start()
+
+    # --- lifecycle (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`) ---------------
+
+    def warm(self) -> None:
+        c = self.config
+        warm_kernels(self.world, self.start_pose, c.sim, c.seed)
+
+    def activate(self) -> None:
+        """The thruster driver's side takes commands from now on (none from before), and the
+        flight starts or goes on (realtime without waiting for the graph: at once)."""
+        self._wrench = None
+        self._lift = None
+        self._since = self._steady.now()      # no lockstep guard for the inactive time
+        c = self.config
+        if not self._started and c.mode == "realtime" and not c.wait_for_graph \
+                and not c.paused:
+            self.is_active = True
+            self._start()
+
+    def deactivate(self) -> None:
+        """No more commands applied (zero thrust) and no more ticks: the flight holds."""
+        self._wrench = None
+        self._lift = None
 
     # --- configuration ---------------------------------------------------------------------
 
@@ -307,6 +327,8 @@ class SimulatorNode(LeanNode):
     # --- inputs ----------------------------------------------------------------------------
 
     def _on_cmd(self, m: WrenchStamped) -> None:
+        if not self.is_active:
+            return          # the thruster driver is not active: nothing is applied
         self._n_wrench += 1
         cmd, reason = read_wrench(m)
         if cmd is None:
@@ -334,6 +356,8 @@ class SimulatorNode(LeanNode):
         self._try_lockstep()
 
     def _on_lift(self, m: Float64) -> None:
+        if not self.is_active:
+            return
         self._n_lift += 1
         value, reason = read_float(m, 0.0, 1.0)
         if value is None:
@@ -404,7 +428,7 @@ class SimulatorNode(LeanNode):
             self.get_logger().info(deadline_text(self.missed_deadlines, self.realtime_periods))
 
     def _on_realtime_tick(self) -> None:
-        if self.outcome is not None or self.config.paused:
+        if self.outcome is not None or self.config.paused or not self.is_active:
             return
         cmd, lift = ZERO, None
         now = self.sim.stamp_ns()
@@ -443,7 +467,8 @@ class SimulatorNode(LeanNode):
         """Before tick 0: start once the graph is connected.  Lockstep: zero thrust when a
         tick's command is late."""
         c = self.config
-        if self.outcome is not None or c.paused:
+        if self.outcome is not None or c.paused or not self.is_active:
+            self._since = self._steady.now()   # a hold is not a wait for a command
             return
         waited = (self._steady.now() - self._since).nanoseconds * 1e-9
         if not self._started:
@@ -481,7 +506,8 @@ class SimulatorNode(LeanNode):
 
     def _try_lockstep(self) -> None:
         c = self.config
-        if c.mode != "lockstep" or not self._started or self.outcome is not None or c.paused:
+        if c.mode != "lockstep" or not self._started or self.outcome is not None or \
+                c.paused or not self.is_active:
             return
         if not self._command_ready() or (self.sim.k == 0 and not self._replayed):
             return
@@ -492,6 +518,8 @@ class SimulatorNode(LeanNode):
         self._step(self._wrench[1], self._lift)  # type: ignore[index]
 
     def _on_intersaccadic(self, m: WrenchStamped) -> None:
+        if not self.is_active:
+            return
         cmd, reason = read_wrench(m)
         if cmd is None:
             self.guard.drop(INTERSACCADIC_CMD, reason)

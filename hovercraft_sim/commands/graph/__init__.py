@@ -164,9 +164,6 @@ def _run(plan: RunPlan) -> int:
         for key in keys:
             if key in env:
                 os.environ[key] = env[key]
-        if plan.live_port is not None:
-            print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
-                  "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
         if plan.composed:
             # before the middleware starts its threads, which inherit the policy
             policy = stack.enter_context(realtime_scheduling(plan.rt_priority))

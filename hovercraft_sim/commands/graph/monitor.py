@@ -69,7 +69,7 @@ class FlightMonitor:
         self.diagnostics = DiagnosticsCollector(self.node)
         from hovercraft_autopilot.nodes.readiness import ReadyCollector
 
-        self.ready = ReadyCollector(self.node)
+        self.ready = ReadyCollector(self.node, on_url=live_view_line)
         #: stamp [ns] -> when the middleware of this process received it [ns, system clock]
         self.odom_received: dict[int, int] = {}
         self.cmd_received: dict[int, int] = {}
@@ -261,6 +261,13 @@ class FlightMonitor:
             outcome=outcome, duration=elapsed,
             mean_speed=path / elapsed if elapsed > 0 else 0.0,
             min_wall_distance=min_wall, saccades=saccades_from_setpoints(self.setpoints))
+
+
+def live_view_line(url: str) -> None:
+    """Print where the live view listens (when it does: :data:`~hovercraft_autopilot.nodes.
+    readiness.LIVE_URL`)."""
+    print(f"live view: {url} (Foxglove: open connection, Foxglove WebSocket; layout "
+          "config/foxglove_layout.json)", flush=True)
 
 
 def saccades_from_setpoints(setpoints: list[tuple[int, float]],
