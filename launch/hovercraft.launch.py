@@ -10,8 +10,12 @@ default: the S-turn's start), checked against the world as ``hovercraft graph`` 
 The simulator runs in realtime, waits until the graph is connected before tick 0, and is
 the clock (it publishes ``/clock`` and does not follow it); the autopilot nodes use
 simulated time.  Add ``live:=true`` to start the Foxglove live view (``live_view``, port
-8765; needs foxglove-sdk).  ``hovercraft graph`` is the same bring-up without ``launch``
-(which is not on PyPI), with lockstep runs and a summary.
+8765; needs foxglove-sdk).  The thrust arbiter and the simulator are managed (lifecycle)
+nodes: with ``autostart:=true`` (the default) they configure and activate themselves;
+with ``autostart:=false`` they wait, unconfigured, and nothing is commanded until a
+lifecycle manager or ``ros2 lifecycle set /hovercraft/<node> configure`` then ``activate``
+brings them up (msg_conventions.md, "Bring-up").  ``hovercraft graph`` is the same
+bring-up without ``launch`` (which is not on PyPI), with lockstep runs and a summary.
 """
 
 import os
@@ -28,6 +32,8 @@ PACKAGE = "saccadic_hovercraft"
 AUTOPILOT = ("saccade_generator", "intersaccadic", "heading_lock", "thrust_arbiter")
 SIMULATOR = "simulator"
 LIVE_VIEW = "live_view"
+#: the managed (lifecycle) nodes, which take the ``autostart`` argument
+MANAGED = ("thrust_arbiter", SIMULATOR)
 #: the shipped parameter file, relative to the package's share directory
 PARAMS_FILE = "config/hovercraft.yaml"
 
@@ -38,13 +44,18 @@ def _graph(context: object, namespace: object, params: object) -> list[Node]:
 
     flight = launch_parameters(LaunchConfiguration("world").perform(context),
                                LaunchConfiguration("start").perform(context))
+    autostart = LaunchConfiguration("autostart").perform(context).lower()
+    if autostart not in ("true", "false"):
+        raise ValueError(f"autostart: {autostart!r} is not true or false")
+    managed = {"autostart": autostart == "true"}
     simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
                      namespace=namespace, output="screen",
                      parameters=[params, {"use_sim_time": False, "wait_for_graph": True,
-                                          **flight["simulator"]}])
+                                          **managed, **flight["simulator"]}])
     autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
                       output="screen",
-                      parameters=[params, {"use_sim_time": True, **flight.get(exe, {})}])
+                      parameters=[params, {"use_sim_time": True, **flight.get(exe, {}),
+                                           **(managed if exe in MANAGED else {})}])
                  for exe in AUTOPILOT]
     return [*autopilot, simulator]
 
@@ -66,6 +77,10 @@ def generate_launch_description() -> LaunchDescription:
                               description="parameter file (ROS 2 --params-file format)"),
         DeclareLaunchArgument("live", default_value="false",
                               description="start the Foxglove live view (port 8765)"),
+        DeclareLaunchArgument("autostart", default_value="true",
+                              description="configure and activate the managed nodes "
+                              "(thrust_arbiter, simulator) at start; false: leave them to a "
+                              "lifecycle manager"),
     ]
     live = Node(package=PACKAGE, executable=LIVE_VIEW, name=LIVE_VIEW, namespace=namespace,
                 output="screen", parameters=[{"use_sim_time": True}],

@@ -68,8 +68,9 @@ def launch_arguments() -> dict[str, str]:
 
 def test_the_launch_file_takes_the_flight_and_the_bring_up_as_arguments() -> None:
     args = launch_arguments()
-    assert set(args) == {"world", "start", "params_file", "namespace", "live"}
+    assert set(args) == {"world", "start", "params_file", "namespace", "live", "autostart"}
     assert args["world"] == "'s_turn'" and args["namespace"] == "'hovercraft'"
+    assert args["autostart"] == "'true'", "the managed nodes come up as before by default"
 
 
 def test_a_launched_start_is_hovercraft_graphs_start() -> None:
@@ -127,7 +128,7 @@ def test_the_launch_description_starts_the_five_nodes(monkeypatch) -> None:
     context = LaunchContext()
     context.launch_configurations.update(world="bend45", start="4.6,0.35,75",
                                          namespace="hovercraft", params_file="p.yaml",
-                                         live="true")
+                                         live="true", autostart="true")
     nodes = [e for e in description.entities if isinstance(e, Node)]
     for opaque in (e for e in description.entities if isinstance(e, OpaqueFunction)):
         nodes += [e for e in opaque.execute(context) if isinstance(e, Node)]

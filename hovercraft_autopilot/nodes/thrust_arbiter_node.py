@@ -30,7 +30,14 @@ trigger timeout, so a dead heading lock gives zero thrust within two control per
 commands stop altogether (the clock stops with the simulator, or a real craft's inputs
 die), one zero command is published after ``stall_timeout`` of wall time, and another one
 when the node shuts down, which the node waits to see acknowledged by every subscriber
-(:data:`SHUTDOWN_ACK_TIMEOUT`) before it exits.
+(:data:`SHUTDOWN_ACK_TIMEOUT`) before it exits.  Those zeros repeat the last command's
+stamp: they answer no tick (in lockstep mode a slow node looks like a stopped clock, and
+the simulator steps only on a command stamped like its tick).
+
+Managed (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`, msg_conventions.md
+"Bring-up"): nothing is published before ``activate`` and inputs are ignored until then;
+``deactivate`` publishes one zero command and silences the node; ``autostart`` (default
+true) configures and activates it at start.
 """
 
 from __future__ import annotations

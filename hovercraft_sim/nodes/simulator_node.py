@@ -30,7 +30,11 @@ on; ``simulator: optic flow range`` counts per facet the readings below the face
 (reads 0) and saturated (reads ``max_range``); WARN on a saturation.
 
 ``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
-it once its monitor hears the ground truth).
+it once every node has said it is ready and its monitor hears the ground truth).  The
+node is managed (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`): its kernels
+are compiled at ``configure`` (then it says so on ``ready``); until ``activate`` its
+thruster-driver side takes no command and it does not tick; ``deactivate`` drops the held
+command and holds the flight; ``autostart`` (default true) configures and activates it.
 
 A flight ends when the craft exits, collides, leaves the world or after ``duration``
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
