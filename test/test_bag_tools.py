@@ -599,12 +599,12 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
     from rosgraph_msgs.msg import Clock
     from visualization_msgs.msg import MarkerArray
 
+    from hovercraft_sim.bag.schema import message_class as _message_class
     from hovercraft_sim.commands.graph import reserve_domain
 
     reader = BagReader(batch_bag)
     with reserve_domain(None) as domain, \
-            subscriber(domain, reader, {f"{NS}/imu": "/replayed/imu",
-                                        f"{NS}/walls": f"{NS}/walls"}) as sub:
+            subscriber(domain, reader, {f"{NS}/walls": f"{NS}/walls"}) as sub:
         node = sub["node"]
         clocks: list[int] = []
         node.create_subscription(Clock, "/clock", lambda m: clocks.append(
@@ -616,6 +616,20 @@ def test_play_remaps_publishes_a_clock_and_keeps_the_walls_latched(batch_bag: Pa
             env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
             preexec_fn=realtime_player)
         try:
+            # The player starts once its publishers see a subscriber on each topic, but
+            # discovery is per side: a volatile reader takes nothing its writer sent before
+            # the reader itself had matched it, and under load the first imu message was
+            # lost that way (1 run of 3 under two busy processes).  So the imu subscription
+            # is made once this process has discovered the player's imu publisher: it then
+            # matches at creation, before the player can see it and start.
+            deadline = time.monotonic() + 60
+            while node.count_publishers("/replayed/imu") < 1 and time.monotonic() < deadline:
+                sub["spin"](0.05)
+            imu_info = reader.topics[f"{NS}/imu"]
+            node.create_subscription(
+                _message_class(imu_info.msg_type), "/replayed/imu",
+                lambda data: sub["got"].append(("/replayed/imu", time.monotonic(), data)),
+                QoSProfile(depth=10_000), raw=True)
             deadline = time.monotonic() + 60
             while not sub["got"] and time.monotonic() < deadline:
                 sub["spin"](0.05)               # playing: the walls went out first
