@@ -11,8 +11,9 @@ its construction, as ``hovercraft graph``, the launch file (``autostart:=false``
 them unconfigured) and ``ros2 run`` expect; with ``autostart: false`` it waits, unconfigured,
 for its manager.  The transitions (msg_conventions.md, "Bring-up"):
 
-* configure: the node's kernels are compiled or loaded (``warm``) and it announces it is
-  ready (:func:`~hovercraft_autopilot.nodes.readiness.announce_ready`);
+* configure: the node's kernels are compiled or loaded (``warm``; the arbiter does it in
+  its constructor, before it makes any endpoint) and it announces it is ready
+  (:func:`~hovercraft_autopilot.nodes.readiness.announce_ready`);
 * activate: its publishers are enabled and it starts from a clean state (``activate``);
 * deactivate: it publishes what stops the craft (the arbiter: a zero wrench), then its
   publishers are disabled and it ignores its inputs (``deactivate``);

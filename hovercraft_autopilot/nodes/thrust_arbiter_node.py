@@ -173,6 +173,9 @@ class ThrustArbiterNode(ManagedNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._last_wall = self._steady.now()
         self.active = ""
+        # the kernels before any endpoint: a simulator that sees this node's endpoints can
+        # start at once (its own start rule), and no first command waits for a compiler
+        warm_kernels(self.config)
         # lifecycle publishers: nothing is published before activate, nor after deactivate
         self.pub_lift = self.create_lifecycle_publisher(Float64, LIFT_FAN, QOS_DEFAULT)
         self.pub_cmd = self.create_lifecycle_publisher(WrenchStamped, CMD_WRENCH, QOS_DEFAULT)
@@ -196,9 +199,6 @@ class ThrustArbiterNode(ManagedNode):
         self.start()
 
     # --- lifecycle (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`) -------------
-
-    def warm(self) -> None:
-        warm_kernels(self.config)
 
     def activate(self) -> None:
         """A clean start: what came before activation does not count."""
