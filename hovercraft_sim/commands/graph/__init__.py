@@ -10,16 +10,20 @@ over UDP (no shared memory) in every case. The first line printed names the doma
 second graph on this host in a domain given or exported where one runs is refused. The
 recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
 all their endpoints the simulator starts, paused, and a small monitor node in this process
-un-pauses it once it receives the ground truth itself. The monitor follows
+un-pauses it once every node that runs kernels has said on ``ready`` that it has compiled
+or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`) and the monitor receives the
+ground truth itself: the clock starts with every node able to answer at once. The monitor follows
 ``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU priority: it
 is off the control loop's critical path); at the flight's end (exit, collision, leaving the
 world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), the simulator first
 and the recorder last, and the summary of ``hovercraft run`` is printed, computed from what
 the monitor received, with the real-time factor it measured (on stderr), then the run's
 watchdog trips and missed control deadlines from ``/diagnostics``. ``--live`` adds the
-Foxglove live view (:mod:`hovercraft_sim.nodes.live_node`). With ``--out DIR`` the node logs,
-``trajectory.csv`` (the ground truth of every tick, exact decimal floats), ``summary.json``
-and ``pids.json`` are kept there, and the bag goes there instead of ``bags/``.
+Foxglove live view (:mod:`hovercraft_sim.nodes.live_node`); its address is printed once
+the server listens, with the port it bound (``--live-port 0``: a free one).  With ``--out
+DIR`` the node logs, ``trajectory.csv`` (the ground truth of every tick, exact decimal
+floats), ``summary.json`` and ``pids.json`` are kept there, and the bag goes there instead
+of ``bags/``.
 
 ``--composed``: the same nodes, in the same order, as components of this process on the
 monitor's one executor (rclpy's events executor) instead of one process each
