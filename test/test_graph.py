@@ -153,6 +153,78 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
         assert odom == len(rows) + 1, "tick 0 is published twice"
 
 
+#: A process that makes the five nodes of a lockstep graph (each compiles or loads its
+#: kernels while it starts), flies 2 s and prints how many kernels numba compiled in flight.
+WARM_PROBE = '''"""The five nodes of a lockstep graph in one process, then 2 s of flight."""
+import sys
+import time
+
+import rclpy
+from numba.core import event
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
+from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+from hovercraft_autopilot.nodes.saccade_generator_node import SaccadeGeneratorNode
+from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
+from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+if sys.argv[2:] == ["--no-warm"]:       # the control: kernels at their first use
+    import hovercraft_autopilot.nodes.heading_lock_node as hl
+    import hovercraft_autopilot.nodes.intersaccadic_node as isi
+    import hovercraft_autopilot.nodes.saccade_generator_node as sg
+    import hovercraft_autopilot.nodes.thrust_arbiter_node as ta
+    import hovercraft_sim.nodes.simulator_node as sn
+
+    for module in (hl, isi, sg, ta, sn):
+        module.warm_kernels = lambda *args: None
+rclpy.init(domain_id=int(sys.argv[1]))
+sim_time = [Parameter("use_sim_time", value=True)]
+nodes = [cls(parameter_overrides=sim_time) for cls in
+         (ThrustArbiterNode, HeadingLockNode, IntersaccadicNode, SaccadeGeneratorNode)]
+sim = SimulatorNode(parameter_overrides=[
+    Parameter("mode", value="lockstep"), Parameter("duration", value=2.0),
+    Parameter("start_x", value=0.5), Parameter("start_y", value=0.35),
+    Parameter("start_psi", value=0.7853981633974483), Parameter("lockstep_timeout", value=60.0)])
+executor = SingleThreadedExecutor()
+for n in (*nodes, sim):
+    executor.add_node(n)
+with event.install_recorder("numba:compile") as rec:
+    end = time.monotonic() + 300
+    while sim.outcome is None and time.monotonic() < end:
+        executor.spin_once(timeout_sec=0.05)
+starts = [e for _, e in rec.buffer if e.is_start]
+names = sorted({str(e.data.get("dispatcher", "?")) for e in starts})
+print(f"outcome {sim.outcome} ticks {sim.sim.k} compiled during the flight: {len(starts)} {names}")
+'''
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("flags", "compiled"), [([], "0 []"), (["--no-warm"], None)],
+                         ids=["warmed", "control-without-warm-up"])
+def test_no_kernel_is_compiled_once_the_clock_runs(tmp_path: Path, flags: list[str],
+                                                   compiled: str | None) -> None:
+    """From an empty kernel cache: every kernel a tick runs, in every node, is compiled
+    while the node starts, none once the flight's clock runs; the control (the nodes'
+    warm-ups replaced by nothing) compiles dozens in flight, so the probe sees them."""
+    script = tmp_path / "warm_probe.py"
+    script.write_text(WARM_PROBE)
+    cache = tmp_path / "numba_cache"
+    cache.mkdir()
+    with reserve_domain(None) as domain:
+        proc = subprocess.run([sys.executable, str(script), str(domain), *flags],
+                              capture_output=True, text=True, timeout=900,
+                              env={**os.environ, "NUMBA_CACHE_DIR": str(cache)})
+    found = re.search(r"outcome timed_out ticks 200 compiled during the flight: (\d+) (.*)",
+                      proc.stdout)
+    assert proc.returncode == 0 and found, proc.stdout + proc.stderr
+    if compiled is not None:
+        assert f"{found.group(1)} {found.group(2)}" == compiled, found.group(0)
+    else:
+        assert int(found.group(1)) >= 10, found.group(0)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("layout", [[], ["--composed", "--no-record"]],
                          ids=["processes", "composed"])
