@@ -52,6 +52,7 @@ from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.nodes.parameters import declare_read_only
 from hovercraft_autopilot.nodes.process import error_line, run_node, spin_until
+from hovercraft_autopilot.nodes.readiness import LIVE_URL, READY
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter
@@ -99,6 +100,12 @@ def compatible(subscribed: QosSpec, offers: Sequence[tuple[str, str]]) -> bool:
         if subscribed.durability == "transient_local" and durability == "volatile":
             return False
     return True
+
+
+#: the graph's bring-up topics (msg_conventions.md, "Bring-up"), relative to its namespace,
+#: and the suffix of a managed node's lifecycle transitions
+BRING_UP = (READY, LIVE_URL)
+TRANSITION_EVENT = "/transition_event"
 
 
 def select_topics(available: Iterable[tuple[str, Sequence[str]]], names: Sequence[str],
@@ -283,6 +290,11 @@ class RecorderNode(Node):
             for topic in set(TF_TOPICS.values()) & set(chosen):
                 del chosen[topic]
                 self._skip(topic, "written from the graph's TransformStamped topics")
+            # its bring-up is not its flight: a graph's bag holds a batch flight's topics
+            bring_up = {full_name(t, self.get_namespace().rstrip("/")) for t in BRING_UP}
+            for topic in [t for t in chosen if t in bring_up or t.endswith(TRANSITION_EVENT)]:
+                del chosen[topic]       # expected: no warning
+                self.skipped.setdefault(topic, "the graph's bring-up, not its flight")
         for topic, msg_type in chosen.items():
             state = self.recorded.get(topic)
             if state is None:
