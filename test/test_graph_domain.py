@@ -60,6 +60,21 @@ def test_the_flag_wins_then_the_exported_domain_then_a_reserved_one() -> None:
         assert how == "isolated: --isolate" and domain != 42
 
 
+def test_an_isolated_run_never_takes_the_exported_domain(monkeypatch) -> None:
+    """--isolate reserves the first free domain near the process id: where that is the
+    user's exported one, the next free one (the isolation is from the user's own ROS
+    system too)."""
+    import hovercraft_sim.commands.graph.processes as processes
+
+    monkeypatch.setattr(processes.os, "getpid", lambda: 4240)
+    with reserve_domain(None) as plain:
+        pass                            # what this process id reserves, nothing avoided
+    with graph_domain(None, True, {"ROS_DOMAIN_ID": str(plain)}) as (domain, how):
+        assert how == "isolated: --isolate" and domain != plain
+    with graph_domain(None, True, {"ROS_DOMAIN_ID": "0"}) as (domain, _how):
+        assert domain == plain, "another exported domain changes nothing"
+
+
 @pytest.mark.parametrize("value", ["abc", "-1", "233", "4.5"])
 def test_a_bad_exported_domain_is_refused_naming_it(value: str) -> None:
     with pytest.raises(UsageError, match=f"ROS_DOMAIN_ID: '{re.escape(value)}' is not"), \

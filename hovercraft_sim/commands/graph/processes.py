@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from hovercraft_autopilot.conventions import NAMESPACE
-from hovercraft_sim.errors import GraphError
+from hovercraft_sim.errors import GraphError, HovercraftError
 
 #: (node name, module), in start order; the simulator starts last and stops first.
 AUTOPILOT_NODES = (
@@ -58,10 +58,11 @@ def _release(fd: int) -> None:
 
 
 @contextlib.contextmanager
-def reserve_domain(requested: int | None) -> Iterator[int]:
+def reserve_domain(requested: int | None, avoid: int | None = None) -> Iterator[int]:
     """A ROS domain id for this run: ``requested``, or the first one near the process id
-    that no other run on this host holds (a lock file in the temp directory).  The lock
-    files keep hovercraft runs apart only: another ROS system on the host may use the
+    that no other run on this host holds (a lock file in the temp directory) and that is
+    not ``avoid`` (the user's exported domain, which an isolated run must not share).  The
+    lock files keep hovercraft runs apart only: another ROS system on the host may use the
     same domain, which is why a graph prefers the user's own ``ROS_DOMAIN_ID``."""
     if requested is not None:
         yield requested
@@ -69,6 +70,8 @@ def reserve_domain(requested: int | None) -> Iterator[int]:
     first = os.getpid() % len(_DOMAINS)
     for i in range(len(_DOMAINS)):
         domain = _DOMAINS[(first + i) % len(_DOMAINS)]
+        if domain == avoid:
+            continue
         fd = _try_lock(f"hovercraft-ros-domain-{domain}.lock")
         if fd is None:
             continue
@@ -135,7 +138,11 @@ def graph_domain(requested: int | None, isolate: bool,
             yield exported, "ROS_DOMAIN_ID"
         return
     how = "isolated: --isolate" if isolate else "isolated: ROS_DOMAIN_ID is not set"
-    with reserve_domain(None) as domain:
+    avoid = None
+    if isolate:     # isolated from the user's own ROS system too: never its domain
+        with contextlib.suppress(HovercraftError):
+            avoid = user_domain(environ)
+    with reserve_domain(None, avoid) as domain:
         yield domain, how
 
 
