@@ -27,18 +27,18 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, INTERSACCADIC_CMD
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    InputGuard,
-    LeanNode,
-    OpticFlowInput,
+from hovercraft_autopilot.nodes.clock import follow_clock
+from hovercraft_autopilot.nodes.inputs import InputGuard, OpticFlowInput
+from hovercraft_autopilot.nodes.lean_node import LeanNode
+from hovercraft_autopilot.nodes.parameters import (
     build_dataclass,
     declare_all,
-    follow_clock,
     retune,
-    run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.schemas import EYE_RATE_SPEC
@@ -65,6 +65,24 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
                                end_error.saccade_end_error, eye_period(get("eye_rate")))
 
 
+def warm_kernels(config: IntersaccadicConfig) -> None:
+    """Compile, or load from the cache, the kernels of a set, on a throwaway core and
+    buffer."""
+    core = DualOFRegulator(config.intersaccadic, config.of_period)
+    buffer: StampedBuffer[float] = StampedBuffer(4)
+    for t in (0.0, 0.1):
+        buffer.push(t, 0.1)
+    buffer.latest()
+    before = buffer.before(0.1)
+    out = None
+    for t, clamp in ((0.0, bool(inhibition(False, 0.0, 0.0, config.inhibit_error))),
+                     (0.1, bool(inhibition(True, before[1] if before else 0.0, 0.5,
+                                           config.inhibit_error))),
+                     (0.2, False)):
+        out = core.update(t, (1.0,) * 8, clamp)
+    to_command(out.u_f, out.u_s, 0.0, config.thrusters)
+
+
 class IntersaccadicNode(LeanNode):
     """Optic-flow set -> surge and sway forces, clamped to zero during saccades."""
 
@@ -73,6 +91,7 @@ class IntersaccadicNode(LeanNode):
         declare_all(self, declarations())
         self.config = watch_parameters(self, _build, self._apply)
         follow_clock(self)
+        warm_kernels(self.config)
         self.core = DualOFRegulator(self.config.intersaccadic, self.config.of_period)
         self.guard = InputGuard(self)
         # deep enough for the readings that come while a set is completed and held
@@ -86,6 +105,7 @@ class IntersaccadicNode(LeanNode):
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self._last_msg: WrenchStamped | None = None
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
+        self.ready_pub = announce_ready(self)
 
     def _apply(self, config: IntersaccadicConfig) -> None:
         """New gains take effect at the next set; the regulators keep their states."""

@@ -13,11 +13,15 @@ fan signal (``lift_fan``):
   than ``command_timeout`` (simulated time) or none has come;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
   just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
-  a run is the batch runner's run whatever the machine's load; when none comes within
-  ``lockstep_timeout`` of wall time it applies zero thrust and goes on.  Before tick 0 it
-  waits (at most ``start_timeout``) until the graph is connected; tick 0 is published a
-  second time 0.25 s later (and again while its command is missing), exactly as built, for
-  a node that matched late: every node answers a repeated stamp as it did the first time.
+  a run is the batch runner's run whatever the machine's load and however long a node
+  takes: no rule of this mode reads the wall clock but one guard.  When nothing comes for
+  a tick within ``lockstep_timeout`` of wall time (a node died or hangs), the flight fails:
+  the node stops with an error naming the missing command (exit code 1; composed, the
+  run's error), rather than fly on with a command the batch runner would not have given.
+  Before tick 0 it waits (at most ``start_timeout``) until the graph is connected; tick 0
+  is published exactly twice, the second time 0.25 s later, exactly as built, for a node
+  that matched late: every node answers a repeated stamp as it did the first time, so the
+  number of messages a flight publishes does not depend on the machine either.
 
 Diagnostics (``/diagnostics``, 1 Hz and at the end): ``simulator: control deadlines``
 counts the ticks stepped without their own command (realtime: an older command, or zero
@@ -26,7 +30,11 @@ on; ``simulator: optic flow range`` counts per facet the readings below the face
 (reads 0) and saturated (reads ``max_range``); WARN on a saturation.
 
 ``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
-it once its monitor hears the ground truth).
+it once every node has said it is ready and its monitor hears the ground truth).  The
+node is managed (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`): its kernels
+are compiled at ``configure`` (then it says so on ``ready``); until ``activate`` its
+thruster-driver side takes no command and it does not tick; ``deactivate`` drops the held
+command and holds the flight; ``autostart`` (default true) configures and activates it.
 
 A flight ends when the craft exits, collides, leaves the world or after ``duration``
 (``timed_out``; 0: never).  The simulator then publishes the final ground truth and clock,
@@ -81,23 +89,18 @@ from hovercraft_autopilot.messages import (
     time_ns,
     yaw_msg,
 )
-from hovercraft_autopilot.nodes.common import (
-    QOS_DEFAULT,
-    QOS_LATCHED,
-    InputGuard,
-    LeanNode,
-    build_dataclass,
-    declare_all,
-    run_node,
-    watch_parameters,
-)
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
+from hovercraft_autopilot.nodes.inputs import InputGuard
+from hovercraft_autopilot.nodes.managed import ManagedNode
+from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.process import run_node
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.data.markers import walls_marker_array
 from hovercraft_sim.data.tf import TfBroadcaster, base_link_msg, facet_msgs
-from hovercraft_sim.errors import WorldError
+from hovercraft_sim.errors import GraphError, WorldError
 from hovercraft_sim.sim.eye import Reading, of_band
 from hovercraft_sim.sim.schemas import SIMULATOR_RUN
 from hovercraft_sim.sim.schemas import simulator as declarations
@@ -173,7 +176,7 @@ def _build(get: Callable[[str], Any]) -> SimulatorConfig:
     return SimulatorConfig(sim=build_dataclass(SimParams, get), **values)
 
 
-class SimulatorNode(LeanNode):
+class SimulatorNode(ManagedNode):
     """World + hovercraft + eye + gyro + compass, publishing at every control tick."""
 
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
@@ -185,8 +188,8 @@ class SimulatorNode(LeanNode):
         self.config = watch_parameters(self, self._build, self._apply)
         c = self.config
         self.world = self._world(c.world)
-        self.start = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
-        self.sim = Simulator(self.world, self.start, c.sim, c.seed)
+        self.start_pose = StartPose(c.start_x, c.start_y, c.start_psi, c.start_setpoint)
+        self.sim = Simulator(self.world, self.start_pose, c.sim, c.seed)
         eye = c.sim.eye
         self._bands = [of_band(az, eye) for az in FACET_AZIMUTHS]
         self._imu_variance = c.sim.gyro_noise ** 2
@@ -236,9 +239,10 @@ class SimulatorNode(LeanNode):
         self.tf2 = TfBroadcaster(self)      # /tf, /tf_static where tf2_msgs is installed
         self.tf2.publish_static(facets)
         self.get_logger().info(
-            f"world {self.world.name}, start ({self.start.x:.3f} m, {self.start.y:.3f} m, "
-            f"{math.degrees(self.start.psi):.1f} deg), set-point "
-            f"{math.degrees(self.start.psi_set):.1f} deg, seed {c.seed}, {c.mode}")
+            f"world {self.world.name}, start ({self.start_pose.x:.3f} m, "
+            f"{self.start_pose.y:.3f} m, {math.degrees(self.start_pose.psi):.1f} deg), "
+            f"set-point {math.degrees(self.start_pose.psi_set):.1f} deg, seed {c.seed}, "
+            f"{c.mode}")
         self.deadlines = Counter("control deadlines", {"ticks": 0, "missed": 0, "zero_thrust": 0},
                                  level=_deadline_level, message=_deadline_message)
         self.of_range = Counter("optic flow range", {f"{n}_{k}": 0 for n in FACET_NAMES
@@ -249,10 +253,32 @@ class SimulatorNode(LeanNode):
         self.diagnostics = DiagnosticsPublisher(self, [self.deadlines, self.of_range],
                                                 stamp=self.sim.stamp_ns)
         self._timer = None
-        if c.mode == "realtime" and not c.wait_for_graph and not c.paused:
-            self._start()
-        else:
+        if not (c.mode == "realtime" and not c.wait_for_graph):
             self._timer = self.create_timer(0.02, self._on_watch, clock=self._steady)
+        self.start()
+
+    # --- lifecycle (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`) ---------------
+
+    def warm(self) -> None:
+        c = self.config
+        warm_kernels(self.world, self.start_pose, c.sim, c.seed)
+
+    def activate(self) -> None:
+        """The thruster driver's side takes commands from now on (none from before), and the
+        flight starts or goes on (realtime without waiting for the graph: at once)."""
+        self._wrench = None
+        self._lift = None
+        self._since = self._steady.now()      # no lockstep guard for the inactive time
+        c = self.config
+        if not self._started and c.mode == "realtime" and not c.wait_for_graph \
+                and not c.paused:
+            self.is_active = True
+            self._start()
+
+    def deactivate(self) -> None:
+        """No more commands applied (zero thrust) and no more ticks: the flight holds."""
+        self._wrench = None
+        self._lift = None
 
     # --- configuration ---------------------------------------------------------------------
 
@@ -305,6 +331,8 @@ class SimulatorNode(LeanNode):
     # --- inputs ----------------------------------------------------------------------------
 
     def _on_cmd(self, m: WrenchStamped) -> None:
+        if not self.is_active:
+            return          # the thruster driver is not active: nothing is applied
         self._n_wrench += 1
         cmd, reason = read_wrench(m)
         if cmd is None:
@@ -332,6 +360,8 @@ class SimulatorNode(LeanNode):
         self._try_lockstep()
 
     def _on_lift(self, m: Float64) -> None:
+        if not self.is_active:
+            return
         self._n_lift += 1
         value, reason = read_float(m, 0.0, 1.0)
         if value is None:
@@ -402,7 +432,7 @@ class SimulatorNode(LeanNode):
             self.get_logger().info(deadline_text(self.missed_deadlines, self.realtime_periods))
 
     def _on_realtime_tick(self) -> None:
-        if self.outcome is not None or self.config.paused:
+        if self.outcome is not None or self.config.paused or not self.is_active:
             return
         cmd, lift = ZERO, None
         now = self.sim.stamp_ns()
@@ -441,7 +471,8 @@ class SimulatorNode(LeanNode):
         """Before tick 0: start once the graph is connected.  Lockstep: zero thrust when a
         tick's command is late."""
         c = self.config
-        if self.outcome is not None or c.paused:
+        if self.outcome is not None or c.paused or not self.is_active:
+            self._since = self._steady.now()   # a hold is not a wait for a command
             return
         waited = (self._steady.now() - self._since).nanoseconds * 1e-9
         if not self._started:
@@ -455,29 +486,22 @@ class SimulatorNode(LeanNode):
             if self._ready_at is not None and (at_once or waited - self._ready_at >= c.start_delay):
                 self._start()
             return
-        if self.sim.k == 0 and waited > START_RETRY and (not self._replayed or (
-                self._wrench is None and
-                (self._steady.now() - self._started_at).nanoseconds * 1e-9 < c.start_timeout)):
-            # Tick 0 once more, as it was built, for a node that matched late; and again
-            # while its command is missing.  Every node answers a repeated stamp with what
-            # it published for it, so this changes nothing for the others.
+        if self.sim.k == 0 and waited > START_RETRY and not self._replayed:
+            # Tick 0 once more, as it was built, for a node that matched late.  Every node
+            # answers a repeated stamp with what it published for it, so this changes
+            # nothing for the others; once only, so that the messages of a flight are the
+            # same however long its first command takes.
             self._replayed = True
             self._republish()
             self._try_lockstep()
             return
         if waited > c.lockstep_timeout:
             t = ns_to_seconds(self.sim.stamp_ns())
-            if self._command_ready():
-                self.guard.warn("lockstep_timeout", f"no intersaccadic/cmd for t = {t!r} s "
-                                f"within {c.lockstep_timeout} s: going on")
-                self.deadlines.add("missed")
-                self._step(self._wrench[1], self._lift)  # type: ignore[index]
-                return
-            self.guard.warn("lockstep_timeout", f"no command for t = {t!r} s within "
-                            f"{c.lockstep_timeout} s: zero thrust")
-            self.deadlines.add("missed")
-            self.deadlines.add("zero_thrust")
-            self._step(ZERO, None)
+            missing = INTERSACCADIC_CMD if self._command_ready() else CMD_WRENCH
+            raise GraphError(f"lockstep: no {missing} stamped t = {t!r} s within "
+                             f"{c.lockstep_timeout} s of wall time (lockstep_timeout): "
+                             "a node died or hangs; the flight cannot go on as the "
+                             "batch runner's")
 
     def _command_ready(self) -> bool:
         """The command of the current tick and its lift fan signal are in hand."""
@@ -486,7 +510,8 @@ class SimulatorNode(LeanNode):
 
     def _try_lockstep(self) -> None:
         c = self.config
-        if c.mode != "lockstep" or not self._started or self.outcome is not None or c.paused:
+        if c.mode != "lockstep" or not self._started or self.outcome is not None or \
+                c.paused or not self.is_active:
             return
         if not self._command_ready() or (self.sim.k == 0 and not self._replayed):
             return
@@ -497,6 +522,8 @@ class SimulatorNode(LeanNode):
         self._step(self._wrench[1], self._lift)  # type: ignore[index]
 
     def _on_intersaccadic(self, m: WrenchStamped) -> None:
+        if not self.is_active:
+            return
         cmd, reason = read_wrench(m)
         if cmd is None:
             self.guard.drop(INTERSACCADIC_CMD, reason)
@@ -504,6 +531,18 @@ class SimulatorNode(LeanNode):
         ns = time_ns(m.header.stamp)
         self._isi_ns = ns if self._isi_ns is None else max(self._isi_ns, ns)
         self._try_lockstep()
+
+
+def warm_kernels(world: World, start: StartPose, params: SimParams, seed: int) -> None:
+    """Compile, or load from the cache, the kernels of a tick (sensing with an eye refresh,
+    one control period's integration, the outcome checks), on a throwaway simulator."""
+    sim = Simulator(world, start, params, seed)
+    for _ in range(2):
+        frame = sim.sense()
+        if frame.of is not None:
+            sim.eye.variance(frame.of)
+        sim.step(ZERO, params.hovercraft.thrusters.lift_fan_nominal)
+    sim.stamp_ns()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,16 +10,20 @@ over UDP (no shared memory) in every case. The first line printed names the doma
 second graph on this host in a domain given or exported where one runs is refused. The
 recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
 all their endpoints the simulator starts, paused, and a small monitor node in this process
-un-pauses it once it receives the ground truth itself. The monitor follows
+un-pauses it once every node that runs kernels has said on ``ready`` that it has compiled
+or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`) and the monitor receives the
+ground truth itself: the clock starts with every node able to answer at once. The monitor follows
 ``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU priority: it
 is off the control loop's critical path); at the flight's end (exit, collision, leaving the
 world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), the simulator first
 and the recorder last, and the summary of ``hovercraft run`` is printed, computed from what
 the monitor received, with the real-time factor it measured (on stderr), then the run's
 watchdog trips and missed control deadlines from ``/diagnostics``. ``--live`` adds the
-Foxglove live view (:mod:`hovercraft_sim.nodes.live_node`). With ``--out DIR`` the node logs,
-``trajectory.csv`` (the ground truth of every tick, exact decimal floats), ``summary.json``
-and ``pids.json`` are kept there, and the bag goes there instead of ``bags/``.
+Foxglove live view (:mod:`hovercraft_sim.nodes.live_node`); its address is printed once
+the server listens, with the port it bound (``--live-port 0``: a free one).  With ``--out
+DIR`` the node logs, ``trajectory.csv`` (the ground truth of every tick, exact decimal
+floats), ``summary.json`` and ``pids.json`` are kept there, and the bag goes there instead
+of ``bags/``.
 
 ``--composed``: the same nodes, in the same order, as components of this process on the
 monitor's one executor (rclpy's events executor) instead of one process each
@@ -73,7 +77,11 @@ from hovercraft_sim.commands.graph.composed import (
     start_components,
     start_simulator,
 )
-from hovercraft_sim.commands.graph.monitor import FlightMonitor, saccades_from_setpoints  # noqa: F401
+from hovercraft_sim.commands.graph.monitor import (  # noqa: F401
+    START_WAIT,
+    FlightMonitor,
+    saccades_from_setpoints,
+)
 from hovercraft_sim.commands.graph.plan import (  # noqa: F401  (the package's public names)
     RunPlan,
     add_arguments,
@@ -106,6 +114,9 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
 from hovercraft_sim.errors import GraphError, HovercraftError
 from hovercraft_sim.sim.flight import FlightResult
 
+#: The nodes that compile kernels: the clock starts once each has said it is ready.
+READY_NODES = tuple(name for name, _ in (*AUTOPILOT_NODES, SIMULATOR_NODE))
+
 # --- the run -------------------------------------------------------------------------------
 
 def run_graph(args: argparse.Namespace) -> int:
@@ -115,7 +126,7 @@ def run_graph(args: argparse.Namespace) -> int:
     except HovercraftError as e:
         print(f"hovercraft graph: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    from hovercraft_autopilot.nodes.common import STOP_GRACE, StopRequest
+    from hovercraft_autopilot.nodes.signals import STOP_GRACE, StopRequest
 
     # composed, this process is the nodes' process: their stop deadline is its own; the
     # separate processes are escalated to SIGKILL by this one, which needs no deadline
@@ -161,9 +172,6 @@ def _run(plan: RunPlan) -> int:
         for key in keys:
             if key in env:
                 os.environ[key] = env[key]
-        if plan.live_port is not None:
-            print(f"live view: ws://127.0.0.1:{plan.live_port} (Foxglove: open connection, "
-                  "Foxglove WebSocket; layout config/foxglove_layout.json)", flush=True)
         if plan.composed:
             # before the middleware starts its threads, which inherit the policy
             policy = stack.enter_context(realtime_scheduling(plan.rt_priority))
@@ -235,12 +243,12 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                                  plan.rt_priority)
         monitor.endpoints = faults.endpoints()
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
-                    plan.bag is not None, deadline=time.monotonic() + 60.0)
+                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0])))
     _write_pids(work, {c.name: c.process.pid for c in children})
     monitor.release(lambda: check_alive(children, "while starting"),
-                    deadline=time.monotonic() + 60.0)
+                    deadline=time.monotonic() + START_WAIT, ready=READY_NODES)
     scheduler = None
     if faults is not None:
         from hovercraft_sim.commands.graph.faults import scheduler_for
@@ -273,10 +281,11 @@ def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Exi
     stack.callback(components.stop)
     start_components(plan, components)
     _wait_connected(monitor, components.check, plan.bag is not None,
-                    deadline=time.monotonic() + 60.0)
+                    deadline=time.monotonic() + START_WAIT)
     start_simulator(components)
     _write_pids(work, {node.get_name(): os.getpid() for node in components.nodes})
-    monitor.release(components.check, deadline=time.monotonic() + 60.0)
+    monitor.release(components.check, deadline=time.monotonic() + START_WAIT,
+                    ready=READY_NODES)
     return _Graph(components.check, components.stop, {"composed process": policy})
 
 
@@ -295,7 +304,7 @@ def _wait_connected(monitor: FlightMonitor, check: Callable[[], None], recording
     while not monitor.connected(recording):
         check()
         if time.monotonic() > deadline:
-            raise GraphError("the autopilot nodes did not connect within 60 s")
+            raise GraphError(f"the autopilot nodes did not connect within {START_WAIT:g} s")
         monitor.spin(0.05)
 
 
