@@ -65,11 +65,17 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
                                end_error.saccade_end_error, eye_period(get("eye_rate")))
 
 
+#: values kept by the node's set-point and heading buffers: deep enough for the readings
+#: that come while a set is completed and held (a buffer's depth is part of its record's
+#: type, so the warm-up's buffers have it too)
+BUFFER_DEPTH = 64
+
+
 def warm_kernels(config: IntersaccadicConfig) -> None:
     """Compile, or load from the cache, the kernels of a set, on a throwaway core and
-    buffer."""
+    buffer (of the node's depth: another depth is another record type, compiled apart)."""
     core = DualOFRegulator(config.intersaccadic, config.of_period)
-    buffer: StampedBuffer[float] = StampedBuffer(4)
+    buffer: StampedBuffer[float] = StampedBuffer(BUFFER_DEPTH)
     for t in (0.0, 0.1):
         buffer.push(t, 0.1)
     buffer.latest()
@@ -94,9 +100,8 @@ class IntersaccadicNode(LeanNode):
         warm_kernels(self.config)
         self.core = DualOFRegulator(self.config.intersaccadic, self.config.of_period)
         self.guard = InputGuard(self)
-        # deep enough for the readings that come while a set is completed and held
-        self._setpoints: StampedBuffer[float] = StampedBuffer(64)
-        self._headings: StampedBuffer[float] = StampedBuffer(64)
+        self._setpoints: StampedBuffer[float] = StampedBuffer(BUFFER_DEPTH)
+        self._headings: StampedBuffer[float] = StampedBuffer(BUFFER_DEPTH)
         self._pending: tuple[int, tuple[float, ...]] | None = None
         self._processed_ns: int | None = None
         self.pub = self.create_publisher(WrenchStamped, INTERSACCADIC_CMD, QOS_DEFAULT)
