@@ -436,3 +436,18 @@ class Hovercraft:
             setattr(s, name, float(rec[name]))
         self.lift_fan = lift_fan
         return s
+
+    def advance_by(self, step, cmd: Command, lift_fan: float, n_steps: int, *extra) -> State:
+        """:meth:`advance` by another kernel of :func:`advance`'s arguments followed by
+        ``extra`` (the disturbed craft's
+        :func:`~hovercraft_sim.sim.disturbed.advance_disturbed`); return the state."""
+        s = self.state
+        rec = self._record
+        for name in STATE.names:
+            rec[name] = getattr(s, name)
+        self.u = step(rec, (float(cmd.fx), float(cmd.fy), float(cmd.tz)), float(lift_fan),
+                      self._dyn, n_steps, self._terms, self._steps, *extra)
+        for name in STATE.names:
+            setattr(s, name, float(rec[name]))
+        self.lift_fan = lift_fan
+        return s

@@ -32,7 +32,29 @@ from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
-from hovercraft_sim.sim.dynamics import Hovercraft, HovercraftParams, State
+from hovercraft_sim.sim.disturbances import DELAY_RING, DisturbanceParams, disturbance_streams
+from hovercraft_sim.sim.disturbed import (
+    DIST_REFRESH,
+    DIST_TICK,
+    advance_disturbed,
+    azimuth_errors,
+    craft_params,
+    delay_slot,
+    dist_draws,
+    dist_record,
+    dist_state,
+    disturb_eye,
+    disturb_sensors,
+    disturbed_eye_record,
+    remember,
+)
+from hovercraft_sim.sim.dynamics import (
+    STATE,
+    Hovercraft,
+    HovercraftParams,
+    State,
+    state_record,
+)
 from hovercraft_sim.sim.eye import REFRESH, Eye, EyeParams, flow, lms_reading
 
 
@@ -48,9 +70,18 @@ class SimParams:
                                  "rad", 0.0, 1.0)
     hovercraft: HovercraftParams = field(default_factory=HovercraftParams)
     eye: EyeParams = field(default_factory=EyeParams)
+    #: the departures from the paper's ideal craft, every one off by default
+    #: (:mod:`hovercraft_sim.sim.disturbances`)
+    disturbances: DisturbanceParams = field(default_factory=DisturbanceParams)
 
     def __post_init__(self) -> None:
         validate(self)
+        d = self.disturbances
+        for name in ("eye_latency", "failure_delay"):
+            if round(getattr(d, name) * self.control_rate) >= DELAY_RING:
+                raise ParameterError(f"DisturbanceParams.{name}: {getattr(d, name)!r} s is "
+                                     f"{DELAY_RING} control periods or more at "
+                                     f"{self.control_rate!r} Hz")
         steps = 1.0 / (self.control_rate * self.hovercraft.dt)
         if abs(steps - round(steps)) > 1e-9:
             raise ParameterError(f"SimParams.control_rate: {self.control_rate!r} Hz is not a "
@@ -103,7 +134,9 @@ class Simulator:
         p = self.params
         eye_rng, self._rng = noise_streams(seed)
         self.eye = Eye(p.eye, rng=eye_rng)
-        self.craft = Hovercraft(p.hovercraft, State(start.x, start.y, start.psi))
+        d = p.disturbances
+        self.craft = Hovercraft(craft_params(p.hovercraft, d), State(start.x, start.y,
+                                                                     start.psi))
         self.k = 0
         self.origin_ns = p.origin_ns
         self._eye_ratio = eye_ratio(p)
@@ -115,6 +148,15 @@ class Simulator:
         self._eye_record = self.eye.record()
         self._refresh = np.zeros(1, REFRESH)[0]
         self._sensor_z = np.zeros(1, SENSOR_DRAWS)
+        self._dist = dist_record(d, p.control_rate, p.hovercraft.dt,
+                                 p.hovercraft.thrusters.u_batt, p.eye.refresh_rate)
+        if self._dist["on"] or d.eye_azimuth_error > 0.0:
+            self._streams = disturbance_streams(seed)
+            self._eye_record = disturbed_eye_record(self._eye_record,
+                                                    azimuth_errors(d, self._streams))
+            self._dist_state = dist_state(1)[0]
+            self._dist_tick = np.zeros(1, DIST_TICK)
+            self._dist_refresh = np.zeros(1, DIST_REFRESH)
 
     def stamp_ns(self, k: int | None = None) -> int:
         """Stamp [ns] of tick ``k`` (default: the current tick)."""
@@ -129,20 +171,37 @@ class Simulator:
         :func:`eye_readings`)."""
         p = self.params
         s = self.craft.state
+        dp = self._dist
+        if dp["on"]:                        # the disturbances' tick: draws, past states
+            dst = self._dist_state
+            dist_draws(self._streams, p.disturbances, self._dist_tick, self._dist_refresh[:0])
+            rec = state_record(s)
+            remember(self.k, rec, dst, dp)
         z = sensor_draws(self._rng, p.gyro_noise, p.compass_noise, self._sensor_z)[0]
         yaw_rate, heading = gyro_compass(s.r, s.psi, p.gyro_noise, p.compass_noise,
                                          float(z["z_gyro"]), float(z["z_compass"]))
+        if dp["sensors"]:
+            yaw_rate, heading = disturb_sensors(self.k, yaw_rate, heading,
+                                                self._dist_tick[0], dst, dp)
         of = status = true_of = dist = None
         if self.eye_refreshes(self.k):
-            angles = s.psi + self.eye.azimuths
-            dist = self.world.raycast(s.x, s.y, angles, p.eye.max_range)
-            seen = self.world.seen(s.x, s.y, angles, dist, p.eye.max_range)
+            seen_from = s
+            if dp["ring"] > 0:              # the eye's latency: an earlier state's rays
+                past = dst["states"][delay_slot(self.k, int(dp["ring"]))]
+                seen_from = State(*(float(past[name]) for name in STATE.names))
+            angles = seen_from.psi + self._eye_record["azimuth"]
+            dist = self.world.raycast(seen_from.x, seen_from.y, angles, p.eye.max_range)
+            seen = self.world.seen(seen_from.x, seen_from.y, angles, dist, p.eye.max_range)
             rays = self._refresh
             rays["distances"] = dist
             rays["seen"] = True if seen is None else seen
-            eye_readings(rays, v_f=s.v_f, v_s=s.v_s, r=s.r,
+            eye_readings(rays, v_f=seen_from.v_f, v_s=seen_from.v_s, r=seen_from.r,
                          noise=eye_draws(self.eye.rng, np.empty((1, 8)))[0],
                          eye=self._eye_record)
+            if dp["eye"]:
+                dist_draws(self._streams, p.disturbances, self._dist_tick[:0],
+                           self._dist_refresh)
+                disturb_eye(self.k, rays, self._dist_refresh[0], dst, dp, self._eye_record)
             of, true_of = rays["of"].copy(), rays["true_of"].copy()
             status = rays["of_status"].astype(np.int8)
         stamp = self.stamp_ns()
@@ -163,7 +222,12 @@ class Simulator:
         self.lift_fan = lift_fan
         s = self.craft.state
         x0, y0 = s.x, s.y
-        s = self.craft.advance(command, lift_fan, p.steps_per_period)
+        if self._dist["craft"]:
+            s = self.craft.advance_by(advance_disturbed, Command(fx, fy, tz), lift_fan,
+                                      p.steps_per_period, self.k, self._dist_tick[0],
+                                      self._dist_state, self._dist)
+        else:
+            s = self.craft.advance(command, lift_fan, p.steps_per_period)
         self.k += 1
         w = self.world
         d = w.wall_distance(s.x, s.y)

@@ -40,6 +40,24 @@ from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.saccade import SaccadeEvent
 from hovercraft_autopilot.timing import NS_PER_S, eye_period
 from hovercraft_sim.sim.classify import track_end
+from hovercraft_sim.sim.disturbances import disturbance_streams
+from hovercraft_sim.sim.disturbed import (
+    DIST_REFRESH,
+    DIST_TICK,
+    advance_disturbed,
+    azimuth_errors,
+    craft_params,
+    delay_slot,
+    dist_draws,
+    dist_record,
+    dist_state,
+    disturb_eye,
+    disturb_sensors,
+    disturbed_eye_record,
+    needs_refresh_draws,
+    needs_tick_draws,
+    remember,
+)
 from hovercraft_sim.sim.dynamics import (
     STATE,
     advance,
@@ -47,7 +65,7 @@ from hovercraft_sim.sim.dynamics import (
     lift_record,
     step_scratch,
 )
-from hovercraft_sim.sim.eye import REFRESH, Eye
+from hovercraft_sim.sim.eye import EYE, REFRESH, Eye
 from hovercraft_sim.sim.results import FleetFlight, FlightLog, FlightResult
 from hovercraft_sim.sim.simulator import (
     OUTCOMES,
@@ -134,27 +152,34 @@ RUN = np.dtype([("gyro_noise", np.float64), ("compass_noise", np.float64),
 #: (:data:`~hovercraft_sim.world.kernels.GATE`),
 #: the indices of every wall segment, and its :data:`SHAPE` (one record)
 LoopWorld = namedtuple("LoopWorld", ["walls", "textured", "gates", "every", "shape"])
-#: the model: the world (:class:`LoopWorld`), the eye's constants
-#: (:data:`~hovercraft_sim.sim.eye.EYE`), the dynamics' parameters
-#: (:data:`~hovercraft_sim.sim.dynamics.DYN`) and the batch's options (:data:`RUN`), one
-#: record each
-Model = namedtuple("Model", ["world", "eye", "dyn", "run"])
+#: the model: the world (:class:`LoopWorld`), the eye's constants of each craft
+#: ((N,) :data:`~hovercraft_sim.sim.eye.EYE`: a craft's facets may look off their
+#: azimuths), the dynamics' parameters (:data:`~hovercraft_sim.sim.dynamics.DYN`), the
+#: batch's options (:data:`RUN`) and the disturbances'
+#: (:data:`~hovercraft_sim.sim.disturbed.DIST`), one record each
+Model = namedtuple("Model", ["world", "eye", "dyn", "run", "dist"])
 #: the crafts: their states (N,) :data:`~hovercraft_sim.sim.dynamics.STATE`, their books
-#: (N,) :data:`BOOKS` and the ring of the step lengths [m] between their last poses
-#: checked (N, keep_tail - 1)
-Crafts = namedtuple("Crafts", ["state", "books", "tail"])
+#: (N,) :data:`BOOKS`, the ring of the step lengths [m] between their last poses
+#: checked (N, keep_tail - 1) and their disturbances' states (N,)
+#: :data:`~hovercraft_sim.sim.disturbed.DIST_STATE`
+Crafts = namedtuple("Crafts", ["state", "books", "tail", "dist"])
 #: one span of ticks: ticks ``k0`` to ``k1`` - 1 of the flight's ``clock`` (:data:`CLOCK`),
 #: the eye's draws of the span's refreshes (N, refreshes, 8) and the gyro's and compass'
 #: (N, ticks) :data:`~hovercraft_sim.sim.simulator.SENSOR_DRAWS`
-#: (:func:`~hovercraft_sim.sim.simulator.eye_draws`, ``sensor_draws``)
-Span = namedtuple("Span", ["k0", "k1", "clock", "eye_z", "sensor_z"])
+#: (:func:`~hovercraft_sim.sim.simulator.eye_draws`, ``sensor_draws``), and the
+#: disturbances' draws of the span's ticks (N, ticks,
+#: :data:`~hovercraft_sim.sim.disturbed.DIST_TICK`) and refreshes (N, refreshes,
+#: ``DIST_REFRESH``), each of size 0 when none is drawn
+#: (:func:`~hovercraft_sim.sim.disturbed.dist_draws`)
+Span = namedtuple("Span", ["k0", "k1", "clock", "eye_z", "sensor_z", "dist_z", "dist_eye_z"])
 #: the logs: ticks (N, ticks, :data:`TICK_LOG`), refreshes (N, refreshes, :data:`OF_LOG`),
 #: the span's saccades (N, E, :data:`EVENT`) and their counts (N,)
 Logs = namedtuple("Logs", ["ticks", "refreshes", "events", "n_events"])
 #: the loop's scratch: the autopilot's tick output, one eye refresh
 #: (:data:`~hovercraft_sim.sim.eye.REFRESH`, one record), the lift fan's terms
-#: (:data:`~hovercraft_sim.sim.dynamics.LIFT`, one record) and the integrator's rows
-Scratch = namedtuple("Scratch", ["out", "rays", "terms", "steps"])
+#: (:data:`~hovercraft_sim.sim.dynamics.LIFT`, one record), the integrator's rows and the
+#: disturbances' draws where none is drawn (zeros: one ``DIST_TICK``, one ``DIST_REFRESH``)
+Scratch = namedtuple("Scratch", ["out", "rays", "terms", "steps", "no_tick", "no_refresh"])
 
 #: [s] simulated per :func:`fly_span` call: the noise of that long is drawn per craft at a
 #: time, and the progress bar moves by as much
@@ -224,6 +249,18 @@ def step(state: np.void, command: tuple[float, float, float, float], dyn: np.voi
 
 
 @kernel(borrowed=True, inline=True)
+def step_disturbed(state: np.void, command: tuple[float, float, float, float], dyn: np.void,
+                   n_steps: int, terms: np.void, steps: np.ndarray, k: int, z: np.void,
+                   dst: np.void, dp: np.void) -> None:
+    """:func:`step` of tick ``k`` of a disturbed craft
+    (:func:`~hovercraft_sim.sim.disturbed.advance_disturbed`, with the tick's draws ``z``,
+    the craft's disturbance state ``dst`` and the disturbances' parameters ``dp``)."""
+    fx, fy, tz, lift = command
+    fx, fy, tz, lift = held_command(fx, fy, tz, lift, dyn["lift_fan_nominal"])
+    advance_disturbed(state, (fx, fy, tz), lift, dyn, n_steps, terms, steps, k, z, dst, dp)
+
+
+@kernel(borrowed=True, inline=True)
 def outcome(x0: float, y0: float, state: np.void, near: float, world: LoopWorld,
             dyn: np.void, contact: float) -> int:
     """:func:`~hovercraft_sim.sim.simulator.outcome_code` of the motion (x0, y0) ->
@@ -257,7 +294,9 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
     run = model.run[0]
     world = model.world
     dyn = model.dyn[0]
-    eye = model.eye[0]
+    dp = model.dist[0]
+    tick_draws = span.dist_z.shape[1] > 0
+    refresh_draws = span.dist_eye_z.shape[1] > 0
     clock = span.clock
     books = crafts.books
     tail = crafts.tail
@@ -277,9 +316,14 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
         if not b["active"]:
             continue
         s = crafts.state[i]
+        eye = model.eye[i]
+        dst = crafts.dist[i if dp["on"] else 0]
         for k in range(k0, span.k1):
             x0 = s["x"]
             y0 = s["y"]
+            if dp["on"]:
+                remember(k, s, dst, dp)
+            zt = span.dist_z[i, k - k0] if tick_draws else scratch.no_tick[0]
             if log_ticks:
                 row = logs.ticks[i, k]
                 row["x"] = x0
@@ -291,10 +335,20 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
             z = span.sensor_z[i, k - k0]
             yaw_rate, heading = gyro_compass(s["r"], s["psi"], run["gyro_noise"],
                                              run["compass_noise"], z["z_gyro"], z["z_compass"])
+            if dp["sensors"]:
+                yaw_rate, heading = disturb_sensors(k, yaw_rate, heading, zt, dst, dp)
             tick = clock[k]
             has_of = tick["refresh"]
             if has_of:
-                sense(s, rays, span.eye_z[i, tick["of_row"] - first_refresh], world, eye)
+                row_z = tick["of_row"] - first_refresh
+                if dp["ring"] > 0:          # the eye's latency: an earlier state's rays
+                    sense(dst["states"][delay_slot(k, dp["ring"])], rays,
+                          span.eye_z[i, row_z], world, eye)
+                else:
+                    sense(s, rays, span.eye_z[i, row_z], world, eye)
+                if dp["eye"]:
+                    disturb_eye(k, rays, span.dist_eye_z[i, row_z] if refresh_draws
+                                else scratch.no_refresh[0], dst, dp, eye)
             autopilot_tick(pilots[i], prm, tick["t"], yaw_rate, heading, rays["of"], has_of, out)
             if out["fired"]:
                 e = logs.n_events[i]
@@ -339,8 +393,12 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
                 ref["isi_u_f"] = out["isi_u_f"]
                 ref["isi_u_s"] = out["isi_u_s"]
             # the simulator's step
-            step(s, (out["fx"], out["fy"], out["tz"], out["lift_fan"]), dyn, run["n_steps"],
-                 terms, scratch.steps)
+            if dp["craft"]:
+                step_disturbed(s, (out["fx"], out["fy"], out["tz"], out["lift_fan"]), dyn,
+                               run["n_steps"], terms, scratch.steps, k, zt, dst, dp)
+            else:
+                step(s, (out["fx"], out["fy"], out["tz"], out["lift_fan"]), dyn,
+                     run["n_steps"], terms, scratch.steps)
             b["ticks"] = k + 1
             moved = math.hypot(s["x"] - x0, s["y"] - y0)
             b["path"] += moved
@@ -388,7 +446,8 @@ def scratch_arrays() -> Scratch:
     one :data:`~hovercraft_autopilot.autopilot.TICK`), one eye refresh (zeros), the lift
     fan's terms (none yet) and the integrator's rows."""
     return Scratch(out=np.zeros(1, ap.TICK), rays=np.zeros(1, REFRESH),
-                   terms=_one(lift_record()), steps=step_scratch())
+                   terms=_one(lift_record()), steps=step_scratch(),
+                   no_tick=np.zeros(1, DIST_TICK), no_refresh=np.zeros(1, DIST_REFRESH))
 
 
 def _one(record: np.void) -> np.ndarray:
@@ -479,6 +538,19 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
     state["y"] = [s.y for s in starts]
     state["psi"] = [s.psi for s in starts]
     streams = [noise_streams(seed) for seed in seeds]
+    d = sp.disturbances
+    dist = dist_record(d, sp.control_rate, sp.hovercraft.dt, sp.hovercraft.thrusters.u_batt,
+                       sp.eye.refresh_rate)
+    eye_base = Eye(sp.eye).record()
+    eyes = np.zeros(n, EYE)
+    eyes[:] = eye_base
+    d_streams = []
+    if dist["on"] or d.eye_azimuth_error > 0.0:
+        d_streams = [disturbance_streams(seed) for seed in seeds]
+        for i, st in enumerate(d_streams):
+            eyes[i] = disturbed_eye_record(eye_base, azimuth_errors(d, st))
+    tick_draws = needs_tick_draws(d)
+    refresh_draws = needs_refresh_draws(d)
     tail_n = max(0, options.keep_tail - 1)
     books = np.zeros(n, BOOKS)
     books["active"] = True
@@ -486,12 +558,14 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
     for name in ("end_x", "end_y", "end_psi", "prev_x", "prev_y"):
         books[name] = math.nan
     books["floor"] = -math.inf
-    crafts = Crafts(state=state, books=books, tail=np.zeros((n, tail_n)))
+    crafts = Crafts(state=state, books=books, tail=np.zeros((n, tail_n)),
+                    dist=dist_state(n if dist["on"] else 1))
     run = run_record(sp, options)
     tick_log = np.zeros((n, n_ticks if run["log_ticks"] else 0), TICK_LOG)
     of_log = np.zeros((n, n_refresh if run["log_of"] else 0), OF_LOG)
-    model = Model(world=world_arrays(world), eye=_one(Eye(sp.eye).record()),
-                  dyn=_one(dynamics_record(sp.hovercraft)), run=_one(run))
+    model = Model(world=world_arrays(world), eye=eyes,
+                  dyn=_one(dynamics_record(craft_params(sp.hovercraft, d))), run=_one(run),
+                  dist=_one(dist))
     scratch = scratch_arrays()
     saccades: list[list[SaccadeEvent]] = [[] for _ in range(n)]
     span = max(1, round(SPAN * sp.control_rate))
@@ -509,13 +583,18 @@ def fly_vector_batch(world, starts, seeds, sp: SimParams, autopilot: AutopilotPa
         m = int(refresh[k0:k1].sum())
         eye_z = np.zeros((n, m, 8))
         sensor_z = np.zeros((n, k1 - k0), SENSOR_DRAWS)
+        dist_z = np.zeros((n, k1 - k0 if tick_draws else 0), DIST_TICK)
+        dist_eye_z = np.zeros((n, m if refresh_draws else 0), DIST_REFRESH)
         for i in flying:
             eye_rng, sensor_rng = streams[i]
             eye_draws(eye_rng, out=eye_z[i])
             sensor_draws(sensor_rng, sp.gyro_noise, sp.compass_noise, out=sensor_z[i])
+            if tick_draws or refresh_draws:
+                dist_draws(d_streams[i], d, dist_z[i], dist_eye_z[i])
         logs = Logs(ticks=tick_log, refreshes=of_log, events=np.zeros((n, m + 2), EVENT),
                     n_events=np.zeros(n, dtype=np.int64))
-        span_k = Span(k0=k0, k1=k1, clock=clock, eye_z=eye_z, sensor_z=sensor_z)
+        span_k = Span(k0=k0, k1=k1, clock=clock, eye_z=eye_z, sensor_z=sensor_z,
+                      dist_z=dist_z, dist_eye_z=dist_eye_z)
         fly_span(span_k, crafts, pilots, prms, model, logs, scratch)
         for i in np.flatnonzero(logs.n_events):
             for row in logs.events[i, :logs.n_events[i]]:
