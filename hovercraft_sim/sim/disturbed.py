@@ -237,8 +237,9 @@ def disturbed_eye_record(eye: np.void, errors: np.ndarray) -> np.void:
     """A copy of the eye's record (:data:`~hovercraft_sim.sim.eye.EYE`) whose facets look
     ``errors`` [rad] off their nominal azimuths (the rays and Eq. 2's sines and cosines;
     the inter-receptor angles and preferred directions stay the nominal facets')."""
-    out = np.zeros(1, eye.dtype)[0]
-    out[...] = eye
+    arr = np.zeros(1, eye.dtype)
+    arr[0] = eye
+    out = arr[0]
     if np.any(errors != 0.0):
         az = np.asarray(eye["azimuth"]) + errors
         out["azimuth"] = az
