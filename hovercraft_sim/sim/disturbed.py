@@ -318,14 +318,15 @@ def disturb_sensors(k: int, yaw_rate: float, heading: float, z: np.void, dst: np
     if dp["gyro_noise"] > 0.0:
         g += dp["gyro_noise"] * z["gyro"]
     c = heading
-    if dp["compass_noise"] > 0.0:
-        c += dp["compass_noise"] * z["compass"]
-    if dp["compass_bias"] != 0.0:
-        share = 1.0
-        if dp["compass_distance"] > 0.0:
-            share = min(1.0, dst["path"] / dp["compass_distance"])
-        c += dp["compass_bias"] * share
-    c = wrap_angle(c)
+    if dp["compass_noise"] > 0.0 or dp["compass_bias"] != 0.0:
+        if dp["compass_noise"] > 0.0:
+            c += dp["compass_noise"] * z["compass"]
+        if dp["compass_bias"] != 0.0:
+            share = 1.0
+            if dp["compass_distance"] > 0.0:
+                share = min(1.0, dst["path"] / dp["compass_distance"])
+            c += dp["compass_bias"] * share
+        c = wrap_angle(c)
     slot = k % DELAY_RING
     dst["gyro_ring"][slot] = g
     dst["compass_ring"][slot] = c
@@ -351,7 +352,7 @@ def disturb_sensors(k: int, yaw_rate: float, heading: float, z: np.void, dst: np
                    z["compass_u"] if code in (GARBAGE, INTERMITTENT) else 0.0,
                    dp["compass_offset"], -math.pi, math.pi, n_since, dp["slowdown"],
                    dst["compass_ring"][back])
-        if code == WRONG:
+        if code == WRONG and dp["compass_offset"] != 0.0:
             c = wrap_angle(c)
     dst["gyro_last"] = g
     dst["compass_last"] = c
