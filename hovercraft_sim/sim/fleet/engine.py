@@ -12,7 +12,9 @@ flight here is the scalar runner's flight (test/test_fleet.py, test/test_golden.
 Large fleets are flown in batches (``batch`` crafts at a time, each with its own progress
 bar), which bounds the memory: about 1.6 kB per craft for the states and books plus the
 noise and saccade rows of a span of the loop (5 s: about 15 kB), with ``keep_tail`` 8 bytes
-per remembered control tick, and with ``trace`` or ``keep_log`` the logs' rows
+per remembered control tick, with disturbances on (``SimParams.disturbances``) 5.4 kB per
+craft for their state (its rings of past states and readings) and, when they draw noise,
+up to 36 kB a span for the draws, and with ``trace`` or ``keep_log`` the logs' rows
 (:data:`~hovercraft_sim.sim.fleet.loop.TICK_LOG` per tick,
 :data:`~hovercraft_sim.sim.fleet.loop.OF_LOG` per eye refresh).
 """
