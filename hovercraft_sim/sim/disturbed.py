@@ -19,6 +19,7 @@ disturbance off, no kernel here is called: the flight is the ideal craft's, bit 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import replace
 
@@ -109,7 +110,16 @@ def dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: fl
                 eye_rate: float) -> np.void:
     """The :data:`DIST` record of ``d`` for a flight of control rate ``control_rate`` [Hz],
     integration step ``dt`` [s], nominal battery ``u_batt`` [V] and eye refresh rate
-    ``eye_rate`` [Hz]."""
+    ``eye_rate`` [Hz] (a copy of the one built once for these arguments: no kernel writes
+    it, and a lone flight does not pay for its forty fields)."""
+    out = np.zeros(1, DIST)
+    out[0] = _dist_record(d, control_rate, dt, u_batt, eye_rate)
+    return out[0]
+
+
+@functools.lru_cache(maxsize=64)
+def _dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: float,
+                 eye_rate: float) -> np.void:
     rec = np.zeros(1, DIST)[0]
     period = 1.0 / control_rate
     rec["period"] = period

@@ -235,6 +235,23 @@ def sense(state: np.void, rays: np.void, noise: np.ndarray, world: LoopWorld,
     eye_readings(rays, state["v_f"], state["v_s"], state["r"], noise, eye)
 
 
+@kernel(borrowed=True)
+def sense_disturbed(k: int, state: np.void, rays: np.void, noise: np.ndarray,
+                    world: LoopWorld, eye: np.void, dst: np.void, dp: np.void,
+                    z: np.void) -> None:
+    """:func:`sense` at tick ``k`` of a craft whose eye is disturbed: the rays cast from
+    the state of its latency before (:func:`~hovercraft_sim.sim.disturbed.delay_slot`),
+    then the drops and the facets' failures
+    (:func:`~hovercraft_sim.sim.disturbed.disturb_eye`, the refresh's draws ``z``).  Not
+    inlined: the ideal craft's loop keeps its own code."""
+    if dp["ring"] > 0:
+        sense(dst["states"][delay_slot(k, dp["ring"])], rays, noise, world, eye)
+    else:
+        sense(state, rays, noise, world, eye)
+    if dp["eye"]:
+        disturb_eye(k, rays, z, dst, dp, eye)
+
+
 @kernel(borrowed=True, inline=True)
 def step(state: np.void, command: tuple[float, float, float, float], dyn: np.void,
          n_steps: int, terms: np.void, steps: np.ndarray) -> None:
@@ -248,7 +265,7 @@ def step(state: np.void, command: tuple[float, float, float, float], dyn: np.voi
     advance(state, (fx, fy, tz), lift, dyn, n_steps, terms, steps)
 
 
-@kernel(borrowed=True, inline=True)
+@kernel(borrowed=True)
 def step_disturbed(state: np.void, command: tuple[float, float, float, float], dyn: np.void,
                    n_steps: int, terms: np.void, steps: np.ndarray, k: int, z: np.void,
                    dst: np.void, dp: np.void) -> None:
@@ -295,6 +312,10 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
     world = model.world
     dyn = model.dyn[0]
     dp = model.dist[0]
+    disturbed = dp["on"]
+    disturbed_sensors = dp["sensors"]
+    disturbed_eye = dp["eye"] or dp["ring"] > 0
+    disturbed_craft = dp["craft"]
     tick_draws = span.dist_z.shape[1] > 0
     refresh_draws = span.dist_eye_z.shape[1] > 0
     clock = span.clock
@@ -317,13 +338,12 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
             continue
         s = crafts.state[i]
         eye = model.eye[i]
-        dst = crafts.dist[i if dp["on"] else 0]
+        dst = crafts.dist[i if disturbed else 0]
         for k in range(k0, span.k1):
             x0 = s["x"]
             y0 = s["y"]
-            if dp["on"]:
+            if disturbed:
                 remember(k, s, dst, dp)
-            zt = span.dist_z[i, k - k0] if tick_draws else scratch.no_tick[0]
             if log_ticks:
                 row = logs.ticks[i, k]
                 row["x"] = x0
@@ -335,20 +355,20 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
             z = span.sensor_z[i, k - k0]
             yaw_rate, heading = gyro_compass(s["r"], s["psi"], run["gyro_noise"],
                                              run["compass_noise"], z["z_gyro"], z["z_compass"])
-            if dp["sensors"]:
-                yaw_rate, heading = disturb_sensors(k, yaw_rate, heading, zt, dst, dp)
+            if disturbed_sensors:
+                yaw_rate, heading = disturb_sensors(
+                    k, yaw_rate, heading,
+                    span.dist_z[i, k - k0] if tick_draws else scratch.no_tick[0], dst, dp)
             tick = clock[k]
             has_of = tick["refresh"]
             if has_of:
                 row_z = tick["of_row"] - first_refresh
-                if dp["ring"] > 0:          # the eye's latency: an earlier state's rays
-                    sense(dst["states"][delay_slot(k, dp["ring"])], rays,
-                          span.eye_z[i, row_z], world, eye)
+                if disturbed_eye:
+                    sense_disturbed(k, s, rays, span.eye_z[i, row_z], world, eye, dst, dp,
+                                    span.dist_eye_z[i, row_z] if refresh_draws
+                                    else scratch.no_refresh[0])
                 else:
                     sense(s, rays, span.eye_z[i, row_z], world, eye)
-                if dp["eye"]:
-                    disturb_eye(k, rays, span.dist_eye_z[i, row_z] if refresh_draws
-                                else scratch.no_refresh[0], dst, dp, eye)
             autopilot_tick(pilots[i], prm, tick["t"], yaw_rate, heading, rays["of"], has_of, out)
             if out["fired"]:
                 e = logs.n_events[i]
@@ -393,9 +413,11 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
                 ref["isi_u_f"] = out["isi_u_f"]
                 ref["isi_u_s"] = out["isi_u_s"]
             # the simulator's step
-            if dp["craft"]:
+            if disturbed_craft:
                 step_disturbed(s, (out["fx"], out["fy"], out["tz"], out["lift_fan"]), dyn,
-                               run["n_steps"], terms, scratch.steps, k, zt, dst, dp)
+                               run["n_steps"], terms, scratch.steps, k,
+                               span.dist_z[i, k - k0] if tick_draws else scratch.no_tick[0],
+                               dst, dp)
             else:
                 step(s, (out["fx"], out["fy"], out["tz"], out["lift_fan"]), dyn,
                      run["n_steps"], terms, scratch.steps)
@@ -660,5 +682,5 @@ def _recent(ring: np.ndarray, checked: int, size: int) -> float:
     return float(np.sum(ring[order]))
 
 
-__all__ = ["contact_radius", "fly_span", "fly_vector_batch", "outcome", "sense", "step",
-           "wall_distance"]
+__all__ = ["contact_radius", "fly_span", "fly_vector_batch", "outcome", "sense",
+           "sense_disturbed", "step", "step_disturbed", "wall_distance"]
