@@ -32,7 +32,12 @@ from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import NS_PER_S, ns_to_seconds
-from hovercraft_sim.sim.disturbances import DELAY_RING, DisturbanceParams, disturbance_streams
+from hovercraft_sim.sim.disturbances import (
+    DELAY_RING,
+    IDEAL,
+    DisturbanceParams,
+    disturbance_streams,
+)
 from hovercraft_sim.sim.disturbed import (
     DIST_REFRESH,
     DIST_TICK,
@@ -71,8 +76,9 @@ class SimParams:
     hovercraft: HovercraftParams = field(default_factory=HovercraftParams)
     eye: EyeParams = field(default_factory=EyeParams)
     #: the departures from the paper's ideal craft, every one off by default
-    #: (:mod:`hovercraft_sim.sim.disturbances`)
-    disturbances: DisturbanceParams = field(default_factory=DisturbanceParams)
+    #: (:mod:`hovercraft_sim.sim.disturbances`; the default is the one frozen ``IDEAL``,
+    #: not checked again for every flight)
+    disturbances: DisturbanceParams = field(default_factory=lambda: IDEAL)
 
     def __post_init__(self) -> None:
         validate(self)
