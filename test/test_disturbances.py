@@ -131,7 +131,7 @@ def run_craft(d: DisturbanceParams, periods: int, wrench=(0.0, 0.0, 0.0), psi: f
         advance_disturbed(s, wrench, hp.thrusters.lift_fan_nominal, dyn, 20, terms, steps, k,
                           z, dst, dp)
         states.append(s.copy())
-        lags.append(np.array(dst["lag"]))
+        lags.append((dst["lag_f"], dst["lag_s"], dst["lag_psi"]))
     return states, np.array(lags)
 
 
@@ -310,7 +310,7 @@ def test_gusts_are_an_ornstein_uhlenbeck_process_of_their_std_and_time_constant(
     g = np.empty(ticks)
     for k in range(ticks):
         advance_disturbed(s, (0.0, 0.0, 0.0), 0.42, dyn, 1, terms, steps, k, z[k], dst, dp)
-        g[k] = dst["gust"][0]
+        g[k] = dst["gust_x"]
     assert np.std(g) == pytest.approx(sigma, rel=0.1)
     assert np.corrcoef(g[1:], g[:-1])[0, 1] == pytest.approx(math.exp(-0.01 / tau), abs=0.01)
 
@@ -470,5 +470,45 @@ def test_a_bad_value_in_a_parameter_file_names_the_file(tmp_path) -> None:
         load_params(path)
 
 
+def test_no_disturbance_kernel_subscripts_by_an_integer_literal() -> None:
+    """Records are read by name: test_fleet's rule for the loop's, the dynamics' and the
+    sensors' kernels holds for the disturbances' too (a facet's index in a sub-array of
+    eight is a loop variable, never a literal)."""
+    import ast
+    import inspect
+
+    from hovercraft_sim.sim import disturbed
+    found, kernels = [], 0
+    for node in ast.walk(ast.parse(inspect.getsource(disturbed))):
+        if isinstance(node, ast.FunctionDef) and any(
+                getattr(d.func if isinstance(d, ast.Call) else d, "id", None) == "kernel"
+                for d in node.decorator_list):
+            kernels += 1
+            for sub in ast.walk(node):
+                if isinstance(sub, ast.Subscript):
+                    parts = sub.slice.elts if isinstance(sub.slice, ast.Tuple) else [sub.slice]
+                    found += [f"{node.name}:{sub.lineno}" for p in parts
+                              if isinstance(p, ast.Constant) and isinstance(p.value, int)]
+    assert kernels >= 7
+    assert found == []
+
+
 def test_the_facet_choices_are_the_eyes_facets() -> None:
     assert set(FACET_NAMES) < set(DISTURBANCES["eye_fail_facet"].range)
+
+
+def test_a_disturbed_flights_bag_replays_as_any_other(world, tmp_path) -> None:
+    """The bag of a disturbed batch flight holds the readings as the autopilot got them:
+    the autopilot's cores replayed on them give its recorded commands exactly."""
+    from hovercraft_sim.data.recording import write_flight_bag
+    from hovercraft_sim.data.replay import replay_autopilot
+
+    sp = SimParams(disturbances=DisturbanceParams(
+        gust_force=0.03, gyro_bias=0.01, compass_bias=0.05, eye_drop_rate=0.2,
+        eye_fail_facet="right_45", eye_fail_mode="stuck_last", eye_fail_time=3.0,
+        thruster_lag=0.03))
+    result = fly(world, START, seed=5, duration=8.0, sim_params=sp)
+    bag = write_flight_bag(result, world, tmp_path / "bag", sim_params=sp)
+    report = replay_autopilot(bag, tolerance=0.0)
+    assert not report.diverged()
+    assert all(d.max_abs_diff == 0.0 and d.compared > 0 for d in report.topics), report.topics

@@ -87,7 +87,8 @@ DIST = np.dtype([
 #: counted and the count at the failure, the ticks of the gyro's and the compass'
 #: failures, and the ring of past states (:data:`~hovercraft_sim.sim.dynamics.STATE`)
 DIST_STATE = np.dtype([
-    ("lag", np.float64, (3,)), ("gust", np.float64, (2,)), ("walk", np.float64),
+    ("lag_f", np.float64), ("lag_s", np.float64), ("lag_psi", np.float64),
+    ("gust_x", np.float64), ("gust_y", np.float64), ("walk", np.float64),
     ("path", np.float64), ("px", np.float64), ("py", np.float64),
     ("gyro_last", np.float64), ("compass_last", np.float64), ("eye_last", np.float64, (8,)),
     ("gyro_stuck", np.float64), ("compass_stuck", np.float64),
@@ -435,27 +436,26 @@ def advance_disturbed(state: np.void, wrench: tuple[float, float, float], lift_f
     wx = dp["wind_x"]
     wy = dp["wind_y"]
     if dp["gust"]:
-        gust = dst["gust"]
-        if k == 0:
-            gust[0] = dp["gust_sigma"] * z["gust_x"]
-            gust[1] = dp["gust_sigma"] * z["gust_y"]
+        if k == 0:                                   # stationary from the start
+            dst["gust_x"] = dp["gust_sigma"] * z["gust_x"]
+            dst["gust_y"] = dp["gust_sigma"] * z["gust_y"]
         else:
-            gust[0] = dp["gust_a"] * gust[0] + dp["gust_b"] * z["gust_x"]
-            gust[1] = dp["gust_a"] * gust[1] + dp["gust_b"] * z["gust_y"]
-        wx += gust[0]
-        wy += gust[1]
+            dst["gust_x"] = dp["gust_a"] * dst["gust_x"] + dp["gust_b"] * z["gust_x"]
+            dst["gust_y"] = dp["gust_a"] * dst["gust_y"] + dp["gust_b"] * z["gust_y"]
+        wx += dst["gust_x"]
+        wy += dst["gust_y"]
     c = math.cos(state["psi"])
     s = math.sin(state["psi"])
     w_f = (c * wx + s * wy) / dyn["surge_gain"]      # the world force in the body frame,
     w_s = (c * wy - s * wx) / dyn["sway_gain"]       # as signals of the thrusters' gains
     alpha = dp["lag_alpha"]
     if alpha > 0.0:
-        lag = dst["lag"]
         for _ in range(n_steps):
-            lag[0] += alpha * (e_f - lag[0])
-            lag[1] += alpha * (e_s - lag[1])
-            lag[2] += alpha * (e_psi - lag[2])
-            integrate_held(state, (lag[0] + w_f, lag[1] + w_s, lag[2]), terms, dyn, 1, steps)
+            dst["lag_f"] += alpha * (e_f - dst["lag_f"])
+            dst["lag_s"] += alpha * (e_s - dst["lag_s"])
+            dst["lag_psi"] += alpha * (e_psi - dst["lag_psi"])
+            integrate_held(state, (dst["lag_f"] + w_f, dst["lag_s"] + w_s, dst["lag_psi"]),
+                           terms, dyn, 1, steps)
     else:
         integrate_held(state, (e_f + w_f, e_s + w_s, e_psi), terms, dyn, n_steps, steps)
     return signals
