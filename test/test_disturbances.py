@@ -512,3 +512,45 @@ def test_a_disturbed_flights_bag_replays_as_any_other(world, tmp_path) -> None:
     report = replay_autopilot(bag, tolerance=0.0)
     assert not report.diverged()
     assert all(d.max_abs_diff == 0.0 and d.compared > 0 for d in report.topics), report.topics
+
+
+# -- the simulator node: the same parameters, as ROS parameters -------------------------------
+
+@pytest.mark.ros
+def test_the_simulator_node_flies_its_disturbances() -> None:
+    """A craft at rest with ``disturbances.gyro_bias`` set: every imu message reads the
+    bias, and a steady wind towards north drifts the ground truth north."""
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    bias = 0.03
+    with ros_harness() as h:
+        h.add(SimulatorNode(context=h.context, parameter_overrides=[
+            Parameter("real_time_factor", value=4.0),
+            Parameter("disturbances.gyro_bias", value=bias),
+            Parameter("disturbances.wind_force", value=0.05),
+            Parameter("disturbances.wind_direction", value=math.pi / 2.0)]))
+        imu = h.collect(Imu, "imu")
+        odom = h.collect(Odometry, "ground_truth/odom")
+        assert h.spin_until(lambda: len(imu) >= 50 and len(odom) >= 50, timeout=60.0)
+        assert all(m.angular_velocity.z == bias for m in imu)
+        assert odom[-1].pose.pose.position.y > odom[0].pose.pose.position.y
+        assert odom[-1].pose.pose.position.x == pytest.approx(odom[0].pose.pose.position.x,
+                                                              abs=1e-9)
+
+
+@pytest.mark.ros
+def test_the_simulator_node_refuses_a_bad_disturbance_at_start() -> None:
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    with ros_harness() as h, pytest.raises(ParameterError, match="eye_fail_facet: 'nose'") as e:
+        SimulatorNode(context=h.context, parameter_overrides=[
+            Parameter("disturbances.eye_fail_facet", value="nose")])
+    assert "\n" not in str(e.value)

@@ -8,6 +8,7 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
     simulator:
       ros__parameters:
         hovercraft.zeta: 0.4518    # kg/s
+        disturbances.wind_force: 0.05   # N: a craft that is not ideal (off by default)
 
 It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.param_files`:
 every parameter against what its node declares, its schema in :mod:`hovercraft_sim.sim.schemas`,
@@ -16,9 +17,10 @@ here imports rclpy or a message package: a parameter file loads where ROS is not
 (the batch runner, the fleet, a Dask worker).  The batch runner then maps each node's section onto
 the dataclass that node wraps (simulator -> SimParams, intersaccadic -> IntersaccadicParams,
 saccade_generator -> SaccadeParams, heading_lock -> HeadingLockParams), field by field with
-the dotted names of :func:`hovercraft_autopilot.params.flatten`; what a node has beyond its
-dataclass (run mode, topics, timeouts, the thruster constants the autopilot nodes repeat
-from the simulator's) does not change a batch flight.
+the dotted names of :func:`hovercraft_autopilot.params.flatten` (the simulator's
+``disturbances.<name>``: :class:`~hovercraft_sim.sim.disturbances.DisturbanceParams`);
+what a node has beyond its dataclass (run mode, topics, timeouts, the thruster constants
+the autopilot nodes repeat from the simulator's) does not change a batch flight.
 """
 
 from __future__ import annotations

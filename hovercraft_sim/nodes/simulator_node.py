@@ -25,6 +25,11 @@ thrust past ``command_timeout``; lockstep: a ``lockstep_timeout``), from the fir
 on; ``simulator: optic flow range`` counts per facet the readings below the facet's band
 (reads 0) and saturated (reads ``max_range``); WARN on a saturation.
 
+Its parameters are ``SimParams``' fields, the disturbances of a craft that is not ideal
+included (``disturbances.<name>``, :mod:`hovercraft_sim.sim.disturbances`, every one off
+by default): the readings it publishes are the disturbed ones, as the batch runner's, so
+a bag of a disturbed flight replays as any other.
+
 ``paused`` holds everything (``hovercraft graph`` starts the simulator paused and releases
 it once its monitor hears the ground truth).
 
