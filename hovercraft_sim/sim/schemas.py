@@ -60,7 +60,9 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
 
 def simulator(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The simulator's parameters: the run's settings and SimParams' fields (nested as
-    ``hovercraft.zeta``...), new fields included."""
+    ``hovercraft.zeta``..., the disturbances of a craft that is not ideal as
+    ``disturbances.wind_force``..., each with its description, unit and range; a text
+    disturbance's choices are checked when SimParams is built), new fields included."""
     return [*(Declared(name, default, spec, read_only=not live)
               for name, default, spec, live in SIMULATOR_RUN),
             *declared(SimParams, read_only=True)]
