@@ -554,3 +554,20 @@ def test_the_simulator_node_refuses_a_bad_disturbance_at_start() -> None:
         SimulatorNode(context=h.context, parameter_overrides=[
             Parameter("disturbances.eye_fail_facet", value="nose")])
     assert "\n" not in str(e.value)
+
+
+def test_a_shaping_row_of_the_table_names_a_row_it_needs() -> None:
+    """Every ``needs`` names a row of the table, and a shaping row alone does not change
+    the disturbances' kernels' flags (it needs that row on)."""
+    for name, row in DISTURBANCES.items():
+        if not row.needs:
+            continue
+        assert row.needs in DISTURBANCES, name
+        value = row.range[-1]
+        try:
+            d = DisturbanceParams(**{row.field: value})
+        except ParameterError as e:          # refused outright: it names what it needs
+            assert "eye_fail_facet" in str(e) and row.needs == "eye_fail_facet", name
+            continue
+        rec = dist_record(d, 100.0, 0.0005, 8.2, 12.0)
+        assert not (rec["craft"] or rec["sensors"] or rec["eye"]), name

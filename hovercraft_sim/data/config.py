@@ -8,7 +8,7 @@ The file has the standard ROS 2 form, one section per node name (or ``/**`` for 
     simulator:
       ros__parameters:
         hovercraft.zeta: 0.4518    # kg/s
-        disturbances.wind_force: 0.05   # N: a craft that is not ideal (off by default)
+        disturbances.wind_force: 0.0   # N: a craft that is not ideal (off by default)
 
 It is checked by the validator the nodes use (:mod:`hovercraft_autopilot.param_files`:
 every parameter against what its node declares, its schema in :mod:`hovercraft_sim.sim.schemas`,

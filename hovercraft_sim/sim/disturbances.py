@@ -222,20 +222,24 @@ class DisturbanceParams:
 
 class Disturbance(NamedTuple):
     """One row of :data:`DISTURBANCES`: the unit of its value (SI), the range issue #27 asks
-    to explore (lo, hi; for a text field the values to try), a one-line description, and
-    the :class:`DisturbanceParams` field it sets."""
+    to explore (lo, hi; for a text field the values to try), a one-line description, the
+    :class:`DisturbanceParams` field it sets, and ``needs``: for a row that only shapes
+    another disturbance (a direction, a time constant, a failure's time), the
+    :data:`DISTURBANCES` name that must be on too for it to change a flight (empty: none;
+    a sweep sets that one as well)."""
 
     unit: str
     range: tuple
     description: str
     field: str
+    needs: str = ""
 
 
-def _row(name: str, lo, hi=None) -> tuple[str, Disturbance]:
+def _row(name: str, lo, hi=None, needs: str = "") -> tuple[str, Disturbance]:
     f = next(f for f in fields(DisturbanceParams) if f.name == name)
     spec = f.metadata["spec"]
     rng = tuple(lo) if hi is None else (lo, hi)
-    return name, Disturbance(spec.unit, rng, spec.description, name)
+    return name, Disturbance(spec.unit, rng, spec.description, name, needs)
 
 
 #: name -> :class:`Disturbance`: every disturbance a command can sweep, with the range of
@@ -249,36 +253,36 @@ DISTURBANCES: dict[str, Disturbance] = dict((
     _row("thrust_gain_lateral", 0.9, 1.1),
     _row("thruster_lag", 0.0, 0.1),
     _row("battery_start", 7.0, 8.4),
-    _row("battery_end", 7.0, 8.4),
-    _row("battery_duration", 30.0, 120.0),
+    _row("battery_end", 7.0, 8.4, needs="battery_start"),
+    _row("battery_duration", 30.0, 120.0, needs="battery_start"),
     _row("eye_drop_rate", 0.0, 0.3),
     _row("eye_fail_facet", FACET_CHOICES),
-    _row("eye_fail_mode", EYE_FAIL_MODES),
-    _row("eye_fail_time", 0.0, 60.0),
+    _row("eye_fail_mode", EYE_FAIL_MODES, needs="eye_fail_facet"),
+    _row("eye_fail_time", 0.0, 60.0, needs="eye_fail_facet"),
     _row("eye_latency", 0.0, 0.08),
     _row("eye_azimuth_error", 0.0, 5.0 * DEG),
-    _row("eye_azimuth_facet", FACET_CHOICES[1:]),
+    _row("eye_azimuth_facet", FACET_CHOICES[1:], needs="eye_azimuth_error"),
     _row("gyro_bias", 0.0, 3.0 * DEG),
     _row("gyro_random_walk", 0.0, 0.1 * DEG),
     _row("gyro_noise", 0.0, 1.0 * DEG),
     _row("compass_noise", 0.0, 5.0 * DEG),
     _row("compass_bias", 0.0, 15.0 * DEG),
-    _row("compass_bias_distance", 0.0, 10.0),
+    _row("compass_bias_distance", 0.0, 10.0, needs="compass_bias"),
     _row("wind_force", 0.0, 0.1),
-    _row("wind_direction", -math.pi, math.pi),
+    _row("wind_direction", -math.pi, math.pi, needs="wind_force"),
     _row("gust_force", 0.0, 0.05),
-    _row("gust_time_constant", 0.2, 5.0),
+    _row("gust_time_constant", 0.2, 5.0, needs="gust_force"),
     _row("gyro_failure", FAILURES),
-    _row("gyro_failure_time", 0.0, 60.0),
-    _row("gyro_failure_offset", -0.2, 0.2),
+    _row("gyro_failure_time", 0.0, 60.0, needs="gyro_failure"),
+    _row("gyro_failure_offset", -0.2, 0.2, needs="gyro_failure"),
     _row("compass_failure", FAILURES),
-    _row("compass_failure_time", 0.0, 60.0),
-    _row("compass_failure_offset", -0.5, 0.5),
-    _row("eye_failure", FAILURES),
-    _row("eye_failure_time", 0.0, 60.0),
-    _row("eye_failure_offset", -1.0, 1.0),
-    _row("failure_slowdown", 2, 10),
-    _row("failure_delay", 0.0, 0.1),
+    _row("compass_failure_time", 0.0, 60.0, needs="compass_failure"),
+    _row("compass_failure_offset", -0.5, 0.5, needs="compass_failure"),
+    _row("eye_failure", FAILURES, needs="eye_fail_facet"),
+    _row("eye_failure_time", 0.0, 60.0, needs="eye_failure"),
+    _row("eye_failure_offset", -1.0, 1.0, needs="eye_failure"),
+    _row("failure_slowdown", 2, 10, needs="gyro_failure"),
+    _row("failure_delay", 0.0, 0.1, needs="gyro_failure"),
 ))
 
 #: the ideal craft: every disturbance off
