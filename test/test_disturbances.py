@@ -97,6 +97,9 @@ NEUTRAL = {
     "gains_1_wind_0": dict(wind_direction=1.0, gust_time_constant=0.3),
     "latency_under_half_a_period": dict(eye_latency=0.004),
     "drop_0": dict(eye_drop_rate=0.0, eye_fail_time=3.0),
+    "gyro_delayed_0": dict(gyro_failure="delayed", failure_delay=0.0),
+    "compass_delayed_0": dict(compass_failure="delayed", failure_delay=0.0),
+    "eye_delayed_0": dict(eye_fail_facet="all", eye_failure="delayed", failure_delay=0.0),
 }
 
 

@@ -67,9 +67,10 @@ Models (SI inside; degrees only at the edge):
   range (gyro +-:data:`GYRO_RANGE`, compass [-pi, pi), a facet [0, its band's top
   Delta_phi / dt_min]); ``wrong``: the reading plus the sensor's ``failure_offset``;
   ``slow``: the reading refreshes only every ``failure_slowdown``-th time (held between);
-  ``delayed``: the reading is that of the state ``failure_delay`` seconds before (rounded
-  to control periods); ``intermittent``: each reading is lost with probability 1/2 (the
-  last delivered one is held).
+  ``delayed``: the reading is the one of ``failure_delay`` seconds before (rounded to
+  control periods; a facet's to eye refreshes, at least one for a delay above 0);
+  ``intermittent``: each reading is lost with probability 1/2 (the last delivered one is
+  held).
 
 Every random disturbance draws from its own numpy stream, seeded by the flight's seed and a
 fixed key of its own (:data:`STREAMS`, :func:`disturbance_streams`), so that turning one on
