@@ -32,6 +32,45 @@
     wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0
     wait_for_intersaccadic: true  # lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like it, so that the arbiter holds it at the next tick whatever the machine's load
     world: "s_turn"  # world: a shipped world's name or a world YAML path
+    disturbances:  # a craft that is not ideal (docs/model.md): every one off by default
+      battery_duration: 60.0  # time over which the battery falls from battery_start to battery_end [s]
+      battery_end: 0.0  # battery voltage after battery_duration (0: battery_start's) [V]
+      battery_start: 0.0  # battery voltage at the start of the flight, falling linearly to battery_end (0: off, U_batt of Eq. 1) [V]
+      compass_bias: 0.0  # compass bias reached over compass_bias_distance of the path flown (a steel beam's pull) [rad]
+      compass_bias_distance: 0.0  # path over which compass_bias grows linearly (0: the whole bias from the start) [m]
+      compass_failure: "none"  # compass failure type: none, off, stuck, garbage, wrong, slow, delayed or intermittent
+      compass_failure_offset: 0.5  # offset of a wrong compass [rad]
+      compass_failure_time: 0.0  # flight time at which compass_failure starts [s]
+      compass_noise: 0.0  # std of white noise on the compass (its own stream, added to SimParams.compass_noise's) [rad]
+      eye_azimuth_error: 0.0  # error of the facets' azimuths: each a seeded uniform draw within +-this, or eye_azimuth_facet's alone by +this [rad]
+      eye_azimuth_facet: "all"  # facet whose azimuth is off by +eye_azimuth_error (a facet name), or all (each by its own draw)
+      eye_drop_rate: 0.0  # probability that a facet's reading of a refresh is lost (the last one is held)
+      eye_fail_facet: "none"  # facet that fails (none, a facet name such as left_45, or all)
+      eye_fail_mode: "stuck_zero"  # how eye_fail_facet fails when eye_failure is none: stuck_zero (reads 0) or stuck_last (repeats its last reading)
+      eye_fail_time: 0.0  # flight time at which eye_fail_facet fails [s]
+      eye_failure: "none"  # failure type of eye_fail_facet: none (eye_fail_mode applies), off, stuck, garbage, wrong, slow, delayed or intermittent
+      eye_failure_offset: 1.0  # offset of a wrong facet [rad/s]
+      eye_failure_time: 0.0  # flight time at which eye_failure starts [s]
+      eye_latency: 0.0  # age of the state the eye's readings are of (rounded to control periods) [s]
+      failure_delay: 0.05  # age of a delayed sensor's readings (rounded to control periods) [s]
+      failure_slowdown: 4  # a slow sensor refreshes every this many times
+      friction_scale: 1.0  # surge and sway friction zeta of Eqs. 1a-1b times this
+      gust_force: 0.0  # std of the gusts' force on each world axis (first-order Dryden / Ornstein-Uhlenbeck) [N]
+      gust_time_constant: 1.0  # time constant of the gusts [s]
+      gyro_bias: 0.0  # constant bias of the gyro [rad/s]
+      gyro_failure: "none"  # gyro failure type: none, off, stuck, garbage, wrong, slow, delayed or intermittent
+      gyro_failure_offset: 0.2  # offset of a wrong gyro [rad/s]
+      gyro_failure_time: 0.0  # flight time at which gyro_failure starts [s]
+      gyro_noise: 0.0  # std of white noise on the gyro (its own stream, added to SimParams.gyro_noise's) [rad/s]
+      gyro_random_walk: 0.0  # gyro bias random walk: std of its growth per square root of time [rad/s/sqrt(s)]
+      inertia_scale: 1.0  # moment of inertia J of Eq. 1c times this (the yaw friction mu = J / tau_psi follows)
+      mass_scale: 1.0  # mass m of Eq. 1 times this
+      thrust_gain_lateral: 1.0  # thrust of the lateral thrusters (F_y) times this
+      thrust_gain_left: 1.0  # thrust of the left rear thruster times this
+      thrust_gain_right: 1.0  # thrust of the right rear thruster times this
+      thruster_lag: 0.0  # time constant of the thrusters' first-order lag (0: thrust follows the command at once) [s]
+      wind_direction: 0.0  # direction the wind blows towards, world frame, counter-clockwise from east [rad]
+      wind_force: 0.0  # steady wind force on the hull [N]
     eye:
       delta_phi_90: 0.061086523819801536  # inter-receptor angle at +-90 deg (Eq. 3) [rad]
       dt_max: 0.14  # longest measurable Delta_t (bottom of the OF band) [s]
