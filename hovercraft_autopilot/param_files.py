@@ -123,12 +123,19 @@ def check_node_names(sections: Mapping[str, Any], source: str,
                                  f"{', '.join(names)})")
 
 
-def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str, schemas: Schemas
+def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str, schemas: Schemas,
+                   origins: Mapping[tuple[str, str], str] | None = None
                    ) -> dict[str, dict[str, Any]]:
     """Every value checked against ``schemas`` and in its declared type: {node: {name:
     value}} for each node the file configures (every node when it has a ``/**`` section).
-    ParameterError naming ``source``, the node, the parameter and the value."""
+    ParameterError naming ``source``, the node, the parameter and the value; where the
+    sections were merged from several files, ``origins`` ((section key, name) -> the file
+    that brought the value) names the file of the bad value instead."""
     check_node_names(sections, source, list(schemas))
+
+    def origin(key: str, name: str) -> str:
+        return origins.get((key, name), source) if origins else source
+
     common = dict(sections.get(WILDCARD, {}))
     nodes = list(schemas) if common else [n for n in sections if n != WILDCARD]
     out: dict[str, dict[str, Any]] = {}
@@ -141,14 +148,16 @@ def check_sections(sections: Mapping[str, Mapping[str, Any]], source: str, schem
                 checked[name] = value
                 continue
             d = table.get(name)
+            shared = name in common and name not in sections.get(node, {})
+            file = origin(WILDCARD if shared else node, name)
             if d is None:
-                where = "/**" if name in common and name not in sections.get(node, {}) else node
-                raise ParameterError(f"{source}: {where}: unknown parameter {name!r} "
+                where = "/**" if shared else node
+                raise ParameterError(f"{file}: {where}: unknown parameter {name!r} "
                                      f"(not one of {node}'s)")
             try:
                 checked[name] = coerce(node, d, value)
             except ParameterError as e:
-                raise ParameterError(f"{source}: {e}") from e
+                raise ParameterError(f"{file}: {e}") from e
         out[node] = checked
     return out
 

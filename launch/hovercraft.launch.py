@@ -3,7 +3,10 @@ hovercraft.launch.py`` (after ``colcon build`` and sourcing ``install/setup.bash
 
 Starts the simulator and the four autopilot nodes, each as its own process, in the
 namespace ``namespace`` (default ``hovercraft``, as ``hovercraft graph`` does), every one
-with the shipped parameter file ``config/hovercraft.yaml`` (or ``params_file``).  The
+with the shipped parameter file ``config/hovercraft.yaml`` (or ``params_file``: one file
+or a comma-separated list, ``params_file:=config/robust.yaml,config/realistic_craft.yaml``,
+loaded in order so that a later file's value replaces an earlier one's, as ``hovercraft
+graph --params A --params B`` merges them; the merged files are checked first).  The
 flight is ``world:=NAME`` (a shipped world or a world file; default ``s_turn``) from
 ``start:=x,y,psi_deg[,setpoint_deg]`` (metres and degrees as ``hovercraft graph --start``;
 default: the S-turn's start), checked against the world as ``hovercraft graph`` checks it.
@@ -32,19 +35,28 @@ LIVE_VIEW = "live_view"
 PARAMS_FILE = "config/hovercraft.yaml"
 
 
-def _graph(context: object, namespace: object, params: object) -> list[Node]:
-    """The five nodes, with the flight's world and start resolved at launch time."""
+def params_list(text: str) -> list[str]:
+    """The parameter files of ``params_file:=`` (comma-separated, in layering order)."""
+    return [f.strip() for f in text.split(",") if f.strip()]
+
+
+def _graph(context: object, namespace: object) -> list[Node]:
+    """The five nodes, with the flight's world, start and parameter files resolved at launch
+    time (the files merged and checked as ``hovercraft graph`` checks them)."""
     from hovercraft_sim.commands.graph.plan import launch_parameters
+    from hovercraft_sim.data.config import read_params
 
     flight = launch_parameters(LaunchConfiguration("world").perform(context),
                                LaunchConfiguration("start").perform(context))
+    files = params_list(LaunchConfiguration("params_file").perform(context))
+    read_params(files)
     simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
                      namespace=namespace, output="screen",
-                     parameters=[params, {"use_sim_time": False, "wait_for_graph": True,
+                     parameters=[*files, {"use_sim_time": False, "wait_for_graph": True,
                                           **flight["simulator"]}])
     autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
                       output="screen",
-                      parameters=[params, {"use_sim_time": True, **flight.get(exe, {})}])
+                      parameters=[*files, {"use_sim_time": True, **flight.get(exe, {})}])
                  for exe in AUTOPILOT]
     return [*autopilot, simulator]
 
@@ -53,7 +65,6 @@ def generate_launch_description() -> LaunchDescription:
     """The simulator, the four autopilot nodes and (optionally) the live view."""
     default_params = os.path.join(get_package_share_directory(PACKAGE), PARAMS_FILE)
     namespace = LaunchConfiguration("namespace")
-    params = LaunchConfiguration("params_file")
     arguments = [
         DeclareLaunchArgument("world", default_value="s_turn",
                               description="a shipped world's name or a world file"),
@@ -63,7 +74,9 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("namespace", default_value="hovercraft",
                               description="namespace of every node and topic"),
         DeclareLaunchArgument("params_file", default_value=default_params,
-                              description="parameter file (ROS 2 --params-file format)"),
+                              description="parameter file (ROS 2 --params-file format), or "
+                              "several comma-separated, a later one's values over an "
+                              "earlier one's"),
         DeclareLaunchArgument("live", default_value="false",
                               description="start the Foxglove live view (port 8765)"),
     ]
@@ -71,4 +84,4 @@ def generate_launch_description() -> LaunchDescription:
                 output="screen", parameters=[{"use_sim_time": True}],
                 condition=IfCondition(LaunchConfiguration("live")))
     return LaunchDescription([*arguments, live,
-                              OpaqueFunction(function=_graph, args=[namespace, params])])
+                              OpaqueFunction(function=_graph, args=[namespace])])

@@ -142,3 +142,21 @@ def parse_overrides(texts: list[str], flag: str = "--set") -> tuple:
     from hovercraft_sim.data.config import parse_override
 
     return tuple(parse_override(t, flag) for t in texts)
+
+
+def add_params_argument(parser: argparse.ArgumentParser) -> None:
+    """The ``--params FILE`` option (repeatable): parameter files layered in order, a later
+    file's value over an earlier one's (:func:`hovercraft_sim.data.config.read_params`)."""
+    parser.add_argument("--params", action="append", default=None, metavar="FILE",
+                        help="parameter file (config/*.yaml format); repeatable: the files "
+                             "are merged in order, a later file's value over an earlier "
+                             "one's (e.g. --params config/robust.yaml --params "
+                             "config/realistic_craft.yaml)")
+
+
+def params_files(values: list[str] | None) -> str | tuple[str, ...] | None:
+    """The ``--params`` values as a job carries them: None (the defaults), one file, or
+    the files to layer in order."""
+    if not values:
+        return None
+    return values[0] if len(values) == 1 else tuple(values)

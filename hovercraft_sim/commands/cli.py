@@ -38,11 +38,13 @@ from hovercraft_sim.commands.args import (  # noqa: F401  (MAX_*: the limits use
     MAX_DURATION,
     MAX_SEED,
     Parser,
+    add_params_argument,
     add_set_argument,
     check_duration,
     check_out_dir,
     check_seed,
     make_start,
+    params_files,
     parse_overrides,
     parse_start,
     warn_deprecated,
@@ -87,7 +89,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError("--plot: needs the recording (drop --no-record)")
     world = load_world(args.world)
     overrides = parse_overrides(args.set)
-    load_params(args.params, overrides)       # validate before any flight
+    params = params_files(args.params)
+    load_params(params, overrides)            # validate before any flight
     out_root = Path(args.out) if args.out else Path("bags")
     if not args.no_record:
         check_out_dir(out_root)
@@ -118,7 +121,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         if stem is not None:
             bag = str(stem) if len(starts) == 1 else str(stem / f"{world.name}_{i:02d}")
         jobs.append(RunJob(WorldSpec(source=str(args.world)), start, args.seed, args.duration,
-                           args.params, overrides, keep_log=bag is not None, bag_dir=bag))
+                           params, overrides, keep_log=bag is not None, bag_dir=bag))
     # flight by flight (the reference runner), each flight on its own worker
     results = fly_many(jobs, run_summary, workers=args.jobs, engine="scalar",
                        progress=len(jobs) > 1 and not args.quiet)
@@ -227,7 +230,7 @@ def register(sub) -> None:
     group.add_argument("--scenario", help="deprecated: --start-set")
     run.add_argument("--duration", type=float, default=90.0, help="longest flight [s]")
     run.add_argument("--seed", type=int, default=0, help="noise seed")
-    run.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_params_argument(run)
     add_set_argument(run)
     run.add_argument("--out", help="directory for the bags (default: bags/)")
     run.add_argument("--no-record", action="store_true", help="do not write bags")

@@ -8,8 +8,10 @@ import math
 from pathlib import Path
 
 from hovercraft_sim.commands.args import (
+    add_params_argument,
     add_set_argument,
     check_out_dir,
+    params_files,
     parse_overrides,
     positive_int,
 )
@@ -37,8 +39,9 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     out = Path(args.out)
     check_out_dir(out)
     set_params = parse_overrides(args.set)
-    if args.params is not None or set_params:
-        load_job_params(args.params, set_params)      # validate before flying
+    params = params_files(args.params)
+    if params is not None or set_params:
+        load_job_params(params, set_params)           # validate before flying
     check_cluster(args.cluster)
     try:
         world = load_world(args.world)
@@ -47,7 +50,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     spec = WorldSpec(source=str(args.world))
     duration = args.duration if args.duration is not None else default_duration(world.name)
     m = fly_map(spec, n=args.n, n_seeds=args.seeds, heading_span=math.radians(args.heading_span),
-                duration=duration, params_file=args.params, set_params=set_params,
+                duration=duration, params_file=params, set_params=set_params,
                 jobs=args.jobs,
                 progress=not args.quiet, cluster=args.cluster)
     png, js = write_map(m, world, out)
@@ -81,7 +84,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None,
                    help="longest flight [s] (default: the corridor's length at 0.15 m/s, "
                         "at least 60 s)")
-    p.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_params_argument(p)
     add_set_argument(p)
     p.add_argument("--out", default="robustness", help="output directory (default robustness/)")
     p.add_argument("--jobs", type=int, default=None,

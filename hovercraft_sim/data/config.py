@@ -23,6 +23,7 @@ from the simulator's) does not change a batch flight.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -99,27 +100,76 @@ def _with_overrides(sections: dict[str, dict[str, Any]], overrides: Overrides
     return out
 
 
-def load_params(path: str | Path | None, overrides: Overrides = ()
+#: one parameter file, several layered (later over earlier), or None: the defaults
+ParamsFiles = str | Path | Sequence[str | Path] | None
+
+
+def params_paths(paths: ParamsFiles) -> tuple[str, ...]:
+    """The parameter files of ``paths`` in layering order (none for None)."""
+    if paths is None:
+        return ()
+    if isinstance(paths, (str, Path)):
+        return (str(paths),)
+    return tuple(str(p) for p in paths)
+
+
+def params_label(paths: ParamsFiles) -> str:
+    """How messages name a layered parameter set: ``a.yaml + b.yaml``."""
+    return " + ".join(params_paths(paths))
+
+
+def merge_sections(layers: Sequence[tuple[str, dict[str, dict[str, Any]]]]
+                   ) -> tuple[dict[str, dict[str, Any]], dict[tuple[str, str], str]]:
+    """Several files' sections (:func:`hovercraft_autopilot.param_files.read_sections`,
+    ``(source, sections)`` in order) merged section by section, parameter by parameter: a
+    later file's value replaces an earlier one's, the rest of a section is kept (the
+    sections hold dotted names, so nested mappings merge key by key); a later ``/**``
+    value replaces an earlier file's value of that name for every node.  Returns the
+    merged sections and, per (section key, name), the source that brought the value."""
+    merged: dict[str, dict[str, Any]] = {}
+    origins: dict[tuple[str, str], str] = {}
+    for source, sections in layers:
+        for node, values in sections.items():
+            if node == param_files.WILDCARD:
+                for other, kept in merged.items():
+                    if other != param_files.WILDCARD:
+                        for name in values:
+                            kept.pop(name, None)
+                            origins.pop((other, name), None)
+            target = merged.setdefault(node, {})
+            for name, value in values.items():
+                target[name] = value
+                origins[(node, name)] = source
+    return merged, origins
+
+
+def load_params(path: ParamsFiles, overrides: Overrides = ()
                 ) -> tuple[SimParams, AutopilotParams]:
-    """Simulation and autopilot parameters from a parameter file (defaults if None), with
-    ``overrides`` (see :func:`read_params`)."""
+    """Simulation and autopilot parameters from a parameter file, or several layered
+    (defaults if None), with ``overrides`` (see :func:`read_params`)."""
     return read_params(path, overrides)[1:]
 
 
-def read_params(path: str | Path | None, overrides: Overrides = ()
+def read_params(path: ParamsFiles, overrides: Overrides = ()
                 ) -> tuple[dict[str, dict[str, Any]], SimParams, AutopilotParams]:
-    """The checked node sections of a parameter file (:func:`read_node_sections`), with
-    ``overrides`` set over them (checked by the same validator: an unknown node or
-    parameter, a bad value is a ParameterError naming ``--set``), and the parameters built
-    from them (:func:`load_params`); the file read once."""
-    if path is None and not overrides:
+    """The checked node sections of a parameter file (:func:`read_node_sections`), or of
+    several merged in order (:func:`merge_sections`: a later file's value over an earlier
+    one's), with ``overrides`` set over them (checked by the same validator: an unknown
+    node or parameter, a bad value is a ParameterError naming ``--set``, and a file's
+    bad value names that file), and the parameters built from them (:func:`load_params`);
+    each file read once."""
+    paths = params_paths(path)
+    if not paths and not overrides:
         return {}, SimParams(), AutopilotParams()
-    sections = param_files.read_sections(path) if path is not None else {}
+    layers = [(p, param_files.read_sections(p)) for p in paths]
     if overrides:
         param_files.check_sections(_with_overrides({}, overrides), "--set", SCHEMAS)
-    source = str(path) if path is not None else "--set"
-    sections = param_files.check_sections(_with_overrides(sections, overrides), source,
-                                          SCHEMAS)
+        layers.append(("--set", _with_overrides({}, overrides)))
+    for source, sections in layers:
+        param_files.check_node_names(sections, source, list(SCHEMAS))
+    merged, origins = merge_sections(layers)
+    source = params_label(paths) if paths else "--set"
+    sections = param_files.check_sections(merged, source, SCHEMAS, origins)
     return (sections, *params_from_sections(sections, source))
 
 

@@ -121,7 +121,7 @@ class FlightJob:
     start: tuple[float, float, float, float]   #: x, y, psi, psi_set [m, m, rad, rad]
     seed: int
     duration: float                            #: longest flight [s]
-    params_file: str | None = None
+    params_file: str | tuple[str, ...] | None = None   #: one file, or several layered
     #: parameter overrides over the file: (``node.name``, value) pairs
     set_params: tuple[tuple[str, Any], ...] = ()
     keep_log: bool = False                     #: keep the FlightLog for the reducer

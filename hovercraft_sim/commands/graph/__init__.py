@@ -29,7 +29,8 @@ a node's failure is the run's (exit 1), its logs go to this process's stderr, an
 ``pids.json`` names this process for every node.
 
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
-section per node name, or ``/**``; :mod:`hovercraft_sim.data.config`).  Its values, the run's
+section per node name, or ``/**``; :mod:`hovercraft_sim.data.config`; repeatable, the files
+merged in order, a later file's value over an earlier one's).  Its values, the run's
 flags and the couplings the batch runner makes (the thruster constants and the control
 period are the simulator's; the intersaccadic node's inhibition threshold is the saccade
 generator's ``saccade_end_error``; the saccade lock's priority follows the intersaccadic

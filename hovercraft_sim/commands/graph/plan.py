@@ -16,7 +16,7 @@ from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.timing import eye_period
-from hovercraft_sim.commands.args import add_set_argument
+from hovercraft_sim.commands.args import add_params_argument, add_set_argument
 from hovercraft_sim.commands.graph.processes import (
     AUTOPILOT_NODES,
     LIVE_NODE,
@@ -64,6 +64,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         check_out_dir,
         check_seed,
         make_start,
+        params_files,
         parse_overrides,
         parse_start,
     )
@@ -104,7 +105,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     overrides = parse_overrides(getattr(args, "set", []))
     if args.params or overrides:
         try:    # the nodes' own validator, then the dataclasses: before any node starts
-            sections = read_params(args.params, overrides)[0]
+            sections = read_params(params_files(args.params), overrides)[0]
         except HovercraftError as e:
             if str(e).startswith("--set"):
                 raise UsageError(str(e)) from e
@@ -229,7 +230,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run the simulator, the autopilot nodes, the recorder and the live "
                         "view in this process on one executor (ROS composition; several "
                         "times faster in lockstep) instead of one process per node")
-    parser.add_argument("--params", help="parameter file (config/*.yaml format)")
+    add_params_argument(parser)
     add_set_argument(parser)
     parser.add_argument("--domain-id", type=int, default=None,
                         help="ROS domain of the nodes (default: the exported ROS_DOMAIN_ID, "
