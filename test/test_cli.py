@@ -132,7 +132,7 @@ def test_every_command_registers_one_way(monkeypatch) -> None:
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
     assert set(sub.choices) == {"run", "demo", "worlds", "graph", "bag", "reproduce",
-                                "robustness", "calibrate", "generalise"}
+                                "robustness", "calibrate", "generalise", "tolerance"}
     monkeypatch.setattr(cli, "COMMAND_MODULES", (*cli.COMMAND_MODULES, "hovercraft_sim.nope"))
     with pytest.raises(ModuleNotFoundError):
         cli.build_parser()

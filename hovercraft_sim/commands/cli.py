@@ -12,6 +12,7 @@ Subcommands (``hovercraft SUBCOMMAND --help`` for each one's flags)::
     hovercraft robustness --world NAME [--n N]          a success map of start poses
     hovercraft calibrate [--trials N]                   search the unknown parameters
     hovercraft generalise [--params FILE ...]           exit rates on the test corridors
+    hovercraft tolerance --disturbance NAME [--params FILE ...]   exit rate against magnitude
     hovercraft worlds generate --family NAME --count N --seed S --out DIR
 
 Degrees appear only here, at the user's edge (start headings); everything inside is SI.
@@ -217,7 +218,8 @@ def cmd_worlds_generate(args: argparse.Namespace) -> int:
 COMMAND_MODULES = ("hovercraft_sim.commands.cli", "hovercraft_sim.commands.graph",
                    "hovercraft_sim.commands.bag_cli",
                    "hovercraft_sim.commands.reproduce", "hovercraft_sim.commands.robustness",
-                   "hovercraft_sim.commands.calibration", "hovercraft_sim.commands.generalise")
+                   "hovercraft_sim.commands.calibration", "hovercraft_sim.commands.generalise",
+                   "hovercraft_sim.commands.tolerance")
 
 
 def register(sub) -> None:
