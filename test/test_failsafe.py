@@ -1,0 +1,160 @@
+"""Fail safe: where an input goes bad beyond what the autopilot can hold, the craft stops
+rather than runs.
+
+A dead eye: no optic flow reaches the autopilot after ``t_fail`` (the eye's topics fall
+silent in the graph; here, the cores the nodes run get no OF set): the intersaccadic
+command is no longer refreshed, the arbiter's intersaccadic input times out after its
+timeout (one eye period and a half), fx and fy are zero from then on, and the craft coasts
+to rest under friction while the heading lock holds its heading.  A flat battery: every
+thruster's force is K_T U_batt u (Eq. 1), so a battery sagging from U_batt to 0 V scales
+the forces the craft gets by U(t) / U_batt; the craft slows with it.  The flights are
+stepped with the nodes' classes (:class:`~hovercraft_autopilot.autopilot.Autopilot`, the
+simulator's :class:`~hovercraft_sim.sim.simulator.Simulator`), on every paper corridor and
+at several failure times.  The graph's side (the arbiter's and the heading lock's
+diagnostics naming the input that went silent) is in ``test_failsafe_nodes``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import pytest
+
+from hovercraft_autopilot.autopilot import Autopilot
+from hovercraft_autopilot.thrusters import Command
+from hovercraft_autopilot.timing import eye_period, ns_to_seconds
+from hovercraft_sim.runs.reproduce.experiments import EXPERIMENTS
+from hovercraft_sim.sim.simulator import Simulator
+from hovercraft_sim.world.loading import load_world
+
+#: the paper's corridors that a flight leaves through the exit (not the steady state's)
+CORRIDORS = [(e.world, e.start_set) for e in EXPERIMENTS if e.key != "steady"]
+FAIL_TIMES = (3.0, 6.0, 9.0, 12.0, 15.0)
+#: [m/s] below this the craft is at rest
+REST = 1e-3
+#: a wall touched at less than this share of the speed the craft had when the input failed
+#: is a touch, not a collision at speed
+SOFT_TOUCH = 0.2
+
+
+@dataclass
+class Failed:
+    """How a flight with a failed input ended."""
+
+    outcome: str            #: "rest" when it came to rest inside the corridor
+    t_end: float            #: [s] since the start
+    v_fail: float           #: [m/s] the speed when the input failed
+    v_end: float            #: [m/s] the speed at the end (at the wall, for a collision)
+    commands: list[tuple[float, Command]]   #: (t since the start [s], command) after t_fail
+    sources: str            #: the arbiter's sources at the end
+
+
+def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: float = 40.0,
+                eye_dies: bool = True,
+                battery: Callable[[float], float] | None = None) -> Failed:
+    """Fly the first pose of ``start_set`` with the eye silent from ``t_fail`` [s] on
+    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt)."""
+    world = load_world(world_name)
+    start = world.start_sets[start_set].poses[0]
+    sim = Simulator(world, start, None, 0)
+    p = sim.params
+    t0 = ns_to_seconds(sim.stamp_ns(0))
+    pilot = Autopilot(start.psi_set, None, 1.0 / p.control_rate, t0=t0,
+                      of_period=eye_period(p.eye.refresh_rate))
+    v_fail = math.nan
+    commands: list[tuple[float, Command]] = []
+    out = None
+    for _ in range(round(duration * p.control_rate)):
+        frame = sim.sense()
+        t = frame.t - t0
+        failed = t >= t_fail
+        if failed and math.isnan(v_fail):
+            v_fail = math.hypot(frame.state.v_f, frame.state.v_s)
+        of = None if failed and eye_dies else frame.of
+        out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, of)
+        cmd = out.command
+        if failed:
+            commands.append((t, cmd))
+            if battery is not None:
+                s = battery(t - t_fail)
+                cmd = Command(cmd.fx * s, cmd.fy * s, cmd.tz * s)
+        ended = sim.step(cmd, out.lift_fan)
+        if ended is not None:
+            s = sim.craft.state
+            return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), commands,
+                          out.arbitration.describe())
+    s = sim.craft.state
+    assert out is not None
+    return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), commands,
+                  out.arbitration.describe())
+
+
+def safe(f: Failed) -> bool:
+    """At rest inside the corridor, or at a wall at a small share of its speed."""
+    if f.outcome == "rest":
+        return f.v_end < REST
+    return f.outcome == "collided" and f.v_end <= SOFT_TOUCH * f.v_fail
+
+
+@pytest.mark.parametrize("world,start_set", CORRIDORS, ids=[w for w, _ in CORRIDORS])
+def test_a_dead_eye_stops_the_craft_without_a_collision_at_speed(world: str,
+                                                                 start_set: str) -> None:
+    timeout = 1.5 * eye_period()        # the intersaccadic input's in the arbiter
+    for t_fail in FAIL_TIMES:
+        f = fly_failing(world, start_set, t_fail)
+        assert f.outcome in ("rest", "collided"), (t_fail, f.outcome)
+        assert safe(f), (t_fail, f.outcome, f.v_fail, f.v_end)
+        # the intersaccadic command timed out in the arbiter: no translation from then on
+        late = [c for t, c in f.commands if t > t_fail + timeout + 0.011]
+        assert late and all(c.fx == 0.0 and c.fy == 0.0 for c in late), t_fail
+        assert f.sources == "tz:heading_lock"           # the arbiter says who is left
+
+
+def test_coasting_follows_the_friction_law() -> None:
+    """The oracle: with no thrust but the heading lock's, the speed decays as
+    exp(-zeta t / m) (Eqs. 1a-1b without their thrust; zeta at the nominal lift fan)."""
+    from hovercraft_sim.sim.simulator import SimParams
+
+    hp = SimParams().hovercraft
+    t_fail = 6.0
+    f = fly_failing("lmaze_1.0", "fig4", t_fail, duration=t_fail + 3.0)
+    assert f.outcome == "rest"
+    coast = f.t_end - t_fail - 1.5 * eye_period()
+    predicted = f.v_fail * math.exp(-hp.zeta / hp.mass * coast)
+    assert f.v_end == pytest.approx(predicted, rel=0.15), (f.v_end, predicted)
+
+
+def battery_to_flat(seconds: float) -> Callable[[float], float]:
+    """U / U_batt falling linearly to 0 over ``seconds`` [s] after the failure."""
+    return lambda t: max(0.0, 1.0 - t / seconds)
+
+
+def flat_battery_flights() -> list[tuple[str, float, Failed]]:
+    return [(world, t_fail, fly_failing(world, start_set, t_fail, eye_dies=False,
+                                        battery=battery_to_flat(4.0)))
+            for world, start_set in CORRIDORS for t_fail in FAIL_TIMES]
+
+
+def test_a_flat_battery_ends_every_flight() -> None:
+    """With no force left the craft stops: every flight exits, or ends at rest or at a
+    wall (the soft or hard touches are the next test's)."""
+    for world, t_fail, f in flat_battery_flights():
+        assert f.outcome in ("rest", "collided", "exited"), (world, t_fail, f.outcome)
+        if f.outcome == "rest":
+            assert f.v_end < REST, (world, t_fail, f.v_end)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured: 2 of 35 flights (bend45 at 9 s: a wall at 0.21 m/s, 93 % of its 0.23 m/s at "
+    "the failure; u_turn at 12 s: at 0.086 m/s from 0.034 m/s) hit a wall at speed while "
+    "the battery sags from U_batt to 0 V over 4 s: the autopilot has no battery input, so "
+    "it keeps commanding the full forces while the heading lock loses its authority; it "
+    "needs the battery voltage (a topic the arbiter reads, zero thrust below a cut-off) "
+    "or a thrust-lag-aware brake"))
+def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -> None:
+    unsafe = [(world, t_fail, f.outcome, round(f.v_fail, 3), round(f.v_end, 3))
+              for world, t_fail, f in flat_battery_flights()
+              if f.outcome != "exited" and not safe(f)]
+    assert unsafe == []
