@@ -12,6 +12,7 @@ from ros_harness import ros_harness
 
 from hovercraft_autopilot.conventions import DIAGNOSTICS, NAMESPACE
 from hovercraft_autopilot.nodes.diagnostics import QOS
+from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_sim.nodes.simulator_node import SimulatorNode
 
@@ -29,13 +30,13 @@ def test_the_documented_diagnostic_names_are_the_published_ones() -> None:
     with ros_harness() as h:
         arrays = h.collect(DiagnosticArray, DIAGNOSTICS, QOS)
         nodes = [h.add(cls(context=h.context, namespace=NAMESPACE))
-                 for cls in (SimulatorNode, ThrustArbiterNode)]
-        assert h.spin_until(lambda: h.probe.count_publishers(DIAGNOSTICS) >= 2)
+                 for cls in (SimulatorNode, ThrustArbiterNode, HeadingLockNode)]
+        assert h.spin_until(lambda: h.probe.count_publishers(DIAGNOSTICS) >= 3)
         h.spin_for(0.2)
         for node in nodes:
             node.diagnostics.publish()
-        assert h.spin_until(lambda: len(arrays) >= 2)
+        assert h.spin_until(lambda: len(arrays) >= 3)
     published = {s.name for a in arrays for s in a.status}
     assert published == documented_names() == {
         "hovercraft/simulator: control deadlines", "hovercraft/simulator: optic flow range",
-        "hovercraft/thrust_arbiter: watchdog"}
+        "hovercraft/thrust_arbiter: watchdog", "hovercraft/heading_lock: inputs"}

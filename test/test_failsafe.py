@@ -10,8 +10,8 @@ thruster's force is K_T U_batt u (Eq. 1), so a battery sagging from U_batt to 0 
 the forces the craft gets by U(t) / U_batt; the craft slows with it.  The flights are
 stepped with the nodes' classes (:class:`~hovercraft_autopilot.autopilot.Autopilot`, the
 simulator's :class:`~hovercraft_sim.sim.simulator.Simulator`), on every paper corridor and
-at several failure times.  The graph's side (the arbiter's and the heading lock's
-diagnostics naming the input that went silent) is in ``test_failsafe_nodes``.
+at several failure times.  The graph's side: the arbiter and the heading lock as nodes,
+their diagnostics naming the input that went silent.
 """
 
 from __future__ import annotations
@@ -158,3 +158,120 @@ def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -
               for world, t_fail, f in flat_battery_flights()
               if f.outcome != "exited" and not safe(f)]
     assert unsafe == []
+
+
+# --- the nodes: which input went bad --------------------------------------------------------
+
+T0 = 1_000_000_000            # tick 0 [ns]
+TICK = 10_000_000             # control period [ns]
+
+
+def _newest(arrays: list, suffix: str):
+    for array in reversed(arrays):
+        for status in array.status:
+            if status.name.endswith(suffix):
+                return status
+    return None
+
+
+@pytest.mark.ros
+def test_the_arbiter_names_the_input_that_fell_silent() -> None:
+    """The eye stops, and with it the intersaccadic command: once it has timed out the
+    arbiter's fx and fy are zero, the heading lock's torque goes on, and its diagnostics
+    count ``silent_intersaccadic`` and name it (WARN, not ERROR: the input is not
+    required)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Bool
+
+    from hovercraft_autopilot.conventions import DIAGNOSTICS
+    from hovercraft_autopilot.messages import clock_msg, time_ns, wrench_msg
+    from hovercraft_autopilot.nodes.diagnostics import QOS
+    from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
+
+    with ros_harness() as h:
+        node = h.add(ThrustArbiterNode(context=h.context, parameter_overrides=[
+            Parameter("use_sim_time", value=True)]))
+        clock = h.publisher(Clock, "/clock")
+        hl = h.publisher(WrenchStamped, "heading_lock/cmd")
+        isi = h.publisher(WrenchStamped, "intersaccadic/cmd")
+        lock = h.publisher(Bool, "saccade/active")
+        cmds = h.collect(WrenchStamped, "cmd_wrench")
+        diag = h.collect(DiagnosticArray, DIAGNOSTICS, QOS)
+        h.connect(clock, hl, isi, lock)
+        lock.publish(Bool(data=False))
+        last_isi = 0
+        for k in range(1, 41):                      # 0.4 s; the eye stops at tick 10
+            ns = T0 + k * TICK
+            clock.publish(clock_msg(ns))
+            if k <= 10 and k % 8 == 1:              # about the eye's 12 Hz
+                isi.publish(wrench_msg(ns, Command(0.5, 0.01, 0.0)))
+                last_isi = ns
+            h.spin_for(0.01)
+            hl.publish(wrench_msg(ns, Command(0.0, 0.0, 0.02)))
+            assert h.spin_until(lambda k=k: len(cmds) >= k)
+        timeout = round(node.config.inputs[1].timeout * 1e9) \
+            if node.config.inputs[1].name == "intersaccadic" else None
+        assert timeout is not None
+        live = [c for c in cmds if time_ns(c.header.stamp) <= last_isi + timeout]
+        dead = [c for c in cmds if time_ns(c.header.stamp) > last_isi + timeout + TICK]
+        assert live[-1].wrench.force.x == 0.5
+        assert dead and all((c.wrench.force.x, c.wrench.force.y, c.wrench.torque.z)
+                            == (0.0, 0.0, 0.02) for c in dead)
+        assert node.watchdog.counts["silent_intersaccadic"] == 1
+        assert node.watchdog.counts["silent_heading_lock"] == 0
+        before = len(diag)
+        node.diagnostics.publish()
+        assert h.spin_until(lambda: len(diag) > before)
+        status = _newest(diag[before:], "thrust_arbiter: watchdog")
+        assert status.level == DiagnosticStatus.WARN
+        assert "intersaccadic silent since" in status.message, status.message
+        assert "heading_lock" not in status.message
+
+
+@pytest.mark.ros
+def test_the_heading_lock_names_a_silent_gyro() -> None:
+    """The gyro stops: the compass ticks go unpaired (no command), counted, and the
+    diagnostics name the imu as silent."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_autopilot.conventions import DIAGNOSTICS
+    from hovercraft_autopilot.messages import clock_msg, imu_msg, yaw_msg
+    from hovercraft_autopilot.nodes.diagnostics import QOS
+    from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
+
+    with ros_harness() as h:
+        node = h.add(HeadingLockNode(context=h.context, parameter_overrides=[
+            Parameter("use_sim_time", value=True)]))
+        clock = h.publisher(Clock, "/clock")
+        imu, compass = h.publisher(Imu, "imu"), h.publisher(Vector3Stamped, "compass")
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        out = h.collect(WrenchStamped, "heading_lock/cmd")
+        diag = h.collect(DiagnosticArray, DIAGNOSTICS, QOS)
+        h.connect(clock, imu, compass, setpoint)
+        for k in range(30):                         # the gyro stops at tick 5
+            ns = T0 + k * TICK
+            clock.publish(clock_msg(ns))
+            if k < 5:
+                imu.publish(imu_msg(ns, 0.0))
+            compass.publish(yaw_msg(ns, 0.3))
+            setpoint.publish(yaw_msg(ns, 0.3))
+            h.spin_for(0.01)
+        assert h.spin_until(lambda: node.unpaired >= 20)
+        assert 4 <= len(out) <= 5                   # a command per paired tick only
+        assert node.inputs.counts["unpaired"] == node.unpaired
+        assert set(node.silent_now()) == {"imu"}
+        before = len(diag)
+        node.diagnostics.publish()
+        assert h.spin_until(lambda: len(diag) > before)
+        status = _newest(diag[before:], "heading_lock: inputs")
+        assert status.level == DiagnosticStatus.WARN
+        assert "imu silent since" in status.message and "unpaired" in status.message

@@ -13,6 +13,15 @@ both stamps (no command: the arbiter's watchdog then commands zero thrust).  It 
 [N m] (base_link).  Each tick is computed once; readings older than the last computed tick
 are ignored, and a set-point stamped like it (a tick published again) is answered with the
 same command.
+
+Diagnostics (``/diagnostics``, 1 Hz): ``heading_lock: inputs`` counts the readings dropped
+per input (``dropped_imu``, ``dropped_compass``, ``dropped_setpoint``: not finite, or
+older than the last) and the ticks skipped for want of a gyro reading (``unpaired``); its
+message names each input silent now (``imu``, ``compass``: no reading for longer than
+:data:`SILENT_PERIODS` control periods of the node's clock after one came), since the
+last reading's stamp; WARN after a drop or a skipped tick in the last second or while an
+input is silent.  A silent compass leaves the tick without its clock: no command comes, and
+the arbiter's watchdog zeroes the thrust (``thrust_arbiter: watchdog``).
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ from hovercraft_autopilot.nodes.common import (
     run_node,
     watch_parameters,
 )
+from hovercraft_autopilot.nodes.diagnostics import OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import SENSOR_TOLERANCE
 from hovercraft_autopilot.schemas import heading_lock as declarations
@@ -47,6 +57,8 @@ from hovercraft_autopilot.timing import ns_to_seconds
 
 #: gyro readings kept for pairing (0.16 s at 200 Hz)
 GYRO_DEPTH = 32
+#: an input with no reading for longer than this many control periods is silent
+SILENT_PERIODS = 10
 
 
 @dataclass(frozen=True)
@@ -99,11 +111,38 @@ class HeadingLockNode(LeanNode):
         self.last_ns: int | None = None
         self._last_msg: WrenchStamped | None = None
         self.unpaired = 0          #: ticks skipped for want of a gyro reading near enough
+        #: stamp [ns] of the newest valid reading of each watched input
+        self.last_reading: dict[str, int] = {}
+        self.inputs = Counter("inputs", {"dropped_imu": 0, "dropped_compass": 0,
+                                         "dropped_setpoint": 0, "unpaired": 0},
+                              level=self._level, message=self._message)
         self.pub = self.create_publisher(WrenchStamped, HEADING_LOCK_CMD, QOS_DEFAULT)
         self.create_sensor_subscription(Imu, IMU, self._on_imu)
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
                                  QOS_DEFAULT)
+        self.diagnostics = DiagnosticsPublisher(self, [self.inputs])
+
+    def silent_now(self) -> dict[str, float]:
+        """{input: stamp [s] of its last reading} of the watched inputs silent now: one
+        came, and none for longer than :data:`SILENT_PERIODS` control periods."""
+        now = self.get_clock().now().nanoseconds
+        limit = round(SILENT_PERIODS * self.config.control_period * 1e9)
+        return {name: ns_to_seconds(ns) for name, ns in self.last_reading.items()
+                if now - ns > limit}
+
+    def _level(self, window: dict[str, int]) -> int:
+        return WARN if any(window.values()) or self.silent_now() else OK
+
+    def _message(self, window: dict[str, int]) -> str:
+        counts = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in window.items() if v)
+        silent = "; ".join(f"{name} silent since {t:.3f} s"
+                           for name, t in self.silent_now().items())
+        return "; ".join(part for part in (counts, silent) if part) or "ok"
+
+    def _drop(self, topic: str, key: str, reason: str) -> None:
+        self.inputs.add(f"dropped_{key}")
+        self.guard.drop(topic, reason)
 
     def _apply(self, config: HeadingLockConfig) -> None:
         """New gains take effect at the next tick; the PI keeps its integral."""
@@ -115,29 +154,32 @@ class HeadingLockNode(LeanNode):
     def _on_imu(self, m: Imu) -> None:
         value, reason = read_imu(m)
         if value is None:
-            self.guard.drop(IMU, reason)
+            self._drop(IMU, "imu", reason)
             return
         ns = time_ns(m.header.stamp)
         if self._gyro and ns == self._gyro[-1][0]:
             return          # the tick published again (lockstep's tick 0): already held
         if self._gyro and ns < self._gyro[-1][0]:
-            self.guard.drop(IMU, f"stamp {ns_to_seconds(ns)!r} s is older than the last "
-                            "reading")
+            self._drop(IMU, "imu", f"stamp {ns_to_seconds(ns)!r} s is older than the last "
+                       "reading")
             return
+        self.last_reading["imu"] = ns
         self._gyro.append((ns, value))
         self._run_ready()
 
     def _on_compass(self, m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)
         if value is None:
-            self.guard.drop(COMPASS, reason)
+            self._drop(COMPASS, "compass", reason)
             return
-        self._store(time_ns(m.header.stamp), "heading", value)
+        ns = time_ns(m.header.stamp)
+        self.last_reading["compass"] = max(ns, self.last_reading.get("compass", ns))
+        self._store(ns, "heading", value)
 
     def _on_setpoint(self, m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)
         if value is None:
-            self.guard.drop(HEADING_SETPOINT, reason)
+            self._drop(HEADING_SETPOINT, "setpoint", reason)
             return
         self._store(time_ns(m.header.stamp), "setpoint", value)
 
@@ -165,6 +207,7 @@ class HeadingLockNode(LeanNode):
             row = self._inputs.pop(ns)
             if gyro is None or abs(gyro[0] - ns) > tolerance_ns:
                 self.unpaired += 1
+                self.inputs.add("unpaired")
                 near = "none" if gyro is None else f"{ns_to_seconds(gyro[0])!r} s"
                 self.guard.warn("unpaired", f"no imu reading within {self.config.sensor_tolerance}"
                                 f" s of the compass reading stamped {ns_to_seconds(ns)!r} s "

@@ -21,8 +21,12 @@ another rate, the 12 Hz intersaccadic command) is used from the next arbitration
 winning sources go to ``thrust_arbiter/active`` (latched, on change).
 
 Diagnostics (``/diagnostics``, 1 Hz): ``thrust_arbiter: watchdog`` counts the watchdog's
-trips (zero commands because the triggering input was late) and stalls; WARN after a trip
-in the last second, ERROR while a required input is not live.
+trips (zero commands because the triggering input was late), stalls, and per input the
+times it fell silent (``silent_<input>``: live at one arbitration, timed out at a later
+one, e.g. ``silent_intersaccadic`` when the eye stops and with it the intersaccadic
+command, whose axes then get zero thrust); the message names every input that is silent
+now and since when; WARN after a trip or while an input is silent, ERROR while a required
+input is not live.
 
 Fail safe: a timer on the node's clock (simulated time with use_sim_time) arbitrates at
 every control period in which no triggering command has come for longer than the shortest
@@ -169,20 +173,50 @@ class ThrustArbiterNode(LeanNode):
         self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
                           clock=self._steady)
         self._clock_check = follow_clock(self, self._on_clock_switch)
-        self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0}, level=self._level)
+        #: input name -> time [s] it fell silent (timed out after being live); None: live
+        self.silent: dict[str, float | None] = {}
+        self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0,
+                                             **{f"silent_{i.name}": 0 for i in c.inputs}},
+                                level=self._level, message=self._message)
         self.diagnostics = DiagnosticsPublisher(self, [self.watchdog],
                                                 stamp=self._diagnostics_stamp)
 
     def _level(self, window: dict[str, int]) -> int:
-        """ERROR while a required input is not live, WARN after a trip in the period."""
+        """ERROR while a required input is not live, WARN after a trip in the period or
+        while an input is silent."""
         if self.active.startswith("idle (") and self.active != SHUT_DOWN:
             return ERROR
-        return WARN if any(window.values()) else OK
+        return WARN if any(window.values()) or self.silent_now() else OK
+
+    def silent_now(self) -> dict[str, float]:
+        """{input: time [s] it fell silent} of the inputs silent now."""
+        return {name: t for name, t in self.silent.items() if t is not None}
+
+    def _message(self, window: dict[str, int]) -> str:
+        counts = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in window.items() if v)
+        silent = "; ".join(f"{name} silent since {t:.3f} s (its axes at zero thrust)"
+                           for name, t in self.silent_now().items())
+        return "; ".join(part for part in (counts, silent) if part) or "ok"
+
+    def _follow_inputs(self, t: float) -> None:
+        """At an arbitration at ``t`` [s]: an input live before and timed out now fell
+        silent (counted once, until it is live again)."""
+        for spec in self.config.inputs:
+            live = self.core.live(spec.name, t)
+            if live:
+                self.silent[spec.name] = None
+            elif spec.name in self.silent and self.silent[spec.name] is None:
+                self.silent[spec.name] = t
+                self.watchdog.add(f"silent_{spec.name}")
+                self.get_logger().warn(f"{self.config.topics[spec.name]} has fallen silent "
+                                       f"at {t:.3f} s: zero thrust on its axes "
+                                       f"({', '.join(spec.axes)})")
 
     def _on_clock_switch(self) -> None:
         """Wall clock -> simulated time: forget what was stamped with the wall clock (the
         watchdog's zero commands), or every simulated stamp would look old."""
         self.core = self.config.arbiter()
+        self.silent = {}
         self._last_trigger = None
         self._clock_ref = None
         self.last_ns = None
@@ -254,6 +288,7 @@ class ThrustArbiterNode(LeanNode):
         for name, engaged in self._locks.items():
             self.core.set_lock(name, t, engaged)
         result = self.core.arbitrate(t)
+        self._follow_inputs(t)
         self._publish(ns, result.command, result.describe(), "saccade" in result.engaged)
         return True
 
