@@ -171,3 +171,61 @@ def test_an_unknown_disturbance_lists_the_known_ones(capsys, tmp_path: Path) -> 
         assert all(name in err for name in DISTURBANCES), err
     else:
         assert "no named disturbances" in err and "--parameter" in err
+
+
+# ---------------------------------------------------------------------------------------------
+# config/realistic_craft.yaml: the disturbances of a small real craft
+
+ROOT = Path(__file__).resolve().parents[1]
+REALISTIC = ROOT / "config" / "realistic_craft.yaml"
+ROBUST = ROOT / "config" / "robust.yaml"
+SOURCES = ("assumption", "datasheet class", "Roubieu et al. 2014", "Expert et al. 2011",
+           "the paper")
+
+
+def test_every_value_of_the_realistic_craft_says_where_it_comes_from() -> None:
+    import yaml
+
+    doc = yaml.safe_load(REALISTIC.read_text())
+    assert list(doc) == ["/**/simulator"]           # the craft, never the autopilot
+    values = doc["/**/simulator"]["ros__parameters"]["disturbances"]
+    lines = {line.split(":")[0].strip(): line for line in REALISTIC.read_text().splitlines()
+             if ":" in line and not line.lstrip().startswith("#")}
+    for name in values:
+        comment = lines[name].partition("#")[2]
+        assert any(s in comment for s in SOURCES), (name, comment)
+
+
+@needs_disturbances
+def test_the_realistic_craft_layers_over_an_autopilot_without_changing_it() -> None:
+    import yaml
+
+    from hovercraft_sim.data.config import load_params
+
+    sim, ap = load_params([str(ROBUST), str(REALISTIC)])
+    _, robust = load_params(str(ROBUST))
+    assert ap == robust
+    values = yaml.safe_load(REALISTIC.read_text())["/**/simulator"]["ros__parameters"]
+    for name, value in values["disturbances"].items():
+        assert getattr(sim.disturbances, name) == pytest.approx(value), name
+
+
+#: robust.yaml on the undisturbed craft (test_generalise.MEASURED; docs/model.md): an upper
+#: bound of what it can reach on the realistic one
+UNDISTURBED = "polyline 75.8 %, maze 69.9 %, baffles 85.9 % of 1,002 flights each"
+
+
+@needs_disturbances
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    f"robust.yaml misses 97 % on the undisturbed craft already ({UNDISTURBED}); the "
+    "realistic craft's rate is in docs/model.md, 'Tolerance'"))
+def test_robust_yaml_on_the_realistic_craft_meets_97_percent() -> None:
+    from hovercraft_sim.runs import generalise as gen
+
+    report = gen.generalise(["polyline", "maze", "baffles", "tapered"],
+                            [("robust+realistic", (str(ROBUST), str(REALISTIC)))],
+                            count=20, progress=False)
+    exited = sum(r["exited"] for r in report["rows"])
+    flights = sum(r["flights"] for r in report["rows"])
+    assert exited / flights >= 0.97
