@@ -3,8 +3,8 @@ rather than runs.
 
 A dead eye: no optic flow reaches the autopilot after ``t_fail`` (the eye's topics fall
 silent in the graph; here, the cores the nodes run get no OF set): the intersaccadic
-command is no longer refreshed, the arbiter's intersaccadic input times out after its
-timeout (one eye period and a half), fx and fy are zero from then on, and the craft coasts
+command is no longer refreshed, the arbiter's intersaccadic input times out (2.5 eye
+periods after the last OF set), fx and fy are zero from then on, and the craft coasts
 to rest under friction while the heading lock holds its heading.  A flat battery: every
 thruster's force is K_T U_batt u (Eq. 1), so a battery sagging from U_batt to 0 V scales
 the forces the craft gets by U(t) / U_batt; the craft slows with it.  The flights are
@@ -47,6 +47,8 @@ class Failed:
     t_end: float            #: [s] since the start
     v_fail: float           #: [m/s] the speed when the input failed
     v_end: float            #: [m/s] the speed at the end (at the wall, for a collision)
+    last_of: float          #: [s] since the start: the last OF set the autopilot got
+    isi_timeout: float      #: [s] the arbiter's timeout of the intersaccadic command
     commands: list[tuple[float, Command]]   #: (t since the start [s], command) after t_fail
     sources: str            #: the arbiter's sources at the end
 
@@ -64,6 +66,8 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
     pilot = Autopilot(start.psi_set, None, 1.0 / p.control_rate, t0=t0,
                       of_period=eye_period(p.eye.refresh_rate))
     v_fail = math.nan
+    last_of = math.nan
+    isi_timeout = pilot.arbiter.inputs["intersaccadic"].timeout
     commands: list[tuple[float, Command]] = []
     out = None
     for _ in range(round(duration * p.control_rate)):
@@ -73,6 +77,8 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
         if failed and math.isnan(v_fail):
             v_fail = math.hypot(frame.state.v_f, frame.state.v_s)
         of = None if failed and eye_dies else frame.of
+        if of is not None:
+            last_of = t
         out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, of)
         cmd = out.command
         if failed:
@@ -83,12 +89,12 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
         ended = sim.step(cmd, out.lift_fan)
         if ended is not None:
             s = sim.craft.state
-            return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), commands,
-                          out.arbitration.describe())
+            return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
+                          commands, out.arbitration.describe())
     s = sim.craft.state
     assert out is not None
-    return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), commands,
-                  out.arbitration.describe())
+    return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
+                  commands, out.arbitration.describe())
 
 
 def safe(f: Failed) -> bool:
@@ -101,13 +107,14 @@ def safe(f: Failed) -> bool:
 @pytest.mark.parametrize("world,start_set", CORRIDORS, ids=[w for w, _ in CORRIDORS])
 def test_a_dead_eye_stops_the_craft_without_a_collision_at_speed(world: str,
                                                                  start_set: str) -> None:
-    timeout = 1.5 * eye_period()        # the intersaccadic input's in the arbiter
     for t_fail in FAIL_TIMES:
         f = fly_failing(world, start_set, t_fail)
         assert f.outcome in ("rest", "collided"), (t_fail, f.outcome)
         assert safe(f), (t_fail, f.outcome, f.v_fail, f.v_end)
+        assert f.isi_timeout == pytest.approx(2.5 * eye_period())
+        assert t_fail - eye_period() - 1e-9 <= f.last_of < t_fail
         # the intersaccadic command timed out in the arbiter: no translation from then on
-        late = [c for t, c in f.commands if t > t_fail + timeout + 0.011]
+        late = [c for t, c in f.commands if t > f.last_of + f.isi_timeout + 1e-9]
         assert late and all(c.fx == 0.0 and c.fy == 0.0 for c in late), t_fail
         assert f.sources == "tz:heading_lock"           # the arbiter says who is left
 
@@ -121,7 +128,7 @@ def test_coasting_follows_the_friction_law() -> None:
     t_fail = 6.0
     f = fly_failing("lmaze_1.0", "fig4", t_fail, duration=t_fail + 3.0)
     assert f.outcome == "rest"
-    coast = f.t_end - t_fail - 1.5 * eye_period()
+    coast = f.t_end - (f.last_of + f.isi_timeout)
     predicted = f.v_fail * math.exp(-hp.zeta / hp.mass * coast)
     assert f.v_end == pytest.approx(predicted, rel=0.15), (f.v_end, predicted)
 
