@@ -153,7 +153,7 @@ def test_a_flat_battery_ends_every_flight() -> None:
             assert f.v_end < REST, (world, t_fail, f.v_end)
 
 
-@pytest.mark.xfail(strict=True, reason=(
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured: 2 of 35 flights (bend45 at 9 s: a wall at 0.21 m/s, 93 % of its 0.23 m/s at "
     "the failure; u_turn at 12 s: at 0.086 m/s from 0.034 m/s) hit a wall at speed while "
     "the battery sags from U_batt to 0 V over 4 s: the autopilot has no battery input, so "
