@@ -118,6 +118,24 @@ def test_a_disturbance_sweeps_its_range_by_default(tmp_path: Path, capsys) -> No
     assert report["parameter"] == "simulator.disturbances.wind_force"
 
 
+@needs_disturbances
+def test_the_paper_corridors_fly_every_pose_at_every_magnitude(tmp_path: Path, capsys) -> None:
+    code, _, err = run(capsys, "tolerance", "--disturbance", "gyro_bias", "--magnitudes",
+                       "0,3", "--worlds", "paper", "--count", "1", "--jobs", "1", "--quiet",
+                       "--out", str(tmp_path))
+    assert code == 0, err
+    report = json.loads((tmp_path / "tolerance.json").read_text())
+    assert report["flights_per_magnitude"] == 77 and report["unit"] == "deg/s"
+    assert report["magnitudes"] == [0.0, 3.0]
+    places = {f["place"] for f in report["flights"]}
+    assert places == {"bend45", "lmaze_0.8", "lmaze_1.0", "lmaze_1.2", "tapered", "s_turn",
+                      "u_turn"}
+    # 3 deg/s of gyro bias: a steady heading error of b K_g / (K_psi K_c) = 2.2 deg, more
+    # than the saccade lock's end error (2 deg): the first lock never releases
+    at_3 = [f for f in report["flights"] if f["magnitude"] == 3.0]
+    assert all(f["kind"] == "stuck" for f in at_3)
+
+
 @pytest.mark.parametrize("argv,needle", [
     (["--disturbance", "no_such_thing"], "--disturbance"),
     (["--parameter", "simulator.hovercraft.zeta"], "give --magnitudes"),
