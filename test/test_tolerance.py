@@ -236,8 +236,10 @@ UNDISTURBED = "polyline 75.8 %, maze 69.9 %, baffles 85.9 % of 1,002 flights eac
 @needs_disturbances
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    f"robust.yaml misses 97 % on the undisturbed craft already ({UNDISTURBED}); the "
-    "realistic craft's rate is in docs/model.md, 'Tolerance'"))
+    "measured: robust.yaml on the realistic craft 77.7 % (74.7-80.5 %) of 804 flights (67 "
+    "test corridors of polyline, maze, baffles and tapered; 82.7 % on the ideal craft, the "
+    f"same flights); it misses 97 % on the ideal craft already ({UNDISTURBED}); "
+    "docs/model.md, 'Tolerance'"))
 def test_robust_yaml_on_the_realistic_craft_meets_97_percent() -> None:
     from hovercraft_sim.runs import generalise as gen
 
