@@ -131,7 +131,7 @@ def run_craft(d: DisturbanceParams, periods: int, wrench=(0.0, 0.0, 0.0), psi: f
         advance_disturbed(s, wrench, hp.thrusters.lift_fan_nominal, dyn, 20, terms, steps, k,
                           z, dst, dp)
         states.append(s.copy())
-        lags.append(np.array(dst["lag"]))
+        lags.append((dst["lag_f"], dst["lag_s"], dst["lag_psi"]))
     return states, np.array(lags)
 
 
@@ -310,7 +310,7 @@ def test_gusts_are_an_ornstein_uhlenbeck_process_of_their_std_and_time_constant(
     g = np.empty(ticks)
     for k in range(ticks):
         advance_disturbed(s, (0.0, 0.0, 0.0), 0.42, dyn, 1, terms, steps, k, z[k], dst, dp)
-        g[k] = dst["gust"][0]
+        g[k] = dst["gust_x"]
     assert np.std(g) == pytest.approx(sigma, rel=0.1)
     assert np.corrcoef(g[1:], g[:-1])[0, 1] == pytest.approx(math.exp(-0.01 / tau), abs=0.01)
 
@@ -470,5 +470,104 @@ def test_a_bad_value_in_a_parameter_file_names_the_file(tmp_path) -> None:
         load_params(path)
 
 
+def test_no_disturbance_kernel_subscripts_by_an_integer_literal() -> None:
+    """Records are read by name: test_fleet's rule for the loop's, the dynamics' and the
+    sensors' kernels holds for the disturbances' too (a facet's index in a sub-array of
+    eight is a loop variable, never a literal)."""
+    import ast
+    import inspect
+
+    from hovercraft_sim.sim import disturbed
+    found, kernels = [], 0
+    for node in ast.walk(ast.parse(inspect.getsource(disturbed))):
+        if isinstance(node, ast.FunctionDef) and any(
+                getattr(d.func if isinstance(d, ast.Call) else d, "id", None) == "kernel"
+                for d in node.decorator_list):
+            kernels += 1
+            for sub in ast.walk(node):
+                if isinstance(sub, ast.Subscript):
+                    parts = sub.slice.elts if isinstance(sub.slice, ast.Tuple) else [sub.slice]
+                    found += [f"{node.name}:{sub.lineno}" for p in parts
+                              if isinstance(p, ast.Constant) and isinstance(p.value, int)]
+    assert kernels >= 7
+    assert found == []
+
+
 def test_the_facet_choices_are_the_eyes_facets() -> None:
     assert set(FACET_NAMES) < set(DISTURBANCES["eye_fail_facet"].range)
+
+
+def test_a_disturbed_flights_bag_replays_as_any_other(world, tmp_path) -> None:
+    """The bag of a disturbed batch flight holds the readings as the autopilot got them:
+    the autopilot's cores replayed on them give its recorded commands exactly."""
+    from hovercraft_sim.data.recording import write_flight_bag
+    from hovercraft_sim.data.replay import replay_autopilot
+
+    sp = SimParams(disturbances=DisturbanceParams(
+        gust_force=0.03, gyro_bias=0.01, compass_bias=0.05, eye_drop_rate=0.2,
+        eye_fail_facet="right_45", eye_fail_mode="stuck_last", eye_fail_time=3.0,
+        thruster_lag=0.03))
+    result = fly(world, START, seed=5, duration=8.0, sim_params=sp)
+    bag = write_flight_bag(result, world, tmp_path / "bag", sim_params=sp)
+    report = replay_autopilot(bag, tolerance=0.0)
+    assert not report.diverged()
+    assert all(d.max_abs_diff == 0.0 and d.compared > 0 for d in report.topics), report.topics
+
+
+# -- the simulator node: the same parameters, as ROS parameters -------------------------------
+
+@pytest.mark.ros
+def test_the_simulator_node_flies_its_disturbances() -> None:
+    """A craft at rest with ``disturbances.gyro_bias`` set: every imu message reads the
+    bias, and a steady wind towards north drifts the ground truth north."""
+    from nav_msgs.msg import Odometry
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    bias = 0.03
+    with ros_harness() as h:
+        h.add(SimulatorNode(context=h.context, parameter_overrides=[
+            Parameter("real_time_factor", value=4.0),
+            Parameter("disturbances.gyro_bias", value=bias),
+            Parameter("disturbances.wind_force", value=0.05),
+            Parameter("disturbances.wind_direction", value=math.pi / 2.0)]))
+        imu = h.collect(Imu, "imu")
+        odom = h.collect(Odometry, "ground_truth/odom")
+        assert h.spin_until(lambda: len(imu) >= 50 and len(odom) >= 50, timeout=60.0)
+        assert all(m.angular_velocity.z == bias for m in imu)
+        assert odom[-1].pose.pose.position.y > odom[0].pose.pose.position.y
+        assert odom[-1].pose.pose.position.x == pytest.approx(odom[0].pose.pose.position.x,
+                                                              abs=1e-9)
+
+
+@pytest.mark.ros
+def test_the_simulator_node_refuses_a_bad_disturbance_at_start() -> None:
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    with ros_harness() as h, pytest.raises(ParameterError, match="eye_fail_facet: 'nose'") as e:
+        SimulatorNode(context=h.context, parameter_overrides=[
+            Parameter("disturbances.eye_fail_facet", value="nose")])
+    assert "\n" not in str(e.value)
+
+
+def test_a_shaping_row_of_the_table_names_a_row_it_needs() -> None:
+    """Every ``needs`` names a row of the table, and a shaping row alone does not change
+    the disturbances' kernels' flags (it needs that row on)."""
+    for name, row in DISTURBANCES.items():
+        if not row.needs:
+            continue
+        assert row.needs in DISTURBANCES, name
+        value = row.range[-1]
+        try:
+            d = DisturbanceParams(**{row.field: value})
+        except ParameterError as e:          # refused outright: it names what it needs
+            assert "eye_fail_facet" in str(e) and row.needs == "eye_fail_facet", name
+            continue
+        rec = dist_record(d, 100.0, 0.0005, 8.2, 12.0)
+        assert not (rec["craft"] or rec["sensors"] or rec["eye"]), name
