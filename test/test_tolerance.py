@@ -179,6 +179,21 @@ def _argparse_exit(capsys, argv: list[str], tmp_path: Path) -> tuple[int, str, s
     return int(e.value.code), out, err
 
 
+@needs_disturbances
+def test_a_shaping_disturbance_needs_the_one_it_shapes(tmp_path: Path, capsys) -> None:
+    """wind_direction alone changes no flight: refused unless the wind is on."""
+    argv = ["tolerance", "--disturbance", "wind_direction", "--magnitudes", "0,90",
+            "--count", "1", "--jobs", "1", "--quiet", "--out", str(tmp_path / "out")]
+    code, _, err = run(capsys, *argv)
+    assert code == 2 and "only shapes 'wind_force'" in err and len(err.splitlines()) == 1
+    wind = tmp_path / "wind.yaml"
+    wind.write_text("simulator:\n  ros__parameters:\n    disturbances.wind_force: 0.01\n")
+    code, _, err = run(capsys, *argv, "--craft", str(wind))
+    assert code == 0, err
+    report = json.loads((tmp_path / "out" / "tolerance.json").read_text())
+    assert report["unit"] == "deg" and report["magnitudes"] == [0.0, 90.0]
+
+
 def test_an_unknown_disturbance_lists_the_known_ones(capsys, tmp_path: Path) -> None:
     code, _, err = run(capsys, "tolerance", "--disturbance", "no_such_thing",
                        "--out", str(tmp_path))

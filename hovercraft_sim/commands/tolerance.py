@@ -89,6 +89,25 @@ def declared(parameter: str) -> tuple[float | None, str]:
     return None, ""
 
 
+def check_needs(name: str, params: list[tuple[str, Any]]) -> None:
+    """A disturbance that only shapes another (``needs`` in its table row: a wind's
+    direction, a failure's time) changes no flight unless that one is on: UsageError
+    naming it unless every parameter set turns it on (a ``--craft`` file)."""
+    from hovercraft_sim.runs.batch import load_job_params
+    from hovercraft_sim.sim.disturbances import DISTURBANCES, IDEAL
+
+    needs = str(_entry_field(DISTURBANCES[name], "needs", 4) or "")
+    if not needs:
+        return
+    field = str(_entry_field(DISTURBANCES[needs], "field", 3) or needs)
+    for label, files in params:
+        sim, _ = load_job_params(files)
+        if getattr(sim.disturbances, field) == getattr(IDEAL, field):
+            raise UsageError(f"--disturbance: {name!r} only shapes {needs!r}, which is off in "
+                             f"{label}: turn it on in a --craft file (simulator section, "
+                             f"disturbances.{needs})")
+
+
 def parse_magnitudes(text: str, scale: float) -> tuple[float, ...]:
     """``a,b,c`` (in the unit shown) -> the magnitudes in the parameter's unit, ascending
     and distinct; UsageError naming ``--magnitudes``."""
@@ -177,6 +196,8 @@ def cmd_tolerance(args: argparse.Namespace) -> int:
     if args.worlds is not None and args.worlds != "paper":
         raise UsageError(f"--worlds: {args.worlds!r} is not 'paper' (the paper's corridors)")
     params = compared_params(args)
+    if args.disturbance is not None:
+        check_needs(args.disturbance, params)
     check_sweep(sweep, params)
     out = Path(args.out)
     check_out_dir(out)
