@@ -282,3 +282,51 @@ def test_the_heading_lock_names_a_silent_gyro() -> None:
         status = _newest(diag[before:], "heading_lock: inputs")
         assert status.level == DiagnosticStatus.WARN
         assert "imu silent since" in status.message and "unpaired" in status.message
+
+
+# --- the simulator's own eye failures (hovercraft_sim.sim.disturbances), batch engine ------
+
+def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
+    """(world, failure time, outcome, speed at the end [m/s]) of the first pose of every
+    paper corridor with every facet failing as ``mode`` from each of FAIL_TIMES on."""
+    from hovercraft_sim.runs.batch import FlightJob, WorldSpec, fly_many
+
+    jobs = []
+    for world, start_set in CORRIDORS:
+        p = load_world(world).start_sets[start_set].poses[0]
+        for t_fail in FAIL_TIMES:
+            jobs.append(FlightJob(WorldSpec(source=world), (p.x, p.y, p.psi, p.psi_set), 0,
+                                  40.0, None, (("simulator.disturbances.eye_fail_facet", "all"),
+                                               ("simulator.disturbances.eye_failure", mode),
+                                               ("simulator.disturbances.eye_failure_time",
+                                                t_fail))))
+    flown = fly_many(jobs, workers=1, progress=False)
+    return [(f.job.world.source, f.job.set_params[2][1], f.result.outcome, f.end_speed)
+            for f in flown]
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: with every facet reading NaN from the failure on (PX4's off), 31 of 35 "
+    "flights come to rest but 4 reach a wall (bend45 from 12 s at 0.30 m/s, tapered from "
+    "3 s at 0.11 m/s, lmaze_0.8 from 6 and 9 s at rest or 0.01 m/s): the batch engine hands "
+    "the NaN readings to the cores, where the nodes' input guard drops the set (the dead "
+    "eye above: every flight at rest or touching softly); the flight loop should pass a "
+    "set with a non-finite facet as no set, as the nodes do"))
+def test_an_eye_that_goes_off_stops_the_craft() -> None:
+    """Every facet reads NaN from the failure on (PX4's ``off``): no usable flow, the
+    intersaccadic command lapses and the craft coasts to rest: no flight reaches a wall."""
+    reached = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("off")
+               if o != "timed_out" or v >= REST]
+    assert reached == []
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: with every facet stuck at its last reading from the failure on, 26 of the "
+    "35 flights run on into a wall, most at speed (lmaze_1.2 from 3 s at 0.96 m/s, bend45 "
+    "from 3 s at 0.69 m/s), 1 exits, 8 stop: a stuck eye reads a steady flow the "
+    "regulators hold, so the craft flies blind; it needs a stuck-facet detector (an OF "
+    "set identical to the last is no reading) before the intersaccadic layer"))
+def test_a_stuck_eye_stops_the_craft() -> None:
+    running = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("stuck")
+               if o != "timed_out" or v >= REST]
+    assert running == []
