@@ -208,7 +208,9 @@ class ThrustArbiterNode(LeanNode):
             elif spec.name in self.silent and self.silent[spec.name] is None:
                 self.silent[spec.name] = t
                 self.watchdog.add(f"silent_{spec.name}")
-                self.get_logger().warn(f"{self.config.topics[spec.name]} has fallen silent "
+                # info, not a warning: a realtime start under load lapses an input for a
+                # period or two; the status says whether it stays silent
+                self.get_logger().info(f"{self.config.topics[spec.name]} has fallen silent "
                                        f"at {t:.3f} s: zero thrust on its axes "
                                        f"({', '.join(spec.axes)})")
 
