@@ -37,7 +37,8 @@ names (a fault relay between each topic's publisher and its remapped subscribers
 autopilot nodes killed and restarted at given times (:mod:`.faults`, docs/faults.md).
 
 Parameters: ``--params FILE`` is a parameter file as ``hovercraft run`` reads it (one
-section per node name, or ``/**``; :mod:`hovercraft_sim.data.config`).  Its values, the run's
+section per node name, or ``/**``; :mod:`hovercraft_sim.data.config`; repeatable, the files
+merged in order, a later file's value over an earlier one's).  Its values, the run's
 flags and the couplings the batch runner makes (the thruster constants and the control
 period are the simulator's; the intersaccadic node's inhibition threshold is the saccade
 generator's ``saccade_end_error``; the saccade lock's priority follows the intersaccadic

@@ -1,0 +1,332 @@
+"""Fail safe: where an input goes bad beyond what the autopilot can hold, the craft stops
+rather than runs.
+
+A dead eye: no optic flow reaches the autopilot after ``t_fail`` (the eye's topics fall
+silent in the graph; here, the cores the nodes run get no OF set): the intersaccadic
+command is no longer refreshed, the arbiter's intersaccadic input times out (2.5 eye
+periods after the last OF set), fx and fy are zero from then on, and the craft coasts
+to rest under friction while the heading lock holds its heading.  A flat battery: every
+thruster's force is K_T U_batt u (Eq. 1), so a battery sagging from U_batt to 0 V scales
+the forces the craft gets by U(t) / U_batt; the craft slows with it.  The flights are
+stepped with the nodes' classes (:class:`~hovercraft_autopilot.autopilot.Autopilot`, the
+simulator's :class:`~hovercraft_sim.sim.simulator.Simulator`), on every paper corridor and
+at several failure times.  The graph's side: the arbiter and the heading lock as nodes,
+their diagnostics naming the input that went silent.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import pytest
+
+from hovercraft_autopilot.autopilot import Autopilot
+from hovercraft_autopilot.thrusters import Command
+from hovercraft_autopilot.timing import eye_period, ns_to_seconds
+from hovercraft_sim.runs.reproduce.experiments import EXPERIMENTS
+from hovercraft_sim.sim.simulator import Simulator
+from hovercraft_sim.world.loading import load_world
+
+#: the paper's corridors that a flight leaves through the exit (not the steady state's)
+CORRIDORS = [(e.world, e.start_set) for e in EXPERIMENTS if e.key != "steady"]
+FAIL_TIMES = (3.0, 6.0, 9.0, 12.0, 15.0)
+#: [m/s] below this the craft is at rest
+REST = 1e-3
+#: a wall touched at less than this share of the speed the craft had when the input failed
+#: is a touch, not a collision at speed
+SOFT_TOUCH = 0.2
+
+
+@dataclass
+class Failed:
+    """How a flight with a failed input ended."""
+
+    outcome: str            #: "rest" when it came to rest inside the corridor
+    t_end: float            #: [s] since the start
+    v_fail: float           #: [m/s] the speed when the input failed
+    v_end: float            #: [m/s] the speed at the end (at the wall, for a collision)
+    last_of: float          #: [s] since the start: the last OF set the autopilot got
+    isi_timeout: float      #: [s] the arbiter's timeout of the intersaccadic command
+    commands: list[tuple[float, Command]]   #: (t since the start [s], command) after t_fail
+    sources: str            #: the arbiter's sources at the end
+
+
+def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: float = 40.0,
+                eye_dies: bool = True,
+                battery: Callable[[float], float] | None = None) -> Failed:
+    """Fly the first pose of ``start_set`` with the eye silent from ``t_fail`` [s] on
+    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt)."""
+    world = load_world(world_name)
+    start = world.start_sets[start_set].poses[0]
+    sim = Simulator(world, start, None, 0)
+    p = sim.params
+    t0 = ns_to_seconds(sim.stamp_ns(0))
+    pilot = Autopilot(start.psi_set, None, 1.0 / p.control_rate, t0=t0,
+                      of_period=eye_period(p.eye.refresh_rate))
+    v_fail = math.nan
+    last_of = math.nan
+    isi_timeout = pilot.arbiter.inputs["intersaccadic"].timeout
+    commands: list[tuple[float, Command]] = []
+    out = None
+    for _ in range(round(duration * p.control_rate)):
+        frame = sim.sense()
+        t = frame.t - t0
+        failed = t >= t_fail
+        if failed and math.isnan(v_fail):
+            v_fail = math.hypot(frame.state.v_f, frame.state.v_s)
+        of = None if failed and eye_dies else frame.of
+        if of is not None:
+            last_of = t
+        out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, of)
+        cmd = out.command
+        if failed:
+            commands.append((t, cmd))
+            if battery is not None:
+                s = battery(t - t_fail)
+                cmd = Command(cmd.fx * s, cmd.fy * s, cmd.tz * s)
+        ended = sim.step(cmd, out.lift_fan)
+        if ended is not None:
+            s = sim.craft.state
+            return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
+                          commands, out.arbitration.describe())
+    s = sim.craft.state
+    assert out is not None
+    return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
+                  commands, out.arbitration.describe())
+
+
+def safe(f: Failed) -> bool:
+    """At rest inside the corridor, or at a wall at a small share of its speed."""
+    if f.outcome == "rest":
+        return f.v_end < REST
+    return f.outcome == "collided" and f.v_end <= SOFT_TOUCH * f.v_fail
+
+
+@pytest.mark.parametrize("world,start_set", CORRIDORS, ids=[w for w, _ in CORRIDORS])
+def test_a_dead_eye_stops_the_craft_without_a_collision_at_speed(world: str,
+                                                                 start_set: str) -> None:
+    for t_fail in FAIL_TIMES:
+        f = fly_failing(world, start_set, t_fail)
+        assert f.outcome in ("rest", "collided"), (t_fail, f.outcome)
+        assert safe(f), (t_fail, f.outcome, f.v_fail, f.v_end)
+        assert f.isi_timeout == pytest.approx(2.5 * eye_period())
+        assert t_fail - eye_period() - 1e-9 <= f.last_of < t_fail
+        # the intersaccadic command timed out in the arbiter: no translation from then on
+        late = [c for t, c in f.commands if t > f.last_of + f.isi_timeout + 1e-9]
+        assert late and all(c.fx == 0.0 and c.fy == 0.0 for c in late), t_fail
+        assert f.sources == "tz:heading_lock"           # the arbiter says who is left
+
+
+def test_coasting_follows_the_friction_law() -> None:
+    """The oracle: with no thrust but the heading lock's, the speed decays as
+    exp(-zeta t / m) (Eqs. 1a-1b without their thrust; zeta at the nominal lift fan)."""
+    from hovercraft_sim.sim.simulator import SimParams
+
+    hp = SimParams().hovercraft
+    t_fail = 6.0
+    f = fly_failing("lmaze_1.0", "fig4", t_fail, duration=t_fail + 3.0)
+    assert f.outcome == "rest"
+    coast = f.t_end - (f.last_of + f.isi_timeout)
+    predicted = f.v_fail * math.exp(-hp.zeta / hp.mass * coast)
+    assert f.v_end == pytest.approx(predicted, rel=0.15), (f.v_end, predicted)
+
+
+def battery_to_flat(seconds: float) -> Callable[[float], float]:
+    """U / U_batt falling linearly to 0 over ``seconds`` [s] after the failure."""
+    return lambda t: max(0.0, 1.0 - t / seconds)
+
+
+def flat_battery_flights() -> list[tuple[str, float, Failed]]:
+    return [(world, t_fail, fly_failing(world, start_set, t_fail, eye_dies=False,
+                                        battery=battery_to_flat(4.0)))
+            for world, start_set in CORRIDORS for t_fail in FAIL_TIMES]
+
+
+def test_a_flat_battery_ends_every_flight() -> None:
+    """With no force left the craft stops: every flight exits, or ends at rest or at a
+    wall (the soft or hard touches are the next test's)."""
+    for world, t_fail, f in flat_battery_flights():
+        assert f.outcome in ("rest", "collided", "exited"), (world, t_fail, f.outcome)
+        if f.outcome == "rest":
+            assert f.v_end < REST, (world, t_fail, f.v_end)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: 2 of 35 flights (bend45 at 9 s: a wall at 0.21 m/s, 93 % of its 0.23 m/s at "
+    "the failure; u_turn at 12 s: at 0.086 m/s from 0.034 m/s) hit a wall at speed while "
+    "the battery sags from U_batt to 0 V over 4 s: the autopilot has no battery input, so "
+    "it keeps commanding the full forces while the heading lock loses its authority; it "
+    "needs the battery voltage (a topic the arbiter reads, zero thrust below a cut-off) "
+    "or a thrust-lag-aware brake"))
+def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -> None:
+    unsafe = [(world, t_fail, f.outcome, round(f.v_fail, 3), round(f.v_end, 3))
+              for world, t_fail, f in flat_battery_flights()
+              if f.outcome != "exited" and not safe(f)]
+    assert unsafe == []
+
+
+# --- the nodes: which input went bad --------------------------------------------------------
+
+T0 = 1_000_000_000            # tick 0 [ns]
+TICK = 10_000_000             # control period [ns]
+
+
+def _newest(arrays: list, suffix: str):
+    for array in reversed(arrays):
+        for status in array.status:
+            if status.name.endswith(suffix):
+                return status
+    return None
+
+
+@pytest.mark.ros
+def test_the_arbiter_names_the_input_that_fell_silent() -> None:
+    """The eye stops, and with it the intersaccadic command: once it has timed out the
+    arbiter's fx and fy are zero, the heading lock's torque goes on, and its diagnostics
+    count ``silent_intersaccadic`` and name it (WARN, not ERROR: the input is not
+    required)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Bool
+
+    from hovercraft_autopilot.conventions import DIAGNOSTICS
+    from hovercraft_autopilot.messages import clock_msg, time_ns, wrench_msg
+    from hovercraft_autopilot.nodes.diagnostics import QOS
+    from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
+
+    with ros_harness() as h:
+        node = h.add(ThrustArbiterNode(context=h.context, parameter_overrides=[
+            Parameter("use_sim_time", value=True)]))
+        clock = h.publisher(Clock, "/clock")
+        hl = h.publisher(WrenchStamped, "heading_lock/cmd")
+        isi = h.publisher(WrenchStamped, "intersaccadic/cmd")
+        lock = h.publisher(Bool, "saccade/active")
+        cmds = h.collect(WrenchStamped, "cmd_wrench")
+        diag = h.collect(DiagnosticArray, DIAGNOSTICS, QOS)
+        h.connect(clock, hl, isi, lock)
+        lock.publish(Bool(data=False))
+        last_isi = 0
+        for k in range(1, 41):                      # 0.4 s; the eye stops at tick 10
+            ns = T0 + k * TICK
+            clock.publish(clock_msg(ns))
+            if k <= 10 and k % 8 == 1:              # about the eye's 12 Hz
+                isi.publish(wrench_msg(ns, Command(0.5, 0.01, 0.0)))
+                last_isi = ns
+            h.spin_for(0.01)
+            hl.publish(wrench_msg(ns, Command(0.0, 0.0, 0.02)))
+            assert h.spin_until(lambda k=k: len(cmds) >= k)
+        timeout = round(node.config.inputs[1].timeout * 1e9) \
+            if node.config.inputs[1].name == "intersaccadic" else None
+        assert timeout is not None
+        live = [c for c in cmds if time_ns(c.header.stamp) <= last_isi + timeout]
+        dead = [c for c in cmds if time_ns(c.header.stamp) > last_isi + timeout + TICK]
+        assert live[-1].wrench.force.x == 0.5
+        assert dead and all((c.wrench.force.x, c.wrench.force.y, c.wrench.torque.z)
+                            == (0.0, 0.0, 0.02) for c in dead)
+        assert node.watchdog.counts["silent_intersaccadic"] == 1
+        assert node.watchdog.counts["silent_heading_lock"] == 0
+        before = len(diag)
+        node.diagnostics.publish()
+        assert h.spin_until(lambda: len(diag) > before)
+        status = _newest(diag[before:], "thrust_arbiter: watchdog")
+        assert status.level == DiagnosticStatus.WARN
+        assert "intersaccadic silent since" in status.message, status.message
+        assert "heading_lock" not in status.message
+
+
+@pytest.mark.ros
+def test_the_heading_lock_names_a_silent_gyro() -> None:
+    """The gyro stops: the compass ticks go unpaired (no command), counted, and the
+    diagnostics name the imu as silent."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_autopilot.conventions import DIAGNOSTICS
+    from hovercraft_autopilot.messages import clock_msg, imu_msg, yaw_msg
+    from hovercraft_autopilot.nodes.diagnostics import QOS
+    from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
+
+    with ros_harness() as h:
+        node = h.add(HeadingLockNode(context=h.context, parameter_overrides=[
+            Parameter("use_sim_time", value=True)]))
+        clock = h.publisher(Clock, "/clock")
+        imu, compass = h.publisher(Imu, "imu"), h.publisher(Vector3Stamped, "compass")
+        setpoint = h.publisher(Vector3Stamped, "heading_setpoint")
+        out = h.collect(WrenchStamped, "heading_lock/cmd")
+        diag = h.collect(DiagnosticArray, DIAGNOSTICS, QOS)
+        h.connect(clock, imu, compass, setpoint)
+        for k in range(30):                         # the gyro stops at tick 5
+            ns = T0 + k * TICK
+            clock.publish(clock_msg(ns))
+            if k < 5:
+                imu.publish(imu_msg(ns, 0.0))
+            compass.publish(yaw_msg(ns, 0.3))
+            setpoint.publish(yaw_msg(ns, 0.3))
+            h.spin_for(0.01)
+        assert h.spin_until(lambda: node.unpaired >= 20)
+        assert 4 <= len(out) <= 5                   # a command per paired tick only
+        assert node.inputs.counts["unpaired"] == node.unpaired
+        assert set(node.silent_now()) == {"imu"}
+        before = len(diag)
+        node.diagnostics.publish()
+        assert h.spin_until(lambda: len(diag) > before)
+        status = _newest(diag[before:], "heading_lock: inputs")
+        assert status.level == DiagnosticStatus.WARN
+        assert "imu silent since" in status.message and "unpaired" in status.message
+
+
+# --- the simulator's own eye failures (hovercraft_sim.sim.disturbances), batch engine ------
+
+def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
+    """(world, failure time, outcome, speed at the end [m/s]) of the first pose of every
+    paper corridor with every facet failing as ``mode`` from each of FAIL_TIMES on."""
+    from hovercraft_sim.runs.batch import FlightJob, WorldSpec, fly_many
+
+    jobs = []
+    for world, start_set in CORRIDORS:
+        p = load_world(world).start_sets[start_set].poses[0]
+        for t_fail in FAIL_TIMES:
+            jobs.append(FlightJob(WorldSpec(source=world), (p.x, p.y, p.psi, p.psi_set), 0,
+                                  40.0, None, (("simulator.disturbances.eye_fail_facet", "all"),
+                                               ("simulator.disturbances.eye_failure", mode),
+                                               ("simulator.disturbances.eye_failure_time",
+                                                t_fail))))
+    flown = fly_many(jobs, workers=1, progress=False)
+    return [(f.job.world.source, f.job.set_params[2][1], f.result.outcome, f.end_speed)
+            for f in flown]
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: with every facet reading NaN from the failure on (PX4's off), 31 of 35 "
+    "flights come to rest but 4 reach a wall (bend45 from 12 s at 0.30 m/s, tapered from "
+    "3 s at 0.11 m/s, lmaze_0.8 from 6 and 9 s at rest or 0.01 m/s): the batch engine hands "
+    "the NaN readings to the cores, where the nodes' input guard drops the set (the dead "
+    "eye above: every flight at rest or touching softly); the flight loop should pass a "
+    "set with a non-finite facet as no set, as the nodes do"))
+def test_an_eye_that_goes_off_stops_the_craft() -> None:
+    """Every facet reads NaN from the failure on (PX4's ``off``): no usable flow, the
+    intersaccadic command lapses and the craft coasts to rest: no flight reaches a wall."""
+    reached = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("off")
+               if o != "timed_out" or v >= REST]
+    assert reached == []
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "measured: with every facet stuck at its last reading from the failure on, 26 of the "
+    "35 flights run on into a wall, most at speed (lmaze_1.2 from 3 s at 0.96 m/s, bend45 "
+    "from 3 s at 0.69 m/s), 1 exits, 8 stop: a stuck eye reads a steady flow the "
+    "regulators hold, so the craft flies blind; it needs a stuck-facet detector (an OF "
+    "set identical to the last is no reading) before the intersaccadic layer"))
+def test_a_stuck_eye_stops_the_craft() -> None:
+    running = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("stuck")
+               if o != "timed_out" or v >= REST]
+    assert running == []
