@@ -18,7 +18,7 @@
     control_rate: 100.0  # control (and gyro/compass) rate [Hz]
     duration: 0.0  # flight duration, then timed_out (0: no limit) [s]
     gyro_noise: 0.0  # std of white noise on the gyro (not in the paper) [rad/s]
-    lockstep_timeout: 1.0  # lockstep mode: wall time to wait for a tick's command before applying zero thrust [s]
+    lockstep_timeout: 1.0  # lockstep mode: wall time to wait for a tick's command before the flight fails (a node died or hangs; hovercraft graph sets 30 s) [s]
     mode: "realtime"  # realtime (paced by the wall clock) or lockstep (waits for each tick's command)
     paused: false  # hold the simulation (no tick 0, no step) while true
     real_time_factor: 1.0  # realtime mode: simulated seconds per wall second

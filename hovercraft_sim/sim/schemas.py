@@ -41,7 +41,9 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
     ("command_timeout", 0.1, ParamSpec("realtime mode: zero thrust when the newest command is "
                                        "older (simulated time)", "s", 0.0, 3600.0), True),
     ("lockstep_timeout", 1.0, ParamSpec("lockstep mode: wall time to wait for a tick's command "
-                                        "before applying zero thrust", "s", 0.001, 3600.0), True),
+                                        "before the flight fails (a node died or hangs; "
+                                        "hovercraft graph sets 30 s)", "s", 0.001, 3600.0),
+     True),
     ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
                                         "the graph is connected before tick 0"), False),
     ("wait_for_intersaccadic", True, ParamSpec(
