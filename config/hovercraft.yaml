@@ -85,6 +85,7 @@
     omega_set_fwd: 2.2689280275926285  # forward OF set-point (sum of both sides) [rad/s]
     omega_set_side: 1.5707963267948966  # side OF set-point (larger side) [rad/s]
     saccade_end_error: 0.03490658503988659  # heading error below which a saccade ends and the intersaccadic layer resumes [rad]
+    silent_side_share: 0.0  # beyond the paper (config/robust.yaml): while one side reads no flow and the other does, the forward loop counts the silent side as this share of the seen one; 0: off (Eq. 6)
     tau2: 7.0  # forward PI zero tau_2 (Table I) [s]
     u_f_max: 1.0  # forward control saturation, forward thrust: Eq. 1's full range (the calibration's 0.8898 gains nothing, docs/model.md); lower: a bounded forward command
     u_f_min: -1.0  # forward control saturation, braking (reverse) thrust

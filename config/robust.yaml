@@ -33,6 +33,7 @@
     u_f_max: 0.726802  # a bounded forward command (default 1: Eq. 1's full range)
     forward_scale: 0.29048  # (default 0.3288)
     omega_set_side: 1.16981  # [rad/s] (default 90 deg/s = 1.571)
+    silent_side_share: 0.3  # a silent side counts as this share of the seen side's flow in the forward sum (beyond the paper)
 /**/heading_lock:
   ros__parameters:
     k_psi: 0.773675  # (default 0.7546)

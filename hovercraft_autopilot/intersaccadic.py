@@ -88,6 +88,13 @@ class IntersaccadicParams:
         "(a textureless wall, nothing in range, or the craft at rest), the forward command "
         "is capped at this and the forward integral is held, instead of winding up to full "
         "thrust on a zero feedback; u_f_max or more: off", "", 0.0, 1.0)
+    silent_side_share: float = param(
+        0.0, "beyond the paper (the blind side): while one side's frontolateral feedback "
+        "reads no flow and the other's does (a textureless wall, or nothing in range, on one "
+        "side), the forward loop's sum counts the silent side as reading this share of the "
+        "seen side's, so that a side it cannot see is not taken for a far wall and the craft "
+        "does not speed up towards it; 1: the sum is twice the seen side (the speed of a "
+        "centred craft); 0: off (Eq. 6's sum, the seen side alone)", "", 0.0, 1.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -203,7 +210,13 @@ def intersaccadic_step(st: np.void, prm: np.void, t: float, of: np.ndarray, of_p
     # beyond the paper (blind_u_f_max): the eye reads nothing, a bounded forward command
     u_f_max = prm["u_f_max"]
     blind = prm["blind_u_f_max"] < u_f_max and not inhibited and w_left + w_right <= 0.0
-    u_f = pi_step(st["forward"], set_fwd - (w_left + w_right), dt,
+    w_sum = w_left + w_right
+    share = prm["silent_side_share"]
+    if share > 0.0 and (w_left <= 0.0) != (w_right <= 0.0):
+        # beyond the paper (silent_side_share): one side silent, read as a share of the
+        # seen one, so that the sum is not half a corridor's (the speed does not climb)
+        w_sum = (1.0 + share) * w_sum
+    u_f = pi_step(st["forward"], set_fwd - w_sum, dt,
                   gain=prm["k2"] * prm["forward_scale"], tau=prm["tau2"], lo=lo, hi=u_f_max,
                   hold=inhibited or blind)
     if blind:
