@@ -64,17 +64,21 @@ SPACE = {
     "opening_ratio": ("saccade_generator", "opening_ratio", 1.2, 4.0),
     "opening_memory": ("saccade_generator", "opening_memory", 0.5, 8.0),
     "opening_floor": ("saccade_generator", "opening_floor", 0.01, 0.436),
+    "silent_side_share": ("intersaccadic", "silent_side_share", 0.0, 1.0),
 }
-#: values every trial sets without searching them (the blind cap of the first search)
-FIXED = {"blind_u_f_max": ("intersaccadic", "blind_u_f_max", 0.814)}
-#: where the search starts: config/robust.yaml of b683165 (the search before the opening and
-#: silent-facet rules), with those two rules on at hand-picked values (silent_flow half the
-#: +-30 deg band's bottom, opening_ratio 1.5, no floor) and the +-90 deg weight nearly off
-START = {"brake_time": 0.5395, "trigger_threshold": 0.6774, "min_isi": 1.7474,
-         "forward_scale": 0.2603, "u_f_max": 0.7051, "omega_set_side": 1.1842, "k_psi": 0.7258,
-         "loop_limit": 4.0908, "side_weight_90": 0.1, "max_amplitude": 1.6708,
-         "max_incidence": 1.2210, "silent_flow": 0.11, "opening_ratio": 1.5,
-         "opening_memory": 3.0, "opening_floor": 0.01}
+#: values every trial sets without searching them: none (the first searches fixed the cap
+#: blind_u_f_max at 0.814, above every u_f_max they chose, where it does nothing; the shipped
+#: file never set it, so the trials' files now are what ships)
+FIXED: dict[str, tuple[str, str, float]] = {}
+#: where the search starts: config/robust.yaml of 93b35d4 (the search of the opening and
+#: silent-facet rules) with the blind side's share at 0.3 (flown by hand on 120 training
+#: corridors of the blind, polyline and maze families: docs/model.md, "The blind side")
+START = {"brake_time": 0.154369, "trigger_threshold": 0.682698, "min_isi": 1.79961,
+         "forward_scale": 0.29048, "u_f_max": 0.726802, "omega_set_side": 1.16981,
+         "k_psi": 0.773675, "loop_limit": 3.5236, "side_weight_90": 0.314986,
+         "max_amplitude": 1.60545, "max_incidence": 1.28543, "silent_flow": 0.11615,
+         "opening_ratio": 2.0694, "opening_memory": 2.98674, "opening_floor": 0.0574249,
+         "silent_side_share": 0.3}
 
 
 def params_yaml(values: dict[str, float]) -> str:

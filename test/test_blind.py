@@ -7,6 +7,7 @@ paper")."""
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -88,3 +89,31 @@ def test_the_nodes_declare_the_blind_side() -> None:
     assert "silent_side_share" in names
     with pytest.raises(ParameterError, match=r"silent_side_share: 1\.5 is above"):
         IntersaccadicParams(silent_side_share=1.5)
+
+
+# ---------------------------------------------------------------------------------------------
+# In flight: robust.yaml with and without it on the blind family's training corridors
+
+
+@pytest.mark.slow
+def test_the_blind_side_exits_more_blind_corridors(tmp_path: Path) -> None:
+    """robust.yaml against robust.yaml with the share at 0 (the ablation of docs/model.md
+    on a sample small enough for a test: 40 training corridors, 120 flights each): more
+    flights exit with it, fewer crash into a wall they could not see."""
+    from hovercraft_sim.runs.generalise import fly_tasks, plan_tasks
+    from hovercraft_sim.world.families import search_seeds
+
+    robust = ROOT / "config" / "robust.yaml"
+    text = robust.read_text()
+    off = tmp_path / "robust_no_share.yaml"
+    off.write_text(re.sub(r"(\n\s+silent_side_share:\s*)[0-9.]+", r"\g<1>0.0", text))
+    assert load_params(off)[1].intersaccadic.silent_side_share == 0.0
+    runs = fly_tasks(plan_tasks(["blind"], search_seeds("train", 40),
+                                [("on", str(robust)), ("off", str(off))], search=True),
+                     progress=False)
+    exited = {k: sum(r.kind == "exited" for r in runs if r.label == k) for k in ("on", "off")}
+    unseen = {k: sum(r.unobservable is True for r in runs if r.label == k)
+              for k in ("on", "off")}
+    assert sum(r.label == "on" for r in runs) == 120
+    assert exited["on"] >= exited["off"] + 6, (exited, unseen)
+    assert unseen["on"] < unseen["off"], (exited, unseen)

@@ -1,0 +1,168 @@
+"""Sensitivity of config/robust.yaml's values: each value scaled by +-5 % and +-20 %, the exit
+rate on every corridor family's validation corridors (never the test range), a table and a
+tornado figure (docs/model.md, "Which values matter").
+
+Every variant is robust.yaml with one number scaled (the others as written in the file), so
+the table answers "does this value matter, and does its third digit": a rate that moves
+within the sample's interval at +-5 % says the value survives rounding.  All variants fly in
+one pool of the batch engine (the fleet, every core):
+
+    nice -n 10 .venv/bin/python bench/sensitivity.py --count 20 --jobs 2 \\
+        --out /tmp/sensitivity --png docs/img/sensitivity_tornado.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+
+from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_autopilot.param_files import read_sections
+from hovercraft_sim.runs.generalise import fly_tasks, plan_tasks, wilson_interval
+from hovercraft_sim.world import families as fam
+
+ROOT = Path(__file__).resolve().parents[1]
+FACTORS = (0.8, 0.95, 1.05, 1.2)
+FAMILIES = ("polyline", "maze", "baffles", "tapered", "blind")
+
+
+def numeric_values(path: Path) -> dict[str, float]:
+    """{name: value} of every number ``path`` sets (bools and text left out); the names are
+    unique across the file's nodes in robust.yaml (checked)."""
+    out: dict[str, float] = {}
+    for node, values in read_sections(path).items():
+        for name, v in values.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            if name in out:
+                raise HovercraftError(f"{path}: {name} is set in two nodes ({node} and another)")
+            out[name] = float(v)
+    return out
+
+
+def scaled_file(text: str, name: str, value: float) -> str:
+    """``text`` (a parameter file) with the number of ``name`` replaced by ``value``."""
+    pattern = re.compile(rf"^(\s+{re.escape(name)}:\s*)([-+0-9.eE]+)", re.MULTILINE)
+    new, n = pattern.subn(lambda m: f"{m.group(1)}{value:.6g}", text)
+    if n != 1:
+        raise HovercraftError(f"{name}: found {n} times in the parameter file (expected 1)")
+    return new
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--params", default=str(ROOT / "config" / "robust.yaml"))
+    ap.add_argument("--count", type=int, default=20,
+                    help="validation corridors of each family (3 starts each)")
+    ap.add_argument("--families", default=",".join(FAMILIES))
+    ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    ap.add_argument("--out", required=True, help="directory of the variants' files and JSON")
+    ap.add_argument("--png", default="", help="the tornado figure")
+    args = ap.parse_args(argv)
+    if args.count < 1:
+        raise HovercraftError(f"--count: expected at least 1, got {args.count}")
+    families = fam.family_names(args.families)
+    seeds = fam.search_seeds("validation", args.count)
+    base = Path(args.params)
+    text = base.read_text()
+    values = numeric_values(base)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    variants: list[tuple[str, str | None]] = [("base", str(base))]
+    for name, v in values.items():
+        for f in FACTORS:
+            p = out / f"{name}_{f:g}.yaml"
+            p.write_text(scaled_file(text, name, v * f))
+            variants.append((f"{name}@{f:g}", str(p)))
+    runs = fly_tasks(plan_tasks(families, seeds, variants, search=True), jobs=args.jobs,
+                     progress=False, desc="sensitivity")
+    exited: dict[tuple[str, str], int] = {}
+    flown: dict[tuple[str, str], int] = {}
+    for r in runs:
+        key = (r.label, r.family)
+        flown[key] = flown.get(key, 0) + 1
+        exited[key] = exited.get(key, 0) + (r.kind == "exited")
+    rate = {f"{k[0]}|{k[1]}": exited[k] / flown[k] for k in flown}
+    n = flown[("base", families[0])]
+    (out / "sensitivity.json").write_text(json.dumps(
+        {"params": str(base), "count": args.count, "flights_per_family": n,
+         "values": values, "factors": FACTORS, "families": families, "rate": rate},
+        indent=1))
+    print(markdown(values, families, rate, n))
+    if args.png:
+        tornado(values, families, rate, Path(args.png))
+    return 0
+
+
+def _mean(rate: dict[str, float], label: str, families) -> float:
+    return sum(rate[f"{label}|{f}"] for f in families) / len(families)
+
+
+def markdown(values: dict[str, float], families, rate: dict[str, float], n: int) -> str:
+    """The table: per value and factor, each family's exit rate [%] and the mean's change."""
+    lo, hi = wilson_interval(round(rate[f"base|{families[0]}"] * n), n)
+    base_mean = _mean(rate, "base", families)
+    head = ("| value | file | factor | " + " | ".join(families) + " | mean | change |\n"
+            "|---|---|---|" + "---|" * (len(families) + 2) + "\n")
+    rows = ["| (as written) | | 1 | " + " | ".join(
+        f"{100 * rate[f'base|{f}']:.1f}" for f in families) + f" | {100 * base_mean:.1f} | - |"]
+    for name, v in values.items():
+        for f in FACTORS:
+            label = f"{name}@{f:g}"
+            m = _mean(rate, label, families)
+            rows.append(f"| {name} | {v:.3g} | {f:g} | " + " | ".join(
+                f"{100 * rate[f'{label}|{g}']:.1f}" for g in families)
+                + f" | {100 * m:.1f} | {100 * (m - base_mean):+.1f} |")
+    note = (f"\n{n} flights per family and variant; the base's {families[0]} interval: "
+            f"{100 * lo:.1f}-{100 * hi:.1f} %.\n")
+    return head + "\n".join(rows) + note
+
+
+def tornado(values: dict[str, float], families, rate: dict[str, float], png: Path) -> Path:
+    """Bars of the mean rate's change at -20 % / +20 % (wide) and -5 % / +5 % (narrow) of
+    each value, the values that matter most on top."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    base = _mean(rate, "base", families)
+
+    def change(name: str, f: float) -> float:
+        return 100 * (_mean(rate, f"{name}@{f:g}", families) - base)
+
+    names = sorted(values, key=lambda k: max(abs(change(k, 0.8)), abs(change(k, 1.2))))
+    fig, ax = plt.subplots(figsize=(7, 0.35 * len(names) + 1.2))
+    y = range(len(names))
+    ax.barh(y, [change(k, 0.8) for k in names], height=0.7, color="#c44", alpha=0.5,
+            label="-20 %")
+    ax.barh(y, [change(k, 1.2) for k in names], height=0.7, color="#44c", alpha=0.5,
+            label="+20 %")
+    ax.barh(y, [change(k, 0.95) for k in names], height=0.3, color="#c44", label="-5 %")
+    ax.barh(y, [change(k, 1.05) for k in names], height=0.3, color="#44c", label="+5 %")
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_yticks(list(y), names)
+    ax.set_xlabel(f"change of the mean exit rate over {', '.join(families)} [points]")
+    ax.set_title(f"robust.yaml's values scaled one at a time (base {100 * base:.1f} %)")
+    ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return png
+
+
+def _main() -> int:
+    """:func:`main` with a bad flag or file as one line on stderr and exit status 2."""
+    try:
+        return main()
+    except HovercraftError as e:
+        print(f"sensitivity: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(_main())
