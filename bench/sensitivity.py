@@ -122,12 +122,13 @@ def markdown(values: dict[str, float], families, rate: dict[str, float], n: int)
 
 
 def tornado(values: dict[str, float], families, rate: dict[str, float], png: Path) -> Path:
-    """Bars of the mean rate's change at -20 % / +20 % (wide) and -5 % / +5 % (narrow) of
-    each value, the values that matter most on top."""
+    """Bars of the mean rate's change at +20 % / -20 % (wide, above / below each value's
+    line) and +5 % / -5 % (narrow, inside them), the values that matter most on top."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
     base = _mean(rate, "base", families)
 
@@ -136,15 +137,14 @@ def tornado(values: dict[str, float], families, rate: dict[str, float], png: Pat
 
     names = sorted(values, key=lambda k: max(abs(change(k, 0.8)), abs(change(k, 1.2))))
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(names) + 1.2))
-    y = range(len(names))
-    ax.barh(y, [change(k, 0.8) for k in names], height=0.7, color="#c44", alpha=0.5,
-            label="-20 %")
-    ax.barh(y, [change(k, 1.2) for k in names], height=0.7, color="#44c", alpha=0.5,
-            label="+20 %")
-    ax.barh(y, [change(k, 0.95) for k in names], height=0.3, color="#c44", label="-5 %")
-    ax.barh(y, [change(k, 1.05) for k in names], height=0.3, color="#44c", label="+5 %")
+    y = np.arange(len(names))
+    for dy, wide, narrow, color in ((0.2, 1.2, 1.05, "#44c"), (-0.2, 0.8, 0.95, "#c44")):
+        ax.barh(y + dy, [change(k, wide) for k in names], height=0.38, color=color,
+                alpha=0.4, label=f"{100 * (wide - 1):+.0f} %")
+        ax.barh(y + dy, [change(k, narrow) for k in names], height=0.18, color=color,
+                label=f"{100 * (narrow - 1):+.0f} %")
     ax.axvline(0.0, color="k", lw=0.8)
-    ax.set_yticks(list(y), names)
+    ax.set_yticks(y, names)
     ax.set_xlabel(f"change of the mean exit rate over {', '.join(families)} [points]")
     ax.set_title(f"robust.yaml's values scaled one at a time (base {100 * base:.1f} %)")
     ax.legend(loc="lower right", fontsize=8)

@@ -13,27 +13,31 @@
 # s_turn, lmaze_0.8, narrow_0.7, bend120_1.2, baffles; the other ten corridors held out of
 # the search): after the searches of the side weight and loop breaker (docs/model.md), a
 # 70-trial search with the silent-facet and opening rules added, then 45 and 60 trials from
-# its best with timeouts weighed; on the trial 72 craft, 100 more from that file (trial 68 of
-# the last; docs/model.md, "How the values were found").
+# its best with timeouts weighed; on the trial 72 craft, 100 more from that file; then, with
+# the blind side's share added, 40 trials on the five corridor families' training corridors
+# (20 of each, 3 starts) and three maps, the best five flown on 60 validation corridors of
+# each family and the best there shipped (trial 2; docs/model.md, "The blind side and the
+# families"), every value given to three significant digits (the rounded file is the one
+# measured).
 /**/saccade_generator:
   ros__parameters:
-    opening_ratio: 2.0694  # turn towards the side whose wall has just ended (beyond the paper)
-    opening_memory: 2.98674  # how long an ended wall is remembered [s]
-    opening_floor: 0.0574249  # the reading a peak is divided by at least [rad/s]
-    silent_flow: 0.11615  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
-    side_weight_90: 0.314986  # the +-90 deg facets' weight in the side rule
-    loop_limit: 3.5236  # the loop breaker's bound on the set-point's total turn [rad] (202 deg)
-    brake_time: 0.154369  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.28543  # clamp of |i_hat| [rad] (default 90 deg; here 73.6 deg)
-    max_amplitude: 1.60545  # clamp of a saccade's amplitude [rad] (default 90 deg; here 92.0 deg)
-    trigger_threshold: 0.682698  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 1.79961  # [s] (default 2.25)
+    opening_ratio: 2.21  # turn towards the side whose wall has just ended (beyond the paper)
+    opening_memory: 3.32  # how long an ended wall is remembered [s]
+    opening_floor: 0.0561  # the reading a peak is divided by at least [rad/s]
+    silent_flow: 0.108  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
+    side_weight_90: 0.381  # the +-90 deg facets' weight in the side rule
+    loop_limit: 3.58  # the loop breaker's bound on the set-point's total turn [rad] (205 deg)
+    brake_time: 0.136  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.26  # clamp of |i_hat| [rad] (default 90 deg; here 72.2 deg)
+    max_amplitude: 1.68  # clamp of a saccade's amplitude [rad] (default 90 deg; here 96.3 deg)
+    trigger_threshold: 0.673  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.82  # [s] (default 2.25)
 /**/intersaccadic:
   ros__parameters:
-    u_f_max: 0.726802  # a bounded forward command (default 1: Eq. 1's full range)
-    forward_scale: 0.29048  # (default 0.3288)
-    omega_set_side: 1.16981  # [rad/s] (default 90 deg/s = 1.571)
-    silent_side_share: 0.3  # a silent side counts as this share of the seen side's flow in the forward sum (beyond the paper)
+    u_f_max: 0.705  # a bounded forward command (default 1: Eq. 1's full range)
+    forward_scale: 0.274  # (default 0.3288)
+    omega_set_side: 1.19  # [rad/s] (default 90 deg/s = 1.571)
+    silent_side_share: 0.327  # the blind side: a silent side counts as this share of the seen side's flow in the forward sum (beyond the paper)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.773675  # (default 0.7546)
+    k_psi: 0.781  # (default 0.7546)
