@@ -9,6 +9,13 @@ one pool of the batch engine (the fleet, every core):
 
     nice -n 10 .venv/bin/python bench/sensitivity.py --count 20 --jobs 2 \\
         --out /tmp/sensitivity --png docs/img/sensitivity_tornado.png
+
+``--compare A.yaml B.yaml ...``: no scaling; those files side by side on the same
+validation corridors (the ablation and rounding table of docs/model.md), with each
+family's timeouts and the blind family's failures by the autopilot's fault:
+
+    nice -n 10 .venv/bin/python bench/sensitivity.py --compare config/robust.yaml \\
+        robust_no_share.yaml --count 60 --jobs 2 --out /tmp/compare
 """
 
 from __future__ import annotations
@@ -61,11 +68,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     ap.add_argument("--out", required=True, help="directory of the variants' files and JSON")
     ap.add_argument("--png", default="", help="the tornado figure")
+    ap.add_argument("--compare", nargs="+", default=[], metavar="FILE",
+                    help="no scaling: fly these parameter files side by side")
     args = ap.parse_args(argv)
     if args.count < 1:
         raise HovercraftError(f"--count: expected at least 1, got {args.count}")
     families = fam.family_names(args.families)
     seeds = fam.search_seeds("validation", args.count)
+    if args.compare:
+        print(compare(args.compare, families, seeds, args.jobs))
+        return 0
     base = Path(args.params)
     text = base.read_text()
     values = numeric_values(base)
@@ -95,6 +107,33 @@ def main(argv: list[str] | None = None) -> int:
     if args.png:
         tornado(values, families, rate, Path(args.png))
     return 0
+
+
+def compare(files: list[str], families, seeds: list[int], jobs: int | None) -> str:
+    """The markdown table of ``files`` on ``seeds`` of every family: exit rate (timeouts),
+    and the blind family's failures by the autopilot's fault."""
+    for f in files:
+        if not Path(f).is_file():
+            raise HovercraftError(f"--compare: {f} is not a file")
+    params = [(Path(f).name, f) for f in files]
+    runs = fly_tasks(plan_tasks(families, seeds, params, search=True), jobs=jobs,
+                     progress=False, desc="compare")
+    head = ("| parameters | " + " | ".join(families)
+            + (" | blind: autopilot's |" if "blind" in families else " |") + "\n"
+            + "|---|" + "---|" * (len(families) + ("blind" in families)) + "\n")
+    rows = []
+    for label, _ in params:
+        mine = [r for r in runs if r.label == label]
+        cells = []
+        for f in families:
+            kinds = [r.kind for r in mine if r.family == f]
+            cells.append(f"{100 * kinds.count('exited') / len(kinds):.1f} % "
+                         f"({kinds.count('timed_out')})")
+        if "blind" in families:
+            cells.append(str(sum(r.unobservable is False for r in mine)))
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    n = sum(r.label == params[0][0] and r.family == families[0] for r in runs)
+    return head + "\n".join(rows) + f"\n\n{n} flights per family and file.\n"
 
 
 def _mean(rate: dict[str, float], label: str, families) -> float:

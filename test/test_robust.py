@@ -329,3 +329,20 @@ def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world
     m = robust_maps[world]
     assert m.totals()["timed_out"] == 0, m.totals()
     assert m.success_rate >= OWN_TARGET, m.totals()
+
+
+# ---------------------------------------------------------------------------------------------
+# The issue's targets on the families' test corridors (#24): the one met
+
+
+@pytest.mark.slow
+def test_robust_yaml_flies_the_tapered_test_corridors_at_98_percent_without_a_timeout() -> None:
+    """Measured on the 334 test corridors (1,002 flights): 99.5 % (98.8-99.8 %), no timeout
+    (docs/model.md, "The blind side and the families' search"); here on the first 20 of
+    them, as the other families' targets (test/test_generalise.py, strict xfails)."""
+    from hovercraft_sim.runs import generalise as gen
+
+    report = gen.generalise(["tapered"], [("robust", str(ROBUST))], count=20, progress=False)
+    row = report["rows"][0]
+    assert row["flights"] == 60
+    assert row["rate"] >= 0.98 and row["kinds"].get("timed_out", 0) == 0, row["kinds"]
