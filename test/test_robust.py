@@ -274,11 +274,15 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
     "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9926, 0), "s_turn": (1.0, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9505, 2),
     "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
     "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9982, 0), "baffles": (1.0, 0), "textureless": (1.0, 0),
+    "narrow_0.7": (0.9908, 0), "baffles": (0.9689, 0), "textureless": (1.0, 0),
 }
+#: s_turn and baffles moved with the blind side's share (#24): the values searched on the
+#: corridor families with it fly them at 99.3 % and 100 % with the share at 0, and the file
+#: before, 100 % and 100 %, at 96.2 % and 98.7 % with it (docs/model.md, "The blind side
+#: and the families' search")
 
 
 @pytest.fixture(scope="module")
