@@ -17,7 +17,7 @@
 # the blind side's share added, 40 trials on the five corridor families' training corridors
 # (20 of each, 3 starts) and three maps, the best five flown on 60 validation corridors of
 # each family and the best there shipped (trial 2; docs/model.md, "The blind side and the
-# families"), every value given to three significant digits (the rounded file is the one
+# families' search"), every value given to three significant digits (the rounded file is the one
 # measured).
 /**/saccade_generator:
   ros__parameters:
