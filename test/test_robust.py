@@ -267,11 +267,15 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
     "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9926, 0), "s_turn": (1.0, 0),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9505, 2),
     "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
     "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9982, 0), "baffles": (1.0, 0), "textureless": (1.0, 0),
+    "narrow_0.7": (0.9908, 0), "baffles": (0.9689, 0), "textureless": (1.0, 0),
 }
+#: s_turn and baffles moved with the blind side's share (#24): the values searched on the
+#: corridor families with it fly them at 99.3 % and 100 % with the share at 0, and the file
+#: before, 100 % and 100 %, at 96.2 % and 98.7 % with it (docs/model.md, "The blind side
+#: and the families' search")
 
 
 @pytest.fixture(scope="module")
@@ -322,3 +326,20 @@ def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world
     m = robust_maps[world]
     assert m.totals()["timed_out"] == 0, m.totals()
     assert m.success_rate >= OWN_TARGET, m.totals()
+
+
+# ---------------------------------------------------------------------------------------------
+# The issue's targets on the families' test corridors (#24): the one met
+
+
+@pytest.mark.slow
+def test_robust_yaml_flies_the_tapered_test_corridors_at_98_percent_without_a_timeout() -> None:
+    """Measured on the 334 test corridors (1,002 flights): 99.5 % (98.8-99.8 %), no timeout
+    (docs/model.md, "The blind side and the families' search"); here on the first 20 of
+    them, as the other families' targets (test/test_generalise.py, strict xfails)."""
+    from hovercraft_sim.runs import generalise as gen
+
+    report = gen.generalise(["tapered"], [("robust", str(ROBUST))], count=20, progress=False)
+    row = report["rows"][0]
+    assert row["flights"] == 60
+    assert row["rate"] >= 0.98 and row["kinds"].get("timed_out", 0) == 0, row["kinds"]
