@@ -19,9 +19,12 @@ fan signal (``lift_fan``):
   the node stops with an error naming the missing command (exit code 1; composed, the
   run's error), rather than fly on with a command the batch runner would not have given.
   Before tick 0 it waits (at most ``start_timeout``) until the graph is connected; tick 0
-  is published exactly twice, the second time 0.25 s later, exactly as built, for a node
-  that matched late: every node answers a repeated stamp as it did the first time, so the
-  number of messages a flight publishes does not depend on the machine either.
+  is published twice, the second time 0.25 s later, exactly as built, for a node that
+  matched late (discovery is per side: the simulator's publishers can match a subscriber
+  before that subscriber has matched them), and once more every 0.25 s while tick 0 is
+  still unanswered, for a node that missed both: every node answers a repeated stamp as
+  it did the first time, so the flight is the same; only tick 0 is ever repeated, and
+  twice unless a node matched more than 0.25 s late.
 
 Diagnostics (``/diagnostics``, 1 Hz and at the end): ``simulator: control deadlines``
 counts the ticks stepped without their own command (realtime: an older command, or zero
@@ -216,6 +219,7 @@ class SimulatorNode(ManagedNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started_at = self._steady.now()
         self._since = self._steady.now()     # wall time of the last tick or of readiness
+        self._sent = self._steady.now()     # lockstep: wall time tick 0 was last published
         self._ready_at: float | None = None
         self.pub_eye = [self.create_publisher(Range, facet_topic(n), QOS_DEFAULT)
                         for n in FACET_NAMES]
@@ -399,11 +403,14 @@ class SimulatorNode(ManagedNode):
         self._tick_msgs = out
         self._republish()
 
-    def _republish(self) -> None:
-        """(Re)publish the messages of the current tick, as they were built."""
+    def _republish(self, again: bool = False) -> None:
+        """(Re)publish the messages of the current tick, as they were built (``again``:
+        tick 0 repeated, which does not restart the lockstep guard's wait)."""
         for pub, msg in self._tick_msgs:
             pub.publish(msg)
-        self._since = self._steady.now()
+        self._sent = self._steady.now()
+        if not again:
+            self._since = self._sent
 
     def _truth(self, ns: int) -> list[tuple[Any, Any]]:
         s = self.sim.craft.state
@@ -491,13 +498,15 @@ class SimulatorNode(ManagedNode):
             if self._ready_at is not None and (at_once or waited - self._ready_at >= c.start_delay):
                 self._start()
             return
-        if self.sim.k == 0 and waited > START_RETRY and not self._replayed:
-            # Tick 0 once more, as it was built, for a node that matched late.  Every node
-            # answers a repeated stamp with what it published for it, so this changes
-            # nothing for the others; once only, so that the messages of a flight are the
-            # same however long its first command takes.
+        since_sent = (self._steady.now() - self._sent).nanoseconds * 1e-9
+        if self.sim.k == 0 and since_sent > START_RETRY and waited <= c.lockstep_timeout:
+            # Tick 0 once more, as it was built, for a node that matched late, and again
+            # every START_RETRY while it is unanswered (a node that missed it twice: else
+            # the graph would wait for it until the guard).  Every node answers a repeated
+            # stamp with what it published for it, so this changes nothing for the others,
+            # and the guard still counts from tick 0's first publication.
             self._replayed = True
-            self._republish()
+            self._republish(again=True)
             self._try_lockstep()
             return
         if waited > c.lockstep_timeout:
