@@ -127,8 +127,8 @@ RUN = np.dtype([("gyro_noise", np.float64), ("compass_noise", np.float64),
 # segments, a batch's crafts and ticks): tuples built in one place each (below), read by
 # their names.  numba cannot put variable-length arrays into a record's fields.  The
 # records they carry are one-record arrays, which the kernels index once (``[0]``): a call
-# from Python unboxes an array several times faster than a NumPy record scalar (about
-# 20 us a :func:`fly_span` call, a tenth of a lone 60 s flight's time, with scalars).
+# from Python unboxes an array faster than a NumPy record scalar (measured: 0.2 against
+# 0.9 us each).
 
 #: a vector world as the loop reads it (:func:`world_arrays`): its walls and its textured
 #: walls (:class:`~hovercraft_sim.world.kernels.Segments`), its exit gates
@@ -172,8 +172,8 @@ def wall_distance(x: float, y: float, walls: Segments, every: np.ndarray,
     ``walls``, ``every`` and ``shape``: inside the bucket grid the kernel's distance over
     every segment (the bucket's candidates hold the nearest one), outside it the hypot of
     every segment; NaN for a position that is not finite.  It takes the three it reads, not
-    the world: a call that is not inlined copies its arguments, and the whole world cost
-    a lone flight a tenth of its time."""
+    the world: a call that is not inlined copies its arguments, and the world's two segment
+    tuples measurably slowed a lone flight."""
     shape = shape[0]
     fx = (x - shape["grid_x"]) * shape["grid_inv_side"]
     fy = (y - shape["grid_y"]) * shape["grid_inv_side"]
