@@ -5,6 +5,7 @@ and docs/model.md's tables, against the dataclass defaults."""
 from __future__ import annotations
 
 import ast
+import fnmatch
 import math
 import re
 from pathlib import Path
@@ -112,3 +113,33 @@ def test_docs_model_states_the_defaults() -> None:
     shipped = re.findall(rf"^\| `([a-z_.]+)`(?: \[[^]]*\])? \|.*\| ({NUMBER}) \|$", text, re.M)
     assert len(shipped) == 6
     assert [(n, v) for n, v in shipped if not same(v, DEFAULTS[n])] == []
+
+
+def test_docs_model_has_a_row_for_every_parameter() -> None:
+    """docs/model.md's "Parameters at a glance" has a row for each parameter of the simulator
+    and the autopilot (the craft's ``hovercraft.thrusters.*`` share the autopilot's
+    ``thrusters.*`` rows) with its default and unit, and every disturbance is named in the
+    table of "A craft that is not ideal"."""
+    text = (ROOT / "docs" / "model.md").read_text()
+    glance = text.split("## Parameters at a glance", 1)[1].split("\n## ", 1)[0]
+    rows = {name: (value, unit) for name, value, unit in re.findall(
+        r"^\| `([a-z_.0-9]+)` \| ([^|]+) \| ([^|]+) \|", glance, re.M)}
+    craft = text.split("## A craft that is not ideal", 1)[1].split("\n## ", 1)[0]
+    named = set(re.findall(r"`([a-z_0-9*]+)`", craft))      # `*_failure_time`: a pattern
+    wrong = []
+    for params in (SimParams, AutopilotParams):
+        for name, default, spec in flatten(params):
+            if name.startswith("disturbances."):
+                if not any(fnmatch.fnmatchcase(name.split(".", 1)[1], n) for n in named):
+                    wrong.append(f"{name}: not in 'A craft that is not ideal'")
+                continue
+            key = name.removeprefix("hovercraft.") if ".thrusters." in name else name
+            if key not in rows:
+                wrong.append(f"{name}: no row")
+                continue
+            value, unit = (cell.strip() for cell in rows[key])
+            shown = value.split(" (")[0].strip("`")
+            if unit != (spec.unit or "-") or not same(shown, default):
+                wrong.append(f"{name}: row says {value} {unit}, default {default!r} {spec.unit}")
+    assert wrong == []
+    assert len(rows) >= 60
