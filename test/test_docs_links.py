@@ -22,7 +22,7 @@ CODE = re.compile(r"`[^`\n]*`")
 
 def slug(heading: str) -> str:
     """GitHub's anchor of a heading's text."""
-    text = re.sub(r"[*_`]|<[^>]+>", "", heading.strip()).lower()
+    text = re.sub(r"[*`]|<[^>]+>", "", heading.strip()).lower()
     text = re.sub(r"[^\w\- ]", "", text)
     return text.replace(" ", "-")
 
@@ -54,6 +54,7 @@ def test_the_slug_is_githubs() -> None:
     assert slug("The blind side and the families' search (#24)") == \
         "the-blind-side-and-the-families-search-24"
     assert slug("Eye (Eqs. 2-3, section 2.4, Table III)") == "eye-eqs-2-3-section-24-table-iii"
+    assert slug("`lmaze_0.8`, `lmaze_1.0`") == "lmaze_08-lmaze_10"
 
 
 def test_links_are_found() -> None:
