@@ -74,3 +74,38 @@ def test_every_relative_link_resolves(page: Path) -> None:
         elif anchor and dest.suffix == ".md" and anchor not in anchors(dest):
             broken.append(f"{target}: no heading #{anchor} in {os.path.relpath(dest, ROOT)}")
     assert broken == []
+
+
+#: a page named with a section in quotes: docs/model.md, "Beyond the paper"
+SECTION_REF = re.compile(r"\b((?:docs/)?[a-z_]+\.md),? \(?([\"'])(.+?)\2")
+SOURCES = sorted([*PAGES, *(ROOT / "hovercraft_autopilot").rglob("*.py"),
+                  *(ROOT / "hovercraft_sim").rglob("*.py"), *(ROOT / "test").glob("*.py"),
+                  *(ROOT / "bench").glob("*.py"), *(ROOT / "config").glob("*.yaml")])
+
+
+def sections(page: Path) -> list[str]:
+    """The headings of ``page``, its bold labels (``**Texture.**``) and its paragraphs' lead
+    words (``Compilation: ...``), as lower-case text."""
+    text = FENCE.sub("", page.read_text())
+    heads = re.findall(r"^#{1,6}\s+(.*?)\s*$", text, re.M)
+    bold = re.findall(r"\*\*([^*\n]+?)\.?\*\*", text)
+    leads = re.findall(r"^([A-Z][^:\n]{0,60}):", text, re.M)
+    return [h.replace("`", "").lower() for h in heads + bold + leads]
+
+
+def test_every_section_named_in_quotes_exists() -> None:
+    """A docstring's or a page's `docs/model.md, "Readings"` names a heading (or a bold label)
+    of that page that begins so: a section renamed or cut must take its references along."""
+    pages = {p.name: p for p in PAGES}
+    missing = []
+    for source in SOURCES:
+        if source.name == "test_docs_links.py":
+            continue
+        for line in source.read_text().splitlines():
+            for name, _, ref in SECTION_REF.findall(line):
+                page = pages.get(Path(name).name)
+                if page is None or ref.endswith((".md", ".png")):
+                    continue
+                if not any(s.startswith(ref.replace("`", "").lower()) for s in sections(page)):
+                    missing.append(f"{source.relative_to(ROOT)}: {name}, {ref!r}")
+    assert missing == []
