@@ -12,6 +12,7 @@
     use_sim_time: true
 /**/simulator:
   ros__parameters:
+    autostart: true  # configure and activate the node at start (false: wait, unconfigured, for a lifecycle manager or ros2 lifecycle set)
     clock_origin: 1.0  # simulated time of tick 0 [s]
     command_timeout: 0.1  # realtime mode: zero thrust when the newest command is older (simulated time) [s]
     compass_noise: 0.0  # std of white noise on the compass (not in the paper) [rad]
@@ -150,6 +151,7 @@
     # thrusters.*: the simulator's hovercraft.thrusters (written once, above)
 /**/thrust_arbiter:
   ros__parameters:
+    autostart: true  # configure and activate the node at start (false: wait, unconfigured, for a lifecycle manager or ros2 lifecycle set)
     control_period: 0.01  # control period: the watchdog's period; the default heading-lock timeout is 1.5 of it [s]
     input_names: ["heading_lock", "intersaccadic"]  # names of the command inputs; each has topics.<name>.* parameters
     lock_names: ["saccade"]  # names of the locks; each has locks.<name>.* parameters

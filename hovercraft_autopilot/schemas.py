@@ -78,6 +78,14 @@ def heading_lock(_values: Mapping[str, Any] | None = None) -> list[Declared]:
             Declared("sensor_tolerance", 0.005, SENSOR_TOLERANCE)]
 
 
+# --- the managed nodes (thrust_arbiter, simulator) ------------------------------------------
+
+AUTOSTART_SPEC = ParamSpec("configure and activate the node at start (false: wait, "
+                           "unconfigured, for a lifecycle manager or ros2 lifecycle set)")
+#: the bring-up parameter of every managed (lifecycle) node: msg_conventions.md, "Bring-up"
+AUTOSTART = Declared("autostart", True, AUTOSTART_SPEC, read_only=True)
+
+
 # --- thrust_arbiter ------------------------------------------------------------------------
 
 #: Default topic of each input and lock of the paper's arbiter.
@@ -108,7 +116,8 @@ GROUP_TYPES = {"topic": str, "priority": int, "timeout": float, "axes": list,
 
 def thrust_arbiter(values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The arbiter's parameters for the inputs and locks named by ``values``'
-    ``input_names`` and ``lock_names`` (default: the paper's arbiter).  The paper's inputs
+    ``input_names`` and ``lock_names`` (default: the paper's arbiter), and its bring-up's
+    ``autostart`` (a managed node).  The paper's inputs
     and locks have defaults; any other needs all its ``topics.<name>.*`` or
     ``locks.<name>.*`` parameters given."""
     values = values or {}
@@ -116,7 +125,8 @@ def thrust_arbiter(values: Mapping[str, Any] | None = None) -> list[Declared]:
                           saccade_lock_priority=saccade_lock_priority())
     names = ParamSpec("names of the command inputs; each has topics.<name>.* parameters")
     lock_names = ParamSpec("names of the locks; each has locks.<name>.* parameters")
-    out = [Declared("control_period", 0.01, ARBITER_PERIOD, read_only=True),
+    out = [AUTOSTART,
+           Declared("control_period", 0.01, ARBITER_PERIOD, read_only=True),
            Declared("stall_timeout", 2.0, STALL_TIMEOUT),
            *declared(ThrusterParams, "thrusters."),
            Declared("input_names", list(paper.inputs), names, read_only=True),

@@ -557,10 +557,8 @@ def test_config_file_loads_and_holds_every_parameter_at_its_default(cls) -> None
         plain = cls(context=h.context)
         loaded = cls(context=h.context, cli_args=["--ros-args", "--params-file", str(CONFIG)])
         try:
-            # the flight's parameters; a managed node's bring-up (autostart) is the
-            # launch file's and the graph's, not the parameter file's
-            names = set(plain._parameters) - {"use_sim_time", "start_type_description_service",
-                                              "autostart"}
+            # every declared parameter, a managed node's bring-up (autostart) included
+            names = set(plain._parameters) - {"use_sim_time", "start_type_description_service"}
             text = CONFIG.read_text()
             for name in sorted(names):
                 assert loaded.get_parameter(name).value == plain.get_parameter(name).value

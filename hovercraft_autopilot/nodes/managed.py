@@ -29,12 +29,10 @@ from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackRet
 from rclpy.lifecycle.publisher import LifecyclePublisher
 
 from hovercraft_autopilot.nodes.lean_node import LeanNode
-from hovercraft_autopilot.nodes.parameters import declare
+from hovercraft_autopilot.nodes.parameters import declare_all
 from hovercraft_autopilot.nodes.readiness import announce_ready
-from hovercraft_autopilot.params import ParamSpec
-
-AUTOSTART = ParamSpec("configure and activate the node at start (false: wait, unconfigured, "
-                      "for a lifecycle manager or ros2 lifecycle set)")
+from hovercraft_autopilot.params import coerce
+from hovercraft_autopilot.schemas import AUTOSTART
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 #: thrust_arbiter/active once the arbiter is deactivated (it publishes nothing more)
@@ -48,7 +46,11 @@ class ManagedNode(LeanNode, LifecycleNode):
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.autostart = bool(declare(self, "autostart", True, AUTOSTART, read_only=True))
+        # declared first, from the node's schema (a subclass declares the rest of it), and
+        # checked at once: a managed node that cannot tell whether to start must not
+        declare_all(self, [AUTOSTART])
+        self.autostart: bool = coerce(node_name, AUTOSTART,
+                                      self.get_parameter(AUTOSTART.name).value)
         #: True between activate and deactivate: the node's inputs count and it publishes
         self.is_active = False
         self.ready_pub: Any = None

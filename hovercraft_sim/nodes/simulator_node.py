@@ -100,7 +100,12 @@ from hovercraft_autopilot.messages import (
 from hovercraft_autopilot.nodes.diagnostics import ERROR, OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.nodes.inputs import InputGuard
 from hovercraft_autopilot.nodes.managed import ManagedNode
-from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
+from hovercraft_autopilot.nodes.parameters import (
+    build_dataclass,
+    declare_all,
+    declared_names,
+    watch_parameters,
+)
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
@@ -190,7 +195,8 @@ class SimulatorNode(ManagedNode):
     def __init__(self, world: World | None = None, **kwargs: Any) -> None:
         """``world``: use this world instead of loading the ``world`` parameter."""
         super().__init__("simulator", **kwargs)
-        declare_all(self, declarations())
+        declared = declared_names(self)     # autostart, by ManagedNode
+        declare_all(self, [d for d in declarations() if d.name not in declared])
         self._given_world = world
         self._worlds: dict[str, World] = {}
         self.config = watch_parameters(self, self._build, self._apply)

@@ -17,7 +17,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 from hovercraft_autopilot.params import Declared, ParamSpec, declared
-from hovercraft_autopilot.schemas import AUTOPILOT_SCHEMAS
+from hovercraft_autopilot.schemas import AUTOPILOT_SCHEMAS, AUTOSTART
 from hovercraft_sim.sim.faults import FaultParams
 from hovercraft_sim.sim.simulator import SimParams
 
@@ -65,8 +65,9 @@ def simulator(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The simulator's parameters: the run's settings and SimParams' fields (nested as
     ``hovercraft.zeta``..., the disturbances of a craft that is not ideal as
     ``disturbances.wind_force``..., each with its description, unit and range; a text
-    disturbance's choices are checked when SimParams is built), new fields included."""
-    return [*(Declared(name, default, spec, read_only=not live)
+    disturbance's choices are checked when SimParams is built), new fields included, and
+    its bring-up's ``autostart`` (a managed node)."""
+    return [AUTOSTART, *(Declared(name, default, spec, read_only=not live)
               for name, default, spec, live in SIMULATOR_RUN),
             *declared(SimParams, read_only=True)]
 

@@ -28,6 +28,8 @@ from hovercraft_sim.commands.graph.processes import (
 )
 from hovercraft_sim.errors import HovercraftError, UsageError
 
+#: the managed (lifecycle) nodes of the graph, which take ``autostart``
+MANAGED_NODES = ("thrust_arbiter", SIMULATOR_NODE[0])
 #: [s] of wall time without a tick's command after which a lockstep flight fails
 LOCKSTEP_GUARD = 30.0
 
@@ -114,6 +116,12 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
             if str(e).startswith("--set"):
                 raise UsageError(str(e)) from e
             raise _usage("--params", str(e)) from e
+    for name in MANAGED_NODES:
+        if sections.get(name, {}).get("autostart") is False:
+            raise _usage("--params", f"{name}.autostart: false would leave the node "
+                         "unconfigured, and the flight waiting for it: hovercraft graph brings "
+                         "its managed nodes up itself (for a lifecycle manager, use the "
+                         "launch file's autostart:=false or ros2 run)")
     wall = args.wall_timeout if args.wall_timeout is not None else \
         60.0 + 10.0 * args.duration / (args.rtf if args.mode == "realtime" else 1.0)
     if not (math.isfinite(wall) and wall > 0):
