@@ -457,8 +457,8 @@ def test_the_deadline_text_has_one_home() -> None:
     class Monitor:
         diagnostics = Diagnostics()
 
-        def deadline_report(self) -> tuple:
-            return None, None, 2
+        def watchdog_trips(self) -> int:
+            return 2
 
     line = _deadline_line(Monitor(), {"simulator": "SCHED_FIFO 10"})
     assert line == (f"{deadline_text(3, 400, detail='')}; watchdog fell to idle 2 times; "

@@ -80,6 +80,7 @@ from hovercraft_sim.commands.graph.composed import (
 )
 from hovercraft_sim.commands.graph.monitor import (  # noqa: F401
     START_WAIT,
+    TICK_DEPTH,
     FlightMonitor,
     saccades_from_setpoints,
 )
@@ -191,12 +192,17 @@ def _run(plan: RunPlan) -> int:
         monitor.diagnostics.wait_for_update(monitor.spin, ("simulator: control deadlines",
                                                            "thrust_arbiter: watchdog"), 2.0)
         print(result.summary())
+        lost = monitor.poses.lost()
+        if lost:
+            print(f"hovercraft graph: warning: the monitor lost {lost} ticks of ground truth "
+                  f"(it fell more than {TICK_DEPTH} ticks behind the flight): the summary and "
+                  "trajectory.csv miss them", file=sys.stderr)
         print(monitor.diagnostics.summary(monitor.stalls_in_flight))
         _report_speed(monitor, plan.mode)
         if plan.mode == "realtime":
             print(_deadline_line(monitor, graph.policies))
         if plan.out is not None:
-            _write_outputs(plan.out, result, monitor.poses)
+            _write_outputs(plan.out, result, monitor.poses.poses())
         outcome = result.outcome
         if plan.bag is not None:
             graph.stop()                    # the recorder, last, closes the bag
@@ -323,11 +329,11 @@ def _wait_outcome(monitor: FlightMonitor, check: Callable[[], None],
 def _report_speed(monitor: FlightMonitor, mode: str) -> None:
     """The real-time factor seen by the monitor, from tick 1 (tick 0 is published twice in
     lockstep, a quarter of a second apart) to the final state."""
-    stamps = sorted(monitor.first_arrival)
-    if len(stamps) < 3:
+    ticks = monitor.poses.ticks()
+    if len(ticks) < 3:
         return
-    sim = (stamps[-1] - stamps[1]) * 1e-9
-    wall = monitor.first_arrival[stamps[-1]] - monitor.first_arrival[stamps[1]]
+    sim = float(ticks["ns"][-1] - ticks["ns"][1]) * 1e-9
+    wall = float(ticks["arrival"][-1] - ticks["arrival"][1])
     if wall > 0:
         print(f"graph: {sim:.2f} s simulated in {wall:.2f} s of wall time "
               f"(real-time factor {sim / wall:.2f}, {mode})", file=sys.stderr)
@@ -337,7 +343,7 @@ def _deadline_line(monitor: FlightMonitor, policies: dict[str, str]) -> str:
     """The realtime summary line: missed deadlines (the simulator's count on
     ``/diagnostics``: ticks it stepped without their own command), watchdog trips,
     scheduling."""
-    _seen, _periods, trips = monitor.deadline_report()
+    trips = monitor.watchdog_trips()
     name = "simulator: control deadlines"
     missed = monitor.diagnostics.count(name, "missed") or 0
     periods = monitor.diagnostics.count(name, "ticks") or 0
@@ -363,10 +369,10 @@ def _write_pids(out: Path, pids: dict[str, int]) -> None:
 
 def _write_outputs(out: Path, result: FlightResult,
                    poses: list[tuple[int, float, float, float]]) -> None:
-    """summary.json and trajectory.csv (ground truth per tick, exact decimal floats)."""
+    """summary.json and trajectory.csv (ground truth per tick, in stamp order, exact
+    decimal floats)."""
     (out / "summary.json").write_text(json.dumps(result.as_dict(), indent=2))
-    lines = ["stamp_ns,x,y,psi"] + [f"{ns},{x!r},{y!r},{psi!r}"
-                                    for ns, x, y, psi in sorted(set(poses))]
+    lines = ["stamp_ns,x,y,psi"] + [f"{ns},{x!r},{y!r},{psi!r}" for ns, x, y, psi in poses]
     (out / "trajectory.csv").write_text("\n".join(lines) + "\n")
 
 

@@ -24,6 +24,83 @@ from hovercraft_sim.sim.flight import FlightResult
 #: [s] of wall time the nodes may take to start, connect and say they are ready (with an
 #: empty kernel cache on a loaded machine, compiling takes minutes: docs/architecture.md)
 START_WAIT = 600.0
+#: [messages] keep-last depth of the monitor's per-tick subscriptions (the ground truth,
+#: the set-point): 60 s of ticks at 100 Hz.  The monitor runs at a lowered priority and on
+#: a loaded machine its callbacks run behind the flight; what has not been taken yet waits
+#: in the middleware's history, so the depth bounds the memory of that backlog (the
+#: history does not allocate its depth in advance: docs/benchmarks.md, "Soak of the
+#: realtime graph").  A monitor more than 60 s behind loses ground truth: the summary says
+#: how many ticks it lost (:attr:`PoseLog.lost`), never flies through it silently.
+TICK_DEPTH = 6000
+
+
+class PoseLog:
+    """The ground truth received, one row a message in compact arrays: stamp [ns], x, y
+    [m], yaw [rad] and the wall time it arrived [s, monotonic].  32 + 8 bytes a tick,
+    against some 470 bytes in tuples, lists and dicts (a 30-minute flight: 7 MB, not 85)."""
+
+    CHUNK = 4096        #: rows a chunk; the arrays grow by whole chunks
+
+    def __init__(self) -> None:
+        import numpy as np
+
+        self._np = np
+        self._done: list[Any] = []           # full chunks
+        self._rows = np.empty(self.CHUNK, POSE_ROW)
+        self._n = 0
+
+    def append(self, ns: int, x: float, y: float, psi: float, arrival: float) -> None:
+        """One message's row."""
+        if self._n == self.CHUNK:
+            self._done.append(self._rows)
+            self._rows = self._np.empty(self.CHUNK, POSE_ROW)
+            self._n = 0
+        self._rows[self._n] = (ns, x, y, psi, arrival)
+        self._n += 1
+
+    def __len__(self) -> int:
+        return len(self._done) * self.CHUNK + self._n
+
+    def last_stamp(self) -> int | None:
+        """The stamp [ns] of the newest row, None before any."""
+        if self._n:
+            return int(self._rows["ns"][self._n - 1])
+        return int(self._done[-1]["ns"][-1]) if self._done else None
+
+    def rows(self) -> Any:
+        """Every row, in arrival order (a structured array of :data:`POSE_ROW`)."""
+        return self._np.concatenate([*self._done, self._rows[:self._n]])
+
+    def ticks(self) -> Any:
+        """One row per stamp, in stamp order, each with its first arrival (tick 0 comes
+        again while it is unanswered)."""
+        rows = self.rows()
+        order = self._np.lexsort((rows["arrival"], rows["ns"]))
+        rows = rows[order]
+        first = self._np.ones(len(rows), bool)
+        first[1:] = rows["ns"][1:] != rows["ns"][:-1]
+        return rows[first]
+
+    def lost(self) -> int:
+        """Ticks missing between the first and the last stamp received (a monitor that
+        fell further behind than its history's depth), from the first period seen."""
+        ticks = self.ticks()
+        if len(ticks) < 3:
+            return 0
+        period = int(ticks["ns"][2] - ticks["ns"][1])
+        if period <= 0:
+            return 0
+        return int((ticks["ns"][-1] - ticks["ns"][0]) // period) + 1 - len(ticks)
+
+    def poses(self) -> list[tuple[int, float, float, float]]:
+        """(stamp [ns], x, y, yaw) per tick, in stamp order."""
+        t = self.ticks()
+        return list(zip(t["ns"].tolist(), t["x"].tolist(), t["y"].tolist(),
+                        t["psi"].tolist(), strict=True))
+
+
+#: one row of :class:`PoseLog`
+POSE_ROW = [("ns", "i8"), ("x", "f8"), ("y", "f8"), ("psi", "f8"), ("arrival", "f8")]
 
 # --- monitor -------------------------------------------------------------------------------
 
@@ -32,14 +109,14 @@ class FlightMonitor:
 
     def __init__(self, domain_id: int, deadlines: bool = False,
                  ros_args: list[str] | None = None, events: bool = False) -> None:
-        """``deadlines``: also follow ``cmd_wrench`` and ``thrust_arbiter/active`` to count
-        missed control deadlines and watchdog trips (realtime mode; see
-        :meth:`deadline_report`).  ``ros_args``: the context's arguments (``--ros-args
+        """``deadlines``: a realtime flight, whose summary counts the watchdog trips
+        (:meth:`watchdog_trips`) and the missed control deadlines (the simulator's count).
+        ``ros_args``: the context's arguments (``--ros-args
         --params-file ...`` for nodes composed into it); ``events``: spin with rclpy's
         events executor (C++), which the composed graph's nodes share, instead of the
         single-threaded Python executor."""
         import rclpy
-        from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+        from geometry_msgs.msg import Vector3Stamped
         from nav_msgs.msg import Odometry
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile
@@ -51,15 +128,15 @@ class FlightMonitor:
         rclpy.init(args=ros_args or [], context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node("graph_monitor", namespace=NAMESPACE,
                                       context=self.context)
-        deep = QoSProfile(depth=100_000, reliability=QOS_DEFAULT.reliability,
+        deep = QoSProfile(depth=TICK_DEPTH, reliability=QOS_DEFAULT.reliability,
                           durability=QOS_DEFAULT.durability)
-        self.poses: list[tuple[int, float, float, float]] = []
+        self.poses = PoseLog()
+        #: (stamp [ns], set-point [rad]) of the first set-point and of each change: the
+        #: set-point steps only at a saccade (:func:`saccades_from_setpoints`)
         self.setpoints: list[tuple[int, float]] = []
-        self.arrivals: list[float] = []      #: wall time [s] each pose arrived
-        self.first_arrival: dict[int, float] = {}   #: stamp [ns] -> first arrival [s]
+        self.last_arrival = 0.0              #: wall time [s] the newest pose arrived
         self.outcome: str | None = None
-        self.odom_sub = self.node.create_subscription(Odometry, topics.ODOM,
-                                                      self._received(self._on_odom, events),
+        self.odom_sub = self.node.create_subscription(Odometry, topics.ODOM, self._on_odom,
                                                       deep)
         self.node.create_subscription(Vector3Stamped, topics.HEADING_SETPOINT, self._on_setpoint,
                                       deep)
@@ -70,18 +147,15 @@ class FlightMonitor:
         from hovercraft_autopilot.nodes.readiness import ReadyCollector
 
         self.ready = ReadyCollector(self.node, on_url=live_view_line)
-        #: stamp [ns] -> when the middleware of this process received it [ns, system clock]
-        self.odom_received: dict[int, int] = {}
-        self.cmd_received: dict[int, int] = {}
         self.active: list[str] = []          #: thrust_arbiter/active, every change
         #: the arbiter's stall watchdog firing before the outcome arrived; one after it is
         #: the end of the flight (the simulator stops ticking, the nodes are still up)
         self.stalls_in_flight = 0
         self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active,
                                       QOS_LATCHED)
-        if deadlines:
-            self.node.create_subscription(WrenchStamped, topics.CMD_WRENCH,
-                                          self._received(self._on_cmd, events), deep)
+        # The missed deadlines are the simulator's count (``/diagnostics``: the ticks it
+        # stepped without their own command), so the monitor does not follow cmd_wrench:
+        # a third fewer callbacks and no per-tick record of it.
         self._deadlines = deadlines
         #: the endpoints :meth:`connected` waits for (``--faults`` moves some to its relays)
         self.endpoints = dict(AUTOPILOT_ENDPOINTS)
@@ -94,62 +168,33 @@ class FlightMonitor:
             self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
-    @staticmethod
-    def _received(callback: Callable[[Any, Any], None], events: bool) -> Callable[..., None]:
-        """``callback(message, info)`` as a subscription callback.  The events executor
-        hands over no message info: there (one process, no socket between the nodes) the
-        receive time is the time the callback runs, on the same system clock."""
-        if not events:
-            return callback
-        return lambda m: callback(m, {"received_timestamp": time.time_ns()})
-
-    def _on_odom(self, m: Any, info: Any) -> None:
+    def _on_odom(self, m: Any) -> None:
         from hovercraft_autopilot.messages import odom_yaw, time_ns
 
         p = m.pose.pose.position
-        ns = time_ns(m.header.stamp)
-        if self._deadlines:
-            self.odom_received.setdefault(ns, int(info["received_timestamp"]))
-        self.poses.append((ns, p.x, p.y, odom_yaw(m)))
-        self.arrivals.append(time.monotonic())
-        if ns not in self.first_arrival:
-            self.first_arrival[ns] = self.arrivals[-1]
+        self.last_arrival = time.monotonic()
+        self.poses.append(time_ns(m.header.stamp), p.x, p.y, odom_yaw(m), self.last_arrival)
 
     def _on_active(self, m: Any) -> None:
         self.active.append(m.data)
         if m.data == STALLED and self.outcome is None:
             self.stalls_in_flight += 1
 
-    def _on_cmd(self, m: Any, info: Any) -> None:
-        from hovercraft_autopilot.messages import time_ns
-
-        self.cmd_received.setdefault(time_ns(m.header.stamp), int(info["received_timestamp"]))
-
-    def deadline_report(self) -> tuple[int, int, int]:
-        """(missed, periods, watchdog trips) of a realtime flight.
-
-        Period k missed its deadline when the ``cmd_wrench`` stamped t_k had not reached
-        this process before the ground truth of tick k+1 (the simulator then stepped with an
-        older command); both times are the middleware's receive times, so this process's
-        own (lowered) priority does not count.  A watchdog trip is a change of
-        ``thrust_arbiter/active`` to idle after it had been commanding."""
+    def watchdog_trips(self) -> int:
+        """The watchdog trips of a realtime flight: changes of ``thrust_arbiter/active`` to
+        idle after it had been commanding (not its shut-down or deactivated idle)."""
         from hovercraft_autopilot.nodes.managed import INACTIVE
 
-        ticks = sorted(self.odom_received)
-        missed = 0
-        for stamp, following in itertools.pairwise(ticks):
-            at = self.cmd_received.get(stamp)
-            if at is None or at > self.odom_received[following]:
-                missed += 1
-        trips = sum(1 for before, after in itertools.pairwise(self.active)
-                    if after.startswith("idle") and not before.startswith("idle")
-                    and after not in (SHUT_DOWN, INACTIVE))
-        return missed, max(len(ticks) - 1, 0), trips
+        return sum(1 for before, after in itertools.pairwise(self.active)
+                   if after.startswith("idle") and not before.startswith("idle")
+                   and after not in (SHUT_DOWN, INACTIVE))
 
     def _on_setpoint(self, m: Any) -> None:
         from hovercraft_autopilot.messages import time_ns
 
-        self.setpoints.append((time_ns(m.header.stamp), m.vector.z))
+        value = m.vector.z
+        if not self.setpoints or value != self.setpoints[-1][1]:
+            self.setpoints.append((time_ns(m.header.stamp), value))
 
     def _on_outcome(self, m: Any) -> None:
         self.outcome = m.data
@@ -175,10 +220,9 @@ class FlightMonitor:
         """Handle what arrives until nothing has for ``quiet`` seconds of wall time (the
         simulator publishes nothing after the outcome; this drains the queue)."""
         while True:
-            last = self.arrivals[-1] if self.arrivals else 0.0
+            last = self.last_arrival
             self.spin(0.05)
-            if (self.arrivals[-1] if self.arrivals else 0.0) == last and \
-                    time.monotonic() - last > quiet:
+            if self.last_arrival == last and time.monotonic() - last > quiet:
                 return
 
     def connected(self, recording: bool) -> bool:
@@ -248,7 +292,7 @@ class FlightMonitor:
 
     def result(self, plan: RunPlan, outcome: str) -> FlightResult:
         """The flight's summary, from the ground truth and set-points received."""
-        poses = sorted(set(self.poses))
+        poses = self.poses.poses()
         if len(poses) < 1:
             raise GraphError("no ground truth received from the simulator")
         path = sum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(poses))
