@@ -6,7 +6,8 @@ the tests of its faults:
 * messages: the eye's refreshes and the heading lock's commands go through fault relays that
   drop, duplicate, delay and reorder them (one test per fault kind, each asserting what
   docs/faults.md says the craft does);
-* nodes: the heading lock is killed and restarted, then the intersaccadic node.
+* nodes: the heading lock is killed and restarted, then the intersaccadic node; in a
+  third flight the saccade generator, after the bend.
 
 Each flight must end without touching a wall, and its bag must be intact.  The file's
 checks (a bad topic, node, rate or time: exit 2 naming it) and the fault core's draws are
@@ -399,6 +400,43 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     first_cmd = {s: wrench(m) for s, _, m in kill_flight.series("intersaccadic/cmd")}[first]
     flown = min(s for s, w in cmds if s > first and w[:2] == first_cmd[:2])
     assert flown <= max(rejoin_bound(kill_flight, first_log), first + TICK), (flown, first)
+
+
+# --- a saccade generator killed after the bend and restarted --------------------------------
+
+SG_DURATION = 12.0
+SG_KILL, SG_RESTART = 9.0, 9.5          #: after the bend (docs/faults.md)
+
+
+@pytest.fixture(scope="module")
+def generator_flight(tmp_path_factory) -> Flight:
+    tmp = tmp_path_factory.mktemp("generator_restart")
+    return fly(tmp, {"nodes": {"saccade_generator": {"kill_at": SG_KILL,
+                                                     "restart_at": SG_RESTART}}},
+               SG_DURATION)
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_restarted_saccade_generator_resumes_from_the_held_set_point(
+        generator_flight: Flight) -> None:
+    """Killed after the bend, the generator is started again with nothing from the graph's
+    command (no parameter of the flight's): it takes the set-point the heading lock holds,
+    so its first set-point is the last one before the kill (not the start corridor's axis,
+    which turned the craft back into the wall before), and the flight ends clear."""
+    assert_no_contact_and_bag_intact(generator_flight, SG_DURATION)
+    ev = events(generator_flight)
+    killed, restarted = ev[("saccade_generator", "kill")], ev[("saccade_generator", "restart")]
+    setpoints = sorted((s, m.vector.z) for s, _, m in generator_flight.series("heading_setpoint"))
+    before = [z for s, z in setpoints if s <= killed]
+    after = [z for s, z in setpoints if s > restarted]
+    assert before and after, generator_flight.stdout
+    assert abs(before[-1] - math.pi / 2.0) > math.radians(20.0), \
+        f"no saccade before the kill: the test shows nothing ({math.degrees(before[-1]):.1f})"
+    assert after[0] == before[-1], (before[-1], after[0])
+    log = (generator_flight.out / "logs" / "saccade_generator.restart1.log").read_text()
+    assert "resuming from the set-point the heading lock holds: " \
+        f"{math.degrees(before[-1]):.1f} deg" in log, log[-2000:]
 
 
 # --- the file, checked at the edge ---------------------------------------------------------

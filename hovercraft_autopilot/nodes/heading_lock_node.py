@@ -12,7 +12,9 @@ both stamps (no command: the arbiter's watchdog then commands zero thrust).  It 
 ``heading_lock/cmd``: a WrenchStamped stamped t with only ``torque.z`` = 2 K_T U_batt r u_psi
 [N m] (base_link).  Each tick is computed once; readings older than the last computed tick
 are ignored, and a set-point stamped like it (a tick published again) is answered with the
-same command.
+same command.  It publishes the set-point it holds on ``heading_lock/setpoint`` (latched,
+when it changes): what a restarted saccade generator resumes from
+(:mod:`~hovercraft_autopilot.nodes.resume`).
 
 Diagnostics (``/diagnostics``, 1 Hz): ``heading_lock: inputs`` counts the readings dropped
 per input (``dropped_imu``, ``dropped_compass``, ``dropped_setpoint``: not finite, or
@@ -50,6 +52,7 @@ from hovercraft_autopilot.nodes.parameters import (
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_autopilot.nodes.readiness import announce_ready
+from hovercraft_autopilot.nodes.resume import HeldSetpoint
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import SENSOR_TOLERANCE
 from hovercraft_autopilot.schemas import heading_lock as declarations
@@ -128,6 +131,8 @@ class HeadingLockNode(LeanNode):
                                          "dropped_setpoint": 0, "unpaired": 0},
                               level=self._level, message=self._message)
         self.pub = self.create_publisher(WrenchStamped, HEADING_LOCK_CMD, QOS_DEFAULT)
+        #: the set-point it holds, latched, for a restarted saccade generator
+        self.held = HeldSetpoint(self)
         self.create_sensor_subscription(Imu, IMU, self._on_imu)
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
@@ -193,7 +198,9 @@ class HeadingLockNode(LeanNode):
         if value is None:
             self._drop(HEADING_SETPOINT, "setpoint", reason)
             return
-        self._store(time_ns(m.header.stamp), "setpoint", value)
+        ns = time_ns(m.header.stamp)
+        self.held.hold(ns, value)
+        self._store(ns, "setpoint", value)
 
     def _store(self, ns: int, key: str, value: float) -> None:
         if self.last_ns is not None and ns <= self.last_ns:

@@ -10,7 +10,11 @@ Owns the heading set-point.  On each ``compass`` reading stamped t:
    t, ``vector.z`` [rad]).
 
 The generator's start time (the ISI timer of the start-up) is the stamp of the first
-compass reading.  An optic-flow set that arrives after a compass reading stamped later than
+compass reading it answers, and its first set-point the one the heading lock holds
+(``heading_lock/setpoint``, latched) if it holds one (the generator was restarted
+mid-flight), else ``initial_setpoint`` (:mod:`~hovercraft_autopilot.nodes.resume`).
+
+An optic-flow set that arrives after a compass reading stamped later than
 the set has been handled is late: it is still used, at the next reading, with a warning
 (a lockstep run then differs from the batch runner).  A compass reading stamped like the
 last one (a simulator publishing a tick again) is answered with the same two messages.
@@ -41,6 +45,7 @@ from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, 
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT
 from hovercraft_autopilot.nodes.readiness import announce_ready
+from hovercraft_autopilot.nodes.resume import SetpointResume
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.saccade import SaccadeGenerator, SaccadeParams
 from hovercraft_autopilot.schemas import INITIAL_SETPOINT
@@ -96,6 +101,9 @@ class SaccadeGeneratorNode(LeanNode):
         self.pub_setpoint = self.create_publisher(Vector3Stamped, HEADING_SETPOINT,
                                                   QOS_DEFAULT)
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow)
+        # before the compass: the executor serves subscriptions in creation order, so the
+        # heading lock's latched set-point is taken before a reading that came with it
+        self.resume = SetpointResume(self)
         self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
         self.ready_pub = announce_ready(self)
 
@@ -126,10 +134,13 @@ class SaccadeGeneratorNode(LeanNode):
             self.guard.drop(COMPASS, f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
                             "newer than the last reading")
             return
-        self.last_ns = ns
         t = stamp_seconds(m.header.stamp)
         if self.core is None:
-            self.core = SaccadeGenerator(self.config.initial_setpoint, self.config.saccade, t)
+            start = self.resume.start_setpoint(self.config.initial_setpoint)
+            if start is None:       # the heading lock's set-point is on its way
+                return
+            self.core = SaccadeGenerator(start, self.config.saccade, t)
+        self.last_ns = ns
         newest = self._of.before(t)
         if newest is not None and flow_is_fresh(newest[0], self._of_used, t):
             self._of_used = newest[0]

@@ -366,15 +366,6 @@ def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path
     return children
 
 
-def resume_args(name: str, monitor: Any) -> list[str]:
-    """What a restarted node must be told to take up the flight where it was: the saccade
-    generator the last heading set-point (``initial_setpoint``; the monitor's), or it would
-    turn the craft back to the corridor's start axis (docs/faults.md)."""
-    if name != "saccade_generator" or not monitor.setpoints:
-        return []
-    return ["-p", f"initial_setpoint:={max(monitor.setpoints)[1]!r}"]
-
-
 def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   params_file: Path, env: dict[str, str], log_dir: Path,
                   work: Path) -> FaultScheduler:
@@ -404,7 +395,8 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     pace = run.rtf if run.mode == "realtime" else 0.0
 
     def flight_time() -> float | None:
-        seen = [ns_to_seconds(p[0]) for p in monitor.poses[-1:]]
+        last = monitor.poses.last_stamp()
+        seen = [] if last is None else [ns_to_seconds(last)]
         if clock:
             ns, taken = clock[0]
             seen.append(ns_to_seconds(ns) + pace * (time.monotonic() - taken))
@@ -412,7 +404,7 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
 
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
-                          run.rt_priority, [*plan.remaps(name), *resume_args(name, monitor)],
+                          run.rt_priority, plan.remaps(name),
                           log_name=f"{name}.restart{n}")
 
     return FaultScheduler(plan, children, flight_time, restart, work / "faults.json",
