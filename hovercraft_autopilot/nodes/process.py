@@ -65,6 +65,24 @@ def _spin(_node: Node, executor: Any, stopped: Callable[[], bool]) -> None:
     spin_until(executor, lambda: stopped() or not rclpy.ok())
 
 
+def freeze_startup_heap(collect: bool = True) -> None:
+    """Move every object alive (the imports: rclpy, numpy, numba and the kernels'
+    dispatchers; the node) out of the garbage collector's reach (:func:`gc.freeze`), after
+    one collection when ``collect``.  A full collection of a node's process traverses all
+    of them: 10 to 80 ms under load (measured in a restarted heading lock with gc.callbacks:
+    one of 25-60 ms 0.4-0.9 s after its start, while it answered its first ticks, another
+    of 31-78 ms seconds later), during which its callbacks wait and its inputs queue, so
+    that it then answers a burst of stale ticks; after the freeze a collection sees only
+    what was made since (docs/faults.md, "heading lock restarted").  :func:`run_node`
+    collects before the node is made (no endpoint yet, nothing to queue) and freezes again
+    once it is (a freeze alone moves lists: no pause)."""
+    import gc
+
+    if collect:
+        gc.collect()
+    gc.freeze()
+
+
 def error_line(name: str, error: BaseException) -> str:
     """The one error print of a node's process: ``<name>: error: <message>``."""
     return f"{name}: error: {error}"
@@ -79,7 +97,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     * start: rclpy without its own signal handlers (they would shut the context down before
       ``close()`` could publish), the ``--params-file`` sections checked, the node made by
       ``factory``, added to one executor (rclpy's single-threaded one, or with ``events``
-      its C++ events executor);
+      its C++ events executor), the start-up's heap frozen (:func:`freeze_startup_heap`);
     * run: ``body(node, executor, stopped)`` (default: spin until stopped);
     * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
       between two callbacks, and arm the stop deadline); an external shutdown stops it too;
@@ -103,8 +121,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     code = 0
     try:
         _check_params_files(sys.argv if args is None else args)
+        freeze_startup_heap()
         node = factory()
         executor.add_node(node)
+        freeze_startup_heap(collect=False)
         (body or _spin)(node, executor, stopping.is_set)
     except ExternalShutdownException:
         pass

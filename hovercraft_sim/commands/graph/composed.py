@@ -135,8 +135,14 @@ def start_components(plan: Any, components: Components) -> Any:
 
 
 def start_simulator(components: Components) -> Any:
-    """Make the simulator (last, once the others are connected, as the processes do)."""
-    return components.add(*SIMULATOR_NODE)
+    """Make the simulator (last, once the others are connected, as the processes do);
+    then every component is made, and the start-up's heap is frozen, as each node's own
+    process does (:func:`~hovercraft_autopilot.nodes.process.freeze_startup_heap`)."""
+    from hovercraft_autopilot.nodes.process import freeze_startup_heap
+
+    simulator = components.add(*SIMULATOR_NODE)
+    freeze_startup_heap()       # the clock has not started: a collection costs no tick
+    return simulator
 
 
 @contextlib.contextmanager

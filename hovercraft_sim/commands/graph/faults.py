@@ -381,15 +381,18 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
     modules = dict(AUTOPILOT_NODES)
-    # The simulator's newest /clock, kept one deep, and when it was taken: this process runs
-    # at a lowered priority and, on a loaded machine, its queues (every pose, set-point and
-    # command) and its callbacks run seconds behind the flight.  In realtime mode the
-    # simulator keeps the pace of the wall clock, so the flight's time is the clock last
-    # taken plus the wall time since, times the real-time factor.
+    # The simulator's newest /clock, kept one deep, and when this process's middleware
+    # received it (the system clock): this process runs at a lowered priority and, on a
+    # loaded machine, its callbacks run up to seconds behind the flight, so the time a
+    # callback ran would put the flight's time behind by as much (a kill recorded at 1.0 s
+    # of flight carried out at 1.6 s, at load 35).  In realtime mode the simulator keeps
+    # the pace of the wall clock, so the flight's time is the clock last received plus the
+    # wall time since, times the real-time factor.
     clock: list[tuple[int, float]] = []
     monitor.node.create_subscription(
         Clock, topics.CLOCK,
-        lambda m: clock.__setitem__(slice(None), [(time_ns(m.clock), time.monotonic())]),
+        lambda m, info: clock.__setitem__(slice(None), [
+            (time_ns(m.clock), int(info["received_timestamp"]) * 1e-9)]),
         QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
     pace = run.rtf if run.mode == "realtime" else 0.0
@@ -399,7 +402,7 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
         seen = [] if last is None else [ns_to_seconds(last)]
         if clock:
             ns, taken = clock[0]
-            seen.append(ns_to_seconds(ns) + pace * (time.monotonic() - taken))
+            seen.append(ns_to_seconds(ns) + pace * max(time.time() - taken, 0.0))
         return max(seen) - plan.clock_origin if seen else None
 
     def restart(name: str, n: int) -> Any:
