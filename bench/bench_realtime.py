@@ -20,8 +20,13 @@ after it.  Times are the middleware's receive times in this process (``received_
 not when a callback ran: the probe runs at normal priority beside the graph's realtime
 nodes.
 
-Usage: ``python bench/bench_realtime.py [--flights 20] [--duration 30] [-- extra graph
-flags]``; with ``--configs recorded`` only that configuration.
+Each flight's line also lists the ticks of its first 2 s that missed (seconds after the
+first tick) and the arbiter's sources when it fell to idle.
+
+Usage: ``python bench/bench_realtime.py [--flights 20] [--duration 30] [--world bend45
+--start 4.6,0.35,75] [-- extra graph flags]``; with ``--configs recorded`` only that
+configuration.  The default world is a straight corridor 40 m long (a flight that lasts
+``--duration``); a shipped world's flight ends at its outcome.
 """
 
 from __future__ import annotations
@@ -123,12 +128,31 @@ def idle_falls(active: list[str]) -> int:
     return falls
 
 
+def start_missed(probe: object) -> list[float]:
+    """The ticks of the first :data:`START_WINDOW` simulated seconds that missed, as
+    seconds after the first tick."""
+    if not probe.clock:  # type: ignore[attr-defined]
+        return []
+    first = probe.clock[0][1]  # type: ignore[attr-defined]
+    return [(s - first) * 1e-9 for s in missed_ticks(probe)
+            if s - first < START_WINDOW * 1e9]
+
+
 def start_misses(probe: object) -> int:
     """Ticks of the first :data:`START_WINDOW` simulated seconds that missed."""
-    if not probe.clock:  # type: ignore[attr-defined]
-        return 0
-    first = probe.clock[0][1]  # type: ignore[attr-defined]
-    return sum(1 for s in missed_ticks(probe) if s - first < START_WINDOW * 1e9)
+    return len(start_missed(probe))
+
+
+def idle_states(active: list[str]) -> list[str]:
+    """The arbiter's sources at each fall to idle (:func:`idle_falls`)."""
+    out = []
+    before = ""
+    for now in active:
+        if now.startswith("idle") and not before.startswith("idle") and \
+                now not in ("idle (shut down)", "idle (inactive)"):
+            out.append(now)
+        before = now
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -137,16 +161,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=30.0, help="simulated s per flight")
     parser.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), default=list(CONFIGS),
                         help="configurations to fly (default: all three, interleaved)")
+    parser.add_argument("--world", default=None,
+                        help="world to fly (default: the 40 m straight corridor)")
+    parser.add_argument("--start", default="4.5,0.35,90", help="x,y,psi_deg of the start")
     parser.add_argument("extra", nargs="*", help="more flags for hovercraft graph")
     args = parser.parse_args(argv)
     if args.flights < 1:
         parser.error(f"--flights: {args.flights!r} is not positive")
     results: dict[str, list[tuple[int, int, float]]] = {c: [] for c in args.configs}
     with tempfile.TemporaryDirectory() as tmp:
-        world = straight_world(Path(tmp) / "straight.yaml")
+        world = args.world or straight_world(Path(tmp) / "straight.yaml")
+        print(f"world {world}, start {args.start}; load average {os.getloadavg()[0]:.2f}",
+              flush=True)
         for i, config in itertools.product(range(args.flights), args.configs):
             load_before = os.getloadavg()[0]
-            flags = ["--world", str(world), "--start", "4.5,0.35,90", "--mode", "realtime",
+            flags = ["--world", str(world), "--start", args.start, "--mode", "realtime",
                      "--duration", str(args.duration), "--out", str(Path(tmp) / f"{config}{i}"),
                      *CONFIGS[config], *args.extra]
             with graph_run(flags) as p:
@@ -162,6 +191,11 @@ def main(argv: list[str] | None = None) -> int:
                       f"{longest_burst(p)}, RTF {p.real_time_factor():.3f}, load average "
                       f"{load_before:.2f} -> {os.getloadavg()[0]:.2f}"
                       + (f"; graph: {'; '.join(own)}" if own else ""), flush=True)
+                early, idle = start_missed(p), idle_states(p.active)
+                if early or idle:
+                    print(f"  missed in the first {START_WINDOW:g} s at "
+                          f"{', '.join(f'{t:.2f}' for t in early) or '-'} s; idle: "
+                          f"{'; '.join(idle) or '-'}", flush=True)
     print(f"\n{'configuration':<12} {'flights':>7} {'first 2 s (max)':>16} "
           f"{'idle (max)':>11} {'missed % (median, worst)':>25}  clean")
     for config, rows in results.items():

@@ -29,9 +29,21 @@ READY_TYPE = "std_msgs/msg/String"
 LIVE_URL = "live_view/url"
 
 
+def warm_message_edge() -> None:
+    """Load the kernels the message readers call (the heading's wrap in ``read_yaw``): a
+    node's warm-up covers its core, and without this the first compass reading or
+    set-point of its flight loaded the wrap from numba's cache in its callback (2-30 ms;
+    test_graph_ready.py)."""
+    from hovercraft_autopilot.messages import read_yaw, yaw_msg
+
+    read_yaw(yaw_msg(0, 0.5))
+
+
 def announce_ready(node: Any) -> Any:
-    """Publish the node's name on :data:`READY` (latched); returns the publisher, which the
-    node keeps for as long as it lives (a destroyed publisher's sample is not kept)."""
+    """Publish the node's name on :data:`READY` (latched), once the message edge's kernels
+    are loaded too (:func:`warm_message_edge`); returns the publisher, which the node keeps
+    for as long as it lives (a destroyed publisher's sample is not kept)."""
+    warm_message_edge()
     pub = node.create_publisher(String, READY, QOS_LATCHED)
     pub.publish(String(data=node.get_name()))
     return pub

@@ -150,6 +150,8 @@ def warm_kernels(config: ArbiterConfig) -> None:
             core.set_lock(lock.name, t, t > 0.0)
         result = core.arbitrate(t)
         result.describe()
+        for spec in config.inputs:     # the silent-input watch of every arbitration
+            core.live(spec.name, t)
         lift_fan_command(0.0, t > 0.0, config.thrusters)
 
 

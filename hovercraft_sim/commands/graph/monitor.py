@@ -151,8 +151,13 @@ class FlightMonitor:
         #: the arbiter's stall watchdog firing before the outcome arrived; one after it is
         #: the end of the flight (the simulator stops ticking, the nodes are still up)
         self.stalls_in_flight = 0
-        self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active,
-                                      QOS_LATCHED)
+        # every change, not the newest alone: the callbacks of this lowered-priority
+        # process may run a second behind, and a keep-last 1 history then holds only the
+        # last of the changes that came meanwhile (the idle falls were undercounted: 1
+        # against the bench's 5 in one flight)
+        changes = QoSProfile(depth=1000, reliability=QOS_LATCHED.reliability,
+                             durability=QOS_LATCHED.durability)
+        self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active, changes)
         # The missed deadlines are the simulator's count (``/diagnostics``: the ticks it
         # stepped without their own command), so the monitor does not follow cmd_wrench:
         # a third fewer callbacks and no per-tick record of it.
