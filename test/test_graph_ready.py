@@ -4,9 +4,9 @@ Each autopilot node compiles or loads its kernels while it starts (msg_conventio
 "Bring-up"); a kernel first called in a callback is loaded there instead, 2-30 ms of
 numba's cache and LLVM in the middle of the flight's first ticks (the realtime start's
 missed deadlines: docs/benchmarks.md, "A clean realtime start").  Checked in a fresh
-process, where nothing else has loaded them: the four nodes are made, then each gets one
-tick's messages through its own callbacks while numba's compile events (a cache load is
-one) are recorded.
+process, where nothing else has loaded them: each node alone (the four autopilot nodes and
+the simulator) is made, then gets three ticks' messages through its own callbacks, and
+every kernel of the package whose signatures grew meanwhile is named.
 """
 
 from __future__ import annotations
@@ -77,6 +77,16 @@ SCRIPT = textwrap.dedent('''
                 node._on_imu(imu(ns))
                 node._on_compass(yaw_msg(ns, 1.3))
                 node._on_setpoint(yaw_msg(ns, 1.57))
+        elif name == "simulator":
+            from rclpy.parameter import Parameter
+            from hovercraft_autopilot.thrusters import Command
+            from hovercraft_sim.nodes.simulator_node import SimulatorNode
+            node = SimulatorNode(context=h.context,
+                                 parameter_overrides=[Parameter("paused", value=True)])
+            def tick(ns):
+                node._publish_tick()
+                node._on_cmd(wrench(node.sim.stamp_ns(), 0.01))
+                node._step(Command(0.1, 0.0, 0.01), None)
         else:
             from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
             node = ThrustArbiterNode(context=h.context)
@@ -93,7 +103,7 @@ SCRIPT = textwrap.dedent('''
 
 
 @pytest.mark.parametrize("node", ["saccade_generator", "intersaccadic", "heading_lock",
-                                  "thrust_arbiter"])
+                                  "thrust_arbiter", "simulator"])
 def test_a_ready_node_loads_no_kernel_at_its_first_ticks(node: str) -> None:
     """The node alone in a fresh process (a kernel another node loaded would hide it)."""
     script = SCRIPT.format(test_dir=str(Path(__file__).parent))
