@@ -89,6 +89,9 @@ class SetpointResume:
                 return value
             return initial
         if self._sub.get_publisher_count() > 0 and self._waited < WAIT_READINGS:
+            if not self._waited:
+                log.info("the heading lock is on the graph but its held set-point has not "
+                         "come yet: the first reading waits for it")
             self._waited += 1
             return None
         if self._waited:

@@ -147,7 +147,7 @@ class FlightMonitor:
         from hovercraft_autopilot.nodes.readiness import ReadyCollector
 
         self.ready = ReadyCollector(self.node, on_url=live_view_line)
-        self.active: list[str] = []          #: thrust_arbiter/active, every change
+        self.active: list[str] = []          #: thrust_arbiter/active, every change in flight
         #: the arbiter's stall watchdog firing before the outcome arrived; one after it is
         #: the end of the flight (the simulator stops ticking, the nodes are still up)
         self.stalls_in_flight = 0
@@ -181,8 +181,10 @@ class FlightMonitor:
         self.poses.append(time_ns(m.header.stamp), p.x, p.y, odom_yaw(m), self.last_arrival)
 
     def _on_active(self, m: Any) -> None:
+        if self.outcome is not None:
+            return      # after the flight: the simulator stops ticking, the arbiter stalls
         self.active.append(m.data)
-        if m.data == STALLED and self.outcome is None:
+        if m.data == STALLED:
             self.stalls_in_flight += 1
 
     def watchdog_trips(self) -> int:
