@@ -15,8 +15,9 @@ generator that starts reads it before answering its first compass reading
 * the heading lock holds a set-point: the generator starts from it (resumes the flight);
 * it holds none yet (a flight's start): from ``initial_setpoint``;
 * no heading lock on the graph: from ``initial_setpoint``;
-* the heading lock is matched but its latched message has not arrived yet (discovery):
-  the reading is not answered (the heading lock computes nothing for it, the arbiter's
+* the heading lock is matched but its latched message has not arrived yet, or it is not
+  discovered yet while another consumer of the set-point is (a graph in flight): the
+  reading is not answered (the heading lock computes nothing for it, the arbiter's
   watchdog commands zero) and the next decides, for at most :data:`WAIT_READINGS`
   readings, then ``initial_setpoint`` with a warning.
 
@@ -35,6 +36,7 @@ from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
 
+from hovercraft_autopilot.conventions import HEADING_SETPOINT
 from hovercraft_autopilot.messages import time_ns, yaw_msg
 from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 
@@ -42,6 +44,8 @@ from hovercraft_autopilot.nodes.qos import QOS_LATCHED
 HELD_SETPOINT = "heading_lock/setpoint"
 #: its type
 HELD_SETPOINT_TYPE = "geometry_msgs/msg/Vector3Stamped"
+#: the nodes that consume the generator's set-point in the graph
+CONSUMERS = ("heading_lock", "intersaccadic")
 #: compass readings a starting generator leaves unanswered while the heading lock's latched
 #: set-point is on its way (0.1 s at 100 Hz); then it starts from ``initial_setpoint``
 WAIT_READINGS = 10
@@ -73,6 +77,16 @@ class SetpointResume:
         self.held: tuple[int, float] | None = None     #: (stamp [ns], set-point [rad])
         self._waited = 0
 
+    def _in_a_graph(self) -> bool:
+        """Whether a consumer of the generator's set-point (the heading lock, the
+        intersaccadic node) is on the graph: then a heading lock is expected, and one not
+        discovered yet is waited for (the participants of a running graph are discovered
+        one after the other: under load a restarted generator knew the intersaccadic node
+        and the simulator before the heading lock)."""
+        topic = self._node.resolve_topic_name(HEADING_SETPOINT)
+        return any(info.node_name in CONSUMERS
+                   for info in self._node.get_subscriptions_info_by_topic(topic))
+
     def _on_held(self, m: Vector3Stamped) -> None:
         self.held = (time_ns(m.header.stamp), float(m.vector.z))
 
@@ -88,7 +102,8 @@ class SetpointResume:
                          f"{math.degrees(value):.1f} deg (stamped {ns * 1e-9:.3f} s)")
                 return value
             return initial
-        if self._sub.get_publisher_count() > 0 and self._waited < WAIT_READINGS:
+        if (self._sub.get_publisher_count() > 0 or self._in_a_graph()) and \
+                self._waited < WAIT_READINGS:
             if not self._waited:
                 log.info("the heading lock is on the graph but its held set-point has not "
                          "come yet: the first reading waits for it")

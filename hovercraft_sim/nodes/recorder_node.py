@@ -53,6 +53,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.nodes.parameters import declare_read_only
 from hovercraft_autopilot.nodes.process import error_line, run_node, spin_until
 from hovercraft_autopilot.nodes.readiness import LIVE_URL, READY
+from hovercraft_autopilot.nodes.resume import HELD_SETPOINT
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.schema import message_class, message_definition
 from hovercraft_sim.bag.writer import BagWriter
@@ -102,9 +103,10 @@ def compatible(subscribed: QosSpec, offers: Sequence[tuple[str, str]]) -> bool:
     return True
 
 
-#: the graph's bring-up topics (msg_conventions.md, "Bring-up"), relative to its namespace,
-#: and the suffix of a managed node's lifecycle transitions
-BRING_UP = (READY, LIVE_URL)
+#: the graph's bring-up topics (msg_conventions.md, "Bring-up": readiness, the live view's
+#: address, the set-point the heading lock holds for a restart), relative to its
+#: namespace, and the suffix of a managed node's lifecycle transitions
+BRING_UP = (READY, LIVE_URL, HELD_SETPOINT)
 TRANSITION_EVENT = "/transition_event"
 
 
