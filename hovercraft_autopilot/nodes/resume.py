@@ -105,8 +105,8 @@ class SetpointResume:
         if (self._sub.get_publisher_count() > 0 or self._in_a_graph()) and \
                 self._waited < WAIT_READINGS:
             if not self._waited:
-                log.info("the heading lock is on the graph but its held set-point has not "
-                         "come yet: the first reading waits for it")
+                log.info("the heading lock's held set-point has not come yet (the graph "
+                         "is being discovered): the first reading waits for it")
             self._waited += 1
             return None
         if self._waited:
