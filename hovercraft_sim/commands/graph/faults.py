@@ -366,15 +366,6 @@ def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path
     return children
 
 
-def resume_args(name: str, monitor: Any) -> list[str]:
-    """What a restarted node must be told to take up the flight where it was: the saccade
-    generator the last heading set-point (``initial_setpoint``; the monitor's), or it would
-    turn the craft back to the corridor's start axis (docs/faults.md)."""
-    if name != "saccade_generator" or not monitor.setpoints:
-        return []
-    return ["-p", f"initial_setpoint:={max(monitor.setpoints)[1]!r}"]
-
-
 def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   params_file: Path, env: dict[str, str], log_dir: Path,
                   work: Path) -> FaultScheduler:
@@ -390,29 +381,33 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
     modules = dict(AUTOPILOT_NODES)
-    # The simulator's newest /clock, kept one deep, and when it was taken: this process runs
-    # at a lowered priority and, on a loaded machine, its queues (every pose, set-point and
-    # command) and its callbacks run seconds behind the flight.  In realtime mode the
-    # simulator keeps the pace of the wall clock, so the flight's time is the clock last
-    # taken plus the wall time since, times the real-time factor.
+    # The simulator's newest /clock, kept one deep, and when this process's middleware
+    # received it (the system clock): this process runs at a lowered priority and, on a
+    # loaded machine, its callbacks run up to seconds behind the flight, so the time a
+    # callback ran would put the flight's time behind by as much (a kill recorded at 1.0 s
+    # of flight carried out at 1.6 s, at load 35).  In realtime mode the simulator keeps
+    # the pace of the wall clock, so the flight's time is the clock last received plus the
+    # wall time since, times the real-time factor.
     clock: list[tuple[int, float]] = []
     monitor.node.create_subscription(
         Clock, topics.CLOCK,
-        lambda m: clock.__setitem__(slice(None), [(time_ns(m.clock), time.monotonic())]),
+        lambda m, info: clock.__setitem__(slice(None), [
+            (time_ns(m.clock), int(info["received_timestamp"]) * 1e-9)]),
         QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
     pace = run.rtf if run.mode == "realtime" else 0.0
 
     def flight_time() -> float | None:
-        seen = [ns_to_seconds(p[0]) for p in monitor.poses[-1:]]
+        last = monitor.poses.last_stamp()
+        seen = [] if last is None else [ns_to_seconds(last)]
         if clock:
             ns, taken = clock[0]
-            seen.append(ns_to_seconds(ns) + pace * (time.monotonic() - taken))
+            seen.append(ns_to_seconds(ns) + pace * max(time.time() - taken, 0.0))
         return max(seen) - plan.clock_origin if seen else None
 
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
-                          run.rt_priority, [*plan.remaps(name), *resume_args(name, monitor)],
+                          run.rt_priority, plan.remaps(name),
                           log_name=f"{name}.restart{n}")
 
     return FaultScheduler(plan, children, flight_time, restart, work / "faults.json",
