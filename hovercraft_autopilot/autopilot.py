@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hovercraft_autopilot import arbiter, heading_lock, intersaccadic, saccade, thrusters
+from hovercraft_autopilot import arbiter, eye_check, heading_lock, intersaccadic, saccade, thrusters
 from hovercraft_autopilot.arbiter import (
     AXES,
     Arbitration,
@@ -50,6 +50,7 @@ from hovercraft_autopilot.arbiter import (
     saccade_lock_priority,
 )
 from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.eye_check import EyeCheckParams, frozen_set, usable_set
 from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step
 from hovercraft_autopilot.intersaccadic import (
     IntersaccadicOutput,
@@ -78,6 +79,7 @@ class AutopilotParams:
     saccade: SaccadeParams = field(default_factory=SaccadeParams)
     heading_lock: HeadingLockParams = field(default_factory=HeadingLockParams)
     thrusters: ThrusterParams = field(default_factory=ThrusterParams)
+    eye_check: EyeCheckParams = field(default_factory=EyeCheckParams)
 
 
 @dataclass
@@ -126,6 +128,8 @@ STATE = np.dtype([
     # the arbiter's scratch, rewritten at every tick: what each input offers, the result
     ("held", arbiter.HELD, (len(INPUTS),)),
     ("result", arbiter.RESULT),
+    # the optic-flow sets' checks (:mod:`~hovercraft_autopilot.eye_check`)
+    ("eye_check", eye_check.STATE),
 ])
 
 #: the parameters of :func:`autopilot_tick` (:func:`kernel_params`)
@@ -138,6 +142,7 @@ PARAMS = np.dtype([
     ("thrusters", thrusters.PARAMS.dtype),
     ("inputs", arbiter.INPUT, (len(INPUTS),)),
     ("locks", arbiter.LOCK, (len(LOCKS),)),
+    ("eye_check", eye_check.PARAMS.dtype),
 ])
 
 #: what a tick gives (``out`` of :func:`autopilot_tick`): the wrench [N, N, N m], the lift
@@ -156,6 +161,7 @@ TICK = np.dtype([
     ("trigger", np.float64), ("saccade_t", np.float64),
     ("has_isi", np.bool_), ("isi_u_f", np.float64), ("isi_u_s", np.float64),
     ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
+    ("of_unusable", np.bool_), ("of_frozen", np.bool_),
 ])
 
 #: a tick's output as Python values (bool, int, float), its fields by :data:`TICK`'s names
@@ -175,6 +181,7 @@ def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
     heading_lock.PARAMS.fill(rec["heading_lock"], p.heading_lock)
     intersaccadic.PARAMS.fill(rec["intersaccadic"], p.intersaccadic)
     thrusters.PARAMS.fill(rec["thrusters"], p.thrusters)
+    eye_check.PARAMS.fill(rec["eye_check"], p.eye_check)
     rec["inputs"] = input_records([arbiter.inputs[name] for name in INPUTS])
     rec["locks"] = lock_records([arbiter.locks[name] for name in LOCKS])
     return rec
@@ -248,6 +255,18 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["w_left"] = 0.0
     out["w_right"] = 0.0
     out["isi_inhibited"] = False
+    # 0. the set: an unusable one is no set (the nodes' input guard drops it), a frozen one
+    # is not taken by the intersaccadic regulators (eye_check)
+    out["of_unusable"] = False
+    out["of_frozen"] = False
+    frozen = False
+    if has_of:
+        if usable_set(st["eye_check"], of):
+            frozen = frozen_set(st["eye_check"], prm["eye_check"], of)
+        else:
+            has_of = False
+            out["of_unusable"] = True
+        out["of_frozen"] = frozen
     sac = st["saccade"]
     sac_prm = prm["saccade"]
     # 1. saccade generator: the newest optic flow stamped before t, if not taken yet
@@ -323,6 +342,7 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
             value = of_ring["value"]
             for k in range(value.shape[1]):
                 value[slot, k] = of[k]
+    if has_of and not frozen:
         sp_ring = st["setpoints"]
         hd_ring = st["headings"]
         sp = ring_before(sp_ring, t)

@@ -15,6 +15,17 @@ bandwidth of K_psi K_c / K_g (7.3 1/s with the printed K_psi = 4).  The defaults
 Section 5.3 gives the robot's maximum rotational velocity, 50 deg/s: the rate set-point is
 limited to ``max_yaw_rate``, and the PI has conditional-integration anti-windup at the
 actuator limit ``u_psi_max``.  Runs at the control rate, Tustin-discretised.
+
+Beyond the paper, off by default: a gyro-bias estimator from the compass
+(``gyro_bias_bandwidth`` omega > 0).  A rate gyro's bias b makes the rate PI hold the gyro's
+reading, not the craft's rate, at the set-point: at rest the craft holds a steady heading
+error b K_g / (K_psi K_c) (2.2 deg for b = 3 deg/s at K_psi = 0.7546, beyond the saccade
+lock's 2 deg, so the lock never releases and the intersaccadic layer stays inhibited).  A
+second-order complementary observer integrates the gyro less its bias estimate and corrects
+both with the compass: e = wrap(psi_c - psi_hat), psi_hat += T (g - b_hat + 2 omega e),
+b_hat -= T omega^2 e (critically damped, poles at -omega), and the rate loop reads
+g - b_hat.  A constant compass bias only shifts psi_hat (b_hat does not see it); a compass
+bias that grows by c per second is read as a gyro bias of -c.
 """
 
 from __future__ import annotations
@@ -47,6 +58,12 @@ class HeadingLockParams:
     max_yaw_rate: float = param(50.0 * DEG, "yaw-rate set-point limit (section 5.3)", "rad/s",
                                 0.0, 100.0)
     u_psi_max: float = param(1.0, "yaw control saturation |u_psi|", "", 0.0, 1.0)
+    gyro_bias_bandwidth: float = param(0.0, "bandwidth of the gyro-bias estimator from the "
+                                       "compass (0: off; beyond the paper)", "rad/s", 0.0,
+                                       10.0)
+    fused_heading: bool = param(False, "the heading loop reads the estimator's heading psi_hat "
+                                "(the compass filtered by the gyro) instead of the compass "
+                                "(needs gyro_bias_bandwidth > 0; beyond the paper)")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -54,8 +71,11 @@ class HeadingLockParams:
 
 #: the heading lock's parameter record: :class:`HeadingLockParams`' fields by name
 PARAMS = Layout(HeadingLockParams)
-#: its state: the rate PI's and the last yaw-rate set-point [rad/s]
-STATE = np.dtype([("rate_pi", PI_STATE), ("rate_setpoint", np.float64)])
+#: its state: the rate PI's and the last yaw-rate set-point [rad/s]; the gyro-bias
+#: estimator's bias [rad/s] and heading [rad] estimates, and whether it has started
+STATE = np.dtype([("rate_pi", PI_STATE), ("rate_setpoint", np.float64),
+                  ("gyro_bias", np.float64), ("heading_est", np.float64),
+                  ("estimating", np.bool_)])
 
 
 class HeadingLock:
@@ -82,6 +102,11 @@ class HeadingLock:
         PARAMS.fill(self._records[0], p)
 
     @property
+    def gyro_bias(self) -> float:
+        """The gyro-bias estimate [rad/s] (0 with the estimator off)."""
+        return float(self.state["gyro_bias"])
+
+    @property
     def rate_setpoint(self) -> float:
         """The last yaw-rate set-point [rad/s]."""
         return float(self.state["rate_setpoint"])
@@ -99,15 +124,44 @@ def heading_lock_step(st: np.void, prm: np.void, setpoint: float, heading: float
     """One update of the cascade (its state ``st``, :data:`STATE`, updated in place; its
     gains ``prm``, :data:`PARAMS`): u_psi [-] from the set-point and heading [rad], the
     gyro [rad/s] and the step ``dt`` [s]."""
+    omega = prm["gyro_bias_bandwidth"]
+    bias = 0.0
+    if omega > 0.0:
+        bias, fused = gyro_bias_update(st, omega, heading, yaw_rate, dt)
+        if prm["fused_heading"]:
+            heading = fused
     error = wrap_angle(setpoint - heading)
     rate_sp = prm["k_psi"] * prm["k_c"] * error / prm["k_g"]       # [rad/s]
     max_rate = prm["max_yaw_rate"]
     rate_sp = max(-max_rate, min(max_rate, rate_sp))
     st["rate_setpoint"] = rate_sp
+    if omega > 0.0:
+        yaw_rate = yaw_rate - bias
     rate_error_volts = prm["k_g"] * (rate_sp - yaw_rate)            # [V]
     u_max = prm["u_psi_max"]
     return pi_step(st["rate_pi"], rate_error_volts, dt, gain=prm["k1"], tau=prm["tau1"],
                    lo=-u_max, hi=u_max, hold=False)
+
+
+@kernel
+def gyro_bias_update(st: np.void, omega: float, heading: float, yaw_rate: float,
+                     dt: float) -> tuple[float, float]:
+    """The gyro-bias estimate [rad/s] to take from the gyro ``yaw_rate`` [rad/s] at this
+    step and the heading estimate [rad] of this step (the prediction corrected by the
+    compass ``heading`` [rad]), then the observer's prediction for the next step ``dt`` [s]
+    later (the module docstring; bandwidth ``omega`` [rad/s]), in ``st`` (:data:`STATE`).
+    A reading that is not finite leaves the estimates as they are."""
+    bias = st["gyro_bias"]
+    if not (math.isfinite(heading) and math.isfinite(yaw_rate)):
+        return bias, heading
+    if not st["estimating"]:
+        st["estimating"] = True
+        st["heading_est"] = heading
+    e = wrap_angle(heading - st["heading_est"])
+    fused = wrap_angle(st["heading_est"] + 2.0 * omega * dt * e)
+    st["heading_est"] = wrap_angle(fused + dt * (yaw_rate - bias))
+    st["gyro_bias"] = bias - dt * omega * omega * e
+    return bias, fused
 
 
 @kernel

@@ -26,6 +26,7 @@ from typing import Any
 
 from hovercraft_autopilot.arbiter import AXES, paper_arbiter, saccade_lock_priority
 from hovercraft_autopilot.conventions import HEADING_LOCK_CMD, INTERSACCADIC_CMD, SACCADE_ACTIVE
+from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.params import Declared, ParamSpec, declared, spec_of
@@ -56,8 +57,9 @@ EYE_RATE_SPEC = ParamSpec("refresh rate of the eye whose optic flow the node rec
 def intersaccadic(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The intersaccadic regulator's parameters: IntersaccadicParams', the thruster
     constants (``thrusters.*``), the saccade generator's end-of-saccade error, which gives
-    its inhibition, and the eye's refresh rate."""
+    its inhibition, the eye's refresh rate and the frozen-eye detector (``eye_check.*``)."""
     return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
+            *declared(EyeCheckParams, "eye_check."),
             Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR)),
             Declared("eye_rate", EYE_RATE, EYE_RATE_SPEC, read_only=True)]
 

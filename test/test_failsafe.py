@@ -286,9 +286,13 @@ def test_the_heading_lock_names_a_silent_gyro() -> None:
 
 # --- the simulator's own eye failures (hovercraft_sim.sim.disturbances), batch engine ------
 
-def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
-    """(world, failure time, outcome, speed at the end [m/s]) of the first pose of every
-    paper corridor with every facet failing as ``mode`` from each of FAIL_TIMES on."""
+def _eye_failure_flights(mode: str, *extra: tuple[str, object]
+                         ) -> list[tuple[str, float, str, float, float]]:
+    """(world, failure time, outcome, speed at the end [m/s], speed at the failure [m/s])
+    of the first pose of every paper corridor with every facet failing as ``mode`` from
+    each of FAIL_TIMES on, with the parameters ``extra`` set too."""
+    import numpy as np
+
     from hovercraft_sim.runs.batch import FlightJob, WorldSpec, fly_many
 
     jobs = []
@@ -299,34 +303,69 @@ def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
                                   40.0, None, (("simulator.disturbances.eye_fail_facet", "all"),
                                                ("simulator.disturbances.eye_failure", mode),
                                                ("simulator.disturbances.eye_failure_time",
-                                                t_fail))))
+                                                t_fail), *extra), keep_log=True))
     flown = fly_many(jobs, workers=1, progress=False)
-    return [(f.job.world.source, f.job.set_params[2][1], f.result.outcome, f.end_speed)
-            for f in flown]
+    out = []
+    for f in flown:
+        t_fail = f.job.set_params[2][1]
+        log = f.result.log
+        k = int(np.searchsorted(log.t, t_fail))
+        out.append((f.job.world.source, t_fail, f.result.outcome, f.end_speed,
+                    math.hypot(log.v_f[k], log.v_s[k])))
+    return out
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: with every facet reading NaN from the failure on (PX4's off), 31 of 35 "
-    "flights come to rest but 4 reach a wall (bend45 from 12 s at 0.30 m/s, tapered from "
-    "3 s at 0.11 m/s, lmaze_0.8 from 6 and 9 s at rest or 0.01 m/s): the batch engine hands "
-    "the NaN readings to the cores, where the nodes' input guard drops the set (the dead "
-    "eye above: every flight at rest or touching softly); the flight loop should pass a "
-    "set with a non-finite facet as no set, as the nodes do"))
+def _unsafe(flights: list[tuple[str, float, str, float, float]]) -> list[tuple]:
+    """The flights that neither came to rest nor touched a wall softly (:func:`safe`'s
+    rule: at most SOFT_TOUCH of the speed at the failure)."""
+    return [(w, t, o, round(v, 3), round(v0, 3)) for w, t, o, v, v0 in flights
+            if not (o == "timed_out" and v < REST)
+            and not (o == "collided" and v <= SOFT_TOUCH * v0)]
+
+
 def test_an_eye_that_goes_off_stops_the_craft() -> None:
-    """Every facet reads NaN from the failure on (PX4's ``off``): no usable flow, the
-    intersaccadic command lapses and the craft coasts to rest: no flight reaches a wall."""
-    reached = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("off")
-               if o != "timed_out" or v >= REST]
-    assert reached == []
+    """Every facet reads NaN from the failure on (PX4's ``off``): the batch autopilot reads
+    such a set as no set, as the nodes' input guard does (hovercraft_autopilot.eye_check),
+    the intersaccadic command lapses and the craft coasts to rest, as with the dead eye
+    above: at rest, or (s_turn from 3 s: 0.079 m/s from 0.62 m/s, as the dead eye's) a
+    soft touch; never a wall at speed, and most flights at rest."""
+    flights = _eye_failure_flights("off")
+    assert _unsafe(flights) == []
+    rest = sum(o == "timed_out" for _, _, o, _, _ in flights)
+    assert rest >= len(flights) - 2, rest
+
+
+#: the frozen-eye detector as config/robust.yaml sets it
+STUCK_REFRESHES = 2
+
+
+def _stuck_with_detector() -> list[tuple[str, float, str, float, float]]:
+    return _eye_failure_flights(
+        "stuck", ("intersaccadic.eye_check.stuck_refreshes", STUCK_REFRESHES))
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: with every facet stuck at its last reading from the failure on, 26 of the "
-    "35 flights run on into a wall, most at speed (lmaze_1.2 from 3 s at 0.96 m/s, bend45 "
-    "from 3 s at 0.69 m/s), 1 exits, 8 stop: a stuck eye reads a steady flow the "
-    "regulators hold, so the craft flies blind; it needs a stuck-facet detector (an OF "
-    "set identical to the last is no reading) before the intersaccadic layer"))
+    "measured: with the frozen-eye detector on (stuck_refreshes 2) 34 of 35 flights come "
+    "to rest; s_turn from 3 s touches its wall at 0.138 m/s, 22 % of its 0.62 m/s at the "
+    "failure (the soft-touch bound is 20 %; the dead eye's same flight: 0.079 m/s): the "
+    "detector needs three equal sets, 0.17 s at 12 Hz, before the arbiter's 0.21 s "
+    "timeout starts, and the craft then coasts; an active brake would need the speed the "
+    "dead eye no longer gives"))
 def test_a_stuck_eye_stops_the_craft() -> None:
-    running = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("stuck")
-               if o != "timed_out" or v >= REST]
-    assert running == []
+    """Every facet repeats its last reading from the failure on: the frozen-eye detector
+    (eye_check.stuck_refreshes) reads the sets as frozen, the intersaccadic command lapses
+    and the craft coasts to rest."""
+    assert _unsafe(_stuck_with_detector()) == []
+
+
+def test_the_frozen_eye_detector_stops_the_crafts_a_stuck_eye_flies_on() -> None:
+    """The ablation: with the detector off (the defaults, the paper's reading) most
+    flights with a stuck eye run on blind into a wall (26 of 35 measured); with it on, at
+    most one touches a wall and every other comes to rest."""
+    off = _unsafe(_eye_failure_flights("stuck"))
+    flights = _stuck_with_detector()
+    on = _unsafe(flights)
+    assert len(off) >= 20, off
+    assert len(on) <= 1, on
+    assert sum(o == "timed_out" and v < REST for _, _, o, v, _ in flights) \
+        >= len(flights) - 1

@@ -20,6 +20,7 @@ import pytest
 from hovercraft_autopilot import (
     arbiter,
     autopilot,
+    eye_check,
     filters,
     heading_lock,
     intersaccadic,
@@ -46,10 +47,12 @@ from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.thrusters import ThrusterParams
 from hovercraft_sim.sim.fleet import loop
 
-CORES = (arbiter, autopilot, filters, heading_lock, intersaccadic, saccade, thrusters, timing)
+CORES = (arbiter, autopilot, eye_check, filters, heading_lock, intersaccadic, saccade, thrusters,
+         timing)
 #: each core's parameter record and its dataclass
 LAYOUTS = {"saccade": saccade.PARAMS, "heading_lock": heading_lock.PARAMS,
-           "intersaccadic": intersaccadic.PARAMS, "thrusters": thrusters.PARAMS}
+           "intersaccadic": intersaccadic.PARAMS, "thrusters": thrusters.PARAMS,
+           "eye_check": eye_check.PARAMS}
 #: the parameters a Layout leaves out, and why: read by Python, or through derived fields
 OMITTED = {("saccade", "startup_as_saccade"): "initial_state sets the state from it",
            ("thrusters", "k_t"): "enters through the gains",

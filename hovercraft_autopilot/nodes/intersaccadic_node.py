@@ -7,6 +7,8 @@ that the newest reading before t is known for sure):
 * the layer is inhibited while the saccadic system turns the craft: |psi_set - psi| > 2 deg,
   from the ``heading_setpoint`` and ``compass`` readings stamped strictly before t (the
   newest of each), or when either is still unknown;
+* a frozen set (``eye_check.stuck_refreshes``, :mod:`hovercraft_autopilot.eye_check`; off
+  by default) is not taken: no command, and the arbiter's intersaccadic input lapses;
 * :meth:`~hovercraft_autopilot.intersaccadic.DualOFRegulator.update` gives u_f and u_s;
 * publishes ``intersaccadic/cmd``: a WrenchStamped stamped t with ``force.x`` = 2 K_T U_batt
   u_f and ``force.y`` = K_T U_batt u_s [N] (base_link).
@@ -25,6 +27,7 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
 from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, INTERSACCADIC_CMD
+from hovercraft_autopilot.eye_check import EyeCheck, EyeCheckParams
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.clock import follow_clock
@@ -55,6 +58,7 @@ class IntersaccadicConfig:
     thrusters: ThrusterParams
     inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
     of_period: float        #: [s] the eye's refresh period (1 / eye_rate)
+    eye_check: EyeCheckParams   #: the frozen-eye detector
 
 
 def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
@@ -62,7 +66,8 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
     check_value("intersaccadic", "eye_rate", get("eye_rate"), EYE_RATE_SPEC)
     return IntersaccadicConfig(build_dataclass(IntersaccadicParams, get),
                                build_dataclass(ThrusterParams, get, "thrusters."),
-                               end_error.saccade_end_error, eye_period(get("eye_rate")))
+                               end_error.saccade_end_error, eye_period(get("eye_rate")),
+                               build_dataclass(EyeCheckParams, get, "eye_check."))
 
 
 #: values kept by the node's set-point and heading buffers: deep enough for the readings
@@ -100,6 +105,7 @@ class IntersaccadicNode(LeanNode):
         warm_kernels(self.config)
         self.core = DualOFRegulator(self.config.intersaccadic, self.config.of_period)
         self.guard = InputGuard(self)
+        self.eye_check = EyeCheck(self.config.eye_check)
         self._setpoints: StampedBuffer[float] = StampedBuffer(BUFFER_DEPTH)
         self._headings: StampedBuffer[float] = StampedBuffer(BUFFER_DEPTH)
         self._pending: tuple[int, tuple[float, ...]] | None = None
@@ -118,6 +124,7 @@ class IntersaccadicNode(LeanNode):
         self.core.params = fresh.params
         retune(self.core.forward, fresh.forward, ("gain", "tau", "lo", "hi"))
         retune(self.core.side, fresh.side, ("gain", "a", "T"))
+        self.eye_check.params = config.eye_check
         self.config = config
 
     def _on_setpoint(self, m: Vector3Stamped) -> None:
@@ -161,6 +168,11 @@ class IntersaccadicNode(LeanNode):
     def _process(self, ns: int, of: tuple[float, ...]) -> None:
         self._pending = None
         self._processed_ns = ns
+        if self.eye_check.is_frozen(of):
+            self.guard.warn("frozen_eye", f"optic-flow set stamped {ns_to_seconds(ns)!r} s is "
+                            "frozen (a facet repeats its reading): not taken "
+                            f"({self.eye_check.frozen} so far)")
+            return
         t = ns_to_seconds(ns)
         sp = self._setpoints.before(t)
         hd = self._headings.before(t)

@@ -32,6 +32,7 @@ from typing import Any
 from hovercraft_autopilot import param_files
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.params import Declared, build, flatten
@@ -45,6 +46,9 @@ NODE_CLASSES: dict[str, type] = {
     "saccade_generator": SaccadeParams,
     "heading_lock": HeadingLockParams,
 }
+#: groups a node declares beyond its dataclass that the batch autopilot takes: (node,
+#: dotted prefix) -> the group's dataclass (AutopilotParams' field of that name)
+NODE_GROUPS: dict[tuple[str, str], type] = {("intersaccadic", "eye_check."): EyeCheckParams}
 
 
 def config_file(name: str) -> Path:
@@ -189,7 +193,15 @@ def params_from_sections(sections: dict[str, dict[str, Any]], source: str
             if source in str(e):
                 raise
             raise ParameterError(f"{source}: {node}: {e}") from e    # name the file
+    for (node, prefix), cls in NODE_GROUPS.items():
+        values = {k[len(prefix):]: v for k, v in sections.get(node, {}).items()
+                  if k.startswith(prefix)}
+        try:
+            built[prefix] = build(cls, values, f"{source}: {node}")
+        except ParameterError as e:
+            raise ParameterError(f"{source}: {node}: {e}") from e
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
-                         heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters)
+                         heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters,
+                         eye_check=built["eye_check."])
     return sim, ap
