@@ -152,7 +152,12 @@ def coerce(owner: str, d: Declared, value: Any) -> Any:
           list: isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value),
           }.get(kind, True)
     if not ok:
-        raise ParameterError(f"{owner}.{d.name}: expected {_TYPE_NAMES[kind]}, got {value!r}")
+        hint = ""
+        if kind is str and isinstance(value, bool):     # YAML 1.1: off, on, yes, no
+            hint = (f" (YAML reads an unquoted off, on, yes or no as {str(value).lower()}: "
+                    "quote the word, e.g. 'off')")
+        raise ParameterError(f"{owner}.{d.name}: expected {_TYPE_NAMES[kind]}, got "
+                             f"{value!r}{hint}")
     if kind is float:
         value = float(value)
     if kind in (float, int):

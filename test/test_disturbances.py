@@ -151,6 +151,25 @@ def test_a_steady_side_wind_drifts_a_craft_at_rest_at_f_over_zeta() -> None:
     assert drift == pytest.approx(force / zeta, rel=1e-5)
 
 
+@pytest.mark.parametrize("arm", [0.03, -0.03])
+def test_a_side_wind_off_the_centre_of_mass_yaws_the_craft_by_arm_times_force(arm) -> None:
+    """Eq. 1c with T_z = arm F and no thrust, from rest: r(t) = (T_z / mu)(1 - e^(-t mu /
+    J)) while the heading has hardly moved (0.1 s); without an arm, no yaw at all."""
+    from hovercraft_sim.sim.dynamics import yaw_time_constant
+
+    hp = HovercraftParams()
+    force = 0.05
+    d = DisturbanceParams(wind_force=force, wind_direction=math.pi / 2.0, wind_arm=arm)
+    states, _ = run_craft(d, 10, hp=hp)
+    mu = hp.inertia / yaw_time_constant(hp.thrusters.lift_fan_nominal)
+    t = 0.1
+    expected = arm * force / mu * -math.expm1(-t * mu / hp.inertia)
+    assert states[-1]["r"] == pytest.approx(expected, rel=2e-3)
+    still, _ = run_craft(DisturbanceParams(wind_force=force, wind_direction=math.pi / 2.0),
+                         10, hp=hp)
+    assert still[-1]["r"] == 0.0
+
+
 @pytest.mark.parametrize("volts", [7.0, 8.4])
 def test_a_battery_at_u_gives_u_over_8_2_of_the_thrust(volts) -> None:
     """Eq. 1a at steady state: V_f = 2 K_T U u_f / zeta, so the speed ratio is U / 8.2."""
@@ -574,3 +593,75 @@ def test_a_shaping_row_of_the_table_names_a_row_it_needs() -> None:
             continue
         rec = dist_record(d, 100.0, 0.0005, 8.2, 12.0)
         assert not (rec["craft"] or rec["sensors"] or rec["eye"]), name
+
+
+# -- the autopilot's answers: the gyro-bias estimator of the heading lock --------------------
+
+def _held_heading_error(bias: float, bandwidth: float, seconds: float = 40.0,
+                        compass_noise: float = 0.0) -> tuple[float, float]:
+    """The heading lock holding a set-point of 0 on a yaw axis of Eq. 1c (J r' = T_z -
+    mu r, the paper's J and tau_psi at the nominal lift fan), its gyro reading r + ``bias``
+    [rad/s]: the mean heading error [rad] over the last 5 s and the bias estimate [rad/s]
+    at the end."""
+    from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
+    from hovercraft_autopilot.thrusters import ThrusterParams
+    from hovercraft_sim.sim.dynamics import yaw_time_constant
+
+    hp = HovercraftParams()
+    j = hp.inertia
+    mu = j / yaw_time_constant(ThrusterParams().lift_fan_nominal)
+    yaw_gain = ThrusterParams().yaw_gain
+    lock = HeadingLock(HeadingLockParams(gyro_bias_bandwidth=bandwidth))
+    dt, sub = 0.01, 20
+    rng = np.random.default_rng(0)
+    psi = r = 0.0
+    errors = []
+    for k in range(round(seconds / dt)):
+        compass = psi + compass_noise * rng.standard_normal()
+        tz = yaw_gain * lock.update(0.0, compass, r + bias, dt)
+        for _ in range(sub):                    # Eq. 1c, explicit Euler at 0.5 ms
+            r += dt / sub * (tz - mu * r) / j
+            psi += dt / sub * r
+        if k * dt >= seconds - 5.0:
+            errors.append(psi)
+    return float(np.mean(errors)), lock.gyro_bias
+
+
+def test_a_gyro_bias_holds_the_heading_off_by_b_k_g_over_k_psi_k_c() -> None:
+    """The oracle: the rate PI's integral holds the gyro's reading at the rate set-point,
+    r + b = K_psi K_c / K_g (0 - psi) with r = 0 at rest, so the heading settles at
+    -b K_g / (K_psi K_c): 2.17 deg for 3 deg/s, beyond the saccade lock's 2 deg."""
+    from hovercraft_autopilot.heading_lock import HeadingLockParams
+
+    p = HeadingLockParams()
+    b = 3.0 * math.pi / 180.0
+    error, estimate = _held_heading_error(b, 0.0)
+    assert error == pytest.approx(-b * p.k_g / (p.k_psi * p.k_c), rel=1e-3)
+    assert abs(error) > 2.0 * math.pi / 180.0
+    assert estimate == 0.0
+
+
+@pytest.mark.parametrize("noise_deg", [0.0, 1.0])
+def test_the_gyro_bias_estimator_brings_the_heading_back_to_its_set_point(noise_deg) -> None:
+    """With the estimator on (gyro_bias_bandwidth 0.3 rad/s) the bias is learnt from the
+    compass, within 5 % after 40 s (with the realistic craft's 1 deg of compass noise
+    too), and the heading error falls below a tenth of a degree."""
+    b = 3.0 * math.pi / 180.0
+    error, estimate = _held_heading_error(b, 0.3, compass_noise=math.radians(noise_deg))
+    assert estimate == pytest.approx(b, rel=0.05)
+    assert abs(error) < 0.1 * math.pi / 180.0
+
+
+def test_an_unquoted_off_in_yaml_is_refused_with_the_reason(tmp_path) -> None:
+    """YAML 1.1 reads ``eye_failure: off`` as the bool false: not the failure type ``off``
+    and not ``none`` either, so the file is refused, naming the file, the field, the value
+    and the cure (quote it); quoted, it is the failure type."""
+    path = tmp_path / "off.yaml"
+    path.write_text("/**/simulator:\n  ros__parameters:\n    disturbances:\n"
+                    "      eye_fail_facet: all\n      eye_failure: off\n")
+    with pytest.raises(ParameterError, match=r"off\.yaml: simulator\.disturbances\."
+                       r"eye_failure: expected a string, got False \(YAML reads an unquoted "
+                       r"off.*quote the word"):
+        load_params(str(path))
+    path.write_text(path.read_text().replace("eye_failure: off", "eye_failure: 'off'"))
+    assert load_params(str(path))[0].disturbances.eye_failure == "off"

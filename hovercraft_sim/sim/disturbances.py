@@ -58,8 +58,13 @@ Models (SI inside; degrees only at the edge):
   "Flying Qualities of Piloted Airplanes", 1980; MIL-HDBK-1797, 1997), whose longitudinal
   spectrum is exactly first order; its scales (tau = L / V for a length scale L flown
   through at speed V) are those of aircraft, not of a room, so tau is a parameter here.
-  The force acts through the centre of mass (no torque), turned into the body frame with
-  the heading at the start of each control period.
+  The force is turned into the body frame with the heading at the start of each control
+  period.  It acts at the hull's centre of pressure, ``wind_arm`` metres ahead of the
+  centre of mass on the body's x axis (behind for a negative arm), so that its lateral
+  component F_s makes a yaw moment T_z = arm F_s; with the default 0 the centre of
+  pressure is assumed at the centre of mass (a symmetric hull, no moment: the paper has no
+  wind at all).  A centre of pressure behind the centre of mass turns the bow into the
+  wind (weathervane stable), one ahead of it turns the bow away.
 * failure types of PX4's failure injection (``failure`` / ``failure_time`` per sensor, for
   the gyro, the compass and the facets ``eye_fail_facet`` names), from the failure time on:
   ``off``: no reading, NaN (what the autopilot's input guards see); ``stuck``: the last
@@ -165,6 +170,9 @@ class DisturbanceParams:
     gust_force: float = param(0.0, "std of the gusts' force on each world axis (first-order "
                               "Dryden / Ornstein-Uhlenbeck)", "N", 0.0, 10.0)
     gust_time_constant: float = param(1.0, "time constant of the gusts", "s", 1e-3, 1e3)
+    wind_arm: float = param(0.0, "centre of pressure of the wind and the gusts ahead of the "
+                            "centre of mass on the body's x axis (negative: behind), the "
+                            "arm of their yaw moment (0: no moment)", "m", -1.0, 1.0)
     # -- failure injection (PX4's failure types) --------------------------------------------
     gyro_failure: str = param("none", "gyro failure type: none, off, stuck, garbage, wrong, "
                               "slow, delayed or intermittent")
@@ -273,6 +281,7 @@ DISTURBANCES: dict[str, Disturbance] = dict((
     _row("wind_direction", -math.pi, math.pi, needs="wind_force"),
     _row("gust_force", 0.0, 0.05),
     _row("gust_time_constant", 0.2, 5.0, needs="gust_force"),
+    _row("wind_arm", -0.05, 0.05, needs="wind_force"),
     _row("gyro_failure", FAILURES),
     _row("gyro_failure_time", 0.0, 60.0, needs="gyro_failure"),
     _row("gyro_failure_offset", -0.2, 0.2, needs="gyro_failure"),

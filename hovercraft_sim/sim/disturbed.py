@@ -57,6 +57,7 @@ EYE_RING = 16
 #: gain, the lag's step factor 1 - exp(-dt / tau) (0: none), the battery's voltage ratios
 #: to U_batt at the start and the end and its duration [s], the steady wind's world force
 #: [N], the gusts' decay a control period and innovation's std [N] and their std [N],
+#: the arm of their yaw moment [m],
 #: the gyro's bias [rad/s], random walk step std [rad/s] and noise std [rad/s], the
 #: compass' noise std [rad], bias [rad] and its distance [m], each sensor's failure code,
 #: time [s] and offset, the facets that fail (``eye_mask``), the slow sensors' divisor,
@@ -69,7 +70,7 @@ DIST = np.dtype([
     ("lag_alpha", np.float64), ("battery", np.bool_), ("batt_start", np.float64),
     ("batt_end", np.float64), ("batt_duration", np.float64),
     ("wind_x", np.float64), ("wind_y", np.float64), ("gust", np.bool_), ("gust_a", np.float64),
-    ("gust_b", np.float64), ("gust_sigma", np.float64),
+    ("gust_b", np.float64), ("gust_sigma", np.float64), ("wind_arm", np.float64),
     ("gyro_bias", np.float64), ("gyro_walk", np.float64), ("gyro_noise", np.float64),
     ("compass_noise", np.float64), ("compass_bias", np.float64),
     ("compass_distance", np.float64),
@@ -139,6 +140,7 @@ def _dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: f
     rec["gust_a"] = a
     rec["gust_b"] = d.gust_force * math.sqrt(1.0 - a * a)
     rec["gust_sigma"] = d.gust_force
+    rec["wind_arm"] = d.wind_arm
     rec["craft"] = (d.thrust_gain_left != 1.0 or d.thrust_gain_right != 1.0
                     or d.thrust_gain_lateral != 1.0 or d.thruster_lag > 0.0
                     or d.battery_start > 0.0 or d.wind_force > 0.0 or d.gust_force > 0.0)
@@ -448,16 +450,18 @@ def advance_disturbed(state: np.void, wrench: tuple[float, float, float], lift_f
     s = math.sin(state["psi"])
     w_f = (c * wx + s * wy) / dyn["surge_gain"]      # the world force in the body frame,
     w_s = (c * wy - s * wx) / dyn["sway_gain"]       # as signals of the thrusters' gains
+    w_psi = dp["wind_arm"] * (c * wy - s * wx) / dyn["yaw_gain"]
     alpha = dp["lag_alpha"]
     if alpha > 0.0:
         for _ in range(n_steps):
             dst["lag_f"] += alpha * (e_f - dst["lag_f"])
             dst["lag_s"] += alpha * (e_s - dst["lag_s"])
             dst["lag_psi"] += alpha * (e_psi - dst["lag_psi"])
-            integrate_held(state, (dst["lag_f"] + w_f, dst["lag_s"] + w_s, dst["lag_psi"]),
-                           terms, dyn, 1, steps)
+            integrate_held(state, (dst["lag_f"] + w_f, dst["lag_s"] + w_s,
+                                   dst["lag_psi"] + w_psi), terms, dyn, 1, steps)
     else:
-        integrate_held(state, (e_f + w_f, e_s + w_s, e_psi), terms, dyn, n_steps, steps)
+        integrate_held(state, (e_f + w_f, e_s + w_s, e_psi + w_psi), terms, dyn, n_steps,
+                       steps)
     return signals
 
 
