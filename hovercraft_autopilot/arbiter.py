@@ -10,6 +10,15 @@ a hovercraft that cannot hold its heading must not keep thrusting.
 
 The paper's order: the heading lock (yaw, required) above the saccadic lock, which masks
 the intersaccadic regulator (surge and sway) while a saccade is in progress.
+
+Beyond the paper, off by default: a battery cut-off (:class:`BatteryParams`).  Every force
+is K_T U_batt u (Eq. 1), so a sagging battery takes the forces' authority away while the
+autopilot, which assumes its nominal U_batt, commands as before; below the cut-off voltage
+``battery.cutoff`` (the battery's reading: the simulator's ``battery`` topic, a
+sensor_msgs/BatteryState) the arbiter commands no translation (fx = fy = 0) and the heading
+lock's torque goes on, so the craft coasts to rest under friction, as with a dead eye.
+The cut-off latches (:func:`battery_cut`): a LiPo's voltage recovers when its load drops,
+and the craft must not start again on that recovery.  No reading yet: no cut-off.
 """
 
 from __future__ import annotations
@@ -23,7 +32,8 @@ import numpy as np
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.intersaccadic import INHIBIT_MODES
-from hovercraft_autopilot.records import FLAGS
+from hovercraft_autopilot.params import param, validate
+from hovercraft_autopilot.records import FLAGS, Layout
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import StampedBuffer
 
@@ -46,6 +56,35 @@ LOCK_STATE = np.dtype([("stamp", np.float64), ("on", np.bool_), ("engaged", np.b
 #: an arbitration's result: the command (fx, fy, tz) and each axis's winning input (-1:
 #: none)
 RESULT = np.dtype([("command", np.float64, (3,)), ("source", np.int64, (3,))])
+
+
+@dataclass(frozen=True)
+class BatteryParams:
+    """The battery cut-off (the module docstring); the default is off (the paper has none)."""
+
+    cutoff: float = param(0.0, "battery voltage below which the arbiter commands no "
+                          "translation, latched (0: off; beyond the paper; a 2S LiPo at "
+                          "3.5 V a cell: 7.0 V)", "V", 0.0, 100.0)
+
+    def __post_init__(self) -> None:
+        validate(self)
+
+
+#: the battery cut-off's parameter record: :class:`BatteryParams`' fields by name
+BATTERY = Layout(BatteryParams)
+#: its state: the newest battery reading [V] (NaN: none yet) and whether the cut-off has
+#: latched
+BATTERY_STATE = np.dtype([("voltage", np.float64), ("cut", np.bool_)])
+
+
+@kernel(borrowed=True)
+def battery_cut(st: np.void, prm: np.void) -> bool:
+    """Whether the cut-off holds (``st``: :data:`BATTERY_STATE`, ``prm``: :data:`BATTERY`):
+    latched once the reading [V] is below ``cutoff`` > 0."""
+    cutoff = prm["cutoff"]
+    if cutoff > 0.0 and st["voltage"] < cutoff:
+        st["cut"] = True
+    return st["cut"]
 
 
 def input_records(specs: list[InputSpec]) -> np.ndarray:

@@ -40,9 +40,12 @@ import numpy as np
 from hovercraft_autopilot import arbiter, eye_check, heading_lock, intersaccadic, saccade, thrusters
 from hovercraft_autopilot.arbiter import (
     AXES,
+    BATTERY,
     Arbitration,
+    BatteryParams,
     ThrustArbiter,
     arbitrate_held,
+    battery_cut,
     describe_sources,
     input_records,
     lock_records,
@@ -80,6 +83,7 @@ class AutopilotParams:
     heading_lock: HeadingLockParams = field(default_factory=HeadingLockParams)
     thrusters: ThrusterParams = field(default_factory=ThrusterParams)
     eye_check: EyeCheckParams = field(default_factory=EyeCheckParams)
+    battery: BatteryParams = field(default_factory=BatteryParams)
 
 
 @dataclass
@@ -130,6 +134,8 @@ STATE = np.dtype([
     ("result", arbiter.RESULT),
     # the optic-flow sets' checks (:mod:`~hovercraft_autopilot.eye_check`)
     ("eye_check", eye_check.STATE),
+    # the battery's newest reading and the arbiter's cut-off
+    ("battery", arbiter.BATTERY_STATE),
 ])
 
 #: the parameters of :func:`autopilot_tick` (:func:`kernel_params`)
@@ -143,6 +149,7 @@ PARAMS = np.dtype([
     ("inputs", arbiter.INPUT, (len(INPUTS),)),
     ("locks", arbiter.LOCK, (len(LOCKS),)),
     ("eye_check", eye_check.PARAMS.dtype),
+    ("battery", arbiter.BATTERY.dtype),
 ])
 
 #: what a tick gives (``out`` of :func:`autopilot_tick`): the wrench [N, N, N m], the lift
@@ -161,7 +168,7 @@ TICK = np.dtype([
     ("trigger", np.float64), ("saccade_t", np.float64),
     ("has_isi", np.bool_), ("isi_u_f", np.float64), ("isi_u_s", np.float64),
     ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
-    ("of_unusable", np.bool_), ("of_frozen", np.bool_),
+    ("of_unusable", np.bool_), ("of_frozen", np.bool_), ("battery_cut", np.bool_),
 ])
 
 #: a tick's output as Python values (bool, int, float), its fields by :data:`TICK`'s names
@@ -182,6 +189,7 @@ def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
     intersaccadic.PARAMS.fill(rec["intersaccadic"], p.intersaccadic)
     thrusters.PARAMS.fill(rec["thrusters"], p.thrusters)
     eye_check.PARAMS.fill(rec["eye_check"], p.eye_check)
+    BATTERY.fill(rec["battery"], p.battery)
     rec["inputs"] = input_records([arbiter.inputs[name] for name in INPUTS])
     rec["locks"] = lock_records([arbiter.locks[name] for name in LOCKS])
     return rec
@@ -196,6 +204,7 @@ def initial_state(setpoints: Sequence[float], p: AutopilotParams, t0: float) -> 
         st = states[i]
         saccade.initial_state(st["saccade"], float(setpoint), p.saccade, t0)
         st["of_used"] = -math.inf
+        st["battery"]["voltage"] = math.nan
     return states
 
 
@@ -314,8 +323,9 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     saccade_engaged = n_locks > 0 and locks[SACCADE_LOCK]["engaged"]
     command = result["command"]
     source = result["source"]
-    fx = 0.0 if missing >= 0 else command[FX_AXIS]
-    fy = 0.0 if missing >= 0 else command[FY_AXIS]
+    cut = battery_cut(st["battery"], prm["battery"])
+    fx = 0.0 if missing >= 0 or cut else command[FX_AXIS]
+    fy = 0.0 if missing >= 0 or cut else command[FY_AXIS]
     tz = 0.0 if missing >= 0 else command[TZ_AXIS]
     u_f = fx / surge
     out["fx"] = fx
@@ -331,8 +341,9 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["u_psi"] = tz / yaw
     out["hl_tz"] = hl_tz
     out["missing"] = missing
-    out["src_fx"] = -1 if missing >= 0 else source[FX_AXIS]
-    out["src_fy"] = -1 if missing >= 0 else source[FY_AXIS]
+    out["src_fx"] = -1 if missing >= 0 or cut else source[FX_AXIS]
+    out["src_fy"] = -1 if missing >= 0 or cut else source[FY_AXIS]
+    out["battery_cut"] = cut
     out["src_tz"] = -1 if missing >= 0 else source[TZ_AXIS]
     out["engaged"] = saccade_engaged
     # 4. intersaccadic, on a new OF set
@@ -455,6 +466,11 @@ class Autopilot:
         self.saccades = SaccadeState(self.state["saccade"])
         self._outs = np.zeros(1, TICK)
         self._no_of = np.zeros(8)
+
+    def battery(self, voltage: float) -> None:
+        """The battery's newest reading [V] (the ``battery`` topic's), read by the
+        arbiter's cut-off from the next tick on."""
+        self.state["battery"]["voltage"] = float(voltage)
 
     def tick(self, t: float, yaw_rate: float, heading: float,
              of: Sequence[float] | None = None) -> TickOutput:

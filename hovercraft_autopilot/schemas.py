@@ -24,7 +24,12 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from hovercraft_autopilot.arbiter import AXES, paper_arbiter, saccade_lock_priority
+from hovercraft_autopilot.arbiter import (
+    AXES,
+    BatteryParams,
+    paper_arbiter,
+    saccade_lock_priority,
+)
 from hovercraft_autopilot.conventions import HEADING_LOCK_CMD, INTERSACCADIC_CMD, SACCADE_ACTIVE
 from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
@@ -121,6 +126,7 @@ def thrust_arbiter(values: Mapping[str, Any] | None = None) -> list[Declared]:
     out = [Declared("control_period", 0.01, ARBITER_PERIOD, read_only=True),
            Declared("stall_timeout", 2.0, STALL_TIMEOUT),
            *declared(ThrusterParams, "thrusters."),
+           *declared(BatteryParams, "battery."),
            Declared("input_names", list(paper.inputs), names, read_only=True),
            Declared("lock_names", list(paper.locks), lock_names, read_only=True)]
     for name in values.get("input_names", list(paper.inputs)):

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from hovercraft_autopilot.autopilot import Autopilot
+from hovercraft_autopilot.arbiter import BatteryParams
+from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_autopilot.timing import eye_period, ns_to_seconds
 from hovercraft_sim.runs.reproduce.experiments import EXPERIMENTS
@@ -54,16 +55,19 @@ class Failed:
 
 
 def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: float = 40.0,
-                eye_dies: bool = True,
-                battery: Callable[[float], float] | None = None) -> Failed:
+                eye_dies: bool = True, battery: Callable[[float], float] | None = None,
+                cutoff: float = 0.0) -> Failed:
     """Fly the first pose of ``start_set`` with the eye silent from ``t_fail`` [s] on
-    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt)."""
+    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt), the
+    autopilot reading the voltage U (the ``battery`` topic) with the arbiter's cut-off at
+    ``cutoff`` [V] (0: off)."""
     world = load_world(world_name)
     start = world.start_sets[start_set].poses[0]
     sim = Simulator(world, start, None, 0)
     p = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
-    pilot = Autopilot(start.psi_set, None, 1.0 / p.control_rate, t0=t0,
+    pilot = Autopilot(start.psi_set, AutopilotParams(battery=BatteryParams(cutoff=cutoff)),
+                      1.0 / p.control_rate, t0=t0,
                       of_period=eye_period(p.eye.refresh_rate))
     v_fail = math.nan
     last_of = math.nan
@@ -79,12 +83,14 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
         of = None if failed and eye_dies else frame.of
         if of is not None:
             last_of = t
+        s = battery(t - t_fail) if failed and battery is not None else 1.0
+        if battery is not None:
+            pilot.battery(s * p.hovercraft.thrusters.u_batt)
         out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, of)
         cmd = out.command
         if failed:
             commands.append((t, cmd))
             if battery is not None:
-                s = battery(t - t_fail)
                 cmd = Command(cmd.fx * s, cmd.fy * s, cmd.tz * s)
         ended = sim.step(cmd, out.lift_fan)
         if ended is not None:
@@ -138,9 +144,15 @@ def battery_to_flat(seconds: float) -> Callable[[float], float]:
     return lambda t: max(0.0, 1.0 - t / seconds)
 
 
-def flat_battery_flights() -> list[tuple[str, float, Failed]]:
+#: [V] the arbiter's battery cut-off of the fail-safe file (config/fail_safe.yaml): a 2S
+#: LiPo at 3.5 V a cell, the issue's flat end of a sag (measured: 6.8 V also keeps every
+#: flight safe, 6.4 V lets 2 of 35 touch at 20 % and more of their speed)
+CUTOFF = 7.0
+
+
+def flat_battery_flights(cutoff: float = 0.0) -> list[tuple[str, float, Failed]]:
     return [(world, t_fail, fly_failing(world, start_set, t_fail, eye_dies=False,
-                                        battery=battery_to_flat(4.0)))
+                                        battery=battery_to_flat(4.0), cutoff=cutoff))
             for world, start_set in CORRIDORS for t_fail in FAIL_TIMES]
 
 
@@ -153,18 +165,26 @@ def test_a_flat_battery_ends_every_flight() -> None:
             assert f.v_end < REST, (world, t_fail, f.v_end)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: 2 of 35 flights (bend45 at 9 s: a wall at 0.21 m/s, 93 % of its 0.23 m/s at "
-    "the failure; u_turn at 12 s: at 0.086 m/s from 0.034 m/s) hit a wall at speed while "
-    "the battery sags from U_batt to 0 V over 4 s: the autopilot has no battery input, so "
-    "it keeps commanding the full forces while the heading lock loses its authority; it "
-    "needs the battery voltage (a topic the arbiter reads, zero thrust below a cut-off) "
-    "or a thrust-lag-aware brake"))
 def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -> None:
+    """The battery sags from U_batt to 0 V over 4 s; the arbiter reads its voltage and
+    cuts the translation below 7.0 V (battery.cutoff), 0.6 s into the sag: every flight
+    exits, comes to rest or touches a wall softly, and the cut-off says so."""
+    flights = flat_battery_flights(CUTOFF)
     unsafe = [(world, t_fail, f.outcome, round(f.v_fail, 3), round(f.v_end, 3))
-              for world, t_fail, f in flat_battery_flights()
-              if f.outcome != "exited" and not safe(f)]
+              for world, t_fail, f in flights if f.outcome != "exited" and not safe(f)]
     assert unsafe == []
+    for world, t_fail, f in flights:
+        cut = [c for t, c in f.commands if t > t_fail + 4.0 * (1.0 - CUTOFF / 8.2) + 0.011]
+        assert all(c.fx == 0.0 and c.fy == 0.0 for c in cut), (world, t_fail)
+
+
+def test_without_the_cut_off_a_flat_battery_runs_crafts_into_walls() -> None:
+    """The ablation: with the cut-off off (the defaults) the autopilot keeps commanding
+    the full forces while the heading lock loses its authority: 2 of the 35 flights hit a
+    wall at speed (bend45 from 9 s at 93 % of its speed, u_turn from 12 s)."""
+    unsafe = [(world, t_fail) for world, t_fail, f in flat_battery_flights()
+              if f.outcome != "exited" and not safe(f)]
+    assert len(unsafe) >= 1, unsafe
 
 
 # --- the nodes: which input went bad --------------------------------------------------------

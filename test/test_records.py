@@ -52,7 +52,7 @@ CORES = (arbiter, autopilot, eye_check, filters, heading_lock, intersaccadic, sa
 #: each core's parameter record and its dataclass
 LAYOUTS = {"saccade": saccade.PARAMS, "heading_lock": heading_lock.PARAMS,
            "intersaccadic": intersaccadic.PARAMS, "thrusters": thrusters.PARAMS,
-           "eye_check": eye_check.PARAMS}
+           "eye_check": eye_check.PARAMS, "battery": arbiter.BATTERY}
 #: the parameters a Layout leaves out, and why: read by Python, or through derived fields
 OMITTED = {("saccade", "startup_as_saccade"): "initial_state sets the state from it",
            ("thrusters", "k_t"): "enters through the gains",

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from hovercraft_autopilot import param_files
+from hovercraft_autopilot.arbiter import BatteryParams
 from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.eye_check import EyeCheckParams
@@ -48,7 +49,8 @@ NODE_CLASSES: dict[str, type] = {
 }
 #: groups a node declares beyond its dataclass that the batch autopilot takes: (node,
 #: dotted prefix) -> the group's dataclass (AutopilotParams' field of that name)
-NODE_GROUPS: dict[tuple[str, str], type] = {("intersaccadic", "eye_check."): EyeCheckParams}
+NODE_GROUPS: dict[tuple[str, str], type] = {("intersaccadic", "eye_check."): EyeCheckParams,
+                                            ("thrust_arbiter", "battery."): BatteryParams}
 
 
 def config_file(name: str) -> Path:
@@ -203,5 +205,5 @@ def params_from_sections(sections: dict[str, dict[str, Any]], source: str
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
                          heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters,
-                         eye_check=built["eye_check."])
+                         eye_check=built["eye_check."], battery=built["battery."])
     return sim, ap

@@ -61,8 +61,8 @@ EYE_RING = 16
 #: the gyro's bias [rad/s], random walk step std [rad/s] and noise std [rad/s], the
 #: compass' noise std [rad], bias [rad] and its distance [m], each sensor's failure code,
 #: time [s] and offset, the facets that fail (``eye_mask``), the slow sensors' divisor,
-#: the delay in control periods and in eye refreshes, the drop probability and the
-#: control period [s]
+#: the delay in control periods and in eye refreshes, the drop probability, the
+#: control period [s] and the nominal battery voltage U_batt [V]
 DIST = np.dtype([
     ("on", np.bool_), ("craft", np.bool_), ("sensors", np.bool_), ("eye", np.bool_),
     ("ring", np.int64),
@@ -79,7 +79,8 @@ DIST = np.dtype([
     ("compass_offset", np.float64),
     ("eye_fail", np.int64), ("eye_fail_t", np.float64), ("eye_offset", np.float64),
     ("eye_mask", np.uint8, (8,)), ("slowdown", np.int64), ("delay", np.int64),
-    ("eye_delay", np.int64), ("drop_rate", np.float64), ("period", np.float64)])
+    ("eye_delay", np.int64), ("drop_rate", np.float64), ("period", np.float64),
+    ("u_batt", np.float64)])
 #: one craft's disturbance state: the thrusters' lagged signals [-], the gusts' world force
 #: [N], the gyro's walked bias [rad/s], the path flown [m] and the last position [m], the
 #: last delivered readings (gyro [rad/s], compass [rad], the facets [rad/s]), the readings
@@ -125,6 +126,7 @@ def _dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: f
     rec = np.zeros(1, DIST)[0]
     period = 1.0 / control_rate
     rec["period"] = period
+    rec["u_batt"] = u_batt
     rec["g_sum"] = 0.5 * (d.thrust_gain_left + d.thrust_gain_right)
     rec["g_diff"] = 0.5 * (d.thrust_gain_right - d.thrust_gain_left)
     rec["g_lat"] = d.thrust_gain_lateral
@@ -415,6 +417,14 @@ def battery_ratio(t: float, dp: np.void) -> float:
         return 1.0
     w = min(1.0, t / dp["batt_duration"])
     return dp["batt_start"] + (dp["batt_end"] - dp["batt_start"]) * w
+
+
+@kernel(borrowed=True)
+def battery_voltage(k: int, dp: np.void) -> float:
+    """The battery's voltage [V] during control tick ``k`` (what its sensor reads: the
+    simulator's ``battery`` topic; the nominal U_batt without the battery's
+    disturbance)."""
+    return battery_ratio(k * dp["period"], dp) * dp["u_batt"]
 
 
 @kernel(borrowed=True)

@@ -43,6 +43,7 @@ from hovercraft_sim.sim.disturbed import (
     DIST_TICK,
     advance_disturbed,
     azimuth_errors,
+    battery_voltage,
     craft_params,
     delay_slot,
     dist_draws,
@@ -167,6 +168,13 @@ class Simulator:
     def stamp_ns(self, k: int | None = None) -> int:
         """Stamp [ns] of tick ``k`` (default: the current tick)."""
         return self.origin_ns + (self.k if k is None else k) * self.params.period_ns
+
+    def battery_voltage(self) -> float | None:
+        """The battery's voltage [V] during the current tick, None without the battery's
+        disturbance (the nominal U_batt then, which nothing reads)."""
+        if not self._dist["battery"]:
+            return None
+        return float(battery_voltage(self.k, self._dist))
 
     def eye_refreshes(self, k: int) -> bool:
         """Whether the eye delivers new readings at tick ``k`` (:func:`eye_refreshes`)."""

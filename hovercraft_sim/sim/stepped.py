@@ -122,6 +122,9 @@ def fly_stepped(world, start, *, seed: int = 0, duration: float = 60.0,
     outcome = "timed_out"
     for _ in range(n_ticks):
         frame = sim.sense()
+        voltage = sim.battery_voltage()
+        if voltage is not None:
+            pilot.battery(voltage)
         out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, frame.of)
         s = frame.state
         x_prev, y_prev = s.x, s.y

@@ -46,6 +46,7 @@ from hovercraft_sim.sim.disturbed import (
     DIST_TICK,
     advance_disturbed,
     azimuth_errors,
+    battery_voltage,
     craft_params,
     delay_slot,
     dist_draws,
@@ -369,6 +370,8 @@ def fly_span(span: Span, crafts: Crafts, pilots: np.ndarray, prms: np.ndarray, m
                                     else scratch.no_refresh[0])
                 else:
                     sense(s, rays, span.eye_z[i, row_z], world, eye)
+            if disturbed_craft and dp["battery"]:     # the battery's reading, as the topic's
+                pilots[i]["battery"]["voltage"] = battery_voltage(k, dp)
             autopilot_tick(pilots[i], prm, tick["t"], yaw_rate, heading, rays["of"], has_of, out)
             if out["fired"]:
                 e = logs.n_events[i]
