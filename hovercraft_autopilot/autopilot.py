@@ -54,7 +54,11 @@ from hovercraft_autopilot.arbiter import (
 )
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.eye_check import EyeCheckParams, frozen_set, usable_set
-from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step
+from hovercraft_autopilot.heading_lock import (
+    HeadingLockParams,
+    fused_reading,
+    heading_lock_step,
+)
 from hovercraft_autopilot.intersaccadic import (
     IntersaccadicOutput,
     IntersaccadicParams,
@@ -264,7 +268,12 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["w_left"] = 0.0
     out["w_right"] = 0.0
     out["isi_inhibited"] = False
-    # 0. the set: an unusable one is no set (the nodes' input guard drops it), a frozen one
+    # 0. the heading the autopilot reads: the compass, or fused with the gyro (heading_lock)
+    hl_prm = prm["heading_lock"]
+    if hl_prm["fused_heading"]:
+        heading, yaw_rate = fused_reading(st["heading_lock"], hl_prm, heading, yaw_rate,
+                                          prm["period"])
+    # and the set: an unusable one is no set (the nodes' input guard drops it), a frozen one
     # is not taken by the intersaccadic regulators (eye_check)
     out["of_unusable"] = False
     out["of_frozen"] = False

@@ -25,7 +25,13 @@ second-order complementary observer integrates the gyro less its bias estimate a
 both with the compass: e = wrap(psi_c - psi_hat), psi_hat += T (g - b_hat + 2 omega e),
 b_hat -= T omega^2 e (critically damped, poles at -omega), and the rate loop reads
 g - b_hat.  A constant compass bias only shifts psi_hat (b_hat does not see it); a compass
-bias that grows by c per second is read as a gyro bias of -c.
+bias that grows by c per second is read as a gyro bias of -c.  With ``fused_heading`` the
+whole autopilot reads the observer's heading psi_hat (the compass filtered by the gyro,
+its white noise cut above omega) and the rate g - b_hat instead of the raw readings: the
+saccade generator's lock and set-points, the intersaccadic layer's inhibition and the
+heading lock (:func:`fused_reading`, called once a tick by
+:func:`~hovercraft_autopilot.autopilot.autopilot_tick`; the batch engine only: the graph's
+nodes read the raw compass each, and refuse it).
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hovercraft_autopilot.compiled import kernel
+from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.filters import PI_STATE, PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
 from hovercraft_autopilot.records import Layout
@@ -61,12 +68,16 @@ class HeadingLockParams:
     gyro_bias_bandwidth: float = param(0.0, "bandwidth of the gyro-bias estimator from the "
                                        "compass (0: off; beyond the paper)", "rad/s", 0.0,
                                        10.0)
-    fused_heading: bool = param(False, "the heading loop reads the estimator's heading psi_hat "
-                                "(the compass filtered by the gyro) instead of the compass "
-                                "(needs gyro_bias_bandwidth > 0; beyond the paper)")
+    fused_heading: bool = param(False, "the whole autopilot reads the estimator's heading "
+                                "psi_hat (the compass filtered by the gyro) and rate instead "
+                                "of the raw readings (needs gyro_bias_bandwidth > 0; the batch "
+                                "engine only; beyond the paper)")
 
     def __post_init__(self) -> None:
         validate(self)
+        if self.fused_heading and self.gyro_bias_bandwidth <= 0.0:
+            raise ParameterError("HeadingLockParams.fused_heading: true needs the estimator "
+                                 f"(gyro_bias_bandwidth is {self.gyro_bias_bandwidth!r})")
 
 
 #: the heading lock's parameter record: :class:`HeadingLockParams`' fields by name
@@ -124,12 +135,10 @@ def heading_lock_step(st: np.void, prm: np.void, setpoint: float, heading: float
     """One update of the cascade (its state ``st``, :data:`STATE`, updated in place; its
     gains ``prm``, :data:`PARAMS`): u_psi [-] from the set-point and heading [rad], the
     gyro [rad/s] and the step ``dt`` [s]."""
-    omega = prm["gyro_bias_bandwidth"]
-    bias = 0.0
+    omega = 0.0 if prm["fused_heading"] else prm["gyro_bias_bandwidth"]  # fused: read
+    bias = 0.0                                                            # fused already
     if omega > 0.0:
-        bias, fused = gyro_bias_update(st, omega, heading, yaw_rate, dt)
-        if prm["fused_heading"]:
-            heading = fused
+        bias, _ = gyro_bias_update(st, omega, heading, yaw_rate, dt)
     error = wrap_angle(setpoint - heading)
     rate_sp = prm["k_psi"] * prm["k_c"] * error / prm["k_g"]       # [rad/s]
     max_rate = prm["max_yaw_rate"]
@@ -162,6 +171,17 @@ def gyro_bias_update(st: np.void, omega: float, heading: float, yaw_rate: float,
     st["heading_est"] = wrap_angle(fused + dt * (yaw_rate - bias))
     st["gyro_bias"] = bias - dt * omega * omega * e
     return bias, fused
+
+
+@kernel
+def fused_reading(st: np.void, prm: np.void, heading: float, yaw_rate: float,
+                  dt: float) -> tuple[float, float]:
+    """The autopilot's heading [rad] and yaw rate [rad/s] of this step with
+    ``fused_heading`` (the module docstring): the observer's corrected heading and the gyro
+    ``yaw_rate`` less the bias estimate, from the compass ``heading`` [rad], one step
+    ``dt`` [s] of the observer in ``st`` (:data:`STATE`; ``prm``: :data:`PARAMS`)."""
+    bias, fused = gyro_bias_update(st, prm["gyro_bias_bandwidth"], heading, yaw_rate, dt)
+    return fused, yaw_rate - bias
 
 
 @kernel

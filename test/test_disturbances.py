@@ -665,3 +665,36 @@ def test_an_unquoted_off_in_yaml_is_refused_with_the_reason(tmp_path) -> None:
         load_params(str(path))
     path.write_text(path.read_text().replace("eye_failure: off", "eye_failure: 'off'"))
     assert load_params(str(path))[0].disturbances.eye_failure == "off"
+
+
+def test_the_fused_heading_filters_the_compass_noise_and_needs_the_estimator() -> None:
+    """The observer's heading: a craft turning at a steady 0.2 rad/s with 1 deg of white
+    compass noise and a 3 deg/s gyro bias; after 30 s the fused heading's error is a small
+    share of the compass's (the noise is cut above omega) and the rate it gives is the
+    craft's.  fused_heading without the estimator is refused."""
+    from hovercraft_autopilot.heading_lock import (
+        PARAMS,
+        STATE,
+        HeadingLockParams,
+        fused_reading,
+    )
+
+    p = HeadingLockParams(gyro_bias_bandwidth=0.3, fused_heading=True)
+    prm = PARAMS.record(p)
+    st = np.zeros(1, STATE)[0]
+    rng = np.random.default_rng(1)
+    dt, rate, b, sigma = 0.01, 0.2, 3.0 * math.pi / 180.0, math.radians(1.0)
+    raw, fused, rates = [], [], []
+    for k in range(4000):
+        psi = (rate * k * dt + math.pi) % (2.0 * math.pi) - math.pi
+        compass = psi + sigma * rng.standard_normal()
+        heading, r = fused_reading(st, prm, compass, rate + b, dt)
+        if k * dt >= 30.0:
+            raw.append((compass - psi + math.pi) % (2.0 * math.pi) - math.pi)
+            fused.append((heading - psi + math.pi) % (2.0 * math.pi) - math.pi)
+            rates.append(r)
+    assert np.std(raw) == pytest.approx(sigma, rel=0.1)
+    assert np.sqrt(np.mean(np.square(fused))) < 0.2 * sigma
+    assert np.mean(rates) == pytest.approx(rate, rel=0.02)
+    with pytest.raises(ParameterError, match="fused_heading: true needs the estimator"):
+        HeadingLockParams(fused_heading=True)

@@ -389,3 +389,27 @@ def test_the_frozen_eye_detector_stops_the_crafts_a_stuck_eye_flies_on() -> None
     assert len(on) <= 1, on
     assert sum(o == "timed_out" and v < REST for _, _, o, v, _ in flights) \
         >= len(flights) - 1
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("node,name,value,message", [
+    ("heading_lock", "fused_heading", True, "fused_heading: true is the batch engine's"),
+    ("thrust_arbiter", "battery.cutoff", 7.0, "battery.cutoff: 7.0 V needs the battery's"),
+], ids=["fused_heading", "battery_cutoff"])
+def test_the_nodes_refuse_what_only_the_batch_engine_has(node: str, name: str, value,
+                                                          message: str) -> None:
+    """The graph has neither the fused heading nor the battery's topic yet: a node given
+    either refuses to start with a one-line error rather than fly without it."""
+    import importlib
+
+    from hovercraft_autopilot import schemas
+    from hovercraft_autopilot.errors import ParameterError
+
+    module = importlib.import_module(f"hovercraft_autopilot.nodes.{node}_node")
+    values = {d.name: d.default for d in schemas.AUTOPILOT_SCHEMAS[node]()}
+    if node == "heading_lock":
+        values["gyro_bias_bandwidth"] = 0.3
+    module._build(values.__getitem__)              # the defaults start
+    values[name] = value
+    with pytest.raises(ParameterError, match=message):
+        module._build(values.__getitem__)

@@ -35,6 +35,7 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import Imu
 
 from hovercraft_autopilot.conventions import COMPASS, HEADING_LOCK_CMD, HEADING_SETPOINT, IMU
+from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
 from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.clock import follow_clock
@@ -74,7 +75,11 @@ class HeadingLockConfig:
 
 def _build(get: Callable[[str], Any]) -> HeadingLockConfig:
     check_value("heading_lock", "sensor_tolerance", get("sensor_tolerance"), SENSOR_TOLERANCE)
-    return HeadingLockConfig(build_dataclass(HeadingLockParams, get),
+    params = build_dataclass(HeadingLockParams, get)
+    if params.fused_heading:    # the batch engine's alone: each node reads the raw compass
+        raise ParameterError("fused_heading: true is the batch engine's alone (the graph's "
+                             "nodes read the raw compass each)")
+    return HeadingLockConfig(params,
                              build_dataclass(ThrusterParams, get, "thrusters."),
                              float(get("control_period")), float(get("sensor_tolerance")))
 

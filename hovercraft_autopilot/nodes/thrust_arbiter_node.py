@@ -58,6 +58,7 @@ from std_msgs.msg import Bool, Float64, String
 from hovercraft_autopilot.arbiter import (
     SHUT_DOWN,
     STALLED,
+    BatteryParams,
     InputSpec,
     LockSpec,
     ThrustArbiter,
@@ -137,6 +138,10 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
                            build_dataclass(ThrusterParams, get, "thrusters."),
                            float(get("control_period")), float(get("stall_timeout")))
     config.arbiter()   # refuses duplicate names
+    battery = build_dataclass(BatteryParams, get, "battery.")
+    if battery.cutoff > 0.0:    # the batch engine's alone until the simulator publishes it
+        raise ParameterError(f"battery.cutoff: {battery.cutoff!r} V needs the battery's "
+                             "voltage, which the graph does not publish yet (0: off)")
     return config
 
 
