@@ -212,6 +212,7 @@ def test_an_unknown_disturbance_lists_the_known_ones(capsys, tmp_path: Path) -> 
 ROOT = Path(__file__).resolve().parents[1]
 REALISTIC = ROOT / "config" / "realistic_craft.yaml"
 ROBUST = ROOT / "config" / "robust.yaml"
+FAIL_SAFE = ROOT / "config" / "fail_safe.yaml"
 SOURCES = ("assumption", "datasheet class", "Roubieu et al. 2014", "Expert et al. 2011",
            "the paper")
 
@@ -243,23 +244,54 @@ def test_the_realistic_craft_layers_over_an_autopilot_without_changing_it() -> N
         assert getattr(sim.disturbances, name) == pytest.approx(value), name
 
 
-#: robust.yaml on the undisturbed craft (test_generalise.MEASURED; docs/model.md): an upper
-#: bound of what it can reach on the realistic one
-UNDISTURBED = "polyline 75.8 %, maze 69.9 %, baffles 85.9 % of 1,002 flights each"
+def test_the_fail_safe_file_switches_the_answers_on_and_changes_no_tuned_value() -> None:
+    """config/fail_safe.yaml: the autopilot's answers to a craft that is not ideal, each
+    value with its reason; layered over robust.yaml it sets those and keeps every other
+    value robust.yaml's; the defaults have each off."""
+    import dataclasses
+
+    import yaml
+
+    from hovercraft_autopilot.autopilot import AutopilotParams
+    from hovercraft_sim.data.config import load_params
+
+    doc = yaml.safe_load(FAIL_SAFE.read_text())
+    assert set(doc) == {"/**/intersaccadic", "/**/heading_lock", "/**/thrust_arbiter"}
+    for line in FAIL_SAFE.read_text().splitlines():
+        if ":" in line and not line.lstrip().startswith("#") and "ros__parameters" not in line \
+                and not line.startswith("/") and line.split(":", 1)[1].strip():
+            assert "#" in line, line
+    _, ap = load_params([str(ROBUST), str(FAIL_SAFE)])
+    _, robust = load_params(str(ROBUST))
+    assert (ap.eye_check.stuck_refreshes, ap.heading_lock.gyro_bias_bandwidth,
+            ap.heading_lock.fused_heading, ap.battery.cutoff) == (2, 0.3, True, 7.0)
+    assert dataclasses.replace(ap, eye_check=robust.eye_check, battery=robust.battery,
+                               heading_lock=dataclasses.replace(
+                                   ap.heading_lock, gyro_bias_bandwidth=0.0,
+                                   fused_heading=False)) == robust
+    off = AutopilotParams()
+    assert (off.eye_check.stuck_refreshes, off.heading_lock.gyro_bias_bandwidth,
+            off.heading_lock.fused_heading, off.battery.cutoff) == (0, 0.0, False, 0.0)
+
+
+#: robust.yaml on the undisturbed craft, the same 240 flights (docs/model.md, "A craft that
+#: is not ideal"): an upper bound of what it can reach on the realistic one
+UNDISTURBED = "83.3 % (78.1-87.5 %), 200 of 240; 83.8 % with fail_safe.yaml"
 
 
 @needs_disturbances
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: robust.yaml on the realistic craft 77.7 % (74.7-80.5 %) of 804 flights (67 "
-    "test corridors of polyline, maze, baffles and tapered; 82.7 % on the ideal craft, the "
-    f"same flights); it misses 97 % on the ideal craft already ({UNDISTURBED}); "
-    "docs/model.md, 'Tolerance'"))
+    "measured: robust.yaml with config/fail_safe.yaml on the realistic craft 77.9 % "
+    "(72.3-82.7 %), 187 of these 240 flights (20 test corridors of polyline, maze, baffles "
+    "and tapered, 3 starts each; 70.4 %, 169, without fail_safe.yaml); it misses 97 % on "
+    f"the ideal craft already ({UNDISTURBED}); docs/model.md, 'A craft that is not ideal'"))
 def test_robust_yaml_on_the_realistic_craft_meets_97_percent() -> None:
     from hovercraft_sim.runs import generalise as gen
 
     report = gen.generalise(["polyline", "maze", "baffles", "tapered"],
-                            [("robust+realistic", (str(ROBUST), str(REALISTIC)))],
+                            [("robust+fail_safe+realistic",
+                              (str(ROBUST), str(FAIL_SAFE), str(REALISTIC)))],
                             count=20, progress=False)
     exited = sum(r["exited"] for r in report["rows"])
     flights = sum(r["flights"] for r in report["rows"])
