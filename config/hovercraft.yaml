@@ -69,6 +69,7 @@
       thrust_gain_left: 1.0  # thrust of the left rear thruster times this
       thrust_gain_right: 1.0  # thrust of the right rear thruster times this
       thruster_lag: 0.0  # time constant of the thrusters' first-order lag (0: thrust follows the command at once) [s]
+      wind_arm: 0.0  # centre of pressure of the wind and the gusts ahead of the centre of mass on the body's x axis (negative: behind), the arm of their yaw moment (0: no moment) [m]
       wind_direction: 0.0  # direction the wind blows towards, world frame, counter-clockwise from east [rad]
       wind_force: 0.0  # steady wind force on the hull [N]
     eye:
@@ -118,6 +119,8 @@
 /**/intersaccadic:
   ros__parameters:
     blind_u_f_max: 1.0  # beyond the paper (config/robust.yaml): cap of u_f (integral held) while no frontolateral facet reads flow; u_f_max or more: off
+    eye_check:
+      stuck_refreshes: 0  # beyond the paper (config/fail_safe.yaml): an optic-flow set equal, bit for bit, to each of the last this many sets (not all 0) is frozen: the intersaccadic regulators do not take it; 0: off
     eye_rate: 12.0  # refresh rate of the eye whose optic flow the node receives: the regulators' first step is one period of it (the simulator's eye.refresh_rate) [Hz]
     forward_scale: 0.3288  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
@@ -139,6 +142,8 @@
 /**/heading_lock:
   ros__parameters:
     control_period: 0.01  # control period: the heading lock's sample time [s]
+    fused_heading: false  # beyond the paper (config/fail_safe.yaml): the whole autopilot reads the estimator's heading psi_hat (the compass filtered by the gyro) and rate instead of the raw readings (needs gyro_bias_bandwidth > 0; the batch engine only)
+    gyro_bias_bandwidth: 0.0  # beyond the paper (config/fail_safe.yaml): bandwidth of the gyro-bias estimator from the compass; 0: off [rad/s]
     k1: 30.0  # inner rate PI gain K_1 [1/(V s)]
     k_c: 0.5254022981349649  # compass gain K_c (9.17e-3 V/deg) [V/rad]
     k_g: 0.2864788975654116  # gyro gain K_g (5e-3 V/(deg/s)) [V/(rad/s)]
@@ -151,6 +156,8 @@
 /**/thrust_arbiter:
   ros__parameters:
     control_period: 0.01  # control period: the watchdog's period; the default heading-lock timeout is 1.5 of it [s]
+    battery:
+      cutoff: 0.0  # beyond the paper (config/fail_safe.yaml): battery voltage below which the arbiter commands no translation, latched (a 2S LiPo at 3.5 V a cell: 7.0 V); 0: off (the batch engine only) [V]
     input_names: ["heading_lock", "intersaccadic"]  # names of the command inputs; each has topics.<name>.* parameters
     lock_names: ["saccade"]  # names of the locks; each has locks.<name>.* parameters
     stall_timeout: 2.0  # wall time without any command after which one zero command is published [s]

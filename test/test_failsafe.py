@@ -413,3 +413,41 @@ def test_the_nodes_refuse_what_only_the_batch_engine_has(node: str, name: str, v
     values[name] = value
     with pytest.raises(ParameterError, match=message):
         module._build(values.__getitem__)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("stuck_refreshes,commands", [(0, 5), (2, 2)], ids=["off", "on"])
+def test_the_intersaccadic_node_skips_a_frozen_eye(stuck_refreshes: int,
+                                                   commands: int) -> None:
+    """Five sets equal bit for bit: with eye_check.stuck_refreshes 2 the third and later
+    are frozen and get no command (the arbiter's input then lapses), counted and warned;
+    with the detector off (the default) each gets its command."""
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from test_nodes import eye_publishers, of_set
+
+    from hovercraft_autopilot.messages import yaw_msg
+    from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+
+    with ros_harness() as h:
+        node = h.add(IntersaccadicNode(context=h.context, parameter_overrides=[
+            Parameter("eye_check.stuck_refreshes", value=stuck_refreshes)]))
+        sp = h.publisher(Vector3Stamped, "heading_setpoint")
+        compass = h.publisher(Vector3Stamped, "compass")
+        eye = eye_publishers(h)
+        out = h.collect(WrenchStamped, "intersaccadic/cmd")
+        h.connect(sp, compass, *eye)
+        for k in range(5):
+            ns = T0 + 8 * k * TICK
+            sp.publish(yaw_msg(ns, 1.0))
+            compass.publish(yaw_msg(ns, 1.0))
+            h.spin_for(0.05)
+            of_set(eye, ns + TICK, [0.3, 0.3, 0.2, 0.2, 0.1, 0.1, 0.05, 0.05])
+            h.spin_for(0.05)
+        sp.publish(yaw_msg(T0 + 40 * TICK, 1.0))
+        compass.publish(yaw_msg(T0 + 40 * TICK, 1.0))
+        h.spin_for(0.3)
+        assert len(out) == commands
+        assert node.eye_check.frozen == 5 - commands
+        assert node.guard.warned.get("frozen_eye", 0) == 5 - commands
