@@ -105,6 +105,7 @@ class TickOutput:
     heading_lock_tz: float = 0.0   #: the heading lock's own command [N m]
     saccade: SaccadeEvent | None = None
     intersaccadic: IntersaccadicOutput | None = None
+    battery_cut: bool = False      #: the arbiter's battery cut-off holds (no translation)
 
 
 # -- one craft's state, parameters and tick as records -------------------------------------
@@ -500,4 +501,4 @@ class Autopilot:
                                       out.isi_inhibited)
         return TickOutput(Command(out.fx, out.fy, out.tz), out.lift_fan, out.setpoint,
                           out.lock, out.u_f, out.u_s, out.u_psi, arbitration(out), out.hl_tz,
-                          event, isi)
+                          event, isi, out.battery_cut)

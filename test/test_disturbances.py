@@ -698,3 +698,23 @@ def test_the_fused_heading_filters_the_compass_noise_and_needs_the_estimator() -
     assert np.mean(rates) == pytest.approx(rate, rel=0.02)
     with pytest.raises(ParameterError, match="fused_heading: true needs the estimator"):
         HeadingLockParams(fused_heading=True)
+
+
+@pytest.mark.parametrize("bandwidth,exits", [(0.0, False), (0.3, True)],
+                         ids=["no_estimator", "estimator"])
+def test_a_3_deg_s_gyro_bias_holds_the_craft_at_its_start_without_the_estimator(
+        world, bandwidth: float, exits: bool) -> None:
+    """The paper's craft in s_turn with a 3 deg/s gyro bias: without the estimator the
+    first saccade lock never releases (the heading held 2.17 deg off), the intersaccadic
+    layer stays inhibited and the craft never leaves its start; with it (and the fused
+    heading) it flies out of the corridor."""
+    from hovercraft_autopilot.autopilot import AutopilotParams
+    from hovercraft_autopilot.heading_lock import HeadingLockParams
+
+    sp = SimParams(disturbances=DisturbanceParams(gyro_bias=3.0 * math.pi / 180.0))
+    ap = AutopilotParams(heading_lock=HeadingLockParams(
+        gyro_bias_bandwidth=bandwidth, fused_heading=bandwidth > 0.0))
+    r = fly(world, START, seed=3, duration=60.0, sim_params=sp, autopilot_params=ap)
+    assert (r.outcome == "exited") == exits, r.outcome
+    if not exits:
+        assert r.outcome == "timed_out" and r.mean_speed < 0.01, r.mean_speed

@@ -52,6 +52,7 @@ class Failed:
     isi_timeout: float      #: [s] the arbiter's timeout of the intersaccadic command
     commands: list[tuple[float, Command]]   #: (t since the start [s], command) after t_fail
     sources: str            #: the arbiter's sources at the end
+    battery_cut: bool = False   #: the arbiter's battery cut-off held at the end
 
 
 def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: float = 40.0,
@@ -96,11 +97,11 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
         if ended is not None:
             s = sim.craft.state
             return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
-                          commands, out.arbitration.describe())
+                          commands, out.arbitration.describe(), out.battery_cut)
     s = sim.craft.state
     assert out is not None
     return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
-                  commands, out.arbitration.describe())
+                  commands, out.arbitration.describe(), out.battery_cut)
 
 
 def safe(f: Failed) -> bool:
@@ -176,6 +177,7 @@ def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -
     for world, t_fail, f in flights:
         cut = [c for t, c in f.commands if t > t_fail + 4.0 * (1.0 - CUTOFF / 8.2) + 0.011]
         assert all(c.fx == 0.0 and c.fy == 0.0 for c in cut), (world, t_fail)
+        assert f.battery_cut and f.sources in ("tz:heading_lock", "idle"), (world, f.sources)
 
 
 def test_without_the_cut_off_a_flat_battery_runs_crafts_into_walls() -> None:
