@@ -16,6 +16,7 @@ their diagnostics naming the input that went silent.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -151,7 +152,10 @@ def battery_to_flat(seconds: float) -> Callable[[float], float]:
 CUTOFF = 7.0
 
 
+@functools.cache
 def flat_battery_flights(cutoff: float = 0.0) -> list[tuple[str, float, Failed]]:
+    """Every corridor's flat-battery flights (flown once per cut-off for the tests that
+    read them)."""
     return [(world, t_fail, fly_failing(world, start_set, t_fail, eye_dies=False,
                                         battery=battery_to_flat(4.0), cutoff=cutoff))
             for world, start_set in CORRIDORS for t_fail in FAIL_TIMES]
