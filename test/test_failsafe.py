@@ -375,8 +375,9 @@ def _stuck_with_detector() -> list[tuple[str, float, str, float, float]]:
     "to rest; s_turn from 3 s touches its wall at 0.138 m/s, 22 % of its 0.62 m/s at the "
     "failure (the soft-touch bound is 20 %; the dead eye's same flight: 0.079 m/s): the "
     "detector needs three equal sets, 0.17 s at 12 Hz, before the arbiter's 0.21 s "
-    "timeout starts, and the craft then coasts; an active brake would need the speed the "
-    "dead eye no longer gives"))
+    "timeout starts, and the craft then coasts; with stuck_refreshes 1 every flight is "
+    "safe (34 at rest), but held drops then read as frozen (robust.yaml with fail_safe.yaml "
+    "under 30 % lost readings on the paper corridors: 94.4 % against 96.5 % with 2)"))
 def test_a_stuck_eye_stops_the_craft() -> None:
     """Every facet repeats its last reading from the failure on: the frozen-eye detector
     (eye_check.stuck_refreshes) reads the sets as frozen, the intersaccadic command lapses
