@@ -37,12 +37,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hovercraft_autopilot import arbiter, heading_lock, intersaccadic, saccade, thrusters
+from hovercraft_autopilot import arbiter, eye_check, heading_lock, intersaccadic, saccade, thrusters
 from hovercraft_autopilot.arbiter import (
     AXES,
+    BATTERY,
     Arbitration,
+    BatteryParams,
     ThrustArbiter,
     arbitrate_held,
+    battery_cut,
     describe_sources,
     input_records,
     lock_records,
@@ -50,7 +53,12 @@ from hovercraft_autopilot.arbiter import (
     saccade_lock_priority,
 )
 from hovercraft_autopilot.compiled import kernel
-from hovercraft_autopilot.heading_lock import HeadingLockParams, heading_lock_step
+from hovercraft_autopilot.eye_check import EyeCheckParams, frozen_set, usable_set
+from hovercraft_autopilot.heading_lock import (
+    HeadingLockParams,
+    fused_reading,
+    heading_lock_step,
+)
 from hovercraft_autopilot.intersaccadic import (
     IntersaccadicOutput,
     IntersaccadicParams,
@@ -78,6 +86,8 @@ class AutopilotParams:
     saccade: SaccadeParams = field(default_factory=SaccadeParams)
     heading_lock: HeadingLockParams = field(default_factory=HeadingLockParams)
     thrusters: ThrusterParams = field(default_factory=ThrusterParams)
+    eye_check: EyeCheckParams = field(default_factory=EyeCheckParams)
+    battery: BatteryParams = field(default_factory=BatteryParams)
 
 
 @dataclass
@@ -95,6 +105,7 @@ class TickOutput:
     heading_lock_tz: float = 0.0   #: the heading lock's own command [N m]
     saccade: SaccadeEvent | None = None
     intersaccadic: IntersaccadicOutput | None = None
+    battery_cut: bool = False      #: the arbiter's battery cut-off holds (no translation)
 
 
 # -- one craft's state, parameters and tick as records -------------------------------------
@@ -126,6 +137,10 @@ STATE = np.dtype([
     # the arbiter's scratch, rewritten at every tick: what each input offers, the result
     ("held", arbiter.HELD, (len(INPUTS),)),
     ("result", arbiter.RESULT),
+    # the optic-flow sets' checks (:mod:`~hovercraft_autopilot.eye_check`)
+    ("eye_check", eye_check.STATE),
+    # the battery's newest reading and the arbiter's cut-off
+    ("battery", arbiter.BATTERY_STATE),
 ])
 
 #: the parameters of :func:`autopilot_tick` (:func:`kernel_params`)
@@ -138,6 +153,8 @@ PARAMS = np.dtype([
     ("thrusters", thrusters.PARAMS.dtype),
     ("inputs", arbiter.INPUT, (len(INPUTS),)),
     ("locks", arbiter.LOCK, (len(LOCKS),)),
+    ("eye_check", eye_check.PARAMS.dtype),
+    ("battery", arbiter.BATTERY.dtype),
 ])
 
 #: what a tick gives (``out`` of :func:`autopilot_tick`): the wrench [N, N, N m], the lift
@@ -156,6 +173,7 @@ TICK = np.dtype([
     ("trigger", np.float64), ("saccade_t", np.float64),
     ("has_isi", np.bool_), ("isi_u_f", np.float64), ("isi_u_s", np.float64),
     ("w_left", np.float64), ("w_right", np.float64), ("isi_inhibited", np.bool_),
+    ("of_unusable", np.bool_), ("of_frozen", np.bool_), ("battery_cut", np.bool_),
 ])
 
 #: a tick's output as Python values (bool, int, float), its fields by :data:`TICK`'s names
@@ -175,6 +193,8 @@ def kernel_params(p: AutopilotParams, control_period: float, of_period: float,
     heading_lock.PARAMS.fill(rec["heading_lock"], p.heading_lock)
     intersaccadic.PARAMS.fill(rec["intersaccadic"], p.intersaccadic)
     thrusters.PARAMS.fill(rec["thrusters"], p.thrusters)
+    eye_check.PARAMS.fill(rec["eye_check"], p.eye_check)
+    BATTERY.fill(rec["battery"], p.battery)
     rec["inputs"] = input_records([arbiter.inputs[name] for name in INPUTS])
     rec["locks"] = lock_records([arbiter.locks[name] for name in LOCKS])
     return rec
@@ -189,6 +209,7 @@ def initial_state(setpoints: Sequence[float], p: AutopilotParams, t0: float) -> 
         st = states[i]
         saccade.initial_state(st["saccade"], float(setpoint), p.saccade, t0)
         st["of_used"] = -math.inf
+        st["battery"]["voltage"] = math.nan
     return states
 
 
@@ -248,6 +269,23 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["w_left"] = 0.0
     out["w_right"] = 0.0
     out["isi_inhibited"] = False
+    # 0. the heading the autopilot reads: the compass, or fused with the gyro (heading_lock)
+    hl_prm = prm["heading_lock"]
+    if hl_prm["fused_heading"]:
+        heading, yaw_rate = fused_reading(st["heading_lock"], hl_prm, heading, yaw_rate,
+                                          prm["period"])
+    # and the set: an unusable one is no set (the nodes' input guard drops it), a frozen one
+    # is not taken by the intersaccadic regulators (eye_check)
+    out["of_unusable"] = False
+    out["of_frozen"] = False
+    frozen = False
+    if has_of:
+        if usable_set(st["eye_check"], of):
+            frozen = frozen_set(st["eye_check"], prm["eye_check"], of)
+        else:
+            has_of = False
+            out["of_unusable"] = True
+        out["of_frozen"] = frozen
     sac = st["saccade"]
     sac_prm = prm["saccade"]
     # 1. saccade generator: the newest optic flow stamped before t, if not taken yet
@@ -295,8 +333,9 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     saccade_engaged = n_locks > 0 and locks[SACCADE_LOCK]["engaged"]
     command = result["command"]
     source = result["source"]
-    fx = 0.0 if missing >= 0 else command[FX_AXIS]
-    fy = 0.0 if missing >= 0 else command[FY_AXIS]
+    cut = battery_cut(st["battery"], prm["battery"])
+    fx = 0.0 if missing >= 0 or cut else command[FX_AXIS]
+    fy = 0.0 if missing >= 0 or cut else command[FY_AXIS]
     tz = 0.0 if missing >= 0 else command[TZ_AXIS]
     u_f = fx / surge
     out["fx"] = fx
@@ -312,8 +351,9 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
     out["u_psi"] = tz / yaw
     out["hl_tz"] = hl_tz
     out["missing"] = missing
-    out["src_fx"] = -1 if missing >= 0 else source[FX_AXIS]
-    out["src_fy"] = -1 if missing >= 0 else source[FY_AXIS]
+    out["src_fx"] = -1 if missing >= 0 or cut else source[FX_AXIS]
+    out["src_fy"] = -1 if missing >= 0 or cut else source[FY_AXIS]
+    out["battery_cut"] = cut
     out["src_tz"] = -1 if missing >= 0 else source[TZ_AXIS]
     out["engaged"] = saccade_engaged
     # 4. intersaccadic, on a new OF set
@@ -323,6 +363,7 @@ def autopilot_tick(st: np.void, prm: np.void, t: float, yaw_rate: float, heading
             value = of_ring["value"]
             for k in range(value.shape[1]):
                 value[slot, k] = of[k]
+    if has_of and not frozen:
         sp_ring = st["setpoints"]
         hd_ring = st["headings"]
         sp = ring_before(sp_ring, t)
@@ -436,6 +477,11 @@ class Autopilot:
         self._outs = np.zeros(1, TICK)
         self._no_of = np.zeros(8)
 
+    def battery(self, voltage: float) -> None:
+        """The battery's newest reading [V] (the ``battery`` topic's), read by the
+        arbiter's cut-off from the next tick on."""
+        self.state["battery"]["voltage"] = float(voltage)
+
     def tick(self, t: float, yaw_rate: float, heading: float,
              of: Sequence[float] | None = None) -> TickOutput:
         """One control period at ``t`` [s]: gyro ``yaw_rate`` [rad/s], compass ``heading``
@@ -455,4 +501,4 @@ class Autopilot:
                                       out.isi_inhibited)
         return TickOutput(Command(out.fx, out.fy, out.tz), out.lift_fan, out.setpoint,
                           out.lock, out.u_f, out.u_s, out.u_psi, arbitration(out), out.hl_tz,
-                          event, isi)
+                          event, isi, out.battery_cut)

@@ -24,8 +24,14 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from hovercraft_autopilot.arbiter import AXES, paper_arbiter, saccade_lock_priority
+from hovercraft_autopilot.arbiter import (
+    AXES,
+    BatteryParams,
+    paper_arbiter,
+    saccade_lock_priority,
+)
 from hovercraft_autopilot.conventions import HEADING_LOCK_CMD, INTERSACCADIC_CMD, SACCADE_ACTIVE
+from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.params import Declared, ParamSpec, declared, spec_of
@@ -56,8 +62,9 @@ EYE_RATE_SPEC = ParamSpec("refresh rate of the eye whose optic flow the node rec
 def intersaccadic(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The intersaccadic regulator's parameters: IntersaccadicParams', the thruster
     constants (``thrusters.*``), the saccade generator's end-of-saccade error, which gives
-    its inhibition, and the eye's refresh rate."""
+    its inhibition, the eye's refresh rate and the frozen-eye detector (``eye_check.*``)."""
     return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
+            *declared(EyeCheckParams, "eye_check."),
             Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR)),
             Declared("eye_rate", EYE_RATE, EYE_RATE_SPEC, read_only=True)]
 
@@ -129,6 +136,7 @@ def thrust_arbiter(values: Mapping[str, Any] | None = None) -> list[Declared]:
            Declared("control_period", 0.01, ARBITER_PERIOD, read_only=True),
            Declared("stall_timeout", 2.0, STALL_TIMEOUT),
            *declared(ThrusterParams, "thrusters."),
+           *declared(BatteryParams, "battery."),
            Declared("input_names", list(paper.inputs), names, read_only=True),
            Declared("lock_names", list(paper.locks), lock_names, read_only=True)]
     for name in values.get("input_names", list(paper.inputs)):

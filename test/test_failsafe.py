@@ -16,13 +16,15 @@ their diagnostics naming the input that went silent.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import pytest
 
-from hovercraft_autopilot.autopilot import Autopilot
+from hovercraft_autopilot.arbiter import BatteryParams
+from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_autopilot.timing import eye_period, ns_to_seconds
 from hovercraft_sim.runs.reproduce.experiments import EXPERIMENTS
@@ -51,19 +53,23 @@ class Failed:
     isi_timeout: float      #: [s] the arbiter's timeout of the intersaccadic command
     commands: list[tuple[float, Command]]   #: (t since the start [s], command) after t_fail
     sources: str            #: the arbiter's sources at the end
+    battery_cut: bool = False   #: the arbiter's battery cut-off held at the end
 
 
 def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: float = 40.0,
-                eye_dies: bool = True,
-                battery: Callable[[float], float] | None = None) -> Failed:
+                eye_dies: bool = True, battery: Callable[[float], float] | None = None,
+                cutoff: float = 0.0) -> Failed:
     """Fly the first pose of ``start_set`` with the eye silent from ``t_fail`` [s] on
-    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt)."""
+    (``eye_dies``) and/or the forces scaled by ``battery(t - t_fail)`` (U / U_batt), the
+    autopilot reading the voltage U (the ``battery`` topic) with the arbiter's cut-off at
+    ``cutoff`` [V] (0: off)."""
     world = load_world(world_name)
     start = world.start_sets[start_set].poses[0]
     sim = Simulator(world, start, None, 0)
     p = sim.params
     t0 = ns_to_seconds(sim.stamp_ns(0))
-    pilot = Autopilot(start.psi_set, None, 1.0 / p.control_rate, t0=t0,
+    pilot = Autopilot(start.psi_set, AutopilotParams(battery=BatteryParams(cutoff=cutoff)),
+                      1.0 / p.control_rate, t0=t0,
                       of_period=eye_period(p.eye.refresh_rate))
     v_fail = math.nan
     last_of = math.nan
@@ -79,22 +85,24 @@ def fly_failing(world_name: str, start_set: str, t_fail: float, *, duration: flo
         of = None if failed and eye_dies else frame.of
         if of is not None:
             last_of = t
+        s = battery(t - t_fail) if failed and battery is not None else 1.0
+        if battery is not None:
+            pilot.battery(s * p.hovercraft.thrusters.u_batt)
         out = pilot.tick(frame.t, frame.yaw_rate, frame.heading, of)
         cmd = out.command
         if failed:
             commands.append((t, cmd))
             if battery is not None:
-                s = battery(t - t_fail)
                 cmd = Command(cmd.fx * s, cmd.fy * s, cmd.tz * s)
         ended = sim.step(cmd, out.lift_fan)
         if ended is not None:
             s = sim.craft.state
             return Failed(ended, t, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
-                          commands, out.arbitration.describe())
+                          commands, out.arbitration.describe(), out.battery_cut)
     s = sim.craft.state
     assert out is not None
     return Failed("rest", duration, v_fail, math.hypot(s.v_f, s.v_s), last_of, isi_timeout,
-                  commands, out.arbitration.describe())
+                  commands, out.arbitration.describe(), out.battery_cut)
 
 
 def safe(f: Failed) -> bool:
@@ -138,9 +146,18 @@ def battery_to_flat(seconds: float) -> Callable[[float], float]:
     return lambda t: max(0.0, 1.0 - t / seconds)
 
 
-def flat_battery_flights() -> list[tuple[str, float, Failed]]:
+#: [V] the arbiter's battery cut-off of the fail-safe file (config/fail_safe.yaml): a 2S
+#: LiPo at 3.5 V a cell, the issue's flat end of a sag (measured: 6.8 V also keeps every
+#: flight safe, 6.4 V lets 2 of 35 touch at 20 % and more of their speed)
+CUTOFF = 7.0
+
+
+@functools.cache
+def flat_battery_flights(cutoff: float = 0.0) -> list[tuple[str, float, Failed]]:
+    """Every corridor's flat-battery flights (flown once per cut-off for the tests that
+    read them)."""
     return [(world, t_fail, fly_failing(world, start_set, t_fail, eye_dies=False,
-                                        battery=battery_to_flat(4.0)))
+                                        battery=battery_to_flat(4.0), cutoff=cutoff))
             for world, start_set in CORRIDORS for t_fail in FAIL_TIMES]
 
 
@@ -153,18 +170,27 @@ def test_a_flat_battery_ends_every_flight() -> None:
             assert f.v_end < REST, (world, t_fail, f.v_end)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: 2 of 35 flights (bend45 at 9 s: a wall at 0.21 m/s, 93 % of its 0.23 m/s at "
-    "the failure; u_turn at 12 s: at 0.086 m/s from 0.034 m/s) hit a wall at speed while "
-    "the battery sags from U_batt to 0 V over 4 s: the autopilot has no battery input, so "
-    "it keeps commanding the full forces while the heading lock loses its authority; it "
-    "needs the battery voltage (a topic the arbiter reads, zero thrust below a cut-off) "
-    "or a thrust-lag-aware brake"))
 def test_a_flat_battery_slows_the_craft_to_rest_without_a_collision_at_speed() -> None:
+    """The battery sags from U_batt to 0 V over 4 s; the arbiter reads its voltage and
+    cuts the translation below 7.0 V (battery.cutoff), 0.6 s into the sag: every flight
+    exits, comes to rest or touches a wall softly, and the cut-off says so."""
+    flights = flat_battery_flights(CUTOFF)
     unsafe = [(world, t_fail, f.outcome, round(f.v_fail, 3), round(f.v_end, 3))
-              for world, t_fail, f in flat_battery_flights()
-              if f.outcome != "exited" and not safe(f)]
+              for world, t_fail, f in flights if f.outcome != "exited" and not safe(f)]
     assert unsafe == []
+    for world, t_fail, f in flights:
+        cut = [c for t, c in f.commands if t > t_fail + 4.0 * (1.0 - CUTOFF / 8.2) + 0.011]
+        assert all(c.fx == 0.0 and c.fy == 0.0 for c in cut), (world, t_fail)
+        assert f.battery_cut and f.sources in ("tz:heading_lock", "idle"), (world, f.sources)
+
+
+def test_without_the_cut_off_a_flat_battery_runs_crafts_into_walls() -> None:
+    """The ablation: with the cut-off off (the defaults) the autopilot keeps commanding
+    the full forces while the heading lock loses its authority: 2 of the 35 flights hit a
+    wall at speed (bend45 from 9 s at 93 % of its speed, u_turn from 12 s)."""
+    unsafe = [(world, t_fail) for world, t_fail, f in flat_battery_flights()
+              if f.outcome != "exited" and not safe(f)]
+    assert len(unsafe) >= 1, unsafe
 
 
 # --- the nodes: which input went bad --------------------------------------------------------
@@ -286,9 +312,13 @@ def test_the_heading_lock_names_a_silent_gyro() -> None:
 
 # --- the simulator's own eye failures (hovercraft_sim.sim.disturbances), batch engine ------
 
-def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
-    """(world, failure time, outcome, speed at the end [m/s]) of the first pose of every
-    paper corridor with every facet failing as ``mode`` from each of FAIL_TIMES on."""
+def _eye_failure_flights(mode: str, *extra: tuple[str, object]
+                         ) -> list[tuple[str, float, str, float, float]]:
+    """(world, failure time, outcome, speed at the end [m/s], speed at the failure [m/s])
+    of the first pose of every paper corridor with every facet failing as ``mode`` from
+    each of FAIL_TIMES on, with the parameters ``extra`` set too."""
+    import numpy as np
+
     from hovercraft_sim.runs.batch import FlightJob, WorldSpec, fly_many
 
     jobs = []
@@ -299,34 +329,132 @@ def _eye_failure_flights(mode: str) -> list[tuple[str, float, str, float]]:
                                   40.0, None, (("simulator.disturbances.eye_fail_facet", "all"),
                                                ("simulator.disturbances.eye_failure", mode),
                                                ("simulator.disturbances.eye_failure_time",
-                                                t_fail))))
+                                                t_fail), *extra), keep_log=True))
     flown = fly_many(jobs, workers=1, progress=False)
-    return [(f.job.world.source, f.job.set_params[2][1], f.result.outcome, f.end_speed)
-            for f in flown]
+    out = []
+    for f in flown:
+        t_fail = f.job.set_params[2][1]
+        log = f.result.log
+        k = int(np.searchsorted(log.t, t_fail))
+        out.append((f.job.world.source, t_fail, f.result.outcome, f.end_speed,
+                    math.hypot(log.v_f[k], log.v_s[k])))
+    return out
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: with every facet reading NaN from the failure on (PX4's off), 31 of 35 "
-    "flights come to rest but 4 reach a wall (bend45 from 12 s at 0.30 m/s, tapered from "
-    "3 s at 0.11 m/s, lmaze_0.8 from 6 and 9 s at rest or 0.01 m/s): the batch engine hands "
-    "the NaN readings to the cores, where the nodes' input guard drops the set (the dead "
-    "eye above: every flight at rest or touching softly); the flight loop should pass a "
-    "set with a non-finite facet as no set, as the nodes do"))
+def _unsafe(flights: list[tuple[str, float, str, float, float]]) -> list[tuple]:
+    """The flights that neither came to rest nor touched a wall softly (:func:`safe`'s
+    rule: at most SOFT_TOUCH of the speed at the failure)."""
+    return [(w, t, o, round(v, 3), round(v0, 3)) for w, t, o, v, v0 in flights
+            if not (o == "timed_out" and v < REST)
+            and not (o == "collided" and v <= SOFT_TOUCH * v0)]
+
+
 def test_an_eye_that_goes_off_stops_the_craft() -> None:
-    """Every facet reads NaN from the failure on (PX4's ``off``): no usable flow, the
-    intersaccadic command lapses and the craft coasts to rest: no flight reaches a wall."""
-    reached = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("off")
-               if o != "timed_out" or v >= REST]
-    assert reached == []
+    """Every facet reads NaN from the failure on (PX4's ``off``): the batch autopilot reads
+    such a set as no set, as the nodes' input guard does (hovercraft_autopilot.eye_check),
+    the intersaccadic command lapses and the craft coasts to rest, as with the dead eye
+    above: at rest, or (s_turn from 3 s: 0.079 m/s from 0.62 m/s, as the dead eye's) a
+    soft touch; never a wall at speed, and most flights at rest."""
+    flights = _eye_failure_flights("off")
+    assert _unsafe(flights) == []
+    rest = sum(o == "timed_out" for _, _, o, _, _ in flights)
+    assert rest >= len(flights) - 2, rest
+
+
+#: the frozen-eye detector as config/robust.yaml sets it
+STUCK_REFRESHES = 2
+
+
+def _stuck_with_detector() -> list[tuple[str, float, str, float, float]]:
+    return _eye_failure_flights(
+        "stuck", ("intersaccadic.eye_check.stuck_refreshes", STUCK_REFRESHES))
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: with every facet stuck at its last reading from the failure on, 26 of the "
-    "35 flights run on into a wall, most at speed (lmaze_1.2 from 3 s at 0.96 m/s, bend45 "
-    "from 3 s at 0.69 m/s), 1 exits, 8 stop: a stuck eye reads a steady flow the "
-    "regulators hold, so the craft flies blind; it needs a stuck-facet detector (an OF "
-    "set identical to the last is no reading) before the intersaccadic layer"))
+    "measured: with the frozen-eye detector on (stuck_refreshes 2) 34 of 35 flights come "
+    "to rest; s_turn from 3 s touches its wall at 0.138 m/s, 22 % of its 0.62 m/s at the "
+    "failure (the soft-touch bound is 20 %; the dead eye's same flight: 0.079 m/s): the "
+    "detector needs three equal sets, 0.17 s at 12 Hz, before the arbiter's 0.21 s "
+    "timeout starts, and the craft then coasts; with stuck_refreshes 1 every flight is "
+    "safe (34 at rest), but held drops then read as frozen (robust.yaml with fail_safe.yaml "
+    "under 30 % lost readings on the paper corridors: 94.4 % against 96.5 % with 2)"))
 def test_a_stuck_eye_stops_the_craft() -> None:
-    running = [(w, t, o, round(v, 3)) for w, t, o, v in _eye_failure_flights("stuck")
-               if o != "timed_out" or v >= REST]
-    assert running == []
+    """Every facet repeats its last reading from the failure on: the frozen-eye detector
+    (eye_check.stuck_refreshes) reads the sets as frozen, the intersaccadic command lapses
+    and the craft coasts to rest."""
+    assert _unsafe(_stuck_with_detector()) == []
+
+
+def test_the_frozen_eye_detector_stops_the_crafts_a_stuck_eye_flies_on() -> None:
+    """The ablation: with the detector off (the defaults, the paper's reading) most
+    flights with a stuck eye run on blind into a wall (26 of 35 measured); with it on, at
+    most one touches a wall and every other comes to rest."""
+    off = _unsafe(_eye_failure_flights("stuck"))
+    flights = _stuck_with_detector()
+    on = _unsafe(flights)
+    assert len(off) >= 20, off
+    assert len(on) <= 1, on
+    assert sum(o == "timed_out" and v < REST for _, _, o, v, _ in flights) \
+        >= len(flights) - 1
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("node,name,value,message", [
+    ("heading_lock", "fused_heading", True, "fused_heading: true is the batch engine's"),
+    ("thrust_arbiter", "battery.cutoff", 7.0, "battery.cutoff: 7.0 V needs the battery's"),
+], ids=["fused_heading", "battery_cutoff"])
+def test_the_nodes_refuse_what_only_the_batch_engine_has(node: str, name: str, value,
+                                                          message: str) -> None:
+    """The graph has neither the fused heading nor the battery's topic yet: a node given
+    either refuses to start with a one-line error rather than fly without it."""
+    import importlib
+
+    from hovercraft_autopilot import schemas
+    from hovercraft_autopilot.errors import ParameterError
+
+    module = importlib.import_module(f"hovercraft_autopilot.nodes.{node}_node")
+    values = {d.name: d.default for d in schemas.AUTOPILOT_SCHEMAS[node]()}
+    if node == "heading_lock":
+        values["gyro_bias_bandwidth"] = 0.3
+    module._build(values.__getitem__)              # the defaults start
+    values[name] = value
+    with pytest.raises(ParameterError, match=message):
+        module._build(values.__getitem__)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("stuck_refreshes,commands", [(0, 5), (2, 2)], ids=["off", "on"])
+def test_the_intersaccadic_node_skips_a_frozen_eye(stuck_refreshes: int,
+                                                   commands: int) -> None:
+    """Five sets equal bit for bit: with eye_check.stuck_refreshes 2 the third and later
+    are frozen and get no command (the arbiter's input then lapses), counted and warned;
+    with the detector off (the default) each gets its command."""
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from test_nodes import eye_publishers, of_set
+
+    from hovercraft_autopilot.messages import yaw_msg
+    from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
+
+    with ros_harness() as h:
+        node = h.add(IntersaccadicNode(context=h.context, parameter_overrides=[
+            Parameter("eye_check.stuck_refreshes", value=stuck_refreshes)]))
+        sp = h.publisher(Vector3Stamped, "heading_setpoint")
+        compass = h.publisher(Vector3Stamped, "compass")
+        eye = eye_publishers(h)
+        out = h.collect(WrenchStamped, "intersaccadic/cmd")
+        h.connect(sp, compass, *eye)
+        for k in range(5):
+            ns = T0 + 8 * k * TICK
+            sp.publish(yaw_msg(ns, 1.0))
+            compass.publish(yaw_msg(ns, 1.0))
+            h.spin_for(0.05)
+            of_set(eye, ns + TICK, [0.3, 0.3, 0.2, 0.2, 0.1, 0.1, 0.05, 0.05])
+            h.spin_for(0.05)
+        sp.publish(yaw_msg(T0 + 40 * TICK, 1.0))
+        compass.publish(yaw_msg(T0 + 40 * TICK, 1.0))
+        h.spin_for(0.3)
+        assert len(out) == commands
+        assert node.eye_check.frozen == 5 - commands
+        assert node.guard.warned.get("frozen_eye", 0) == 5 - commands

@@ -57,11 +57,12 @@ EYE_RING = 16
 #: gain, the lag's step factor 1 - exp(-dt / tau) (0: none), the battery's voltage ratios
 #: to U_batt at the start and the end and its duration [s], the steady wind's world force
 #: [N], the gusts' decay a control period and innovation's std [N] and their std [N],
+#: the arm of their yaw moment [m],
 #: the gyro's bias [rad/s], random walk step std [rad/s] and noise std [rad/s], the
 #: compass' noise std [rad], bias [rad] and its distance [m], each sensor's failure code,
 #: time [s] and offset, the facets that fail (``eye_mask``), the slow sensors' divisor,
-#: the delay in control periods and in eye refreshes, the drop probability and the
-#: control period [s]
+#: the delay in control periods and in eye refreshes, the drop probability, the
+#: control period [s] and the nominal battery voltage U_batt [V]
 DIST = np.dtype([
     ("on", np.bool_), ("craft", np.bool_), ("sensors", np.bool_), ("eye", np.bool_),
     ("ring", np.int64),
@@ -69,7 +70,7 @@ DIST = np.dtype([
     ("lag_alpha", np.float64), ("battery", np.bool_), ("batt_start", np.float64),
     ("batt_end", np.float64), ("batt_duration", np.float64),
     ("wind_x", np.float64), ("wind_y", np.float64), ("gust", np.bool_), ("gust_a", np.float64),
-    ("gust_b", np.float64), ("gust_sigma", np.float64),
+    ("gust_b", np.float64), ("gust_sigma", np.float64), ("wind_arm", np.float64),
     ("gyro_bias", np.float64), ("gyro_walk", np.float64), ("gyro_noise", np.float64),
     ("compass_noise", np.float64), ("compass_bias", np.float64),
     ("compass_distance", np.float64),
@@ -78,7 +79,8 @@ DIST = np.dtype([
     ("compass_offset", np.float64),
     ("eye_fail", np.int64), ("eye_fail_t", np.float64), ("eye_offset", np.float64),
     ("eye_mask", np.uint8, (8,)), ("slowdown", np.int64), ("delay", np.int64),
-    ("eye_delay", np.int64), ("drop_rate", np.float64), ("period", np.float64)])
+    ("eye_delay", np.int64), ("drop_rate", np.float64), ("period", np.float64),
+    ("u_batt", np.float64)])
 #: one craft's disturbance state: the thrusters' lagged signals [-], the gusts' world force
 #: [N], the gyro's walked bias [rad/s], the path flown [m] and the last position [m], the
 #: last delivered readings (gyro [rad/s], compass [rad], the facets [rad/s]), the readings
@@ -124,6 +126,7 @@ def _dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: f
     rec = np.zeros(1, DIST)[0]
     period = 1.0 / control_rate
     rec["period"] = period
+    rec["u_batt"] = u_batt
     rec["g_sum"] = 0.5 * (d.thrust_gain_left + d.thrust_gain_right)
     rec["g_diff"] = 0.5 * (d.thrust_gain_right - d.thrust_gain_left)
     rec["g_lat"] = d.thrust_gain_lateral
@@ -139,6 +142,7 @@ def _dist_record(d: DisturbanceParams, control_rate: float, dt: float, u_batt: f
     rec["gust_a"] = a
     rec["gust_b"] = d.gust_force * math.sqrt(1.0 - a * a)
     rec["gust_sigma"] = d.gust_force
+    rec["wind_arm"] = d.wind_arm
     rec["craft"] = (d.thrust_gain_left != 1.0 or d.thrust_gain_right != 1.0
                     or d.thrust_gain_lateral != 1.0 or d.thruster_lag > 0.0
                     or d.battery_start > 0.0 or d.wind_force > 0.0 or d.gust_force > 0.0)
@@ -416,6 +420,14 @@ def battery_ratio(t: float, dp: np.void) -> float:
 
 
 @kernel(borrowed=True)
+def battery_voltage(k: int, dp: np.void) -> float:
+    """The battery's voltage [V] during control tick ``k`` (what its sensor reads: the
+    simulator's ``battery`` topic; the nominal U_batt without the battery's
+    disturbance)."""
+    return battery_ratio(k * dp["period"], dp) * dp["u_batt"]
+
+
+@kernel(borrowed=True)
 def advance_disturbed(state: np.void, wrench: tuple[float, float, float], lift_fan: float,
                       dyn: np.void, n_steps: int, terms: np.void, steps: np.ndarray, k: int,
                       z: np.void, dst: np.void, dp: np.void) -> tuple[float, float, float]:
@@ -448,16 +460,18 @@ def advance_disturbed(state: np.void, wrench: tuple[float, float, float], lift_f
     s = math.sin(state["psi"])
     w_f = (c * wx + s * wy) / dyn["surge_gain"]      # the world force in the body frame,
     w_s = (c * wy - s * wx) / dyn["sway_gain"]       # as signals of the thrusters' gains
+    w_psi = dp["wind_arm"] * (c * wy - s * wx) / dyn["yaw_gain"]
     alpha = dp["lag_alpha"]
     if alpha > 0.0:
         for _ in range(n_steps):
             dst["lag_f"] += alpha * (e_f - dst["lag_f"])
             dst["lag_s"] += alpha * (e_s - dst["lag_s"])
             dst["lag_psi"] += alpha * (e_psi - dst["lag_psi"])
-            integrate_held(state, (dst["lag_f"] + w_f, dst["lag_s"] + w_s, dst["lag_psi"]),
-                           terms, dyn, 1, steps)
+            integrate_held(state, (dst["lag_f"] + w_f, dst["lag_s"] + w_s,
+                                   dst["lag_psi"] + w_psi), terms, dyn, 1, steps)
     else:
-        integrate_held(state, (e_f + w_f, e_s + w_s, e_psi), terms, dyn, n_steps, steps)
+        integrate_held(state, (e_f + w_f, e_s + w_s, e_psi + w_psi), terms, dyn, n_steps,
+                       steps)
     return signals
 
 
