@@ -74,8 +74,9 @@ def freeze_startup_heap(collect: bool = True) -> None:
     of 31-78 ms seconds later), during which its callbacks wait and its inputs queue, so
     that it then answers a burst of stale ticks; after the freeze a collection sees only
     what was made since (docs/faults.md, "What the craft does": the heading lock
-    restarted).  :func:`run_node` collects before the node is made (no endpoint yet, nothing to queue) and freezes again
-    once it is (a freeze alone moves lists: no pause)."""
+    restarted).  :func:`run_node` collects before the node is made (no endpoint yet,
+    nothing to queue) and freezes again once it is (a freeze alone moves lists: no
+    pause)."""
     import gc
 
     if collect:
