@@ -67,8 +67,9 @@ STATE = np.dtype([("last", np.float64, (N_FACETS,)), ("repeats", np.int64),
 @kernel(borrowed=True)
 def usable_set(st: np.void, of: np.ndarray) -> bool:
     """Whether every facet of the set ``of`` [rad/s] is finite and not negative (the input
-    guard's rule, :func:`~hovercraft_autopilot.messages.read_range`); an unusable set is
-    counted in ``st`` (:data:`STATE`)."""
+    guard's rule for a value, :func:`~hovercraft_autopilot.messages.read_range`, which also
+    drops a reading above its message's ``max_range``: the batch engine's readings carry
+    none); an unusable set is counted in ``st`` (:data:`STATE`)."""
     for f in range(N_FACETS):
         v = of[f]
         if not (math.isfinite(v) and v >= 0.0):

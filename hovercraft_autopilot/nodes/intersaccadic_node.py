@@ -92,6 +92,7 @@ def warm_kernels(config: IntersaccadicConfig) -> None:
                      (0.2, False)):
         out = core.update(t, (1.0,) * 8, clamp)
     to_command(out.u_f, out.u_s, 0.0, config.thrusters)
+    EyeCheck(config.eye_check).is_frozen((1.0,) * 8)      # the frozen-eye detector's
 
 
 class IntersaccadicNode(LeanNode):
