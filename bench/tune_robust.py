@@ -39,7 +39,7 @@ from pathlib import Path
 import optuna
 
 from hovercraft_sim.runs.batch import WorldSpec
-from hovercraft_sim.runs.generalise import fly_split
+from hovercraft_sim.runs.generalise import fly_split, wilson_interval
 from hovercraft_sim.runs.robustness import fly_maps, plan_map
 from hovercraft_sim.world.families import family_names, search_seeds
 from hovercraft_sim.world.generator import default_duration
@@ -65,20 +65,24 @@ SPACE = {
     "opening_memory": ("saccade_generator", "opening_memory", 0.5, 8.0),
     "opening_floor": ("saccade_generator", "opening_floor", 0.01, 0.436),
     "silent_side_share": ("intersaccadic", "silent_side_share", 0.0, 1.0),
+    "opening_amplitude": ("saccade_generator", "opening_amplitude", 0.0, 1.68),
+    "saccade_end_error": ("saccade_generator", "saccade_end_error", 0.0349, 0.105),
 }
 #: values every trial sets without searching them: none (the first searches fixed the cap
 #: blind_u_f_max at 0.814, above every u_f_max they chose, where it does nothing; the shipped
 #: file never set it, so the trials' files now are what ships)
 FIXED: dict[str, tuple[str, str, float]] = {}
-#: where the search starts: config/robust.yaml of 93b35d4 (the search of the opening and
-#: silent-facet rules) with the blind side's share at 0.3 (flown by hand on 120 training
-#: corridors of the blind, polyline and maze families: docs/model.md, "The blind side")
-START = {"brake_time": 0.154369, "trigger_threshold": 0.682698, "min_isi": 1.79961,
-         "forward_scale": 0.29048, "u_f_max": 0.726802, "omega_set_side": 1.16981,
-         "k_psi": 0.773675, "loop_limit": 3.5236, "side_weight_90": 0.314986,
-         "max_amplitude": 1.60545, "max_incidence": 1.28543, "silent_flow": 0.11615,
-         "opening_ratio": 2.0694, "opening_memory": 2.98674, "opening_floor": 0.0574249,
-         "silent_side_share": 0.3}
+#: where the search starts: config/robust.yaml of c493a11 (the families' first search) with
+#: the opening's amplitude floor at 1.2 rad (flown by hand on 100 training corridors of the
+#: polyline, maze and baffles families: docs/model.md, "The corners sharper than a square
+#: one") and the paper's 2 deg saccade end
+START = {"brake_time": 0.136, "trigger_threshold": 0.673, "min_isi": 1.82,
+         "forward_scale": 0.274, "u_f_max": 0.705, "omega_set_side": 1.19,
+         "k_psi": 0.781, "loop_limit": 3.58, "side_weight_90": 0.381,
+         "max_amplitude": 1.68, "max_incidence": 1.26, "silent_flow": 0.108,
+         "opening_ratio": 2.21, "opening_memory": 3.32, "opening_floor": 0.0561,
+         "silent_side_share": 0.327, "opening_amplitude": 1.2,
+         "saccade_end_error": 0.0349}
 
 
 def params_yaml(values: dict[str, float]) -> str:
@@ -91,6 +95,25 @@ def params_yaml(values: dict[str, float]) -> str:
         nodes.setdefault(node, []).append(f"    {key}: {v:.6g}")
     return "".join(f"/**/{node}:\n  ros__parameters:\n" + "\n".join(lines) + "\n"
                    for node, lines in nodes.items())
+
+
+def map_counts(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None,
+               offsets: tuple[int, ...] = (0,)) -> tuple[dict[str, int], dict[str, int], int]:
+    """Exits and flights of each world's map (+-30 deg headings) under ``params_file``
+    (``offsets`` as :func:`rates`), and the flights that timed out."""
+    if not worlds:
+        return {}, {}, 0
+    planned = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
+                        duration=default_duration(w), params_file=params_file) for w in worlds]
+    plans = [(replace(m, runs=[]), [replace(j, seed=j.seed + off) for j in jobs_list])
+             for off in offsets for m, jobs_list in planned]
+    maps = fly_maps(plans, jobs=jobs, progress=False)
+    exited: dict[str, int] = {}
+    flown: dict[str, int] = {}
+    for m in maps:
+        exited[m.world] = exited.get(m.world, 0) + m.totals()["exited"]
+        flown[m.world] = flown.get(m.world, 0) + len(m.runs)
+    return exited, flown, sum(m.totals()["timed_out"] for m in maps)
 
 
 def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None = None,
@@ -113,13 +136,34 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
             sum(m.totals()["timed_out"] for m in maps) / sum(flown.values()))
 
 
+def family_counts(params_file: str | None, families, split: str, count: int,
+                  jobs: int | None = None) -> dict[str, dict[str, int]]:
+    """{"family:<name>": {kind: flights}} of ``count`` corridors of each family from
+    ``split`` (train or validation only: the test range is refused)."""
+    counts = fly_split(params_file, families, split, count, jobs=jobs)
+    return {f"family:{f}": c for f, c in counts.items()}
+
+
 def family_rates(params_file: str | None, families, split: str, count: int,
                  jobs: int | None = None) -> dict[str, float]:
     """{"family:<name>": exit rate} of ``count`` corridors of each family from ``split``
     (train or validation only: the test range is refused)."""
-    counts = fly_split(params_file, families, split, count, jobs=jobs)
-    return {f"family:{f}": c.get("exited", 0) / max(1, sum(c.values()))
-            for f, c in counts.items()}
+    return {k: c.get("exited", 0) / max(1, sum(c.values()))
+            for k, c in family_counts(params_file, families, split, count, jobs).items()}
+
+
+def score_of(exited: dict[str, int], flown: dict[str, int], timed_out: float,
+             objective: str, timeouts: float) -> float:
+    """The search's score of the exits ``exited`` of ``flown`` flights of each corridor or
+    family: ``mean`` (the mean exit rate plus the worst one's) or ``lcb`` (the same over
+    each rate's 95 % Wilson lower bound, so that a family flown on few flights counts with
+    its uncertainty), less ``timeouts`` times the fraction ``timed_out`` of flights that
+    timed out."""
+    if objective == "lcb":
+        r = [wilson_interval(exited[k], flown[k])[0] for k in flown]
+    else:
+        r = [exited[k] / flown[k] for k in flown]
+    return sum(r) / len(r) + min(r) - timeouts * timed_out
 
 
 def measure(n: int, seeds: int, jobs: int | None, out: Path) -> None:
@@ -174,6 +218,12 @@ def main(argv: list[str] | None = None) -> int:
                     help="validation corridors of each family per candidate")
     ap.add_argument("--val-top", type=int, default=5,
                     help="best trials flown on the validation corridors")
+    ap.add_argument("--objective", choices=("mean", "lcb"), default="mean",
+                    help="score the rates (mean: the mean plus the worst) or their 95 %% "
+                    "Wilson lower bounds the same way (lcb)")
+    ap.add_argument("--storage", default="", help="an optuna storage (e.g. "
+                    "sqlite:///OUT/study.db): the study is resumed from it if it exists, so "
+                    "a search cut short goes on where it stopped")
     args = ap.parse_args(argv)
     families = family_names(args.families) if args.families else ()
     if families:
@@ -191,11 +241,17 @@ def main(argv: list[str] | None = None) -> int:
         values = {k: trial.suggest_float(k, lo, hi) for k, (_, _, lo, hi) in SPACE.items()}
         f = out / f"trial_{trial.number:03d}.yaml"
         f.write_text(params_yaml(values))
-        r, timed_out = rates(str(f), args.worlds.split(","), args.n, args.seeds, args.jobs,
-                             offsets)
+        worlds = [w for w in args.worlds.split(",") if w]
+        exited, flown, n_timed_out = map_counts(str(f), worlds, args.n, args.seeds,
+                                                args.jobs, offsets)
         if families:
-            r.update(family_rates(str(f), families, "train", args.train_count, args.jobs))
-        score = sum(r.values()) / len(r) + min(r.values()) - args.timeouts * timed_out
+            for k, c in family_counts(str(f), families, "train", args.train_count,
+                                      args.jobs).items():
+                exited[k], flown[k] = c.get("exited", 0), sum(c.values())
+                n_timed_out += c.get("timed_out", 0)
+        r = {k: exited[k] / flown[k] for k in flown}
+        timed_out = n_timed_out / sum(flown.values())
+        score = score_of(exited, flown, timed_out, args.objective, args.timeouts)
         with log.open("a") as fh:
             fh.write(json.dumps({"trial": trial.number, "values": values, "rates": r,
                                  "timed_out": timed_out, "score": score}) + "\n")
@@ -207,21 +263,31 @@ def main(argv: list[str] | None = None) -> int:
     start = json.loads(args.start) if args.start else START
     sampler = optuna.samplers.CmaEsSampler(x0=start, sigma0=args.sigma, seed=args.seed,
                                            n_startup_trials=0)
-    study = optuna.create_study(direction="maximize", sampler=sampler)
-    study.enqueue_trial(start)
-    study.optimize(objective, n_trials=args.trials)
+    if args.storage:
+        study = optuna.create_study(direction="maximize", sampler=sampler,
+                                    storage=args.storage, study_name="tune_robust",
+                                    load_if_exists=True)
+    else:
+        study = optuna.create_study(direction="maximize", sampler=sampler)
+    if not study.trials:
+        study.enqueue_trial(start)
+    done_before = len([t for t in study.trials if t.value is not None])
+    study.optimize(objective, n_trials=max(0, args.trials - done_before))
     best = study.best_trial
     if families:
         done = [t for t in study.trials if t.value is not None]
         pool = sorted(done, key=lambda t: -t.value)[:args.val_top]
         scored = []
         for t in pool:
-            v = family_rates(str(out / f"trial_{t.number:03d}.yaml"), families, "validation",
-                             args.val_count, args.jobs)
-            score = sum(v.values()) / len(v) + min(v.values())
+            c = family_counts(str(out / f"trial_{t.number:03d}.yaml"), families,
+                              "validation", args.val_count, args.jobs)
+            exited = {k: v.get("exited", 0) for k, v in c.items()}
+            flown = {k: sum(v.values()) for k, v in c.items()}
+            timed_out = sum(v.get("timed_out", 0) for v in c.values()) / sum(flown.values())
+            score = score_of(exited, flown, timed_out, args.objective, args.timeouts)
             scored.append((score, t))
             with log.open("a") as fh:
-                fh.write(json.dumps({"validation_of": t.number, "rates": v,
+                fh.write(json.dumps({"validation_of": t.number, "counts": c,
                                      "score": score}) + "\n")
             print("validation", t.number, round(score, 4), flush=True)
         best = max(scored, key=lambda st: st[0])[1]

@@ -103,6 +103,7 @@
     max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
     min_isi: 2.25  # minimum inter-saccadic interval [s]
+    opening_amplitude: 0.0  # beyond the paper (config/robust.yaml): a saccade whose side opening_ratio chose turns at least this far towards the opening (at most max_amplitude); 0: off [rad]
     opening_floor: 0.436  # beyond the paper (config/robust.yaml): opening_ratio divides a peak by the current +-90 deg reading or this, whichever is larger (the +-90 deg LMS band's bottom) [rad/s]
     opening_memory: 3.0  # beyond the paper (config/robust.yaml): decay time of opening_ratio's peaks [s]
     opening_ratio: 0.0  # beyond the paper (config/robust.yaml): a saccade turns towards the side whose +-90 deg reading fell below its recent peak / this (the wall it saw has ended); 0: off

@@ -123,6 +123,13 @@ class SaccadeParams:
         "delta_phi_90 / delta_t_max = 3.5 deg / 140 ms (Eq. 3, Table III), under which a "
         "reading is 0, so that a far wall read at the band's bottom and then not at all is no "
         "opening", "rad/s", 1e-3, 10.0)
+    opening_amplitude: float = param(
+        0.0, "beyond the paper: a saccade whose side opening_ratio chose (a wall followed has "
+        "just ended: the craft is at the inner corner of a turn) turns at least this far "
+        "towards the opening (at most max_amplitude), whatever Eq. 15's incidence says: at "
+        "a corner sharper than a square one the frontal wall seen at the trigger is the "
+        "outer wall of the corner, and 90 deg less its incidence turns the body too little; "
+        "0: off (the amplitude of Eq. 15 alone)", "rad", 0.0, math.pi)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -357,11 +364,13 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     i_hat = max(-max_incidence, min(max_incidence, i_hat))
     w90 = prm["side_weight_90"]
     side = 1 if of[R45] + w90 * of[R90] > of[L45] + w90 * of[L90] else -1
+    opened = False
     if opening_ratio > 0.0:         # beyond the paper: towards a wall that has just ended
         drop_left = st["peak_left"] / max(of[L90], prm["opening_floor"])
         drop_right = st["peak_right"] / max(of[R90], prm["opening_floor"])
         if max(drop_left, drop_right) > opening_ratio:
             side = 1 if drop_left > drop_right else -1
+            opened = True
         st["peak_left"] = 0.0        # the turn changes what each side sees
         st["peak_right"] = 0.0
         st["peak_t"] = math.nan
@@ -369,6 +378,8 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     max_amplitude = prm["max_amplitude"]
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
+    if opened and side * amplitude < prm["opening_amplitude"]:   # beyond the paper
+        amplitude = side * min(prm["opening_amplitude"], max_amplitude)
     loop_limit = prm["loop_limit"]
     if loop_limit > 0.0 and abs(st["turned"] + amplitude) > loop_limit:   # beyond the paper
         side = -side

@@ -35,7 +35,7 @@ def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
     assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
-    assert (s.silent_flow, s.opening_ratio) == (0.0, 0.0)
+    assert (s.silent_flow, s.opening_ratio, s.opening_amplitude) == (0.0, 0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -170,6 +170,27 @@ def test_opening_ratio_turns_towards_the_wall_that_has_just_ended() -> None:
     short = opening_flight(SaccadeParams(startup_as_saccade=False, opening_ratio=2.0,
                                          opening_floor=0.01, opening_memory=0.05))
     assert [e.side for e in short.events] == [-1]
+
+
+def test_opening_amplitude_turns_at_least_that_far_towards_the_opening() -> None:
+    """The same flight: Eq. 15's incidence of the frontal wall (the +-30 deg facets read 0,
+    i_hat 0) gives a turn of turn_base, 90 deg; with the floor at 110 deg the saccade the
+    opening rule chose turns 110 deg, capped by max_amplitude; a saccade whose side the
+    opening rule did not choose keeps Eq. 15's amplitude."""
+    base = dict(startup_as_saccade=False, opening_ratio=2.0, opening_floor=0.01)
+    plain = opening_flight(SaccadeParams(**base))
+    floored = opening_flight(SaccadeParams(**base, opening_amplitude=110.0 * DEG,
+                                           max_amplitude=120.0 * DEG))
+    capped = opening_flight(SaccadeParams(**base, opening_amplitude=110.0 * DEG,
+                                          max_amplitude=100.0 * DEG))
+    assert plain.events[0].amplitude == pytest.approx(90.0 * DEG)
+    assert floored.events[0].amplitude == pytest.approx(110.0 * DEG)
+    assert capped.events[0].amplitude == pytest.approx(100.0 * DEG)
+    no_opening = opening_flight(SaccadeParams(**{**base, "opening_floor": 1.0},
+                                              opening_amplitude=110.0 * DEG,
+                                              max_amplitude=120.0 * DEG))
+    assert no_opening.events[0].side == -1
+    assert no_opening.events[0].amplitude == pytest.approx(-90.0 * DEG)
 
 
 def test_opening_memory_is_not_fed_while_the_body_turns() -> None:
