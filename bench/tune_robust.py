@@ -25,7 +25,21 @@ corridors of each family from the training range (hovercraft_sim.world.families;
 each) and scores their exit rates with the maps'; after the search the ``--val-top`` best
 trials fly 40 corridors of each family from the validation range, and the one with the best
 score there (the same formula over the families' validation rates) is printed as the best.
-The test range is never flown here (``hovercraft generalise`` flies it).
+The test range is never flown here (``hovercraft generalise`` flies it).  On the blind
+family a failure judged unobservable (the wall hit was textureless wherever the eye met it)
+counts as a success: its target bounds the autopilot's own failures.
+
+``--objective lcb`` scores each rate by its 95 % Wilson lower bound (the mean of the bounds
+plus the worst one), so that a rate over few flights counts with its uncertainty;
+``--storage sqlite:///DIR/study.db`` keeps the study in a file, and the same command
+resumes it where it stopped (``--trials`` is the total).  The search of #24 (docs/model.md,
+"How it generalises: corridor families"):
+
+    nice -n 10 .venv/bin/python bench/tune_robust.py --trials 150 \\
+        --families polyline,maze,baffles,tapered,blind --train-count 30 --val-count 60 \\
+        --val-top 6 --worlds s_turn,baffles --n 80 --seeds 1 --noise-offsets 100 \\
+        --objective lcb --timeouts 1.0 --sigma 0.1 --storage sqlite:////tmp/tune/study.db \\
+        --out /tmp/tune
 """
 
 from __future__ import annotations
@@ -139,8 +153,9 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
 def family_counts(params_file: str | None, families, split: str, count: int,
                   jobs: int | None = None) -> dict[str, dict[str, int]]:
     """{"family:<name>": {kind: flights}} of ``count`` corridors of each family from
-    ``split`` (train or validation only: the test range is refused)."""
-    counts = fly_split(params_file, families, split, count, jobs=jobs)
+    ``split`` (train or validation only: the test range is refused); a blind failure
+    judged unobservable counts as the kind ``unobservable``."""
+    counts = fly_split(params_file, families, split, count, jobs=jobs, unobservable=True)
     return {f"family:{f}": c for f, c in counts.items()}
 
 
@@ -150,6 +165,12 @@ def family_rates(params_file: str | None, families, split: str, count: int,
     (train or validation only: the test range is refused)."""
     return {k: c.get("exited", 0) / max(1, sum(c.values()))
             for k, c in family_counts(params_file, families, split, count, jobs).items()}
+
+
+def successes(counts: dict[str, int]) -> int:
+    """The flights a search counts as successes: the exits, and the blind family's
+    unobservable failures (its target bounds the autopilot's own failures, #24)."""
+    return counts.get("exited", 0) + counts.get("unobservable", 0)
 
 
 def score_of(exited: dict[str, int], flown: dict[str, int], timed_out: float,
@@ -247,7 +268,7 @@ def main(argv: list[str] | None = None) -> int:
         if families:
             for k, c in family_counts(str(f), families, "train", args.train_count,
                                       args.jobs).items():
-                exited[k], flown[k] = c.get("exited", 0), sum(c.values())
+                exited[k], flown[k] = successes(c), sum(c.values())
                 n_timed_out += c.get("timed_out", 0)
         r = {k: exited[k] / flown[k] for k in flown}
         timed_out = n_timed_out / sum(flown.values())
@@ -281,7 +302,7 @@ def main(argv: list[str] | None = None) -> int:
         for t in pool:
             c = family_counts(str(out / f"trial_{t.number:03d}.yaml"), families,
                               "validation", args.val_count, args.jobs)
-            exited = {k: v.get("exited", 0) for k, v in c.items()}
+            exited = {k: successes(v) for k, v in c.items()}
             flown = {k: sum(v.values()) for k, v in c.items()}
             timed_out = sum(v.get("timed_out", 0) for v in c.values()) / sum(flown.values())
             score = score_of(exited, flown, timed_out, args.objective, args.timeouts)

@@ -338,16 +338,20 @@ def fly_tasks(tasks: Sequence[CorridorTask], *, jobs: int | None = None,
 
 
 def fly_split(params_file: str | None, families: Sequence[str], split: str, count: int, *,
-              jobs: int | None = None, progress: bool = False) -> dict[str, dict[str, int]]:
+              jobs: int | None = None, progress: bool = False,
+              unobservable: bool = False) -> dict[str, dict[str, int]]:
     """{family: {kind: flights}} of ``count`` corridors of ``split`` (train or validation:
     :func:`~hovercraft_sim.world.families.search_seeds` refuses the test range) of each
-    family under ``params_file``: what a search flies."""
+    family under ``params_file``: what a search flies.  ``unobservable``: a blind failure
+    judged unobservable (:func:`blind_verdict`) counts as the kind ``unobservable``
+    instead of its own, so that the rest are the autopilot's failures."""
     seeds = fam.search_seeds(split, count)
     runs = fly_tasks(plan_tasks(families, seeds, [("candidate", params_file)], search=True),
                      jobs=jobs, progress=progress, desc=f"{split} corridors")
     out: dict[str, dict[str, int]] = {f: {} for f in families}
     for r in runs:
-        out[r.family][r.kind] = out[r.family].get(r.kind, 0) + 1
+        kind = "unobservable" if unobservable and r.unobservable else r.kind
+        out[r.family][kind] = out[r.family].get(kind, 0) + 1
     return out
 
 
