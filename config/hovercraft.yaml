@@ -100,6 +100,7 @@
     brake_time: 0.0  # beyond the paper (config/robust.yaml): hold the lock and the old set-point this long after a trigger, so the craft brakes before it turns; 0: off [s]
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
     loop_limit: 0.0  # beyond the paper (config/robust.yaml): a saccade that would take the set-point's total turn since the start beyond +- this turns to the other side; 0: off [rad]
+    loop_memory: 0.0  # beyond the paper (config/robust.yaml): the loop breaker's total turn decays with this time constant between saccades; 0: the total since the start [s]
     max_amplitude: 1.5707963267948966  # clamp of |amplitude| of a saccade (1: 'from -90 deg to +90 deg'; Fig. 6f) [rad]
     max_incidence: 1.5707963267948966  # clamp of |i_hat| [rad]
     min_isi: 2.25  # minimum inter-saccadic interval [s]

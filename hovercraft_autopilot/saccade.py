@@ -91,6 +91,13 @@ class SaccadeParams:
         "side instead (its side flipped, its amplitude recomputed), so that the craft cannot "
         "circle a room or shuttle along a leg in one sense of rotation for ever; 0: off (the "
         "paper: the side is always the sign of omega_45 - omega_-45)", "rad", 0.0, 20.0)
+    loop_memory: float = param(
+        0.0, "beyond the paper: the loop breaker's memory.  Above 0 the set-point's total "
+        "turn that loop_limit bounds decays with this time constant [s] between saccades, so "
+        "that it counts the turns of the last tens of seconds (a craft circling a room, "
+        "shuttling along a leg) and not a corridor's own turns, which add up beyond any "
+        "fixed bound along a maze or a winding corridor (two U-turns: 360 deg); 0: the "
+        "total since the start, never forgotten", "s", 0.0, 1000.0)
     side_weight_90: float = param(
         0.0, "beyond the paper: the side rule compares omega_45 + w omega_90 of each side "
         "instead of omega_45 alone (at a wall ahead both +-45 deg facets often see the same "
@@ -206,12 +213,13 @@ PARAMS = Layout(SaccadeParams,
 #: its state: the heading set-point [rad], the last trigger [s] (NaN: none yet), the lock;
 #: beyond the paper, the braking saccade's due time [s] (NaN: none) and set-point [rad]
 #: (``brake_time``), the set-point's total turn since the start [rad] (``loop_limit``) and
-#: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``)
+#: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``) and
+#: the stamp [s] of the total turn (``loop_memory``)
 STATE = np.dtype([("setpoint", np.float64), ("last_trigger", np.float64),
                   ("in_saccade", np.bool_), ("pending_t", np.float64),
                   ("pending_setpoint", np.float64), ("turned", np.float64),
                   ("peak_left", np.float64), ("peak_right", np.float64),
-                  ("peak_t", np.float64)])
+                  ("peak_t", np.float64), ("turned_t", np.float64)])
 
 
 def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> None:
@@ -227,6 +235,7 @@ def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> 
     st["peak_left"] = 0.0
     st["peak_right"] = 0.0
     st["peak_t"] = 0.0
+    st["turned_t"] = t0
 
 
 class SaccadeGenerator:
@@ -380,6 +389,10 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
     if opened and side * amplitude < prm["opening_amplitude"]:   # beyond the paper
         amplitude = side * min(prm["opening_amplitude"], max_amplitude)
+    loop_memory = prm["loop_memory"]
+    if loop_memory > 0.0:           # beyond the paper: the loop breaker forgets old turns
+        st["turned"] = st["turned"] * math.exp(-(t - st["turned_t"]) / loop_memory)
+        st["turned_t"] = t
     loop_limit = prm["loop_limit"]
     if loop_limit > 0.0 and abs(st["turned"] + amplitude) > loop_limit:   # beyond the paper
         side = -side

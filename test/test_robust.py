@@ -34,7 +34,7 @@ DEG = math.pi / 180.0
 def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
-    assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
+    assert (s.loop_limit, s.side_weight_90, s.loop_memory) == (0.0, 0.0, 0.0)
     assert (s.silent_flow, s.opening_ratio, s.opening_amplitude) == (0.0, 0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
@@ -120,6 +120,24 @@ def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
     assert [e.side for e in gen.events] == [-1, -1, 1]
     assert [round(math.degrees(e.amplitude)) for e in gen.events] == [-90, -90, 90]
     assert gen.turned == pytest.approx(-90 * DEG)
+
+
+def test_loop_memory_forgets_the_turns_of_a_long_corridor() -> None:
+    """The same three right turns 5 s apart under the same bound: with a memory of 5 s the
+    total decays by e^-1 between two saccades, -90 - 90 / e - 90 / e^2 = -135 deg stays
+    within 200 deg and the third turns right as the paper's; with 100 s it turns left."""
+    short = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                     loop_limit=200 * DEG, loop_memory=5.0))
+    long = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                    loop_limit=200 * DEG, loop_memory=100.0))
+    for k in range(3):
+        for g in (short, long):
+            g.on_optic_flow(5.0 * (k + 1), loop_of())
+            g.on_heading(g.setpoint)
+    assert [e.side for e in short.events] == [-1, -1, -1]
+    assert [e.side for e in long.events] == [-1, -1, 1]
+    e1 = math.exp(-1.0)
+    assert short.turned == pytest.approx(-90 * DEG * (1.0 + e1 + e1 * e1))
 
 
 def test_silent_flow_bounds_the_incidence_of_a_silent_30_deg_facet() -> None:
