@@ -14,30 +14,35 @@
 # the search): after the searches of the side weight and loop breaker (docs/model.md), a
 # 70-trial search with the silent-facet and opening rules added, then 45 and 60 trials from
 # its best with timeouts weighed; on the trial 72 craft, 100 more from that file; then, with
-# the blind side's share added, 40 trials on the five corridor families' training corridors
-# (20 of each, 3 starts) and three maps, the best five flown on 60 validation corridors of
-# each family and the best there shipped (trial 2; docs/model.md, "The blind side and the
-# families' search"), every value given to three significant digits (the rounded file is the one
-# measured).
+# the blind side's share added, 40 trials on the five corridor families' training corridors;
+# then, with the opening's amplitude floor and the loop breaker's memory added (#24), 150
+# CMA-ES trials on 30 training corridors of each family (3 starts) and the s_turn and baffles
+# maps, scored by the rates' 95 % Wilson lower bounds, the best six flown on 60 validation
+# corridors of each family and the best there shipped (trial 136; docs/model.md, "What fails
+# on the families' training corridors"), every value given to three significant digits (the
+# rounded file is the one measured).
 /**/saccade_generator:
   ros__parameters:
-    opening_ratio: 2.21  # turn towards the side whose wall has just ended (beyond the paper)
-    opening_memory: 3.32  # how long an ended wall is remembered [s]
-    opening_floor: 0.0561  # the reading a peak is divided by at least [rad/s]
-    silent_flow: 0.108  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
-    side_weight_90: 0.381  # the +-90 deg facets' weight in the side rule
-    loop_limit: 3.58  # the loop breaker's bound on the set-point's total turn [rad] (205 deg)
-    brake_time: 0.136  # a saccade brakes this long before it turns [s]
-    max_incidence: 1.26  # clamp of |i_hat| [rad] (default 90 deg; here 72.2 deg)
-    max_amplitude: 1.68  # clamp of a saccade's amplitude [rad] (default 90 deg; here 96.3 deg)
-    trigger_threshold: 0.673  # [rad/s] (default 35 deg/s = 0.611)
-    min_isi: 1.82  # [s] (default 2.25)
+    opening_ratio: 2.58  # turn towards the side whose wall has just ended (beyond the paper)
+    opening_memory: 3.77  # how long an ended wall is remembered [s]
+    opening_floor: 0.170  # the reading a peak is divided by at least [rad/s]
+    opening_amplitude: 1.19  # a saccade towards an opening turns at least this far [rad] (68.2 deg; beyond the paper)
+    silent_flow: 0.172  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
+    side_weight_90: 0.236  # the +-90 deg facets' weight in the side rule
+    loop_limit: 3.88  # the loop breaker's bound on the set-point's recent total turn [rad] (222 deg)
+    loop_memory: 28.9  # the loop breaker forgets a turn with this time constant [s] (beyond the paper)
+    brake_time: 0.237  # a saccade brakes this long before it turns [s]
+    max_incidence: 1.43  # clamp of |i_hat| [rad] (default 90 deg; here 81.9 deg)
+    max_amplitude: 2.03  # clamp of a saccade's amplitude [rad] (default 90 deg; here 116 deg)
+    trigger_threshold: 0.648  # [rad/s] (default 35 deg/s = 0.611)
+    min_isi: 1.93  # [s] (default 2.25)
+    saccade_end_error: 0.0451  # [rad] (default 2 deg = 0.0349; here 2.58 deg)
 /**/intersaccadic:
   ros__parameters:
-    u_f_max: 0.705  # a bounded forward command (default 1: Eq. 1's full range)
-    forward_scale: 0.274  # (default 0.3288)
-    omega_set_side: 1.19  # [rad/s] (default 90 deg/s = 1.571)
-    silent_side_share: 0.327  # the blind side: a silent side counts as this share of the seen side's flow in the forward sum (beyond the paper)
+    u_f_max: 0.872  # a bounded forward command (default 1: Eq. 1's full range)
+    forward_scale: 0.326  # (default 0.3288)
+    omega_set_side: 1.31  # [rad/s] (default 90 deg/s = 1.571)
+    silent_side_share: 0.249  # the blind side: a silent side counts as this share of the seen side's flow in the forward sum (beyond the paper)
 /**/heading_lock:
   ros__parameters:
-    k_psi: 0.781  # (default 0.7546)
+    k_psi: 0.776  # (default 0.7546)
