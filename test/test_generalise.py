@@ -233,9 +233,9 @@ def test_no_search_names_the_test_range() -> None:
 
 
 MEASURED = {
-    "polyline": "73.6 % (70.7-76.2 %), 39 timeouts of 1,002",
-    "maze": "75.2 % (72.5-77.8 %), 83 timeouts of 1,002",
-    "baffles": "89.7 % (87.7-91.5 %), 40 timeouts of 1,002",
+    "polyline": "77.9 % (75.3-80.4 %), 20 timeouts of 1,002",
+    "maze": "90.8 % (88.9-92.5 %), 28 timeouts of 1,002",
+    "baffles": "87.0 % (84.8-89.0 %), 53 timeouts of 1,002",
 }
 
 
@@ -252,8 +252,8 @@ def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) ->
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 5.8 % "
-    "(4.5-7.4 %) of 1,002 flights, 45.8 % (42.8-48.9 %) in the strict reading (target "
+    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 4.6 % "
+    "(3.5-6.1 %) of 1,002 flights, 48.7 % (45.6-51.8 %) in the strict reading (target "
     "<= 2 %)"))
 def test_robust_yaml_fails_at_most_2_percent_of_blind_flights_by_its_own_fault() -> None:
     report = gen.generalise(["blind"], [("robust", str(ROOT / "config" / "robust.yaml"))],

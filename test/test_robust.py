@@ -307,15 +307,16 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
     "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9505, 2),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9084, 14),
     "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
     "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9908, 0), "baffles": (0.9689, 0), "textureless": (1.0, 0),
+    "narrow_0.7": (0.9982, 0), "baffles": (0.9689, 1), "textureless": (1.0, 0),
 }
 #: s_turn and baffles moved with the blind side's share (#24): the values searched on the
 #: corridor families with it fly them at 99.3 % and 100 % with the share at 0, and the file
 #: before, 100 % and 100 %, at 96.2 % and 98.7 % with it (docs/model.md, "The blind side
-#: and the families' search")
+#: and the families' search"); the values of the families' second search (trial 136, the
+#: loop breaker's memory) lose more of s_turn: 95.1 % -> 90.8 %, its timeouts 2 -> 14
 
 
 @pytest.fixture(scope="module")
@@ -374,9 +375,11 @@ def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world
 
 @pytest.mark.slow
 def test_robust_yaml_flies_the_tapered_test_corridors_at_98_percent_without_a_timeout() -> None:
-    """Measured on the 334 test corridors (1,002 flights): 99.5 % (98.8-99.8 %), no timeout
-    (docs/model.md, "The blind side and the families' search"); here on the first 20 of
-    them, as the other families' targets (test/test_generalise.py, strict xfails)."""
+    """Here on the first 20 test corridors (60 flights), as the other families' targets
+    (test/test_generalise.py, strict xfails), which robust.yaml meets.  On all 334 of them
+    (1,002 flights) it flies 99.4 % (98.7-99.7 %) with 1 timeout (corridor 1,000,117), so
+    the target (no timeout) is missed there by one flight (docs/model.md, "How it
+    generalises: corridor families")."""
     from hovercraft_sim.runs import generalise as gen
 
     report = gen.generalise(["tapered"], [("robust", str(ROBUST))], count=20, progress=False)
