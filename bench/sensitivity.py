@@ -84,10 +84,17 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     variants: list[tuple[str, str | None]] = [("base", str(base))]
+    from hovercraft_sim.data.config import load_params
+
     for name, v in values.items():
         for f in FACTORS:
             p = out / f"{name}_{f:g}.yaml"
             p.write_text(scaled_file(text, name, v * f))
+            try:                # a value scaled past its declared range is not flown
+                load_params(str(p))
+            except HovercraftError as e:
+                print(f"sensitivity: {name} x {f:g} not flown: {e}", file=sys.stderr)
+                continue
             variants.append((f"{name}@{f:g}", str(p)))
     runs = fly_tasks(plan_tasks(families, seeds, variants, search=True), jobs=args.jobs,
                      progress=False, desc="sensitivity")
@@ -137,6 +144,10 @@ def compare(files: list[str], families, seeds: list[int], jobs: int | None) -> s
 
 
 def _mean(rate: dict[str, float], label: str, families) -> float:
+    """The mean rate of a variant over ``families`` (NaN: a variant not flown, its value
+    scaled past the parameter's range)."""
+    if any(f"{label}|{f}" not in rate for f in families):
+        return float("nan")
     return sum(rate[f"{label}|{f}"] for f in families) / len(families)
 
 
@@ -152,6 +163,10 @@ def markdown(values: dict[str, float], families, rate: dict[str, float], n: int)
         for f in FACTORS:
             label = f"{name}@{f:g}"
             m = _mean(rate, label, families)
+            if m != m:      # not flown: past the parameter's range
+                rows.append(f"| {name} | {v:.3g} | {f:g} | "
+                            + " | ".join("-" for _ in families) + " | - | past its range |")
+                continue
             rows.append(f"| {name} | {v:.3g} | {f:g} | " + " | ".join(
                 f"{100 * rate[f'{label}|{g}']:.1f}" for g in families)
                 + f" | {100 * m:.1f} | {100 * (m - base_mean):+.1f} |")
@@ -172,7 +187,8 @@ def tornado(values: dict[str, float], families, rate: dict[str, float], png: Pat
     base = _mean(rate, "base", families)
 
     def change(name: str, f: float) -> float:
-        return 100 * (_mean(rate, f"{name}@{f:g}", families) - base)
+        m = _mean(rate, f"{name}@{f:g}", families)
+        return 0.0 if m != m else 100 * (m - base)     # not flown: no bar
 
     names = sorted(values, key=lambda k: max(abs(change(k, 0.8)), abs(change(k, 1.2))))
     fig, ax = plt.subplots(figsize=(7, 0.35 * len(names) + 1.2))
