@@ -91,6 +91,13 @@ class SaccadeParams:
         "side instead (its side flipped, its amplitude recomputed), so that the craft cannot "
         "circle a room or shuttle along a leg in one sense of rotation for ever; 0: off (the "
         "paper: the side is always the sign of omega_45 - omega_-45)", "rad", 0.0, 20.0)
+    loop_memory: float = param(
+        0.0, "beyond the paper: the loop breaker's memory.  Above 0 the set-point's total "
+        "turn that loop_limit bounds decays with this time constant [s] between saccades, so "
+        "that it counts the turns of the last tens of seconds (a craft circling a room, "
+        "shuttling along a leg) and not a corridor's own turns, which add up beyond any "
+        "fixed bound along a maze or a winding corridor (two U-turns: 360 deg); 0: the "
+        "total since the start, never forgotten", "s", 0.0, 1000.0)
     side_weight_90: float = param(
         0.0, "beyond the paper: the side rule compares omega_45 + w omega_90 of each side "
         "instead of omega_45 alone (at a wall ahead both +-45 deg facets often see the same "
@@ -123,6 +130,13 @@ class SaccadeParams:
         "delta_phi_90 / delta_t_max = 3.5 deg / 140 ms (Eq. 3, Table III), under which a "
         "reading is 0, so that a far wall read at the band's bottom and then not at all is no "
         "opening", "rad/s", 1e-3, 10.0)
+    opening_amplitude: float = param(
+        0.0, "beyond the paper: a saccade whose side opening_ratio chose (a wall followed has "
+        "just ended: the craft is at the inner corner of a turn) turns at least this far "
+        "towards the opening (at most max_amplitude), whatever Eq. 15's incidence says: at "
+        "a corner sharper than a square one the frontal wall seen at the trigger is the "
+        "outer wall of the corner, and 90 deg less its incidence turns the body too little; "
+        "0: off (the amplitude of Eq. 15 alone)", "rad", 0.0, math.pi)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -199,12 +213,13 @@ PARAMS = Layout(SaccadeParams,
 #: its state: the heading set-point [rad], the last trigger [s] (NaN: none yet), the lock;
 #: beyond the paper, the braking saccade's due time [s] (NaN: none) and set-point [rad]
 #: (``brake_time``), the set-point's total turn since the start [rad] (``loop_limit``) and
-#: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``)
+#: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``) and
+#: the stamp [s] of the total turn (``loop_memory``)
 STATE = np.dtype([("setpoint", np.float64), ("last_trigger", np.float64),
                   ("in_saccade", np.bool_), ("pending_t", np.float64),
                   ("pending_setpoint", np.float64), ("turned", np.float64),
                   ("peak_left", np.float64), ("peak_right", np.float64),
-                  ("peak_t", np.float64)])
+                  ("peak_t", np.float64), ("turned_t", np.float64)])
 
 
 def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> None:
@@ -220,6 +235,7 @@ def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> 
     st["peak_left"] = 0.0
     st["peak_right"] = 0.0
     st["peak_t"] = 0.0
+    st["turned_t"] = t0
 
 
 class SaccadeGenerator:
@@ -357,11 +373,13 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     i_hat = max(-max_incidence, min(max_incidence, i_hat))
     w90 = prm["side_weight_90"]
     side = 1 if of[R45] + w90 * of[R90] > of[L45] + w90 * of[L90] else -1
+    opened = False
     if opening_ratio > 0.0:         # beyond the paper: towards a wall that has just ended
         drop_left = st["peak_left"] / max(of[L90], prm["opening_floor"])
         drop_right = st["peak_right"] / max(of[R90], prm["opening_floor"])
         if max(drop_left, drop_right) > opening_ratio:
             side = 1 if drop_left > drop_right else -1
+            opened = True
         st["peak_left"] = 0.0        # the turn changes what each side sees
         st["peak_right"] = 0.0
         st["peak_t"] = math.nan
@@ -369,6 +387,12 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
     max_amplitude = prm["max_amplitude"]
     amplitude = side * turn_base - i_hat
     amplitude = max(-max_amplitude, min(max_amplitude, amplitude))
+    if opened and side * amplitude < prm["opening_amplitude"]:   # beyond the paper
+        amplitude = side * min(prm["opening_amplitude"], max_amplitude)
+    loop_memory = prm["loop_memory"]
+    if loop_memory > 0.0:           # beyond the paper: the loop breaker forgets old turns
+        st["turned"] = st["turned"] * math.exp(-(t - st["turned_t"]) / loop_memory)
+        st["turned_t"] = t
     loop_limit = prm["loop_limit"]
     if loop_limit > 0.0 and abs(st["turned"] + amplitude) > loop_limit:   # beyond the paper
         side = -side

@@ -34,8 +34,8 @@ DEG = math.pi / 180.0
 def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     s, i = SaccadeParams(), IntersaccadicParams()
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
-    assert (s.loop_limit, s.side_weight_90) == (0.0, 0.0)
-    assert (s.silent_flow, s.opening_ratio) == (0.0, 0.0)
+    assert (s.loop_limit, s.side_weight_90, s.loop_memory) == (0.0, 0.0, 0.0)
+    assert (s.silent_flow, s.opening_ratio, s.opening_amplitude) == (0.0, 0.0, 0.0)
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -49,6 +49,7 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
     assert ap.saccade.brake_time > 0.0
     assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 > 0.0
     assert ap.saccade.silent_flow > 0.0 and ap.saccade.opening_ratio > 0.0
+    assert ap.saccade.opening_amplitude > 0.0 and ap.saccade.loop_memory > 0.0
     assert ap.intersaccadic.u_f_max < default_ap.intersaccadic.u_f_max
 
 
@@ -122,6 +123,24 @@ def test_loop_limit_flips_the_saccade_that_would_close_a_loop() -> None:
     assert gen.turned == pytest.approx(-90 * DEG)
 
 
+def test_loop_memory_forgets_the_turns_of_a_long_corridor() -> None:
+    """The same three right turns 5 s apart under the same bound: with a memory of 5 s the
+    total decays by e^-1 between two saccades, -90 - 90 / e - 90 / e^2 = -135 deg stays
+    within 200 deg and the third turns right as the paper's; with 100 s it turns left."""
+    short = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                     loop_limit=200 * DEG, loop_memory=5.0))
+    long = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False,
+                                                    loop_limit=200 * DEG, loop_memory=100.0))
+    for k in range(3):
+        for g in (short, long):
+            g.on_optic_flow(5.0 * (k + 1), loop_of())
+            g.on_heading(g.setpoint)
+    assert [e.side for e in short.events] == [-1, -1, -1]
+    assert [e.side for e in long.events] == [-1, -1, 1]
+    e1 = math.exp(-1.0)
+    assert short.turned == pytest.approx(-90 * DEG * (1.0 + e1 + e1 * e1))
+
+
 def test_silent_flow_bounds_the_incidence_of_a_silent_30_deg_facet() -> None:
     """A wall straight ahead seen by a slow craft that sways: the -30 deg facet's flow
     falls under its band and reads 0.  Eq. 15 then gives 60 deg whatever the wall; with
@@ -170,6 +189,27 @@ def test_opening_ratio_turns_towards_the_wall_that_has_just_ended() -> None:
     short = opening_flight(SaccadeParams(startup_as_saccade=False, opening_ratio=2.0,
                                          opening_floor=0.01, opening_memory=0.05))
     assert [e.side for e in short.events] == [-1]
+
+
+def test_opening_amplitude_turns_at_least_that_far_towards_the_opening() -> None:
+    """The same flight: Eq. 15's incidence of the frontal wall (the +-30 deg facets read 0,
+    i_hat 0) gives a turn of turn_base, 90 deg; with the floor at 110 deg the saccade the
+    opening rule chose turns 110 deg, capped by max_amplitude; a saccade whose side the
+    opening rule did not choose keeps Eq. 15's amplitude."""
+    base = dict(startup_as_saccade=False, opening_ratio=2.0, opening_floor=0.01)
+    plain = opening_flight(SaccadeParams(**base))
+    floored = opening_flight(SaccadeParams(**base, opening_amplitude=110.0 * DEG,
+                                           max_amplitude=120.0 * DEG))
+    capped = opening_flight(SaccadeParams(**base, opening_amplitude=110.0 * DEG,
+                                          max_amplitude=100.0 * DEG))
+    assert plain.events[0].amplitude == pytest.approx(90.0 * DEG)
+    assert floored.events[0].amplitude == pytest.approx(110.0 * DEG)
+    assert capped.events[0].amplitude == pytest.approx(100.0 * DEG)
+    no_opening = opening_flight(SaccadeParams(**{**base, "opening_floor": 1.0},
+                                              opening_amplitude=110.0 * DEG,
+                                              max_amplitude=120.0 * DEG))
+    assert no_opening.events[0].side == -1
+    assert no_opening.events[0].amplitude == pytest.approx(-90.0 * DEG)
 
 
 def test_opening_memory_is_not_fed_while_the_body_turns() -> None:
@@ -267,15 +307,16 @@ OWN_TARGET = 0.97     #: every corridor of the project's own that the paper did 
 #: --params config/robust.yaml; docs/model.md, "Beyond the paper"): world -> (rate, timeouts)
 MEASURED: dict[str, tuple[float, int]] = {
     "bend45": (1.0, 0), "lmaze_0.8": (1.0, 0), "lmaze_1.0": (1.0, 0),
-    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9505, 2),
+    "lmaze_1.2": (1.0, 0), "tapered": (0.9945, 0), "s_turn": (0.9084, 14),
     "u_turn": (1.0, 0), "zigzag60": (1.0, 0), "lmaze_right_0.9": (1.0, 0),
     "wide_1.5": (1.0, 0), "tjunction": (1.0, 0), "bend120_1.2": (1.0, 0),
-    "narrow_0.7": (0.9908, 0), "baffles": (0.9689, 0), "textureless": (1.0, 0),
+    "narrow_0.7": (0.9982, 0), "baffles": (0.9689, 1), "textureless": (1.0, 0),
 }
 #: s_turn and baffles moved with the blind side's share (#24): the values searched on the
 #: corridor families with it fly them at 99.3 % and 100 % with the share at 0, and the file
 #: before, 100 % and 100 %, at 96.2 % and 98.7 % with it (docs/model.md, "The blind side
-#: and the families' search")
+#: and the families' search"); the values of the families' second search (trial 136, the
+#: loop breaker's memory) lose more of s_turn: 95.1 % -> 90.8 %, its timeouts 2 -> 14
 
 
 @pytest.fixture(scope="module")
@@ -334,9 +375,11 @@ def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world
 
 @pytest.mark.slow
 def test_robust_yaml_flies_the_tapered_test_corridors_at_98_percent_without_a_timeout() -> None:
-    """Measured on the 334 test corridors (1,002 flights): 99.5 % (98.8-99.8 %), no timeout
-    (docs/model.md, "The blind side and the families' search"); here on the first 20 of
-    them, as the other families' targets (test/test_generalise.py, strict xfails)."""
+    """Here on the first 20 test corridors (60 flights), as the other families' targets
+    (test/test_generalise.py, strict xfails), which robust.yaml meets.  On all 334 of them
+    (1,002 flights) it flies 99.4 % (98.7-99.7 %) with 1 timeout (corridor 1,000,117), so
+    the target (no timeout) is missed there by one flight (docs/model.md, "How it
+    generalises: corridor families")."""
     from hovercraft_sim.runs import generalise as gen
 
     report = gen.generalise(["tapered"], [("robust", str(ROBUST))], count=20, progress=False)
