@@ -47,6 +47,7 @@ def fig3_start() -> StartPose:
 #: flies the batch and fleet tests.  The graph tests that fly in lockstep only (no wall-clock
 #: deadline, every wait a wait for what the test observes) are a second group, which may run
 #: beside the first: their graphs take no more of the cores than a batch test's pool does.
+#: A test of a ROS module marked ``lockstep`` is such a test and joins that second group.
 ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostic_names", "test_diagnostics",
                "test_driver", "test_faults", "test_graph", "test_launch", "test_live", "test_nodes",
                "test_param_files", "test_recorder", "test_ros_run", "test_simulator_start",
@@ -56,16 +57,25 @@ LOCKSTEP_GRAPH_MODULES = {"test_graph_clock", "test_graph_domain", "test_graph_s
 #: The groups that take longest, longest first (docs/benchmarks.md, "The test suite"): under
 #: xdist they are handed out first, so that no long module starts last while the other
 #: worker has nothing left to do; every other module follows in collection order.
-LONGEST_FIRST = ("ros", "test_robust", "ros_lockstep", "test_fleet", "test_reproduce",
-                 "test_corridors", "test_bag_damage", "test_calibration", "test_world",
-                 "test_architecture")
+LONGEST_FIRST = ("ros", "ros_lockstep", "test_fleet", "test_robust", "test_failsafe",
+                 "test_blind", "test_reproduce", "test_world", "test_tolerance", "test_ros_free",
+                 "test_bag_damage", "test_disturbances", "test_records", "test_calibration",
+                 "test_colcon", "test_generalise", "test_world_package", "test_golden")
 
 
-def xdist_group(module: str) -> str:
-    """The xdist group of a test module: ``ros`` or ``ros_lockstep`` for the ROS modules,
-    else its own name."""
+def pytest_configure(config) -> None:
+    """The marker that moves a test of a ROS module into the lockstep group."""
+    config.addinivalue_line(
+        "markers", "lockstep: a graph test that flies in lockstep only (no wall-clock "
+        "deadline, no load of its own beyond its graph or one compiling process): under "
+        "xdist it may run beside the other ROS tests (group ros_lockstep)")
+
+
+def xdist_group(module: str, lockstep: bool = False) -> str:
+    """The xdist group of a test of ``module``: ``ros`` or ``ros_lockstep`` for the ROS
+    modules (``ros_lockstep`` for a test marked ``lockstep``), else the module's name."""
     if module in ROS_MODULES:
-        return "ros"
+        return "ros_lockstep" if lockstep else "ros"
     return "ros_lockstep" if module in LOCKSTEP_GRAPH_MODULES else module
 
 
@@ -79,7 +89,8 @@ def pytest_collection_modifyitems(config, items) -> None:
     rank = {g: k for k, g in enumerate(LONGEST_FIRST)}
     groups = {}
     for item in items:
-        group = xdist_group(item.module.__name__.rsplit(".", 1)[-1])
+        group = xdist_group(item.module.__name__.rsplit(".", 1)[-1],
+                            item.get_closest_marker("lockstep") is not None)
         groups[item.nodeid] = group
         item.add_marker(pytest.mark.xdist_group(group))
     items.sort(key=lambda item: rank.get(groups[item.nodeid], len(rank)))

@@ -4,8 +4,9 @@ real topics.
 * lockstep: the S-turn start (0.5 m, 0.35 m, 45 deg) flies the batch runner's trajectory,
   tick by tick (positions bit for bit; the heading through the odometry's quaternion within
   1e-15 rad), and prints the batch runner's summary, with the nodes as processes (its first
-  12 s) and composed in one process (to its exit), recorded either way; so does the robust
-  autopilot's flight in the textureless world (to its exit, as processes);
+  12 s, from an empty kernel cache) and composed in one process (to its exit), recorded
+  either way; so does the robust autopilot's flight in the textureless world (to its exit,
+  as processes, the kernels from the cache);
 * faults: heading_lock killed mid-run (zero thrust within two control periods, the flight
   goes on to a clear outcome); the simulator killed (the autopilot stops commanding and no
   command stays latched);
@@ -87,18 +88,17 @@ def wrench(m: WrenchStamped) -> tuple[float, float, float]:
 # --- lockstep equals the batch runner ------------------------------------------------------
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("layout", "duration"), [([], 12.0), (["--composed"], 60.0)],
-                         ids=["processes", "composed"])
-def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path, layout: list[str],
-                                                           duration: float) -> None:
-    """The S-turn start: composed, the whole flight to its exit (29.96 s, four saccades);
-    as processes, its first 12 s (the start-up alignment and two saccades, then the time
-    limit's outcome), at a third of the cost (the processes' exit is the robust flight's,
-    below)."""
-    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), duration, layout=layout)
+@pytest.mark.lockstep
+def test_lockstep_graph_flies_the_batch_runners_trajectory(tmp_path: Path) -> None:
+    """The S-turn start, composed: the whole flight to its exit (29.96 s, four saccades).
+    As processes its first 12 s (the start-up alignment and two saccades, then the time
+    limit's outcome) are flown, recorded, by the empty kernel cache's test below, which
+    checks this same trajectory; the processes' exit is the robust flight's, next."""
+    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 60.0, layout=["--composed"])
 
 
 @pytest.mark.slow
+@pytest.mark.lockstep
 def test_lockstep_graph_flies_robust_yaml_as_the_batch_runner(tmp_path: Path) -> None:
     """The robust autopilot's mechanisms (beyond the paper) live in the cores the nodes use,
     and the textureless walls in the simulator's eye: the graph flies the batch's flight."""
@@ -201,6 +201,7 @@ print(f"outcome {sim.outcome} ticks {sim.sim.k} compiled during the flight: {len
 
 
 @pytest.mark.slow
+@pytest.mark.lockstep
 @pytest.mark.parametrize(("flags", "compiled"), [([], "0 []"), (["--no-warm"], None)],
                          ids=["warmed", "control-without-warm-up"])
 def test_no_kernel_is_compiled_once_the_clock_runs(tmp_path: Path, flags: list[str],
@@ -232,7 +233,11 @@ def test_lockstep_with_an_empty_kernel_cache_is_the_batch_runners(tmp_path: Path
                                                                  layout: list[str]) -> None:
     """Every kernel compiled from nothing while the graph starts (an empty NUMBA_CACHE_DIR):
     the clock starts once every node has compiled its own, and no node's compile time
-    reaches the flight (no watchdog trip, no stall, the batch runner's trajectory)."""
+    reaches the flight (no watchdog trip, no stall, the batch runner's trajectory).  As
+    processes this is also the S-turn's first 12 s flown, recorded, as the batch runner
+    flies them (the processes' case of the trajectory test above: the same flight, the
+    same checks, its kernels compiled here instead of loaded; the robust flight loads
+    them)."""
     cache = tmp_path / "numba_cache"
     cache.mkdir()
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
