@@ -22,8 +22,8 @@ demo: $(STAMP)
 
 # Two pytest-xdist workers by default (TEST_WORKERS=0: serial): the ROS tests one after the
 # other on one of them, the lockstep graph tests one after the other beside them, each other
-# test module whole on either, the longest first (test/conftest.py); docs/benchmarks.md has the times.  PYTEST_ARGS: more pytest options,
-# e.g. PYTEST_ARGS=--durations=20.
+# test module whole on either, the longest first (test/conftest.py); docs/benchmarks.md has
+# the times.  PYTEST_ARGS: more pytest options, e.g. PYTEST_ARGS=--durations=20.
 TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 
