@@ -24,6 +24,7 @@ CLOCK = "/clock"                              #: simulated time (global)
 DIAGNOSTICS = "/diagnostics"                  #: diagnostic_msgs/DiagnosticArray (global)
 IMU = "imu"                                   #: rate gyro
 COMPASS = "compass"                           #: heading [rad]
+BATTERY = "battery"                           #: the battery's voltage [V]
 HEADING_SETPOINT = "heading_setpoint"         #: the saccade generator's set-point [rad]
 SACCADE_ACTIVE = "saccade/active"             #: the saccadic lock
 INTERSACCADIC_CMD = "intersaccadic/cmd"       #: surge and sway forces [N]
@@ -72,6 +73,7 @@ GRAPH_TOPICS: tuple[Topic, ...] = (
     *(Topic(facet_topic(n), "sensor_msgs/msg/Range") for n in FACET_NAMES),
     Topic(IMU, "sensor_msgs/msg/Imu"),
     Topic(COMPASS, "geometry_msgs/msg/Vector3Stamped"),
+    Topic(BATTERY, "sensor_msgs/msg/BatteryState"),
     Topic(HEADING_SETPOINT, "geometry_msgs/msg/Vector3Stamped"),
     Topic(SACCADE_ACTIVE, "std_msgs/msg/Bool"),
     Topic(INTERSACCADIC_CMD, "geometry_msgs/msg/WrenchStamped"),
@@ -91,5 +93,5 @@ GRAPH_TOPICS: tuple[Topic, ...] = (
 AUTOPILOT_ENDPOINTS: dict[str, tuple[int, int]] = {
     HEADING_SETPOINT: (1, 2), SACCADE_ACTIVE: (1, 1), HEADING_LOCK_CMD: (1, 1),
     INTERSACCADIC_CMD: (1, 1), CMD_WRENCH: (1, 0), LIFT_FAN: (1, 0),
-    COMPASS: (0, 3), IMU: (0, 1), facet_topic(FACET_NAMES[0]): (0, 2),
+    COMPASS: (0, 3), IMU: (0, 1), BATTERY: (0, 1), facet_topic(FACET_NAMES[0]): (0, 2),
 }

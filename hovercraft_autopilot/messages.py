@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Imu, Range
+from sensor_msgs.msg import BatteryState, Imu, Range
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.facets import FACET_NAMES
@@ -77,6 +77,24 @@ def imu_msg(ns: int, yaw_rate: float, variance: float = 0.0) -> Imu:
     m.angular_velocity.z = float(yaw_rate)
     for i in (0, 4, 8):
         m.angular_velocity_covariance[i] = float(variance)
+    return m
+
+
+def battery_msg(ns: int, voltage: float) -> BatteryState:
+    """The battery's voltage [V] as sensor_msgs/BatteryState, as a small craft's ADC on its
+    2S LiPo reads it: ``voltage`` only, every unmeasured quantity NaN (as the message
+    defines it), ``present`` true, technology LiPo; frame ``base_link``."""
+    m = BatteryState()
+    m.header.stamp = to_time(ns)
+    m.header.frame_id = BASE_FRAME
+    m.voltage = float(voltage)
+    nan = math.nan
+    m.temperature = m.current = m.charge = m.capacity = m.design_capacity = nan
+    m.percentage = nan
+    m.power_supply_status = BatteryState.POWER_SUPPLY_STATUS_DISCHARGING
+    m.power_supply_health = BatteryState.POWER_SUPPLY_HEALTH_UNKNOWN
+    m.power_supply_technology = BatteryState.POWER_SUPPLY_TECHNOLOGY_LIPO
+    m.present = True
     return m
 
 
@@ -174,6 +192,16 @@ def read_yaw(m: Vector3Stamped) -> tuple[float | None, str]:
     if abs(v) > 4.0 * math.pi:
         return None, f"vector.z {v!r} rad is out of band (|yaw| > 4 pi)"
     return wrap_angle(v), ""
+
+
+def read_battery(m: BatteryState) -> tuple[float | None, str]:
+    """The voltage [V] of a BatteryState, or (None, reason) when not finite or negative."""
+    v = m.voltage
+    if not _finite(v):
+        return None, f"voltage {v!r} is not finite"
+    if v < 0.0:
+        return None, f"voltage {v!r} V is negative"
+    return float(v), ""
 
 
 def read_wrench(m: WrenchStamped, limit: float = 1e3) -> tuple[Command | None, str]:

@@ -401,12 +401,12 @@ def test_the_frozen_eye_detector_stops_the_crafts_a_stuck_eye_flies_on() -> None
 @pytest.mark.ros
 @pytest.mark.parametrize("node,name,value,message", [
     ("heading_lock", "fused_heading", True, "fused_heading: true is the batch engine's"),
-    ("thrust_arbiter", "battery.cutoff", 7.0, "battery.cutoff: 7.0 V needs the battery's"),
-], ids=["fused_heading", "battery_cutoff"])
+], ids=["fused_heading"])
 def test_the_nodes_refuse_what_only_the_batch_engine_has(node: str, name: str, value,
                                                           message: str) -> None:
-    """The graph has neither the fused heading nor the battery's topic yet: a node given
-    either refuses to start with a one-line error rather than fly without it."""
+    """The graph has no fused heading yet: a node given it refuses to start with a
+    one-line error rather than fly without it (the battery cut-off, which the graph has
+    since the simulator publishes ``battery``, is test_battery_graph.py's)."""
     import importlib
 
     from hovercraft_autopilot import schemas

@@ -38,6 +38,16 @@ when the node shuts down, which the node waits to see acknowledged by every subs
 stamp: they answer no tick (in lockstep mode a slow node looks like a stopped clock, and
 the simulator steps only on a command stamped like its tick).
 
+Battery cut-off (``battery.cutoff`` > 0, :class:`~hovercraft_autopilot.arbiter.BatteryParams`,
+beyond the paper): the node reads the battery's voltage on ``battery``
+(sensor_msgs/BatteryState, its ``voltage``; a non-finite or negative one is dropped with a
+warning, like every input) and each arbitration at t applies the newest reading stamped at
+or before t with the batch engine's rule (:func:`~hovercraft_autopilot.arbiter.battery_cut`):
+below the cut-off, latched, no translation (fx = fy = 0, no source on those axes) while the
+heading lock's torque goes on.  No reading yet (no battery topic): no cut-off.  The latch
+is cleared with the rest of the state at ``activate`` and when the node starts following
+a simulator's clock.
+
 Managed (:class:`~hovercraft_autopilot.nodes.managed.ManagedNode`, msg_conventions.md
 "Bring-up"): nothing is published before ``activate`` and inputs are ignored until then;
 ``deactivate`` publishes one zero command and silences the node; ``autostart`` (default
@@ -47,30 +57,39 @@ true) configures and activates it at start.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from sensor_msgs.msg import BatteryState
 from std_msgs.msg import Bool, Float64, String
 
 from hovercraft_autopilot.arbiter import (
+    AXES,
+    BATTERY,
+    BATTERY_STATE,
     SHUT_DOWN,
     STALLED,
+    Arbitration,
     BatteryParams,
     InputSpec,
     LockSpec,
     ThrustArbiter,
+    battery_cut,
 )
 from hovercraft_autopilot.conventions import (
     ARBITER_ACTIVE,
     CMD_WRENCH,
     LIFT_FAN,
 )
+from hovercraft_autopilot.conventions import BATTERY as BATTERY_TOPIC
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.messages import (
     float_msg,
+    read_battery,
     read_wrench,
     string_msg,
     time_ns,
@@ -92,7 +111,7 @@ from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.schemas import ARBITER_PERIOD, STALL_TIMEOUT
 from hovercraft_autopilot.schemas import thrust_arbiter as declarations
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_command
-from hovercraft_autopilot.timing import ns_to_seconds
+from hovercraft_autopilot.timing import StampedBuffer, ns_to_seconds
 
 #: [s] of wall time the last zero command may take to be acknowledged by every (reliable)
 #: subscriber before the node exits: a writer that exits at once can leave it undelivered
@@ -110,6 +129,7 @@ class ArbiterConfig:
     thrusters: ThrusterParams
     control_period: float
     stall_timeout: float
+    battery: BatteryParams = field(default_factory=BatteryParams)
 
     def arbiter(self) -> ThrustArbiter:
         """A fresh core with these inputs and locks."""
@@ -136,13 +156,64 @@ def _build(get: Callable[[str], Any]) -> ArbiterConfig:
         check_value("thrust_arbiter", name, get(name), spec)
     config = ArbiterConfig(tuple(inputs), tuple(locks), topics,
                            build_dataclass(ThrusterParams, get, "thrusters."),
-                           float(get("control_period")), float(get("stall_timeout")))
+                           float(get("control_period")), float(get("stall_timeout")),
+                           build_dataclass(BatteryParams, get, "battery."))
     config.arbiter()   # refuses duplicate names
-    battery = build_dataclass(BatteryParams, get, "battery.")
-    if battery.cutoff > 0.0:    # the batch engine's alone until the simulator publishes it
-        raise ParameterError(f"battery.cutoff: {battery.cutoff!r} V needs the battery's "
-                             "voltage, which the graph does not publish yet (0: off)")
     return config
+
+
+class BatteryWatch:
+    """The battery cut-off of the node: its readings by stamp and the core's record of
+    the rule (:func:`~hovercraft_autopilot.arbiter.battery_cut`), the batch engine's."""
+
+    def __init__(self, params: BatteryParams) -> None:
+        self._records = np.zeros(1, BATTERY.dtype)
+        self._states = np.zeros(1, BATTERY_STATE)
+        self.params = params
+        self.reset()
+
+    @property
+    def params(self) -> BatteryParams:
+        """The cut-off's parameters."""
+        return self._params
+
+    @params.setter
+    def params(self, params: BatteryParams) -> None:
+        self._params = params
+        BATTERY.fill(self._records[0], params)
+
+    def reset(self) -> None:
+        """No reading, no cut-off."""
+        self._states[0]["voltage"] = np.nan
+        self._states[0]["cut"] = False
+        self.readings: StampedBuffer[float] = StampedBuffer()
+
+    def push(self, stamp: float, voltage: float) -> bool:
+        """A reading [V] stamped ``stamp`` [s]; False when older than the newest one."""
+        return self.readings.push(stamp, voltage)
+
+    @property
+    def voltage(self) -> float:
+        """The reading the last arbitration used [V] (NaN: none)."""
+        return float(self._states[0]["voltage"])
+
+    def cut(self, t: float) -> bool:
+        """Whether the cut-off holds at an arbitration at ``t`` [s], with the newest
+        reading stamped at or before ``t``."""
+        reading = self.readings.usable(t, False)
+        if reading is not None:
+            self._states[0]["voltage"] = reading[1]
+        return bool(battery_cut(self._states[0], self._records[0]))
+
+
+def battery_applied(result: Arbitration, cut: bool) -> Arbitration:
+    """``result`` with the battery cut-off applied: no translation (fx = fy = 0, no
+    source on those axes), the torque as arbitrated."""
+    if not cut or result.reason:
+        return result
+    sources = {a: (None if a in ("fx", "fy") else result.sources.get(a)) for a in AXES}
+    return Arbitration(Command(0.0, 0.0, result.command.tz), sources, result.reason,
+                       result.engaged)
 
 
 def warm_kernels(config: ArbiterConfig) -> None:
@@ -154,7 +225,9 @@ def warm_kernels(config: ArbiterConfig) -> None:
         for lock in config.locks:
             core.set_lock(lock.name, t, t > 0.0)
         result = core.arbitrate(t)
-        result.describe()
+        battery = BatteryWatch(BatteryParams(cutoff=1.0))
+        battery.push(t, 0.5)
+        battery_applied(result, battery.cut(t)).describe()
         for spec in config.inputs:     # the silent-input watch of every arbitration
             core.live(spec.name, t)
         lift_fan_command(0.0, t > 0.0, config.thrusters)
@@ -169,6 +242,8 @@ class ThrustArbiterNode(ManagedNode):
         self.config = watch_parameters(self, _build, self._apply)
         c = self.config
         self.core = c.arbiter()
+        self.battery = BatteryWatch(c.battery)
+        self._cut_logged = False    # the cut-off's warning, once per latch
         self.guard = InputGuard(self)
         self.trigger_timeout = min(i.timeout for i in c.inputs if not i.strict) \
             if any(not i.strict for i in c.inputs) else c.control_period * 1.5
@@ -191,9 +266,10 @@ class ThrustArbiterNode(ManagedNode):
         self.pub_lift = self.create_lifecycle_publisher(Float64, LIFT_FAN, QOS_DEFAULT)
         self.pub_cmd = self.create_lifecycle_publisher(WrenchStamped, CMD_WRENCH, QOS_DEFAULT)
         self.pub_active = self.create_lifecycle_publisher(String, ARBITER_ACTIVE, QOS_LATCHED)
-        # Locks first, then the strict inputs: the executor serves subscriptions in creation
-        # order, so a lock or an earlier strict command that arrived with a triggering
-        # command is applied before it.
+        # The battery, the locks, then the strict inputs: the executor serves subscriptions
+        # in creation order, so a reading, a lock or an earlier strict command that arrived
+        # with a triggering command is applied before it.
+        self.create_subscription(BatteryState, BATTERY_TOPIC, self._on_battery, QOS_DEFAULT)
         for lock in c.locks:
             self.create_subscription(Bool, c.topics[lock.name], self._lock_callback(lock.name),
                                      QOS_DEFAULT)
@@ -264,6 +340,8 @@ class ThrustArbiterNode(ManagedNode):
         """Wall clock -> simulated time: forget what was stamped with the wall clock (the
         watchdog's zero commands), or every simulated stamp would look old."""
         self.core = self.config.arbiter()
+        self.battery.reset()
+        self._cut_logged = False
         self.silent = {}
         self._last_trigger = None
         self._clock_ref = None
@@ -282,8 +360,22 @@ class ThrustArbiterNode(ManagedNode):
         declare_all(self, [d for d in declarations(values) if d.name not in declared])
 
     def _apply(self, config: ArbiterConfig) -> None:
-        """Only the thruster constants (lift fan) and the stall timeout change at run time."""
+        """Only the thruster constants (lift fan), the stall timeout and the battery
+        cut-off change at run time."""
         self.config = config
+        if hasattr(self, "battery"):
+            self.battery.params = config.battery
+
+    def _on_battery(self, m: BatteryState) -> None:
+        if not self.is_active:
+            return
+        voltage, reason = read_battery(m)
+        if voltage is None:
+            self.guard.drop(BATTERY_TOPIC, reason)
+            return
+        t = ns_to_seconds(time_ns(m.header.stamp))
+        if not self.battery.push(t, voltage):
+            self.guard.drop(BATTERY_TOPIC, f"stamp {t!r} s is older than the last reading")
 
     def _lock_callback(self, name: str) -> Callable[[Bool], None]:
         def callback(m: Bool) -> None:
@@ -339,7 +431,13 @@ class ThrustArbiterNode(ManagedNode):
         t = ns_to_seconds(ns)
         for name, engaged in self._locks.items():
             self.core.set_lock(name, t, engaged)
-        result = self.core.arbitrate(t)
+        cut = self.battery.cut(t)
+        result = battery_applied(self.core.arbitrate(t), cut)
+        if cut and not self._cut_logged:
+            self._cut_logged = True
+            self.get_logger().warn(f"battery at {self.battery.voltage:.3f} V below the "
+                                   f"cut-off {self.battery.params.cutoff} V at {t:.3f} s: "
+                                   "no translation from now on (latched)")
         self._follow_inputs(t)
         self._publish(ns, result.command, result.describe(), "saccade" in result.engaged)
         return True

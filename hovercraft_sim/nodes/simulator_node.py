@@ -2,7 +2,10 @@
 
 A thin adapter over :class:`hovercraft_sim.sim.simulator.Simulator`, the batch runner's
 simulator.  At each control tick k (stamp t_k = clock_origin + k / control_rate) it
-publishes, in this order: the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
+publishes, in this order: ``battery`` (the battery's voltage, sensor_msgs/BatteryState, at
+every tick while the battery's disturbance models it: the voltage the batch engine hands
+the autopilot's cut-off at that tick; none for the ideal battery, which the batch engine
+does not read either), the 8 ``eye/*`` Range readings (when the eye refreshes, 12 Hz),
 ``imu`` (gyro), ``compass``, ``ground_truth/odom``, ``ground_truth/transform`` (world ->
 base_link) and ``/clock``.  Then it integrates one
 control period with the thrust command (``cmd_wrench``, base_link, N and N m) and the lift
@@ -66,11 +69,12 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import Imu, Range
+from sensor_msgs.msg import BatteryState, Imu, Range
 from std_msgs.msg import Float64, String
 from visualization_msgs.msg import MarkerArray
 
 from hovercraft_autopilot.conventions import (
+    BATTERY,
     CLOCK,
     CMD_WRENCH,
     COMPASS,
@@ -87,6 +91,7 @@ from hovercraft_autopilot.conventions import (
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
 from hovercraft_autopilot.messages import (
+    battery_msg,
     clock_msg,
     imu_msg,
     odom_msg,
@@ -229,6 +234,7 @@ class SimulatorNode(ManagedNode):
         self._ready_at: float | None = None
         self.pub_eye = [self.create_publisher(Range, facet_topic(n), QOS_DEFAULT)
                         for n in FACET_NAMES]
+        self.pub_battery = self.create_publisher(BatteryState, BATTERY, QOS_DEFAULT)
         self.pub_imu = self.create_publisher(Imu, IMU, QOS_DEFAULT)
         self.pub_compass = self.create_publisher(Vector3Stamped, COMPASS, QOS_DEFAULT)
         self.pub_odom = self.create_publisher(Odometry, ODOM, QOS_DEFAULT)
@@ -391,6 +397,9 @@ class SimulatorNode(ManagedNode):
         frame = self.sim.sense()
         ns = frame.stamp_ns
         out: list[tuple[Any, Any]] = []
+        voltage = self.sim.battery_voltage()
+        if voltage is not None:     # first: the arbiter has it before the tick's command
+            out.append((self.pub_battery, battery_msg(ns, voltage)))
         if frame.of is not None:
             variance = self.sim.eye.variance(frame.of)
             dphi = self.sim.eye.dphi

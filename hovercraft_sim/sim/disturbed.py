@@ -423,8 +423,9 @@ def battery_ratio(t: float, dp: np.void) -> float:
 def battery_voltage(k: int, dp: np.void) -> float:
     """The battery's voltage [V] during control tick ``k`` (what its sensor reads: the
     simulator's ``battery`` topic; the nominal U_batt without the battery's
-    disturbance)."""
-    return battery_ratio(k * dp["period"], dp) * dp["u_batt"]
+    disturbance), rounded to float32 as sensor_msgs/BatteryState carries it, so that the
+    batch engine's cut-off and the graph's see the same reading."""
+    return np.float64(np.float32(battery_ratio(k * dp["period"], dp) * dp["u_batt"]))
 
 
 @kernel(borrowed=True)
