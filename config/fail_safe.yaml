@@ -8,8 +8,10 @@
 #       --craft config/realistic_craft.yaml
 # It changes no tuned value of the file under it (docs/model.md, "A craft that is not
 # ideal": what each does, its test and its ablation).  The batch engine's (run, generalise,
-# tolerance, robustness): the graph's nodes refuse fused_heading and battery.cutoff with a
-# one-line error, as they have neither the fused heading nor the battery's topic yet.
+# tolerance, robustness): the graph's heading lock refuses fused_heading with a one-line
+# error, as the graph has no fused heading yet; the graph's arbiter takes battery.cutoff
+# (it reads the simulator's battery topic), so `hovercraft graph` can fly this file without
+# the heading_lock section's fused_heading (test/test_battery_graph.py flies the cut-off).
 /**/intersaccadic:
   ros__parameters:
     eye_check:

@@ -159,7 +159,7 @@
     autostart: true  # configure and activate the node at start (false: wait, unconfigured, for a lifecycle manager or ros2 lifecycle set)
     control_period: 0.01  # control period: the watchdog's period; the default heading-lock timeout is 1.5 of it [s]
     battery:
-      cutoff: 0.0  # beyond the paper (config/fail_safe.yaml): battery voltage below which the arbiter commands no translation, latched (a 2S LiPo at 3.5 V a cell: 7.0 V); 0: off (the batch engine only) [V]
+      cutoff: 0.0  # beyond the paper (config/fail_safe.yaml): battery voltage below which the arbiter commands no translation, latched (a 2S LiPo at 3.5 V a cell: 7.0 V); 0: off (the graph's arbiter reads the simulator's battery topic) [V]
     input_names: ["heading_lock", "intersaccadic"]  # names of the command inputs; each has topics.<name>.* parameters
     lock_names: ["saccade"]  # names of the locks; each has locks.<name>.* parameters
     stall_timeout: 2.0  # wall time without any command after which one zero command is published [s]

@@ -269,7 +269,7 @@ class ThrustArbiterNode(ManagedNode):
         # The battery, the locks, then the strict inputs: the executor serves subscriptions
         # in creation order, so a reading, a lock or an earlier strict command that arrived
         # with a triggering command is applied before it.
-        self.create_subscription(BatteryState, BATTERY_TOPIC, self._on_battery, QOS_DEFAULT)
+        self.create_sensor_subscription(BatteryState, BATTERY_TOPIC, self._on_battery)
         for lock in c.locks:
             self.create_subscription(Bool, c.topics[lock.name], self._lock_callback(lock.name),
                                      QOS_DEFAULT)

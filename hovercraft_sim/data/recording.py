@@ -14,6 +14,7 @@ from pathlib import Path
 from hovercraft_autopilot import messages as msgs
 from hovercraft_autopilot.conventions import (
     ARBITER_ACTIVE,
+    BATTERY,
     CLOCK,
     CMD_WRENCH,
     COMPASS,
@@ -45,6 +46,7 @@ from hovercraft_sim.data.tf import (
     facet_msgs,
     tf_message_cdr,
 )
+from hovercraft_sim.sim.disturbed import battery_voltage, dist_record
 from hovercraft_sim.sim.eye import Eye, delta_phi, of_band
 from hovercraft_sim.sim.flight import FlightResult
 from hovercraft_sim.sim.simulator import SimParams
@@ -95,8 +97,12 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
         bag.write("/tf_static", StaticTransforms().add(facets), stamps[0])
         of_rows = {int(k): j for j, k in enumerate(log.of_tick)}
         gyro_var = sp.gyro_noise ** 2
+        dp = dist_record(sp.disturbances, sp.control_rate, sp.hovercraft.dt,
+                         sp.hovercraft.thrusters.u_batt, sp.eye.refresh_rate)
         active_prev = None
         for k, ns in enumerate(stamps):
+            if dp["battery"]:       # the simulator's reading, first in its tick
+                bag.write(names[BATTERY], msgs.battery_msg(ns, battery_voltage(k, dp)), ns)
             j = of_rows.get(k)
             if j is not None:
                 var = eye.variance(log.of[j])

@@ -25,6 +25,12 @@ which field), and the first stamp at which a difference exceeds the tolerance.  
 stamped outside the replayed ticks (a command published at shutdown, a recording started
 late) are counted but not compared.
 
+The battery's readings (``battery``, sensor_msgs/BatteryState ``voltage``), when the bag
+has them, go to the arbiter's cut-off as the thrust_arbiter node takes them: at each tick
+the newest reading stamped at or before it.  A bag without the topic (recorded before the
+simulator published it, or of an ideal battery) gives the cut-off no reading: no cut-off,
+as in the graph.
+
 The readings enter the cores as recorded, which is how the batch runner feeds them, so a
 bag of ``hovercraft run`` replays with zero difference, bit for bit.  A reading that the
 nodes' input checks would drop (NaN, out of band) is dropped here too.  The initial heading
@@ -48,6 +54,7 @@ from typing import Any
 
 from hovercraft_autopilot.autopilot import Autopilot, AutopilotParams
 from hovercraft_autopilot.conventions import (
+    BATTERY,
     CMD_WRENCH,
     COMPASS,
     HEADING_LOCK_CMD,
@@ -61,7 +68,7 @@ from hovercraft_autopilot.conventions import (
     full_name,
 )
 from hovercraft_autopilot.facets import FACET_NAMES
-from hovercraft_autopilot.messages import read_imu, read_range, read_yaw, time_ns
+from hovercraft_autopilot.messages import read_battery, read_imu, read_range, read_yaw, time_ns
 from hovercraft_autopilot.thrusters import to_command
 from hovercraft_autopilot.timing import NS_PER_S, eye_period, ns_to_seconds
 from hovercraft_sim.bag.reader import BagReader
@@ -220,6 +227,8 @@ class _Recorded:
     compass: dict[int, float] = field(default_factory=dict)
     imu: dict[int, float] = field(default_factory=dict)
     of: dict[int, list[float | None]] = field(default_factory=dict)
+    #: the battery's readings [V] by stamp (none: a bag without the topic)
+    battery: dict[int, float] = field(default_factory=dict)
     #: {topic: [(stamp, values)]} in log order; a stamp repeats when a node answered a
     #: repeated input again.
     stamped: dict[str, list[tuple[int, tuple[float, ...]]]] = field(default_factory=dict)
@@ -235,7 +244,9 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
         raise BagError(f"{reader.path}: no {missing[0]!r} in bag: the autopilot's sensor "
                        f"topics are {name[COMPASS]}, {name[IMU]} and "
                        f"{full_name('eye', namespace)}/* (see --namespace)")
-    wanted = [*name.values(), *facets, *(t for t in outputs if t in reader.topics)]
+    battery = full_name(BATTERY, namespace)
+    wanted = [*name.values(), *facets, *(t for t in outputs if t in reader.topics),
+              *([battery] if battery in reader.topics else [])]
     rec = _Recorded()
 
     def drop(topic: str, reason: str) -> None:
@@ -256,6 +267,12 @@ def _read(reader: BagReader, namespace: str, report: ReplayReport) -> _Recorded:
                 drop(topic, "invalid reading")
                 continue
             rec.compass[time_ns(msg.header.stamp)] = float(msg.vector.z)
+        elif topic == battery:
+            value, _ = read_battery(msg)
+            if value is None:
+                drop(topic, "invalid reading")
+                continue
+            rec.battery[time_ns(msg.header.stamp)] = value
         elif topic == name[IMU]:
             value, _ = read_imu(msg)
             if value is None:
@@ -337,7 +354,13 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
                       of_period=of_period)
     thrusters = pilot.params.thrusters
     replayed: dict[str, dict[int, tuple[float, ...]]] = {t: {} for t, _ in OUTPUTS}
+    readings = sorted(rec.battery)        # the battery's, as the arbiter node takes them
+    used = 0
     for stamp in ticks:
+        if used < len(readings) and readings[used] <= stamp:
+            while used < len(readings) and readings[used] <= stamp:
+                used += 1
+            pilot.battery(rec.battery[readings[used - 1]])
         of = of_at.get(stamp)
         out = pilot.tick(ns_to_seconds(stamp), rec.imu[stamp], rec.compass[stamp],
                          None if of is None else of[1])
