@@ -174,3 +174,40 @@ def test_lockstep_graph_with_a_sagging_battery_flies_the_batch_runners_flight(
     assert np.any(np.asarray(log.fx)[~cut] != 0.0), "the craft thrusts before the cut-off"
     assert np.all(np.asarray(log.fx)[cut] == 0.0), "and not after it"
     lockstep_equals_batch(tmp_path, "bend45", (4.6, 0.35, 75.0), 4.0, str(path))
+
+
+def test_a_sagging_batterys_bag_replays_with_the_cut_off() -> None:
+    """A batch bag of a flight through the cut-off holds the battery's readings, and the
+    replay hands them to the arbiter: its commands are the recorded ones exactly; the
+    same bag without the topic (an older bag) gives no cut-off, and the replay diverges
+    where the cut-off fired."""
+    import tempfile
+
+    from hovercraft_sim.bag import BagReader
+    from hovercraft_sim.data.recording import write_flight_bag
+    from hovercraft_sim.data.replay import replay_autopilot
+    from hovercraft_sim.sim.flight import fly
+    from hovercraft_sim.world import StartPose, load_world
+
+    tmp = Path(tempfile.mkdtemp())
+    sim, ap, _ = _sag_params(tmp)
+    world = load_world("bend45")
+    start = StartPose(4.6, 0.35, math.radians(75.0), world.corridor_axis)
+    result = fly(world, start, seed=0, duration=2.5, sim_params=sim, autopilot_params=ap)
+    bag = write_flight_bag(result, world, tmp / "bag", sim_params=sim)
+    assert BagReader(bag).topics["/hovercraft/battery"].count == len(result.log.x)
+    report = replay_autopilot(bag, ap, tolerance=0.0)
+    assert not report.diverged(), report.text()
+    assert all(d.max_abs_diff == 0.0 and d.compared > 0 for d in report.topics), report.topics
+    # the same flight's bag without readings (as an older bag): no cut-off in the replay,
+    # which then commands translation where the recorded flight had the cut-off's zero
+    from dataclasses import replace
+
+    from hovercraft_sim.sim.disturbances import DisturbanceParams
+
+    unread = write_flight_bag(result, world, tmp / "unread",
+                              sim_params=replace(sim, disturbances=DisturbanceParams()))
+    assert BagReader(unread).topics["/hovercraft/battery"].count == 0
+    blind = replay_autopilot(unread, ap, tolerance=0.0)
+    first = blind.first_divergence()
+    assert first is not None and first[0] == int(result.log.stamp_ns[164]), blind.text()
