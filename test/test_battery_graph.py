@@ -207,7 +207,7 @@ def test_a_sagging_batterys_bag_replays_with_the_cut_off() -> None:
 
     unread = write_flight_bag(result, world, tmp / "unread",
                               sim_params=replace(sim, disturbances=DisturbanceParams()))
-    assert BagReader(unread).topics["/hovercraft/battery"].count == 0
+    assert "/hovercraft/battery" not in BagReader(unread).topics
     blind = replay_autopilot(unread, ap, tolerance=0.0)
     first = blind.first_divergence()
     assert first is not None and first[0] == int(result.log.stamp_ns[164]), blind.text()

@@ -86,8 +86,12 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
     bands = [of_band(a, sp.eye) for a in FACET_AZIMUTHS]
     dphis = [delta_phi(a, sp.eye) for a in FACET_AZIMUTHS]
     names = {t: full_name(t) for t, _, _ in TOPICS}
+    dp = dist_record(sp.disturbances, sp.control_rate, sp.hovercraft.dt,
+                     sp.hovercraft.thrusters.u_batt, sp.eye.refresh_rate)
     with BagWriter(directory, overwrite=overwrite) as bag:
         for topic, msg_type, qos in (*TOPICS, *TF_BAG_TOPICS):
+            if topic == BATTERY and not dp["battery"]:
+                continue        # an ideal battery: no reading, as the simulator publishes
             bag.add_topic(names.get(topic, topic), msg_type, qos)
         stamps = [int(s) for s in log.stamp_ns]
         bag.write(names[WALLS], walls_marker_array(world, stamps[0]), stamps[0])
@@ -97,8 +101,6 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
         bag.write("/tf_static", StaticTransforms().add(facets), stamps[0])
         of_rows = {int(k): j for j, k in enumerate(log.of_tick)}
         gyro_var = sp.gyro_noise ** 2
-        dp = dist_record(sp.disturbances, sp.control_rate, sp.hovercraft.dt,
-                         sp.hovercraft.thrusters.u_batt, sp.eye.refresh_rate)
         active_prev = None
         for k, ns in enumerate(stamps):
             if dp["battery"]:       # the simulator's reading, first in its tick
