@@ -111,6 +111,8 @@ def test_the_arbiter_cuts_the_translation_after_a_low_battery_reading() -> None:
         assert got[1:9] == [(0.5, 0.01, 0.02)] * 8          # ticks 2-9: 7.4 V
         assert got[9:] == [(0.0, 0.0, 0.02)] * 11            # 6.9 V at tick 10, latched
         assert node.battery.voltage == pytest.approx(7.5)
+        assert node.watchdog.counts["battery_cut"] == 1
+        assert "battery below the cut-off 7.0 V since 1.100 s" in node.watchdog.message({})
         assert h.spin_until(lambda: active and active[-1].data == "tz:heading_lock")
 
 
@@ -150,6 +152,8 @@ def test_a_bad_battery_reading_is_dropped_at_the_edge(voltage: float) -> None:
         assert h.spin_until(lambda: node.guard.dropped.get(BATTERY, 0) == 3)
         assert [c.wrench.force.x for c in cmds[1:]] == [0.5] * 4
         assert math.isnan(node.battery.voltage)
+        assert node.watchdog.counts["dropped_battery"] == 3
+        assert node.watchdog.counts["battery_cut"] == 0
 
 
 @pytest.mark.ros

@@ -25,8 +25,10 @@ trips (zero commands because the triggering input was late), stalls, and per inp
 times it fell silent (``silent_<input>``: live at one arbitration, timed out at a later
 one, e.g. ``silent_intersaccadic`` when the eye stops and with it the intersaccadic
 command, whose axes then get zero thrust); the message names every input that is silent
-now and since when; WARN after a trip or while an input is silent, ERROR while a required
-input is not live.
+now and since when; ``dropped_battery`` (battery readings refused) and ``battery_cut`` (1
+once the cut-off has latched, the message then naming it); WARN after a trip or a dropped
+reading, while an input is silent or while the cut-off holds, ERROR while a required input
+is not live.
 
 Fail safe: a timer on the node's clock (simulated time with use_sim_time) arbitrates at
 every control period in which no triggering command has come for longer than the shortest
@@ -243,7 +245,7 @@ class ThrustArbiterNode(ManagedNode):
         c = self.config
         self.core = c.arbiter()
         self.battery = BatteryWatch(c.battery)
-        self._cut_logged = False    # the cut-off's warning, once per latch
+        self._cut_at: float | None = None    # [s] the arbitration the cut-off latched at
         self.guard = InputGuard(self)
         self.trigger_timeout = min(i.timeout for i in c.inputs if not i.strict) \
             if any(not i.strict for i in c.inputs) else c.control_period * 1.5
@@ -283,7 +285,8 @@ class ThrustArbiterNode(ManagedNode):
         #: input name -> time [s] it fell silent (timed out after being live); None: live
         self.silent: dict[str, float | None] = {}
         self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0,
-                                             **{f"silent_{i.name}": 0 for i in c.inputs}},
+                                             **{f"silent_{i.name}": 0 for i in c.inputs},
+                                             "dropped_battery": 0, "battery_cut": 0},
                                 level=self._level, message=self._message)
         self.diagnostics = DiagnosticsPublisher(self, [self.watchdog],
                                                 stamp=self._diagnostics_stamp)
@@ -308,7 +311,8 @@ class ThrustArbiterNode(ManagedNode):
         while an input is silent."""
         if self.active.startswith("idle (") and self.active not in (SHUT_DOWN, INACTIVE):
             return ERROR
-        return WARN if any(window.values()) or self.silent_now() else OK
+        return WARN if any(window.values()) or self.silent_now() or self._cut_at is not None \
+            else OK
 
     def silent_now(self) -> dict[str, float]:
         """{input: time [s] it fell silent} of the inputs silent now."""
@@ -318,7 +322,10 @@ class ThrustArbiterNode(ManagedNode):
         counts = ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in window.items() if v)
         silent = "; ".join(f"{name} silent since {t:.3f} s (its axes at zero thrust)"
                            for name, t in self.silent_now().items())
-        return "; ".join(part for part in (counts, silent) if part) or "ok"
+        cut = "" if self._cut_at is None else (
+            f"battery below the cut-off {self.battery.params.cutoff} V since {self._cut_at:.3f} s "
+            "(no translation)")
+        return "; ".join(part for part in (counts, silent, cut) if part) or "ok"
 
     def _follow_inputs(self, t: float) -> None:
         """At an arbitration at ``t`` [s]: an input live before and timed out now fell
@@ -341,7 +348,7 @@ class ThrustArbiterNode(ManagedNode):
         watchdog's zero commands), or every simulated stamp would look old."""
         self.core = self.config.arbiter()
         self.battery.reset()
-        self._cut_logged = False
+        self._cut_at = None
         self.silent = {}
         self._last_trigger = None
         self._clock_ref = None
@@ -370,12 +377,11 @@ class ThrustArbiterNode(ManagedNode):
         if not self.is_active:
             return
         voltage, reason = read_battery(m)
-        if voltage is None:
-            self.guard.drop(BATTERY_TOPIC, reason)
-            return
         t = ns_to_seconds(time_ns(m.header.stamp))
-        if not self.battery.push(t, voltage):
-            self.guard.drop(BATTERY_TOPIC, f"stamp {t!r} s is older than the last reading")
+        if voltage is None or not self.battery.push(t, voltage):
+            self.guard.drop(BATTERY_TOPIC, reason or
+                            f"stamp {t!r} s is older than the last reading")
+            self.watchdog.add("dropped_battery")
 
     def _lock_callback(self, name: str) -> Callable[[Bool], None]:
         def callback(m: Bool) -> None:
@@ -433,8 +439,9 @@ class ThrustArbiterNode(ManagedNode):
             self.core.set_lock(name, t, engaged)
         cut = self.battery.cut(t)
         result = battery_applied(self.core.arbitrate(t), cut)
-        if cut and not self._cut_logged:
-            self._cut_logged = True
+        if cut and self._cut_at is None:
+            self._cut_at = t
+            self.watchdog.add("battery_cut")
             self.get_logger().warn(f"battery at {self.battery.voltage:.3f} V below the "
                                    f"cut-off {self.battery.params.cutoff} V at {t:.3f} s: "
                                    "no translation from now on (latched)")
