@@ -14,6 +14,7 @@ from pathlib import Path
 from hovercraft_autopilot import messages as msgs
 from hovercraft_autopilot.conventions import (
     ARBITER_ACTIVE,
+    BATTERY,
     CLOCK,
     CMD_WRENCH,
     COMPASS,
@@ -45,6 +46,7 @@ from hovercraft_sim.data.tf import (
     facet_msgs,
     tf_message_cdr,
 )
+from hovercraft_sim.sim.disturbed import battery_voltage, dist_record
 from hovercraft_sim.sim.eye import Eye, delta_phi, of_band
 from hovercraft_sim.sim.flight import FlightResult
 from hovercraft_sim.sim.simulator import SimParams
@@ -84,8 +86,12 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
     bands = [of_band(a, sp.eye) for a in FACET_AZIMUTHS]
     dphis = [delta_phi(a, sp.eye) for a in FACET_AZIMUTHS]
     names = {t: full_name(t) for t, _, _ in TOPICS}
+    dp = dist_record(sp.disturbances, sp.control_rate, sp.hovercraft.dt,
+                     sp.hovercraft.thrusters.u_batt, sp.eye.refresh_rate)
     with BagWriter(directory, overwrite=overwrite) as bag:
         for topic, msg_type, qos in (*TOPICS, *TF_BAG_TOPICS):
+            if topic == BATTERY and not dp["battery"]:
+                continue        # an ideal battery: no reading, as the simulator publishes
             bag.add_topic(names.get(topic, topic), msg_type, qos)
         stamps = [int(s) for s in log.stamp_ns]
         bag.write(names[WALLS], walls_marker_array(world, stamps[0]), stamps[0])
@@ -97,6 +103,8 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
         gyro_var = sp.gyro_noise ** 2
         active_prev = None
         for k, ns in enumerate(stamps):
+            if dp["battery"]:       # the simulator's reading, first in its tick
+                bag.write(names[BATTERY], msgs.battery_msg(ns, battery_voltage(k, dp)), ns)
             j = of_rows.get(k)
             if j is not None:
                 var = eye.variance(log.of[j])
