@@ -507,6 +507,7 @@ def test_the_relays_sit_between_each_topics_publisher_and_its_subscribers() -> N
     from hovercraft_sim.commands.graph.faults import KILLABLE, SUBSCRIBERS, FaultPlan, Relay
 
     for topic, (_pubs, subs) in AUTOPILOT_ENDPOINTS.items():
+        assert topic in SUBSCRIBERS or subs == 0, f"{topic}: subscribed, not relayable"
         if topic in SUBSCRIBERS:
             assert sum(n in KILLABLE for n in SUBSCRIBERS[topic]) == subs, topic
     relay = Relay("compass", ("compass",), FaultParams(drop_rate=0.1))

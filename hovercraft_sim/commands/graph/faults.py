@@ -59,6 +59,7 @@ EYE_TOPICS = tuple(topics.facet_topic(n) for n in FACET_NAMES)
 SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     **{t: ("intersaccadic", "saccade_generator") for t in EYE_TOPICS},
     topics.IMU: ("heading_lock",),
+    topics.BATTERY: ("thrust_arbiter",),
     topics.COMPASS: ("heading_lock", "intersaccadic", "saccade_generator"),
     topics.HEADING_SETPOINT: ("heading_lock", "intersaccadic"),
     topics.SACCADE_ACTIVE: ("thrust_arbiter",),
