@@ -182,10 +182,18 @@ def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
     assert_no_contact_and_bag_intact(message_flight, MESSAGE_DURATION)
     eye = eye_fates()
     counts = Counter(eye.values())
-    assert message_flight.relay_counts("eye") == {k: 8 * counts.get(k, 0)
-                                                  for k in (PASS, DROP, DUPLICATE, DELAY,
-                                                            REORDER)}
     assert all(counts[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
+    # Every refresh from the first the relay heard on: the seed's fates, exactly.  The
+    # relay may miss the flight's first refreshes: the graph starts the clock once the
+    # simulator's writers have matched the relay's readers, and a reader that has not yet
+    # matched the writer on its own side drops what comes (discovery is per side).  In a
+    # fresh-clone suite run it missed the first two (t = 0 and 0.09 s: 8 "delayed" and 8
+    # "passed" short, the fates of those two refreshes); at most the first 0.25 s.
+    stamps = sorted(eye)
+    relayed = message_flight.relay_counts("eye")
+    heard = [{k: 8 * n for k, n in Counter(eye[s] for s in stamps[first:]).items()}
+             for first in range(4)]
+    assert {k: v for k, v in relayed.items() if v} in heard, (relayed, heard[0])
     hl = heading_lock_fates()
     relayed = message_flight.relay_counts("heading_lock_cmd")
     recorded = {s for s, _, _ in message_flight.series("heading_lock/cmd")}

@@ -5,6 +5,7 @@ in the realtime graph is in test_faults.py."""
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 from geometry_msgs.msg import Vector3Stamped
@@ -14,7 +15,7 @@ from ros_harness import ros_harness
 from hovercraft_autopilot.messages import time_ns, yaw_msg
 from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode
 from hovercraft_autopilot.nodes.qos import QOS_LATCHED
-from hovercraft_autopilot.nodes.resume import HELD_SETPOINT, WAIT_READINGS
+from hovercraft_autopilot.nodes.resume import HELD_SETPOINT, WAIT_READINGS, WAIT_WALL
 from hovercraft_autopilot.nodes.saccade_generator_node import SaccadeGeneratorNode
 
 S = 1_000_000_000
@@ -76,9 +77,11 @@ def test_a_starting_generator_takes_the_held_set_point_if_there_is_one(held, exp
     assert [z for _, z in out] == [expected] * 3
 
 
-def test_a_held_set_point_on_its_way_is_waited_for_at_most_a_few_readings() -> None:
+def test_a_held_set_point_on_its_way_is_waited_for_a_few_readings_and_seconds() -> None:
     """The heading lock matched but its latched message not (yet) there: the first
-    readings go unanswered, then the generator starts from its parameter, warning."""
+    readings go unanswered, at least WAIT_READINGS of them and WAIT_WALL seconds (a burst
+    of queued readings does not end the wait), then the generator starts from its
+    parameter, warning."""
     overrides = [Parameter("initial_setpoint", value=INITIAL)]
     with ros_harness() as h:
         h.publisher(Vector3Stamped, HELD_SETPOINT, QOS_LATCHED)       # never publishes
@@ -87,11 +90,22 @@ def test_a_held_set_point_on_its_way_is_waited_for_at_most_a_few_readings() -> N
         out = h.collect(Vector3Stamped, "heading_setpoint")
         compass = h.publisher(Vector3Stamped, "compass")
         h.connect(compass)
-        stamps = [10 * S + k * 10_000_000 for k in range(WAIT_READINGS + 3)]
-        for ns in stamps:
+        stamps = [10 * S + k * 10_000_000 for k in range(WAIT_READINGS + 40)]
+        for ns in stamps[:WAIT_READINGS + 2]:               # a burst: within a few ms
             compass.publish(yaw_msg(ns, 2.5))
-            h.spin_for(0.03)
-        assert h.spin_until(lambda: len(out) >= 3, timeout=5.0)
+        h.spin_for(0.1)
+        assert out == [], "a burst of readings does not end the wait"
+        start = time.monotonic()
+        answered_at = None
+        for ns in stamps[WAIT_READINGS + 2:]:
+            compass.publish(yaw_msg(ns, 2.5))
+            h.spin_for(0.1)
+            if out and answered_at is None:
+                answered_at = time.monotonic()
+        assert answered_at is not None, "the wait ends"
+        assert answered_at - start >= WAIT_WALL - 0.2
         h.spin_for(0.2)
-        assert [time_ns(m.header.stamp) for m in out] == stamps[WAIT_READINGS:]
+        got = [time_ns(m.header.stamp) for m in out]
+        assert got == stamps[len(stamps) - len(got):], "answered from then on, in order"
+        assert len(stamps) - len(got) >= WAIT_READINGS + 2
         assert all(m.vector.z == INITIAL for m in out)

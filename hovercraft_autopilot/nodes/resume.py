@@ -18,8 +18,12 @@ generator that starts reads it before answering its first compass reading
 * the heading lock is matched but its latched message has not arrived yet, or it is not
   discovered yet while another consumer of the set-point is (a graph in flight): the
   reading is not answered (the heading lock computes nothing for it, the arbiter's
-  watchdog commands zero) and the next decides, for at most :data:`WAIT_READINGS`
-  readings, then ``initial_setpoint`` with a warning.
+  watchdog commands zero) and the next decides, until :data:`WAIT_READINGS` readings
+  and :data:`WAIT_WALL` seconds of wall time have passed, then ``initial_setpoint`` with a
+  warning.  Both bounds: discovery and the latched message's delivery take wall time, and
+  a restarted process meets a burst of compass readings queued during its start (10 in
+  2 ms under load: a count alone let the generator give up before the heading lock was
+  discovered and fly the start corridor's axis after a bend).
 
 Why not the compass: at a flight's start the set-point (the corridor's axis) is not the
 heading (the paper's starts are 15-45 deg off it), and after a restart in a saccade the
@@ -32,6 +36,7 @@ saccade in the ISI after a restart, as after a start).
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped
@@ -46,9 +51,13 @@ HELD_SETPOINT = "heading_lock/setpoint"
 HELD_SETPOINT_TYPE = "geometry_msgs/msg/Vector3Stamped"
 #: the nodes that consume the generator's set-point in the graph
 CONSUMERS = ("heading_lock", "intersaccadic")
-#: compass readings a starting generator leaves unanswered while the heading lock's latched
-#: set-point is on its way (0.1 s at 100 Hz); then it starts from ``initial_setpoint``
+#: compass readings a starting generator leaves unanswered at least while the heading lock's
+#: latched set-point is on its way (0.1 s at 100 Hz) ...
 WAIT_READINGS = 10
+#: ... and wall time [s] it waits at least, from the first reading left unanswered (a
+#: peer's discovery is in wall time; a graph under load discovered the heading lock 0.3-0.9 s
+#: after a restarted node's start: docs/faults.md); then it starts from ``initial_setpoint``
+WAIT_WALL = 2.0
 
 
 class HeldSetpoint:
@@ -76,6 +85,7 @@ class SetpointResume:
                                              QOS_LATCHED)
         self.held: tuple[int, float] | None = None     #: (stamp [ns], set-point [rad])
         self._waited = 0
+        self._since: float | None = None      #: monotonic time of the first unanswered [s]
 
     def _in_a_graph(self) -> bool:
         """Whether a consumer of the generator's set-point (the heading lock, the
@@ -102,15 +112,18 @@ class SetpointResume:
                          f"{math.degrees(value):.1f} deg (stamped {ns * 1e-9:.3f} s)")
                 return value
             return initial
-        if (self._sub.get_publisher_count() > 0 or self._in_a_graph()) and \
-                self._waited < WAIT_READINGS:
+        now = time.monotonic()
+        waiting = self._waited < WAIT_READINGS or \
+            (self._since is not None and now - self._since < WAIT_WALL)
+        if (self._sub.get_publisher_count() > 0 or self._in_a_graph()) and waiting:
             if not self._waited:
+                self._since = now
                 log.info("the heading lock's held set-point has not come yet (the graph "
                          "is being discovered): the first reading waits for it")
             self._waited += 1
             return None
         if self._waited:
             log.warn(f"the heading lock's held set-point did not come within "
-                     f"{WAIT_READINGS} readings: starting from initial_setpoint "
-                     f"{math.degrees(initial):.1f} deg")
+                     f"{self._waited} readings and {WAIT_WALL:g} s: starting from "
+                     f"initial_setpoint {math.degrees(initial):.1f} deg")
         return initial
