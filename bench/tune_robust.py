@@ -137,18 +137,8 @@ def rates(params_file: str | None, worlds, n: int, seeds: int, jobs: int | None 
     fraction of all their flights that timed out.  ``offsets``: the maps are flown once for
     each, their noise seeds shifted by it (the same starts and headings), and each world's
     rate is over all of them."""
-    planned = [plan_map(WorldSpec(w), n=n, n_seeds=seeds, heading_span=math.radians(30.0),
-                        duration=default_duration(w), params_file=params_file) for w in worlds]
-    plans = [(replace(m, runs=[]), [replace(j, seed=j.seed + off) for j in jobs_list])
-             for off in offsets for m, jobs_list in planned]
-    maps = fly_maps(plans, jobs=jobs, progress=False)
-    exited: dict[str, int] = {}
-    flown: dict[str, int] = {}
-    for m in maps:
-        exited[m.world] = exited.get(m.world, 0) + m.totals()["exited"]
-        flown[m.world] = flown.get(m.world, 0) + len(m.runs)
-    return ({w: exited[w] / flown[w] for w in flown},
-            sum(m.totals()["timed_out"] for m in maps) / sum(flown.values()))
+    exited, flown, timed_out = map_counts(params_file, worlds, n, seeds, jobs, offsets)
+    return {w: exited[w] / flown[w] for w in flown}, timed_out / sum(flown.values())
 
 
 def family_counts(params_file: str | None, families, split: str, count: int,
