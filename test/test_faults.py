@@ -183,17 +183,13 @@ def test_the_seed_gives_the_relays_decisions_and_the_flight_ends_clear(
     eye = eye_fates()
     counts = Counter(eye.values())
     assert all(counts[k] > 0 for k in (DROP, DUPLICATE, DELAY, REORDER))
-    # Every refresh from the first the relay heard on: the seed's fates, exactly.  The
-    # relay may miss the flight's first refreshes: the graph starts the clock once the
-    # simulator's writers have matched the relay's readers, and a reader that has not yet
-    # matched the writer on its own side drops what comes (discovery is per side).  In a
-    # fresh-clone suite run it missed the first two (t = 0 and 0.09 s: 8 "delayed" and 8
-    # "passed" short, the fates of those two refreshes); at most the first 0.25 s.
-    stamps = sorted(eye)
+    # Every refresh of the flight: the seed's fates, exactly.  The graph starts the clock
+    # once each relay has said it is ready, which it does once its own readers have matched
+    # the simulator's writers (discovery is per side: before the relays waited for that, a
+    # relay in a loaded fresh-clone suite run missed the first 19 refreshes, 1.6 s).
     relayed = message_flight.relay_counts("eye")
-    heard = [{k: 8 * n for k, n in Counter(eye[s] for s in stamps[first:]).items()}
-             for first in range(4)]
-    assert {k: v for k, v in relayed.items() if v} in heard, (relayed, heard[0])
+    expected = {k: 8 * n for k, n in counts.items()}
+    assert {k: v for k, v in relayed.items() if v} == expected, (relayed, expected)
     hl = heading_lock_fates()
     relayed = message_flight.relay_counts("heading_lock_cmd")
     recorded = {s for s, _, _ in message_flight.series("heading_lock/cmd")}
@@ -525,6 +521,43 @@ def test_the_relays_sit_between_each_topics_publisher_and_its_subscribers() -> N
     endpoints = plan.endpoints()
     assert endpoints["compass"] == (0, 1) and endpoints["faults/compass"] == (1, 3)
     assert relay.node_name == "fault_relay_compass"
+
+
+@pytest.mark.ros
+def test_a_relay_says_it_is_ready_only_once_its_inputs_have_matched_a_publisher() -> None:
+    """The graph starts the clock once every relay has said on ``ready`` that its own
+    readers have matched their publishers: a relay whose input has no publisher yet is not
+    ready; once one publisher of its two topics appears it is still not; with both, it
+    says so, once, under its node name."""
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from std_msgs.msg import String
+
+    from hovercraft_autopilot.conventions import GRAPH_TOPICS
+    from hovercraft_autopilot.nodes.qos import QOS_LATCHED
+    from hovercraft_autopilot.nodes.readiness import READY
+    from hovercraft_sim.bag.schema import full_type, message_class
+    from hovercraft_sim.nodes.fault_relay_node import FaultRelayNode, topic_qos
+
+    topic = {t.name: t for t in GRAPH_TOPICS}
+
+    def publisher(name: str) -> None:
+        h.publisher(message_class(full_type(topic[name].type)), name, topic_qos(topic[name]))
+
+    with ros_harness() as h:
+        ready = h.collect(String, READY, QOS_LATCHED)
+        h.add(FaultRelayNode(context=h.context, parameter_overrides=[
+            Parameter("topics", value=["imu", "compass"]),
+            Parameter("drop_rate", value=0.1)]))
+        h.spin_for(0.5)
+        assert ready == []
+        publisher("imu")
+        h.spin_for(0.5)
+        assert ready == [], "ready with the compass unmatched"
+        publisher("compass")
+        assert h.spin_until(lambda: len(ready) > 0)
+        h.spin_for(0.3)
+        assert [m.data for m in ready] == ["fault_relay"]
 
 
 # --- the fault core ------------------------------------------------------------------------

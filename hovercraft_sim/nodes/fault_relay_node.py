@@ -16,6 +16,13 @@ header): the same seed, the same faults on the same messages, and one fate for t
 facets of one eye refresh when a relay carries them all.  Messages stamped outside
 [``start``, ``end``) pass (the node's clock for a topic without a header).
 
+Readiness: once each of its subscriptions has matched a publisher on the relay's own side
+(``get_publisher_count``; discovery is per side: the simulator's writer can count the relay
+as a reader before the relay's reader has matched it, and until then what the writer sends
+is dropped), the relay says so on ``ready`` (:mod:`~hovercraft_autopilot.nodes.readiness`,
+its node name), and ``hovercraft graph`` starts the clock only then: a relay that matched
+its input late missed the first 1.6 s of the eye's refreshes in a loaded suite run.
+
 At its end it logs one line with what it did (``fault_relay: 412 messages: 310 passed, 41
 dropped, ...``); :attr:`FaultRelayNode.counts` holds the same numbers.
 """
@@ -33,6 +40,7 @@ from hovercraft_autopilot.conventions import GRAPH_TOPICS, Topic
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.messages import time_ns
 from hovercraft_autopilot.nodes.common import LeanNode, declare_all, run_node, watch_parameters
+from hovercraft_autopilot.nodes.readiness import announce_ready
 from hovercraft_autopilot.params import build
 from hovercraft_autopilot.timing import ns_to_seconds
 from hovercraft_sim.bag.schema import full_type, message_class
@@ -51,6 +59,8 @@ from hovercraft_sim.sim.faults import (
 )
 from hovercraft_sim.sim.schemas import fault_relay as declarations
 
+#: [s] of wall time between the relay's checks of its inputs' matching, until it is ready
+READY_POLL = 0.02
 #: the graph's topics by relative name
 _TOPICS = {t.name: t for t in GRAPH_TOPICS}
 
@@ -99,14 +109,28 @@ class FaultRelayNode(LeanNode):
         self._index: list[int] = []                       # arrivals per topic (no header)
         self._held: list[list[tuple[int, Any]]] = []      # reordered: (wall ns, message)
         self._pubs: list[Any] = []
+        self._subs: list[Any] = []
+        self._ready_pub: Any = None
         for i, topic in enumerate(self.config.topics):
             qos = topic_qos(topic)
             cls = message_class(full_type(topic.type))
             self._pubs.append(self.create_publisher(cls, faulted(topic.name), qos))
             self._index.append(0)
             self._held.append([])
-            self.create_subscription(cls, topic.name, self._callback(i), qos)
+            self._subs.append(self.create_subscription(cls, topic.name, self._callback(i), qos))
         self.create_timer(0.1, self._release_stale, clock=self._steady)
+        self._ready_timer = self.create_timer(READY_POLL, self._announce_when_matched,
+                                              clock=self._steady)
+
+    def matched(self) -> bool:
+        """Each relayed topic's subscription has matched a publisher, on this side."""
+        return all(sub.get_publisher_count() > 0 for sub in self._subs)
+
+    def _announce_when_matched(self) -> None:
+        """Say ``ready`` once :meth:`matched` (polled every READY_POLL of wall time)."""
+        if self._ready_pub is None and self.matched():
+            self._ready_pub = announce_ready(self)
+            self.destroy_timer(self._ready_timer)
 
     def _callback(self, index: int) -> Callable[[Any], None]:
         def callback(m: Any) -> None:

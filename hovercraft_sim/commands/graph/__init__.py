@@ -11,7 +11,8 @@ second graph on this host in a domain given or exported where one runs is refuse
 recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
 all their endpoints the simulator starts, paused, and a small monitor node in this process
 un-pauses it once every node that runs kernels has said on ``ready`` that it has compiled
-or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`) and the monitor receives the
+or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`), every fault relay of
+``--faults`` that its inputs have matched it, and the monitor receives the
 ground truth itself: the clock starts with every node able to answer at once. The monitor follows
 ``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU priority: it
 is off the control loop's critical path); at the flight's end (exit, collision, leaving the
@@ -254,8 +255,11 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0])))
     _write_pids(work, {c.name: c.process.pid for c in children})
+    # the relays too: each says it is ready once its own subscriptions have matched their
+    # publisher (the simulator's, started just now), so none misses the first ticks
+    relays = tuple(r.node_name for r in faults.relays) if faults is not None else ()
     monitor.release(lambda: check_alive(children, "while starting"),
-                    deadline=time.monotonic() + START_WAIT, ready=READY_NODES)
+                    deadline=time.monotonic() + START_WAIT, ready=READY_NODES + relays)
     scheduler = None
     if faults is not None:
         from hovercraft_sim.commands.graph.faults import scheduler_for
