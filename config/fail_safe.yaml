@@ -7,11 +7,12 @@
 #   hovercraft generalise --params config/robust.yaml --craft config/fail_safe.yaml \
 #       --craft config/realistic_craft.yaml
 # It changes no tuned value of the file under it (docs/model.md, "A craft that is not
-# ideal": what each does, its test and its ablation).  The batch engine's (run, generalise,
-# tolerance, robustness): the graph's heading lock refuses fused_heading with a one-line
-# error, as the graph has no fused heading yet; the graph's arbiter takes battery.cutoff
-# (it reads the simulator's battery topic), so `hovercraft graph` can fly this file without
-# the heading_lock section's fused_heading (test/test_battery_graph.py flies the cut-off).
+# ideal": what each does, its test and its ablation).  The batch engine and the graph fly
+# it alike: the graph's heading lock publishes its fused heading (heading_lock/heading),
+# which the saccade generator and the intersaccadic node read in place of the compass
+# (their fused_heading, which hovercraft graph and the launch file set from the heading
+# lock's; test/test_fused_graph.py), and its arbiter reads the simulator's battery topic
+# for the cut-off (test/test_battery_graph.py).
 /**/intersaccadic:
   ros__parameters:
     eye_check:

@@ -25,6 +25,7 @@ DIAGNOSTICS = "/diagnostics"                  #: diagnostic_msgs/DiagnosticArray
 IMU = "imu"                                   #: rate gyro
 COMPASS = "compass"                           #: heading [rad]
 BATTERY = "battery"                           #: the battery's voltage [V]
+FUSED_HEADING = "heading_lock/heading"        #: the heading lock's fused heading [rad]
 HEADING_SETPOINT = "heading_setpoint"         #: the saccade generator's set-point [rad]
 SACCADE_ACTIVE = "saccade/active"             #: the saccadic lock
 INTERSACCADIC_CMD = "intersaccadic/cmd"       #: surge and sway forces [N]
@@ -74,6 +75,7 @@ GRAPH_TOPICS: tuple[Topic, ...] = (
     Topic(IMU, "sensor_msgs/msg/Imu"),
     Topic(COMPASS, "geometry_msgs/msg/Vector3Stamped"),
     Topic(BATTERY, "sensor_msgs/msg/BatteryState"),
+    Topic(FUSED_HEADING, "geometry_msgs/msg/Vector3Stamped"),
     Topic(HEADING_SETPOINT, "geometry_msgs/msg/Vector3Stamped"),
     Topic(SACCADE_ACTIVE, "std_msgs/msg/Bool"),
     Topic(INTERSACCADIC_CMD, "geometry_msgs/msg/WrenchStamped"),
@@ -88,10 +90,16 @@ GRAPH_TOPICS: tuple[Topic, ...] = (
     Topic(OUTCOME, "std_msgs/msg/String", latched=True, depth=1),
 )
 
+#: The nodes that read the heading lock's fused heading (``FUSED_HEADING``) in place of the
+#: compass when ``heading_lock.fused_heading`` is on: their ``fused_heading`` parameter,
+#: which ``hovercraft graph`` and the launch file set from the heading lock's.
+FUSED_HEADING_READERS = ("saccade_generator", "intersaccadic")
+
 #: Endpoints the autopilot nodes show once they are up: relative topic -> (publishers,
 #: subscribers).  ``hovercraft graph`` starts the simulator only when the graph shows them.
 AUTOPILOT_ENDPOINTS: dict[str, tuple[int, int]] = {
     HEADING_SETPOINT: (1, 2), SACCADE_ACTIVE: (1, 1), HEADING_LOCK_CMD: (1, 1),
     INTERSACCADIC_CMD: (1, 1), CMD_WRENCH: (1, 0), LIFT_FAN: (1, 0),
-    COMPASS: (0, 3), IMU: (0, 1), BATTERY: (0, 1), facet_topic(FACET_NAMES[0]): (0, 2),
+    COMPASS: (0, 3), FUSED_HEADING: (1, 2), IMU: (0, 1), BATTERY: (0, 1),
+    facet_topic(FACET_NAMES[0]): (0, 2),
 }

@@ -30,8 +30,10 @@ whole autopilot reads the observer's heading psi_hat (the compass filtered by th
 its white noise cut above omega) and the rate g - b_hat instead of the raw readings: the
 saccade generator's lock and set-points, the intersaccadic layer's inhibition and the
 heading lock (:func:`fused_reading`, called once a tick by
-:func:`~hovercraft_autopilot.autopilot.autopilot_tick`; the batch engine only: the graph's
-nodes read the raw compass each, and refuse it).
+:func:`~hovercraft_autopilot.autopilot.autopilot_tick`; in the graph the heading lock node
+calls it through :meth:`HeadingLock.fuse` on each compass reading paired with its gyro
+reading and publishes the heading on ``heading_lock/heading``, which the saccade generator
+and the intersaccadic node read in place of the compass).
 """
 
 from __future__ import annotations
@@ -70,8 +72,8 @@ class HeadingLockParams:
                                        10.0)
     fused_heading: bool = param(False, "the whole autopilot reads the estimator's heading "
                                 "psi_hat (the compass filtered by the gyro) and rate instead "
-                                "of the raw readings (needs gyro_bias_bandwidth > 0; the batch "
-                                "engine only; beyond the paper)")
+                                "of the raw readings (needs gyro_bias_bandwidth > 0; beyond the "
+                                "paper)")
 
     def __post_init__(self) -> None:
         validate(self)
@@ -96,6 +98,7 @@ class HeadingLock:
         self.params = params or HeadingLockParams()
         p = self.params
         self._states = np.zeros(1, STATE)
+        self._fused = np.zeros(2)       # fuse()'s heading [rad] and rate [rad/s]
         #: the state (:data:`STATE`), which :attr:`rate_pi` views
         self.state = self._states[0]
         self.rate_pi = PIController(p.k1, p.tau1, -p.u_psi_max, p.u_psi_max,
@@ -127,6 +130,16 @@ class HeadingLock:
         gyro yaw rate [rad/s] and the control period ``dt`` [s] (:func:`heading_lock_step`)."""
         return heading_lock_step_row(self._states, self._records, float(setpoint),
                                      float(heading), float(yaw_rate), dt)
+
+    def fuse(self, heading: float, yaw_rate: float, dt: float) -> tuple[float, float]:
+        """The fused heading [rad] and yaw rate [rad/s] of this step from the compass
+        ``heading`` [rad] and the gyro ``yaw_rate`` [rad/s], the observer stepped by ``dt``
+        [s] (:func:`fused_reading`; ``fused_heading``: called once a step, before
+        :meth:`update` is given what it returns)."""
+        out = self._fused
+        fused_reading_row(self._states, self._records, float(heading), float(yaw_rate), dt,
+                          out)
+        return float(out[0]), float(out[1])
 
 
 @kernel
@@ -191,3 +204,12 @@ def heading_lock_step_row(states: np.ndarray, prms: np.ndarray, setpoint: float,
     of one): the call from Python (numba takes an array of records in well under a
     microsecond, a record alone in tens of them)."""
     return heading_lock_step(states[0], prms[0], setpoint, heading, yaw_rate, dt)
+
+
+@kernel
+def fused_reading_row(states: np.ndarray, prms: np.ndarray, heading: float, yaw_rate: float,
+                      dt: float, out: np.ndarray) -> None:
+    """:func:`fused_reading` on the first record of ``states`` and of ``prms`` (arrays of
+    one), the heading [rad] and rate [rad/s] into ``out[0]``, ``out[1]``: the call from
+    Python."""
+    out[0], out[1] = fused_reading(states[0], prms[0], heading, yaw_rate, dt)

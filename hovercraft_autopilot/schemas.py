@@ -20,6 +20,7 @@ installed.  The simulator's, recorder's, player's and live view's schemas are in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -30,6 +31,7 @@ from hovercraft_autopilot.arbiter import (
     paper_arbiter,
     saccade_lock_priority,
 )
+from hovercraft_autopilot.conventions import FUSED_HEADING as FUSED_HEADING_TOPIC
 from hovercraft_autopilot.conventions import HEADING_LOCK_CMD, INTERSACCADIC_CMD, SACCADE_ACTIVE
 from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
@@ -45,10 +47,21 @@ INITIAL_SETPOINT = ParamSpec("heading set-point before the first saccade (the co
                              "REP 103, counter-clockwise from east)", "rad", -math.pi, math.pi)
 
 
+#: the switch of the nodes that read the heading (conventions.FUSED_HEADING_READERS)
+FUSED_HEADING = Declared(
+    "fused_heading", False,
+    ParamSpec(f"read the heading lock's fused heading ({FUSED_HEADING_TOPIC}) in place of the "
+              "compass: heading_lock.fused_heading's value (hovercraft graph and the launch "
+              "file set it from it; a file that gives another is refused)"),
+    read_only=True)
+
+
 def saccade_generator(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """The saccade generator's parameters: SaccadeParams' fields and its start set-point."""
+    """The saccade generator's parameters: SaccadeParams' fields, its start set-point and
+    which heading it reads."""
     return [*declared(SaccadeParams),
-            Declared("initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True)]
+            Declared("initial_setpoint", math.pi / 2.0, INITIAL_SETPOINT, read_only=True),
+            FUSED_HEADING]
 
 
 # --- intersaccadic -------------------------------------------------------------------------
@@ -62,11 +75,12 @@ EYE_RATE_SPEC = ParamSpec("refresh rate of the eye whose optic flow the node rec
 def intersaccadic(_values: Mapping[str, Any] | None = None) -> list[Declared]:
     """The intersaccadic regulator's parameters: IntersaccadicParams', the thruster
     constants (``thrusters.*``), the saccade generator's end-of-saccade error, which gives
-    its inhibition, the eye's refresh rate and the frozen-eye detector (``eye_check.*``)."""
+    its inhibition, the eye's refresh rate, the frozen-eye detector (``eye_check.*``) and
+    which heading it reads."""
     return [*declared(IntersaccadicParams), *declared(ThrusterParams, "thrusters."),
             *declared(EyeCheckParams, "eye_check."),
             Declared("saccade_end_error", _END_ERROR.default, spec_of(_END_ERROR)),
-            Declared("eye_rate", EYE_RATE, EYE_RATE_SPEC, read_only=True)]
+            Declared("eye_rate", EYE_RATE, EYE_RATE_SPEC, read_only=True), FUSED_HEADING]
 
 
 # --- heading_lock --------------------------------------------------------------------------
@@ -78,9 +92,12 @@ SENSOR_TOLERANCE = ParamSpec("largest stamp difference between a compass reading
 
 
 def heading_lock(_values: Mapping[str, Any] | None = None) -> list[Declared]:
-    """The heading lock's parameters: HeadingLockParams', the thruster constants, its
-    sample time and the gyro pairing tolerance."""
-    return [*declared(HeadingLockParams), *declared(ThrusterParams, "thrusters."),
+    """The heading lock's parameters: HeadingLockParams' (``fused_heading`` read-only: the
+    saccade generator and the intersaccadic node read its topic from the start), the
+    thruster constants, its sample time and the gyro pairing tolerance."""
+    own = [dataclasses.replace(d, read_only=True) if d.name == "fused_heading" else d
+           for d in declared(HeadingLockParams)]
+    return [*own, *declared(ThrusterParams, "thrusters."),
             Declared("control_period", 0.01, HEADING_LOCK_PERIOD, read_only=True),
             Declared("sensor_tolerance", 0.005, SENSOR_TOLERANCE)]
 

@@ -49,7 +49,7 @@ def params_list(text: str) -> list[str]:
 def _graph(context: object, namespace: object) -> list[Node]:
     """The five nodes, with the flight's world, start and parameter files resolved at launch
     time (the files merged and checked as ``hovercraft graph`` checks them)."""
-    from hovercraft_sim.commands.graph.plan import launch_parameters
+    from hovercraft_sim.commands.graph.plan import fused_heading_readers, launch_parameters
     from hovercraft_sim.data.config import read_params
 
     flight = launch_parameters(LaunchConfiguration("world").perform(context),
@@ -59,7 +59,8 @@ def _graph(context: object, namespace: object) -> list[Node]:
         raise ValueError(f"autostart: {autostart!r} is not true or false")
     managed = {"autostart": autostart == "true"}
     files = params_list(LaunchConfiguration("params_file").perform(context))
-    read_params(files)
+    # the nodes that read the heading read the heading lock's fused one when it fuses
+    readers = fused_heading_readers(read_params(files)[0])
     simulator = Node(package=PACKAGE, executable=SIMULATOR, name=SIMULATOR,
                      namespace=namespace, output="screen",
                      parameters=[*files, {"use_sim_time": False, "wait_for_graph": True,
@@ -67,7 +68,9 @@ def _graph(context: object, namespace: object) -> list[Node]:
     autopilot = [Node(package=PACKAGE, executable=exe, name=exe, namespace=namespace,
                       output="screen",
                       parameters=[*files, {"use_sim_time": True, **flight.get(exe, {}),
-                                           **(managed if exe in MANAGED else {})}])
+                                           **(managed if exe in MANAGED else {}),
+                                           **({"fused_heading": readers[exe]["fused_heading"]}
+                                              if exe in readers else {})}])
                  for exe in AUTOPILOT]
     return [*autopilot, simulator]
 

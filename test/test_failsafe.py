@@ -399,30 +399,6 @@ def test_the_frozen_eye_detector_stops_the_crafts_a_stuck_eye_flies_on() -> None
 
 
 @pytest.mark.ros
-@pytest.mark.parametrize("node,name,value,message", [
-    ("heading_lock", "fused_heading", True, "fused_heading: true is the batch engine's"),
-], ids=["fused_heading"])
-def test_the_nodes_refuse_what_only_the_batch_engine_has(node: str, name: str, value,
-                                                          message: str) -> None:
-    """The graph has no fused heading yet: a node given it refuses to start with a
-    one-line error rather than fly without it (the battery cut-off, which the graph has
-    since the simulator publishes ``battery``, is test_battery_graph.py's)."""
-    import importlib
-
-    from hovercraft_autopilot import schemas
-    from hovercraft_autopilot.errors import ParameterError
-
-    module = importlib.import_module(f"hovercraft_autopilot.nodes.{node}_node")
-    values = {d.name: d.default for d in schemas.AUTOPILOT_SCHEMAS[node]()}
-    if node == "heading_lock":
-        values["gyro_bias_bandwidth"] = 0.3
-    module._build(values.__getitem__)              # the defaults start
-    values[name] = value
-    with pytest.raises(ParameterError, match=message):
-        module._build(values.__getitem__)
-
-
-@pytest.mark.ros
 @pytest.mark.parametrize("stuck_refreshes,commands", [(0, 5), (2, 2)], ids=["off", "on"])
 def test_the_intersaccadic_node_skips_a_frozen_eye(stuck_refreshes: int,
                                                    commands: int) -> None:

@@ -24,6 +24,21 @@ message names each input silent now (``imu``, ``compass``: no reading for longer
 last reading's stamp; WARN after a drop or a skipped tick in the last second or while an
 input is silent.  A silent compass leaves the tick without its clock: no command comes, and
 the arbiter's watchdog zeroes the thrust (``thrust_arbiter: watchdog``).
+
+With ``fused_heading`` (beyond the paper; off by default) the node is also the graph's
+heading fusion, in the batch autopilot's order (:func:`~hovercraft_autopilot.autopilot.
+autopilot_tick`, step 0): once the compass reading of t and its gyro pairing are known, it
+steps the gyro-bias observer once (:meth:`~hovercraft_autopilot.heading_lock.HeadingLock.
+fuse`) and publishes the fused heading psi_hat on ``heading_lock/heading`` (Vector3Stamped
+stamped t, ``vector.z`` [rad], as the compass), which the saccade generator and the
+intersaccadic node read in place of the compass; the saccade generator answers it with the
+set-point of t, and the tick's command is computed from that set-point, psi_hat and the
+fused rate (the gyro less the bias estimate).  A compass reading stamped like the last one
+fused (the tick published again) is answered with the same fused heading.  A tick without
+its gyro pairing is neither fused nor commanded: the saccade generator, which ticks on the
+fused heading, then skips it too, as on a silent compass.  The publisher exists in either
+mode (the graph's endpoints do not depend on the switch); without ``fused_heading`` it
+publishes nothing.
 """
 
 from __future__ import annotations
@@ -36,10 +51,15 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from sensor_msgs.msg import Imu
 
-from hovercraft_autopilot.conventions import COMPASS, HEADING_LOCK_CMD, HEADING_SETPOINT, IMU
-from hovercraft_autopilot.errors import ParameterError
+from hovercraft_autopilot.conventions import (
+    COMPASS,
+    FUSED_HEADING,
+    HEADING_LOCK_CMD,
+    HEADING_SETPOINT,
+    IMU,
+)
 from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
-from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_msg
+from hovercraft_autopilot.messages import read_imu, read_yaw, time_ns, wrench_msg, yaw_msg
 from hovercraft_autopilot.nodes.clock import follow_clock
 from hovercraft_autopilot.nodes.diagnostics import OK, WARN, Counter, DiagnosticsPublisher
 from hovercraft_autopilot.nodes.inputs import InputGuard
@@ -78,11 +98,7 @@ class HeadingLockConfig:
 
 def _build(get: Callable[[str], Any]) -> HeadingLockConfig:
     check_value("heading_lock", "sensor_tolerance", get("sensor_tolerance"), SENSOR_TOLERANCE)
-    params = build_dataclass(HeadingLockParams, get)
-    if params.fused_heading:    # the batch engine's alone: each node reads the raw compass
-        raise ParameterError("fused_heading: true is the batch engine's alone (the graph's "
-                             "nodes read the raw compass each)")
-    return HeadingLockConfig(params,
+    return HeadingLockConfig(build_dataclass(HeadingLockParams, get),
                              build_dataclass(ThrusterParams, get, "thrusters."),
                              float(get("control_period")), float(get("sensor_tolerance")))
 
@@ -110,6 +126,7 @@ def warm_kernels(config: HeadingLockConfig) -> None:
     core = HeadingLock(config.heading_lock)
     u_psi = 0.0
     for heading in (0.0, 0.5):
+        core.fuse(heading, 0.2, config.control_period)          # fused_heading's
         u_psi = core.update(0.1, heading, 0.2, config.control_period)
     to_command(0.0, 0.0, u_psi, config.thrusters)
 
@@ -129,6 +146,9 @@ class HeadingLockNode(LeanNode):
         self._gyro: deque[tuple[int, float]] = deque(maxlen=GYRO_DEPTH)
         self.last_ns: int | None = None
         self._last_msg: WrenchStamped | None = None
+        #: fused_heading: the stamp [ns] and message of the last fused heading published
+        self.fused_ns: int | None = None
+        self._last_fused: Vector3Stamped | None = None
         self.unpaired = 0          #: ticks skipped for want of a gyro reading near enough
         #: stamp [ns] of the newest valid reading of each watched input
         self.last_reading: dict[str, int] = {}
@@ -136,6 +156,7 @@ class HeadingLockNode(LeanNode):
                                          "dropped_setpoint": 0, "unpaired": 0},
                               level=self._level, message=self._message)
         self.pub = self.create_publisher(WrenchStamped, HEADING_LOCK_CMD, QOS_DEFAULT)
+        self.pub_fused = self.create_publisher(Vector3Stamped, FUSED_HEADING, QOS_DEFAULT)
         #: the set-point it holds, latched, for a restarted saccade generator
         self.held = HeldSetpoint(self)
         self.create_sensor_subscription(Imu, IMU, self._on_imu)
@@ -208,6 +229,10 @@ class HeadingLockNode(LeanNode):
         self._store(ns, "setpoint", value)
 
     def _store(self, ns: int, key: str, value: float) -> None:
+        if key == "heading" and self.fused_ns is not None and ns <= self.fused_ns:
+            if ns == self.fused_ns and self._last_fused is not None:
+                self.pub_fused.publish(self._last_fused)   # the tick again: the same heading
+            return
         if self.last_ns is not None and ns <= self.last_ns:
             if ns == self.last_ns and key == "setpoint" and self._last_msg is not None:
                 self.pub.publish(self._last_msg)     # the tick again: the same answer
@@ -219,25 +244,62 @@ class HeadingLockNode(LeanNode):
 
     def _run_ready(self) -> None:
         """Compute the ticks whose compass reading, set-point and gyro pairing are known, in
-        stamp order."""
-        tolerance_ns = round(self.config.sensor_tolerance * 1e9)
+        stamp order (``fused_heading``: first fuse those whose compass reading and gyro
+        pairing are known, in stamp order)."""
+        if self.config.heading_lock.fused_heading:
+            self._fuse_ready()
+            for ns in sorted(ns for ns, row in self._inputs.items()
+                             if "fused" in row and "setpoint" in row):
+                row = self._inputs.pop(ns)
+                self._compute(ns, row["setpoint"], *row["fused"])
+            return
         complete = [ns for ns, row in self._inputs.items() if len(row) == 2]
         for ns in sorted(complete):
-            gyro, final = nearest(self._gyro, ns)
-            if not final and max(complete) - ns <= tolerance_ns:
-                return                      # the first reading after the tick is still due
-            # Not final but a compass reading stamped more than the tolerance later is in:
-            # a gyro reading that has not come by now is lost or silent.
+            gyro = self._pair(ns, max(complete))
+            if gyro is None:
+                return
             row = self._inputs.pop(ns)
-            if gyro is None or abs(gyro[0] - ns) > tolerance_ns:
-                self.unpaired += 1
-                self.inputs.add("unpaired")
-                near = "none" if gyro is None else f"{ns_to_seconds(gyro[0])!r} s"
-                self.guard.warn("unpaired", f"no imu reading within {self.config.sensor_tolerance}"
-                                f" s of the compass reading stamped {ns_to_seconds(ns)!r} s "
-                                f"(nearest: {near}): no command for this tick")
+            if gyro:
+                self._compute(ns, row["setpoint"], row["heading"], gyro[1])
+
+    def _fuse_ready(self) -> None:
+        """Fuse, in stamp order, each tick whose compass reading and gyro pairing are known,
+        and publish its fused heading (a tick without its pairing is dropped)."""
+        waiting = [ns for ns, row in self._inputs.items()
+                   if "heading" in row and "fused" not in row]
+        for ns in sorted(waiting):
+            gyro = self._pair(ns, max(waiting))
+            if gyro is None:
+                return
+            if not gyro:
+                del self._inputs[ns]
                 continue
-            self._compute(ns, row["setpoint"], row["heading"], gyro[1])
+            row = self._inputs[ns]
+            row["fused"] = self.core.fuse(row["heading"], gyro[1], self.config.control_period)
+            self.fused_ns = ns
+            self._last_fused = yaw_msg(ns, row["fused"][0])
+            self.pub_fused.publish(self._last_fused)
+
+    def _pair(self, ns: int, newest_ns: int) -> tuple[int, float] | tuple[()] | None:
+        """The gyro reading paired with the compass reading stamped ``ns`` [ns]; None: not
+        known yet (the first reading after it is still due, and no compass reading stamped
+        more than the tolerance later, ``newest_ns``, says it is lost); ``()``: none within
+        the tolerance (counted and warned: no command for this tick)."""
+        tolerance_ns = round(self.config.sensor_tolerance * 1e9)
+        gyro, final = nearest(self._gyro, ns)
+        if not final and newest_ns - ns <= tolerance_ns:
+            return None                     # the first reading after the tick is still due
+        # Not final but a compass reading stamped more than the tolerance later is in:
+        # a gyro reading that has not come by now is lost or silent.
+        if gyro is None or abs(gyro[0] - ns) > tolerance_ns:
+            self.unpaired += 1
+            self.inputs.add("unpaired")
+            near = "none" if gyro is None else f"{ns_to_seconds(gyro[0])!r} s"
+            self.guard.warn("unpaired", f"no imu reading within {self.config.sensor_tolerance}"
+                            f" s of the compass reading stamped {ns_to_seconds(ns)!r} s "
+                            f"(nearest: {near}): no command for this tick")
+            return ()
+        return gyro
 
     def _compute(self, ns: int, setpoint: float, heading: float, yaw_rate: float) -> None:
         for old in [s for s in self._inputs if s <= ns]:

@@ -1,17 +1,20 @@
 """Input guards: incoming messages are checked with the readers of
 :mod:`hovercraft_autopilot.messages`; an invalid one is dropped with a throttled warning
 naming the topic and the bad value (:class:`InputGuard`).  And the optic-flow assembly: the
-8 ``eye/*`` facets of one stamp handed over as one set (:class:`OpticFlowInput`)."""
+8 ``eye/*`` facets of one stamp handed over as one set (:class:`OpticFlowInput`).  And the
+heading a node reads: the compass, or the heading lock's fused heading
+(:class:`HeadingSource`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from typing import Any
 
+from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from sensor_msgs.msg import Range
 
-from hovercraft_autopilot.conventions import facet_topic
+from hovercraft_autopilot.conventions import COMPASS, FUSED_HEADING, facet_topic
 from hovercraft_autopilot.facets import FACET_NAMES, N_FACETS
 from hovercraft_autopilot.messages import read_range, stamp_seconds, time_ns
 from hovercraft_autopilot.nodes.lean_node import LeanNode
@@ -100,3 +103,38 @@ class OpticFlowInput:
             self._on_set(ns, tuple(row))  # type: ignore[arg-type]
         elif len(self._pending) > self._max_pending:
             del self._pending[min(self._pending)]
+
+
+class HeadingSource:
+    """The heading a node reads: ``compass``, or with ``fused`` the heading lock's fused
+    heading ``heading_lock/heading`` (its ``fused_heading`` parameter).
+
+    It subscribes to both topics whatever the switch, so that the graph's endpoints do not
+    depend on it, and hands the chosen one's messages to ``on_heading``.  The other topic's
+    are not used: a compass reading with ``fused`` is dropped silently (the fused heading
+    stands for it); a fused heading without ``fused`` means the heading lock fuses and this
+    node was not told: it is not used either (no silent mix of the two headings), and a
+    throttled warning names the switch (``warned["unread_fused_heading"]`` counts them).
+    """
+
+    def __init__(self, node: LeanNode, fused: bool, guard: InputGuard,
+                 on_heading: Callable[[Vector3Stamped], None]) -> None:
+        self.fused = fused
+        #: the topic whose messages reach ``on_heading``
+        self.topic = FUSED_HEADING if fused else COMPASS
+        self._guard = guard
+        self._name = node.get_name()
+        self._on_heading = on_heading
+        ignore = self._unread_compass if fused else on_heading
+        node.create_sensor_subscription(Vector3Stamped, COMPASS, ignore)
+        node.create_subscription(Vector3Stamped, FUSED_HEADING,
+                                 on_heading if fused else self._unread_fused, QOS_DEFAULT)
+
+    def _unread_compass(self, _m: Vector3Stamped) -> None:
+        """The raw compass, read in place by the fused heading."""
+
+    def _unread_fused(self, _m: Vector3Stamped) -> None:
+        self._guard.warn("unread_fused_heading",
+                         f"{FUSED_HEADING}: the heading lock publishes its fused heading but "
+                         f"{self._name}.fused_heading is false: this node reads the raw "
+                         "compass (set fused_heading as heading_lock.fused_heading)")

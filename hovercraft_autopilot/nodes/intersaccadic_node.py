@@ -13,6 +13,13 @@ that the newest reading before t is known for sure):
 * publishes ``intersaccadic/cmd``: a WrenchStamped stamped t with ``force.x`` = 2 K_T U_batt
   u_f and ``force.y`` = K_T U_batt u_s [N] (base_link).
 
+With ``fused_heading`` (heading_lock.fused_heading's value: beyond the paper, off by
+default) the heading of the inhibition is the heading lock's fused heading
+(``heading_lock/heading``) in place of the compass, as the batch autopilot's inhibition
+reads the observer's heading: "compass" above and below then means the fused heading, and
+a raw compass reading is not used.  A silent fused heading is a silent compass: the set
+waits, and the layer is inhibited while no heading is known.
+
 A set-point or compass reading that arrives after an optic-flow set stamped later than it
 has been handled is late: a warning says so (a lockstep run then differs from the batch
 runner).
@@ -26,12 +33,12 @@ from typing import Any
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
-from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, INTERSACCADIC_CMD
+from hovercraft_autopilot.conventions import HEADING_SETPOINT, INTERSACCADIC_CMD
 from hovercraft_autopilot.eye_check import EyeCheck, EyeCheckParams
 from hovercraft_autopilot.intersaccadic import DualOFRegulator, IntersaccadicParams
 from hovercraft_autopilot.messages import read_yaw, time_ns, wrench_msg
 from hovercraft_autopilot.nodes.clock import follow_clock
-from hovercraft_autopilot.nodes.inputs import InputGuard, OpticFlowInput
+from hovercraft_autopilot.nodes.inputs import HeadingSource, InputGuard, OpticFlowInput
 from hovercraft_autopilot.nodes.lean_node import LeanNode
 from hovercraft_autopilot.nodes.parameters import (
     build_dataclass,
@@ -59,6 +66,7 @@ class IntersaccadicConfig:
     inhibit_error: float    #: saccade_end_error [rad], the saccade generator's
     of_period: float        #: [s] the eye's refresh period (1 / eye_rate)
     eye_check: EyeCheckParams   #: the frozen-eye detector
+    fused_heading: bool = False     #: read heading_lock/heading in place of the compass
 
 
 def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
@@ -67,7 +75,8 @@ def _build(get: Callable[[str], Any]) -> IntersaccadicConfig:
     return IntersaccadicConfig(build_dataclass(IntersaccadicParams, get),
                                build_dataclass(ThrusterParams, get, "thrusters."),
                                end_error.saccade_end_error, eye_period(get("eye_rate")),
-                               build_dataclass(EyeCheckParams, get, "eye_check."))
+                               build_dataclass(EyeCheckParams, get, "eye_check."),
+                               bool(get("fused_heading")))
 
 
 #: values kept by the node's set-point and heading buffers: deep enough for the readings
@@ -114,7 +123,8 @@ class IntersaccadicNode(LeanNode):
         self.pub = self.create_publisher(WrenchStamped, INTERSACCADIC_CMD, QOS_DEFAULT)
         self.create_subscription(Vector3Stamped, HEADING_SETPOINT, self._on_setpoint,
                                  QOS_DEFAULT)
-        self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
+        self.heading = HeadingSource(self, self.config.fused_heading, self.guard,
+                                     self._on_compass)
         self._last_msg: WrenchStamped | None = None
         self.eye = OpticFlowInput(self, self.guard, self._on_optic_flow, self._on_replay)
         self.ready_pub = announce_ready(self)
@@ -132,7 +142,7 @@ class IntersaccadicNode(LeanNode):
         self._store(HEADING_SETPOINT, self._setpoints, m)
 
     def _on_compass(self, m: Vector3Stamped) -> None:
-        self._store(COMPASS, self._headings, m)
+        self._store(self.heading.topic, self._headings, m)
 
     def _store(self, topic: str, buffer: StampedBuffer[float], m: Vector3Stamped) -> None:
         value, reason = read_yaw(m)

@@ -14,6 +14,15 @@ compass reading it answers, and its first set-point the one the heading lock hol
 (``heading_lock/setpoint``, latched) if it holds one (the generator was restarted
 mid-flight), else ``initial_setpoint`` (:mod:`~hovercraft_autopilot.nodes.resume`).
 
+With ``fused_heading`` (heading_lock.fused_heading's value: beyond the paper, off by
+default) the heading it reads and ticks on is the heading lock's fused heading
+(``heading_lock/heading``, stamped like the compass reading it fuses) in place of the
+compass, as the batch autopilot's saccade generator reads the observer's heading: every
+"compass reading" below is then a fused heading, and a raw compass reading is not used.  A
+silent fused heading is a silent compass: no tick, no set-point.  A fused heading that
+comes while ``fused_heading`` is false (the heading lock fuses, this node was not told) is
+not used either, with a throttled warning naming the switch.
+
 An optic-flow set that arrives after a compass reading stamped later than
 the set has been handled is late: it is still used, at the next reading, with a warning
 (a lockstep run then differs from the batch runner).  A compass reading stamped like the
@@ -30,7 +39,7 @@ from typing import Any
 from geometry_msgs.msg import Vector3Stamped
 from std_msgs.msg import Bool
 
-from hovercraft_autopilot.conventions import COMPASS, HEADING_SETPOINT, SACCADE_ACTIVE
+from hovercraft_autopilot.conventions import HEADING_SETPOINT, SACCADE_ACTIVE
 from hovercraft_autopilot.messages import (
     bool_msg,
     read_yaw,
@@ -39,7 +48,7 @@ from hovercraft_autopilot.messages import (
     yaw_msg,
 )
 from hovercraft_autopilot.nodes.clock import follow_clock
-from hovercraft_autopilot.nodes.inputs import InputGuard, OpticFlowInput
+from hovercraft_autopilot.nodes.inputs import HeadingSource, InputGuard, OpticFlowInput
 from hovercraft_autopilot.nodes.lean_node import LeanNode
 from hovercraft_autopilot.nodes.parameters import build_dataclass, declare_all, watch_parameters
 from hovercraft_autopilot.nodes.process import run_node
@@ -59,12 +68,14 @@ class SaccadeConfig:
 
     saccade: SaccadeParams
     initial_setpoint: float
+    fused_heading: bool = False     #: read heading_lock/heading in place of the compass
 
 
 def _build(get: Callable[[str], Any]) -> SaccadeConfig:
     setpoint = get("initial_setpoint")
     check_value("saccade_generator", "initial_setpoint", setpoint, INITIAL_SETPOINT)
-    return SaccadeConfig(build_dataclass(SaccadeParams, get), float(setpoint))
+    return SaccadeConfig(build_dataclass(SaccadeParams, get), float(setpoint),
+                         bool(get("fused_heading")))
 
 
 def warm_kernels(config: SaccadeConfig) -> None:
@@ -104,7 +115,8 @@ class SaccadeGeneratorNode(LeanNode):
         # before the compass: the executor serves subscriptions in creation order, so the
         # heading lock's latched set-point is taken before a reading that came with it
         self.resume = SetpointResume(self)
-        self.create_sensor_subscription(Vector3Stamped, COMPASS, self._on_compass)
+        self.heading = HeadingSource(self, self.config.fused_heading, self.guard,
+                                     self._on_compass)
         self.ready_pub = announce_ready(self)
 
     def _apply(self, config: SaccadeConfig) -> None:
@@ -123,7 +135,7 @@ class SaccadeGeneratorNode(LeanNode):
     def _on_compass(self, m: Vector3Stamped) -> None:
         heading, reason = read_yaw(m)
         if heading is None:
-            self.guard.drop(COMPASS, reason)
+            self.guard.drop(self.heading.topic, reason)
             return
         ns = time_ns(m.header.stamp)
         if ns == self.last_ns:          # the same reading again: answer as before
@@ -131,8 +143,8 @@ class SaccadeGeneratorNode(LeanNode):
                 pub.publish(msg)
             return
         if self.last_ns is not None and ns < self.last_ns:
-            self.guard.drop(COMPASS, f"stamp {stamp_seconds(m.header.stamp)!r} s is not "
-                            "newer than the last reading")
+            self.guard.drop(self.heading.topic, f"stamp {stamp_seconds(m.header.stamp)!r} s "
+                            "is not newer than the last reading")
             return
         t = stamp_seconds(m.header.stamp)
         if self.core is None:

@@ -32,6 +32,7 @@ from typing import Any
 from hovercraft_autopilot import param_files
 from hovercraft_autopilot.arbiter import BatteryParams
 from hovercraft_autopilot.autopilot import AutopilotParams
+from hovercraft_autopilot.conventions import FUSED_HEADING_READERS
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.eye_check import EyeCheckParams
 from hovercraft_autopilot.heading_lock import HeadingLockParams
@@ -202,6 +203,15 @@ def params_from_sections(sections: dict[str, dict[str, Any]], source: str
             built[prefix] = build(cls, values, f"{source}: {node}")
         except ParameterError as e:
             raise ParameterError(f"{source}: {node}: {e}") from e
+    fused = built["heading_lock"].fused_heading
+    for node in FUSED_HEADING_READERS:       # the graph's nodes read one heading alike
+        given = sections.get(node, {}).get("fused_heading", fused)
+        if given != fused:
+            raise ParameterError(
+                f"{source}: {node}.fused_heading: {given!r} is not heading_lock.fused_heading "
+                f"({fused!r}): the nodes read the heading lock's fused heading exactly when it "
+                "fuses (leave it out: hovercraft graph and the launch file set it from "
+                "heading_lock's)")
     sim = built["simulator"]
     ap = AutopilotParams(intersaccadic=built["intersaccadic"], saccade=built["saccade_generator"],
                          heading_lock=built["heading_lock"], thrusters=sim.hovercraft.thrusters,

@@ -61,6 +61,7 @@ SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     topics.IMU: ("heading_lock",),
     topics.BATTERY: ("thrust_arbiter",),
     topics.COMPASS: ("heading_lock", "intersaccadic", "saccade_generator"),
+    topics.FUSED_HEADING: ("intersaccadic", "saccade_generator"),
     topics.HEADING_SETPOINT: ("heading_lock", "intersaccadic"),
     topics.SACCADE_ACTIVE: ("thrust_arbiter",),
     topics.INTERSACCADIC_CMD: ("thrust_arbiter", "simulator"),

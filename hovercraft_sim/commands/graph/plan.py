@@ -13,6 +13,8 @@ from typing import Any
 import yaml
 
 from hovercraft_autopilot.arbiter import paper_arbiter, saccade_lock_priority
+from hovercraft_autopilot.conventions import FUSED_HEADING_READERS
+from hovercraft_autopilot.heading_lock import HeadingLockParams
 from hovercraft_autopilot.intersaccadic import IntersaccadicParams
 from hovercraft_autopilot.saccade import SaccadeParams
 from hovercraft_autopilot.timing import eye_period
@@ -191,6 +193,7 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     end_error = out["saccade_generator"].get("saccade_end_error",
                                              SaccadeParams().saccade_end_error)
     out["intersaccadic"]["saccade_end_error"] = float(end_error)
+    out.update(fused_heading_readers(out))
     inhibit = out["intersaccadic"].get("inhibit", IntersaccadicParams().inhibit)
     out["thrust_arbiter"]["locks.saccade.priority"] = saccade_lock_priority(inhibit)
     thrusters = {k[len("hovercraft."):]: v for k, v in sim.items()
@@ -216,6 +219,17 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     # wake-up per tick.
     sim["use_sim_time"] = False
     return out
+
+
+def fused_heading_readers(sections: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """The sections of the nodes that read the heading (``FUSED_HEADING_READERS``) with
+    their ``fused_heading`` set to the heading lock's (its default if not given): they read
+    its fused heading exactly when it fuses (a file that gives them another value is
+    refused when it is read, :func:`hovercraft_sim.data.config.params_from_sections`)."""
+    fused = bool(sections.get("heading_lock", {}).get(
+        "fused_heading", HeadingLockParams().fused_heading))
+    return {name: {**sections.get(name, {}), "fused_heading": fused}
+            for name in FUSED_HEADING_READERS}
 
 
 def nest(values: dict[str, Any]) -> dict[str, Any]:
