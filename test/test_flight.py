@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hovercraft_autopilot.conventions import BATTERY, full_name
+from hovercraft_autopilot.conventions import BATTERY, FUSED_HEADING, full_name
 from hovercraft_sim.data.recording import TF_BAG_TOPICS, TOPICS, write_flight_bag
 from hovercraft_sim.sim.flight import fly
 from hovercraft_sim.world import load_world
@@ -58,9 +58,10 @@ def test_bag_reads_back_with_rosbags(tmp_path: Path, corridor_1m, fig3_start) ->
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     expected = {t["topic_metadata"]["name"]: t["message_count"]
                 for t in meta["topics_with_message_count"]}
-    # every topic but the battery's: an ideal battery publishes no readings
+    # every topic but the battery's and the fused heading's: an ideal battery publishes no
+    # readings, and a heading lock without fused_heading no fused heading
     assert set(expected) == {full_name(t) for t, _, _ in (*TOPICS, *TF_BAG_TOPICS)
-                             if t != BATTERY}
+                             if t not in (BATTERY, FUSED_HEADING)}
     counted: dict[str, int] = {}
     last = 0
     with AnyReader([bag]) as reader:

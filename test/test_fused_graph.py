@@ -94,6 +94,59 @@ def test_the_heading_lock_fuses_and_refuses_the_switch_at_run_time() -> None:
         assert d.default is False and d.read_only, node
 
 
+# --- the batch bag and its replay ----------------------------------------------------------
+
+def batch_flight(path: str):
+    """The flight of the graph test below, flown by the batch runner: (world, result, sim,
+    autopilot parameters)."""
+    from hovercraft_sim.data.config import load_params
+    from hovercraft_sim.sim.flight import fly
+    from hovercraft_sim.world import StartPose, load_world
+
+    sim, ap = load_params(path)
+    world = load_world(WORLD)
+    start = StartPose(POSE[0], POSE[1], math.radians(POSE[2]), world.corridor_axis)
+    return world, fly(world, start, seed=0, duration=DURATION, sim_params=sim,
+                      autopilot_params=ap), sim, ap
+
+
+def test_a_fused_flights_bag_holds_the_fused_heading_and_replays_with_it(
+        tmp_path: Path) -> None:
+    """The batch bag of a fused flight holds one fused heading a tick, stamped like the
+    compass, off the compass by the observer's filtering (the realistic craft's 1 deg of
+    compass noise); the replay with the flight's parameters computes the same headings and
+    commands exactly, and with the raw compass it diverges on every topic it drives."""
+    import dataclasses
+
+    import numpy as np
+
+    from hovercraft_sim.bag import BagReader
+    from hovercraft_sim.data.recording import write_flight_bag
+    from hovercraft_sim.data.replay import replay_autopilot
+
+    world, result, sim, ap = batch_flight(merged_file(tmp_path, LAYERS))
+    bag = write_flight_bag(result, world, tmp_path / "bag", sim, autopilot_params=ap)
+    fused = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.vector.z
+             for topic, _, m in BagReader(bag).messages() if topic == f"{NS}/heading_lock/heading"}
+    log = result.log
+    assert sorted(fused) == [int(s) for s in log.stamp_ns]
+    gap = np.array([math.remainder(fused[int(s)] - c, 2 * math.pi)
+                    for s, c in zip(log.stamp_ns, log.compass, strict=True)])
+    assert 0.0 < np.abs(gap[100:]).max() < math.radians(5.0)
+    report = replay_autopilot(bag, ap, 1.0 / sim.control_rate,
+                              of_period=1.0 / sim.eye.refresh_rate)
+    by_topic = {t.topic: t for t in report.topics}
+    assert not report.diverged(), report.text()
+    assert by_topic[f"{NS}/heading_lock/heading"].compared == len(log.stamp_ns)
+    raw = dataclasses.replace(ap, heading_lock=dataclasses.replace(ap.heading_lock,
+                                                                   fused_heading=False))
+    report = replay_autopilot(bag, raw, 1.0 / sim.control_rate,
+                              of_period=1.0 / sim.eye.refresh_rate)
+    by_topic = {t.topic: t for t in report.topics}
+    assert by_topic[f"{NS}/heading_lock/heading"].recorded_only == len(log.stamp_ns)
+    assert by_topic[f"{NS}/heading_lock/cmd"].first_divergence_ns is not None
+
+
 # --- the nodes, one at a time --------------------------------------------------------------
 
 T0 = 1_000_000_000            # tick 0 [ns]
@@ -257,25 +310,35 @@ def test_the_intersaccadic_node_inhibits_on_the_fused_heading() -> None:
 def test_lockstep_graph_with_the_fused_heading_flies_the_batch_runners_flight(
         tmp_path: Path) -> None:
     """robust.yaml + fail_safe.yaml + realistic_craft.yaml: the graph, composed (its bag
-    holds every pose), flies the batch runner's flight bit for bit, and the fused heading
-    is what flies it (the flight differs from the same graph on the raw compass)."""
+    holds every pose), flies the batch runner's flight bit for bit, the fused heading is
+    what flies it (the batch flight on the raw compass is another), and its bag's fused
+    headings are the batch bag's, bit for bit."""
+    import dataclasses
+
     from test_graph import lockstep_equals_batch
 
-    from hovercraft_sim.data.config import load_params
+    from hovercraft_autopilot.messages import time_ns
+    from hovercraft_sim.bag import BagReader
+    from hovercraft_sim.data.recording import write_flight_bag
     from hovercraft_sim.sim.flight import fly
-    from hovercraft_sim.world import StartPose, load_world
+    from hovercraft_sim.world import StartPose
 
     path = merged_file(tmp_path, LAYERS)
-    sim, ap = load_params(path)
+    world, fused, sim, ap = batch_flight(path)
     assert ap.heading_lock.fused_heading and sim.disturbances.compass_noise > 0.0
-    world = load_world(WORLD)
-    start = StartPose(POSE[0], POSE[1], math.radians(POSE[2]), world.corridor_axis)
-    import dataclasses
     raw = dataclasses.replace(ap, heading_lock=dataclasses.replace(ap.heading_lock,
                                                                    fused_heading=False))
-    fused = fly(world, start, seed=0, duration=DURATION, sim_params=sim, autopilot_params=ap)
-    unfused = fly(world, start, seed=0, duration=DURATION, sim_params=sim,
+    unfused = fly(world, StartPose(*fused.start), seed=0, duration=DURATION, sim_params=sim,
                   autopilot_params=raw)
     assert list(fused.log.x) != list(unfused.log.x)
     assert len(fused.saccades) >= 1
     lockstep_equals_batch(tmp_path, WORLD, POSE, DURATION, path, layout=["--composed"])
+    (meta,) = (tmp_path / "run").glob("*/metadata.yaml")
+    topic = f"{NS}/heading_lock/heading"
+    graph = [(time_ns(m.header.stamp), m.vector.z)
+             for t, _, m in BagReader(meta.parent).messages() if t == topic]
+    bag = write_flight_bag(fused, world, tmp_path / "batch", sim, autopilot_params=ap)
+    batch = [(time_ns(m.header.stamp), m.vector.z)
+             for t, _, m in BagReader(bag).messages() if t == topic]
+    # every tick's once, in order (tick 0 is published twice, and answered each time)
+    assert list(dict.fromkeys(graph)) == batch and len(graph) > len(batch)

@@ -90,8 +90,9 @@ def test_log_clock_waits_for_the_clock_and_never_goes_back() -> None:
 
 def test_graph_topics_cover_the_whole_graph() -> None:
     topics = graph_topics(NS)
-    assert len(topics) == len(TOPICS) == 24
+    assert len(topics) == len(TOPICS) == 25
     assert topics[f"{NS}/battery"][0] == "sensor_msgs/msg/BatteryState"
+    assert topics[f"{NS}/heading_lock/heading"][0] == "geometry_msgs/msg/Vector3Stamped"
     assert topics["/clock"][0] == "rosgraph_msgs/msg/Clock"
     assert topics[f"{NS}/walls"][1].durability == "transient_local"
     assert f"{NS}/eye/left_15" in topics
@@ -299,10 +300,11 @@ def test_lockstep_graph_run_is_recorded_completely(tmp_path: Path) -> None:
     """At the graph's fastest (lockstep) rate, every message published is in the bag."""
     bag, got, log = recorded_graph_run(tmp_path, "lockstep", 5.0)
     recorded = check_both_sides(bag, got)
-    # every topic but the battery's, which an ideal battery does not publish
-    assert f"{NS}/battery" not in recorded
+    # every topic but the battery's, which an ideal battery does not publish, and the fused
+    # heading's, which a heading lock without fused_heading does not publish
+    assert f"{NS}/battery" not in recorded and f"{NS}/heading_lock/heading" not in recorded
     assert len(recorded) - ("/diagnostics" in recorded) == \
-        len(TOPICS) - 1 + len(TF_BAG_TOPICS)
+        len(TOPICS) - 2 + len(TF_BAG_TOPICS)
     assert "recorder: recorded" in log and "lost" not in log
     # The bag replays through the autopilot: every recorded command has its tick.  (Equal
     # values need the graph to have kept the visibility rules, which a node that falls

@@ -72,8 +72,11 @@ def run_summary(flown: Flown) -> dict:
     out["summary"] = result.summary()
     if job.bag_dir is not None:
         from hovercraft_sim.data.recording import write_flight_bag
+        from hovercraft_sim.runs.batch import load_job_params
 
-        out["bag"] = str(write_flight_bag(result, flown.world, job.bag_dir, flown.sim_params))
+        ap = load_job_params(job.params_file, job.set_params)[1]
+        out["bag"] = str(write_flight_bag(result, flown.world, job.bag_dir, flown.sim_params,
+                                          autopilot_params=ap))
     return out
 
 

@@ -3,7 +3,11 @@
 The messages are those the nodes publish (msg_conventions.md), built by the same functions
 (:mod:`hovercraft_autopilot.messages`), stamped with the same simulated times, and logged at
 their stamps, as a recorder in a lockstep graph logs them; so a batch bag and a graph bag
-are read by the same tools.
+are read by the same tools.  With ``heading_lock.fused_heading`` the bag holds the heading
+lock's fused heading (``heading_lock/heading``) as the graph's heading lock publishes it:
+the observer stepped once a tick on the logged compass and gyro readings, as the batch
+tick steps it (the same kernel, so the same floats); without it the topic is left out, as
+the graph publishes nothing on it.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ import datetime as _dt
 from pathlib import Path
 
 from hovercraft_autopilot import messages as msgs
+from hovercraft_autopilot.autopilot import AutopilotParams
 from hovercraft_autopilot.conventions import (
     ARBITER_ACTIVE,
     BATTERY,
@@ -19,6 +24,7 @@ from hovercraft_autopilot.conventions import (
     CMD_WRENCH,
     COMPASS,
     FACET_TRANSFORMS,
+    FUSED_HEADING,
     GRAPH_TOPICS,
     HEADING_LOCK_CMD,
     HEADING_SETPOINT,
@@ -35,6 +41,7 @@ from hovercraft_autopilot.conventions import (
     full_name,
 )
 from hovercraft_autopilot.facets import FACET_AZIMUTHS, FACET_NAMES
+from hovercraft_autopilot.heading_lock import HeadingLock
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_sim.bag.qos import QosSpec
 from hovercraft_sim.bag.writer import BagWriter
@@ -76,12 +83,18 @@ def default_bag_dir(world_name: str, root: str | Path = "bags") -> Path:
 
 
 def write_flight_bag(result: FlightResult, world, directory: str | Path,
-                     sim_params: SimParams | None = None, overwrite: bool = False) -> Path:
-    """Write ``result`` (which must carry its log) to a bag directory; returns its path."""
+                     sim_params: SimParams | None = None, overwrite: bool = False,
+                     autopilot_params: AutopilotParams | None = None) -> Path:
+    """Write ``result`` (which must carry its log) to a bag directory; returns its path.
+    ``sim_params`` and ``autopilot_params``: what it was flown with (the defaults if None:
+    the battery's readings and the fused heading are written only when they flew)."""
     log = result.log
     if log is None:
         raise ValueError("write_flight_bag: the flight was flown without keep_log")
     sp = sim_params or SimParams()
+    hl = (autopilot_params or AutopilotParams()).heading_lock
+    observer = HeadingLock(hl) if hl.fused_heading else None
+    period = 1.0 / sp.control_rate
     eye = Eye(sp.eye, seed=0)
     bands = [of_band(a, sp.eye) for a in FACET_AZIMUTHS]
     dphis = [delta_phi(a, sp.eye) for a in FACET_AZIMUTHS]
@@ -92,6 +105,8 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
         for topic, msg_type, qos in (*TOPICS, *TF_BAG_TOPICS):
             if topic == BATTERY and not dp["battery"]:
                 continue        # an ideal battery: no reading, as the simulator publishes
+            if topic == FUSED_HEADING and observer is None:
+                continue        # the raw compass: no fused heading, as the heading lock
             bag.add_topic(names.get(topic, topic), msg_type, qos)
         stamps = [int(s) for s in log.stamp_ns]
         bag.write(names[WALLS], walls_marker_array(world, stamps[0]), stamps[0])
@@ -114,6 +129,9 @@ def write_flight_bag(result: FlightResult, world, directory: str | Path,
                               msgs.range_msg(ns, f, log.of[j, f], dphis[f], lo, hi, var[f]), ns)
             bag.write(names[IMU], msgs.imu_msg(ns, log.gyro[k], gyro_var), ns)
             bag.write(names[COMPASS], msgs.yaw_msg(ns, log.compass[k]), ns)
+            if observer is not None:
+                psi_hat, _ = observer.fuse(log.compass[k], log.gyro[k], period)
+                bag.write(names[FUSED_HEADING], msgs.yaw_msg(ns, psi_hat), ns)
             bag.write(names[ODOM],
                       msgs.odom_msg(ns, log.x[k], log.y[k], log.psi[k], log.v_f[k], log.v_s[k],
                                  log.r[k]), ns)

@@ -11,6 +11,7 @@ stamp order, deterministically.  What it computes is compared with what was reco
 topic                        compared fields                                matched by
 ===========================  =============================================  ==============
 ``heading_setpoint``         ``vector.z`` [rad]                             stamp
+``heading_lock/heading``     ``vector.z`` [rad] (with ``fused_heading``)    stamp
 ``saccade/active``           ``data`` (0 or 1)                              order, with
                                                                             heading_setpoint
 ``heading_lock/cmd``         ``wrench.torque.z`` [N m]                      stamp
@@ -24,6 +25,13 @@ For each topic: how many messages were compared, the largest absolute difference
 which field), and the first stamp at which a difference exceeds the tolerance.  Messages
 stamped outside the replayed ticks (a command published at shutdown, a recording started
 late) are counted but not compared.
+
+The fused heading (``heading_lock/heading``) is compared when the parameters fuse it
+(``heading_lock.fused_heading``): the gyro-bias observer stepped once a tick on the
+recorded compass and gyro readings, as the heading lock node and the batch tick step it; a
+bag that holds it replayed with parameters that do not fuse has its messages counted as
+recorded only (a divergence: the flight was not flown with these parameters); a bag
+without it, with parameters that do not fuse, leaves the topic out of the report.
 
 The battery's readings (``battery``, sensor_msgs/BatteryState ``voltage``), when the bag
 has them, go to the arbiter's cut-off as the thrust_arbiter node takes them: at each tick
@@ -57,6 +65,7 @@ from hovercraft_autopilot.conventions import (
     BATTERY,
     CMD_WRENCH,
     COMPASS,
+    FUSED_HEADING,
     HEADING_LOCK_CMD,
     HEADING_SETPOINT,
     IMU,
@@ -68,6 +77,7 @@ from hovercraft_autopilot.conventions import (
     full_name,
 )
 from hovercraft_autopilot.facets import FACET_NAMES
+from hovercraft_autopilot.heading_lock import HeadingLock
 from hovercraft_autopilot.messages import read_battery, read_imu, read_range, read_yaw, time_ns
 from hovercraft_autopilot.thrusters import to_command
 from hovercraft_autopilot.timing import NS_PER_S, eye_period, ns_to_seconds
@@ -80,6 +90,7 @@ DEFAULT_TOLERANCE = 1e-9
 #: Outputs compared, in report order: (relative topic, field names).
 OUTPUTS: tuple[tuple[str, tuple[str, ...]], ...] = (
     (HEADING_SETPOINT, ("vector.z",)),
+    (FUSED_HEADING, ("vector.z",)),
     (SACCADE_ACTIVE, ("data",)),
     (HEADING_LOCK_CMD, ("wrench.torque.z",)),
     (INTERSACCADIC_CMD, ("wrench.force.x", "wrench.force.y")),
@@ -353,6 +364,9 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
     pilot = Autopilot(initial_setpoint, params, control_period, t0=ns_to_seconds(ticks[0]),
                       of_period=of_period)
     thrusters = pilot.params.thrusters
+    # the heading lock node's fusion: the observer on the readings the autopilot takes
+    fusing = pilot.params.heading_lock.fused_heading
+    observer = HeadingLock(pilot.params.heading_lock) if fusing else None
     replayed: dict[str, dict[int, tuple[float, ...]]] = {t: {} for t, _ in OUTPUTS}
     readings = sorted(rec.battery)        # the battery's, as the arbiter node takes them
     used = 0
@@ -365,6 +379,9 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
         out = pilot.tick(ns_to_seconds(stamp), rec.imu[stamp], rec.compass[stamp],
                          None if of is None else of[1])
         replayed[HEADING_SETPOINT][stamp] = (out.setpoint,)
+        if observer is not None:
+            replayed[FUSED_HEADING][stamp] = (observer.fuse(rec.compass[stamp], rec.imu[stamp],
+                                                            control_period)[0],)
         replayed[SACCADE_ACTIVE][stamp] = (float(out.saccade_lock),)
         replayed[HEADING_LOCK_CMD][stamp] = (out.heading_lock_tz,)
         replayed[CMD_WRENCH][stamp] = (out.command.fx, out.command.fy, out.command.tz)
@@ -376,6 +393,8 @@ def replay_autopilot(bag: str | Path, params: AutopilotParams | None = None,
     # Unstamped outputs take the stamps of the stamped topic published with them.
     partner = {SACCADE_ACTIVE: HEADING_SETPOINT, LIFT_FAN: CMD_WRENCH}
     for rel, fields in OUTPUTS:
+        if rel == FUSED_HEADING and not fusing and full_name(rel, namespace) not in reader.topics:
+            continue        # neither flown nor replayed with the fused heading
         diff = TopicDiff(full_name(rel, namespace), fields)
         report.topics.append(diff)
         if rel in partner:
