@@ -7,6 +7,7 @@ the batch autopilot's order (its step 0), so that:
 * a lockstep graph with robust.yaml, fail_safe.yaml and the realistic craft (compass noise
   and bias, gyro bias and noise among its disturbances) flies the batch runner's flight
   bit for bit, and its bag holds the fused headings the batch bag holds;
+* a batch bag of a fused flight holds them too, and replays with them;
 * the nodes learn the switch from the heading lock's (``hovercraft graph`` and the launch
   file set it), and a file that gives them another value is refused naming it;
 * a node whose fused heading is silent behaves as with a silent compass, and a fused
@@ -309,10 +310,12 @@ def test_the_intersaccadic_node_inhibits_on_the_fused_heading() -> None:
 @pytest.mark.lockstep
 def test_lockstep_graph_with_the_fused_heading_flies_the_batch_runners_flight(
         tmp_path: Path) -> None:
-    """robust.yaml + fail_safe.yaml + realistic_craft.yaml: the graph, composed (its bag
-    holds every pose), flies the batch runner's flight bit for bit, the fused heading is
-    what flies it (the batch flight on the raw compass is another), and its bag's fused
-    headings are the batch bag's, bit for bit."""
+    """robust.yaml + fail_safe.yaml + realistic_craft.yaml: the graph, its nodes as
+    separate processes (the fused heading crosses two more process boundaries a tick),
+    flies the batch runner's flight bit for bit, the fused heading is what flies it (the
+    batch flight on the raw compass is another), and the recorder's fused headings are the
+    batch bag's, bit for bit (measured at load 21 on 2 cores: 312 s of wall time for the
+    8 s, no deadline missed)."""
     import dataclasses
 
     from test_graph import lockstep_equals_batch
@@ -332,7 +335,8 @@ def test_lockstep_graph_with_the_fused_heading_flies_the_batch_runners_flight(
                   autopilot_params=raw)
     assert list(fused.log.x) != list(unfused.log.x)
     assert len(fused.saccades) >= 1
-    lockstep_equals_batch(tmp_path, WORLD, POSE, DURATION, path, layout=["--composed"])
+    lockstep_equals_batch(tmp_path, WORLD, POSE, DURATION, path,
+                          layout=["--wall-timeout", "800"], timeout=900.0)
     (meta,) = (tmp_path / "run").glob("*/metadata.yaml")
     topic = f"{NS}/heading_lock/heading"
     graph = [(time_ns(m.header.stamp), m.vector.z)
