@@ -98,7 +98,6 @@ class HeadingLock:
         self.params = params or HeadingLockParams()
         p = self.params
         self._states = np.zeros(1, STATE)
-        self._fused = np.zeros(2)       # fuse()'s heading [rad] and rate [rad/s]
         #: the state (:data:`STATE`), which :attr:`rate_pi` views
         self.state = self._states[0]
         self.rate_pi = PIController(p.k1, p.tau1, -p.u_psi_max, p.u_psi_max,
@@ -136,10 +135,9 @@ class HeadingLock:
         ``heading`` [rad] and the gyro ``yaw_rate`` [rad/s], the observer stepped by ``dt``
         [s] (:func:`fused_reading`; ``fused_heading``: called once a step, before
         :meth:`update` is given what it returns)."""
-        out = self._fused
-        fused_reading_row(self._states, self._records, float(heading), float(yaw_rate), dt,
-                          out)
-        return float(out[0]), float(out[1])
+        fused, rate = fused_reading_row(self._states, self._records, float(heading),
+                                        float(yaw_rate), dt)
+        return float(fused), float(rate)
 
 
 @kernel
@@ -208,8 +206,7 @@ def heading_lock_step_row(states: np.ndarray, prms: np.ndarray, setpoint: float,
 
 @kernel
 def fused_reading_row(states: np.ndarray, prms: np.ndarray, heading: float, yaw_rate: float,
-                      dt: float, out: np.ndarray) -> None:
+                      dt: float) -> tuple[float, float]:
     """:func:`fused_reading` on the first record of ``states`` and of ``prms`` (arrays of
-    one), the heading [rad] and rate [rad/s] into ``out[0]``, ``out[1]``: the call from
-    Python."""
-    out[0], out[1] = fused_reading(states[0], prms[0], heading, yaw_rate, dt)
+    one): the call from Python."""
+    return fused_reading(states[0], prms[0], heading, yaw_rate, dt)
