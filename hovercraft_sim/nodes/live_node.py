@@ -40,6 +40,7 @@ from hovercraft_autopilot.conventions import (
     COMPASS,
     DIAGNOSTICS,
     FACET_TRANSFORMS,
+    FUSED_HEADING,
     HEADING_LOCK_CMD,
     HEADING_SETPOINT,
     INTERSACCADIC_CMD,
@@ -70,7 +71,7 @@ from hovercraft_sim.sim.schemas import live_view as live_view_schema
 #: Relative topics the live view streams (their types and QoS: recording.TOPICS), and the
 #: global /diagnostics.
 STREAMED = (WALLS, ODOM, TRANSFORM, FACET_TRANSFORMS,
-            *(facet_topic(n) for n in FACET_NAMES), COMPASS, HEADING_SETPOINT,
+            *(facet_topic(n) for n in FACET_NAMES), COMPASS, FUSED_HEADING, HEADING_SETPOINT,
             SACCADE_ACTIVE, INTERSACCADIC_CMD, HEADING_LOCK_CMD, CMD_WRENCH, LIFT_FAN,
             ARBITER_ACTIVE, OUTCOME)
 DIAGNOSTICS_TOPIC = (DIAGNOSTICS, "diagnostic_msgs/msg/DiagnosticArray", QosSpec())
