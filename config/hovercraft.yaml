@@ -100,6 +100,7 @@
 /**/saccade_generator:
   ros__parameters:
     brake_time: 0.0  # beyond the paper (config/robust.yaml): hold the lock and the old set-point this long after a trigger, so the craft brakes before it turns; 0: off [s]
+    # fused_heading: the heading lock's (hovercraft graph and the launch file set it from heading_lock.fused_heading; a file that gives another value is refused, so a file layered under one that fuses leaves it out)
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
     loop_limit: 0.0  # beyond the paper (config/robust.yaml): a saccade that would take the set-point's total turn since the start beyond +- this turns to the other side; 0: off [rad]
     loop_memory: 0.0  # beyond the paper (config/robust.yaml): the loop breaker's total turn decays with this time constant between saccades; 0: the total since the start [s]
@@ -126,6 +127,7 @@
       stuck_refreshes: 0  # beyond the paper (config/fail_safe.yaml): an optic-flow set equal, bit for bit, to each of the last this many sets (not all 0) is frozen: the intersaccadic regulators do not take it; 0: off
     eye_rate: 12.0  # refresh rate of the eye whose optic flow the node receives: the regulators' first step is one period of it (the simulator's eye.refresh_rate) [Hz]
     forward_scale: 0.3288  # factor on C_Vf's gain (calibrated: docs/model.md); 1: K_2 in 1/rad as printed
+    # fused_heading: the heading lock's (hovercraft graph and the launch file set it from heading_lock.fused_heading; a file that gives another value is refused, so a file layered under one that fuses leaves it out)
     inhibit: "outputs"  # what the saccadic lock clamps to zero: 'setpoints' (the OF set-points: the regulators brake and back off during a saccade), 'forward_setpoint' (forward set-point only, side output zero) or 'outputs' (u_f = u_s = 0, states frozen)
     k2: 0.14  # forward PI gain K_2 (Table I) [1/(rad)]
     k3: 0.15  # side lead gain K_3 (Table I) [s/rad]
@@ -145,7 +147,7 @@
 /**/heading_lock:
   ros__parameters:
     control_period: 0.01  # control period: the heading lock's sample time [s]
-    fused_heading: false  # beyond the paper (config/fail_safe.yaml): the whole autopilot reads the estimator's heading psi_hat (the compass filtered by the gyro) and rate instead of the raw readings (needs gyro_bias_bandwidth > 0; the batch engine only)
+    fused_heading: false  # beyond the paper (config/fail_safe.yaml): the whole autopilot reads the estimator's heading psi_hat (the compass filtered by the gyro) and rate instead of the raw readings (needs gyro_bias_bandwidth > 0)
     gyro_bias_bandwidth: 0.0  # beyond the paper (config/fail_safe.yaml): bandwidth of the gyro-bias estimator from the compass; 0: off [rad/s]
     k1: 30.0  # inner rate PI gain K_1 [1/(V s)]
     k_c: 0.5254022981349649  # compass gain K_c (9.17e-3 V/deg) [V/rad]
