@@ -124,14 +124,13 @@ class HeadingSource:
         self.topic = FUSED_HEADING if fused else COMPASS
         self._guard = guard
         self._name = node.get_name()
-        self._on_heading = on_heading
         ignore = self._unread_compass if fused else on_heading
         node.create_sensor_subscription(Vector3Stamped, COMPASS, ignore)
         node.create_subscription(Vector3Stamped, FUSED_HEADING,
                                  on_heading if fused else self._unread_fused, QOS_DEFAULT)
 
     def _unread_compass(self, _m: Vector3Stamped) -> None:
-        """The raw compass, read in place by the fused heading."""
+        """A raw compass reading: the fused heading stands for it."""
 
     def _unread_fused(self, _m: Vector3Stamped) -> None:
         self._guard.warn("unread_fused_heading",
