@@ -100,6 +100,8 @@
 /**/saccade_generator:
   ros__parameters:
     brake_time: 0.0  # beyond the paper (config/robust.yaml): hold the lock and the old set-point this long after a trigger, so the craft brakes before it turns; 0: off [s]
+    creep_ratio: 0.0  # beyond the paper (config/robust.yaml): a saccade fires when the trigger signal has stayed above this fraction of trigger_threshold for creep_time (a craft braked into the closed end of a hairpin); 0: off
+    creep_time: 1.0  # beyond the paper (config/robust.yaml): how long the trigger signal stays above creep_ratio times the threshold before the creeping craft's saccade fires (acts only with creep_ratio) [s]
     initial_setpoint: 1.5707963267948966  # heading set-point before the first saccade (the corridor axis; REP 103, counter-clockwise from east) [rad]
     loop_limit: 0.0  # beyond the paper (config/robust.yaml): a saccade that would take the set-point's total turn since the start beyond +- this turns to the other side; 0: off [rad]
     loop_memory: 0.0  # beyond the paper (config/robust.yaml): the loop breaker's total turn decays with this time constant between saccades; 0: the total since the start [s]

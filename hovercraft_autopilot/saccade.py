@@ -137,6 +137,19 @@ class SaccadeParams:
         "a corner sharper than a square one the frontal wall seen at the trigger is the "
         "outer wall of the corner, and 90 deg less its incidence turns the body too little; "
         "0: off (the amplitude of Eq. 15 alone)", "rad", 0.0, math.pi)
+    creep_ratio: float = param(
+        0.0, "beyond the paper: a trigger for a craft that creeps towards a wall.  When the "
+        "trigger signal has stayed above this fraction of trigger_threshold for creep_time "
+        "without a break (between saccades: not while the body turns or brakes), a saccade "
+        "fires as if the threshold had been crossed.  The forward regulator brakes the craft "
+        "for the walls the frontolateral facets see (Eq. 5), and in the closed end of a "
+        "hairpin, whose walls close in on both sides and ahead, it holds V / D_0 just under "
+        "the threshold: the craft creeps into the apex and touches it without a saccade; 0: "
+        "off (the trigger of Eqs. 9-10 alone)", "", 0.0, 1.0)
+    creep_time: float = param(
+        1.0, "beyond the paper: how long the trigger signal must stay above creep_ratio times "
+        "the threshold before the creeping craft's saccade fires [s] (acts only with "
+        "creep_ratio)", "s", 0.01, 60.0)
 
     def __post_init__(self) -> None:
         validate(self)
@@ -214,18 +227,20 @@ PARAMS = Layout(SaccadeParams,
 #: beyond the paper, the braking saccade's due time [s] (NaN: none) and set-point [rad]
 #: (``brake_time``), the set-point's total turn since the start [rad] (``loop_limit``) and
 #: the +-90 deg facets' decayed peaks [rad/s] with their stamp [s] (``opening_ratio``) and
-#: the stamp [s] of the total turn (``loop_memory``)
+#: the stamp [s] of the total turn (``loop_memory``), and since when [s] the trigger signal
+#: has stayed above ``creep_ratio`` times the threshold (NaN: it has not; ``creep_ratio``)
 STATE = np.dtype([("setpoint", np.float64), ("last_trigger", np.float64),
                   ("in_saccade", np.bool_), ("pending_t", np.float64),
                   ("pending_setpoint", np.float64), ("turned", np.float64),
                   ("peak_left", np.float64), ("peak_right", np.float64),
-                  ("peak_t", np.float64), ("turned_t", np.float64)])
+                  ("peak_t", np.float64), ("turned_t", np.float64),
+                  ("creep_since", np.float64)])
 
 
 def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> None:
     """The generator's state ``st`` at the start of a flight at ``t0`` [s] with the
     set-point ``setpoint`` [rad]: the ISI timer started at ``t0`` if
-    ``p.startup_as_saccade``, no braking saccade, no turn, no peaks."""
+    ``p.startup_as_saccade``, no braking saccade, no turn, no peaks, no creep."""
     st["setpoint"] = setpoint
     st["last_trigger"] = t0 if p.startup_as_saccade else math.nan
     st["in_saccade"] = False
@@ -236,6 +251,7 @@ def initial_state(st: np.void, setpoint: float, p: SaccadeParams, t0: float) -> 
     st["peak_right"] = 0.0
     st["peak_t"] = 0.0
     st["turned_t"] = t0
+    st["creep_since"] = math.nan
 
 
 class SaccadeGenerator:
@@ -354,7 +370,17 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
         remember_walls(st, t, of, prm["opening_memory"])   # beyond the paper
     total = trigger(of[L15], of[R15], prm["inverse_ttc"], prm["trigger_one_facet"])
     none = (False, 0, 0.0, 0.0, 0.0, 0.0, total)
-    if total <= prm["trigger_threshold"]:
+    crept = False
+    creep_ratio = prm["creep_ratio"]
+    if creep_ratio > 0.0:           # beyond the paper: a craft creeping towards a wall
+        if (total > creep_ratio * prm["trigger_threshold"] and not st["in_saccade"]
+                and math.isnan(st["pending_t"])):
+            if math.isnan(st["creep_since"]):
+                st["creep_since"] = t
+            crept = t - st["creep_since"] >= prm["creep_time"]
+        else:
+            st["creep_since"] = math.nan
+    if total <= prm["trigger_threshold"] and not crept:
         return none
     if isi_holds(t, st["last_trigger"], prm["min_isi"]):
         return none
@@ -409,6 +435,7 @@ def saccade_on_flow(st: np.void, prm: np.void, t: float, of: np.ndarray):
         st["setpoint"] = after
     st["last_trigger"] = t
     st["in_saccade"] = True
+    st["creep_since"] = math.nan
     return (True, side, i_hat, amplitude, before, after, total)
 
 
