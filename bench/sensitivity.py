@@ -117,8 +117,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def compare(files: list[str], families, seeds: list[int], jobs: int | None) -> str:
-    """The markdown table of ``files`` on ``seeds`` of every family: exit rate (timeouts),
-    and the blind family's failures by the autopilot's fault."""
+    """The markdown table of ``files`` on ``seeds`` of every family: exit rate (its 95 %
+    Wilson interval) (timeouts), and the blind family's failures by the autopilot's
+    fault."""
     for f in files:
         if not Path(f).is_file():
             raise HovercraftError(f"--compare: {f} is not a file")
@@ -134,8 +135,9 @@ def compare(files: list[str], families, seeds: list[int], jobs: int | None) -> s
         cells = []
         for f in families:
             kinds = [r.kind for r in mine if r.family == f]
+            lo, hi = wilson_interval(kinds.count("exited"), len(kinds))
             cells.append(f"{100 * kinds.count('exited') / len(kinds):.1f} % "
-                         f"({kinds.count('timed_out')})")
+                         f"({100 * lo:.1f}-{100 * hi:.1f} %) ({kinds.count('timed_out')})")
         if "blind" in families:
             cells.append(str(sum(r.unobservable is False for r in mine)))
         rows.append(f"| {label} | " + " | ".join(cells) + " |")

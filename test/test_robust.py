@@ -36,6 +36,7 @@ def test_every_mechanism_is_off_in_the_paper_reading() -> None:
     assert (s.trigger_one_facet, s.brake_time) == (False, 0.0)
     assert (s.loop_limit, s.side_weight_90, s.loop_memory) == (0.0, 0.0, 0.0)
     assert (s.silent_flow, s.opening_ratio, s.opening_amplitude) == (0.0, 0.0, 0.0)
+    assert s.creep_ratio == 0.0
     assert i.blind_u_f_max >= i.u_f_max
 
 
@@ -222,6 +223,62 @@ def test_opening_memory_is_not_fed_while_the_body_turns() -> None:
     gen.in_saccade = False
     gen.on_optic_flow(4.1, of_vector(l90=1.6, r90=0.5))
     assert list(gen.peaks) == [1.6, 0.5, 4.1]
+
+
+def creeping_of(fraction: float) -> list[float]:
+    """A wall ahead whose trigger signal (Eq. 9's 1/TTC) is ``fraction`` of the paper's
+    threshold, the right side nearer (the paper's side: turn left)."""
+    each = 0.5 * fraction * SaccadeParams().trigger_threshold * 0.5    # 1/TTC = sum / sin 30
+    return of_vector(l15=each, r15=each, l30=0.3, r30=0.3, l45=0.3, r45=0.5)
+
+
+def fed(gen: SaccadeGenerator, t0: float, seconds: float, of: list[float]) -> list[float]:
+    """Feed ``of`` at the eye's 12 Hz from ``t0`` for ``seconds``; the times it fired."""
+    fired = []
+    for k in range(round(12 * seconds)):
+        t = t0 + k / 12
+        if gen.on_optic_flow(t, of) is not None:
+            fired.append(t)
+            gen.on_heading(gen.setpoint)                    # the turn is over at once
+    return fired
+
+
+def test_creep_ratio_fires_when_the_trigger_stays_just_under_its_threshold() -> None:
+    """The closed end of a hairpin: the forward regulator holds the trigger signal at 90 %
+    of its threshold while the craft creeps in.  The paper's trigger never fires; with
+    creep_ratio 0.85 and creep_time 1 s the saccade fires 1 s after the signal rose above
+    85 % of the threshold, with the paper's side and amplitude (turn_base - i_hat)."""
+    of = creeping_of(0.9)
+    threshold = SaccadeParams().trigger_threshold
+    assert trigger_signal(of[L15], of[R15]) == pytest.approx(0.9 * threshold)
+    plain = SaccadeGenerator(90 * DEG, SaccadeParams(startup_as_saccade=False))
+    assert fed(plain, 5.0, 4.0, of) == []
+    p = SaccadeParams(startup_as_saccade=False, creep_ratio=0.85, creep_time=1.0)
+    gen = SaccadeGenerator(90 * DEG, p)
+    fired = fed(gen, 5.0, 1.5, of)
+    assert fired == [pytest.approx(6.0)]
+    e = gen.events[0]
+    assert (e.side, e.incidence) == (1, 0.0) and e.amplitude == pytest.approx(90 * DEG)
+    # under the ratio (80 % of the threshold) it never fires
+    low = SaccadeGenerator(90 * DEG, p)
+    assert fed(low, 5.0, 4.0, creeping_of(0.8)) == []
+
+
+def test_creep_time_restarts_when_the_signal_falls_or_the_body_turns() -> None:
+    """One reading under the ratio restarts the wait; so does a saccade in progress (the
+    rotation's own flow on the +-15 deg facets is no wall), and the minimum ISI still holds."""
+    p = SaccadeParams(startup_as_saccade=False, creep_ratio=0.85, creep_time=1.0)
+    gen = SaccadeGenerator(90 * DEG, p)
+    assert fed(gen, 5.0, 11 / 12, creeping_of(0.9)) == []        # 5.0 .. 5.83 s
+    assert fed(gen, 5.0 + 11 / 12, 1 / 12, creeping_of(0.5)) == []   # a break at 5.92 s
+    assert fed(gen, 6.0, 1.5, creeping_of(0.9)) == [pytest.approx(7.0)]
+    turning = SaccadeGenerator(90 * DEG, p)
+    turning.in_saccade = True
+    assert fed(turning, 5.0, 2.0, creeping_of(0.9)) == []
+    assert turning.state["creep_since"] != turning.state["creep_since"]   # NaN: not counted
+    isi = SaccadeGenerator(90 * DEG, SaccadeParams(creep_ratio=0.85, creep_time=1.0),
+                           t0=5.0)                                   # the start: ISI 2.25 s
+    assert fed(isi, 5.0, 3.0, creeping_of(0.9)) == [pytest.approx(5.0 + 27 / 12)]
 
 
 def test_blind_cap_bounds_the_forward_command_when_the_eye_reads_nothing() -> None:
