@@ -20,13 +20,18 @@
 # maps, scored by the rates' 95 % Wilson lower bounds, the best six flown on 60 validation
 # corridors of each family and the best there shipped (trial 136; docs/model.md, "What fails
 # on the families' training corridors"), every value given to three significant digits (the
-# rounded file is the one measured).
+# rounded file is the one measured).  Then the creep trigger (#24): creep_ratio and creep_time
+# from a grid of six on the first 200 polyline training corridors, the best two flown on 60
+# validation corridors of each family and the better there shipped (docs/model.md, "What fails
+# on the families' training corridors").
 /**/saccade_generator:
   ros__parameters:
     opening_ratio: 2.58  # turn towards the side whose wall has just ended (beyond the paper)
     opening_memory: 3.77  # how long an ended wall is remembered [s]
     opening_floor: 0.170  # the reading a peak is divided by at least [rad/s]
     opening_amplitude: 1.19  # a saccade towards an opening turns at least this far [rad] (68.2 deg; beyond the paper)
+    creep_ratio: 0.900  # a saccade fires when the trigger signal stays above this fraction of its threshold for creep_time (a craft braked into a hairpin's closed end; beyond the paper)
+    creep_time: 0.500  # [s]
     silent_flow: 0.172  # a silent +-30 deg facet counts as reading this in Eq. 15 [rad/s]
     side_weight_90: 0.236  # the +-90 deg facets' weight in the side rule
     loop_limit: 3.88  # the loop breaker's bound on the set-point's recent total turn [rad] (222 deg)
