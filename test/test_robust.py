@@ -51,6 +51,7 @@ def test_robust_yaml_turns_mechanisms_on_and_senses_nothing_else() -> None:
     assert ap.saccade.loop_limit > 0.0 and ap.saccade.side_weight_90 > 0.0
     assert ap.saccade.silent_flow > 0.0 and ap.saccade.opening_ratio > 0.0
     assert ap.saccade.opening_amplitude > 0.0 and ap.saccade.loop_memory > 0.0
+    assert ap.saccade.creep_ratio > 0.0
     assert ap.intersaccadic.u_f_max < default_ap.intersaccadic.u_f_max
 
 
