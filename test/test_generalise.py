@@ -233,9 +233,9 @@ def test_no_search_names_the_test_range() -> None:
 
 
 MEASURED = {
-    "polyline": "77.9 % (75.3-80.4 %), 20 timeouts of 1,002",
-    "maze": "90.8 % (88.9-92.5 %), 28 timeouts of 1,002",
-    "baffles": "87.0 % (84.8-89.0 %), 53 timeouts of 1,002",
+    "polyline": "85.3 % (83.0-87.4 %), 22 timeouts of 1,002",
+    "maze": "90.8 % (88.9-92.5 %), 30 timeouts of 1,002",
+    "baffles": "87.2 % (85.0-89.1 %), 53 timeouts of 1,002",
 }
 
 
@@ -252,8 +252,8 @@ def test_robust_yaml_meets_98_percent_without_a_timeout(family: str, request) ->
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 4.6 % "
-    "(3.5-6.1 %) of 1,002 flights, 48.7 % (45.6-51.8 %) in the strict reading (target "
+    "measured: robust.yaml on blind's 334 test corridors: the autopilot's failures 3.4 % "
+    "(2.4-4.7 %) of 1,002 flights, 48.6 % (45.5-51.7 %) in the strict reading (target "
     "<= 2 %)"))
 def test_robust_yaml_fails_at_most_2_percent_of_blind_flights_by_its_own_fault() -> None:
     report = gen.generalise(["blind"], [("robust", str(ROOT / "config" / "robust.yaml"))],

@@ -435,9 +435,9 @@ def test_robust_flies_every_corridor_of_our_own_at_97_percent(robust_maps, world
 def test_robust_yaml_flies_the_tapered_test_corridors_at_98_percent_without_a_timeout() -> None:
     """Here on the first 20 test corridors (60 flights), as the other families' targets
     (test/test_generalise.py, strict xfails), which robust.yaml meets.  On all 334 of them
-    (1,002 flights) it flies 99.4 % (98.7-99.7 %) with 1 timeout (corridor 1,000,117), so
-    the target (no timeout) is missed there by one flight (docs/model.md, "How it
-    generalises: corridor families")."""
+    (1,002 flights) it flies 99.8 % (99.3-100.0 %) with 2 timeouts (corridors 1,000,117 and
+    1,000,191), so the target (no timeout) is missed there by two flights (docs/model.md,
+    "How it generalises: corridor families")."""
     from hovercraft_sim.runs import generalise as gen
 
     report = gen.generalise(["tapered"], [("robust", str(ROBUST))], count=20, progress=False)
