@@ -10,6 +10,8 @@ one pool of the batch engine (the fleet, every core):
     nice -n 10 .venv/bin/python bench/sensitivity.py --count 20 --jobs 2 \\
         --out /tmp/sensitivity --png docs/img/sensitivity_tornado.png
 
+``--values creep_ratio,creep_time``: scale only those values (the others as written).
+
 ``--compare A.yaml B.yaml ...``: no scaling; those files side by side on the same
 validation corridors (the ablation and rounding table of docs/model.md), with each
 family's timeouts and the blind family's failures by the autopilot's fault:
@@ -70,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--png", default="", help="the tornado figure")
     ap.add_argument("--compare", nargs="+", default=[], metavar="FILE",
                     help="no scaling: fly these parameter files side by side")
+    ap.add_argument("--values", default="", help="comma-separated names: scale only these "
+                    "values of the file (default: every number it sets)")
     args = ap.parse_args(argv)
     if args.count < 1:
         raise HovercraftError(f"--count: expected at least 1, got {args.count}")
@@ -81,6 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     base = Path(args.params)
     text = base.read_text()
     values = numeric_values(base)
+    if args.values:
+        names = [v for v in args.values.split(",") if v]
+        unknown = [v for v in names if v not in values]
+        if unknown:
+            raise HovercraftError(f"--values: {unknown[0]!r} is not a number {base} sets "
+                                  f"(it sets {', '.join(values)})")
+        values = {v: values[v] for v in names}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     variants: list[tuple[str, str | None]] = [("base", str(base))]
