@@ -82,6 +82,8 @@ SPACE = {
     "opening_amplitude": ("saccade_generator", "opening_amplitude", 0.0, 1.68),
     "saccade_end_error": ("saccade_generator", "saccade_end_error", 0.0349, 0.105),
     "loop_memory": ("saccade_generator", "loop_memory", 5.0, 120.0),
+    "creep_ratio": ("saccade_generator", "creep_ratio", 0.7, 0.98),
+    "creep_time": ("saccade_generator", "creep_time", 0.1, 2.0),
 }
 #: values every trial sets without searching them: none (the first searches fixed the cap
 #: blind_u_f_max at 0.814, above every u_f_max they chose, where it does nothing; the shipped
@@ -90,14 +92,17 @@ FIXED: dict[str, tuple[str, str, float]] = {}
 #: where the search starts: config/robust.yaml of c493a11 (the families' first search) with
 #: the opening's amplitude floor at 1.2 rad and the loop breaker's memory at 40 s (flown by
 #: hand on 100 training corridors of the polyline, maze and baffles families: docs/model.md,
-#: "What fails on the families' training corridors") and the paper's 2 deg saccade end
+#: "What fails on the families' training corridors") and the paper's 2 deg saccade end;
+#: the creep trigger at robust.yaml's values (a grid on training, chosen on validation:
+#: docs/model.md, "The hairpin's closed end")
 START = {"brake_time": 0.136, "trigger_threshold": 0.673, "min_isi": 1.82,
          "forward_scale": 0.274, "u_f_max": 0.705, "omega_set_side": 1.19,
          "k_psi": 0.781, "loop_limit": 3.58, "side_weight_90": 0.381,
          "max_amplitude": 1.68, "max_incidence": 1.26, "silent_flow": 0.108,
          "opening_ratio": 2.21, "opening_memory": 3.32, "opening_floor": 0.0561,
          "silent_side_share": 0.327, "opening_amplitude": 1.2,
-         "saccade_end_error": 0.0349, "loop_memory": 40.0}
+         "saccade_end_error": 0.0349, "loop_memory": 40.0, "creep_ratio": 0.9,
+         "creep_time": 0.5}
 
 
 def params_yaml(values: dict[str, float]) -> str:
