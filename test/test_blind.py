@@ -99,8 +99,9 @@ def test_the_nodes_declare_the_blind_side() -> None:
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
     "measured: with the values of the families' second search (#24) the share gains on 60 "
     "validation blind corridors (35.6 % of 180 flights exit against 26.7 % with the share "
-    "at 0: bench/sensitivity.py --compare) but not on these 40 training corridors (41 "
-    "against 43 of 120 exit; 72 against 70 crash into a wall no facet saw)"))
+    "at 0: bench/sensitivity.py --compare) but not on these 40 training corridors (with "
+    "the creep trigger: 43 against 43 of 120 exit; 70 against 71 crash into a wall no facet "
+    "saw)"))
 def test_the_blind_side_exits_more_blind_corridors(tmp_path: Path) -> None:
     """robust.yaml against robust.yaml with the share at 0 (the ablation of docs/model.md
     on a sample small enough for a test: 40 training corridors, 120 flights each): more
