@@ -276,15 +276,15 @@ def test_the_fail_safe_file_switches_the_answers_on_and_changes_no_tuned_value()
 
 #: robust.yaml on the undisturbed craft, the same 240 flights (docs/model.md, "A craft that
 #: is not ideal"): an upper bound of what it can reach on the realistic one
-UNDISTURBED = "90.4 % (86.0-93.5 %), 217 of 240; 90.0 % with fail_safe.yaml"
+UNDISTURBED = "90.4 % (86.0-93.5 %), 217 of 240; 89.6 % with fail_safe.yaml"
 
 
 @needs_disturbances
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "measured: robust.yaml with config/fail_safe.yaml on the realistic craft 87.9 % "
-    "(83.2-91.5 %), 211 of these 240 flights (20 test corridors of polyline, maze, baffles "
-    "and tapered, 3 starts each; 84.6 %, 203, without fail_safe.yaml); it misses 97 % on "
+    "measured: robust.yaml with config/fail_safe.yaml on the realistic craft 89.6 % "
+    "(85.1-92.8 %), 215 of these 240 flights (20 test corridors of polyline, maze, baffles "
+    "and tapered, 3 starts each; 85.4 %, 205, without fail_safe.yaml); it misses 97 % on "
     f"the ideal craft already ({UNDISTURBED}); docs/model.md, 'A craft that is not ideal'"))
 def test_robust_yaml_on_the_realistic_craft_meets_97_percent() -> None:
     from hovercraft_sim.runs import generalise as gen
