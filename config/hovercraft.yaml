@@ -27,10 +27,10 @@
     start_delay: 0.3  # wall time between the graph being connected and tick 0 [s]
     start_psi: 0.7853981633974483  # start heading (REP 103) [rad]
     start_setpoint: 1.5707963267948966  # initial heading set-point (the corridor axis); the saccade_generator's initial_setpoint [rad]
-    start_timeout: 20.0  # wall time to wait for every sensor topic and the ground truth to have a subscriber and the commands a publisher before tick 0 (lockstep mode, wait_for_graph) [s]
+    start_timeout: 20.0  # wall time to wait for every sensor topic and the ground truth to have a subscriber and the commands a publisher before tick 0 (lockstep mode, wait_for_graph), and realtime for tick 0's command [s]
     start_x: 0.5  # start position, x (east) [m]
     start_y: 0.35  # start position, y (north) [m]
-    wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0
+    wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0, and for tick 0's command before the pacing starts
     wait_for_intersaccadic: true  # lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like it, so that the arbiter holds it at the next tick whatever the machine's load
     world: "s_turn"  # world: a shipped world's name or a world YAML path
     disturbances:  # a craft that is not ideal (docs/model.md): every one off by default

@@ -50,8 +50,8 @@ def fig3_start() -> StartPose:
 #: A test of a ROS module marked ``lockstep`` is such a test and joins that second group.
 ROS_MODULES = {"test_bad_input", "test_bag_tools", "test_diagnostic_names", "test_diagnostics",
                "test_driver", "test_faults", "test_graph", "test_launch", "test_live", "test_nodes",
-               "test_param_files", "test_recorder", "test_ros_run", "test_simulator_start",
-               "test_tf", "test_tf2_graph"}
+               "test_param_files", "test_realtime_start", "test_recorder", "test_ros_run",
+               "test_simulator_start", "test_tf", "test_tf2_graph"}
 LOCKSTEP_GRAPH_MODULES = {"test_graph_clock", "test_graph_domain", "test_graph_signals"}
 
 #: The groups that take longest, longest first (docs/benchmarks.md, "The test suite"): under

@@ -13,7 +13,13 @@ fan signal (``lift_fan``):
 
 * ``mode: realtime``: paced by the wall clock, one tick every control period /
   ``real_time_factor``, with the newest command; zero thrust when the newest one is older
-  than ``command_timeout`` (simulated time) or none has come;
+  than ``command_timeout`` (simulated time) or none has come.  With ``wait_for_graph``
+  (``hovercraft graph``) tick 0 waits for its command as in lockstep mode, published again
+  every 0.25 s while it is unanswered, and the pacing starts with its answer: tick 1 comes
+  one period after it.  Whatever a graph does once, at its first messages (a composed
+  recorder registers every topic of the bag then), is paid while the craft is at rest at
+  tick 0, not out of the first ticks' deadlines.  Unanswered after ``start_timeout``, the
+  pacing starts anyway, with a warning;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
   just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
   a run is the batch runner's run whatever the machine's load and however long a node
@@ -225,6 +231,7 @@ class SimulatorNode(ManagedNode):
         self.realtime_periods = 0
         self.missed_deadlines = 0
         self._started = False
+        self._pacing = False        #: realtime: the wall-clock pacing has started
         self._tick_msgs: list[tuple[Any, Any]] = []
         self._replayed = False      # lockstep: tick 0 has been published a second time
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -337,7 +344,7 @@ class SimulatorNode(ManagedNode):
         self._n_ticks = round(config.duration * config.sim.control_rate) \
             if config.duration > 0 else None
         if config.mode == "realtime" and config.real_time_factor != old.real_time_factor \
-                and self.outcome is None and self._timer is not None:
+                and self.outcome is None and self._pacing and self._timer is not None:
             self.destroy_timer(self._timer)
             self._timer = self._realtime_timer()
         if old.paused and not config.paused:
@@ -379,6 +386,7 @@ class SimulatorNode(ManagedNode):
         if self._wrench is None or ns >= self._wrench[0]:
             self._wrench = (ns, cmd)
         self._try_lockstep()
+        self._try_pace()
 
     def _on_lift(self, m: Float64) -> None:
         if not self.is_active:
@@ -389,6 +397,7 @@ class SimulatorNode(ManagedNode):
             self.guard.drop(LIFT_FAN, reason)
         self._lift = value
         self._try_lockstep()
+        self._try_pace()
 
     # --- ticks -----------------------------------------------------------------------------
 
@@ -485,18 +494,47 @@ class SimulatorNode(ManagedNode):
                 and self.sub_lift.get_publisher_count() > 0)
 
     def _start(self) -> None:
-        """Tick 0; in realtime mode the wall-clock pacing starts with it."""
+        """Tick 0; in realtime mode the wall-clock pacing starts with it, or, waiting for
+        the graph, with its answer (:meth:`_try_pace`)."""
         self._started = True
         self._started_at = self._steady.now()
         self._publish_tick()
-        if self.config.mode == "realtime":
-            if self._timer is not None:
-                self.destroy_timer(self._timer)
-            self._timer = self._realtime_timer()
+        if self.config.mode == "realtime" and not self.config.wait_for_graph:
+            self._pace()
+
+    def _pace(self) -> None:
+        """Realtime: the wall-clock pacing starts, tick 1 one period from now."""
+        self._pacing = True
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._timer = self._realtime_timer()
+
+    def _try_pace(self) -> None:
+        """Realtime, waiting for the graph: tick 0's command (and its lift fan signal) has
+        come, so the pacing starts."""
+        c = self.config
+        if c.mode == "realtime" and self._started and not self._pacing and \
+                self.outcome is None and not c.paused and self.is_active and \
+                self.sim.k == 0 and self._command_ready():
+            self._pace()
+
+    def _await_answer(self, waited: float) -> None:
+        """Realtime, before the pacing: tick 0 again every START_RETRY while it is
+        unanswered (a node that matched late), the pacing regardless after
+        ``start_timeout`` of wall time [s] since tick 0 was first published."""
+        if waited > self.config.start_timeout:
+            self.get_logger().warn(f"tick 0 unanswered after {waited:.1f} s: starting the "
+                                   "clock anyway (zero thrust until a command comes)")
+            self._pace()
+            return
+        since_sent = (self._steady.now() - self._sent).nanoseconds * 1e-9
+        if since_sent > START_RETRY:
+            self._republish(again=True)
 
     def _on_watch(self) -> None:
-        """Before tick 0: start once the graph is connected.  Lockstep: zero thrust when a
-        tick's command is late."""
+        """Before tick 0: start once the graph is connected.  Realtime: until tick 0 is
+        answered (:meth:`_await_answer`).  Lockstep: tick 0 again while it is unanswered,
+        the guard when a tick's command does not come."""
         c = self.config
         if self.outcome is not None or c.paused or not self.is_active:
             self._since = self._steady.now()   # a hold is not a wait for a command
@@ -512,6 +550,9 @@ class SimulatorNode(ManagedNode):
                 self._ready_at = waited
             if self._ready_at is not None and (at_once or waited - self._ready_at >= c.start_delay):
                 self._start()
+            return
+        if c.mode == "realtime":        # the watch runs until the pacing starts
+            self._await_answer(waited)
             return
         since_sent = (self._steady.now() - self._sent).nanoseconds * 1e-9
         if self.sim.k == 0 and since_sent > START_RETRY and waited <= c.lockstep_timeout:

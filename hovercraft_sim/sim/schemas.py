@@ -45,13 +45,15 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                         "hovercraft graph sets 30 s)", "s", 0.001, 3600.0),
      True),
     ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
-                                        "the graph is connected before tick 0"), False),
+                                        "the graph is connected before tick 0, and for tick "
+                                        "0's command before the pacing starts"), False),
     ("wait_for_intersaccadic", True, ParamSpec(
         "lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like "
         "it, so that the arbiter holds it at the next tick whatever the machine's load"), False),
     ("start_timeout", 20.0, ParamSpec("wall time to wait for every sensor topic and the ground "
                                       "truth to have a subscriber and the commands a publisher "
-                                      "before tick 0 (lockstep mode, wait_for_graph)", "s", 0.0,
+                                      "before tick 0 (lockstep mode, wait_for_graph), and "
+                                      "realtime for tick 0's command", "s", 0.0,
                                       3600.0), False),
     ("start_delay", 0.3, ParamSpec("wall time between the graph being connected and tick 0",
                                    "s", 0.0, 60.0), False),
