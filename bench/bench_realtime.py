@@ -7,8 +7,9 @@ configurations, interleaved (recorded, unrecorded: ``--no-record``, composed:
 clean realtime start (docs/benchmarks.md, "A clean realtime start"):
 
 * **first 2 s**: ticks of the first 2 simulated seconds without their command (tick k
-  missed when the ``cmd_wrench`` stamped t_k had not arrived at this independent subscriber
-  before the ``/clock`` of tick k+1: the simulator then steps with an older command);
+  missed when the ``cmd_wrench`` stamped t_k was sent after the ``imu`` reading of tick k+1,
+  the first message the simulator sends once it has stepped tick k: it then stepped with an
+  older command);
 * **idle**: times the arbiter's watchdog fell to idle during the flight (a change of
   ``thrust_arbiter/active`` to ``idle (...)`` before ``sim/outcome``);
 * **missed**: the share of the flight's control periods that missed their deadline.
@@ -16,9 +17,16 @@ clean realtime start (docs/benchmarks.md, "A clean realtime start"):
 Criteria: 0 ticks without their command in the first 2 s, the watchdog never at idle,
 at most 0.1 % missed deadlines, in every flight.  It also prints each flight's longest run
 of consecutive misses, its real-time factor and the machine's load average before and
-after it.  Times are the middleware's receive times in this process (``received_timestamp``),
-not when a callback ran: the probe runs at normal priority beside the graph's realtime
-nodes.
+after it.  Times are the send times the messages carry (``source_timestamp``, the host's
+one clock), not when this process received them: the probe is a participant of its own
+that discovers the graph's endpoints while the graph starts, and one that matched a writer
+after its first messages receives them later, together (a composed graph's 300-odd
+endpoints took the probe 0.2-1.2 s after tick 0 on a loaded machine: its receive times of
+the first ticks were one burst, and it judged ticks missed that the simulator had stepped
+with their command).  A flight whose first tick (``trajectory.csv``, the graph's monitor,
+which the release waits for) the probe did not receive is flagged ``probe matched late``,
+and its first 2 s are judged from the ticks the probe has; each line also prints the
+graph's own counts (``/diagnostics``), the simulator's view of every tick.
 
 Each flight's line also lists the ticks of its first 2 s that missed (seconds after the
 first tick) and the arbiter's sources when it fell to idle.
@@ -34,6 +42,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import os
+import re
 import statistics
 import sys
 import tempfile
@@ -52,30 +61,32 @@ CONFIGS = {"recorded": [], "unrecorded": ["--no-record"], "composed": ["--compos
 CRITERIA = (0, 0, 0.1)
 
 
-class ReceiveTimeProbe(bench_graph.Probe):
-    """The bench's probe, timing each message by when this process's middleware received
-    it (``received_timestamp``), not by when its callback ran: the probe runs at normal
-    priority beside the graph's realtime nodes, and its callbacks can be late by tens of
-    milliseconds under load, which would count as misses of the graph.  It also follows
-    the arbiter's active sources and the outcome (latched)."""
+class SendTimeProbe(bench_graph.Probe):
+    """The bench's probe, timing each message by when its writer sent it
+    (``source_timestamp``), neither by when its callback ran (the probe runs at normal
+    priority beside the graph's realtime nodes, its callbacks tens of milliseconds late under
+    load) nor by when it arrived here (late, together, for what was sent before the probe's
+    reader matched its writer).  ``clock`` holds (send time [s], stamp [ns]) of each tick's
+    ``imu`` reading (the first message the simulator sends at every tick, once it has
+    stepped the one before); ``cmd`` of each ``cmd_wrench``.  It also follows the arbiter's
+    active sources and the outcome (latched)."""
 
     def __init__(self, domain: int) -> None:
         from geometry_msgs.msg import WrenchStamped
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import Imu
         from std_msgs.msg import String
 
         from hovercraft_autopilot.messages import time_ns
 
         super().__init__(domain)
-        for sub in list(self.node.subscriptions):
-            if sub.topic_name in ("/clock", f"{bench_graph.NS}/cmd_wrench"):
-                self.node.destroy_subscription(sub)
-        self.node.create_subscription(Clock, "/clock", lambda m, i: self.clock.append(
-            (i["received_timestamp"] * 1e-9, time_ns(m.clock))), bench_graph.DEEP)
+        for sub in list(self.node.subscriptions):      # what this probe does not time
+            self.node.destroy_subscription(sub)
+        self.node.create_subscription(Imu, f"{bench_graph.NS}/imu", lambda m, i: self.clock.append(
+            (i["source_timestamp"] * 1e-9, time_ns(m.header.stamp))), bench_graph.DEEP)
         self.node.create_subscription(
             WrenchStamped, f"{bench_graph.NS}/cmd_wrench", lambda m, i: self.cmd.append(
-                (i["received_timestamp"] * 1e-9, time_ns(m.header.stamp))), bench_graph.DEEP)
+                (i["source_timestamp"] * 1e-9, time_ns(m.header.stamp))), bench_graph.DEEP)
         latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.active: list[str] = []          #: thrust_arbiter/active before the outcome
@@ -93,26 +104,57 @@ class ReceiveTimeProbe(bench_graph.Probe):
         self.outcome = m.data  # type: ignore[attr-defined]
 
 
-bench_graph.Probe = ReceiveTimeProbe    # graph_run builds this probe
+bench_graph.Probe = SendTimeProbe    # graph_run builds this probe
+
+
+def first_sent(timed: list[tuple[float, int]]) -> dict[int, float]:
+    """stamp [ns] -> the first send time [s] of a message so stamped (tick 0 may be sent
+    again while it is unanswered)."""
+    out: dict[int, float] = {}
+    for at, stamp in timed:
+        out[stamp] = min(at, out.get(stamp, at))
+    return out
+
+
+def tick_times(probe: object) -> list[tuple[int, float]]:
+    """(stamp [ns], send time [s]) of each tick the probe heard, in stamp order."""
+    return sorted(first_sent(probe.clock).items())  # type: ignore[attr-defined]
 
 
 def missed_ticks(probe: object) -> list[int]:
-    """The stamps [ns] of the ticks that missed their deadline, in order."""
-    arrival: dict[int, float] = {}
-    for at, stamp in probe.cmd:  # type: ignore[attr-defined]
-        arrival.setdefault(stamp, at)
-    return [stamp for (_, stamp), (next_at, _) in itertools.pairwise(probe.clock)  # type: ignore[attr-defined]
-            if arrival.get(stamp) is None or arrival[stamp] > next_at]
+    """The stamps [ns] of the ticks that missed their deadline, in order: the command sent
+    after the next tick's first message, or never."""
+    sent = first_sent(probe.cmd)  # type: ignore[attr-defined]
+    return [stamp for (stamp, _), (_, next_at) in itertools.pairwise(tick_times(probe))
+            if sent.get(stamp) is None or sent[stamp] > next_at]
 
 
 def longest_burst(probe: object) -> int:
     """The longest run of consecutive missed periods."""
     missed = set(missed_ticks(probe))
     best = run = 0
-    for _, stamp in probe.clock[:-1]:  # type: ignore[attr-defined]
+    for stamp, _ in tick_times(probe)[:-1]:
         run = run + 1 if stamp in missed else 0
         best = max(best, run)
     return best
+
+
+def graph_share(summary: str) -> float:
+    """The graph's own share [%] of missed control periods (its realtime summary line: the
+    simulator's count on ``/diagnostics``), NaN when the line is missing."""
+    found = re.search(r"realtime: (\d+) of (\d+) control periods missed", summary)
+    if found is None or int(found.group(2)) == 0:
+        return float("nan")
+    return 100.0 * int(found.group(1)) / int(found.group(2))
+
+
+def graph_first_tick(out: Path) -> int | None:
+    """The stamp [ns] of the flight's first tick, from the graph's ``trajectory.csv`` (its
+    monitor misses none: the release waits for its subscription)."""
+    try:
+        return int((out / "trajectory.csv").read_text().splitlines()[1].split(",")[0])
+    except (OSError, IndexError, ValueError):
+        return None
 
 
 def idle_falls(active: list[str]) -> int:
@@ -128,19 +170,11 @@ def idle_falls(active: list[str]) -> int:
     return falls
 
 
-def start_missed(probe: object) -> list[float]:
-    """The ticks of the first :data:`START_WINDOW` simulated seconds that missed, as
-    seconds after the first tick."""
-    if not probe.clock:  # type: ignore[attr-defined]
-        return []
-    first = probe.clock[0][1]  # type: ignore[attr-defined]
+def start_missed(probe: object, first: int) -> list[float]:
+    """The ticks of the first :data:`START_WINDOW` simulated seconds from the tick stamped
+    ``first`` [ns] that missed, as seconds after it."""
     return [(s - first) * 1e-9 for s in missed_ticks(probe)
             if s - first < START_WINDOW * 1e9]
-
-
-def start_misses(probe: object) -> int:
-    """Ticks of the first :data:`START_WINDOW` simulated seconds that missed."""
-    return len(start_missed(probe))
 
 
 def idle_states(active: list[str]) -> list[str]:
@@ -168,7 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.flights < 1:
         parser.error(f"--flights: {args.flights!r} is not positive")
-    results: dict[str, list[tuple[int, int, float]]] = {c: [] for c in args.configs}
+    results: dict[str, list[tuple[int, int, float, bool, float]]] = {
+        c: [] for c in args.configs}
     with tempfile.TemporaryDirectory() as tmp:
         world = args.world or straight_world(Path(tmp) / "straight.yaml")
         print(f"world {world}, start {args.start}; load average {os.getloadavg()[0]:.2f}",
@@ -179,9 +214,15 @@ def main(argv: list[str] | None = None) -> int:
                      "--duration", str(args.duration), "--out", str(Path(tmp) / f"{config}{i}"),
                      *CONFIGS[config], *args.extra]
             with graph_run(flags) as p:
-                missed, ticks = len(missed_ticks(p)), max(len(p.clock) - 1, 0)
+                heard = tick_times(p)
+                missed, ticks = len(missed_ticks(p)), max(len(heard) - 1, 0)
                 share = 100.0 * missed / max(ticks, 1)
-                row = (start_misses(p), idle_falls(p.active), share)
+                first = graph_first_tick(Path(tmp) / f"{config}{i}")
+                late = not heard or first is None or heard[0][0] > first
+                if first is None:
+                    first = heard[0][0] if heard else 0
+                early = start_missed(p, first)
+                row = (len(early), idle_falls(p.active), share, late, graph_share(p.summary))
                 results[config].append(row)
                 own = [line for line in p.summary.splitlines()
                        if "deadline" in line or "watchdog" in line]
@@ -191,20 +232,27 @@ def main(argv: list[str] | None = None) -> int:
                       f"{longest_burst(p)}, RTF {p.real_time_factor():.3f}, load average "
                       f"{load_before:.2f} -> {os.getloadavg()[0]:.2f}"
                       + (f"; graph: {'; '.join(own)}" if own else ""), flush=True)
-                early, idle = start_missed(p), idle_states(p.active)
+                if late:
+                    print(f"  probe matched late: its first tick "
+                          f"{(heard[0][0] - first) * 1e-9 if heard else float('nan'):.2f} s "
+                          "after the flight's, the ticks before it unjudged", flush=True)
+                idle = idle_states(p.active)
                 if early or idle:
                     print(f"  missed in the first {START_WINDOW:g} s at "
                           f"{', '.join(f'{t:.2f}' for t in early) or '-'} s; idle: "
                           f"{'; '.join(idle) or '-'}", flush=True)
     print(f"\n{'configuration':<12} {'flights':>7} {'first 2 s (max)':>16} "
-          f"{'idle (max)':>11} {'missed % (median, worst)':>25}  clean")
+          f"{'idle (max)':>11} {'missed % (median, worst)':>25}  clean  probe late  "
+          "graph's own missed % (median, worst)")
     for config, rows in results.items():
         first, idle, shares = (max(r[0] for r in rows), max(r[1] for r in rows),
                                [r[2] for r in rows])
         clean = sum(r[0] <= CRITERIA[0] and r[1] <= CRITERIA[1] and r[2] <= CRITERIA[2]
                     for r in rows)
         print(f"{config:<12} {len(rows):>7} {first:>16} {idle:>11} "
-              f"{statistics.median(shares):>12.2f}, {max(shares):>9.2f}  {clean}/{len(rows)}")
+              f"{statistics.median(shares):>12.2f}, {max(shares):>9.2f}  {clean}/{len(rows)}"
+              f"  {sum(r[3] for r in rows):>10}  {statistics.median(r[4] for r in rows):.2f}, "
+              f"{max(r[4] for r in rows):.2f}")
     return 0
 
 
