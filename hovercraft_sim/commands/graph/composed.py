@@ -15,6 +15,12 @@ What the separate processes give and this does not: a node that dies or hangs ta
 others with it (there is no process to kill), and a node cannot be restarted or run at its
 own scheduling priority (in realtime mode the whole process tries SCHED_FIFO).  The nodes'
 log lines go to this process's stderr (and ``ROS_LOG_DIR``).
+
+One thread serves every callback, first in first out, so the recorder's one-time work at
+its first messages (registering each topic of its bag, writing the latched messages it
+held: some 25 ms on a quiet machine) is queued with tick 0's chain; in realtime mode the
+simulator's tick 0 waits for its command and the pacing starts with the answer, so it
+costs no deadline (docs/benchmarks.md, "A clean realtime start").
 """
 
 from __future__ import annotations
