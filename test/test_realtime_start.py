@@ -73,10 +73,10 @@ def ticks(odom: list) -> list[int]:
 def test_realtime_tick_0_waits_for_its_command(corridor_1m) -> None:
     with ros_harness() as h:
         sim, odom, cmd, lift = waiting_simulator(h, corridor_1m, start_timeout=60.0)
-        assert h.spin_until(lambda: len(odom) >= 1, timeout=60.0)
-        h.spin_for(0.6)         # 60 control periods without an answer
+        assert h.spin_until(lambda: len(odom) >= 2, timeout=60.0)
+        h.spin_for(0.3)         # 30 control periods more without an answer
         assert ticks(odom) == [T0], "realtime: no tick 1 before tick 0's command"
-        assert len(odom) >= 2, "tick 0 is published again while it is unanswered"
+        # tick 0 again while it is unanswered (every 0.25 s)
         assert odom[0] == odom[1], "as it was built"
         assert sim.realtime_periods == 0
         lift.publish(Float64(data=0.42))
