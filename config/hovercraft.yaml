@@ -27,7 +27,7 @@
     start_delay: 0.3  # wall time between the graph being connected and tick 0 [s]
     start_psi: 0.7853981633974483  # start heading (REP 103) [rad]
     start_setpoint: 1.5707963267948966  # initial heading set-point (the corridor axis); the saccade_generator's initial_setpoint [rad]
-    start_timeout: 20.0  # wall time to wait for every sensor topic and the ground truth to have a subscriber and the commands a publisher before tick 0 (lockstep mode, wait_for_graph), and realtime for tick 0's command [s]
+    start_timeout: 20.0  # wall time to wait for every sensor topic and the ground truth to have a subscriber and the commands a publisher before tick 0 (lockstep mode, wait_for_graph) [s]
     start_x: 0.5  # start position, x (east) [m]
     start_y: 0.35  # start position, y (north) [m]
     wait_for_graph: false  # realtime mode: wait, as lockstep mode does, until the graph is connected before tick 0, and for tick 0's command before the pacing starts

@@ -8,9 +8,10 @@ first 1-4 ticks were stepped without their command (the watchdog fell to idle in
 flights).  Waiting for the graph (``hovercraft graph``), tick 0 now waits for its command as
 in lockstep mode and the pacing starts with its answer:
 
-* the simulator alone: no tick 1 while tick 0 is unanswered (tick 0 again every 0.25 s),
-  tick 0 stepped with its own command once it comes; unanswered after ``start_timeout``,
-  the pacing starts anyway, with a warning;
+* the simulator alone: no tick 1 while tick 0 is unanswered, tick 0 stepped with its own
+  command once it comes; unanswered after ``FIRST_ANSWER_WAIT`` (a lost message), the
+  pacing starts anyway, with a warning, tick 0 published once (a fault relay between the
+  nodes sees each message of the flight once);
 * the composed graph, recorded, from the issue's start in bend45: every tick of its first
   2 s has its command and the watchdog never falls to idle.
 """
@@ -35,6 +36,7 @@ from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import time_ns, wrench_msg
 from hovercraft_autopilot.thrusters import Command
 from hovercraft_sim.commands.graph import reserve_domain
+from hovercraft_sim.nodes import simulator_node
 from hovercraft_sim.nodes.simulator_node import SimulatorNode
 
 pytestmark = pytest.mark.ros
@@ -44,8 +46,7 @@ TICK = 10_000_000             # control period [ns]
 SURGE_GAIN = 2 * 0.094 * 8.2  # N per unit u_f
 
 
-def waiting_simulator(h, world, start_timeout: float) -> tuple[SimulatorNode, list, object,
-                                                                 object]:
+def waiting_simulator(h, world) -> tuple[SimulatorNode, list, object, object]:
     """A realtime simulator that waits for the graph, with every sensor topic subscribed and
     both command topics published by the harness: (node, odometry received, cmd_wrench
     publisher, lift_fan publisher)."""
@@ -60,7 +61,7 @@ def waiting_simulator(h, world, start_timeout: float) -> tuple[SimulatorNode, li
         Parameter("mode", value="realtime"), Parameter("wait_for_graph", value=True),
         Parameter("start_x", value=4.5), Parameter("start_y", value=2.0),
         Parameter("start_psi", value=90.0 * DEG), Parameter("start_delay", value=0.0),
-        Parameter("start_timeout", value=start_timeout)]))
+        Parameter("start_timeout", value=60.0)]))
     h.connect(cmd, lift)
     return sim, odom, cmd, lift
 
@@ -70,14 +71,13 @@ def ticks(odom: list) -> list[int]:
     return sorted({time_ns(m.header.stamp) for m in odom})
 
 
-def test_realtime_tick_0_waits_for_its_command(corridor_1m) -> None:
+def test_realtime_tick_0_waits_for_its_command(corridor_1m, monkeypatch) -> None:
+    monkeypatch.setattr(simulator_node, "FIRST_ANSWER_WAIT", 60.0, raising=False)
     with ros_harness() as h:
-        sim, odom, cmd, lift = waiting_simulator(h, corridor_1m, start_timeout=60.0)
-        assert h.spin_until(lambda: len(odom) >= 2, timeout=60.0)
-        h.spin_for(0.3)         # 30 control periods more without an answer
+        sim, odom, cmd, lift = waiting_simulator(h, corridor_1m)
+        assert h.spin_until(lambda: len(odom) >= 1, timeout=60.0)
+        h.spin_for(0.5)         # 50 control periods without an answer
         assert ticks(odom) == [T0], "realtime: no tick 1 before tick 0's command"
-        # tick 0 again while it is unanswered (every 0.25 s)
-        assert odom[0] == odom[1], "as it was built"
         assert sim.realtime_periods == 0
         lift.publish(Float64(data=0.42))
         cmd.publish(wrench_msg(T0, Command(SURGE_GAIN, 0.0, 0.0)))
@@ -89,14 +89,15 @@ def test_realtime_tick_0_waits_for_its_command(corridor_1m) -> None:
         assert sim.missed_deadlines == sim.realtime_periods - 1
 
 
-def test_an_unanswered_tick_0_starts_the_clock_after_start_timeout(corridor_1m,
-                                                                   capfd) -> None:
+def test_an_unanswered_tick_0_starts_the_clock_after_a_while(corridor_1m, capfd,
+                                                              monkeypatch) -> None:
+    monkeypatch.setattr(simulator_node, "FIRST_ANSWER_WAIT", 0.5, raising=False)
     with ros_harness() as h:
-        sim, odom, _, _ = waiting_simulator(h, corridor_1m, start_timeout=1.0)
+        sim, odom, _, _ = waiting_simulator(h, corridor_1m)
         assert h.spin_until(lambda: T0 + TICK in ticks(odom), timeout=60.0), \
-            "the pacing starts after start_timeout without an answer"
-        assert sum(time_ns(m.header.stamp) == T0 for m in odom) >= 2
-        assert re.search(r"tick 0 unanswered after 1\.\d s: starting the clock anyway",
+            "the pacing starts after FIRST_ANSWER_WAIT without an answer"
+        assert sum(time_ns(m.header.stamp) == T0 for m in odom) == 1, "tick 0 once"
+        assert re.search(r"tick 0 unanswered after 0\.\d s: starting the clock anyway",
                          capfd.readouterr().err)
         assert sim.missed_deadlines == sim.realtime_periods >= 1
 

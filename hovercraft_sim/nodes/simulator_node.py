@@ -14,12 +14,13 @@ fan signal (``lift_fan``):
 * ``mode: realtime``: paced by the wall clock, one tick every control period /
   ``real_time_factor``, with the newest command; zero thrust when the newest one is older
   than ``command_timeout`` (simulated time) or none has come.  With ``wait_for_graph``
-  (``hovercraft graph``) tick 0 waits for its command as in lockstep mode, published again
-  every 0.25 s while it is unanswered, and the pacing starts with its answer: tick 1 comes
-  one period after it.  Whatever a graph does once, at its first messages (a composed
-  recorder registers every topic of the bag then), is paid while the craft is at rest at
-  tick 0, not out of the first ticks' deadlines.  Unanswered after ``start_timeout``, the
-  pacing starts anyway, with a warning;
+  (``hovercraft graph``) tick 0 waits for its command as in lockstep mode and the pacing
+  starts with its answer: tick 1 comes one period after it.  Whatever a graph does once,
+  at its first messages (a composed recorder registers every topic of the bag then), is
+  paid while the craft is at rest at tick 0, not out of the first ticks' deadlines.
+  Unanswered after :data:`FIRST_ANSWER_WAIT` of wall time (a lost message: tick 0 is not
+  published again in this mode, and the arbiter's watchdog, on the simulated clock, cannot
+  answer while it holds), the pacing starts anyway, with a warning;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
   just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
   a run is the batch runner's run whatever the machine's load and however long a node
@@ -139,6 +140,10 @@ QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: lockstep: wall time [s] after which tick 0 is published again while its command is missing
 START_RETRY = 0.25
+#: realtime, waiting for the graph: wall time [s] tick 0 waits for its command before the
+#: pacing starts regardless (what a graph does once at its first messages took 25-50 ms
+#: composed on a quiet machine; a lost message would otherwise hold the start for good)
+FIRST_ANSWER_WAIT = 1.0
 #: A command stamped this far [ns] ahead of simulated time is in another clock (the wall
 #: clock of an arbiter that has not discovered /clock yet: decades ahead), not late.
 OTHER_CLOCK_NS = 60 * 10**9
@@ -519,17 +524,13 @@ class SimulatorNode(ManagedNode):
             self._pace()
 
     def _await_answer(self, waited: float) -> None:
-        """Realtime, before the pacing: tick 0 again every START_RETRY while it is
-        unanswered (a node that matched late), the pacing regardless after
-        ``start_timeout`` of wall time [s] since tick 0 was first published."""
-        if waited > self.config.start_timeout:
+        """Realtime, before the pacing: the pacing regardless once tick 0 has waited
+        :data:`FIRST_ANSWER_WAIT` for its command (``waited``: wall time [s] since tick 0
+        was published)."""
+        if waited > FIRST_ANSWER_WAIT:
             self.get_logger().warn(f"tick 0 unanswered after {waited:.1f} s: starting the "
                                    "clock anyway (zero thrust until a command comes)")
             self._pace()
-            return
-        since_sent = (self._steady.now() - self._sent).nanoseconds * 1e-9
-        if since_sent > START_RETRY:
-            self._republish(again=True)
 
     def _on_watch(self) -> None:
         """Before tick 0: start once the graph is connected.  Realtime: until tick 0 is

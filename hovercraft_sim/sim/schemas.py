@@ -52,8 +52,7 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
         "it, so that the arbiter holds it at the next tick whatever the machine's load"), False),
     ("start_timeout", 20.0, ParamSpec("wall time to wait for every sensor topic and the ground "
                                       "truth to have a subscriber and the commands a publisher "
-                                      "before tick 0 (lockstep mode, wait_for_graph), and "
-                                      "realtime for tick 0's command", "s", 0.0,
+                                      "before tick 0 (lockstep mode, wait_for_graph)", "s", 0.0,
                                       3600.0), False),
     ("start_delay", 0.3, ParamSpec("wall time between the graph being connected and tick 0",
                                    "s", 0.0, 60.0), False),
