@@ -45,7 +45,8 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                         "hovercraft graph sets 30 s)", "s", 0.001, 3600.0),
      True),
     ("wait_for_graph", False, ParamSpec("realtime mode: wait, as lockstep mode does, until "
-                                        "the graph is connected before tick 0"), False),
+                                        "the graph is connected before tick 0, and for tick "
+                                        "0's command before the pacing starts"), False),
     ("wait_for_intersaccadic", True, ParamSpec(
         "lockstep mode: after an eye refresh, also wait for the intersaccadic/cmd stamped like "
         "it, so that the arbiter holds it at the next tick whatever the machine's load"), False),
