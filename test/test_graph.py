@@ -23,6 +23,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -146,11 +147,20 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
                for r, p in zip(rows[:n], log.psi, strict=True))
     assert dpsi < 1e-15
     if "--composed" in (layout or []) and "--no-record" not in (layout or []):
-        # the composed recorder holds the flight: every pose, tick 0 twice (the recorder
-        # in its own process is test_recorder.py's)
+        # the composed recorder holds the flight: every pose once, but tick 0's, which the
+        # simulator publishes twice, and once more every 0.25 s while it is unanswered (a
+        # node that matched late: under two busy processes a third time was seen, the bag's
+        # one "extra" pose); no other tick is ever repeated (the recorder in its own
+        # process is test_recorder.py's)
         bag = Path(re.search(r"^bag: (.+)$", proc.stdout, flags=re.M).group(1))
-        odom = BagReader(bag).topics[f"{NS}/ground_truth/odom"].count
-        assert odom == len(rows) + 1, "tick 0 is published twice"
+        reader = BagReader(bag)
+        poses = Counter(time_ns(m.header.stamp)
+                        for _, _, m in reader.messages([f"{NS}/ground_truth/odom"]))
+        flown = [int(r[0]) for r in rows]
+        assert sorted(poses) == sorted(set(flown)), "every pose of the flight, and no other"
+        assert poses[flown[0]] >= 2, "tick 0 is published at least twice"
+        assert all(poses[s] == 1 for s in flown[1:] if s != flown[0]), \
+            "only tick 0 is published again"
 
 
 #: A process that makes the five nodes of a lockstep graph (each compiles or loads its
