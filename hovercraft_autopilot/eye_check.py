@@ -40,7 +40,7 @@ import numpy as np
 from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.facets import N_FACETS
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout
+from hovercraft_autopilot.records import Layout, RecordedParams
 
 
 @dataclass(frozen=True)
@@ -113,16 +113,7 @@ class EyeCheck:
         #: the state (:data:`STATE`)
         self.state = self._states[0]
 
-    @property
-    def params(self) -> EyeCheckParams:
-        """The detector's parameters (setting them keeps the repeat counts)."""
-        return self._params
-
-    @params.setter
-    def params(self, p: EyeCheckParams) -> None:
-        self._params = p
-        self._records = np.zeros(1, PARAMS.dtype)
-        PARAMS.fill(self._records[0], p)
+    params = RecordedParams(PARAMS)
 
     @property
     def frozen(self) -> int:

@@ -47,7 +47,7 @@ from hovercraft_autopilot.compiled import kernel
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.filters import PI_STATE, PIController, pi_step, wrap_angle
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout
+from hovercraft_autopilot.records import Layout, RecordedParams
 
 DEG = math.pi / 180.0
 
@@ -103,16 +103,7 @@ class HeadingLock:
         self.rate_pi = PIController(p.k1, p.tau1, -p.u_psi_max, p.u_psi_max,
                                     state=self.state["rate_pi"])
 
-    @property
-    def params(self) -> HeadingLockParams:
-        """The gains (setting them rebuilds the kernel's parameter record)."""
-        return self._params
-
-    @params.setter
-    def params(self, p: HeadingLockParams) -> None:
-        self._params = p
-        self._records = np.zeros(1, PARAMS.dtype)
-        PARAMS.fill(self._records[0], p)
+    params = RecordedParams(PARAMS)
 
     @property
     def gyro_bias(self) -> float:

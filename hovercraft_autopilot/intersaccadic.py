@@ -43,7 +43,7 @@ from hovercraft_autopilot.filters import (
     pi_step,
 )
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout
+from hovercraft_autopilot.records import Layout, RecordedParams
 from hovercraft_autopilot.timing import eye_period, regulator_dt
 
 DEG = math.pi / 180.0
@@ -151,16 +151,7 @@ class DualOFRegulator:
         self.side = LeadFilter(p.k3, p.lead_a, p.lead_t, state=self.state["side"])
         self.last = IntersaccadicOutput(0.0, 0.0, 0.0, 0.0, True)
 
-    @property
-    def params(self) -> IntersaccadicParams:
-        """The parameters (setting them rebuilds the kernel's parameter record)."""
-        return self._params
-
-    @params.setter
-    def params(self, p: IntersaccadicParams) -> None:
-        self._params = p
-        self._records = np.zeros(1, PARAMS.dtype)
-        PARAMS.fill(self._records[0], p)
+    params = RecordedParams(PARAMS)
 
     def update(self, t: float, of: Sequence[float], inhibited: bool = False) -> IntersaccadicOutput:
         """New OF readings at time ``t`` [s].

@@ -101,3 +101,30 @@ class Layout:
         rec = new_record(self.dtype)
         self.fill(rec, p)
         return rec
+
+    def records(self, p: Any) -> np.ndarray:
+        """A new array of one record of ``p``'s parameters (what a core's row kernel takes
+        from Python: numba takes an array of records in well under a microsecond, a record
+        alone in tens of them)."""
+        out = np.zeros(1, self.dtype)
+        self.fill(out[0], p)
+        return out
+
+
+class RecordedParams:
+    """A stepped core's ``params`` attribute: reading it gives the parameter dataclass as
+    last set; setting it also rebuilds the core's ``_records``, the array of one record
+    of them (:meth:`Layout.records`) its row kernels take.  The core's state is not
+    touched."""
+
+    def __init__(self, layout: Layout) -> None:
+        self.layout = layout
+        self.__doc__ = (f"The {layout.cls.__name__} (setting them rebuilds the kernel's "
+                        "parameter record and keeps the state).")
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        return self if obj is None else obj._params
+
+    def __set__(self, obj: Any, p: Any) -> None:
+        obj._params = p
+        obj._records = self.layout.records(p)

@@ -36,7 +36,7 @@ from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import L15, L30, L45, L90, R15, R30, R45, R90
 from hovercraft_autopilot.filters import wrap_angle
 from hovercraft_autopilot.params import param, validate
-from hovercraft_autopilot.records import Layout
+from hovercraft_autopilot.records import Layout, RecordedParams
 from hovercraft_autopilot.timing import isi_holds, lock_holds
 
 DEG = math.pi / 180.0
@@ -267,16 +267,7 @@ class SaccadeGenerator:
         initial_state(self.state, float(initial_setpoint), self.params, t0)
         self.events: list[SaccadeEvent] = []
 
-    @property
-    def params(self) -> SaccadeParams:
-        """The parameters (setting them rebuilds the kernel's parameter record)."""
-        return self._params
-
-    @params.setter
-    def params(self, p: SaccadeParams) -> None:
-        self._params = p
-        self._records = np.zeros(1, PARAMS.dtype)
-        PARAMS.fill(self._records[0], p)
+    params = RecordedParams(PARAMS)
 
     @property
     def setpoint(self) -> float:

@@ -110,6 +110,7 @@ from hovercraft_autopilot.nodes.parameters import (
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.params import check_value
+from hovercraft_autopilot.records import RecordedParams
 from hovercraft_autopilot.schemas import ARBITER_PERIOD, STALL_TIMEOUT
 from hovercraft_autopilot.schemas import thrust_arbiter as declarations
 from hovercraft_autopilot.thrusters import ZERO, Command, ThrusterParams, lift_fan_command
@@ -169,20 +170,11 @@ class BatteryWatch:
     the rule (:func:`~hovercraft_autopilot.arbiter.battery_cut`), the batch engine's."""
 
     def __init__(self, params: BatteryParams) -> None:
-        self._records = np.zeros(1, BATTERY.dtype)
         self._states = np.zeros(1, BATTERY_STATE)
         self.params = params
         self.reset()
 
-    @property
-    def params(self) -> BatteryParams:
-        """The cut-off's parameters."""
-        return self._params
-
-    @params.setter
-    def params(self, params: BatteryParams) -> None:
-        self._params = params
-        BATTERY.fill(self._records[0], params)
+    params = RecordedParams(BATTERY)
 
     def reset(self) -> None:
         """No reading, no cut-off."""
