@@ -463,3 +463,39 @@ def test_the_deadline_text_has_one_home() -> None:
     line = _deadline_line(Monitor(), {"simulator": "SCHED_FIFO 10"})
     assert line == (f"{deadline_text(3, 400, detail='')}; watchdog fell to idle 2 times; "
                     "nodes under SCHED_FIFO 10")
+
+
+_POOL_PROBE = '''
+import json
+from hovercraft_sim.runs.batch import WorldSpec, pool_context
+from hovercraft_sim.runs.robustness import fly_maps, plan_map
+
+
+def runs():
+    plan = plan_map(WorldSpec(source="s_turn"), n=8, n_seeds=1, duration=6.0)
+    return [r.as_dict() for r in fly_maps([plan], jobs=2, progress=False)[0].runs]
+
+
+if __name__ == "__main__":
+    before = [pool_context().get_start_method(), runs()]
+    import rclpy
+    rclpy.init()
+    after = [pool_context().get_start_method(), runs()]
+    rclpy.shutdown()
+    print(json.dumps([before, after]))
+'''
+
+
+@pytest.mark.slow
+def test_a_process_that_loaded_rclpy_flies_its_pool_from_a_forkserver(tmp_path) -> None:
+    """Forked pool workers inherit the middleware's threads and handles once rclpy is loaded
+    (a worker forked from such a process died of SIGSEGV in garbage collection): then the
+    pool comes from a forkserver, and flies the same map as the forked pool before."""
+    script = tmp_path / "pool_probe.py"
+    script.write_text(_POOL_PROBE)
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=300, check=False)
+    assert out.returncode == 0, out.stderr[-3000:]
+    (method_before, before), (method_after, after) = json.loads(out.stdout.splitlines()[-1])
+    assert (method_before, method_after) == ("fork", "forkserver")
+    assert before == after and len(before) >= 8

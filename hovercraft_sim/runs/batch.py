@@ -23,6 +23,10 @@ Where the chunks run is decided in one place, :func:`run_tasks`:
   the same path; parameters travel with the tasks.  Start one with ``dask scheduler`` on
   one machine and ``dask worker tcp://host:8786 --nthreads 1`` on each of the others.
 
+A pool's workers are forked from this process, unless it has loaded rclpy
+(:func:`pool_context`): then from a forkserver, a clean process that never had the
+middleware's threads.
+
 A flight does not depend on where it runs or with which others: each craft's noise comes
 from its own seed, and the fleet engine equals the scalar runner bit for bit, so a sweep
 gives the same results on one process, on a pool and on any cluster.
@@ -352,6 +356,31 @@ class _NoBar:
         return None
 
 
+#: modules a forkserver imports once, before it forks the pool's workers
+_FORKSERVER_PRELOAD = ("numpy", "hovercraft_sim.runs.batch", "hovercraft_sim.sim.fleet")
+
+
+def pool_context() -> Any:
+    """The multiprocessing context of :func:`run_tasks`' pool: ``fork`` (Linux's default:
+    the workers inherit the kernels this process compiled or loaded), unless this process
+    has imported rclpy, whose middleware threads and the Python objects that hold its
+    handles make a forked child unsafe (a pool worker forked from a process that had run
+    nodes in-process died of SIGSEGV while collecting garbage, in the test suite), then
+    ``forkserver``: its workers come from a process that imported only
+    :data:`_FORKSERVER_PRELOAD`, at about 0.4 s more per pool (docs/benchmarks.md).  A
+    script that flies from its top level needs ``if __name__ == "__main__":`` then."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    if "rclpy" not in sys.modules and "fork" in methods:
+        return multiprocessing.get_context("fork")
+    if "forkserver" not in methods:
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(list(_FORKSERVER_PRELOAD))
+    return ctx
+
+
 def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], sizes: Sequence[int], *,
               workers: int | None = None, cluster: str | None = None, desc: str = "flights",
               progress: bool = True) -> list[R]:
@@ -381,7 +410,8 @@ def run_tasks(fn: Callable[[T], R], tasks: Sequence[T], sizes: Sequence[int], *,
                 return out
             from concurrent.futures import ProcessPoolExecutor
 
-            with ProcessPoolExecutor(max_workers=min(n_workers, len(tasks))) as pool:
+            with ProcessPoolExecutor(max_workers=min(n_workers, len(tasks)),
+                                     mp_context=pool_context()) as pool:
                 out = []
                 for r, size in zip(pool.map(fn, tasks), sizes, strict=True):
                     out.append(r)
