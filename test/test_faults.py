@@ -381,14 +381,16 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     """The intersaccadic node killed: surge and sway fall to zero once its last command is
     older than the arbiter's timeout, the heading lock alone commands (yaw) and the heading
     is held; restarted, its commands are flown again within one control period of the first
-    reaching the arbiter."""
+    reaching the arbiter while the heading lock is live (the arbiter idles while its
+    required input is silent, and a restarted process's start-up can silence the heading
+    lock on a loaded machine: docs/faults.md, "A restart's start-up")."""
     from hovercraft_autopilot.messages import odom_yaw
 
     assert_no_contact_and_bag_intact(kill_flight, KILL_DURATION)
     ev = events(kill_flight)
     killed, restarted = ev[("intersaccadic", "kill")], ev[("intersaccadic", "restart")]
     assert killed >= ORIGIN + ISI_KILL * 1e9 and restarted >= ORIGIN + ISI_RESTART * 1e9
-    last, first, first_log = outage(kill_flight, "intersaccadic/cmd", killed, restarted)
+    last, first, _first_log = outage(kill_flight, "intersaccadic/cmd", killed, restarted)
     timeout = round(ISI_TIMEOUT * 1e9)
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
     dead = [w for s, w in cmds if last + timeout + TICK <= s <= restarted]
@@ -401,9 +403,22 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
               for s, _ in cmds if last + timeout <= s <= restarted and s in setpoints
               and s in truth]
     assert errors and max(errors) < math.radians(2.0), max(errors)
-    first_cmd = {s: wrench(m) for s, _, m in kill_flight.series("intersaccadic/cmd")}[first]
-    flown = min(s for s, w in cmds if s > first and w[:2] == first_cmd[:2])
-    assert flown <= max(rejoin_bound(kill_flight, first_log), first + TICK), (flown, first)
+    isi = {s: (log, wrench(m)) for s, log, m in kill_flight.series("intersaccadic/cmd")}
+    changes = sorted(((log, m.data) for _, log, m in
+                      kill_flight.series_untimed("thrust_arbiter/active")), key=lambda c: c[0])
+
+    def idle_near(stamp: int) -> bool:
+        """The arbiter idle at some time within two control periods of ``stamp``."""
+        state = [d for log, d in changes if log <= stamp - 2 * TICK][-1:]
+        state += [d for log, d in changes if stamp - 2 * TICK < log <= stamp + 3 * TICK]
+        return any(d.startswith("idle") for d in state)
+
+    arrived = sorted((log, s) for s, (log, _) in isi.items() if s >= first)
+    live = [(log, s) for log, s in arrived if not idle_near(s)]
+    assert live, (arrived[:5], changes)
+    log, stamp = live[0]
+    flown = min(s for s, w in cmds if s > stamp and w[:2] == isi[stamp][1][:2])
+    assert flown <= max(rejoin_bound(kill_flight, log), stamp + TICK), (flown, stamp, first)
 
 
 # --- a saccade generator killed after the bend and restarted --------------------------------
