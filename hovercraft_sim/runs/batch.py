@@ -367,8 +367,9 @@ def pool_context() -> Any:
     handles make a forked child unsafe (a pool worker forked from a process that had run
     nodes in-process died of SIGSEGV while collecting garbage, in the test suite), then
     ``forkserver``: its workers come from a process that imported only
-    :data:`_FORKSERVER_PRELOAD`, at about 0.4 s more per pool (docs/benchmarks.md).  A
-    script that flies from its top level needs ``if __name__ == "__main__":`` then."""
+    :data:`_FORKSERVER_PRELOAD`, started once per process at about 0.7 s; later pools cost
+    what forked ones do (docs/benchmarks.md, "A pool's start method").  A script that
+    flies from its top level needs ``if __name__ == "__main__":`` then."""
     import multiprocessing
 
     methods = multiprocessing.get_all_start_methods()
