@@ -407,16 +407,19 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     changes = sorted(((log, m.data) for _, log, m in
                       kill_flight.series_untimed("thrust_arbiter/active")), key=lambda c: c[0])
 
-    def idle_near(stamp: int) -> bool:
-        """The arbiter idle at some time within two control periods of ``stamp``."""
+    def idle_near(stamp: int, arrival: int) -> bool:
+        """The arbiter idle at some time from two control periods before ``stamp`` to
+        three after ``arrival`` (the recorder's receipt)."""
         state = [d for log, d in changes if log <= stamp - 2 * TICK][-1:]
-        state += [d for log, d in changes if stamp - 2 * TICK < log <= stamp + 3 * TICK]
+        state += [d for log, d in changes if stamp - 2 * TICK < log <= arrival + 3 * TICK]
         return any(d.startswith("idle") for d in state)
 
     arrived = sorted((log, s) for s, (log, _) in isi.items() if s >= first)
-    live = [(log, s) for log, s in arrived if not idle_near(s)]
+    live = [(log, s) for log, s in arrived if not idle_near(s, log)]
     assert live, (arrived[:5], changes)
-    log, stamp = live[0]
+    log = live[0][0]
+    # the newest command that had come by then is the one flown (two can arrive together)
+    stamp = max(s for a, s in arrived if a <= log)
     flown = min(s for s, w in cmds if s > stamp and w[:2] == isi[stamp][1][:2])
     assert flown <= max(rejoin_bound(kill_flight, log), stamp + TICK), (flown, stamp, first)
 
