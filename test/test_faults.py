@@ -18,6 +18,7 @@ the relay's decisions are known without reading its log, which must agree.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -328,15 +329,30 @@ def events(flight: Flight) -> dict[tuple[str, str], int]:
 
 def outage(flight: Flight, topic: str, killed: int, restarted: int) -> tuple[int, int, int]:
     """The node's outage as the bag shows it: (its last stamp on ``topic`` before the kill,
-    the first after the restart, that one's log time) [ns].  The kill's stamp is the
-    simulated time the graph saw at the kill: the node may have published up to 0.1 s
-    later, and the recorder may have lost its last messages, so the outage is taken to start
-    no earlier than 0.1 s after the kill."""
+    the first after the restart, that one's log time) [ns].  The outage is the longest gap
+    in the topic's stamps from the kill on: the kill's and the restart's recorded stamps
+    are the seconds of flight the graph's monitor saw, which under load lag the flight (a
+    kill recorded at 3.5 s of flight was carried out later: the node's commands went on),
+    and the recorder may have lost the node's last messages, so the outage is taken to
+    start no earlier than 0.1 s after the recorded kill either."""
     series = sorted((s, log) for s, log, _ in flight.series(topic))
-    last = max([s for s, _ in series if s <= killed + 10 * TICK] + [killed + 10 * TICK])
-    first, first_log = min(((s, log) for s, log in series if s > restarted),
+    before = [s for s, _ in series if s <= killed]
+    stamps = [s for s, _ in series if s >= (before[-1] if before else killed)]
+    assert len(stamps) >= 2, (killed, restarted, stamps)
+    _, before_gap, after_gap = max((b - a, a, b) for a, b in itertools.pairwise(stamps))
+    assert after_gap - before_gap >= 30 * TICK and after_gap > restarted, \
+        f"no outage of {topic} in the bag after the kill: {(killed, restarted, before_gap)}"
+    last = max(before_gap, killed + 10 * TICK)
+    first, first_log = min(((s, log) for s, log in series if s >= after_gap),
                            key=lambda p: p[1])
     return last, first, first_log
+
+
+def dead_until(last: int, first: int, restarted: int) -> int:
+    """Where a node's outage surely ends [ns]: at its recorded restart (the recorder may
+    have lost the new process's first messages), unless the monitor's lag put that within
+    0.12 s of the last message (then at the first message the bag holds)."""
+    return restarted if restarted > last + 12 * TICK else first
 
 
 def rejoin_bound(flight: Flight, first_log: int) -> int:
@@ -362,15 +378,16 @@ def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Fli
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
     # dead for sure until its new process started (the recorder may lose the new one's first
     # commands: the arbiter's rejoin is judged against the first the bag holds)
-    dead = [w for s, w in cmds if last + 2 * TICK <= s <= restarted]
+    until = dead_until(last, first, restarted)
+    dead = [w for s, w in cmds if last + 2 * TICK <= s < until]
     assert dead and all(w == (0.0, 0.0, 0.0) for w in dead)
     trips = int(re.search(r"watchdog trips: (\d+)", kill_flight.stdout).group(1))
-    assert trips >= 0.9 * (restarted - last - 2 * TICK) / TICK, kill_flight.stdout
+    assert trips >= 0.9 * (until - last - 2 * TICK) / TICK, kill_flight.stdout
     rejoined = min(s for s, w in cmds if s >= first and w != (0.0, 0.0, 0.0))
     assert rejoined <= rejoin_bound(kill_flight, first_log), (rejoined, first)
     speed = {s: math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
              for s, _, m in kill_flight.series("ground_truth/odom")}
-    coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s <= restarted]
+    coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s < until]
     assert len(coasting) > 10 and 0.0 < coasting[-1] < 0.9 * coasting[0], coasting
 
 
@@ -393,14 +410,15 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     last, first, _first_log = outage(kill_flight, "intersaccadic/cmd", killed, restarted)
     timeout = round(ISI_TIMEOUT * 1e9)
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
-    dead = [w for s, w in cmds if last + timeout + TICK <= s <= restarted]
+    until = dead_until(last, first, restarted)
+    dead = [w for s, w in cmds if last + timeout + TICK <= s < until]
     assert dead and all(w[:2] == (0.0, 0.0) for w in dead)
     active = [m.data for _, _, m in kill_flight.series_untimed("thrust_arbiter/active")]
     assert "tz:heading_lock" in active, active
     truth = {s: m for s, _, m in kill_flight.series("ground_truth/odom")}
     setpoints = {s: m.vector.z for s, _, m in kill_flight.series("heading_setpoint")}
     errors = [abs(math.remainder(odom_yaw(truth[s]) - setpoints[s], 2 * math.pi))
-              for s, _ in cmds if last + timeout <= s <= restarted and s in setpoints
+              for s, _ in cmds if last + timeout <= s < until and s in setpoints
               and s in truth]
     assert errors and max(errors) < math.radians(2.0), max(errors)
     isi = {s: (log, wrench(m)) for s, log, m in kill_flight.series("intersaccadic/cmd")}
