@@ -168,7 +168,7 @@
       cutoff: 0.0  # beyond the paper (config/fail_safe.yaml): battery voltage below which the arbiter commands no translation, latched (a 2S LiPo at 3.5 V a cell: 7.0 V); 0: off (the graph's arbiter reads the simulator's battery topic) [V]
     input_names: ["heading_lock", "intersaccadic"]  # names of the command inputs; each has topics.<name>.* parameters
     lock_names: ["saccade"]  # names of the locks; each has locks.<name>.* parameters
-    stall_timeout: 2.0  # wall time without any command after which one zero command is published [s]
+    stall_timeout: 2.0  # wall time without any command after which one zero command is published (time the node's process was not run is not counted) [s]
     locks:
       saccade:
         priority: 150  # while engaged, masks every input of lower priority

@@ -118,7 +118,8 @@ DEFAULT_TOPICS = {"heading_lock": HEADING_LOCK_CMD, "intersaccadic": INTERSACCAD
 ARBITER_PERIOD = ParamSpec("control period: the watchdog's period; the default heading-lock "
                            "timeout is 1.5 of it", "s", 1e-4, 1.0)
 STALL_TIMEOUT = ParamSpec("wall time without any command after which one zero command is "
-                          "published", "s", 0.01, 3600.0)
+                          "published (time the node's process was not run is not counted)",
+                          "s", 0.01, 3600.0)
 INPUT_SPECS = {
     "topic": ParamSpec("topic of this input (WrenchStamped)"),
     "priority": ParamSpec("priority, higher wins", "", 0, 255),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -168,3 +169,30 @@ def test_a_node_asked_to_stop_ends_even_if_its_shutdown_hangs() -> None:
                           timeout=100)
     assert proc.returncode == -signal.SIGALRM, proc.stderr
     assert 0.0 < float(proc.stdout) <= 2.0
+
+
+def test_a_graph_frozen_for_longer_than_the_stall_timeout_counts_no_stall(
+        tmp_path: Path) -> None:
+    """Every node of a lockstep flight stopped (SIGSTOP) for 2.6 s, as a loaded machine's
+    realtime processes once held every normally scheduled one off both cores, then let go:
+    the arbiter's stall guard (2 s of wall time without a command) does not count the time
+    its process was not run, so no stall zero comes; the flight goes on."""
+    import time
+
+    with flying(tmp_path) as run:
+        pids = list(run.pids.values())
+        for pid in pids:
+            os.kill(pid, signal.SIGSTOP)
+        time.sleep(2.6)
+        for pid in pids:
+            os.kill(pid, signal.SIGCONT)
+        let_go = time.time()
+        frozen_at = time_ns(run.odom[-1].header.stamp)
+        assert run.harness.spin_until(
+            lambda: time_ns(run.odom[-1].header.stamp) >= frozen_at + SECOND, 60.0)
+        run.proc.send_signal(signal.SIGINT)
+        assert run.harness.spin_until(lambda: run.proc.poll() is not None, 60.0)
+        run.proc.communicate(timeout=30)
+    log = (run.out / "logs" / "thrust_arbiter.log").read_text()
+    stalls = [float(t) for t in re.findall(r"\[(\d+\.\d+)\] \[[^\]]+\]: no command for", log)]
+    assert [t for t in stalls if t < let_go + 1.5] == [], (let_go, stalls)

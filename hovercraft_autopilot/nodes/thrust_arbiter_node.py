@@ -34,8 +34,9 @@ Fail safe: a timer on the node's clock (simulated time with use_sim_time) arbitr
 every control period in which no triggering command has come for longer than the shortest
 trigger timeout, so a dead heading lock gives zero thrust within two control periods; when
 commands stop altogether (the clock stops with the simulator, or a real craft's inputs
-die), one zero command is published after ``stall_timeout`` of wall time, and another one
-when the node shuts down, which the node waits to see acknowledged by every subscriber
+die), one zero command is published after ``stall_timeout`` of wall time (not counting
+the time this process was not run: :mod:`~hovercraft_autopilot.nodes.wall_guard`), and
+another one when the node shuts down, which the node waits to see acknowledged by every subscriber
 (:data:`SHUTDOWN_ACK_TIMEOUT`) before it exits.  Those zeros repeat the last command's
 stamp: they answer no tick (in lockstep mode a slow node looks like a stopped clock, and
 the simulator steps only on a command stamped like its tick).
@@ -109,6 +110,7 @@ from hovercraft_autopilot.nodes.parameters import (
 )
 from hovercraft_autopilot.nodes.process import run_node
 from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
+from hovercraft_autopilot.nodes.wall_guard import WallSilence
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.records import RecordedParams
 from hovercraft_autopilot.schemas import ARBITER_PERIOD, STALL_TIMEOUT
@@ -251,7 +253,7 @@ class ThrustArbiterNode(ManagedNode):
         self._last_out: tuple[tuple[Any, Any], ...] = ()
         self._last_cmd = ZERO
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._last_wall = self._steady.now()
+        self._silence = WallSilence(self._wall_now(), min(0.1, c.stall_timeout / 2.0))
         self.active = ""
         # the kernels before any endpoint: a simulator that sees this node's endpoints can
         # start at once (its own start rule), and no first command waits for a compiler
@@ -271,7 +273,7 @@ class ThrustArbiterNode(ManagedNode):
             self.create_subscription(WrenchStamped, c.topics[spec.name],
                                      self._input_callback(spec), QOS_DEFAULT)
         self.create_timer(c.control_period, self._on_period)
-        self.create_timer(min(0.1, c.stall_timeout / 2.0), self._on_stall_check,
+        self.create_timer(self._silence.period, self._on_stall_check,
                           clock=self._steady)
         self._clock_check = follow_clock(self, self._on_clock_switch)
         #: input name -> time [s] it fell silent (timed out after being live); None: live
@@ -291,7 +293,7 @@ class ThrustArbiterNode(ManagedNode):
         self._on_clock_switch()
         self._locks.clear()
         self._last_cmd = ZERO
-        self._last_wall = self._steady.now()
+        self._silence.heard(self._wall_now())
         self.active = ""
 
     def deactivate(self) -> None:
@@ -451,7 +453,7 @@ class ThrustArbiterNode(ManagedNode):
         self.last_ns = max(ns, self.last_ns or ns)
         self._answered_ns = None
         self._last_cmd = cmd
-        self._last_wall = self._steady.now()
+        self._silence.heard(self._wall_now())
         if active != self.active:
             self.active = active
             self.pub_active.publish(string_msg(active))
@@ -494,14 +496,19 @@ class ThrustArbiterNode(ManagedNode):
         if now - ref > self.trigger_timeout and self._arbitrate(now_ns):
             self.watchdog.add("trips")
 
+    def _wall_now(self) -> float:
+        """The steady clock [s]."""
+        return self._steady.now().nanoseconds * 1e-9
+
     def _on_stall_check(self) -> None:
         """Wall-clock watchdog: one zero command once every command has stopped (it
         repeats the last command's stamp, so that in lockstep mode, where a slow node looks
         like a stopped clock, it answers no tick: the simulator steps only on a command
-        stamped like its tick)."""
+        stamped like its tick).  The silence leaves out the time this process was not run
+        at all (:mod:`~hovercraft_autopilot.nodes.wall_guard`)."""
+        idle = self._silence.check(self._wall_now())     # every period, to see gaps
         if not self.is_active:
             return
-        idle = (self._steady.now() - self._last_wall).nanoseconds * 1e-9
         if self._last_cmd == ZERO or idle < self.config.stall_timeout:
             return
         if not self._sync_clock() and self._other_clock(
