@@ -413,7 +413,9 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     until = dead_until(last, first, restarted)
     dead = [w for s, w in cmds if last + timeout + TICK <= s < until]
     assert dead and all(w[:2] == (0.0, 0.0) for w in dead)
-    active = [m.data for _, _, m in kill_flight.series_untimed("thrust_arbiter/active")]
+    changes = sorted(((log, m.data) for _, log, m in
+                      kill_flight.series_untimed("thrust_arbiter/active")), key=lambda c: c[0])
+    active = [d for _, d in changes]
     assert "tz:heading_lock" in active, active
     truth = {s: m for s, _, m in kill_flight.series("ground_truth/odom")}
     setpoints = {s: m.vector.z for s, _, m in kill_flight.series("heading_setpoint")}
@@ -422,8 +424,6 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
               and s in truth]
     assert errors and max(errors) < math.radians(2.0), max(errors)
     isi = {s: (log, wrench(m)) for s, log, m in kill_flight.series("intersaccadic/cmd")}
-    changes = sorted(((log, m.data) for _, log, m in
-                      kill_flight.series_untimed("thrust_arbiter/active")), key=lambda c: c[0])
 
     def idle_near(stamp: int, arrival: int) -> bool:
         """The arbiter idle at some time from two control periods before ``stamp`` to
