@@ -99,12 +99,14 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
     EXIT_FLIGHT_FAILED,
     EXIT_OK,
     LIVE_NODE,
+    PROFILE_VARIABLES,
     RECORDER_NODE,
     RT_PRIORITY,
     SIMULATOR_NODE,
     STOP_REQUEST,
     Child,
     Stopped,
+    _child_setup,
     check_alive,
     check_stop,
     graph_domain,
@@ -114,6 +116,7 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
     start_node,
     stop_node,
 )
+from hovercraft_sim.commands.graph.spawner import Spawner, node_start
 from hovercraft_sim.errors import GraphError, HovercraftError
 from hovercraft_sim.sim.flight import FlightResult
 
@@ -171,7 +174,8 @@ def _run(plan: RunPlan) -> int:
         write_params_file(node_parameters(plan), params_file)
         env = ros_environment(domain, log_dir, isolated=how.startswith("isolated"))
         keys = ["ROS_AUTOMATIC_DISCOVERY_RANGE", "RMW_IMPLEMENTATION", "AMENT_PREFIX_PATH",
-                "FASTDDS_BUILTIN_TRANSPORTS"] + (["ROS_LOG_DIR"] if plan.composed else [])
+                "FASTDDS_BUILTIN_TRANSPORTS", *PROFILE_VARIABLES] + \
+            (["ROS_LOG_DIR"] if plan.composed else [])
         for key in keys:
             if key in env:
                 os.environ[key] = env[key]
@@ -229,6 +233,10 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                      params_file: Path, env: dict[str, str], log_dir: Path,
                      work: Path) -> _Graph:
     """Every node as its own process, the simulator last and released once connected."""
+    spawner = None
+    if node_start() == "fork":
+        spawner = Spawner(env, log_dir, _child_setup(0))
+        stack.callback(spawner.close)           # after the nodes (the callbacks run last first)
     children: list[Child] = []
     stack.callback(_stop_all, children)
     first = ((RECORDER_NODE,) if plan.bag is not None else ()) + \
@@ -243,17 +251,18 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         priority = max(plan.rt_priority - 1, 1) if name == RECORDER_NODE[0] \
             and plan.rt_priority else plan.rt_priority
         children.append(start_node(name, module, params_file, env, log_dir, group,
-                                   priority, remaps(name)))
+                                   priority, remaps(name), spawner=spawner))
     if faults is not None:
         from hovercraft_sim.commands.graph.faults import start_relays
 
         children += start_relays(faults, work, env, log_dir, children[0].group,
-                                 plan.rt_priority)
+                                 plan.rt_priority, spawner)
         monitor.endpoints = faults.endpoints()
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
                     plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
-                               children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0])))
+                               children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0]),
+                               spawner=spawner))
     _write_pids(work, {c.name: c.process.pid for c in children})
     # the relays too: each says it is ready once its own subscriptions have matched their
     # publisher (the simulator's, started just now), so none misses the first ticks

@@ -354,7 +354,7 @@ class FaultScheduler:
 # --- the graph's hooks ---------------------------------------------------------------------
 
 def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path, group: int,
-                 rt_priority: int) -> list[Any]:
+                 rt_priority: int, spawner: Any = None) -> list[Any]:
     """Start one relay process per relay of ``plan`` (its parameter file in ``work``), in
     the nodes' process group, at the control loop's priority: their Children."""
     from hovercraft_sim.commands.graph.processes import start_node
@@ -364,7 +364,8 @@ def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path
         params = work / f"{relay.node_name}.yaml"
         write_relay_params(relay, params)
         children.append(start_node(relay.node_name, RELAY_MODULE, params, env, log_dir, group,
-                                   rt_priority, ["-r", f"__node:={relay.node_name}"]))
+                                   rt_priority, ["-r", f"__node:={relay.node_name}"],
+                                   spawner=spawner))
     return children
 
 
@@ -407,6 +408,12 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
             seen.append(ns_to_seconds(ns) + pace * max(time.time() - taken, 0.0))
         return max(seen) - plan.clock_origin if seen else None
 
+    # A restarted node is started as ``python -m``, not forked from the graph's spawner:
+    # forked, its start-up is shorter and no longer starves the loop (docs/faults.md, "A
+    # restart's start-up"), but what a restart waits for is the discovery of a participant
+    # joining a running graph (0-2.7 s either way: bench/bench_discovery.py --part join),
+    # and forked restarts rejoined later in realtime flights (the heading lock 1.4-1.8 s
+    # after its restart in 3 flights, against 0.8-0.9 s as ``python -m``).
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
                           run.rt_priority, plan.remaps(name),

@@ -146,12 +146,46 @@ def graph_domain(requested: int | None, isolate: bool,
         yield domain, how
 
 
+#: Fast DDS's default participant profile for a graph's processes: 20 initial announcements
+#: 0.1 s apart (the middleware's default: 5).  With the default, a participant that starts
+#: beside four or five others (a graph's nodes) was often seen by the rest only at its first
+#: periodic announcement, 3 s later: measured with six rclpy processes started 0.3 s apart
+#: and one watching, the last seen 1.7-2.0 s after the last start in 2 of 2 runs with the
+#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").
+DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="hovercraft_graph" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <initialAnnouncements>
+              <count>20</count>
+              <period><nanosec>100000000</nanosec></period>
+            </initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>
+"""
+#: The variables that name Fast DDS's profiles file (2.x and 3.x): a user's own is kept.
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
 def ros_environment(domain_id: int, log_dir: Path, isolated: bool = True) -> dict[str, str]:
     """The environment of every process of the graph.  ``isolated``: discovery kept on this
     host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); otherwise the user's own discovery
     settings are kept, so that their tools see the graph as they see the rest of their
-    ROS system."""
+    ROS system.  Unless the user names a Fast DDS profiles file of their own,
+    :data:`DISCOVERY_PROFILE`, written to ``log_dir/fastdds_profile.xml``."""
     env = dict(os.environ)
+    if not any(env.get(name) for name in PROFILE_VARIABLES):
+        profile = log_dir / "fastdds_profile.xml"
+        profile.parent.mkdir(parents=True, exist_ok=True)
+        profile.write_text(DISCOVERY_PROFILE)
+        env.update(dict.fromkeys(PROFILE_VARIABLES, str(profile)))
     prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     if sys.prefix not in prefixes:
         prefixes.append(sys.prefix)
@@ -172,7 +206,7 @@ class Child:
     """One node's process."""
 
     name: str
-    process: subprocess.Popen
+    process: Any                #: subprocess.Popen, or a SpawnedProcess (.spawner)
     log: IO[bytes]
     log_path: Path
     group: int = 0          #: the process group it was started in (its pid if it leads it)
@@ -188,30 +222,39 @@ class Child:
 _PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
 
 
-def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
-    """What a node's process does between fork and exec: join the process group ``group``
-    (0: lead a new one), on Linux ask for SIGTERM when this process dies (exiting at once
-    if it died already, before the request), and with ``rt_priority`` > 0 try SCHED_FIFO at
-    that priority (every thread it starts inherits it; refused: normal scheduling)."""
-    parent = os.getpid()
-    prctl = None
+def set_up_node_process(group: int, rt_priority: int, parent: int) -> None:
+    """What a node's process does before it runs its node: join the process group ``group``
+    (0: lead a new one), on Linux ask for SIGTERM when its parent ``parent`` dies (exiting
+    at once if it died already, before the request), and with ``rt_priority`` > 0 try
+    SCHED_FIFO at that priority (every thread it starts inherits it; refused: normal
+    scheduling)."""
+    try:
+        os.setpgid(0, group)
+    except OSError:              # the group's leader is gone: lead a group of our own
+        os.setpgid(0, 0)
+    if _PRCTL:
+        _PRCTL[0](_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        if os.getppid() != parent:
+            os.kill(os.getpid(), signal.SIGTERM)
+    if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
+        with contextlib.suppress(OSError):
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+
+
+def _load_prctl() -> list[Any]:
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
-            prctl = ctypes.CDLL(None, use_errno=True).prctl
+            return [ctypes.CDLL(None, use_errno=True).prctl]
+    return []
 
-    def setup() -> None:
-        try:
-            os.setpgid(0, group)
-        except OSError:              # the group's leader is gone: lead a group of our own
-            os.setpgid(0, 0)
-        if prctl is not None:
-            prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
-            if os.getppid() != parent:
-                os.kill(os.getpid(), signal.SIGTERM)
-        if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
-            with contextlib.suppress(OSError):
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
-    return setup
+
+_PRCTL = _load_prctl()
+
+
+def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
+    """:func:`set_up_node_process` between fork and exec, this process the parent."""
+    parent = os.getpid()
+    return lambda: set_up_node_process(group, rt_priority, parent)
 
 
 def _policy(pid: int) -> str:
@@ -228,17 +271,26 @@ def _policy(pid: int) -> str:
 
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
                log_dir: Path, group: int = 0, rt_priority: int = 0,
-               extra_args: Sequence[str] = (), log_name: str | None = None) -> Child:
+               extra_args: Sequence[str] = (), log_name: str | None = None,
+               spawner: Any = None) -> Child:
     """Start one node as ``python -m module`` in the graph's namespace, in the process group
     ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
     under SCHED_FIFO at ``rt_priority`` if > 0 and permitted.  ``extra_args``: more ROS
-    arguments (remappings); ``log_name``: its log's name (default: ``name``)."""
+    arguments (remappings); ``log_name``: its log's name (default: ``name``).  With a
+    ``spawner`` (:class:`~hovercraft_sim.commands.graph.spawner.Spawner`) started in the same
+    ``env``, the node is forked from it instead, in its group when ``group`` is 0, and its
+    parent-death signal comes when the spawner ends."""
     log_path = log_dir / f"{log_name or name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
-    cmd = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={NAMESPACE}",
-           "--params-file", str(params_file), *extra_args]
-    process = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                               stdin=subprocess.DEVNULL,
+    args = ["--ros-args", "-r", f"__ns:={NAMESPACE}", "--params-file", str(params_file),
+            *extra_args]
+    if spawner is not None and spawner.env == env:
+        process: Any = spawner.spawn(module, args, log_path, group or spawner.group,
+                                     rt_priority)
+        return Child(name, process, log, log_path, group or spawner.group,
+                     _policy(process.pid))
+    process = subprocess.Popen([sys.executable, "-m", module, *args], env=env, stdout=log,
+                               stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                preexec_fn=_child_setup(group, rt_priority))
     return Child(name, process, log, log_path, group or process.pid, _policy(process.pid))
 
