@@ -135,6 +135,9 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
     ticks = re.search(r"missed control deadlines: \d+ of (\d+) ticks \(0 at zero thrust\)",
                       proc.stdout)
     assert ticks and int(ticks.group(1)) == len(batch.log.x), proc.stdout
+    if "--composed" not in (layout or []) and (env or {}).get("HOVERCRAFT_NODE_START") != "exec":
+        # the nodes were forked from the spawner, which said nothing (no warning, no error)
+        assert (tmp_path / "logs" / "spawner.log").read_text() == ""
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]
     rows = [tuple(float(v) for v in line.split(",")) for line in lines]
     log = batch.log
@@ -254,6 +257,17 @@ def test_lockstep_with_an_empty_kernel_cache_is_the_batch_runners(tmp_path: Path
     lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 12.0, layout=layout,
                           env=env, timeout=900.0)
     assert any(cache.rglob("*.nbi")), "the graph compiled into the empty cache"
+
+
+@pytest.mark.slow
+@pytest.mark.lockstep
+def test_nodes_started_as_python_m_fly_the_forked_nodes_flight(tmp_path: Path) -> None:
+    """HOVERCRAFT_NODE_START=exec (each node ``python -m``, not forked from the spawner): the
+    batch runner's flight too, the S-turn's first 6 s (the start-up alignment, the first
+    saccade)."""
+    lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 6.0, layout=["--no-record"],
+                          env={**os.environ, "HOVERCRAFT_NODE_START": "exec"})
+    assert not (tmp_path / "run" / "logs" / "spawner.log").exists()
 
 
 @pytest.mark.slow
