@@ -596,6 +596,37 @@ def test_a_relay_says_it_is_ready_only_once_its_inputs_have_matched_a_publisher(
         assert [m.data for m in ready] == ["fault_relay"]
 
 
+@pytest.mark.ros
+def test_a_relay_forwards_a_repeated_stamp_by_its_fate_and_counts_it_once() -> None:
+    """The simulator's tick 0, published again while it is unanswered: the relay gives the
+    repeat its stamp's fate again (passed here: forwarded again) and counts the stamp once;
+    a newer stamp is counted as usual."""
+    from rclpy.parameter import Parameter
+    from ros_harness import ros_harness
+    from sensor_msgs.msg import Imu
+
+    from hovercraft_autopilot.conventions import GRAPH_TOPICS
+    from hovercraft_autopilot.messages import time_ns
+    from hovercraft_sim.nodes.fault_relay_node import FaultRelayNode, topic_qos
+
+    qos = topic_qos({t.name: t for t in GRAPH_TOPICS}["imu"])
+    with ros_harness() as h:
+        out = h.collect(Imu, "faults/imu", qos)
+        relay = FaultRelayNode(context=h.context, parameter_overrides=[
+            Parameter("topics", value=["imu"])])            # every rate 0: every fate passes
+        h.add(relay)
+        pub = h.publisher(Imu, "imu", qos)
+        assert h.spin_until(relay.matched)
+        h.spin_for(0.3)
+        for ns in (ORIGIN, ORIGIN, ORIGIN + TICK):
+            m = Imu()
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 10**9)
+            pub.publish(m)
+        assert h.spin_until(lambda: len(out) == 3)
+        assert [time_ns(m.header.stamp) for m in out] == [ORIGIN, ORIGIN, ORIGIN + TICK]
+        assert relay.counts[PASS] == 2 and sum(relay.counts.values()) == 2, relay.counts
+
+
 # --- the fault core ------------------------------------------------------------------------
 
 def test_the_same_seed_gives_the_same_faults_and_another_seed_others() -> None:

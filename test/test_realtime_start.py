@@ -96,7 +96,10 @@ def test_an_unanswered_tick_0_starts_the_clock_after_a_while(corridor_1m, capfd,
         sim, odom, _, _ = waiting_simulator(h, corridor_1m)
         assert h.spin_until(lambda: T0 + TICK in ticks(odom), timeout=60.0), \
             "the pacing starts after FIRST_ANSWER_WAIT without an answer"
-        assert sum(time_ns(m.header.stamp) == T0 for m in odom) == 1, "tick 0 once"
+        # tick 0 again every START_RETRY (0.25 s) while unanswered, as it was built
+        first = [m for m in odom if time_ns(m.header.stamp) == T0]
+        assert 2 <= len(first) <= 1 + int(0.5 / simulator_node.START_RETRY), len(first)
+        assert all(m == first[0] for m in first)
         assert re.search(r"tick 0 unanswered after 0\.\d s: starting the clock anyway",
                          capfd.readouterr().err)
         assert sim.missed_deadlines == sim.realtime_periods >= 1

@@ -23,6 +23,9 @@ is dropped), the relay says so on ``ready`` (:mod:`~hovercraft_autopilot.nodes.r
 its node name), and ``hovercraft graph`` starts the clock only then: a relay that matched
 its input late missed the first 1.6 s of the eye's refreshes in a loaded suite run.
 
+A message stamped like one already received on its topic (the simulator's tick 0, published
+again while it is unanswered) gets the same fate again and is counted once.
+
 At its end it logs one line with what it did (``fault_relay: 412 messages: 310 passed, 41
 dropped, ...``); :attr:`FaultRelayNode.counts` holds the same numbers.
 """
@@ -107,6 +110,7 @@ class FaultRelayNode(LeanNode):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.counts = {k: 0 for k in (PASS, DROP, DUPLICATE, DELAY, REORDER)}
         self._index: list[int] = []                       # arrivals per topic (no header)
+        self._newest: list[int] = []                      # newest stamp counted per topic
         self._held: list[list[tuple[int, Any]]] = []      # reordered: (wall ns, message)
         self._pubs: list[Any] = []
         self._subs: list[Any] = []
@@ -116,6 +120,7 @@ class FaultRelayNode(LeanNode):
             cls = message_class(full_type(topic.type))
             self._pubs.append(self.create_publisher(cls, faulted(topic.name), qos))
             self._index.append(0)
+            self._newest.append(-1)
             self._held.append([])
             self._subs.append(self.create_subscription(cls, topic.name, self._callback(i), qos))
         self.create_timer(0.1, self._release_stale, clock=self._steady)
@@ -150,7 +155,14 @@ class FaultRelayNode(LeanNode):
 
     def _receive(self, index: int, m: Any) -> None:
         kind = self._fate(index, m)
-        self.counts[kind] += 1
+        header = getattr(m, "header", None)
+        ns = time_ns(header.stamp) if header is not None else None
+        if ns is None or ns > self._newest[index]:
+            self.counts[kind] += 1
+            if ns is not None:
+                self._newest[index] = ns
+        # else the simulator's tick 0 again (published once more while it is unanswered,
+        # for a reader that matched late): the same stamp, so the same fate, counted once
         pub = self._pubs[index]
         if kind == DROP:
             return

@@ -18,9 +18,11 @@ fan signal (``lift_fan``):
   starts with its answer: tick 1 comes one period after it.  Whatever a graph does once,
   at its first messages (a composed recorder registers every topic of the bag then), is
   paid while the craft is at rest at tick 0, not out of the first ticks' deadlines.
-  Unanswered after :data:`FIRST_ANSWER_WAIT` of wall time (a lost message: tick 0 is not
-  published again in this mode, and the arbiter's watchdog, on the simulated clock, cannot
-  answer while it holds), the pacing starts anyway, with a warning;
+  While tick 0 is unanswered it is published again every :data:`START_RETRY`, as built,
+  as in lockstep mode (for a reader that matched late: a relay of ``--faults`` forked with
+  the graph's other nodes missed it, and with it the flight's first command); unanswered
+  after :data:`FIRST_ANSWER_WAIT` of wall time (the arbiter's watchdog, on the simulated
+  clock, cannot answer while it holds), the pacing starts anyway, with a warning;
 * ``mode: lockstep``: waits for the command stamped t_k (and the lift fan signal published
   just before it; after an eye refresh also for the ``intersaccadic/cmd`` stamped t_k), so
   a run is the batch runner's run whatever the machine's load and however long a node
@@ -138,7 +140,8 @@ MODES = ("realtime", "lockstep")
 QOS_FACETS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=8,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: lockstep: wall time [s] after which tick 0 is published again while its command is missing
+#: wall time [s] after which tick 0 is published again while its command is missing
+#: (lockstep; realtime while waiting for the graph)
 START_RETRY = 0.25
 #: realtime, waiting for the graph: wall time [s] tick 0 waits for its command before the
 #: pacing starts regardless (what a graph does once at its first messages took 25-50 ms
@@ -524,13 +527,15 @@ class SimulatorNode(ManagedNode):
             self._pace()
 
     def _await_answer(self, waited: float) -> None:
-        """Realtime, before the pacing: the pacing regardless once tick 0 has waited
-        :data:`FIRST_ANSWER_WAIT` for its command (``waited``: wall time [s] since tick 0
-        was published)."""
+        """Realtime, before the pacing: tick 0 again every :data:`START_RETRY` while it is
+        unanswered, and the pacing regardless once it has waited :data:`FIRST_ANSWER_WAIT`
+        for its command (``waited``: wall time [s] since tick 0 was first published)."""
         if waited > FIRST_ANSWER_WAIT:
             self.get_logger().warn(f"tick 0 unanswered after {waited:.1f} s: starting the "
                                    "clock anyway (zero thrust until a command comes)")
             self._pace()
+        elif (self._steady.now() - self._sent).nanoseconds * 1e-9 > START_RETRY:
+            self._republish(again=True)     # for a reader that matched late
 
     def _on_watch(self) -> None:
         """Before tick 0: start once the graph is connected.  Realtime: until tick 0 is
