@@ -135,7 +135,8 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
     ticks = re.search(r"missed control deadlines: \d+ of (\d+) ticks \(0 at zero thrust\)",
                       proc.stdout)
     assert ticks and int(ticks.group(1)) == len(batch.log.x), proc.stdout
-    if "--composed" not in (layout or []) and (env or {}).get("HOVERCRAFT_NODE_START") != "exec":
+    started = (os.environ if env is None else env).get("HOVERCRAFT_NODE_START", "fork")
+    if "--composed" not in (layout or []) and started != "exec":
         # the nodes were forked from the spawner, which said nothing (no warning, no error)
         assert (tmp_path / "logs" / "spawner.log").read_text() == ""
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]

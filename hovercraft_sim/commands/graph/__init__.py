@@ -252,12 +252,14 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
             and plan.rt_priority else plan.rt_priority
         children.append(start_node(name, module, params_file, env, log_dir, group,
                                    priority, remaps(name), spawner=spawner))
+    clock = None
     if faults is not None:
-        from hovercraft_sim.commands.graph.faults import start_relays
+        from hovercraft_sim.commands.graph.faults import follow_clock, start_relays
 
         children += start_relays(faults, work, env, log_dir, children[0].group,
                                  plan.rt_priority, spawner)
         monitor.endpoints = faults.endpoints()
+        clock = follow_clock(monitor)       # matched by the time the clock starts
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
                     plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
@@ -274,7 +276,7 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         from hovercraft_sim.commands.graph.faults import scheduler_for
 
         scheduler = scheduler_for(faults, plan, monitor, children, params_file, env, log_dir,
-                                  work)
+                                  work, clock)
     # The monitor is off the control loop's critical path: let the nodes go first.
     niceness = os.getpriority(os.PRIO_PROCESS, 0)
     os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))

@@ -369,28 +369,25 @@ def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path
     return children
 
 
-def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
-                  params_file: Path, env: dict[str, str], log_dir: Path,
-                  work: Path) -> FaultScheduler:
-    """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
-    ``monitor``: its FlightMonitor; the seconds of flight come from the simulator's newest
-    ``/clock``, subscribed to one deep on the monitor's node, and in realtime mode the wall
-    time since it was taken)."""
+def follow_clock(monitor: Any) -> list[tuple[int, float]]:
+    """The simulator's newest ``/clock`` [ns] and when this process's middleware received it
+    [s, system clock], kept one deep in the list returned, from a subscription on the
+    monitor's node.  Made before the nodes start (:func:`scheduler_for` reads it): made at
+    the clock's release, its reader was matched by the simulator's writer seconds into the
+    flight on a loaded machine, and the flight's time meanwhile came from the monitor's
+    backlog of poses (a kill due at 3 s of flight carried out at the flight's end, 8 s).
+
+    Why the reception time: this process runs at a lowered priority and, on a loaded
+    machine, its callbacks run up to seconds behind the flight, so the time a callback ran
+    would put the flight's time behind by as much (a kill recorded at 1.0 s of flight
+    carried out at 1.6 s, at load 35).  In realtime mode the simulator keeps the pace of the
+    wall clock, so the flight's time is the clock last received plus the wall time since,
+    times the real-time factor."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
     from hovercraft_autopilot.messages import time_ns
-    from hovercraft_autopilot.timing import ns_to_seconds
-    from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
-    modules = dict(AUTOPILOT_NODES)
-    # The simulator's newest /clock, kept one deep, and when this process's middleware
-    # received it (the system clock): this process runs at a lowered priority and, on a
-    # loaded machine, its callbacks run up to seconds behind the flight, so the time a
-    # callback ran would put the flight's time behind by as much (a kill recorded at 1.0 s
-    # of flight carried out at 1.6 s, at load 35).  In realtime mode the simulator keeps
-    # the pace of the wall clock, so the flight's time is the clock last received plus the
-    # wall time since, times the real-time factor.
     clock: list[tuple[int, float]] = []
     monitor.node.create_subscription(
         Clock, topics.CLOCK,
@@ -398,6 +395,20 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
             (time_ns(m.clock), int(info["received_timestamp"]) * 1e-9)]),
         QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
+    return clock
+
+
+def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
+                  params_file: Path, env: dict[str, str], log_dir: Path,
+                  work: Path, clock: list[tuple[int, float]]) -> FaultScheduler:
+    """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
+    ``monitor``: its FlightMonitor; the seconds of flight come from ``clock``, the
+    simulator's newest ``/clock`` (:func:`follow_clock`), and in realtime mode the wall
+    time since it was taken)."""
+    from hovercraft_autopilot.timing import ns_to_seconds
+    from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
+
+    modules = dict(AUTOPILOT_NODES)
     pace = run.rtf if run.mode == "realtime" else 0.0
 
     def flight_time() -> float | None:
