@@ -276,8 +276,10 @@ def test_a_duplicated_message_changes_nothing(message_flight: Flight) -> None:
         assert all(len(v) == 1 for v in by_stamp.values()), topic
     eye = eye_fates()
     twice = Counter(s for s, _, _ in message_flight.series("faults/eye/left_15"))
-    assert any(n == 2 for s, n in twice.items() if eye[s] == DUPLICATE)
-    assert all(n == 1 for s, n in twice.items() if eye[s] != DUPLICATE)
+    # as often as the simulator sent it (tick 0 again while unanswered), twice if duplicated
+    sent = Counter(s for s, _, _ in message_flight.series("eye/left_15"))
+    assert any(n == 2 * sent[s] for s, n in twice.items() if eye[s] == DUPLICATE)
+    assert all(n == sent[s] for s, n in twice.items() if eye[s] != DUPLICATE)
     commanded = {s for s, _, _ in message_flight.series("intersaccadic/cmd")}
     assert {s for s, f in eye.items() if f == DUPLICATE} & commanded
 

@@ -135,8 +135,8 @@ def lockstep_equals_batch(tmp_path: Path, world_name: str, pose: tuple[float, fl
     ticks = re.search(r"missed control deadlines: \d+ of (\d+) ticks \(0 at zero thrust\)",
                       proc.stdout)
     assert ticks and int(ticks.group(1)) == len(batch.log.x), proc.stdout
-    started = (os.environ if env is None else env).get("HOVERCRAFT_NODE_START", "fork")
-    if "--composed" not in (layout or []) and started != "exec":
+    started = (os.environ if env is None else env).get("HOVERCRAFT_NODE_START", "exec")
+    if "--composed" not in (layout or []) and started == "fork":
         # the nodes were forked from the spawner, which said nothing (no warning, no error)
         assert (tmp_path / "logs" / "spawner.log").read_text() == ""
     lines = (tmp_path / "trajectory.csv").read_text().splitlines()[1:]
@@ -262,13 +262,13 @@ def test_lockstep_with_an_empty_kernel_cache_is_the_batch_runners(tmp_path: Path
 
 @pytest.mark.slow
 @pytest.mark.lockstep
-def test_nodes_started_as_python_m_fly_the_forked_nodes_flight(tmp_path: Path) -> None:
-    """HOVERCRAFT_NODE_START=exec (each node ``python -m``, not forked from the spawner): the
-    batch runner's flight too, the S-turn's first 6 s (the start-up alignment, the first
-    saccade)."""
+def test_nodes_forked_from_the_spawner_fly_the_batch_runners_flight(tmp_path: Path) -> None:
+    """HOVERCRAFT_NODE_START=fork (each node forked from the spawner, not ``python -m``):
+    the batch runner's flight too, the S-turn's first 6 s (the start-up alignment, the
+    first saccade), and the spawner said nothing."""
     lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 6.0, layout=["--no-record"],
-                          env={**os.environ, "HOVERCRAFT_NODE_START": "exec"})
-    assert not (tmp_path / "run" / "logs" / "spawner.log").exists()
+                          env={**os.environ, "HOVERCRAFT_NODE_START": "fork"})
+    assert (tmp_path / "run" / "logs" / "spawner.log").exists()
 
 
 @pytest.mark.slow

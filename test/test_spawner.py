@@ -147,7 +147,7 @@ def test_a_bad_node_start_is_refused_naming_it(monkeypatch, value: str) -> None:
     with pytest.raises(UsageError, match=f"^{NODE_START_ENV}: '{value}' is not 'fork' or "
                        "'exec'$"):
         node_start()
-    monkeypatch.setenv(NODE_START_ENV, "exec")
-    assert node_start() == "exec"
-    monkeypatch.delenv(NODE_START_ENV)
+    monkeypatch.setenv(NODE_START_ENV, "fork")
     assert node_start() == "fork"
+    monkeypatch.delenv(NODE_START_ENV)
+    assert node_start() == "exec", "the default (DEFAULT_NODE_START)"

@@ -19,8 +19,8 @@ a fork would not carry over): each node imports rclpy itself after the fork.  A 
 kernels are the same machine code as ``python -m``'s (numba's cache), so the flight is the
 same bit for bit (test_graph's batch-runner comparisons run through the spawner).
 
-``HOVERCRAFT_NODE_START=exec`` starts every node as ``python -m module`` instead (the
-benchmark's comparison, and a way round should a platform not fork cleanly).
+``HOVERCRAFT_NODE_START=fork`` starts the nodes this way; the default is still
+``exec``, every node as ``python -m module`` (:data:`DEFAULT_NODE_START` says why).
 
 The protocol, JSON lines: requests on the spawner's stdin ``{"module", "args", "log",
 "group", "priority"}``; on its stdout ``{"ready": pid}`` once, then ``{"pid": n}`` or
@@ -45,6 +45,14 @@ from typing import Any
 
 #: How nodes are started: ``fork`` (from the spawner) or ``exec`` (``python -m module``).
 NODE_START_ENV = "HOVERCRAFT_NODE_START"
+#: The default: ``exec``.  Forked, a graph starts about 3 s sooner after its nodes do, and
+#: two start-up races of discovery that the slower start hid came out in fresh-clone suite
+#: runs: a fault relay's reader matched by the simulator's or the heading lock's writer
+#: after the first messages were sent (the relay missed tick 0, or the heading lock's first
+#: 20 commands), and an outside probe that saw the flight 7.4 s late.  ``fork`` is for
+#: those who want the faster start (docs/benchmarks.md, "A node's start") until those
+#: races are closed.
+DEFAULT_NODE_START = "exec"
 #: Imported by the spawner before it forks: no rclpy, no message package (see above).
 PRELOAD = ("numpy", "numba", "hovercraft_autopilot.compiled", "hovercraft_autopilot.heading_lock",
            "hovercraft_autopilot.intersaccadic", "hovercraft_autopilot.saccade",
@@ -62,7 +70,7 @@ def node_start() -> str:
     """``fork`` or ``exec`` (:data:`NODE_START_ENV`; an unknown value is refused)."""
     from hovercraft_sim.errors import UsageError
 
-    value = os.environ.get(NODE_START_ENV, "fork").strip() or "fork"
+    value = os.environ.get(NODE_START_ENV, DEFAULT_NODE_START).strip() or DEFAULT_NODE_START
     if value not in ("fork", "exec"):
         raise UsageError(f"{NODE_START_ENV}: {value!r} is not 'fork' or 'exec'")
     return value
