@@ -151,3 +151,17 @@ def test_a_bad_node_start_is_refused_naming_it(monkeypatch, value: str) -> None:
     assert node_start() == "fork"
     monkeypatch.delenv(NODE_START_ENV)
     assert node_start() == "exec", "the default (DEFAULT_NODE_START)"
+
+
+def test_a_spawner_that_fails_to_start_is_said_and_not_left_running(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A spawner whose process ends before its ``ready``: a GraphError naming its exit code,
+    and the process is reaped (its code is known), not left running."""
+    from hovercraft_sim.errors import GraphError
+
+    monkeypatch.setattr(sys, "executable", "/bin/false")
+    logs = tmp_path / "logs"
+    logs.mkdir()
+    with pytest.raises(GraphError, match=r"^the node spawner did not start within 120 s or "
+                       r"exited \(code 1\)"):
+        Spawner(dict(os.environ), logs, _child_setup(0))

@@ -17,7 +17,7 @@ log, in the nodes' process group, with a parent-death signal and, if asked, SCHE
 spawner imports no rclpy (its middleware libraries start tracing threads when loaded, which
 a fork would not carry over): each node imports rclpy itself after the fork.  A node's
 kernels are the same machine code as ``python -m``'s (numba's cache), so the flight is the
-same bit for bit (test_graph's batch-runner comparisons run through the spawner).
+same bit for bit (test_graph's forked lockstep flight against the batch runner).
 
 ``HOVERCRAFT_NODE_START=fork`` starts the nodes this way; the default is still
 ``exec``, every node as ``python -m module`` (:data:`DEFAULT_NODE_START` says why).
@@ -143,8 +143,10 @@ class Spawner:
         self._exits: dict[int, int] = {}
         reply = self._reply("ready")
         if reply is None:
+            said = self.tail()
+            self.close()                    # not left running until the graph exits
             raise GraphError(f"the node spawner did not start within {SPAWN_WAIT:g} s or "
-                             f"exited (code {self.process.poll()}):\n{self.tail()}")
+                             f"exited (code {self.process.returncode}):\n{said}")
 
     def tail(self, lines: int = 5) -> str:
         """The last lines of its output."""
