@@ -289,40 +289,47 @@ def test_lockstep_under_two_busy_processes_is_the_batch_runners(tmp_path: Path,
 @pytest.mark.slow
 def test_killing_heading_lock_gives_zero_thrust_and_a_clear_outcome(tmp_path: Path) -> None:
     """Realtime, as a craft flies: the arbiter's watchdog, on the simulated clock, answers
-    every tick the dead heading lock leaves without a command with zero thrust.  The
-    heading lock is killed (SIGKILL) 3 s into the flight by the graph's fault injection
-    (``--faults``), and the flight is read from the graph's bag: an outside probe may be
-    discovered seconds after the flight began (one saw the first thrust 7.4 s into the
-    flight in a loaded suite run); the recorder is connected before the clock starts."""
+    every tick the dead heading lock leaves without a command with zero thrust."""
     world = straight_world(tmp_path / "straight.yaml")
     out = tmp_path / "run"
-    faults = tmp_path / "faults.yaml"
-    faults.write_text(yaml.safe_dump({"nodes": {"heading_lock": {"kill_at": 3.0}}}))
-    with reserve_domain(None) as domain:
-        proc = subprocess.run(
+    with reserve_domain(None) as domain, ros_harness(domain) as h:
+        cmds = h.collect(WrenchStamped, f"{NS}/cmd_wrench", DEEP)
+        hl = h.collect(WrenchStamped, f"{NS}/heading_lock/cmd", DEEP)
+        clock = h.collect(Clock, "/clock", DEEP)
+        proc = subprocess.Popen(
             graph_command("--world", str(world), "--start", "4.5,0.35,90", "--duration", "8",
-                          "--mode", "realtime", "--domain-id", str(domain), "--out", str(out),
-                          "--faults", str(faults)),
-            capture_output=True, text=True, timeout=240)
-    stdout, stderr = proc.stdout, proc.stderr
-    assert proc.returncode == 1, stderr
-    assert "outcome: timed_out after 8.00 s" in stdout
-    bag = Path(re.search(r"^bag: (.+)$", stdout, flags=re.M).group(1))
-    reader = BagReader(bag)
-    hl = [time_ns(m.header.stamp) for _, _, m in reader.messages([f"{NS}/heading_lock/cmd"])]
-    cmds = [m for _, _, m in reader.messages([f"{NS}/cmd_wrench"])]
-    last = max(hl)                  # the heading lock's last command: its death [ns]
+                          "--mode", "realtime", "--domain-id", str(domain), "--out", str(out)),
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            # The probe's own subscriptions may match after the graph's (discovery on a loaded
+            # machine): wait until it has seen the heading lock and thrust, not just the clock.
+            assert h.spin_until(lambda: clock and time_ns(clock[-1].clock) >= 3 * 10**9
+                                and hl and any(wrench(m) != (0.0, 0.0, 0.0) for m in cmds),
+                                timeout=60.0), "no flight, or the probe saw no thrust"
+            pids = json.loads((out / "pids.json").read_text())
+            os.kill(pids["heading_lock"], signal.SIGKILL)
+            killed_at = time_ns(clock[-1].clock) / 1e9      # [s] simulated time at the kill
+            h.spin_until(lambda: proc.poll() is not None, timeout=120.0)
+            stdout, stderr = proc.communicate(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+    # The probe may miss the heading lock's last messages: a SIGKILLed writer never resends
+    # what a loaded reader dropped, so the arbiter may have had a tick or more the probe did
+    # not.  The reference is the arbiter's own last command with thrust, which must come
+    # with the heading lock's death (the probe's last stamp), not 4.5 s later at the end.
+    last = max(stamps(hl))
     live = max(time_ns(m.header.stamp) for m in cmds if wrench(m) != (0.0, 0.0, 0.0))
     assert live < last + 10**9 // 2, "thrust went on after the heading lock died"
     after = [m for m in cmds if time_ns(m.header.stamp) > live]
     assert after, "the arbiter must keep commanding (zero) after its input died"
     assert time_ns(after[0].header.stamp) <= live + 2 * TICK
-    assert max(time_ns(m.header.stamp) for m in cmds) > live + 10**9, \
-        "the simulator keeps running"
-    killed_at = last / 1e9          # [s] on the simulated clock (tick 0 at 1 s)
-    assert killed_at < 7.0, "the kill came too late to test the rest of the flight"
+    assert time_ns(clock[-1].clock) > live + 10**9, "the simulator keeps running"
+    assert proc.returncode == 1, stderr
+    assert "outcome: timed_out after 8.00 s" in stdout
     # one watchdog trip per tick without heading_lock: its summary line says so
     trips = int(re.search(r"watchdog trips: (\d+)", stdout).group(1))
+    assert killed_at < 7.0, "the probe matched too late to test the rest of the flight"
     assert trips >= (8.0 - killed_at - 0.5) * 100 * 0.9, stdout
 
 
