@@ -5,22 +5,26 @@
   flight's simulated time / the wall time between the first and the last
   ``ground_truth/odom`` it received); median of ``--runs``; the same on a longer flight (a
   straight corridor, ``--long`` simulated seconds) for the steady state.  Each flight is
-  flown side by side with the nodes as separate processes (the default) and composed in one
-  process (``--composed``), alternating run by run, and the ratio of the medians printed.
+  flown side by side with the nodes as separate processes (the default, each on rclpy's
+  events executor), as separate processes on rclpy's single-threaded executor
+  (``HOVERCRAFT_EXECUTOR=single``) and composed in one process (``--composed``),
+  alternating run by run, and each median's ratio to the first layout's printed
+  (``--layouts`` chooses and orders them).
   No other subscriber runs meanwhile: one more process woken at every tick slows the graph;
 * realtime: the rate of each ``eye/*`` topic (nominal 12 Hz) and the share of control
   periods that missed their deadline: tick k missed when the ``cmd_wrench`` stamped t_k had
   not arrived before the ``/clock`` of tick k+1 (the simulator then steps with an older
   command).
 
-Usage: ``python bench/bench_graph.py [--runs 3] [--long 30] [--realtime 30]`` (``--realtime
-0``: no realtime flight).
+Usage: ``python bench/bench_graph.py [--runs 3] [--long 30] [--realtime 30] [--layouts
+processes,single,composed]`` (``--realtime 0``: no realtime flight).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import re
 import statistics
 import subprocess
@@ -40,6 +44,7 @@ from sensor_msgs.msg import Range
 
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.messages import time_ns
+from hovercraft_autopilot.nodes.process import EXECUTOR_ENV
 from hovercraft_sim.commands.graph import reserve_domain, ros_environment
 
 NS = "/hovercraft"
@@ -121,10 +126,12 @@ def graph_run(args: list[str]) -> Iterator[Probe]:
             probe.close()
 
 
-def lockstep_rtf(args: list[str]) -> tuple[float, str]:
-    """(real-time factor, outcome line) of one lockstep ``hovercraft graph`` run."""
+def lockstep_rtf(args: list[str], env: dict[str, str] | None = None) -> tuple[float, str]:
+    """(real-time factor, outcome line) of one lockstep ``hovercraft graph`` run; ``env``:
+    variables added to this process's environment."""
     proc = subprocess.run([sys.executable, "-m", "hovercraft_sim.commands.graph", *args, "--mode",
-                           "lockstep"], capture_output=True, text=True, timeout=900)
+                           "lockstep"], capture_output=True, text=True, timeout=900,
+                          env={**os.environ, **(env or {})})
     found = re.search(r"real-time factor ([0-9.]+)", proc.stderr)
     if found is None:
         raise RuntimeError(f"no real-time factor in the output:\n{proc.stderr}")
@@ -142,27 +149,41 @@ def straight_world(path: Path) -> Path:
     return path
 
 
-#: how the nodes run: (name, extra flags of ``hovercraft graph``)
-LAYOUTS = (("processes", []), ("composed", ["--composed"]))
+#: how the nodes run: name -> (extra flags of ``hovercraft graph``, extra environment)
+LAYOUTS = {"processes": ([], {}), "single": ([], {EXECUTOR_ENV: "single"}),
+           "composed": (["--composed"], {})}
 
 
-def compare(label: str, args: list[str], runs: int) -> dict[str, float]:
-    """Fly ``args`` ``runs`` times in each layout, alternating; print each run, the medians
-    and their ratio; returns {layout: median real-time factor}."""
-    rtfs: dict[str, list[float]] = {name: [] for name, _ in LAYOUTS}
+def compare(label: str, args: list[str], runs: int,
+            layouts: tuple[str, ...] = tuple(LAYOUTS)) -> dict[str, float]:
+    """Fly ``args`` ``runs`` times in each of ``layouts``, alternating; print each run, the
+    medians and each one's ratio to the first layout's; returns {layout: median real-time
+    factor}."""
+    rtfs: dict[str, list[float]] = {name: [] for name in layouts}
     for i in range(runs):
-        for name, extra in LAYOUTS:
-            rtf, flight = lockstep_rtf([*args, *extra])
+        for name in layouts:
+            extra, env = LAYOUTS[name]
+            rtf, flight = lockstep_rtf([*args, *extra], env)
             rtfs[name].append(rtf)
             print(f"{label} lockstep, {name}, run {i + 1}: RTF {rtf:.2f} ({flight})",
                   flush=True)
     medians = {name: statistics.median(values) for name, values in rtfs.items()}
+    first = layouts[0]
     print(f"{label} lockstep real-time factor, median of {runs}: " + ", ".join(
         f"{name} {m:.2f} ({', '.join(f'{v:.2f}' for v in rtfs[name])})"
-        for name, m in medians.items())
-        + f"; composed / processes: {medians['composed'] / medians['processes']:.2f}",
+        for name, m in medians.items()) + "; " + ", ".join(
+        f"{name} / {first}: {medians[name] / medians[first]:.2f}" for name in layouts[1:]),
         flush=True)
     return medians
+
+
+def layouts_argument(text: str) -> tuple[str, ...]:
+    """``--layouts``: names of :data:`LAYOUTS`, comma-separated."""
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in LAYOUTS]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"{text!r}: give some of {', '.join(LAYOUTS)}")
+    return names
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -171,16 +192,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--long", type=float, default=30.0, help="long lockstep flight [s]")
     parser.add_argument("--realtime", type=float, default=30.0,
                         help="realtime flight [s] (0: none)")
+    parser.add_argument("--layouts", type=layouts_argument, default=tuple(LAYOUTS),
+                        help="how the nodes run, the ratios' reference first "
+                             f"(default {','.join(LAYOUTS)})")
     args = parser.parse_args(argv)
     s_turn = ["--world", "s_turn", "--start", "0.5,0.35,45"]
     with tempfile.TemporaryDirectory() as tmp:
-        compare("S-turn (recorded)", [*s_turn, "--out", tmp], args.runs)
-        compare("S-turn (not recorded)", [*s_turn, "--no-record"], args.runs)
+        compare("S-turn (recorded)", [*s_turn, "--out", tmp], args.runs, args.layouts)
+        compare("S-turn (not recorded)", [*s_turn, "--no-record"], args.runs, args.layouts)
     with tempfile.TemporaryDirectory() as tmp:
         world = straight_world(Path(tmp) / "straight.yaml")
         straight = ["--world", str(world), "--start", "4.5,0.35,90"]
         compare(f"straight corridor {args.long:g} s (not recorded)",
-                [*straight, "--duration", str(args.long), "--no-record"], args.runs)
+                [*straight, "--duration", str(args.long), "--no-record"], args.runs,
+                args.layouts)
         if args.realtime <= 0:
             return 0
         with graph_run([*straight, "--mode", "realtime", "--duration", str(args.realtime),

@@ -263,11 +263,15 @@ def test_lockstep_with_an_empty_kernel_cache_is_the_batch_runners(tmp_path: Path
 @pytest.mark.slow
 @pytest.mark.lockstep
 def test_nodes_forked_from_the_spawner_fly_the_batch_runners_flight(tmp_path: Path) -> None:
-    """HOVERCRAFT_NODE_START=fork (each node forked from the spawner, not ``python -m``):
-    the batch runner's flight too, the S-turn's first 6 s (the start-up alignment, the
-    first saccade), and the spawner said nothing."""
+    """The environment's two other choices in one flight: HOVERCRAFT_NODE_START=fork (each
+    node forked from the spawner, not ``python -m``) and HOVERCRAFT_EXECUTOR=single (each
+    spinning on rclpy's single-threaded executor, not its events executor, which
+    test_node_process.py shows the variable chooses): the batch runner's flight too, the
+    S-turn's first 6 s (the start-up alignment, the first saccade), and the spawner said
+    nothing."""
     lockstep_equals_batch(tmp_path, "s_turn", (0.5, 0.35, 45.0), 6.0, layout=["--no-record"],
-                          env={**os.environ, "HOVERCRAFT_NODE_START": "fork"})
+                          env={**os.environ, "HOVERCRAFT_NODE_START": "fork",
+                               "HOVERCRAFT_EXECUTOR": "single"})
     assert (tmp_path / "run" / "logs" / "spawner.log").exists()
 
 

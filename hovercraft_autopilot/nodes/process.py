@@ -3,6 +3,7 @@ signals, end, the error line) and :func:`close_node`."""
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -13,8 +14,27 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from hovercraft_autopilot.errors import HovercraftError
+from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.nodes.signals import StopRequest
+
+#: The environment variable that chooses the executor a node's process spins on:
+#: ``events`` (the default: rclpy's events executor, C++, which the recorder and the
+#: composed graph use too) or ``single`` (rclpy's SingleThreadedExecutor, which rebuilds
+#: its wait set in Python at every callback: about 1.6 times the lockstep graph's flight
+#: time, docs/benchmarks.md, "The nodes' executor").
+EXECUTOR_ENV = "HOVERCRAFT_EXECUTOR"
+#: the values of :data:`EXECUTOR_ENV`
+EXECUTORS = ("events", "single")
+
+
+def executor_kind() -> str:
+    """``events`` or ``single``, from :data:`EXECUTOR_ENV` (unset or empty: ``events``); an
+    unknown value raises :class:`~hovercraft_autopilot.errors.ParameterError` naming it."""
+    value = os.environ.get(EXECUTOR_ENV, "").strip() or EXECUTORS[0]
+    if value not in EXECUTORS:
+        raise ParameterError(f"{EXECUTOR_ENV}: {value!r} is not one of "
+                             f"{', '.join(repr(v) for v in EXECUTORS)}")
+    return value
 
 
 def _check_params_files(args: Sequence[str]) -> None:
@@ -90,15 +110,16 @@ def error_line(name: str, error: BaseException) -> str:
 
 
 def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
-             name: str, events: bool = False, body: Body | None = None,
+             name: str, events: bool | None = None, body: Body | None = None,
              after: Callable[[Any], int] | None = None) -> int:
     """The lifecycle of every process that spins a node (the five nodes, the recorder, the
     player, the live view):
 
     * start: rclpy without its own signal handlers (they would shut the context down before
       ``close()`` could publish), the ``--params-file`` sections checked, the node made by
-      ``factory``, added to one executor (rclpy's single-threaded one, or with ``events``
-      its C++ events executor), the start-up's heap frozen (:func:`freeze_startup_heap`);
+      ``factory``, added to one executor (``events`` true: rclpy's C++ events executor;
+      false: its single-threaded one; None: as :func:`executor_kind` says), the start-up's
+      heap frozen (:func:`freeze_startup_heap`);
     * run: ``body(node, executor, stopped)`` (default: spin until stopped);
     * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
       between two callbacks, and arm the stop deadline); an external shutdown stops it too;
@@ -109,6 +130,12 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
       ParameterException) is one line on stderr, ``<name>: error: <message>``, exit code 1.
 
     Returns the process's exit code: 0, or 1."""
+    try:
+        if events is None:
+            events = executor_kind() == "events"
+    except ParameterError as e:
+        print(error_line(name, e), file=sys.stderr)
+        return 1
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stopping = StopRequest()
     stopping.install()

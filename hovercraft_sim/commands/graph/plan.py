@@ -67,6 +67,7 @@ def _usage(flag: str, message: str) -> HovercraftError:
 
 def plan_run(args: argparse.Namespace) -> RunPlan:
     """Check the arguments (UsageError/WorldError/ParameterError name the flag or file)."""
+    from hovercraft_autopilot.nodes.process import executor_kind
     from hovercraft_sim.commands.args import (
         check_duration,
         check_out_dir,
@@ -76,9 +77,12 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
         parse_overrides,
         parse_start,
     )
+    from hovercraft_sim.commands.graph.spawner import node_start
     from hovercraft_sim.data.config import read_params
     from hovercraft_sim.world.loading import load_world
 
+    node_start()                    # the environment's choices, before any node starts
+    executor_kind()
     check_duration(args.duration)
     check_seed(args.seed)
     if args.out:
