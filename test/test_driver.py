@@ -251,6 +251,37 @@ def test_the_arbiter_commands_nothing_before_activate_and_a_zero_at_deactivate()
         assert node.is_active is False
 
 
+@pytest.mark.parametrize("executor", ["events", "single"])
+def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executor: str) -> None:
+    """The thrust arbiter as ``ros2 run`` starts it (its own process, autostart false),
+    spinning on the executor HOVERCRAFT_EXECUTOR names: ``ros2 lifecycle``'s services
+    configure and activate it, and SIGINT ends it with exit code 0."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from hovercraft_autopilot.nodes.process import EXECUTOR_ENV
+    from hovercraft_sim.commands.graph import reserve_domain
+
+    with reserve_domain(None) as domain:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "hovercraft_autopilot.nodes.thrust_arbiter_node",
+             "--ros-args", "-p", "autostart:=false"],
+            env={**os.environ, "ROS_DOMAIN_ID": str(domain), EXECUTOR_ENV: executor},
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            with ros_harness(domain) as h:
+                assert lifecycle_state(h, "thrust_arbiter") == "unconfigured"
+                transition(h, "thrust_arbiter", Transition.TRANSITION_CONFIGURE)
+                transition(h, "thrust_arbiter", Transition.TRANSITION_ACTIVATE)
+                assert lifecycle_state(h, "thrust_arbiter") == "active"
+        finally:
+            proc.send_signal(signal.SIGINT)
+            _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+
+
 def test_the_simulator_applies_no_command_before_activate() -> None:
     """The simulator's thruster-driver side is managed too: with autostart false it neither
     ticks nor takes a command until activated through the standard services."""
