@@ -255,7 +255,10 @@ def test_the_arbiter_commands_nothing_before_activate_and_a_zero_at_deactivate()
 def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executor: str) -> None:
     """The thrust arbiter as ``ros2 run`` starts it (its own process, autostart false),
     spinning on the executor HOVERCRAFT_EXECUTOR names: ``ros2 lifecycle``'s services
-    configure and activate it, and SIGINT ends it with exit code 0."""
+    configure and activate it, and SIGINT ends it with exit code 0.  The probe asks again
+    when an answer does not come (``_call``: a fresh participant's first answer was lost
+    once in a loaded suite run, the events case, 30 s unanswered), reading the state
+    before it asks for a transition again."""
     import os
     import signal
     import subprocess
@@ -270,16 +273,66 @@ def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executo
              "--ros-args", "-p", "autostart:=false"],
             env={**os.environ, "ROS_DOMAIN_ID": str(domain), EXECUTOR_ENV: executor},
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        states: list[str] = []
+        failure: AssertionError | None = None
         try:
             with ros_harness(domain) as h:
-                assert lifecycle_state(h, "thrust_arbiter") == "unconfigured"
-                transition(h, "thrust_arbiter", Transition.TRANSITION_CONFIGURE)
-                transition(h, "thrust_arbiter", Transition.TRANSITION_ACTIVATE)
-                assert lifecycle_state(h, "thrust_arbiter") == "active"
+                get = h.probe.create_client(GetState, "/thrust_arbiter/get_state")
+                change = h.probe.create_client(ChangeState, "/thrust_arbiter/change_state")
+                assert h.spin_until(lambda: get.service_is_ready() and
+                                    change.service_is_ready()), "no lifecycle services"
+                states.append(_answered_state(h, get))
+                for step, after in ((Transition.TRANSITION_CONFIGURE, "inactive"),
+                                    (Transition.TRANSITION_ACTIVATE, "active")):
+                    _transition_to(h, get, change, step, after)
+                    states.append(_answered_state(h, get))
+        except AssertionError as e:
+            failure = e
         finally:
             proc.send_signal(signal.SIGINT)
             _, err = proc.communicate(timeout=30)
+    assert failure is None, f"{failure}; the node's stderr:\n{err}"
+    assert states == ["unconfigured", "inactive", "active"], err
     assert proc.returncode == 0, err
+
+
+#: [s] a bring-up waits for a lifecycle service's answer before it asks again
+ANSWER_WAIT = 2.0
+
+
+def _call(h, client, request, seconds: float = ANSWER_WAIT):
+    """The answer to one call, or None after ``seconds``: the server's answer to a client
+    whose response reader its reply writer has not matched yet (a participant that joined
+    just now: discovery is per side) can be lost, so a bring-up asks again, as
+    ``_answered_state`` and ``_transition_to`` do."""
+    future = client.call_async(request)
+    if h.spin_until(future.done, seconds):
+        return future.result()
+    client.remove_pending_request(future)
+    return None
+
+
+def _answered_state(h, get, attempts: int = 15) -> str:
+    """The node's lifecycle state, asking again while unanswered (a query changes nothing)."""
+    for _ in range(attempts):
+        answer = _call(h, get, GetState.Request())
+        if answer is not None:
+            return answer.current_state.label
+    raise AssertionError(f"get_state unanswered {attempts} times")
+
+
+def _transition_to(h, get, change, transition_id: int, label: str,
+                   attempts: int = 15) -> None:
+    """Ask for a transition until the node is in ``label``: an unanswered request may have
+    been carried out (its answer lost), so the state is read before it is asked again."""
+    for _ in range(attempts):
+        answer = _call(h, change, ChangeState.Request(transition=Transition(id=transition_id)))
+        if answer is not None:
+            assert answer.success, transition_id
+            return
+        if _answered_state(h, get) == label:
+            return
+    raise AssertionError(f"transition {transition_id} unanswered {attempts} times")
 
 
 def test_the_simulator_applies_no_command_before_activate() -> None:
