@@ -20,8 +20,8 @@ from hovercraft_autopilot.nodes.signals import StopRequest
 #: The environment variable that chooses the executor a node's process spins on:
 #: ``events`` (the default: rclpy's events executor, C++, which the recorder and the
 #: composed graph use too) or ``single`` (rclpy's SingleThreadedExecutor, which rebuilds
-#: its wait set in Python at every callback: about 1.6 times the lockstep graph's flight
-#: time, docs/benchmarks.md, "The nodes' executor").
+#: its wait set in Python at every callback: the separate processes' lockstep flight then
+#: takes about twice as long, docs/benchmarks.md, "The nodes' executor").
 EXECUTOR_ENV = "HOVERCRAFT_EXECUTOR"
 #: the values of :data:`EXECUTOR_ENV`
 EXECUTORS = ("events", "single")
