@@ -357,6 +357,16 @@ def dead_until(last: int, first: int, restarted: int) -> int:
     return restarted if restarted > last + 12 * TICK else first
 
 
+def arbiter_rejoins(flight: Flight, topic: str) -> list[tuple[int, int]]:
+    """(stamp of the first command, stamp of the arbitration it came after) [ns] for each
+    return of ``topic`` after a silence, as the thrust arbiter logged it on receipt."""
+    log = (flight.out / "logs" / "thrust_arbiter.log").read_text()
+    found = re.findall(rf"\]: {topic} is back \(silent since [\d.]+ s\): its first "
+                       r"command, stamped (\d+\.\d+) s, came after the arbitration at "
+                       r"(\d+\.\d+) s", log)
+    return [(round(float(s) * 1e9), round(float(a) * 1e9)) for s, a in found]
+
+
 def rejoin_bound(flight: Flight, first_log: int) -> int:
     """The stamp of the newest tick recorded before the restarted node's first message
     reached the recorder, plus one control period, plus one for the order in which the
@@ -386,7 +396,13 @@ def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Fli
     trips = int(re.search(r"watchdog trips: (\d+)", kill_flight.stdout).group(1))
     assert trips >= 0.9 * (until - last - 2 * TICK) / TICK, kill_flight.stdout
     rejoined = min(s for s, w in cmds if s >= first and w != (0.0, 0.0, 0.0))
-    assert rejoined <= rejoin_bound(kill_flight, first_log), (rejoined, first)
+    # judged by the arbiter's own receipt of the restarted node's first command: the
+    # recorder may see the new process before the arbiter does (discovery is per side)
+    back = [(s, after) for s, after in arbiter_rejoins(kill_flight, "heading_lock/cmd")
+            if s > last]
+    assert back, "the arbiter did not log the heading lock's return"
+    stamp, after = back[0]
+    assert rejoined <= max(after, stamp) + 2 * TICK, (rejoined, stamp, after, first, first_log)
     speed = {s: math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
              for s, _, m in kill_flight.series("ground_truth/odom")}
     coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s < until]

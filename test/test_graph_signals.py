@@ -189,9 +189,12 @@ def test_a_graph_frozen_for_longer_than_the_stall_timeout_counts_no_stall(
         let_go = time.time()
         frozen_at = time_ns(run.odom[-1].header.stamp)
         assert run.harness.spin_until(
-            lambda: time_ns(run.odom[-1].header.stamp) >= frozen_at + SECOND, 60.0)
+            lambda: time_ns(run.odom[-1].header.stamp) >= frozen_at + SECOND, 60.0), (
+            f"the flight did not go on after the freeze: odometry stuck at "
+            f"{time_ns(run.odom[-1].header.stamp) / SECOND:.2f} s")
         run.proc.send_signal(signal.SIGINT)
-        assert run.harness.spin_until(lambda: run.proc.poll() is not None, 60.0)
+        assert run.harness.spin_until(lambda: run.proc.poll() is not None, 60.0), (
+            "the graph did not exit within 60 s of SIGINT")
         run.proc.communicate(timeout=30)
     log = (run.out / "logs" / "thrust_arbiter.log").read_text()
     stalls = [float(t) for t in re.findall(r"\[(\d+\.\d+)\] \[[^\]]+\]: no command for", log)]

@@ -278,6 +278,8 @@ class ThrustArbiterNode(ManagedNode):
         self._clock_check = follow_clock(self, self._on_clock_switch)
         #: input name -> time [s] it fell silent (timed out after being live); None: live
         self.silent: dict[str, float | None] = {}
+        #: input name -> the time [s] of the silence whose end was last logged
+        self._back: dict[str, float] = {}
         self.watchdog = Counter("watchdog", {"trips": 0, "stalls": 0,
                                              **{f"silent_{i.name}": 0 for i in c.inputs},
                                              "dropped_battery": 0, "battery_cut": 0},
@@ -337,6 +339,17 @@ class ThrustArbiterNode(ManagedNode):
                                        f"at {t:.3f} s: zero thrust on its axes "
                                        f"({', '.join(spec.axes)})")
 
+    def _log_back(self, name: str, topic: str, t: float) -> None:
+        """The first command of an input that fell silent, as this node received it (its
+        stamp ``t`` [s]): once per silence, the moment a restarted node rejoins."""
+        since = self.silent.get(name)
+        if since is not None and self._back.get(name) != since:
+            self._back[name] = since
+            after = "no arbitration" if self.last_ns is None else \
+                f"the arbitration at {ns_to_seconds(self.last_ns):.6f} s"
+            self.get_logger().info(f"{topic} is back (silent since {since:.3f} s): its "
+                                   f"first command, stamped {t:.6f} s, came after {after}")
+
     def _on_clock_switch(self) -> None:
         """Wall clock -> simulated time: forget what was stamped with the wall clock (the
         watchdog's zero commands), or every simulated stamp would look old."""
@@ -344,6 +357,7 @@ class ThrustArbiterNode(ManagedNode):
         self.battery.reset()
         self._cut_at = None
         self.silent = {}
+        self._back = {}
         self._last_trigger = None
         self._clock_ref = None
         self.last_ns = None
@@ -403,6 +417,7 @@ class ThrustArbiterNode(ManagedNode):
             if not self.core.submit(spec.name, t, cmd):
                 self.guard.drop(topic, f"stamp {t!r} s is older than the last command")
                 return
+            self._log_back(spec.name, topic, t)
             clock = self.get_clock().now().nanoseconds
             if settled and clock > 0 and abs(clock - ns) > 60 * 10**9:
                 self.guard.warn("clock", f"the clock ({ns_to_seconds(clock):.3f} s) and the "
