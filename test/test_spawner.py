@@ -144,8 +144,8 @@ def test_the_spawner_loads_no_ros_library() -> None:
 @pytest.mark.parametrize("value", ["spawn", "FORK", "1"])
 def test_a_bad_node_start_is_refused_naming_it(monkeypatch, value: str) -> None:
     monkeypatch.setenv(NODE_START_ENV, value)
-    with pytest.raises(UsageError, match=f"^{NODE_START_ENV}: '{value}' is not 'fork' or "
-                       "'exec'$"):
+    with pytest.raises(UsageError, match=f"^{NODE_START_ENV}: '{value}' is not one of "
+                       "'exec', 'fork'$"):
         node_start()
     monkeypatch.setenv(NODE_START_ENV, "fork")
     assert node_start() == "fork"

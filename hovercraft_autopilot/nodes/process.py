@@ -3,7 +3,6 @@ signals, end, the error line) and :func:`close_node`."""
 
 from __future__ import annotations
 
-import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -14,6 +13,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from hovercraft_autopilot.environment import env_choice
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.nodes.signals import StopRequest
 
@@ -30,11 +30,7 @@ EXECUTORS = ("events", "single")
 def executor_kind() -> str:
     """``events`` or ``single``, from :data:`EXECUTOR_ENV` (unset or empty: ``events``); an
     unknown value raises :class:`~hovercraft_autopilot.errors.ParameterError` naming it."""
-    value = os.environ.get(EXECUTOR_ENV, "").strip() or EXECUTORS[0]
-    if value not in EXECUTORS:
-        raise ParameterError(f"{EXECUTOR_ENV}: {value!r} is not one of "
-                             f"{', '.join(repr(v) for v in EXECUTORS)}")
-    return value
+    return env_choice(EXECUTOR_ENV, EXECUTORS)
 
 
 def _check_params_files(args: Sequence[str]) -> None:

@@ -116,7 +116,7 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
     start_node,
     stop_node,
 )
-from hovercraft_sim.commands.graph.spawner import Spawner, node_start
+from hovercraft_sim.commands.graph.spawner import Spawner
 from hovercraft_sim.errors import GraphError, HovercraftError
 from hovercraft_sim.sim.flight import FlightResult
 
@@ -234,7 +234,7 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                      work: Path) -> _Graph:
     """Every node as its own process, the simulator last and released once connected."""
     spawner = None
-    if node_start() == "fork":
+    if plan.node_start == "fork":
         spawner = Spawner(env, log_dir, _child_setup(0))
         stack.callback(spawner.close)           # after the nodes (the callbacks run last first)
     children: list[Child] = []

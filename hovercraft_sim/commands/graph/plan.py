@@ -59,6 +59,7 @@ class RunPlan:
     isolate: bool = False                   #: a free domain of its own even if one is exported
     composed: bool = False                  #: the nodes in this process, on one executor
     faults: Any = None                      #: --faults: a faults.FaultPlan, None: none
+    node_start: str = "exec"                #: HOVERCRAFT_NODE_START: exec or fork
 
 
 def _usage(flag: str, message: str) -> HovercraftError:
@@ -81,7 +82,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
     from hovercraft_sim.data.config import read_params
     from hovercraft_sim.world.loading import load_world
 
-    node_start()                    # the environment's choices, before any node starts
+    start_by = node_start()         # the environment's choices, before any node starts
     executor_kind()
     check_duration(args.duration)
     check_seed(args.seed)
@@ -155,6 +156,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
                    sections, bag, bool(args.plot), live_port,
                    args.rt_priority if args.mode == "realtime" else 0, isolate,
                    bool(getattr(args, "composed", False)))
+    plan.node_start = start_by
     if getattr(args, "faults", None):
         plan.faults = _plan_faults(args.faults, plan)
     return plan

@@ -53,6 +53,8 @@ NODE_START_ENV = "HOVERCRAFT_NODE_START"
 #: those who want the faster start (docs/benchmarks.md, "A node's start") until those
 #: races are closed.
 DEFAULT_NODE_START = "exec"
+#: the values of :data:`NODE_START_ENV`, the default first
+NODE_STARTS = (DEFAULT_NODE_START, "fork")
 #: Imported by the spawner before it forks: no rclpy, no message package (see above).
 PRELOAD = ("numpy", "numba", "hovercraft_autopilot.compiled", "hovercraft_autopilot.heading_lock",
            "hovercraft_autopilot.intersaccadic", "hovercraft_autopilot.saccade",
@@ -67,13 +69,12 @@ _REAP_PERIOD = 0.02
 
 
 def node_start() -> str:
-    """``fork`` or ``exec`` (:data:`NODE_START_ENV`; an unknown value is refused)."""
+    """``exec`` or ``fork`` (:data:`NODE_START_ENV`; unset or empty:
+    :data:`DEFAULT_NODE_START`; an unknown value is refused)."""
+    from hovercraft_autopilot.environment import env_choice
     from hovercraft_sim.errors import UsageError
 
-    value = os.environ.get(NODE_START_ENV, DEFAULT_NODE_START).strip() or DEFAULT_NODE_START
-    if value not in ("fork", "exec"):
-        raise UsageError(f"{NODE_START_ENV}: {value!r} is not 'fork' or 'exec'")
-    return value
+    return env_choice(NODE_START_ENV, NODE_STARTS, UsageError)
 
 
 # --- the graph's side ----------------------------------------------------------------------
