@@ -179,27 +179,54 @@ def test_a_silent_gyro_gives_zero_thrust() -> None:
 
 # --- managed nodes: a real craft's thrust comes only from a node activated on purpose ------
 
-def lifecycle_call(h, node_name: str, srv_type: type, request: object) -> object:
-    """Call one of a managed node's standard lifecycle services (``/<node>/<service>``) from
-    the probe, as ``ros2 lifecycle`` does; returns the response."""
-    service = {ChangeState: "change_state", GetState: "get_state"}[srv_type]
-    client = h.probe.create_client(srv_type, f"/{node_name}/{service}")
-    try:
-        assert h.spin_until(client.service_is_ready), f"no /{node_name}/{service}"
+#: [s] a bring-up waits for a lifecycle service's answer before it asks again
+ANSWER_WAIT = 2.0
+
+
+class Lifecycle:
+    """A managed node's standard lifecycle services (``/<node>/get_state``,
+    ``/<node>/change_state``) called from the probe, as ``ros2 lifecycle`` does: one client
+    per service, kept.  The server's answer to a client whose response reader its reply
+    writer has not matched yet (a participant that joined just now: discovery is per side)
+    can be lost, so a call unanswered after :data:`ANSWER_WAIT` is asked again, and an
+    unanswered transition (which may have been carried out) is followed by a reading of the
+    state before it is asked again."""
+
+    def __init__(self, h, node_name: str, attempts: int = 15) -> None:
+        self.h, self.attempts = h, attempts
+        self.get = h.probe.create_client(GetState, f"/{node_name}/get_state")
+        self.change = h.probe.create_client(ChangeState, f"/{node_name}/change_state")
+        assert h.spin_until(lambda: self.get.service_is_ready() and
+                            self.change.service_is_ready()), \
+            f"no lifecycle services of /{node_name}"
+
+    def _call(self, client, request):
+        """The answer to one call, or None after :data:`ANSWER_WAIT`."""
         future = client.call_async(request)
-        assert h.spin_until(future.done), f"/{node_name}/{service} did not answer"
-        return future.result()
-    finally:
-        h.probe.destroy_client(client)
+        if self.h.spin_until(future.done, ANSWER_WAIT):
+            return future.result()
+        client.remove_pending_request(future)
+        return None
 
+    def state(self) -> str:
+        """The node's lifecycle state (a query changes nothing: asked until answered)."""
+        for _ in range(self.attempts):
+            answer = self._call(self.get, GetState.Request())
+            if answer is not None:
+                return answer.current_state.label
+        raise AssertionError(f"get_state unanswered {self.attempts} times")
 
-def lifecycle_state(h, node_name: str) -> str:
-    return lifecycle_call(h, node_name, GetState, GetState.Request()).current_state.label
-
-
-def transition(h, node_name: str, transition_id: int) -> None:
-    request = ChangeState.Request(transition=Transition(id=transition_id))
-    assert lifecycle_call(h, node_name, ChangeState, request).success, transition_id
+    def transition(self, transition_id: int, label: str) -> None:
+        """Carry out ``transition_id``, which must succeed, until the node is in ``label``."""
+        for _ in range(self.attempts):
+            answer = self._call(self.change,
+                                ChangeState.Request(transition=Transition(id=transition_id)))
+            if answer is not None:
+                assert answer.success, transition_id
+                return
+            if self.state() == label:
+                return
+        raise AssertionError(f"transition {transition_id} unanswered {self.attempts} times")
 
 
 def heading_lock_ticks(h, clock, cmd, ks: range) -> None:
@@ -223,23 +250,24 @@ def test_the_arbiter_commands_nothing_before_activate_and_a_zero_at_deactivate()
         cmds = h.collect(WrenchStamped, "cmd_wrench")
         lift = h.collect(Float64, "lift_fan")
         h.connect(clock, cmd)
-        assert lifecycle_state(h, "thrust_arbiter") == "unconfigured"
+        arbiter = Lifecycle(h, "thrust_arbiter")
+        assert arbiter.state() == "unconfigured"
         heading_lock_ticks(h, clock, cmd, range(0, 5))
-        transition(h, "thrust_arbiter", Transition.TRANSITION_CONFIGURE)
-        assert lifecycle_state(h, "thrust_arbiter") == "inactive"
+        arbiter.transition(Transition.TRANSITION_CONFIGURE, "inactive")
+        assert arbiter.state() == "inactive"
         heading_lock_ticks(h, clock, cmd, range(5, 10))
         h.spin_for(0.2)
         assert cmds == [] and lift == [], "nothing commanded before activate"
-        transition(h, "thrust_arbiter", Transition.TRANSITION_ACTIVATE)
-        assert lifecycle_state(h, "thrust_arbiter") == "active"
+        arbiter.transition(Transition.TRANSITION_ACTIVATE, "active")
+        assert arbiter.state() == "active"
         heading_lock_ticks(h, clock, cmd, range(10, 15))
         assert h.spin_until(lambda: any(m.wrench.torque.z != 0.0 for m in cmds))
         # what came while inactive was not held for the active node: its first command
         # answers a command received while active
         assert min(time_ns(m.header.stamp) for m in cmds) >= T0 + 10 * 10 * MS
         before = len(cmds)
-        transition(h, "thrust_arbiter", Transition.TRANSITION_DEACTIVATE)
-        assert lifecycle_state(h, "thrust_arbiter") == "inactive"
+        arbiter.transition(Transition.TRANSITION_DEACTIVATE, "inactive")
+        assert arbiter.state() == "inactive"
         assert h.spin_until(lambda: len(cmds) > before)
         zero = cmds[before]
         assert (zero.wrench.force.x, zero.wrench.force.y, zero.wrench.torque.z) == (0.0,) * 3
@@ -256,7 +284,7 @@ def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executo
     """The thrust arbiter as ``ros2 run`` starts it (its own process, autostart false),
     spinning on the executor HOVERCRAFT_EXECUTOR names: ``ros2 lifecycle``'s services
     configure and activate it, and SIGINT ends it with exit code 0.  The probe asks again
-    when an answer does not come (``_call``: a fresh participant's first answer was lost
+    when an answer does not come (:class:`Lifecycle`: a fresh participant's first answer was lost
     once in a loaded suite run, the events case, 30 s unanswered), reading the state
     before it asks for a transition again."""
     import os
@@ -277,15 +305,12 @@ def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executo
         failure: AssertionError | None = None
         try:
             with ros_harness(domain) as h:
-                get = h.probe.create_client(GetState, "/thrust_arbiter/get_state")
-                change = h.probe.create_client(ChangeState, "/thrust_arbiter/change_state")
-                assert h.spin_until(lambda: get.service_is_ready() and
-                                    change.service_is_ready()), "no lifecycle services"
-                states.append(_answered_state(h, get))
+                arbiter = Lifecycle(h, "thrust_arbiter")
+                states.append(arbiter.state())
                 for step, after in ((Transition.TRANSITION_CONFIGURE, "inactive"),
                                     (Transition.TRANSITION_ACTIVATE, "active")):
-                    _transition_to(h, get, change, step, after)
-                    states.append(_answered_state(h, get))
+                    arbiter.transition(step, after)
+                    states.append(arbiter.state())
         except AssertionError as e:
             failure = e
         finally:
@@ -294,45 +319,6 @@ def test_a_node_process_serves_the_lifecycle_services_on_either_executor(executo
     assert failure is None, f"{failure}; the node's stderr:\n{err}"
     assert states == ["unconfigured", "inactive", "active"], err
     assert proc.returncode == 0, err
-
-
-#: [s] a bring-up waits for a lifecycle service's answer before it asks again
-ANSWER_WAIT = 2.0
-
-
-def _call(h, client, request, seconds: float = ANSWER_WAIT):
-    """The answer to one call, or None after ``seconds``: the server's answer to a client
-    whose response reader its reply writer has not matched yet (a participant that joined
-    just now: discovery is per side) can be lost, so a bring-up asks again, as
-    ``_answered_state`` and ``_transition_to`` do."""
-    future = client.call_async(request)
-    if h.spin_until(future.done, seconds):
-        return future.result()
-    client.remove_pending_request(future)
-    return None
-
-
-def _answered_state(h, get, attempts: int = 15) -> str:
-    """The node's lifecycle state, asking again while unanswered (a query changes nothing)."""
-    for _ in range(attempts):
-        answer = _call(h, get, GetState.Request())
-        if answer is not None:
-            return answer.current_state.label
-    raise AssertionError(f"get_state unanswered {attempts} times")
-
-
-def _transition_to(h, get, change, transition_id: int, label: str,
-                   attempts: int = 15) -> None:
-    """Ask for a transition until the node is in ``label``: an unanswered request may have
-    been carried out (its answer lost), so the state is read before it is asked again."""
-    for _ in range(attempts):
-        answer = _call(h, change, ChangeState.Request(transition=Transition(id=transition_id)))
-        if answer is not None:
-            assert answer.success, transition_id
-            return
-        if _answered_state(h, get) == label:
-            return
-    raise AssertionError(f"transition {transition_id} unanswered {attempts} times")
 
 
 def test_the_simulator_applies_no_command_before_activate() -> None:
@@ -352,12 +338,13 @@ def test_the_simulator_applies_no_command_before_activate() -> None:
         cmd.publish(wrench_msg(0, Command(1.0, 0.0, 0.0)))
         h.spin_for(0.5)
         assert odom == [] and sim._n_wrench == 0, "no tick, no command taken"
-        assert lifecycle_state(h, "simulator") == "unconfigured"
-        transition(h, "simulator", Transition.TRANSITION_CONFIGURE)
-        transition(h, "simulator", Transition.TRANSITION_ACTIVATE)
-        assert lifecycle_state(h, "simulator") == "active"
+        simulator = Lifecycle(h, "simulator")
+        assert simulator.state() == "unconfigured"
+        simulator.transition(Transition.TRANSITION_CONFIGURE, "inactive")
+        simulator.transition(Transition.TRANSITION_ACTIVATE, "active")
+        assert simulator.state() == "active"
         assert h.spin_until(lambda: len(odom) >= 10), "realtime: it flies once active"
-        transition(h, "simulator", Transition.TRANSITION_DEACTIVATE)
+        simulator.transition(Transition.TRANSITION_DEACTIVATE, "inactive")
         h.spin_for(0.2)
         n = len(odom)
         h.spin_for(0.5)
