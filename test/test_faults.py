@@ -387,21 +387,22 @@ def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Fli
     killed, restarted = ev[("heading_lock", "kill")], ev[("heading_lock", "restart")]
     assert killed >= ORIGIN + HL_KILL * 1e9 and restarted >= ORIGIN + HL_RESTART * 1e9
     last, first, first_log = outage(kill_flight, "heading_lock/cmd", killed, restarted)
+    # the rejoin is judged by the arbiter's own receipt of the restarted node's first
+    # command: the recorder may match the new process's writer later or earlier than the
+    # arbiter does (discovery is per side), and so lose or hold commands the arbiter did not
+    back = [(s, after) for s, after in arbiter_rejoins(kill_flight, "heading_lock/cmd")
+            if s > last]
+    assert back, "the arbiter did not log the heading lock's return"
+    stamp, after = back[0]
+    first = min(first, stamp)
     cmds = [(s, wrench(m)) for s, _, m in kill_flight.series("cmd_wrench")]
-    # dead for sure until its new process started (the recorder may lose the new one's first
-    # commands: the arbiter's rejoin is judged against the first the bag holds)
+    # dead for sure until its new process started
     until = dead_until(last, first, restarted)
     dead = [w for s, w in cmds if last + 2 * TICK <= s < until]
     assert dead and all(w == (0.0, 0.0, 0.0) for w in dead)
     trips = int(re.search(r"watchdog trips: (\d+)", kill_flight.stdout).group(1))
     assert trips >= 0.9 * (until - last - 2 * TICK) / TICK, kill_flight.stdout
-    rejoined = min(s for s, w in cmds if s >= first and w != (0.0, 0.0, 0.0))
-    # judged by the arbiter's own receipt of the restarted node's first command: the
-    # recorder may see the new process before the arbiter does (discovery is per side)
-    back = [(s, after) for s, after in arbiter_rejoins(kill_flight, "heading_lock/cmd")
-            if s > last]
-    assert back, "the arbiter did not log the heading lock's return"
-    stamp, after = back[0]
+    rejoined = min(s for s, w in cmds if s >= stamp and w != (0.0, 0.0, 0.0))
     assert rejoined <= max(after, stamp) + 2 * TICK, (rejoined, stamp, after, first, first_log)
     speed = {s: math.hypot(m.twist.twist.linear.x, m.twist.twist.linear.y)
              for s, _, m in kill_flight.series("ground_truth/odom")}
