@@ -134,6 +134,35 @@ def test_best_effort_eye_driver_reaches_the_intersaccadic_node() -> None:
         assert "eye/left_15" in warned and "compass" in warned
 
 
+def test_the_qos_check_reads_no_peer_while_every_peer_is_matched() -> None:
+    """The periodic QoS check reads the peers' QoS (some 0.1 ms a topic) only for an
+    endpoint the graph shows an unmatched peer of: with every peer matched it reads none;
+    with an incompatible subscriber on cmd_wrench it reads that topic's."""
+    with ros_harness() as h:
+        node = h.add(ThrustArbiterNode(context=h.context))
+        cmds = h.collect(WrenchStamped, "cmd_wrench")
+        pub = next(p for p in node.publishers if p.topic_name.endswith("/cmd_wrench"))
+        assert h.spin_until(lambda: pub.get_subscription_count() == 1)
+        read: list[str] = []
+        for name in ("get_publishers_info_by_topic", "get_subscriptions_info_by_topic"):
+            original = getattr(node, name)
+
+            def counted(topic, *a, _original=original, **k):
+                read.append(topic)
+                return _original(topic, *a, **k)
+            setattr(node, name, counted)
+        node._check_qos()
+        assert read == [], read
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        h.collect(WrenchStamped, "cmd_wrench", latched)
+        assert h.spin_until(lambda: node.count_subscribers(pub.topic_name) == 2)
+        node._check_qos()
+        assert read == [pub.topic_name], read
+        assert any("cmd_wrench" in w for w in node.qos_warnings)
+        del cmds
+
+
 def test_a_qos_incompatibility_is_logged_naming_the_topic() -> None:
     with ros_harness() as h:
         node = h.add(ThrustArbiterNode(context=h.context))

@@ -25,7 +25,7 @@ from mcap.exceptions import McapError
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from rclpy.duration import Duration
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
@@ -433,6 +433,38 @@ def test_signal_closes_the_bag_with_every_message_published(tmp_path: Path, sig:
     assert set(reader.topics) == {f"{NS}/state", f"{NS}/imu", "/clock"}   # no /rosout
     # Log times are the recorder's simulated clock: from the first /clock on.
     assert reader.start_ns >= S and reader.end_ns <= S + n_ticks * TICK
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_best_effort_publisher_joining_a_recorded_topic_is_recorded_too(
+        tmp_path: Path) -> None:
+    """A recorded topic whose second publisher is best effort: the recorder's reliable
+    reader cannot match it, so its discovery (which reads the publishers' QoS only where
+    the graph shows one it has not matched) subscribes again, best effort, and records
+    that publisher's messages as well."""
+    bag, log = tmp_path / "bag", tmp_path / "recorder.log"
+    with reserve_domain(None) as domain, publisher_node(domain) as node, \
+            recorder(domain, bag, log) as proc:
+        reliable = node.create_publisher(String, "state", 10)
+        wait_started(proc, log)
+        wait_matched([reliable], [1])
+        reliable.publish(String(data="reliable"))
+        best_effort = node.create_publisher(String, "state", QoSProfile(
+            depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        wait_matched([best_effort], [1])
+        deadline = time.monotonic() + 30.0
+        while "publisher QoS changed" not in log.read_text():
+            assert time.monotonic() < deadline, log.read_text()
+            time.sleep(0.05)
+        wait_matched([reliable, best_effort], [1, 1])
+        time.sleep(0.5)                 # the new reader's matches on the writers' side too
+        best_effort.publish(String(data="best effort"))
+        time.sleep(0.5)
+        assert stop(proc) == 0, log.read_text()
+    recorded = read_back(bag)
+    assert [m.data for m in recorded[f"{NS}/state"]][-1] == "best effort", recorded
+    assert "subscribing again as best_effort/volatile" in log.read_text()
 
 
 def complete_chunk_messages(path: Path) -> int:

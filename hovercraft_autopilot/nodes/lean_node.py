@@ -76,10 +76,25 @@ class LeanNode(Node):
         self._endpoints[-1][2] = (msg_type, topic, callback)
         return sub
 
+    def _all_matched(self, kind: str, endpoint: Any) -> bool:
+        """Whether the middleware has matched ``endpoint`` with every endpoint of the other
+        side the graph shows on its topic (two counts, a few microseconds): then no QoS of
+        theirs is incompatible with it, and there is nothing to check."""
+        if kind == "publisher":
+            return endpoint.get_subscription_count() == \
+                self.count_subscribers(endpoint.topic_name)
+        return endpoint.get_publisher_count() == self.count_publishers(endpoint.topic_name)
+
     def _check_qos(self) -> None:
-        """Compare each endpoint's QoS with the other side's on the graph (see the class)."""
+        """Compare each endpoint's QoS with the other side's on the graph (see the class),
+        for the endpoints the graph shows an unmatched peer of: an incompatible endpoint is
+        never matched, and reading every peer's QoS costs some 0.1 ms a topic (3 ms every
+        check for the simulator's endpoints, which in a composed graph share the control
+        tick's one thread)."""
         for entry in list(self._endpoints):
             kind, endpoint, sensor = entry
+            if self._all_matched(kind, endpoint):
+                continue
             topic = endpoint.topic_name
             mine = endpoint.qos_profile
             if kind == "publisher":

@@ -280,7 +280,10 @@ class RecorderNode(Node):
 
     def discover(self) -> None:
         """Subscribe to new topics that are chosen; re-subscribe where a publisher's QoS no
-        longer matches the subscription."""
+        longer matches the subscription.  The publishers' QoS of a recorded topic is read
+        (some 0.1 ms a topic) only where the graph shows a publisher the subscription has
+        not matched: a reader matches every writer it is compatible with, so a topic whose
+        publishers are all matched needs nothing."""
         if self.error is not None:
             return
         c = self.config
@@ -306,6 +309,8 @@ class RecorderNode(Node):
             if state.msg_type != msg_type:
                 self._skip(topic, f"type {msg_type} differs from the recorded {state.msg_type}")
                 continue
+            if state.subscription.get_publisher_count() == self.count_publishers(topic):
+                continue        # every publisher matched: compatible with each (two counts)
             offers = self._offers(topic)
             if not compatible(state.qos, offers):
                 qos = matched_qos(offers)
