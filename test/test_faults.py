@@ -458,7 +458,12 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
     # the newest command that had come by then is the one flown (two can arrive together)
     stamp = max(s for a, s in arrived if a <= log)
     flown = min(s for s, w in cmds if s > stamp and w[:2] == isi[stamp][1][:2])
-    assert flown <= max(rejoin_bound(kill_flight, log), stamp + TICK), (flown, stamp, first)
+    # not before the arbiter itself received the new process's first command (its log):
+    # the recorder may match the new writer before the arbiter does (discovery is per side)
+    back = [after for s, after in arbiter_rejoins(kill_flight, "intersaccadic/cmd")
+            if s > last][:1]
+    bound = max(rejoin_bound(kill_flight, log), stamp + TICK, *(a + 2 * TICK for a in back))
+    assert flown <= bound, (flown, stamp, first, back)
 
 
 # --- a saccade generator killed after the bend and restarted --------------------------------
