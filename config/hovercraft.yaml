@@ -13,6 +13,7 @@
 /**/simulator:
   ros__parameters:
     autostart: true  # configure and activate the node at start (false: wait, unconfigured, for a lifecycle manager or ros2 lifecycle set)
+    await_subscribers: ""  # before tick 0 (lockstep mode, wait_for_graph): comma-separated names of nodes whose subscription on every sensor topic and the ground truth the simulator must see and its publisher must have matched, with every other compatible subscription it sees (hovercraft graph names its recorder, so that the bag holds tick 0); empty: one matched subscriber a topic
     clock_origin: 1.0  # simulated time of tick 0 [s]
     command_timeout: 0.1  # realtime mode: zero thrust when the newest command is older (simulated time) [s]
     compass_noise: 0.0  # std of white noise on the compass (not in the paper) [rad]

@@ -33,7 +33,7 @@ from hovercraft_autopilot.messages import (
 )
 from hovercraft_autopilot.nodes.heading_lock_node import HeadingLockNode, nearest
 from hovercraft_autopilot.nodes.intersaccadic_node import IntersaccadicNode
-from hovercraft_autopilot.nodes.qos import QOS_LATCHED
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
 from hovercraft_autopilot.nodes.thrust_arbiter_node import ThrustArbiterNode
 from hovercraft_autopilot.thrusters import Command
 
@@ -378,3 +378,41 @@ def test_the_simulator_applies_no_command_before_activate() -> None:
         n = len(odom)
         h.spin_for(0.5)
         assert len(odom) == n, "inactive: the flight holds"
+
+
+def test_the_simulator_holds_tick_0_for_the_subscribers_it_awaits() -> None:
+    """``await_subscribers``: every sensor topic and the ground truth subscribed by the probe
+    (as a fault relay's reader would be) and the commands published, the simulator holds
+    tick 0 while the node it awaits is not on the graph; once that node subscribes, tick 0
+    comes, and that node receives it (a volatile writer sends nothing to a reader it has
+    not matched: a bag's recorder would have missed it)."""
+    import rclpy
+    from nav_msgs.msg import Odometry
+
+    from hovercraft_sim.nodes.simulator_node import SimulatorNode
+
+    overrides = [Parameter("wait_for_graph", value=True), Parameter("start_delay", value=0.0),
+                 Parameter("await_subscribers", value="recorder"),
+                 Parameter("start_x", value=0.5), Parameter("start_y", value=0.35),
+                 Parameter("start_psi", value=0.785)]
+    sensors = [(Range, f"eye/{n}") for n in FACET_NAMES] + [
+        (Imu, "imu"), (Vector3Stamped, "compass"), (Odometry, "ground_truth/odom")]
+    with ros_harness() as h:
+        sim = h.add(SimulatorNode(context=h.context, parameter_overrides=overrides))
+        odom = h.collect(Odometry, "ground_truth/odom")
+        for msg_type, topic in sensors[:-1]:
+            h.collect(msg_type, topic)
+        cmd, lift = h.publisher(WrenchStamped, "cmd_wrench"), h.publisher(Float64, "lift_fan")
+        h.connect(cmd, lift)
+        assert h.spin_until(lambda: sim.pub_odom.get_subscription_count() >= 1)
+        h.spin_for(1.0)
+        assert odom == [] and not sim._started, "tick 0 before the awaited node subscribed"
+        recorder = h.add(rclpy.create_node("recorder", context=h.context))
+        got: dict[str, list] = {topic: [] for _, topic in sensors}
+        for msg_type, topic in sensors:
+            recorder.create_subscription(msg_type, topic, got[topic].append, QOS_DEFAULT)
+        assert h.spin_until(lambda: odom), "no tick 0 once the awaited node subscribed"
+        first = time_ns(odom[0].header.stamp)
+        assert h.spin_until(lambda: all(got.values()))
+        assert all(time_ns(m[0].header.stamp) == first for m in got.values()), \
+            {t: time_ns(m[0].header.stamp) for t, m in got.items()}

@@ -121,7 +121,7 @@ from hovercraft_autopilot.nodes.parameters import (
     watch_parameters,
 )
 from hovercraft_autopilot.nodes.process import run_node
-from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED
+from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, QOS_LATCHED, incompatible
 from hovercraft_autopilot.params import check_value
 from hovercraft_autopilot.thrusters import ZERO, Command
 from hovercraft_autopilot.timing import ns_to_seconds
@@ -170,6 +170,7 @@ class SimulatorConfig:
     wait_for_intersaccadic: bool
     start_timeout: float
     start_delay: float
+    await_subscribers: str
     duration: float
     paused: bool
 
@@ -495,11 +496,35 @@ class SimulatorNode(ManagedNode):
 
     def _connected(self) -> bool:
         """Every sensor topic and the ground truth have a subscriber, the commands a
-        publisher."""
-        return (all(p.get_subscription_count() > 0
-                    for p in (*self.pub_eye, self.pub_imu, self.pub_compass, self.pub_odom))
+        publisher; with ``await_subscribers``, each sensor and ground-truth publisher sees a
+        subscription of every node named and has matched every compatible subscription it
+        sees (:meth:`_matched_awaited`)."""
+        publishers = (*self.pub_eye, self.pub_imu, self.pub_compass, self.pub_odom)
+        return (all(p.get_subscription_count() > 0 for p in publishers)
                 and self.sub_cmd.get_publisher_count() > 0
-                and self.sub_lift.get_publisher_count() > 0)
+                and self.sub_lift.get_publisher_count() > 0
+                and self._matched_awaited(publishers))
+
+    def _matched_awaited(self, publishers: tuple[Any, ...]) -> bool:
+        """Whether each of ``publishers`` has matched the subscriptions of every node of
+        ``await_subscribers``.  Another process's view of the graph (the graph's monitor
+        saw the recorder's subscriptions) does not say that this node's writers have
+        matched them (discovery is per participant), and a volatile writer sends nothing to
+        a reader it has not matched: the recorder would miss tick 0.  So the subscription
+        must be in this node's own view, and the writer's matched count must reach every
+        QoS-compatible subscription of that view.  Read only before tick 0."""
+        names = {n.strip() for n in self.config.await_subscribers.split(",") if n.strip()}
+        if not names:
+            return True
+        for pub in publishers:
+            subs = self.get_subscriptions_info_by_topic(pub.topic_name)
+            if not names <= {info.node_name for info in subs}:
+                return False
+            compatible = [info for info in subs
+                          if incompatible(pub.qos_profile, info.qos_profile) is None]
+            if pub.get_subscription_count() < len(compatible):
+                return False
+        return True
 
     def _start(self) -> None:
         """Tick 0; in realtime mode the wall-clock pacing starts with it, or, waiting for

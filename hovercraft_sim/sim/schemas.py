@@ -56,6 +56,12 @@ SIMULATOR_RUN: tuple[tuple[str, Any, ParamSpec, bool], ...] = (
                                       3600.0), False),
     ("start_delay", 0.3, ParamSpec("wall time between the graph being connected and tick 0",
                                    "s", 0.0, 60.0), False),
+    ("await_subscribers", "", ParamSpec(
+        "before tick 0 (lockstep mode, wait_for_graph): comma-separated names of nodes whose "
+        "subscription on every sensor topic and the ground truth the simulator must see and "
+        "its publisher must have matched, with every other compatible subscription it sees "
+        "(hovercraft graph names its recorder, so that the bag holds tick 0); empty: one "
+        "matched subscriber a topic"), False),
     ("duration", 0.0, ParamSpec("flight duration, then timed_out (0: no limit)", "s", 0.0, 1e6),
      True),
     ("paused", False, ParamSpec("hold the simulation (no tick 0, no step) while true"), True),

@@ -190,7 +190,7 @@ def node_parameters(plan: RunPlan) -> dict[str, dict[str, Any]]:
     sim.update(world=plan.world_arg, start_x=float(s.x), start_y=float(s.y),
                start_psi=float(s.psi), start_setpoint=float(s.psi_set), seed=int(plan.seed),
                mode=plan.mode, real_time_factor=float(plan.rtf), wait_for_graph=True,
-               paused=True,
+               paused=True, await_subscribers=RECORDER_NODE[0] if plan.bag is not None else "",
                duration=float(plan.duration))
     # lockstep: the one wall-clock guard, a failure of the run (the kernels are warm
     # before the clock starts, so a tick takes milliseconds even on a loaded machine)
