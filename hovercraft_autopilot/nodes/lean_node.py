@@ -12,7 +12,12 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from hovercraft_autopilot.nodes.qos import QOS_DEFAULT, incompatible, policy_text
+from hovercraft_autopilot.nodes.qos import (
+    QOS_DEFAULT,
+    all_peers_matched,
+    incompatible,
+    policy_text,
+)
 
 #: parameters rclpy declares on every node itself
 _ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -76,15 +81,6 @@ class LeanNode(Node):
         self._endpoints[-1][2] = (msg_type, topic, callback)
         return sub
 
-    def _all_matched(self, kind: str, endpoint: Any) -> bool:
-        """Whether the middleware has matched ``endpoint`` with every endpoint of the other
-        side the graph shows on its topic (two counts, a few microseconds): then no QoS of
-        theirs is incompatible with it, and there is nothing to check."""
-        if kind == "publisher":
-            return endpoint.get_subscription_count() == \
-                self.count_subscribers(endpoint.topic_name)
-        return endpoint.get_publisher_count() == self.count_publishers(endpoint.topic_name)
-
     def _check_qos(self) -> None:
         """Compare each endpoint's QoS with the other side's on the graph (see the class),
         for the endpoints the graph shows an unmatched peer of: an incompatible endpoint is
@@ -93,7 +89,7 @@ class LeanNode(Node):
         tick's one thread)."""
         for entry in list(self._endpoints):
             kind, endpoint, sensor = entry
-            if self._all_matched(kind, endpoint):
+            if all_peers_matched(self, endpoint):
                 continue
             topic = endpoint.topic_name
             mine = endpoint.qos_profile

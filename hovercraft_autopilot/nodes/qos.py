@@ -4,6 +4,9 @@ endpoints against."""
 
 from __future__ import annotations
 
+from typing import Any
+
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 #: Every topic but the latched ones (REP 2003: publishers reliable).
@@ -31,3 +34,14 @@ def incompatible(offered: QoSProfile, requested: QoSProfile) -> str | None:
 def policy_text(qos: QoSProfile, policy: str) -> str:
     value = qos.reliability if policy == "reliability" else qos.durability
     return f"is {value.name.lower()}"
+
+
+def all_peers_matched(node: Any, endpoint: Any) -> bool:
+    """Whether the middleware has matched ``endpoint`` (a publisher or a subscription of
+    ``node``) with every endpoint of the other side that ``node``'s view of the graph shows
+    on its topic: two counts, a few microseconds.  A reader matches every writer it is
+    QoS-compatible with, so then none of them is incompatible, and reading their QoS
+    (some 0.1 ms a topic) would find nothing."""
+    if isinstance(endpoint, Publisher):
+        return endpoint.get_subscription_count() == node.count_subscribers(endpoint.topic_name)
+    return endpoint.get_publisher_count() == node.count_publishers(endpoint.topic_name)

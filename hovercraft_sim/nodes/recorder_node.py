@@ -52,6 +52,7 @@ from hovercraft_autopilot.conventions import TRANSFORM_TYPE, full_name
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.nodes.parameters import declare_read_only
 from hovercraft_autopilot.nodes.process import error_line, run_node, spin_until
+from hovercraft_autopilot.nodes.qos import all_peers_matched
 from hovercraft_autopilot.nodes.readiness import LIVE_URL, READY
 from hovercraft_autopilot.nodes.resume import HELD_SETPOINT
 from hovercraft_sim.bag.qos import QosSpec
@@ -309,8 +310,8 @@ class RecorderNode(Node):
             if state.msg_type != msg_type:
                 self._skip(topic, f"type {msg_type} differs from the recorded {state.msg_type}")
                 continue
-            if state.subscription.get_publisher_count() == self.count_publishers(topic):
-                continue        # every publisher matched: compatible with each (two counts)
+            if all_peers_matched(self, state.subscription):
+                continue        # every publisher matched: compatible with each
             offers = self._offers(topic)
             if not compatible(state.qos, offers):
                 qos = matched_qos(offers)

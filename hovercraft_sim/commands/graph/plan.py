@@ -155,8 +155,7 @@ def plan_run(args: argparse.Namespace) -> RunPlan:
                    args.rtf, args.domain_id, Path(args.out) if args.out else None, wall,
                    sections, bag, bool(args.plot), live_port,
                    args.rt_priority if args.mode == "realtime" else 0, isolate,
-                   bool(getattr(args, "composed", False)))
-    plan.node_start = start_by
+                   bool(getattr(args, "composed", False)), node_start=start_by)
     if getattr(args, "faults", None):
         plan.faults = _plan_faults(args.faults, plan)
     return plan
