@@ -8,23 +8,23 @@ discovery settings, so that their ``ros2`` tools see the graph), else (or with
 file, with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); Fast DDS
 over UDP (no shared memory) in every case. The first line printed names the domain; a
 second graph on this host in a domain given or exported where one runs is refused. The
-recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
-all their endpoints the simulator starts, paused, and a small monitor node in this process
-un-pauses it once every node that runs kernels has said on ``ready`` that it has compiled
-or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`), every fault relay of
-``--faults`` that its inputs have matched it, and the monitor receives the
-ground truth itself: the clock starts with every node able to answer at once. The monitor follows
-``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU priority: it
-is off the control loop's critical path); at the flight's end (exit, collision, leaving the
-world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), the simulator first
-and the recorder last, and the summary of ``hovercraft run`` is printed, computed from what
-the monitor received, with the real-time factor it measured (on stderr), then the run's
-watchdog trips and missed control deadlines from ``/diagnostics``. ``--live`` adds the
-Foxglove live view (:mod:`hovercraft_sim.nodes.live_node`); its address is printed once
-the server listens, with the port it bound (``--live-port 0``: a free one).  With ``--out
-DIR`` the node logs, ``trajectory.csv`` (the ground truth of every tick, exact decimal
-floats), ``summary.json`` and ``pids.json`` are kept there, and the bag goes there instead
-of ``bags/``.
+recorder (unless ``--no-record``), the autopilot nodes and the simulator (paused: it holds
+tick 0) start together; once the graph shows all their endpoints, a small monitor node in
+this process un-pauses the simulator once every node that runs kernels has said on ``ready``
+that it has compiled or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`), every
+fault relay of ``--faults`` that its inputs have matched it, and the monitor receives the
+ground truth itself: the clock starts with every node able to answer at once. The monitor
+follows ``ground_truth/odom``, ``heading_setpoint`` and ``sim/outcome`` (at a lower CPU
+priority: it is off the control loop's critical path); at the flight's end (exit, collision,
+leaving the world, ``--duration``) every node gets SIGINT (then SIGTERM, SIGKILL), the
+simulator first, then the others at once, the thrust arbiter and the recorder last, and the
+summary of ``hovercraft run`` is printed, computed from what the monitor received, with the
+real-time factor it measured (on stderr), then the run's watchdog trips and missed control
+deadlines from ``/diagnostics``. ``--live`` adds the Foxglove live view
+(:mod:`hovercraft_sim.nodes.live_node`); its address is printed once the server listens,
+with the port it bound (``--live-port 0``: a free one). With ``--out DIR`` the node logs,
+``trajectory.csv`` (the ground truth of every tick, exact decimal floats), ``summary.json``
+and ``pids.json`` are kept there, and the bag goes there instead of ``bags/``.
 
 ``--composed``: the same nodes, in the same order, as components of this process on the
 monitor's one executor (rclpy's events executor) instead of one process each
@@ -115,6 +115,7 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
     ros_environment,
     start_node,
     stop_node,
+    stop_nodes,
 )
 from hovercraft_sim.commands.graph.spawner import Spawner
 from hovercraft_sim.errors import GraphError, HovercraftError
@@ -232,7 +233,8 @@ class _Graph:
 def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
                      params_file: Path, env: dict[str, str], log_dir: Path,
                      work: Path) -> _Graph:
-    """Every node as its own process, the simulator last and released once connected."""
+    """Every node as its own process, the simulator last (paused), released once the graph
+    is connected and every node is ready."""
     spawner = None
     if plan.node_start == "fork":
         spawner = Spawner(env, log_dir, _child_setup(0))
@@ -260,12 +262,15 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                                  plan.rt_priority, spawner)
         monitor.endpoints = faults.endpoints()
         clock = follow_clock(monitor)       # matched by the time the clock starts
-    _wait_connected(monitor, lambda: check_alive(children, "while starting"),
-                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
+    # The simulator starts paused (its ``paused`` parameter, set by the plan): it starts
+    # beside the others, and its process's start-up (imports, kernels, discovery) overlaps
+    # theirs; tick 0 waits for the release below.
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0]),
                                spawner=spawner))
     _write_pids(work, {c.name: c.process.pid for c in children})
+    _wait_connected(monitor, lambda: check_alive(children, "while starting"),
+                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     # the relays too: each says it is ready once its own subscriptions have matched their
     # publisher (the simulator's, started just now), so none misses the first ticks
     relays = tuple(r.node_name for r in faults.relays) if faults is not None else ()
@@ -311,12 +316,23 @@ def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Exi
     return _Graph(components.check, components.stop, {"composed process": policy})
 
 
+#: The nodes :func:`_stop_all` stops after the rest, in this order: the thrust arbiter once
+#: its inputs have stopped (its last command is its own shutdown zero, acknowledged by the
+#: recorder), the recorder last (it closes the bag with what the others published as they
+#: stopped).
+STOPPED_LAST = (AUTOPILOT_NODES[0][0], RECORDER_NODE[0])
+
+
 def _stop_all(children: list[Child]) -> None:
-    """Stop the simulator first (the flight is over), then the autopilot, last started
-    first, the recorder last (it closes the bag); then SIGKILL anything left in the nodes'
-    process group."""
-    for child in reversed(children):
-        stop_node(child)
+    """Stop the simulator first (the flight is over), then every other node at once (the
+    fault relays, the live view, the autopilot's inputs), then :data:`STOPPED_LAST`; then
+    SIGKILL anything left in the nodes' process group.  A wave takes the time of its
+    slowest node, a few tenths of a second, not the sum of its nodes' times."""
+    first = [c for c in children if c.name == SIMULATOR_NODE[0]]
+    last = [[c for c in children if c.name == name] for name in STOPPED_LAST]
+    rest = [c for c in children if c not in first and all(c not in wave for wave in last)]
+    for wave in (first, rest, *last):
+        stop_nodes(wave)
     kill_group(children)
     children.clear()                # stopped once: the exit path does not stop them again
 

@@ -13,6 +13,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -151,7 +152,12 @@ def graph_domain(requested: int | None, isolate: bool,
 #: beside four or five others (a graph's nodes) was often seen by the rest only at its first
 #: periodic announcement, 3 s later: measured with six rclpy processes started 0.3 s apart
 #: and one watching, the last seen 1.7-2.0 s after the last start in 2 of 2 runs with the
-#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").
+#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").  Its default data
+#: writer sends a heartbeat every 0.1 s while a sample is unacknowledged (the middleware's
+#: default: 3 s): a reliable reader acknowledges a sample when a heartbeat asks, so the
+#: thrust arbiter's wait for the acknowledgement of its shutdown zero took its whole 1 s
+#: bound in 4 of 4 graphs stopped with the other nodes at once (0.3 s with 0.1 s), and a
+#: lost sample is sent again sooner.
 DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -167,6 +173,11 @@ DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="hovercraft_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
@@ -297,15 +308,27 @@ def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
 
 def stop_node(child: Child, grace: float = 5.0) -> int | None:
     """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
-    p = child.process
+    stop_nodes([child], grace)
+    return child.process.poll()
+
+
+def stop_nodes(children: Sequence[Child], grace: float = 5.0) -> None:
+    """Stop ``children`` together: SIGINT to every one at once, SIGTERM to those still
+    running ``grace`` [s] later, SIGKILL to those still running 2 s after that.  Nodes
+    that do not depend on each other's shutdown stop in the time of the slowest, not the
+    sum of their times (each takes a few tenths of a second to leave the DDS graph)."""
     for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
-        if p.poll() is not None:
+        running = [c for c in children if c.process.poll() is None]
+        if not running:
             break
-        p.send_signal(sig)
-        with contextlib.suppress(subprocess.TimeoutExpired):
-            p.wait(wait)
-    child.log.close()
-    return p.poll()
+        for child in running:
+            child.process.send_signal(sig)
+        end = time.monotonic() + wait
+        for child in running:
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                child.process.wait(max(end - time.monotonic(), 0.0))
+    for child in children:
+        child.log.close()
 
 
 def kill_group(children: list[Child]) -> None:
