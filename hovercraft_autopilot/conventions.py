@@ -96,8 +96,7 @@ GRAPH_TOPICS: tuple[Topic, ...] = (
 FUSED_HEADING_READERS = ("saccade_generator", "intersaccadic")
 
 #: Endpoints the autopilot nodes show once they are up: relative topic -> (publishers,
-#: subscribers).  ``hovercraft graph`` releases the paused simulator only once the graph
-#: shows them.
+#: subscribers).  ``hovercraft graph`` starts the simulator only when the graph shows them.
 AUTOPILOT_ENDPOINTS: dict[str, tuple[int, int]] = {
     HEADING_SETPOINT: (1, 2), SACCADE_ACTIVE: (1, 1), HEADING_LOCK_CMD: (1, 1),
     INTERSACCADIC_CMD: (1, 1), CMD_WRENCH: (1, 0), LIFT_FAN: (1, 0),

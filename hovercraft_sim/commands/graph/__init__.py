@@ -8,9 +8,9 @@ discovery settings, so that their ``ros2`` tools see the graph), else (or with
 file, with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); Fast DDS
 over UDP (no shared memory) in every case. The first line printed names the domain; a
 second graph on this host in a domain given or exported where one runs is refused. The
-recorder (unless ``--no-record``), the autopilot nodes and the simulator (paused: it holds
-tick 0) start together; once the graph shows all their endpoints, a small monitor node in
-this process un-pauses the simulator once every node that runs kernels has said on ``ready``
+recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
+all their endpoints the simulator starts, paused, and a small monitor node in this process
+un-pauses it once every node that runs kernels has said on ``ready``
 that it has compiled or loaded them (:mod:`hovercraft_autopilot.nodes.readiness`), every
 fault relay of ``--faults`` that its inputs have matched it, and the monitor receives the
 ground truth itself: the clock starts with every node able to answer at once. The monitor
@@ -233,8 +233,7 @@ class _Graph:
 def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
                      params_file: Path, env: dict[str, str], log_dir: Path,
                      work: Path) -> _Graph:
-    """Every node as its own process, the simulator last (paused), released once the graph
-    is connected and every node is ready."""
+    """Every node as its own process, the simulator last and released once connected."""
     spawner = None
     if plan.node_start == "fork":
         spawner = Spawner(env, log_dir, _child_setup(0))
@@ -262,15 +261,12 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                                  plan.rt_priority, spawner)
         monitor.endpoints = faults.endpoints()
         clock = follow_clock(monitor)       # matched by the time the clock starts
-    # The simulator starts paused (its ``paused`` parameter, set by the plan): it starts
-    # beside the others, and its process's start-up (imports, kernels, discovery) overlaps
-    # theirs; tick 0 waits for the release below.
+    _wait_connected(monitor, lambda: check_alive(children, "while starting"),
+                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,
                                children[0].group, plan.rt_priority, remaps(SIMULATOR_NODE[0]),
                                spawner=spawner))
     _write_pids(work, {c.name: c.process.pid for c in children})
-    _wait_connected(monitor, lambda: check_alive(children, "while starting"),
-                    plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     # the relays too: each says it is ready once its own subscriptions have matched their
     # publisher (the simulator's, started just now), so none misses the first ticks
     relays = tuple(r.node_name for r in faults.relays) if faults is not None else ()
