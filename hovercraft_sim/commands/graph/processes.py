@@ -152,12 +152,14 @@ def graph_domain(requested: int | None, isolate: bool,
 #: beside four or five others (a graph's nodes) was often seen by the rest only at its first
 #: periodic announcement, 3 s later: measured with six rclpy processes started 0.3 s apart
 #: and one watching, the last seen 1.7-2.0 s after the last start in 2 of 2 runs with the
-#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").  Its default data
-#: writer sends a heartbeat every 0.1 s while a sample is unacknowledged (the middleware's
-#: default: 3 s): a reliable reader acknowledges a sample when a heartbeat asks, so the
-#: thrust arbiter's wait for the acknowledgement of its shutdown zero took its whole 1 s
-#: bound in 4 of 4 graphs stopped with the other nodes at once (0.3 s with 0.1 s), and a
-#: lost sample is sent again sooner.
+#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").  Writers keep the
+#: middleware's heartbeat period (3 s).  At 0.1 s the thrust arbiter's shutdown zero was
+#: acknowledged within 0.3 s instead of waiting out its 1 s bound, but a fresh clone's
+#: suite with that period (and the simulator started beside the other nodes) stalled in a
+#: realtime graph compiling its kernels under SCHED_FIFO: the simulator's main thread and
+#: its middleware's asynchronous writer thread at full CPU for minutes.  Not explained; a
+#: spinning asynchronous thread under SCHED_FIFO is known (ros2/rmw_fastrtps#666,
+#: eProsima/Fast-DDS#5272), so both changes were withdrawn.
 DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -173,11 +175,6 @@ DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         </builtin>
       </rtps>
     </participant>
-    <data_writer profile_name="hovercraft_writer" is_default_profile="true">
-      <times>
-        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
-      </times>
-    </data_writer>
   </profiles>
 </dds>
 """
