@@ -161,11 +161,26 @@ def graph_domain(requested: int | None, isolate: bool,
 #: its middleware's asynchronous writer thread at full CPU for minutes.  Not explained; a
 #: spinning asynchronous thread under SCHED_FIFO is known (ros2/rmw_fastrtps#666,
 #: eProsima/Fast-DDS#5272), so both changes were withdrawn.
+#: Its participants use UDP only (a transport of their own, the built-in ones off): with
+#: the profile loaded, Fast DDS 2.14 ignores ``FASTDDS_BUILTIN_TRANSPORTS`` and added its
+#: shared-memory transport, whose segments a process killed at the wrong moment leaves
+#: half made in /dev/shm; a participant opening one then waits for ever (seen: a simulator
+#: spinning in boost's ``spin_wait`` inside ``SharedMemGlobal::open_port_internal``).
 DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>hovercraft_udp</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
     <participant profile_name="hovercraft_graph" is_default_profile="true">
       <rtps>
+        <userTransports>
+          <transport_id>hovercraft_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <initialAnnouncements>
