@@ -7,6 +7,7 @@ tests stay apart from each other and from other graphs on the host."""
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import signal
@@ -20,6 +21,7 @@ from ros_harness import ros_harness
 from test_graph import straight_world
 
 from hovercraft_sim.commands.graph.processes import (
+    PROFILE_VARIABLES,
     graph_domain,
     one_graph_in,
     reserve_domain,
@@ -102,6 +104,37 @@ def test_isolated_runs_keep_discovery_on_the_host_and_a_users_domain_keeps_their
     assert ros_environment(5, tmp_path)["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     env = ros_environment(5, tmp_path, isolated=False)
     assert (env["ROS_DOMAIN_ID"], env["ROS_AUTOMATIC_DISCOVERY_RANGE"]) == ("5", "SUBNET")
+
+
+#: a node process that lists its threads' names once its node is up
+THREADS = ("import os, rclpy\nrclpy.init()\nnode = rclpy.create_node('probe')\n"
+           "print(sorted({open(f'/proc/self/task/{t}/comm').read().strip()\n"
+           "              for t in os.listdir('/proc/self/task')}))\n"
+           "node.destroy_node()\nrclpy.shutdown()\n")
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self/task"), reason="Linux threads' names")
+def test_the_graphs_processes_talk_over_udp_only(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    """The environment of a graph's processes on a domain given or exported (its Fast DDS
+    profile) gives a participant UDP only: no shared-memory transport (whose threads Fast
+    DDS names ``dds.shm.*``), which the middleware's default adds; the control, without the
+    profile, has them.  (An isolated graph's ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST makes
+    rmw_fastrtps choose the transports itself, shared memory included.)"""
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")    # ros_harness's LOCALHOST
+    with reserve_domain(None) as domain:
+        env = ros_environment(domain, tmp_path, isolated=False)
+        graph_env = subprocess.run([sys.executable, "-c", THREADS], env=env,
+                                   capture_output=True, text=True, timeout=60)
+        default = subprocess.run([sys.executable, "-c", THREADS], capture_output=True,
+                                 text=True, timeout=60,
+                                 env={k: v for k, v in env.items() if k not in PROFILE_VARIABLES
+                                      and k != "FASTDDS_BUILTIN_TRANSPORTS"})
+    assert graph_env.returncode == 0 and default.returncode == 0, graph_env.stderr
+    threads = ast.literal_eval(graph_env.stdout)
+    assert any(t.startswith("dds.udp") for t in threads), threads
+    assert not any(t.startswith("dds.shm") for t in threads), threads
+    assert any(t.startswith("dds.shm") for t in ast.literal_eval(default.stdout)), default.stdout
 
 
 def test_a_bad_exported_domain_exits_2_with_one_line(tmp_path: Path) -> None:

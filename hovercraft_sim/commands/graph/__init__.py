@@ -6,7 +6,8 @@ ROS domain ``--domain-id``, else the user's exported ``ROS_DOMAIN_ID`` (with the
 discovery settings, so that their ``ros2`` tools see the graph), else (or with
 ``--isolate``) a domain of its own: a free one near the process id, reserved with a lock
 file, with discovery kept on this host (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); Fast DDS
-over UDP (no shared memory) in every case. The first line printed names the domain; a
+over UDP only, unless discovery is kept on the host (LOCALHOST, as isolated), where
+rmw_fastrtps adds shared memory. The first line printed names the domain; a
 second graph on this host in a domain given or exported where one runs is refused. The
 recorder (unless ``--no-record``) and the autopilot nodes start first; once the graph shows
 all their endpoints the simulator starts, paused, and a small monitor node in this process

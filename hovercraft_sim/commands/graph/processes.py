@@ -165,7 +165,9 @@ def graph_domain(requested: int | None, isolate: bool,
 #: the profile loaded, Fast DDS 2.14 ignores ``FASTDDS_BUILTIN_TRANSPORTS`` and added its
 #: shared-memory transport, whose segments a process killed at the wrong moment leaves
 #: half made in /dev/shm; a participant opening one then waits for ever (seen: a simulator
-#: spinning in boost's ``spin_wait`` inside ``SharedMemGlobal::open_port_internal``).
+#: spinning in boost's ``spin_wait`` inside ``SharedMemGlobal::open_port_internal``).  With
+#: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (an isolated graph, the test suite) shared
+#: memory stays: rmw_fastrtps then sets the transports itself.
 DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
