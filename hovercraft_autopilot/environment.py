@@ -1,5 +1,6 @@
 """Environment variables that choose between a few named ways of running, read and checked
-in one place (no rclpy: the graph's spawner reads them before it forks)."""
+in one place (no rclpy: the graph's spawner reads them before it forks), and the realtime
+scheduling a node process enters once it has started."""
 
 from __future__ import annotations
 
@@ -18,3 +19,49 @@ def env_choice(name: str, choices: Sequence[str],
     if value not in choices:
         raise error(f"{name}: {value!r} is not one of {', '.join(repr(v) for v in choices)}")
     return value
+
+
+#: The SCHED_FIFO priority a node process enters once its node has started (1-99; unset,
+#: empty or 0: normal scheduling throughout).  ``hovercraft graph --mode realtime`` sets it
+#: for each process of its control loop (docs/architecture.md, "One node lifecycle").
+RT_PRIORITY_VARIABLE = "HOVERCRAFT_RT_PRIORITY"
+
+
+def env_rt_priority(error: type[Exception] = ParameterError) -> int:
+    """The value of :data:`RT_PRIORITY_VARIABLE`: 0 (unset, empty or blank) or a priority
+    1-99; another value raises ``error`` naming the variable and the value in one line."""
+    value = os.environ.get(RT_PRIORITY_VARIABLE, "").strip() or "0"
+    try:
+        priority = int(value)
+    except ValueError:
+        priority = -1
+    if not 0 <= priority <= 99:
+        raise error(f"{RT_PRIORITY_VARIABLE}: {value!r} is not a SCHED_FIFO priority "
+                    "(1-99, or 0 for none)")
+    return priority
+
+
+def enter_realtime(priority: int) -> str:
+    """Put every thread of this process under SCHED_FIFO at ``priority`` (> 0), the
+    middleware's threads included; threads started later inherit it.  Entered only once
+    the node has started: a node that compiles its kernels, or waits for discovery, under
+    SCHED_FIFO can keep the cores from every normally scheduled process, and two such
+    processes' middleware threads spinning on a lock whose holder cannot run (a known busy
+    loop of Fast DDS's asynchronous writer thread) held both cores of a 2-core machine for
+    minutes.  Returns the policy entered (``SCHED_FIFO 10``), or why not (refused: normal
+    scheduling, as the graph reports)."""
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return "SCHED_OTHER"
+    param = os.sched_param(priority)
+    try:
+        threads = [int(t) for t in os.listdir("/proc/self/task")]
+    except OSError:
+        threads = [0]
+    entered = 0
+    for tid in threads:
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, param)
+            entered += 1
+        except OSError:         # refused (no CAP_SYS_NICE, no rtprio limit), or it ended
+            continue
+    return f"SCHED_FIFO {priority}" if entered else "SCHED_OTHER (SCHED_FIFO refused)"

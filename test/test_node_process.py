@@ -1,6 +1,7 @@
 """The executor a node's process spins on (hovercraft_autopilot/nodes/process.py): rclpy's
 events executor by default, its single-threaded one with ``HOVERCRAFT_EXECUTOR=single``,
-an unknown value refused with one line naming it, by a node and by ``hovercraft graph``."""
+an unknown value refused with one line naming it, by a node and by ``hovercraft graph``;
+and the realtime scheduling it enters once its node has started."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import textwrap
 
 import pytest
 
+from hovercraft_autopilot.environment import RT_PRIORITY_VARIABLE, env_rt_priority
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.nodes.process import EXECUTOR_ENV, executor_kind
 from hovercraft_sim.commands.graph import reserve_domain
@@ -79,3 +81,119 @@ def test_the_graph_refuses_an_unknown_executor_before_any_node_starts(tmp_path) 
     assert proc.stderr.strip().splitlines() == [
         f"hovercraft graph: error: {EXECUTOR_ENV}: 'multi' is not one of 'events', 'single'"]
     assert not (tmp_path / "run" / "logs").exists()
+
+
+# --- realtime scheduling, entered once the node has started -------------------------------
+
+#: run_node with HOVERCRAFT_RT_PRIORITY set: the probe node's constructor prints the main
+#: thread's policy (and the threads the middleware has started by then), its body every
+#: thread's policy once the node has started
+RT_PROBE = textwrap.dedent("""
+    import os
+    from rclpy.node import Node
+    from hovercraft_autopilot.nodes.process import run_node
+
+    def policies():
+        names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO"}
+        out = set()
+        for tid in os.listdir("/proc/self/task"):
+            try:
+                policy = os.sched_getscheduler(int(tid))
+                priority = os.sched_getparam(int(tid)).sched_priority
+            except OSError:
+                continue
+            out.add(f"{names.get(policy, policy)} {priority}")
+        return sorted(out)
+
+    def make():
+        node = Node("probe")
+        print("starting", policies(), len(os.listdir("/proc/self/task")), flush=True)
+        return node
+
+    def body(node, executor, stopped):
+        print("started", policies(), len(os.listdir("/proc/self/task")), flush=True)
+
+    raise SystemExit(run_node(make, [], name="probe", body=body))
+""")
+
+
+def _fifo_permitted() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setscheduler") or not os.path.isdir("/proc/self/task"),
+                    reason="Linux scheduling only")
+def test_a_node_process_enters_sched_fifo_only_once_its_node_has_started() -> None:
+    """With HOVERCRAFT_RT_PRIORITY=10 a node's process makes its node (imports, kernels,
+    the middleware's threads, discovery) under normal scheduling, then puts every thread,
+    the middleware's included, under SCHED_FIFO 10 and says so in its log; unset, nothing
+    changes."""
+    if not _fifo_permitted():
+        pytest.skip("SCHED_FIFO is not permitted here")
+    with reserve_domain(None) as domain:
+        env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+        rt = subprocess.run([sys.executable, "-c", RT_PROBE], capture_output=True, text=True,
+                            timeout=120, env={**env, RT_PRIORITY_VARIABLE: "10"})
+        plain = subprocess.run([sys.executable, "-c", RT_PROBE], capture_output=True,
+                               text=True, timeout=120,
+                               env={k: v for k, v in env.items() if k != RT_PRIORITY_VARIABLE})
+    assert rt.returncode == 0, rt.stderr
+    starting, started = rt.stdout.splitlines()
+    assert starting.startswith("starting ['SCHED_OTHER 0']"), starting
+    assert int(starting.rsplit(" ", 1)[1]) > 1, "the middleware's threads exist at the start"
+    assert started.startswith("started ['SCHED_FIFO 10']"), started
+    assert "scheduling: SCHED_FIFO 10" in rt.stderr
+    assert plain.returncode == 0, plain.stderr
+    assert [line.split("]")[0] for line in plain.stdout.splitlines()] == [
+        "starting ['SCHED_OTHER 0'", "started ['SCHED_OTHER 0'"]
+    assert "scheduling:" not in plain.stderr
+
+
+@pytest.mark.parametrize("value,priority", [(None, 0), ("", 0), (" 0 ", 0), ("10", 10),
+                                            ("99", 99)])
+def test_the_environment_gives_the_realtime_priority(monkeypatch: pytest.MonkeyPatch,
+                                                     value: str | None, priority: int) -> None:
+    if value is None:
+        monkeypatch.delenv(RT_PRIORITY_VARIABLE, raising=False)
+    else:
+        monkeypatch.setenv(RT_PRIORITY_VARIABLE, value)
+    assert env_rt_priority() == priority
+
+
+@pytest.mark.parametrize("value", ["x", "100", "-1", "1.5"])
+def test_a_bad_realtime_priority_is_refused_by_name(monkeypatch: pytest.MonkeyPatch,
+                                                    value: str) -> None:
+    monkeypatch.setenv(RT_PRIORITY_VARIABLE, value)
+    with pytest.raises(ParameterError, match=f"^{RT_PRIORITY_VARIABLE}: '{value}' is not a "
+                                             r"SCHED_FIFO priority \(1-99, or 0 for none\)$"):
+        env_rt_priority()
+
+
+def test_the_graph_gives_a_node_its_priority_in_its_environment(monkeypatch, tmp_path) -> None:
+    """``start_node`` with a priority starts the process under normal scheduling and names
+    the priority in its environment (the node enters it once started); without, neither;
+    ``fifo_at_once`` (a restart during a flight) takes SCHED_FIFO between fork and exec and
+    names none."""
+    import hovercraft_sim.commands.graph.processes as processes
+
+    seen = []
+
+    class FakePopen:
+        def __init__(self, args, env, preexec_fn, **kwargs):
+            seen.append((env, preexec_fn))
+            self.pid = os.getpid()
+
+    monkeypatch.setattr(processes.subprocess, "Popen", FakePopen)
+    set_up = []
+    monkeypatch.setattr(processes, "set_up_node_process",
+                        lambda group, priority, parent, fifo_at_once=False:
+                        set_up.append((priority, fifo_at_once)))
+    for priority, at_once in ((10, False), (0, False), (10, True)):
+        processes.start_node("probe", "some.module", tmp_path / "p.yaml", {"A": "1"},
+                             tmp_path, rt_priority=priority, fifo_at_once=at_once)
+    for _, preexec in seen:
+        preexec()
+    assert [env for env, _ in seen] == [{"A": "1", RT_PRIORITY_VARIABLE: "10"}, {"A": "1"},
+                                        {"A": "1"}]
+    assert set_up == [(0, True), (0, True), (10, True)]

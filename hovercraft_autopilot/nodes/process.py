@@ -13,7 +13,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from hovercraft_autopilot.environment import env_choice
+from hovercraft_autopilot.environment import enter_realtime, env_choice, env_rt_priority
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.nodes.signals import StopRequest
 
@@ -115,7 +115,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
       ``close()`` could publish), the ``--params-file`` sections checked, the node made by
       ``factory``, added to one executor (``events`` true: rclpy's C++ events executor;
       false: its single-threaded one; None: as :func:`executor_kind` says), the start-up's
-      heap frozen (:func:`freeze_startup_heap`);
+      heap frozen (:func:`freeze_startup_heap`); then, with ``HOVERCRAFT_RT_PRIORITY`` set,
+      every thread under SCHED_FIFO (:func:`~hovercraft_autopilot.environment.enter_realtime`);
     * run: ``body(node, executor, stopped)`` (default: spin until stopped);
     * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
       between two callbacks, and arm the stop deadline); an external shutdown stops it too;
@@ -129,6 +130,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     try:
         if events is None:
             events = executor_kind() == "events"
+        priority = env_rt_priority()
     except ParameterError as e:
         print(error_line(name, e), file=sys.stderr)
         return 1
@@ -149,6 +151,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         node = factory()
         executor.add_node(node)
         freeze_startup_heap(collect=False)
+        if priority:        # started: its kernels loaded, its endpoints made
+            node.get_logger().info(f"scheduling: {enter_realtime(priority)}")
         (body or _spin)(node, executor, stopping.is_set)
     except ExternalShutdownException:
         pass

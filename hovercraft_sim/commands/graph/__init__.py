@@ -112,6 +112,7 @@ from hovercraft_sim.commands.graph.processes import (  # noqa: F401
     check_stop,
     graph_domain,
     kill_group,
+    policy_of,
     reserve_domain,
     ros_environment,
     start_node,
@@ -207,7 +208,7 @@ def _run(plan: RunPlan) -> int:
         print(monitor.diagnostics.summary(monitor.stalls_in_flight))
         _report_speed(monitor, plan.mode)
         if plan.mode == "realtime":
-            print(_deadline_line(monitor, graph.policies))
+            print(_deadline_line(monitor, graph.policies()))
         if plan.out is not None:
             _write_outputs(plan.out, result, monitor.poses.poses())
         outcome = result.outcome
@@ -228,7 +229,9 @@ class _Graph:
 
     check: Callable[[], None]       #: raises GraphError when a node died or failed
     stop: Callable[[], None]        #: stops every node, the simulator first, the recorder last
-    policies: dict[str, str]        #: scheduling policy of each control-loop process
+    #: the scheduling policy of each control-loop process, read when called (a node
+    #: process enters SCHED_FIFO once its node has started)
+    policies: Callable[[], dict[str, str]]
 
 
 def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
@@ -295,7 +298,8 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                 raise GraphError(f"the simulator exited with code {code} before the flight "
                                  f"ended:\n{simulator.tail()}")
     return _Graph(check, lambda: _stop_all(children),
-                  {c.name: c.policy for c in children if c.name != RECORDER_NODE[0]})
+                  lambda: {c.name: policy_of(c.process.pid) for c in children
+                           if c.name != RECORDER_NODE[0]})
 
 
 def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.ExitStack,
@@ -310,7 +314,7 @@ def _start_composed(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Exi
     _write_pids(work, {node.get_name(): os.getpid() for node in components.nodes})
     monitor.release(components.check, deadline=time.monotonic() + START_WAIT,
                     ready=READY_NODES)
-    return _Graph(components.check, components.stop, {"composed process": policy})
+    return _Graph(components.check, components.stop, lambda: {"composed process": policy})
 
 
 #: The nodes :func:`_stop_all` stops after the rest, in this order: the thrust arbiter once

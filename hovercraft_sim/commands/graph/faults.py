@@ -425,10 +425,13 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     # joining a running graph (0-2.7 s either way: bench/bench_discovery.py --part join),
     # and forked restarts rejoined later in realtime flights (the heading lock 1.4-1.8 s
     # after its restart in 3 flights, against 0.8-0.9 s as ``python -m``).
+    # It starts under the loop's SCHED_FIFO priority at once, unlike the graph's first
+    # nodes (which enter it once started): started under normal scheduling beside a running
+    # loop it got only what the loop left (docs/faults.md, "A restart's start-up").
     def restart(name: str, n: int) -> Any:
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
                           run.rt_priority, plan.remaps(name),
-                          log_name=f"{name}.restart{n}")
+                          log_name=f"{name}.restart{n}", fifo_at_once=True)
 
     return FaultScheduler(plan, children, flight_time, restart, work / "faults.json",
                           work / "pids.json")

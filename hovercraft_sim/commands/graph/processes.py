@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from hovercraft_autopilot.conventions import NAMESPACE
+from hovercraft_autopilot.environment import RT_PRIORITY_VARIABLE
 from hovercraft_sim.errors import GraphError, HovercraftError
 
 #: (node name, module), in start order; the simulator starts last and stops first.
@@ -235,7 +236,6 @@ class Child:
     log: IO[bytes]
     log_path: Path
     group: int = 0          #: the process group it was started in (its pid if it leads it)
-    policy: str = ""        #: its scheduling policy once started (``SCHED_FIFO 10``)
 
     def tail(self, lines: int = 5) -> str:
         """The last lines of its output."""
@@ -247,12 +247,18 @@ class Child:
 _PR_SET_PDEATHSIG = 1       #: prctl(2) option (linux/prctl.h)
 
 
-def set_up_node_process(group: int, rt_priority: int, parent: int) -> None:
+def set_up_node_process(group: int, rt_priority: int, parent: int,
+                        fifo_at_once: bool = False) -> None:
     """What a node's process does before it runs its node: join the process group ``group``
     (0: lead a new one), on Linux ask for SIGTERM when its parent ``parent`` dies (exiting
-    at once if it died already, before the request), and with ``rt_priority`` > 0 try
-    SCHED_FIFO at that priority (every thread it starts inherits it; refused: normal
-    scheduling)."""
+    at once if it died already, before the request), and with ``rt_priority`` > 0 name that
+    SCHED_FIFO priority in :data:`~hovercraft_autopilot.environment.RT_PRIORITY_VARIABLE`,
+    which the node's process enters once its node has started (``run_node``), not here:
+    compiling kernels and discovery under SCHED_FIFO starved the machine (see
+    :func:`~hovercraft_autopilot.environment.enter_realtime`).  Between fork and exec (the
+    ``python -m`` start) the variable is passed in the child's environment instead.
+    ``fifo_at_once``: SCHED_FIFO here, for the whole start-up (a node restarted during a
+    realtime flight: docs/faults.md, "A restart's start-up"; refused: normal scheduling)."""
     try:
         os.setpgid(0, group)
     except OSError:              # the group's leader is gone: lead a group of our own
@@ -261,9 +267,12 @@ def set_up_node_process(group: int, rt_priority: int, parent: int) -> None:
         _PRCTL[0](_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
         if os.getppid() != parent:
             os.kill(os.getpid(), signal.SIGTERM)
-    if rt_priority > 0 and hasattr(os, "sched_setscheduler"):
-        with contextlib.suppress(OSError):
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+    if rt_priority > 0 and fifo_at_once:
+        if hasattr(os, "sched_setscheduler"):
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+    elif rt_priority > 0:
+        os.environ[RT_PRIORITY_VARIABLE] = str(rt_priority)
 
 
 def _load_prctl() -> list[Any]:
@@ -277,13 +286,15 @@ _PRCTL = _load_prctl()
 
 
 def _child_setup(group: int, rt_priority: int = 0) -> Callable[[], None]:
-    """:func:`set_up_node_process` between fork and exec, this process the parent."""
+    """:func:`set_up_node_process` between fork and exec, this process the parent, SCHED_FIFO
+    at once when ``rt_priority`` > 0 (the child's environment names no priority then)."""
     parent = os.getpid()
-    return lambda: set_up_node_process(group, rt_priority, parent)
+    return lambda: set_up_node_process(group, rt_priority, parent, fifo_at_once=True)
 
 
-def _policy(pid: int) -> str:
-    """The scheduling policy of a process, e.g. ``SCHED_FIFO 10`` or ``SCHED_OTHER``."""
+def policy_of(pid: int) -> str:
+    """The scheduling policy of a process's main thread, e.g. ``SCHED_FIFO 10`` or
+    ``SCHED_OTHER``."""
     try:
         policy = os.sched_getscheduler(pid)
         priority = os.sched_getparam(pid).sched_priority
@@ -297,14 +308,15 @@ def _policy(pid: int) -> str:
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
                log_dir: Path, group: int = 0, rt_priority: int = 0,
                extra_args: Sequence[str] = (), log_name: str | None = None,
-               spawner: Any = None) -> Child:
+               spawner: Any = None, fifo_at_once: bool = False) -> Child:
     """Start one node as ``python -m module`` in the graph's namespace, in the process group
     ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
-    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted.  ``extra_args``: more ROS
-    arguments (remappings); ``log_name``: its log's name (default: ``name``).  With a
-    ``spawner`` (:class:`~hovercraft_sim.commands.graph.spawner.Spawner`) started in the same
-    ``env``, the node is forked from it instead, in its group when ``group`` is 0, and its
-    parent-death signal comes when the spawner ends."""
+    under SCHED_FIFO at ``rt_priority`` if > 0 and permitted once its node has started
+    (``fifo_at_once``: from its start).
+    ``extra_args``: more ROS arguments (remappings); ``log_name``: its log's name (default:
+    ``name``).  With a ``spawner`` (:class:`~hovercraft_sim.commands.graph.spawner.Spawner`)
+    started in the same ``env``, the node is forked from it instead, in its group when
+    ``group`` is 0, and its parent-death signal comes when the spawner ends."""
     log_path = log_dir / f"{log_name or name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     args = ["--ros-args", "-r", f"__ns:={NAMESPACE}", "--params-file", str(params_file),
@@ -312,12 +324,14 @@ def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
     if spawner is not None and spawner.env == env:
         process: Any = spawner.spawn(module, args, log_path, group or spawner.group,
                                      rt_priority)
-        return Child(name, process, log, log_path, group or spawner.group,
-                     _policy(process.pid))
+        return Child(name, process, log, log_path, group or spawner.group)
+    if rt_priority > 0 and not fifo_at_once:
+        env = {**env, RT_PRIORITY_VARIABLE: str(rt_priority)}
     process = subprocess.Popen([sys.executable, "-m", module, *args], env=env, stdout=log,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                               preexec_fn=_child_setup(group, rt_priority))
-    return Child(name, process, log, log_path, group or process.pid, _policy(process.pid))
+                               preexec_fn=_child_setup(group, rt_priority if fifo_at_once
+                                                       else 0))
+    return Child(name, process, log, log_path, group or process.pid)
 
 
 def stop_node(child: Child, grace: float = 5.0) -> int | None:
