@@ -153,14 +153,15 @@ def graph_domain(requested: int | None, isolate: bool,
 #: beside four or five others (a graph's nodes) was often seen by the rest only at its first
 #: periodic announcement, 3 s later: measured with six rclpy processes started 0.3 s apart
 #: and one watching, the last seen 1.7-2.0 s after the last start in 2 of 2 runs with the
-#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").  Writers keep the
-#: middleware's heartbeat period (3 s).  At 0.1 s the thrust arbiter's shutdown zero was
-#: acknowledged within 0.3 s instead of waiting out its 1 s bound, but a fresh clone's
-#: suite with that period (and the simulator started beside the other nodes) stalled in a
-#: realtime graph compiling its kernels under SCHED_FIFO: the simulator's main thread and
-#: its middleware's asynchronous writer thread at full CPU for minutes.  Not explained; a
-#: spinning asynchronous thread under SCHED_FIFO is known (ros2/rmw_fastrtps#666,
-#: eProsima/Fast-DDS#5272), so both changes were withdrawn.
+#: default, 0.4-0.5 s with 20 (docs/benchmarks.md, "A node's start").  Its writers send a
+#: heartbeat every 0.1 s while a sample is unacknowledged (the middleware's default: 3 s).
+#: A reliable reader acknowledges, and asks again for what it lost, only when a heartbeat
+#: comes, and delivers nothing newer meanwhile: a lost sample held a stream up to 3 s.  In
+#: two fresh-clone suites with 3 s, test_faults' kill flight had the heading lock silent
+#: 1.5-2.0 s after restarts and the intersaccadic node's first command 2.5 s after its
+#: restart (the docs' 0.8-1.3 s), and the restart tests failed; one with 0.1 s passed.  It
+#: also ends the thrust arbiter's wait for its shutdown zero's acknowledgement in about
+#: 0.3 s instead of its 1 s bound (4 of 4 graphs stopped in waves).
 #: Its participants use UDP only (a transport of their own, the built-in ones off): with
 #: the profile loaded, Fast DDS 2.14 ignores ``FASTDDS_BUILTIN_TRANSPORTS`` and added its
 #: shared-memory transport, whose segments a process killed at the wrong moment leaves
@@ -193,6 +194,11 @@ DISCOVERY_PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
         </builtin>
       </rtps>
     </participant>
+    <data_writer profile_name="hovercraft_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
 """
