@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from hovercraft_autopilot.conventions import NAMESPACE
-from hovercraft_autopilot.environment import RT_PRIORITY_VARIABLE
+from hovercraft_autopilot.environment import RT_PRIORITY_VARIABLE, enter_realtime
 from hovercraft_sim.errors import GraphError, HovercraftError
 
 #: (node name, module), in start order; the simulator starts last and stops first.
@@ -274,9 +274,7 @@ def set_up_node_process(group: int, rt_priority: int, parent: int,
         if os.getppid() != parent:
             os.kill(os.getpid(), signal.SIGTERM)
     if rt_priority > 0 and fifo_at_once:
-        if hasattr(os, "sched_setscheduler"):
-            with contextlib.suppress(OSError):
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(rt_priority))
+        enter_realtime(rt_priority)         # the one thread a forked child has
     elif rt_priority > 0:
         os.environ[RT_PRIORITY_VARIABLE] = str(rt_priority)
 
