@@ -41,6 +41,33 @@ def env_rt_priority(error: type[Exception] = ParameterError) -> int:
     return priority
 
 
+#: A node process started as a standby (a warm spare of a node a supervisor will restart:
+#: ``hovercraft graph --faults``): the number of an inherited file descriptor, one end of a
+#: socket pair.  The process starts, joins the DDS graph with a hidden placeholder node,
+#: loads its first kernel, writes one byte (``s``: on standby), and makes its node only when
+#: it reads one (``g``: go); an end of the socket without it ends the process (exit 0).
+#: Unset or empty: the node is made at once (docs/faults.md, "A restart's start-up").
+STANDBY_VARIABLE = "HOVERCRAFT_STANDBY_FD"
+#: A standby's byte on its socket once it stands by, and the byte that has it make its node.
+STANDING_BY, GO = b"s", b"g"
+
+
+def env_standby_fd(error: type[Exception] = ParameterError) -> int | None:
+    """The descriptor :data:`STANDBY_VARIABLE` names (None: unset, empty or blank); a value
+    that is not an open descriptor's number raises ``error`` naming the variable and the
+    value in one line."""
+    value = os.environ.get(STANDBY_VARIABLE, "").strip()
+    if not value:
+        return None
+    try:
+        fd = int(value)
+        os.fstat(fd)
+    except (ValueError, OSError):
+        raise error(f"{STANDBY_VARIABLE}: {value!r} is not an open file descriptor "
+                    "(a standby's socket, given by the process that started it)") from None
+    return fd
+
+
 def enter_realtime(priority: int) -> str:
     """Put every thread of this process under SCHED_FIFO at ``priority`` (> 0), the
     middleware's threads included; threads started later inherit it.  Entered only once

@@ -201,3 +201,14 @@ def fused_reading_row(states: np.ndarray, prms: np.ndarray, heading: float, yaw_
     """:func:`fused_reading` on the first record of ``states`` and of ``prms`` (arrays of
     one): the call from Python."""
     return fused_reading(states[0], prms[0], heading, yaw_rate, dt)
+
+
+def load_first_kernel() -> None:
+    """Load one kernel (a heading-lock tick's) from the cache, compiling it if absent:
+    numba's CPU target and its registries come with the first kernel a process calls
+    (about 0.3-0.45 s of a node's start), so a process that will make a node later (the
+    graph's spawner, a standby node) pays for them before it is needed and its node's own
+    kernels then load in tens of milliseconds."""
+    core = HeadingLock(HeadingLockParams())
+    core.fuse(0.0, 0.2, 0.01)
+    core.update(0.1, 0.0, 0.2, 0.01)

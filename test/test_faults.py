@@ -310,7 +310,9 @@ def test_a_lost_late_or_reordered_heading_lock_command_gives_no_thrust_at_its_ti
 
 # --- a node killed and restarted -----------------------------------------------------------
 
-KILL_DURATION = 7.0
+#: [s] ends on the first straight: the restarted nodes rejoin in 0.1-0.5 s (warm), and by
+#: 6-7 s of flight the craft reaches the bend (docs/faults.md, "A restart's start-up")
+KILL_DURATION = 5.5
 HL_KILL, HL_RESTART = 1.0, 1.5
 ISI_KILL, ISI_RESTART = 3.5, 4.0
 
@@ -355,6 +357,22 @@ def dead_until(last: int, first: int, restarted: int) -> int:
     have lost the new process's first messages), unless the monitor's lag put that within
     0.12 s of the last message (then at the first message the bag holds)."""
     return restarted if restarted > last + 12 * TICK else first
+
+
+def assert_warm_restart(flight: Flight, node: str) -> None:
+    """The node was restarted warm: by its standby, which had joined the graph and loaded
+    its first kernel before the flight's first kill, and made the node when released."""
+    log = (flight.out / "logs" / f"{node}.restart1.log").read_text()
+    standing, released = (f"standing by to make {node}: joined the graph, first kernel "
+                          "loaded", f"released: making {node}")
+    assert standing in log and released in log, log[-2000:]
+    assert log.index(standing) < log.index(released), log[-2000:]
+    arbiter = (flight.out / "logs" / "thrust_arbiter.log").read_text()
+    killed = re.search(r"\[(\d+\.\d+)\] \[hovercraft\.thrust_arbiter\]: \S+ has fallen "
+                       "silent", arbiter)
+    stood = re.search(r"\[(\d+\.\d+)\] \[hovercraft\._standby_" + node, log)
+    assert killed and stood and float(stood.group(1)) < float(killed.group(1)), \
+        "the standby stood by only after the first kill"
 
 
 def arbiter_rejoins(flight: Flight, topic: str) -> list[tuple[int, int]]:
@@ -408,6 +426,7 @@ def test_a_dead_heading_lock_zeroes_thrust_and_the_craft_coasts(kill_flight: Fli
              for s, _, m in kill_flight.series("ground_truth/odom")}
     coasting = [speed[s] for s in sorted(speed) if last + 2 * TICK <= s < until]
     assert len(coasting) > 10 and 0.0 < coasting[-1] < 0.9 * coasting[0], coasting
+    assert_warm_restart(kill_flight, "heading_lock")
 
 
 @pytest.mark.ros
@@ -464,6 +483,7 @@ def test_a_dead_intersaccadic_node_stops_surge_and_sway_and_the_heading_is_held(
             if s > last][:1]
     bound = max(rejoin_bound(kill_flight, log), stamp + TICK, *(a + 2 * TICK for a in back))
     assert flown <= bound, (flown, stamp, first, back)
+    assert_warm_restart(kill_flight, "intersaccadic")
 
 
 # --- a saccade generator killed after the bend and restarted --------------------------------
@@ -499,6 +519,7 @@ def test_a_restarted_saccade_generator_resumes_from_the_held_set_point(
         f"no saccade before the kill: the test shows nothing ({math.degrees(before[-1]):.1f})"
     assert after[0] == before[-1], (before[-1], after[0])
     log = (generator_flight.out / "logs" / "saccade_generator.restart1.log").read_text()
+    assert_warm_restart(generator_flight, "saccade_generator")
     assert "resuming from the set-point the heading lock holds: " \
         f"{math.degrees(before[-1]):.1f} deg" in log, log[-2000:]
 
@@ -527,13 +548,15 @@ def test_a_restarted_saccade_generator_resumes_from_the_held_set_point(
      "nodes.heading_lock.kill_at: 100.0 s is not within the flight's --duration 4 s"),
     ({"nodes": {"heading_lock": {"kill_at": 1.0, "clock": "cpu"}}},
      "nodes.heading_lock.clock: 'cpu' is not one of simulated, wall"),
+    ({"nodes": {"heading_lock": {"kill_at": 1.0, "restart_at": 2.0, "restart": "hot"}}},
+     "nodes.heading_lock.restart: 'hot' is not one of warm, cold"),
     ({"seed": -3, "nodes": {"heading_lock": {"kill_at": 1.0}}}, "seed: -3 is below"),
     ({"nodes": {}}, "no fault: give topics or nodes"),
     ({"topic": {}}, "topic: unknown field"),
     (["eye"], "expected a mapping"),
 ], ids=["topic", "not-relayable", "rate", "rate-type", "rate-sum", "field", "no-rate",
         "relayed-twice", "window", "node", "time", "no-kill", "restart-first", "duration",
-        "clock", "seed", "empty", "top-field", "not-a-mapping"])
+        "clock", "restart-kind", "seed", "empty", "top-field", "not-a-mapping"])
 def test_a_bad_faults_file_exits_2_naming_the_field(tmp_path: Path, capsys, doc,
                                                      named: str) -> None:
     from hovercraft_sim.commands.graph import main
@@ -729,3 +752,74 @@ def test_the_scheduler_kills_then_restarts_each_node_at_its_time(tmp_path: Path)
             c.process.kill()
             c.process.wait()
             c.log.close()
+
+
+def test_a_warm_restart_releases_its_standby_and_a_cold_one_starts_a_process(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """``restart: warm`` (the default): a standby is started with the graph for the node
+    (its socket passed, its log the restart's) and the restart releases it (``g``); ``cold``:
+    no standby, the restart starts ``python -m`` under SCHED_FIFO at once; a warm restart
+    whose standby has ended falls back to cold and says so."""
+    import socket
+    from types import SimpleNamespace
+
+    from hovercraft_autopilot.environment import GO, STANDBY_VARIABLE
+    from hovercraft_sim.commands.graph import faults as fl
+    from hovercraft_sim.commands.graph import processes
+
+    started: list[dict] = []
+    made: list[processes.Child] = []
+
+    def fake_start(name, module, params_file, env, log_dir, group=0, rt_priority=0,
+                   extra_args=(), log_name=None, spawner=None, fifo_at_once=False,
+                   pass_fds=()):
+        started.append({"name": name, "standby": STANDBY_VARIABLE in env,
+                        "log": log_name, "fifo_at_once": fifo_at_once, "fds": pass_fds})
+        path = tmp_path / f"{log_name or name}.log"
+        made.append(processes.Child(name, subprocess.Popen(["sleep", "60"]),
+                                    open(path, "wb"), path))  # noqa: SIM115
+        return made[-1]
+
+    monkeypatch.setattr(processes, "start_node", fake_start)
+    doc = {"nodes": {"heading_lock": {"kill_at": 1.0, "restart_at": 1.5},
+                     "intersaccadic": {"kill_at": 2.0, "restart_at": 2.5, "restart": "cold"},
+                     "saccade_generator": {"kill_at": 3.0, "restart_at": 3.5}}}
+    (tmp_path / "f.yaml").write_text(yaml.safe_dump(doc))
+    plan = fl.read_faults(tmp_path / "f.yaml")
+    standbys = fl.start_standbys(plan, tmp_path / "p.yaml", {}, tmp_path, 0, 10)
+    ends: list[socket.socket] = []
+    try:
+        assert [(s["name"], s["standby"], s["log"], len(s["fds"])) for s in started] == [
+            ("heading_lock", True, "heading_lock.restart1", 1),
+            ("saccade_generator", True, "saccade_generator.restart1", 1)]
+        # the standbys' ends, to read what the graph says
+        for s in standbys:
+            ours, theirs = socket.socketpair()
+            s.sock.close()
+            s.sock = ours
+            ends.append(theirs)
+        started.clear()
+        run = SimpleNamespace(rtf=1.0, mode="realtime", rt_priority=10)
+        scheduler = fl.scheduler_for(plan, run, SimpleNamespace(), [SimpleNamespace(group=0)],
+                                     tmp_path / "p.yaml",
+                                     {}, tmp_path, tmp_path, [], standbys)
+        assert scheduler._restart("heading_lock", 1) is standbys[0].child
+        assert ends[0].recv(1) == GO and started == []
+        scheduler._restart("intersaccadic", 1)
+        assert started[-1] == {"name": "intersaccadic", "standby": False,
+                               "log": "intersaccadic.restart1", "fifo_at_once": True,
+                               "fds": ()}
+        standbys[1].child.process.kill()
+        standbys[1].child.process.wait()
+        scheduler._restart("saccade_generator", 1)
+        assert started[-1]["log"] == "saccade_generator.restart1.cold"
+        assert "the standby of saccade_generator had exited with code -9: saccade_generator " \
+            "restarted cold" in capsys.readouterr().err
+        fl.stop_standbys(standbys)          # the released and the dead: nothing to stop
+    finally:
+        for c in made:
+            c.process.kill()
+            c.process.wait()
+            c.log.close()
+        for end in ends:
+            end.close()

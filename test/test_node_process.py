@@ -1,10 +1,12 @@
 """The executor a node's process spins on (hovercraft_autopilot/nodes/process.py): rclpy's
 events executor by default, its single-threaded one with ``HOVERCRAFT_EXECUTOR=single``,
 an unknown value refused with one line naming it, by a node and by ``hovercraft graph``;
-and the realtime scheduling it enters once its node has started."""
+the realtime scheduling it enters once its node has started; and a standby, which makes
+its node only when released (a warm restart's spare)."""
 
 from __future__ import annotations
 
+import ast
 import os
 import subprocess
 import sys
@@ -197,3 +199,109 @@ def test_the_graph_gives_a_node_its_priority_in_its_environment(monkeypatch, tmp
     assert [env for env, _ in seen] == [{"A": "1", RT_PRIORITY_VARIABLE: "10"}, {"A": "1"},
                                         {"A": "1"}]
     assert set_up == [(0, True), (0, True), (10, True)]
+
+
+# --- a standby (a warm spare for a restart) ------------------------------------------------
+
+#: run_node as a standby: a probe node whose factory prints the nodes the graph shows of
+#: this process (the placeholder's) and whose body prints them again, the placeholder gone
+STANDBY_PROBE = textwrap.dedent("""
+    import sys
+    from rclpy.node import Node
+    from hovercraft_autopilot.nodes.process import run_node
+
+    def make():
+        node = Node("probe", namespace="/hovercraft")
+        print("made", sorted(node.get_node_names()), flush=True)
+        return node
+
+    def body(node, executor, stopped):
+        print("spun", sorted(node.get_node_names()), flush=True)
+
+    raise SystemExit(run_node(make, [], name="probe", body=body))
+""")
+
+
+def _standby(env: dict[str, str]) -> tuple[subprocess.Popen, object]:
+    import socket
+
+    from hovercraft_autopilot.environment import STANDBY_VARIABLE
+
+    ours, theirs = socket.socketpair()
+    proc = subprocess.Popen([sys.executable, "-c", STANDBY_PROBE], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, pass_fds=(theirs.fileno(),),
+                            env={**env, STANDBY_VARIABLE: str(theirs.fileno())})
+    theirs.close()
+    return proc, ours
+
+
+@pytest.mark.ros
+def test_a_standby_makes_its_node_only_when_released() -> None:
+    """Started with HOVERCRAFT_STANDBY_FD, a node's process joins the graph with a hidden
+    placeholder node (``_standby_probe``), says it stands by, and makes nothing more until
+    it reads ``g``; then it makes its node and destroys the placeholder."""
+    from hovercraft_autopilot.environment import GO, STANDING_BY
+
+    with reserve_domain(None) as domain:
+        env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+        proc, sock = _standby(env)
+        try:
+            sock.settimeout(120)
+            assert sock.recv(1) == STANDING_BY
+            assert proc.poll() is None          # it waits
+            sock.sendall(GO)
+            out, err = proc.communicate(timeout=60)
+        finally:
+            sock.close()
+            if proc.poll() is None:
+                proc.kill()
+    assert proc.returncode == 0, err
+    # this process's nodes (a domain id reused soon after another test's process ended may
+    # still show that one's nodes until their lease runs out)
+    made, spun = ({n for n in ast.literal_eval(line.split(" ", 1)[1])
+                   if n in ("probe", "_standby_probe")} for line in out.splitlines())
+    assert made == {"_standby_probe", "probe"}, out
+    assert spun == {"probe"}, out
+    assert "standing by to make probe: joined the graph, first kernel loaded" in err
+    assert err.index("standing by") < err.index("released: making probe")
+
+
+@pytest.mark.ros
+def test_a_standby_never_released_ends_without_a_node() -> None:
+    """The socket closed before ``g`` (the graph ended first): it makes no node, exit 0;
+    SIGINT while it stands by: the same."""
+    import signal
+
+    from hovercraft_autopilot.environment import STANDING_BY
+
+    with reserve_domain(None) as domain:
+        env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+        for how in ("close", "sigint"):
+            proc, sock = _standby(env)
+            try:
+                sock.settimeout(120)
+                assert sock.recv(1) == STANDING_BY
+                if how == "close":
+                    sock.close()
+                else:
+                    proc.send_signal(signal.SIGINT)
+                out, err = proc.communicate(timeout=60)
+            finally:
+                sock.close()
+                if proc.poll() is None:
+                    proc.kill()
+            assert proc.returncode == 0, (how, err)
+            assert "made" not in out and "released" not in err, (how, out, err)
+
+
+@pytest.mark.parametrize("value", ["x", "-1", "99999"])
+def test_a_bad_standby_descriptor_is_refused_by_name(monkeypatch: pytest.MonkeyPatch,
+                                                     value: str) -> None:
+    from hovercraft_autopilot.environment import STANDBY_VARIABLE, env_standby_fd
+
+    monkeypatch.setenv(STANDBY_VARIABLE, value)
+    with pytest.raises(ParameterError, match=f"^{STANDBY_VARIABLE}: '{value}' is not an open "
+                                             "file descriptor"):
+        env_standby_fd()
+    monkeypatch.setenv(STANDBY_VARIABLE, " ")
+    assert env_standby_fd() is None

@@ -11,9 +11,17 @@ import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from hovercraft_autopilot.environment import enter_realtime, env_choice, env_rt_priority
+from hovercraft_autopilot.environment import (
+    GO,
+    STANDING_BY,
+    enter_realtime,
+    env_choice,
+    env_rt_priority,
+    env_standby_fd,
+)
 from hovercraft_autopilot.errors import HovercraftError, ParameterError
 from hovercraft_autopilot.nodes.signals import StopRequest
 
@@ -100,6 +108,49 @@ def freeze_startup_heap(collect: bool = True) -> None:
     gc.freeze()
 
 
+#: The prefix of a standby's placeholder node (hidden from ``ros2 node list`` by the
+#: leading underscore): ``_standby_heading_lock``.
+STANDBY_PREFIX = "_standby_"
+
+
+def stand_by(fd: int, name: str, stopped: Callable[[], bool]) -> Node | None:
+    """A standby's wait (:data:`~hovercraft_autopilot.environment.STANDBY_VARIABLE`): join
+    the DDS graph with a placeholder node (no topic, no service, no log topic: what a new
+    participant costs, the discovery of it by every other one, 0-2.7 s on a running graph,
+    is paid now), load the first kernel, say :data:`STANDING_BY` on the socket ``fd``, and
+    wait for :data:`GO`.  Returns the placeholder (the caller makes its node, then destroys
+    it), or None when ``stopped()`` (a stop signal) or the socket ended first."""
+    import select
+    import socket
+
+    from hovercraft_autopilot.conventions import NAMESPACE
+    from hovercraft_autopilot.heading_lock import load_first_kernel
+
+    sock = socket.socket(fileno=fd)
+    placeholder = Node(STANDBY_PREFIX + name, namespace=NAMESPACE, use_global_arguments=False,
+                       enable_rosout=False, start_parameter_services=False,
+                       parameter_overrides=[Parameter("start_type_description_service",
+                                                      value=False)])
+    load_first_kernel()
+    log = placeholder.get_logger()
+    try:
+        sock.sendall(STANDING_BY)
+        log.info(f"standing by to make {name}: joined the graph, first kernel loaded")
+        while not stopped():
+            readable, _, _ = select.select([sock], [], [], 0.05)
+            if readable:
+                if sock.recv(1) == GO:
+                    log.info(f"released: making {name}")
+                    return placeholder
+                break                           # the socket ended: nobody will say go
+    except OSError:
+        pass
+    finally:
+        sock.close()
+    placeholder.destroy_node()
+    return None
+
+
 def error_line(name: str, error: BaseException) -> str:
     """The one error print of a node's process: ``<name>: error: <message>``."""
     return f"{name}: error: {error}"
@@ -117,6 +168,9 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
       false: its single-threaded one; None: as :func:`executor_kind` says), the start-up's
       heap frozen (:func:`freeze_startup_heap`); then, with ``HOVERCRAFT_RT_PRIORITY`` set,
       every thread under SCHED_FIFO (:func:`~hovercraft_autopilot.environment.enter_realtime`);
+      with ``HOVERCRAFT_STANDBY_FD`` set, the node is made only when the process that
+      started it says so (:func:`stand_by`: a warm spare, for a restart), and under
+      SCHED_FIFO from then on (what was left to do is the node, about 40 ms);
     * run: ``body(node, executor, stopped)`` (default: spin until stopped);
     * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
       between two callbacks, and arm the stop deadline); an external shutdown stops it too;
@@ -131,6 +185,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         if events is None:
             events = executor_kind() == "events"
         priority = env_rt_priority()
+        standby = env_standby_fd()
     except ParameterError as e:
         print(error_line(name, e), file=sys.stderr)
         return 1
@@ -147,12 +202,21 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     code = 0
     try:
         _check_params_files(sys.argv if args is None else args)
+        placeholder = policy = None
+        if standby is not None:
+            placeholder = stand_by(standby, name, stopping.is_set)
+            if placeholder is None:
+                return code                     # stopped before it was needed
+            if priority:    # joined and warm: what is left to do is the loop's business
+                policy = enter_realtime(priority)
         freeze_startup_heap()
         node = factory()
         executor.add_node(node)
+        if placeholder is not None:             # the node keeps the participant alive
+            placeholder.destroy_node()
         freeze_startup_heap(collect=False)
         if priority:        # started: its kernels loaded, its endpoints made
-            node.get_logger().info(f"scheduling: {enter_realtime(priority)}")
+            node.get_logger().info(f"scheduling: {policy or enter_realtime(priority)}")
         (body or _spin)(node, executor, stopping.is_set)
     except ExternalShutdownException:
         pass

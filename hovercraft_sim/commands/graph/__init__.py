@@ -258,11 +258,20 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         children.append(start_node(name, module, params_file, env, log_dir, group,
                                    priority, remaps(name), spawner=spawner))
     clock = None
+    standbys: list = []   # faults.Standby
     if faults is not None:
-        from hovercraft_sim.commands.graph.faults import follow_clock, start_relays
+        from hovercraft_sim.commands.graph.faults import (
+            follow_clock,
+            start_relays,
+            start_standbys,
+            stop_standbys,
+        )
 
         children += start_relays(faults, work, env, log_dir, children[0].group,
                                  plan.rt_priority, spawner)
+        standbys = start_standbys(faults, params_file, env, log_dir, children[0].group,
+                                  plan.rt_priority)
+        stack.callback(stop_standbys, standbys)     # before the nodes: they are idle
         monitor.endpoints = faults.endpoints()
         clock = follow_clock(monitor)       # matched by the time the clock starts
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
@@ -274,6 +283,10 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
     # the relays too: each says it is ready once its own subscriptions have matched their
     # publisher (the simulator's, started just now), so none misses the first ticks
     relays = tuple(r.node_name for r in faults.relays) if faults is not None else ()
+    if standbys:            # no start-up of theirs in the flight
+        from hovercraft_sim.commands.graph.faults import wait_standbys
+
+        wait_standbys(standbys, monitor.spin, deadline=time.monotonic() + START_WAIT)
     monitor.release(lambda: check_alive(children, "while starting"),
                     deadline=time.monotonic() + START_WAIT, ready=READY_NODES + relays)
     scheduler = None
@@ -281,7 +294,7 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
         from hovercraft_sim.commands.graph.faults import scheduler_for
 
         scheduler = scheduler_for(faults, plan, monitor, children, params_file, env, log_dir,
-                                  work, clock)
+                                  work, clock, standbys)
     # The monitor is off the control loop's critical path: let the nodes go first.
     niceness = os.getpriority(os.PRIO_PROCESS, 0)
     os.setpriority(os.PRIO_PROCESS, 0, min(19, niceness + 10))

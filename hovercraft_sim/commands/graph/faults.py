@@ -17,6 +17,7 @@ The file (YAML; docs/faults.md)::
       heading_lock:
         kill_at: 2.0            # [s] SIGKILL then
         restart_at: 3.0         # [s] started again then (optional)
+        restart: warm           # warm (default: a standby process makes its node) or cold
         clock: simulated        # simulated (s of flight, default) or wall (s after the start)
 
 Each ``topics`` entry becomes a fault relay (:mod:`hovercraft_sim.nodes.fault_relay_node`,
@@ -32,7 +33,9 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import signal
+import socket
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -46,7 +49,7 @@ from hovercraft_autopilot import conventions as topics
 from hovercraft_autopilot.errors import ParameterError
 from hovercraft_autopilot.facets import FACET_NAMES
 from hovercraft_autopilot.params import coerce, declared
-from hovercraft_sim.errors import UsageError
+from hovercraft_sim.errors import GraphError, UsageError
 from hovercraft_sim.sim.faults import FaultParams, faulted
 
 #: The node module of the relays.
@@ -72,8 +75,14 @@ SUBSCRIBERS: dict[str, tuple[str, ...]] = {
 #: The nodes a file may kill and restart.
 KILLABLE = ("thrust_arbiter", "heading_lock", "intersaccadic", "saccade_generator")
 CLOCKS = ("simulated", "wall")
+#: How a node is restarted: ``warm``, by a standby process started with the graph, which
+#: has joined the DDS graph and loaded its first kernel and makes its node when told (about
+#: 40 ms of CPU); ``cold``, as ``python -m`` at the restart's time (about 1.5 s of CPU,
+#: and the running graph's discovery of a new participant: docs/faults.md, "A restart's
+#: start-up").
+RESTARTS = ("warm", "cold")
 _TOP_KEYS = ("seed", "topics", "nodes")
-_NODE_KEYS = ("kill_at", "restart_at", "clock")
+_NODE_KEYS = ("kill_at", "restart_at", "restart", "clock")
 #: [s] the longest time a kill or restart may be set at
 _MAX_TIME = 1e6
 
@@ -102,12 +111,14 @@ class Relay:
 @dataclass(frozen=True)
 class NodeFault:
     """A node killed (SIGKILL) at ``kill_at`` and, if given, started again at ``restart_at``
-    [s] on ``clock`` (simulated: seconds of flight; wall: seconds after the start)."""
+    [s] on ``clock`` (simulated: seconds of flight; wall: seconds after the start), by
+    ``restart`` (:data:`RESTARTS`)."""
 
     node: str
     kill_at: float
     restart_at: float | None = None
     clock: str = "simulated"
+    restart: str = "warm"       #: :data:`RESTARTS`
 
 
 @dataclass(frozen=True)
@@ -255,6 +266,10 @@ def _nodes(path: Path, doc: Mapping[Any, Any], duration: float) -> tuple[NodeFau
         clock = body.get("clock", "simulated")
         if clock not in CLOCKS:
             raise _fail(path, f"{where}.clock", f"{clock!r} is not one of {', '.join(CLOCKS)}")
+        restart = body.get("restart", RESTARTS[0])
+        if restart not in RESTARTS:
+            raise _fail(path, f"{where}.restart", f"{restart!r} is not one of "
+                        f"{', '.join(RESTARTS)}")
         kill_at = _time(path, f"{where}.kill_at", body["kill_at"])
         restart_at = None
         if body.get("restart_at") is not None:
@@ -267,7 +282,7 @@ def _nodes(path: Path, doc: Mapping[Any, Any], duration: float) -> tuple[NodeFau
                 if at is not None and at >= duration:
                     raise _fail(path, f"{where}.{key}", f"{at!r} s is not within the "
                                 f"flight's --duration {duration:g} s")
-        out.append(NodeFault(str(name), kill_at, restart_at, clock))
+        out.append(NodeFault(str(name), kill_at, restart_at, clock, restart))
     return tuple(out)
 
 
@@ -351,6 +366,94 @@ class FaultScheduler:
                                                    for c in self._children}))
 
 
+# --- warm restarts -------------------------------------------------------------------------
+
+@dataclass
+class Standby:
+    """The warm spare of a node to be restarted (``restart: warm``): its process, started
+    with the graph as ``python -m`` with
+    :data:`~hovercraft_autopilot.environment.STANDBY_VARIABLE`, joins the DDS graph with a
+    hidden placeholder node, loads its first kernel and stands by until :meth:`release`
+    (:func:`hovercraft_autopilot.nodes.process.stand_by`); ``sock``: the graph's end of its
+    socket."""
+
+    child: Any                  #: its Child (named as the node it will be)
+    sock: socket.socket
+    standing_by: bool = False   #: its byte has come
+    released: bool = False
+
+    def poll(self) -> bool:
+        """Whether it stands by; GraphError if its process ended before it did."""
+        from hovercraft_autopilot.environment import STANDING_BY
+
+        if not self.standing_by and select.select([self.sock], [], [], 0)[0]:
+            self.standing_by = self.sock.recv(1) == STANDING_BY
+        code = self.child.process.poll()
+        if not self.standing_by and code is not None:
+            raise GraphError(f"the standby of {self.child.name} exited with code {code} "
+                             f"before it stood by:\n{self.child.tail()}")
+        return self.standing_by
+
+    def release(self) -> Any:
+        """Tell it to make its node; returns its Child."""
+        from hovercraft_autopilot.environment import GO
+
+        self.sock.sendall(GO)
+        self.sock.close()
+        self.released = True
+        return self.child
+
+
+def start_standbys(plan: FaultPlan, params_file: Path, env: dict[str, str], log_dir: Path,
+                   group: int, rt_priority: int) -> list[Standby]:
+    """One standby per warm restart of ``plan``, in the nodes' process group, its log the
+    restarted node's (``<node>.restart1.log``).  Normally scheduled while it stands by; its
+    node, once made, enters the loop's SCHED_FIFO priority as the graph's first nodes do."""
+    from hovercraft_autopilot.environment import STANDBY_VARIABLE
+    from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
+
+    modules = dict(AUTOPILOT_NODES)
+    out = []
+    for f in plan.nodes:
+        if f.restart_at is None or f.restart != "warm":
+            continue
+        ours, theirs = socket.socketpair()
+        try:
+            child = start_node(f.node, modules[f.node], params_file,
+                               {**env, STANDBY_VARIABLE: str(theirs.fileno())}, log_dir, group,
+                               rt_priority, plan.remaps(f.node), log_name=f"{f.node}.restart1",
+                               pass_fds=(theirs.fileno(),))
+        except BaseException:
+            ours.close()
+            raise
+        finally:
+            theirs.close()
+        out.append(Standby(child, ours))
+    return out
+
+
+def wait_standbys(standbys: list[Standby], wait: Callable[[float], Any],
+                  deadline: float) -> None:
+    """Until every standby stands by (``wait(seconds)`` between looks: the monitor's spin);
+    GraphError if one ended or ``deadline`` (monotonic [s]) passed."""
+    while not all(s.poll() for s in standbys):
+        if time.monotonic() > deadline:
+            late = ", ".join(s.child.name for s in standbys if not s.standing_by)
+            raise GraphError(f"the standby of {late} did not stand by in time")
+        wait(0.05)
+
+
+def stop_standbys(standbys: list[Standby]) -> None:
+    """Stop the standbys never released: their socket closed (each then ends by itself),
+    then SIGINT and on as for any node (:func:`~.processes.stop_nodes`)."""
+    from hovercraft_sim.commands.graph.processes import stop_nodes
+
+    spare = [s for s in standbys if not s.released]
+    for s in spare:
+        s.sock.close()
+    stop_nodes([s.child for s in spare], grace=2.0)
+
+
 # --- the graph's hooks ---------------------------------------------------------------------
 
 def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path, group: int,
@@ -400,7 +503,8 @@ def follow_clock(monitor: Any) -> list[tuple[int, float]]:
 
 def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   params_file: Path, env: dict[str, str], log_dir: Path,
-                  work: Path, clock: list[tuple[int, float]]) -> FaultScheduler:
+                  work: Path, clock: list[tuple[int, float]],
+                  standbys: list[Standby] | None = None) -> FaultScheduler:
     """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
     ``monitor``: its FlightMonitor; the seconds of flight come from ``clock``, the
     simulator's newest ``/clock`` (:func:`follow_clock`), and in realtime mode the wall
@@ -419,19 +523,27 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
             seen.append(ns_to_seconds(ns) + pace * max(time.time() - taken, 0.0))
         return max(seen) - plan.clock_origin if seen else None
 
-    # A restarted node is started as ``python -m``, not forked from the graph's spawner:
-    # forked, its start-up is shorter and no longer starves the loop (docs/faults.md, "A
-    # restart's start-up"), but what a restart waits for is the discovery of a participant
-    # joining a running graph (0-2.7 s either way: bench/bench_discovery.py --part join),
-    # and forked restarts rejoined later in realtime flights (the heading lock 1.4-1.8 s
-    # after its restart in 3 flights, against 0.8-0.9 s as ``python -m``).
-    # It starts under the loop's SCHED_FIFO priority at once, unlike the graph's first
-    # nodes (which enter it once started): started under normal scheduling beside a running
-    # loop it got only what the loop left (docs/faults.md, "A restart's start-up").
+    # A warm restart releases the node's standby: it has joined the graph and loaded its
+    # first kernel, so what is left is the node itself (about 0.1 s to its first command,
+    # against 0.7-1.6 s cold: docs/faults.md, "A restart's start-up").  A cold one, or one
+    # whose standby has ended, starts ``python -m`` under the loop's SCHED_FIFO priority at
+    # once: started under normal scheduling beside a running loop it got only what the loop
+    # left.  Not forked from the spawner: a forked process is a new participant too, and
+    # forked restarts rejoined later (1.4-1.8 s) than ``python -m`` ones.
     def restart(name: str, n: int) -> Any:
+        spare = next((s for s in standbys or () if s.child.name == name and not s.released),
+                     None)
+        log_name = f"{name}.restart{n}"
+        if spare is not None:
+            code = spare.child.process.poll()
+            if code is None:
+                return spare.release()
+            print(f"faults: the standby of {name} had exited with code {code}: {name} "
+                  "restarted cold", file=sys.stderr, flush=True)
+            log_name += ".cold"
         return start_node(name, modules[name], params_file, env, log_dir, children[0].group,
-                          run.rt_priority, plan.remaps(name),
-                          log_name=f"{name}.restart{n}", fifo_at_once=True)
+                          run.rt_priority, plan.remaps(name), log_name=log_name,
+                          fifo_at_once=True)
 
     return FaultScheduler(plan, children, flight_time, restart, work / "faults.json",
                           work / "pids.json")

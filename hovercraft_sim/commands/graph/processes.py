@@ -312,7 +312,8 @@ def policy_of(pid: int) -> str:
 def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
                log_dir: Path, group: int = 0, rt_priority: int = 0,
                extra_args: Sequence[str] = (), log_name: str | None = None,
-               spawner: Any = None, fifo_at_once: bool = False) -> Child:
+               spawner: Any = None, fifo_at_once: bool = False,
+               pass_fds: Sequence[int] = ()) -> Child:
     """Start one node as ``python -m module`` in the graph's namespace, in the process group
     ``group`` (0: a new group led by this node), stopped by SIGTERM if this process dies,
     under SCHED_FIFO at ``rt_priority`` if > 0 and permitted once its node has started
@@ -320,12 +321,13 @@ def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
     ``extra_args``: more ROS arguments (remappings); ``log_name``: its log's name (default:
     ``name``).  With a ``spawner`` (:class:`~hovercraft_sim.commands.graph.spawner.Spawner`)
     started in the same ``env``, the node is forked from it instead, in its group when
-    ``group`` is 0, and its parent-death signal comes when the spawner ends."""
+    ``group`` is 0, and its parent-death signal comes when the spawner ends.  ``pass_fds``:
+    descriptors the process inherits (``python -m`` only: a standby's socket)."""
     log_path = log_dir / f"{log_name or name}.log"
     log = open(log_path, "wb")  # noqa: SIM115 - closed in stop_node
     args = ["--ros-args", "-r", f"__ns:={NAMESPACE}", "--params-file", str(params_file),
             *extra_args]
-    if spawner is not None and spawner.env == env:
+    if spawner is not None and spawner.env == env and not pass_fds:
         process: Any = spawner.spawn(module, args, log_path, group or spawner.group,
                                      rt_priority)
         return Child(name, process, log, log_path, group or spawner.group)
@@ -333,6 +335,7 @@ def start_node(name: str, module: str, params_file: Path, env: dict[str, str],
         env = {**env, RT_PRIORITY_VARIABLE: str(rt_priority)}
     process = subprocess.Popen([sys.executable, "-m", module, *args], env=env, stdout=log,
                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                               pass_fds=tuple(pass_fds),
                                preexec_fn=_child_setup(group, rt_priority if fifo_at_once
                                                        else 0))
     return Child(name, process, log, log_path, group or process.pid)

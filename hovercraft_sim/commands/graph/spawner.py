@@ -8,8 +8,9 @@ a tick (imports 0.6 s; numba's CPU target, its registries and a first kernel fro
 0.6 s; the node's own kernels), and a graph starts six or seven of them on the same cores at
 once; a node forked from the spawner spends about 0.2-0.35 s (rclpy, its node module, its
 own kernels from the cache: docs/benchmarks.md, "A node's start").  A node restarted during
-a flight (``--faults``) is still started as ``python -m``: forked restarts were not found to
-rejoin sooner (:func:`~hovercraft_sim.commands.graph.faults.scheduler_for`).
+a flight (``--faults``) is not forked: forked restarts were not found to rejoin sooner, and a
+warm restart's standby has joined the graph before it is needed
+(:func:`~hovercraft_sim.commands.graph.faults.scheduler_for`).
 
 What a forked node runs is what ``python -m module`` runs: the module's ``main()`` with
 ``sys.argv`` set to its ROS arguments, in the graph's environment, with its output in its
@@ -253,13 +254,11 @@ def _preload() -> None:
     collector's reach, so that the forked nodes share its pages."""
     import gc
 
+    from hovercraft_autopilot.heading_lock import load_first_kernel
+
     for name in PRELOAD:
         importlib.import_module(name)
-    from hovercraft_autopilot.heading_lock import HeadingLock, HeadingLockParams
-
-    core = HeadingLock(HeadingLockParams())
-    core.fuse(0.0, 0.2, 0.01)
-    core.update(0.1, 0.0, 0.2, 0.01)
+    load_first_kernel()
     gc.collect()
     gc.freeze()
 
