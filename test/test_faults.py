@@ -823,3 +823,47 @@ def test_a_warm_restart_releases_its_standby_and_a_cold_one_starts_a_process(
             c.log.close()
         for end in ends:
             end.close()
+
+
+def test_a_late_kill_delays_its_restart_and_the_flight_time_runs_ahead_by_little(
+        tmp_path: Path) -> None:
+    """A kill due at 1.0 s carried out at 1.4 s of flight (the scheduler's process held off
+    the cores) keeps the node dead for the file's 1.0 s: restarted at 2.4 s, not at its
+    due 2.0 s.  And the seconds of flight run at most MAX_AHEAD beyond the newest /clock
+    received, however long ago: a simulator held off the cores does not keep the wall
+    clock's pace (a kill due at 3.5 s was carried out at about 1.9 s of flight)."""
+    import time
+    from types import SimpleNamespace
+
+    from hovercraft_sim.commands.graph import faults as fl
+    from hovercraft_sim.commands.graph.processes import Child
+
+    path = tmp_path / "hl.log"
+    log = open(path, "wb")  # noqa: SIM115 - closed by the scheduler
+    children = [Child("heading_lock", subprocess.Popen(["sleep", "60"]), log, path)]
+    plan = fl.FaultPlan(Path("f.yaml"), nodes=(fl.NodeFault("heading_lock", 1.0, 2.0),))
+    clock: list[float | None] = [0.5]
+    restarted: list[float | None] = []
+
+    def restart(name: str, n: int) -> Child:
+        restarted.append(clock[0])
+        return children[0]
+
+    scheduler = fl.FaultScheduler(plan, children, lambda: clock[0], restart)
+    try:
+        for now in (0.5, 1.4, 2.0, 2.39):
+            clock[0] = now
+            scheduler.poll()
+        assert [e["action"] for e in scheduler.events] == ["kill"] and restarted == []
+        clock[0] = 2.4
+        scheduler.poll()
+        assert restarted == [2.4]
+    finally:
+        children[0].process.kill()
+        children[0].process.wait()
+    run = SimpleNamespace(rtf=1.0, mode="realtime", rt_priority=0)
+    monitor = SimpleNamespace(poses=SimpleNamespace(last_stamp=lambda: None))
+    received = [(3_000_000_000, time.time() - 5.0)]     # 3.0 s, received 5 s ago
+    timed = fl.scheduler_for(plan, run, monitor, [SimpleNamespace(group=0)],
+                             tmp_path / "p.yaml", {}, tmp_path, tmp_path, received)
+    assert timed._flight_time() == pytest.approx(3.0 + fl.MAX_AHEAD)

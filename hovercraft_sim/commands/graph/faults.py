@@ -85,6 +85,11 @@ _TOP_KEYS = ("seed", "topics", "nodes")
 _NODE_KEYS = ("kill_at", "restart_at", "restart", "clock")
 #: [s] the longest time a kill or restart may be set at
 _MAX_TIME = 1e6
+#: [s] of flight: how far the scheduler's seconds of flight may run ahead of the newest
+#: ``/clock`` received (two control periods).  Unbounded, they ran ahead of a simulator held
+#: off the cores (2 s of wall time for 1 s of flight, in a loaded suite): a kill due at 3.5 s
+#: of flight was carried out at about 1.9 s, and recorded at 3.5 s.
+MAX_AHEAD = 0.02
 
 
 @dataclass(frozen=True)
@@ -301,7 +306,9 @@ class FaultScheduler:
     ``children``: the graph's node processes (:class:`~.processes.Child`, by name; a
     restarted node takes its predecessor's place); ``flight_time()``: seconds of flight
     the monitor has seen (None before tick 0); ``restart(name, n)``: starts node ``name``
-    again for the ``n``-th time and returns its Child.  Each event is printed on stderr
+    again for the ``n``-th time and returns its Child.  A kill carried out late delays its
+    restart (on the same clock) as much: the node stays dead for ``restart_at - kill_at``
+    at least.  Each event is printed on stderr
     and kept in :attr:`events` (and ``events_path``, JSON, with the processes' ids in
     ``pids_path``)."""
 
@@ -321,6 +328,8 @@ class FaultScheduler:
             if f.restart_at is not None:
                 self._due.append((f.node, "restart", f.restart_at, f.clock))
         self._restarts: dict[str, int] = {}
+        #: node -> the time [s, on its restart's clock] before which it is not restarted
+        self._dead_until: dict[str, float] = {}
         self.events: list[dict[str, Any]] = []
 
     def poll(self) -> None:
@@ -336,10 +345,18 @@ class FaultScheduler:
                 continue
             if action == "restart" and any(d[0] == node and d[1] == "kill" for d in self._due):
                 continue                                # its kill first
+            if action == "restart" and now < self._dead_until.get(node, 0.0):
+                continue                                # dead as long as the file says
             self._due.remove(item)
             index = next(i for i, c in enumerate(self._children) if c.name == node)
             child = self._children[index]
             if action == "kill":
+                # a kill carried out late (this process held off the cores) delays its
+                # restart as much: the node is dead for restart_at - kill_at at least
+                restart = next((d for d in self._due if d[0] == node and d[1] == "restart"),
+                               None)
+                if restart is not None and restart[3] == clock and now is not None:
+                    self._dead_until[node] = now + (restart[2] - at)
                 pid = child.process.pid
                 if child.process.poll() is None:
                     os.kill(pid, signal.SIGKILL)
@@ -483,9 +500,10 @@ def follow_clock(monitor: Any) -> list[tuple[int, float]]:
     Why the reception time: this process runs at a lowered priority and, on a loaded
     machine, its callbacks run up to seconds behind the flight, so the time a callback ran
     would put the flight's time behind by as much (a kill recorded at 1.0 s of flight
-    carried out at 1.6 s, at load 35).  In realtime mode the simulator keeps the pace of the
-    wall clock, so the flight's time is the clock last received plus the wall time since,
-    times the real-time factor."""
+    carried out at 1.6 s, at load 35).  In realtime mode the flight's time is the clock last
+    received plus the wall time since, times the real-time factor, but at most
+    :data:`MAX_AHEAD` beyond it: a simulator held off the cores does not keep the wall
+    clock's pace, and a kill must not come before its time of flight."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
@@ -520,7 +538,8 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
         seen = [] if last is None else [ns_to_seconds(last)]
         if clock:
             ns, taken = clock[0]
-            seen.append(ns_to_seconds(ns) + pace * max(time.time() - taken, 0.0))
+            ahead = min(pace * max(time.time() - taken, 0.0), MAX_AHEAD)
+            seen.append(ns_to_seconds(ns) + ahead)
         return max(seen) - plan.clock_origin if seen else None
 
     # A warm restart releases the node's standby: it has joined the graph and loaded its
