@@ -239,11 +239,16 @@ def _standby(env: dict[str, str]) -> tuple[subprocess.Popen, object]:
 def test_a_standby_makes_its_node_only_when_released() -> None:
     """Started with HOVERCRAFT_STANDBY_FD, a node's process joins the graph with a hidden
     placeholder node (``_standby_probe``), says it stands by, and makes nothing more until
-    it reads ``g``; then it makes its node and destroys the placeholder."""
+    it reads ``g``; then it makes its node and destroys the placeholder.  With
+    HOVERCRAFT_RT_PRIORITY (where SCHED_FIFO is permitted) it stands by under SCHED_FIFO."""
     from hovercraft_autopilot.environment import GO, STANDING_BY
 
+    fifo = hasattr(os, "sched_setscheduler") and _fifo_permitted()
     with reserve_domain(None) as domain:
         env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+        env.pop(RT_PRIORITY_VARIABLE, None)
+        if fifo:
+            env[RT_PRIORITY_VARIABLE] = "10"
         proc, sock = _standby(env)
         try:
             sock.settimeout(120)
@@ -262,7 +267,8 @@ def test_a_standby_makes_its_node_only_when_released() -> None:
                    if n in ("probe", "_standby_probe")} for line in out.splitlines())
     assert made == {"_standby_probe", "probe"}, out
     assert spun == {"probe"}, out
-    assert "standing by to make probe: joined the graph, first kernel loaded" in err
+    assert "standing by to make probe: joined the graph, first kernel loaded" + \
+        (", SCHED_FIFO 10" if fifo else "") in err, err
     assert err.index("standing by") < err.index("released: making probe")
 
 

@@ -113,13 +113,17 @@ def freeze_startup_heap(collect: bool = True) -> None:
 STANDBY_PREFIX = "_standby_"
 
 
-def stand_by(fd: int, name: str, stopped: Callable[[], bool]) -> Node | None:
+def stand_by(fd: int, name: str, stopped: Callable[[], bool],
+             priority: int = 0) -> Node | None:
     """A standby's wait (:data:`~hovercraft_autopilot.environment.STANDBY_VARIABLE`): join
     the DDS graph with a placeholder node (no topic, no service, no log topic: what a new
     participant costs, the discovery of it by every other one, 0-2.7 s on a running graph,
-    is paid now), load the first kernel, say :data:`STANDING_BY` on the socket ``fd``, and
-    wait for :data:`GO`.  Returns the placeholder (the caller makes its node, then destroys
-    it), or None when ``stopped()`` (a stop signal) or the socket ended first."""
+    is paid now), load the first kernel, with ``priority`` > 0 put every thread under
+    SCHED_FIFO (its start-up done, it is a participant of the running graph as the graph's
+    nodes are: its middleware's threads answer the others at once, whatever else the cores
+    run), say :data:`STANDING_BY` on the socket ``fd``, and wait for :data:`GO`.  Returns
+    the placeholder (the caller makes its node, then destroys it), or None when
+    ``stopped()`` (a stop signal) or the socket ended first."""
     import select
     import socket
 
@@ -133,9 +137,10 @@ def stand_by(fd: int, name: str, stopped: Callable[[], bool]) -> Node | None:
                                                       value=False)])
     load_first_kernel()
     log = placeholder.get_logger()
+    policy = f", {enter_realtime(priority)}" if priority else ""
     try:
         sock.sendall(STANDING_BY)
-        log.info(f"standing by to make {name}: joined the graph, first kernel loaded")
+        log.info(f"standing by to make {name}: joined the graph, first kernel loaded{policy}")
         while not stopped():
             readable, _, _ = select.select([sock], [], [], 0.05)
             if readable:
@@ -169,8 +174,8 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
       heap frozen (:func:`freeze_startup_heap`); then, with ``HOVERCRAFT_RT_PRIORITY`` set,
       every thread under SCHED_FIFO (:func:`~hovercraft_autopilot.environment.enter_realtime`);
       with ``HOVERCRAFT_STANDBY_FD`` set, the node is made only when the process that
-      started it says so (:func:`stand_by`: a warm spare, for a restart), and under
-      SCHED_FIFO from then on (what was left to do is the node, about 40 ms);
+      started it says so (:func:`stand_by`: a warm spare, for a restart; under SCHED_FIFO
+      from its standing by);
     * run: ``body(node, executor, stopped)`` (default: spin until stopped);
     * signals: :class:`StopRequest` (SIGINT, SIGTERM and SIGHUP ask the body to stop,
       between two callbacks, and arm the stop deadline); an external shutdown stops it too;
@@ -202,13 +207,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     code = 0
     try:
         _check_params_files(sys.argv if args is None else args)
-        placeholder = policy = None
-        if standby is not None:
-            placeholder = stand_by(standby, name, stopping.is_set)
+        placeholder = None
+        if standby is not None:     # under SCHED_FIFO from its standing by
+            placeholder = stand_by(standby, name, stopping.is_set, priority)
             if placeholder is None:
                 return code                     # stopped before it was needed
-            if priority:    # joined and warm: what is left to do is the loop's business
-                policy = enter_realtime(priority)
         freeze_startup_heap()
         node = factory()
         executor.add_node(node)
@@ -216,7 +219,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
             placeholder.destroy_node()
         freeze_startup_heap(collect=False)
         if priority:        # started: its kernels loaded, its endpoints made
-            node.get_logger().info(f"scheduling: {policy or enter_realtime(priority)}")
+            node.get_logger().info(f"scheduling: {enter_realtime(priority)}")
         (body or _spin)(node, executor, stopping.is_set)
     except ExternalShutdownException:
         pass

@@ -424,8 +424,9 @@ class Standby:
 def start_standbys(plan: FaultPlan, params_file: Path, env: dict[str, str], log_dir: Path,
                    group: int, rt_priority: int) -> list[Standby]:
     """One standby per warm restart of ``plan``, in the nodes' process group, its log the
-    restarted node's (``<node>.restart1.log``).  Normally scheduled while it stands by; its
-    node, once made, enters the loop's SCHED_FIFO priority as the graph's first nodes do."""
+    restarted node's (``<node>.restart1.log``).  Normally scheduled while it starts, under
+    the loop's SCHED_FIFO priority from its standing by (as the graph's first nodes enter it
+    once started)."""
     from hovercraft_autopilot.environment import STANDBY_VARIABLE
     from hovercraft_sim.commands.graph.processes import AUTOPILOT_NODES, start_node
 
