@@ -50,10 +50,13 @@ def domain_line(stdout: str) -> tuple[int, str]:
 # --- the choice ----------------------------------------------------------------------------
 
 def test_the_flag_wins_then_the_exported_domain_then_a_reserved_one() -> None:
-    with graph_domain(7, False, {"ROS_DOMAIN_ID": "42"}) as chosen:
+    # 142: outside the range reserve_domain hands out (1-100), so no graph of the suite
+    # running beside this test holds it (with 42, a graph in the other worker that had
+    # reserved 42 made the exported domain's check refuse it, rightly)
+    with graph_domain(7, False, {"ROS_DOMAIN_ID": "142"}) as chosen:
         assert chosen == (7, "--domain-id")
-    with graph_domain(None, False, {"ROS_DOMAIN_ID": " 42 "}) as chosen:
-        assert chosen == (42, "ROS_DOMAIN_ID")
+    with graph_domain(None, False, {"ROS_DOMAIN_ID": " 142 "}) as chosen:
+        assert chosen == (142, "ROS_DOMAIN_ID")
     with graph_domain(None, False, {"ROS_DOMAIN_ID": ""}) as (domain, how):
         assert how == "isolated: ROS_DOMAIN_ID is not set" and 1 <= domain <= 100
         with reserve_domain(None) as other:
