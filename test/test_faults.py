@@ -802,7 +802,8 @@ def test_a_warm_restart_releases_its_standby_and_a_cold_one_starts_a_process(
         run = SimpleNamespace(rtf=1.0, mode="realtime", rt_priority=10)
         scheduler = fl.scheduler_for(plan, run, SimpleNamespace(), [SimpleNamespace(group=0)],
                                      tmp_path / "p.yaml",
-                                     {}, tmp_path, tmp_path, [], standbys)
+                                     {}, tmp_path, tmp_path, fl.ClockFollower(None),
+                                     standbys)
         assert scheduler._restart("heading_lock", 1) is standbys[0].child
         assert ends[0].recv(1) == GO and started == []
         scheduler._restart("intersaccadic", 1)
@@ -823,6 +824,37 @@ def test_a_warm_restart_releases_its_standby_and_a_cold_one_starts_a_process(
             c.log.close()
         for end in ends:
             end.close()
+
+
+@pytest.mark.ros
+def test_the_scheduler_reads_the_newest_clock_without_the_monitors_executor() -> None:
+    """The flight's time comes from the newest /clock the middleware holds, taken at each
+    look, not from the newest the monitor's executor has handed over: the lowered-priority
+    monitor's callbacks run seconds behind on a loaded machine, and a kill timed by them
+    (recorded at 1.02 s of flight) was carried out at the flight's end."""
+    import time
+    from types import SimpleNamespace
+
+    from ros_harness import ros_harness
+
+    from hovercraft_autopilot.messages import clock_msg
+    from hovercraft_sim.commands.graph import faults as fl
+
+    with ros_harness() as h:
+        follower = fl.follow_clock(SimpleNamespace(node=h.probe))
+        pub = h.publisher(type(clock_msg(0)), "/clock")
+        h.connect(pub)
+        assert follower.newest() is None
+        sent = time.time()
+        for k in range(1, 51):                  # 50 ticks, none handed over by a spin
+            pub.publish(clock_msg(ORIGIN + k * TICK))
+        end = time.monotonic() + 10.0
+        while (newest := follower.newest()) is None or newest[0] < ORIGIN + 50 * TICK:
+            assert time.monotonic() < end, newest
+            time.sleep(0.01)
+        assert newest[0] == ORIGIN + 50 * TICK and newest[1] >= sent - 1.0
+        h.spin_for(0.1)                         # the executor finds nothing older to hand over
+        assert follower.newest()[0] == ORIGIN + 50 * TICK
 
 
 def test_a_late_kill_delays_its_restart_and_the_flight_time_runs_ahead_by_little(
@@ -863,7 +895,8 @@ def test_a_late_kill_delays_its_restart_and_the_flight_time_runs_ahead_by_little
         children[0].process.wait()
     run = SimpleNamespace(rtf=1.0, mode="realtime", rt_priority=0)
     monitor = SimpleNamespace(poses=SimpleNamespace(last_stamp=lambda: None))
-    received = [(3_000_000_000, time.time() - 5.0)]     # 3.0 s, received 5 s ago
+    received = fl.ClockFollower(None)
+    received._newest = (3_000_000_000, time.time() - 5.0)   # 3.0 s, received 5 s ago
     timed = fl.scheduler_for(plan, run, monitor, [SimpleNamespace(group=0)],
                              tmp_path / "p.yaml", {}, tmp_path, tmp_path, received)
     assert timed._flight_time() == pytest.approx(3.0 + fl.MAX_AHEAD)

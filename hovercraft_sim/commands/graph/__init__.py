@@ -273,7 +273,8 @@ def _start_processes(plan: RunPlan, monitor: FlightMonitor, stack: contextlib.Ex
                                   plan.rt_priority)
         stack.callback(stop_standbys, standbys)     # before the nodes: they are idle
         monitor.endpoints = faults.endpoints()
-        clock = follow_clock(monitor)       # matched by the time the clock starts
+        clock = follow_clock(monitor)
+        monitor.matched.append(clock.subscription)  # matched before the clock starts
     _wait_connected(monitor, lambda: check_alive(children, "while starting"),
                     plan.bag is not None, deadline=time.monotonic() + START_WAIT)
     children.append(start_node(*SIMULATOR_NODE, params_file, env, log_dir,

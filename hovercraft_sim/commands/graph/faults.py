@@ -490,39 +490,69 @@ def start_relays(plan: FaultPlan, work: Path, env: dict[str, str], log_dir: Path
     return children
 
 
-def follow_clock(monitor: Any) -> list[tuple[int, float]]:
+class ClockFollower:
     """The simulator's newest ``/clock`` [ns] and when this process's middleware received it
-    [s, system clock], kept one deep in the list returned, from a subscription on the
-    monitor's node.  Made before the nodes start (:func:`scheduler_for` reads it): made at
-    the clock's release, its reader was matched by the simulator's writer seconds into the
-    flight on a loaded machine, and the flight's time meanwhile came from the monitor's
-    backlog of poses (a kill due at 3 s of flight carried out at the flight's end, 8 s).
+    [s, system clock], from a keep-last 1 subscription on the monitor's node
+    (:func:`follow_clock`).
 
-    Why the reception time: this process runs at a lowered priority and, on a loaded
-    machine, its callbacks run up to seconds behind the flight, so the time a callback ran
-    would put the flight's time behind by as much (a kill recorded at 1.0 s of flight
-    carried out at 1.6 s, at load 35).  In realtime mode the flight's time is the clock last
-    received plus the wall time since, times the real-time factor, but at most
-    :data:`MAX_AHEAD` beyond it: a simulator held off the cores does not keep the wall
-    clock's pace, and a kill must not come before its time of flight."""
+    :meth:`newest` takes what the subscription holds itself, not through the monitor's
+    executor: the executor hands it a message after every pose, set-point and diagnostic
+    before it, and this process runs at a lowered priority, so on a loaded machine its
+    callbacks run up to seconds behind the flight (a kill recorded at 1.02 s of flight,
+    from the newest clock the callbacks had seen, was carried out at the flight's end,
+    5.5 s: no outage in the bag).  What the middleware holds is at most one message old."""
+
+    def __init__(self, subscription: Any) -> None:
+        self.subscription = subscription    #: rclpy Subscription, or None (a unit test's)
+        self._newest: tuple[int, float] | None = None
+
+    def on_clock(self, message: Any, info: dict[str, Any]) -> None:
+        """The subscription's callback (the executor's take)."""
+        from hovercraft_autopilot.messages import time_ns
+
+        received = (time_ns(message.clock), int(info["received_timestamp"]) * 1e-9)
+        if self._newest is None or received[0] >= self._newest[0]:
+            self._newest = received
+
+    def newest(self) -> tuple[int, float] | None:
+        """(stamp [ns], received [s, system clock]) of the newest ``/clock``, or None before
+        the first one."""
+        sub = self.subscription
+        if sub is not None:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    self.on_clock(*taken)
+        return self._newest
+
+
+def follow_clock(monitor: Any) -> ClockFollower:
+    """Follow the simulator's ``/clock`` on the monitor's node (:class:`ClockFollower`).
+    Made before the nodes start, and the clock starts only once the simulator's writer
+    has matched its reader (the graph puts its subscription in the monitor's
+    :attr:`~.monitor.FlightMonitor.matched`): made at the clock's release, its reader was
+    matched seconds into the flight on a loaded machine, and the flight's time meanwhile
+    came from the monitor's backlog of poses (a kill due at 3 s of flight carried out at the
+    flight's end, 8 s).
+
+    Why the reception time: the flight's time is the newest clock's stamp, not the time
+    this process read it.  In realtime mode it is that stamp plus the wall time since its
+    reception, times the real-time factor, but at most :data:`MAX_AHEAD` beyond it: a
+    simulator held off the cores does not keep the wall clock's pace, and a kill must not
+    come before its time of flight."""
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    from hovercraft_autopilot.messages import time_ns
-
-    clock: list[tuple[int, float]] = []
-    monitor.node.create_subscription(
-        Clock, topics.CLOCK,
-        lambda m, info: clock.__setitem__(slice(None), [
-            (time_ns(m.clock), int(info["received_timestamp"]) * 1e-9)]),
+    follower = ClockFollower(None)
+    follower.subscription = monitor.node.create_subscription(
+        Clock, topics.CLOCK, follower.on_clock,
         QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT))
-    return clock
+    return follower
 
 
 def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
                   params_file: Path, env: dict[str, str], log_dir: Path,
-                  work: Path, clock: list[tuple[int, float]],
+                  work: Path, clock: ClockFollower,
                   standbys: list[Standby] | None = None) -> FaultScheduler:
     """The scheduler of ``plan``'s node faults in a running graph (``run``: its RunPlan;
     ``monitor``: its FlightMonitor; the seconds of flight come from ``clock``, the
@@ -537,8 +567,9 @@ def scheduler_for(plan: FaultPlan, run: Any, monitor: Any, children: list[Any],
     def flight_time() -> float | None:
         last = monitor.poses.last_stamp()
         seen = [] if last is None else [ns_to_seconds(last)]
-        if clock:
-            ns, taken = clock[0]
+        newest = clock.newest()
+        if newest is not None:
+            ns, taken = newest
             ahead = min(pace * max(time.time() - taken, 0.0), MAX_AHEAD)
             seen.append(ns_to_seconds(ns) + ahead)
         return max(seen) - plan.clock_origin if seen else None

@@ -138,6 +138,10 @@ class FlightMonitor:
         self.outcome: str | None = None
         self.odom_sub = self.node.create_subscription(Odometry, topics.ODOM, self._on_odom,
                                                       deep)
+        #: subscriptions of others on this node that the simulator's writer must have
+        #: matched before the clock starts, as the ground truth's (the fault scheduler's
+        #: /clock: :func:`~.faults.follow_clock`)
+        self.matched: list[Any] = []
         self.node.create_subscription(Vector3Stamped, topics.HEADING_SETPOINT, self._on_setpoint,
                                       deep)
         self.node.create_subscription(String, topics.OUTCOME, self._on_outcome, QOS_LATCHED)
@@ -253,7 +257,8 @@ class FlightMonitor:
                 ready: Sequence[str] = ()) -> None:
         """Once every node of ``ready`` has said it is ready (its kernels compiled or
         loaded: :mod:`~hovercraft_autopilot.nodes.readiness`) and this monitor receives the
-        simulator's ground truth (its own subscription has matched, so it misses no tick),
+        simulator's ground truth (its own subscription has matched, so it misses no tick,
+        and each of :attr:`matched`),
         set the simulator's ``paused`` to false: the clock starts.  ``check`` raises
         GraphError when a node died meanwhile."""
         from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -261,8 +266,8 @@ class FlightMonitor:
         from rcl_interfaces.srv import SetParameters
 
         client = self.node.create_client(SetParameters, f"{NAMESPACE}/simulator/set_parameters")
-        while self.odom_sub.get_publisher_count() < 1 or not client.service_is_ready() or \
-                self.ready.missing(ready):
+        while any(sub.get_publisher_count() < 1 for sub in (self.odom_sub, *self.matched)) \
+                or not client.service_is_ready() or self.ready.missing(ready):
             check()
             if time.monotonic() > deadline:
                 missing = self.ready.missing(ready)
