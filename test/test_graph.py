@@ -407,11 +407,19 @@ def test_killing_the_simulator_stops_every_command(tmp_path: Path) -> None:
                 timeout=90.0), "the autopilot never commanded thrust"
             children[-1].process.kill()
             killed = time.time_ns()
-            # Past the arbiter's 2 s stall timeout, with room for messages still in flight;
-            # then a second more in which nothing may be published (and half a second for it
-            # to arrive).
-            h.spin_for(5.5)
-            quiet = killed + 4 * 10**9
+            # The arbiter's stall zero comes after its 2 s stall timeout of silence, which
+            # leaves out the time its process was not run (under load: seconds), as its log
+            # says; then nothing may be published from 2 s after that on, with room for
+            # messages still in flight (and a second and a half for them to arrive).
+            log = tmp_path / "thrust_arbiter.log"
+            stalled = re.compile(r"no command for [0-9.]+ s: zero thrust \(and ([0-9.]+) s "
+                                 r"more in which this process was not run\)")
+            assert h.spin_until(lambda: stalled.search(log.read_text()) is not None,
+                                timeout=60.0), "no stall zero: " + log.read_text()[-2000:]
+            h.spin_for(1.5)
+            left_out = float(stalled.findall(log.read_text())[-1])
+            quiet = killed + round((4.0 + left_out) * 1e9)
+            h.spin_until(lambda: time.time_ns() > quiet + 5 * 10**8, timeout=30.0)
             # Every late message of every topic in the message (s after the kill, wrench), so
             # that a failure under load says which node published what.
             late = {t: [(round((at - killed) * 1e-9, 3), wrench(m)) for at, m in got[t]

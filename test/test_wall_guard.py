@@ -26,9 +26,11 @@ def test_the_time_the_process_was_not_run_is_left_out() -> None:
         s.check(t)
     assert s.check(3.3) == pytest.approx(0.4)
     assert s.left_out == pytest.approx(1.9)
+    assert s.left_out_of_silence == pytest.approx(1.9)
     assert s.check(3.4) == pytest.approx(0.5)
     s.heard(3.45)
     assert s.check(3.5) == pytest.approx(0.05)
+    assert s.left_out_of_silence == 0.0 and s.left_out == pytest.approx(1.9)
 
 
 def test_a_gap_of_a_few_periods_is_still_counted() -> None:

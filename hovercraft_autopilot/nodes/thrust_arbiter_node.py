@@ -529,7 +529,9 @@ class ThrustArbiterNode(ManagedNode):
         if not self._sync_clock() and self._other_clock(
                 ns_to_seconds(self.get_clock().now().nanoseconds)):
             return
-        self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust")
+        self.get_logger().warn(f"no command for {idle:.1f} s: zero thrust (and "
+                               f"{self._silence.left_out_of_silence:.1f} s more in which "
+                               "this process was not run)")
         self.watchdog.add("stalls")
         self._publish_zero(STALLED)
 

@@ -36,10 +36,13 @@ class WallSilence:
         self._checked = now
         #: seconds left out so far, for a report [s]
         self.left_out = 0.0
+        #: seconds left out of the silence now running (since the last :meth:`heard`) [s]
+        self.left_out_of_silence = 0.0
 
     def heard(self, now: float) -> None:
         """Something was heard (a command went out) at ``now``: the silence starts anew."""
         self._since = now
+        self.left_out_of_silence = 0.0
 
     def check(self, now: float) -> float:
         """The silence at ``now`` [s], called every ``period``."""
@@ -47,6 +50,8 @@ class WallSilence:
         self._checked = now
         if gap > self.starved * self.period:
             skipped = gap - self.period
-            self._since = min(now, self._since + skipped)
+            since = min(now, self._since + skipped)
+            self.left_out_of_silence += since - self._since
+            self._since = since
             self.left_out += skipped
         return max(now - self._since, 0.0)
