@@ -3,6 +3,7 @@ signals, end, the error line) and :func:`close_node`."""
 
 from __future__ import annotations
 
+import faulthandler
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -13,6 +14,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import get_default_context
 
 from hovercraft_autopilot.environment import (
     GO,
@@ -194,6 +196,7 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
     except ParameterError as e:
         print(error_line(name, e), file=sys.stderr)
         return 1
+    faulthandler.enable()       # a crash in the middleware leaves the Python stacks
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stopping = StopRequest()
     stopping.install()
@@ -227,8 +230,11 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
         print(error_line(name, e), file=sys.stderr)
         code = 1
     finally:
+        # The executor first, while the node's entities exist: the events executor takes
+        # its callbacks off them as it shuts down (removed after the node's destruction,
+        # from entities already gone), the order rclpy's own tear-down follows.
+        executor.shutdown()
         if node is not None:
-            executor.remove_node(node)
             try:
                 close_node(node)
             except HovercraftError as e:
@@ -236,6 +242,10 @@ def run_node(factory: Callable[[], Node], args: Sequence[str] | None = None, *,
                 code = 1
             if after is not None:
                 code = max(code, after(node))
-        executor.shutdown()
+        context = get_default_context()     # shutting down replaces the default one
         rclpy.try_shutdown()
+        # The middleware's participant ends here, in order, not in the interpreter's
+        # finalization (an arbiter ended by SIGINT once died there of SIGSEGV, exit code
+        # -11, nothing on stderr: faulthandler is off by then).
+        context.destroy()
     return code
