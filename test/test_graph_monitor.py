@@ -50,3 +50,47 @@ def test_the_set_point_changes_alone_give_the_saccades() -> None:
     changes = [every[0]] + [b for a, b in itertools.pairwise(every) if b[1] != a[1]]
     assert len(changes) == 3
     assert saccades_from_setpoints(changes) == saccades_from_setpoints(every)
+
+
+def test_a_stall_counts_in_the_flight_only_once_the_clock_has_started() -> None:
+    """The arbiter's stall before the release (it answered tick 0, and the release came
+    2.1 s later on a loaded machine) is not one of the flight: judged by the message's send
+    time against the release; on the events executor, which hands over no send time, by
+    whether a tick after the first came before it."""
+    from types import SimpleNamespace
+
+    from hovercraft_autopilot.arbiter import STALLED
+    from hovercraft_sim.commands.graph.monitor import FlightMonitor
+
+    def monitor(released_at: int | None) -> SimpleNamespace:
+        return SimpleNamespace(outcome=None, active=[], stalls_in_flight=0, poses=PoseLog(),
+                               released_at=released_at)
+
+    stall, other = SimpleNamespace(data=STALLED), SimpleNamespace(data="heading_lock")
+    m = monitor(None)                                   # not released yet
+    FlightMonitor._on_active(m, stall, {"source_timestamp": 5})
+    assert m.stalls_in_flight == 0 and m.active == [STALLED]
+    m = monitor(1_000)
+    FlightMonitor._on_active(m, stall, {"source_timestamp": 999})      # sent before
+    FlightMonitor._on_active(m, other, {"source_timestamp": 1_500})
+    assert m.stalls_in_flight == 0
+    FlightMonitor._on_active(m, stall, {"source_timestamp": 1_000})
+    assert m.stalls_in_flight == 1
+    m.outcome = "exited"                                # after the flight: not counted
+    FlightMonitor._on_active(m, stall, {"source_timestamp": 2_000})
+    assert m.stalls_in_flight == 1 and len(m.active) == 3
+    m = monitor(1_000)                                  # the events executor
+    m.poses.append(0, 0.0, 0.0, 0.0, 1.0)
+    FlightMonitor._on_active(m, stall)
+    assert m.stalls_in_flight == 0
+    m.poses.append(10 * MS, 0.0, 0.0, 0.0, 1.1)
+    FlightMonitor._on_active(m, stall)
+    assert m.stalls_in_flight == 1
+
+
+def test_first_stamp_is_the_first_row_across_chunks() -> None:
+    log = PoseLog()
+    assert log.first_stamp() is None
+    for k in range(PoseLog.CHUNK + 3):
+        log.append((k + 5) * MS, 0.0, 0.0, 0.0, float(k))
+    assert log.first_stamp() == 5 * MS and log.last_stamp() == (PoseLog.CHUNK + 7) * MS

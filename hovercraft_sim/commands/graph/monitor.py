@@ -61,6 +61,12 @@ class PoseLog:
     def __len__(self) -> int:
         return len(self._done) * self.CHUNK + self._n
 
+    def first_stamp(self) -> int | None:
+        """The stamp [ns] of the first row, None before any."""
+        if self._done:
+            return int(self._done[0]["ns"][0])
+        return int(self._rows["ns"][0]) if self._n else None
+
     def last_stamp(self) -> int | None:
         """The stamp [ns] of the newest row, None before any."""
         if self._n:
@@ -152,16 +158,23 @@ class FlightMonitor:
 
         self.ready = ReadyCollector(self.node, on_url=live_view_line)
         self.active: list[str] = []          #: thrust_arbiter/active, every change in flight
-        #: the arbiter's stall watchdog firing before the outcome arrived; one after it is
-        #: the end of the flight (the simulator stops ticking, the nodes are still up)
+        #: the arbiter's stall watchdog firing after the release and before the outcome
+        #: arrived; one after it is the end of the flight (the simulator stops ticking,
+        #: the nodes are still up)
         self.stalls_in_flight = 0
+        #: when :meth:`release` first asked the simulator to start [ns, system clock]
+        self.released_at: int | None = None
         # every change, not the newest alone: the callbacks of this lowered-priority
         # process may run a second behind, and a keep-last 1 history then holds only the
         # last of the changes that came meanwhile (the idle falls were undercounted: 1
         # against the bench's 5 in one flight)
         changes = QoSProfile(depth=1000, reliability=QOS_LATCHED.reliability,
                              durability=QOS_LATCHED.durability)
-        self.node.create_subscription(String, topics.ARBITER_ACTIVE, self._on_active, changes)
+        self.node.create_subscription(
+            String, topics.ARBITER_ACTIVE,
+            # two parameters, or rclpy hands over the message alone
+            self._on_active if events else (lambda m, info: self._on_active(m, info)),
+            changes)
         # The missed deadlines are the simulator's count (``/diagnostics``: the ticks it
         # stepped without their own command), so the monitor does not follow cmd_wrench:
         # a third fewer callbacks and no per-tick record of it.
@@ -184,11 +197,25 @@ class FlightMonitor:
         self.last_arrival = time.monotonic()
         self.poses.append(time_ns(m.header.stamp), p.x, p.y, odom_yaw(m), self.last_arrival)
 
-    def _on_active(self, m: Any) -> None:
+    def _on_active(self, m: Any, info: dict[str, Any] | None = None) -> None:
+        """A change of the arbiter's active source; ``info``: its message info (the
+        single-threaded executor's; rclpy's events executor hands the message alone)."""
         if self.outcome is not None:
             return      # after the flight: the simulator stops ticking, the arbiter stalls
         self.active.append(m.data)
-        if m.data == STALLED:
+        if m.data != STALLED or self.released_at is None:
+            return
+        # A stall before the clock started is the arbiter waiting for the release with
+        # tick 0's command answered (on a loaded machine the release came 2.1 s after it
+        # once), not one of the flight.  Judged by its send time, since this process may
+        # hand it over after the release; or, on the events executor (which hands messages
+        # over in the order they came), by whether a tick after the first came before it.
+        if info is not None:
+            in_flight = int(info["source_timestamp"]) >= self.released_at
+        else:
+            first, last = self.poses.first_stamp(), self.poses.last_stamp()
+            in_flight = first is not None and last is not None and last > first
+        if in_flight:
             self.stalls_in_flight += 1
 
     def watchdog_trips(self) -> int:
@@ -276,6 +303,7 @@ class FlightMonitor:
             self.spin(0.05)
         value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=False)
         request = SetParameters.Request(parameters=[ParameterMsg(name="paused", value=value)])
+        self.released_at = time.time_ns()
         future = client.call_async(request)
         sent = time.monotonic()
         while not future.done():
